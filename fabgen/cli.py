@@ -1,0 +1,116 @@
+"""Command line: ``fabgen make CONFIG``, ``fabgen check CONFIG``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from fabgen import __version__
+
+__all__ = ["main"]
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="fabgen",
+        description="One-DOF rigid-foldable structures from space curves, and their files.",
+    )
+    p.add_argument("--version", action="version", version=f"fabgen {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+    make = sub.add_parser("make", help="build a config and write its files")
+    make.add_argument("config", type=Path, help="the YAML config")
+    make.add_argument("-o", "--output", type=Path, help="output folder (default: output.dir)")
+    make.add_argument("--strict", action="store_true", help="exit 1 if a check fails")
+    make.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    make.add_argument("--debug", action="store_true", help="show tracebacks")
+    check = sub.add_parser("check", help="validate a config and print the plan; write nothing")
+    check.add_argument("config", type=Path)
+    check.add_argument("--debug", action="store_true", help="show tracebacks")
+    return p
+
+
+def _refusal(loaded, err) -> str:
+    """``file:line: key: message`` for a design the geometry refuses."""
+    key = getattr(err, "key", "")
+    line = loaded.line_of(key) if key else None
+    where = f"{loaded.path}:{line}" if line else f"{loaded.path}"
+    text = getattr(err, "message", str(err))
+    return f"{where}: {key}: {text}" if key else f"{where}: {text}"
+
+
+def _summary(result) -> str:
+    r = result.report
+    lines = [f"fabgen: {r['name']} ({r['pattern']}) -> {result.output_dir}"]
+    lines += [f"  wrote {p.name}" for p in result.files]
+    lines.append(
+        f"  {r['panels']} panels, {r['vertices']} vertices, DOF {r['dof']}, "
+        f"designed at {r['fold_angle_deg']:.4g} deg, motion "
+        f"{r['motion_range_deg'][0]:g}..{r['motion_range_deg'][1]:g} deg"
+    )
+    lines.append(
+        f"  Kawasaki {r['max_kawasaki_error_deg']:.1e} deg, isometry "
+        f"{r['max_isometry_error']:.1e}, planarity {r['max_planarity_error_mm']:.1e} mm, "
+        f"closure {r['max_closure_error_mm']:.1e} mm"
+    )
+    lines += [f"  warning: {w}" for w in r["warnings"]] or ["  no warnings"]
+    return "\n".join(lines)
+
+
+def _plan_text(plan) -> str:
+    c = plan.loaded.config
+    cp = plan.cp
+    return "\n".join(
+        [
+            f"fabgen check: {plan.loaded.path} is valid",
+            f"  name {plan.loaded.name}, curve {c.curve.type} with {len(plan.points) - 1} "
+            f"segments, pattern {c.pattern.type} at {c.pattern.fold_angle:g} deg, "
+            f"width {c.pattern.width:g} mm",
+            f"  {cp.n_faces} panels, {cp.n_vertices} vertices, {c.motion.steps} motion states",
+            f"  would write to {plan.loaded.output_dir}: {plan.loaded.name}.fold, "
+            f"{plan.loaded.name}_cp.svg, report.json",
+        ]
+        + [f"  warning: {w}" for w in plan.warnings]
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status (2 for bad input)."""
+    args = _parser().parse_args(argv)
+    from fabgen.config import ConfigError, load_config
+    from fabgen.geometry.errors import GeometryError
+    from fabgen.kinematics.degree4 import KinematicsError
+    from fabgen.pipeline import build, make
+
+    try:
+        loaded = load_config(args.config)
+    except ConfigError as err:
+        print(str(err), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        if args.command == "check":
+            print(_plan_text(build(loaded)))
+            return EXIT_OK
+        progress = None if args.quiet else (lambda s: print(f"  {s} ...", file=sys.stderr))
+        result = make(loaded, args.output, progress)
+    except (GeometryError, KinematicsError) as err:
+        if args.debug:
+            raise
+        print(_refusal(loaded, err), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as err:
+        if args.debug:
+            raise
+        print(f"fabgen: cannot write the output: {err}", file=sys.stderr)
+        return EXIT_FAILED
+    if not args.quiet:
+        print(_summary(result))
+    if args.strict and not result.report["checks_passed"]:
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

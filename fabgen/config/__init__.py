@@ -1,0 +1,50 @@
+"""Config files: pydantic models of the schema and YAML loading with line numbers.
+
+This package is the only place that reads YAML; everything else takes a ``LoadedConfig``.
+"""
+
+from __future__ import annotations
+
+from fabgen.config.csv_points import MAX_CSV_BYTES, MAX_CSV_ROWS, read_points_csv
+from fabgen.config.loader import (
+    MAX_CONFIG_BYTES,
+    ConfigError,
+    ConfigIssue,
+    LoadedConfig,
+    load_config,
+)
+from fabgen.config.models import (
+    MAX_SAMPLES,
+    BsplineCurve,
+    Config,
+    CsvCurve,
+    CurveSpec,
+    HelixCurve,
+    MotionConfig,
+    OutputConfig,
+    PatternSpec,
+    PolylineCurve,
+    StripPattern,
+)
+
+__all__ = [
+    "MAX_CONFIG_BYTES",
+    "MAX_CSV_BYTES",
+    "MAX_CSV_ROWS",
+    "MAX_SAMPLES",
+    "BsplineCurve",
+    "Config",
+    "ConfigError",
+    "ConfigIssue",
+    "CsvCurve",
+    "CurveSpec",
+    "HelixCurve",
+    "LoadedConfig",
+    "MotionConfig",
+    "OutputConfig",
+    "PatternSpec",
+    "PolylineCurve",
+    "StripPattern",
+    "load_config",
+    "read_points_csv",
+]

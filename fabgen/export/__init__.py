@@ -1,0 +1,1 @@
+"""Writers for fabrication and documentation files (SVG, DXF, STL, ...)."""

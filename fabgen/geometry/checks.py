@@ -1,0 +1,112 @@
+"""Invariants of a crease pattern and its folded states, measured from the coordinates.
+
+Every figure here is recomputed from vertex positions (the data that is written to files),
+never taken from the construction that produced them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fabgen.geometry.mesh import Topology
+
+__all__ = [
+    "angle_defects",
+    "degree4_residuals",
+    "isometry_errors",
+    "kawasaki_errors",
+    "planarity_errors",
+]
+
+_PAIRS = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]])
+
+
+def angle_defects(vertices: np.ndarray, faces: np.ndarray, topo: Topology) -> np.ndarray:
+    """``2 pi`` minus the sum of face angles at every interior vertex (0 if developable).
+
+    Args:
+        vertices: ``(..., n, 3) float``: one or several states.
+        faces: ``(f, 4) int``.
+
+    Returns:
+        ``(..., v) float, rad`` for the vertices where ``topo.interior_vertex``.
+    """
+    v = vertices[..., faces, :]
+    prev = np.roll(v, 1, axis=-2) - v
+    nxt = np.roll(v, -1, axis=-2) - v
+    cos = np.einsum("...i,...i->...", prev, nxt)
+    sin = np.linalg.norm(np.cross(prev, nxt), axis=-1)
+    corner = np.arctan2(sin, cos).reshape(-1, *faces.shape)
+    total = np.zeros((len(corner), vertices.shape[-2]))
+    for k in range(faces.shape[1]):
+        np.add.at(total, (slice(None), faces[:, k]), corner[:, :, k])
+    defect = 2 * np.pi - total[:, topo.interior_vertex]
+    return defect.reshape(*vertices.shape[:-2], -1)
+
+
+def kawasaki_errors(sectors: np.ndarray) -> np.ndarray:
+    """Alternating sum of the sector angles of each even-degree vertex (Kawasaki: 0).
+
+    Args:
+        sectors: ``(v, 2k) float, rad``: sectors in cyclic order.
+    """
+    signs = np.where(np.arange(sectors.shape[1]) % 2 == 0, 1.0, -1.0)
+    return sectors @ signs
+
+
+def isometry_errors(vertices: np.ndarray, vertices_2d: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Relative change of every side and diagonal of every face against the crease pattern.
+
+    Returns:
+        ``(..., f) float``: per face the largest ``|d_3d - d_cp| / d_cp``.
+    """
+    flat = np.column_stack([vertices_2d, np.zeros(len(vertices_2d))])
+    i, j = faces[:, _PAIRS[:, 0]], faces[:, _PAIRS[:, 1]]
+    d3 = np.linalg.norm(vertices[..., i, :] - vertices[..., j, :], axis=-1)
+    d2 = np.linalg.norm(flat[i] - flat[j], axis=-1)
+    return np.max(np.abs(d3 - d2) / d2, axis=-1)
+
+
+def planarity_errors(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Distance between the two diagonals of every quad (0 if planar).
+
+    Returns:
+        ``(..., f) float, mm``.
+    """
+    v = vertices[..., faces, :]
+    d1 = v[..., 2, :] - v[..., 0, :]
+    d2 = v[..., 3, :] - v[..., 1, :]
+    n = np.cross(d1, d2)
+    gap = np.einsum("...i,...i->...", v[..., 1, :] - v[..., 0, :], n)
+    return np.abs(gap) / np.linalg.norm(n, axis=-1)
+
+
+def degree4_residuals(fold: np.ndarray, star_edges: np.ndarray, sectors: np.ndarray) -> np.ndarray:
+    """How far measured fold angles are from the flat-foldable degree-4 relation.
+
+    For each vertex and state, whichever opposite pair folds alike is taken as ``c1, c3``;
+    the residual is the largest of ``|rho_1 - rho_3|``, ``|rho_2 + rho_4|`` and
+    ``| |tan(rho_2/2)| - k |tan(rho_1/2)| | / (1 + |tan(rho_1/2)|)``.
+
+    Args:
+        fold: ``(s, e) float, rad``: measured signed fold angles.
+        star_edges: ``(v, 4) int``: each vertex's edges in cyclic order.
+        sectors: ``(v, 4) float, rad``: sectors between consecutive edges.
+
+    Returns:
+        ``(s, v) float``.
+    """
+    out = []
+    for shift in (0, 1):
+        idx = (np.arange(4) + shift) % 4
+        rho = fold[:, star_edges[:, idx]]
+        s1, s2 = sectors[:, idx[0]], sectors[:, idx[1]]
+        k = np.abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
+        t1, t2 = np.abs(np.tan(rho[..., 0] / 2)), np.abs(np.tan(rho[..., 1] / 2))
+        tan_rel = np.abs(t2 - k * t1) / (1 + t1)
+        out.append(
+            np.maximum.reduce(
+                [np.abs(rho[..., 0] - rho[..., 2]), np.abs(rho[..., 1] + rho[..., 3]), tan_rel]
+            )
+        )
+    return np.minimum(out[0], out[1])

@@ -1,0 +1,133 @@
+"""Space curves sampled into polylines: helix, B-spline, polyline, all by arc length."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fabgen.geometry.errors import GeometryError
+
+__all__ = [
+    "bspline_basis",
+    "bspline_points",
+    "clean_polyline",
+    "helix_points",
+    "resample_polyline",
+]
+
+
+def helix_points(radius: float, pitch: float, turns: float, samples: int) -> np.ndarray:
+    """Points of ``x = r cos t, y = r sin t, z = pitch t / 2 pi`` equally spaced in arc length.
+
+    A helix has constant speed, so equal steps in ``t`` are equal steps in arc length.
+
+    Returns:
+        ``(samples + 1, 3) float, mm``.
+    """
+    t = np.linspace(0.0, 2.0 * np.pi * turns, samples + 1)
+    return np.column_stack([radius * np.cos(t), radius * np.sin(t), pitch * t / (2.0 * np.pi)])
+
+
+def clamped_uniform_knots(n_ctrl: int, degree: int) -> np.ndarray:
+    """Clamped knot vector with uniform interior knots on ``[0, 1]``."""
+    inner = np.linspace(0.0, 1.0, n_ctrl - degree + 1)
+    return np.concatenate([np.zeros(degree), inner, np.ones(degree)])
+
+
+def bspline_basis(u: np.ndarray, knots: np.ndarray, degree: int) -> np.ndarray:
+    """B-spline basis functions (Cox-de Boor), evaluated at many parameters at once.
+
+    Args:
+        u: ``(k,) float`` parameters in ``[knots[0], knots[-1]]``.
+        knots: ``(m,) float`` non-decreasing knot vector.
+        degree: polynomial degree.
+
+    Returns:
+        ``(k, m - degree - 1) float``: the basis matrix; rows sum to one.
+    """
+    u = np.asarray(u, dtype=float)[:, None]
+    lo, hi = knots[:-1][None, :], knots[1:][None, :]
+    basis = ((lo <= u) & (u < hi)).astype(float)
+    # The end parameter belongs to the last non-empty span, not to none.
+    last_span = np.nonzero(knots[:-1] < knots[1:])[0][-1]
+    basis[u[:, 0] >= knots[-1], :] = 0.0
+    basis[u[:, 0] >= knots[-1], last_span] = 1.0
+    for d in range(1, degree + 1):
+        left_den = knots[d:-1] - knots[: -d - 1]
+        right_den = knots[d + 1 :] - knots[1:-d]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            left = np.where(left_den > 0, (u - knots[: -d - 1]) / left_den, 0.0)
+            right = np.where(right_den > 0, (knots[d + 1 :] - u) / right_den, 0.0)
+        basis = left * basis[:, :-1] + right * basis[:, 1:]
+    return basis
+
+
+def bspline_points(control_points: np.ndarray, degree: int, samples: int) -> np.ndarray:
+    """Points on a clamped uniform B-spline, equally spaced in arc length.
+
+    The points are evaluated on the spline itself (not interpolated), so they lie on it
+    exactly; only their spacing carries the error of the dense arc-length table.
+
+    Returns:
+        ``(samples + 1, 3) float, mm``.
+    """
+    ctrl = np.asarray(control_points, dtype=float)
+    knots = clamped_uniform_knots(len(ctrl), degree)
+    dense_u = np.linspace(0.0, 1.0, max(64 * samples, 4096) + 1)
+    dense = bspline_basis(dense_u, knots, degree) @ ctrl
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+    if s[-1] <= 0.0:
+        raise GeometryError("curve.control_points", "the B-spline has zero length")
+    u = np.interp(np.linspace(0.0, s[-1], samples + 1), s, dense_u)
+    return bspline_basis(u, knots, degree) @ ctrl
+
+
+def resample_polyline(points: np.ndarray, samples: int) -> np.ndarray:
+    """``samples + 1`` points equally spaced in arc length along a polyline (ends kept)."""
+    pts = np.asarray(points, dtype=float)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    if s[-1] <= 0.0:
+        raise GeometryError("curve", "the curve has zero length")
+    target = np.linspace(0.0, s[-1], samples + 1)
+    return np.column_stack([np.interp(target, s, pts[:, k]) for k in range(3)])
+
+
+def clean_polyline(points: np.ndarray, key: str = "curve") -> tuple[np.ndarray, list[str]]:
+    """Drop repeated consecutive points and refuse polylines no strip can be built on.
+
+    Args:
+        points: ``(k, 3) float, mm``.
+        key: config key named in messages.
+
+    Returns:
+        The cleaned ``(k', 3)`` points and the warnings to report.
+
+    Raises:
+        GeometryError: fewer than 3 distinct points, or a vertex where the curve turns back.
+    """
+    pts = np.asarray(points, dtype=float)
+    warnings: list[str] = []
+    if len(pts) < 2:
+        raise GeometryError(key, f"needs at least 3 points, found {len(pts)}")
+    size = float(np.ptp(pts, axis=0).max())
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    repeated = np.nonzero(seg <= 1e-9 * max(size, 1e-300))[0] + 1
+    if len(repeated):
+        pts = np.delete(pts, repeated, axis=0)
+        shown = ", ".join(str(i) for i in repeated[:10]) + (" ..." if len(repeated) > 10 else "")
+        warnings.append(f"{key}: dropped {len(repeated)} repeated point(s) at index {shown}")
+    if len(pts) < 3:
+        raise GeometryError(
+            key, f"needs at least 3 distinct points, found {len(pts)}: give more points"
+        )
+    t = np.diff(pts, axis=0)
+    t /= np.linalg.norm(t, axis=1)[:, None]
+    cos_turn = np.einsum("ij,ij->i", t[:-1], t[1:])
+    back = np.nonzero(cos_turn < -1.0 + 1e-9)[0]
+    if len(back):
+        raise GeometryError(
+            key,
+            f"the curve turns back on itself at vertex {back[0] + 1} (a 180 degree turn); "
+            "no strip can follow it there",
+            vertex=int(back[0] + 1),
+        )
+    return pts, warnings

@@ -1,0 +1,142 @@
+"""The quad-mesh crease pattern and its folded states: the data passed between stages."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["CreasePattern", "Motion", "Topology", "edges_of_faces", "face_normals", "topology"]
+
+
+@dataclass(frozen=True)
+class CreasePattern:
+    """A quad mesh given both as a crease pattern (flat) and in its designed folded state.
+
+    Attributes:
+        vertices_2d: ``(n, 2) float, mm``: the crease pattern (development into the plane).
+        vertices_3d: ``(n, 3) float, mm``: the designed folded state, in the input curve's frame.
+        faces: ``(f, 4) int``: vertex ids of each quad, counter-clockwise in the crease pattern.
+        edges: ``(e, 2) int``: vertex ids of each edge, each undirected edge once.
+        assignment: ``(e,) str``: FOLD assignment, ``B`` border, ``M``, ``V``, ``F`` flat.
+        fold_angle: ``(e,) float, rad``: signed fold angle of the designed state, valley positive.
+        curve_vertices: crease polylines that run along the curve, each ``(k,) int`` in curve
+            order; the one on the input curve first.
+        face_sheet: ``(f,) int``: sheet index of each face (0 for single-sheet patterns).
+        driver_edge: id of the crease edge whose fold angle parametrises the motion.
+    """
+
+    vertices_2d: np.ndarray
+    vertices_3d: np.ndarray
+    faces: np.ndarray
+    edges: np.ndarray
+    assignment: np.ndarray
+    fold_angle: np.ndarray
+    curve_vertices: list[np.ndarray]
+    driver_edge: int
+    face_sheet: np.ndarray = field(default=None)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        if self.face_sheet is None:
+            object.__setattr__(self, "face_sheet", np.zeros(len(self.faces), dtype=int))
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.vertices_2d)
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.faces)
+
+
+@dataclass(frozen=True)
+class Motion:
+    """Folded states of a one-DOF mechanism.
+
+    Attributes:
+        driver_angle: ``(s,) float, rad``: fold angle of the driver crease in each state.
+        vertices: ``(s, n, 3) float, mm``: vertex positions of each state.
+        fold_angle: ``(s, e) float, rad``: signed fold angle of every edge (valley positive).
+    """
+
+    driver_angle: np.ndarray
+    vertices: np.ndarray
+    fold_angle: np.ndarray
+
+
+def edges_of_faces(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unique undirected edges of a polygon mesh and, for each face side, its edge id.
+
+    Args:
+        faces: ``(f, k) int`` vertex ids.
+
+    Returns:
+        ``edges`` ``(e, 2) int`` with ``edges[:, 0] < edges[:, 1]``, sorted; and
+        ``face_edges`` ``(f, k) int``: the edge of side ``(faces[i, j], faces[i, j+1])``.
+    """
+    a = faces
+    b = np.roll(faces, -1, axis=1)
+    pairs = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=-1).reshape(-1, 2)
+    edges, inverse = np.unique(pairs, axis=0, return_inverse=True)
+    return edges, inverse.reshape(faces.shape)
+
+
+@dataclass(frozen=True)
+class Topology:
+    """Edge-face incidence of an oriented polygon mesh.
+
+    Attributes:
+        edges: ``(e, 2) int``, each undirected edge once, ``edges[:, 0] < edges[:, 1]``.
+        face_edges: ``(f, k) int``: edge id of each face side.
+        left_face: ``(e,) int``: the face that runs ``edges[i, 0] -> edges[i, 1]``, or -1.
+        right_face: ``(e,) int``: the face that runs the other way, or -1.
+        interior_edge: ``(e,) bool``: edges with a face on both sides.
+        interior_vertex: ``(n,) bool``: vertices all of whose edges are interior.
+    """
+
+    edges: np.ndarray
+    face_edges: np.ndarray
+    left_face: np.ndarray
+    right_face: np.ndarray
+    interior_edge: np.ndarray
+    interior_vertex: np.ndarray
+
+
+def topology(faces: np.ndarray, n_vertices: int) -> Topology:
+    """Edge-face incidence of a consistently oriented mesh.
+
+    Raises:
+        ValueError: an edge used twice in the same direction (inconsistent orientation) or by
+            more than two faces.
+    """
+    edges, face_edges = edges_of_faces(faces)
+    forward = faces == edges[face_edges, 0]
+    f_idx = np.broadcast_to(np.arange(len(faces))[:, None], faces.shape)
+    left = np.full(len(edges), -1)
+    right = np.full(len(edges), -1)
+    for side, mask in ((left, forward), (right, ~forward)):
+        ids = face_edges[mask]
+        if len(np.unique(ids)) != len(ids):
+            raise ValueError("mesh faces are not consistently oriented")
+        side[ids] = f_idx[mask]
+    interior_edge = (left >= 0) & (right >= 0)
+    on_boundary = np.zeros(n_vertices, dtype=bool)
+    on_boundary[edges[~interior_edge].ravel()] = True
+    used = np.zeros(n_vertices, dtype=bool)
+    used[faces.ravel()] = True
+    return Topology(edges, face_edges, left, right, interior_edge, used & ~on_boundary)
+
+
+def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Unit normals of quads from the cross product of their diagonals.
+
+    Args:
+        vertices: ``(..., n, 3) float``: one or several states of the mesh.
+        faces: ``(f, 4) int``.
+
+    Returns:
+        ``(..., f, 3) float``; right-handed about the vertex order.
+    """
+    v = vertices[..., faces, :]
+    n = np.cross(v[..., 2, :] - v[..., 0, :], v[..., 3, :] - v[..., 1, :])
+    return n / np.linalg.norm(n, axis=-1, keepdims=True)

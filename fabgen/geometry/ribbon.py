@@ -1,0 +1,182 @@
+"""Discrete ribbon frames of a polyline (seed eq. 6), seeded so that rulings do not alternate.
+
+The recursion of eq. 6 carries any error of the initial frame along the whole strip as rulings
+that alternate with period 2 (GEOMETRY.md section 2). We seed at an interior edge with a central
+difference, propagate both ways, and then choose the rotation of the seed frame about its
+tangent that minimises the alternation of the ruling angles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["RibbonFrames", "edge_tangents", "ribbon_frames", "ribbon_rulings"]
+
+_STRAIGHT = 1e-12  # |T_{i+1} - T_i| below this: a straight vertex, the frame is carried across
+_SCAN = 181  # seed rotations tried at once before refining
+
+
+@dataclass(frozen=True)
+class RibbonFrames:
+    """Frame of every polyline edge.
+
+    Attributes:
+        T: ``(m, 3) float``: unit edge directions.
+        N: ``(m, 3) float``: unit normals of the ribbon quads.
+        B: ``(m, 3) float``: ``T x N``.
+        seed_edge: the edge the frame was seeded at.
+        straight: ``(m - 1,) bool``: interior vertices where the polyline does not turn.
+    """
+
+    T: np.ndarray
+    N: np.ndarray
+    B: np.ndarray
+    seed_edge: int
+    straight: np.ndarray
+
+
+def edge_tangents(points: np.ndarray) -> np.ndarray:
+    """Unit directions ``(m, 3)`` of the ``m`` edges of a ``(m + 1, 3)`` polyline."""
+    d = np.diff(points, axis=0)
+    return d / np.linalg.norm(d, axis=1)[:, None]
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _step(t_from: np.ndarray, t_to: np.ndarray, n_from: np.ndarray) -> np.ndarray:
+    """Normal of the next edge's quad from eq. 6, for many candidate frames at once.
+
+    ``r`` lies in the current quad (``r . N = 0``), makes equal angles with both tangents
+    (``r . dT = 0``), and has unit ``B`` component; solved in closed form as
+    ``r = B - (dT . B / dT . T) T``.
+    """
+    d_t = t_to - t_from
+    if np.linalg.norm(d_t) < _STRAIGHT:
+        return n_from
+    b_from = np.cross(t_from, n_from)
+    r = b_from - ((b_from @ d_t) / (t_from @ d_t))[:, None] * t_from
+    return _unit(np.cross(r, t_to))
+
+
+def _propagate(T: np.ndarray, seed: int, n_seed: np.ndarray) -> np.ndarray:
+    """Normals ``(k, m, 3)`` of all edges for ``k`` candidate seed normals ``(k, 3)``."""
+    m = len(T)
+    N = np.empty((len(n_seed), m, 3))
+    N[:, seed] = n_seed
+    for i in range(seed, m - 1):
+        N[:, i + 1] = _step(T[i], T[i + 1], N[:, i])
+    for i in range(seed, 0, -1):
+        N[:, i - 1] = _step(T[i], T[i - 1], N[:, i])
+    return N
+
+
+def ribbon_rulings(T: np.ndarray, N: np.ndarray) -> np.ndarray:
+    """Unit ruling directions at the interior vertices, for stacked frames.
+
+    Args:
+        T: ``(m, 3)`` edge directions.
+        N: ``(..., m, 3)`` edge normals.
+
+    Returns:
+        ``(..., m - 1, 3)``: the ruling at vertex ``i + 1``, towards ``+B``.
+    """
+    B = np.cross(T, N)
+    d_t = T[1:] - T[:-1]
+    a = np.einsum("ij,ij->i", d_t, T[:-1])
+    c = np.einsum("...ij,ij->...i", B[..., :-1, :], d_t)
+    straight = np.linalg.norm(d_t, axis=1) < _STRAIGHT
+    ratio = np.where(straight, 0.0, c / np.where(straight, 1.0, a))
+    return _unit(B[..., :-1, :] - ratio[..., None] * T[:-1])
+
+
+def _ruling_angles(T: np.ndarray, N: np.ndarray) -> np.ndarray:
+    """Angle ``(..., m - 1)`` of each ruling to the mean tangent at its vertex."""
+    mean_t = _unit(T[:-1] + T[1:])
+    cos = np.einsum("...ij,ij->...i", ribbon_rulings(T, N), mean_t)
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+def _alternation(T: np.ndarray, N: np.ndarray) -> np.ndarray:
+    angles = _ruling_angles(T, N)
+    return np.sum(np.diff(angles, axis=-1) ** 2, axis=-1)
+
+
+def _seed_edge(T: np.ndarray) -> tuple[int, np.ndarray]:
+    """The turning interior edge nearest the middle and its central-difference normal."""
+    m = len(T)
+    if m < 3:
+        turn = T[-1] - T[0]
+        return 0, turn
+    central = T[2:] - T[:-2]
+    forward = T[2:] - T[1:-1]
+    size = np.linalg.norm(central, axis=1)
+    size_f = np.linalg.norm(forward, axis=1)
+    usable = (size > 1e-9) | (size_f > 1e-9)
+    candidates = np.nonzero(usable)[0]
+    if len(candidates) == 0:
+        return m // 2, np.zeros(3)
+    k = candidates[np.argmin(np.abs(candidates + 1 - (m - 1) / 2))]
+    # On a zig-zag the central difference vanishes; the edge's own turn seeds it then.
+    direction = central[k] if size[k] > 1e-9 else forward[k]
+    return int(k + 1), direction
+
+
+def _perpendicular(t: np.ndarray, hint: np.ndarray) -> np.ndarray:
+    """Unit vector perpendicular to ``t``, along ``hint`` where it has a transverse part."""
+    v = hint - (hint @ t) * t
+    if np.linalg.norm(v) < 1e-12:
+        axis = np.eye(3)[np.argmin(np.abs(t))]
+        v = axis - (axis @ t) * t
+    return _unit(v)
+
+
+def ribbon_frames(points: np.ndarray) -> RibbonFrames:
+    """Frames of the discrete ribbon along a polyline with the least ruling alternation.
+
+    Args:
+        points: ``(m + 1, 3) float, mm``, no repeated consecutive points.
+
+    Returns:
+        The frames of the ``m`` edges; ``N`` at the seed edge points towards the centre of
+        curvature, so that ``B`` is close to the curve's binormal.
+    """
+    T = edge_tangents(points)
+    seed, hint = _seed_edge(T)
+    n0 = _perpendicular(T[seed], hint)
+    b0 = np.cross(T[seed], n0)
+    if len(T) >= 4:
+        phi = _best_rotation(T, seed, n0, b0)
+    else:
+        phi = 0.0
+    n_seed = np.cos(phi) * n0 + np.sin(phi) * b0
+    N = _propagate(T, seed, n_seed[None, :])[0]
+    straight = np.linalg.norm(T[1:] - T[:-1], axis=1) < _STRAIGHT
+    return RibbonFrames(T=T, N=N, B=np.cross(T, N), seed_edge=seed, straight=straight)
+
+
+def _best_rotation(T: np.ndarray, seed: int, n0: np.ndarray, b0: np.ndarray) -> float:
+    """Rotation of the seed normal about ``T[seed]`` in ``(-pi/2, pi/2)`` least alternating."""
+
+    def cost(phi: np.ndarray) -> np.ndarray:
+        n_seed = np.cos(phi)[:, None] * n0 + np.sin(phi)[:, None] * b0
+        return _alternation(T, _propagate(T, seed, n_seed))
+
+    # The cost is pi-periodic (N -> -N gives the same ribbon); the seed's own normal is tried
+    # exactly, so the refinement only ever improves on the paper's choice.
+    grid = np.linspace(-np.pi / 2, np.pi / 2, _SCAN)
+    values = cost(grid)
+    best = int(np.argmin(values))
+    lo, hi = grid[max(best - 1, 0)], grid[min(best + 1, _SCAN - 1)]
+    for _ in range(6):
+        trial = np.linspace(lo, hi, 33)
+        tv = cost(trial)
+        j = int(np.argmin(tv))
+        lo, hi = trial[max(j - 1, 0)], trial[min(j + 1, 32)]
+        if tv[j] < values[best]:
+            grid, values, best = trial, tv, j
+    phi = float(grid[best])
+    return phi if cost(np.array([phi]))[0] < cost(np.array([0.0]))[0] else 0.0

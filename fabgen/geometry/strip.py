@@ -1,0 +1,212 @@
+"""The single-crease strip: a 2 x m quad mesh, the V around the sampled curve."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.geometry.development import develop
+from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.folds import assignment_from_angles, signed_fold_angles
+from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.geometry.ribbon import RibbonFrames, ribbon_frames
+from fabgen.geometry.vfold import VRulings, v_rulings
+
+__all__ = [
+    "StripLayout",
+    "build_strip",
+    "ruling_lengths",
+    "strip_faces",
+    "width_limit",
+    "working_fold_angles",
+]
+
+
+@dataclass(frozen=True)
+class StripLayout:
+    """Where the parts of a 2 x m strip sit in its vertex and face arrays."""
+
+    m: int  # crease edges
+
+    @property
+    def crease(self) -> np.ndarray:
+        return np.arange(self.m + 1)
+
+    @property
+    def left(self) -> np.ndarray:
+        return np.arange(self.m + 1, 2 * self.m + 2)
+
+    @property
+    def right(self) -> np.ndarray:
+        return np.arange(2 * self.m + 2, 3 * self.m + 3)
+
+
+def strip_faces(layout: StripLayout) -> np.ndarray:
+    """Quads ``(2 m, 4) int``: left panels, then right panels, one orientation throughout."""
+    j = np.arange(layout.m)
+    p, lft, rgt = layout.crease, layout.left, layout.right
+    left = np.column_stack([p[j], p[j + 1], lft[j + 1], lft[j]])
+    right = np.column_stack([p[j + 1], p[j], rgt[j], rgt[j + 1]])
+    return np.vstack([left, right])
+
+
+def ruling_lengths(T: np.ndarray, u: np.ndarray, half_width: float) -> np.ndarray:
+    """Length of each ruling so that its end is ``half_width`` from the crease.
+
+    The distance is measured perpendicular to the crease edges beside the vertex (their mean
+    at interior vertices), in the plane of the panels.
+    """
+    sin_prev = np.linalg.norm(np.cross(u[1:], T), axis=1)  # to the edge before vertex j+1
+    sin_next = np.linalg.norm(np.cross(u[:-1], T), axis=1)  # to the edge after vertex j
+    s = np.empty(len(u))
+    s[0], s[-1] = sin_next[0], sin_prev[-1]
+    s[1:-1] = 0.5 * (sin_prev[:-1] + sin_next[1:])
+    return half_width / s
+
+
+def _panel_limits(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, side_dir: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Convexity of quads ``a, b, b + t c, a + t d`` as the width ``t`` grows.
+
+    Returns:
+        ``k_b``, ``k_a`` (``> 0`` where the ruling at ``b`` / ``a`` points into the panel) and
+        the largest ``t`` for which the panel stays convex (``inf`` if unbounded).
+    """
+    n = np.cross(b - a, side_dir)
+    n /= np.linalg.norm(n, axis=1)[:, None]
+
+    def cross2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return np.einsum("ij,ij->i", np.cross(x, y), n)
+
+    k_b, k_a, x = cross2(b - a, c), cross2(b - a, d), cross2(c, d)
+    with np.errstate(divide="ignore"):
+        t_max = np.where(x < 0, np.minimum(k_b, k_a) / np.where(x < 0, -x, 1.0), np.inf)
+    return k_b, k_a, t_max
+
+
+def width_limit(
+    points: np.ndarray, frames: RibbonFrames, rulings: VRulings
+) -> tuple[float, int, str, list[tuple[int, str]]]:
+    """Largest strip width for which every panel is convex.
+
+    Returns:
+        The width (mm, ``inf`` if unbounded), the panel's first crease vertex and side that
+        limit it, and the rulings that point out of their panel whatever the width
+        (``(vertex, side)``).
+    """
+    T = frames.T
+    best, where, side_of, bad = np.inf, -1, "", []
+    for name, u, d in (
+        ("left", rulings.left, rulings.d_left),
+        ("right", rulings.right, rulings.d_right),
+    ):
+        lam = ruling_lengths(T, u, 0.5)  # per unit of full width
+        ends = u * lam[:, None]
+        a, b = points[:-1], points[1:]
+        k_b, k_a, t_max = _panel_limits(a, b, ends[1:], ends[:-1], d)
+        for j in np.nonzero(k_b <= 0)[0]:
+            bad.append((int(j + 1), name))
+        for j in np.nonzero(k_a <= 0)[0]:
+            bad.append((int(j), name))
+        j = int(np.argmin(t_max))
+        if t_max[j] < best:
+            best, where, side_of = float(t_max[j]), j, name
+    return best, where, side_of, sorted(set(bad))
+
+
+def build_strip(
+    points: np.ndarray, fold_angle: float, width: float, side: int = 1
+) -> tuple[CreasePattern, RibbonFrames]:
+    """Crease pattern and designed state of the single-crease strip along a polyline.
+
+    Args:
+        points: ``(m + 1, 3) float, mm``: the sampled curve, at least 3 distinct points.
+        fold_angle: crease fold angle of the designed state, radians in ``(0, pi)``.
+        width: full strip width in mm, split evenly between the two sides.
+        side: which half of the ribbon carries the V (``+1`` or ``-1``).
+
+    Raises:
+        GeometryError: rulings that leave their panel, or a width at which a panel is not
+            convex; the message names the vertex and what would work.
+    """
+    frames = ribbon_frames(points)
+    rulings = v_rulings(frames, fold_angle, side)
+    limit, j, which, bad = width_limit(points, frames, rulings)
+    if bad:
+        v, s = bad[0]
+        raise GeometryError(
+            "pattern.fold_angle",
+            f"at crease vertex {v} the {s} ruling turns back across the crease "
+            f"({len(bad)} ruling(s) in all): at a {np.degrees(fold_angle):g} degree fold the "
+            "rulings run almost along the curve where its torsion is large against its "
+            "curvature (near inflections and straight runs); "
+            + _working_angles_hint(points, frames, side, width),
+            vertex=v,
+        )
+    if width >= limit:
+        raise GeometryError(
+            "pattern.width",
+            f"{width:g} mm makes the {which} panel between crease vertices {j} and {j + 1} "
+            f"non-convex (its rulings cross); the largest width that works is "
+            f"{_round_down(limit)} mm",
+            vertex=j,
+        )
+    layout = StripLayout(len(points) - 1)
+    verts = np.vstack(
+        [
+            points,
+            points + rulings.left * ruling_lengths(frames.T, rulings.left, width / 2)[:, None],
+            points + rulings.right * ruling_lengths(frames.T, rulings.right, width / 2)[:, None],
+        ]
+    )
+    faces = strip_faces(layout)
+    topo = topology(faces, len(verts))
+    angles = signed_fold_angles(verts, faces, topo)
+    driver = _middle_crease_edge(topo.edges, layout)
+    cp = CreasePattern(
+        vertices_2d=develop(verts, faces, root=int(topo.left_face[driver])),
+        vertices_3d=verts,
+        faces=faces,
+        edges=topo.edges,
+        assignment=assignment_from_angles(angles, topo.interior_edge),
+        fold_angle=angles,
+        curve_vertices=[layout.crease],
+        driver_edge=driver,
+    )
+    return cp, frames
+
+
+def working_fold_angles(
+    points: np.ndarray, frames: RibbonFrames, side: int, width: float
+) -> np.ndarray:
+    """Whole-degree fold angles (1..179) at which a strip of this width can be built."""
+    ok = []
+    for deg in range(1, 180):
+        limit, _, _, bad = width_limit(points, frames, v_rulings(frames, np.radians(deg), side))
+        if not bad and width < limit:
+            ok.append(deg)
+    return np.array(ok, dtype=int)
+
+
+def _working_angles_hint(points: np.ndarray, frames: RibbonFrames, side: int, width: float) -> str:
+    ok = working_fold_angles(points, frames, side, width)
+    if not len(ok):
+        return "no fold angle works on this curve: smooth it or reduce its torsion there"
+    runs = np.split(ok, np.nonzero(np.diff(ok) > 1)[0] + 1)
+    spans = ", ".join(f"{r[0]}" if len(r) == 1 else f"{r[0]} to {r[-1]}" for r in runs)
+    return f"fold angles that work at {width:g} mm: {spans} degrees"
+
+
+def _middle_crease_edge(edges: np.ndarray, layout: StripLayout) -> int:
+    mid = layout.m // 2
+    hit = np.nonzero((edges[:, 0] == mid) & (edges[:, 1] == mid + 1))[0]
+    return int(hit[0])
+
+
+def _round_down(x: float) -> str:
+    """A width strictly below ``x``, in three significant figures, for messages."""
+    digits = 3 - int(np.floor(np.log10(x))) - 1
+    value = np.floor(x * 0.999 * 10**digits) / 10**digits
+    return f"{value:.{max(digits, 0)}f}"

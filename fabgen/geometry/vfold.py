@@ -1,0 +1,76 @@
+"""Constant-angle discrete curved folding (seed 3.2): the V of half-planes along a ribbon.
+
+Both half-planes start from the same half of the ribbon (``+B``, or ``-B`` for the mirror
+design) and are rotated about ``T`` by ``+theta`` and ``-theta``, ``theta = pi/2 - alpha``
+(GEOMETRY.md section 3). The other plausible reading is not developable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.geometry.ribbon import RibbonFrames
+
+__all__ = ["VRulings", "v_rulings"]
+
+_COPLANAR = 1e-12
+
+
+@dataclass(frozen=True)
+class VRulings:
+    """Ruling directions of both sides of the V at every crease vertex.
+
+    Attributes:
+        left: ``(m + 1, 3) float``: unit rulings of the left half-planes, one per vertex.
+        right: ``(m + 1, 3) float``: the same for the right half-planes.
+        d_left: ``(m, 3) float``: unit in-plane normal of each edge's left half-plane.
+        d_right: ``(m, 3) float``: the same for the right.
+    """
+
+    left: np.ndarray
+    right: np.ndarray
+    d_left: np.ndarray
+    d_right: np.ndarray
+
+
+def _half_plane_rulings(T: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Intersection lines of consecutive half-planes ``span(T_i, d_i)``, ends perpendicular."""
+    n = np.cross(T, d)
+    u = np.cross(n[:-1], n[1:])
+    size = np.linalg.norm(u, axis=1)
+    # Coplanar neighbours (a straight vertex): any in-plane line works; the one perpendicular
+    # to the mean tangent keeps the vertex flat-foldable.
+    mean_t = T[:-1] + T[1:]
+    fallback = np.cross(n[1:], mean_t)
+    coplanar = size < _COPLANAR
+    u = np.where(coplanar[:, None], fallback, u)
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    towards = d[:-1] + d[1:]
+    u *= np.sign(np.einsum("ij,ij->i", u, towards))[:, None]
+    return np.vstack([d[:1], u, d[-1:]])
+
+
+def v_rulings(frames: RibbonFrames, fold_angle: float, side: int = 1) -> VRulings:
+    """Rulings of the constant-angle V along the ribbon.
+
+    Args:
+        frames: ribbon frames of the crease polyline.
+        fold_angle: crease fold angle ``2 alpha`` in radians, in ``(0, pi)``.
+        side: ``+1`` builds the V on the ``+B`` half of the ribbon, ``-1`` on the ``-B`` half.
+
+    Returns:
+        The rulings; the end vertices get rulings perpendicular to their edge.
+    """
+    theta = np.pi / 2 - fold_angle / 2
+    B = side * frames.B
+    N = side * frames.N
+    d_left = np.cos(theta) * B + np.sin(theta) * N
+    d_right = np.cos(theta) * B - np.sin(theta) * N
+    return VRulings(
+        left=_half_plane_rulings(frames.T, d_left),
+        right=_half_plane_rulings(frames.T, d_right),
+        d_left=d_left,
+        d_right=d_right,
+    )

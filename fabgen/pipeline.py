@@ -1,0 +1,164 @@
+"""The one pipeline: config -> curve -> pattern mesh -> motion -> checks -> files."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fabgen.config import LoadedConfig
+from fabgen.export.fold import fold_document, read_fold, write_fold
+from fabgen.export.report import write_report_json
+from fabgen.export.staging import staged_output
+from fabgen.export.svg import crease_pattern_svg
+from fabgen.geometry.curves import (
+    bspline_points,
+    clean_polyline,
+    helix_points,
+    resample_polyline,
+)
+from fabgen.geometry.mesh import CreasePattern
+from fabgen.geometry.strip import build_strip
+from fabgen.kinematics.motion import FoldedStates, fold_motion
+from fabgen.verify import fold_figures, tolerance_warnings
+
+__all__ = ["MOTION_RANGE_DEG", "Plan", "Result", "build", "make", "sample_curve"]
+
+#: Crease fold angles of the motion states: from near flat to near fully folded.
+MOTION_RANGE_DEG = (2.0, 178.0)
+
+Progress = Callable[[str], None]
+
+
+@dataclass
+class Plan:
+    """A design built in memory, not yet written."""
+
+    loaded: LoadedConfig
+    points: np.ndarray
+    cp: CreasePattern
+    folded: FoldedStates
+    warnings: list[str]
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class Result:
+    """What ``make`` wrote and measured."""
+
+    output_dir: Path
+    files: list[Path]
+    report: dict[str, Any]
+
+
+@contextmanager
+def _timed(timings: dict[str, float], stage: str, progress: Progress | None) -> Iterator[None]:
+    if progress:
+        progress(stage)
+    start = time.perf_counter()
+    yield
+    timings[stage] = round(time.perf_counter() - start, 6)
+
+
+def sample_curve(loaded: LoadedConfig) -> tuple[np.ndarray, list[str]]:
+    """The curve of a config as a cleaned polyline ``(k, 3) float, mm`` and its warnings."""
+    curve = loaded.config.curve
+    if curve.type == "helix":
+        pts = helix_points(curve.radius, curve.pitch, curve.turns, curve.samples)
+    elif curve.type == "bspline":
+        pts = bspline_points(np.asarray(curve.control_points), curve.degree, curve.samples)
+    else:
+        given = loaded.points if curve.type == "csv" else np.asarray(curve.points, dtype=float)
+        given, warnings = clean_polyline(given, "curve")
+        if curve.samples is None:
+            return given, warnings
+        pts = resample_polyline(given, curve.samples)
+        cleaned, more = clean_polyline(pts, "curve")
+        return cleaned, warnings + more
+    return clean_polyline(pts, "curve")
+
+
+def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
+    """Build the pattern and its motion in memory.
+
+    Raises:
+        GeometryError: the design cannot be built as configured.
+        KinematicsError: the pattern is not a one-DOF mechanism.
+    """
+    timings: dict[str, float] = {}
+    pattern = loaded.config.pattern
+    with _timed(timings, "curve", progress):
+        points, warnings = sample_curve(loaded)
+    with _timed(timings, "pattern", progress):
+        cp, _ = build_strip(points, np.radians(pattern.fold_angle), pattern.width, pattern.side)
+    with _timed(timings, "kinematics", progress):
+        lo, hi = MOTION_RANGE_DEG
+        sign = np.sign(cp.fold_angle[cp.driver_edge])
+        angles = sign * np.radians(np.linspace(lo, hi, loaded.config.motion.steps))
+        folded = fold_motion(cp, angles)
+    return Plan(loaded, points, cp, folded, warnings, timings)
+
+
+def make(
+    loaded: LoadedConfig, output_dir: Path | None = None, progress: Progress | None = None
+) -> Result:
+    """Build a design, check it from its own files, and write them all or nothing.
+
+    Files go to a staging folder first and are moved into ``output_dir`` only when every one
+    is complete, so a failure leaves earlier results as they were.
+    """
+    plan = build(loaded, progress)
+    target = Path(output_dir) if output_dir is not None else loaded.output_dir
+    name = loaded.name
+    timings = plan.timings
+    with staged_output(target) as stage:
+        with _timed(timings, "fold", progress):
+            fold_path = stage / f"{name}.fold"
+            doc = fold_document(plan.cp, _with_magnitudes(plan.folded), name)
+            write_fold(fold_path, doc)
+        with _timed(timings, "checks", progress):
+            figures = fold_figures(read_fold(fold_path), loaded.config.pattern.fold_angle)
+        with _timed(timings, "svg", progress):
+            svg_path = stage / f"{name}_cp.svg"
+            svg_path.write_text(crease_pattern_svg(plan.cp, name), encoding="utf-8")
+        report = _report(plan, figures)
+        write_report_json(stage / "report.json", report)
+        written = sorted(p.name for p in stage.iterdir())
+    return Result(target, [target / n for n in written], report)
+
+
+def _with_magnitudes(folded: FoldedStates):
+    """The motion with driver angles as unsigned crease fold angles, as the FOLD file states."""
+    m = folded.motion
+    return type(m)(np.abs(m.driver_angle), m.vertices, m.fold_angle)
+
+
+def _report(plan: Plan, figures: dict[str, Any]) -> dict[str, Any]:
+    size = float(np.ptp(plan.cp.vertices_3d, axis=0).max())
+    closure = float(plan.folded.closure_error.max())
+    figures = dict(figures, max_closure_error_mm=closure)
+    failures = tolerance_warnings(figures, size)
+    return {
+        "name": plan.loaded.name,
+        "pattern": plan.loaded.config.pattern.type,
+        **{k: figures[k] for k in ("panels", "vertices", "dof", "fold_angle_deg")},
+        "motion_range_deg": figures["motion_range_deg"],
+        "max_kawasaki_error_deg": figures["max_kawasaki_error_deg"],
+        "max_isometry_error": figures["max_isometry_error"],
+        "max_planarity_error_mm": figures["max_planarity_error_mm"],
+        "max_closure_error_mm": closure,
+        "max_angle_defect_deg": figures["max_angle_defect_deg"],
+        "max_degree4_error": figures["max_degree4_error"],
+        "max_crease_angle_error_deg": figures["max_crease_angle_error_deg"],
+        "max_fold_angle_mismatch_deg": figures["max_fold_angle_mismatch_deg"],
+        "dof_smallest_singular_value": figures["dof_smallest_singular_value"],
+        "curve_samples": int(len(plan.points) - 1),
+        "checks_passed": not failures,
+        "warnings": plan.warnings + failures,
+        "timings_s": plan.timings,
+    }
