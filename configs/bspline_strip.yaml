@@ -2,7 +2,7 @@
 name: bspline_strip
 curve:
   type: bspline
-  degree: 3
+  degree: 5         # a cubic B-spline's torsion jumps at its knots; degree 5 keeps the rulings smooth
   control_points:
     - [80, 0, 0]
     - [60, 60, 10]
@@ -15,6 +15,6 @@ curve:
 pattern:
   type: strip
   fold_angle: 70
-  width: 5
+  width: 12
 motion:
   steps: 24

@@ -38,7 +38,10 @@ def _refusal(loaded, err) -> str:
     line = loaded.line_of(key) if key else None
     where = f"{loaded.path}:{line}" if line else f"{loaded.path}"
     text = getattr(err, "message", str(err))
-    return f"{where}: {key}: {text}" if key else f"{where}: {text}"
+    if not key:
+        return f"{where}: {text}"
+    default = "" if loaded.has_key(key) else " (not in the file, so its default was used)"
+    return f"{where}: {key}{default}: {text}"
 
 
 def _summary(result) -> str:

@@ -23,6 +23,7 @@ from fabgen.geometry.curves import (
     resample_polyline,
 )
 from fabgen.geometry.mesh import CreasePattern
+from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.motion import FoldedStates, fold_motion
 from fabgen.verify import fold_figures, tolerance_warnings
@@ -73,14 +74,14 @@ def sample_curve(loaded: LoadedConfig) -> tuple[np.ndarray, list[str]]:
     elif curve.type == "bspline":
         pts = bspline_points(np.asarray(curve.control_points), curve.degree, curve.samples)
     else:
+        key = "curve.path" if curve.type == "csv" else "curve.points"
         given = loaded.points if curve.type == "csv" else np.asarray(curve.points, dtype=float)
-        given, warnings = clean_polyline(given, "curve")
+        given, warnings = clean_polyline(given, key)
         if curve.samples is None:
             return given, warnings
-        pts = resample_polyline(given, curve.samples)
-        cleaned, more = clean_polyline(pts, "curve")
+        cleaned, more = clean_polyline(resample_polyline(given, curve.samples), key)
         return cleaned, warnings + more
-    return clean_polyline(pts, "curve")
+    return clean_polyline(pts, "curve.samples")
 
 
 def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
@@ -95,13 +96,38 @@ def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
     with _timed(timings, "curve", progress):
         points, warnings = sample_curve(loaded)
     with _timed(timings, "pattern", progress):
-        cp, _ = build_strip(points, np.radians(pattern.fold_angle), pattern.width, pattern.side)
+        cp, frames = build_strip(
+            points, np.radians(pattern.fold_angle), pattern.width, pattern.side
+        )
+        warnings += _alternation_warnings(loaded, frames)
     with _timed(timings, "kinematics", progress):
         lo, hi = MOTION_RANGE_DEG
         sign = np.sign(cp.fold_angle[cp.driver_edge])
         angles = sign * np.radians(np.linspace(lo, hi, loaded.config.motion.steps))
         folded = fold_motion(cp, angles)
     return Plan(loaded, points, cp, folded, warnings, timings)
+
+
+#: Period-2 swing of the ruling angles (degrees) above which the user is told why.
+ALTERNATION_WARN_DEG = 5.0
+
+
+def _alternation_warnings(loaded: LoadedConfig, frames: RibbonFrames) -> list[str]:
+    swing, vertex = ruling_alternation(frames)
+    if swing <= ALTERNATION_WARN_DEG:
+        return []
+    text = (
+        f"the rulings alternate by up to {swing:.1f} degrees from one vertex to the next "
+        f"(largest at crease vertex {vertex}): the curve's torsion changes abruptly there, "
+        "which narrows the widths that work"
+    )
+    curve = loaded.config.curve
+    if curve.type == "bspline" and curve.degree <= 3:
+        text += (
+            f"; a degree-{curve.degree} B-spline's torsion jumps at every knot, "
+            "curve.degree: 5 gives smooth rulings"
+        )
+    return [text]
 
 
 def make(

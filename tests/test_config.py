@@ -218,9 +218,11 @@ def test_every_error_reported_with_its_line(tmp_path: Path) -> None:
     assert f"{path}:5: curve.radius: must be greater than 0, found -3" in lines
     assert f"{path}:2: units: must be 'mm', found 'cm'" in lines
     assert f"{path}:7: curve.turns: must be a finite number, found inf" in lines
-    assert f"{path}:8: curve.samples: must be at least 2, found 1" in lines
+    assert f"{path}:8: curve.samples: must be between 2 and 20000 (inclusive), found 1" in lines
     assert f"{path}:12: pattern.side: must be 1 or -1, found true" in lines
-    assert f"{path}:13: pattern.fold_angle: must be less than 180, found 180" in lines
+    assert (
+        f"{path}:13: pattern.fold_angle: must be between 0 and 180 (exclusive), found 180" in lines
+    )
     assert f"{path}:15: motion.steps: expected a whole number, found 2.5" in lines
     assert lines[3].startswith(f"{path}:6: curve.pitch: expected a number, found '40'")
     assert lines[6] == (
@@ -382,7 +384,10 @@ def test_bspline_control_point_count(tmp_path: Path) -> None:
     assert issue.message == "a degree-4 B-spline needs at least 5 control points, found 4"
     path = write(tmp_path, "b2.yaml", "curve: {type: bspline, degree: 6, control_points: []}\n")
     issue = only_issue(load_error(path))
-    assert (issue.key, issue.message) == ("curve.degree", "must be at most 5, found 6")
+    assert (issue.key, issue.message) == (
+        "curve.degree",
+        "must be between 1 and 5 (inclusive), found 6",
+    )
 
 
 def test_samples_and_steps_bounds(tmp_path: Path) -> None:
@@ -393,8 +398,8 @@ def test_samples_and_steps_bounds(tmp_path: Path) -> None:
     )
     err = load_error(path)
     assert [(i.line, i.key, i.message) for i in err.issues] == [
-        (1, "curve.samples", "must be at most 20000, found 20001"),
-        (2, "motion.steps", "must be at least 2, found 1"),
+        (1, "curve.samples", "must be between 2 and 20000 (inclusive), found 20001"),
+        (2, "motion.steps", "must be between 2 and 2000 (inclusive), found 1"),
     ]
 
 

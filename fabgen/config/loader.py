@@ -119,9 +119,17 @@ class LoadedConfig:
     lines: dict[KeyPath, int] = field(default_factory=dict)
 
     def line_of(self, key: str) -> int | None:
-        """Line of a dotted key (``pattern.width``) or of its deepest parent in the file."""
+        """Line of a dotted key (``pattern.width``), else of its deepest parent in the file;
+        None when not even its section is in the file."""
         parts: KeyPath = tuple(key.split(".")) if key else ()
-        return _line_for(parts, self.lines)
+        for n in range(len(parts), 0, -1):
+            if parts[:n] in self.lines:
+                return self.lines[parts[:n]]
+        return None
+
+    def has_key(self, key: str) -> bool:
+        """Whether a dotted key is written in the file (not left to its default)."""
+        return tuple(key.split(".")) in self.lines
 
 
 def short_repr(value: object, limit: int = 40) -> str:
@@ -155,6 +163,38 @@ def _num(value: Any) -> str:
     if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         return str(int(value))
     return str(value)
+
+
+def _allowed_range(field: FieldInfo | None, ctx: dict[str, Any]) -> str:
+    """The whole allowed range of a bounded number, not only the bound that was broken."""
+    bounds = dict(ctx)
+    for meta in field.metadata if field is not None else ():
+        for name in ("gt", "ge", "lt", "le"):
+            if getattr(meta, name, None) is not None:
+                bounds.setdefault(name, getattr(meta, name))
+    low = (
+        f"greater than {_num(bounds['gt'])}"
+        if "gt" in bounds
+        else f"at least {_num(bounds['ge'])}"
+        if "ge" in bounds
+        else ""
+    )
+    high = (
+        f"less than {_num(bounds['lt'])}"
+        if "lt" in bounds
+        else f"at most {_num(bounds['le'])}"
+        if "le" in bounds
+        else ""
+    )
+    if low and high:
+        lo = _num(bounds.get("gt", bounds.get("ge")))
+        hi = _num(bounds.get("lt", bounds.get("le")))
+        left = "(exclusive)" if "gt" in bounds else "(inclusive)"
+        right = "(exclusive)" if "lt" in bounds else "(inclusive)"
+        if left == right:
+            return f"between {lo} and {hi} {left}"
+        return f"{low} and {high}"
+    return low or high
 
 
 def _as_number_hint(value: Any) -> str:
@@ -409,14 +449,8 @@ def _message(err: dict[str, Any], where: _Where) -> tuple[KeyPath, str]:
         return path, f"expected a number, found {found}"
     if kind == "finite_number":
         return path, f"must be a finite number, found {found}"
-    if kind == "greater_than":
-        return path, f"must be greater than {_num(ctx['gt'])}, found {found}"
-    if kind == "greater_than_equal":
-        return path, f"must be at least {_num(ctx['ge'])}, found {found}"
-    if kind == "less_than":
-        return path, f"must be less than {_num(ctx['lt'])}, found {found}"
-    if kind == "less_than_equal":
-        return path, f"must be at most {_num(ctx['le'])}, found {found}"
+    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        return path, f"must be {_allowed_range(where.field, ctx)}, found {found}"
     if kind == "literal_error":
         return path, f"must be {ctx['expected']}, found {found}"
     if kind == "string_type":

@@ -12,7 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["RibbonFrames", "edge_tangents", "ribbon_frames", "ribbon_rulings"]
+__all__ = [
+    "RibbonFrames",
+    "edge_tangents",
+    "ribbon_frames",
+    "ribbon_rulings",
+    "ruling_alternation",
+]
 
 _STRAIGHT = 1e-12  # |T_{i+1} - T_i| below this: a straight vertex, the frame is carried across
 _SCAN = 181  # seed rotations tried at once before refining
@@ -98,6 +104,24 @@ def _ruling_angles(T: np.ndarray, N: np.ndarray) -> np.ndarray:
     mean_t = _unit(T[:-1] + T[1:])
     cos = np.einsum("...ij,ij->...i", ribbon_rulings(T, N), mean_t)
     return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+def ruling_alternation(frames: RibbonFrames) -> tuple[float, int]:
+    """Largest period-2 swing of the ribbon's ruling angles, and the vertex where it is.
+
+    The swing at vertex ``i`` is half the second difference of the ruling angles there: 0 on a
+    smooth ribbon, large where the curve's torsion jumps (a cubic B-spline's does at every
+    knot), which the recursion cannot damp.
+
+    Returns:
+        The swing in degrees and the crease vertex (0 and -1 for fewer than 3 rulings).
+    """
+    angles = np.degrees(_ruling_angles(frames.T, frames.N))
+    if len(angles) < 3:
+        return 0.0, -1
+    swing = 0.5 * np.abs(np.diff(angles, 2))
+    i = int(np.argmax(swing))
+    return float(swing[i]), i + 2
 
 
 def _alternation(T: np.ndarray, N: np.ndarray) -> np.ndarray:

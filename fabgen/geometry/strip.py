@@ -14,6 +14,7 @@ from fabgen.geometry.ribbon import RibbonFrames, ribbon_frames
 from fabgen.geometry.vfold import VRulings, v_rulings
 
 __all__ = [
+    "MIN_RULING_ANGLE_DEG",
     "StripLayout",
     "build_strip",
     "ruling_lengths",
@@ -21,6 +22,10 @@ __all__ = [
     "width_limit",
     "working_fold_angles",
 ]
+
+
+#: Smallest angle between a ruling and a crease edge beside it: below it the panel is a sliver.
+MIN_RULING_ANGLE_DEG = 2.0
 
 
 @dataclass(frozen=True)
@@ -93,8 +98,8 @@ def width_limit(
 
     Returns:
         The width (mm, ``inf`` if unbounded), the panel's first crease vertex and side that
-        limit it, and the rulings that point out of their panel whatever the width
-        (``(vertex, side)``).
+        limit it, and the rulings that point out of their panel, or run within
+        :data:`MIN_RULING_ANGLE_DEG` of a crease edge, whatever the width (``(vertex, side)``).
     """
     T = frames.T
     best, where, side_of, bad = np.inf, -1, "", []
@@ -106,10 +111,14 @@ def width_limit(
         ends = u * lam[:, None]
         a, b = points[:-1], points[1:]
         k_b, k_a, t_max = _panel_limits(a, b, ends[1:], ends[:-1], d)
-        for j in np.nonzero(k_b <= 0)[0]:
-            bad.append((int(j + 1), name))
-        for j in np.nonzero(k_a <= 0)[0]:
-            bad.append((int(j), name))
+        # k = |edge| |ruling| sin(angle): a sliver below MIN_RULING_ANGLE is refused like a
+        # ruling that crosses the crease; neither can be cut, folded, or computed reliably.
+        scale = np.linalg.norm(b - a, axis=1)
+        min_sin = np.sin(np.radians(MIN_RULING_ANGLE_DEG))
+        for k, ruling, offset in ((k_b, ends[1:], 1), (k_a, ends[:-1], 0)):
+            sin = k / (scale * np.linalg.norm(ruling, axis=1))
+            for j in np.nonzero(sin < min_sin)[0]:
+                bad.append((int(j + offset), name))
         j = int(np.argmin(t_max))
         if t_max[j] < best:
             best, where, side_of = float(t_max[j]), j, name
@@ -138,10 +147,11 @@ def build_strip(
         v, s = bad[0]
         raise GeometryError(
             "pattern.fold_angle",
-            f"at crease vertex {v} the {s} ruling turns back across the crease "
-            f"({len(bad)} ruling(s) in all): at a {np.degrees(fold_angle):g} degree fold the "
-            "rulings run almost along the curve where its torsion is large against its "
-            "curvature (near inflections and straight runs); "
+            f"at crease vertex {v} the {s} ruling runs within {MIN_RULING_ANGLE_DEG:g} degrees "
+            f"of the crease or crosses it ({len(bad)} ruling(s) in all): at a "
+            f"{np.degrees(fold_angle):g} degree fold the rulings run almost along the curve "
+            "where its torsion is large against its curvature (near inflections and straight "
+            "runs, and more so at shallow folds); "
             + _working_angles_hint(points, frames, side, width),
             vertex=v,
         )

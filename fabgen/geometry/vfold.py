@@ -36,7 +36,11 @@ class VRulings:
 
 
 def _half_plane_rulings(T: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Intersection lines of consecutive half-planes ``span(T_i, d_i)``, ends perpendicular."""
+    """Intersection lines of consecutive half-planes ``span(T_i, d_i)``.
+
+    The end vertices repeat their neighbour's ruling (it lies in the end half-plane too):
+    parallel rulings never cross, so the end panels do not limit the width.
+    """
     n = np.cross(T, d)
     u = np.cross(n[:-1], n[1:])
     size = np.linalg.norm(u, axis=1)
@@ -49,7 +53,7 @@ def _half_plane_rulings(T: np.ndarray, d: np.ndarray) -> np.ndarray:
     u /= np.linalg.norm(u, axis=1)[:, None]
     towards = d[:-1] + d[1:]
     u *= np.sign(np.einsum("ij,ij->i", u, towards))[:, None]
-    return np.vstack([d[:1], u, d[-1:]])
+    return np.vstack([u[:1], u, u[-1:]])
 
 
 def v_rulings(frames: RibbonFrames, fold_angle: float, side: int = 1) -> VRulings:
@@ -61,7 +65,7 @@ def v_rulings(frames: RibbonFrames, fold_angle: float, side: int = 1) -> VRuling
         side: ``+1`` builds the V on the ``+B`` half of the ribbon, ``-1`` on the ``-B`` half.
 
     Returns:
-        The rulings; the end vertices get rulings perpendicular to their edge.
+        The rulings; the end vertices repeat the ruling of their neighbour.
     """
     theta = np.pi / 2 - fold_angle / 2
     B = side * frames.B

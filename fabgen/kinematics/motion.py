@@ -10,7 +10,14 @@ import numpy as np
 from fabgen.geometry.mesh import CreasePattern, Motion, Topology, topology
 from fabgen.kinematics.degree4 import fold_coefficients, vertex_stars
 
-__all__ = ["FoldedStates", "fold_motion", "motion_coefficients", "place_faces", "rigid_fit"]
+__all__ = [
+    "FoldedStates",
+    "assemble",
+    "fold_motion",
+    "motion_coefficients",
+    "place_faces",
+    "rigid_fit",
+]
 
 
 @dataclass(frozen=True)
@@ -108,6 +115,31 @@ def motion_coefficients(cp: CreasePattern, topo: Topology) -> np.ndarray:
     return fold_coefficients(stars, cp.fold_angle, cp.driver_edge, len(topo.edges))
 
 
+def assemble(cp: CreasePattern, topo: Topology, fold: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex positions for given fold angles, and how far the faces disagree on them.
+
+    Args:
+        fold: ``(s, e) float, rad``: signed fold angle of every edge in each state.
+
+    Returns:
+        ``(s, n, 3)`` positions (each vertex from the first face that holds it) and the
+        closure residual ``(s,) float, mm``: the largest distance between the positions that
+        two faces sharing a vertex give it (0 exactly when the fold angles close every loop).
+    """
+    root = int(topo.left_face[cp.driver_edge])
+    rot, tr = place_faces(cp, topo, fold, root)
+    flat = np.column_stack([cp.vertices_2d, np.zeros(cp.n_vertices)])
+    corners = np.einsum("fsij,fkj->sfki", rot, flat[cp.faces]) + tr.transpose(1, 0, 2)[:, :, None]
+    first_face = np.full(cp.n_vertices, -1)
+    first_slot = np.zeros(cp.n_vertices, dtype=int)
+    for f in range(cp.n_faces - 1, -1, -1):
+        first_face[cp.faces[f]] = f
+        first_slot[cp.faces[f]] = np.arange(cp.faces.shape[1])
+    verts = corners[:, first_face, first_slot]
+    gap = np.linalg.norm(corners - verts[:, cp.faces], axis=-1)
+    return verts, gap.max(axis=(1, 2))
+
+
 def fold_motion(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates:
     """Folded states of the mesh for driver-crease fold angles, in closed form.
 
@@ -124,18 +156,6 @@ def fold_motion(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates:
     coeff = motion_coefficients(cp, topo)
     driver_angles = np.asarray(driver_angles, dtype=float)
     fold = 2 * np.arctan(np.tan(driver_angles / 2)[:, None] * coeff[None, :])
-    root = int(topo.left_face[cp.driver_edge])
-    rot, tr = place_faces(cp, topo, fold, root)
-    flat = np.column_stack([cp.vertices_2d, np.zeros(cp.n_vertices)])
-    corners = np.einsum("fsij,fkj->sfki", rot, flat[cp.faces]) + tr.transpose(1, 0, 2)[:, :, None]
-    verts = np.empty((len(driver_angles), cp.n_vertices, 3))
-    # Vertices take the position of their first face; later faces measure the closure.
-    first_face = np.full(cp.n_vertices, -1)
-    first_slot = np.zeros(cp.n_vertices, dtype=int)
-    for f in range(cp.n_faces - 1, -1, -1):
-        first_face[cp.faces[f]] = f
-        first_slot[cp.faces[f]] = np.arange(4)
-    verts[:] = corners[:, first_face, first_slot]
-    gap = np.linalg.norm(corners - verts[:, cp.faces], axis=-1)
+    verts, closure = assemble(cp, topo, fold)
     motion = Motion(driver_angle=driver_angles, vertices=verts, fold_angle=fold)
-    return FoldedStates(motion=motion, closure_error=gap.max(axis=(1, 2)))
+    return FoldedStates(motion=motion, closure_error=closure)

@@ -1,0 +1,451 @@
+"""End-to-end tests of the command line: ``fabgen make`` / ``fabgen check``.
+
+Every config is written into ``tmp_path`` by the test itself, except the shipped examples in
+the repository's ``configs/`` folder, which are all built (new examples are picked up by the
+glob).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fabgen
+from fabgen.cli import main
+from fabgen.config import load_config
+from fabgen.geometry.curves import helix_points
+
+CONFIGS = Path(__file__).parents[1] / "configs"
+EXAMPLES = sorted(CONFIGS.glob("*.yaml"))
+
+REPORT_KEYS = {
+    "name",
+    "pattern",
+    "panels",
+    "vertices",
+    "dof",
+    "fold_angle_deg",
+    "motion_range_deg",
+    "max_kawasaki_error_deg",
+    "max_isometry_error",
+    "max_planarity_error_mm",
+    "max_closure_error_mm",
+    "warnings",
+    "timings_s",
+}
+ROUND_OFF = 1e-9
+
+# A small, fast design used to pre-fill output folders.
+GOOD = """\
+name: good
+curve:
+  type: helix
+  radius: 60
+  pitch: 40
+  samples: 12
+pattern:
+  type: strip
+  fold_angle: 90
+  width: 10
+motion:
+  steps: 4
+"""
+
+
+# --- helpers ------------------------------------------------------------------------------------
+
+
+def write(folder: Path, name: str, text: str) -> Path:
+    path = folder / f"{name}.yaml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def line_of(text: str, needle: str) -> int:
+    """1-based line of the first line of ``text`` that starts (after indent) with ``needle``."""
+    for n, line in enumerate(text.splitlines(), start=1):
+        if line.lstrip().startswith(needle):
+            return n
+    raise AssertionError(f"{needle!r} not in config text")
+
+
+def points_yaml(points) -> str:
+    return "".join(f"    - [{x!r}, {y!r}, {z!r}]\n" for x, y, z in np.asarray(points).tolist())
+
+
+def polyline_config(points, *, fold_angle: float = 90, width: float = 10, name: str = "poly"):
+    return (
+        f"name: {name}\n"
+        "curve:\n"
+        "  type: polyline\n"
+        "  points:\n"
+        f"{points_yaml(points)}"
+        "pattern:\n"
+        "  type: strip\n"
+        f"  fold_angle: {fold_angle!r}\n"
+        f"  width: {width!r}\n"
+        "motion:\n"
+        "  steps: 4\n"
+    )
+
+
+def helix_config(radius, pitch, width, *, name: str = "helix") -> str:
+    return (
+        f"name: {name}\n"
+        "curve:\n"
+        "  type: helix\n"
+        f"  radius: {radius!r}\n"
+        f"  pitch: {pitch!r}\n"
+        "pattern:\n"
+        "  type: strip\n"
+        "  fold_angle: 90\n"
+        f"  width: {width!r}\n"
+        "motion:\n"
+        "  steps: 4\n"
+    )
+
+
+def make(capsys, config: Path, out: Path, *extra: str) -> tuple[int, str, str]:
+    status = main(["make", str(config), "-o", str(out), "-q", *extra])
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    """Every file below ``folder`` (relative path -> bytes)."""
+    return {
+        str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
+
+
+def staging_leftovers(parent: Path) -> list[Path]:
+    return sorted(parent.glob(".*fabgen-tmp*"))
+
+
+def read_report(out: Path) -> dict:
+    return json.loads((out / "report.json").read_text(encoding="utf-8"))
+
+
+def assert_round_off(report: dict) -> None:
+    assert report["dof"] == 1
+    assert report["checks_passed"] is True
+    figures = {k: v for k, v in report.items() if k.startswith("max_")}
+    assert figures, "no max_* figures in report.json"
+    for key, value in figures.items():
+        assert 0 <= value <= ROUND_OFF, f"{key} = {value}"
+
+
+# --- 1. the shipped examples --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("config", EXAMPLES, ids=lambda p: p.name)
+def test_example_builds_and_passes_checks(config: Path, tmp_path: Path, capsys) -> None:
+    name = load_config(config).name
+    out = tmp_path / "out"
+    status, stdout, stderr = make(capsys, config, out)
+    assert status == 0, stderr
+    assert stdout == ""  # -q
+    assert sorted(os.listdir(out)) == sorted([f"{name}.fold", f"{name}_cp.svg", "report.json"])
+    report = read_report(out)
+    assert REPORT_KEYS <= report.keys(), REPORT_KEYS - report.keys()
+    assert report["name"] == name
+    assert_round_off(report)
+    lo, hi = report["motion_range_deg"]
+    assert abs(lo - 0) <= 5 and abs(hi - 180) <= 5, (lo, hi)
+    assert staging_leftovers(tmp_path) == []
+
+
+def test_examples_exist() -> None:
+    assert EXAMPLES, f"no example configs in {CONFIGS}"
+
+
+# --- 2. check writes nothing --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("config", EXAMPLES, ids=lambda p: p.name)
+def test_check_example_prints_plan_and_writes_nothing(
+    config: Path, tmp_path: Path, monkeypatch, capsys
+) -> None:
+    monkeypatch.chdir(tmp_path)  # default output folders are relative to the cwd
+    before = snapshot(CONFIGS)
+    assert main(["check", str(config)]) == 0
+    captured = capsys.readouterr()
+    name = load_config(config).name
+    assert "is valid" in captured.out
+    assert f"{name}.fold" in captured.out and "would write to" in captured.out
+    assert list(tmp_path.iterdir()) == []
+    assert snapshot(CONFIGS) == before
+
+
+def test_check_with_output_dir_creates_no_folder(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "not" / "made"
+    config = write(tmp_path, "good", GOOD + f"output:\n  dir: {json.dumps(str(out))}\n")
+    assert main(["check", str(config)]) == 0
+    captured = capsys.readouterr()
+    assert str(out) in captured.out
+    assert "24 panels" in captured.out
+    assert not (tmp_path / "not").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["good.yaml"]
+
+
+# --- 3. bad inputs ------------------------------------------------------------------------------
+
+
+def _twisted_points() -> np.ndarray:
+    t = np.linspace(0.0, 1.0, 30)
+    return np.column_stack([100 * t, 20 * np.sin(2 * np.pi * t), 10 * np.cos(3 * t)])
+
+
+_HELIX_POINTS = helix_points(60, 40, 1.0, 24)
+
+# (id, config text, regex of the key in the message, text that starts the line the message
+# must point at (None: the key's own line), regexes the message needs)
+BAD = [
+    *[
+        (
+            f"fold_angle_{a}",
+            GOOD.replace("fold_angle: 90", f"fold_angle: {a}"),
+            re.escape("pattern.fold_angle"),
+            "fold_angle:",
+            [r"between 0 and 180 \(exclusive\)"],
+        )
+        for a in (0, 180, -10, 200)
+    ],
+    (
+        "two_points",
+        polyline_config([[0, 0, 0], [10, 0, 0]]),
+        re.escape("curve.points"),
+        "points:",
+        [r"at least 3 points", r"found 2"],
+    ),
+    (
+        "three_points_two_repeated",
+        polyline_config([[0, 0, 0], [0, 0, 0], [10, 0, 0]]),
+        "curve.points",
+        "points:",
+        [r"at least 3 distinct points", r"give more points"],
+    ),
+    (
+        "turns_back",
+        polyline_config([[0, 0, 0], [10, 0, 0], [20, 0, 0], [10, 0, 0], [10, 10, 5]]),
+        "curve.points",
+        "points:",
+        [r"turns back", r"vertex 2", r"180 degree"],
+    ),
+    (
+        "width_too_large_for_helix",
+        helix_config(20, 10, 60),
+        re.escape("pattern.width"),
+        "width:",
+        [r"the largest width that works is [0-9.]+ mm"],
+    ),
+    (
+        "twisted_inflection",
+        polyline_config(_twisted_points(), width=10),
+        r"pattern\.(?:width|fold_angle)",
+        None,  # line found from the key named in the message
+        [r"vertex|vertices \d+", r"works|work at"],
+    ),
+    (
+        "unknown_key_typo",
+        GOOD.replace("width: 10", "widht: 10"),
+        re.escape("pattern.widht"),
+        "widht:",
+        [r"unknown key 'widht'", r"did you mean 'width'\?"],
+    ),
+    (
+        "string_for_number",
+        GOOD.replace("radius: 60", "radius: sixty"),
+        re.escape("curve.radius"),
+        "radius:",
+        [r"expected a number", r"'sixty'"],
+    ),
+    (
+        "quoted_number",
+        GOOD.replace("pitch: 40", 'pitch: "40"'),
+        re.escape("curve.pitch"),
+        "pitch:",
+        [r"expected a number", r"remove the quotes"],
+    ),
+    (
+        "csv_missing",
+        "name: csvbad\ncurve:\n  type: csv\n  path: missing.csv\n  samples: 20\n",
+        re.escape("curve.path"),
+        "path:",
+        [r"missing\.csv", r"not found"],
+    ),
+]
+
+
+@pytest.fixture
+def prefilled(tmp_path: Path, capsys) -> Path:
+    """An output folder holding a successful run and a user's own file."""
+    out = tmp_path / "out"
+    status, _, err = make(capsys, write(tmp_path, "good", GOOD), out)
+    assert status == 0, err
+    (out / "notes.txt").write_text("my notes\n", encoding="utf-8")
+    return out
+
+
+@pytest.mark.parametrize(
+    ("case", "text", "key", "needle", "patterns"), BAD, ids=[b[0] for b in BAD]
+)
+def test_bad_input_is_refused_cleanly(
+    case, text, key, needle, patterns, tmp_path: Path, prefilled: Path, capsys
+) -> None:
+    before = snapshot(prefilled)
+    config = write(tmp_path, case, text)
+    status, stdout, stderr = make(capsys, config, prefilled)
+    assert status == 2, stderr
+    assert "Traceback" not in stderr and "Traceback" not in stdout
+    match = re.search(rf"^{re.escape(str(config))}:(\d+): ({key}): (.+)$", stderr, re.M)
+    assert match, stderr
+    found_key = match.group(2)
+    leaf = found_key.rsplit(".", 1)[-1] + ":"
+    assert int(match.group(1)) == line_of(text, needle or leaf), stderr
+    for pattern in patterns:
+        assert re.search(pattern, match.group(3)), (pattern, stderr)
+    assert snapshot(prefilled) == before
+    assert sorted(p.name for p in prefilled.iterdir()) == [
+        "good.fold",
+        "good_cp.svg",
+        "notes.txt",
+        "report.json",
+    ]
+    assert staging_leftovers(prefilled.parent) == []
+
+
+def test_width_advice_works(tmp_path: Path, capsys) -> None:
+    status, _, stderr = make(capsys, write(tmp_path, "tight", helix_config(20, 10, 60)), tmp_path)
+    assert status == 2
+    largest = float(re.search(r"the largest width that works is ([0-9.]+) mm", stderr).group(1))
+    assert 0 < largest < 60
+    config = write(tmp_path, "ok", helix_config(20, 10, 0.99 * largest, name="ok"))
+    out = tmp_path / "out"
+    status, _, stderr = make(capsys, config, out)
+    assert status == 0, stderr
+    assert_round_off(read_report(out))
+
+
+def test_twisted_curve_with_inflection_is_refused_at_every_fold(tmp_path: Path, capsys) -> None:
+    text = polyline_config(_twisted_points(), width=10)
+    status, _, stderr = make(capsys, write(tmp_path, "twist", text), tmp_path)
+    assert status == 2
+    assert "pattern.fold_angle" in stderr and "no fold angle works on this curve" in stderr
+
+
+def test_fold_angle_advice_is_right(tmp_path: Path, capsys) -> None:
+    """A steep helix at a shallow fold: the refusal lists the fold angles that work."""
+    bad = GOOD_HELIX_STEEP.format(fold=5)
+    status, _, stderr = make(capsys, write(tmp_path, "steep", bad), tmp_path / "a")
+    assert status == 2
+    found = re.search(r"fold angles that work at 4 mm: (\d+) to (\d+) degrees", stderr)
+    assert found, stderr
+    low, high = int(found.group(1)), int(found.group(2))
+    assert 5 < low < high
+    good = write(tmp_path, "ok", GOOD_HELIX_STEEP.format(fold=(low + high) / 2))
+    status, _, stderr = make(capsys, good, tmp_path / "b", "--strict")
+    assert status == 0, stderr
+    assert_round_off(read_report(tmp_path / "b"))
+    below = write(tmp_path, "below", GOOD_HELIX_STEEP.format(fold=low - 1))
+    assert make(capsys, below, tmp_path / "c")[0] == 2
+
+
+GOOD_HELIX_STEEP = """\
+curve: {{type: helix, radius: 20, pitch: 400, samples: 40}}
+pattern: {{type: strip, fold_angle: {fold}, width: 4}}
+"""
+
+
+@pytest.mark.parametrize("angle", [0, 180, -10, 200])
+def test_fold_angle_refusal_states_whole_range(angle, tmp_path: Path, capsys) -> None:
+    config = write(tmp_path, "fa", GOOD.replace("fold_angle: 90", f"fold_angle: {angle}"))
+    status, _, stderr = make(capsys, config, tmp_path / "out")
+    assert status == 2
+    assert re.search(r"\b0\b.*\b180\b", stderr), stderr
+
+
+def test_console_refusal_exit_2_without_traceback(tmp_path: Path) -> None:
+    config = write(tmp_path, "typo", GOOD.replace("width: 10", "widht: 10"))
+    proc = subprocess.run(
+        [sys.executable, "-m", "fabgen.cli", "make", str(config), "-o", str(tmp_path / "out")],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert f"{config}:{line_of(GOOD, 'width:')}: pattern.widht:" in proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
+# --- 4. defined results that must build ---------------------------------------------------------
+
+
+def test_exact_straight_run_builds_with_flat_rulings(tmp_path: Path, capsys) -> None:
+    k = 12  # split segment k -> k+1 in two: vertex k+1 of the new polyline is on a straight run
+    mid = (_HELIX_POINTS[k] + _HELIX_POINTS[k + 1]) / 2
+    pts = np.vstack([_HELIX_POINTS[: k + 1], mid, _HELIX_POINTS[k + 1 :]])
+    out = tmp_path / "out"
+    status, _, stderr = make(capsys, write(tmp_path, "straight", polyline_config(pts)), out)
+    assert status == 0, stderr
+    report = read_report(out)
+    assert_round_off(report)
+    fold = json.loads((out / "poly.fold").read_text(encoding="utf-8"))
+    m = len(pts) - 1
+    v = k + 1
+    flat = {
+        tuple(sorted(e))
+        for e, a in zip(fold["edges_vertices"], fold["edges_assignment"], strict=True)
+        if a == "F"
+    }
+    # Vertex layout of the strip: crease 0..m, left rulings' ends m+1.., right ones 2m+2..
+    assert (v, m + 1 + v) in flat and (v, 2 * m + 2 + v) in flat, flat
+
+
+def test_repeated_point_is_dropped_with_warning(tmp_path: Path, capsys) -> None:
+    pts = np.vstack([_HELIX_POINTS[:5], _HELIX_POINTS[4], _HELIX_POINTS[5:]])
+    out = tmp_path / "out"
+    status, _, stderr = make(capsys, write(tmp_path, "dup", polyline_config(pts)), out)
+    assert status == 0, stderr
+    report = read_report(out)
+    assert_round_off(report)
+    assert any("repeated" in w for w in report["warnings"]), report["warnings"]
+
+
+# --- 5. flags -----------------------------------------------------------------------------------
+
+
+def test_strict_passes_on_good_config(tmp_path: Path, capsys) -> None:
+    status, _, stderr = make(capsys, write(tmp_path, "good", GOOD), tmp_path / "out", "--strict")
+    assert status == 0, stderr
+
+
+def test_version(capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"fabgen {fabgen.__version__}"
+
+
+# --- 6. determinism -----------------------------------------------------------------------------
+
+
+def test_make_twice_is_reproducible(tmp_path: Path, capsys) -> None:
+    config = write(tmp_path, "good", GOOD)
+    first, second = tmp_path / "a", tmp_path / "b"
+    assert make(capsys, config, first)[0] == 0
+    assert make(capsys, config, second)[0] == 0
+    for name in ("good.fold", "good_cp.svg"):
+        assert (first / name).read_bytes() == (second / name).read_bytes(), name
+    r1, r2 = read_report(first), read_report(second)
+    assert r1.pop("timings_s").keys() == r2.pop("timings_s").keys()
+    assert r1 == r2

@@ -1,0 +1,108 @@
+"""FOLD files: written, read back with plain json, and checked again from what was read."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from geometry_cases import random_helix, random_spiral_bspline
+
+from fabgen.export.fold import fold_document, write_fold
+from fabgen.geometry.strip import build_strip
+from fabgen.kinematics.motion import fold_motion
+from fabgen.verify import TOLERANCES, fold_figures
+
+MOTION_DEG = np.linspace(2, 178, 9)
+
+
+@pytest.fixture(
+    params=[("helix", 75.0, 1), ("bspline", 110.0, -1)], ids=lambda p: f"{p[0]}-{p[1]:g}"
+)
+def written(request, tmp_path):
+    kind, fold_deg, side = request.param
+    points = random_helix(7)[0] if kind == "helix" else random_spiral_bspline(9)
+    cp, _ = build_strip(points, np.radians(fold_deg), 3.0, side)
+    sign = np.sign(cp.fold_angle[cp.driver_edge])
+    motion = fold_motion(cp, sign * np.radians(MOTION_DEG)).motion
+    motion = type(motion)(np.abs(motion.driver_angle), motion.vertices, motion.fold_angle)
+    path = tmp_path / "x.fold"
+    write_fold(path, fold_document(cp, motion, "x"))
+    return points, fold_deg, cp, json.loads(path.read_text(encoding="utf-8"))
+
+
+def test_top_level_is_the_crease_pattern(written):
+    _, _, cp, doc = written
+    assert doc["file_spec"] == 1.2
+    assert doc["frame_classes"] == ["creasePattern"]
+    assert doc["frame_attributes"] == ["2D"]
+    assert doc["frame_unit"] == "mm"
+    v = np.array(doc["vertices_coords"])
+    assert v.shape == (cp.n_vertices, 2)
+    edges = np.array(doc["edges_vertices"])
+    assert len(edges) == len(doc["edges_assignment"]) == len(doc["edges_foldAngle"])
+    assert set(doc["edges_assignment"]) <= {"B", "M", "V", "F"}
+    angle = np.array(doc["edges_foldAngle"])
+    assignment = np.array(doc["edges_assignment"])
+    assert np.all(angle[assignment == "V"] > 0) and np.all(angle[assignment == "M"] < 0)
+    assert np.all(angle[assignment == "B"] == 0)
+    faces = np.array(doc["faces_vertices"])
+    x, y = v[faces, 0], v[faces, 1]
+    assert np.all(np.sum(x * np.roll(y, -1, 1) - np.roll(x, -1, 1) * y, axis=1) > 0)
+
+
+def test_designed_frame_lies_on_the_curve_at_the_configured_angle(written):
+    points, fold_deg, _, doc = written
+    frame = doc["file_frames"][0]
+    assert frame["frame_classes"] == ["foldedForm"]
+    assert frame["frame_attributes"] == ["3D"]
+    assert frame["frame_parent"] == 0 and frame["frame_inherit"] is True
+    crease = doc["fabgen:curve_vertices"][0]
+    assert np.array_equal(np.array(frame["vertices_coords"])[crease], points)
+    assert frame["fabgen:fold_angle"] == pytest.approx(fold_deg, abs=1e-9)
+
+
+def test_motion_frames_increase_from_flat_to_folded(written):
+    _, _, _, doc = written
+    angles = [f["fabgen:fold_angle"] for f in doc["file_frames"][1:]]
+    assert angles == sorted(angles)
+    assert angles[0] <= 5 and angles[-1] >= 175
+    for f in doc["file_frames"][1:]:
+        assert np.array(f["vertices_coords"]).shape == (len(doc["vertices_coords"]), 3)
+
+
+def test_figures_recomputed_from_the_file_are_round_off(written):
+    _, fold_deg, _, doc = written
+    figures = fold_figures(doc, fold_deg)
+    assert figures["dof"] == 1
+    size = np.ptp(np.array(doc["file_frames"][0]["vertices_coords"]), axis=0).max()
+    for key, tol in TOLERANCES.items():
+        if key in figures:
+            assert figures[key] <= (tol * size if key.endswith("_mm") else tol), key
+
+
+def test_a_corrupted_file_fails_its_checks(written):
+    """The checks read the file: a moved vertex shows, so they are not a formality."""
+    _, fold_deg, _, doc = written
+    frame = doc["file_frames"][3]
+    frame["vertices_coords"][len(doc["vertices_coords"]) // 2][2] += 0.01
+    figures = fold_figures(doc, fold_deg)
+    assert figures["max_isometry_error"] > 1e-6
+    assert figures["max_planarity_error_mm"] > 1e-4
+
+
+def test_every_number_is_finite(written):
+    _, _, _, doc = written
+
+    def walk(x):
+        if isinstance(x, float):
+            assert math.isfinite(x)
+        elif isinstance(x, list):
+            for y in x:
+                walk(y)
+        elif isinstance(x, dict):
+            for y in x.values():
+                walk(y)
+
+    walk(doc)

@@ -1,0 +1,133 @@
+"""The closed-form one-DOF motion of flat-foldable degree-4 vertices."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fabgen.geometry.checks import degree4_residuals
+from fabgen.geometry.folds import signed_fold_angles
+from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.kinematics.degree4 import KinematicsError, _ratios, vertex_stars
+from fabgen.kinematics.dof import numerical_dof
+from fabgen.kinematics.motion import assemble, fold_motion
+
+
+def _single_vertex(s1: float, s2: float, rng: np.random.Generator):
+    """A flat-foldable degree-4 vertex (sectors s1, s2, pi - s1, pi - s2) as four quads."""
+    theta = np.array([0.0, s1, s1 + s2, np.pi + s2]) + rng.uniform(0, 2 * np.pi)
+    length = rng.uniform(1.0, 2.0, 4)
+    rays = length[:, None] * np.column_stack([np.cos(theta), np.sin(theta)])
+    corners = rays + np.roll(rays, -1, axis=0)
+    v2 = np.vstack([[0.0, 0.0], rays, corners])
+    faces = np.array([[0, 1 + i, 5 + i, 1 + (i + 1) % 4] for i in range(4)])
+    topo = topology(faces, len(v2))
+    ray_edges = np.array(
+        [np.nonzero((topo.edges[:, 0] == 0) & (topo.edges[:, 1] == 1 + i))[0][0] for i in range(4)]
+    )
+    return v2, faces, topo, ray_edges
+
+
+def _pattern(v2, faces, topo, ray_edges, tangents) -> CreasePattern:
+    fold = np.zeros(len(topo.edges))
+    fold[ray_edges] = 2 * np.arctan(tangents)
+    return CreasePattern(
+        vertices_2d=v2,
+        vertices_3d=np.column_stack([v2, np.zeros(len(v2))]),
+        faces=faces,
+        edges=topo.edges,
+        assignment=np.where(fold > 0, "V", np.where(fold < 0, "M", "B")),
+        fold_angle=fold,
+        curve_vertices=[np.array([1, 0, 3])],
+        driver_edge=int(ray_edges[0]),
+    )
+
+
+SECTORS = [(1.2, 0.9), (1.79, 0.99), (0.6, 1.4), (2.2, 0.5)]
+
+
+def _k(s1: float, s2: float, alike: int) -> float:
+    """GEOMETRY.md section 4, written out independently of the code under test: rays 0, 2
+    folding alike, or rays 1, 3 (sector s1 lies between rays 0 and 1, s2 between 1 and 2)."""
+    if alike == 0:
+        return abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
+    return abs(np.sin((s1 - s2) / 2) / np.sin((s1 + s2) / 2))  # rho_odd = k * rho_even
+
+
+@pytest.mark.parametrize("s1, s2", SECTORS)
+@pytest.mark.parametrize("alike", [0, 1])
+def test_exactly_one_sign_of_the_closed_form_closes(s1, s2, alike):
+    rng = np.random.default_rng(int(100 * s1 + 10 * s2) + alike)
+    v2, faces, topo, rays = _single_vertex(s1, s2, rng)
+    order = np.roll(np.arange(4), -alike)  # the alike pair is rays order[0], order[2]
+    stars = vertex_stars(v2, topo)
+    k = _k(s1, s2, alike)
+    t1 = np.tan(np.radians(35) / 2)
+    closures = {}
+    for sigma in (1.0, -1.0):
+        tangents = np.empty(4)
+        tangents[order] = [t1, sigma * k * t1, t1, -sigma * k * t1]
+        cp = _pattern(v2, faces, topo, rays, tangents)
+        cp = CreasePattern(**{**cp.__dict__, "driver_edge": int(rays[order[0]])})
+        folded = fold_motion(cp, np.radians(np.linspace(1, 179, 25)))
+        closures[sigma] = folded.closure_error.max()
+        if closures[sigma] < 1e-9:
+            measured = signed_fold_angles(folded.motion.vertices, faces, topo)
+            assert degree4_residuals(measured, stars.edges, stars.sectors).max() < 1e-9
+    good, bad = sorted(closures.values())
+    assert good < 1e-12 * 4 and bad > 1e-3
+
+
+def test_ratio_matches_the_measured_example_of_the_notes():
+    # sectors 102.80 / 56.94 deg, crease 91.67 deg, rulings 22.25 deg (GEOMETRY.md section 4)
+    s1, s2 = np.radians([102.80, 56.94])
+    rng = np.random.default_rng(0)
+    v2, faces, topo, rays = _single_vertex(s1, s2, rng)
+    k = _k(s1, s2, 0)
+    assert k == pytest.approx(
+        np.tan(np.radians(22.25 / 2)) / np.tan(np.radians(91.67 / 2)), rel=2e-3
+    )
+    assert k == pytest.approx(0.19094, abs=1e-4)
+    # the code's ratio, for either pair folding alike, is the same pair of numbers
+    stars = vertex_stars(v2, topo)
+    ours = sorted(_ratios(stars, ((np.arange(4) + sh) % 4)[None, :])[0] for sh in (0, 1))
+    assert ours == pytest.approx(sorted([_k(s1, s2, 0), _k(s1, s2, 1)]), rel=1e-12)
+
+
+def test_a_wrong_ratio_does_not_close():
+    """The closure residual is a real measure: one percent off the closed form shows."""
+    rng = np.random.default_rng(4)
+    v2, faces, topo, rays = _single_vertex(1.2, 0.9, rng)
+    k = _k(1.2, 0.9, 0)
+    t1 = np.tan(np.radians([20, 90, 160]) / 2)[:, None]
+    results = {}
+    for factor in (1.0, 1.01):
+        for sigma in (1.0, -1.0):
+            fold = np.zeros((3, len(topo.edges)))
+            tangents = np.array([1, sigma * factor * k, 1, -sigma * factor * k])
+            fold[:, rays] = 2 * np.arctan(t1 * tangents)
+            cp = _pattern(v2, faces, topo, rays, tangents * 0.1)
+            results[factor, sigma] = assemble(cp, topo, fold)[1].max()
+    assert min(results[1.0, 1.0], results[1.0, -1.0]) < 1e-12
+    assert min(results[1.01, 1.0], results[1.01, -1.0]) > 1e-4
+
+
+def test_designed_state_off_any_branch_is_refused():
+    rng = np.random.default_rng(1)
+    v2, faces, topo, rays = _single_vertex(1.2, 0.9, rng)
+    cp = _pattern(v2, faces, topo, rays, [0.4, 0.1, 0.3, -0.1])
+    with pytest.raises(KinematicsError, match="not on a flat-foldable degree-4 branch"):
+        fold_motion(cp, np.radians([30.0]))
+
+
+def test_single_vertex_has_one_dof_when_folded():
+    rng = np.random.default_rng(2)
+    v2, faces, topo, rays = _single_vertex(1.3, 0.8, rng)
+    k = _k(1.3, 0.8, 0)
+    for sigma in (1.0, -1.0):
+        cp = _pattern(v2, faces, topo, rays, [0.5, sigma * k * 0.5, 0.5, -sigma * k * 0.5])
+        folded = fold_motion(cp, np.radians([60.0]))
+        if folded.closure_error.max() < 1e-9:
+            assert numerical_dof(folded.motion.vertices[0], faces, topo.edges).dof == 1
+            return
+    pytest.fail("no sign closed")

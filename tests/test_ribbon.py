@@ -1,0 +1,127 @@
+"""Ribbon frames and V rulings against the smooth theory (GEOMETRY.md sections 2 and 3)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from geometry_cases import random_spiral_bspline
+
+from fabgen.geometry.curves import helix_points
+from fabgen.geometry.ribbon import (
+    _alternation,
+    _perpendicular,
+    _propagate,
+    _ruling_angles,
+    edge_tangents,
+    ribbon_frames,
+    ruling_alternation,
+)
+from fabgen.geometry.strip import build_strip
+
+
+def _helix(r: float, c: float, turns: float, n: int) -> np.ndarray:
+    """``(r cos t, r sin t, c t)``: the parametrisation of the smooth formulas."""
+    return helix_points(r, 2 * np.pi * c, turns, n)
+
+
+@pytest.mark.parametrize("r, c", [(1.0, 0.3), (2.0, 0.5), (1.0, -0.8)])
+def test_helix_ribbon_rulings_do_not_alternate_and_converge(r, c):
+    kappa, tau = r / (r**2 + c**2), c / (r**2 + c**2)
+    limit = np.degrees(np.arctan2(kappa, abs(tau)))
+    errors = []
+    for n in (40, 80, 160):
+        frames = ribbon_frames(_helix(r, c, 1.0, n))
+        angles = np.degrees(_ruling_angles(frames.T, frames.N))
+        angles = np.where(angles > 90, 180 - angles, angles)
+        assert np.ptp(angles) < 1e-6  # no period-2 alternation
+        errors.append(abs(angles.mean() - limit))
+    assert errors[2] < 0.01
+    assert errors[0] / errors[1] > 3.5 and errors[1] / errors[2] > 3.5  # second order
+
+
+def test_forward_difference_seed_alternates_and_ours_does_not():
+    points = _helix(1.0, 0.3, 1.0, 40)
+    T = edge_tangents(points)
+    naive = _propagate(T, 0, _perpendicular(T[0], T[1] - T[0])[None])[0]
+    angles = np.degrees(_ruling_angles(T, naive))
+    assert np.ptp(angles) > 20  # the trap of a literal reading: 90, 59, 90, 59, ...
+    assert _alternation(T, ribbon_frames(points).N) < 1e-12
+
+
+def test_alternation_is_minimised_on_a_twisted_bspline():
+    points = random_spiral_bspline(2, samples=80)
+    T = edge_tangents(points)
+    ours = ribbon_frames(points)
+    seed = ours.seed_edge
+    central = _propagate(T, seed, _perpendicular(T[seed], T[seed + 1] - T[seed - 1])[None])[0]
+    assert _alternation(T, ours.N) <= _alternation(T, central)
+    # the frames are orthonormal and each ruling lies in both quads beside it
+    assert np.allclose(np.einsum("ij,ij->i", ours.T, ours.N), 0, atol=1e-12)
+    assert np.allclose(np.linalg.norm(ours.N, axis=1), 1, atol=1e-12)
+
+
+def test_cubic_bspline_rulings_alternate_at_knots_and_quintic_ones_converge():
+    """A cubic B-spline's torsion jumps at its knots and excites the alternating mode, which
+    the recursion carries on undamped; with degree 5 the torsion is smooth and the swing
+    vanishes as the sampling grows."""
+    swings = {}
+    for degree in (3, 5):
+        for n in (50, 200):
+            frames = ribbon_frames(random_spiral_bspline(9, samples=n, degree=degree))
+            swings[degree, n] = ruling_alternation(frames)[0]
+    assert swings[3, 50] > 20 and swings[3, 200] > 20
+    assert swings[5, 200] < swings[5, 50] / 3
+    assert swings[5, 200] < 1.0
+
+
+def _crease_pattern_ruling_angles(points: np.ndarray, fold: float):
+    """Angles in the crease pattern between each ruling and the crease edges either side."""
+    cp, _ = build_strip(points, fold, 0.1, 1)
+    m = len(points) - 1
+    v = cp.vertices_2d
+    j = np.arange(1, m)
+    before, after = v[j] - v[j - 1], v[j + 1] - v[j]
+    out = []
+    for start in (m + 1, 2 * m + 2):
+        u = v[start + j] - v[j]
+        for e in (before, after):
+            cos = (
+                np.einsum("ij,ij->i", u, e) / np.linalg.norm(u, axis=1) / np.linalg.norm(e, axis=1)
+            )
+            out.append(np.degrees(np.arccos(cos)))
+    return out
+
+
+def test_rulings_reflect_at_the_crease_and_meet_fuchs_tabachnikov():
+    # helix r = 1, c = 0.3, alpha = 0.8: cot(beta) = tau / (kappa sin(alpha)) gives 67.305 deg
+    r, c, alpha = 1.0, 0.3, 0.8
+    kappa, tau = r / (r**2 + c**2), c / (r**2 + c**2)
+    theory = np.degrees(np.arctan2(kappa * np.sin(alpha), tau))
+    assert theory == pytest.approx(67.305, abs=1e-3)
+    expected = {80: (65.80, 68.80), 320: (66.93, 67.68)}  # GEOMETRY.md section 3
+    widths = []
+    for n in (80, 320):
+        left_prev, left_next, right_prev, right_next = _crease_pattern_ruling_angles(
+            _helix(r, c, 1.0, n), 2 * alpha
+        )
+        # at every vertex the two rulings reflect at the crease
+        assert np.abs(left_prev - right_next).max() < 1e-9
+        assert np.abs(left_next - right_prev).max() < 1e-9
+        lo, hi = left_next.mean(), left_prev.mean()
+        assert lo < theory < hi  # the discrete angles bracket the smooth limit
+        assert (lo, hi) == pytest.approx(expected[n], abs=0.006)
+        assert np.ptp(left_prev) < 1e-5  # constant along the helix
+        widths.append(hi - lo)
+    assert widths[0] / widths[1] == pytest.approx(4.0, rel=0.05)  # converging like 1/n
+
+
+def test_crease_curvature_in_the_sheet_is_kappa_cos_alpha():
+    r, c, alpha, n = 1.0, 0.3, 0.7, 400
+    kappa = r / (r**2 + c**2)
+    cp, _ = build_strip(_helix(r, c, 1.0, n), 2 * alpha, 1e-3, 1)
+    crease = cp.vertices_2d[: n + 1]
+    d = np.diff(crease, axis=0)
+    turn = np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0])))
+    h = np.linalg.norm(d, axis=1)
+    kappa_2d = np.abs(turn) / (0.5 * (h[1:] + h[:-1]))
+    assert kappa_2d.mean() == pytest.approx(kappa * np.cos(alpha), rel=1e-3)
