@@ -59,6 +59,9 @@ def fold_document(cp: CreasePattern, motion: Motion, name: str) -> dict[str, Any
         "edges_vertices": cp.edges.tolist(),
         "edges_assignment": cp.assignment.tolist(),
         "edges_foldAngle": np.degrees(cp.fold_angle).tolist(),
+        # Origami Simulator reads its own key (radians, valley positive) as target angles and
+        # would otherwise ask how to fold; the spec's key above is the one for everything else.
+        "edges_foldAngles": cp.fold_angle.tolist(),
         "faces_vertices": cp.faces.tolist(),
         "fabgen:curve_vertices": [c.tolist() for c in cp.curve_vertices],
         "fabgen:face_sheet": cp.face_sheet.tolist(),
