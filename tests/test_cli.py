@@ -407,8 +407,11 @@ def test_exact_straight_run_builds_with_flat_rulings(tmp_path: Path, capsys) -> 
         for e, a in zip(fold["edges_vertices"], fold["edges_assignment"], strict=True)
         if a == "F"
     }
-    # Vertex layout of the strip: crease 0..m, left rulings' ends m+1.., right ones 2m+2..
-    assert (v, m + 1 + v) in flat and (v, 2 * m + 2 + v) in flat, flat
+    crease_vertex = fold["fabgen:curve_vertices"][0][v]
+    assert len(fold["fabgen:curve_vertices"][0]) == m + 1
+    at_vertex = [e for e in flat if crease_vertex in e]
+    assert len(at_vertex) == 2, flat  # both rulings of the straight vertex, nothing else
+    assert len(flat) == 2
 
 
 def test_repeated_point_is_dropped_with_warning(tmp_path: Path, capsys) -> None:

@@ -16,7 +16,7 @@ from fabgen.geometry.ribbon import (
     ribbon_frames,
     ruling_alternation,
 )
-from fabgen.geometry.strip import build_strip
+from fabgen.geometry.strip import StripLayout, build_strip
 
 
 def _helix(r: float, c: float, turns: float, n: int) -> np.ndarray:
@@ -77,13 +77,14 @@ def test_cubic_bspline_rulings_alternate_at_knots_and_quintic_ones_converge():
 def _crease_pattern_ruling_angles(points: np.ndarray, fold: float):
     """Angles in the crease pattern between each ruling and the crease edges either side."""
     cp, _ = build_strip(points, fold, 0.1, 1)
-    m = len(points) - 1
+    layout = StripLayout(len(points) - 1)
     v = cp.vertices_2d
-    j = np.arange(1, m)
-    before, after = v[j] - v[j - 1], v[j + 1] - v[j]
+    p = v[layout.crease]
+    j = np.arange(1, layout.m)
+    before, after = p[j] - p[j - 1], p[j + 1] - p[j]
     out = []
-    for start in (m + 1, 2 * m + 2):
-        u = v[start + j] - v[j]
+    for row in (layout.left, layout.right):
+        u = v[row[j]] - p[j]
         for e in (before, after):
             cos = (
                 np.einsum("ij,ij->i", u, e) / np.linalg.norm(u, axis=1) / np.linalg.norm(e, axis=1)
@@ -119,7 +120,7 @@ def test_crease_curvature_in_the_sheet_is_kappa_cos_alpha():
     r, c, alpha, n = 1.0, 0.3, 0.7, 400
     kappa = r / (r**2 + c**2)
     cp, _ = build_strip(_helix(r, c, 1.0, n), 2 * alpha, 1e-3, 1)
-    crease = cp.vertices_2d[: n + 1]
+    crease = cp.vertices_2d[StripLayout(n).crease]
     d = np.diff(crease, axis=0)
     turn = np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0])))
     h = np.linalg.norm(d, axis=1)

@@ -131,10 +131,9 @@ def test_side_flips_the_v_to_the_other_half_of_the_ribbon():
     frames = ribbon_frames(points)
     a, _ = build_strip(points, np.radians(80), 8.0, 1)
     b, _ = build_strip(points, np.radians(80), 8.0, -1)
-    m = len(points) - 1
-    wing_a = a.vertices_3d[m + 1 :] - np.vstack([points, points])
-    wing_b = b.vertices_3d[m + 1 :] - np.vstack([points, points])
+    layout = StripLayout(len(points) - 1)
     bn = np.vstack([frames.B, frames.B[-1:]])
-    bn = np.vstack([bn, bn])
-    assert np.all(np.einsum("ij,ij->i", wing_a, bn) > 0)
-    assert np.all(np.einsum("ij,ij->i", wing_b, bn) < 0)
+    for cp, sign in ((a, 1), (b, -1)):
+        for row in (layout.left, layout.right):
+            wing = cp.vertices_3d[row] - points
+            assert np.all(sign * np.einsum("ij,ij->i", wing, bn) > 0)

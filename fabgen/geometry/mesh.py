@@ -22,8 +22,12 @@ class CreasePattern:
         fold_angle: ``(e,) float, rad``: signed fold angle of the designed state, valley positive.
         curve_vertices: crease polylines that run along the curve, each ``(k,) int`` in curve
             order; the one on the input curve first.
-        face_sheet: ``(f,) int``: sheet index of each face (0 for single-sheet patterns).
         driver_edge: id of the crease edge whose fold angle parametrises the motion.
+        face_sheet: ``(f,) int``: sheet index of each face (0 for single-sheet patterns).
+        glue: ``(g, 2) int``: pairs of vertices of different sheets that are one point in
+            every folded state.
+        sheet_drivers: ``(k,) int``: for each sheet, the crease edge that drives it
+            (``sheet_drivers[0] == driver_edge``).
     """
 
     vertices_2d: np.ndarray
@@ -35,10 +39,20 @@ class CreasePattern:
     curve_vertices: list[np.ndarray]
     driver_edge: int
     face_sheet: np.ndarray = field(default=None)  # type: ignore[assignment]
+    glue: np.ndarray = field(default=None)  # type: ignore[assignment]
+    sheet_drivers: np.ndarray = field(default=None)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         if self.face_sheet is None:
             object.__setattr__(self, "face_sheet", np.zeros(len(self.faces), dtype=int))
+        if self.glue is None:
+            object.__setattr__(self, "glue", np.zeros((0, 2), dtype=int))
+        if self.sheet_drivers is None:
+            object.__setattr__(self, "sheet_drivers", np.array([self.driver_edge]))
+
+    @property
+    def n_sheets(self) -> int:
+        return int(self.face_sheet.max()) + 1 if len(self.face_sheet) else 0
 
     @property
     def n_vertices(self) -> int:

@@ -6,11 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fabgen.geometry.development import develop
 from fabgen.geometry.errors import GeometryError
-from fabgen.geometry.folds import assignment_from_angles, signed_fold_angles
-from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.ribbon import RibbonFrames, ribbon_frames
+from fabgen.geometry.sheets import SheetRows, assemble
 from fabgen.geometry.vfold import VRulings, v_rulings
 
 __all__ = [
@@ -18,7 +17,6 @@ __all__ = [
     "StripLayout",
     "build_strip",
     "ruling_lengths",
-    "strip_faces",
     "width_limit",
     "working_fold_angles",
 ]
@@ -30,30 +28,21 @@ MIN_RULING_ANGLE_DEG = 2.0
 
 @dataclass(frozen=True)
 class StripLayout:
-    """Where the parts of a 2 x m strip sit in its vertex and face arrays."""
+    """Where the rows of a 2 x m strip sit in its vertex array: right, crease, left."""
 
     m: int  # crease edges
 
     @property
-    def crease(self) -> np.ndarray:
+    def right(self) -> np.ndarray:
         return np.arange(self.m + 1)
 
     @property
-    def left(self) -> np.ndarray:
+    def crease(self) -> np.ndarray:
         return np.arange(self.m + 1, 2 * self.m + 2)
 
     @property
-    def right(self) -> np.ndarray:
+    def left(self) -> np.ndarray:
         return np.arange(2 * self.m + 2, 3 * self.m + 3)
-
-
-def strip_faces(layout: StripLayout) -> np.ndarray:
-    """Quads ``(2 m, 4) int``: left panels, then right panels, one orientation throughout."""
-    j = np.arange(layout.m)
-    p, lft, rgt = layout.crease, layout.left, layout.right
-    left = np.column_stack([p[j], p[j + 1], lft[j + 1], lft[j]])
-    right = np.column_stack([p[j + 1], p[j], rgt[j], rgt[j + 1]])
-    return np.vstack([left, right])
 
 
 def ruling_lengths(T: np.ndarray, u: np.ndarray, half_width: float) -> np.ndarray:
@@ -163,28 +152,9 @@ def build_strip(
             f"{_round_down(limit)} mm",
             vertex=j,
         )
-    layout = StripLayout(len(points) - 1)
-    verts = np.vstack(
-        [
-            points,
-            points + rulings.left * ruling_lengths(frames.T, rulings.left, width / 2)[:, None],
-            points + rulings.right * ruling_lengths(frames.T, rulings.right, width / 2)[:, None],
-        ]
-    )
-    faces = strip_faces(layout)
-    topo = topology(faces, len(verts))
-    angles = signed_fold_angles(verts, faces, topo)
-    driver = _middle_crease_edge(topo.edges, layout)
-    cp = CreasePattern(
-        vertices_2d=develop(verts, faces, root=int(topo.left_face[driver])),
-        vertices_3d=verts,
-        faces=faces,
-        edges=topo.edges,
-        assignment=assignment_from_angles(angles, topo.interior_edge),
-        fold_angle=angles,
-        curve_vertices=[layout.crease],
-        driver_edge=driver,
-    )
+    left = points + rulings.left * ruling_lengths(frames.T, rulings.left, width / 2)[:, None]
+    right = points + rulings.right * ruling_lengths(frames.T, rulings.right, width / 2)[:, None]
+    cp = assemble([SheetRows(rows=[right, points, left], driver_row=1, curve_rows=[1])])
     return cp, frames
 
 
@@ -207,12 +177,6 @@ def _working_angles_hint(points: np.ndarray, frames: RibbonFrames, side: int, wi
     runs = np.split(ok, np.nonzero(np.diff(ok) > 1)[0] + 1)
     spans = ", ".join(f"{r[0]}" if len(r) == 1 else f"{r[0]} to {r[-1]}" for r in runs)
     return f"fold angles that work at {width:g} mm: {spans} degrees"
-
-
-def _middle_crease_edge(edges: np.ndarray, layout: StripLayout) -> int:
-    mid = layout.m // 2
-    hit = np.nonzero((edges[:, 0] == mid) & (edges[:, 1] == mid + 1))[0]
-    return int(hit[0])
 
 
 def _round_down(x: float) -> str:
