@@ -68,10 +68,11 @@ def _plan_text(plan) -> str:
     return "\n".join(
         [
             f"fabgen check: {plan.loaded.path} is valid",
-            f"  name {plan.loaded.name}, curve {c.curve.type} with {len(plan.points) - 1} "
-            f"segments, pattern {c.pattern.type} at {c.pattern.fold_angle:g} deg, "
-            f"width {c.pattern.width:g} mm",
-            f"  {cp.n_faces} panels, {cp.n_vertices} vertices, {c.motion.steps} motion states",
+            f"  name {plan.loaded.name}, curve {c.curve.type} with {len(plan.points) - 1} segments",
+            f"  pattern {c.pattern.type}: "
+            + ", ".join(f"{k} {v}" for k, v in c.pattern.model_dump().items() if k != "type"),
+            f"  {cp.n_faces} panels in {cp.n_sheets} sheet(s), {cp.n_vertices} vertices, "
+            f"{c.motion.steps} motion states",
             f"  would write to {plan.loaded.output_dir}: {plan.loaded.name}.fold, "
             f"{plan.loaded.name}_cp.svg, report.json",
         ]

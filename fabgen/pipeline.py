@@ -23,12 +23,23 @@ from fabgen.geometry.curves import (
     resample_polyline,
 )
 from fabgen.geometry.mesh import CreasePattern
+from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, build_zigzag
 from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
 from fabgen.geometry.strip import build_strip
-from fabgen.kinematics.motion import FoldedStates, fold_motion
+from fabgen.kinematics.assembly import fold_structure
+from fabgen.kinematics.motion import FoldedStates
 from fabgen.verify import fold_figures, tolerance_warnings
 
-__all__ = ["MOTION_RANGE_DEG", "Plan", "Result", "build", "make", "sample_curve"]
+__all__ = [
+    "MOTION_RANGE_DEG",
+    "Plan",
+    "Result",
+    "build",
+    "build_pattern",
+    "dense_curve",
+    "make",
+    "sample_curve",
+]
 
 #: Crease fold angles of the motion states: from near flat to near fully folded.
 MOTION_RANGE_DEG = (2.0, 178.0)
@@ -46,6 +57,7 @@ class Plan:
     folded: FoldedStates
     warnings: list[str]
     timings: dict[str, float] = field(default_factory=dict)
+    figures: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -96,16 +108,43 @@ def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
     with _timed(timings, "curve", progress):
         points, warnings = sample_curve(loaded)
     with _timed(timings, "pattern", progress):
-        cp, frames = build_strip(
-            points, np.radians(pattern.fold_angle), pattern.width, pattern.side
-        )
-        warnings += _alternation_warnings(loaded, frames)
+        built = build_pattern(loaded, points)
+        warnings += _alternation_warnings(loaded, built.frames)
+    cp = built.cp
     with _timed(timings, "kinematics", progress):
         lo, hi = MOTION_RANGE_DEG
         sign = np.sign(cp.fold_angle[cp.driver_edge])
         angles = sign * np.radians(np.linspace(lo, hi, loaded.config.motion.steps))
-        folded = fold_motion(cp, angles)
-    return Plan(loaded, points, cp, folded, warnings, timings)
+        folded = fold_structure(cp, angles)
+    return Plan(loaded, points, cp, folded, warnings, timings, built.figures)
+
+
+def dense_curve(loaded: LoadedConfig) -> np.ndarray:
+    """The input curve finely sampled (the given points for polylines), for distances to it."""
+    curve = loaded.config.curve
+    if curve.type == "helix":
+        return helix_points(curve.radius, curve.pitch, curve.turns, 16 * curve.samples)
+    if curve.type == "bspline":
+        return bspline_points(np.asarray(curve.control_points), curve.degree, 16 * curve.samples)
+    given = loaded.points if curve.type == "csv" else np.asarray(curve.points, dtype=float)
+    return clean_polyline(given, "curve")[0]
+
+
+def build_pattern(loaded: LoadedConfig, points: np.ndarray) -> Built:
+    """The crease pattern of the configured type along the sampled curve."""
+    p = loaded.config.pattern
+    fold = np.radians(p.fold_angle)
+    if p.type == "strip":
+        cp, frames = build_strip(points, fold, p.width, p.side)
+        return Built(cp, frames)
+    if p.type == "zigzag":
+        return build_zigzag(points, fold, p.width, p.side, p.amplitude, dense_curve(loaded))
+    if p.type == "tessellation":
+        return build_tessellation(
+            points, fold, p.side, list(p.strips_left), list(p.strips_right), p.amplitude
+        )
+    cells = (1, 1) if p.type == "cylinder" else (p.cells[0], p.cells[1])
+    return build_cellular(points, fold, p.side, cells, p.width_a, p.width_b)
 
 
 #: Period-2 swing of the ruling angles (degrees) above which the user is told why.
@@ -164,25 +203,38 @@ def _with_magnitudes(folded: FoldedStates):
     return type(m)(np.abs(m.driver_angle), m.vertices, m.fold_angle)
 
 
+#: Order of the figures in ``report.json`` after name and pattern.
+REPORT_KEYS = (
+    "panels",
+    "vertices",
+    "sheets",
+    "dof",
+    "fold_angle_deg",
+    "motion_range_deg",
+    "max_kawasaki_error_deg",
+    "max_isometry_error",
+    "max_planarity_error_mm",
+    "max_closure_error_mm",
+    "max_glue_gap_mm",
+    "max_angle_defect_deg",
+    "max_degree4_error",
+    "max_crease_angle_error_deg",
+    "max_fold_angle_mismatch_deg",
+    "dof_smallest_singular_value",
+    "max_curve_deviation_mm",
+    "strip_widths_mm",
+)
+
+
 def _report(plan: Plan, figures: dict[str, Any]) -> dict[str, Any]:
     size = float(np.ptp(plan.cp.vertices_3d, axis=0).max())
-    closure = float(plan.folded.closure_error.max())
-    figures = dict(figures, max_closure_error_mm=closure)
+    figures = dict(figures, **plan.figures)
+    figures["max_closure_error_mm"] = float(plan.folded.closure_error.max())
     failures = tolerance_warnings(figures, size)
     return {
         "name": plan.loaded.name,
         "pattern": plan.loaded.config.pattern.type,
-        **{k: figures[k] for k in ("panels", "vertices", "dof", "fold_angle_deg")},
-        "motion_range_deg": figures["motion_range_deg"],
-        "max_kawasaki_error_deg": figures["max_kawasaki_error_deg"],
-        "max_isometry_error": figures["max_isometry_error"],
-        "max_planarity_error_mm": figures["max_planarity_error_mm"],
-        "max_closure_error_mm": closure,
-        "max_angle_defect_deg": figures["max_angle_defect_deg"],
-        "max_degree4_error": figures["max_degree4_error"],
-        "max_crease_angle_error_deg": figures["max_crease_angle_error_deg"],
-        "max_fold_angle_mismatch_deg": figures["max_fold_angle_mismatch_deg"],
-        "dof_smallest_singular_value": figures["dof_smallest_singular_value"],
+        **{k: figures[k] for k in REPORT_KEYS if k in figures},
         "curve_samples": int(len(plan.points) - 1),
         "checks_passed": not failures,
         "warnings": plan.warnings + failures,

@@ -20,7 +20,7 @@ from fabgen.geometry.checks import (
 from fabgen.geometry.folds import signed_fold_angles
 from fabgen.geometry.mesh import topology
 from fabgen.kinematics.degree4 import vertex_stars
-from fabgen.kinematics.dof import numerical_dof
+from fabgen.kinematics.dof import glued_mesh, numerical_dof
 
 __all__ = ["TOLERANCES", "fold_figures", "tolerance_warnings"]
 
@@ -35,6 +35,7 @@ TOLERANCES = {
     "max_degree4_error": 1e-9,
     "max_crease_angle_error_deg": 1e-9,
     "max_fold_angle_mismatch_deg": 1e-9,
+    "max_glue_gap_mm": 1e-9,
 }
 
 
@@ -63,16 +64,26 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
     written = np.radians(np.array([f["edges_foldAngle"] for f in frames], dtype=float))
     measured = signed_fold_angles(states, faces, topo)
     stars = vertex_stars(v2, topo)
-    crease = np.asarray(doc["fabgen:curve_vertices"][0])
-    crease_edges = _path_edges(topo.edges, crease)
+    crease_edges = np.concatenate(
+        [_path_edges(topo.edges, np.asarray(c)) for c in doc["fabgen:curve_vertices"]]
+    )
+    crease_edges = crease_edges[topo.interior_edge[crease_edges]]
     crease_deg = np.degrees(np.abs(measured[:, crease_edges]))
     designed_off = np.abs(crease_deg[0] - fold_angle_deg)
     spread = crease_deg[1:].max(axis=1) - crease_deg[1:].min(axis=1)
-    dof = numerical_dof(states[0], faces, topo.edges)
+    glue = np.asarray(doc.get("fabgen:glue", []), dtype=int).reshape(-1, 2)
+    dof = numerical_dof(*glued_mesh(states[0], faces, glue))
     motion_deg = [f["fabgen:fold_angle"] for f in frames[1:]]
+    sheets = np.asarray(doc.get("fabgen:face_sheet", np.zeros(len(faces))), dtype=int)
+    glued = {}
+    if len(glue):
+        gap = np.linalg.norm(states[:, glue[:, 0]] - states[:, glue[:, 1]], axis=-1)
+        glued["max_glue_gap_mm"] = float(gap.max())
     return {
         "panels": int(len(faces)),
         "vertices": int(len(v2)),
+        "sheets": int(sheets.max()) + 1,
+        **glued,
         "dof": dof.dof,
         "dof_smallest_singular_value": dof.smallest_kept,
         "fold_angle_deg": float(crease_deg[0].mean()),

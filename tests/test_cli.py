@@ -136,7 +136,10 @@ def read_report(out: Path) -> dict:
 def assert_round_off(report: dict) -> None:
     assert report["dof"] == 1
     assert report["checks_passed"] is True
-    figures = {k: v for k, v in report.items() if k.startswith("max_")}
+    # max_curve_deviation_mm is a property of the design (how far a zig-zag strays), not a check
+    figures = {
+        k: v for k, v in report.items() if k.startswith("max_") and k != "max_curve_deviation_mm"
+    }
     assert figures, "no max_* figures in report.json"
     for key, value in figures.items():
         assert 0 <= value <= ROUND_OFF, f"{key} = {value}"

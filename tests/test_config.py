@@ -280,7 +280,9 @@ def test_pattern_without_type(tmp_path: Path) -> None:
     )
     issue = only_issue(load_error(path))
     assert (issue.line, issue.key) == (2, "pattern.type")
-    assert issue.message == "pattern.type is required; one of: strip"
+    assert issue.message == (
+        "pattern.type is required; one of: strip, zigzag, tessellation, cylinder, cellular"
+    )
 
 
 def test_wrong_types_show_found_value(tmp_path: Path) -> None:

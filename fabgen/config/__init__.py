@@ -16,15 +16,19 @@ from fabgen.config.loader import (
 from fabgen.config.models import (
     MAX_SAMPLES,
     BsplineCurve,
+    CellularPattern,
     Config,
     CsvCurve,
     CurveSpec,
+    CylinderPattern,
     HelixCurve,
     MotionConfig,
     OutputConfig,
     PatternSpec,
     PolylineCurve,
     StripPattern,
+    TessellationPattern,
+    ZigzagPattern,
 )
 
 __all__ = [
@@ -45,6 +49,10 @@ __all__ = [
     "PatternSpec",
     "PolylineCurve",
     "StripPattern",
+    "ZigzagPattern",
+    "TessellationPattern",
+    "CylinderPattern",
+    "CellularPattern",
     "load_config",
     "read_points_csv",
 ]

@@ -34,6 +34,10 @@ __all__ = [
     "Point",
     "PolylineCurve",
     "StripPattern",
+    "ZigzagPattern",
+    "TessellationPattern",
+    "CylinderPattern",
+    "CellularPattern",
 ]
 
 #: A config name becomes part of file names, so it is limited to a portable file stem.
@@ -149,24 +153,93 @@ CurveSpec = Annotated[
 ]
 
 
-class StripPattern(_Model):
+FoldAngle = Annotated[float, Field(gt=0, lt=180)]
+Side = Annotated[Literal[1, -1], BeforeValidator(_reject_bool)]
+Width = Annotated[float, Field(gt=0)]
+#: At most this many strips per side and cells per direction: enough for architecture, small
+#: enough that a typo cannot ask for millions of panels.
+MAX_STRIPS = 200
+
+
+class _FoldedPattern(_Model):
+    """Keys every pattern has.
+
+    Attributes:
+        fold_angle: degrees, crease fold angle of the designed state, strictly in (0, 180).
+        side: +1 or -1, which half of the ribbon carries the V (mirror designs).
+    """
+
+    fold_angle: FoldAngle = 90.0
+    side: Side = 1
+
+
+class StripPattern(_FoldedPattern):
     """A single strip of quads folded along the curve.
 
     Attributes:
-        fold_angle: degrees, strictly between 0 and 180.
-        width: strip width in mm, > 0.
-        side: +1 or -1, the side of the curve the strip lies on.
+        width: strip width in mm, > 0, split evenly between the two sides.
     """
 
     type: Literal["strip"] = "strip"
-    fold_angle: float = Field(90.0, gt=0, lt=180)
-    width: float = Field(20.0, gt=0)
-    side: Annotated[Literal[1, -1], BeforeValidator(_reject_bool)] = 1
+    width: Width = 20.0
 
 
-# A one-member union is still declared with a discriminator so that a `pattern` mapping without
-# `type` is an error today, and adding a member later is a one-line change.
-PatternSpec = Annotated[StripPattern, Field(discriminator="type")]
+class ZigzagPattern(StripPattern):
+    """The strip on a zig-zag of the curve (seed 4.1): it packs flat instead of rolling up.
+
+    Attributes:
+        amplitude: mm, > 0: alternate vertices move this far along the curve's normal.
+    """
+
+    type: Literal["zigzag"] = "zigzag"  # type: ignore[assignment]
+    amplitude: Width = 3.0
+
+
+class TessellationPattern(_FoldedPattern):
+    """A Miura-like tessellation bent along the curve (seed 4.2).
+
+    Attributes:
+        strips_left: mm, one balanced width per strip on the left of the crease.
+        strips_right: mm, the same on the right.
+        amplitude: mm, >= 0: a zig-zag crease (0: the curve itself).
+    """
+
+    type: Literal["tessellation"] = "tessellation"
+    strips_left: Annotated[list[Width], Field(min_length=1, max_length=MAX_STRIPS)] = [10.0, 10.0]
+    strips_right: Annotated[list[Width], Field(min_length=1, max_length=MAX_STRIPS)] = [10.0, 10.0]
+    amplitude: Annotated[float, Field(ge=0)] = 0.0
+
+
+class CylinderPattern(_FoldedPattern):
+    """A transformable cylinder with parallelogram section (seed 4.3).
+
+    Attributes:
+        width_a: mm, the section's side along the left rulings.
+        width_b: mm, the section's side along the right rulings.
+    """
+
+    type: Literal["cylinder"] = "cylinder"
+    width_a: Width = 15.0
+    width_b: Width = 15.0
+
+
+class CellularPattern(CylinderPattern):
+    """A block of ``m x k`` cylinder cells sharing walls (seed 4.3).
+
+    Attributes:
+        cells: ``[m, k]``: cells along the left and along the right rulings.
+    """
+
+    type: Literal["cellular"] = "cellular"  # type: ignore[assignment]
+    cells: Annotated[
+        list[Annotated[int, Field(ge=1, le=MAX_STRIPS)]], Field(min_length=2, max_length=2)
+    ] = [2, 2]
+
+
+PatternSpec = Annotated[
+    StripPattern | ZigzagPattern | TessellationPattern | CylinderPattern | CellularPattern,
+    Field(discriminator="type"),
+]
 
 
 class MotionConfig(_Model):

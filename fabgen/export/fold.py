@@ -65,6 +65,7 @@ def fold_document(cp: CreasePattern, motion: Motion, name: str) -> dict[str, Any
         "faces_vertices": cp.faces.tolist(),
         "fabgen:curve_vertices": [c.tolist() for c in cp.curve_vertices],
         "fabgen:face_sheet": cp.face_sheet.tolist(),
+        "fabgen:glue": cp.glue.tolist(),
         "fabgen:driver_edge": int(cp.driver_edge),
         "file_frames": frames,
     }

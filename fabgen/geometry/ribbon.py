@@ -21,7 +21,8 @@ __all__ = [
 ]
 
 _STRAIGHT = 1e-12  # |T_{i+1} - T_i| below this: a straight vertex, the frame is carried across
-_SCAN = 181  # seed rotations tried at once before refining
+_SCAN = 180  # seed rotations tried at once before refining
+_SMOOTH_SWING = np.radians(1.0)  # rms change of the ruling angle per vertex that counts as smooth
 
 
 @dataclass(frozen=True)
@@ -182,25 +183,45 @@ def ribbon_frames(points: np.ndarray) -> RibbonFrames:
     return RibbonFrames(T=T, N=N, B=np.cross(T, N), seed_edge=seed, straight=straight)
 
 
-def _best_rotation(T: np.ndarray, seed: int, n0: np.ndarray, b0: np.ndarray) -> float:
-    """Rotation of the seed normal about ``T[seed]`` in ``(-pi/2, pi/2)`` least alternating."""
-
-    def cost(phi: np.ndarray) -> np.ndarray:
-        n_seed = np.cos(phi)[:, None] * n0 + np.sin(phi)[:, None] * b0
-        return _alternation(T, _propagate(T, seed, n_seed))
-
-    # The cost is pi-periodic (N -> -N gives the same ribbon); the seed's own normal is tried
-    # exactly, so the refinement only ever improves on the paper's choice.
-    grid = np.linspace(-np.pi / 2, np.pi / 2, _SCAN)
-    values = cost(grid)
-    best = int(np.argmin(values))
-    lo, hi = grid[max(best - 1, 0)], grid[min(best + 1, _SCAN - 1)]
+def _refine(cost, lo: float, hi: float) -> tuple[float, float]:
+    """Minimum of ``cost`` on ``[lo, hi]`` by repeated 33-point scans (to ~1e-9 rad)."""
+    best_phi, best_val = lo, np.inf
     for _ in range(6):
         trial = np.linspace(lo, hi, 33)
-        tv = cost(trial)
-        j = int(np.argmin(tv))
+        values = cost(trial)
+        j = int(np.argmin(values))
+        if values[j] < best_val:
+            best_phi, best_val = float(trial[j]), float(values[j])
         lo, hi = trial[max(j - 1, 0)], trial[min(j + 1, 32)]
-        if tv[j] < values[best]:
-            grid, values, best = trial, tv, j
-    phi = float(grid[best])
-    return phi if cost(np.array([phi]))[0] < cost(np.array([0.0]))[0] else 0.0
+    return best_phi, best_val
+
+
+def _best_rotation(T: np.ndarray, seed: int, n0: np.ndarray, b0: np.ndarray) -> float:
+    """Rotation of the seed normal about ``T[seed]``, in ``[-pi/2, pi/2)``, for the ribbon.
+
+    Several rotations can remove the alternation; one of them may turn the rulings almost
+    along the curve (on zig-zags it does), which no panel survives. So: every local minimum
+    of the alternation is refined; those that swing less than :data:`_SMOOTH_SWING` per vertex
+    (or the least alternating, if none does) are the candidates; of these, the one whose
+    rulings stay farthest from the curve's tangents wins.
+    """
+
+    def frames_for(phi: np.ndarray) -> np.ndarray:
+        n_seed = np.cos(phi)[:, None] * n0 + np.sin(phi)[:, None] * b0
+        return _propagate(T, seed, n_seed)
+
+    def cost(phi: np.ndarray) -> np.ndarray:
+        return _alternation(T, frames_for(phi))
+
+    # The cost is pi-periodic (N -> -N gives the same ribbon), so the grid wraps around.
+    step = np.pi / _SCAN
+    grid = -np.pi / 2 + step * np.arange(_SCAN)
+    values = cost(grid)
+    is_min = (values <= np.roll(values, 1)) & (values <= np.roll(values, -1))
+    found = [_refine(cost, grid[i] - step, grid[i] + step) for i in np.nonzero(is_min)[0]]
+    found.append((0.0, float(cost(np.zeros(1))[0])))  # the paper's own choice
+    limit = max(min(v for _, v in found), _SMOOTH_SWING**2 * (len(T) - 2))
+    candidates = np.array([phi for phi, v in found if v <= limit])
+    rulings = ribbon_rulings(T, frames_for(candidates))
+    clearance = np.linalg.norm(np.cross(rulings, T[:-1]), axis=-1).min(axis=-1)
+    return float(candidates[int(np.argmax(clearance))])

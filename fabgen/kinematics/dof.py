@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DofResult", "constraint_jacobian", "numerical_dof"]
+__all__ = ["DofResult", "constraint_jacobian", "glued_mesh", "numerical_dof"]
 
 RANK_TOL = 1e-8  # singular values below this times the largest count as zero
 
@@ -72,3 +72,21 @@ def numerical_dof(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray) ->
         smallest_kept=float(sv[rank - 1] / sv[0]),
         largest_dropped=float(dropped),
     )
+
+
+def glued_mesh(
+    vertices: np.ndarray, faces: np.ndarray, glue: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One vertex for each glued pair: the mesh whose DOF is the assembly's.
+
+    Returns:
+        Vertices, faces and edges of the merged mesh (glue-line edges appear once).
+    """
+    from fabgen.geometry.mesh import edges_of_faces
+
+    rep = np.arange(len(vertices))
+    for a, b in glue:
+        rep[max(a, b)] = min(rep[a], rep[b])
+    used, merged = np.unique(rep[faces], return_inverse=True)
+    merged = merged.reshape(faces.shape)
+    return vertices[used], merged, edges_of_faces(merged)[0]

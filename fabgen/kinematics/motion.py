@@ -28,10 +28,17 @@ class FoldedStates:
         motion: the states.
         closure_error: ``(s,) float, mm``: the largest distance between the positions that
             two faces sharing a vertex give it (0 for an exact mechanism).
+        glue_gap: ``(s,) float, mm``: the largest distance between glued vertices (0 for a
+            single sheet).
     """
 
     motion: Motion
     closure_error: np.ndarray
+    glue_gap: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.glue_gap is None:
+            object.__setattr__(self, "glue_gap", np.zeros(len(self.closure_error)))
 
 
 def rigid_fit(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -144,7 +151,8 @@ def fold_motion(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates:
     """Folded states of the mesh for driver-crease fold angles, in closed form.
 
     Args:
-        cp: a crease pattern of flat-foldable degree-4 interior vertices.
+        cp: a one-sheet crease pattern of flat-foldable degree-4 interior vertices (see
+            :func:`fabgen.kinematics.assembly.fold_structure` for glued sheets).
         driver_angles: ``(s,) float, rad``: signed fold angles of ``cp.driver_edge``, in
             ``(-pi, pi)``.
 

@@ -96,6 +96,17 @@ const alignedMaxDeviation = (P, Q) => {
 	}, 0);
 };
 
+// vertex ids of each sheet (fabgen:face_sheet; one sheet if absent)
+const verticesBySheet = (fold) => {
+	const sheetOf = fold["fabgen:face_sheet"] || fold.faces_vertices.map(() => 0);
+	const sets = new Map();
+	fold.faces_vertices.forEach((face, f) => {
+		if (!sets.has(sheetOf[f])) sets.set(sheetOf[f], new Set());
+		face.forEach(v => sets.get(sheetOf[f]).add(v));
+	});
+	return [...sets.keys()].sort((a, b) => a - b).map(k => [...sets.get(k)].sort((a, b) => a - b));
+};
+
 const finiteMax = arr => arr.reduce((m, x) => (Number.isFinite(x) ? Math.max(m, Math.abs(x)) : m), 0);
 const R2D = 180 / Math.PI;
 
@@ -124,9 +135,14 @@ const checkFrame = (fold, cp, frameNumber) => {
 			.filter(({ value }) => !(Math.abs(value) < FOLDABILITY_TOL)),
 	};
 	if (is3D && folded.length === coords.length) {
-		result.rabbit_ear_fold_max_dev_mm = alignedMaxDeviation(folded, coords);
-		const mirrored = folded.map(([a, b, c]) => [a, b, -c]);
-		result.rabbit_ear_fold_mirrored_max_dev_mm = alignedMaxDeviation(mirrored, coords);
+		// rabbit-ear folds each sheet (a separate component of the pattern) on its own,
+		// so each sheet is aligned on its own; the glue between them is fabgen's business
+		const sheets = verticesBySheet(fold);
+		const pick = (X, ids) => ids.map(i => X[i]);
+		const worst = mirror => Math.max(...sheets.map(ids => alignedMaxDeviation(
+			pick(mirror ? folded.map(([a, b, c]) => [a, b, -c]) : folded, ids), pick(coords, ids))));
+		result.rabbit_ear_fold_max_dev_mm = worst(false);
+		result.rabbit_ear_fold_mirrored_max_dev_mm = worst(true);
 	}
 	return result;
 };

@@ -1,0 +1,225 @@
+"""Corner polylines edge-wise parallel to the crease: tessellations, cylinders, cellular blocks.
+
+Every strip beyond the V is trimmed so that its far boundary is parallel, edge by edge, to the
+crease (GEOMETRY.md section 5). Its rulings are ``+-u_L`` or ``+-u_R`` of the V at the same
+vertex, so all corner polylines are points of one lattice per vertex,
+``P_j + a lam_j u_L,j + b nu_j u_R,j``, with ``lam`` and ``nu`` the trimmed ruling lengths per
+unit of strip width. A sheet is a path through that lattice whose steps alternate between
+the two ruling families (the joint rule), and glued sheets share lattice polylines.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.ribbon import RibbonFrames
+from fabgen.geometry.sheets import Glue, SheetRows
+from fabgen.geometry.strip import MIN_RULING_ANGLE_DEG
+from fabgen.geometry.vfold import VRulings
+
+__all__ = [
+    "Lattice",
+    "cellular_sheets",
+    "lattice",
+    "tessellation_rows",
+    "trimmed_lengths",
+]
+
+
+def trimmed_lengths(T: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ruling lengths that keep the far boundary parallel to every crease edge.
+
+    In panel ``j`` both rulings keep one distance to the edge line, so
+    ``lam_{j+1} sin(u_{j+1}, T_j) = lam_j sin(u_j, T_j)``. The scale is balanced: the
+    geometric mean of the panel widths is 1.
+
+    Args:
+        T: ``(n, 3)`` unit crease-edge directions.
+        u: ``(n + 1, 3)`` unit rulings.
+
+    Returns:
+        ``lam`` ``(n + 1,)`` per unit width and the panel widths ``(n,)`` per unit width.
+    """
+    sin_at_start = np.linalg.norm(np.cross(u[:-1], T), axis=1)
+    sin_at_end = np.linalg.norm(np.cross(u[1:], T), axis=1)
+    log_lam = np.concatenate([[0.0], np.cumsum(np.log(sin_at_start) - np.log(sin_at_end))])
+    log_width = log_lam[:-1] + np.log(sin_at_start)
+    shift = log_width.mean()
+    return np.exp(log_lam - shift), np.exp(log_width - shift)
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """The lattice of corner polylines around a crease.
+
+    Attributes:
+        points: ``(n + 1, 3)`` the crease polyline.
+        T: ``(n, 3)`` its unit edge directions.
+        step_l: ``(n + 1, 3)``: ``lam_j u_L,j``, one unit of width along the left rulings.
+        step_r: ``(n + 1, 3)``: ``nu_j u_R,j``, one unit along the right rulings.
+        width_l: ``(n,)`` panel widths of a unit left strip (they drift along the curve).
+        width_r: ``(n,)`` the same for the right.
+    """
+
+    points: np.ndarray
+    T: np.ndarray
+    step_l: np.ndarray
+    step_r: np.ndarray
+    width_l: np.ndarray
+    width_r: np.ndarray
+
+    def row(self, a: float, b: float) -> np.ndarray:
+        """The corner polyline ``P + a step_l + b step_r`` (``a``, ``b`` in mm)."""
+        return self.points + a * self.step_l + b * self.step_r
+
+    def edge_lengths(self, a: float, b: float) -> np.ndarray:
+        """Signed lengths ``(n,)`` of that polyline's edges along the crease edges."""
+        return np.einsum("ij,ij->i", np.diff(self.row(a, b), axis=0), self.T)
+
+
+def lattice(points: np.ndarray, frames: RibbonFrames, rulings: VRulings) -> Lattice:
+    """The lattice of a V, after checking that its rulings can carry trimmed strips.
+
+    Raises:
+        GeometryError: a ruling within :data:`MIN_RULING_ANGLE_DEG` of a crease edge.
+    """
+    T = frames.T
+    for name, u in (("left", rulings.left), ("right", rulings.right)):
+        sin = np.minimum(
+            np.concatenate([np.linalg.norm(np.cross(u[:-1], T), axis=1), [1.0]]),
+            np.concatenate([[1.0], np.linalg.norm(np.cross(u[1:], T), axis=1)]),
+        )
+        bad = np.nonzero(sin < np.sin(np.radians(MIN_RULING_ANGLE_DEG)))[0]
+        if len(bad):
+            raise GeometryError(
+                "pattern.fold_angle",
+                f"at crease vertex {bad[0]} the {name} ruling runs within "
+                f"{MIN_RULING_ANGLE_DEG:g} degrees of the crease ({len(bad)} vertices in all); "
+                "the rulings run almost along the curve where its torsion is large against "
+                "its curvature: use a larger fold angle or a smoother curve",
+                vertex=int(bad[0]),
+            )
+    lam, wl = trimmed_lengths(T, rulings.left)
+    nu, wr = trimmed_lengths(T, rulings.right)
+    return Lattice(points, T, rulings.left * lam[:, None], rulings.right * nu[:, None], wl, wr)
+
+
+def _check_rows(grid: Lattice, coords: list[tuple[float, float]], key: str) -> None:
+    """Every corner polyline must run forward along the crease: else panels turn over."""
+    worst, where = np.inf, (0, 0.0, 0.0)
+    for a, b in coords:
+        mu = grid.edge_lengths(a, b)
+        h = np.linalg.norm(np.diff(grid.points, axis=0), axis=1)
+        scale = h / np.maximum(h - mu, 1e-300)  # mu(t) = h - t (h - mu): zero at t = scale
+        j = int(np.argmin(np.where(mu < h, scale, np.inf)))
+        if mu[j] < h[j] and scale[j] < worst:
+            worst, where = float(scale[j]), (j, a, b)
+    if worst <= 1.0:
+        j = where[0]
+        raise GeometryError(
+            key,
+            f"the widths make the corner polyline at offset ({where[1]:g}, {where[2]:g}) mm "
+            f"turn back between crease vertices {j} and {j + 1} (its panels would fold over); "
+            f"widths up to {0.999 * worst:.3g} times the given ones work",
+            vertex=j,
+        )
+
+
+def tessellation_rows(
+    grid: Lattice, strips_left: list[float], strips_right: list[float]
+) -> tuple[SheetRows, list[tuple[float, float]]]:
+    """One sheet of alternating strips on both sides of the crease.
+
+    Beyond the V, strips alternate between ``-u_R`` and ``+u_L`` on the left and between
+    ``-u_L`` and ``+u_R`` on the right, so that every corner polyline joins its two strips
+    along ``{+u_L, +u_R}`` or ``{-u_L, -u_R}`` (the developable joints).
+
+    Returns:
+        The sheet and the lattice coordinates ``(a, b)`` of its rows, right to left.
+    """
+    left, right = [(0.0, 0.0)], [(0.0, 0.0)]
+    for k, w in enumerate(strips_left):
+        a, b = left[-1]
+        left.append((a + w, b) if k % 2 == 0 else (a, b - w))
+    for k, w in enumerate(strips_right):
+        a, b = right[-1]
+        right.append((a, b + w) if k % 2 == 0 else (a - w, b))
+    coords = right[:0:-1] + left
+    _check_rows(grid, coords, "pattern.strips_left")
+    crease = len(strips_right)
+    interior = [k for k in range(1, len(coords) - 1) if k != crease]
+    sheet = SheetRows(
+        rows=[grid.row(a, b) for a, b in coords],
+        driver_row=crease,
+        curve_rows=[crease, *interior],
+    )
+    return sheet, coords
+
+
+def _sheet_paths(m: int, k: int) -> list[list[tuple[int, int]]]:
+    """Lattice points of each staircase sheet of an ``m x k`` block, in path order.
+
+    Sheet ``c`` holds the walls whose lattice index sums to ``c``: left walls
+    ``(i, l)-(i+1, l)`` and right walls ``(i, l)-(i, l+1)`` with ``i + l = c``; in order of
+    ``i - l`` they form one path whose steps alternate between the two families.
+    """
+    paths = []
+    for c in range(m + k):
+        walls = [((i, c - i), (i + 1, c - i)) for i in range(m) if 0 <= c - i <= k]
+        walls += [((i, c - i), (i, c - i + 1)) for i in range(m + 1) if 0 <= c - i <= k - 1]
+        points = sorted({p for w in walls for p in w}, key=lambda p: p[0] - p[1])
+        paths.append(points if c % 2 == 0 else points[::-1])
+    return paths
+
+
+def cellular_sheets(
+    grid: Lattice, cells: tuple[int, int], width_a: float, width_b: float
+) -> tuple[list[SheetRows], list[Glue]]:
+    """An ``m x k`` block of parallelogram cells, as staircase sheets glued where they meet.
+
+    Cells ``(1, 1)`` give the cylinder: the V around the crease and the V around the opposite
+    corner, glued along the other two corners. Odd sheets run backwards so that each cell's
+    walls are consistently oriented.
+
+    Raises:
+        GeometryError: cells that turn inside out along the curve, or widths that make a
+            corner polyline turn back.
+    """
+    m, k = cells
+    section = np.einsum("ij,ij->i", np.cross(grid.step_l, grid.step_r)[:-1], grid.T)
+    if np.any(section <= 0) and np.any(section >= 0):
+        j = int(np.argmin(np.abs(section)))
+        raise GeometryError(
+            "pattern.fold_angle",
+            f"the cell section flattens at crease vertex {j}: its two ruling directions turn "
+            "parallel, so cells would pass through each other; change the fold angle",
+            vertex=j,
+        )
+    paths = _sheet_paths(m, k)
+    coords = {(i, l) for path in paths for (i, l) in path}
+    _check_rows(grid, [(i * width_a, l * width_b) for i, l in sorted(coords)], "pattern.width_a")
+    sheets, where = [], {}
+    for c, path in enumerate(paths):
+        rows = [grid.row(i * width_a, l * width_b) for i, l in path]
+        v_type = [r for r, (i, l) in enumerate(path) if i + l == c and 0 < r < len(path) - 1]
+        interior = list(range(1, len(path) - 1))
+        driver = v_type[0] if v_type else interior[0]
+        for r, p in enumerate(path):
+            where.setdefault(p, []).append((c, r))
+        sheets.append(SheetRows(rows=rows, driver_row=driver, curve_rows=[]))
+    glue = [
+        Glue(a[0], a[1], b[0], b[1])
+        for p, places in sorted(where.items())
+        if len(places) == 2
+        for a, b in [sorted(places)]
+    ]
+    glued = {(g.sheet_a, g.row_a) for g in glue} | {(g.sheet_b, g.row_b) for g in glue}
+    out = []
+    for c, s in enumerate(sheets):
+        listed = [r for r in range(len(s.rows)) if 0 < r < len(s.rows) - 1 or (c, r) in glued]
+        listed.sort(key=lambda r: r != s.driver_row)
+        out.append(SheetRows(rows=s.rows, driver_row=s.driver_row, curve_rows=listed))
+    return out, glue

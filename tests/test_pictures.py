@@ -1,0 +1,237 @@
+"""Tests of the fold pictures: the rasterizer, the strip PNG and the animated GIF."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from fabgen.config import load_config
+from fabgen.export.pictures import (
+    AMBIENT,
+    BACKGROUND,
+    LIGHT,
+    View,
+    back_tint,
+    curve_in_states,
+    fit_view,
+    motion_gif,
+    motion_strip_png,
+    render_state,
+    sheet_colors,
+)
+from fabgen.geometry.mesh import Motion
+from fabgen.pipeline import build
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+FRONT = np.array([[72, 132, 196]], dtype=np.uint8)
+FACING = View(rotation=np.eye(3), center=np.zeros(3), scale=5.0)
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return build(load_config(CONFIGS / "helix_strip.yaml"))
+
+
+@pytest.fixture(scope="module")
+def motion(plan) -> Motion:
+    """Every third state of the helix motion (8 states), to keep the tests fast."""
+    m = plan.folded.motion
+    return Motion(m.driver_angle[::3], m.vertices[::3], m.fold_angle[::3])
+
+
+def red_mask(image: np.ndarray) -> np.ndarray:
+    r, g, b = (image[..., i].astype(int) for i in range(3))
+    return (r > 180) & (g < 90) & (b < 90)
+
+
+def covered(image: np.ndarray) -> np.ndarray:
+    return (image != np.array(BACKGROUND, dtype=np.uint8)).any(axis=-1)
+
+
+def quad(x0: float, x1: float, y0: float, y1: float, z: float = 0.0) -> np.ndarray:
+    """A rectangle in the plane ``z``, counter-clockwise seen from ``+z``."""
+    return np.array([[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]], dtype=float)
+
+
+def shaded(color: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    return np.round(color * (AMBIENT + (1 - AMBIENT) * abs(normal @ LIGHT))).astype(np.uint8)
+
+
+# --- the rasterizer ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("supersample", [1, 2])
+def test_quad_facing_the_camera_fills_exactly_its_pixels(supersample):
+    # x in [-12, 6] mm -> columns 100 + 5 x = 40..129; y in [2, 8] mm -> rows 60 - 5 y = 20..49.
+    verts = quad(-12, 6, 2, 8)
+    img = render_state(
+        verts,
+        np.array([[0, 1, 2, 3]]),
+        size=(200, 120),
+        view=FACING,
+        face_colors=FRONT,
+        supersample=supersample,
+    )
+    assert img.shape == (120, 200, 3)
+    assert img.dtype == np.uint8
+    expected = np.zeros((120, 200), dtype=bool)
+    expected[20:50, 40:130] = True
+    np.testing.assert_array_equal(covered(img), expected)
+    # The inside is one flat Lambert shade: no line along the diagonal of the two triangles.
+    inner = img[22:48, 42:128].reshape(-1, 3)
+    np.testing.assert_array_equal(
+        inner, np.broadcast_to(shaded(FRONT[0], np.array([0, 0, 1])), inner.shape)
+    )
+    # The panel is outlined: its border pixels are darker than its inside.
+    for border in (img[20, 45:125], img[49, 45:125], img[25:45, 40], img[25:45, 129]):
+        assert (border.astype(int).sum(axis=-1) < inner[0].astype(int).sum() - 30).all()
+
+
+def test_back_of_a_panel_is_lit_and_tinted():
+    faces = np.array([[0, 1, 2, 3]])
+    front = render_state(
+        quad(-10, 10, -5, 5), faces, size=(200, 120), view=FACING, face_colors=FRONT
+    )
+    back = render_state(
+        quad(-10, 10, -5, 5)[::-1], faces, size=(200, 120), view=FACING, face_colors=FRONT
+    )
+    np.testing.assert_array_equal(covered(front), covered(back))
+    np.testing.assert_array_equal(back[60, 100], shaded(back_tint(FRONT[0]), np.array([0, 0, -1])))
+    assert np.abs(front[60, 100].astype(int) - back[60, 100].astype(int)).max() > 30
+
+
+def test_nearer_panel_hides_the_farther_in_any_order():
+    small = quad(-5, 5, -5, 5, z=10.0)  # nearer the camera (which looks down -z)
+    large = quad(-15, 15, -10, 10, z=0.0)
+    colors = np.array([[200, 170, 60], [72, 132, 196]], dtype=np.uint8)
+    pictures = []
+    for order in ([0, 1], [1, 0]):
+        verts = np.concatenate([small, large])
+        faces = np.array([[0, 1, 2, 3], [4, 5, 6, 7]])[order]
+        pictures.append(
+            render_state(verts, faces, size=(200, 120), view=FACING, face_colors=colors[order])
+        )
+    np.testing.assert_array_equal(pictures[0], pictures[1])
+    np.testing.assert_array_equal(pictures[0][60, 100], shaded(colors[0], np.array([0, 0, 1])))
+    np.testing.assert_array_equal(pictures[0][60, 40], shaded(colors[1], np.array([0, 0, 1])))
+
+
+def test_panels_off_the_image_or_edge_on_are_clipped():
+    faces = np.array([[0, 1, 2, 3]])
+    kw = dict(size=(64, 48), view=FACING, face_colors=FRONT)
+    assert covered(render_state(quad(-100, 100, -100, 100), faces, **kw)).all()
+    assert not covered(render_state(quad(50, 60, 50, 60), faces, **kw)).any()
+    edge_on = np.array([[-5, 0, -5], [5, 0, -5], [5, 0, 5], [-5, 0, 5]], dtype=float)
+    assert covered(render_state(edge_on, faces, **kw)).sum() < 64
+
+
+def test_render_of_a_thousand_quads_covers_the_view():
+    n = 33
+    x, y = np.meshgrid(np.linspace(-50, 50, n), np.linspace(-50, 50, n))
+    verts = np.column_stack([x.ravel(), y.ravel(), (10 * np.sin(x / 15) * np.cos(y / 20)).ravel()])
+    idx = np.arange(n * n).reshape(n, n)
+    faces = np.column_stack(
+        [idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()]
+    )
+    view = fit_view(verts, faces, (200, 200))
+    img = render_state(
+        verts, faces, size=(200, 200), view=view, face_colors=sheet_colors(np.arange(len(faces)))
+    )
+    assert 0.4 < covered(img).mean() < 0.95
+
+
+# --- real folds --------------------------------------------------------------------------
+
+
+def test_states_differ_and_are_not_blank(plan, motion):
+    size = (160, 160)
+    view = fit_view(motion.vertices, plan.cp.faces, size, reference=plan.cp.vertices_3d)
+    colors = sheet_colors(plan.cp.face_sheet)
+    flat, folded = (
+        render_state(motion.vertices[i], plan.cp.faces, size=size, view=view, face_colors=colors)
+        for i in (0, -1)
+    )
+    assert covered(flat).mean() > 0.08
+    assert covered(folded).mean() > 0.003
+    assert np.abs(flat.astype(int) - folded.astype(int)).sum(axis=-1).astype(bool).mean() > 0.05
+
+
+def test_red_curve_drawn_only_when_given(plan, motion):
+    size = (160, 160)
+    carried = curve_in_states(plan.cp, motion, plan.points)
+    view = fit_view(motion.vertices, plan.cp.faces, size, reference=plan.cp.vertices_3d)
+    colors = sheet_colors(plan.cp.face_sheet)
+    for s in (0, len(motion.vertices) // 2):
+        kw = dict(size=size, view=view, face_colors=colors)
+        with_curve = render_state(motion.vertices[s], plan.cp.faces, curve=carried[s], **kw)
+        without = render_state(motion.vertices[s], plan.cp.faces, **kw)
+        assert red_mask(with_curve).sum() > 50
+        assert not red_mask(without).any()
+
+
+def test_curve_is_carried_along_its_crease(plan, motion):
+    cp = plan.cp
+    carried = curve_in_states(cp, motion, plan.points)
+    assert carried.shape == (len(motion.vertices), *plan.points.shape)
+    on_crease = motion.vertices[:, cp.curve_vertices[0]]
+    np.testing.assert_allclose(carried, on_crease, atol=1e-6 + plan.folded.closure_error.max())
+    designed = Motion(np.zeros(1), cp.vertices_3d[None], np.zeros((1, len(cp.edges))))
+    np.testing.assert_allclose(
+        curve_in_states(cp, designed, plan.points)[0], plan.points, atol=1e-9
+    )
+
+
+# --- files -------------------------------------------------------------------------------
+
+
+def test_strip_png(plan, motion, tmp_path):
+    path = tmp_path / "strip.png"
+    motion_strip_png(plan.cp, motion, path, curve=plan.points, frames=5, tile=(120, 100))
+    with Image.open(path) as im:
+        assert im.format == "PNG"
+        assert im.mode == "RGB"
+        assert im.size == (5 * 120, 100 + 20)
+        img = np.asarray(im)
+    assert red_mask(img).any()
+    # Each tile shows a state, and the label band under it has text.
+    for i in range(5):
+        tile = img[:100, i * 120 + 2 : (i + 1) * 120 - 2]
+        label = img[100:, i * 120 + 2 : (i + 1) * 120 - 2]
+        assert covered(tile).mean() > 0.002
+        assert (label.astype(int).sum(axis=-1) < 300).sum() > 20
+
+
+def test_strip_frame_count_is_checked(plan, motion, tmp_path):
+    for frames in (4, 9):
+        with pytest.raises(ValueError, match="5 to 8"):
+            motion_strip_png(plan.cp, motion, tmp_path / "x.png", frames=frames)
+
+
+def test_gif(plan, motion, tmp_path):
+    path = tmp_path / "fold.gif"
+    motion_gif(plan.cp, motion, path, curve=plan.points, size=(96, 80))
+    s = len(motion.vertices)
+    with Image.open(path) as im:
+        assert im.format == "GIF"
+        assert im.size == (96, 80)
+        assert im.n_frames == 2 * s - 2
+        assert im.info.get("loop") == 0
+        im.seek(0)
+        first = np.asarray(im.convert("RGB"))
+        im.seek(s - 1)
+        last = np.asarray(im.convert("RGB"))
+    assert red_mask(first).any()
+    assert np.abs(first.astype(int) - last.astype(int)).sum(axis=-1).astype(bool).mean() > 0.03
+
+
+def test_files_are_byte_identical(plan, motion, tmp_path):
+    for name in ("a", "b"):
+        motion_strip_png(
+            plan.cp, motion, tmp_path / f"{name}.png", curve=plan.points, tile=(90, 80)
+        )
+        motion_gif(plan.cp, motion, tmp_path / f"{name}.gif", curve=plan.points, size=(80, 80))
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    assert (tmp_path / "a.gif").read_bytes() == (tmp_path / "b.gif").read_bytes()
