@@ -104,7 +104,6 @@ def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
         KinematicsError: the pattern is not a one-DOF mechanism.
     """
     timings: dict[str, float] = {}
-    pattern = loaded.config.pattern
     with _timed(timings, "curve", progress):
         points, warnings = sample_curve(loaded)
     with _timed(timings, "pattern", progress):

@@ -56,7 +56,7 @@ _BACK_MIX = (255, 238, 205)  # the back of the sheet: the front colour mixed wit
 _BACK_SHARE = 0.55
 _EDGE_SHADE = 0.6  # outline pixels: the panel colour times this
 _LABEL_INK = (40, 40, 40)
-_HIDDEN_CURVE = 0.4  # opacity of the parts of the curve behind the surface
+_HIDDEN_CURVE = 0.6  # opacity of the parts of the curve behind the surface
 _CHUNK = 1 << 18  # candidate pixel-triangle pairs handled at once
 
 
@@ -334,7 +334,7 @@ def _draw_curve(
     visible = ~on
     visible[on] = samples[on, 2] <= depth[sy[on] * width + sx[on]] + bias
     red = np.array(CURVE_COLOR, dtype=float)
-    qy, qx = _disk_pixels(samples[~visible], 0.6 * radius, width, height)
+    qy, qx = _disk_pixels(samples[~visible], 0.7 * radius, width, height)
     faint = (1 - _HIDDEN_CURVE) * image[qy, qx] + _HIDDEN_CURVE * red
     image[qy, qx] = np.round(faint).astype(np.uint8)
     qy, qx = _disk_pixels(samples[visible], radius, width, height)

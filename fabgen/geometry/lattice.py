@@ -163,8 +163,8 @@ def _sheet_paths(m: int, k: int) -> list[list[tuple[int, int]]]:
     """Lattice points of each staircase sheet of an ``m x k`` block, in path order.
 
     Sheet ``c`` holds the walls whose lattice index sums to ``c``: left walls
-    ``(i, l)-(i+1, l)`` and right walls ``(i, l)-(i, l+1)`` with ``i + l = c``; in order of
-    ``i - l`` they form one path whose steps alternate between the two families.
+    ``(i, q)-(i+1, q)`` and right walls ``(i, q)-(i, q+1)`` with ``i + q = c``; in order of
+    ``i - q`` they form one path whose steps alternate between the two families.
     """
     paths = []
     for c in range(m + k):
@@ -199,12 +199,12 @@ def cellular_sheets(
             vertex=j,
         )
     paths = _sheet_paths(m, k)
-    coords = {(i, l) for path in paths for (i, l) in path}
-    _check_rows(grid, [(i * width_a, l * width_b) for i, l in sorted(coords)], "pattern.width_a")
+    coords = {(i, q) for path in paths for (i, q) in path}
+    _check_rows(grid, [(i * width_a, q * width_b) for i, q in sorted(coords)], "pattern.width_a")
     sheets, where = [], {}
     for c, path in enumerate(paths):
-        rows = [grid.row(i * width_a, l * width_b) for i, l in path]
-        v_type = [r for r, (i, l) in enumerate(path) if i + l == c and 0 < r < len(path) - 1]
+        rows = [grid.row(i * width_a, q * width_b) for i, q in path]
+        v_type = [r for r, (i, q) in enumerate(path) if i + q == c and 0 < r < len(path) - 1]
         interior = list(range(1, len(path) - 1))
         driver = v_type[0] if v_type else interior[0]
         for r, p in enumerate(path):
