@@ -43,7 +43,7 @@ def crease_polyline(points: np.ndarray, amplitude: float) -> tuple[np.ndarray, R
     if amplitude <= 0:
         return points, frames
     zig = zigzag_polyline(points, frames, amplitude)
-    return zig, ribbon_frames(zig)
+    return zig, ribbon_frames(zig, zigzag=True)
 
 
 def build_zigzag(
@@ -60,7 +60,7 @@ def build_zigzag(
         curve: ``(k, 3)`` the input curve, densely sampled, for the deviation figure.
     """
     zig, _ = crease_polyline(points, amplitude)
-    cp, frames = build_strip(zig, fold_angle, width, side)
+    cp, frames = build_strip(zig, fold_angle, width, side, zigzag=True)
     deviation = midline_deviation(cp.vertices_3d[cp.curve_vertices[0]], curve)
     return Built(cp, frames, {"max_curve_deviation_mm": deviation})
 

@@ -159,11 +159,13 @@ def _perpendicular(t: np.ndarray, hint: np.ndarray) -> np.ndarray:
     return _unit(v)
 
 
-def ribbon_frames(points: np.ndarray) -> RibbonFrames:
+def ribbon_frames(points: np.ndarray, zigzag: bool = False) -> RibbonFrames:
     """Frames of the discrete ribbon along a polyline with the least ruling alternation.
 
     Args:
         points: ``(m + 1, 3) float, mm``, no repeated consecutive points.
+        zigzag: the polyline zig-zags by design (seed 4.1): its rulings alternate by nature,
+            so the ribbon whose rulings stand most nearly square to the edges is taken.
 
     Returns:
         The frames of the ``m`` edges; ``N`` at the seed edge points towards the centre of
@@ -174,7 +176,7 @@ def ribbon_frames(points: np.ndarray) -> RibbonFrames:
     n0 = _perpendicular(T[seed], hint)
     b0 = np.cross(T[seed], n0)
     if len(T) >= 4:
-        phi = _best_rotation(T, seed, n0, b0)
+        phi = _squarest_rotation(T, seed, n0, b0) if zigzag else _best_rotation(T, seed, n0, b0)
     else:
         phi = 0.0
     n_seed = np.cos(phi) * n0 + np.sin(phi) * b0
@@ -194,6 +196,20 @@ def _refine(cost, lo: float, hi: float) -> tuple[float, float]:
             best_phi, best_val = float(trial[j]), float(values[j])
         lo, hi = trial[max(j - 1, 0)], trial[min(j + 1, 32)]
     return best_phi, best_val
+
+
+def _squarest_rotation(T: np.ndarray, seed: int, n0: np.ndarray, b0: np.ndarray) -> float:
+    """Rotation of the seed normal whose rulings keep farthest from every edge direction."""
+
+    def clearance(phi: np.ndarray) -> np.ndarray:
+        n_seed = np.cos(phi)[:, None] * n0 + np.sin(phi)[:, None] * b0
+        rulings = ribbon_rulings(T, _propagate(T, seed, n_seed))
+        return np.linalg.norm(np.cross(rulings, T[:-1]), axis=-1).min(axis=-1)
+
+    step = np.pi / _SCAN
+    grid = -np.pi / 2 + step * np.arange(_SCAN)
+    i = int(np.argmax(clearance(grid)))
+    return _refine(lambda p: -clearance(p), grid[i] - step, grid[i] + step)[0]
 
 
 def _best_rotation(T: np.ndarray, seed: int, n0: np.ndarray, b0: np.ndarray) -> float:

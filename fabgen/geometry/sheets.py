@@ -76,16 +76,34 @@ def _middle_face(sheet: SheetRows) -> int:
     return strip * n + n // 2
 
 
+def _upright(p: np.ndarray) -> np.ndarray:
+    """Rotate a developed sheet (no reflection) so that its long axis lies along x."""
+    c = p - p.mean(axis=0)
+    _, vec = np.linalg.eigh(c.T @ c)
+    axis = vec[:, -1]
+    rot = np.array([[axis[0], axis[1]], [-axis[1], axis[0]]])
+    return c @ rot.T
+
+
 def _layout(parts: list[np.ndarray]) -> list[np.ndarray]:
-    """Translate developed sheets so that they lie side by side along x without overlap."""
-    size = max(float(np.ptp(p, axis=0).max()) for p in parts)
-    gap = max(LAYOUT_GAP * size, 5.0)
-    out, x = [], 0.0
-    for p in parts:
-        lo = p.min(axis=0)
-        moved = p - lo + np.array([x, 0.0])
-        out.append(moved)
-        x += float(np.ptp(p[:, 0])) + gap
+    """Lay developed sheets out in rows, without overlap, in a roughly 3:2 rectangle.
+
+    A single sheet keeps the orientation of its development.
+    """
+    if len(parts) == 1:
+        return [parts[0] - parts[0].min(axis=0)]
+    parts = [_upright(p) for p in parts]
+    sizes = [np.ptp(p, axis=0) for p in parts]
+    gap = max(LAYOUT_GAP * max(float(s.max()) for s in sizes), 5.0)
+    area = sum(float((s[0] + gap) * (s[1] + gap)) for s in sizes)
+    row_width = max(max(float(s[0]) for s in sizes), np.sqrt(1.5 * area))
+    out, x, y, row_height = [], 0.0, 0.0, 0.0
+    for p, size in zip(parts, sizes, strict=True):
+        if x > 0 and x + size[0] > row_width:
+            x, y, row_height = 0.0, y + row_height + gap, 0.0
+        out.append(p - p.min(axis=0) + np.array([x, y]))
+        x += float(size[0]) + gap
+        row_height = max(row_height, float(size[1]))
     return out
 
 

@@ -115,7 +115,7 @@ def width_limit(
 
 
 def build_strip(
-    points: np.ndarray, fold_angle: float, width: float, side: int = 1
+    points: np.ndarray, fold_angle: float, width: float, side: int = 1, zigzag: bool = False
 ) -> tuple[CreasePattern, RibbonFrames]:
     """Crease pattern and designed state of the single-crease strip along a polyline.
 
@@ -124,12 +124,13 @@ def build_strip(
         fold_angle: crease fold angle of the designed state, radians in ``(0, pi)``.
         width: full strip width in mm, split evenly between the two sides.
         side: which half of the ribbon carries the V (``+1`` or ``-1``).
+        zigzag: the polyline zig-zags by design (see :func:`ribbon_frames`).
 
     Raises:
         GeometryError: rulings that leave their panel, or a width at which a panel is not
             convex; the message names the vertex and what would work.
     """
-    frames = ribbon_frames(points)
+    frames = ribbon_frames(points, zigzag=zigzag)
     rulings = v_rulings(frames, fold_angle, side)
     limit, j, which, bad = width_limit(points, frames, rulings)
     if bad:
