@@ -250,7 +250,8 @@ def test_unknown_key_without_close_match_has_no_hint(tmp_path: Path) -> None:
     issue = only_issue(load_error(path))
     assert (issue.line, issue.key) == (2, "colour")
     assert issue.message == (
-        "unknown key 'colour'; allowed here: curve, motion, name, output, pattern, units"
+        "unknown key 'colour'; allowed here: "
+        "curve, fabrication, motion, name, output, pattern, units"
     )
 
 

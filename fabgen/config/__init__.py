@@ -21,6 +21,7 @@ from fabgen.config.models import (
     CsvCurve,
     CurveSpec,
     CylinderPattern,
+    FabricationConfig,
     HelixCurve,
     MotionConfig,
     OutputConfig,
@@ -53,6 +54,7 @@ __all__ = [
     "TessellationPattern",
     "CylinderPattern",
     "CellularPattern",
+    "FabricationConfig",
     "load_config",
     "read_points_csv",
 ]

@@ -38,6 +38,8 @@ __all__ = [
     "TessellationPattern",
     "CylinderPattern",
     "CellularPattern",
+    "FORMATS",
+    "FabricationConfig",
 ]
 
 #: A config name becomes part of file names, so it is limited to a portable file stem.
@@ -252,14 +254,49 @@ class MotionConfig(_Model):
     steps: int = Field(24, ge=2, le=2000)
 
 
+#: Output formats; ``json`` is report.json, ``html`` report.html, ``png``/``gif`` the
+#: pictures of the motion.
+FORMATS = ("fold", "svg", "json", "dxf", "step", "stl", "html", "png", "gif")
+Format = Literal["fold", "svg", "json", "dxf", "step", "stl", "html", "png", "gif"]
+
+
 class OutputConfig(_Model):
-    """Where the generated files go.
+    """Where the generated files go, and which.
 
     Attributes:
         dir: output folder; None means ``output/<name>``.
+        formats: the files to write; default all.
     """
 
     dir: Annotated[Path, BeforeValidator(_reject_empty), Field(strict=False)] | None = None
+    formats: Annotated[list[Format], Field(min_length=1)] = list(FORMATS)
+
+
+class FabricationConfig(_Model):
+    """How the structure is made: thick panels, hinges, laser sheets.
+
+    Attributes:
+        thickness: mm, panel thickness.
+        hinge: ``membrane`` (panels on a continuous sheet: fabric, paper, film), ``flexure``
+            (thin printed strips join neighbours: one printable body) or ``none`` (loose
+            panels with a hinge gap).
+        hinge_layer: mm, membrane or flexure thickness (for ``none``: the hinge gap).
+        max_fold_angle: degrees, the crease fold the panels are trimmed for; capped below 180.
+        kerf: mm, laser kerf, compensated on cut contours.
+        sheet: mm, ``[width, height]`` of the laser bed; the layout spills onto more sheets.
+        labels: engrave panel ids and fold marks for assembly.
+    """
+
+    thickness: Annotated[float, Field(gt=0, le=100)] = 3.0
+    hinge: Literal["membrane", "flexure", "none"] = "membrane"
+    hinge_layer: Annotated[float, Field(gt=0, le=10)] = 0.4
+    max_fold_angle: Annotated[float, Field(gt=0, lt=180)] = 170.0
+    kerf: Annotated[float, Field(ge=0, le=5)] = 0.15
+    sheet: Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=2, max_length=2)] = [
+        600.0,
+        400.0,
+    ]
+    labels: bool = True
 
 
 class Config(_Model):
@@ -279,4 +316,5 @@ class Config(_Model):
     curve: CurveSpec
     pattern: PatternSpec = Field(default_factory=StripPattern)
     motion: MotionConfig = Field(default_factory=MotionConfig)
+    fabrication: FabricationConfig = Field(default_factory=FabricationConfig)
     output: OutputConfig = Field(default_factory=OutputConfig)

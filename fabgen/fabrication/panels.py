@@ -1,0 +1,195 @@
+"""Thick panels as exact polyhedra, and the rigid motion of every panel in every state.
+
+Hinges stay on the zero-thickness surface, so thick panels move exactly like the ideal model
+(GEOMETRY.md section 6). Each panel is the prism between its face (on the hinge surface) and
+a copy at depth ``thickness`` behind it, on the back of the sheet; every side is trimmed by
+the plane that bisects the dihedral its crease reaches at ``max_fold_angle`` (Tachi 2011): on
+the side that closes, the back sets back by ``depth * tan(rho_max / 2)``; nothing is trimmed
+on the side that opens. Numpy only: the CAD kernel and mesh libraries take these polyhedra
+as they are.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.geometry.mesh import CreasePattern, topology
+
+__all__ = [
+    "HEX_TRIANGLES",
+    "PanelSolids",
+    "degenerate_panels",
+    "face_transforms",
+    "inset_polygons",
+    "panel_solids",
+    "place_panels",
+    "trim_cap",
+]
+
+#: Triangles of a panel's 8 vertices (front quad 0-3 on the hinge surface, back quad 4-7),
+#: outward-facing for a front quad that is counter-clockwise seen from the front.
+HEX_TRIANGLES = np.array(
+    [
+        [0, 1, 2], [0, 2, 3],  # front, on the hinge surface
+        [4, 6, 5], [4, 7, 6],  # back
+        [0, 4, 5], [0, 5, 1],
+        [1, 5, 6], [1, 6, 2],
+        [2, 6, 7], [2, 7, 3],
+        [3, 7, 4], [3, 4, 0],
+    ]
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class PanelSolids:
+    """One convex hexahedron per face, in crease-pattern coordinates.
+
+    Attributes:
+        vertices: ``(f, 8, 3) float, mm``: front quad at ``z = 0`` (the hinge surface; for
+            ``hinge: none`` inset by half the gap), back quad at ``z = -thickness``.
+        setback: ``(f, 4) float, mm``: how far each side's back edge is set back, side ``k``
+            running from corner ``k`` to ``k + 1``.
+        trim_angle: ``(e,) float, rad``: the fold each edge is trimmed for (0 where the back
+            opens, and on borders).
+        thickness: mm.
+    """
+
+    vertices: np.ndarray
+    setback: np.ndarray
+    trim_angle: np.ndarray
+    thickness: float
+
+
+def inset_polygons(poly: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """Move every side of convex counter-clockwise polygons inwards by its own offset.
+
+    Args:
+        poly: ``(f, k, 2) float``.
+        offset: ``(f, k) float``: offset of side ``j`` (corner ``j`` to ``j + 1``).
+
+    Returns:
+        ``(f, k, 2)``: corner ``j`` is where the moved sides ``j - 1`` and ``j`` meet.
+    """
+    d = np.roll(poly, -1, axis=1) - poly
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    inward = np.stack([-d[..., 1], d[..., 0]], axis=-1)
+    base = poly + offset[..., None] * inward  # a point on each moved side
+    d_prev, base_prev = np.roll(d, 1, axis=1), np.roll(base, 1, axis=1)
+    # base_prev + s d_prev = base + u d  ->  solve for u
+    cross = d_prev[..., 0] * d[..., 1] - d_prev[..., 1] * d[..., 0]
+    diff = base - base_prev
+    u = (diff[..., 0] * d_prev[..., 1] - diff[..., 1] * d_prev[..., 0]) / cross
+    return base + u[..., None] * d
+
+
+def panel_solids(
+    cp: CreasePattern,
+    fold_at_max: np.ndarray,
+    thickness: float,
+    gap: float = 0.0,
+) -> PanelSolids:
+    """Tapered thick panels for a crease pattern.
+
+    Args:
+        cp: the crease pattern; faces counter-clockwise, fronts towards ``+z``.
+        fold_at_max: ``(e,) float, rad``: signed fold angle of every edge when the structure
+            is folded as far as the panels must allow (valley positive).
+        thickness: panel thickness, mm.
+        gap: hinge gap at every interior edge, mm (loose panels); 0 for a continuous hinge.
+
+    Returns:
+        The panels; a panel whose back would vanish is left for :func:`check_panels`-style
+        callers to refuse (its back quad turns inside out).
+    """
+    topo = topology(cp.faces, cp.n_vertices)
+    # the back closes at mountain folds (fronts turn away from each other)
+    trim = np.where(topo.interior_edge & (fold_at_max < 0), np.abs(fold_at_max), 0.0)
+    side_edges = topo.face_edges  # side j of face f is edge face_edges[f, j]
+    front_off = np.where(topo.interior_edge[side_edges], gap / 2, 0.0)
+    back_off = front_off + thickness * np.tan(trim[side_edges] / 2)
+    quad = cp.vertices_2d[cp.faces]
+    front = inset_polygons(quad, front_off) if gap > 0 else quad
+    back = inset_polygons(quad, back_off)
+    z_front = np.zeros(front.shape[:-1] + (1,))
+    verts = np.concatenate(
+        [
+            np.concatenate([front, z_front], axis=-1),
+            np.concatenate([back, z_front - thickness], axis=-1),
+        ],
+        axis=1,
+    )
+    return PanelSolids(verts, back_off, trim, float(thickness))
+
+
+def degenerate_panels(panels: PanelSolids) -> np.ndarray:
+    """``(f,) bool``: panels whose back quad turned over or lost a corner (too thick)."""
+    back = panels.vertices[:, 4:, :2]
+    d = np.roll(back, -1, axis=1) - back
+    turn = d[..., 0] * np.roll(d, -1, axis=1)[..., 1] - d[..., 1] * np.roll(d, -1, axis=1)[..., 0]
+    return np.any(turn <= 0, axis=1)
+
+
+def trim_cap(
+    cp: CreasePattern,
+    fold_at: Callable[[float], np.ndarray],
+    thickness: float,
+    gap: float,
+    max_fold: float,
+) -> float:
+    """The largest crease fold, up to ``max_fold``, that every panel can be trimmed for.
+
+    A thick panel cannot reach 180 degrees: on the closing side its back sets back by
+    ``thickness * tan(rho / 2)``, which outgrows the panel.
+
+    Args:
+        fold_at: signed fold angles ``(e,)`` of every edge at a given main-crease fold (rad).
+        max_fold: the requested fold, rad.
+
+    Returns:
+        The fold in rad (``max_fold`` itself when every panel allows it; 0 if none).
+    """
+
+    def fits(angle: float) -> bool:
+        return not degenerate_panels(panel_solids(cp, fold_at(angle), thickness, gap)).any()
+
+    if fits(max_fold):
+        return max_fold
+    lo, hi = 0.0, max_fold
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    return lo
+
+
+def face_transforms(
+    vertices_2d: np.ndarray, faces: np.ndarray, states: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rigid motion of every face from the crease pattern to every folded state (Kabsch).
+
+    Args:
+        vertices_2d: ``(n, 2)`` crease pattern.
+        faces: ``(f, 4)``.
+        states: ``(s, n, 3)`` folded vertex positions.
+
+    Returns:
+        ``R`` ``(s, f, 3, 3)`` and ``t`` ``(s, f, 3)`` with ``x_3d = R @ x_cp + t``.
+    """
+    src = np.concatenate([vertices_2d, np.zeros((len(vertices_2d), 1))], axis=1)[faces]
+    dst = states[:, faces]
+    cs, cd = src.mean(axis=1), dst.mean(axis=2)
+    h = np.einsum("fki,sfkj->sfij", src - cs[:, None], dst - cd[..., None, :])
+    u, _, vt = np.linalg.svd(h)
+    det = np.linalg.det(np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2))
+    fix = np.ones(det.shape + (3,))
+    fix[..., 2] = np.sign(det)
+    rot = np.swapaxes(vt, -1, -2) @ (fix[..., None] * np.swapaxes(u, -1, -2))
+    t = cd - np.einsum("sfij,fj->sfi", rot, cs)
+    return rot, t
+
+
+def place_panels(panels: PanelSolids, rot: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Panel vertices ``(s, f, 8, 3)`` in every state."""
+    return np.einsum("sfij,fkj->sfki", rot, panels.vertices) + t[:, :, None, :]
