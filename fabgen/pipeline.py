@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -12,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from fabgen.config import LoadedConfig
-from fabgen.export.fold import fold_document, read_fold, write_fold
+from fabgen.export.fold import fold_document, fold_text
 from fabgen.export.report import write_report_json
 from fabgen.export.staging import staged_output
 from fabgen.export.svg import crease_pattern_svg
@@ -179,21 +180,42 @@ def make(
     plan = build(loaded, progress)
     target = Path(output_dir) if output_dir is not None else loaded.output_dir
     name = loaded.name
+    formats = set(loaded.config.output.formats)
     timings = plan.timings
     with staged_output(target) as stage:
         with _timed(timings, "fold", progress):
-            fold_path = stage / f"{name}.fold"
-            doc = fold_document(plan.cp, _with_magnitudes(plan.folded), name)
-            write_fold(fold_path, doc)
+            text = fold_text(fold_document(plan.cp, _with_magnitudes(plan.folded), name))
+            if "fold" in formats:
+                (stage / f"{name}.fold").write_text(text, encoding="utf-8")
         with _timed(timings, "checks", progress):
-            figures = fold_figures(read_fold(fold_path), loaded.config.pattern.fold_angle)
-        with _timed(timings, "svg", progress):
-            svg_path = stage / f"{name}_cp.svg"
-            svg_path.write_text(crease_pattern_svg(plan.cp, name), encoding="utf-8")
+            # the checks read the very bytes that are (or would be) written
+            figures = fold_figures(json.loads(text), loaded.config.pattern.fold_angle)
+        if "svg" in formats:
+            with _timed(timings, "svg", progress):
+                svg = crease_pattern_svg(plan.cp, name)
+                (stage / f"{name}_cp.svg").write_text(svg, encoding="utf-8")
+        _write_pictures(plan, stage, formats, progress)
         report = _report(plan, figures)
-        write_report_json(stage / "report.json", report)
+        if "json" in formats:
+            write_report_json(stage / "report.json", report)
         written = sorted(p.name for p in stage.iterdir())
     return Result(target, [target / n for n in written], report)
+
+
+def _write_pictures(plan: Plan, stage: Path, formats: set[str], progress: Progress | None):
+    """``<name>_motion.png`` (a strip of states) and ``<name>_motion.gif`` (the fold)."""
+    if not formats & {"png", "gif"}:
+        return
+    from fabgen.export.pictures import motion_gif, motion_strip_png
+
+    name, motion = plan.loaded.name, _with_magnitudes(plan.folded)
+    curve = dense_curve(plan.loaded)
+    if "png" in formats:
+        with _timed(plan.timings, "png", progress):
+            motion_strip_png(plan.cp, motion, stage / f"{name}_motion.png", curve=curve)
+    if "gif" in formats:
+        with _timed(plan.timings, "gif", progress):
+            motion_gif(plan.cp, motion, stage / f"{name}_motion.gif", curve=curve)
 
 
 def _with_magnitudes(folded: FoldedStates):

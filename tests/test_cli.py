@@ -56,6 +56,8 @@ pattern:
   width: 10
 motion:
   steps: 4
+output:
+  formats: [fold, svg, json]
 """
 
 
@@ -155,7 +157,10 @@ def test_example_builds_and_passes_checks(config: Path, tmp_path: Path, capsys) 
     status, stdout, stderr = make(capsys, config, out)
     assert status == 0, stderr
     assert stdout == ""  # -q
-    assert sorted(os.listdir(out)) == sorted([f"{name}.fold", f"{name}_cp.svg", "report.json"])
+    written = set(os.listdir(out))
+    core = {f"{name}.fold", f"{name}_cp.svg", "report.json", f"{name}_motion.png"}
+    assert core | {f"{name}_motion.gif"} <= written, written
+    assert all(f.startswith(name) or f.startswith("report.") for f in written), written
     report = read_report(out)
     assert REPORT_KEYS <= report.keys(), REPORT_KEYS - report.keys()
     assert report["name"] == name
@@ -189,7 +194,9 @@ def test_check_example_prints_plan_and_writes_nothing(
 
 def test_check_with_output_dir_creates_no_folder(tmp_path: Path, capsys) -> None:
     out = tmp_path / "not" / "made"
-    config = write(tmp_path, "good", GOOD + f"output:\n  dir: {json.dumps(str(out))}\n")
+    config = write(
+        tmp_path, "good", GOOD.replace("output:\n", f"output:\n  dir: {json.dumps(str(out))}\n")
+    )
     assert main(["check", str(config)]) == 0
     captured = capsys.readouterr()
     assert str(out) in captured.out

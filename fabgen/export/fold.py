@@ -11,7 +11,7 @@ import numpy as np
 from fabgen import __version__
 from fabgen.geometry.mesh import CreasePattern, Motion
 
-__all__ = ["fold_document", "read_fold", "write_fold"]
+__all__ = ["fold_document", "fold_text", "read_fold", "write_fold"]
 
 
 def _frame(vertices: np.ndarray, fold: np.ndarray, driver_deg: float, title: str) -> dict:
@@ -71,15 +71,20 @@ def fold_document(cp: CreasePattern, motion: Motion, name: str) -> dict[str, Any
     }
 
 
-def write_fold(path: Path, doc: dict[str, Any]) -> None:
-    """Write a FOLD document as compact, deterministic JSON (one frame per line)."""
+def fold_text(doc: dict[str, Any]) -> str:
+    """A FOLD document as compact, deterministic JSON text (one frame per line)."""
     body = {k: v for k, v in doc.items() if k != "file_frames"}
     parts = [json.dumps(body, separators=(",", ":"), allow_nan=False)[:-1]]
     frames = ",\n".join(
         json.dumps(f, separators=(",", ":"), allow_nan=False) for f in doc.get("file_frames", [])
     )
     parts.append(f',\n"file_frames":[\n{frames}\n]}}\n')
-    Path(path).write_text("".join(parts), encoding="utf-8")
+    return "".join(parts)
+
+
+def write_fold(path: Path, doc: dict[str, Any]) -> None:
+    """Write a FOLD document (see :func:`fold_text`)."""
+    Path(path).write_text(fold_text(doc), encoding="utf-8")
 
 
 def read_fold(path: Path) -> dict[str, Any]:
