@@ -23,6 +23,10 @@ def _parser() -> argparse.ArgumentParser:
     make = sub.add_parser("make", help="build a config and write its files")
     make.add_argument("config", type=Path, help="the YAML config")
     make.add_argument("-o", "--output", type=Path, help="output folder (default: output.dir)")
+    make.add_argument(
+        "--formats",
+        help="comma-separated files to write, instead of output.formats (e.g. fold,svg,json)",
+    )
     make.add_argument("--strict", action="store_true", help="exit 1 if a check fails")
     make.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     make.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -80,6 +84,22 @@ def _plan_text(plan) -> str:
     )
 
 
+def _formats(text: str) -> list[str] | bool:
+    """The ``--formats`` list, or False (after saying why) if it names an unknown format."""
+    from fabgen.config.models import FORMATS
+
+    wanted = [f.strip() for f in text.split(",") if f.strip()]
+    unknown = [f for f in wanted if f not in FORMATS]
+    if unknown or not wanted:
+        print(
+            f"fabgen: --formats: unknown {', '.join(unknown) or 'empty list'}; "
+            f"allowed: {', '.join(FORMATS)}",
+            file=sys.stderr,
+        )
+        return False
+    return wanted
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (2 for bad input)."""
     args = _parser().parse_args(argv)
@@ -97,8 +117,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "check":
             print(_plan_text(build(loaded)))
             return EXIT_OK
+        formats = _formats(args.formats) if args.formats else None
+        if formats is False:
+            return EXIT_BAD_INPUT
         progress = None if args.quiet else (lambda s: print(f"  {s} ...", file=sys.stderr))
-        result = make(loaded, args.output, progress)
+        result = make(loaded, args.output, progress, formats=formats)
     except (GeometryError, KinematicsError) as err:
         if args.debug:
             raise

@@ -170,17 +170,23 @@ def _alternation_warnings(loaded: LoadedConfig, frames: RibbonFrames) -> list[st
 
 
 def make(
-    loaded: LoadedConfig, output_dir: Path | None = None, progress: Progress | None = None
+    loaded: LoadedConfig,
+    output_dir: Path | None = None,
+    progress: Progress | None = None,
+    formats: list[str] | None = None,
 ) -> Result:
     """Build a design, check it from its own files, and write them all or nothing.
 
     Files go to a staging folder first and are moved into ``output_dir`` only when every one
     is complete, so a failure leaves earlier results as they were.
+
+    Args:
+        formats: the files to write; default ``output.formats`` of the config.
     """
     plan = build(loaded, progress)
     target = Path(output_dir) if output_dir is not None else loaded.output_dir
     name = loaded.name
-    formats = set(loaded.config.output.formats)
+    formats = set(formats or loaded.config.output.formats)
     timings = plan.timings
     with staged_output(target) as stage:
         with _timed(timings, "fold", progress):

@@ -1,0 +1,43 @@
+"""The README's pictures are what the examples build today."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from fabgen.cli import main
+
+ROOT = Path(__file__).parents[1]
+SVGS = sorted(re.findall(r"docs/images/(\w+)_cp\.svg", (ROOT / "README.md").read_text()))
+
+
+def test_readme_shows_every_example():
+    examples = {p.stem for p in (ROOT / "configs").glob("*.yaml")} - {"csv_strip", "polyline_strip"}
+    assert examples <= set(SVGS)
+    for name in SVGS:
+        assert (ROOT / "docs" / "images" / f"{name}_cp.svg").is_file()
+        assert (ROOT / "docs" / "images" / f"{name}_motion.png").is_file()
+
+
+@pytest.mark.parametrize("name", SVGS)
+def test_gallery_crease_patterns_are_current(name, tmp_path):
+    assert (
+        main(
+            [
+                "make",
+                str(ROOT / "configs" / f"{name}.yaml"),
+                "-o",
+                str(tmp_path),
+                "-q",
+                "--formats",
+                "svg",
+            ]
+        )
+        == 0
+    )
+    built = (tmp_path / f"{name}_cp.svg").read_bytes()
+    assert built == (ROOT / "docs" / "images" / f"{name}_cp.svg").read_bytes(), (
+        f"docs/images/{name}_cp.svg is stale: rebuild it with fabgen make --formats svg,png"
+    )
