@@ -131,3 +131,23 @@ def test_single_vertex_has_one_dof_when_folded():
             assert numerical_dof(folded.motion.vertices[0], faces, topo.edges).dof == 1
             return
     pytest.fail("no sign closed")
+
+
+def test_sparse_and_dense_dof_agree_folded_and_flat():
+    """Large meshes take the sparse route; both must count the same nullity."""
+    from geometry_cases import random_helix
+
+    from fabgen.geometry.strip import build_strip
+    from fabgen.kinematics import dof
+
+    cp, _ = build_strip(random_helix(2, samples=30)[0], np.radians(90), 8.0, 1)
+    flat = np.column_stack([cp.vertices_2d, np.zeros(cp.n_vertices)])
+    for state, expected in ((cp.vertices_3d, 1), (flat, None)):
+        jac = dof.constraint_jacobian(state, cp.faces, cp.edges)
+        dense, sparse = dof._dense_dof(jac.toarray()), dof._sparse_dof(jac)
+        if expected is not None:
+            assert dense.dof == sparse.dof == expected and sparse.exact
+            assert sparse.smallest_kept == pytest.approx(dense.smallest_kept, rel=1e-3)
+        else:
+            # the flat sheet's extra flexes: the sparse count says "at least", and is right
+            assert dense.dof > 1 and not sparse.exact and 1 < sparse.dof <= dense.dof

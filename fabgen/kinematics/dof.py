@@ -20,14 +20,26 @@ class DofResult:
         smallest_kept: smallest singular value counted as non-zero, relative to the largest.
         largest_dropped: largest singular value counted as zero, relative to the largest (0
             where the constraints are independent and the nullity is the count of unknowns).
+        exact: False when ``dof`` is only a lower bound (the sparse count of a large null
+            space, as of a flat sheet).
     """
 
     dof: int
     smallest_kept: float
     largest_dropped: float
+    exact: bool = True
 
 
-def constraint_jacobian(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray) -> np.ndarray:
+#: Up to this many unknowns the singular values are computed densely (exact); above it the
+#: smallest eigenvalues of J^T J are found by shift-invert Lanczos on the sparse matrix.
+DENSE_LIMIT = 300
+#: Eigenvalues of J^T J below this times the largest count as zero (singular values below
+#: its square root, 1e-6).
+SPARSE_TOL = 1e-12
+_SPARSE_K = 16  # eigenvalues asked for: enough for any mechanism of up to 10 DOF
+
+
+def constraint_jacobian(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray):
     """Jacobian of rigid-panel constraints with respect to the ``3 n`` vertex coordinates.
 
     Constraints: the length of every edge and of one diagonal per quad (bars), and the
@@ -35,43 +47,82 @@ def constraint_jacobian(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarr
     dimensionless so that one tolerance serves any size.
 
     Returns:
-        ``(m, 3 n) float``.
+        ``(m, 3 n)`` scipy sparse CSR matrix.
     """
+    from scipy import sparse
+
     n = len(vertices)
     bars = np.vstack([edges, faces[:, [0, 2]]])
     u = vertices[bars[:, 0]] - vertices[bars[:, 1]]
     u /= np.linalg.norm(u, axis=1)[:, None]
-    jac = np.zeros((len(bars) + len(faces), 3 * n))
-    rows = np.arange(len(bars))
+    rows, cols, vals = [], [], []
+    bar_rows = np.arange(len(bars))
     for k in range(3):
-        jac[rows, 3 * bars[:, 0] + k] = u[:, k]
-        jac[rows, 3 * bars[:, 1] + k] = -u[:, k]
+        rows += [bar_rows, bar_rows]
+        cols += [3 * bars[:, 0] + k, 3 * bars[:, 1] + k]
+        vals += [u[:, k], -u[:, k]]
     v = vertices[faces]
     a, b, c = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0], v[:, 3] - v[:, 0]
     scale = np.linalg.norm(np.cross(b, c), axis=1)[:, None]
-    grads = [np.cross(b, c), np.cross(c, a), np.cross(a, b)]
-    grads = [g / scale for g in grads]
+    grads = [np.cross(b, c) / scale, np.cross(c, a) / scale, np.cross(a, b) / scale]
     grads.insert(0, -(grads[0] + grads[1] + grads[2]))
-    rows = len(bars) + np.arange(len(faces))
+    face_rows = len(bars) + np.arange(len(faces))
     for corner, g in enumerate(grads):
         for k in range(3):
-            np.add.at(jac, (rows, 3 * faces[:, corner] + k), g[:, k])
-    return jac
+            rows.append(face_rows)
+            cols.append(3 * faces[:, corner] + k)
+            vals.append(g[:, k])
+    shape = (len(bars) + len(faces), 3 * n)
+    jac = sparse.coo_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=shape
+    )
+    return jac.tocsr()  # duplicate entries (shared corners) are summed
 
 
 def numerical_dof(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray) -> DofResult:
     """Internal DOF at a state: ``3 n - rank(J) - 6`` (infinitesimal, so take a generic state)."""
-    sv = np.linalg.svd(constraint_jacobian(vertices, faces, edges), compute_uv=False)
-    cols = 3 * len(vertices)
+    jac = constraint_jacobian(vertices, faces, edges)
+    if jac.shape[1] <= DENSE_LIMIT:
+        return _dense_dof(jac.toarray())
+    return _sparse_dof(jac)
+
+
+def _dense_dof(jac: np.ndarray) -> DofResult:
+    sv = np.linalg.svd(jac, compute_uv=False)
+    cols = jac.shape[1]
     sv = np.concatenate([sv, np.zeros(max(cols - len(sv), 0))])
-    nonzero = sv > RANK_TOL * sv[0]
-    rank = int(nonzero.sum())
+    rank = int((sv > RANK_TOL * sv[0]).sum())
     dropped = sv[rank] / sv[0] if rank < cols else 0.0
     return DofResult(
         dof=cols - rank - 6,
         smallest_kept=float(sv[rank - 1] / sv[0]),
         largest_dropped=float(dropped),
     )
+
+
+def _sparse_dof(jac) -> DofResult:
+    """Nullity from the smallest eigenvalues of ``J^T J``, found around a tiny negative shift."""
+    from scipy.sparse import identity
+    from scipy.sparse.linalg import eigsh
+
+    gram = (jac.T @ jac).tocsc()
+    top = float(eigsh(gram, k=1, which="LA", return_eigenvectors=False, tol=1e-3)[0])
+    shift = -SPARSE_TOL * top
+    low, vec = eigsh(gram - shift * identity(gram.shape[0]), k=_SPARSE_K, sigma=0.0, which="LM")
+    low = low + shift
+    zero = low < SPARSE_TOL * top
+    if zero.all():
+        # a null space this large (a flat sheet) is beyond what Lanczos separates reliably:
+        # say how many at least, which already rules out one DOF
+        return DofResult(dof=_SPARSE_K - 6, smallest_kept=0.0, largest_dropped=0.0, exact=False)
+    # Lanczos may return a zero eigenvalue more than once: count the dimension of the space
+    # the zero vectors span, not the vectors.
+    basis = np.linalg.svd(vec[:, zero], compute_uv=False) if zero.any() else np.zeros(0)
+    nullity = int((basis > 1e-6 * basis.max()).sum()) if len(basis) else 0
+    kept = low[~zero]
+    dropped = np.sqrt(max(float(low[zero].max()), 0.0) / top) if nullity else 0.0
+    smallest = np.sqrt(float(kept.min()) / top) if len(kept) else 0.0
+    return DofResult(dof=nullity - 6, smallest_kept=float(smallest), largest_dropped=float(dropped))
 
 
 def glued_mesh(
