@@ -27,7 +27,11 @@ def _parser() -> argparse.ArgumentParser:
         "--formats",
         help="comma-separated files to write, instead of output.formats (e.g. fold,svg,json)",
     )
-    make.add_argument("--strict", action="store_true", help="exit 1 if a check fails")
+    make.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 1 if a check fails or the thick panels collide in the designed state",
+    )
     make.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     make.add_argument("--debug", action="store_true", help="show tracebacks")
     check = sub.add_parser("check", help="validate a config and print the plan; write nothing")
@@ -134,7 +138,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAILED
     if not args.quiet:
         print(_summary(result))
-    if args.strict and not result.report["checks_passed"]:
+    if args.strict and (
+        not result.report["checks_passed"] or result.report.get("designed_state_collides")
+    ):
         return EXIT_FAILED
     return EXIT_OK
 

@@ -152,6 +152,9 @@ ALTERNATION_WARN_DEG = 5.0
 
 
 def _alternation_warnings(loaded: LoadedConfig, frames: RibbonFrames) -> list[str]:
+    p = loaded.config.pattern
+    if p.type == "zigzag" or getattr(p, "amplitude", 0) > 0:
+        return []  # a zig-zag's rulings alternate by design
     swing, vertex = ruling_alternation(frames)
     if swing <= ALTERNATION_WARN_DEG:
         return []
@@ -201,11 +204,92 @@ def make(
                 svg = crease_pattern_svg(plan.cp, name)
                 (stage / f"{name}_cp.svg").write_text(svg, encoding="utf-8")
         _write_pictures(plan, stage, formats, progress)
+        if formats & FABRICATION_FORMATS:
+            figures.update(fabricate(plan, stage, formats, progress))
         report = _report(plan, figures)
         if "json" in formats:
             write_report_json(stage / "report.json", report)
         written = sorted(p.name for p in stage.iterdir())
     return Result(target, [target / n for n in written], report)
+
+
+#: Outputs that need the thick panels (and so the interference sweep).
+FABRICATION_FORMATS = {"dxf", "step", "stl", "html"}
+
+
+def fabricate(
+    plan: Plan, stage: Path, formats: set[str], progress: Progress | None = None
+) -> dict[str, Any]:
+    """Thick panels, their interference over the motion, and the files to make them.
+
+    Returns:
+        The report's fabrication figures.
+    """
+    from fabgen.fabrication.interference import sweep, to_report
+    from fabgen.fabrication.panels import face_transforms, panel_solids, trim_cap
+
+    fab = plan.loaded.config.fabrication
+    cp, name, timings = plan.cp, plan.loaded.name, plan.timings
+    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
+
+    def fold_at(angle: float) -> np.ndarray:
+        return fold_structure(cp, sign * np.array([angle])).motion.fold_angle[0]
+
+    gap = fab.hinge_layer if fab.hinge == "none" else 0.0
+    with _timed(timings, "panels", progress):
+        wanted = np.radians(fab.max_fold_angle)
+        cap = trim_cap(cp, fold_at, fab.thickness, gap, wanted)
+        panels = panel_solids(cp, fold_at(cap), fab.thickness, gap)
+    figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
+    if cap < wanted:
+        plan.warnings.append(
+            f"fabrication.max_fold_angle: {fab.thickness:g} mm panels can be trimmed for "
+            f"{np.degrees(cap):.1f} degrees at most, not {fab.max_fold_angle:g}: the panels are "
+            "trimmed for that; thinner panels or wider strips fold further"
+        )
+    with _timed(timings, "interference", progress):
+        motion = plan.folded.motion
+        rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+        result = sweep(
+            panels,
+            cp,
+            rot,
+            tr,
+            np.abs(motion.driver_angle),
+            designed_angle=abs(float(cp.fold_angle[cp.driver_edge])),
+            fold_angle=motion.fold_angle,
+        )
+        sweep_report = to_report(result)
+    figures.update(_interference_figures(sweep_report, result))
+    if "dxf" in formats:
+        from fabgen.export.dxf import write_laser_files
+        from fabgen.fabrication.layout import layout_sheets
+
+        with _timed(timings, "dxf", progress):
+            layout = layout_sheets(cp, list(fab.sheet), kerf=fab.kerf)
+            write_laser_files(
+                stage, cp, layout, name, hinge=fab.hinge, labels=fab.labels, panels=panels
+            )
+    return figures
+
+
+def _interference_figures(flat: dict[str, Any], result) -> dict[str, Any]:
+    """The sweep in report.json: headline figures on top, the per-state lists nested."""
+    designed = result.designed_angle_deg
+    free = flat["collision_free_range_deg"]
+    return {
+        "collision_free_range_deg": free,
+        "designed_state_collides": free is None or not free[0] <= designed <= free[1],
+        "first_collision": flat["first_collision"],
+        "folded_extent_mm": flat["folded_extent_mm"],
+        "folded_volume_cm3": flat["folded_volume_cm3"],
+        "interference": {
+            "states_deg": [float(a) for a in result.angles_deg],
+            "min_clearance_mm": flat["min_clearance_mm"],
+            "colliding_states_deg": flat["interference_states_deg"],
+            "colliding_pairs": flat["colliding_pairs"],
+        },
+    }
 
 
 def _write_pictures(plan: Plan, stage: Path, formats: set[str], progress: Progress | None):
@@ -250,6 +334,13 @@ REPORT_KEYS = (
     "dof_smallest_singular_value",
     "max_curve_deviation_mm",
     "strip_widths_mm",
+    "fold_cap_deg",
+    "collision_free_range_deg",
+    "designed_state_collides",
+    "first_collision",
+    "folded_extent_mm",
+    "folded_volume_cm3",
+    "interference",
 )
 
 

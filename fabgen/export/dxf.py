@@ -1,0 +1,498 @@
+"""DXF files for the laser: one file per laser sheet, one layer per operation.
+
+What is on a sheet depends on how the structure is made (``fabrication.hinge``):
+
+- *scored sheet* (``membrane`` and ``flexure``): each piece of the crease pattern is cut
+  out whole (``CUT``: its outline, moved outwards by kerf/2); valley creases are scored on
+  the front, the side that faces the laser (``SCORE_VALLEY``, one line per crease); mountain
+  creases would need the score on the back, so they are perforated instead: through-cut
+  dashes with uncut bridges, one at each end (``PERFORATE``). With ``mountain="score"``
+  they are whole lines on ``SCORE_MOUNTAIN`` instead, to be scored from the back (turn the
+  sheet over and mirror that layer in the laser software).
+- *loose panels* (``none``, or ``cut_panels=True`` for rigid boards): every panel is cut
+  on its own (``CUT``: the back face of the tapered panel, the prism a vertical beam can
+  cut that clears every taper, moved outwards by kerf/2); there is no outline and nothing
+  is scored, the creases lie in the gaps.
+- ``membrane`` adds ``<name>_membrane_NN.dxf``: the hinge sheet's outline (``MEMBRANE``,
+  kerf-compensated) of every piece at the same place, so the two materials register.
+
+``ENGRAVE`` (with ``labels``) carries single-stroke panel ids (the crease pattern's face
+ids) and fold marks, a small upright ``M`` or ``V`` beside the crease it names: one per crease
+on a scored sheet, one on each side of every crease on loose panels.
+
+Files follow GEOMETRY.md section 7: R2010, millimetres (``$INSUNITS`` 4, ``$MEASUREMENT``
+1), closed LWPOLYLINE for every contour, LINE for every score or dash, explicit colours on
+every entity, no SPLINE, no segment twice. Output depends only on the inputs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import ezdxf
+import ezdxf.units
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from fabgen.fabrication.layout import SheetLayout, kerf_offset
+from fabgen.fabrication.panels import PanelSolids, degenerate_panels
+from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.mesh import CreasePattern, topology
+
+__all__ = [
+    "GLYPHS",
+    "LAYERS",
+    "LAYER_RGB",
+    "PERF_BRIDGE",
+    "PERF_DASH",
+    "SheetDrawing",
+    "Stroke",
+    "dxf_document",
+    "perforation",
+    "sheet_drawings",
+    "text_strokes",
+    "write_dxf",
+    "write_laser_files",
+]
+
+#: ACI colour of each layer (entities carry the same colour explicitly).
+LAYERS: dict[str, int] = {
+    "CUT": 1,  # red
+    "SCORE_VALLEY": 5,  # blue
+    "SCORE_MOUNTAIN": 6,  # magenta
+    "PERFORATE": 3,  # green
+    "ENGRAVE": 7,  # black (white on a dark CAD background)
+    "MEMBRANE": 4,  # cyan
+}
+#: The same colours for SVG previews (ACI 7 as black on paper).
+LAYER_RGB: dict[str, str] = {
+    "CUT": "#ff0000",
+    "SCORE_VALLEY": "#0000ff",
+    "SCORE_MOUNTAIN": "#ff00ff",
+    "PERFORATE": "#00c000",
+    "ENGRAVE": "#000000",
+    "MEMBRANE": "#00b0ff",
+}
+#: Drawing order: engrave and score before anything is cut loose, inner contours first.
+_ORDER = ("ENGRAVE", "SCORE_VALLEY", "SCORE_MOUNTAIN", "PERFORATE", "MEMBRANE", "CUT")
+
+#: mm, length of a perforation dash (cut through) ...
+PERF_DASH = 2.0
+#: ... and the least uncut bridge between dashes and at both ends of a mountain crease.
+PERF_BRIDGE = 1.0
+
+_PAD = 0.4  # mm from a crease or contour to any label
+_ID_HEIGHTS = (3.0, 2.5, 2.0, 1.6, 1.3, 1.0, 0.8)  # mm, tried in turn for panel ids
+_MARK_HEIGHTS = (1.2, 1.0, 0.8, 0.6)  # mm, for fold marks
+_TRACKING = 0.25  # em between glyphs
+
+#: Single-stroke glyphs, height 1 em: advance width and strokes (polylines of (x, y)).
+GLYPHS: dict[str, tuple[float, list[list[tuple[float, float]]]]] = {
+    "0": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)]]),
+    "1": (0.6, [[(0.2, 0.85), (0.35, 1), (0.35, 0)]]),
+    "2": (0.6, [[(0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5), (0, 0), (0.6, 0)]]),
+    "3": (0.6, [[(0, 1), (0.6, 1), (0.6, 0), (0, 0)], [(0.1, 0.5), (0.6, 0.5)]]),
+    "4": (0.6, [[(0, 1), (0, 0.5), (0.6, 0.5)], [(0.6, 1), (0.6, 0)]]),
+    "5": (0.6, [[(0.6, 1), (0, 1), (0, 0.5), (0.6, 0.5), (0.6, 0), (0, 0)]]),
+    "6": (0.6, [[(0.6, 1), (0, 1), (0, 0), (0.6, 0), (0.6, 0.5), (0, 0.5)]]),
+    "7": (0.6, [[(0, 1), (0.6, 1), (0.6, 0)]]),
+    "8": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)], [(0, 0.5), (0.6, 0.5)]]),
+    "9": (0.6, [[(0.6, 0.5), (0, 0.5), (0, 1), (0.6, 1), (0.6, 0), (0, 0)]]),
+    "M": (0.7, [[(0, 0), (0, 1), (0.35, 0.45), (0.7, 1), (0.7, 0)]]),
+    "V": (0.7, [[(0, 1), (0.35, 0), (0.7, 1)]]),
+    "-": (0.5, [[(0.1, 0.5), (0.4, 0.5)]]),
+}
+
+
+@dataclass(frozen=True)
+class Stroke:
+    """One entity: a polyline on a layer.
+
+    Attributes:
+        layer: one of :data:`LAYERS`.
+        points: ``(k, 2) float, mm`` on the sheet, ``k >= 2``; a closed contour does not
+            repeat its first point.
+        closed: a contour (written as a closed LWPOLYLINE).
+    """
+
+    layer: str
+    points: np.ndarray
+    closed: bool = False
+
+
+@dataclass(frozen=True)
+class SheetDrawing:
+    """Everything on one laser sheet, in drawing order.
+
+    Attributes:
+        stem: file stem, e.g. ``helix_strip_sheet_01``.
+        size: ``(width, height)`` mm; the origin is the sheet's lower-left corner, y up.
+        strokes: the entities.
+    """
+
+    stem: str
+    size: tuple[float, float]
+    strokes: list[Stroke]
+
+    def layer(self, name: str) -> list[Stroke]:
+        """The strokes on one layer."""
+        return [s for s in self.strokes if s.layer == name]
+
+    @property
+    def layers(self) -> list[str]:
+        """Layers that carry strokes, in :data:`LAYERS` order."""
+        used = {s.layer for s in self.strokes}
+        return [name for name in LAYERS if name in used]
+
+
+def text_strokes(
+    text: str, centre: np.ndarray, angle: float, height: float
+) -> tuple[list[np.ndarray], Polygon]:
+    """Single-stroke text centred on a point.
+
+    Args:
+        text: characters of :data:`GLYPHS` (others are skipped).
+        centre: ``(2,) mm``: the middle of the text's box.
+        angle: rad, direction of the baseline.
+        height: mm, cap height.
+
+    Returns:
+        Polylines ``(k, 2) mm`` and the text's box (shapely polygon, mm).
+    """
+    chars = [c for c in text if c in GLYPHS]
+    width = sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
+    rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    origin = np.array([width / 2, 0.5])
+    out, x = [], 0.0
+    for c in chars:
+        advance, strokes = GLYPHS[c]
+        for line in strokes:
+            p = (np.asarray(line, dtype=float) + [x, 0.0] - origin) * height
+            out.append(p @ rot.T + centre)
+        x += advance + _TRACKING
+    box = np.array([[0, 0], [width, 0], [width, 1], [0, 1]], dtype=float) - origin
+    return out, Polygon(box * height @ rot.T + centre)
+
+
+def perforation(a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
+    """Dashes along a crease from ``a`` to ``b`` (mm), evenly spread, bridges at both ends.
+
+    As many :data:`PERF_DASH` dashes as leave bridges of at least :data:`PERF_BRIDGE`; a
+    crease too short for one gets a single dash of a third of its length in its middle.
+
+    Returns:
+        ``(2, 2)`` segments, mm.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    length = float(np.linalg.norm(b - a))
+    n = int(np.floor((length - PERF_BRIDGE) / (PERF_DASH + PERF_BRIDGE)))
+    if n >= 1:
+        dash = PERF_DASH
+        gap = (length - n * dash) / (n + 1)
+    else:
+        n, dash, gap = 1, length / 3, length / 3
+    t0 = gap + np.arange(n) * (dash + gap)
+    d = (b - a) / length
+    return [np.array([a + s * d, a + (s + dash) * d]) for s in t0]
+
+
+def _readable(angle: float) -> float:
+    """The same line direction turned into ``(-90, 90]`` degrees, for text read from below."""
+    return float(np.pi / 2 - np.remainder(np.pi / 2 - angle, np.pi))
+
+
+def _marks(
+    quad: np.ndarray, sides: list[tuple[int, str]]
+) -> tuple[list[np.ndarray], list[Polygon]]:
+    """Fold marks inside a counter-clockwise panel, each beside the middle of its side.
+
+    Marks stand upright on the sheet whatever the side's direction: a turned ``M`` reads as
+    ``W`` or a sigma, a turned ``V`` as an arrow.
+
+    Args:
+        quad: ``(4, 2) mm`` panel corners on the sheet.
+        sides: ``(side, "M" | "V")``, side ``j`` from corner ``j`` to ``j + 1``.
+    """
+    poly = Polygon(quad)
+    inner = poly.buffer(-0.5 * _PAD, join_style="mitre")
+    strokes, boxes = [], []
+    for j, letter in sides:
+        a, b = quad[j], quad[(j + 1) % len(quad)]
+        d = (b - a) / np.linalg.norm(b - a)
+        n = np.array([-d[1], d[0]])  # inwards for counter-clockwise panels
+        for h in _MARK_HEIGHTS:
+            half = 0.5 * h * np.array([GLYPHS[letter][0], 1.0])
+            reach = float(np.abs(n) @ half)  # the upright box's half-extent along n
+            centre = 0.5 * (a + b) + n * (_PAD + reach)
+            lines, box = text_strokes(letter, centre, 0.0, h)
+            if inner.contains(box) and not any(box.distance(o) < _PAD for o in boxes):
+                strokes += lines
+                boxes.append(box)
+                break
+    return strokes, boxes
+
+
+def _panel_id(quad: np.ndarray, text: str, avoid: list[Polygon]) -> list[np.ndarray]:
+    """The panel's id, as large as fits between its sides and its fold marks."""
+    poly = Polygon(quad)
+    inner = poly.buffer(-_PAD, join_style="mitre")
+    if inner.is_empty:
+        return []
+    side = np.roll(quad, -1, axis=0) - quad
+    longest = side[np.argmax(np.linalg.norm(side, axis=1))]
+    base = _readable(float(np.arctan2(longest[1], longest[0])))
+    centre = np.asarray(inner.centroid.coords[0])
+    for h in _ID_HEIGHTS:
+        for ang in (base, _readable(base + np.pi / 2)):
+            lines, box = text_strokes(text, centre, ang, h)
+            if inner.contains(box) and not any(box.distance(o) < _PAD for o in avoid):
+                return lines
+    return []
+
+
+def _contour_strokes(poly: Polygon, layer: str) -> list[Stroke]:
+    """Holes first, then the exterior: one closed stroke per ring."""
+    rings = [*poly.interiors, poly.exterior]
+    return [Stroke(layer, np.asarray(r.coords)[:-1], closed=True) for r in rings]
+
+
+def sheet_drawings(
+    cp: CreasePattern,
+    layout: SheetLayout,
+    name: str,
+    hinge: Literal["membrane", "flexure", "none"] = "membrane",
+    labels: bool = True,
+    panels: PanelSolids | None = None,
+    cut_panels: bool | None = None,
+    mountain: Literal["perforate", "score"] = "perforate",
+) -> tuple[list[SheetDrawing], list[SheetDrawing]]:
+    """What goes on every laser sheet (and every membrane sheet).
+
+    Args:
+        cp: the crease pattern the layout was made for.
+        layout: from :func:`fabgen.fabrication.layout.layout_sheets`; its kerf is used.
+        name: design name, the start of every file stem.
+        hinge: ``fabrication.hinge``.
+        labels: engrave panel ids and fold marks.
+        panels: the tapered panels (``(f, 8, 3) mm``); needed when panels are cut.
+        cut_panels: cut every panel on its own; default ``hinge == "none"``.
+        mountain: ``perforate`` (default) or ``score`` (whole lines, from the back).
+
+    Returns:
+        The sheets (``<name>_sheet_NN``) and, for ``membrane``, the membrane sheets
+        (``<name>_membrane_NN``), one per laser sheet.
+
+    Raises:
+        ValueError: ``cut_panels`` without ``panels``, or an unknown ``mountain``.
+        GeometryError: a panel too thick to keep a back face, or panel contours that run
+            into each other after the kerf offset (the hinge gap is not wider than the kerf).
+    """
+    if mountain not in ("perforate", "score"):
+        raise ValueError(f"mountain must be 'perforate' or 'score', got {mountain!r}")
+    cut_panels = hinge == "none" if cut_panels is None else cut_panels
+    if cut_panels and panels is None:
+        raise ValueError("cutting panels needs the panel solids (panels=...)")
+    kerf = layout.kerf
+    topo = topology(cp.faces, cp.n_vertices)
+    edge_id = {(int(a), int(b)): k for k, (a, b) in enumerate(cp.edges)}
+    side_assign = np.array(
+        [[cp.assignment[edge_id[tuple(e)]] for e in topo.edges[row]] for row in topo.face_edges]
+    )
+    if cut_panels:
+        assert panels is not None
+        bad = np.flatnonzero(degenerate_panels(panels))
+        if len(bad):
+            raise GeometryError(
+                "fabrication.thickness",
+                f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the "
+                "back face vanishes; use thinner panels or a smaller max_fold_angle",
+            )
+    xy_all, _ = layout.vertex_positions(cp)
+    sheets: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]
+    membranes: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]
+    for k, (faces, place) in enumerate(zip(layout.pieces, layout.placements, strict=True)):
+        out = sheets[place.sheet]
+        outline = kerf_offset(layout.outlines[k], kerf)
+        if hinge == "membrane":
+            membranes[place.sheet] += _contour_strokes(place.apply_polygon(outline), "MEMBRANE")
+        if cut_panels:
+            assert panels is not None
+            out += _panel_strokes(cp, faces, place, panels, kerf, side_assign, labels)
+            continue
+        out += _crease_strokes(cp, faces, xy_all, mountain)
+        if labels:
+            out += _scored_labels(cp, faces, xy_all, topo, side_assign)
+        out += _contour_strokes(place.apply_polygon(outline), "CUT")
+
+    def drawing(kind: str, i: int, strokes: list[Stroke]) -> SheetDrawing:
+        ordered = sorted(strokes, key=lambda s: _ORDER.index(s.layer))  # stable
+        return SheetDrawing(f"{name}_{kind}_{i + 1:02d}", layout.sheet_size, ordered)
+
+    main = [drawing("sheet", i, s) for i, s in enumerate(sheets)]
+    extra = [drawing("membrane", i, s) for i, s in enumerate(membranes)]
+    if hinge != "membrane":
+        extra = []
+    return main, extra
+
+
+def _crease_strokes(
+    cp: CreasePattern, faces: np.ndarray, xy: np.ndarray, mountain: str
+) -> list[Stroke]:
+    """Every mountain and valley crease of a piece once."""
+    verts = np.zeros(cp.n_vertices, dtype=bool)
+    verts[cp.faces[faces].ravel()] = True
+    mine = verts[cp.edges[:, 0]] & verts[cp.edges[:, 1]]
+    out = []
+    for e in np.flatnonzero(mine & (cp.assignment == "V")):
+        a, b = cp.edges[e]
+        out.append(Stroke("SCORE_VALLEY", np.array([xy[a], xy[b]])))
+    for e in np.flatnonzero(mine & (cp.assignment == "M")):
+        a, b = cp.edges[e]
+        if mountain == "score":
+            out.append(Stroke("SCORE_MOUNTAIN", np.array([xy[a], xy[b]])))
+        else:
+            out += [Stroke("PERFORATE", d) for d in perforation(xy[a], xy[b])]
+    return out
+
+
+def _scored_labels(
+    cp: CreasePattern, faces: np.ndarray, xy: np.ndarray, topo, side_assign: np.ndarray
+) -> list[Stroke]:
+    """Panel ids, and one fold mark per crease, on the face to its left."""
+    out = []
+    for f in faces:
+        quad = xy[cp.faces[f]]
+        e = topo.face_edges[f]
+        own = [
+            (j, str(side_assign[f, j]))
+            for j in range(len(e))
+            if side_assign[f, j] in ("M", "V") and topo.left_face[e[j]] == f
+        ]
+        lines, boxes = _marks(quad, own)
+        lines += _panel_id(quad, str(int(f)), boxes)
+        out += [Stroke("ENGRAVE", p) for p in lines]
+    return out
+
+
+def _panel_strokes(
+    cp: CreasePattern,
+    faces: np.ndarray,
+    place,
+    panels: PanelSolids,
+    kerf: float,
+    side_assign: np.ndarray,
+    labels: bool,
+) -> list[Stroke]:
+    """Every panel of a piece cut on its own, with its id and a fold mark on each crease."""
+    contours = []
+    for f in faces:
+        back = Polygon(panels.vertices[f, 4:, :2])
+        contours.append(place.apply_polygon(kerf_offset(back, kerf)))
+    arr = np.array(contours, dtype=object)
+    tree = shapely.STRtree(arr)
+    i, j = tree.query(arr, predicate="intersects")
+    hit = i < j
+    if np.any(hit):
+        a, b = int(faces[i[hit][0]]), int(faces[j[hit][0]])
+        raise GeometryError(
+            "fabrication.hinge_layer",
+            f"the cut contours of panels {a} and {b} run into each other: with loose panels "
+            f"the hinge gap must be wider than the kerf ({kerf:g} mm)",
+        )
+    out: list[Stroke] = []
+    cuts: list[Stroke] = []
+    for f, contour in zip(faces, contours, strict=True):
+        cuts += _contour_strokes(contour, "CUT")
+        if not labels:
+            continue
+        quad = place.apply(panels.vertices[f, 4:, :2])
+        sides = [(j, str(a)) for j, a in enumerate(side_assign[f]) if a in ("M", "V")]
+        lines, boxes = _marks(quad, sides)
+        lines += _panel_id(quad, str(int(f)), boxes)
+        out += [Stroke("ENGRAVE", p) for p in lines]
+    return out + cuts
+
+
+@contextmanager
+def _fixed_metadata() -> Iterator[None]:
+    """Fixed dates and GUIDs in the header, so that equal inputs give equal files."""
+    before = ezdxf.options.write_fixed_meta_data_for_testing
+    ezdxf.options.write_fixed_meta_data_for_testing = True
+    try:
+        yield
+    finally:
+        ezdxf.options.write_fixed_meta_data_for_testing = before
+
+
+def dxf_document(drawing: SheetDrawing):
+    """The ezdxf document of one sheet (R2010, mm), not yet saved."""
+    with _fixed_metadata():  # ezdxf stamps its creation time into the file
+        doc = ezdxf.new("R2010", units=ezdxf.units.MM)
+    doc.header["$INSUNITS"] = ezdxf.units.MM
+    doc.header["$MEASUREMENT"] = 1  # metric
+    for layer in drawing.layers:
+        doc.layers.add(layer, color=LAYERS[layer])
+    msp = doc.modelspace()
+    for s in drawing.strokes:
+        attrs = {"layer": s.layer, "color": LAYERS[s.layer]}
+        pts = [(float(x), float(y)) for x, y in s.points]
+        if s.closed:
+            msp.add_lwpolyline(pts, close=True, dxfattribs=attrs)
+        elif len(pts) == 2:
+            msp.add_line(pts[0], pts[1], dxfattribs=attrs)
+        else:
+            msp.add_lwpolyline(pts, close=False, dxfattribs=attrs)
+    w, h = drawing.size
+    doc.set_modelspace_vport(height=1.05 * h, center=(w / 2, h / 2))
+    return doc
+
+
+def write_dxf(path: Path, drawing: SheetDrawing) -> Path:
+    """Write one sheet as DXF; returns the path."""
+    doc = dxf_document(drawing)
+    with _fixed_metadata():
+        doc.saveas(path)
+    return Path(path)
+
+
+def write_laser_files(
+    directory: Path,
+    cp: CreasePattern,
+    layout: SheetLayout,
+    name: str,
+    hinge: Literal["membrane", "flexure", "none"] = "membrane",
+    labels: bool = True,
+    panels: PanelSolids | None = None,
+    cut_panels: bool | None = None,
+    mountain: Literal["perforate", "score"] = "perforate",
+    svg: bool = True,
+) -> list[Path]:
+    """Write ``<name>_sheet_NN.dxf`` (and ``.svg``) and ``<name>_membrane_NN.dxf``.
+
+    Arguments as for :func:`sheet_drawings`; ``svg`` adds a 1:1 preview of each laser
+    sheet (not of the membrane sheets).
+
+    Returns:
+        The files written, in order.
+    """
+    from fabgen.export.sheet_svg import sheet_svg
+
+    directory = Path(directory)
+    sheets, membranes = sheet_drawings(
+        cp, layout, name, hinge, labels, panels, cut_panels, mountain
+    )
+    written = []
+    for d in sheets:
+        written.append(write_dxf(directory / f"{d.stem}.dxf", d))
+        if svg:
+            path = directory / f"{d.stem}.svg"
+            path.write_text(sheet_svg(d), encoding="utf-8")
+            written.append(path)
+    for d in membranes:
+        written.append(write_dxf(directory / f"{d.stem}.dxf", d))
+    return written

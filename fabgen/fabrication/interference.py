@@ -1,0 +1,597 @@
+"""Panel interference over the motion: which thick panels collide, and from which fold on.
+
+Every panel is the exact convex hexahedron of :func:`fabgen.fabrication.panels.panel_solids`.
+Its manifold3d solid is built once, in crease-pattern coordinates, and moved rigidly into each
+state (``Manifold.transform`` with ``[R | t]``). Per state:
+
+1. broad phase: axis-aligned boxes of the placed vertices (a convex panel's box is exactly
+   the box of its 8 vertices), sort-and-sweep along the axis of largest spread, vectorised
+   in numpy; every pair whose boxes overlap is kept, none other;
+2. separating-axis filter (numpy, rigorous): a pair is dropped only when some face normal of
+   either panel proves the intersection volume at most ``tol_volume``: the intersection lies
+   in the slab where the two projections overlap (width ``delta``) and in the smaller
+   panel's circumscribed ball (radius ``r``), so its volume is at most
+   ``max(delta, 0) * pi r^2``;
+3. exact phase: ``(a ^ b).volume()`` with manifold3d for the remaining pairs; a pair collides
+   when that volume exceeds ``tol_volume``.
+
+Neighbours across a hinge (faces sharing an edge) are not tested by volume: their panels
+meet along the hinge line by construction. They follow the hinge rule of tapered panels
+(Tachi 2011; GEOMETRY.md section 6), which is exact for convex panels: in the plane across
+the hinge each panel lies in a wedge, and the two wedges are disjoint exactly while
+
+* the crease is a mountain (the backs close) and ``|rho_e| <= trim_angle[e] + 1e-9``, or
+* the crease is a valley (the fronts close) and ``rho_e < pi`` (fronts meet at 180 degrees).
+
+So a hinge pair collides when ``rho_e < -(trim_angle[e] + 1e-9)`` or ``rho_e >= pi - 1e-9``.
+Faces sharing only a vertex (also through a glue pair) touch at a point or along a line by
+construction; they are tested by volume like any other pair, with the tolerance.
+
+Clearance is measured between panels that share no vertex (and are not hinge pairs): the
+exact distance of their boundaries by manifold3d's ``Manifold.min_gap`` (triangle-to-triangle
+distances; the installed version has it), searched up to ``search_length`` mm (the reported
+value is capped there, so it is exact below the cap), pairs visited in order of a lower bound
+of their distance (box distance, face-normal separation) until no nearer pair can exist.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import manifold3d as m3
+import numpy as np
+
+from fabgen.fabrication.panels import HEX_TRIANGLES, PanelSolids
+from fabgen.geometry.mesh import CreasePattern, topology
+
+__all__ = [
+    "HINGE_TOL",
+    "InterferenceResult",
+    "PanelPairs",
+    "box_pairs",
+    "face_axis_overlap",
+    "hinge_fold_angles",
+    "intersection_volumes",
+    "panel_manifolds",
+    "panel_pairs",
+    "separated",
+    "sweep",
+    "to_report",
+]
+
+#: rad: slack of the hinge rule (a crease may reach its trim angle up to this).
+HINGE_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class PanelPairs:
+    """Which panels are neighbours.
+
+    Attributes:
+        hinge: ``(h, 2) int``: faces sharing an interior edge, ``a < b``.
+        hinge_edge: ``(h,) int``: that edge (an id of ``topology(cp.faces, n).edges``).
+        touching: ``(k, 2) int``, sorted: faces sharing a vertex (ids merged through
+            ``cp.glue``) that are not hinge pairs.
+    """
+
+    hinge: np.ndarray
+    hinge_edge: np.ndarray
+    touching: np.ndarray
+
+
+@dataclass(frozen=True)
+class InterferenceResult:
+    """Collisions of the panels over a sweep of states (plain data).
+
+    Attributes:
+        angles_deg: ``(s,) float``: crease fold angle of each state.
+        designed_angle_deg: crease fold angle of the designed state.
+        colliding_pairs: ``(k, 3) int``: ``[state, face_a, face_b]``, ``face_a < face_b``,
+            sorted.
+        overlap_mm3: ``(k,) float``: intersection volume of each colliding pair (NaN for
+            hinge pairs, judged by the hinge rule).
+        hinge_collision: ``(k,) bool``: the pair was judged by the hinge rule.
+        collides: ``(s,) bool``: some pair collides in the state.
+        min_clearance_mm: ``(s,) float``: smallest distance between two panels that share no
+            vertex (exact, capped at ``search_length_mm``; 0 where two of them touch or
+            intersect).
+        search_length_mm: the cap of the clearance search.
+        collision_free_range_deg: ``(lo, hi)``: the longest run of consecutive stored states
+            without a collision whose angles contain the designed angle; None if there is
+            none. Conservative: it ends at stored states, never between a free state and a
+            colliding one.
+        first_collision: ``{"below": c, "above": c}``, ``c`` None or ``{"angle_deg",
+            "faces": [a, b], "kind": "hinge" | "overlap"}``: the colliding state nearest the
+            range on each side (its pair of largest overlap, hinge pairs first).
+        folded_state: index of the most folded state of the range (None without a range).
+        folded_extent_mm: ``(3,) float``: size of the panels' axis-aligned box in that state,
+            in the coordinates of the states (None without a range).
+        folded_volume_cm3: volume of that box (None without a range).
+        n_box_pairs: ``(s,) int``: pairs left by the broad phase (hinge pairs excluded).
+        n_booleans: ``(s,) int``: exact intersections computed.
+        timings_s: wall-clock seconds per stage.
+    """
+
+    angles_deg: np.ndarray
+    designed_angle_deg: float
+    colliding_pairs: np.ndarray
+    overlap_mm3: np.ndarray
+    hinge_collision: np.ndarray
+    collides: np.ndarray
+    min_clearance_mm: np.ndarray
+    search_length_mm: float
+    collision_free_range_deg: tuple[float, float] | None
+    first_collision: dict[str, dict[str, Any] | None]
+    folded_state: int | None
+    folded_extent_mm: np.ndarray | None
+    folded_volume_cm3: float | None
+    n_box_pairs: np.ndarray
+    n_booleans: np.ndarray
+    timings_s: dict[str, float]
+
+
+def _canonical_vertices(n: int, glue: np.ndarray) -> np.ndarray:
+    """``(n,) int``: one representative id per point (union-find over glue pairs)."""
+    parent = np.arange(n)
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for a, b in np.asarray(glue, dtype=int).reshape(-1, 2):
+        ra, rb = root(int(a)), root(int(b))
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    return np.array([root(i) for i in range(n)])
+
+
+def panel_pairs(cp: CreasePattern) -> PanelPairs:
+    """Hinge neighbours (shared interior edge) and touching pairs (shared vertex) of a pattern."""
+    topo = topology(cp.faces, cp.n_vertices)
+    inner = np.flatnonzero(topo.interior_edge)
+    a, b = topo.left_face[inner], topo.right_face[inner]
+    hinge = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+    canon = _canonical_vertices(cp.n_vertices, cp.glue)
+    fv = canon[cp.faces]  # (f, 4)
+    f_ids = np.repeat(np.arange(len(cp.faces)), fv.shape[1])
+    v_ids = fv.ravel()
+    order = np.lexsort((f_ids, v_ids))
+    v_sorted, f_sorted = v_ids[order], f_ids[order]
+    starts = np.flatnonzero(np.r_[True, v_sorted[1:] != v_sorted[:-1]])
+    ends = np.r_[starts[1:], len(v_sorted)]
+    pairs = []
+    for s, e in zip(starts, ends, strict=True):
+        if e - s > 1:
+            group = np.unique(f_sorted[s:e])
+            i, j = np.triu_indices(len(group), 1)
+            pairs.append(np.stack([group[i], group[j]], axis=1))
+    touching = np.unique(np.concatenate(pairs), axis=0) if pairs else np.zeros((0, 2), int)
+    if len(touching) and len(hinge):
+        key_t = touching[:, 0] * len(cp.faces) + touching[:, 1]
+        key_h = hinge[:, 0] * len(cp.faces) + hinge[:, 1]
+        touching = touching[~np.isin(key_t, key_h)]
+    return PanelPairs(hinge, inner, touching)
+
+
+def hinge_fold_angles(cp: CreasePattern, rot: np.ndarray) -> np.ndarray:
+    """Signed fold angle of every interior edge from the panels' rotations (valley positive).
+
+    Same convention as :func:`fabgen.geometry.folds.signed_fold_angles`.
+
+    Args:
+        rot: ``(s, f, 3, 3)`` rotations of :func:`face_transforms`.
+
+    Returns:
+        ``(s, e) float, rad`` in ``(-pi, pi]``; 0 on border edges.
+    """
+    topo = topology(cp.faces, cp.n_vertices)
+    inner = topo.interior_edge
+    n1 = rot[:, topo.left_face[inner]][..., 2]
+    n2 = rot[:, topo.right_face[inner]][..., 2]
+    a, b = topo.edges[inner, 0], topo.edges[inner, 1]
+    d2 = np.concatenate([cp.vertices_2d[b] - cp.vertices_2d[a], np.zeros((inner.sum(), 1))], 1)
+    e = np.einsum("sfij,fj->sfi", rot[:, topo.left_face[inner]], d2)
+    e /= np.linalg.norm(e, axis=-1, keepdims=True)
+    sin = -np.einsum("...i,...i->...", np.cross(n1, n2), e)
+    cos = np.einsum("...i,...i->...", n1, n2)
+    out = np.zeros((rot.shape[0], len(topo.edges)))
+    out[:, inner] = np.arctan2(sin, cos)
+    return out
+
+
+def panel_manifolds(vertices: np.ndarray) -> list[m3.Manifold]:
+    """One manifold3d solid per panel from its exact polyhedron.
+
+    Args:
+        vertices: ``(f, 8, 3) float, mm`` (float64 meshes, no rounding to float32).
+
+    Raises:
+        ValueError: a panel is not a valid solid (e.g. its back quad turned over).
+    """
+    tri = np.ascontiguousarray(HEX_TRIANGLES, dtype=np.uint64)
+    out = []
+    for i, v in enumerate(np.asarray(vertices, dtype=np.float64)):
+        solid = m3.Manifold(m3.Mesh64(np.ascontiguousarray(v), tri))
+        if solid.status() != m3.Error.NoError or solid.is_empty() or solid.volume() <= 0:
+            raise ValueError(f"panel {i} is not a valid solid ({solid.status()})")
+        out.append(solid)
+    return out
+
+
+def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """All pairs of overlapping axis-aligned boxes by sort-and-sweep (closed boxes).
+
+    Args:
+        lo, hi: ``(f, 3) float``: box corners.
+
+    Returns:
+        ``(k, 2) int``: every pair ``a < b`` whose boxes overlap on all three axes, and only
+        those, sorted.
+    """
+    f = len(lo)
+    if f < 2:
+        return np.zeros((0, 2), dtype=int)
+    axis = int(np.argmax(np.var(lo + hi, axis=0)))
+    order = np.argsort(lo[:, axis], kind="stable")
+    slo, shi = lo[order, axis], hi[order, axis]
+    end = np.searchsorted(slo, shi, side="right")  # sorted i meets i+1 .. end-1 on this axis
+    count = np.maximum(end - np.arange(f) - 1, 0)
+    i = np.repeat(np.arange(f), count)
+    first = np.cumsum(count) - count
+    j = i + 1 + (np.arange(count.sum()) - np.repeat(first, count))
+    a, b = order[i], order[j]
+    keep = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+    a, b = a[keep], b[keep]
+    pairs = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+def _face_normals(p: np.ndarray) -> np.ndarray:
+    """Unit outward normals ``(k, 6, 3)`` of placed panels ``(k, 8, 3)`` (faces are planar)."""
+    tri = p[:, HEX_TRIANGLES[::2]]  # one triangle per face
+    n = np.cross(tri[:, :, 1] - tri[:, :, 0], tri[:, :, 2] - tri[:, :, 0])
+    return n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+
+def face_axis_overlap(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+    """Smallest overlap of two convex panels' projections on their 12 face normals.
+
+    Args:
+        pa, pb: ``(k, 8, 3) float, mm``: the two panels of each pair, placed.
+
+    Returns:
+        ``(k,) float, mm``: ``min_n (overlap of the projections on n)``, padded by the
+        round-off of the projections. Negative: the panels are apart by at least its
+        magnitude (a lower bound of their distance).
+    """
+    if len(pa) == 0:
+        return np.zeros(0)
+    axes = np.concatenate([_face_normals(pa), _face_normals(pb)], axis=1)  # (k, 12, 3)
+    # (k, 8, 12): reducing over the short middle axis keeps numpy vectorised
+    proj_a = pa @ np.swapaxes(axes, 1, 2)
+    proj_b = pb @ np.swapaxes(axes, 1, 2)
+    delta = np.minimum(proj_a.max(1), proj_b.max(1)) - np.maximum(proj_a.min(1), proj_b.min(1))
+    # round-off of the projections themselves, so that a touching pair cannot look apart
+    scale = np.maximum(np.abs(pa).max(axis=(1, 2)), np.abs(pb).max(axis=(1, 2)))
+    return delta.min(axis=1) + 16 * np.finfo(float).eps * scale
+
+
+def separated(
+    pa: np.ndarray, pb: np.ndarray, tol_volume: float, overlap: np.ndarray | None = None
+) -> np.ndarray:
+    """Pairs of convex panels proven to intersect by at most ``tol_volume`` (numpy SAT).
+
+    The axes tried are the 12 face normals of the two panels (a subset of the separating
+    axes of two convex polyhedra: edge-edge axes cost more than the booleans they save, and
+    a pair that no axis here separates simply goes on to the boolean). On the best axis the
+    projections overlap by ``delta``; the intersection lies in that slab and in the smaller
+    panel's circumscribed ball (radius ``r``), so its volume is at most
+    ``max(delta, 0) * pi * r^2``. Only pairs whose bound is ``<= tol_volume`` are dropped,
+    so every pair that could collide is kept.
+
+    Args:
+        pa, pb: ``(k, 8, 3) float, mm``: the two panels of each pair, placed.
+        overlap: ``(k,)``: :func:`face_axis_overlap` of the pairs, if already computed.
+
+    Returns:
+        ``(k,) bool``: True where the pair is proven not to collide.
+    """
+    if len(pa) == 0:
+        return np.zeros(0, dtype=bool)
+    delta = face_axis_overlap(pa, pb) if overlap is None else overlap
+    ra = np.linalg.norm(pa - pa.mean(1, keepdims=True), axis=-1).max(-1)
+    rb = np.linalg.norm(pb - pb.mean(1, keepdims=True), axis=-1).max(-1)
+    bound = np.maximum(delta, 0.0) * np.pi * np.minimum(ra, rb) ** 2
+    return bound <= tol_volume
+
+
+def intersection_volumes(
+    solids: list[m3.Manifold], mats: np.ndarray, pairs: np.ndarray
+) -> np.ndarray:
+    """Exact intersection volumes of placed panel pairs (manifold3d booleans).
+
+    Args:
+        solids: the panels' manifolds in crease-pattern coordinates.
+        mats: ``(f, 3, 4) float``: ``[R | t]`` of every panel in one state.
+        pairs: ``(k, 2) int``.
+
+    Returns:
+        ``(k,) float, mm^3``.
+    """
+    placed: dict[int, m3.Manifold] = {}
+
+    def get(i: int) -> m3.Manifold:
+        if i not in placed:
+            placed[i] = solids[i].transform(mats[i])
+        return placed[i]
+
+    return np.array([(get(int(a)) ^ get(int(b))).volume() for a, b in pairs], dtype=float)
+
+
+def _pair_keys(pairs: np.ndarray, f: int) -> np.ndarray:
+    return pairs[:, 0].astype(np.int64) * f + pairs[:, 1]
+
+
+def _clearance(
+    solids: list[m3.Manifold],
+    mats: np.ndarray,
+    placed: np.ndarray,
+    pairs: np.ndarray,
+    box_distance: np.ndarray,
+    search_length: float,
+    chunk: int = 256,
+) -> float:
+    """Exact smallest gap among ``pairs`` (capped at ``search_length``), branch and bound.
+
+    Pairs are taken nearest box first, in chunks; within a chunk the bound is sharpened by
+    the face-normal separation (:func:`face_axis_overlap`), and ``min_gap`` is called in
+    order of that bound until no pair can be nearer than the best gap found.
+
+    Args:
+        placed: ``(f, 8, 3)`` panel vertices of the state.
+        pairs: ``(k, 2) int``; ``box_distance`` ``(k,)`` their boxes' distances, mm.
+    """
+    best = search_length
+    solid: dict[int, m3.Manifold] = {}
+    order = np.argsort(box_distance, kind="stable")
+    for c in range(0, len(order), chunk):
+        idx = order[c : c + chunk]
+        if box_distance[idx[0]] >= best:
+            break
+        sep = -face_axis_overlap(placed[pairs[idx, 0]], placed[pairs[idx, 1]])
+        lower = np.maximum(box_distance[idx], sep)
+        for k in np.argsort(lower, kind="stable"):
+            if lower[k] >= best:
+                break
+            i, j = int(pairs[idx[k], 0]), int(pairs[idx[k], 1])
+            for q in (i, j):
+                if q not in solid:
+                    solid[q] = solids[q].transform(mats[q])
+            best = min(best, solid[i].min_gap(solid[j], best))
+            if best <= 0.0:
+                return 0.0
+    return float(best)
+
+
+def _run_containing(free: np.ndarray, angles: np.ndarray, designed: float) -> tuple[int, int]:
+    """Indices ``(i, j)`` (sorted order) of the free run around ``designed``; ``(-1, -1)``."""
+    k = len(angles)
+    runs, start = [], None
+    for i in range(k + 1):
+        if i < k and free[i]:
+            start = i if start is None else start
+        elif start is not None:
+            runs.append((start, i - 1))
+            start = None
+    tol = 1e-12 * max(1.0, abs(designed))
+    for i, j in runs:
+        if angles[i] - tol <= designed <= angles[j] + tol:
+            return i, j
+    return -1, -1
+
+
+def _collision_info(
+    state: int, angles_deg: np.ndarray, pairs: np.ndarray, overlap: np.ndarray, hinge: np.ndarray
+) -> dict[str, Any]:
+    here = np.flatnonzero(pairs[:, 0] == state)
+    # hinge pairs first (their overlap is NaN), then by overlap volume, largest first
+    key = np.where(hinge[here], np.inf, overlap[here])
+    k = here[int(np.argmax(key))]
+    return {
+        "angle_deg": float(angles_deg[state]),
+        "faces": [int(pairs[k, 1]), int(pairs[k, 2])],
+        "kind": "hinge" if hinge[k] else "overlap",
+    }
+
+
+def sweep(
+    panels: PanelSolids,
+    cp: CreasePattern,
+    rot: np.ndarray,
+    t: np.ndarray,
+    angles: np.ndarray,
+    *,
+    tol_volume: float = 1e-3,
+    designed_angle: float,
+    search_length: float = 10.0,
+    fold_angle: np.ndarray | None = None,
+) -> InterferenceResult:
+    """Collisions of the thick panels in every state of a motion.
+
+    Args:
+        panels: the panels (:func:`panel_solids`), ``vertices (f, 8, 3)`` in crease-pattern
+            coordinates.
+        cp: their crease pattern.
+        rot, t: ``(s, f, 3, 3)`` and ``(s, f, 3)``: rigid motion of every panel into every
+            state (:func:`face_transforms`), ``x = R x_cp + t``, mm.
+        angles: ``(s,) float, rad``: crease fold angle (magnitude) of each state.
+        tol_volume: mm^3: a pair collides when its panels intersect by more than this.
+        designed_angle: rad: crease fold angle (magnitude) of the designed state.
+        search_length: mm: how far the clearance is searched (values are capped there).
+        fold_angle: ``(s, e) float, rad``: signed fold of every edge in every state, if known
+            (e.g. ``Motion.fold_angle``); measured from ``rot`` otherwise.
+
+    Returns:
+        The collisions, the clearance per state, the collision-free range around the design
+        and the folded extent (see :class:`InterferenceResult`). The hinge rule for
+        neighbours across a crease: they collide when ``rho_e < -(trim_angle[e] + 1e-9)``
+        (mountain, the backs close past the trim) or ``rho_e >= pi - 1e-9`` (valley, the
+        fronts meet); see the module docstring.
+    """
+    clock = {"build": 0.0, "broad": 0.0, "sat": 0.0, "boolean": 0.0, "clearance": 0.0}
+    start_all = time.perf_counter()
+    angles = np.asarray(angles, dtype=float)
+    n_states, n_faces = rot.shape[:2]
+    if len(angles) != n_states:
+        raise ValueError(f"{len(angles)} angles for {n_states} states")
+    start = time.perf_counter()
+    solids = panel_manifolds(panels.vertices)
+    pp = panel_pairs(cp)
+    clock["build"] = time.perf_counter() - start
+
+    # hinge rule, all states at once
+    rho = hinge_fold_angles(cp, rot) if fold_angle is None else np.asarray(fold_angle)
+    rho_h = rho[:, pp.hinge_edge]  # (s, h)
+    trim_h = panels.trim_angle[pp.hinge_edge]
+    hinge_hit = (rho_h < -(trim_h + HINGE_TOL)) | (rho_h >= np.pi - HINGE_TOL)
+
+    placed = np.einsum("sfij,fkj->sfki", rot, panels.vertices) + t[:, :, None, :]
+    mats = np.concatenate([rot, t[..., None]], axis=-1)  # (s, f, 3, 4)
+    touching_keys = _pair_keys(pp.touching, n_faces)
+    hinge_keys = _pair_keys(pp.hinge, n_faces)
+
+    rows: list[np.ndarray] = []
+    overlaps: list[np.ndarray] = []
+    hinge_flags: list[np.ndarray] = []
+    clearance = np.full(n_states, search_length, dtype=float)
+    n_box = np.zeros(n_states, dtype=int)
+    n_bool = np.zeros(n_states, dtype=int)
+    for s in range(n_states):
+        start = time.perf_counter()
+        lo, hi = placed[s].min(axis=1), placed[s].max(axis=1)
+        size = float(np.abs(placed[s]).max()) + 1.0
+        eps = 1e-9 * size
+        reach = max(search_length, 0.0) / 2 + eps
+        pairs = box_pairs(lo - reach, hi + reach)
+        keys = _pair_keys(pairs, n_faces)
+        keep = ~np.isin(keys, hinge_keys)
+        pairs, keys = pairs[keep], keys[keep]
+        box_gap = np.maximum(np.maximum(lo[pairs[:, 1]] - hi[pairs[:, 0]],
+                                        lo[pairs[:, 0]] - hi[pairs[:, 1]]), 0.0)  # fmt: skip
+        boxes_meet = np.all(box_gap <= 2 * eps, axis=1)
+        meet = pairs[boxes_meet]
+        n_box[s] = len(meet)
+        clock["broad"] += time.perf_counter() - start
+
+        start = time.perf_counter()
+        cand = meet[~separated(placed[s, meet[:, 0]], placed[s, meet[:, 1]], tol_volume)]
+        clock["sat"] += time.perf_counter() - start
+
+        start = time.perf_counter()
+        vol = intersection_volumes(solids, mats[s], cand)
+        n_bool[s] = len(cand)
+        hit = vol > tol_volume
+        clock["boolean"] += time.perf_counter() - start
+
+        h_hit = np.flatnonzero(hinge_hit[s])
+        state_pairs = np.concatenate([cand[hit], pp.hinge[h_hit]])
+        state_vol = np.concatenate([vol[hit], np.full(len(h_hit), np.nan)])
+        state_hinge = np.concatenate([np.zeros(hit.sum(), bool), np.ones(len(h_hit), bool)])
+        rows.append(np.column_stack([np.full(len(state_pairs), s), state_pairs]))
+        overlaps.append(state_vol)
+        hinge_flags.append(state_hinge)
+
+        # clearance between panels sharing no vertex
+        start = time.perf_counter()
+        if (hit & ~np.isin(_pair_keys(cand, n_faces), touching_keys)).any():
+            clearance[s] = 0.0
+        else:
+            apart = ~np.isin(keys, touching_keys)
+            clearance[s] = _clearance(
+                solids,
+                mats[s],
+                placed[s],
+                pairs[apart],
+                np.linalg.norm(box_gap[apart], axis=1),
+                search_length,
+            )
+        clock["clearance"] += time.perf_counter() - start
+
+    col = np.concatenate(rows).astype(int) if rows else np.zeros((0, 3), int)
+    overlap = np.concatenate(overlaps) if overlaps else np.zeros(0)
+    hinge = np.concatenate(hinge_flags) if hinge_flags else np.zeros(0, bool)
+    order = np.lexsort((col[:, 2], col[:, 1], col[:, 0]))
+    col, overlap, hinge = col[order], overlap[order], hinge[order]
+    collides = np.zeros(n_states, dtype=bool)
+    collides[col[:, 0]] = True
+
+    # the collision-free run around the design, in angle order
+    by_angle = np.argsort(angles, kind="stable")
+    angles_deg = np.degrees(angles)
+    i, j = _run_containing(~collides[by_angle], angles[by_angle], float(designed_angle))
+    first: dict[str, dict[str, Any] | None] = {"below": None, "above": None}
+    if i >= 0:
+        rng: tuple[float, float] | None = (
+            float(angles_deg[by_angle[i]]),
+            float(angles_deg[by_angle[j]]),
+        )
+        below, above = by_angle[:i][collides[by_angle[:i]]], by_angle[j + 1 :]
+        above = above[collides[above]]
+        folded: int | None = int(by_angle[j])
+    else:
+        rng, folded = None, None
+        side = angles[by_angle] < designed_angle
+        below = by_angle[side][collides[by_angle[side]]]
+        above = by_angle[~side][collides[by_angle[~side]]]
+    if len(below):
+        first["below"] = _collision_info(int(below[-1]), angles_deg, col, overlap, hinge)
+    if len(above):
+        first["above"] = _collision_info(int(above[0]), angles_deg, col, overlap, hinge)
+
+    extent: np.ndarray | None = None
+    volume: float | None = None
+    if folded is not None:
+        pts = placed[folded].reshape(-1, 3)
+        extent = pts.max(axis=0) - pts.min(axis=0)
+        volume = float(np.prod(extent) / 1000.0)
+    clock["total"] = time.perf_counter() - start_all
+    return InterferenceResult(
+        angles_deg=angles_deg,
+        designed_angle_deg=float(np.degrees(designed_angle)),
+        colliding_pairs=col,
+        overlap_mm3=overlap,
+        hinge_collision=hinge,
+        collides=collides,
+        min_clearance_mm=clearance,
+        search_length_mm=float(search_length),
+        collision_free_range_deg=rng,
+        first_collision=first,
+        folded_state=folded,
+        folded_extent_mm=extent,
+        folded_volume_cm3=volume,
+        n_box_pairs=n_box,
+        n_booleans=n_bool,
+        timings_s={k: round(v, 6) for k, v in clock.items()},
+    )
+
+
+def to_report(result: InterferenceResult) -> dict[str, Any]:
+    """The interference entries of ``report.json`` (JSON-ready: lists, floats, None)."""
+    rng = result.collision_free_range_deg
+    return {
+        "collision_free_range_deg": None if rng is None else [rng[0], rng[1]],
+        "first_collision": {
+            k: (None if v is None else dict(v)) for k, v in result.first_collision.items()
+        },  # fmt: skip
+        "min_clearance_mm": [float(c) for c in result.min_clearance_mm],
+        "interference_states_deg": [float(a) for a in result.angles_deg[result.collides]],
+        "colliding_pairs": [[int(s), int(a), int(b)] for s, a, b in result.colliding_pairs],
+        "folded_extent_mm": None
+        if result.folded_extent_mm is None
+        else [float(x) for x in result.folded_extent_mm],
+        "folded_volume_cm3": result.folded_volume_cm3,
+    }

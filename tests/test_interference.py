@@ -1,0 +1,310 @@
+"""Interference of thick panels over the motion: conservative, complete, and measured."""
+
+from __future__ import annotations
+
+import json
+
+import manifold3d as m3
+import numpy as np
+import pytest
+
+from fabgen.config import load_config
+from fabgen.fabrication.interference import (
+    InterferenceResult,
+    box_pairs,
+    hinge_fold_angles,
+    panel_pairs,
+    sweep,
+    to_report,
+)
+from fabgen.fabrication.panels import (
+    HEX_TRIANGLES,
+    PanelSolids,
+    face_transforms,
+    panel_solids,
+    place_panels,
+    trim_cap,
+)
+from fabgen.geometry.curves import helix_points
+from fabgen.geometry.mesh import CreasePattern, edges_of_faces
+from fabgen.geometry.strip import build_strip
+from fabgen.kinematics.assembly import fold_structure
+from fabgen.pipeline import build
+
+TOL_VOLUME = 1e-3  # mm^3
+SWEEP = np.radians(np.linspace(2, 178, 48))
+REPORT_KEYS = {
+    "collision_free_range_deg",
+    "first_collision",
+    "min_clearance_mm",
+    "interference_states_deg",
+    "colliding_pairs",
+    "folded_extent_mm",
+    "folded_volume_cm3",
+}
+
+
+def _sign(cp: CreasePattern) -> float:
+    return float(np.sign(cp.fold_angle[cp.driver_edge]))
+
+
+def _panels(cp: CreasePattern, thickness: float) -> PanelSolids:
+    sign = _sign(cp)
+
+    def fold_at(a: float) -> np.ndarray:
+        return fold_structure(cp, sign * np.array([a])).motion.fold_angle[0]
+
+    cap = trim_cap(cp, fold_at, thickness, 0.0, np.radians(170))
+    return panel_solids(cp, fold_at(cap), thickness, 0.0)
+
+
+def _sweep(cp: CreasePattern, thickness: float, angles: np.ndarray = SWEEP):
+    panels = _panels(cp, thickness)
+    motion = fold_structure(cp, _sign(cp) * angles).motion
+    rot, t = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+    designed = abs(cp.fold_angle[cp.driver_edge])
+    res = sweep(panels, cp, rot, t, angles, tol_volume=TOL_VOLUME, designed_angle=designed)
+    return res, panels, motion, rot, t
+
+
+def _tight_strip(samples: int = 24) -> CreasePattern:
+    cp, _ = build_strip(helix_points(15, 20, 1.5, samples), np.radians(90), 20, 1)
+    return cp
+
+
+@pytest.fixture(scope="module", params=["helix_strip", "helix_zigzag"])
+def example(request):
+    cp = build(load_config(f"configs/{request.param}.yaml")).cp
+    res, panels, motion, rot, t = _sweep(cp, 3.0)
+    return request.param, cp, res, panels, motion, rot
+
+
+# --- independent tools: no code shared with the sweep beyond panel_solids ---
+
+
+def _frames_placement(cp: CreasePattern, panels: PanelSolids, states: np.ndarray) -> np.ndarray:
+    """Panels placed by face frames (Gram-Schmidt on each face's first corner), not Kabsch."""
+
+    def frame(p0, p1, p3):
+        u = p1 - p0
+        u = u / np.linalg.norm(u, axis=-1, keepdims=True)
+        w = p3 - p0
+        w = w - np.sum(w * u, axis=-1, keepdims=True) * u
+        w = w / np.linalg.norm(w, axis=-1, keepdims=True)
+        return np.stack([u, w, np.cross(u, w)], axis=-1)  # columns
+
+    flat = np.concatenate([cp.vertices_2d, np.zeros((cp.n_vertices, 1))], axis=1)[cp.faces]
+    f_cp = frame(flat[:, 0], flat[:, 1], flat[:, 3])  # (f, 3, 3)
+    q = states[:, cp.faces]  # (s, f, 4, 3)
+    f_3d = frame(q[:, :, 0], q[:, :, 1], q[:, :, 3])  # (s, f, 3, 3)
+    rot = f_3d @ np.swapaxes(f_cp, -1, -2)[None]
+    local = panels.vertices - flat[:, :1]
+    return np.einsum("sfij,fkj->sfki", rot, local) + q[:, :, :1]
+
+
+def _edge_sharing(faces: np.ndarray, n: int) -> np.ndarray:
+    """``(f, f) bool``: faces with two common vertices."""
+    inc = np.zeros((len(faces), n), dtype=int)
+    np.put_along_axis(inc, faces, 1, axis=1)
+    return (inc @ inc.T) >= 2
+
+
+def _solid(vertices: np.ndarray) -> m3.Manifold:
+    mesh = m3.Mesh64(
+        np.ascontiguousarray(vertices, dtype=np.float64), HEX_TRIANGLES.astype(np.uint64)
+    )
+    return m3.Manifold(mesh)
+
+
+def _volume(a: np.ndarray, b: np.ndarray) -> float:
+    return (_solid(a) ^ _solid(b)).volume()
+
+
+def _sphere_pairs(placed: np.ndarray) -> np.ndarray:
+    """All pairs whose bounding spheres (about the vertex mean) meet, ``(k, 2)``."""
+    c = placed.mean(axis=1)
+    r = np.linalg.norm(placed - c[:, None], axis=-1).max(axis=1)
+    d = np.linalg.norm(c[:, None] - c[None], axis=-1)
+    i, j = np.nonzero(np.triu(d <= r[:, None] + r[None] + 1e-9, 1))
+    return np.stack([i, j], axis=1)
+
+
+# --- (a) conservativeness ---
+
+
+def test_no_overlap_inside_the_reported_range(example):
+    """400 states inside the range, placed another way: no non-neighbour pair overlaps."""
+    name, cp, res, panels, _, _ = example
+    lo, hi = res.collision_free_range_deg
+    assert lo <= np.degrees(abs(cp.fold_angle[cp.driver_edge])) <= hi
+    angles = np.radians(np.linspace(lo, hi, 400))
+    states = fold_structure(cp, _sign(cp) * angles).motion.vertices
+    placed = _frames_placement(cp, panels, states)
+    hinge = _edge_sharing(cp.faces, cp.n_vertices)
+    worst, tested = 0.0, 0
+    for s in range(len(angles)):
+        for a, b in _sphere_pairs(placed[s]):
+            if hinge[a, b]:
+                continue
+            worst = max(worst, _volume(placed[s, a], placed[s, b]))
+            tested += 1
+    print(f"{name}: range {lo:.1f}..{hi:.1f} deg, {tested} booleans, worst {worst:.2e} mm^3")
+    assert tested > 0
+    assert worst <= TOL_VOLUME
+
+
+def test_hinge_rule_matches_the_solids(example):
+    """Inside the range hinge neighbours overlap by nothing; past their trim they do."""
+    _, cp, res, panels, _, _ = example
+    lo, hi = res.collision_free_range_deg
+    angles = np.radians(np.linspace(lo, hi, 40))
+    states = fold_structure(cp, _sign(cp) * angles).motion.vertices
+    placed = _frames_placement(cp, panels, states)
+    pp = panel_pairs(cp)
+    worst = max(_volume(placed[s, a], placed[s, b]) for s in range(40) for a, b in pp.hinge)
+    assert worst <= TOL_VOLUME
+    # the first hinge collision above the range is a real overlap of the two solids
+    first = res.first_collision["above"]
+    if first is not None and first["kind"] == "hinge":
+        a, b = first["faces"]
+        states = fold_structure(cp, _sign(cp) * np.radians([first["angle_deg"]])).motion.vertices
+        placed = _frames_placement(cp, panels, states)
+        assert _volume(placed[0, a], placed[0, b]) > 0.0
+
+
+def test_range_is_bounded_by_stored_colliding_states(example):
+    _, _, res, _, _, _ = example
+    lo, hi = res.collision_free_range_deg
+    inside = (res.angles_deg >= lo) & (res.angles_deg <= hi)
+    assert not res.collides[inside].any()
+    above = res.first_collision["above"]
+    if above is not None:
+        k = int(np.argmin(np.abs(res.angles_deg - above["angle_deg"])))
+        assert res.collides[k] and k > 0 and res.angles_deg[k - 1] == pytest.approx(hi)
+
+
+def test_fold_angles_from_rotations(example):
+    _, cp, _, _, motion, rot = example
+    assert np.abs(hinge_fold_angles(cp, rot) - motion.fold_angle).max() < 1e-9
+
+
+def test_report_keys_and_json(example):
+    _, _, res, _, _, _ = example
+    report = to_report(res)
+    assert set(report) == REPORT_KEYS
+    json.dumps(report)
+    assert len(report["min_clearance_mm"]) == len(SWEEP)
+    assert report["folded_volume_cm3"] == pytest.approx(np.prod(report["folded_extent_mm"]) / 1e3)
+
+
+# --- (b) cases that must collide ---
+
+
+def test_tight_strip_rolls_into_itself():
+    res, *_ = _sweep(_tight_strip(), 3.0)
+    above = res.first_collision["above"]
+    print("tight strip:", res.collision_free_range_deg, res.first_collision)
+    assert above is not None and above["angle_deg"] < 178
+    # it is the roll that collides (panels of the same side some panels apart), not a hinge
+    assert above["kind"] == "overlap" and abs(above["faces"][1] - above["faces"][0]) > 1
+
+
+def _two_loose_panels(offsets_z: np.ndarray):
+    """Two 10 x 10 mm panels 3 mm thick, the second one above the first by each offset."""
+    v2 = np.array([[0, 0], [10, 0], [10, 10], [0, 10], [2, 2], [12, 2], [12, 12], [2, 12]], float)
+    faces = np.array([[0, 1, 2, 3], [4, 5, 6, 7]])
+    edges, _ = edges_of_faces(faces)
+    cp = CreasePattern(
+        vertices_2d=v2,
+        vertices_3d=np.concatenate([v2, np.zeros((8, 1))], axis=1),
+        faces=faces,
+        edges=edges,
+        assignment=np.full(len(edges), "B"),
+        fold_angle=np.zeros(len(edges)),
+        curve_vertices=[np.array([0, 1])],
+        driver_edge=0,
+    )
+    panels = panel_solids(cp, np.zeros(len(edges)), 3.0, 0.0)
+    s = len(offsets_z)
+    rot = np.broadcast_to(np.eye(3), (s, 2, 3, 3)).copy()
+    t = np.zeros((s, 2, 3))
+    t[:, 1, 2] = offsets_z
+    return cp, panels, rot, t
+
+
+def test_panels_forced_through_each_other():
+    z = np.array([10.0, 5.0, 3.5, 3.0, 2.0, 0.0, -2.0, -6.5, -12.0])  # panel 1 descends
+    cp, panels, rot, t = _two_loose_panels(z)
+    angles = np.radians(np.linspace(10, 170, len(z)))
+    res = sweep(panels, cp, rot, t, angles, designed_angle=angles[0])
+    overlap = np.clip(3.0 - np.abs(z), 0, None) * 8 * 8  # slab depth x 8 x 8 mm overlap
+    assert np.array_equal(res.collides, overlap > TOL_VOLUME)
+    hit = res.colliding_pairs[:, 0]
+    assert np.allclose(res.overlap_mm3, overlap[hit], atol=1e-9)
+    gap = np.clip(np.abs(z) - 3.0, 0, None)
+    assert np.allclose(res.min_clearance_mm, np.minimum(gap, res.search_length_mm), atol=1e-9)
+    assert res.collision_free_range_deg == pytest.approx((10.0, 70.0))  # z = 3 just touches
+    assert res.first_collision["above"] == {"angle_deg": 90.0, "faces": [0, 1], "kind": "overlap"}
+
+
+# --- (c) the broad phase drops nothing ---
+
+
+def test_box_pairs_equal_brute_force():
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        lo = rng.uniform(0, 50, (60, 3))
+        hi = lo + rng.uniform(0, 12, (60, 3))
+        hi[:5] = lo[:5]  # degenerate boxes touch too
+        meet = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
+        i, j = np.nonzero(np.triu(meet, 1))
+        assert np.array_equal(box_pairs(lo, hi), np.stack([i, j], axis=1))
+
+
+def test_sweep_finds_what_all_pairs_booleans_find():
+    cp = _tight_strip(24)
+    angles = np.radians(np.linspace(2, 178, 12))
+    res, panels, motion, rot, t = _sweep(cp, 3.0, angles)
+    placed = place_panels(panels, rot, t)
+    hinge = _edge_sharing(cp.faces, cp.n_vertices)
+    i, j = np.triu_indices(cp.n_faces, 1)
+    keep = ~hinge[i, j]
+    found, overlapping = set(), 0
+    for s in range(len(angles)):
+        lo, hi = placed[s].min(axis=1), placed[s].max(axis=1)
+        boxed = {tuple(p) for p in box_pairs(lo, hi)}
+        for a, b in zip(i[keep], j[keep], strict=True):
+            v = _volume(placed[s, a], placed[s, b])
+            if v > 1e-9:
+                overlapping += 1
+                assert (a, b) in boxed
+            if v > TOL_VOLUME:
+                found.add((s, int(a), int(b)))
+    swept = {tuple(int(x) for x in row) for row, h in
+             zip(res.colliding_pairs, res.hinge_collision, strict=True) if not h}  # fmt: skip
+    assert overlapping > 0 and found
+    assert swept == found
+
+
+# --- (d) the seed's claim ---
+
+
+def test_zigzag_packs_smaller_than_the_plain_strip():
+    plan = build(load_config("configs/helix_zigzag.yaml"))
+    strip, _ = build_strip(plan.points, np.radians(60), 12, 1)
+    zig, *_ = _sweep(plan.cp, 0.2)
+    flat, *_ = _sweep(strip, 0.2)
+    print(
+        f"zig-zag: range {zig.collision_free_range_deg}, extent {zig.folded_extent_mm} mm, "
+        f"{zig.folded_volume_cm3:.1f} cm^3; strip: range {flat.collision_free_range_deg}, "
+        f"extent {flat.folded_extent_mm} mm, {flat.folded_volume_cm3:.1f} cm^3"
+    )
+    assert zig.folded_volume_cm3 < flat.folded_volume_cm3
+
+
+def test_result_is_plain_data(example):
+    _, _, res, _, _, _ = example
+    assert isinstance(res, InterferenceResult)
+    assert res.colliding_pairs.shape[1] == 3
+    assert np.all(res.colliding_pairs[:, 1] < res.colliding_pairs[:, 2])
+    assert np.all(res.min_clearance_mm[res.collides] >= 0)
