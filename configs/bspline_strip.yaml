@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../fabgen/schema.json
 # A strip along a B-spline whose curvature and torsion both vary along the curve.
 name: bspline_strip
 curve:

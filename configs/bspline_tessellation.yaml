@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../fabgen/schema.json
 # A Miura-like tessellation bent and twisted along a B-spline (seed 4.2).
 name: bspline_tessellation
 curve:

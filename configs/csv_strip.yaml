@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../fabgen/schema.json
 # A strip along points exported from another tool (a conical spiral, x, y, z in mm),
 # resampled by arc length.
 name: csv_strip

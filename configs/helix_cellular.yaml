@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../fabgen/schema.json
 # A 3 x 2 block of parallelogram cells sharing walls, along a helix (seed 4.3).
 name: helix_cellular
 curve:

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../fabgen/schema.json
 # A transformable cylinder with parallelogram section along a helix (seed 4.3).
 name: helix_cylinder
 curve:

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../fabgen/schema.json
 # A single-crease strip that follows one turn of a helix.
 name: helix_strip
 units: mm

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../fabgen/schema.json
 # The zig-zag strip of seed 4.1 on the same kind of helix: it packs flat instead of rolling up.
 name: helix_zigzag
 curve:

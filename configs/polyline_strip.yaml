@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../fabgen/schema.json
 # A strip on an explicit polyline, used as given (no resampling).
 name: polyline_strip
 curve:

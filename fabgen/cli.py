@@ -11,6 +11,7 @@ from fabgen import __version__
 __all__ = ["main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+PATTERN_TYPES = ("strip", "zigzag", "tessellation", "cylinder", "cellular")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -37,6 +38,11 @@ def _parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="validate a config and print the plan; write nothing")
     check.add_argument("config", type=Path)
     check.add_argument("--debug", action="store_true", help="show tracebacks")
+    new = sub.add_parser("new", help="write a commented starter config")
+    new.add_argument("type", choices=PATTERN_TYPES, help="the pattern type")
+    new.add_argument("path", type=Path, nargs="?", help="default: <type>.yaml here")
+    sub.add_parser("schema", help="print the JSON Schema of the config")
+    make.add_argument("--open", action="store_true", help="open report.html when done")
     return p
 
 
@@ -88,6 +94,15 @@ def _plan_text(plan) -> str:
     )
 
 
+def _open_report(path: Path) -> None:
+    import webbrowser
+
+    if path.exists():
+        webbrowser.open(path.resolve().as_uri())
+    else:
+        print(f"fabgen: no {path.name} in this build (add html to the formats)", file=sys.stderr)
+
+
 def _formats(text: str) -> list[str] | bool:
     """The ``--formats`` list, or False (after saying why) if it names an unknown format."""
     from fabgen.config.models import FORMATS
@@ -104,9 +119,40 @@ def _formats(text: str) -> list[str] | bool:
     return wanted
 
 
+def _new(kind: str, path: Path | None) -> int:
+    """Write the starter config of a pattern type; never overwrite a file."""
+    from importlib.resources import files
+
+    target = path or Path(f"{kind}.yaml")
+    if target.exists():
+        print(f"fabgen new: {target} exists; give another path", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    schema = Path(str(files("fabgen") / "schema.json")).resolve().as_uri()
+    text = (files("fabgen") / "templates" / f"{kind}.yaml").read_text(encoding="utf-8")
+    text = text.replace("{schema}", schema).replace("{path}", str(target))
+    text = text.replace("{name}", target.stem)
+    target.write_text(text, encoding="utf-8")
+    print(f"fabgen new: wrote {target}; build it with: fabgen make {target}")
+    return EXIT_OK
+
+
+def schema_text() -> str:
+    """The JSON Schema of a config file, as ``fabgen schema`` prints it."""
+    import json
+
+    from fabgen.config import Config
+
+    return json.dumps(Config.model_json_schema(), indent=2, sort_keys=True) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (2 for bad input)."""
     args = _parser().parse_args(argv)
+    if args.command == "new":
+        return _new(args.type, args.path)
+    if args.command == "schema":
+        sys.stdout.write(schema_text())
+        return EXIT_OK
     from fabgen.config import ConfigError, load_config
     from fabgen.geometry.errors import GeometryError
     from fabgen.kinematics.degree4 import KinematicsError
@@ -138,6 +184,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_FAILED
     if not args.quiet:
         print(_summary(result))
+    if args.open:
+        _open_report(result.output_dir / "report.html")
     if args.strict and (
         not result.report["checks_passed"] or result.report.get("designed_state_collides")
     ):

@@ -1,0 +1,31 @@
+# yaml-language-server: $schema={schema}
+# A fabgen config: `fabgen make {path}` builds it, `fabgen check {path}` only validates it.
+# Every key except curve has a default; `fabgen schema` prints the full reference.
+name: {name}
+curve:
+  type: helix          # helix | polyline | bspline | csv
+  radius: 60           # mm
+  pitch: 100           # mm of rise per turn (0: a circle)
+  turns: 1.0
+  samples: 40          # segments, equally spaced along the curve
+  # polyline: points: [[0, 0, 0], [30, 5, 2], [58, 16, 8], ...]   (used as given)
+  # bspline:  control_points: [[x, y, z], ...], degree: 5          (5 keeps rulings smooth)
+  # csv:      path: points.csv                                     (x,y,z per row, mm)
+pattern:
+  type: zigzag         # the strip on a zig-zag of the curve: folds flat, packs compactly
+  fold_angle: 60       # degrees, between 0 and 180
+  width: 12            # mm
+  amplitude: 3         # mm, alternate vertices move this far along the curve's normal
+  side: 1
+motion:
+  steps: 24            # folded states written, from flat to fully folded
+fabrication:
+  thickness: 3.0       # mm, panel thickness (thick panels are trimmed so they can fold)
+  hinge: membrane      # membrane (panels on fabric/paper/film) | flexure (one printed body) | none
+  hinge_layer: 0.4     # mm, membrane or flexure thickness; the hinge gap for none
+  max_fold_angle: 170  # degrees the panels are trimmed for (capped by the thickness)
+  kerf: 0.15           # mm, laser kerf compensated on cut contours
+  sheet: [600, 400]    # mm, laser bed; the layout spills onto more sheets
+  labels: true         # engrave panel ids and fold marks
+output:
+  formats: [fold, svg, json, png, gif, dxf, step, stl, html]
