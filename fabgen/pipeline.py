@@ -209,6 +209,9 @@ def make(
         report = _report(plan, figures)
         if "json" in formats:
             write_report_json(stage / "report.json", report)
+        if "html" in formats:
+            with _timed(timings, "html", progress):
+                _write_html(plan, stage, text, report)
         written = sorted(p.name for p in stage.iterdir())
     return Result(target, [target / n for n in written], report)
 
@@ -284,12 +287,35 @@ def _interference_figures(flat: dict[str, Any], result) -> dict[str, Any]:
         "folded_extent_mm": flat["folded_extent_mm"],
         "folded_volume_cm3": flat["folded_volume_cm3"],
         "interference": {
+            "collision_free_range_deg": free,
             "states_deg": [float(a) for a in result.angles_deg],
             "min_clearance_mm": flat["min_clearance_mm"],
             "colliding_states_deg": flat["interference_states_deg"],
             "colliding_pairs": flat["colliding_pairs"],
         },
     }
+
+
+def _write_html(plan: Plan, stage: Path, fold_text_: str, report: dict[str, Any]) -> None:
+    """``report.html``: the fold to look at, the checks, the files, the config."""
+    from fabgen.export.html import report_html
+
+    files = sorted({p.name for p in stage.iterdir()} | {"report.html"})
+    svg_path = stage / f"{plan.loaded.name}_cp.svg"
+    svg = (
+        svg_path.read_text(encoding="utf-8")
+        if svg_path.exists()
+        else crease_pattern_svg(plan.cp, plan.loaded.name)
+    )
+    page = report_html(
+        json.loads(fold_text_),
+        report,
+        svg,
+        plan.loaded.path.read_text(encoding="utf-8"),
+        files,
+        curve=dense_curve(plan.loaded).tolist(),
+    )
+    (stage / "report.html").write_text(page, encoding="utf-8")
 
 
 def _write_pictures(plan: Plan, stage: Path, formats: set[str], progress: Progress | None):

@@ -1,0 +1,677 @@
+"""``report.html``: one self-contained page for the designer (no network, everything inlined).
+
+The page shows the crease pattern (the SVG, inlined), the folding motion in an interactive
+3D view (``viewer.js``, plain JavaScript on a 2D canvas), the interference sweep when the
+report has one, the checks table, links to the files written and the config. The geometry
+goes into the page as one JSON blob (``<script type="application/json" id="fabgen-data">``),
+rounded to 1e-4 mm. The output depends only on the inputs: same input, same bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from html import escape
+from importlib.resources import files as package_files
+from typing import Any
+from urllib.parse import quote
+
+import numpy as np
+
+__all__ = ["CHECKS", "report_html", "viewer_data"]
+
+#: Rows of the checks table: report key, label, what it means, unit ("", "deg" or "mm").
+CHECKS: tuple[tuple[str, str, str, str], ...] = (
+    ("max_kawasaki_error_deg", "Kawasaki", "flat-foldable vertices", "deg"),
+    ("max_isometry_error", "Isometry", "panels keep their shape", ""),
+    ("max_planarity_error_mm", "Planarity", "panels stay flat", "mm"),
+    ("max_closure_error_mm", "Closure", "vertex loops close in every state", "mm"),
+    ("max_glue_gap_mm", "Glue gap", "glued sheets stay joined", "mm"),
+)
+
+_DEFAULT_TOL = 1e-9  # as fabgen.verify.TOLERANCES; mm figures are scaled by the model size
+_MM_DECIMALS = 4  # coordinates in the page: 1e-4 mm
+_TILT_DEG = 35.0  # initial view: a three-quarter view from above
+
+
+def viewer_data(
+    doc: dict[str, Any], report: dict[str, Any], curve: list[list[float]] | None = None
+) -> dict[str, Any]:
+    """The JSON blob the viewer reads: states sorted by fold angle, faces, sheets, curve, view.
+
+    The designed state (``file_frames[0]``) is merged into the motion states by its fold
+    angle. The curve, given in the designed state's coordinates, is carried along by the
+    panel it lies on (each point moves rigidly with the nearest panel around its nearest
+    vertex), so it coincides with the input curve in the designed state.
+    """
+    frames = doc["file_frames"]
+    faces = [[int(i) for i in f] for f in doc["faces_vertices"]]
+    designed_deg = float(frames[0]["fabgen:fold_angle"])
+    by_angle: dict[float, int] = {}
+    for k, frame in enumerate(frames):  # at the designed angle, the designed state (first)
+        by_angle.setdefault(float(frame["fabgen:fold_angle"]), k)
+    kept = [by_angle[a] for a in sorted(by_angle)]
+    states = np.array([frames[k]["vertices_coords"] for k in kept], dtype=float)
+    n_faces = len(faces)
+    sheet = [int(s) for s in doc.get("fabgen:face_sheet", [0] * n_faces)]
+    carried = None
+    if curve is not None and len(curve) >= 2:
+        carried = _carry_curve(np.asarray(curve, dtype=float).reshape(-1, 3), states, faces, kept)
+    rotation, centers, half = _initial_view(states, faces, kept.index(0), carried)
+    return {
+        "name": str(doc.get("file_title", report.get("name", ""))),
+        "angles": [_r(float(frames[k]["fabgen:fold_angle"]), 6) for k in kept],
+        "designedIndex": kept.index(0),
+        "designedAngle": _r(designed_deg, 6),
+        "vertexCount": int(states.shape[1]),
+        "faces": faces,
+        "sheet": sheet,
+        "sheetCount": max(sheet) + 1 if sheet else 1,
+        "states": [_flat(s) for s in states],
+        "curve": None if carried is None else [_flat(c) for c in carried],
+        "view": {
+            "rotation": [[_r(x, 6) for x in row] for row in rotation],
+            "centers": [_flat(c) for c in centers],
+            "half": [_r(x, _MM_DECIMALS) for x in half],
+        },
+        "interference": _interference(report.get("interference")),
+    }
+
+
+def report_html(
+    doc: dict[str, Any],
+    report: dict[str, Any],
+    svg: str,
+    config_text: str,
+    files: list[str],
+    *,
+    curve: list[list[float]] | None = None,
+) -> str:
+    """The report page of one build as a self-contained HTML document.
+
+    Args:
+        doc: the FOLD document as read back with ``json``.
+        report: the ``report.json`` figures; ``report["interference"]`` (optional) is the
+            sweep ``{"states_deg", "min_clearance_mm", "collision_free_range_deg",
+            "colliding_pairs": [[state_index, face_a, face_b], ...]}``;
+            ``report["tolerances"]`` (optional) maps a figure to its limit in the figure's
+            own unit (mm limits already scaled); otherwise 1e-9, times the model size for mm.
+        svg: the crease-pattern SVG document, inlined.
+        config_text: the YAML config, shown as written.
+        files: names of the files written, linked relative to the page.
+        curve: the input curve ``(k, 3)`` in the designed state's coordinates, drawn in red.
+    """
+    data = viewer_data(doc, report, curve)
+    name = data["name"] or "fabgen design"
+    blob = json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False)
+    blob = blob.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+    script = package_files("fabgen.export").joinpath("viewer.js").read_text(encoding="utf-8")
+    if "</script" in script.lower():
+        raise ValueError("viewer.js must not contain '</script'")
+    passed = bool(report.get("checks_passed", False))
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en">',
+        "<head>",
+        '<meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{escape(name)} · fabgen report</title>",
+        f"<style>{_CSS}</style>",
+        "</head>",
+        "<body>",
+        '<header class="fg-head">',
+        f'<div><h1>{escape(name)}</h1><p class="fg-sub">{escape(_subtitle(doc, report))}</p></div>',
+        f'<span class="fg-pill {"fg-ok" if passed else "fg-bad"}" id="fg-status">'
+        f"{'all checks passed' if passed else 'checks failed'}</span>",
+        "</header>",
+        _warnings(report.get("warnings", [])),
+        '<main class="fg-grid">',
+        '<div class="fg-col">',
+        _viewer_section(data),
+        _interference_section(data, report),
+        "</div>",
+        '<div class="fg-col">',
+        _cp_section(svg),
+        _checks_section(doc, report),
+        "</div>",
+        _files_section(files, config_text),
+        "</main>",
+        f'<script type="application/json" id="fabgen-data">{blob}</script>',
+        f"<script>{script}</script>",
+        "</body>",
+        "</html>",
+    ]
+    return "\n".join(p for p in parts if p) + "\n"
+
+
+# ---------------------------------------------------------------------------------------------
+# data
+
+
+def _r(x: float, decimals: int) -> float:
+    """Rounded, never ``-0.0``."""
+    v = round(float(x), decimals)
+    return 0.0 if v == 0 else v
+
+
+def _flat(points: np.ndarray) -> list[float]:
+    return [_r(x, _MM_DECIMALS) for x in np.asarray(points, dtype=float).ravel()]
+
+
+def _newell(p: np.ndarray) -> np.ndarray:
+    """Unnormalised normals of polygons ``(..., m, 3)`` (Newell's method)."""
+    q = np.roll(p, -1, axis=-2)
+    return np.cross(p, q).sum(axis=-2)
+
+
+def _face_frames(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Origin and orthonormal axes (rows: along edge 0, in-plane, normal) of ``(m, 3)``."""
+    n = _newell(pts)
+    n = n / max(float(np.linalg.norm(n)), 1e-300)
+    e1 = pts[1] - pts[0]
+    e1 = e1 - (e1 @ n) * n
+    e1 = e1 / max(float(np.linalg.norm(e1)), 1e-300)
+    return pts[0], np.stack([e1, np.cross(n, e1), n])
+
+
+def _carry_curve(
+    curve: np.ndarray, states: np.ndarray, faces: list[list[int]], kept: list[int]
+) -> np.ndarray:
+    """The curve in every state, ``(s, k, 3)``: each point rigidly with its panel."""
+    design = states[kept.index(0)]
+    centroid = np.array([design[f].mean(axis=0) for f in faces])
+    nearest = np.argmin(np.linalg.norm(curve[:, None] - design[None], axis=-1), axis=1)
+    around: dict[int, list[int]] = {}
+    for fi, f in enumerate(faces):
+        for v in f:
+            around.setdefault(v, []).append(fi)
+    out = np.empty((len(states), len(curve), 3))
+    for j, (p, v) in enumerate(zip(curve, nearest, strict=True)):
+        cand = around.get(int(v), [])
+        if not cand:
+            out[:, j] = p
+            continue
+        fi = min(cand, key=lambda c: (float(np.linalg.norm(centroid[c] - p)), c))
+        o, axes = _face_frames(design[faces[fi]])
+        local = axes @ (p - o)
+        for s, state in enumerate(states):
+            o2, axes2 = _face_frames(state[faces[fi]])
+            out[s, j] = o2 + local @ axes2
+    return out
+
+
+def _initial_view(
+    states: np.ndarray, faces: list[list[int]], ref: int, extra: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rotation (rows: right, up, towards the viewer), centre of each state, half extents.
+
+    Looks along the smallest principal axis of all states, turned so the designed state
+    shows its front, the largest axis across, then tilted for a view from above. The view
+    follows the middle of each state's bounding box; one scale fits them all.
+    """
+    every = states if extra is None else np.concatenate([states, extra], axis=1)
+    pts = every.reshape(-1, 3)
+    centred = pts - pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    right, toward = vt[0], vt[2]
+    normal = sum((_newell(states[ref][f]) for f in faces), np.zeros(3)) if faces else np.zeros(3)
+    if normal @ toward < 0:
+        toward = -toward
+    k = int(np.argmax(np.abs(right)))
+    if right[k] < 0:
+        right = -right
+    up = np.cross(toward, right)
+    t = math.radians(_TILT_DEG)
+    toward, up = math.cos(t) * toward + math.sin(t) * up, math.cos(t) * up - math.sin(t) * toward
+    rotation = np.stack([right, up, toward])
+    centers = (every.min(axis=1) + every.max(axis=1)) / 2
+    cam = (every - centers[:, None]) @ rotation.T
+    half = np.maximum(np.abs(cam).max(axis=(0, 1)), 1e-6)
+    return rotation, centers, half
+
+
+def _interference(sweep: Any) -> dict[str, Any] | None:
+    """The report's interference sweep, cleaned for the viewer, or None."""
+    if not isinstance(sweep, dict) or not sweep.get("states_deg"):
+        return None
+    states = [_r(a, 6) for a in sweep["states_deg"]]
+    clearance = [
+        None if c is None or not math.isfinite(c) else _r(c, 6)
+        for c in sweep.get("min_clearance_mm", [])
+    ]
+    pairs = [[int(k), int(a), int(b)] for k, a, b in sweep.get("colliding_pairs", [])]
+    colliding = sorted(
+        {k for k, _, _ in pairs} | {k for k, c in enumerate(clearance) if c is not None and c <= 0}
+    )
+    free = sweep.get("collision_free_range_deg")
+    return {
+        "statesDeg": states,
+        "minClearanceMm": clearance,
+        "freeRangeDeg": None if not free else [_r(free[0], 6), _r(free[1], 6)],
+        "pairs": pairs,
+        "collidingStates": colliding,
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# sections
+
+
+def _subtitle(doc: dict[str, Any], report: dict[str, Any]) -> str:
+    bits = []
+    if report.get("pattern"):
+        bits.append(f"{report['pattern']} pattern")
+    for key, word in (("panels", "panels"), ("vertices", "vertices"), ("sheets", "sheet(s)")):
+        if key in report:
+            bits.append(f"{report[key]} {word}")
+    if "fold_angle_deg" in report:
+        bits.append(f"designed at {_num(report['fold_angle_deg'], 4)}°")
+    if "motion_range_deg" in report:
+        lo, hi = report["motion_range_deg"]
+        bits.append(f"motion {_num(lo, 4)}–{_num(hi, 4)}°")
+    if doc.get("file_creator"):
+        bits.append(str(doc["file_creator"]))
+    return " · ".join(bits)
+
+
+def _num(x: float, digits: int = 3) -> str:
+    return f"{float(x):.{digits}g}"
+
+
+def _sci(x: float) -> str:
+    return "0" if x == 0 else f"{float(x):.2e}"
+
+
+def _warnings(warnings: list[str]) -> str:
+    if not warnings:
+        return ""
+    items = "".join(f"<li>{escape(str(w))}</li>" for w in warnings)
+    return f'<section class="fg-warn" id="fg-warnings"><h2>Warnings</h2><ul>{items}</ul></section>'
+
+
+def _viewer_section(data: dict[str, Any]) -> str:
+    palette = "".join(
+        f'<span class="fg-key"><i style="background:{_sheet_css(s, False)}"></i>'
+        f'<i style="background:{_sheet_css(s, True)}"></i>sheet {s + 1}</span>'
+        for s in range(min(data["sheetCount"], len(_PALETTE)))
+    )
+    more = (
+        '<span class="fg-note">(colours repeat)</span>'
+        if data["sheetCount"] > len(_PALETTE)
+        else ""
+    )
+    extras = (
+        '<span class="fg-key"><i class="fg-line"></i>input curve</span>' if data["curve"] else ""
+    )
+    if data["interference"]:
+        extras += '<span class="fg-key"><i style="background:#e040c8"></i>colliding panels</span>'
+    lo, hi = data["angles"][0], data["angles"][-1]
+    return f"""<section class="fg-card fg-viewer">
+<h2>Folding motion</h2>
+<div class="fg-stage"><canvas id="fg-canvas" aria-label="3D view of the folding motion"></canvas>
+<div class="fg-hint">drag to orbit · shift-drag to pan · wheel to zoom · double-click to reset</div>
+<div class="fg-readout" id="fg-readout"></div></div>
+<div class="fg-controls">
+<button type="button" id="fg-play" class="fg-btn fg-primary">▶ Play</button>
+<button type="button" id="fg-prev" class="fg-btn" title="previous stored state">◀</button>
+<div class="fg-slider"><input type="range" id="fg-slider" min="{lo}" max="{hi}" step="0.1"
+ value="{data["designedAngle"]}" aria-label="crease fold angle, degrees">
+<div class="fg-marks" id="fg-marks"></div></div>
+<button type="button" id="fg-next" class="fg-btn" title="next stored state">▶</button>
+<button type="button" id="fg-designed" class="fg-btn">designed</button>
+</div>
+<div class="fg-legend"><span class="fg-note">panels, front | back:</span>
+{palette}{more}{extras}</div>
+</section>"""
+
+
+def _cp_section(svg: str) -> str:
+    body = re.sub(r"^\s*<\?xml[^>]*\?>\s*", "", svg)
+    body = re.sub(r"^\s*<!DOCTYPE[^>]*>\s*", "", body)
+    return (
+        '<section class="fg-card fg-cp"><h2>Crease pattern <small>1:1 in mm</small></h2>'
+        f'<div class="fg-cp-svg" id="fg-cp">{body.strip()}</div></section>'
+    )
+
+
+def _interference_section(data: dict[str, Any], report: dict[str, Any]) -> str:
+    sweep = data["interference"]
+    head = '<section class="fg-card fg-plot"><h2>Interference</h2>'
+    if sweep is None:
+        return (
+            head + '<p class="fg-muted" id="fg-no-sweep">no interference sweep in this build</p>'
+            "</section>"
+        )
+    free = sweep["freeRangeDeg"]
+    text = (
+        f"collision-free from {_num(free[0], 4)}° to {_num(free[1], 4)}°"
+        if free
+        else "no collision-free range"
+    )
+    n = len(sweep["collidingStates"])
+    text += f"; panels collide in {n} of {len(sweep['statesDeg'])} swept states"
+    return head + f"<p>{escape(text)}</p>{_clearance_svg(data)}</section>"
+
+
+def _clearance_svg(data: dict[str, Any]) -> str:
+    """Minimum clearance against fold angle, collision-free range shaded, as inline SVG."""
+    sweep = data["interference"]
+    w, h, ml, mr, mt, mb = 560.0, 230.0, 52.0, 12.0, 12.0, 38.0
+    a0 = min(data["angles"][0], min(sweep["statesDeg"]))
+    a1 = max(data["angles"][-1], max(sweep["statesDeg"]))
+    a0, a1 = math.floor(a0 / 10) * 10, math.ceil(a1 / 10) * 10
+    vals = [c for c in sweep["minClearanceMm"] if c is not None]
+    c0 = min([0.0, *vals])
+    c1 = max([*vals, 1e-9])
+    step = _nice_step((c1 - c0) / 4)
+    c0, c1 = math.floor(c0 / step) * step, math.ceil(c1 / step) * step
+    if c1 <= c0:
+        c1 = c0 + step
+
+    def x(a: float) -> float:
+        return ml + (a - a0) / (a1 - a0) * (w - ml - mr)
+
+    def y(c: float) -> float:
+        return mt + (c1 - c) / (c1 - c0) * (h - mt - mb)
+
+    f = _fmt
+    out = [
+        f'<svg class="fg-plot-svg" id="fg-clearance" viewBox="0 0 {f(w)} {f(h)}" role="img" '
+        f'aria-label="minimum clearance against fold angle" data-a0="{f(a0)}" data-a1="{f(a1)}" '
+        f'data-x0="{f(x(a0))}" data-x1="{f(x(a1))}">'
+    ]
+    free = sweep["freeRangeDeg"]
+    if free:
+        out.append(
+            f'<rect class="fg-free" x="{f(x(free[0]))}" y="{f(mt)}" '
+            f'width="{f(x(free[1]) - x(free[0]))}" height="{f(h - mt - mb)}" fill="#dff2e1"/>'
+        )
+    grid = []
+    a = a0
+    while a <= a1 + 1e-9:
+        grid.append(
+            f'<line x1="{f(x(a))}" y1="{f(mt)}" x2="{f(x(a))}" y2="{f(h - mb)}"/>'
+            if a0 < a < a1
+            else ""
+        )
+        out.append(f'<text x="{f(x(a))}" y="{f(h - mb + 15)}" text-anchor="middle">{f(a)}</text>')
+        a += 30 if a1 - a0 > 90 else 10
+    c = c0
+    while c <= c1 + step * 1e-6:
+        grid.append(f'<line x1="{f(ml)}" y1="{f(y(c))}" x2="{f(w - mr)}" y2="{f(y(c))}"/>')
+        out.append(f'<text x="{f(ml - 6)}" y="{f(y(c) + 4)}" text-anchor="end">{_fmt(c, 3)}</text>')
+        c += step
+    out.insert(1, f'<g stroke="#e4e4e0" stroke-width="1">{"".join(grid)}</g>')
+    out.append(
+        f'<line x1="{f(ml)}" y1="{f(y(0))}" x2="{f(w - mr)}" y2="{f(y(0))}" stroke="#b03030" '
+        'stroke-width="1" stroke-dasharray="4 3"/>'
+    )
+    designed = data["designedAngle"]
+    out.append(
+        f'<line x1="{f(x(designed))}" y1="{f(mt)}" x2="{f(x(designed))}" y2="{f(h - mb)}" '
+        'stroke="#333" stroke-width="1" stroke-dasharray="2 3"/>'
+        f'<text x="{f(x(designed) + 4)}" y="{f(mt + 11)}" fill="#333">designed</text>'
+    )
+    pts = [
+        (x(a), y(cl))
+        for a, cl in zip(sweep["statesDeg"], sweep["minClearanceMm"], strict=False)
+        if cl is not None
+    ]
+    if pts:
+        path = " ".join(f"{f(px)},{f(py)}" for px, py in pts)
+        out.append(f'<polyline points="{path}" fill="none" stroke="#2b6cb0" stroke-width="2"/>')
+    colliding = set(sweep["collidingStates"])
+    for k, (a, cl) in enumerate(zip(sweep["statesDeg"], sweep["minClearanceMm"], strict=False)):
+        if cl is None:
+            continue
+        fill = "#d7191c" if k in colliding else "#2b6cb0"
+        out.append(f'<circle cx="{f(x(a))}" cy="{f(y(cl))}" r="3" fill="{fill}"/>')
+    out.append(
+        f'<line id="fg-plot-cursor" x1="{f(x(designed))}" y1="{f(mt)}" x2="{f(x(designed))}" '
+        f'y2="{f(h - mb)}" stroke="#111" stroke-width="1.5"/>'
+    )
+    out.append(
+        f'<text x="{f((ml + w - mr) / 2)}" y="{f(h - 4)}" text-anchor="middle">'
+        "crease fold angle (°)</text>"
+        f'<text transform="translate(12 {f((mt + h - mb) / 2)}) rotate(-90)" '
+        'text-anchor="middle">min clearance (mm)</text>'
+    )
+    out.append("</svg>")
+    return "".join(out)
+
+
+def _nice_step(raw: float) -> float:
+    if raw <= 0:
+        return 1.0
+    mag = 10 ** math.floor(math.log10(raw))
+    for m in (1, 2, 2.5, 5, 10):
+        if raw <= m * mag:
+            return m * mag
+    return 10 * mag
+
+
+def _fmt(v: float, decimals: int = 2) -> str:
+    s = f"{float(v):.{decimals}f}".rstrip("0").rstrip(".")
+    return "0" if s in ("-0", "") else s
+
+
+def _model_size(doc: dict[str, Any]) -> float:
+    v = np.asarray(doc["file_frames"][0]["vertices_coords"], dtype=float)
+    return float(np.ptp(v, axis=0).max()) if v.size else 0.0
+
+
+def _checks_section(doc: dict[str, Any], report: dict[str, Any]) -> str:
+    size = _model_size(doc)
+    given = report.get("tolerances") or {}
+    rows = []
+    dof = report.get("dof")
+    if dof is not None:
+        rows.append(
+            _row("dof", "DOF", "one-degree-of-freedom mechanism", str(dof), "= 1", dof == 1)
+        )
+    for key, label, what, unit in CHECKS:
+        suffix = f" {unit}" if unit else ""
+        if key not in report:
+            if key == "max_glue_gap_mm":
+                rows.append(_row(key, label, "one sheet: nothing glued", "—", "", None))
+            continue
+        value = float(report[key])
+        if key in given:
+            limit = float(given[key])
+        else:
+            limit = _DEFAULT_TOL * size if unit == "mm" else _DEFAULT_TOL
+        rows.append(
+            _row(key, label, what, _sci(value) + suffix, f"≤ {_sci(limit)}{suffix}", value <= limit)
+        )
+    sweep = report.get("interference")
+    if isinstance(sweep, dict) and "fold_angle_deg" in report:
+        free = sweep.get("collision_free_range_deg")
+        designed = float(report["fold_angle_deg"])
+        ok = bool(free) and free[0] <= designed <= free[1]
+        where = f"{_num(free[0], 4)}–{_num(free[1], 4)}°" if free else "none"
+        rows.append(
+            _row(
+                "interference",
+                "Interference",
+                "designed state collision-free",
+                where,
+                f"∋ {_num(designed, 4)}°",
+                ok,
+            )
+        )
+    verdict = "passed" if report.get("checks_passed") else "failed"
+    scaled = (
+        ""
+        if given
+        else (
+            f" Tolerances: 1e-9 for ratios and degrees, 1e-9 × the model size "
+            f"({_num(size, 4)} mm) for lengths."
+        )
+    )
+    return (
+        '<section class="fg-card fg-checks"><h2>Checks</h2>'
+        '<table id="fg-checks"><thead><tr><th>check</th><th>value</th><th>tolerance</th>'
+        f"<th>result</th></tr></thead><tbody>{''.join(rows)}</tbody></table>"
+        f'<p class="fg-muted fg-small">report.json: checks {verdict}.{escape(scaled)}</p>'
+        "</section>"
+    )
+
+
+def _row(key: str, label: str, what: str, value: str, tol: str, ok: bool | None) -> str:
+    if ok is None:
+        badge = '<span class="fg-na">n/a</span>'
+    else:
+        badge = '<span class="fg-pass">pass</span>' if ok else '<span class="fg-fail">fail</span>'
+    return (
+        f'<tr data-key="{escape(key)}"><td><b>{escape(label)}</b>'
+        f'<div class="fg-what">{escape(what)}</div></td><td class="fg-val">{escape(value)}</td>'
+        f'<td class="fg-val">{escape(tol)}</td><td>{badge}</td></tr>'
+    )
+
+
+#: What a written file is, by the end of its name (first match).
+_FILE_KINDS: tuple[tuple[str, str], ...] = (
+    (".fold", "FOLD: crease pattern, designed state and motion"),
+    ("_cp.svg", "crease pattern, 1:1 in mm"),
+    (".svg", "drawing"),
+    (".dxf", "drawing for cutting"),
+    (".stl", "mesh"),
+    (".step", "solid model"),
+    (".gif", "animation of the motion"),
+    (".png", "picture"),
+    ("report.json", "figures and warnings"),
+    ("report.html", "this page"),
+)
+
+
+def _file_kind(name: str) -> str:
+    return next((what for end, what in _FILE_KINDS if name.lower().endswith(end)), "")
+
+
+def _files_section(files: list[str], config_text: str) -> str:
+    links = "".join(
+        f'<li><a href="{escape(quote(str(n)))}">{escape(str(n))}</a>'
+        f'<span class="fg-what"> {escape(_file_kind(str(n)))}</span></li>'
+        for n in files
+    )
+    return (
+        '<section class="fg-card fg-files"><div><h2>Files</h2>'
+        f'<ul id="fg-files">{links}</ul></div>'
+        "<div><h2>Config</h2>"
+        f'<pre id="fg-config">{escape(config_text)}</pre></div></section>'
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# look
+
+#: Front colour of each sheet (cycled), as the PNG pictures; the back is mixed with paper.
+_PALETTE = (
+    (72, 132, 196),
+    (92, 168, 112),
+    (226, 168, 60),
+    (150, 112, 190),
+    (60, 160, 170),
+    (140, 140, 140),
+)
+_BACK_MIX, _BACK_SHARE = (255, 238, 205), 0.55
+
+
+def _sheet_css(sheet: int, back: bool) -> str:
+    c = _PALETTE[sheet % len(_PALETTE)]
+    if back:
+        c = tuple(
+            round(a * (1 - _BACK_SHARE) + b * _BACK_SHARE)
+            for a, b in zip(c, _BACK_MIX, strict=True)
+        )
+    return "#" + "".join(f"{v:02x}" for v in c)
+
+
+_CSS = """
+:root{--ink:#1f2328;--muted:#6a717b;--line:#e2e2dc;--bg:#f4f4f0;--card:#fff}
+*{box-sizing:border-box}
+body{margin:0;padding:24px 28px 40px;background:var(--bg);color:var(--ink);
+font:14px/1.45 system-ui,-apple-system,"Segoe UI",Roboto,Helvetica,Arial,sans-serif}
+h1{margin:0;font-size:24px;font-weight:650;letter-spacing:-.01em}
+h2{margin:0 0 10px;font-size:15px;font-weight:650}
+h2 small{font-weight:400;color:var(--muted);margin-left:6px}
+.fg-head{display:flex;justify-content:space-between;align-items:flex-start;gap:16px;
+max-width:1400px;margin:0 auto 16px}
+.fg-sub{margin:4px 0 0;color:var(--muted)}
+.fg-pill{padding:5px 12px;border-radius:999px;font-weight:600;white-space:nowrap}
+.fg-ok{background:#dcf1df;color:#1d6b2c}.fg-bad{background:#fbdcdc;color:#9b1c1c}
+.fg-warn{max-width:1400px;margin:0 auto 16px;background:#fff7dd;border:1px solid #f0d98a;
+border-radius:10px;padding:10px 16px}
+.fg-warn h2{margin:0 0 4px}.fg-warn ul{margin:0;padding-left:18px}
+.fg-grid{display:grid;grid-template-columns:minmax(0,3fr) minmax(0,2fr);gap:16px;
+max-width:1400px;margin:0 auto;align-items:start}
+.fg-col{display:flex;flex-direction:column;gap:16px;min-width:0}
+.fg-files{grid-column:1/-1;display:grid;grid-template-columns:minmax(0,1fr) minmax(0,3fr);
+gap:8px 24px}
+@media (max-width:1000px){.fg-grid,.fg-files{grid-template-columns:minmax(0,1fr)}}
+.fg-what{color:var(--muted);font-size:12px}
+.fg-small{font-size:12px}
+.fg-val{white-space:nowrap}
+.fg-card{background:var(--card);border:1px solid var(--line);border-radius:12px;padding:16px 18px;
+box-shadow:0 1px 2px rgba(0,0,0,.04);min-width:0}
+.fg-stage{position:relative;border-radius:8px;overflow:hidden;background:#f7f7f4;
+border:1px solid var(--line)}
+#fg-canvas{display:block;width:100%;height:min(62vh,560px);min-height:320px;cursor:grab;
+touch-action:none}
+#fg-canvas:active{cursor:grabbing}
+.fg-hint{position:absolute;left:10px;bottom:8px;font-size:12px;color:var(--muted);
+pointer-events:none}
+.fg-readout{position:absolute;left:10px;top:8px;font-size:13px;background:rgba(255,255,255,.85);
+padding:4px 8px;border-radius:6px;pointer-events:none;font-variant-numeric:tabular-nums}
+.fg-readout b{font-size:16px}
+.fg-readout .fg-hit{color:#b0128f;font-weight:600}
+.fg-controls{display:flex;align-items:center;gap:8px;margin-top:12px}
+.fg-btn{font:inherit;border:1px solid #cfcfc8;background:#fff;border-radius:8px;padding:6px 11px;
+cursor:pointer;white-space:nowrap}.fg-btn:hover{background:#f2f2ee}
+.fg-primary{background:#1f2328;color:#fff;border-color:#1f2328;min-width:86px}
+.fg-primary:hover{background:#3a4048}
+.fg-slider{position:relative;flex:1;padding-bottom:26px;margin-top:22px}
+.fg-slider input{-webkit-appearance:none;appearance:none;display:block;width:100%;height:6px;
+margin:0;background:transparent;outline:none;position:relative;z-index:2}
+.fg-slider input:focus-visible::-webkit-slider-thumb{box-shadow:0 0 0 3px #9cc3f5}
+.fg-slider input::-webkit-slider-thumb{-webkit-appearance:none;width:16px;height:16px;
+border-radius:50%;background:#1f2328;border:2px solid #fff;box-shadow:0 0 0 1px #1f2328;
+cursor:pointer}
+.fg-slider input::-moz-range-thumb{width:14px;height:14px;border-radius:50%;background:#1f2328;
+border:2px solid #fff}
+.fg-marks{position:absolute;left:8px;right:8px;top:0;bottom:0;pointer-events:none;z-index:1}
+.fg-marks span{position:absolute}
+.fg-base{left:-8px!important;right:-8px;top:0;height:6px;background:#deded8;border-radius:3px}
+.fg-tick{top:9px;width:1px;height:6px;background:#a3a39b}
+.fg-free-band{top:0;height:6px;background:#9ad6a8}
+.fg-hit-band{top:0;height:6px;background:#d7191c}
+.fg-dmark{top:-21px;transform:translateX(-50%);font-size:11px;color:#1f2328;white-space:nowrap}
+.fg-dmark:after{content:"";position:absolute;left:50%;top:14px;margin-left:-4px;border:4px solid
+transparent;border-top-color:#1f2328}
+.fg-alabel{top:16px;transform:translateX(-50%);font-size:11px;color:var(--muted)}
+.fg-legend{display:flex;flex-wrap:wrap;gap:6px 16px;margin-top:4px;font-size:12px;color:#3d434b}
+.fg-key{display:inline-flex;align-items:center;gap:3px}
+.fg-key i{display:inline-block;width:14px;height:14px;border-radius:3px;border:1px solid
+rgba(0,0,0,.15)}
+.fg-key i.fg-line{height:3px;width:20px;border:0;background:#d7191c;border-radius:2px}
+.fg-note{color:var(--muted)}
+.fg-cp-svg{background:#fff;border:1px solid var(--line);border-radius:8px;padding:8px;
+display:flex;justify-content:center}
+.fg-cp-svg svg{width:100%;height:auto;max-height:72vh}
+.fg-plot-svg{width:100%;height:auto;font-size:11px;fill:#4a5058}
+.fg-muted{color:var(--muted)}
+table{border-collapse:collapse;width:100%}
+th,td{text-align:left;padding:7px 10px;border-bottom:1px solid var(--line);vertical-align:top}
+th{font-weight:600;color:var(--muted);font-size:12px;text-transform:uppercase;letter-spacing:.04em}
+.fg-val{font-variant-numeric:tabular-nums;font-family:ui-monospace,SFMono-Regular,Menlo,monospace;
+font-size:13px}
+.fg-pass,.fg-fail,.fg-na{display:inline-block;padding:1px 9px;border-radius:999px;font-size:12px;
+font-weight:600}
+.fg-pass{background:#dcf1df;color:#1d6b2c}.fg-fail{background:#fbdcdc;color:#9b1c1c}
+.fg-na{background:#ececea;color:#60656d}
+.fg-files ul{margin:0;padding-left:0;list-style:none}.fg-files li{margin:0 0 6px}
+.fg-files li .fg-what{display:block}.fg-files a{color:#1b5fb5}
+pre{background:#f7f7f4;border:1px solid var(--line);border-radius:8px;padding:10px 12px;
+overflow:auto;font:12.5px/1.5 ui-monospace,SFMono-Regular,Menlo,monospace;margin:0;max-height:420px}
+"""

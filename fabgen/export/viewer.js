@@ -1,0 +1,355 @@
+// fabgen report viewer: the folding motion on a 2D canvas, no libraries.
+//
+// Reads the JSON blob #fabgen-data written by fabgen/export/html.py. Orthographic view,
+// painter's algorithm (faces sorted by depth every frame), flat Lambert shading, front and
+// back of each sheet in different colours, the input curve in red. One scale fits the whole
+// motion; the view is centred on the current state. The one DOF is the crease
+// fold angle: vertex positions are interpolated linearly between the two stored states
+// around it, and are exactly a stored state at its angle.
+(function () {
+  "use strict";
+
+  const PALETTE = [[72, 132, 196], [92, 168, 112], [226, 168, 60], [150, 112, 190],
+    [60, 160, 170], [140, 140, 140]];
+  const BACK_MIX = [255, 238, 205], BACK_SHARE = 0.55;
+  const HIT = [224, 64, 200];           // colliding panels
+  const CURVE = "rgb(215,25,28)";
+  const BACKGROUND = "#f7f7f4";
+  const AMBIENT = 0.45;
+  const LIGHT = normalize([-0.35, 0.55, 0.76]); // camera space: x right, y up, z to the viewer
+  const SNAP_DEG = 0.15;                 // slider values this close to a stored state snap to it
+  const PLAY_DEG_PER_S = 45;
+  const MARGIN = 0.07;                   // free border of the view, share of width and height
+
+  const data = JSON.parse(document.getElementById("fabgen-data").textContent);
+  const $ = (id) => document.getElementById(id);
+  const canvas = $("fg-canvas"), ctx = canvas.getContext("2d");
+  const slider = $("fg-slider"), readout = $("fg-readout"), playBtn = $("fg-play");
+
+  const angles = data.angles, nv = data.vertexCount, faces = data.faces;
+  const lo = angles[0], hi = angles[angles.length - 1];
+  const states = data.states.map((s) => Float64Array.from(s));
+  const curves = data.curve ? data.curve.map((c) => Float64Array.from(c)) : null;
+  const pos = new Float64Array(nv * 3);
+  const cpos = curves ? new Float64Array(curves[0].length) : null;
+  const sweep = data.interference;
+
+  let angle = data.designedAngle;
+  let rot = data.view.rotation.map((r) => r.slice());
+  let zoom = 1, panX = 0, panY = 0;
+  let playing = false, playDir = 1, lastT = 0;
+
+  function normalize(v) {
+    const n = Math.hypot(v[0], v[1], v[2]) || 1;
+    return [v[0] / n, v[1] / n, v[2] / n];
+  }
+
+  function faceColor(sheet, back) {
+    const c = PALETTE[sheet % PALETTE.length];
+    return back ? c.map((a, i) => a * (1 - BACK_SHARE) + BACK_MIX[i] * BACK_SHARE) : c;
+  }
+
+  // the stored states around a fold angle: [i, j, t] with angle = (1 - t) a_i + t a_j
+  function bracket(deg) {
+    if (deg <= lo) return [0, 0, 0];
+    if (deg >= hi) return [angles.length - 1, angles.length - 1, 0];
+    let i = 0;
+    while (angles[i + 1] < deg) i++;
+    if (angles[i + 1] === deg) return [i + 1, i + 1, 0];
+    if (angles[i] === deg) return [i, i, 0];
+    return [i, i + 1, (deg - angles[i]) / (angles[i + 1] - angles[i])];
+  }
+
+  function lerpInto(out, a, b, t) {
+    if (t === 0) { out.set(a); return; }
+    for (let k = 0; k < out.length; k++) out[k] = a[k] + (b[k] - a[k]) * t;
+  }
+
+  // faces to highlight: the colliding pairs of the swept state nearest the current angle
+  function hitFaces() {
+    const hit = new Set();
+    if (!sweep || !sweep.statesDeg.length) return { hit, k: -1 };
+    let k = 0;
+    sweep.statesDeg.forEach((a, i) => {
+      if (Math.abs(a - angle) < Math.abs(sweep.statesDeg[k] - angle)) k = i;
+    });
+    for (const [s, a, b] of sweep.pairs) if (s === k) { hit.add(a); hit.add(b); }
+    return { hit, k };
+  }
+
+  function render() {
+    const dpr = window.devicePixelRatio || 1;
+    const w = Math.round(canvas.clientWidth * dpr), h = Math.round(canvas.clientHeight * dpr);
+    if (w === 0 || h === 0) return;
+    if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
+    const [i, j, t] = bracket(angle);
+    lerpInto(pos, states[i], states[j], t);
+    if (curves) lerpInto(cpos, curves[i], curves[j], t);
+
+    const c0 = data.view.centers[i], c1 = data.view.centers[j];
+    const c = c0.map((x, k) => x + (c1[k] - x) * t); // the view follows the structure
+    const [hx, hy] = data.view.half;
+    const scale = zoom * Math.min(w * (1 - 2 * MARGIN) / (2 * hx), h * (1 - 2 * MARGIN) / (2 * hy));
+    const cx = w / 2 + panX * dpr, cy = h / 2 + panY * dpr;
+    const project = (src, n) => {
+      const out = new Float64Array(n * 3);
+      for (let v = 0; v < n; v++) {
+        const x = src[3 * v] - c[0], y = src[3 * v + 1] - c[1], z = src[3 * v + 2] - c[2];
+        out[3 * v] = rot[0][0] * x + rot[0][1] * y + rot[0][2] * z;
+        out[3 * v + 1] = rot[1][0] * x + rot[1][1] * y + rot[1][2] * z;
+        out[3 * v + 2] = rot[2][0] * x + rot[2][1] * y + rot[2][2] * z;
+      }
+      return out;
+    };
+    const p = project(pos, nv);
+    const sx = (v) => cx + scale * p[3 * v], sy = (v) => cy - scale * p[3 * v + 1];
+
+    // items: faces and curve segments, drawn far to near
+    const { hit, k: hitState } = hitFaces();
+    const items = [];
+    faces.forEach((f, fi) => {
+      let nx = 0, ny = 0, nz = 0, depth = 0;
+      for (let m = 0; m < f.length; m++) {
+        const a = 3 * f[m], b = 3 * f[(m + 1) % f.length];
+        nx += p[a + 1] * p[b + 2] - p[a + 2] * p[b + 1];
+        ny += p[a + 2] * p[b] - p[a] * p[b + 2];
+        nz += p[a] * p[b + 1] - p[a + 1] * p[b];
+        depth += p[a + 2];
+      }
+      items.push({ depth: depth / f.length, face: fi, n: normalize([nx, ny, nz]) });
+    });
+    let curveCam = null;
+    if (curves) {
+      curveCam = project(cpos, cpos.length / 3);
+      const bias = 0.01 * Math.max(...data.view.half);
+      for (let s = 0; s + 1 < curveCam.length / 3; s++) {
+        items.push({ depth: (curveCam[3 * s + 2] + curveCam[3 * s + 5]) / 2 + bias, seg: s });
+      }
+    }
+    items.sort((a, b) => a.depth - b.depth);
+
+    ctx.fillStyle = BACKGROUND;
+    ctx.fillRect(0, 0, w, h);
+    ctx.lineJoin = "round";
+    ctx.lineCap = "round";
+    for (const it of items) {
+      if (it.seg !== undefined) {
+        const s = it.seg;
+        ctx.strokeStyle = CURVE;
+        ctx.lineWidth = 2.6 * dpr;
+        ctx.beginPath();
+        ctx.moveTo(cx + scale * curveCam[3 * s], cy - scale * curveCam[3 * s + 1]);
+        ctx.lineTo(cx + scale * curveCam[3 * s + 3], cy - scale * curveCam[3 * s + 4]);
+        ctx.stroke();
+        continue;
+      }
+      const f = faces[it.face], back = it.n[2] < 0;
+      const n = back ? it.n.map((x) => -x) : it.n;
+      const lit = AMBIENT + (1 - AMBIENT) * Math.max(0, n[0] * LIGHT[0] + n[1] * LIGHT[1] +
+        n[2] * LIGHT[2]);
+      const base = hit.has(it.face) ? HIT : faceColor(data.sheet[it.face] || 0, back);
+      const rgb = base.map((x) => Math.round(Math.min(255, x * lit)));
+      ctx.beginPath();
+      ctx.moveTo(sx(f[0]), sy(f[0]));
+      for (let m = 1; m < f.length; m++) ctx.lineTo(sx(f[m]), sy(f[m]));
+      ctx.closePath();
+      ctx.fillStyle = `rgb(${rgb[0]},${rgb[1]},${rgb[2]})`;
+      ctx.fill();
+      ctx.strokeStyle = `rgb(${rgb.map((x) => Math.round(x * 0.62)).join(",")})`;
+      ctx.lineWidth = 0.8 * dpr;
+      ctx.stroke();
+    }
+    if (curveCam) { // the whole curve, faintly, so its hidden parts still show
+      ctx.save();
+      ctx.globalAlpha = 0.45;
+      ctx.strokeStyle = CURVE;
+      ctx.lineWidth = 1.2 * dpr;
+      ctx.setLineDash([4 * dpr, 3 * dpr]);
+      ctx.beginPath();
+      for (let s = 0; s < curveCam.length / 3; s++) {
+        const x = cx + scale * curveCam[3 * s], y = cy - scale * curveCam[3 * s + 1];
+        if (s === 0) ctx.moveTo(x, y); else ctx.lineTo(x, y);
+      }
+      ctx.stroke();
+      ctx.restore();
+    }
+    drawAxes(w, h, dpr);
+    updateReadout(i, j, t, hit.size, hitState);
+  }
+
+  function drawAxes(w, h, dpr) { // x y z of the model, bottom right
+    const ox = w - 34 * dpr, oy = h - 34 * dpr, len = 20 * dpr;
+    const names = ["x", "y", "z"], colors = ["#c0392b", "#27ae60", "#2c6fbb"];
+    ctx.font = `${11 * dpr}px system-ui, sans-serif`;
+    ctx.textAlign = "center";
+    ctx.textBaseline = "middle";
+    ctx.lineWidth = 1.5 * dpr;
+    [0, 1, 2].sort((a, b) => rot[2][a] - rot[2][b]).forEach((a) => {
+      const ex = ox + len * rot[0][a], ey = oy - len * rot[1][a];
+      ctx.strokeStyle = colors[a];
+      ctx.beginPath(); ctx.moveTo(ox, oy); ctx.lineTo(ex, ey); ctx.stroke();
+      ctx.fillStyle = colors[a];
+      if (Math.hypot(rot[0][a], rot[1][a]) > 0.3) ctx.fillText(names[a], ox + 1.45 * len * rot[0][a], oy - 1.45 * len * rot[1][a]);
+    });
+  }
+
+  function updateReadout(i, j, t, nHit, hitState) {
+    let where;
+    if (i === j) {
+      where = i === data.designedIndex ? "designed state" : `stored state ${i + 1} of ${angles.length}`;
+    } else {
+      where = `between stored states ${i + 1} and ${j + 1}`;
+    }
+    let html = `<b>${angle.toFixed(1)}°</b> crease fold angle · ${where}`;
+    if (sweep && hitState >= 0) {
+      const cl = sweep.minClearanceMm[hitState];
+      const near = `${sweep.statesDeg[hitState].toFixed(1)}°`;
+      if (nHit) html += `<br><span class="fg-hit">panels collide (swept state ${near})</span>`;
+      else if (cl !== null && cl !== undefined) {
+        html += `<br>min clearance ${cl.toFixed(2)} mm (swept state ${near})`;
+      }
+    }
+    readout.innerHTML = html;
+    const cursor = $("fg-plot-cursor"), plot = $("fg-clearance");
+    if (cursor && plot) {
+      const a0 = +plot.dataset.a0, a1 = +plot.dataset.a1;
+      const x0 = +plot.dataset.x0, x1 = +plot.dataset.x1;
+      const x = x0 + (angle - a0) / (a1 - a0) * (x1 - x0);
+      cursor.setAttribute("x1", x);
+      cursor.setAttribute("x2", x);
+    }
+  }
+
+  function setFoldAngle(deg) {
+    deg = Math.min(hi, Math.max(lo, +deg));
+    if (!Number.isFinite(deg)) return angle;
+    angle = deg;
+    slider.value = String(deg);
+    render();
+    return angle;
+  }
+
+  function snapped(deg) {
+    let best = deg;
+    for (const a of angles) if (Math.abs(a - deg) <= SNAP_DEG) best = a;
+    return best;
+  }
+
+  // --- marks under the slider: stored states, designed state, collisions ---
+  function pct(deg) { return ((deg - lo) / (hi - lo)) * 100; }
+  function mark(cls, left, width, text) {
+    const el = document.createElement("span");
+    el.className = cls;
+    el.style.left = `${left}%`;
+    if (width !== undefined) el.style.width = `${width}%`;
+    if (text) el.textContent = text;
+    $("fg-marks").appendChild(el);
+    return el;
+  }
+  mark("fg-base", 0);
+  angles.forEach((a) => mark("fg-tick", pct(a)));
+  if (sweep) {
+    const sd = sweep.statesDeg;
+    if (sweep.freeRangeDeg) {
+      const [a, b] = sweep.freeRangeDeg.map((x) => Math.min(hi, Math.max(lo, x)));
+      mark("fg-free-band", pct(a), pct(b) - pct(a)).title = "collision-free range";
+    }
+    for (const k of sweep.collidingStates) {
+      const a = Math.max(lo, k > 0 ? (sd[k - 1] + sd[k]) / 2 : sd[k] - 0.5);
+      const b = Math.min(hi, k + 1 < sd.length ? (sd[k] + sd[k + 1]) / 2 : sd[k] + 0.5);
+      if (b > a) mark("fg-hit-band", pct(a), pct(b) - pct(a)).title = "panels collide";
+    }
+  }
+  mark("fg-dmark", pct(data.designedAngle), undefined,
+    `designed ${data.designedAngle.toFixed(1)}°`);
+  mark("fg-alabel", 0, undefined, `${lo.toFixed(0)}°`);
+  mark("fg-alabel", 100, undefined, `${hi.toFixed(0)}°`);
+
+  // --- controls ---
+  function stop() { playing = false; playBtn.textContent = "▶ Play"; }
+  slider.addEventListener("input", () => { stop(); setFoldAngle(snapped(+slider.value)); });
+  $("fg-designed").addEventListener("click", () => { stop(); setFoldAngle(data.designedAngle); });
+  $("fg-prev").addEventListener("click", () => {
+    stop();
+    const below = angles.filter((a) => a < angle - 1e-9);
+    setFoldAngle(below.length ? below[below.length - 1] : lo);
+  });
+  $("fg-next").addEventListener("click", () => {
+    stop();
+    const above = angles.filter((a) => a > angle + 1e-9);
+    setFoldAngle(above.length ? above[0] : hi);
+  });
+  playBtn.addEventListener("click", () => {
+    if (playing) { stop(); return; }
+    playing = true;
+    playBtn.textContent = "❚❚ Pause";
+    if (angle >= hi) playDir = -1;
+    if (angle <= lo) playDir = 1;
+    lastT = performance.now();
+    requestAnimationFrame(step);
+  });
+  function step(now) {
+    if (!playing) return;
+    let a = angle + playDir * PLAY_DEG_PER_S * Math.min(0.1, (now - lastT) / 1000);
+    lastT = now;
+    if (a >= hi) { a = hi; playDir = -1; }
+    if (a <= lo) { a = lo; playDir = 1; }
+    setFoldAngle(a);
+    requestAnimationFrame(step);
+  }
+
+  // --- orbit (drag), pan (shift or right drag), zoom (wheel), reset (double-click) ---
+  function turn(ax, ay) { // rotate the model about the screen's y axis by ax, x axis by ay
+    const ca = Math.cos(ax), sa = Math.sin(ax), cb = Math.cos(ay), sb = Math.sin(ay);
+    const r0 = rot[0], r1 = rot[1], r2 = rot[2];
+    const n0 = r0.map((v, k) => ca * v + sa * r2[k]);
+    const n2 = r0.map((v, k) => -sa * v + ca * r2[k]);
+    const m1 = r1.map((v, k) => cb * v - sb * n2[k]);
+    const m2 = r1.map((v, k) => sb * v + cb * n2[k]);
+    rot = [normalize(n0), normalize(m1), normalize(m2)];
+  }
+  let drag = null;
+  canvas.addEventListener("pointerdown", (e) => {
+    drag = { x: e.clientX, y: e.clientY, pan: e.shiftKey || e.button === 2 };
+    canvas.setPointerCapture(e.pointerId);
+  });
+  canvas.addEventListener("pointermove", (e) => {
+    if (!drag) return;
+    const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
+    drag.x = e.clientX; drag.y = e.clientY;
+    if (drag.pan) { panX += dx; panY += dy; } else turn(dx * 0.01, dy * 0.01);
+    render();
+  });
+  const endDrag = () => { drag = null; };
+  canvas.addEventListener("pointerup", endDrag);
+  canvas.addEventListener("pointercancel", endDrag);
+  canvas.addEventListener("contextmenu", (e) => e.preventDefault());
+  canvas.addEventListener("wheel", (e) => {
+    e.preventDefault();
+    const f = Math.exp(-e.deltaY * 0.0015);
+    const z = Math.min(30, Math.max(0.2, zoom * f));
+    const r = canvas.getBoundingClientRect();
+    const mx = e.clientX - r.left - r.width / 2, my = e.clientY - r.top - r.height / 2;
+    panX = mx + (panX - mx) * (z / zoom);
+    panY = my + (panY - my) * (z / zoom);
+    zoom = z;
+    render();
+  }, { passive: false });
+  canvas.addEventListener("dblclick", () => {
+    rot = data.view.rotation.map((r) => r.slice());
+    zoom = 1; panX = 0; panY = 0;
+    render();
+  });
+  if (window.ResizeObserver) new ResizeObserver(() => render()).observe(canvas);
+  else window.addEventListener("resize", render);
+
+  setFoldAngle(angle);
+  window.fabgen = {
+    setFoldAngle,
+    foldAngle: () => angle,
+    statesCount: angles.length,
+    designedAngle: data.designedAngle,
+    ready: true,
+  };
+  document.body.dataset.ready = "1";
+})();

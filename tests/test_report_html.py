@@ -1,0 +1,315 @@
+"""``report.html``: the page's HTML (pure Python) and the page in headless Chromium.
+
+The browser tests run ``tests/js/render_report.mjs`` (playwright-core driving the system
+Chromium, no network): no JavaScript error, no request but file://, the 3D view not blank,
+and the picture changes when the fold angle moves (through ``window.fabgen`` and through the
+slider). Needs ``node``, ``npm ci --prefix tests/js`` and Chromium (``apt-get install
+chromium``; another binary with ``FABGEN_CHROMIUM``). Skipped locally without them; an error
+when the ``CI`` environment variable is set (CI must never skip).
+"""
+
+from __future__ import annotations
+
+import copy
+import html
+import json
+import os
+import re
+import shutil
+import subprocess
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fabgen.cli import main
+from fabgen.config import load_config
+from fabgen.export.html import CHECKS, report_html, viewer_data
+from fabgen.pipeline import sample_curve
+
+ROOT = Path(__file__).resolve().parents[1]
+JS_DIR = ROOT / "tests" / "js"
+SCRIPT = JS_DIR / "render_report.mjs"
+PW_PACKAGE = JS_DIR / "node_modules" / "playwright-core" / "package.json"
+CASES = ("helix_strip", "helix_cylinder")
+
+MIN_DIFFER = 0.02  # share of view pixels that must change when the fold angle moves
+MIN_INK = 0.01  # share of view pixels that must differ from the background
+
+
+def _sweep(doc: dict) -> dict:
+    """A made-up interference sweep: clearance falls below zero near fully folded."""
+    angles = [f["fabgen:fold_angle"] for f in doc["file_frames"][1:]]
+    n = len(doc["faces_vertices"])
+    clearance = [8.0 * (1 - (a / 170.0) ** 3) for a in angles]
+    pairs = [[k, 2, n - 3] for k, c in enumerate(clearance) if c <= 0]
+    return {
+        "states_deg": angles,
+        "min_clearance_mm": clearance,
+        "collision_free_range_deg": [angles[0], 168.0],
+        "colliding_pairs": pairs,
+    }
+
+
+class Built:
+    """One config built by ``fabgen make``, with the inputs of ``report_html``."""
+
+    def __init__(self, name: str, out: Path) -> None:
+        cfg = ROOT / "configs" / f"{name}.yaml"
+        assert main(["make", str(cfg), "-o", str(out), "-q"]) == 0
+        self.dir = out
+        self.doc = json.loads((out / f"{name}.fold").read_text(encoding="utf-8"))
+        self.report = json.loads((out / "report.json").read_text(encoding="utf-8"))
+        self.svg = (out / f"{name}_cp.svg").read_text(encoding="utf-8")
+        self.config = cfg.read_text(encoding="utf-8")
+        self.curve = sample_curve(load_config(cfg))[0].tolist()
+        self.files = sorted({p.name for p in out.iterdir()} | {"report.html"})
+
+    def page(self, report: dict | None = None, **kw) -> str:
+        args = dict(curve=self.curve) | kw
+        rep = self.report if report is None else report
+        return report_html(self.doc, rep, self.svg, self.config, self.files, **args)
+
+
+@pytest.fixture(scope="module", params=CASES)
+def built(request, tmp_path_factory) -> Built:
+    return Built(request.param, tmp_path_factory.mktemp(request.param))
+
+
+class Page(HTMLParser):
+    """Tags, attributes, ids and the text of script blocks of an HTML document."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__(convert_charrefs=True)
+        self.tags: list[tuple[str, dict[str, str | None]]] = []
+        self.stack: list[str] = []
+        self.scripts: dict[str, str] = {}
+        self._script: str | None = None
+        self.feed(text)
+        self.close()
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        self.tags.append((tag, a))
+        if tag == "script":
+            self._script = a.get("id") or f"script{len(self.scripts)}"
+            self.scripts[self._script] = ""
+
+    def handle_endtag(self, tag):
+        if tag == "script":
+            self._script = None
+
+    def handle_data(self, data):
+        if self._script is not None:
+            self.scripts[self._script] += data
+
+    def ids(self) -> set[str]:
+        return {a["id"] for _, a in self.tags if a.get("id")}
+
+
+# ---------------------------------------------------------------------------------------------
+# the HTML
+
+
+def test_page_parses_and_has_every_part(built):
+    text = built.page()
+    assert text.startswith("<!DOCTYPE html>")
+    page = Page(text)
+    ids = page.ids()
+    for part in (
+        "fg-canvas",
+        "fg-slider",
+        "fg-play",
+        "fg-designed",
+        "fg-checks",
+        "fg-files",
+        "fg-config",
+        "fg-cp",
+        "fabgen-data",
+        "fg-no-sweep",
+    ):
+        assert part in ids, part
+    assert [t for t, _ in page.tags].count("canvas") == 1
+    data = json.loads(page.scripts["fabgen-data"])
+    assert data["angles"] == sorted(data["angles"])
+    assert data["designedAngle"] == pytest.approx(built.report["fold_angle_deg"], abs=1e-6)
+    assert len(data["states"]) == len(built.doc["file_frames"])
+    assert "window.fabgen" in page.scripts["script1"]
+    assert "no interference sweep in this build" in text
+
+
+def test_checks_table_shows_the_report(built):
+    text = built.page()
+    rows = dict(re.findall(r'<tr data-key="([^"]+)">(.*?)</tr>', text))
+    assert ">1<" in rows["dof"] and "pass" in rows["dof"]
+    for key, *_ in CHECKS:
+        if key in built.report:
+            assert f"{built.report[key]:.2e}" in rows[key], key
+            assert "pass" in rows[key]
+    if "max_glue_gap_mm" not in built.report:
+        assert "n/a" in rows["max_glue_gap_mm"]
+    assert ("all checks passed" in text) == built.report["checks_passed"]
+
+
+def test_failed_check_and_given_tolerances(built):
+    report = copy.deepcopy(built.report)
+    report["max_isometry_error"] = 1e-3
+    report["checks_passed"] = False
+    report["warnings"] = ["max_isometry_error = 0.001 exceeds its tolerance 1e-09"]
+    text = built.page(report)
+    rows = dict(re.findall(r'<tr data-key="([^"]+)">(.*?)</tr>', text))
+    assert "fail" in rows["max_isometry_error"] and "checks failed" in text
+    assert "exceeds its tolerance" in text
+    report["tolerances"] = {"max_isometry_error": 1e-2}
+    rows = dict(re.findall(r'<tr data-key="([^"]+)">(.*?)</tr>', built.page(report)))
+    assert "pass" in rows["max_isometry_error"] and "1.00e-02" in rows["max_isometry_error"]
+
+
+def test_svg_config_and_files_are_inlined(built):
+    text = built.page()
+    body = built.svg.split("?>", 1)[1].strip()
+    assert body in text  # the whole drawing, legend and scale bar included
+    assert text.count("<svg") == 1 and 'id="scale-bar"' in text
+    pre = re.search(r'<pre id="fg-config">(.*?)</pre>', text, re.S).group(1)
+    assert html.unescape(pre) == built.config
+    links = [a["href"] for t, a in Page(text).tags if t == "a"]
+    assert links == built.files
+
+
+def test_no_external_resources(built):
+    text = built.page(built.report | {"interference": _sweep(built.doc)})
+    for _, attrs in Page(text).tags:
+        for name in ("src", "href", "xlink:href", "action", "data", "poster"):
+            value = (attrs.get(name) or "").strip().lower()
+            assert not re.match(r"^(https?:)?//", value), (name, value)
+    assert not re.search(r"url\(\s*['\"]?(https?:)?//", text, re.I)
+    assert "@import" not in text
+    assert not re.search(r"\bfetch\(|XMLHttpRequest|\bimport\(", text)
+
+
+def test_deterministic(built):
+    first = built.page()
+    assert built.page() == first
+    again = report_html(
+        copy.deepcopy(built.doc),
+        copy.deepcopy(built.report),
+        built.svg,
+        built.config,
+        list(built.files),
+        curve=copy.deepcopy(built.curve),
+    )
+    assert again == first
+    assert "<script>" in first and "\r" not in first
+
+
+def test_data_is_rounded_and_the_curve_is_carried(built):
+    data = viewer_data(built.doc, built.report, built.curve)
+    states = np.array(data["states"], dtype=float)
+    assert np.allclose(states, np.round(states, 4), atol=0, rtol=0)
+    designed = np.array(built.doc["file_frames"][0]["vertices_coords"]).ravel()
+    assert np.abs(states[data["designedIndex"]] - designed).max() <= 5e-5
+    curve = np.array(data["curve"][data["designedIndex"]]).reshape(-1, 3)
+    assert np.abs(curve - np.array(built.curve)).max() <= 1e-4  # on the input in the design
+    assert len(data["curve"]) == len(states)
+    assert viewer_data(built.doc, built.report)["curve"] is None
+    doc = copy.deepcopy(built.doc)  # a motion state at the designed angle: the designed one
+    doc["file_frames"][1]["fabgen:fold_angle"] = doc["file_frames"][0]["fabgen:fold_angle"]
+    merged = viewer_data(doc, built.report)
+    assert len(merged["states"]) == len(states) - 1
+    assert merged["states"][merged["designedIndex"]] == data["states"][data["designedIndex"]]
+
+
+def test_interference_section(built):
+    sweep = _sweep(built.doc)
+    text = built.page(built.report | {"interference": sweep})
+    assert "no interference sweep" not in text
+    assert 'id="fg-clearance"' in text and 'class="fg-free"' in text
+    assert "fg-plot-cursor" in text
+    data = json.loads(Page(text).scripts["fabgen-data"])
+    colliding = data["interference"]["collidingStates"]
+    assert colliding and all(sweep["min_clearance_mm"][k] <= 0 for k in colliding)
+    rows = dict(re.findall(r'<tr data-key="([^"]+)">(.*?)</tr>', text))
+    assert "pass" in rows["interference"]  # the designed state lies in the free range
+
+
+def test_minimal_inputs(built):
+    doc = {k: v for k, v in built.doc.items() if k not in ("fabgen:face_sheet", "fabgen:glue")}
+    report = {"dof": 1, "checks_passed": True, "warnings": []}
+    text = report_html(doc, report, "<svg viewBox='0 0 1 1'></svg>", "", [])
+    data = json.loads(Page(text).scripts["fabgen-data"])
+    assert data["sheetCount"] == 1 and data["curve"] is None
+
+
+# ---------------------------------------------------------------------------------------------
+# the page in a browser
+
+
+def _need(missing: list[str]) -> None:
+    if missing:
+        why = "; ".join(missing)
+        if os.environ.get("CI"):
+            pytest.fail(f"CI must not skip the report page checks: {why}", pytrace=False)
+        pytest.skip(why)
+
+
+@pytest.fixture(scope="session")
+def browser() -> tuple[str, str]:
+    """``(node, chromium)``, with playwright-core installed in tests/js."""
+    node = shutil.which("node")
+    chromium = os.environ.get("FABGEN_CHROMIUM") or next(
+        (p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p),
+        None,
+    )
+    missing = []
+    if node is None:
+        missing.append("node is not on PATH")
+    if chromium is None:
+        missing.append("no chromium (apt-get install chromium, or set FABGEN_CHROMIUM)")
+    if not PW_PACKAGE.is_file():
+        missing.append(f"{PW_PACKAGE.relative_to(ROOT)} is missing (npm ci --prefix tests/js)")
+    _need(missing)
+    pinned = json.loads((JS_DIR / "package.json").read_text())["devDependencies"]
+    installed = json.loads(PW_PACKAGE.read_text())["version"]
+    if installed != pinned["playwright-core"]:
+        _need([f"playwright-core {installed} installed, {pinned['playwright-core']} pinned"])
+    return node, chromium
+
+
+@pytest.mark.parametrize("sweep", [False, True], ids=["no-sweep", "sweep"])
+def test_page_in_chromium(built, browser, sweep, tmp_path):
+    node, chromium = browser
+    report = built.report | {"interference": _sweep(built.doc)} if sweep else built.report
+    page = tmp_path / "report.html"
+    page.write_text(built.page(report), encoding="utf-8")
+    proc = subprocess.run(
+        [node, str(SCRIPT), str(page), str(tmp_path / "shots"), chromium],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
+    assert proc.returncode == 0, f"render_report.mjs exit {proc.returncode}:\n{proc.stderr}"
+    r = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert r["pageErrors"] == [] and r["consoleErrors"] == []
+    assert r["blocked"] == []
+    assert r["requests"] and all(u.startswith("file://") for u in r["requests"])
+    api = r["api"]
+    assert api["ready"] is True and api["statesCount"] == len(built.doc["file_frames"])
+    assert api["angle"] == pytest.approx(built.report["fold_angle_deg"], abs=1e-6)
+    lo, hi = api["slider"]
+    assert r["setTo"] == pytest.approx(lo + 0.1 * (hi - lo), abs=0.2)
+    assert r["sliderTo"] == pytest.approx(lo + 0.9 * (hi - lo), abs=0.2)
+    assert r["afterPlay"] != r["sliderTo"]  # play moved the fold
+    for pair in ("ab", "bc", "cd"):  # designed -> flat -> folded -> orbited and zoomed
+        assert r[pair]["sameSize"] and r[pair]["differFraction"] > MIN_DIFFER, (pair, r[pair])
+    assert r["ab"]["inkA"] > MIN_INK and r["ab"]["inkB"] > MIN_INK and r["bc"]["inkB"] > MIN_INK
+    assert r["ab"]["coloursA"] > 50  # shaded panels, not a flat fill
+    marks = r["marks"]
+    assert marks["designed"] == 1 and marks["ticks"] == api["statesCount"]
+    if sweep:  # collisions on the slider track and the colliding panels highlighted
+        assert marks["hit"] > 0 and marks["free"] == 1 and r["highlighted"] > 50
+    else:
+        assert marks["hit"] == 0 and marks["free"] == 0 and r["highlighted"] == 0
+    for shot in ("page.png", "view_a.png", "view_b.png", "view_c.png", "view_d.png"):
+        assert (tmp_path / "shots" / shot).stat().st_size > 1000
