@@ -57,7 +57,8 @@ class Built:
 
     def __init__(self, name: str, out: Path) -> None:
         cfg = ROOT / "configs" / f"{name}.yaml"
-        assert main(["make", str(cfg), "-o", str(out), "-q"]) == 0
+        # no thick-panel outputs, so no interference sweep: the tests add made-up ones
+        assert main(["make", str(cfg), "-o", str(out), "-q", "--formats", "fold,svg,json"]) == 0
         self.dir = out
         self.doc = json.loads((out / f"{name}.fold").read_text(encoding="utf-8"))
         self.report = json.loads((out / "report.json").read_text(encoding="utf-8"))
@@ -313,3 +314,27 @@ def test_page_in_chromium(built, browser, sweep, tmp_path):
         assert marks["hit"] == 0 and marks["free"] == 0 and r["highlighted"] == 0
     for shot in ("page.png", "view_a.png", "view_b.png", "view_c.png", "view_d.png"):
         assert (tmp_path / "shots" / shot).stat().st_size > 1000
+
+
+def test_make_writes_the_page_with_its_real_sweep(browser, tmp_path):
+    """The page ``fabgen make`` writes, with the interference sweep of the thick panels."""
+    node, chromium = browser
+    out = tmp_path / "out"
+    cfg = ROOT / "configs" / "helix_zigzag.yaml"
+    assert main(["make", str(cfg), "-o", str(out), "-q", "--formats", "fold,svg,json,html"]) == 0
+    report = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert report["interference"]["states_deg"] and report["collision_free_range_deg"]
+    page = out / "report.html"
+    text = page.read_text(encoding="utf-8")
+    assert "no interference sweep" not in text and "helix_zigzag.fold" in text
+    proc = subprocess.run(
+        [node, str(SCRIPT), str(page), str(tmp_path / "shots"), chromium],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    r = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert r["pageErrors"] == [] and r["consoleErrors"] == [] and r["blocked"] == []
+    assert r["marks"]["hit"] > 0 and r["marks"]["free"] == 1  # the zig-zag collides past 155
