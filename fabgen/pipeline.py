@@ -238,10 +238,12 @@ def fabricate(
     def fold_at(angle: float) -> np.ndarray:
         return fold_structure(cp, sign * np.array([angle])).motion.fold_angle[0]
 
-    gap = fab.hinge_layer if fab.hinge == "none" else 0.0
+    gap = 0.0 if fab.hinge == "membrane" else fab.hinge_gap
     with _timed(timings, "panels", progress):
         wanted = np.radians(fab.max_fold_angle)
         cap = trim_cap(cp, fold_at, fab.thickness, gap, wanted)
+        if cap < wanted:  # a little short of the limit, so no panel's back is a knife edge
+            cap = max(cap - np.radians(CAP_MARGIN_DEG), 0.5 * cap)
         panels = panel_solids(cp, fold_at(cap), fab.thickness, gap)
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
     if cap < wanted:
@@ -264,6 +266,8 @@ def fabricate(
         )
         sweep_report = to_report(result)
     figures.update(_interference_figures(sweep_report, result))
+    if formats & {"step", "stl"}:
+        _write_solids(plan, stage, formats, panels, progress)
     if "dxf" in formats:
         from fabgen.export.dxf import write_laser_files
         from fabgen.fabrication.layout import layout_sheets
@@ -274,6 +278,45 @@ def fabricate(
                 stage, cp, layout, name, hinge=fab.hinge, labels=fab.labels, panels=panels
             )
     return figures
+
+
+#: How far below the thickness limit the panels are trimmed (degrees of crease fold).
+CAP_MARGIN_DEG = 0.5
+
+
+def _write_solids(plan: Plan, stage: Path, formats: set[str], panels, progress) -> None:
+    """``<name>.step``/``_flat.step`` and ``<name>_flat.stl``/``_folded.stl``."""
+    from fabgen.fabrication.panels import face_transforms, place_panels
+    from fabgen.fabrication.solids import flexure_strips, panel_names, sheet_colors
+
+    cp, name, fab = plan.cp, plan.loaded.name, plan.loaded.config.fabrication
+    rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
+    designed = place_panels(panels, rot, tr)[0]
+    strips = flexure_strips(cp, panels, fab.hinge_layer) if fab.hinge == "flexure" else None
+    if "step" in formats:
+        from fabgen.export.step import step_assembly_files
+
+        with _timed(plan.timings, "step", progress):
+            step_assembly_files(
+                stage,
+                name,
+                designed,
+                panels.vertices,
+                panel_names(range(cp.n_faces)),
+                sheet_colors(cp.face_sheet),
+                strips,
+            )
+    if "stl" in formats:
+        from fabgen.export.stl import stl_files
+
+        with _timed(plan.timings, "stl", progress):
+            stl_files(
+                stage,
+                name,
+                panels.vertices,
+                designed,
+                None if strips is None else strips.vertices,
+            )
 
 
 def _interference_figures(flat: dict[str, Any], result) -> dict[str, Any]:

@@ -280,7 +280,9 @@ class FabricationConfig(_Model):
         hinge: ``membrane`` (panels on a continuous sheet: fabric, paper, film), ``flexure``
             (thin printed strips join neighbours: one printable body) or ``none`` (loose
             panels with a hinge gap).
-        hinge_layer: mm, membrane or flexure thickness (for ``none``: the hinge gap).
+        hinge_layer: mm, membrane or flexure thickness.
+        hinge_gap: mm, gap between neighbouring panels for ``flexure`` and ``none`` (printed
+            or loose panels must not touch); membrane panels meet at the crease.
         max_fold_angle: degrees, the crease fold the panels are trimmed for; capped below 180.
         kerf: mm, laser kerf, compensated on cut contours.
         sheet: mm, ``[width, height]`` of the laser bed; the layout spills onto more sheets.
@@ -290,6 +292,7 @@ class FabricationConfig(_Model):
     thickness: Annotated[float, Field(gt=0, le=100)] = 3.0
     hinge: Literal["membrane", "flexure", "none"] = "membrane"
     hinge_layer: Annotated[float, Field(gt=0, le=10)] = 0.4
+    hinge_gap: Annotated[float, Field(gt=0, le=10)] = 0.4
     max_fold_angle: Annotated[float, Field(gt=0, lt=180)] = 170.0
     kerf: Annotated[float, Field(ge=0, le=5)] = 0.15
     sheet: Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=2, max_length=2)] = [

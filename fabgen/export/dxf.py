@@ -400,7 +400,7 @@ def _panel_strokes(
     if np.any(hit):
         a, b = int(faces[i[hit][0]]), int(faces[j[hit][0]])
         raise GeometryError(
-            "fabrication.hinge_layer",
+            "fabrication.hinge_gap",
             f"the cut contours of panels {a} and {b} run into each other: with loose panels "
             f"the hinge gap must be wider than the kerf ({kerf:g} mm)",
         )

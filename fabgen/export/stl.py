@@ -1,0 +1,190 @@
+"""STL files of the panels: the printable flat layout and the designed folded state.
+
+Meshes come straight from the exact polyhedra (12 triangles per hexahedron, outward) through
+manifold3d, never through a general tessellator: ``<name>_flat.stl`` is the flat layout laid
+front-down for printing (the hinge surface on the bed, lowest z at 0); with ``hinge:
+flexure`` the panels and the flexure strips are unioned into one watertight body per sheet.
+``<name>_folded.stl`` is the designed state in the input curve's coordinates. Files are
+binary STL written with numpy: fixed header, triangles in a canonical order, so the same
+input gives the same bytes.
+"""
+
+from __future__ import annotations
+
+from os import PathLike
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from fabgen.fabrication.panels import HEX_TRIANGLES
+
+if TYPE_CHECKING:  # pragma: no cover
+    import manifold3d
+
+__all__ = [
+    "STL_HEADER",
+    "flat_manifold",
+    "hex_manifold",
+    "manifold_arrays",
+    "print_pose",
+    "stl_files",
+    "write_stl",
+]
+
+#: The 80-byte binary STL header (no time stamp).
+STL_HEADER = b"fabgen binary STL, units mm".ljust(80, b" ")
+
+_STL_DTYPE = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
+
+
+def print_pose(vertices: np.ndarray) -> np.ndarray:
+    """Lay a flat layout front-down for printing.
+
+    A half turn about the x axis (a rotation, not a mirror: ``(x, y, z) -> (x, -y, -z)``)
+    puts the hinge surface ``z = 0`` on the bed with the panels above it, then a translation
+    moves the lowest corner to ``x = y = z = 0``.
+
+    Args:
+        vertices: ``(..., 3) float, mm``: crease-pattern coordinates (hinge surface at z = 0,
+            panel backs at negative z).
+
+    Returns:
+        ``(..., 3)`` in print coordinates.
+    """
+    p = np.asarray(vertices, dtype=float) * np.array([1.0, -1.0, -1.0])
+    flat = p.reshape(-1, 3)
+    return p - (flat.min(axis=0) if len(flat) else 0.0)
+
+
+def hex_manifold(vertices: np.ndarray) -> manifold3d.Manifold:
+    """Disjoint hexahedra as one manifold (no boolean: each is its own closed shell).
+
+    Args:
+        vertices: ``(n, 8, 3) float, mm``: corners in the layout of ``HEX_TRIANGLES``.
+
+    Raises:
+        ValueError: the mesh is not a valid manifold (e.g. a panel turned inside out).
+    """
+    import manifold3d
+
+    vertices = np.asarray(vertices, dtype=float)
+    n = len(vertices)
+    tris = (HEX_TRIANGLES[None] + 8 * np.arange(n)[:, None, None]).reshape(-1, 3)
+    mesh = manifold3d.Mesh64(
+        vert_properties=np.ascontiguousarray(vertices.reshape(-1, 3)),
+        tri_verts=np.ascontiguousarray(tris, dtype=np.uint64),
+    )
+    solid = manifold3d.Manifold(mesh)
+    if solid.status() != manifold3d.Error.NoError:
+        raise ValueError(f"hexahedra do not form a manifold: {solid.status()}")
+    return solid
+
+
+def flat_manifold(panels: np.ndarray, strips: np.ndarray | None = None) -> manifold3d.Manifold:
+    """The flat layout as one manifold: the panels, unioned with the flexure strips if any.
+
+    Args:
+        panels: ``(f, 8, 3) float, mm``, in any coordinates (e.g. :func:`print_pose`).
+        strips: ``(h, 8, 3) float, mm``, the same coordinates, or None.
+
+    Returns:
+        Without strips, the panels as separate shells (no boolean); with strips, their
+        union: one body per connected sheet.
+    """
+    import manifold3d
+
+    body = hex_manifold(panels)
+    if strips is None or len(strips) == 0:
+        return body
+    # strips overlap one another inside the panels: each is its own operand
+    parts = [body] + [hex_manifold(s[None]) for s in np.asarray(strips, dtype=float)]
+    return manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
+
+
+def manifold_arrays(solid: manifold3d.Manifold) -> tuple[np.ndarray, np.ndarray]:
+    """``(vertices (n, 3) float64, triangles (m, 3) int64)`` of a manifold."""
+    mesh = solid.to_mesh64()
+    return (
+        np.asarray(mesh.vert_properties, dtype=float)[:, :3],
+        np.asarray(mesh.tri_verts, dtype=np.int64),
+    )
+
+
+def write_stl(path: str | PathLike[str], vertices: np.ndarray, triangles: np.ndarray) -> Path:
+    """Write a binary STL, byte-for-byte reproducible.
+
+    Each triangle starts at its lexicographically smallest corner (keeping its winding) and
+    the triangles are sorted by their coordinates, so the bytes do not depend on the order
+    a mesh library happened to produce; the header is :data:`STL_HEADER`.
+
+    Args:
+        path: the ``.stl`` file.
+        vertices: ``(n, 3) float, mm``.
+        triangles: ``(m, 3) int``, counter-clockwise seen from outside.
+
+    Returns:
+        The path written.
+    """
+    v = np.asarray(vertices, dtype=float)
+    corners = v[np.asarray(triangles, dtype=np.int64)]  # (m, 3, 3)
+    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
+    c32 = corners.astype("<f4") + np.float32(0.0)  # no negative zeros
+    first = _smallest_corner(c32)  # start each triangle there, keeping its winding
+    c32 = c32[np.arange(len(c32))[:, None], (first[:, None] + np.arange(3)) % 3]
+    order = np.lexsort(c32.reshape(len(c32), 9).T[::-1])
+    record = np.zeros(len(c32), dtype=_STL_DTYPE)
+    record["normal"] = normal.astype("<f4")[order]
+    record["vertices"] = c32[order]
+    path = Path(path)
+    with path.open("wb") as f:
+        f.write(STL_HEADER)
+        f.write(np.uint32(len(record)).astype("<u4").tobytes())
+        f.write(record.tobytes())
+    return path
+
+
+def _smallest_corner(corners: np.ndarray) -> np.ndarray:
+    """``(m,) int``: index of each triangle's lexicographically smallest corner (x, y, z)."""
+    best = np.zeros(len(corners), dtype=np.int64)
+    for k in (1, 2):
+        a, b = corners[np.arange(len(corners)), best], corners[:, k]
+        same_x, same_xy = b[:, 0] == a[:, 0], (b[:, 0] == a[:, 0]) & (b[:, 1] == a[:, 1])
+        less = (
+            (b[:, 0] < a[:, 0]) | (same_x & (b[:, 1] < a[:, 1])) | (same_xy & (b[:, 2] < a[:, 2]))
+        )
+        best = np.where(less, k, best)
+    return best
+
+
+def stl_files(
+    directory: str | PathLike[str],
+    name: str,
+    flat: np.ndarray,
+    designed: np.ndarray,
+    strips: np.ndarray | None = None,
+) -> list[Path]:
+    """Write ``<name>_flat.stl`` (print layout) and ``<name>_folded.stl`` (designed state).
+
+    Args:
+        directory: an existing folder.
+        name: the file stem.
+        flat: ``(f, 8, 3) float, mm``: panels in the crease pattern (``PanelSolids.vertices``).
+        designed: ``(f, 8, 3) float, mm``: panels in the designed state.
+        strips: for ``hinge: flexure``, ``FlexureStrips.vertices`` ``(h, 8, 3)``, unioned
+            with the panels in the flat file; None for ``membrane`` and ``none`` (panels as
+            separate shells). The folded file holds the panels only (a strip bends).
+
+    Returns:
+        The two paths, flat first.
+    """
+    directory = Path(directory)
+    out = [directory / f"{name}_flat.stl", directory / f"{name}_folded.stl"]
+    flat = np.asarray(flat, dtype=float)
+    placed = print_pose(flat if strips is None else np.concatenate([flat, strips]))
+    body = flat_manifold(placed[: len(flat)], None if strips is None else placed[len(flat) :])
+    write_stl(out[0], *manifold_arrays(body))
+    write_stl(out[1], *manifold_arrays(hex_manifold(designed)))
+    return out

@@ -1,0 +1,412 @@
+"""Panels as B-rep solids, STEP and STL files: exact volumes, names, watertight meshes,
+reproducible bytes, flexure strips, and slicing in PrusaSlicer.
+
+The PrusaSlicer check is skipped when ``prusa-slicer`` is not installed, and fails instead
+when the ``CI`` environment variable is set (CI must never skip).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import manifold3d
+import numpy as np
+import pytest
+import trimesh
+from build123d import import_step
+
+from fabgen.config import load_config
+from fabgen.export.step import STEP_TIMESTAMP, step_assembly_files, write_step
+from fabgen.export.stl import (
+    STL_HEADER,
+    flat_manifold,
+    hex_manifold,
+    print_pose,
+    stl_files,
+    write_stl,
+)
+from fabgen.fabrication.panels import (
+    HEX_TRIANGLES,
+    PanelSolids,
+    face_transforms,
+    panel_solids,
+    place_panels,
+    trim_cap,
+)
+from fabgen.fabrication.solids import (
+    PALETTE,
+    FlexureStrips,
+    flexure_strips,
+    panel_compound,
+    panel_names,
+    panel_solid,
+    sheet_colors,
+)
+from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.kinematics.assembly import fold_structure
+from fabgen.pipeline import build
+
+ROOT = Path(__file__).resolve().parents[1]
+THICKNESS = 3.0
+GAP = {"membrane": 0.0, "flexure": 1.0, "none": 0.4}  # hinge gap of each hinge style, mm
+
+
+def volumes(vertices: np.ndarray) -> np.ndarray:
+    """Hexahedron volumes by the divergence theorem over ``HEX_TRIANGLES`` (independent)."""
+    p = vertices[:, HEX_TRIANGLES]  # (n, 12, 3, 3)
+    return np.einsum("nti,nti->n", p[:, :, 0], np.cross(p[:, :, 1], p[:, :, 2])) / 6.0
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    hinge: str
+    cp: CreasePattern
+    panels: PanelSolids
+    designed: np.ndarray  # (f, 8, 3)
+    strips: FlexureStrips | None
+
+
+def _case(config: str, hinge: str) -> Case:
+    cp = build(load_config(ROOT / "configs" / f"{config}.yaml")).cp
+    sign = np.sign(cp.fold_angle[cp.driver_edge])
+
+    def fold_at(a: float) -> np.ndarray:
+        return fold_structure(cp, sign * np.array([a])).motion.fold_angle[0]
+
+    gap = GAP[hinge]
+    cap = trim_cap(cp, fold_at, THICKNESS, gap, np.radians(170))
+    panels = panel_solids(cp, fold_at(cap), THICKNESS, gap)
+    rot, t = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
+    designed = place_panels(panels, rot, t)[0]
+    strips = flexure_strips(cp, panels) if hinge == "flexure" else None
+    return Case(f"{config}-{hinge}", hinge, cp, panels, designed, strips)
+
+
+CASES = [(c, h) for c in ("helix_strip", "helix_cylinder") for h in ("membrane", "flexure", "none")]
+_cache: dict[tuple[str, str], Case] = {}
+
+
+@pytest.fixture(scope="module", params=CASES, ids=[f"{c}-{h}" for c, h in CASES])
+def case(request) -> Case:
+    if request.param not in _cache:
+        _cache[request.param] = _case(*request.param)
+    return _cache[request.param]
+
+
+@pytest.fixture(scope="module")
+def strip_flexure() -> Case:
+    if ("helix_strip", "flexure") not in _cache:
+        _cache[("helix_strip", "flexure")] = _case("helix_strip", "flexure")
+    return _cache[("helix_strip", "flexure")]
+
+
+# --- solids ---------------------------------------------------------------------------------
+
+
+def test_panel_solids_are_exact(case: Case) -> None:
+    for vertices in (case.panels.vertices, case.designed):
+        compound = panel_compound(
+            vertices, panel_names(range(case.cp.n_faces)), sheet_colors(case.cp.face_sheet)
+        )
+        solids = compound.children
+        assert len(solids) == case.cp.n_faces
+        assert [s.label for s in solids] == [f"panel_{i}" for i in range(case.cp.n_faces)]
+        assert all(s.is_valid for s in solids)
+        assert all(len(s.faces()) == 6 and len(s.edges()) == 12 for s in solids)
+        vol = np.array([s.volume for s in solids])
+        np.testing.assert_allclose(vol, volumes(vertices), rtol=1e-9)
+        for s, sheet in zip(solids, case.cp.face_sheet, strict=True):
+            np.testing.assert_allclose(tuple(s.color)[:3], PALETTE[sheet % len(PALETTE)])
+
+
+def test_knife_edge_panel_is_a_valid_wedge() -> None:
+    # a back that tapers to a line (what the trim cap's bisection converges to)
+    box = np.array(
+        [[0, 0, 0], [10, 0, 0], [10, 6, 0], [0, 6, 0], [0, 3, -3], [10, 3, -3], [10, 3, -3],
+         [0, 3, -3]],
+        dtype=float,
+    )  # fmt: skip
+    box[6, 1] += 1e-11  # corners 5 and 6 (and 4 and 7) a rounding error apart
+    q, _ = np.linalg.qr(np.random.default_rng(0).normal(size=(3, 3)))
+    rotated = box @ (q * np.sign(np.linalg.det(q))).T + [80.0, -20.0, 15.0]  # a folded state
+    for corners in (box, rotated):
+        solid = panel_solid(corners)
+        assert solid.is_valid
+        assert len(solid.faces()) == 5
+        assert solid.volume == pytest.approx(0.5 * 6 * 3 * 10, rel=1e-9)
+        assert solid.volume == pytest.approx(volumes(corners[None])[0], rel=1e-9)
+
+
+def test_panel_compound_checks_its_input() -> None:
+    cube = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
+    hexa = np.concatenate([cube, cube - [0, 0, 1]])[None]
+    with pytest.raises(ValueError, match="names"):
+        panel_compound(hexa, ["a", "b"])
+    with pytest.raises(ValueError, match="colors"):
+        panel_compound(hexa, ["a"], np.zeros((1, 2)))
+    with pytest.raises(ValueError, match=r"\(n, 8, 3\)"):
+        panel_compound(hexa[:, :6], ["a"])
+    twisted = hexa.copy()
+    twisted[0, 2, 2] = 0.01
+    with pytest.raises(ValueError, match="not planar"):
+        panel_compound(twisted, ["a"])
+
+
+def test_modules_import_without_the_cad_kernel() -> None:
+    code = (
+        "import sys, fabgen.fabrication.solids, fabgen.export.step, fabgen.export.stl; "
+        "print(sorted(m for m in ('build123d', 'OCP', 'manifold3d') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+# --- flexure strips -------------------------------------------------------------------------
+
+
+def test_flexure_strips_join_only_their_own_neighbours(strip_flexure: Case) -> None:
+    cp, panels, strips = strip_flexure.cp, strip_flexure.panels, strip_flexure.strips
+    topo = topology(cp.faces, cp.n_vertices)
+    assert strips is not None
+    np.testing.assert_array_equal(strips.edge, np.flatnonzero(topo.interior_edge))
+    assert strips.vertices.shape == (len(strips.edge), 8, 3)
+    np.testing.assert_allclose(strips.vertices[:, :4, 2], 0.0)
+    np.testing.assert_allclose(strips.vertices[:, 4:, 2], -0.4)
+    assert np.all(strips.width <= 4.0 + 1e-12) and np.all(strips.width > 2 * GAP["flexure"] / 2)
+    assert np.all(volumes(strips.vertices) > 0)
+    panel_body = hex_manifold(panels.vertices)
+    gaps = []
+    for k, e in enumerate(strips.edge):
+        strip = hex_manifold(strips.vertices[k][None])
+        left, right = topo.left_face[e], topo.right_face[e]
+        for f in (left, right):  # bonds into both of its panels
+            assert (strip ^ hex_manifold(panels.vertices[f][None])).volume() > 0.1
+        others = np.setdiff1d(np.arange(cp.n_faces), [left, right])
+        assert (strip ^ hex_manifold(panels.vertices[others])).volume() < 1e-9
+        gaps.append(strip - panel_body)  # what spans the hinge gap
+    # the parts of different strips outside the panels never touch one another
+    total = sum(g.volume() for g in gaps)
+    assert manifold3d.Manifold.batch_boolean(gaps, manifold3d.OpType.Add).volume() == (
+        pytest.approx(total, rel=1e-9)
+    )
+    assert len(manifold3d.Manifold.batch_boolean(gaps, manifold3d.OpType.Add).decompose()) == len(
+        gaps
+    )
+
+
+def test_flexure_strips_need_a_gap(strip_flexure: Case) -> None:
+    cp = strip_flexure.cp
+    # the same trims (trim_angle is the |fold| of closing creases), without a gap
+    touching = panel_solids(cp, -strip_flexure.panels.trim_angle, THICKNESS, 0.0)
+    with pytest.raises(ValueError, match="hinge gap"):
+        flexure_strips(cp, touching)
+    with pytest.raises(ValueError, match="hinge_layer"):
+        flexure_strips(cp, strip_flexure.panels, hinge_layer=THICKNESS)
+
+
+# --- STEP -----------------------------------------------------------------------------------
+
+
+def _write_steps(case: Case, directory: Path) -> list[Path]:
+    names = panel_names(range(case.cp.n_faces))
+    return step_assembly_files(
+        directory,
+        case.name,
+        case.designed,
+        case.panels.vertices,
+        names,
+        sheet_colors(case.cp.face_sheet),
+        strips=case.strips,
+    )
+
+
+STEP_CASES = [("helix_strip", "membrane"), ("helix_strip", "flexure"), ("helix_cylinder", "none")]
+
+
+@pytest.mark.parametrize("case", STEP_CASES, ids=[f"{c}-{h}" for c, h in STEP_CASES], indirect=True)
+def test_step_files_read_back(case: Case, tmp_path: Path) -> None:
+    designed_path, flat_path = _write_steps(case, tmp_path)
+    assert designed_path.name == f"{case.name}.step"
+    assert flat_path.name == f"{case.name}_flat.step"
+    strips = case.strips
+    n_strips = 0 if strips is None else len(strips.vertices)
+    names = panel_names(range(case.cp.n_faces))
+    expected = {
+        designed_path: dict(zip(names, volumes(case.designed), strict=True)),
+        flat_path: dict(zip(names, volumes(case.panels.vertices), strict=True)),
+    }
+    if strips is not None:
+        expected[flat_path].update(zip(strips.names, volumes(strips.vertices), strict=True))
+    for path, want in expected.items():
+        data = path.read_bytes()
+        for name in want:
+            assert f"PRODUCT('{name}'".encode() in data
+        assert data.count(b"COLOUR_RGB(") >= min(case.cp.n_sheets, len(PALETTE))
+        root = import_step(path)
+        assert len(root.solids()) == case.cp.n_faces + (n_strips if path == flat_path else 0)
+        got = {child.label: child for child in root.children}
+        assert set(got) == set(want)
+        for name, volume in want.items():
+            (solid,) = got[name].solids()
+            assert solid.is_valid
+            assert solid.volume == pytest.approx(volume, rel=1e-6)
+        face = int(re.search(r"\d+", next(iter(want))).group())
+        sheet = case.cp.face_sheet[face]
+        colour = got[f"panel_{face}"].color
+        np.testing.assert_allclose(tuple(colour)[:3], PALETTE[sheet % len(PALETTE)], atol=1e-6)
+
+
+def test_step_bytes_are_reproducible(tmp_path: Path, strip_flexure: Case) -> None:
+    case = strip_flexure
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    first = _write_steps(case, tmp_path / "a")
+    second = _write_steps(case, tmp_path / "b")
+    for p, q in zip(first, second, strict=True):  # fresh solids each time
+        assert p.read_bytes() == q.read_bytes()
+        assert f"'{STEP_TIMESTAMP}'".encode() in p.read_bytes()[:1000]
+    # the same compound written twice
+    compound = panel_compound(case.designed[:5], panel_names(range(5)), label="five")
+    assert (
+        write_step(tmp_path / "x.step", compound).read_bytes()
+        == write_step(tmp_path / "y.step", compound).read_bytes()
+    )
+
+
+# --- STL ------------------------------------------------------------------------------------
+
+
+def _load(path: Path) -> trimesh.Trimesh:
+    mesh = trimesh.load(path, file_type="stl", force="mesh")
+    assert isinstance(mesh, trimesh.Trimesh)
+    return mesh
+
+
+def _bodies(mesh: trimesh.Trimesh) -> int:
+    solid = manifold3d.Manifold(
+        manifold3d.Mesh64(
+            vert_properties=np.ascontiguousarray(mesh.vertices, dtype=float),
+            tri_verts=np.ascontiguousarray(mesh.faces, dtype=np.uint64),
+        )
+    )
+    assert solid.status() == manifold3d.Error.NoError
+    return len(solid.decompose())
+
+
+def test_stl_files(case: Case, tmp_path: Path) -> None:
+    flat_path, folded_path = stl_files(
+        tmp_path,
+        case.name,
+        case.panels.vertices,
+        case.designed,
+        None if case.strips is None else case.strips.vertices,
+    )
+    assert flat_path.name == f"{case.name}_flat.stl"
+    assert folded_path.name == f"{case.name}_folded.stl"
+    panel_volume = volumes(case.panels.vertices).sum()
+    flat, folded = _load(flat_path), _load(folded_path)
+    for mesh, path in ((flat, flat_path), (folded, folded_path)):
+        data = path.read_bytes()
+        assert data[:80] == STL_HEADER
+        assert len(data) == 84 + 50 * len(mesh.faces)
+        assert mesh.is_winding_consistent
+        assert mesh.volume > 0
+    # laid front-down on the bed
+    assert flat.bounds[0] == pytest.approx([0.0, 0.0, 0.0], abs=1e-4)
+    assert flat.bounds[1][2] == pytest.approx(THICKNESS, abs=1e-4)
+    assert folded.volume == pytest.approx(panel_volume, rel=1e-5)
+    if case.hinge == "membrane":
+        # without a gap, neighbours meet on the creases: every panel is a closed shell, but a
+        # mesh welded by position is not 2-manifold along the shared crease edges
+        assert flat.volume == pytest.approx(panel_volume, rel=1e-5)
+        return
+    assert flat.is_watertight and folded.is_watertight
+    assert _bodies(folded) == case.cp.n_faces
+    if case.hinge == "none":
+        assert flat.volume == pytest.approx(panel_volume, rel=1e-5)
+        assert _bodies(flat) == case.cp.n_faces
+    else:  # flexure: the union, one body per sheet
+        strips = case.strips.vertices
+        union = flat_manifold(case.panels.vertices, strips)  # in crease-pattern coordinates
+        assert flat.volume == pytest.approx(union.volume(), rel=1e-5)
+        assert panel_volume < flat.volume < panel_volume + volumes(strips).sum()
+        assert _bodies(flat) == case.cp.n_sheets
+        # the flexure layer is on the bed: the strips' undersides at z = 0, their tops at
+        # hinge_layer, and nothing else between the bed and the panels' backs
+        placed = print_pose(np.concatenate([case.panels.vertices, strips]))
+        np.testing.assert_allclose(placed[case.cp.n_faces :, :4, 2], 0.0, atol=1e-9)
+        np.testing.assert_allclose(placed[case.cp.n_faces :, 4:, 2], 0.4, atol=1e-9)
+        heights = np.unique(np.round(flat.vertices[:, 2], 4))
+        assert set(heights) <= {0.0, 0.4, THICKNESS}
+
+
+def test_stl_bytes_are_reproducible(tmp_path: Path, strip_flexure: Case) -> None:
+    case = strip_flexure
+    strips = case.strips.vertices
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    a = stl_files(tmp_path / "a", "x", case.panels.vertices, case.designed, strips)
+    b = stl_files(tmp_path / "b", "x", case.panels.vertices, case.designed, strips)
+    for p, q in zip(a, b, strict=True):
+        assert p.read_bytes() == q.read_bytes()
+    # independent of the order the mesh comes in
+    body = hex_manifold(case.designed)
+    mesh = body.to_mesh64()
+    v = np.asarray(mesh.vert_properties)[:, :3]
+    t = np.asarray(mesh.tri_verts)
+    perm = np.random.default_rng(1).permutation(len(t))
+    write_stl(tmp_path / "p.stl", v, t)
+    write_stl(tmp_path / "q.stl", v, np.roll(t[perm], 1, axis=1))
+    assert (tmp_path / "p.stl").read_bytes() == (tmp_path / "q.stl").read_bytes()
+
+
+# --- slicing --------------------------------------------------------------------------------
+
+
+def test_flat_stl_slices_in_prusaslicer(tmp_path: Path, strip_flexure: Case) -> None:
+    exe = shutil.which("prusa-slicer") or shutil.which("prusa-slicer-console")
+    if exe is None:
+        if os.environ.get("CI"):
+            pytest.fail("PrusaSlicer is not installed in CI (apt-get install prusa-slicer)")
+        pytest.skip("prusa-slicer not installed")
+    case = strip_flexure
+    flat_path, _ = stl_files(
+        tmp_path, case.name, case.panels.vertices, case.designed, case.strips.vertices
+    )
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")  # no display needed
+    info = subprocess.run(
+        [exe, "--info", str(flat_path)], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert info.returncode == 0, info.stdout + info.stderr
+    assert re.search(r"^manifold = yes", info.stdout, flags=re.M), info.stdout
+    assert re.search(r"^number_of_parts =\s*1$", info.stdout, flags=re.M), info.stdout
+    size = _load(flat_path).extents
+    bed_x, bed_y = (float(np.ceil(s / 10.0) * 10.0 + 20.0) for s in size[:2])
+    gcode = tmp_path / "out.gcode"
+    result = subprocess.run(
+        [
+            exe,
+            "--export-gcode",
+            "--loglevel", "1",
+            "--bed-shape", f"0x0,{bed_x:g}x0,{bed_x:g}x{bed_y:g},0x{bed_y:g}",
+            "--center", f"{bed_x / 2:g},{bed_y / 2:g}",
+            "--output", str(gcode),
+            str(flat_path),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stdout + result.stderr
+    text = gcode.read_text()
+    layers = text.count(";LAYER_CHANGE")
+    assert layers >= 2, f"{layers} layer changes"
+    assert re.search(r"^G1 .*E[\d.]+", text, flags=re.M)
