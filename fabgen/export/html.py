@@ -19,6 +19,8 @@ from urllib.parse import quote
 
 import numpy as np
 
+from fabgen.export.pictures import view_rotation
+
 __all__ = ["CHECKS", "report_html", "viewer_data"]
 
 #: Rows of the checks table: report key, label, what it means, unit ("", "deg" or "mm").
@@ -211,20 +213,8 @@ def _initial_view(
     follows the middle of each state's bounding box; one scale fits them all.
     """
     every = states if extra is None else np.concatenate([states, extra], axis=1)
-    pts = every.reshape(-1, 3)
-    centred = pts - pts.mean(axis=0)
-    _, _, vt = np.linalg.svd(centred, full_matrices=False)
-    right, toward = vt[0], vt[2]
     normal = sum((_newell(states[ref][f]) for f in faces), np.zeros(3)) if faces else np.zeros(3)
-    if normal @ toward < 0:
-        toward = -toward
-    k = int(np.argmax(np.abs(right)))
-    if right[k] < 0:
-        right = -right
-    up = np.cross(toward, right)
-    t = math.radians(_TILT_DEG)
-    toward, up = math.cos(t) * toward + math.sin(t) * up, math.cos(t) * up - math.sin(t) * toward
-    rotation = np.stack([right, up, toward])
+    rotation = view_rotation(every.reshape(-1, 3), normal, _TILT_DEG)
     centers = (every.min(axis=1) + every.max(axis=1)) / 2
     cam = (every - centers[:, None]) @ rotation.T
     half = np.maximum(np.abs(cam).max(axis=(0, 1)), 1e-6)

@@ -27,6 +27,7 @@ __all__ = [
     "back_tint",
     "curve_in_states",
     "fit_view",
+    "view_rotation",
     "motion_gif",
     "motion_strip_png",
     "render_state",
@@ -115,6 +116,26 @@ def _principal_axes(points: np.ndarray) -> np.ndarray:
     return vt
 
 
+def view_rotation(points: np.ndarray, front: np.ndarray, tilt_deg: float) -> np.ndarray:
+    """Camera axes (rows: right, up, towards the viewer) for a cloud of points.
+
+    Looks along the smallest principal axis of ``points`` ``(m, 3)``, from the side that
+    ``front`` (a normal) points to, with the largest axis across and its sign fixed by the
+    world axis it is closest to, then tilted by ``tilt_deg`` for a view from above.
+    """
+    axes = _principal_axes(points)
+    right, toward = axes[0], axes[2]
+    if front @ toward < 0:
+        toward = -toward
+    k = int(np.argmax(np.abs(right)))
+    if right[k] < 0:
+        right = -right
+    up = np.cross(toward, right)
+    t = np.radians(tilt_deg)
+    toward, up = np.cos(t) * toward + np.sin(t) * up, np.cos(t) * up - np.sin(t) * toward
+    return np.stack([right, up, toward])
+
+
 def fit_view(
     states: np.ndarray,
     faces: np.ndarray,
@@ -151,24 +172,12 @@ def fit_view(
     ref = states[0] if reference is None else np.asarray(reference, dtype=float)
     pts = states.reshape(-1, 3)
     pts = pts[np.isfinite(pts).all(axis=1)]
-    axes = _principal_axes(pts)
-    right, toward = axes[0], axes[2]
     normals = face_normals(ref, faces)
     v = ref[faces]
     area = 0.5 * np.linalg.norm(
         np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 1]), axis=-1, keepdims=True
     )
-    mean_normal = np.nansum(normals * area, axis=0)
-    if mean_normal @ toward < 0:
-        toward = -toward
-    # A deterministic sign for the horizontal axis: along the world axis it is closest to.
-    k = int(np.argmax(np.abs(right)))
-    if right[k] < 0:
-        right = -right
-    up = np.cross(toward, right)
-    t = np.radians(tilt_deg)
-    toward, up = np.cos(t) * toward + np.sin(t) * up, np.cos(t) * up - np.sin(t) * toward
-    rotation = np.stack([right, up, toward])
+    rotation = view_rotation(pts, np.nansum(normals * area, axis=0), tilt_deg)
     if extra is not None:
         more = np.asarray(extra, dtype=float).reshape(-1, 3)
         pts = np.concatenate([pts, more[np.isfinite(more).all(axis=1)]])
