@@ -228,8 +228,8 @@ def fabricate(
     Returns:
         The report's fabrication figures.
     """
-    from fabgen.fabrication.interference import sweep, to_report
-    from fabgen.fabrication.panels import face_transforms, panel_solids, trim_cap
+    from fabgen.fabrication.interference import to_report
+    from fabgen.fabrication.panels import panel_solids, trim_cap
 
     fab = plan.loaded.config.fabrication
     cp, name, timings = plan.cp, plan.loaded.name, plan.timings
@@ -253,17 +253,7 @@ def fabricate(
             "trimmed for that; thinner panels or wider strips fold further"
         )
     with _timed(timings, "interference", progress):
-        motion = plan.folded.motion
-        rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
-        result = sweep(
-            panels,
-            cp,
-            rot,
-            tr,
-            np.abs(motion.driver_angle),
-            designed_angle=abs(float(cp.fold_angle[cp.driver_edge])),
-            fold_angle=motion.fold_angle,
-        )
+        result = _sweep_motion(plan, panels, np.abs(plan.folded.motion.driver_angle))
         sweep_report = to_report(result)
     figures.update(_interference_figures(sweep_report, result))
     if formats & {"step", "stl"}:
@@ -278,6 +268,51 @@ def fabricate(
                 stage, cp, layout, name, hinge=fab.hinge, labels=fab.labels, panels=panels
             )
     return figures
+
+
+#: Bisection steps that pin down where collisions begin between two motion states.
+REFINE_STEPS = 6
+
+
+def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
+    """The interference sweep over the motion states, with the collision-free range's ends
+    refined by bisection between the last free and the first colliding state."""
+    from fabgen.fabrication.interference import sweep
+    from fabgen.fabrication.panels import face_transforms
+
+    cp = plan.cp
+    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
+    designed = abs(float(cp.fold_angle[cp.driver_edge]))
+
+    def run(at: np.ndarray):
+        motion = fold_structure(cp, sign * np.asarray(at, dtype=float)).motion
+        rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+        return sweep(
+            panels,
+            cp,
+            rot,
+            tr,
+            np.abs(motion.driver_angle),
+            designed_angle=designed,
+            fold_angle=motion.fold_angle,
+        )
+
+    coarse = run(angles)
+    extra = []
+    free = coarse.collision_free_range_deg
+    for side, end in (("below", 0), ("above", 1)):
+        hit = coarse.first_collision[side]
+        if hit is None or free is None:
+            continue
+        good, bad = np.radians(free[end]), np.radians(hit["angle_deg"])
+        for _ in range(REFINE_STEPS):
+            mid = 0.5 * (good + bad)
+            if run(np.array([mid])).collides[0]:
+                bad = mid
+            else:
+                good = mid
+        extra += [good, bad]
+    return run(np.unique(np.concatenate([angles, extra]))) if extra else coarse
 
 
 #: How far below the thickness limit the panels are trimmed (degrees of crease fold).
