@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 from fabgen import __version__
@@ -44,6 +45,28 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("schema", help="print the JSON Schema of the config")
     make.add_argument("--open", action="store_true", help="open report.html when done")
     return p
+
+
+class _Progress:
+    """Stage names as the build goes: one updating line on a terminal, plain lines otherwise."""
+
+    def __init__(self, stream) -> None:
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.start = time.perf_counter()
+
+    def __call__(self, stage: str) -> None:
+        elapsed = time.perf_counter() - self.start
+        if self.tty:
+            self.stream.write(f"\r\033[K  [{elapsed:5.1f} s] {stage} ...")
+            self.stream.flush()
+        else:
+            print(f"  [{elapsed:5.1f} s] {stage} ...", file=self.stream)
+
+    def done(self) -> None:
+        if self.tty:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
 
 
 def _refusal(loaded, err) -> str:
@@ -170,8 +193,10 @@ def main(argv: list[str] | None = None) -> int:
         formats = _formats(args.formats) if args.formats else None
         if formats is False:
             return EXIT_BAD_INPUT
-        progress = None if args.quiet else (lambda s: print(f"  {s} ...", file=sys.stderr))
+        progress = None if args.quiet else _Progress(sys.stderr)
         result = make(loaded, args.output, progress, formats=formats)
+        if progress:
+            progress.done()
     except (GeometryError, KinematicsError) as err:
         if args.debug:
             raise
@@ -181,6 +206,18 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print(f"fabgen: cannot write the output: {err}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("fabgen: interrupted; earlier results are as they were", file=sys.stderr)
+        return 130
+    except Exception as err:  # a bug: say so plainly, keep the traceback for --debug
+        if args.debug:
+            raise
+        print(
+            f"fabgen: internal error ({type(err).__name__}: {err}); nothing was written. "
+            "Run again with --debug for the traceback, and please report it.",
+            file=sys.stderr,
+        )
         return EXIT_FAILED
     if not args.quiet:
         print(_summary(result))
