@@ -41,3 +41,15 @@ def test_gallery_crease_patterns_are_current(name, tmp_path):
     assert built == (ROOT / "docs" / "images" / f"{name}_cp.svg").read_bytes(), (
         f"docs/images/{name}_cp.svg is stale: rebuild it with fabgen make --formats svg,png"
     )
+
+
+def test_readme_config_reference_is_generated_from_the_models():
+    from fabgen.config.reference import config_reference
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    start, end = "<!-- config-reference:start -->\n", "<!-- config-reference:end -->"
+    assert text.split(start, 1)[1].split(end, 1)[0] == config_reference(), (
+        "the README's config reference is stale: regenerate it from fabgen.config.reference"
+    )
+    for key in ("strips_left", "cells", "hinge_gap", "max_fold_angle", "formats", "amplitude"):
+        assert f"| `{key}` |" in config_reference()

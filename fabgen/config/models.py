@@ -311,7 +311,8 @@ class Config(_Model):
         curve: the space curve.
         pattern: the fold pattern built along the curve.
         motion: sampling of the folding motion.
-        output: output location.
+        fabrication: thick panels, hinges and laser sheets.
+        output: output location and formats.
     """
 
     name: str | None = Field(None, pattern=NAME_PATTERN, max_length=128)
