@@ -17,7 +17,7 @@ import numpy as np
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.ribbon import RibbonFrames
 from fabgen.geometry.sheets import Glue, SheetRows
-from fabgen.geometry.strip import MIN_RULING_ANGLE_DEG
+from fabgen.geometry.strip import MIN_RULING_ANGLE_DEG, width_limit
 from fabgen.geometry.vfold import VRulings
 
 __all__ = [
@@ -87,21 +87,18 @@ def lattice(points: np.ndarray, frames: RibbonFrames, rulings: VRulings) -> Latt
         GeometryError: a ruling within :data:`MIN_RULING_ANGLE_DEG` of a crease edge.
     """
     T = frames.T
-    for name, u in (("left", rulings.left), ("right", rulings.right)):
-        sin = np.minimum(
-            np.concatenate([np.linalg.norm(np.cross(u[:-1], T), axis=1), [1.0]]),
-            np.concatenate([[1.0], np.linalg.norm(np.cross(u[1:], T), axis=1)]),
+    # the same test as the strip's: signed, so a ruling that crosses the crease is caught
+    _, _, _, bad = width_limit(points, frames, rulings)
+    if bad:
+        vertex, name = bad[0]
+        raise GeometryError(
+            "pattern.fold_angle",
+            f"at crease vertex {vertex} the {name} ruling runs within "
+            f"{MIN_RULING_ANGLE_DEG:g} degrees of the crease or crosses it ({len(bad)} in all); "
+            "the rulings run almost along the curve where its torsion is large against "
+            "its curvature: use a larger fold angle or a smoother curve",
+            vertex=int(vertex),
         )
-        bad = np.nonzero(sin < np.sin(np.radians(MIN_RULING_ANGLE_DEG)))[0]
-        if len(bad):
-            raise GeometryError(
-                "pattern.fold_angle",
-                f"at crease vertex {bad[0]} the {name} ruling runs within "
-                f"{MIN_RULING_ANGLE_DEG:g} degrees of the crease ({len(bad)} vertices in all); "
-                "the rulings run almost along the curve where its torsion is large against "
-                "its curvature: use a larger fold angle or a smoother curve",
-                vertex=int(bad[0]),
-            )
     lam, wl = trimmed_lengths(T, rulings.left)
     nu, wr = trimmed_lengths(T, rulings.right)
     return Lattice(points, T, rulings.left * lam[:, None], rulings.right * nu[:, None], wl, wr)

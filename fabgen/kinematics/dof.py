@@ -106,9 +106,14 @@ def _sparse_dof(jac) -> DofResult:
     from scipy.sparse.linalg import eigsh
 
     gram = (jac.T @ jac).tocsc()
-    top = float(eigsh(gram, k=1, which="LA", return_eigenvectors=False, tol=1e-3)[0])
+    # ARPACK starts from a random vector unless given one: a fixed start keeps reports
+    # byte-identical from run to run
+    start = np.linspace(1.0, 2.0, gram.shape[0])
+    top = float(eigsh(gram, k=1, which="LA", return_eigenvectors=False, v0=start)[0])
     shift = -SPARSE_TOL * top
-    low, vec = eigsh(gram - shift * identity(gram.shape[0]), k=_SPARSE_K, sigma=0.0, which="LM")
+    low, vec = eigsh(
+        gram - shift * identity(gram.shape[0]), k=_SPARSE_K, sigma=0.0, which="LM", v0=start
+    )
     low = low + shift
     zero = low < SPARSE_TOL * top
     if zero.all():
