@@ -1,0 +1,862 @@
+"""Any curve, any pattern: an exact one-DOF structure, or a refusal that names its cause.
+
+Hypothesis makes up curves (B-splines of degree 5 and 3, helices, and polylines built from
+turning and torsion angles with near-straight runs, exactly straight vertices, inflections,
+sharp kinks and very short and very long segments), 3 to 2,000 samples, and builds every
+pattern type on them through the geometry API. Each case must end in one of:
+
+* a structure whose checks hold at round-off, measured on the FOLD document as written
+  (JSON round trip, so a NaN cannot hide): angle sums, Kawasaki, isometry, planarity,
+  closure, glue, the degree-4 relation, the crease fold angle, and a numerical DOF of 1;
+* a :class:`GeometryError` whose key is a config key of that curve or pattern type and whose
+  vertex (if any) is on the curve and named in the message;
+* a :class:`KinematicsError` (tolerated as the issue allows, though it names no key: the
+  designs known to end there are pinned below as expected failures).
+
+Anything else (another exception, a NaN, a figure above round-off, a DOF other than 1) fails,
+unless it is one of the product bugs found here, which :func:`known_bug` recognises narrowly
+and the tests at the end of this file pin as strict expected failures.
+
+Round-off, and its scale: a figure measured from coordinates carries the round-off of the
+coordinates (relative ``~1e-16`` of the model size) divided by the thinnest panel's height, and
+the motion takes its sector angles from the developed pattern, which multiplies that once more
+by the model size over the panel height. So with ``r = size / smallest panel height`` (panel
+area over its longest side or diagonal) a relative figure, or an angle in radians, is
+round-off up to ``1e-9 * max(1, r / 30)**2``, and a ``_mm`` figure up to that times the model
+size. Measured over thousands of cases the figures stay 10 to 1000 times below this bound; the
+product's own tolerances (1e-9 degrees, relative, or times the size) ignore ``r`` and are
+exceeded at round-off by panels some 300 times thinner than the model (pinned below).
+
+Runtime: the ``ci`` profile (tests/conftest.py) runs a fixed 155 examples and 3 large ones (up
+to 2,000 samples) in about 40 s on 2 cores; ``HYPOTHESIS_PROFILE=long`` runs 100 times as many
+with random seeds.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import os
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import event as _event
+from hypothesis import example, given, settings
+from hypothesis import note as _note
+from hypothesis import strategies as st
+from hypothesis.errors import InvalidArgument
+
+from fabgen.cli import main
+from fabgen.config import load_config, models
+from fabgen.export.fold import fold_document
+from fabgen.geometry.curves import (
+    bspline_points,
+    clean_polyline,
+    helix_points,
+    resample_polyline,
+)
+from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.mesh import Motion, topology
+from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, build_zigzag
+from fabgen.geometry.strip import build_strip
+from fabgen.kinematics.assembly import fold_structure
+from fabgen.kinematics.degree4 import KinematicsError
+from fabgen.pipeline import build as build_plan
+from fabgen.verify import TOLERANCES, fold_figures, tolerance_warnings
+
+SCALE = 100 if os.environ.get("HYPOTHESIS_PROFILE") == "long" else 1
+KINDS = ("strip", "zigzag", "tessellation", "cylinder", "cellular")
+MOTION_DEG = (2.0, 178.0)
+ROUNDOFF = 1e-9
+
+
+def note(text: str) -> None:
+    with contextlib.suppress(InvalidArgument):  # outside a property (the pinned cases)
+        _note(text)
+
+
+def event(text: str) -> None:
+    with contextlib.suppress(InvalidArgument):
+        _event(text)
+
+
+# --- curves ---------------------------------------------------------------------------------
+
+
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    axis = axis / np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
+
+
+def frenet_polyline(lengths: np.ndarray, turn: np.ndarray, twist: np.ndarray) -> np.ndarray:
+    """A polyline from its segment lengths ``(m,)`` and, at each interior vertex, the turning
+    angle ``(m - 1,)`` (discrete curvature) and the twist of the osculating plane about the
+    incoming segment ``(m - 1,)`` (discrete torsion; a twist of pi is an inflection)."""
+    t, n = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
+    points = [np.zeros(3), lengths[0] * t]
+    for i in range(len(lengths) - 1):
+        n = _rotation(t, twist[i]) @ n
+        b = np.cross(t, n)
+        t = _rotation(b, turn[i]) @ t
+        n = np.cross(b, t)
+        points.append(points[-1] + lengths[i + 1] * t)
+    return np.array(points)
+
+
+def _polyline_points(p: dict) -> np.ndarray:
+    """The polyline of :func:`polylines`' parameters: everything per vertex comes from the seed,
+    so that a failing example prints in a few lines."""
+    m = p["segments"]
+    rng = np.random.default_rng(p["seed"])
+    lengths = p["length"] * rng.uniform(0.5, 1.5, m)
+    if p["spread"]:  # very short and very long segments side by side
+        lengths *= 10.0 ** rng.uniform(-p["spread"], p["spread"] / 2, m)
+    turn = p["turn"] * rng.uniform(0.6, 1.4, m - 1)
+    twist = p["twist"] * rng.uniform(0.6, 1.4, m - 1)
+    if m > 3:
+        i = int(rng.integers(0, m - 2))
+        j = int(rng.integers(i + 1, m))
+        if "straight_run" in p["features"]:
+            turn[i:j] = 0.0
+        if "kink" in p["features"]:
+            turn[i] = p["kink"]
+        if "inflection" in p["features"]:
+            twist[i] += math.pi
+        if "jump" in p["features"]:
+            twist[i:] += p["jump"]
+    return frenet_polyline(lengths, turn, twist) * p["scale"] + np.asarray(p["offset"])
+
+
+def _smooth_polyline_points(p: dict) -> np.ndarray:
+    """A long, slowly varying polyline (curvature and torsion drift along it)."""
+    k = np.arange(p["segments"], dtype=float)
+    lengths = p["length"] * (1 + 0.8 * np.sin(k / 7.0))
+    turn = p["turn"] * (1 + 0.8 * np.cos(k[:-1] / 31.0))
+    twist = p["twist"] * np.sin(k[:-1] / 53.0)
+    return frenet_polyline(lengths, turn, twist)
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A made-up curve: what produced it (printed when a case fails) and its sampled points."""
+
+    label: str  # helix | bspline | polyline | smooth_polyline
+    params: dict = field(default_factory=dict)
+
+    def points(self) -> np.ndarray:
+        """The polyline the pipeline would build on (sampled, cleaned; may refuse)."""
+        p = self.params
+        if self.label == "helix":
+            pts = helix_points(p["radius"], p["pitch"], p["turns"], p["samples"])
+            return clean_polyline(pts, "curve.samples")[0]
+        if self.label == "bspline":
+            ctrl = np.asarray(p["control_points"])
+            pts = bspline_points(ctrl, p["degree"], p["samples"])
+            return clean_polyline(pts, "curve.samples")[0]
+        maker = _polyline_points if self.label == "polyline" else _smooth_polyline_points
+        given = clean_polyline(maker(p), "curve.points")[0]
+        if p.get("samples") is None:
+            return given
+        return clean_polyline(resample_polyline(given, p["samples"]), "curve.points")[0]
+
+
+def _samples(draw, large_ok: bool) -> int:
+    """Mostly small, sometimes medium, rarely large: the CI budget stays small."""
+    size_class = draw(st.integers(0, 39))
+    if size_class < 33 or not large_ok:
+        return draw(st.integers(3, 40))
+    if size_class < 39:
+        return draw(st.integers(41, 200))
+    return draw(st.integers(201, 2000))
+
+
+@st.composite
+def helices(draw, large_ok: bool = True) -> Curve:
+    return Curve(
+        "helix",
+        {
+            "radius": draw(st.floats(5, 200)),
+            "pitch": draw(st.floats(-300, 300)),
+            "turns": draw(st.floats(0.05, 3)),
+            "samples": _samples(draw, large_ok),
+        },
+    )
+
+
+@st.composite
+def bsplines(draw, large_ok: bool = True) -> Curve:
+    degree = draw(st.sampled_from([5, 3]))
+    k = draw(st.integers(degree + 1, 12))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    if draw(st.integers(0, 3)) == 0:
+        # a random walk: inflections and torsion of every sign, mostly refused
+        ctrl = np.cumsum(rng.normal(0, draw(st.floats(5, 60)), (k, 3)), axis=0)
+    else:
+        # a perturbed rising spiral: curvature and torsion vary, seldom vanish
+        angle = np.cumsum(rng.uniform(0.2, draw(st.floats(0.3, 1.4)), k))
+        radius = draw(st.floats(20, 120)) * (1 + draw(st.floats(0, 0.5)) * rng.uniform(-1, 1, k))
+        rise = np.cumsum(rng.uniform(draw(st.floats(-20, 5)), draw(st.floats(5, 40)), k))
+        ctrl = np.column_stack([radius * np.cos(angle), radius * np.sin(angle), rise])
+    return Curve(
+        "bspline",
+        {
+            "degree": degree,
+            "control_points": np.round(ctrl, 3).tolist(),
+            "samples": _samples(draw, large_ok),
+        },
+    )
+
+
+@st.composite
+def polylines(draw, large_ok: bool = True) -> Curve:
+    turn = draw(st.one_of(st.sampled_from([0.0, 1e-9, 1e-6, 0.05, 0.2, 0.5]), st.floats(0, 0.8)))
+    return Curve(
+        "polyline",
+        {
+            "segments": _samples(draw, large_ok),
+            "seed": draw(st.integers(0, 2**32 - 1)),
+            "length": draw(st.floats(1, 30)),
+            "spread": draw(st.one_of(st.just(0.0), st.floats(1, 4))),
+            "turn": turn,
+            "twist": draw(st.floats(-0.6, 0.6)),
+            "features": sorted(
+                draw(st.sets(st.sampled_from(["straight_run", "kink", "inflection", "jump"])))
+            ),
+            "kink": draw(st.floats(1.0, 3.0)),
+            "jump": draw(st.floats(-1.5, 1.5)),
+            "scale": draw(st.sampled_from([1.0, 1.0, 1.0, 0.01, 100.0])),
+            "offset": draw(st.sampled_from([[0.0, 0.0, 0.0], [250.0, -400.0, 90.0]])),
+            "samples": _samples(draw, large_ok) if draw(st.booleans()) else None,
+        },
+    )
+
+
+def curves(large_ok: bool = True):
+    return st.one_of(
+        polylines(large_ok=large_ok), bsplines(large_ok=large_ok), helices(large_ok=large_ok)
+    )
+
+
+# --- patterns -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Design:
+    curve: Curve
+    kind: str
+    fold_angle: float  # degrees
+    side: int
+    rel: dict  # sizes as fractions of the curve's size
+    cells: tuple[int, int] = (1, 1)
+    steps: int = 3
+
+
+fractions = st.floats(-3.0, -0.3).map(lambda e: 10.0**e)  # 0.1 % to 50 % of the curve's size
+
+
+@st.composite
+def designs(draw, kinds=KINDS, large_ok: bool = True) -> Design:
+    kind = draw(st.sampled_from(kinds))
+    fold = draw(st.one_of(st.floats(1.0, 179.0), st.sampled_from([1.0, 5.0, 90.0, 175.0, 179.0])))
+    rel: dict = {}
+    cells = (1, 1)
+    if kind in ("strip", "zigzag"):
+        rel["width"] = draw(fractions)
+    if kind == "zigzag":
+        rel["amplitude"] = draw(fractions) / 4
+    if kind == "tessellation":
+        rel["strips_left"] = draw(st.lists(fractions, min_size=1, max_size=4))
+        rel["strips_right"] = draw(st.lists(fractions, min_size=1, max_size=3))
+        rel["amplitude"] = draw(st.one_of(st.just(0.0), fractions.map(lambda f: f / 4)))
+    if kind in ("cylinder", "cellular"):
+        rel["width_a"], rel["width_b"] = draw(fractions), draw(fractions)
+    if kind == "cellular":
+        cells = (draw(st.integers(1, 3)), draw(st.integers(1, 3)))
+    # cellular blocks and long motions cost the most: keep large curves to the cheap kinds
+    heavy = kind in ("tessellation", "cylinder", "cellular")
+    curve = draw(curves(large_ok=large_ok and not heavy))
+    return Design(
+        curve, kind, fold, draw(st.sampled_from([1, -1])), rel, cells, draw(st.integers(2, 6))
+    )
+
+
+def build(design: Design, points: np.ndarray) -> Built:
+    size = float(np.ptp(points, axis=0).max())
+    r = {
+        k: ([size * x for x in v] if isinstance(v, list) else size * v)
+        for k, v in design.rel.items()
+    }
+    fold = math.radians(design.fold_angle)
+    if design.kind == "strip":
+        cp, frames = build_strip(points, fold, r["width"], design.side)
+        return Built(cp, frames)
+    if design.kind == "zigzag":
+        return build_zigzag(points, fold, r["width"], design.side, r["amplitude"], points)
+    if design.kind == "tessellation":
+        return build_tessellation(
+            points, fold, design.side, r["strips_left"], r["strips_right"], r["amplitude"]
+        )
+    cells = (1, 1) if design.kind == "cylinder" else design.cells
+    return build_cellular(points, fold, design.side, cells, r["width_a"], r["width_b"])
+
+
+# --- what every case must satisfy -------------------------------------------------------------
+
+PATTERN_MODELS = {
+    "strip": models.StripPattern,
+    "zigzag": models.ZigzagPattern,
+    "tessellation": models.TessellationPattern,
+    "cylinder": models.CylinderPattern,
+    "cellular": models.CellularPattern,
+}
+CURVE_MODELS = {
+    "helix": models.HelixCurve,
+    "polyline": models.PolylineCurve,
+    "bspline": models.BsplineCurve,
+    "smooth_polyline": models.PolylineCurve,
+}
+
+
+def assert_named_refusal(err: GeometryError, design: Design, n_points: int | None) -> None:
+    """The refusal names a key the user can change for this design, and the vertex if any."""
+    key = err.key
+    section, _, name = key.partition(".")
+    assert section in ("curve", "pattern"), f"refusal names no config key: {key!r}"
+    model = CURVE_MODELS[design.curve.label] if section == "curve" else PATTERN_MODELS[design.kind]
+    if name:
+        assert name in model.model_fields, f"{key!r} is not a key of a {design.kind} design"
+    assert err.message.strip(), "empty refusal message"
+    assert not re.search(r"\b(nan|inf)\b", err.message, re.I), f"non-finite in: {err.message}"
+    assert str(err).startswith(key)
+    if err.vertex is not None:
+        assert err.vertex >= 0
+        if n_points is not None:
+            assert err.vertex < n_points, f"vertex {err.vertex} off the curve"
+        assert re.search(rf"\b{err.vertex}\b", err.message), f"vertex not named: {err.message}"
+
+
+def panel_height(vertices_2d: np.ndarray, faces: np.ndarray) -> float:
+    """Smallest panel area over its longest side or diagonal: the thinnest panel's scale."""
+    v = vertices_2d[faces]
+    x, y = v[..., 0], v[..., 1]
+    area = 0.5 * np.abs(np.sum(x * np.roll(y, -1, 1) - np.roll(x, -1, 1) * y, axis=1))
+    sides = np.linalg.norm(v - np.roll(v, -1, 1), axis=2).max(axis=1)
+    diagonals = np.maximum(
+        np.linalg.norm(v[:, 0] - v[:, 2], axis=1), np.linalg.norm(v[:, 1] - v[:, 3], axis=1)
+    )
+    return float((area / np.maximum(sides, diagonals)).min())
+
+
+def roundoff_scale(cp) -> tuple[float, float]:
+    """Model size (mm) and the factor by which its round-off is amplified (see the top)."""
+    size = float(np.ptp(cp.vertices_3d, axis=0).max())
+    r = size / panel_height(cp.vertices_2d, cp.faces)
+    return size, max(1.0, r / 30.0) ** 2
+
+
+def fold_and_measure(design: Design, built: Built) -> dict:
+    """Fold the motion, write the FOLD document as JSON, and measure it as read back."""
+    cp = built.cp
+    sign = np.sign(cp.fold_angle[cp.driver_edge])
+    angles = sign * np.radians(np.linspace(*MOTION_DEG, design.steps))
+    folded = fold_structure(cp, angles)
+    m = folded.motion
+    for name, a in (
+        ("crease pattern", cp.vertices_2d),
+        ("designed state", cp.vertices_3d),
+        ("fold angles", cp.fold_angle),
+        ("motion", m.vertices),
+        ("motion fold angles", m.fold_angle),
+        ("closure", folded.closure_error),
+    ):
+        assert np.isfinite(a).all(), f"non-finite values in the {name}"
+    motion = Motion(np.abs(m.driver_angle), m.vertices, m.fold_angle)
+    text = json.dumps(fold_document(cp, motion, "case"), allow_nan=False)
+    figures = fold_figures(json.loads(text), design.fold_angle)
+    figures["max_closure_error_mm"] = float(folded.closure_error.max())
+    figures.update(built.figures)
+    return figures
+
+
+def assert_exact(design: Design, points: np.ndarray, built: Built, known_ok: bool = True) -> None:
+    cp = built.cp
+    figures = fold_and_measure(design, built)  # first: the kinematics may still refuse
+    topo = topology(cp.faces, cp.n_vertices)  # consistent orientation, manifold
+    assert set(np.unique(cp.assignment)) <= {"M", "V", "B", "F"}
+    assert set(cp.assignment[~topo.interior_edge]) <= {"B"}
+    v = cp.vertices_2d[cp.faces]
+    x, y = v[..., 0], v[..., 1]
+    signed = np.sum(x * np.roll(y, -1, 1) - np.roll(x, -1, 1) * y, axis=1)
+    assert (signed > 0).all(), "a face is not counter-clockwise in the crease pattern"
+    if design.kind == "strip":
+        assert np.array_equal(cp.vertices_3d[cp.curve_vertices[0]], points)
+    size, amp = roundoff_scale(cp)
+    note(f"size {size:.4g} mm, round-off amplification {amp:.3g}, figures {figures}")
+    failures = []
+    if figures["dof"] != 1:
+        failures.append(f"numerical DOF {figures['dof']}")
+    for key in TOLERANCES:
+        if key not in figures:
+            continue
+        value = figures[key]
+        assert math.isfinite(value), f"{key} is {value}"
+        limit = ROUNDOFF * amp * (size if key.endswith("_mm") else 1.0)
+        if key.endswith("_deg"):
+            value = math.radians(value)
+        if not value <= limit:
+            failures.append(f"{key} = {figures[key]:.3g} beyond round-off ({limit:.3g})")
+    # never silent: every figure above the product's own tolerance is named in its warnings
+    warned = "\n".join(tolerance_warnings(figures, size))
+    for key, tol in TOLERANCES.items():
+        if key in figures and figures[key] > tol * (size if key.endswith("_mm") else 1.0):
+            assert key in warned
+            event(f"product tolerance exceeded at round-off: {key}")
+    if failures:
+        known = known_bug(design, points, figures=figures, amp=amp) if known_ok else None
+        assert known, "; ".join(failures)
+        event(f"known bug: {known}")
+
+
+def _turns(points: np.ndarray) -> np.ndarray:
+    """How much the polyline turns at each interior vertex (|T_i+1 - T_i|, as ribbon.py)."""
+    t = np.diff(points, axis=0)
+    t /= np.linalg.norm(t, axis=1)[:, None]
+    return np.linalg.norm(t[1:] - t[:-1], axis=1)
+
+
+def known_bug(design: Design, points, *, error=None, figures=None, amp=1.0) -> str | None:
+    """The failures pinned as expected failures at the end of this file, recognised narrowly,
+    so the property keeps testing everything else. Remove an entry once its bug is fixed (its
+    pinned test then passes, and strict xfail says so)."""
+    turns = _turns(points) if points is not None and len(points) > 2 else np.zeros(1)
+    if isinstance(error, ValueError) and "argmax of an empty sequence" in str(error):
+        return "ribbon._best_rotation crashes on a (nearly) straight curve"
+    if figures is None:
+        return None
+    if figures["dof"] > 1 and turns.max() < 1e-12:
+        return "a straight curve's tessellation/cellular block is not one-DOF"
+    if figures["dof"] > 1 and amp > 100:
+        return "the numerical DOF miscounts a fine, thin mesh"
+    small = (turns > 1e-13) & (turns < 1e-5)
+    if small.any():
+        return "a nearly straight vertex (turning by 1e-13..1e-5 rad) is not flat-foldable"
+    return None
+
+
+def check_design(design: Design) -> None:
+    note(repr(design))
+    points = None
+    with np.errstate(all="ignore"):  # the product silences what it handles; NaNs are caught below
+        try:
+            points = design.curve.points()
+            built = build(design, points)
+        except GeometryError as err:
+            event(f"refused: {err.key}")
+            assert_named_refusal(err, design, None if points is None else len(points))
+            return
+        except ValueError as err:  # not a refusal: a crash, unless it is a pinned one
+            known = known_bug(design, points, error=err)
+            if not known:
+                raise
+            event(f"known bug: {known}")
+            return
+        try:
+            assert_exact(design, points, built)
+        except KinematicsError as err:
+            # the issue allows it; it names no key (see the pinned cases at the end)
+            event("refused by the kinematics")
+            assert str(err).strip()
+            if err.vertex is not None:
+                assert 0 <= err.vertex < built.cp.n_vertices
+            return
+    event(f"built: {design.kind}")
+
+
+# --- the properties ---------------------------------------------------------------------------
+
+LARGE_BSPLINE = Curve(
+    "bspline",
+    {
+        "degree": 5,
+        "control_points": [
+            [80, 0, 0],
+            [60, 60, 10],
+            [-10, 75, 20],
+            [-60, 30, 40],
+            [-45, -35, 55],
+            [10, -50, 75],
+            [40, -10, 90],
+        ],
+        "samples": 2000,
+    },
+)
+LARGE_POLYLINE = Curve(
+    "smooth_polyline", {"segments": 2000, "length": 0.5, "turn": 0.01, "twist": 0.004}
+)
+LARGE_HELIX = Curve("helix", {"radius": 60, "pitch": 40, "turns": 1, "samples": 400})
+
+
+@settings(max_examples=90 * SCALE)
+@given(designs())
+@example(Design(LARGE_BSPLINE, "strip", 70.0, 1, {"width": 0.05}))
+@example(Design(LARGE_POLYLINE, "zigzag", 90.0, -1, {"width": 0.008, "amplitude": 0.002}))
+@example(Design(LARGE_HELIX, "cellular", 100.0, 1, {"width_a": 0.03, "width_b": 0.02}, (2, 2)))
+def test_every_design_is_exact_or_refused_by_name(design):
+    check_design(design)
+
+
+def _strict(design: Design, points: np.ndarray) -> None:
+    """The design must build, and exactly."""
+    with np.errstate(all="ignore"):
+        try:
+            built = build(design, points)
+        except GeometryError as err:
+            pytest.fail(f"refused although a refusal said it would work: {err}")
+        assert_exact(design, points, built)
+
+
+@settings(max_examples=40 * SCALE)
+@given(designs(kinds=("strip",), large_ok=False))
+def test_what_a_strip_refusal_says_works_does_work(design):
+    """Refused for its width: the largest width the message gives builds. Refused for its
+    fold angle: the first fold angle the message lists as working builds."""
+    note(repr(design))
+    with np.errstate(all="ignore"):
+        try:
+            points = design.curve.points()
+            build(design, points)
+            return
+        except GeometryError as err:
+            refusal = err
+    size = float(np.ptp(points, axis=0).max())
+    if refusal.key == "pattern.width":
+        found = re.search(r"largest width that works is ([0-9.e+-]+) mm", refusal.message)
+        assert found, refusal.message
+        largest = float(found[1])
+        assert 0 < largest < design.rel["width"] * size, refusal.message
+        event("width refusal followed")
+        smaller = {"width": largest / size}
+        _strict(Design(design.curve, "strip", design.fold_angle, design.side, smaller), points)
+    elif refusal.key == "pattern.fold_angle":
+        spans = re.search(r"fold angles that work at [^:]+: ([0-9]+)", refusal.message)
+        if spans is None:
+            assert "no fold angle works" in refusal.message, refusal.message
+            return
+        event("fold angle refusal followed")
+        _strict(Design(design.curve, "strip", float(spans[1]), design.side, design.rel), points)
+
+
+# --- through make(): report.json tells the truth ---------------------------------------------
+
+
+def _yaml_number(x: float) -> str:
+    return repr(float(x))
+
+
+def _config_text(design: Design, points: np.ndarray) -> str:
+    size = float(np.ptp(points, axis=0).max())
+    lines = ["name: case", "curve:", "  type: polyline", "  points:"]
+    lines += [f"    - [{', '.join(_yaml_number(c) for c in p)}]" for p in points]
+    lines += ["pattern:", f"  type: {design.kind}", f"  fold_angle: {design.fold_angle!r}"]
+    lines.append(f"  side: {design.side}")
+    for key, value in design.rel.items():
+        if isinstance(value, list):
+            lines.append(f"  {key}: [{', '.join(_yaml_number(size * v) for v in value)}]")
+        else:
+            lines.append(f"  {key}: {_yaml_number(size * value)}")
+    if design.kind == "cellular":
+        lines.append(f"  cells: [{design.cells[0]}, {design.cells[1]}]")
+    lines += ["motion:", f"  steps: {design.steps}"]
+    return "\n".join(lines) + "\n"
+
+
+@settings(max_examples=25 * SCALE)
+@given(designs(large_ok=False))
+def test_make_reports_every_failed_check(tmp_path_factory, design):
+    """Through the command line: exit 0 with a report.json that names every figure above its
+    tolerance, or exit 2 with ``file:line: key: message``; never anything else."""
+    with np.errstate(all="ignore"):
+        try:
+            points = design.curve.points()
+        except GeometryError:
+            return
+    folder = tmp_path_factory.mktemp("make")
+    config = folder / "case.yaml"
+    config.write_text(_config_text(design, points), encoding="utf-8")
+    out = folder / "out"
+    err = io.StringIO()
+    try:
+        with (
+            contextlib.redirect_stderr(err),
+            contextlib.redirect_stdout(io.StringIO()),
+            np.errstate(all="ignore"),
+        ):
+            status = main(["make", str(config), "-o", str(out), "--formats", "fold,svg,json", "-q"])
+    except ValueError as error:
+        known = known_bug(design, points, error=error)
+        if not known:
+            raise
+        event(f"known bug: {known}")
+        return
+    stderr = err.getvalue()
+    note(stderr)
+    assert "Traceback" not in stderr
+    if status == 1 and "internal error" in stderr:  # main() reports a crash as exit 1
+        known = known_bug(design, points, error=ValueError(stderr))
+        assert known, stderr
+        event(f"known bug: {known}")
+        return
+    assert status in (0, 2), stderr
+    if status == 2:
+        assert not out.exists() or not any(out.iterdir()), "a refusal wrote files"
+        try:
+            with np.errstate(all="ignore"):
+                build_plan(load_config(config))
+        except GeometryError:
+            key = r"(curve|pattern)[.\w]*( \(not in the file[^)]*\))?"
+            assert re.match(rf"{re.escape(str(config))}:\d+: {key}: ", stderr), stderr
+        except KinematicsError:
+            assert stderr.startswith(f"{config}: "), stderr
+            event("make: refused by the kinematics")
+        else:
+            pytest.fail(f"exit 2 but the design builds: {stderr}")
+        return
+    report = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    fold = json.loads((out / "case.fold").read_text(encoding="utf-8"))
+    ET.parse(out / "case_cp.svg")
+    for key, value in report.items():
+        if isinstance(value, float):
+            assert math.isfinite(value), f"report.json {key} = {value}"
+    assert isinstance(report["checks_passed"], bool)
+    warnings = "\n".join(report["warnings"])
+    size = float(np.ptp(np.asarray(fold["file_frames"][0]["vertices_coords"]), axis=0).max())
+    failed = [
+        key
+        for key, tol in TOLERANCES.items()
+        if key in report and not report[key] <= tol * (size if key.endswith("_mm") else 1.0)
+    ]
+    for key in failed:
+        assert key in warnings, f"{key} failed but the warnings do not say so: {warnings}"
+    if report["dof"] != 1:
+        failed.append("DOF")
+        assert "DOF" in warnings, warnings
+    assert report["checks_passed"] is not bool(failed), (failed, warnings)
+    event("make: checks passed" if report["checks_passed"] else "make: checks failed, and said so")
+
+
+# --- pinned failures found by the properties (product bugs) ----------------------------------
+
+#: Five points; the strip refuses it at every fold angle (its rulings cross the crease).
+CROSSING = np.array([[58, -5, 4], [19, -45, 20], [-2, -71, 62], [43, -91, 29], [74, -82, 4]], float)
+#: A turn, then an exactly straight run of three segments.
+STRAIGHT_RUN = np.array(
+    [[0, 0, 0], [30, 0, 5], [55, 15, 10], [70, 40, 15], [70, 60, 20], [70, 80, 25], [70, 100, 30]],
+    float,
+)
+
+
+def _designed(kind: str, points: np.ndarray, fold: float, **sizes) -> Design:
+    """A design on given points, sizes in mm (cellular blocks are 2 x 2)."""
+    size = float(np.ptp(points, axis=0).max())
+    rel = {
+        k: ([x / size for x in v] if isinstance(v, list) else v / size) for k, v in sizes.items()
+    }
+    curve = Curve("polyline", {})  # only its label is used: the points are given
+    return Design(curve, kind, fold, 1, rel, (2, 2))
+
+
+def _check_points(design: Design, points: np.ndarray) -> None:
+    """check_design, but on given points, and strict: a KinematicsError fails."""
+    with np.errstate(all="ignore"):
+        try:
+            built = build(design, points)
+        except GeometryError as err:
+            assert_named_refusal(err, design, len(points))
+            return
+        assert_exact(design, points, built, known_ok=False)
+
+
+#: The same kind of curve as a B-spline with 3 samples: its tessellation was once built with the
+#: designed crease at 180 degrees minus the fold angle asked for.
+CROSSING_B = bspline_points(
+    np.array(
+        [
+            [10.205, -12.778, 2.09],
+            [7.366, -15.042, 1.013],
+            [-2.734, -16.201, -3.314],
+            [13.881, -15.072, -5.077],
+            [12.474, -18.413, -10.352],
+            [10.52, -16.003, -11.545],
+        ]
+    ),
+    5,
+    3,
+)
+
+
+@pytest.mark.parametrize(
+    "kind, points, fold, sizes",
+    [
+        ("tessellation", CROSSING, 90.0, {"strips_left": [2.0], "strips_right": [2.0]}),
+        ("cylinder", CROSSING, 12.0, {"width_a": 2.0, "width_b": 2.0}),
+        ("tessellation", CROSSING_B, 30.0, {"strips_left": [1.5], "strips_right": [1.5]}),
+    ],
+    ids=["tessellation-KinematicsError", "cylinder-KinematicsError", "tessellation-folded-150"],
+)
+def test_rulings_that_cross_the_crease_are_refused_by_name(kind, points, fold, sizes):
+    """Found here: lattice.lattice() tested the rulings' angle to the crease unsigned, so
+    rulings crossing it passed (a non-developable pattern, then a KinematicsError naming no
+    key; or a crease folded the wrong way). Fixed in 563deb1."""
+    _check_points(_designed(kind, points, fold, amplitude=0.0, **sizes), points)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=KinematicsError,
+    reason="an exactly straight run of the curve: the strip builds (flat rulings), but "
+    "tessellation and cellular end in 'vertex 18 asks a fold of edge 32 that its neighbours "
+    "contradict', a KinematicsError naming no key",
+)
+@pytest.mark.parametrize(
+    "kind, sizes",
+    [
+        ("tessellation", {"strips_left": [2.0, 2.0], "strips_right": [2.0], "amplitude": 0.0}),
+        ("cellular", {"width_a": 2.0, "width_b": 2.0}),
+    ],
+)
+def test_a_straight_run_builds_or_is_refused_by_name(kind, sizes):
+    _check_points(_designed(kind, STRAIGHT_RUN, 90.0, **sizes), STRAIGHT_RUN)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="on a straight polyline the tessellation is built with DOF 2 and the cellular "
+    "block with DOF 3 (each strip folds on its own); make() only warns 'the numerical DOF is "
+    "2, not 1' instead of refusing",
+)
+@pytest.mark.parametrize(
+    "kind, sizes",
+    [
+        ("tessellation", {"strips_left": [1.0, 1.0], "strips_right": [1.0], "amplitude": 0.0}),
+        ("cellular", {"width_a": 1.0, "width_b": 1.0}),
+    ],
+)
+def test_a_straight_curve_is_one_dof_or_refused(kind, sizes):
+    line = np.column_stack([np.arange(10.0) * 5, np.zeros(10), np.zeros(10)])
+    _check_points(_designed(kind, line, 90.0, **sizes), line)
+
+
+def _make_report(tmp_path: Path, text: str) -> dict:
+    config = tmp_path / "case.yaml"
+    config.write_text(text, encoding="utf-8")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        status = main(["make", str(config), "-o", str(tmp_path / "out"), "--formats", "json", "-q"])
+    assert status == 0, err.getvalue()
+    return json.loads((tmp_path / "out" / "report.json").read_text(encoding="utf-8"))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="verify.TOLERANCES are 1e-9 degrees (or relative) whatever the panels' aspect: a "
+    "1 mm strip on configs/helix_strip.yaml's helix reports max_angle_defect_deg 1.05e-09, "
+    "max_crease_angle_error_deg 3.2e-09 and checks_passed false (--strict exits 1), though "
+    "its closure error is 4e-12 of the model size: round-off, amplified by size/width",
+)
+def test_a_thin_strip_passes_its_checks(tmp_path):
+    text = (
+        "curve: {type: helix, radius: 60, pitch: 40, turns: 1.0, samples: 48}\n"
+        "pattern: {type: strip, fold_angle: 90, width: 1}\n"
+    )
+    report = _make_report(tmp_path, text)
+    assert report["checks_passed"], report["warnings"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="round-off grows with the distance of the curve from the origin, tolerances with "
+    "the model size only: configs/bspline_strip.yaml moved 100 m along x reports "
+    "max_angle_defect_deg 3e-09 and checks_passed false; a 0.2 mm cellular block fails too "
+    "(sheets.py lays sheets out at least 5 mm apart, whatever their size)",
+)
+@pytest.mark.parametrize("case", ["moved 100 m", "scaled 1:1000"])
+def test_the_checks_do_not_depend_on_where_or_how_big(tmp_path, case):
+    ctrl = [[80, 0, 0], [60, 60, 10], [-10, 75, 20], [-60, 30, 40], [-45, -35, 55], [10, -50, 75]]
+    if case == "moved 100 m":
+        ctrl = [[x + 1e5, y, z] for x, y, z in ctrl + [[40, -10, 90]]]
+        pattern = "{type: strip, fold_angle: 70, width: 12}"
+    else:
+        ctrl = [[x / 1000, y / 1000, z / 1000] for x, y, z in ctrl]
+        pattern = "{type: cellular, fold_angle: 100, cells: [2, 2], width_a: 0.004, width_b: 0.004}"
+    text = (
+        f"curve: {{type: bspline, degree: 5, samples: 30, control_points: {ctrl}}}\n"
+        f"pattern: {pattern}\n"
+    )
+    report = _make_report(tmp_path, text)
+    assert report["checks_passed"], report["warnings"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="kinematics/dof.py counts singular values below 1e-6 of the largest as zero "
+    "(SPARSE_TOL 1e-12 on J^T J), but a fine, thin mesh has genuine ones below that: a "
+    "strip 0.1 mm wide on a 1000-sample helix (and helix_strip.yaml with samples: 10000, "
+    "width: 1) reports DOF 3; a 2000-segment zig-zag, DOF 8, though its spectrum has 7 exact "
+    "zeros (6 rigid motions and the mechanism) and then a continuum from 3.9e-7",
+)
+def test_the_dof_of_a_fine_thin_strip_is_one():
+    from fabgen.kinematics.dof import numerical_dof
+
+    cp, _ = build_strip(helix_points(60, 40, 1, 1000), math.pi / 2, 0.1, 1)
+    assert numerical_dof(cp.vertices_3d, cp.faces, cp.edges).dof == 1
+
+
+NEARLY_STRAIGHT = [[0, 0, 0], [10, 0, 0], [20, 1e-8, 0], [30, 3e-8, 0], [40, 6e-8, 0]]
+STRIP_4MM = "pattern: {type: strip, width: 4}\n"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="ribbon._best_rotation: on a polyline whose vertices turn by ~1e-9 rad (above "
+    "ribbon._STRAIGHT = 1e-12) every candidate cost is NaN, none is kept, and "
+    "np.argmax([]) raises 'attempt to get argmax of an empty sequence': main() exits 1 with "
+    "'fabgen: internal error'",
+)
+def test_a_nearly_straight_polyline_is_built_or_refused(tmp_path):
+    text = f"curve: {{type: polyline, points: {NEARLY_STRAIGHT}}}\n{STRIP_4MM}"
+    _make_report(tmp_path, text)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="a planar polyline turning by ~1e-9 rad at its vertices: the rulings at those "
+    "vertices are not flat-foldable, max_kawasaki_error_deg 2.4e-07, checks_passed false",
+)
+def test_a_nearly_straight_planar_polyline_is_exact(tmp_path):
+    text = f"curve: {{type: polyline, points: {NEARLY_STRAIGHT[:4]}}}\n{STRIP_4MM}"
+    report = _make_report(tmp_path, text)
+    assert report["checks_passed"], report["warnings"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=GeometryError,
+    reason="ribbon.ribbon_frames propagates the frame by the recursion of eq. 6, whose "
+    "round-off grows geometrically along the curve: on one helix the ruling alternation is "
+    "2.8e-08 degrees at 200 samples, 8.4e-05 at 2000, 4.8e-03 at 4000, and the width limit "
+    "falls (helix r 20, pitch 200: 32.9 mm up to 3000 samples, 29.5 mm at 4000); "
+    "configs/helix_strip.yaml's helix with samples: 20000 (allowed) refuses a 10 mm strip, "
+    "'the largest width that works is 7.33 mm', where 166 mm works at 48 samples",
+)
+def test_finer_sampling_of_a_helix_does_not_narrow_the_strip():
+    fold = math.pi / 2
+    build_strip(helix_points(20, 200, 1, 400), fold, 31.0, 1)  # builds
+    build_strip(helix_points(20, 200, 1, 4000), fold, 31.0, 1)
