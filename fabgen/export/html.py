@@ -19,7 +19,7 @@ from urllib.parse import quote
 
 import numpy as np
 
-from fabgen.export.pictures import view_rotation
+from fabgen.export.pictures import SHEET_PALETTE, view_rotation
 
 __all__ = ["CHECKS", "report_html", "viewer_data"]
 
@@ -556,15 +556,8 @@ def _files_section(files: list[str], config_text: str) -> str:
 # ---------------------------------------------------------------------------------------------
 # look
 
-#: Front colour of each sheet (cycled), as the PNG pictures; the back is mixed with paper.
-_PALETTE = (
-    (72, 132, 196),
-    (92, 168, 112),
-    (226, 168, 60),
-    (150, 112, 190),
-    (60, 160, 170),
-    (140, 140, 140),
-)
+#: Front colour of each sheet (cycled): the PNG pictures' palette; the back is mixed with paper.
+_PALETTE = SHEET_PALETTE
 _BACK_MIX, _BACK_SHARE = (255, 238, 205), 0.55
 
 
