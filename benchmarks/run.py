@@ -56,7 +56,7 @@ STAGES = [
     ("png", "motion strip picture"),
     ("gif", "motion animation"),
     ("solids", "trim_cap + panel_solids (thick hexahedra)"),
-    ("interference", "face_transforms + interference.sweep (48 states) + to_report"),
+    ("interference", "pipeline._sweep_motion: sweep of 48 states, ends bisected, + to_report"),
     ("step", "STEP, designed + flat (step_assembly_files)"),
     ("stl", "STL, flat + folded (stl_files)"),
     ("dxf", "layout_sheets + write_laser_files"),
@@ -201,7 +201,7 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     from fabgen.export.fold import fold_document, fold_text
     from fabgen.export.report import write_report_json
     from fabgen.export.svg import crease_pattern_svg
-    from fabgen.fabrication.interference import sweep, to_report
+    from fabgen.fabrication.interference import to_report
     from fabgen.fabrication.layout import layout_sheets
     from fabgen.fabrication.panels import face_transforms, panel_solids, trim_cap
     from fabgen.kinematics.assembly import fold_structure
@@ -247,18 +247,10 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
             cap = max(cap - np.radians(pipeline.CAP_MARGIN_DEG), 0.5 * cap)
         panels = panel_solids(cp, fold_at(cap), fab.thickness, gap)
     figures["fold_cap_deg"] = float(np.degrees(cap))
-    with rec("interference"):
-        motion = folded.motion
-        rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
-        result = sweep(
-            panels,
-            cp,
-            rot,
-            tr,
-            np.abs(motion.driver_angle),
-            designed_angle=abs(float(cp.fold_angle[cp.driver_edge])),
-            fold_angle=motion.fold_angle,
-        )
+    motion = folded.motion
+    rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)  # for the ratios
+    with rec("interference"):  # the pipeline's sweep: 48 states, ends of the free range bisected
+        result = pipeline._sweep_motion(plan, panels, np.abs(motion.driver_angle))
         figures.update(pipeline._interference_figures(to_report(result), result))
     if not skip_step:
         with rec("step"):
@@ -856,7 +848,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  done in {time.perf_counter() - start:.0f} s", flush=True)
     info["load_after"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
 
-    body = tables(results)
+    legend = ["Stages (in the order `fabgen make` runs them):", ""] + [
+        f"- `{k}`: {what}" for k, what in STAGES
+    ]
+    body = legend + [""] + tables(results)
     ratios = ratio_lines(results)
     text = "\n".join(["", *body, "", "Ratios (same run, same panels and states):", "", *ratios,
                       "", "Designs and details:", "", *notes(results), ""])  # fmt: skip
