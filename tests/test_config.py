@@ -215,7 +215,8 @@ def test_every_error_reported_with_its_line(tmp_path: Path) -> None:
     ]
     lines = str(err).splitlines()
     assert len(lines) == 10
-    assert f"{path}:5: curve.radius: must be greater than 0, found -3" in lines
+    radius = "curve.radius: must be between 0.001 and 1000000 (inclusive), found -3"
+    assert f"{path}:5: {radius}" in lines
     assert f"{path}:2: units: must be 'mm', found 'cm'" in lines
     assert f"{path}:7: curve.turns: must be a finite number, found inf" in lines
     assert f"{path}:8: curve.samples: must be between 2 and 20000 (inclusive), found 1" in lines
@@ -522,7 +523,8 @@ def test_huge_file_refused(tmp_path: Path) -> None:
     path = tmp_path / "huge.yaml"
     path.write_bytes(b"# padding\n" * (loader_module.MAX_CONFIG_BYTES // 10 + 1))
     issue = only_issue(load_error(path))
-    assert issue.line is None and "too large" in issue.message and "5 MB" in issue.message
+    limit = f"{loader_module.MAX_CONFIG_BYTES // 1024} kB"
+    assert issue.line is None and "too large" in issue.message and limit in issue.message
 
 
 def test_unsafe_name_and_stem(tmp_path: Path) -> None:

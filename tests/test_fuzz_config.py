@@ -17,6 +17,7 @@ import contextlib
 import io
 import os
 import re
+import resource
 import subprocess
 import sys
 import time
@@ -29,6 +30,7 @@ from hypothesis import event, given, note, settings
 from hypothesis import strategies as st
 
 from fabgen.cli import main
+from fabgen.config import MAX_CONFIG_BYTES, MAX_ISSUES
 
 #: Seconds each bad config may take, from reading the file to the exit status.
 TIME_LIMIT_S = 5.0
@@ -281,86 +283,149 @@ def test_many_bad_csv_rows_are_reported_in_bounded_time(tmp_path):
     assert_bad_input(config, tmp_path / "out", (tmp_path / "points.csv", 2))
 
 
-# --- found by these tests: product bugs, kept as expected failures -----------------------------
+# --- found by these tests, fixed: absurd sizes, unreadable values, large files -------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="accepted but absurd sizes crash instead of being refused: radius 1e50 -> "
-    "'Out of range float values are not JSON compliant: nan' / ribbon argmax of an empty "
-    "sequence; width 1e-20 and points near 1e300 -> LinAlgError 'SVD did not converge' in "
-    "kinematics.motion.rigid_fit; main() exits 1 'internal error' (a traceback before the "
-    "CLI caught it)",
-)
 @pytest.mark.parametrize(
-    "text",
+    "text, line, allowed",
     [
-        with_line("radius", "1e50"),
-        with_line("width", "1e-20"),
-        "curve:\n  type: polyline\n  points: [[0, 0, 0], [1e300, 1e300, 0], [2e300, 0, 1e300]]\n",
+        (with_line("radius", "1e50"), LINE["radius"], "between 0.001 and 1000000"),
+        (with_line("width", "1e-20"), LINE["width"], "between 0.001 and 1000000"),
+        (with_line("pitch", "-1e7"), LINE["pitch"], "between -1000000 and 1000000"),
+        (with_line("turns", "1e6"), LINE["turns"], "at most 1000"),
+        (
+            "curve:\n  type: polyline\n"
+            "  points: [[0, 0, 0], [1e300, 1e300, 0], [2e300, 0, 1e300]]\n",
+            3,
+            "between -1000000 and 1000000",
+        ),
+        (
+            VALID + "fabrication:\n  sheet: [600, 1e-9]\n",
+            LINE["steps"] + 2,
+            "between 0.001 and 1000000",
+        ),
     ],
-    ids=["radius 1e50", "width 1e-20", "points near 1e300"],
+    ids=["radius 1e50", "width 1e-20", "pitch -1e7", "turns 1e6", "points near 1e300", "sheet"],
 )
-def test_absurd_sizes_are_refused_not_crashed(tmp_path, text):
+def test_absurd_sizes_are_refused_not_crashed(tmp_path, text, line, allowed):
+    # (They used to crash: radius 1e50 in the ribbon, width 1e-20 and points near 1e300 in
+    # an SVD of kinematics.motion.rigid_fit.)
     config = tmp_path / "config.yaml"
     config.write_text(text, encoding="utf-8")
     status, stderr, _ = run_make(config, tmp_path / "out")
-    assert status == 2 and stderr.startswith(f"{config}:"), f"exit {status}: {stderr}"
+    assert status == 2, f"exit {status}: {stderr}"
+    assert stderr.startswith(f"{config}:{line}: "), stderr
+    assert allowed in stderr.splitlines()[0], stderr
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="loader.load_config reports exceptions it did not expect as a whole-file problem "
-    "'unexpected error while loading: ValueError: ...' with no line: an integer of 5000 "
-    "digits (Python's int-string limit), a NUL in a CSV path ('embedded null byte')",
-)
 @pytest.mark.parametrize(
-    "text, line",
+    "text",
     [
-        (with_line("samples", "9" * 5000), LINE["samples"]),
-        ('curve:\n  type: csv\n  path: "a\\0b.csv"\n', 3),
+        with_line("radius", "1e6").replace("samples: 12", "samples: 48"),
+        with_line("width", "1e-3"),
+        "curve:\n  type: polyline\n  points: [[0, 0, 0], [1e6, 1e6, 0], [1e6, 0, 1e6]]\n",
+    ],
+    ids=["radius 1e6", "width 1e-3", "points near 1e6"],
+)
+def test_sizes_at_the_bounds_are_built_or_refused_by_the_geometry(tmp_path, text):
+    config = tmp_path / "config.yaml"
+    config.write_text(text, encoding="utf-8")
+    status, stderr, seconds = run_make(config, tmp_path / "out")
+    assert "Traceback" not in stderr, stderr
+    assert status in (0, 2), f"exit {status}: {stderr}"
+    assert seconds < TIME_LIMIT_S, f"{seconds:.1f} s"
+    if status == 2:
+        assert re.match(rf"{re.escape(str(config))}:\d+: \S", stderr), stderr
+    else:
+        assert (tmp_path / "out" / "report.json").is_file()
+
+
+@pytest.mark.parametrize(
+    "text, line, words",
+    [
+        (with_line("samples", "9" * 5000), LINE["samples"], "5000 characters"),
+        ('curve:\n  type: csv\n  path: "a\\0b.csv"\n', 3, "NUL"),
     ],
     ids=["5000-digit integer", "NUL in a CSV path"],
 )
-def test_unexpected_values_are_reported_on_their_line(tmp_path, text, line):
+def test_unexpected_values_are_reported_on_their_line(tmp_path, text, line, words):
     config = tmp_path / "config.yaml"
     config.write_text(text, encoding="utf-8")
     status, stderr, _ = run_make(config, tmp_path / "out")
     assert status == 2
     assert stderr.startswith(f"{config}:{line}: "), stderr
+    assert words in stderr, stderr
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="config files up to loader.MAX_CONFIG_BYTES (5 MB) are accepted, but reading one "
-    "takes far longer than the limit: a 4.9 MB list of 190,000 points takes 37 s to load "
-    "(pure-Python YAML with line numbers, then pydantic), 100,000 unknown keys (1.1 MB) 17 s",
-)
-def test_a_config_near_the_size_limit_is_answered_in_bounded_time(tmp_path):
-    config = tmp_path / "config.yaml"
-    rows = "".join(f"    - [{i}.5, {i % 7}.25, {i % 5}.5]\n" for i in range(190_000))
-    config.write_text("curve:\n  type: polyline\n  samples: 10\n  points:\n" + rows)
-    assert config.stat().st_size < 5 * 2**20
+def _run_cli(config: Path, out: Path) -> tuple[subprocess.CompletedProcess, int]:
+    """``fabgen make`` in a fresh process: the result and the child's peak memory in kB
+    (ru_maxrss of the children waited for so far, so only an upper bound after the first)."""
+    cmd = [sys.executable, "-m", "fabgen.cli", "make", str(config), "-o", str(out)]
     try:
-        subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "fabgen.cli",
-                "make",
-                str(config),
-                "-o",
-                str(tmp_path / "o"),
-                "--formats",
-                "json",
-                "-q",
-            ],
+        proc = subprocess.run(
+            [*cmd, "--formats", "json", "-q"],
             capture_output=True,
+            text=True,
             timeout=TIME_LIMIT_S,
             check=False,
         )
     except subprocess.TimeoutExpired:
         pytest.fail(f"no answer within {TIME_LIMIT_S} s")
+    return proc, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+
+
+#: Peak memory (kB) a config near MAX_CONFIG_BYTES may take to load, refused or built.
+MEMORY_LIMIT_KB = 400_000
+
+
+def _fill(head: str, row, limit: int) -> str:
+    """``head`` and then as many ``row(i)`` lines as fit in ``limit`` bytes."""
+    parts, size, i = [head], len(head), 0
+    while size + len(row(i)) <= limit:
+        parts.append(row(i))
+        size += len(row(i))
+        i += 1
+    return "".join(parts)
+
+
+@pytest.mark.parametrize("kind", ["points", "unknown keys", "bad points"])
+def test_a_config_near_the_size_limit_is_answered_in_bounded_time(tmp_path, kind):
+    # (A 4.9 MB list of points took 37 s to load: the pure-Python YAML parser; 100,000 unknown
+    # keys 17 s, most of it wording 100,000 messages. Now: libyaml, the first MAX_ISSUES
+    # problems worded, and a smaller MAX_CONFIG_BYTES.)
+    head = {
+        "points": "curve:\n  type: polyline\n  samples: 10\n  points:\n",
+        "unknown keys": "curve: {type: helix, radius: 1, pitch: 1}\n",
+        "bad points": "curve:\n  type: polyline\n  points:\n",
+    }[kind]
+    row = {
+        "points": lambda i: f"    - [{i}.5, {i % 7}.25, {i % 5}.5]\n",
+        "unknown keys": lambda i: f"k{i}: 1\n",
+        "bad points": lambda i: f"    - [{i}.5, x, .nan]\n",
+    }[kind]
+    config = tmp_path / "config.yaml"
+    config.write_text(_fill(head, row, MAX_CONFIG_BYTES))
+    assert MAX_CONFIG_BYTES - 100 < config.stat().st_size <= MAX_CONFIG_BYTES
+    proc, peak_kb = _run_cli(config, tmp_path / "o")
+    assert "Traceback" not in proc.stderr, proc.stderr
+    assert peak_kb < MEMORY_LIMIT_KB, f"{peak_kb} kB"
+    if kind == "points":
+        assert proc.returncode in (0, 2), proc.stderr
+        return
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert lines[0].startswith(f"{config}:"), lines[0]
+    assert len(lines) == MAX_ISSUES + 1, len(lines)
+    assert re.fullmatch(rf"{re.escape(str(config))}: \.\.\. and \d+ more problems .*", lines[-1])
+
+
+def test_a_config_past_the_size_limit_is_refused_at_once(tmp_path):
+    config = tmp_path / "config.yaml"
+    config.write_text(VALID + "# " + "x" * MAX_CONFIG_BYTES + "\n")
+    status, stderr, _ = run_make(config, tmp_path / "out")
+    assert status == 2
+    assert stderr.startswith(f"{config}: file is too large"), stderr
+    assert f"{MAX_CONFIG_BYTES // 1024} kB" in stderr and "CSV" in stderr, stderr
 
 
 # --- Hypothesis: mutated and made-up configs --------------------------------------------------

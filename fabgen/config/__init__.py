@@ -8,13 +8,16 @@ from __future__ import annotations
 from fabgen.config.csv_points import MAX_CSV_BYTES, MAX_CSV_ROWS, read_points_csv
 from fabgen.config.loader import (
     MAX_CONFIG_BYTES,
+    MAX_ISSUES,
     ConfigError,
     ConfigIssue,
     LoadedConfig,
     load_config,
 )
 from fabgen.config.models import (
+    MAX_LENGTH_MM,
     MAX_SAMPLES,
+    MIN_LENGTH_MM,
     BsplineCurve,
     CellularPattern,
     Config,
@@ -36,7 +39,10 @@ __all__ = [
     "MAX_CONFIG_BYTES",
     "MAX_CSV_BYTES",
     "MAX_CSV_ROWS",
+    "MAX_ISSUES",
+    "MAX_LENGTH_MM",
     "MAX_SAMPLES",
+    "MIN_LENGTH_MM",
     "BsplineCurve",
     "Config",
     "ConfigError",

@@ -29,6 +29,7 @@ from fabgen.config.models import Config
 
 __all__ = [
     "MAX_CONFIG_BYTES",
+    "MAX_ISSUES",
     "ConfigError",
     "ConfigIssue",
     "LoadedConfig",
@@ -36,7 +37,17 @@ __all__ = [
     "short_repr",
 ]
 
-MAX_CONFIG_BYTES = 5 * 1024 * 1024
+#: A config file is hand-written and small; long point lists belong in a CSV file
+#: (``curve: {type: csv}``), which is read far faster than YAML. A file of this size (some
+#: 19,000 points, or 50,000 keys) loads in about a second with libyaml, the pure-Python parser
+#: being several times slower.
+MAX_CONFIG_BYTES = 512 * 1024
+_TOO_LARGE = (
+    f"a config file may be at most {MAX_CONFIG_BYTES // 1024} kB; "
+    "put a long list of points in a CSV file (curve type csv)"
+)
+#: At most this many problems are reported; the rest are counted.
+MAX_ISSUES = 50
 # Aliases can make a small file expand exponentially ("billion laughs"); a real config is tiny.
 _MAX_NODES = 1_000_000
 _MAP_TAG = "tag:yaml.org,2002:map"
@@ -49,7 +60,11 @@ _OWN_ERRORS = frozenset({"empty_dir", "too_few_control_points"})
 KeyPath = tuple[str | int, ...]
 
 
-class _Loader(yaml.SafeLoader):
+# libyaml's parser when PyYAML was built with it: several times faster than the pure-Python one.
+_BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _Loader(_BaseLoader):  # type: ignore[misc, valid-type]
     """SafeLoader that also reads ``1e3`` and ``2.5e-3`` as numbers.
 
     YAML 1.1 (PyYAML) needs a dot and a signed exponent (``1.0e+3``); anything else is text,
@@ -255,12 +270,7 @@ class _Tree:
                 ]
             )
         if isinstance(node, ScalarNode):
-            try:
-                return self._constructor.construct_object(node)
-            except yaml.YAMLError as exc:
-                problem = getattr(exc, "problem", None) or str(exc)
-                self._issue(_line_of(node), path, f"cannot read this value: {problem}")
-                return None
+            return self._scalar(node, path)
         if id(node) in self._open:
             self._issue(_line_of(node), path, "an alias refers to a value that contains it")
             return None
@@ -283,6 +293,25 @@ class _Tree:
             return mapping
         finally:
             self._open.discard(id(node))
+
+    def _scalar(self, node: ScalarNode, path: KeyPath) -> Any:
+        """The value of a scalar; an unreadable one is an issue on its line."""
+        constructors = self._constructor.yaml_constructors
+        # Called directly, not through construct_object, which would memoise every node.
+        construct = constructors.get(node.tag) or constructors[None]
+        try:
+            return construct(self._constructor, node)
+        except yaml.YAMLError as exc:
+            problem = getattr(exc, "problem", None) or str(exc)
+            self._issue(_line_of(node), path, f"cannot read this value: {problem}")
+        except ValueError as exc:
+            # int() refuses more than sys.get_int_max_str_digits() digits (4300 by default).
+            if node.tag.endswith(":int"):
+                message = f"a whole number of {len(node.value)} characters is far out of range"
+            else:
+                message = f"cannot read this value: {exc}"
+            self._issue(_line_of(node), path, message)
+        return None
 
     def _entries(self, node: MappingNode, path: KeyPath) -> dict[str, tuple[int, Node]]:
         """Line of the key and value node of each key of a mapping, ``<<`` merges expanded."""
@@ -387,9 +416,13 @@ def _locate(loc: tuple[str | int, ...]) -> _Where:
         i += 1
         path.append(seg)
         if isinstance(seg, int):
+            if typing.get_origin(annotation) is typing.Annotated:
+                annotation = typing.get_args(annotation)[0]
             args = typing.get_args(annotation) if typing.get_origin(annotation) is list else ()
             annotation = args[0] if args else None
-            container, field = None, None
+            container = None
+            # An item of a list of bounded numbers (a coordinate): keep its bounds for messages.
+            field = FieldInfo.from_annotation(annotation) if annotation is not None else None
             continue
         models = _models_in(annotation)
         container = models[0] if len(models) == 1 else None
@@ -510,11 +543,7 @@ def _read_text(path: Path, file: str) -> str:
         if not stat.S_ISREG(st.st_mode):
             raise _fail(file, "is not a regular file")
         if st.st_size > MAX_CONFIG_BYTES:
-            raise _fail(
-                file,
-                f"file is too large ({st.st_size / 2**20:.1f} MB); a config file may be "
-                f"at most {MAX_CONFIG_BYTES // 2**20} MB",
-            )
+            raise _fail(file, f"file is too large ({st.st_size / 1024:.0f} kB); {_TOO_LARGE}")
         with open(path, "rb") as f:
             # One byte past the limit: the file may have grown since stat().
             data = f.read(MAX_CONFIG_BYTES + 1)
@@ -523,7 +552,7 @@ def _read_text(path: Path, file: str) -> str:
     except OSError as exc:
         raise _fail(file, f"cannot read the file: {exc.strerror or exc}") from exc
     if len(data) > MAX_CONFIG_BYTES:
-        raise _fail(file, f"file is too large; at most {MAX_CONFIG_BYTES // 2**20} MB")
+        raise _fail(file, f"file is too large; {_TOO_LARGE}")
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -584,13 +613,16 @@ def _csv_points(
     def issue(message: str) -> tuple[None, list[ConfigIssue]]:
         return None, [ConfigIssue(file, line, "curve.path", message)]
 
+    if "\0" in raw:
+        # The OS cannot take it (pathlib raises "embedded null byte"); usually a stray "\0".
+        return issue(f"{short_repr(raw)} contains a NUL character, which no file name can hold")
     folder = config_path.parent
     given = Path(raw)
     target = given if given.is_absolute() else folder / given
     try:
         base = folder.resolve()
         resolved = target.resolve()
-    except (OSError, RuntimeError) as exc:  # RuntimeError: symlink loop (Python < 3.13)
+    except (OSError, RuntimeError, ValueError) as exc:  # RuntimeError: a symlink loop (< 3.13)
         return issue(f"cannot resolve {short_repr(raw)}: {exc}")
     if not resolved.is_relative_to(base):
         return issue(
@@ -610,10 +642,23 @@ def _csv_points(
         ]
 
 
-def _sort(issues: list[ConfigIssue]) -> list[ConfigIssue]:
+def _model_issues(exc: ValidationError, file: str, lines: dict[KeyPath, int]) -> list[ConfigIssue]:
+    """The first :data:`MAX_ISSUES` pydantic errors as issues: worded, with key and line."""
+    issues = []
+    for err in exc.errors(include_url=False)[:MAX_ISSUES]:
+        key_path, message = _message(dict(err), _locate(tuple(err["loc"])))
+        issues.append(ConfigIssue(file, _line_for(key_path, lines), _dotted(key_path), message))
+    return issues
+
+
+def _sort(issues: list[ConfigIssue], file: str, total: int) -> list[ConfigIssue]:
+    """Unique issues in reading order (file-level ones last), at most :data:`MAX_ISSUES`."""
     unique = list(dict.fromkeys(issues))
-    # File-level issues (line None) last; otherwise in reading order, per file.
-    return sorted(unique, key=lambda i: (i.line is None, i.file, i.line or 0))
+    ordered = sorted(unique, key=lambda i: (i.line is None, i.file, i.line or 0))
+    if total <= MAX_ISSUES:
+        return ordered
+    more = f"... and {total - MAX_ISSUES} more problems (only the first {MAX_ISSUES} are listed)"
+    return [*ordered[:MAX_ISSUES], ConfigIssue(file, None, "", more)]
 
 
 def _load(path: Path, file: str) -> LoadedConfig:
@@ -630,7 +675,7 @@ def _load(path: Path, file: str) -> LoadedConfig:
     if not isinstance(data, dict):
         raise ConfigError(
             [
-                *tree.issues,
+                *tree.issues[:MAX_ISSUES],
                 ConfigIssue(
                     file,
                     _line_of(root),
@@ -643,18 +688,17 @@ def _load(path: Path, file: str) -> LoadedConfig:
 
     issues = list(tree.issues)
     config: Config | None = None
+    model_errors = 0
     try:
         config = Config.model_validate(data)
     except ValidationError as exc:
-        for err in exc.errors(include_url=False):
-            key_path, message = _message(dict(err), _locate(tuple(err["loc"])))
-            issues.append(
-                ConfigIssue(file, _line_for(key_path, tree.lines), _dotted(key_path), message)
-            )
+        model_errors = exc.error_count()
+        issues.extend(_model_issues(exc, file, tree.lines))
     points, csv_issues = _csv_points(data, path, file, tree.lines)
     issues.extend(csv_issues)
     if issues or config is None:
-        raise ConfigError(_sort(issues))
+        total = len(set(tree.issues)) + model_errors + len(csv_issues)
+        raise ConfigError(_sort(issues, file, total))
 
     name = config.name or _safe_stem(path.stem)
     output = config.output.dir if config.output.dir is not None else Path("output") / name

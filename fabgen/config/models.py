@@ -21,7 +21,10 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 __all__ = [
+    "MAX_LENGTH_MM",
     "MAX_SAMPLES",
+    "MAX_TURNS",
+    "MIN_LENGTH_MM",
     "NAME_PATTERN",
     "BsplineCurve",
     "Config",
@@ -45,6 +48,14 @@ __all__ = [
 #: A config name becomes part of file names, so it is limited to a portable file stem.
 NAME_PATTERN = r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$"
 MAX_SAMPLES = 20000
+#: Every length and coordinate lies within these bounds (mm): 1 micrometre to 1 kilometre.
+#: Far outside them the geometry loses its digits (a 1e-20 mm strip on a 60 mm helix has no
+#: significant width left next to its coordinates) or overflows, so such a value is refused
+#: where it is written instead of failing deep in the build.
+MIN_LENGTH_MM = 1e-3
+MAX_LENGTH_MM = 1e6
+#: A helix of more turns cannot be sampled finely enough within MAX_SAMPLES.
+MAX_TURNS = 1000.0
 
 
 def _reject_bool(value: Any) -> Any:
@@ -69,8 +80,12 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True, frozen=True)
 
 
+#: A length in mm (a radius, a width, a sheet side).
+Length = Annotated[float, Field(ge=MIN_LENGTH_MM, le=MAX_LENGTH_MM)]
+#: A coordinate or a signed length in mm.
+Coordinate = Annotated[float, Field(ge=-MAX_LENGTH_MM, le=MAX_LENGTH_MM)]
 #: One point ``[x, y, z]`` in mm.
-Point = Annotated[list[float], Field(min_length=3, max_length=3)]
+Point = Annotated[list[Coordinate], Field(min_length=3, max_length=3)]
 Samples = Annotated[int, Field(ge=2, le=MAX_SAMPLES)]
 
 
@@ -78,16 +93,16 @@ class HelixCurve(_Model):
     """A circular helix about the z axis.
 
     Attributes:
-        radius: mm, > 0.
+        radius: mm.
         pitch: mm of rise per full turn; 0 gives a circle, negative a left-handed helix.
         turns: number of turns, > 0.
         samples: number of segments after arc-length resampling.
     """
 
     type: Literal["helix"] = "helix"
-    radius: float = Field(gt=0)
-    pitch: float
-    turns: float = Field(1.0, gt=0)
+    radius: Length
+    pitch: Coordinate
+    turns: float = Field(1.0, gt=0, le=MAX_TURNS)
     samples: Samples = 48
 
 
@@ -95,7 +110,7 @@ class PolylineCurve(_Model):
     """A polyline through explicit points.
 
     Attributes:
-        points: at least 3 points ``[x, y, z]`` in mm.
+        points: at least 3 points ``[x, y, z]`` in mm, each coordinate within +-1e6.
         samples: segments after arc-length resampling; None keeps the points as given.
     """
 
@@ -108,7 +123,8 @@ class BsplineCurve(_Model):
     """A clamped B-spline given by its control points.
 
     Attributes:
-        control_points: at least ``degree + 1`` points ``[x, y, z]`` in mm.
+        control_points: at least ``degree + 1`` points ``[x, y, z]`` in mm, each coordinate
+            within +-1e6.
         degree: polynomial degree, 1..5.
         samples: number of segments after arc-length resampling.
     """
@@ -157,7 +173,7 @@ CurveSpec = Annotated[
 
 FoldAngle = Annotated[float, Field(gt=0, lt=180)]
 Side = Annotated[Literal[1, -1], BeforeValidator(_reject_bool)]
-Width = Annotated[float, Field(gt=0)]
+Width = Length
 #: At most this many strips per side and cells per direction: enough for architecture, small
 #: enough that a typo cannot ask for millions of panels.
 MAX_STRIPS = 200
@@ -179,7 +195,7 @@ class StripPattern(_FoldedPattern):
     """A single strip of quads folded along the curve.
 
     Attributes:
-        width: strip width in mm, > 0, split evenly between the two sides.
+        width: strip width in mm, split evenly between the two sides.
     """
 
     type: Literal["strip"] = "strip"
@@ -190,7 +206,7 @@ class ZigzagPattern(StripPattern):
     """The strip on a zig-zag of the curve (seed 4.1): it packs flat instead of rolling up.
 
     Attributes:
-        amplitude: mm, > 0: alternate vertices move this far along the curve's normal.
+        amplitude: mm: alternate vertices move this far along the curve's normal.
     """
 
     type: Literal["zigzag"] = "zigzag"  # type: ignore[assignment]
@@ -203,13 +219,13 @@ class TessellationPattern(_FoldedPattern):
     Attributes:
         strips_left: mm, one balanced width per strip on the left of the crease.
         strips_right: mm, the same on the right.
-        amplitude: mm, >= 0: a zig-zag crease (0: the curve itself).
+        amplitude: mm: a zig-zag crease (0: the curve itself).
     """
 
     type: Literal["tessellation"] = "tessellation"
     strips_left: Annotated[list[Width], Field(min_length=1, max_length=MAX_STRIPS)] = [10.0, 10.0]
     strips_right: Annotated[list[Width], Field(min_length=1, max_length=MAX_STRIPS)] = [10.0, 10.0]
-    amplitude: Annotated[float, Field(ge=0)] = 0.0
+    amplitude: Annotated[float, Field(ge=0, le=MAX_LENGTH_MM)] = 0.0
 
 
 class CylinderPattern(_FoldedPattern):
@@ -295,7 +311,7 @@ class FabricationConfig(_Model):
     hinge_gap: Annotated[float, Field(gt=0, le=10)] = 0.4
     max_fold_angle: Annotated[float, Field(gt=0, lt=180)] = 170.0
     kerf: Annotated[float, Field(ge=0, le=5)] = 0.15
-    sheet: Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=2, max_length=2)] = [
+    sheet: Annotated[list[Length], Field(min_length=2, max_length=2)] = [
         600.0,
         400.0,
     ]
