@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from fabgen import __version__
@@ -12,6 +15,8 @@ from fabgen import __version__
 __all__ = ["main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: 128 + the signal number, as a shell reports a process ended by it.
+EXIT_INTERRUPTED, EXIT_TERMINATED = 128 + signal.SIGINT, 128 + signal.SIGTERM
 PATTERN_TYPES = ("strip", "zigzag", "tessellation", "cylinder", "cellular")
 
 
@@ -168,9 +173,56 @@ def schema_text() -> str:
     return json.dumps(Config.model_json_schema(), indent=2, sort_keys=True) + "\n"
 
 
+_KEPT = "the output folder holds the earlier results or the complete new ones, never a mix"
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised like KeyboardInterrupt so that the staging folder is cleaned up."""
+
+
+@contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """Turn SIGTERM into :class:`_Terminated` while the command runs (main thread only)."""
+
+    def raise_terminated(signum, frame):
+        raise _Terminated
+
+    try:
+        previous = signal.signal(signal.SIGTERM, raise_terminated)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _write_failure(err: OSError, target: Path) -> str:
+    """One line for a failed write, naming the output folder (a full disk has no file name)."""
+    reason = err.strerror or str(err)
+    if err.filename:
+        reason += f" ({err.filename})"
+    return (
+        f"fabgen: cannot write the output to {target}: {reason}; earlier results are as they were"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (2 for bad input)."""
-    args = _parser().parse_args(argv)
+    """Run the command line; returns the exit status (2 for bad input, 130 interrupted)."""
+    try:
+        with _sigterm_raises():
+            return _run(_parser().parse_args(argv))
+    except KeyboardInterrupt:  # also during the imports, which take most of a second
+        print(f"fabgen: interrupted; {_KEPT}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except _Terminated:
+        print(f"fabgen: terminated; {_KEPT}", file=sys.stderr)
+        return EXIT_TERMINATED
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The command of parsed arguments; returns the exit status."""
     if args.command == "new":
         return _new(args.type, args.path)
     if args.command == "schema":
@@ -205,11 +257,8 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as err:
         if args.debug:
             raise
-        print(f"fabgen: cannot write the output: {err}", file=sys.stderr)
+        print(_write_failure(err, args.output or loaded.output_dir), file=sys.stderr)
         return EXIT_FAILED
-    except KeyboardInterrupt:
-        print("fabgen: interrupted; earlier results are as they were", file=sys.stderr)
-        return 130
     except Exception as err:  # a bug: say so plainly, keep the traceback for --debug
         if args.debug:
             raise

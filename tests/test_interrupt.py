@@ -4,19 +4,24 @@ The output folder already holds a complete earlier result of the same design nam
 of the user's, ``notes.txt``. ``python -m fabgen.cli make`` with a larger config (a few
 seconds, most of it writing and checking a 5 MB FOLD file) is killed with SIGKILL or SIGINT
 at a fixed delay, or as it announces a stage on stderr (``kinematics``, then ``fold`` and
-``checks``, which run while the staging folder is being filled), and, by a wrapped
-``os.replace``, in the middle of moving the staged files into place. Afterwards:
+``checks``, which run while the staging folder is being filled), and, by a hook at each step
+of ``export/staging.py``'s publish (both ways: the folder swap and the journal), in the middle
+of putting the staged files into place. Afterwards:
 
 * the folder holds the complete old result or the complete new one: the same set of files,
   each byte-identical to one reference build (report.json compared parsed, without its
   timings), every file parsing (JSON, SVG with xml.etree), never some old and some new;
 * ``notes.txt`` is untouched;
 * no staging folder is inside the output folder; after SIGKILL one may be left beside it (it
-  cannot be cleaned up), after SIGINT none, and SIGINT exits non-zero without a traceback.
+  cannot be cleaned up), after SIGINT or SIGTERM none, and those exit 130 or 143 with one
+  line and no traceback;
+* a journaled publish killed part-way is rolled back by the next run's first step
+  (``staging.recover``), which leaves no backup folder.
 
 A full disk: a 256 kB tmpfs if this process may mount one (root), else skipped; and always a
 write that fails with ENOSPC half-way, in-process. The earlier result must survive and the
-exit status be non-zero with a message that says so, without a traceback.
+exit status be non-zero with a message that says so and names the output folder, without a
+traceback.
 """
 
 from __future__ import annotations
@@ -46,9 +51,12 @@ OLD += "pattern: {type: strip, fold_angle: 90, width: 10}\nmotion: {steps: 3}\n"
 NEW = f"name: {NAME}\ncurve: {{type: helix, radius: 60, pitch: 40, turns: 1, samples: 100}}\n"
 NEW += "pattern: {type: strip, fold_angle: 70, width: 10}\nmotion: {steps: 200}\n"
 MEDIUM = NEW.replace("samples: 100", "samples: 40")
+#: A quick new result for the many runs of the publish test: the old one at another angle.
+QUICK = OLD.replace("fold_angle: 90", "fold_angle: 70")
 FORMATS = ["--formats", "fold,svg,json"]
 NOTES = "my notes: do not touch\n"
 STAGING = ".fabgen-tmp-"
+BACKUP = ".fabgen-old-"
 #: report.json figures that differ from run to run.
 UNSTABLE = ("timings_s",)
 
@@ -65,7 +73,7 @@ def refs(tmp_path_factory) -> dict:
     """The configs, and a reference build of each (the complete old and new results)."""
     folder = tmp_path_factory.mktemp("refs")
     out = {}
-    for key, text in (("old", OLD), ("new", NEW), ("medium", MEDIUM)):
+    for key, text in (("old", OLD), ("new", NEW), ("medium", MEDIUM), ("quick", QUICK)):
         config = folder / f"{key}.yaml"
         config.write_text(text, encoding="utf-8")
         status, err = _quiet_main(["make", str(config), "-o", str(folder / key), *FORMATS, "-q"])
@@ -98,7 +106,7 @@ def _contents(folder: Path) -> dict[str, object]:
 def _prepare(folder: Path, refs: dict) -> Path:
     """An output folder holding the complete old result and the user's notes."""
     out = folder / "out"
-    out.mkdir()
+    out.mkdir(parents=True)
     config = refs["old"]
     status, err = _quiet_main(["make", str(config), "-o", str(out), *FORMATS, "-q"])
     assert status == 0, err
@@ -110,19 +118,19 @@ def _staging(parent: Path) -> list[Path]:
     return [p for p in parent.iterdir() if STAGING in p.name]
 
 
-def _assert_old_or_new(out: Path, refs: dict) -> str:
+def _assert_old_or_new(out: Path, refs: dict, new: str = "new") -> str:
     assert (out / "notes.txt").read_text(encoding="utf-8") == NOTES, "notes.txt changed"
     assert not [p for p in out.rglob("*") if STAGING in p.name], "staging inside the output"
     now = _contents(out)
     if now == refs["old_files"]:
         return "old"
-    if now == refs["new_files"]:
+    if now == refs[f"{new}_files"]:
         return "new"
     mixed = {
         name: "old"
         if data == refs["old_files"].get(name)
         else "new"
-        if data == refs["new_files"].get(name)
+        if data == refs[f"{new}_files"].get(name)
         else "neither"
         for name, data in now.items()
     }
@@ -167,7 +175,9 @@ TRIGGERS = [
 WRITING = {"fold", "checks"}
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["SIGKILL", "SIGINT"])
+@pytest.mark.parametrize(
+    "sig", [signal.SIGKILL, signal.SIGINT, signal.SIGTERM], ids=["SIGKILL", "SIGINT", "SIGTERM"]
+)
 @pytest.mark.parametrize("trigger", TRIGGERS, ids=[f"{k}-{v}" for k, v in TRIGGERS])
 def test_a_killed_build_leaves_the_old_or_the_new_result(tmp_path, refs, sig, trigger):
     out = _prepare(tmp_path, refs)
@@ -199,47 +209,101 @@ def test_a_killed_build_leaves_the_old_or_the_new_result(tmp_path, refs, sig, tr
     if sig == signal.SIGKILL:
         assert status == -signal.SIGKILL
     else:
-        assert not _staging(tmp_path), "SIGINT left a staging folder behind"
-        if set(stages.seen) - {"<end>"}:  # (a Ctrl-C during the imports shows a traceback)
-            assert "Traceback" not in stderr, stderr
+        assert not _staging(tmp_path), f"{sig.name} left a staging folder behind"
+        assert status == 128 + sig, stderr
+        assert "Traceback" not in stderr, stderr
+        assert stderr.splitlines()[-1].startswith("fabgen: "), stderr
 
 
 # --- the publish step itself ------------------------------------------------------------------
 
-#: Runs the CLI with os.replace wrapped: after the first staged file has been moved into the
-#: output folder, the process is killed (or interrupted), as a signal arriving then would.
+#: Runs the CLI with staging._checkpoint, called between the steps of the publish, replaced:
+#: at step number argv[2] the process kills itself (KILL) or is interrupted (INT); -1 prints
+#: the steps instead. argv[3] "journal" refuses the folder swap, as other systems would.
 _INJECT = """
-import os, signal, sys
-real = os.replace
-moved = []
-def replace(src, dst, *a, **k):
-    real(src, dst, *a, **k)
-    if ".fabgen-tmp-" in str(src):
-        moved.append(dst)
-        if len(moved) == 1:
-            if sys.argv[1] == "KILL":
-                os.kill(os.getpid(), signal.SIGKILL)
-            raise KeyboardInterrupt
-os.replace = replace
+import errno, os, signal, sys
+from fabgen.export import staging
+how, at, mode = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+steps = []
+def checkpoint(step):
+    steps.append(step)
+    if at == -1:
+        print(step, file=sys.stderr)
+    elif len(steps) - 1 == at:
+        if how == "KILL":
+            os.kill(os.getpid(), signal.SIGKILL)
+        raise KeyboardInterrupt
+def refuse(a, b):
+    raise OSError(errno.EINVAL, "no exchange here")
+staging._checkpoint = checkpoint
+if mode == "journal":
+    staging._exchange = refuse
 from fabgen.cli import main
-sys.exit(main(sys.argv[2:]))
+sys.exit(main(sys.argv[4:]))
 """
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="export/staging.py _publish moves the staged files into an existing output folder "
-    "one os.replace at a time: a SIGKILL or Ctrl-C between two of them leaves the new "
-    "big.fold beside the old big_cp.svg and report.json (and after Ctrl-C the rest of the "
-    "new files are deleted with the staging folder)",
-)
+def _inject(how: str, at: int, mode: str, out: Path, config: Path):
+    cmd = [sys.executable, "-c", _INJECT, how, str(at), mode, "make", str(config), "-o", str(out)]
+    return subprocess.run([*cmd, *FORMATS, "-q"], capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("mode", ["swap", "journal"])
 @pytest.mark.parametrize("how", ["KILL", "INT"])
-def test_a_kill_while_publishing_leaves_the_old_or_the_new_result(tmp_path, refs, how):
+def test_a_kill_at_each_step_of_the_publish_leaves_the_old_or_the_new_result(
+    tmp_path, refs, how, mode
+):
+    from fabgen.export.staging import recover
+
+    listed = _inject("LIST", -1, mode, _prepare(tmp_path / "list", refs), refs["quick"])
+    assert listed.returncode == 0, listed.stderr
+    steps = listed.stderr.splitlines()
+    # links made, folders exchanged; or (the exchange refused) journal written, 3 files moved
+    # aside and in, journal removed
+    assert len(steps) == (2 if mode == "swap" else 9), steps
+    outcomes = []
+    for at, step in enumerate(steps):
+        out = _prepare(tmp_path / str(at), refs)
+        proc = _inject(how, at, mode, out, refs["quick"])
+        assert proc.returncode == (-signal.SIGKILL if how == "KILL" else 130), proc.stderr
+        assert "Traceback" not in proc.stderr, proc.stderr
+        if how == "INT" or mode == "swap":  # consistent at once
+            _assert_old_or_new(out, refs, "quick")
+        if how == "INT":
+            assert not _staging(tmp_path / str(at)), f"{step}: staging or backup left behind"
+        recover(out)  # the first thing the next run does
+        outcomes.append((step, _assert_old_or_new(out, refs, "quick")))
+        assert not [p for p in out.parent.iterdir() if BACKUP in p.name], f"{step}: backup left"
+    # Before the swap or the journal's removal the old result stands, after it the new one.
+    commit = "swapped" if mode == "swap" else "committed"
+    assert outcomes == [(s, "new" if s == commit else "old") for s in steps], outcomes
+
+
+def test_a_later_run_after_a_killed_publish_writes_the_new_result(tmp_path, refs):
     out = _prepare(tmp_path, refs)
-    cmd = [sys.executable, "-c", _INJECT, how, "make", str(refs["new"]), "-o", str(out), "-q"]
-    proc = subprocess.run(cmd + FORMATS, capture_output=True, text=True, timeout=120)
-    assert proc.returncode != 0, "the injected interruption did not happen"
-    _assert_old_or_new(out, refs)
+    killed = _inject("KILL", 3, "journal", out, refs["quick"])  # a file moved aside, not in
+    assert killed.returncode == -signal.SIGKILL
+    assert [p for p in tmp_path.iterdir() if BACKUP in p.name], "no journal to recover from"
+    status, err = _quiet_main(["make", str(refs["quick"]), "-o", str(out), *FORMATS, "-q"])
+    assert status == 0, err
+    assert _assert_old_or_new(out, refs, "quick") == "new"
+    assert not [p for p in tmp_path.iterdir() if BACKUP in p.name or STAGING in p.name]
+
+
+def test_a_folder_with_a_users_subfolder_and_link_is_swapped_whole(tmp_path, refs):
+    out = _prepare(tmp_path, refs)
+    (out / "mine").mkdir()
+    (out / "mine" / "sketch.txt").write_text("a sketch", encoding="utf-8")
+    (out / "link").symlink_to("notes.txt")
+    before = (out / "notes.txt").stat().st_ino
+    status, err = _quiet_main(["make", str(refs["quick"]), "-o", str(out), *FORMATS, "-q"])
+    assert status == 0, err
+    assert (out / "mine" / "sketch.txt").read_text(encoding="utf-8") == "a sketch"
+    assert os.readlink(out / "link") == "notes.txt"
+    assert (out / "notes.txt").stat().st_ino == before, "the user's file was copied, not kept"
+    (out / "link").unlink()
+    shutil.rmtree(out / "mine")
+    assert _assert_old_or_new(out, refs, "quick") == "new"
 
 
 # --- a full disk ------------------------------------------------------------------------------
@@ -249,7 +313,7 @@ def _assert_disk_full_survived(out: Path, status: int, stderr: str, refs: dict) 
     assert status != 0
     assert "Traceback" not in stderr, stderr
     assert "No space left on device" in stderr, stderr
-    assert stderr.startswith("fabgen"), stderr
+    assert stderr.startswith("fabgen") and str(out) in stderr, stderr
     assert _assert_old_or_new(out, refs) == "old"
     assert not _staging(out.parent), "the failed build left its staging folder"
 

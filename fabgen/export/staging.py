@@ -1,30 +1,62 @@
-"""Write a run's output files into a folder without ever losing or half-overwriting earlier ones."""
+"""Write a run's output files into a folder without ever losing or half-overwriting earlier ones.
+
+Files are written into a staging folder beside the output folder and published at the end in
+one of two ways:
+
+* **swap** (Linux): the files of the output folder that the run does not rewrite (the user's,
+  and earlier results of other formats) are hard-linked into the staging folder, which then
+  changes places with the output folder in one ``renameat2(RENAME_EXCHANGE)``. A kill at any
+  moment leaves the complete old folder or the complete new one.
+* **journal** (elsewhere, or where links or the exchange are refused): a journal listing the
+  planned moves is written first, each old file is moved aside before its new one is moved in,
+  and the journal is removed when all are in. An exception rolls the moves back at once; after
+  a kill the next run rolls them back (:func:`recover`) before doing anything else.
+
+Files in the output folder that the run did not write are never deleted, moved or changed.
+"""
 
 from __future__ import annotations
 
+import ctypes
+import errno
+import json
 import os
 import shutil
+import sys
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["staged_output"]
+try:
+    import fcntl
+except ImportError:  # Windows: no advisory locks; recovery then assumes no concurrent run
+    fcntl = None  # type: ignore[assignment]
+
+__all__ = ["recover", "staged_output"]
 
 _TMP_MARK = ".fabgen-tmp-"
+_OLD_MARK = ".fabgen-old-"
+_JOURNAL = "journal.json"
+_RENAME_EXCHANGE = 2  # linux/fs.h
+_AT_FDCWD = -100
+
+
+def _checkpoint(step: str) -> None:
+    """Called between the steps of a publish; the tests replace it to kill the run there."""
 
 
 @contextmanager
 def staged_output(target: Path | str) -> Iterator[Path]:
-    """Yield a fresh temporary folder beside ``target``; on success move its contents into it.
+    """Yield a fresh temporary folder beside ``target``; on success publish its contents there.
 
     The staging folder is ``target.parent / ".{target.name}.fabgen-tmp-XXXX"`` (made with
-    :func:`tempfile.mkdtemp`, so it is on the target's filesystem). On normal exit: if ``target``
-    does not exist the staging folder is renamed to it in one step; otherwise each staged file
-    (recursively, creating subfolders) is moved into ``target`` with :func:`os.replace`, which is
-    atomic per file, and the staging folder is removed. Files in ``target`` that the run did not
-    write are left alone. On any exception (``KeyboardInterrupt`` too) the staging folder is
-    removed, ``target`` is untouched and the exception propagates.
+    :func:`tempfile.mkdtemp`, so it is on the target's filesystem). A publish left unfinished
+    by an earlier, killed run is rolled back first (:func:`recover`). On normal exit: if
+    ``target`` does not exist the staging folder is renamed to it; otherwise its files are
+    published as the module docstring says (swap, else journal), so ``target`` ends up with
+    the new files and every other file it held. On any exception (``KeyboardInterrupt`` too)
+    the staging folder is removed, ``target`` is as it was and the exception propagates.
 
     Args:
         target: output folder; created if missing, parents too.
@@ -44,6 +76,7 @@ def staged_output(target: Path | str) -> Iterator[Path]:
     created = _missing_ancestors(parent)
     parent.mkdir(parents=True, exist_ok=True)
     try:
+        recover(target)
         stage = Path(tempfile.mkdtemp(prefix=f".{target.name or 'output'}{_TMP_MARK}", dir=parent))
     except BaseException:
         _remove_empty(created)
@@ -56,6 +89,54 @@ def staged_output(target: Path | str) -> Iterator[Path]:
         shutil.rmtree(stage, ignore_errors=True)
         _remove_empty(created)
         raise
+
+
+def recover(target: Path | str) -> bool:
+    """Roll back a journaled publish into ``target`` that a killed run left unfinished.
+
+    Publishes of live runs (their backup folder locked) are left alone. Returns whether
+    anything was rolled back or cleaned up.
+    """
+    target = Path(target).resolve()
+    if not target.parent.is_dir():
+        return False
+    prefix = f".{target.name}{_OLD_MARK}"
+    found = False
+    for backup in sorted(p for p in target.parent.iterdir() if p.name.startswith(prefix)):
+        with _locked(backup) as mine:
+            if not mine:
+                continue  # a live run is publishing
+            journal = backup / _JOURNAL
+            if journal.exists():
+                plan = json.loads(journal.read_text(encoding="utf-8"))
+                _roll_back(target, backup, plan)
+                shutil.rmtree(plan["stage"], ignore_errors=True)
+            # Without a journal it was not written yet (nothing moved) or removed (all moved).
+            shutil.rmtree(backup, ignore_errors=True)
+            found = True
+    return found
+
+
+@contextmanager
+def _locked(folder: Path) -> Iterator[bool]:
+    """Hold an advisory lock on a folder; yields False if another process holds it."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        yield fcntl is None
+        return
+    try:
+        if fcntl is None:
+            yield True
+            return
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            yield False
+            return
+        yield True
+    finally:
+        os.close(fd)
 
 
 def _refuse_non_folder(target: Path) -> None:
@@ -103,11 +184,158 @@ def _publish(stage: Path, target: Path) -> None:
             if not target.is_dir():
                 raise
     folders, moves = _plan_moves(stage, target)
-    for folder in folders:
-        folder.mkdir(exist_ok=True)
-    for src, dst in moves:
-        os.replace(src, dst)
-    shutil.rmtree(stage)
+    if not _swap(stage, target):
+        _publish_journaled(stage, target, folders, moves)
+
+
+# --- swap: one atomic exchange of whole folders --------------------------------------------------
+
+
+def _swap(stage: Path, target: Path) -> bool:
+    """Publish by exchanging the folders; False (nothing changed) where that cannot be done."""
+    try:
+        # Our own working directory would be left in the old folder as it is deleted.
+        inside = Path.cwd().is_relative_to(target)
+    except OSError:
+        inside = False
+    if sys.platform != "linux" or inside:
+        return False
+    linked: list[Path] = []
+    try:
+        _link_others(target, stage, linked)
+        stage.chmod(target.stat().st_mode & 0o7777)
+        _checkpoint("swap")
+        _exchange(stage, target)
+    except OSError:
+        # EXDEV (a mount inside), EPERM (no hard links here), EINVAL (no RENAME_EXCHANGE) ...
+        for path in reversed(linked):
+            if path.is_dir() and not path.is_symlink():
+                path.rmdir()
+            else:
+                path.unlink()
+        return False
+    _checkpoint("swapped")
+    try:
+        _keep_strays(stage, target)  # stage now holds the old folder
+    except OSError:
+        return True  # rather leave the old folder beside than lose a file in it
+    shutil.rmtree(stage, ignore_errors=True)
+    return True
+
+
+def _link_others(old: Path, new: Path, made: list[Path]) -> None:
+    """Hard-link into ``new`` every file of ``old`` that ``new`` lacks (subfolders merged).
+
+    Raises OSError, after appending to ``made`` what it made, when a file cannot be linked
+    or is neither a file, a folder nor a symlink.
+    """
+    with os.scandir(old) as entries:
+        for entry in entries:
+            dst = new / entry.name
+            if entry.is_dir(follow_symlinks=False):
+                if not dst.exists():
+                    dst.mkdir()
+                    made.append(dst)
+                    shutil.copymode(entry.path, dst)
+                _link_others(Path(entry.path), dst, made)
+            elif os.path.lexists(dst):
+                continue  # rewritten by this run
+            elif entry.is_symlink():
+                os.symlink(os.readlink(entry.path), dst)
+                made.append(dst)
+            elif entry.is_file(follow_symlinks=False):
+                os.link(entry.path, dst, follow_symlinks=False)
+                made.append(dst)
+            else:
+                raise OSError(errno.EINVAL, "not a regular file, folder or link", entry.path)
+
+
+def _exchange(a: Path, b: Path) -> None:
+    """Swap two paths atomically (Linux ``renameat2`` with ``RENAME_EXCHANGE``)."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    renameat2 = getattr(libc, "renameat2", None)
+    if renameat2 is None:
+        raise OSError(errno.ENOSYS, "renameat2 is not available")
+    if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) != 0:
+        code = ctypes.get_errno()
+        raise OSError(code, os.strerror(code), str(a), None, str(b))
+
+
+def _keep_strays(old: Path, new: Path) -> None:
+    """Move into ``new`` any file of ``old`` it lacks: one made while the links were made."""
+    with os.scandir(old) as entries:
+        for entry in entries:
+            dst = new / entry.name
+            if entry.is_dir(follow_symlinks=False) and dst.is_dir() and not dst.is_symlink():
+                _keep_strays(Path(entry.path), dst)
+            elif not os.path.lexists(dst):
+                os.rename(entry.path, dst)
+
+
+# --- journal: moves that can be rolled back ------------------------------------------------------
+
+
+def _publish_journaled(
+    stage: Path, target: Path, folders: list[Path], moves: list[tuple[Path, Path]]
+) -> None:
+    """Move the staged files in one by one, old ones aside first, under a journal."""
+    backup = Path(tempfile.mkdtemp(prefix=f".{target.name}{_OLD_MARK}", dir=target.parent))
+    rel = [str(dst.relative_to(target)) for _, dst in moves]
+    plan = {
+        "stage": str(stage),
+        "files": rel,
+        "had_old": [r for r, (_, dst) in zip(rel, moves, strict=True) if os.path.lexists(dst)],
+        "folders": [str(f.relative_to(target)) for f in folders if not f.exists()],
+    }
+    with _locked(backup):  # so that recover() in a concurrent run leaves it alone
+        _write_journal(backup, plan)
+        try:
+            for folder in folders:
+                folder.mkdir(exist_ok=True)
+            for name, (src, dst) in zip(rel, moves, strict=True):
+                if name in plan["had_old"]:
+                    aside = backup / "old" / name
+                    aside.parent.mkdir(parents=True, exist_ok=True)
+                    os.replace(dst, aside)
+                    _checkpoint(f"aside {name}")
+                os.replace(src, dst)
+                _checkpoint(f"in {name}")
+        except BaseException:
+            _roll_back(target, backup, plan)
+            shutil.rmtree(backup, ignore_errors=True)
+            raise
+        (backup / _JOURNAL).unlink()  # the commit: from here on the new files stand
+    _checkpoint("committed")
+    shutil.rmtree(backup, ignore_errors=True)
+    shutil.rmtree(stage, ignore_errors=True)
+
+
+def _write_journal(backup: Path, plan: dict) -> None:
+    """Write the journal durably: written in full and flushed before it takes its name."""
+    part = backup / f"{_JOURNAL}.part"
+    with open(part, "w", encoding="utf-8") as f:
+        json.dump(plan, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(part, backup / _JOURNAL)
+    _checkpoint("journal")
+
+
+def _roll_back(target: Path, backup: Path, plan: dict) -> None:
+    """Put the old files back and take out new files that had no old version."""
+    had_old = set(plan["had_old"])
+    for name in plan["files"]:
+        aside, dst = backup / "old" / name, target / name
+        if os.path.lexists(aside):
+            os.replace(aside, dst)
+        elif name not in had_old and os.path.lexists(dst):
+            dst.unlink()
+        # else: its old file was not moved aside yet, so it is still in place
+    for name in reversed(plan["folders"]):
+        try:
+            (target / name).rmdir()
+        except OSError:
+            pass  # not empty: someone's files are in it now
 
 
 def _plan_moves(stage: Path, target: Path) -> tuple[list[Path], list[tuple[Path, Path]]]:
