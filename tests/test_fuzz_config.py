@@ -357,25 +357,17 @@ def test_unexpected_values_are_reported_on_their_line(tmp_path, text, line, word
     assert words in stderr, stderr
 
 
-def _run_cli(config: Path, out: Path) -> tuple[subprocess.CompletedProcess, int]:
-    """``fabgen make`` in a fresh process: the result and the child's peak memory in kB
-    (ru_maxrss of the children waited for so far, so only an upper bound after the first)."""
+def _peak_memory_kb(config: Path, out: Path) -> int:
+    """Peak memory of ``fabgen make`` in a fresh process, in kB (ru_maxrss of the children
+    waited for so far: the largest of them)."""
     cmd = [sys.executable, "-m", "fabgen.cli", "make", str(config), "-o", str(out)]
-    try:
-        proc = subprocess.run(
-            [*cmd, "--formats", "json", "-q"],
-            capture_output=True,
-            text=True,
-            timeout=TIME_LIMIT_S,
-            check=False,
-        )
-    except subprocess.TimeoutExpired:
-        pytest.fail(f"no answer within {TIME_LIMIT_S} s")
-    return proc, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    subprocess.run([*cmd, "--formats", "json", "-q"], capture_output=True, timeout=120)
+    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
 
 
-#: Peak memory (kB) a config near MAX_CONFIG_BYTES may take to load, refused or built.
-MEMORY_LIMIT_KB = 400_000
+#: Peak memory (kB) of a run on a config near MAX_CONFIG_BYTES, refused or built: about
+#: 100 MB are measured, 50 to 70 of them the interpreter and the imports.
+MEMORY_LIMIT_KB = 300_000
 
 
 def _fill(head: str, row, limit: int) -> str:
@@ -406,14 +398,16 @@ def test_a_config_near_the_size_limit_is_answered_in_bounded_time(tmp_path, kind
     config = tmp_path / "config.yaml"
     config.write_text(_fill(head, row, MAX_CONFIG_BYTES))
     assert MAX_CONFIG_BYTES - 100 < config.stat().st_size <= MAX_CONFIG_BYTES
-    proc, peak_kb = _run_cli(config, tmp_path / "o")
-    assert "Traceback" not in proc.stderr, proc.stderr
+    status, stderr, seconds = run_make(config, tmp_path / "o")
+    assert "Traceback" not in stderr, stderr
+    assert seconds < TIME_LIMIT_S, f"{seconds:.1f} s"
+    peak_kb = _peak_memory_kb(config, tmp_path / "o")
     assert peak_kb < MEMORY_LIMIT_KB, f"{peak_kb} kB"
     if kind == "points":
-        assert proc.returncode in (0, 2), proc.stderr
+        assert status in (0, 2), stderr
         return
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.splitlines()
+    assert status == 2, stderr
+    lines = stderr.splitlines()
     assert lines[0].startswith(f"{config}:"), lines[0]
     assert len(lines) == MAX_ISSUES + 1, len(lines)
     assert re.fullmatch(rf"{re.escape(str(config))}: \.\.\. and \d+ more problems .*", lines[-1])

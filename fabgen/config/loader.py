@@ -39,9 +39,9 @@ __all__ = [
 
 #: A config file is hand-written and small; long point lists belong in a CSV file
 #: (``curve: {type: csv}``), which is read far faster than YAML. A file of this size (some
-#: 19,000 points, or 50,000 keys) loads in about a second with libyaml, the pure-Python parser
-#: being several times slower.
-MAX_CONFIG_BYTES = 512 * 1024
+#: 10,000 points, or 27,000 keys) loads in about half a second with libyaml (the pure-Python
+#: parser is several times slower).
+MAX_CONFIG_BYTES = 256 * 1024
 _TOO_LARGE = (
     f"a config file may be at most {MAX_CONFIG_BYTES // 1024} kB; "
     "put a long list of points in a CSV file (curve type csv)"
@@ -53,6 +53,8 @@ _MAX_NODES = 1_000_000
 _MAP_TAG = "tag:yaml.org,2002:map"
 _SEQ_TAG = "tag:yaml.org,2002:seq"
 _MERGE_TAG = "tag:yaml.org,2002:merge"
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+_INT_TAG = "tag:yaml.org,2002:int"
 _POINT_LISTS = frozenset({"points", "control_points"})
 # Error types raised by validators in `models`, whose message is already worded for designers.
 _OWN_ERRORS = frozenset({"empty_dir", "too_few_control_points"})
@@ -296,6 +298,20 @@ class _Tree:
 
     def _scalar(self, node: ScalarNode, path: KeyPath) -> Any:
         """The value of a scalar; an unreadable one is an issue on its line."""
+        text = node.value
+        # Plain numbers, the bulk of a long point list, without the YAML constructor: Python
+        # reads a YAML 1.1 float the same way (else ValueError: ".inf", "1:30"), and an int
+        # of digits without a leading 0 (YAML 1.1 reads "012" as octal).
+        if node.tag == _FLOAT_TAG:
+            try:
+                return float(text)
+            except ValueError:
+                pass
+        elif node.tag == _INT_TAG and text.isdigit() and (text[0] != "0" or text == "0"):
+            try:
+                return int(text)
+            except ValueError:
+                pass  # too many digits: worded below
         constructors = self._constructor.yaml_constructors
         # Called directly, not through construct_object, which would memoise every node.
         construct = constructors.get(node.tag) or constructors[None]
