@@ -462,3 +462,27 @@ def test_make_twice_is_reproducible(tmp_path: Path, capsys) -> None:
     r1, r2 = read_report(first), read_report(second)
     assert r1.pop("timings_s").keys() == r2.pop("timings_s").keys()
     assert r1 == r2
+
+
+class _InterruptingImport:
+    """A meta-path finder that raises KeyboardInterrupt on importing one module (a Ctrl-C
+    during the imports, which take most of a second)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def find_spec(self, fullname, path=None, target=None):
+        if fullname == self.name:
+            raise KeyboardInterrupt
+        return None
+
+
+def test_ctrl_c_during_the_imports_is_one_line_and_130(tmp_path: Path, monkeypatch, capsys):
+    config = tmp_path / "c.yaml"
+    config.write_text("curve: {type: helix, radius: 20, pitch: 10}\n", encoding="utf-8")
+    monkeypatch.delitem(sys.modules, "fabgen.pipeline", raising=False)
+    monkeypatch.setattr(sys, "meta_path", [_InterruptingImport("fabgen.pipeline"), *sys.meta_path])
+    assert main(["make", str(config), "-o", str(tmp_path / "out")]) == 130
+    err = capsys.readouterr().err
+    assert err.startswith("fabgen: interrupted;") and err.count("\n") == 1, err
+    assert not (tmp_path / "out").exists()

@@ -17,7 +17,6 @@ import contextlib
 import io
 import os
 import re
-import resource
 import subprocess
 import sys
 import time
@@ -289,23 +288,38 @@ def test_many_bad_csv_rows_are_reported_in_bounded_time(tmp_path):
 @pytest.mark.parametrize(
     "text, line, allowed",
     [
-        (with_line("radius", "1e50"), LINE["radius"], "between 0.001 and 1000000"),
-        (with_line("width", "1e-20"), LINE["width"], "between 0.001 and 1000000"),
-        (with_line("pitch", "-1e7"), LINE["pitch"], "between -1000000 and 1000000"),
+        (with_line("radius", "1e50"), LINE["radius"], "between 1e-06 and 1000000000"),
+        (with_line("width", "1e-20"), LINE["width"], "between 1e-06 and 1000000000"),
+        (with_line("width", "1e-5"), LINE["width"], "at least 0.00012 mm (1e-06 of it)"),
+        (with_line("pitch", "-1e10"), LINE["pitch"], "between -1000000000 and 1000000000"),
         (with_line("turns", "1e6"), LINE["turns"], "at most 1000"),
         (
             "curve:\n  type: polyline\n"
             "  points: [[0, 0, 0], [1e300, 1e300, 0], [2e300, 0, 1e300]]\n",
             3,
-            "between -1000000 and 1000000",
+            "between -1000000000 and 1000000000",
+        ),
+        (
+            "curve:\n  type: polyline\n  points: [[0, 0, 0], [1e9, 1e9, 0], [1e9, 0, 1e9]]\n",
+            1,
+            "pattern.width: 20 mm (not in the file, so its default) is too small",
         ),
         (
             VALID + "fabrication:\n  sheet: [600, 1e-9]\n",
             LINE["steps"] + 2,
-            "between 0.001 and 1000000",
+            "between 1e-06 and 1000000000",
         ),
     ],
-    ids=["radius 1e50", "width 1e-20", "pitch -1e7", "turns 1e6", "points near 1e300", "sheet"],
+    ids=[
+        "radius 1e50",
+        "width 1e-20",
+        "width 1e-5 on a 120 mm helix",
+        "pitch -1e10",
+        "turns 1e6",
+        "points near 1e300",
+        "default width on a 1e9 mm curve",
+        "sheet",
+    ],
 )
 def test_absurd_sizes_are_refused_not_crashed(tmp_path, text, line, allowed):
     # (They used to crash: radius 1e50 in the ribbon, width 1e-20 and points near 1e300 in
@@ -321,11 +335,15 @@ def test_absurd_sizes_are_refused_not_crashed(tmp_path, text, line, allowed):
 @pytest.mark.parametrize(
     "text",
     [
-        with_line("radius", "1e6").replace("samples: 12", "samples: 48"),
-        with_line("width", "1e-3"),
-        "curve:\n  type: polyline\n  points: [[0, 0, 0], [1e6, 1e6, 0], [1e6, 0, 1e6]]\n",
+        with_line("radius", "1e9").replace("width: 10", "width: 2e3"),
+        with_line("width", "1.2e-4"),
+        with_line("radius", "1e-6")
+        .replace("pitch: 40", "pitch: 1e-6")
+        .replace("width: 10", "width: 1e-6"),
+        "curve:\n  type: polyline\n  points: [[0, 0, 0], [1e9, 1e9, 0], [1e9, 0, 1e9]]\n"
+        "pattern: {type: strip, width: 1e4}\n",
     ],
-    ids=["radius 1e6", "width 1e-3", "points near 1e6"],
+    ids=["radius 1e9", "width 1e-6 of the helix", "a helix of 1e-6 mm", "points near 1e9"],
 )
 def test_sizes_at_the_bounds_are_built_or_refused_by_the_geometry(tmp_path, text):
     config = tmp_path / "config.yaml"
@@ -357,12 +375,19 @@ def test_unexpected_values_are_reported_on_their_line(tmp_path, text, line, word
     assert words in stderr, stderr
 
 
+#: Runs argv[1:] and prints its peak memory: the only child of a fresh interpreter.
+_PEAK = (
+    "import resource, subprocess, sys; subprocess.run(sys.argv[1:], capture_output=True); "
+    "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+)
+
+
 def _peak_memory_kb(config: Path, out: Path) -> int:
-    """Peak memory of ``fabgen make`` in a fresh process, in kB (ru_maxrss of the children
-    waited for so far: the largest of them)."""
+    """Peak memory of ``fabgen make`` in a fresh process, in kB."""
     cmd = [sys.executable, "-m", "fabgen.cli", "make", str(config), "-o", str(out)]
-    subprocess.run([*cmd, "--formats", "json", "-q"], capture_output=True, timeout=120)
-    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    wrapper = [sys.executable, "-c", _PEAK, *cmd, "--formats", "json", "-q"]
+    done = subprocess.run(wrapper, capture_output=True, text=True, timeout=120, check=True)
+    return int(done.stdout)
 
 
 #: Peak memory (kB) of a run on a config near MAX_CONFIG_BYTES, refused or built: about

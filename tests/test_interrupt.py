@@ -380,3 +380,68 @@ def test_a_write_failing_with_enospc_keeps_the_old_result(tmp_path, refs, monkey
     monkeypatch.undo()
     assert failed, "no staged file was written through open()"
     _assert_disk_full_survived(out, status, stderr, refs)
+
+
+# --- the publish of nested folders, in-process ---------------------------------------------
+
+
+def _tree(folder: Path) -> dict[str, bytes | None]:
+    return {
+        str(p.relative_to(folder)): None if p.is_dir() else p.read_bytes()
+        for p in sorted(folder.rglob("*"))
+    }
+
+
+def _nested_publish(target: Path, monkeypatch, mode: str, stop_at: str | None) -> None:
+    """Publish a.txt and parts/p1.txt, parts/new/p2.txt into ``target``; interrupted at the
+    checkpoint ``stop_at``."""
+    from fabgen.export import staging
+
+    def checkpoint(step: str) -> None:
+        if step == stop_at:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(staging, "_checkpoint", checkpoint)
+    if mode == "journal":
+        monkeypatch.setattr(staging, "_exchange", lambda a, b: _raise(errno.EINVAL))
+    with staging.staged_output(target) as stage:
+        (stage / "parts" / "new").mkdir(parents=True)
+        (stage / "a.txt").write_text("new a")
+        (stage / "parts" / "p1.txt").write_text("new p1")
+        (stage / "parts" / "new" / "p2.txt").write_text("new p2")
+
+
+def _raise(code: int):
+    raise OSError(code, os.strerror(code))
+
+
+STEPS = {
+    "swap": ["swap", "swapped"],
+    "journal": ["swap", "journal", "aside a.txt", "in a.txt", "aside parts/p1.txt"]
+    + ["in parts/p1.txt", "in parts/new/p2.txt", "committed"],
+}
+
+
+@pytest.mark.parametrize("mode", ["swap", "journal"])
+def test_an_interrupted_publish_of_subfolders_leaves_the_old_or_the_new_tree(
+    tmp_path, monkeypatch, mode
+):
+    for step in [*STEPS[mode], None]:
+        target = tmp_path / str(step).replace("/", "_").replace(" ", "_") / "out"
+        (target / "parts").mkdir(parents=True)
+        (target / "a.txt").write_text("old a")
+        (target / "parts" / "p1.txt").write_text("old p1")
+        (target / "parts" / "mine.txt").write_text("mine")
+        old = _tree(target)
+        new = {**old, "a.txt": b"new a", "parts/p1.txt": b"new p1"}
+        new.update({"parts/new": None, "parts/new/p2.txt": b"new p2"})
+        try:
+            _nested_publish(target, monkeypatch, mode, step)
+            interrupted = False
+        except KeyboardInterrupt:
+            interrupted = True
+        assert interrupted == (step is not None)
+        expected = new if step in (None, "swapped", "committed") else old
+        assert _tree(target) == expected, step
+        leftovers = [p.name for p in target.parent.iterdir() if p.name != "out"]
+        assert leftovers == [], f"{step}: {leftovers}"

@@ -25,7 +25,7 @@ from pydantic.fields import FieldInfo
 from yaml.constructor import SafeConstructor
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from fabgen.config.models import Config
+from fabgen.config.models import MIN_RELATIVE_SIZE, Config
 
 __all__ = [
     "MAX_CONFIG_BYTES",
@@ -49,12 +49,14 @@ _TOO_LARGE = (
 #: At most this many problems are reported; the rest are counted.
 MAX_ISSUES = 50
 # Aliases can make a small file expand exponentially ("billion laughs"); a real config is tiny.
-_MAX_NODES = 1_000_000
+# A file of MAX_CONFIG_BYTES holds fewer than MAX_CONFIG_BYTES / 2 values without aliases.
+_MAX_NODES = 200_000
 _MAP_TAG = "tag:yaml.org,2002:map"
 _SEQ_TAG = "tag:yaml.org,2002:seq"
 _MERGE_TAG = "tag:yaml.org,2002:merge"
 _FLOAT_TAG = "tag:yaml.org,2002:float"
 _INT_TAG = "tag:yaml.org,2002:int"
+_STR_TAG = "tag:yaml.org,2002:str"
 _POINT_LISTS = frozenset({"points", "control_points"})
 # Error types raised by validators in `models`, whose message is already worded for designers.
 _OWN_ERRORS = frozenset({"empty_dir", "too_few_control_points"})
@@ -299,6 +301,8 @@ class _Tree:
     def _scalar(self, node: ScalarNode, path: KeyPath) -> Any:
         """The value of a scalar; an unreadable one is an issue on its line."""
         text = node.value
+        if node.tag == _STR_TAG:
+            return text  # what SafeConstructor.construct_yaml_str returns
         # Plain numbers, the bulk of a long point list, without the YAML constructor: Python
         # reads a YAML 1.1 float the same way (else ValueError: ".inf", "1:30"), and an int
         # of digits without a leading 0 (YAML 1.1 reads "012" as octal).
@@ -580,7 +584,23 @@ def _read_text(path: Path, file: str) -> str:
         ) from exc
 
 
+#: Deeper flow nesting (``[[[...``) is certainly not a config; YAML parsers keep a list per
+#: level that they scan at every token, so 20,000 levels take seconds.
+_MAX_FLOW_DEPTH = 200
+
+
+def _flow_depth(text: str) -> int:
+    """Upper bound of the nesting of ``[`` and ``{`` (brackets in quotes count too)."""
+    codes = np.frombuffer(text.encode("utf-32-le"), dtype=np.uint32)
+    step = np.isin(codes, (ord("["), ord("{"))).astype(np.int64)
+    step -= np.isin(codes, (ord("]"), ord("}")))
+    return int(np.cumsum(step).max(initial=0))
+
+
 def _compose(text: str, file: str) -> Node | None:
+    if _flow_depth(text) > _MAX_FLOW_DEPTH:
+        # Refused before parsing: both YAML parsers take time quadratic in the depth.
+        raise _fail(file, f"values are nested too deeply (more than {_MAX_FLOW_DEPTH} levels)")
     try:
         return yaml.compose(text, Loader=_Loader)
     except yaml.MarkedYAMLError as exc:
@@ -667,6 +687,51 @@ def _model_issues(exc: ValidationError, file: str, lines: dict[KeyPath, int]) ->
     return issues
 
 
+#: Pattern keys that are sizes in mm, compared with the curve's extent.
+_SIZE_KEYS = ("width", "amplitude", "width_a", "width_b", "strips_left", "strips_right")
+
+
+def _curve_extent(config: Config, points: np.ndarray | None) -> float:
+    """Largest side (mm) of the box around the curve (control points for a B-spline)."""
+    curve = config.curve
+    if curve.type == "helix":
+        return max(2 * curve.radius, abs(curve.pitch) * curve.turns)
+    given = points if curve.type == "csv" else getattr(curve, "points", None)
+    if given is None:
+        given = getattr(curve, "control_points", None)
+    return float(np.ptp(np.asarray(given, dtype=float), axis=0).max()) if given is not None else 0.0
+
+
+def _relative_size_issues(
+    config: Config, points: np.ndarray | None, file: str, lines: dict[KeyPath, int]
+) -> list[ConfigIssue]:
+    """Pattern sizes below :data:`MIN_RELATIVE_SIZE` of the curve's extent."""
+    extent = _curve_extent(config, points)
+    least = MIN_RELATIVE_SIZE * extent
+    issues = []
+    for key in _SIZE_KEYS:
+        value = getattr(config.pattern, key, None)
+        if value is None:
+            continue
+        items = [(key, v) for v in value] if isinstance(value, list) else [(key, value)]
+        for i, (_, v) in enumerate(items):
+            if v == 0 or v >= least:  # 0: no zig-zag (tessellation amplitude)
+                continue
+            path: KeyPath = ("pattern", key, i) if isinstance(value, list) else ("pattern", key)
+            default = "" if ("pattern", key) in lines else " (not in the file, so its default)"
+            issues.append(
+                ConfigIssue(
+                    file,
+                    _line_for(path, lines),
+                    _dotted(path),
+                    f"{v:g} mm{default} is too small for a curve {extent:.4g} mm across: "
+                    f"at least {least:.3g} mm ({MIN_RELATIVE_SIZE:g} of it), or round-off "
+                    "takes the panels' shape",
+                )
+            )
+    return issues
+
+
 def _sort(issues: list[ConfigIssue], file: str, total: int) -> list[ConfigIssue]:
     """Unique issues in reading order (file-level ones last), at most :data:`MAX_ISSUES`."""
     unique = list(dict.fromkeys(issues))
@@ -710,10 +775,13 @@ def _load(path: Path, file: str) -> LoadedConfig:
     except ValidationError as exc:
         model_errors = exc.error_count()
         issues.extend(_model_issues(exc, file, tree.lines))
-    points, csv_issues = _csv_points(data, path, file, tree.lines)
-    issues.extend(csv_issues)
+    points, later_issues = _csv_points(data, path, file, tree.lines)
+    if config is not None and not later_issues:
+        # (Sizes against the curve only once both are valid: the CSV points are the curve.)
+        later_issues = _relative_size_issues(config, points, file, tree.lines)
+    issues.extend(later_issues)
     if issues or config is None:
-        total = len(set(tree.issues)) + model_errors + len(csv_issues)
+        total = len(set(tree.issues)) + model_errors + len(later_issues)
         raise ConfigError(_sort(issues, file, total))
 
     name = config.name or _safe_stem(path.stem)

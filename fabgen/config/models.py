@@ -25,6 +25,7 @@ __all__ = [
     "MAX_SAMPLES",
     "MAX_TURNS",
     "MIN_LENGTH_MM",
+    "MIN_RELATIVE_SIZE",
     "NAME_PATTERN",
     "BsplineCurve",
     "Config",
@@ -48,12 +49,16 @@ __all__ = [
 #: A config name becomes part of file names, so it is limited to a portable file stem.
 NAME_PATTERN = r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$"
 MAX_SAMPLES = 20000
-#: Every length and coordinate lies within these bounds (mm): 1 micrometre to 1 kilometre.
-#: Far outside them the geometry loses its digits (a 1e-20 mm strip on a 60 mm helix has no
-#: significant width left next to its coordinates) or overflows, so such a value is refused
-#: where it is written instead of failing deep in the build.
-MIN_LENGTH_MM = 1e-3
-MAX_LENGTH_MM = 1e6
+#: Every length lies within these bounds (mm) and every coordinate within +-MAX_LENGTH_MM:
+#: far outside them the geometry's squares and cross products overflow or underflow (a radius
+#: of 1e50 mm, points near 1e300), so such a value is refused where it is written instead of
+#: failing deep in the build. The geometry is otherwise scale-free: a 1e-9 mm helix builds.
+MIN_LENGTH_MM = 1e-6
+MAX_LENGTH_MM = 1e9
+#: Every size of a pattern (a width, an amplitude, a strip) is at least this fraction of the
+#: curve's extent (checked by the loader, which knows CSV points too): a 1e-20 mm strip on a
+#: 60 mm helix has no significant width left next to its coordinates.
+MIN_RELATIVE_SIZE = 1e-6
 #: A helix of more turns cannot be sampled finely enough within MAX_SAMPLES.
 MAX_TURNS = 1000.0
 
@@ -110,7 +115,7 @@ class PolylineCurve(_Model):
     """A polyline through explicit points.
 
     Attributes:
-        points: at least 3 points ``[x, y, z]`` in mm, each coordinate within +-1e6.
+        points: at least 3 points ``[x, y, z]`` in mm, each coordinate within +-1e9.
         samples: segments after arc-length resampling; None keeps the points as given.
     """
 
@@ -124,7 +129,7 @@ class BsplineCurve(_Model):
 
     Attributes:
         control_points: at least ``degree + 1`` points ``[x, y, z]`` in mm, each coordinate
-            within +-1e6.
+            within +-1e9.
         degree: polynomial degree, 1..5.
         samples: number of segments after arc-length resampling.
     """
@@ -195,7 +200,8 @@ class StripPattern(_FoldedPattern):
     """A single strip of quads folded along the curve.
 
     Attributes:
-        width: strip width in mm, split evenly between the two sides.
+        width: strip width in mm, split evenly between the two sides; at least 1e-6 of the
+            curve's extent (as every size of a pattern).
     """
 
     type: Literal["strip"] = "strip"

@@ -214,13 +214,19 @@ def _swap(stage: Path, target: Path) -> bool:
             else:
                 path.unlink()
         return False
-    _checkpoint("swapped")
     try:
-        _keep_strays(stage, target)  # stage now holds the old folder
-    except OSError:
-        return True  # rather leave the old folder beside than lose a file in it
-    shutil.rmtree(stage, ignore_errors=True)
+        _checkpoint("swapped")
+    finally:
+        _discard_old(stage, target)  # stage now holds the old folder
     return True
+
+
+def _discard_old(old: Path, new: Path) -> None:
+    try:
+        _keep_strays(old, new)
+    except OSError:
+        return  # rather leave the old folder beside than lose a file in it
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def _link_others(old: Path, new: Path, made: list[Path]) -> None:
@@ -288,8 +294,8 @@ def _publish_journaled(
         "folders": [str(f.relative_to(target)) for f in folders if not f.exists()],
     }
     with _locked(backup):  # so that recover() in a concurrent run leaves it alone
-        _write_journal(backup, plan)
         try:
+            _write_journal(backup, plan)
             for folder in folders:
                 folder.mkdir(exist_ok=True)
             for name, (src, dst) in zip(rel, moves, strict=True):
@@ -305,9 +311,11 @@ def _publish_journaled(
             shutil.rmtree(backup, ignore_errors=True)
             raise
         (backup / _JOURNAL).unlink()  # the commit: from here on the new files stand
-    _checkpoint("committed")
-    shutil.rmtree(backup, ignore_errors=True)
-    shutil.rmtree(stage, ignore_errors=True)
+    try:
+        _checkpoint("committed")
+    finally:
+        shutil.rmtree(backup, ignore_errors=True)
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def _write_journal(backup: Path, plan: dict) -> None:
