@@ -215,7 +215,7 @@ def test_every_error_reported_with_its_line(tmp_path: Path) -> None:
     ]
     lines = str(err).splitlines()
     assert len(lines) == 10
-    radius = "curve.radius: must be between 1e-06 and 1000000000 (inclusive), found -3"
+    radius = "curve.radius: must be between 1e-09 and 1000000000 (inclusive), found -3"
     assert f"{path}:5: {radius}" in lines
     assert f"{path}:2: units: must be 'mm', found 'cm'" in lines
     assert f"{path}:7: curve.turns: must be a finite number, found inf" in lines

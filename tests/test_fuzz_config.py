@@ -288,8 +288,8 @@ def test_many_bad_csv_rows_are_reported_in_bounded_time(tmp_path):
 @pytest.mark.parametrize(
     "text, line, allowed",
     [
-        (with_line("radius", "1e50"), LINE["radius"], "between 1e-06 and 1000000000"),
-        (with_line("width", "1e-20"), LINE["width"], "between 1e-06 and 1000000000"),
+        (with_line("radius", "1e50"), LINE["radius"], "between 1e-09 and 1000000000"),
+        (with_line("width", "1e-20"), LINE["width"], "between 1e-09 and 1000000000"),
         (with_line("width", "1e-5"), LINE["width"], "at least 0.00012 mm (1e-06 of it)"),
         (with_line("pitch", "-1e10"), LINE["pitch"], "between -1000000000 and 1000000000"),
         (with_line("turns", "1e6"), LINE["turns"], "at most 1000"),
@@ -305,9 +305,9 @@ def test_many_bad_csv_rows_are_reported_in_bounded_time(tmp_path):
             "pattern.width: 20 mm (not in the file, so its default) is too small",
         ),
         (
-            VALID + "fabrication:\n  sheet: [600, 1e-9]\n",
+            VALID + "fabrication:\n  sheet: [600, 1e-12]\n",
             LINE["steps"] + 2,
-            "between 1e-06 and 1000000000",
+            "between 1e-09 and 1000000000",
         ),
     ],
     ids=[

@@ -53,7 +53,7 @@ MAX_SAMPLES = 20000
 #: far outside them the geometry's squares and cross products overflow or underflow (a radius
 #: of 1e50 mm, points near 1e300), so such a value is refused where it is written instead of
 #: failing deep in the build. The geometry is otherwise scale-free: a 1e-9 mm helix builds.
-MIN_LENGTH_MM = 1e-6
+MIN_LENGTH_MM = 1e-9
 MAX_LENGTH_MM = 1e9
 #: Every size of a pattern (a width, an amplitude, a strip) is at least this fraction of the
 #: curve's extent (checked by the loader, which knows CSV points too): a 1e-20 mm strip on a
