@@ -222,6 +222,7 @@ def _swap(stage: Path, target: Path) -> bool:
 
 
 def _discard_old(old: Path, new: Path) -> None:
+    """Delete the swapped-out folder, after moving into ``new`` any file only it holds."""
     try:
         _keep_strays(old, new)
     except OSError:
