@@ -204,8 +204,8 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     from fabgen.fabrication.interference import to_report
     from fabgen.fabrication.layout import layout_sheets
     from fabgen.fabrication.panels import face_transforms, panel_solids, trim_cap
-    from fabgen.kinematics.assembly import fold_structure
-    from fabgen.verify import fold_figures
+    from fabgen.kinematics.assembly import fold_angles, fold_structure, structure_coefficients
+    from fabgen.verify import fold_figures, read_fold_text
 
     out.mkdir(parents=True, exist_ok=True)
     with rec("config"):
@@ -226,7 +226,7 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
         text = fold_text(fold_document(cp, pipeline._with_magnitudes(folded), name))
         (out / f"{name}.fold").write_text(text, encoding="utf-8")
     with rec("checks"):
-        figures = fold_figures(json.loads(text), loaded.config.pattern.fold_angle)
+        figures = fold_figures(read_fold_text(text), loaded.config.pattern.fold_angle)
     with rec("svg"):
         (out / f"{name}_cp.svg").write_text(crease_pattern_svg(cp, name), encoding="utf-8")
     with rec("png"):
@@ -236,16 +236,13 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
 
     fab = loaded.config.fabrication
     with rec("solids"):
-
-        def fold_at(angle: float) -> np.ndarray:
-            return fold_structure(cp, sign * np.array([angle])).motion.fold_angle[0]
-
+        coeff = sign * structure_coefficients(cp)
         gap = 0.0 if fab.hinge == "membrane" else fab.hinge_gap
         wanted = np.radians(fab.max_fold_angle)
-        cap = trim_cap(cp, fold_at, fab.thickness, gap, wanted)
+        cap = trim_cap(cp, coeff, fab.thickness, gap, wanted)
         if cap < wanted:
             cap = max(cap - np.radians(pipeline.CAP_MARGIN_DEG), 0.5 * cap)
-        panels = panel_solids(cp, fold_at(cap), fab.thickness, gap)
+        panels = panel_solids(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap)
     figures["fold_cap_deg"] = float(np.degrees(cap))
     motion = folded.motion
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)  # for the ratios

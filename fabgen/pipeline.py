@@ -27,9 +27,9 @@ from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, build_zigzag
 from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
 from fabgen.geometry.strip import build_strip
-from fabgen.kinematics.assembly import fold_structure
+from fabgen.kinematics.assembly import fold_angles, fold_structure, structure_coefficients
 from fabgen.kinematics.motion import FoldedStates
-from fabgen.verify import fold_figures, tolerance_warnings
+from fabgen.verify import fold_figures, read_fold_text, tolerance_warnings
 
 __all__ = [
     "MOTION_RANGE_DEG",
@@ -198,7 +198,7 @@ def make(
                 (stage / f"{name}.fold").write_text(text, encoding="utf-8")
         with _timed(timings, "checks", progress):
             # the checks read the very bytes that are (or would be) written
-            figures = fold_figures(json.loads(text), loaded.config.pattern.fold_angle)
+            figures = fold_figures(read_fold_text(text), loaded.config.pattern.fold_angle)
         if "svg" in formats:
             with _timed(timings, "svg", progress):
                 svg = crease_pattern_svg(plan.cp, name)
@@ -234,17 +234,14 @@ def fabricate(
     fab = plan.loaded.config.fabrication
     cp, name, timings = plan.cp, plan.loaded.name, plan.timings
     sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
-
-    def fold_at(angle: float) -> np.ndarray:
-        return fold_structure(cp, sign * np.array([angle])).motion.fold_angle[0]
-
     gap = 0.0 if fab.hinge == "membrane" else fab.hinge_gap
     with _timed(timings, "panels", progress):
+        coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
         wanted = np.radians(fab.max_fold_angle)
-        cap = trim_cap(cp, fold_at, fab.thickness, gap, wanted)
+        cap = trim_cap(cp, coeff, fab.thickness, gap, wanted)
         if cap < wanted:  # a little short of the limit, so no panel's back is a knife edge
             cap = max(cap - np.radians(CAP_MARGIN_DEG), 0.5 * cap)
-        panels = panel_solids(cp, fold_at(cap), fab.thickness, gap)
+        panels = panel_solids(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap)
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
     if cap < wanted:
         plan.warnings.append(

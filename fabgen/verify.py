@@ -6,6 +6,8 @@ The checks read only what a user's tool would read (the FOLD arrays), so a figur
 
 from __future__ import annotations
 
+import gc
+import json
 from typing import Any
 
 import numpy as np
@@ -22,7 +24,7 @@ from fabgen.geometry.mesh import topology
 from fabgen.kinematics.degree4 import vertex_stars
 from fabgen.kinematics.dof import glued_mesh, numerical_dof
 
-__all__ = ["TOLERANCES", "fold_figures", "tolerance_warnings"]
+__all__ = ["TOLERANCES", "fold_figures", "read_fold_text", "tolerance_warnings"]
 
 #: Largest value of each figure that counts as round-off (relative figures are ratios, the
 #: ``_mm`` ones are scaled by the model's size, angles are in degrees).
@@ -37,6 +39,21 @@ TOLERANCES = {
     "max_fold_angle_mismatch_deg": 1e-9,
     "max_glue_gap_mm": 1e-9,
 }
+
+
+def read_fold_text(text: str) -> dict[str, Any]:
+    """``json.loads`` of a FOLD text, with the cyclic garbage collector paused meanwhile.
+
+    The millions of new lists of a large FOLD file are no cycles, but each collection the
+    collector starts while they are made scans all of them: about half the time of the read.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return json.loads(text)
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def _max(a: np.ndarray) -> float:

@@ -28,7 +28,7 @@ from fabgen.fabrication.panels import (
 from fabgen.geometry.curves import helix_points
 from fabgen.geometry.mesh import CreasePattern, edges_of_faces
 from fabgen.geometry.strip import build_strip
-from fabgen.kinematics.assembly import fold_structure
+from fabgen.kinematics.assembly import fold_angles, fold_structure, structure_coefficients
 from fabgen.pipeline import build
 
 TOL_VOLUME = 1e-3  # mm^3
@@ -49,13 +49,9 @@ def _sign(cp: CreasePattern) -> float:
 
 
 def _panels(cp: CreasePattern, thickness: float) -> PanelSolids:
-    sign = _sign(cp)
-
-    def fold_at(a: float) -> np.ndarray:
-        return fold_structure(cp, sign * np.array([a])).motion.fold_angle[0]
-
-    cap = trim_cap(cp, fold_at, thickness, 0.0, np.radians(170))
-    return panel_solids(cp, fold_at(cap), thickness, 0.0)
+    coeff = _sign(cp) * structure_coefficients(cp)
+    cap = trim_cap(cp, coeff, thickness, 0.0, np.radians(170))
+    return panel_solids(cp, fold_angles(coeff, [cap])[0], thickness, 0.0)
 
 
 def _sweep(cp: CreasePattern, thickness: float, angles: np.ndarray = SWEEP):

@@ -49,7 +49,7 @@ from fabgen.fabrication.solids import (
     sheet_colors,
 )
 from fabgen.geometry.mesh import CreasePattern, topology
-from fabgen.kinematics.assembly import fold_structure
+from fabgen.kinematics.assembly import fold_angles, structure_coefficients
 from fabgen.pipeline import build
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -75,14 +75,10 @@ class Case:
 
 def _case(config: str, hinge: str) -> Case:
     cp = build(load_config(ROOT / "configs" / f"{config}.yaml")).cp
-    sign = np.sign(cp.fold_angle[cp.driver_edge])
-
-    def fold_at(a: float) -> np.ndarray:
-        return fold_structure(cp, sign * np.array([a])).motion.fold_angle[0]
-
+    coeff = np.sign(cp.fold_angle[cp.driver_edge]) * structure_coefficients(cp)
     gap = GAP[hinge]
-    cap = trim_cap(cp, fold_at, THICKNESS, gap, np.radians(170))
-    panels = panel_solids(cp, fold_at(cap), THICKNESS, gap)
+    cap = trim_cap(cp, coeff, THICKNESS, gap, np.radians(170))
+    panels = panel_solids(cp, fold_angles(coeff, [cap])[0], THICKNESS, gap)
     rot, t = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
     designed = place_panels(panels, rot, t)[0]
     strips = flexure_strips(cp, panels) if hinge == "flexure" else None

@@ -11,12 +11,11 @@ as they are.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.geometry.mesh import CreasePattern, Topology, topology
 
 __all__ = [
     "HEX_TRIANGLES",
@@ -90,6 +89,7 @@ def panel_solids(
     fold_at_max: np.ndarray,
     thickness: float,
     gap: float = 0.0,
+    topo: Topology | None = None,
 ) -> PanelSolids:
     """Tapered thick panels for a crease pattern.
 
@@ -99,12 +99,14 @@ def panel_solids(
             is folded as far as the panels must allow (valley positive).
         thickness: panel thickness, mm.
         gap: hinge gap at every interior edge, mm (loose panels); 0 for a continuous hinge.
+        topo: the pattern's topology, when the caller has it already.
 
     Returns:
         The panels; a panel whose back would vanish is left for :func:`check_panels`-style
         callers to refuse (its back quad turns inside out).
     """
-    topo = topology(cp.faces, cp.n_vertices)
+    if topo is None:
+        topo = topology(cp.faces, cp.n_vertices)
     # the back closes at mountain folds (fronts turn away from each other)
     trim = np.where(topo.interior_edge & (fold_at_max < 0), np.abs(fold_at_max), 0.0)
     side_edges = topo.face_edges  # side j of face f is edge face_edges[f, j]
@@ -134,7 +136,7 @@ def degenerate_panels(panels: PanelSolids) -> np.ndarray:
 
 def trim_cap(
     cp: CreasePattern,
-    fold_at: Callable[[float], np.ndarray],
+    coefficients: np.ndarray,
     thickness: float,
     gap: float,
     max_fold: float,
@@ -145,15 +147,20 @@ def trim_cap(
     ``thickness * tan(rho / 2)``, which outgrows the panel.
 
     Args:
-        fold_at: signed fold angles ``(e,)`` of every edge at a given main-crease fold (rad).
+        coefficients: ``(e,) float``: ``c_e`` with ``tan(rho_e / 2) = c_e tan(rho / 2)`` at a
+            main-crease fold ``rho`` (as :func:`fabgen.kinematics.assembly.structure_coefficients`,
+            signed so that positive ``rho`` is the way the structure folds).
         max_fold: the requested fold, rad.
 
     Returns:
         The fold in rad (``max_fold`` itself when every panel allows it; 0 if none).
     """
+    # only the fold angles change from one try to the next: 2 atan(c tan(rho / 2))
+    topo = topology(cp.faces, cp.n_vertices)
 
     def fits(angle: float) -> bool:
-        return not degenerate_panels(panel_solids(cp, fold_at(angle), thickness, gap)).any()
+        fold = 2 * np.arctan(coefficients * np.tan(angle / 2))
+        return not degenerate_panels(panel_solids(cp, fold, thickness, gap, topo)).any()
 
     if fits(max_fold):
         return max_fold

@@ -8,9 +8,15 @@ import numpy as np
 
 from fabgen.geometry.mesh import CreasePattern, Motion, topology
 from fabgen.kinematics.degree4 import KinematicsError
-from fabgen.kinematics.motion import FoldedStates, fold_motion, rigid_fit
+from fabgen.kinematics.motion import FoldedStates, fold_motion, motion_coefficients, rigid_fit
 
-__all__ = ["SHEET_RATIO_TOL", "sheet_pattern", "fold_structure"]
+__all__ = [
+    "SHEET_RATIO_TOL",
+    "fold_angles",
+    "fold_structure",
+    "sheet_pattern",
+    "structure_coefficients",
+]
 
 #: How far from +-1 the ratio of two sheets' driver folds (in tan(rho/2)) may be: glued
 #: sheets of these patterns fold their creases by equal magnitudes.
@@ -49,6 +55,30 @@ def _sheet_ratio(cp: CreasePattern, sheet: int) -> float:
             "tan(rho/2); glued sheets need equal folds"
         )
     return float(np.sign(ratio))
+
+
+def structure_coefficients(cp: CreasePattern) -> np.ndarray:
+    """``c_e`` with ``tan(rho_e / 2) = c_e tan(rho_main / 2)`` for every edge of every sheet.
+
+    Only the fold angles, without placing a face: what :func:`fold_structure` folds each
+    sheet by, as one array (``(e,) float``; 0 on borders).
+    """
+    if cp.n_sheets == 1:
+        return motion_coefficients(cp, topology(cp.faces, cp.n_vertices))
+    key = {(int(a), int(b)): e for e, (a, b) in enumerate(cp.edges)}
+    coeff = np.zeros(len(cp.edges))
+    for k in range(cp.n_sheets):
+        sub, ids = sheet_pattern(cp, k)
+        glob = [key[tuple(sorted((int(ids[a]), int(ids[b]))))] for a, b in sub.edges]
+        sub_coeff = motion_coefficients(sub, topology(sub.faces, sub.n_vertices))
+        coeff[glob] = _sheet_ratio(cp, k) * sub_coeff
+    return coeff
+
+
+def fold_angles(coefficients: np.ndarray, driver_angles: np.ndarray) -> np.ndarray:
+    """Signed fold angles ``(s, e)``, rad, of every edge at main-crease folds ``(s,)``, rad."""
+    driver_angles = np.asarray(driver_angles, dtype=float)
+    return 2 * np.arctan(np.tan(driver_angles / 2)[:, None] * coefficients[None, :])
 
 
 def fold_structure(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates:

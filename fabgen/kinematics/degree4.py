@@ -13,14 +13,19 @@ connected mesh of such vertices folds with ``tan(rho_e / 2) = c_e * tan(rho_driv
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 from fabgen.geometry.mesh import Topology
 
-__all__ = ["Degree4Stars", "KinematicsError", "fold_coefficients", "vertex_stars"]
+__all__ = [
+    "CONSISTENCY_TOL",
+    "Degree4Stars",
+    "KinematicsError",
+    "fold_coefficients",
+    "vertex_stars",
+]
 
 _BRANCH_TOL = 1e-6  # rad: how far the designed state may be from an exact branch
 
@@ -102,10 +107,109 @@ def _ratios(stars: Degree4Stars, order: np.ndarray) -> np.ndarray:
     return np.abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
 
 
+#: Largest relative mismatch in ``tan(rho / 2)`` a vertex relation may keep once the
+#: coefficients are fitted to all of them at once: round-off of the crease pattern leaves
+#: about 1e-12 to 1e-9 (it grows with the mesh, as the development accumulates it), a mesh
+#: that is not one mechanism leaves percent. The same bound as the designed state's branch.
+CONSISTENCY_TOL = 1e-6
+
+
+def _ranges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The concatenated integer ranges ``lo[i]:hi[i]``."""
+    n = hi - lo
+    base = np.repeat(lo - np.concatenate([[0], np.cumsum(n)[:-1]]), n)
+    return base + np.arange(n.sum())
+
+
+def _propagate(edges: np.ndarray, unit: np.ndarray, driver: int, n_edges: int):
+    """Coefficients from the driver outwards, one ring of vertices at a time.
+
+    Each vertex takes its scale from its first crease already known, and a crease the first
+    vertex (in vertex order) of a ring that reaches it. Returns ``c`` ``(e,)`` (nan where
+    unreached) and the vertices reached ``(v,) bool``.
+    """
+    c = np.full(n_edges, np.nan)
+    c[driver] = 1.0
+    done = np.zeros(len(edges), dtype=bool)
+    usable = np.abs(unit) >= 1e-300  # a crease that does not fold sets no scale
+    by_edge = np.argsort(edges.ravel(), kind="stable")
+    start = np.searchsorted(edges.ravel()[by_edge], np.arange(n_edges + 1))
+    fresh = np.array([driver])
+    while len(fresh):
+        ring = np.unique(by_edge[_ranges(start[fresh], start[fresh + 1])] // 4)
+        ring = ring[~done[ring]]
+        known = ~np.isnan(c[edges[ring]]) & usable[ring]
+        ring, known = ring[known.any(axis=1)], known[known.any(axis=1)]
+        slot = np.argmax(known, axis=1)
+        scale = c[edges[ring, slot]] / unit[ring, slot]
+        ids, vals = edges[ring].ravel(), (unit[ring] * scale[:, None]).ravel()
+        new = np.isnan(c[ids])
+        fresh, first = np.unique(ids[new], return_index=True)
+        c[fresh] = vals[new][first]
+        done[ring] = True
+    return c, done
+
+
+def _refine_magnitudes(
+    c: np.ndarray, edges: np.ndarray, unit: np.ndarray, done: np.ndarray, driver: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares fit of ``log|c|`` to every vertex relation, the driver held at 1.
+
+    The propagated ``c`` meets the relations on its spanning tree exactly and leaves the
+    crease pattern's round-off, summed along the paths, on the others; the fit spreads it so
+    that every relation keeps only a local share. Returns the refined ``c`` and the relative
+    residual of every relation ``(v, 3)`` (creases 1 to 3 against crease 0; 0 where exempt).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.linalg import spsolve
+
+    ref = c[edges[:, :1]]
+    other = c[edges[:, 1:]]
+    rel = (ref != 0) & (other != 0) & (unit[:, 1:] != 0) & done[:, None]
+    v, j = np.nonzero(rel)
+    rows = np.arange(len(v))
+    target = np.log(np.abs(unit[v, j + 1]))
+    a_ids, b_ids = edges[v, 0], edges[v, j + 1]
+    live = np.nonzero(c != 0)[0]
+    col = np.full(len(c), -1)
+    col[live[live != driver]] = np.arange(len(live) - 1)
+    x = np.zeros(len(c))
+    x[live] = np.log(np.abs(c[live]))
+
+    def resid(xv: np.ndarray) -> np.ndarray:
+        return xv[b_ids] - xv[a_ids] - target
+
+    r0 = resid(x)
+    keep_a, keep_b = col[a_ids] >= 0, col[b_ids] >= 0
+    jac = coo_matrix(
+        (
+            np.concatenate([np.ones(keep_b.sum()), -np.ones(keep_a.sum())]),
+            (
+                np.concatenate([rows[keep_b], rows[keep_a]]),
+                np.concatenate([col[b_ids[keep_b]], col[a_ids[keep_a]]]),
+            ),
+        ),
+        shape=(len(v), len(live) - 1),
+    ).tocsc()
+    if jac.shape[1] and len(v):
+        # solve for the correction only: it is tiny, so its own round-off does not matter
+        step = spsolve((jac.T @ jac).tocsc(), -(jac.T @ r0), permc_spec="COLAMD")
+        x[live[live != driver]] += np.atleast_1d(step)
+    out = np.where(c == 0, 0.0, np.sign(c) * np.exp(x))
+    out[driver] = 1.0
+    residual = np.zeros(unit[:, 1:].shape)
+    residual[v, j] = np.expm1(np.abs(resid(x)))
+    return out, residual
+
+
 def fold_coefficients(
     stars: Degree4Stars, designed: np.ndarray, driver: int, n_edges: int
 ) -> np.ndarray:
     """Coefficients ``c`` with ``tan(rho_e / 2) = c_e tan(rho_driver / 2)`` for every edge.
+
+    Signs (and which creases stay flat) come from propagating the vertex relations out from
+    the driver; the magnitudes are then fitted to all relations at once (see
+    :func:`_refine_magnitudes`), so round-off does not pile up with the distance.
 
     Args:
         stars: the mesh's interior vertices.
@@ -115,44 +219,36 @@ def fold_coefficients(
         n_edges: number of edges; border edges get 0.
 
     Raises:
-        KinematicsError: two vertices that ask different folds of one edge (no single DOF),
-            or interior edges no vertex reaches.
+        KinematicsError: two vertices that ask different folds of one edge (a sign, or a
+            magnitude off by more than :data:`CONSISTENCY_TOL`: no single DOF), or interior
+            edges no vertex reaches.
     """
     order, sigma = _branch(stars, designed)
     k = _ratios(stars, order)
     edges = np.take_along_axis(stars.edges, order, axis=1)
     # tan(rho/2) of the four creases per unit of the first alike crease
     unit = np.column_stack([np.ones_like(k), sigma * k, np.ones_like(k), -sigma * k])
-    at_edge: dict[int, list[int]] = {}
-    for v, row in enumerate(edges):
-        for e in row:
-            at_edge.setdefault(int(e), []).append(v)
-    c = np.full(n_edges, np.nan)
-    c[driver] = 1.0
-    queue = deque([driver])
-    done = np.zeros(len(edges), dtype=bool)
-    while queue:
-        e = queue.popleft()
-        for v in at_edge.get(e, []):
-            if done[v]:
-                continue
-            j = int(np.nonzero(edges[v] == e)[0][0])
-            if abs(unit[v, j]) < 1e-300:
-                continue
-            scale = c[e] / unit[v, j]
-            for ee, val in zip(edges[v], unit[v] * scale, strict=True):
-                if np.isnan(c[ee]):
-                    c[ee] = val
-                    queue.append(int(ee))
-                elif abs(c[ee] - val) > 1e-9 * max(1.0, abs(val)):
-                    raise KinematicsError(
-                        f"vertex {stars.vertex[v]} asks a fold of edge {ee} that its "
-                        "neighbours contradict: the mesh is not a one-DOF mechanism",
-                        vertex=int(stars.vertex[v]),
-                    )
-            done[v] = True
+    c, done = _propagate(edges, unit, driver, n_edges)
     reached = np.unique(edges[done])
     missing = np.setdiff1d(np.unique(edges), reached)
     if len(missing):
         raise KinematicsError(f"edge {missing[0]} is not driven by the motion of edge {driver}")
-    return np.nan_to_num(c, nan=0.0)
+    c = np.nan_to_num(c, nan=0.0)
+    ask = unit * c[edges[:, :1]]
+    wrong_sign = done & np.any(np.sign(ask) != np.sign(c[edges]), axis=1)
+    c, residual = _refine_magnitudes(c, edges, unit, done, driver)
+    off = residual.max(axis=1) if residual.size else np.zeros(len(edges))
+    bad = np.nonzero(wrong_sign | (off > CONSISTENCY_TOL))[0]
+    if len(bad):
+        v = bad[np.argmax(np.where(wrong_sign[bad], np.inf, off[bad]))]
+        e = (
+            edges[v, 1 + int(np.argmax(residual[v]))]
+            if not wrong_sign[v]
+            else edges[v][np.argmax(np.sign(ask[v]) != np.sign(c[edges[v]]))]
+        )
+        raise KinematicsError(
+            f"vertex {stars.vertex[v]} asks a fold of edge {e} that its neighbours "
+            "contradict: the mesh is not a one-DOF mechanism",
+            vertex=int(stars.vertex[v]),
+        )
+    return c

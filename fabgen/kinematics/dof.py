@@ -109,7 +109,8 @@ def _sparse_dof(jac) -> DofResult:
     # ARPACK starts from a random vector unless given one: a fixed start keeps reports
     # byte-identical from run to run
     start = np.linspace(1.0, 2.0, gram.shape[0])
-    top = float(eigsh(gram, k=1, which="LA", return_eigenvectors=False, v0=start)[0])
+    # the largest eigenvalue only sets the scale: three digits are plenty (and ten times faster)
+    top = float(eigsh(gram, k=1, which="LA", return_eigenvectors=False, v0=start, tol=1e-3)[0])
     shift = -SPARSE_TOL * top
     low, vec = eigsh(
         gram - shift * identity(gram.shape[0]), k=_SPARSE_K, sigma=0.0, which="LM", v0=start

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,28 +54,47 @@ def rigid_fit(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 def _axis_rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotations ``(s, 3, 3)`` about one unit axis by ``s`` angles (Rodrigues)."""
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    """Rotations ``(m, s, 3, 3)`` about ``m`` unit axes ``(m, 3)`` by angles ``(m, s)``
+    (Rodrigues)."""
+    x, y, z = axis[:, 0], axis[:, 1], axis[:, 2]
+    zero = np.zeros_like(x)
+    k = np.stack([zero, -z, y, z, zero, -x, -y, x, zero], axis=-1).reshape(-1, 1, 3, 3)
+    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
     return np.eye(3) + s * k + (1 - c) * (k @ k)
 
 
-def _face_tree(topo: Topology, n_faces: int, root: int) -> list[tuple[int, int, int]]:
-    """Breadth-first spanning tree of the faces: ``(parent, child, shared edge)``."""
+def _face_tree(topo: Topology, n_faces: int, root: int) -> list[tuple[np.ndarray, ...]]:
+    """Breadth-first spanning tree of the faces, one level (tree depth) at a time.
+
+    Returns:
+        Per level ``(parent, child, shared edge)``, each ``(m,) int``; within a level the
+        faces come in the order a first-in first-out search meets them.
+    """
+    side = topo.face_edges
+    other = np.where(
+        topo.right_face[side] == np.arange(n_faces)[:, None],
+        topo.left_face[side],
+        topo.right_face[side],
+    )  # (f, k): the face across each side, or -1
     seen = np.zeros(n_faces, dtype=bool)
     seen[root] = True
-    tree, queue = [], deque([root])
-    while queue:
-        f = queue.popleft()
-        for e in topo.face_edges[f]:
-            g = topo.left_face[e] if topo.right_face[e] == f else topo.right_face[e]
-            if g >= 0 and not seen[g]:
-                seen[g] = True
-                tree.append((f, int(g), int(e)))
-                queue.append(g)
+    levels, front = [], np.array([root])
+    while len(front):
+        nbr, edge = other[front].ravel(), side[front].ravel()
+        par = np.repeat(front, side.shape[1])
+        ok = nbr >= 0
+        ok[ok] = ~seen[nbr[ok]]
+        nbr, edge, par = nbr[ok], edge[ok], par[ok]
+        _, first = np.unique(nbr, return_index=True)
+        first.sort()  # the order of discovery
+        nbr, edge, par = nbr[first], edge[first], par[first]
+        seen[nbr] = True
+        if len(nbr):
+            levels.append((par, nbr, edge))
+        front = nbr
     if not seen.all():
         raise ValueError("the faces are not connected; one motion needs one connected sheet")
-    return tree
+    return levels
 
 
 def place_faces(
@@ -87,6 +105,7 @@ def place_faces(
     Each child face is its parent's placement composed with the rotation about their shared
     crease (in crease-pattern coordinates) by minus the signed fold angle, taken about the
     direction in which the parent runs along that edge: that is what makes valleys positive.
+    All faces of one depth of the spanning tree are placed at once.
 
     Args:
         cp: the crease pattern.
@@ -104,15 +123,15 @@ def place_faces(
     r0, t0 = rigid_fit(flat[cp.faces[root]], cp.vertices_3d[cp.faces[root]])
     rot[root], tr[root] = r0, t0
     for parent, child, e in _face_tree(topo, cp.n_faces, root):
-        a, b = topo.edges[e]
-        if topo.right_face[e] == parent:
-            a, b = b, a
+        a, b = topo.edges[e, 0], topo.edges[e, 1]
+        swap = topo.right_face[e] == parent
+        a, b = np.where(swap, b, a), np.where(swap, a, b)
         axis = flat[b] - flat[a]
-        axis /= np.linalg.norm(axis)
-        r_e = _axis_rotations(axis, -fold[:, e])
+        axis /= np.linalg.norm(axis, axis=1)[:, None]
+        r_e = _axis_rotations(axis, -fold[:, e].T)  # (m, s, 3, 3)
         rot[child] = rot[parent] @ r_e
-        pivot = flat[a] - r_e @ flat[a]
-        tr[child] = np.einsum("sij,sj->si", rot[parent], pivot) + tr[parent]
+        pivot = flat[a][:, None] - np.einsum("msij,mj->msi", r_e, flat[a])
+        tr[child] = np.einsum("msij,msj->msi", rot[parent], pivot) + tr[parent]
     return rot, tr
 
 
@@ -122,6 +141,22 @@ def motion_coefficients(cp: CreasePattern, topo: Topology) -> np.ndarray:
     return fold_coefficients(stars, cp.fold_angle, cp.driver_edge, len(topo.edges))
 
 
+def _corner_mean(faces: np.ndarray, n_vertices: int, corners: np.ndarray) -> np.ndarray:
+    """Each vertex at the mean of the positions its faces give it: ``(s, n, 3)`` from
+    ``corners`` ``(s, f, k, 3)``."""
+    from scipy.sparse import csr_matrix
+
+    slots = faces.size
+    count = np.bincount(faces.ravel(), minlength=n_vertices)
+    share = csr_matrix(
+        (1.0 / count[faces.ravel()], (faces.ravel(), np.arange(slots))),
+        shape=(n_vertices, slots),
+    )
+    s = len(corners)
+    stacked = corners.transpose(1, 2, 0, 3).reshape(slots, 3 * s)
+    return np.ascontiguousarray((share @ stacked).reshape(n_vertices, s, 3).transpose(1, 0, 2))
+
+
 def assemble(cp: CreasePattern, topo: Topology, fold: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Vertex positions for given fold angles, and how far the faces disagree on them.
 
@@ -129,22 +164,22 @@ def assemble(cp: CreasePattern, topo: Topology, fold: np.ndarray) -> tuple[np.nd
         fold: ``(s, e) float, rad``: signed fold angle of every edge in each state.
 
     Returns:
-        ``(s, n, 3)`` positions (each vertex from the first face that holds it) and the
-        closure residual ``(s,) float, mm``: the largest distance between the positions that
-        two faces sharing a vertex give it (0 exactly when the fold angles close every loop).
+        ``(s, n, 3)`` positions (each vertex at the mean of what its faces give it, so the
+        faces share what round-off leaves between them instead of the last faces of the
+        tree taking all of it) and the closure residual ``(s,) float, mm``: the largest
+        distance between the positions that a vertex's first face and any other face give it
+        (0 exactly when the fold angles close every loop).
     """
     root = int(topo.left_face[cp.driver_edge])
     rot, tr = place_faces(cp, topo, fold, root)
     flat = np.column_stack([cp.vertices_2d, np.zeros(cp.n_vertices)])
     corners = np.einsum("fsij,fkj->sfki", rot, flat[cp.faces]) + tr.transpose(1, 0, 2)[:, :, None]
-    first_face = np.full(cp.n_vertices, -1)
+    ids, first = np.unique(cp.faces.ravel(), return_index=True)  # each vertex's first corner
+    first_face = np.zeros(cp.n_vertices, dtype=int)
     first_slot = np.zeros(cp.n_vertices, dtype=int)
-    for f in range(cp.n_faces - 1, -1, -1):
-        first_face[cp.faces[f]] = f
-        first_slot[cp.faces[f]] = np.arange(cp.faces.shape[1])
-    verts = corners[:, first_face, first_slot]
-    gap = np.linalg.norm(corners - verts[:, cp.faces], axis=-1)
-    return verts, gap.max(axis=(1, 2))
+    first_face[ids], first_slot[ids] = np.divmod(first, cp.faces.shape[1])
+    gap = np.linalg.norm(corners - corners[:, first_face, first_slot][:, cp.faces], axis=-1)
+    return _corner_mean(cp.faces, cp.n_vertices, corners), gap.max(axis=(1, 2))
 
 
 def fold_motion(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates:

@@ -1,0 +1,132 @@
+"""The vectorised kinematics: fold angles without placing faces, the trim cap from them, the
+least-squares coefficients (round-off accepted, contradictions refused), long meshes."""
+
+from __future__ import annotations
+
+import gc
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from geometry_cases import random_spiral_bspline
+
+from fabgen.fabrication.panels import degenerate_panels, panel_solids, trim_cap
+from fabgen.geometry.checks import angle_defects, isometry_errors, kawasaki_errors
+from fabgen.geometry.folds import signed_fold_angles
+from fabgen.geometry.mesh import topology
+from fabgen.geometry.patterns import build_cellular, build_tessellation
+from fabgen.kinematics.assembly import fold_angles, fold_structure, structure_coefficients
+from fabgen.kinematics.degree4 import KinematicsError, vertex_stars
+from fabgen.kinematics.motion import fold_motion
+from fabgen.verify import read_fold_text
+
+ANGLES = np.radians(np.linspace(3, 177, 9))
+
+
+def _tessellation(samples: int = 30, widths=(3.0, 3.0)):
+    points = random_spiral_bspline(4, samples=samples)
+    return build_tessellation(points, np.radians(90), 1, list(widths), list(widths)).cp
+
+
+def _cellular():
+    points = random_spiral_bspline(5, samples=24)
+    return build_cellular(points, np.radians(80), -1, (2, 3), 3.0, 2.5).cp
+
+
+@pytest.mark.parametrize("make", [_tessellation, _cellular], ids=["tessellation", "cellular"])
+def test_structure_coefficients_fold_as_the_structure_does(make):
+    cp = make()
+    sign = np.sign(cp.fold_angle[cp.driver_edge])
+    folded = fold_structure(cp, sign * ANGLES).motion.fold_angle
+    direct = fold_angles(sign * structure_coefficients(cp), ANGLES)
+    assert direct.shape == folded.shape
+    assert np.abs(direct - folded).max() < 1e-12
+    # and they are the designed state's folds at the designed crease fold
+    designed = fold_angles(structure_coefficients(cp), cp.fold_angle[[cp.driver_edge]])[0]
+    assert np.abs(designed - cp.fold_angle).max() < 1e-9
+
+
+def _cap_by_folding(cp, thickness: float, max_fold: float) -> float:
+    """The cap as it was found before: bisection on the folded structure's own angles."""
+    sign = np.sign(cp.fold_angle[cp.driver_edge])
+
+    def fits(a: float) -> bool:
+        fold = fold_structure(cp, sign * np.array([a])).motion.fold_angle[0]
+        return not degenerate_panels(panel_solids(cp, fold, thickness)).any()
+
+    lo, hi = 0.0, max_fold
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    return lo
+
+
+@pytest.mark.parametrize("make", [_tessellation, _cellular], ids=["tessellation", "cellular"])
+def test_trim_cap_from_coefficients_is_the_cap_of_the_folded_structure(make):
+    cp = make()
+    coeff = np.sign(cp.fold_angle[cp.driver_edge]) * structure_coefficients(cp)
+    thickness, wanted = 1.5, np.radians(175)
+    cap = trim_cap(cp, coeff, thickness, 0.0, wanted)
+    assert 0 < cap < wanted  # thick enough to be capped
+    assert cap == pytest.approx(_cap_by_folding(cp, thickness, wanted), abs=1e-10)
+    ok = panel_solids(cp, fold_angles(coeff, [cap])[0], thickness)
+    over = panel_solids(cp, fold_angles(coeff, [cap + 1e-6])[0], thickness)
+    assert not degenerate_panels(ok).any() and degenerate_panels(over).any()
+
+
+def test_round_off_in_the_crease_pattern_folds_and_a_real_contradiction_is_refused():
+    cp = _tessellation(samples=60, widths=(3.0, 3.0, 3.0))
+    size = np.ptp(cp.vertices_2d, axis=0).max()
+    rng = np.random.default_rng(7)
+    noisy = replace(
+        cp, vertices_2d=cp.vertices_2d + rng.normal(0, 1e-11 * size, cp.vertices_2d.shape)
+    )
+    folded = fold_motion(noisy, np.sign(cp.fold_angle[cp.driver_edge]) * ANGLES)
+    assert folded.closure_error.max() < 1e-8 * size
+    # one interior vertex moved by a percent of a panel: its faces no longer close
+    topo = topology(cp.faces, cp.n_vertices)
+    inner = np.nonzero(topo.interior_vertex)[0]
+    v = inner[len(inner) // 2]
+    edge = np.linalg.norm(np.diff(cp.vertices_2d[cp.faces[:, :2]], axis=1), axis=-1).min()
+    moved = cp.vertices_2d.copy()
+    moved[v] += 0.01 * edge * np.array([0.6, 0.8])
+    with pytest.raises(KinematicsError, match="contradict"):
+        fold_motion(replace(cp, vertices_2d=moved), ANGLES[:1])
+
+
+def test_a_long_tessellation_stays_rigid_to_round_off():
+    """Three hundred faces deep from the driver: every face rigid, every fold as computed.
+
+    A crease pattern developed from a 3D mesh is itself flat-foldable only to round-off (its
+    Kawasaki residual); no motion of its faces can close better than that. What the motion
+    adds must stay a small multiple of it (composing along the tree with the first face's
+    vertices and propagated coefficients gave 200 to 300 times it here).
+    """
+    cp = _tessellation(samples=600, widths=(1.0, 1.0, 1.0))
+    topo = topology(cp.faces, cp.n_vertices)
+    folded = fold_motion(cp, np.sign(cp.fold_angle[cp.driver_edge]) * ANGLES)
+    motion = folded.motion
+    size = np.ptp(cp.vertices_3d, axis=0).max()
+    own = np.abs(kawasaki_errors(vertex_stars(cp.vertices_2d, topo).sectors)).max()
+    mismatch = np.abs(signed_fold_angles(motion.vertices, cp.faces, topo) - motion.fold_angle)
+    defect = np.abs(angle_defects(motion.vertices, cp.faces, topo))
+    assert folded.closure_error.max() < 1e-9 * size
+    assert isometry_errors(motion.vertices, cp.vertices_2d, cp.faces).max() < 1e-9
+    assert mismatch.max() < 1e-9
+    assert max(mismatch.max(), defect.max()) < 50 * own
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_read_fold_text_parses_as_json_and_restores_the_collector(enabled):
+    text = json.dumps({"vertices_coords": [[0.5, 1.0], [2.0, 3.25]], "file_frames": [{}]})
+    was = gc.isenabled()
+    try:
+        (gc.enable if enabled else gc.disable)()
+        assert read_fold_text(text) == json.loads(text)
+        assert gc.isenabled() == enabled
+        with pytest.raises(json.JSONDecodeError):
+            read_fold_text(text[:-1])
+        assert gc.isenabled() == enabled
+    finally:
+        (gc.enable if was else gc.disable)()
