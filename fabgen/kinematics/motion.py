@@ -130,8 +130,8 @@ def place_faces(
         axis /= np.linalg.norm(axis, axis=1)[:, None]
         r_e = _axis_rotations(axis, -fold[:, e].T)  # (m, s, 3, 3)
         rot[child] = rot[parent] @ r_e
-        pivot = flat[a][:, None] - np.einsum("msij,mj->msi", r_e, flat[a])
-        tr[child] = np.einsum("msij,msj->msi", rot[parent], pivot) + tr[parent]
+        pivot = flat[a][:, None] - (r_e @ flat[a][:, None, :, None])[..., 0]
+        tr[child] = (rot[parent] @ pivot[..., None])[..., 0] + tr[parent]
     return rot, tr
 
 
@@ -173,7 +173,9 @@ def assemble(cp: CreasePattern, topo: Topology, fold: np.ndarray) -> tuple[np.nd
     root = int(topo.left_face[cp.driver_edge])
     rot, tr = place_faces(cp, topo, fold, root)
     flat = np.column_stack([cp.vertices_2d, np.zeros(cp.n_vertices)])
-    corners = np.einsum("fsij,fkj->sfki", rot, flat[cp.faces]) + tr.transpose(1, 0, 2)[:, :, None]
+    # (f, s, 3, 3) @ (f, 1, 3, k) -> (s, f, k, 3)
+    corners = (rot @ flat[cp.faces].transpose(0, 2, 1)[:, None]).transpose(1, 0, 3, 2)
+    corners = corners + tr.transpose(1, 0, 2)[:, :, None]
     ids, first = np.unique(cp.faces.ravel(), return_index=True)  # each vertex's first corner
     first_face = np.zeros(cp.n_vertices, dtype=int)
     first_slot = np.zeros(cp.n_vertices, dtype=int)
