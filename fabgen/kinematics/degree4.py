@@ -108,9 +108,9 @@ def _ratios(stars: Degree4Stars, order: np.ndarray) -> np.ndarray:
 
 
 #: Largest relative mismatch in ``tan(rho / 2)`` a vertex relation may keep once the
-#: coefficients are fitted to all of them at once: round-off of the crease pattern leaves
-#: about 1e-12 to 1e-9 (it grows with the mesh, as the development accumulates it), a mesh
-#: that is not one mechanism leaves percent. The same bound as the designed state's branch.
+#: coefficients are fitted to all of them at once: the round-off of a designed crease pattern
+#: leaves 1e-12 (100 panels) to 1e-9 (20,000 panels), a mesh that is not one mechanism
+#: leaves percent. The same bound as the designed state's distance from a branch.
 CONSISTENCY_TOL = 1e-6
 
 
