@@ -764,14 +764,11 @@ def _make_report(tmp_path: Path, text: str) -> dict:
     return json.loads((tmp_path / "out" / "report.json").read_text(encoding="utf-8"))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="verify.TOLERANCES are 1e-9 degrees (or relative) whatever the panels' aspect: a "
-    "1 mm strip on configs/helix_strip.yaml's helix reports max_angle_defect_deg 1.05e-09, "
-    "max_crease_angle_error_deg 3.2e-09 and checks_passed false (--strict exits 1), though "
-    "its closure error is 4e-12 of the model size: round-off, amplified by size/width",
-)
 def test_a_thin_strip_passes_its_checks(tmp_path):
+    """Was a strict xfail: a 1 mm strip on configs/helix_strip.yaml's helix reported
+    max_angle_defect_deg 1.05e-09 and max_crease_angle_error_deg 3.2e-09 (tolerance 1e-9),
+    round-off left on the last faces of the placement tree; with every vertex at the mean of
+    its faces (kinematics/motion.py) they are 7.7e-10 and 8.3e-10."""
     text = (
         "curve: {type: helix, radius: 60, pitch: 40, turns: 1.0, samples: 48}\n"
         "pattern: {type: strip, fold_angle: 90, width: 1}\n"
