@@ -284,20 +284,24 @@ def test_many_bad_csv_rows_are_reported_in_bounded_time(tmp_path):
 # --- found by these tests: product bugs, kept as expected failures -----------------------------
 
 
-@pytest.mark.xfail(
+_ABSURD = pytest.mark.xfail(
     strict=True,
     reason="accepted but absurd sizes crash instead of being refused: radius 1e50 -> "
     "'Out of range float values are not JSON compliant: nan' / ribbon argmax of an empty "
-    "sequence; width 1e-20 and points near 1e300 -> LinAlgError 'SVD did not converge' in "
-    "kinematics.motion.rigid_fit; main() exits 1 'internal error' (a traceback before the "
-    "CLI caught it)",
+    "sequence; main() exits 1 'internal error' (a traceback before the CLI caught it)",
 )
+_FAR = "curve:\n  type: polyline\n  points: [[0, 0, 0], [1e300, 1e300, 0], [2e300, 0, 1e300]]\n"
+
+
 @pytest.mark.parametrize(
     "text",
     [
-        with_line("radius", "1e50"),
+        pytest.param(with_line("radius", "1e50"), marks=_ABSURD),
+        # these two were in the xfail above (LinAlgError 'SVD did not converge' in
+        # kinematics.motion.rigid_fit); the kinematics now refuses their NaN sector ratios
+        # (exit 2, though naming no key: 'edge ... is not driven', 'vertex ... asks a fold')
         with_line("width", "1e-20"),
-        "curve:\n  type: polyline\n  points: [[0, 0, 0], [1e300, 1e300, 0], [2e300, 0, 1e300]]\n",
+        _FAR,
     ],
     ids=["radius 1e50", "width 1e-20", "points near 1e300"],
 )
