@@ -276,28 +276,35 @@ REFINE_STEPS = 6
 
 def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
     """The interference sweep over the motion states, with the collision-free range's ends
-    refined by bisection between the last free and the first colliding state."""
-    from fabgen.fabrication.interference import sweep
+    refined by bisection between the last free and the first colliding state.
+
+    The panels' solids are built once, and every state is swept once: the bisection's states
+    are kept and merged with the coarse ones, in angle order.
+    """
+    from fabgen.fabrication.interference import combine, prepare, sweep_state
     from fabgen.fabrication.panels import face_transforms
 
     cp = plan.cp
     sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
     designed = abs(float(cp.fold_angle[cp.driver_edge]))
+    prep = prepare(panels, cp)
+    clock: dict[str, float] = {}
+    swept: dict[float, Any] = {}
 
-    def run(at: np.ndarray):
-        motion = fold_structure(cp, sign * np.asarray(at, dtype=float)).motion
-        rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
-        return sweep(
-            panels,
-            cp,
-            rot,
-            tr,
-            np.abs(motion.driver_angle),
-            designed_angle=designed,
-            fold_angle=motion.fold_angle,
-        )
+    def run(at: np.ndarray) -> list:
+        at = np.asarray(at, dtype=float)
+        new = np.array([a for a in at if float(a) not in swept])
+        if len(new):
+            motion = fold_structure(cp, sign * new).motion
+            rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+            for k, a in enumerate(new):
+                swept[float(a)] = sweep_state(
+                    prep, rot[k], tr[k], abs(float(motion.driver_angle[k])),
+                    motion.fold_angle[k], clock=clock,
+                )  # fmt: skip
+        return [swept[float(a)] for a in at]
 
-    coarse = run(angles)
+    coarse = combine(prep, run(angles), designed, clock=clock)
     extra = []
     free = coarse.collision_free_range_deg
     for side, end in (("below", 0), ("above", 1)):
@@ -307,12 +314,14 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
         good, bad = np.radians(free[end]), np.radians(hit["angle_deg"])
         for _ in range(REFINE_STEPS):
             mid = 0.5 * (good + bad)
-            if run(np.array([mid])).collides[0]:
+            if run(np.array([mid]))[0].collides:
                 bad = mid
             else:
                 good = mid
         extra += [good, bad]
-    return run(np.unique(np.concatenate([angles, extra]))) if extra else coarse
+    if not extra:
+        return coarse
+    return combine(prep, run(np.unique(np.concatenate([angles, extra]))), designed, clock=clock)
 
 
 #: How far below the thickness limit the panels are trimmed (degrees of crease fold).

@@ -13,6 +13,7 @@ from fabgen.fabrication.interference import (
     InterferenceResult,
     box_pairs,
     hinge_fold_angles,
+    overlap_lower_bounds,
     panel_pairs,
     sweep,
     to_report,
@@ -240,7 +241,12 @@ def test_panels_forced_through_each_other():
     overlap = np.clip(3.0 - np.abs(z), 0, None) * 8 * 8  # slab depth x 8 x 8 mm overlap
     assert np.array_equal(res.collides, overlap > TOL_VOLUME)
     hit = res.colliding_pairs[:, 0]
-    assert np.allclose(res.overlap_mm3, overlap[hit], atol=1e-9)
+    exact = res.overlap_exact
+    assert np.allclose(res.overlap_mm3[exact], overlap[hit][exact], atol=1e-9)
+    # elsewhere a lower bound proved the collision
+    assert np.all(res.overlap_mm3[~exact] > TOL_VOLUME)
+    assert np.all(res.overlap_mm3[~exact] <= overlap[hit][~exact] + 1e-9)
+    assert exact[hit == np.flatnonzero(res.collides)[0]].all()  # the first collision's state
     gap = np.clip(np.abs(z) - 3.0, 0, None)
     assert np.allclose(res.min_clearance_mm, np.minimum(gap, res.search_length_mm), atol=1e-9)
     assert res.collision_free_range_deg == pytest.approx((10.0, 70.0))  # z = 3 just touches
@@ -284,6 +290,57 @@ def test_sweep_finds_what_all_pairs_booleans_find():
              zip(res.colliding_pairs, res.hinge_collision, strict=True) if not h}  # fmt: skip
     assert overlapping > 0 and found
     assert swept == found
+
+
+def _random_hexahedra(rng: np.random.Generator, k: int) -> np.ndarray:
+    """``(k, 8, 3)``: tapered slabs (a random quad, its back set in) randomly rotated."""
+    quad = np.array([[0, 0], [8, 0], [8, 6], [0, 6]], float) + rng.uniform(-1, 1, (k, 4, 2))
+    inset = 0.2 * (quad - quad.mean(axis=1, keepdims=True))
+    front = np.concatenate([quad, np.zeros((k, 4, 1))], axis=2)
+    back = np.concatenate([quad - inset, np.full((k, 4, 1), -2.0)], axis=2)
+    p = np.concatenate([front, back], axis=1)
+    q, _ = np.linalg.qr(rng.normal(size=(k, 3, 3)))
+    q *= np.sign(np.linalg.det(q))[:, None, None]  # rotations, not reflections
+    return p @ np.swapaxes(q, 1, 2) + rng.uniform(-4, 4, (k, 1, 3))
+
+
+def test_overlap_lower_bound_is_below_the_exact_volume():
+    rng = np.random.default_rng(3)
+    pa, pb = _random_hexahedra(rng, 400), _random_hexahedra(rng, 400)
+    bound = overlap_lower_bounds(pa, pb)
+    exact = np.array([_volume(a, b) for a, b in zip(pa, pb, strict=True)])
+    assert np.all(bound >= 0) and np.all(bound <= exact * (1 + 1e-9) + 1e-9)
+    hit = exact > 1.0
+    assert hit.sum() > 50 and np.all(bound[hit] > 0)  # it proves what clearly overlaps
+    assert np.median(bound[hit] / exact[hit]) > 0.1
+    # a panel with itself: the two tetrahedra lie in it, the bound within its volume
+    self_bound = overlap_lower_bounds(pa, pa)
+    own = np.array([_solid(a).volume() for a in pa])
+    assert np.all(self_bound <= own * (1 + 1e-9)) and np.all(self_bound > 0.2 * own)
+    assert np.all(overlap_lower_bounds(pa, pa + [0, 0, 100.0]) == 0)
+
+
+def test_pipeline_sweep_merges_its_states_like_one_sweep():
+    from fabgen.pipeline import _sweep_motion
+
+    plan = build(load_config("configs/helix_strip.yaml"))
+    cp = plan.cp
+    panels = _panels(cp, 3.0)
+    angles = np.radians(np.linspace(2, 178, 12))
+    merged = _sweep_motion(plan, panels, angles)
+    assert len(merged.angles_deg) > len(angles)  # the bisection added states
+    motion = fold_structure(cp, _sign(cp) * np.radians(merged.angles_deg)).motion
+    rot, t = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+    designed = abs(float(cp.fold_angle[cp.driver_edge]))
+    whole = sweep(panels, cp, rot, t, np.radians(merged.angles_deg), designed_angle=designed,
+                  fold_angle=motion.fold_angle)  # fmt: skip
+    # the same states (to the round trip through degrees): the same figures
+    a, b = to_report(merged), to_report(whole)
+    assert a["colliding_pairs"] == b["colliding_pairs"]
+    assert a["first_collision"] == b["first_collision"]
+    assert a["collision_free_range_deg"] == pytest.approx(b["collision_free_range_deg"])
+    assert np.allclose(a["min_clearance_mm"], b["min_clearance_mm"], atol=1e-9)
+    assert np.array_equal(merged.n_box_pairs, whole.n_box_pairs)
 
 
 # --- (d) the seed's claim ---

@@ -5,15 +5,22 @@ Its manifold3d solid is built once, in crease-pattern coordinates, and moved rig
 state (``Manifold.transform`` with ``[R | t]``). Per state:
 
 1. broad phase: axis-aligned boxes of the placed vertices (a convex panel's box is exactly
-   the box of its 8 vertices), sort-and-sweep along the axis of largest spread, vectorised
-   in numpy; every pair whose boxes overlap is kept, none other;
+   the box of its 8 vertices) on a uniform grid of about one box per cell, vectorised in
+   numpy (linear in the panels); every pair whose boxes overlap is kept, none other;
 2. separating-axis filter (numpy, rigorous): a pair is dropped only when some face normal of
    either panel proves the intersection volume at most ``tol_volume``: the intersection lies
    in the slab where the two projections overlap (width ``delta``) and in the smaller
    panel's circumscribed ball (radius ``r``), so its volume is at most
    ``max(delta, 0) * pi r^2``;
-3. exact phase: ``(a ^ b).volume()`` with manifold3d for the remaining pairs; a pair collides
+3. lower bound (numpy, rigorous): two tetrahedra on corners of the intersection lie inside
+   it; where their volume exceeds ``tol_volume`` the pair collides without a boolean;
+4. exact phase: ``(a ^ b).volume()`` with manifold3d for the pairs left undecided, and for
+   every colliding pair of the states that ``first_collision`` reports; a pair collides
    when that volume exceeds ``tol_volume``.
+
+States are independent: :func:`sweep_state` sweeps one, :func:`combine` makes the result of
+any list of them, so a caller refining the motion (``pipeline._sweep_motion``) sweeps each
+state once, with the solids of :func:`prepare` built once.
 
 Neighbours across a hinge (faces sharing an edge) are not tested by volume: their panels
 meet along the hinge line by construction. They follow the hinge rule of tapered panels
@@ -31,13 +38,15 @@ Clearance is measured between panels that share no vertex (and are not hinge pai
 exact distance of their boundaries by manifold3d's ``Manifold.min_gap`` (triangle-to-triangle
 distances; the installed version has it), searched up to ``search_length`` mm (the reported
 value is capped there, so it is exact below the cap), pairs visited in order of a lower bound
-of their distance (box distance, face-normal separation) until no nearer pair can exist.
+of their distance (box distance, face-normal separation) until no nearer pair can exist;
+the broad phase for it reaches a quarter of ``search_length`` first, and further only when
+no gap that short is found.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import manifold3d as m3
@@ -49,15 +58,22 @@ from fabgen.geometry.mesh import CreasePattern, topology
 __all__ = [
     "HINGE_TOL",
     "InterferenceResult",
+    "HEX_EDGES",
     "PanelPairs",
+    "Prepared",
+    "StateResult",
     "box_pairs",
+    "combine",
     "face_axis_overlap",
     "hinge_fold_angles",
     "intersection_volumes",
     "panel_manifolds",
+    "overlap_lower_bounds",
     "panel_pairs",
+    "prepare",
     "separated",
     "sweep",
+    "sweep_state",
     "to_report",
 ]
 
@@ -91,7 +107,10 @@ class InterferenceResult:
         colliding_pairs: ``(k, 3) int``: ``[state, face_a, face_b]``, ``face_a < face_b``,
             sorted.
         overlap_mm3: ``(k,) float``: intersection volume of each colliding pair (NaN for
-            hinge pairs, judged by the hinge rule).
+            hinge pairs, judged by the hinge rule): exact where ``overlap_exact``, else a
+            lower bound above ``tol_volume`` (:func:`overlap_lower_bounds`) that proved the
+            collision; exact in the states of ``first_collision``.
+        overlap_exact: ``(k,) bool``: the volume is manifold3d's exact one.
         hinge_collision: ``(k,) bool``: the pair was judged by the hinge rule.
         collides: ``(s,) bool``: some pair collides in the state.
         min_clearance_mm: ``(s,) float``: smallest distance between two panels that share no
@@ -110,7 +129,7 @@ class InterferenceResult:
             in the coordinates of the states (None without a range).
         folded_volume_cm3: volume of that box (None without a range).
         n_box_pairs: ``(s,) int``: pairs left by the broad phase (hinge pairs excluded).
-        n_booleans: ``(s,) int``: exact intersections computed.
+        n_booleans: ``(s,) int``: exact intersections computed (manifold3d).
         timings_s: wall-clock seconds per stage.
     """
 
@@ -118,6 +137,7 @@ class InterferenceResult:
     designed_angle_deg: float
     colliding_pairs: np.ndarray
     overlap_mm3: np.ndarray
+    overlap_exact: np.ndarray
     hinge_collision: np.ndarray
     collides: np.ndarray
     min_clearance_mm: np.ndarray
@@ -223,7 +243,12 @@ def panel_manifolds(vertices: np.ndarray) -> list[m3.Manifold]:
 
 
 def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """All pairs of overlapping axis-aligned boxes by sort-and-sweep (closed boxes).
+    """All pairs of overlapping axis-aligned boxes, on a uniform grid (closed boxes).
+
+    Cells are about one box wide (the median largest side, at least 1/8 of the largest), so a
+    box covers a few cells and a cell holds a few boxes: time and memory grow linearly with
+    the number of boxes for boxes of similar size. A pair is emitted only in the cell of the
+    low corner of the boxes' intersection, so once, without deduplication.
 
     Args:
         lo, hi: ``(f, 3) float``: box corners.
@@ -235,18 +260,36 @@ def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     f = len(lo)
     if f < 2:
         return np.zeros((0, 2), dtype=int)
-    axis = int(np.argmax(np.var(lo + hi, axis=0)))
-    order = np.argsort(lo[:, axis], kind="stable")
-    slo, shi = lo[order, axis], hi[order, axis]
-    end = np.searchsorted(slo, shi, side="right")  # sorted i meets i+1 .. end-1 on this axis
-    count = np.maximum(end - np.arange(f) - 1, 0)
-    i = np.repeat(np.arange(f), count)
-    first = np.cumsum(count) - count
-    j = i + 1 + (np.arange(count.sum()) - np.repeat(first, count))
-    a, b = order[i], order[j]
-    keep = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
-    a, b = a[keep], b[keep]
-    pairs = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+    side = (hi - lo).max(axis=1)
+    cell = max(float(np.median(side)), float(side.max()) / 8.0)
+    origin = lo.min(axis=0)
+    if not cell > 0.0:  # boxes that are points: one cell per distinct corner
+        cell = max(float(np.abs(hi - origin).max()), 1.0)
+    c_lo = np.floor((lo - origin) / cell).astype(np.int64)
+    c_hi = np.maximum(np.floor((hi - origin) / cell).astype(np.int64), c_lo)
+    span = c_hi - c_lo + 1
+    count = span.prod(axis=1)
+    box = np.repeat(np.arange(f), count)
+    local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    sx, sy = span[box, 0], span[box, 1]
+    cx = c_lo[box, 0] + local % sx
+    cy = c_lo[box, 1] + (local // sx) % sy
+    cz = c_lo[box, 2] + local // (sx * sy)
+    dims = c_hi.max(axis=0) + 1
+    key = (cx * dims[1] + cy) * dims[2] + cz
+    order = np.lexsort((box, key))
+    key, box, cells = key[order], box[order], np.stack([cx, cy, cz], axis=1)[order]
+    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    ends = np.r_[starts[1:], len(key)]
+    end = np.repeat(ends, ends - starts)  # each entry meets the later entries of its cell
+    n = np.maximum(end - np.arange(len(key)) - 1, 0)
+    i = np.repeat(np.arange(len(key)), n)
+    j = i + 1 + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
+    a, b = box[i], box[j]  # a < b: sorted by box within a cell
+    meet = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+    own = np.all(np.maximum(c_lo[a], c_lo[b]) == cells[i], axis=1)
+    keep = meet & own
+    pairs = np.stack([a[keep], b[keep]], axis=1)
     return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
 
 
@@ -332,6 +375,89 @@ def intersection_volumes(
     return np.array([(get(int(a)) ^ get(int(b))).volume() for a, b in pairs], dtype=float)
 
 
+#: The 12 edges of a panel (front quad, back quad, sides), as vertex pairs.
+HEX_EDGES = np.array(
+    [[0, 1], [1, 2], [2, 3], [3, 0], [4, 5], [5, 6], [6, 7], [7, 4],
+     [0, 4], [1, 5], [2, 6], [3, 7]]
+)  # fmt: skip
+
+
+def _halfspaces(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outward normals ``(k, 6, 3)`` and offsets ``(k, 6)`` of placed panels ``(k, 8, 3)``."""
+    n = _face_normals(p)
+    return n, np.einsum("kfi,kfi->kf", n, p[:, HEX_TRIANGLES[::2, 0]])
+
+
+def _corners_inside(p: np.ndarray, q: np.ndarray, slack: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Points of ``p``'s boundary in ``q``: its vertices, its edges' crossings of q's planes.
+
+    Returns:
+        ``(k, 80, 3)`` points and ``(k, 80) bool``: which lie in ``q`` (to ``slack``, mm).
+    """
+    n, d = _halfspaces(q)
+    a, b = p[:, HEX_EDGES[:, 0]], p[:, HEX_EDGES[:, 1]]  # (k, 12, 3)
+    nt = np.swapaxes(n, 1, 2)
+    ha, hb = a @ nt, b @ nt  # (k, 12, 6)
+    denom = hb - ha
+    t = (d[:, None, :] - ha) / np.where(denom != 0, denom, 1.0)
+    crossing = (denom != 0) & (t >= 0) & (t <= 1)
+    x = a[:, :, None] + t[..., None] * (b - a)[:, :, None]  # (k, 12, 6, 3)
+    pts = np.concatenate([p, x.reshape(len(p), 72, 3)], axis=1)
+    inside = np.all(pts @ nt <= d[:, None, :] + slack[:, None, None], axis=-1)
+    inside[:, 8:] &= crossing.reshape(len(p), 72)
+    return pts, inside
+
+
+def _farthest(pts: np.ndarray, ok: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """``(k, 3)``: of each row's valid points ``(k, m, 3)``, the one of largest ``dist``."""
+    return pts[np.arange(len(pts)), np.argmax(np.where(ok, dist, -1.0), axis=1)]
+
+
+def _two_tetrahedra(pts: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """``(k,)``: volume of two tetrahedra on the valid points, either side of a wide triangle."""
+    c = np.where(ok[..., None], pts, 0.0).sum(1) / np.maximum(ok.sum(1), 1)[:, None]
+    p0 = _farthest(pts, ok, np.linalg.norm(pts - c[:, None], axis=-1))
+    r = pts - p0[:, None]
+    p1 = _farthest(pts, ok, np.linalg.norm(r, axis=-1))
+    axis = p1 - p0
+    axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-300)
+    along = (r @ axis[:, :, None])[..., 0]
+    p2 = _farthest(pts, ok, np.linalg.norm(r - along[..., None] * axis[:, None], axis=-1))
+    normal = np.cross(p1 - p0, p2 - p0)  # |normal| = twice the triangle's area
+    h = np.where(ok, (r @ normal[:, :, None])[..., 0], 0.0)  # 6 x signed tetrahedron volume
+    return (np.maximum(h.max(axis=1), 0.0) + np.maximum(-h.min(axis=1), 0.0)) / 6.0
+
+
+def overlap_lower_bounds(pa: np.ndarray, pb: np.ndarray, chunk: int = 2048) -> np.ndarray:
+    """A lower bound of the intersection volume of pairs of convex panels (numpy).
+
+    The corners of the intersection of two convex polyhedra are the vertices of either
+    inside the other and the crossings of either's edges with the other's faces; their
+    convex hull is the intersection. Two tetrahedra on these points, on either side of a
+    wide triangle (greedy farthest points), lie inside it and do not overlap, so the sum of
+    their volumes bounds the intersection volume from below.
+
+    Args:
+        pa, pb: ``(k, 8, 3) float, mm``: the two panels of each pair, placed.
+
+    Returns:
+        ``(k,) float, mm^3``, ``0 <=`` bound ``<=`` the intersection volume (to round-off of
+        ``1e-9 L`` on the corners, ``L`` the pair's size).
+    """
+    out = np.zeros(len(pa))
+    for s in range(0, len(pa), chunk):
+        a, b = pa[s : s + chunk], pb[s : s + chunk]
+        origin = a.mean(axis=1, keepdims=True)
+        a, b = a - origin, b - origin
+        slack = 1e-9 * np.maximum(np.abs(a).max(axis=(1, 2)), np.abs(b).max(axis=(1, 2)))
+        pts_a, in_a = _corners_inside(a, b, slack)
+        pts_b, in_b = _corners_inside(b, a, slack)
+        out[s : s + chunk] = _two_tetrahedra(
+            np.concatenate([pts_a, pts_b], axis=1), np.concatenate([in_a, in_b], axis=1)
+        )
+    return out
+
+
 def _pair_keys(pairs: np.ndarray, f: int) -> np.ndarray:
     return pairs[:, 0].astype(np.int64) * f + pairs[:, 1]
 
@@ -408,6 +534,271 @@ def _collision_info(
     }
 
 
+@dataclass(frozen=True)
+class Prepared:
+    """What a sweep needs of the panels, built once for any number of states.
+
+    Attributes:
+        panels, cp: the panels and their crease pattern.
+        solids: their manifold3d solids in crease-pattern coordinates.
+        pairs: their neighbours (:func:`panel_pairs`).
+    """
+
+    panels: PanelSolids
+    cp: CreasePattern
+    solids: list[m3.Manifold]
+    pairs: PanelPairs
+
+    @property
+    def hinge_keys(self) -> np.ndarray:
+        return _pair_keys(self.pairs.hinge, self.cp.n_faces)
+
+    @property
+    def touching_keys(self) -> np.ndarray:
+        return _pair_keys(self.pairs.touching, self.cp.n_faces)
+
+
+def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
+    """The panels' manifolds and neighbour pairs (:class:`Prepared`)."""
+    return Prepared(panels, cp, panel_manifolds(panels.vertices), panel_pairs(cp))
+
+
+@dataclass(frozen=True)
+class StateResult:
+    """The collisions of one state (plain data; :func:`combine` makes the sweep of them).
+
+    Attributes:
+        angle: rad: crease fold angle of the state.
+        pairs: ``(k, 2) int``: colliding pairs, volume pairs first then hinge pairs.
+        overlap_mm3, overlap_exact, hinge: ``(k,)``: as in :class:`InterferenceResult`.
+        clearance_mm: smallest distance of panels sharing no vertex (capped).
+        extent_mm: ``(3,) float``: size of the panels' box.
+        n_box_pairs, n_booleans: broad-phase pairs, exact intersections.
+        mats: ``(f, 3, 4)``: the panels' ``[R | t]`` (for exact volumes later).
+        placed: ``(f, 8, 3)``: the panels' vertices.
+    """
+
+    angle: float
+    pairs: np.ndarray
+    overlap_mm3: np.ndarray
+    overlap_exact: np.ndarray
+    hinge: np.ndarray
+    clearance_mm: float
+    extent_mm: np.ndarray
+    n_box_pairs: int
+    n_booleans: int
+    mats: np.ndarray
+    placed: np.ndarray
+
+    @property
+    def collides(self) -> bool:
+        return len(self.pairs) > 0
+
+
+def _decide_overlaps(
+    prep: Prepared, mats: np.ndarray, placed: np.ndarray, cand: np.ndarray, tol_volume: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Volumes of candidate pairs: a numpy lower bound, manifold3d where it decides nothing.
+
+    Returns:
+        ``(k,) float, mm^3`` (exact, or a lower bound above ``tol_volume``) and ``(k,) bool``
+        which are exact.
+    """
+    bound = overlap_lower_bounds(placed[cand[:, 0]], placed[cand[:, 1]])
+    # a margin over the bound's round-off, so that only clear collisions skip manifold3d
+    exact = bound <= tol_volume * (1 + 1e-6) + 1e-9
+    vol = bound.copy()
+    vol[exact] = intersection_volumes(prep.solids, mats, cand[exact])
+    return vol, exact
+
+
+def _state_clearance(
+    prep: Prepared,
+    mats: np.ndarray,
+    placed: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    eps: float,
+    search_length: float,
+) -> float:
+    """Exact clearance of one state (capped), broad phase grown only as far as needed.
+
+    The boxes grow by ``r / 2`` first for a short reach ``r``; a gap found below ``r`` is the
+    answer (a pair left out is more than ``r`` apart on some axis). Otherwise once more with
+    the reach set to the best gap found (or ``search_length``).
+    """
+    f = len(placed)
+    keys_out = np.concatenate([prep.hinge_keys, prep.touching_keys])
+    reach = min(search_length, max(search_length, 0.0) / 4)
+    while True:
+        grow = reach / 2 + eps
+        pairs = box_pairs(lo - grow, hi + grow)
+        pairs = pairs[~np.isin(_pair_keys(pairs, f), keys_out)]
+        gap = np.maximum(np.maximum(lo[pairs[:, 1]] - hi[pairs[:, 0]],
+                                    lo[pairs[:, 0]] - hi[pairs[:, 1]]), 0.0)  # fmt: skip
+        best = _clearance(
+            prep.solids, mats, placed, pairs, np.linalg.norm(gap, axis=1), search_length
+        )
+        if best <= reach or reach >= search_length:
+            return best
+        reach = min(best, search_length)
+
+
+def sweep_state(
+    prep: Prepared,
+    rot: np.ndarray,
+    t: np.ndarray,
+    angle: float,
+    rho: np.ndarray,
+    *,
+    tol_volume: float = 1e-3,
+    search_length: float = 10.0,
+    clock: dict[str, float] | None = None,
+) -> StateResult:
+    """The collisions and clearance of one state.
+
+    Args:
+        rot, t: ``(f, 3, 3)``, ``(f, 3)``: the panels' rigid motions, mm.
+        angle: rad: its crease fold angle.
+        rho: ``(e,) float, rad``: signed fold of every edge.
+        clock: seconds per phase, added to.
+    """
+    clock = {} if clock is None else clock
+    start = time.perf_counter()
+    pp, n_faces = prep.pairs, len(rot)
+    rho_h = np.asarray(rho)[pp.hinge_edge]
+    trim_h = prep.panels.trim_angle[pp.hinge_edge]
+    hinge_hit = (rho_h < -(trim_h + HINGE_TOL)) | (rho_h >= np.pi - HINGE_TOL)
+    placed = np.einsum("fij,fkj->fki", rot, prep.panels.vertices) + t[:, None, :]
+    mats = np.concatenate([rot, t[..., None]], axis=-1)
+    lo, hi = placed.min(axis=1), placed.max(axis=1)
+    size = float(np.abs(placed).max()) + 1.0
+    eps = 1e-9 * size
+    pairs = box_pairs(lo - 2 * eps, hi + 2 * eps)  # a little wider, then the exact test
+    pairs = pairs[~np.isin(_pair_keys(pairs, n_faces), prep.hinge_keys)]
+    box_gap = np.maximum(np.maximum(lo[pairs[:, 1]] - hi[pairs[:, 0]],
+                                    lo[pairs[:, 0]] - hi[pairs[:, 1]]), 0.0)  # fmt: skip
+    meet = pairs[np.all(box_gap <= 2 * eps, axis=1)]
+    clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
+
+    start = time.perf_counter()
+    cand = meet[~separated(placed[meet[:, 0]], placed[meet[:, 1]], tol_volume)]
+    clock["sat"] = clock.get("sat", 0.0) + time.perf_counter() - start
+
+    start = time.perf_counter()
+    vol, exact = _decide_overlaps(prep, mats, placed, cand, tol_volume)
+    hit = vol > tol_volume
+    clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
+
+    h_hit = np.flatnonzero(hinge_hit)
+    start = time.perf_counter()
+    if (hit & ~np.isin(_pair_keys(cand, n_faces), prep.touching_keys)).any():
+        clearance = 0.0
+    else:
+        clearance = _state_clearance(prep, mats, placed, lo, hi, eps, search_length)
+    clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
+    pts = placed.reshape(-1, 3)
+    return StateResult(
+        angle=float(angle),
+        pairs=np.concatenate([cand[hit], pp.hinge[h_hit]]).astype(int),
+        overlap_mm3=np.concatenate([vol[hit], np.full(len(h_hit), np.nan)]),
+        overlap_exact=np.concatenate([exact[hit], np.zeros(len(h_hit), bool)]),
+        hinge=np.concatenate([np.zeros(hit.sum(), bool), np.ones(len(h_hit), bool)]),
+        clearance_mm=float(clearance),
+        extent_mm=pts.max(axis=0) - pts.min(axis=0),
+        n_box_pairs=len(meet),
+        n_booleans=int(exact.sum()),
+        mats=mats,
+        placed=placed,
+    )
+
+
+def _exact_overlaps(prep: Prepared, state: StateResult) -> StateResult:
+    """The state with every colliding pair's volume computed exactly (manifold3d)."""
+    todo = ~state.overlap_exact & ~state.hinge
+    if not todo.any():
+        return state
+    vol, exact = state.overlap_mm3.copy(), state.overlap_exact.copy()
+    vol[todo] = intersection_volumes(prep.solids, state.mats, state.pairs[todo])
+    exact[todo] = True
+    return replace(
+        state, overlap_mm3=vol, overlap_exact=exact, n_booleans=state.n_booleans + todo.sum()
+    )
+
+
+def combine(
+    prep: Prepared,
+    states: list[StateResult],
+    designed_angle: float,
+    search_length: float = 10.0,
+    clock: dict[str, float] | None = None,
+) -> InterferenceResult:
+    """The sweep of the given states, in their order (:class:`InterferenceResult`).
+
+    The volumes of the two states of ``first_collision`` are made exact (its pair of
+    largest overlap is chosen by them).
+    """
+    clock = dict(clock or {})
+    angles = np.array([s.angle for s in states], dtype=float)
+    collides = np.array([s.collides for s in states], dtype=bool)
+    by_angle = np.argsort(angles, kind="stable")
+    angles_deg = np.degrees(angles)
+    i, j = _run_containing(~collides[by_angle], angles[by_angle], float(designed_angle))
+    if i >= 0:
+        rng: tuple[float, float] | None = (
+            float(angles_deg[by_angle[i]]),
+            float(angles_deg[by_angle[j]]),
+        )
+        below, above = by_angle[:i][collides[by_angle[:i]]], by_angle[j + 1 :]
+        above = above[collides[above]]
+        folded: int | None = int(by_angle[j])
+    else:
+        rng, folded = None, None
+        side = angles[by_angle] < designed_angle
+        below = by_angle[side][collides[by_angle[side]]]
+        above = by_angle[~side][collides[by_angle[~side]]]
+    nearest = {"below": int(below[-1]) if len(below) else None,
+               "above": int(above[0]) if len(above) else None}  # fmt: skip
+    start = time.perf_counter()
+    states = list(states)
+    for k in nearest.values():
+        if k is not None:
+            states[k] = _exact_overlaps(prep, states[k])
+    clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
+
+    rows = [np.column_stack([np.full(len(s.pairs), k), s.pairs]) for k, s in enumerate(states)]
+    col = np.concatenate(rows).astype(int) if rows else np.zeros((0, 3), int)
+    overlap = np.concatenate([s.overlap_mm3 for s in states]) if states else np.zeros(0)
+    exact = np.concatenate([s.overlap_exact for s in states]) if states else np.zeros(0, bool)
+    hinge = np.concatenate([s.hinge for s in states]) if states else np.zeros(0, bool)
+    order = np.lexsort((col[:, 2], col[:, 1], col[:, 0]))
+    col, overlap, exact, hinge = col[order], overlap[order], exact[order], hinge[order]
+    first: dict[str, dict[str, Any] | None] = {
+        side: None if k is None else _collision_info(k, angles_deg, col, overlap, hinge)
+        for side, k in nearest.items()
+    }
+    extent = None if folded is None else states[folded].extent_mm
+    return InterferenceResult(
+        angles_deg=angles_deg,
+        designed_angle_deg=float(np.degrees(designed_angle)),
+        colliding_pairs=col,
+        overlap_mm3=overlap,
+        overlap_exact=exact,
+        hinge_collision=hinge,
+        collides=collides,
+        min_clearance_mm=np.array([s.clearance_mm for s in states], dtype=float),
+        search_length_mm=float(search_length),
+        collision_free_range_deg=rng,
+        first_collision=first,
+        folded_state=folded,
+        folded_extent_mm=extent,
+        folded_volume_cm3=None if extent is None else float(np.prod(extent) / 1000.0),
+        n_box_pairs=np.array([s.n_box_pairs for s in states], dtype=int),
+        n_booleans=np.array([s.n_booleans for s in states], dtype=int),
+        timings_s={k: round(v, 6) for k, v in clock.items()},
+    )
+
+
 def sweep(
     panels: PanelSolids,
     cp: CreasePattern,
@@ -419,6 +810,7 @@ def sweep(
     designed_angle: float,
     search_length: float = 10.0,
     fold_angle: np.ndarray | None = None,
+    prepared: Prepared | None = None,
 ) -> InterferenceResult:
     """Collisions of the thick panels in every state of a motion.
 
@@ -434,6 +826,7 @@ def sweep(
         search_length: mm: how far the clearance is searched (values are capped there).
         fold_angle: ``(s, e) float, rad``: signed fold of every edge in every state, if known
             (e.g. ``Motion.fold_angle``); measured from ``rot`` otherwise.
+        prepared: :func:`prepare` of ``panels, cp``, if already built.
 
     Returns:
         The collisions, the clearance per state, the collision-free range around the design
@@ -442,141 +835,23 @@ def sweep(
         (mountain, the backs close past the trim) or ``rho_e >= pi - 1e-9`` (valley, the
         fronts meet); see the module docstring.
     """
-    clock = {"build": 0.0, "broad": 0.0, "sat": 0.0, "boolean": 0.0, "clearance": 0.0}
     start_all = time.perf_counter()
     angles = np.asarray(angles, dtype=float)
-    n_states, n_faces = rot.shape[:2]
+    n_states = rot.shape[0]
     if len(angles) != n_states:
         raise ValueError(f"{len(angles)} angles for {n_states} states")
     start = time.perf_counter()
-    solids = panel_manifolds(panels.vertices)
-    pp = panel_pairs(cp)
-    clock["build"] = time.perf_counter() - start
-
-    # hinge rule, all states at once
+    prep = prepare(panels, cp) if prepared is None else prepared
+    clock = {"build": time.perf_counter() - start}
     rho = hinge_fold_angles(cp, rot) if fold_angle is None else np.asarray(fold_angle)
-    rho_h = rho[:, pp.hinge_edge]  # (s, h)
-    trim_h = panels.trim_angle[pp.hinge_edge]
-    hinge_hit = (rho_h < -(trim_h + HINGE_TOL)) | (rho_h >= np.pi - HINGE_TOL)
-
-    placed = np.einsum("sfij,fkj->sfki", rot, panels.vertices) + t[:, :, None, :]
-    mats = np.concatenate([rot, t[..., None]], axis=-1)  # (s, f, 3, 4)
-    touching_keys = _pair_keys(pp.touching, n_faces)
-    hinge_keys = _pair_keys(pp.hinge, n_faces)
-
-    rows: list[np.ndarray] = []
-    overlaps: list[np.ndarray] = []
-    hinge_flags: list[np.ndarray] = []
-    clearance = np.full(n_states, search_length, dtype=float)
-    n_box = np.zeros(n_states, dtype=int)
-    n_bool = np.zeros(n_states, dtype=int)
-    for s in range(n_states):
-        start = time.perf_counter()
-        lo, hi = placed[s].min(axis=1), placed[s].max(axis=1)
-        size = float(np.abs(placed[s]).max()) + 1.0
-        eps = 1e-9 * size
-        reach = max(search_length, 0.0) / 2 + eps
-        pairs = box_pairs(lo - reach, hi + reach)
-        keys = _pair_keys(pairs, n_faces)
-        keep = ~np.isin(keys, hinge_keys)
-        pairs, keys = pairs[keep], keys[keep]
-        box_gap = np.maximum(np.maximum(lo[pairs[:, 1]] - hi[pairs[:, 0]],
-                                        lo[pairs[:, 0]] - hi[pairs[:, 1]]), 0.0)  # fmt: skip
-        boxes_meet = np.all(box_gap <= 2 * eps, axis=1)
-        meet = pairs[boxes_meet]
-        n_box[s] = len(meet)
-        clock["broad"] += time.perf_counter() - start
-
-        start = time.perf_counter()
-        cand = meet[~separated(placed[s, meet[:, 0]], placed[s, meet[:, 1]], tol_volume)]
-        clock["sat"] += time.perf_counter() - start
-
-        start = time.perf_counter()
-        vol = intersection_volumes(solids, mats[s], cand)
-        n_bool[s] = len(cand)
-        hit = vol > tol_volume
-        clock["boolean"] += time.perf_counter() - start
-
-        h_hit = np.flatnonzero(hinge_hit[s])
-        state_pairs = np.concatenate([cand[hit], pp.hinge[h_hit]])
-        state_vol = np.concatenate([vol[hit], np.full(len(h_hit), np.nan)])
-        state_hinge = np.concatenate([np.zeros(hit.sum(), bool), np.ones(len(h_hit), bool)])
-        rows.append(np.column_stack([np.full(len(state_pairs), s), state_pairs]))
-        overlaps.append(state_vol)
-        hinge_flags.append(state_hinge)
-
-        # clearance between panels sharing no vertex
-        start = time.perf_counter()
-        if (hit & ~np.isin(_pair_keys(cand, n_faces), touching_keys)).any():
-            clearance[s] = 0.0
-        else:
-            apart = ~np.isin(keys, touching_keys)
-            clearance[s] = _clearance(
-                solids,
-                mats[s],
-                placed[s],
-                pairs[apart],
-                np.linalg.norm(box_gap[apart], axis=1),
-                search_length,
-            )
-        clock["clearance"] += time.perf_counter() - start
-
-    col = np.concatenate(rows).astype(int) if rows else np.zeros((0, 3), int)
-    overlap = np.concatenate(overlaps) if overlaps else np.zeros(0)
-    hinge = np.concatenate(hinge_flags) if hinge_flags else np.zeros(0, bool)
-    order = np.lexsort((col[:, 2], col[:, 1], col[:, 0]))
-    col, overlap, hinge = col[order], overlap[order], hinge[order]
-    collides = np.zeros(n_states, dtype=bool)
-    collides[col[:, 0]] = True
-
-    # the collision-free run around the design, in angle order
-    by_angle = np.argsort(angles, kind="stable")
-    angles_deg = np.degrees(angles)
-    i, j = _run_containing(~collides[by_angle], angles[by_angle], float(designed_angle))
-    first: dict[str, dict[str, Any] | None] = {"below": None, "above": None}
-    if i >= 0:
-        rng: tuple[float, float] | None = (
-            float(angles_deg[by_angle[i]]),
-            float(angles_deg[by_angle[j]]),
-        )
-        below, above = by_angle[:i][collides[by_angle[:i]]], by_angle[j + 1 :]
-        above = above[collides[above]]
-        folded: int | None = int(by_angle[j])
-    else:
-        rng, folded = None, None
-        side = angles[by_angle] < designed_angle
-        below = by_angle[side][collides[by_angle[side]]]
-        above = by_angle[~side][collides[by_angle[~side]]]
-    if len(below):
-        first["below"] = _collision_info(int(below[-1]), angles_deg, col, overlap, hinge)
-    if len(above):
-        first["above"] = _collision_info(int(above[0]), angles_deg, col, overlap, hinge)
-
-    extent: np.ndarray | None = None
-    volume: float | None = None
-    if folded is not None:
-        pts = placed[folded].reshape(-1, 3)
-        extent = pts.max(axis=0) - pts.min(axis=0)
-        volume = float(np.prod(extent) / 1000.0)
-    clock["total"] = time.perf_counter() - start_all
-    return InterferenceResult(
-        angles_deg=angles_deg,
-        designed_angle_deg=float(np.degrees(designed_angle)),
-        colliding_pairs=col,
-        overlap_mm3=overlap,
-        hinge_collision=hinge,
-        collides=collides,
-        min_clearance_mm=clearance,
-        search_length_mm=float(search_length),
-        collision_free_range_deg=rng,
-        first_collision=first,
-        folded_state=folded,
-        folded_extent_mm=extent,
-        folded_volume_cm3=volume,
-        n_box_pairs=n_box,
-        n_booleans=n_bool,
-        timings_s={k: round(v, 6) for k, v in clock.items()},
-    )
+    states = [
+        sweep_state(prep, rot[s], t[s], angles[s], rho[s], tol_volume=tol_volume,
+                    search_length=search_length, clock=clock)
+        for s in range(n_states)
+    ]  # fmt: skip
+    result = combine(prep, states, designed_angle, search_length, clock)
+    result.timings_s["total"] = round(time.perf_counter() - start_all, 6)
+    return result
 
 
 def to_report(result: InterferenceResult) -> dict[str, Any]:
