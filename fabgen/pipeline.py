@@ -274,12 +274,26 @@ def fabricate(
 REFINE_STEPS = 6
 
 
+#: Bisection steps whose candidate states are placed in one batch (``2^n - 1`` states).
+REFINE_BATCH = 3
+
+
+def _bisection_mids(good: float, bad: float, depth: int) -> list[float]:
+    """Every midpoint the bisection of ``[good, bad]`` can visit in ``depth`` steps."""
+    if depth == 0:
+        return []
+    mid = 0.5 * (good + bad)
+    return [mid, *_bisection_mids(good, mid, depth - 1), *_bisection_mids(mid, bad, depth - 1)]
+
+
 def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
     """The interference sweep over the motion states, with the collision-free range's ends
     refined by bisection between the last free and the first colliding state.
 
     The panels' solids are built once, and every state is swept once: the bisection's states
-    are kept and merged with the coarse ones, in angle order.
+    are kept and merged with the coarse ones, in angle order. The motion is solved in
+    batches (all states one bisection might visit in ``REFINE_BATCH`` steps at once), the
+    sweep only for the states it visits.
     """
     from fabgen.fabrication.interference import combine, prepare, sweep_state
     from fabgen.fabrication.panels import face_transforms
@@ -289,22 +303,27 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
     designed = abs(float(cp.fold_angle[cp.driver_edge]))
     prep = prepare(panels, cp)
     clock: dict[str, float] = {}
+    placed: dict[float, tuple] = {}
     swept: dict[float, Any] = {}
 
-    def run(at: np.ndarray) -> list:
-        at = np.asarray(at, dtype=float)
-        new = np.array([a for a in at if float(a) not in swept])
-        if len(new):
-            motion = fold_structure(cp, sign * new).motion
+    def place(at) -> None:
+        new = [a for a in dict.fromkeys(float(a) for a in at) if a not in placed and a not in swept]
+        if new:
+            motion = fold_structure(cp, sign * np.array(new)).motion
             rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+            driver, rho = np.abs(motion.driver_angle), motion.fold_angle
             for k, a in enumerate(new):
-                swept[float(a)] = sweep_state(
-                    prep, rot[k], tr[k], abs(float(motion.driver_angle[k])),
-                    motion.fold_angle[k], clock=clock,
-                )  # fmt: skip
-        return [swept[float(a)] for a in at]
+                placed[a] = (rot[k], tr[k], float(driver[k]), rho[k])
 
-    coarse = combine(prep, run(angles), designed, clock=clock)
+    def state(a: float):
+        a = float(a)
+        if a not in swept:
+            rot, tr, angle, rho = placed.pop(a)
+            swept[a] = sweep_state(prep, rot, tr, angle, rho, clock=clock)
+        return swept[a]
+
+    place(angles)
+    coarse = combine(prep, [state(a) for a in angles], designed, clock=clock)
     extra = []
     free = coarse.collision_free_range_deg
     for side, end in (("below", 0), ("above", 1)):
@@ -312,16 +331,20 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
         if hit is None or free is None:
             continue
         good, bad = np.radians(free[end]), np.radians(hit["angle_deg"])
-        for _ in range(REFINE_STEPS):
+        for step in range(REFINE_STEPS):
+            if step % REFINE_BATCH == 0:
+                place(_bisection_mids(good, bad, min(REFINE_BATCH, REFINE_STEPS - step)))
             mid = 0.5 * (good + bad)
-            if run(np.array([mid]))[0].collides:
+            if state(mid).collides:
                 bad = mid
             else:
                 good = mid
         extra += [good, bad]
     if not extra:
         return coarse
-    return combine(prep, run(np.unique(np.concatenate([angles, extra]))), designed, clock=clock)
+    at = np.unique(np.concatenate([angles, extra]))
+    place(at)
+    return combine(prep, [state(a) for a in at], designed, clock=clock)
 
 
 #: How far below the thickness limit the panels are trimmed (degrees of crease fold).

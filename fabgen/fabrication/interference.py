@@ -300,11 +300,14 @@ def _face_normals(p: np.ndarray) -> np.ndarray:
     return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
 
-def face_axis_overlap(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+def face_axis_overlap(
+    pa: np.ndarray, pb: np.ndarray, na: np.ndarray | None = None, nb: np.ndarray | None = None
+) -> np.ndarray:
     """Smallest overlap of two convex panels' projections on their 12 face normals.
 
     Args:
         pa, pb: ``(k, 8, 3) float, mm``: the two panels of each pair, placed.
+        na, nb: ``(k, 6, 3)``: their unit outward face normals, if known.
 
     Returns:
         ``(k,) float, mm``: ``min_n (overlap of the projections on n)``, padded by the
@@ -313,7 +316,9 @@ def face_axis_overlap(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
     """
     if len(pa) == 0:
         return np.zeros(0)
-    axes = np.concatenate([_face_normals(pa), _face_normals(pb)], axis=1)  # (k, 12, 3)
+    na = _face_normals(pa) if na is None else na
+    nb = _face_normals(pb) if nb is None else nb
+    axes = np.concatenate([na, nb], axis=1)  # (k, 12, 3)
     # (k, 8, 12): reducing over the short middle axis keeps numpy vectorised
     proj_a = pa @ np.swapaxes(axes, 1, 2)
     proj_b = pb @ np.swapaxes(axes, 1, 2)
@@ -382,19 +387,18 @@ HEX_EDGES = np.array(
 )  # fmt: skip
 
 
-def _halfspaces(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Outward normals ``(k, 6, 3)`` and offsets ``(k, 6)`` of placed panels ``(k, 8, 3)``."""
-    n = _face_normals(p)
-    return n, np.einsum("kfi,kfi->kf", n, p[:, HEX_TRIANGLES[::2, 0]])
-
-
-def _corners_inside(p: np.ndarray, q: np.ndarray, slack: np.ndarray) -> tuple[np.ndarray, ...]:
+def _corners_inside(
+    p: np.ndarray, q: np.ndarray, n: np.ndarray, slack: np.ndarray
+) -> tuple[np.ndarray, ...]:
     """Points of ``p``'s boundary in ``q``: its vertices, its edges' crossings of q's planes.
+
+    Args:
+        p, q: ``(k, 8, 3)`` panels; n: ``(k, 6, 3)`` q's unit outward face normals.
 
     Returns:
         ``(k, 80, 3)`` points and ``(k, 80) bool``: which lie in ``q`` (to ``slack``, mm).
     """
-    n, d = _halfspaces(q)
+    d = np.einsum("kfi,kfi->kf", n, q[:, HEX_TRIANGLES[::2, 0]])
     a, b = p[:, HEX_EDGES[:, 0]], p[:, HEX_EDGES[:, 1]]  # (k, 12, 3)
     nt = np.swapaxes(n, 1, 2)
     ha, hb = a @ nt, b @ nt  # (k, 12, 6)
@@ -408,27 +412,52 @@ def _corners_inside(p: np.ndarray, q: np.ndarray, slack: np.ndarray) -> tuple[np
     return pts, inside
 
 
-def _farthest(pts: np.ndarray, ok: np.ndarray, dist: np.ndarray) -> np.ndarray:
-    """``(k, 3)``: of each row's valid points ``(k, m, 3)``, the one of largest ``dist``."""
-    return pts[np.arange(len(pts)), np.argmax(np.where(ok, dist, -1.0), axis=1)]
-
-
 def _two_tetrahedra(pts: np.ndarray, ok: np.ndarray) -> np.ndarray:
-    """``(k,)``: volume of two tetrahedra on the valid points, either side of a wide triangle."""
-    c = np.where(ok[..., None], pts, 0.0).sum(1) / np.maximum(ok.sum(1), 1)[:, None]
-    p0 = _farthest(pts, ok, np.linalg.norm(pts - c[:, None], axis=-1))
-    r = pts - p0[:, None]
-    p1 = _farthest(pts, ok, np.linalg.norm(r, axis=-1))
+    """``(k,)``: volume of two tetrahedra on the valid points, either side of a wide triangle.
+
+    Args:
+        pts: ``(k, m, 3)`` points; ok: ``(k, m) bool`` which are valid (few: they are
+            compacted into one flat list, each row a segment of it).
+    """
+    row, col = np.nonzero(ok)
+    out = np.zeros(len(pts))
+    if len(row) == 0:
+        return out
+    q = pts[row, col]  # (v, 3), rows ascending
+    starts = np.flatnonzero(np.r_[True, row[1:] != row[:-1]])
+    counts = np.diff(np.r_[starts, len(row)])
+    rows = row[starts]
+
+    def farthest(dist: np.ndarray) -> np.ndarray:
+        """``(r, 3)``: per row, its point of largest ``dist`` (the first of equal ones)."""
+        top = np.repeat(np.maximum.reduceat(dist, starts), counts)
+        hit = np.flatnonzero(dist == top)
+        return q[hit[np.r_[True, row[hit[1:]] != row[hit[:-1]]]]]
+
+    centre = np.add.reduceat(q, starts, axis=0) / counts[:, None]
+    p0 = farthest(np.linalg.norm(q - np.repeat(centre, counts, axis=0), axis=1))
+    r = q - np.repeat(p0, counts, axis=0)
+    p1 = farthest(np.linalg.norm(r, axis=1))
     axis = p1 - p0
-    axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-300)
-    along = (r @ axis[:, :, None])[..., 0]
-    p2 = _farthest(pts, ok, np.linalg.norm(r - along[..., None] * axis[:, None], axis=-1))
+    axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
+    axis_v = np.repeat(axis, counts, axis=0)
+    off = r - np.einsum("vi,vi->v", r, axis_v)[:, None] * axis_v
+    p2 = farthest(np.linalg.norm(off, axis=1))
     normal = np.cross(p1 - p0, p2 - p0)  # |normal| = twice the triangle's area
-    h = np.where(ok, (r @ normal[:, :, None])[..., 0], 0.0)  # 6 x signed tetrahedron volume
-    return (np.maximum(h.max(axis=1), 0.0) + np.maximum(-h.min(axis=1), 0.0)) / 6.0
+    h = np.einsum("vi,vi->v", r, np.repeat(normal, counts, axis=0))  # 6 x signed volume
+    above = np.maximum(np.maximum.reduceat(h, starts), 0.0)
+    below = np.maximum(-np.minimum.reduceat(h, starts), 0.0)
+    out[rows] = (above + below) / 6.0
+    return out
 
 
-def overlap_lower_bounds(pa: np.ndarray, pb: np.ndarray, chunk: int = 2048) -> np.ndarray:
+def overlap_lower_bounds(
+    pa: np.ndarray,
+    pb: np.ndarray,
+    na: np.ndarray | None = None,
+    nb: np.ndarray | None = None,
+    chunk: int = 2048,
+) -> np.ndarray:
     """A lower bound of the intersection volume of pairs of convex panels (numpy).
 
     The corners of the intersection of two convex polyhedra are the vertices of either
@@ -439,19 +468,22 @@ def overlap_lower_bounds(pa: np.ndarray, pb: np.ndarray, chunk: int = 2048) -> n
 
     Args:
         pa, pb: ``(k, 8, 3) float, mm``: the two panels of each pair, placed.
+        na, nb: ``(k, 6, 3)``: their unit outward face normals, if known.
 
     Returns:
         ``(k,) float, mm^3``, ``0 <=`` bound ``<=`` the intersection volume (to round-off of
         ``1e-9 L`` on the corners, ``L`` the pair's size).
     """
     out = np.zeros(len(pa))
+    na = _face_normals(pa) if na is None else na
+    nb = _face_normals(pb) if nb is None else nb
     for s in range(0, len(pa), chunk):
         a, b = pa[s : s + chunk], pb[s : s + chunk]
         origin = a.mean(axis=1, keepdims=True)
         a, b = a - origin, b - origin
         slack = 1e-9 * np.maximum(np.abs(a).max(axis=(1, 2)), np.abs(b).max(axis=(1, 2)))
-        pts_a, in_a = _corners_inside(a, b, slack)
-        pts_b, in_b = _corners_inside(b, a, slack)
+        pts_a, in_a = _corners_inside(a, b, nb[s : s + chunk], slack)
+        pts_b, in_b = _corners_inside(b, a, na[s : s + chunk], slack)
         out[s : s + chunk] = _two_tetrahedra(
             np.concatenate([pts_a, pts_b], axis=1), np.concatenate([in_a, in_b], axis=1)
         )
@@ -466,6 +498,7 @@ def _clearance(
     solids: list[m3.Manifold],
     mats: np.ndarray,
     placed: np.ndarray,
+    normals: np.ndarray,
     pairs: np.ndarray,
     box_distance: np.ndarray,
     search_length: float,
@@ -478,7 +511,7 @@ def _clearance(
     order of that bound until no pair can be nearer than the best gap found.
 
     Args:
-        placed: ``(f, 8, 3)`` panel vertices of the state.
+        placed: ``(f, 8, 3)`` panel vertices of the state, normals ``(f, 6, 3)`` their faces'.
         pairs: ``(k, 2) int``; ``box_distance`` ``(k,)`` their boxes' distances, mm.
     """
     best = search_length
@@ -488,7 +521,8 @@ def _clearance(
         idx = order[c : c + chunk]
         if box_distance[idx[0]] >= best:
             break
-        sep = -face_axis_overlap(placed[pairs[idx, 0]], placed[pairs[idx, 1]])
+        i, j = pairs[idx, 0], pairs[idx, 1]
+        sep = -face_axis_overlap(placed[i], placed[j], normals[i], normals[j])
         lower = np.maximum(box_distance[idx], sep)
         for k in np.argsort(lower, kind="stable"):
             if lower[k] >= best:
@@ -542,12 +576,14 @@ class Prepared:
         panels, cp: the panels and their crease pattern.
         solids: their manifold3d solids in crease-pattern coordinates.
         pairs: their neighbours (:func:`panel_pairs`).
+        normals: ``(f, 6, 3)``: unit outward face normals in crease-pattern coordinates.
     """
 
     panels: PanelSolids
     cp: CreasePattern
     solids: list[m3.Manifold]
     pairs: PanelPairs
+    normals: np.ndarray
 
     @property
     def hinge_keys(self) -> np.ndarray:
@@ -560,7 +596,8 @@ class Prepared:
 
 def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
     """The panels' manifolds and neighbour pairs (:class:`Prepared`)."""
-    return Prepared(panels, cp, panel_manifolds(panels.vertices), panel_pairs(cp))
+    solids = panel_manifolds(panels.vertices)
+    return Prepared(panels, cp, solids, panel_pairs(cp), _face_normals(panels.vertices))
 
 
 @dataclass(frozen=True)
@@ -596,7 +633,12 @@ class StateResult:
 
 
 def _decide_overlaps(
-    prep: Prepared, mats: np.ndarray, placed: np.ndarray, cand: np.ndarray, tol_volume: float
+    prep: Prepared,
+    mats: np.ndarray,
+    placed: np.ndarray,
+    normals: np.ndarray,
+    cand: np.ndarray,
+    tol_volume: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Volumes of candidate pairs: a numpy lower bound, manifold3d where it decides nothing.
 
@@ -604,7 +646,8 @@ def _decide_overlaps(
         ``(k,) float, mm^3`` (exact, or a lower bound above ``tol_volume``) and ``(k,) bool``
         which are exact.
     """
-    bound = overlap_lower_bounds(placed[cand[:, 0]], placed[cand[:, 1]])
+    i, j = cand[:, 0], cand[:, 1]
+    bound = overlap_lower_bounds(placed[i], placed[j], normals[i], normals[j])
     # a margin over the bound's round-off, so that only clear collisions skip manifold3d
     exact = bound <= tol_volume * (1 + 1e-6) + 1e-9
     vol = bound.copy()
@@ -616,6 +659,7 @@ def _state_clearance(
     prep: Prepared,
     mats: np.ndarray,
     placed: np.ndarray,
+    normals: np.ndarray,
     lo: np.ndarray,
     hi: np.ndarray,
     eps: float,
@@ -636,9 +680,8 @@ def _state_clearance(
         pairs = pairs[~np.isin(_pair_keys(pairs, f), keys_out)]
         gap = np.maximum(np.maximum(lo[pairs[:, 1]] - hi[pairs[:, 0]],
                                     lo[pairs[:, 0]] - hi[pairs[:, 1]]), 0.0)  # fmt: skip
-        best = _clearance(
-            prep.solids, mats, placed, pairs, np.linalg.norm(gap, axis=1), search_length
-        )
+        distance = np.linalg.norm(gap, axis=1)
+        best = _clearance(prep.solids, mats, placed, normals, pairs, distance, search_length)
         if best <= reach or reach >= search_length:
             return best
         reach = min(best, search_length)
@@ -670,6 +713,7 @@ def sweep_state(
     trim_h = prep.panels.trim_angle[pp.hinge_edge]
     hinge_hit = (rho_h < -(trim_h + HINGE_TOL)) | (rho_h >= np.pi - HINGE_TOL)
     placed = np.einsum("fij,fkj->fki", rot, prep.panels.vertices) + t[:, None, :]
+    normals = np.einsum("fij,fkj->fki", rot, prep.normals)
     mats = np.concatenate([rot, t[..., None]], axis=-1)
     lo, hi = placed.min(axis=1), placed.max(axis=1)
     size = float(np.abs(placed).max()) + 1.0
@@ -682,11 +726,13 @@ def sweep_state(
     clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
 
     start = time.perf_counter()
-    cand = meet[~separated(placed[meet[:, 0]], placed[meet[:, 1]], tol_volume)]
+    pa, pb = placed[meet[:, 0]], placed[meet[:, 1]]
+    delta = face_axis_overlap(pa, pb, normals[meet[:, 0]], normals[meet[:, 1]])
+    cand = meet[~separated(pa, pb, tol_volume, delta)]
     clock["sat"] = clock.get("sat", 0.0) + time.perf_counter() - start
 
     start = time.perf_counter()
-    vol, exact = _decide_overlaps(prep, mats, placed, cand, tol_volume)
+    vol, exact = _decide_overlaps(prep, mats, placed, normals, cand, tol_volume)
     hit = vol > tol_volume
     clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
 
@@ -695,7 +741,7 @@ def sweep_state(
     if (hit & ~np.isin(_pair_keys(cand, n_faces), prep.touching_keys)).any():
         clearance = 0.0
     else:
-        clearance = _state_clearance(prep, mats, placed, lo, hi, eps, search_length)
+        clearance = _state_clearance(prep, mats, placed, normals, lo, hi, eps, search_length)
     clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
     pts = placed.reshape(-1, 3)
     return StateResult(
