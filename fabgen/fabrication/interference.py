@@ -39,7 +39,7 @@ exact distance of their boundaries by manifold3d's ``Manifold.min_gap`` (triangl
 distances; the installed version has it), searched up to ``search_length`` mm (the reported
 value is capped there, so it is exact below the cap), pairs visited in order of a lower bound
 of their distance (box distance, face-normal separation) until no nearer pair can exist;
-the broad phase for it reaches a quarter of ``search_length`` first, and further only when
+the broad phase for it reaches half of ``search_length`` first, and further only when
 no gap that short is found.
 """
 
@@ -277,7 +277,7 @@ def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     cz = c_lo[box, 2] + local // (sx * sy)
     dims = c_hi.max(axis=0) + 1
     key = (cx * dims[1] + cy) * dims[2] + cz
-    order = np.lexsort((box, key))
+    order = np.argsort(key, kind="stable")  # entries come in box order: kept within a cell
     key, box, cells = key[order], box[order], np.stack([cx, cy, cz], axis=1)[order]
     starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
     ends = np.r_[starts[1:], len(key)]
@@ -289,8 +289,9 @@ def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     meet = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
     own = np.all(np.maximum(c_lo[a], c_lo[b]) == cells[i], axis=1)
     keep = meet & own
-    pairs = np.stack([a[keep], b[keep]], axis=1)
-    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    a, b = a[keep], b[keep]
+    order = np.argsort(a.astype(np.int64) * f + b)
+    return np.stack([a[order], b[order]], axis=1)
 
 
 def _face_normals(p: np.ndarray) -> np.ndarray:
@@ -655,6 +656,10 @@ def _decide_overlaps(
     return vol, exact
 
 
+#: Fraction of ``search_length`` the clearance's broad phase reaches first.
+CLEARANCE_FIRST_REACH = 0.5
+
+
 def _state_clearance(
     prep: Prepared,
     mats: np.ndarray,
@@ -667,24 +672,27 @@ def _state_clearance(
 ) -> float:
     """Exact clearance of one state (capped), broad phase grown only as far as needed.
 
-    The boxes grow by ``r / 2`` first for a short reach ``r``; a gap found below ``r`` is the
-    answer (a pair left out is more than ``r`` apart on some axis). Otherwise once more with
-    the reach set to the best gap found (or ``search_length``).
+    The boxes grow by ``r / 2`` first for a reach ``r`` short of ``search_length``; a gap
+    found below ``r`` is the answer (a pair left out is more than ``r`` apart on some axis).
+    Otherwise once more with the reach set to the best gap found (or ``search_length``),
+    measuring only the pairs not yet measured.
     """
     f = len(placed)
     keys_out = np.concatenate([prep.hinge_keys, prep.touching_keys])
-    reach = min(search_length, max(search_length, 0.0) / 4)
+    reach, best, done = max(search_length, 0.0) * CLEARANCE_FIRST_REACH, search_length, None
     while True:
         grow = reach / 2 + eps
         pairs = box_pairs(lo - grow, hi + grow)
-        pairs = pairs[~np.isin(_pair_keys(pairs, f), keys_out)]
-        gap = np.maximum(np.maximum(lo[pairs[:, 1]] - hi[pairs[:, 0]],
-                                    lo[pairs[:, 0]] - hi[pairs[:, 1]]), 0.0)  # fmt: skip
+        keys = _pair_keys(pairs, f)
+        new = ~np.isin(keys, keys_out if done is None else np.concatenate([keys_out, done]))
+        gap = np.maximum(np.maximum(lo[pairs[new, 1]] - hi[pairs[new, 0]],
+                                    lo[pairs[new, 0]] - hi[pairs[new, 1]]), 0.0)  # fmt: skip
         distance = np.linalg.norm(gap, axis=1)
-        best = _clearance(prep.solids, mats, placed, normals, pairs, distance, search_length)
+        best = _clearance(prep.solids, mats, placed, normals, pairs[new], distance, best)
         if best <= reach or reach >= search_length:
             return best
-        reach = min(best, search_length)
+        # the pairs seen are settled (the best is their smallest gap): only the new ones next
+        reach, done = min(best, search_length), keys[new]
 
 
 def sweep_state(
