@@ -13,7 +13,7 @@ from fabgen.fabrication.interference import (
     InterferenceResult,
     box_pairs,
     hinge_fold_angles,
-    overlap_lower_bounds,
+    overlap_bounds,
     panel_pairs,
     sweep,
     to_report,
@@ -304,20 +304,28 @@ def _random_hexahedra(rng: np.random.Generator, k: int) -> np.ndarray:
     return p @ np.swapaxes(q, 1, 2) + rng.uniform(-4, 4, (k, 1, 3))
 
 
-def test_overlap_lower_bound_is_below_the_exact_volume():
+def test_overlap_bounds_hold_the_exact_volume():
     rng = np.random.default_rng(3)
     pa, pb = _random_hexahedra(rng, 400), _random_hexahedra(rng, 400)
-    bound = overlap_lower_bounds(pa, pb)
+    lower, upper = overlap_bounds(pa, pb)
     exact = np.array([_volume(a, b) for a, b in zip(pa, pb, strict=True)])
-    assert np.all(bound >= 0) and np.all(bound <= exact * (1 + 1e-9) + 1e-9)
+    assert np.all(lower >= 0) and np.all(lower <= exact * (1 + 1e-9) + 1e-9)
+    assert np.all(upper >= exact * (1 - 1e-9) - 1e-9)
     hit = exact > 1.0
-    assert hit.sum() > 50 and np.all(bound[hit] > 0)  # it proves what clearly overlaps
-    assert np.median(bound[hit] / exact[hit]) > 0.1
-    # a panel with itself: the two tetrahedra lie in it, the bound within its volume
-    self_bound = overlap_lower_bounds(pa, pa)
+    assert hit.sum() > 50 and np.all(lower[hit] > 0)  # it proves what clearly overlaps
+    assert np.median(lower[hit] / exact[hit]) > 0.1
+    assert np.median(upper[hit] / exact[hit]) < 10
+    # a panel with itself: the two tetrahedra lie in it, its own box holds it
+    self_lower, self_upper = overlap_bounds(pa, pa)
     own = np.array([_solid(a).volume() for a in pa])
-    assert np.all(self_bound <= own * (1 + 1e-9)) and np.all(self_bound > 0.2 * own)
-    assert np.all(overlap_lower_bounds(pa, pa + [0, 0, 100.0]) == 0)
+    assert np.all(self_lower <= own * (1 + 1e-9)) and np.all(self_lower > 0.2 * own)
+    assert np.all(self_upper >= own) and np.all(self_upper < 2 * own)
+    far = overlap_bounds(pa, pa + [0, 0, 100.0])
+    assert np.all(far[0] == 0) and np.all(far[1] == 0)
+    # two slabs touching at a corner, overlapping by a sliver: the box proves it small
+    corner = pa[:1] + (np.ptp(pa[0], axis=0) - 1e-3)
+    lo, up = overlap_bounds(pa[:1], corner)
+    assert up[0] < 1e-6 and lo[0] <= _volume(pa[0], corner[0]) <= up[0]
 
 
 def test_pipeline_sweep_merges_its_states_like_one_sweep():

@@ -12,8 +12,10 @@ state (``Manifold.transform`` with ``[R | t]``). Per state:
    in the slab where the two projections overlap (width ``delta``) and in the smaller
    panel's circumscribed ball (radius ``r``), so its volume is at most
    ``max(delta, 0) * pi r^2``;
-3. lower bound (numpy, rigorous): two tetrahedra on corners of the intersection lie inside
-   it; where their volume exceeds ``tol_volume`` the pair collides without a boolean;
+3. bounds (numpy, rigorous) from the corners of the intersection: two tetrahedra on them
+   lie inside it, their boxes (in three frames) hold it; where the tetrahedra exceed
+   ``tol_volume`` the pair collides, where a box is below it the pair does not, without a
+   boolean;
 4. exact phase: ``(a ^ b).volume()`` with manifold3d for the pairs left undecided, and for
    every colliding pair of the states that ``first_collision`` reports; a pair collides
    when that volume exceeds ``tol_volume``.
@@ -39,7 +41,7 @@ exact distance of their boundaries by manifold3d's ``Manifold.min_gap`` (triangl
 distances; the installed version has it), searched up to ``search_length`` mm (the reported
 value is capped there, so it is exact below the cap), pairs visited in order of a lower bound
 of their distance (box distance, face-normal separation) until no nearer pair can exist;
-the broad phase for it reaches half of ``search_length`` first, and further only when
+the broad phase for it reaches half a panel first, and further only when
 no gap that short is found.
 """
 
@@ -68,7 +70,7 @@ __all__ = [
     "hinge_fold_angles",
     "intersection_volumes",
     "panel_manifolds",
-    "overlap_lower_bounds",
+    "overlap_bounds",
     "panel_pairs",
     "prepare",
     "separated",
@@ -108,7 +110,7 @@ class InterferenceResult:
             sorted.
         overlap_mm3: ``(k,) float``: intersection volume of each colliding pair (NaN for
             hinge pairs, judged by the hinge rule): exact where ``overlap_exact``, else a
-            lower bound above ``tol_volume`` (:func:`overlap_lower_bounds`) that proved the
+            lower bound above ``tol_volume`` (:func:`overlap_bounds`) that proved the
             collision; exact in the states of ``first_collision``.
         overlap_exact: ``(k,) bool``: the volume is manifold3d's exact one.
         hinge_collision: ``(k,) bool``: the pair was judged by the hinge rule.
@@ -413,17 +415,35 @@ def _corners_inside(
     return pts, inside
 
 
-def _two_tetrahedra(pts: np.ndarray, ok: np.ndarray) -> np.ndarray:
-    """``(k,)``: volume of two tetrahedra on the valid points, either side of a wide triangle.
+def _frames(na: np.ndarray) -> np.ndarray:
+    """``(k, 3, 3)``: orthonormal rows from a panel's front normal and its first side's."""
+    e1 = na[:, 0]
+    e2 = na[:, 2] - np.einsum("ki,ki->k", na[:, 2], e1)[:, None] * e1
+    e2 /= np.linalg.norm(e2, axis=1, keepdims=True)
+    return np.stack([e1, e2, np.cross(e1, e2)], axis=1)
+
+
+def _corner_bounds(
+    pts: np.ndarray, ok: np.ndarray, frames: list[np.ndarray], pad: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Volume bounds of the convex hull of each row's valid points.
+
+    Lower: two tetrahedra on the points, either side of a wide triangle (greedy farthest
+    points), inside the hull and disjoint. Upper: the smallest of the boxes around the points
+    in each frame (padded by ``pad``), which hold the hull.
 
     Args:
         pts: ``(k, m, 3)`` points; ok: ``(k, m) bool`` which are valid (few: they are
             compacted into one flat list, each row a segment of it).
+        frames: ``(k, 3, 3)`` orthonormal rows each; pad: ``(k,)`` mm.
+
+    Returns:
+        ``(k,)`` lower and ``(k,)`` upper bounds (both 0 without valid points).
     """
     row, col = np.nonzero(ok)
-    out = np.zeros(len(pts))
+    lower, upper = np.zeros(len(pts)), np.zeros(len(pts))
     if len(row) == 0:
-        return out
+        return lower, upper
     q = pts[row, col]  # (v, 3), rows ascending
     starts = np.flatnonzero(np.r_[True, row[1:] != row[:-1]])
     counts = np.diff(np.r_[starts, len(row)])
@@ -448,34 +468,41 @@ def _two_tetrahedra(pts: np.ndarray, ok: np.ndarray) -> np.ndarray:
     h = np.einsum("vi,vi->v", r, np.repeat(normal, counts, axis=0))  # 6 x signed volume
     above = np.maximum(np.maximum.reduceat(h, starts), 0.0)
     below = np.maximum(-np.minimum.reduceat(h, starts), 0.0)
-    out[rows] = (above + below) / 6.0
-    return out
+    lower[rows] = (above + below) / 6.0
+
+    box = np.full(len(rows), np.inf)
+    for frame in frames:
+        x = np.einsum("vij,vj->vi", np.repeat(frame[rows], counts, axis=0), q)
+        extent = np.maximum.reduceat(x, starts, axis=0) - np.minimum.reduceat(x, starts, axis=0)
+        box = np.minimum(box, np.prod(extent + 2 * pad[rows, None], axis=1))
+    upper[rows] = box
+    return lower, upper
 
 
-def overlap_lower_bounds(
+def overlap_bounds(
     pa: np.ndarray,
     pb: np.ndarray,
     na: np.ndarray | None = None,
     nb: np.ndarray | None = None,
     chunk: int = 2048,
-) -> np.ndarray:
-    """A lower bound of the intersection volume of pairs of convex panels (numpy).
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of the intersection volume of pairs of convex panels (numpy).
 
     The corners of the intersection of two convex polyhedra are the vertices of either
     inside the other and the crossings of either's edges with the other's faces; their
-    convex hull is the intersection. Two tetrahedra on these points, on either side of a
-    wide triangle (greedy farthest points), lie inside it and do not overlap, so the sum of
-    their volumes bounds the intersection volume from below.
+    convex hull is the intersection. Its volume lies between that of two disjoint
+    tetrahedra on the corners and that of the corners' smallest box in three frames (the
+    axes and either panel's own), see :func:`_corner_bounds`.
 
     Args:
         pa, pb: ``(k, 8, 3) float, mm``: the two panels of each pair, placed.
         na, nb: ``(k, 6, 3)``: their unit outward face normals, if known.
 
     Returns:
-        ``(k,) float, mm^3``, ``0 <=`` bound ``<=`` the intersection volume (to round-off of
-        ``1e-9 L`` on the corners, ``L`` the pair's size).
+        ``(k,) float, mm^3`` twice: ``0 <= lower <= volume <= upper`` (to round-off of
+        ``1e-9 L`` on the corners, ``L`` the pair's size; the boxes are padded by it).
     """
-    out = np.zeros(len(pa))
+    lower, upper = np.zeros(len(pa)), np.zeros(len(pa))
     na = _face_normals(pa) if na is None else na
     nb = _face_normals(pb) if nb is None else nb
     for s in range(0, len(pa), chunk):
@@ -483,12 +510,17 @@ def overlap_lower_bounds(
         origin = a.mean(axis=1, keepdims=True)
         a, b = a - origin, b - origin
         slack = 1e-9 * np.maximum(np.abs(a).max(axis=(1, 2)), np.abs(b).max(axis=(1, 2)))
-        pts_a, in_a = _corners_inside(a, b, nb[s : s + chunk], slack)
-        pts_b, in_b = _corners_inside(b, a, na[s : s + chunk], slack)
-        out[s : s + chunk] = _two_tetrahedra(
-            np.concatenate([pts_a, pts_b], axis=1), np.concatenate([in_a, in_b], axis=1)
+        ma, mb = na[s : s + chunk], nb[s : s + chunk]
+        pts_a, in_a = _corners_inside(a, b, mb, slack)
+        pts_b, in_b = _corners_inside(b, a, ma, slack)
+        frames = [np.broadcast_to(np.eye(3), (len(a), 3, 3)), _frames(ma), _frames(mb)]
+        lower[s : s + chunk], upper[s : s + chunk] = _corner_bounds(
+            np.concatenate([pts_a, pts_b], axis=1),
+            np.concatenate([in_a, in_b], axis=1),
+            frames,
+            4 * slack,
         )
-    return out
+    return lower, upper
 
 
 def _pair_keys(pairs: np.ndarray, f: int) -> np.ndarray:
@@ -641,23 +673,19 @@ def _decide_overlaps(
     cand: np.ndarray,
     tol_volume: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Volumes of candidate pairs: a numpy lower bound, manifold3d where it decides nothing.
+    """Volumes of candidate pairs: numpy bounds, manifold3d where they decide nothing.
 
     Returns:
-        ``(k,) float, mm^3`` (exact, or a lower bound above ``tol_volume``) and ``(k,) bool``
-        which are exact.
+        ``(k,) float, mm^3`` (exact, or a lower bound above ``tol_volume``, or an upper bound
+        below it) and ``(k,) bool`` which are exact.
     """
     i, j = cand[:, 0], cand[:, 1]
-    bound = overlap_lower_bounds(placed[i], placed[j], normals[i], normals[j])
-    # a margin over the bound's round-off, so that only clear collisions skip manifold3d
-    exact = bound <= tol_volume * (1 + 1e-6) + 1e-9
-    vol = bound.copy()
+    lower, upper = overlap_bounds(placed[i], placed[j], normals[i], normals[j])
+    # margins over the bounds' round-off, so that only clear cases skip manifold3d
+    exact = (lower <= tol_volume * (1 + 1e-6) + 1e-9) & (upper >= tol_volume * (1 - 1e-6))
+    vol = np.where(upper < tol_volume * (1 - 1e-6), upper, lower)
     vol[exact] = intersection_volumes(prep.solids, mats, cand[exact])
     return vol, exact
-
-
-#: Fraction of ``search_length`` the clearance's broad phase reaches first.
-CLEARANCE_FIRST_REACH = 0.5
 
 
 def _state_clearance(
@@ -672,19 +700,23 @@ def _state_clearance(
 ) -> float:
     """Exact clearance of one state (capped), broad phase grown only as far as needed.
 
-    The boxes grow by ``r / 2`` first for a reach ``r`` short of ``search_length``; a gap
-    found below ``r`` is the answer (a pair left out is more than ``r`` apart on some axis).
-    Otherwise once more with the reach set to the best gap found (or ``search_length``),
-    measuring only the pairs not yet measured.
+    The boxes grow by ``r / 2`` first for a reach ``r`` of half a panel (at most
+    ``search_length``); a gap found below ``r`` is the answer (a pair left out is more than
+    ``r`` apart on some axis). Otherwise once more with the reach set to the best gap found
+    (or ``search_length``), measuring only the pairs not yet measured.
     """
     f = len(placed)
     keys_out = np.concatenate([prep.hinge_keys, prep.touching_keys])
-    reach, best, done = max(search_length, 0.0) * CLEARANCE_FIRST_REACH, search_length, None
+    # panels that share no vertex are about a panel apart or nearer in a folding mesh: half
+    # the median panel's box first (the pairs grow with the reach squared)
+    first = 0.5 * float(np.median((hi - lo).max(axis=1)))
+    reach, best = min(max(search_length, 0.0), first), search_length
+    done = np.zeros(0, dtype=np.int64)
     while True:
         grow = reach / 2 + eps
         pairs = box_pairs(lo - grow, hi + grow)
         keys = _pair_keys(pairs, f)
-        new = ~np.isin(keys, keys_out if done is None else np.concatenate([keys_out, done]))
+        new = ~np.isin(keys, np.concatenate([keys_out, done]))
         gap = np.maximum(np.maximum(lo[pairs[new, 1]] - hi[pairs[new, 0]],
                                     lo[pairs[new, 0]] - hi[pairs[new, 1]]), 0.0)  # fmt: skip
         distance = np.linalg.norm(gap, axis=1)
@@ -692,7 +724,7 @@ def _state_clearance(
         if best <= reach or reach >= search_length:
             return best
         # the pairs seen are settled (the best is their smallest gap): only the new ones next
-        reach, done = min(best, search_length), keys[new]
+        reach, done = min(best, search_length), np.concatenate([done, keys[new]])
 
 
 def sweep_state(
