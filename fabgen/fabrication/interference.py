@@ -13,7 +13,7 @@ state (``Manifold.transform`` with ``[R | t]``). Per state:
    panel's circumscribed ball (radius ``r``), so its volume is at most
    ``max(delta, 0) * pi r^2``;
 3. bounds (numpy, rigorous) from the corners of the intersection: two tetrahedra on them
-   lie inside it, their boxes (in three frames) hold it; where the tetrahedra exceed
+   lie inside it, their boxes (in four frames) hold it; where the tetrahedra exceed
    ``tol_volume`` the pair collides, where a box is below it the pair does not, without a
    boolean;
 4. exact phase: ``(a ^ b).volume()`` with manifold3d for the pairs left undecided, and for
@@ -430,7 +430,7 @@ def _corner_bounds(
 
     Lower: two tetrahedra on the points, either side of a wide triangle (greedy farthest
     points), inside the hull and disjoint. Upper: the smallest of the boxes around the points
-    in each frame (padded by ``pad``), which hold the hull.
+    in each frame and in the points' principal axes (padded by ``pad``), which hold the hull.
 
     Args:
         pts: ``(k, m, 3)`` points; ok: ``(k, m) bool`` which are valid (few: they are
@@ -471,8 +471,10 @@ def _corner_bounds(
     lower[rows] = (above + below) / 6.0
 
     box = np.full(len(rows), np.inf)
-    for frame in frames:
-        x = np.einsum("vij,vj->vi", np.repeat(frame[rows], counts, axis=0), q)
+    spread = np.einsum("vi,vj->vij", r, r)  # principal axes of the points: slivers' own box
+    _, principal = np.linalg.eigh(np.add.reduceat(spread, starts, axis=0))
+    for frame in [*(f[rows] for f in frames), np.swapaxes(principal, 1, 2)]:
+        x = np.einsum("vij,vj->vi", np.repeat(frame, counts, axis=0), q)
         extent = np.maximum.reduceat(x, starts, axis=0) - np.minimum.reduceat(x, starts, axis=0)
         box = np.minimum(box, np.prod(extent + 2 * pad[rows, None], axis=1))
     upper[rows] = box
@@ -491,8 +493,8 @@ def overlap_bounds(
     The corners of the intersection of two convex polyhedra are the vertices of either
     inside the other and the crossings of either's edges with the other's faces; their
     convex hull is the intersection. Its volume lies between that of two disjoint
-    tetrahedra on the corners and that of the corners' smallest box in three frames (the
-    axes and either panel's own), see :func:`_corner_bounds`.
+    tetrahedra on the corners and that of the corners' smallest box in four frames (the
+    axes, either panel's own, the corners' principal axes), see :func:`_corner_bounds`.
 
     Args:
         pa, pb: ``(k, 8, 3) float, mm``: the two panels of each pair, placed.
