@@ -267,6 +267,21 @@ def test_box_pairs_equal_brute_force():
         assert np.array_equal(box_pairs(lo, hi), np.stack([i, j], axis=1))
 
 
+def test_box_pairs_on_the_grid_with_mixed_sizes():
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        lo = rng.uniform(-15, 15, (300, 3))
+        side = rng.uniform(0.5, 3, (300, 3))
+        side[:6] = rng.uniform(40, 120, (6, 3))  # a few boxes spanning many cells
+        side[6:20, 1] = 0.0  # flat ones
+        lo[20:40] = lo[40:60]  # shared corners (ties on cell borders)
+        hi = lo + side
+        meet = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
+        i, j = np.nonzero(np.triu(meet, 1))
+        assert len(i) > 200
+        assert np.array_equal(box_pairs(lo, hi), np.stack([i, j], axis=1))
+
+
 def test_sweep_finds_what_all_pairs_booleans_find():
     cp = _tight_strip(24)
     angles = np.radians(np.linspace(2, 178, 12))
