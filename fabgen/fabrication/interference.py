@@ -17,8 +17,8 @@ state (``Manifold.transform`` with ``[R | t]``). Per state:
    ``tol_volume`` the pair collides, where a box is below it the pair does not, without a
    boolean;
 4. exact phase: ``(a ^ b).volume()`` with manifold3d for the pairs left undecided, and for
-   every colliding pair of the states that ``first_collision`` reports; a pair collides
-   when that volume exceeds ``tol_volume``.
+   the colliding pairs of the states that ``first_collision`` reports that may be their
+   largest overlap; a pair collides when that volume exceeds ``tol_volume``.
 
 States are independent: :func:`sweep_state` sweeps one, :func:`combine` makes the result of
 any list of them, so a caller refining the motion (``pipeline._sweep_motion``) sweeps each
@@ -111,7 +111,7 @@ class InterferenceResult:
         overlap_mm3: ``(k,) float``: intersection volume of each colliding pair (NaN for
             hinge pairs, judged by the hinge rule): exact where ``overlap_exact``, else a
             lower bound above ``tol_volume`` (:func:`overlap_bounds`) that proved the
-            collision; exact in the states of ``first_collision``.
+            collision; exact in the states of ``first_collision`` where they choose its pair.
         overlap_exact: ``(k,) bool``: the volume is manifold3d's exact one.
         hinge_collision: ``(k,) bool``: the pair was judged by the hinge rule.
         collides: ``(s,) bool``: some pair collides in the state.
@@ -643,6 +643,7 @@ class StateResult:
         angle: rad: crease fold angle of the state.
         pairs: ``(k, 2) int``: colliding pairs, volume pairs first then hinge pairs.
         overlap_mm3, overlap_exact, hinge: ``(k,)``: as in :class:`InterferenceResult`.
+        overlap_upper_mm3: ``(k,)``: an upper bound of each volume (NaN for hinge pairs).
         clearance_mm: smallest distance of panels sharing no vertex (capped).
         extent_mm: ``(3,) float``: size of the panels' box.
         n_box_pairs, n_booleans: broad-phase pairs, exact intersections.
@@ -654,6 +655,7 @@ class StateResult:
     pairs: np.ndarray
     overlap_mm3: np.ndarray
     overlap_exact: np.ndarray
+    overlap_upper_mm3: np.ndarray
     hinge: np.ndarray
     clearance_mm: float
     extent_mm: np.ndarray
@@ -679,7 +681,7 @@ def _decide_overlaps(
 
     Returns:
         ``(k,) float, mm^3`` (exact, or a lower bound above ``tol_volume``, or an upper bound
-        below it) and ``(k,) bool`` which are exact.
+        below it), ``(k,) bool`` which are exact, and ``(k,)`` upper bounds (mm^3).
     """
     i, j = cand[:, 0], cand[:, 1]
     lower, upper = overlap_bounds(placed[i], placed[j], normals[i], normals[j])
@@ -687,7 +689,7 @@ def _decide_overlaps(
     exact = (lower <= tol_volume * (1 + 1e-6) + 1e-9) & (upper >= tol_volume * (1 - 1e-6))
     vol = np.where(upper < tol_volume * (1 - 1e-6), upper, lower)
     vol[exact] = intersection_volumes(prep.solids, mats, cand[exact])
-    return vol, exact
+    return vol, exact, np.where(exact, vol, upper)
 
 
 def _state_clearance(
@@ -774,7 +776,7 @@ def sweep_state(
     clock["sat"] = clock.get("sat", 0.0) + time.perf_counter() - start
 
     start = time.perf_counter()
-    vol, exact = _decide_overlaps(prep, mats, placed, normals, cand, tol_volume)
+    vol, exact, upper = _decide_overlaps(prep, mats, placed, normals, cand, tol_volume)
     hit = vol > tol_volume
     clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
 
@@ -791,6 +793,7 @@ def sweep_state(
         pairs=np.concatenate([cand[hit], pp.hinge[h_hit]]).astype(int),
         overlap_mm3=np.concatenate([vol[hit], np.full(len(h_hit), np.nan)]),
         overlap_exact=np.concatenate([exact[hit], np.zeros(len(h_hit), bool)]),
+        overlap_upper_mm3=np.concatenate([upper[hit], np.full(len(h_hit), np.nan)]),
         hinge=np.concatenate([np.zeros(hit.sum(), bool), np.ones(len(h_hit), bool)]),
         clearance_mm=float(clearance),
         extent_mm=pts.max(axis=0) - pts.min(axis=0),
@@ -802,8 +805,16 @@ def sweep_state(
 
 
 def _exact_overlaps(prep: Prepared, state: StateResult) -> StateResult:
-    """The state with every colliding pair's volume computed exactly (manifold3d)."""
-    todo = ~state.overlap_exact & ~state.hinge
+    """The state with exact volumes (manifold3d) where they choose its largest overlap.
+
+    Hinge pairs come first in ``first_collision``, so with one the volumes choose nothing;
+    otherwise every pair whose upper bound reaches the largest lower bound is computed (the
+    others are smaller than the largest, ties included).
+    """
+    if state.hinge.any():
+        return state
+    # the margin covers the bounds' round-off
+    todo = ~state.overlap_exact & (state.overlap_upper_mm3 >= state.overlap_mm3.max() * (1 - 1e-6))
     if not todo.any():
         return state
     vol, exact = state.overlap_mm3.copy(), state.overlap_exact.copy()
@@ -823,8 +834,8 @@ def combine(
 ) -> InterferenceResult:
     """The sweep of the given states, in their order (:class:`InterferenceResult`).
 
-    The volumes of the two states of ``first_collision`` are made exact (its pair of
-    largest overlap is chosen by them).
+    In the two states of ``first_collision`` the volumes that may be the largest are made
+    exact (its pair of largest overlap is chosen by them; none with a hinge collision).
     """
     clock = dict(clock or {})
     angles = np.array([s.angle for s in states], dtype=float)
