@@ -19,7 +19,7 @@ from urllib.parse import quote
 
 import numpy as np
 
-from fabgen.export.pictures import SHEET_PALETTE, view_rotation
+from fabgen.export.pictures import SHEET_PALETTE, carry_curve, view_rotation
 
 __all__ = ["CHECKS", "report_html", "viewer_data"]
 
@@ -59,7 +59,8 @@ def viewer_data(
     sheet = [int(s) for s in doc.get("fabgen:face_sheet", [0] * n_faces)]
     carried = None
     if curve is not None and len(curve) >= 2:
-        carried = _carry_curve(np.asarray(curve, dtype=float).reshape(-1, 3), states, faces, kept)
+        design = states[kept.index(0)]
+        carried = carry_curve(design, faces, states, np.asarray(curve, dtype=float).reshape(-1, 3))
     rotation, centers, half = _initial_view(states, faces, kept.index(0), carried)
     return {
         "name": str(doc.get("file_title", report.get("name", ""))),
@@ -157,50 +158,32 @@ def _r(x: float, decimals: int) -> float:
     return 0.0 if v == 0 else v
 
 
+def _rounded(x: np.ndarray, decimals: int) -> np.ndarray:
+    """``_r`` of every element of ``x``, vectorised: the same floats as Python's ``round``.
+
+    ``np.round`` scales by ``10**decimals`` before rounding, which can tip a value within
+    round-off of a half-way point the other way than Python's exact decimal rounding; those
+    few are rounded by Python.
+    """
+    x = np.asarray(x, dtype=float)
+    scaled = x * 10.0**decimals  # as np.round scales
+    out = np.round(x, decimals)
+    with np.errstate(invalid="ignore"):
+        off_half = np.abs(np.abs(scaled - np.floor(scaled)) - 0.5)
+    near_half = off_half <= 1e-12 * np.maximum(1.0, np.abs(scaled))  # ~4500 ulp
+    for i in np.flatnonzero(near_half):
+        out.flat[i] = round(float(x.flat[i]), decimals)
+    return out + 0.0  # -0.0 + 0.0 is 0.0
+
+
 def _flat(points: np.ndarray) -> list[float]:
-    return [_r(x, _MM_DECIMALS) for x in np.asarray(points, dtype=float).ravel()]
+    return _rounded(np.ravel(points), _MM_DECIMALS).tolist()
 
 
 def _newell(p: np.ndarray) -> np.ndarray:
     """Unnormalised normals of polygons ``(..., m, 3)`` (Newell's method)."""
     q = np.roll(p, -1, axis=-2)
     return np.cross(p, q).sum(axis=-2)
-
-
-def _face_frames(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Origin and orthonormal axes (rows: along edge 0, in-plane, normal) of ``(m, 3)``."""
-    n = _newell(pts)
-    n = n / max(float(np.linalg.norm(n)), 1e-300)
-    e1 = pts[1] - pts[0]
-    e1 = e1 - (e1 @ n) * n
-    e1 = e1 / max(float(np.linalg.norm(e1)), 1e-300)
-    return pts[0], np.stack([e1, np.cross(n, e1), n])
-
-
-def _carry_curve(
-    curve: np.ndarray, states: np.ndarray, faces: list[list[int]], kept: list[int]
-) -> np.ndarray:
-    """The curve in every state, ``(s, k, 3)``: each point rigidly with its panel."""
-    design = states[kept.index(0)]
-    centroid = np.array([design[f].mean(axis=0) for f in faces])
-    nearest = np.argmin(np.linalg.norm(curve[:, None] - design[None], axis=-1), axis=1)
-    around: dict[int, list[int]] = {}
-    for fi, f in enumerate(faces):
-        for v in f:
-            around.setdefault(v, []).append(fi)
-    out = np.empty((len(states), len(curve), 3))
-    for j, (p, v) in enumerate(zip(curve, nearest, strict=True)):
-        cand = around.get(int(v), [])
-        if not cand:
-            out[:, j] = p
-            continue
-        fi = min(cand, key=lambda c: (float(np.linalg.norm(centroid[c] - p)), c))
-        o, axes = _face_frames(design[faces[fi]])
-        local = axes @ (p - o)
-        for s, state in enumerate(states):
-            o2, axes2 = _face_frames(state[faces[fi]])
-            out[s, j] = o2 + local @ axes2
-    return out
 
 
 def _initial_view(
@@ -213,7 +196,8 @@ def _initial_view(
     follows the middle of each state's bounding box; one scale fits them all.
     """
     every = states if extra is None else np.concatenate([states, extra], axis=1)
-    normal = sum((_newell(states[ref][f]) for f in faces), np.zeros(3)) if faces else np.zeros(3)
+    quads = np.asarray(faces, dtype=int).reshape(-1, 4)
+    normal = _newell(states[ref][quads]).sum(axis=0)  # only its side matters
     rotation = view_rotation(every.reshape(-1, 3), normal, _TILT_DEG)
     centers = (every.min(axis=1) + every.max(axis=1)) / 2
     cam = (every - centers[:, None]) @ rotation.T

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
+from scipy.spatial import cKDTree
 
 from fabgen.geometry.mesh import CreasePattern, Motion, face_normals
 
@@ -25,6 +26,8 @@ __all__ = [
     "SHEET_PALETTE",
     "View",
     "back_tint",
+    "carrier_faces",
+    "carry_curve",
     "curve_in_states",
     "fit_view",
     "view_rotation",
@@ -204,10 +207,78 @@ def _triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return tri, np.repeat(np.arange(len(faces)), 2)
 
 
+def _edge_functions(screen: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each triangle's sides and depth as affine functions of the pixel centre.
+
+    Returns:
+        ``coef`` ``(t, 4, 3)``: rows ``(a, b, c)`` with ``a x + b y + c`` the signed distance
+        (px, positive inside) to the side opposite corner 0, 1, 2, and (row 3) the depth, mm;
+        ``ok`` ``(t,) bool``: finite and not degenerate.
+    """
+    p = screen[tri]  # (t, 3 corners, 3)
+    ok = np.isfinite(p).all(axis=(1, 2))
+    p = np.where(ok[:, None, None], p, 0.0)
+    xy, z = p[:, :, :2], p[:, :, 2]
+    e1 = xy[:, 1] - xy[:, 0]
+    e2 = xy[:, 2] - xy[:, 0]
+    area2 = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]  # twice the signed area
+    ok &= np.abs(area2) > 1e-9
+    area2 = np.where(ok, area2, 1.0)
+    coef = np.empty((len(tri), 4, 3))
+    for i in range(3):
+        q, r = xy[:, (i + 1) % 3], xy[:, (i + 2) % 3]
+        d = r - q
+        length = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
+        sign = np.sign(area2) / length
+        coef[:, i, 0] = -d[:, 1] * sign
+        coef[:, i, 1] = d[:, 0] * sign
+        coef[:, i, 2] = (d[:, 1] * q[:, 0] - d[:, 0] * q[:, 1]) * sign
+    heights = np.abs(area2)[:, None] / np.maximum(
+        np.hypot(*np.moveaxis(xy[:, [2, 0, 1]] - xy[:, [1, 2, 0]], -1, 0)), 1e-300
+    )
+    # depth from the barycentric weights (distance to each side over the corner's height)
+    coef[:, 3] = np.einsum("ti,tik->tk", z / heights, coef[:, :3])
+    return coef, ok
+
+
+def _row_spans(
+    coef: np.ndarray, xy: np.ndarray, ok: np.ndarray, width: int, height: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pixel runs to test: one per triangle and image row its box covers.
+
+    The run is the row's stretch where the three side functions are (about) non-negative,
+    widened by a pixel against round-off and kept in the triangle's bounding box; the exact
+    test is made on its pixels.
+
+    Returns:
+        ``tri`` ``(r,)`` triangle id, ``row`` ``(r,)``, ``col0`` ``(r,)`` first column and
+        ``count`` ``(r,)`` pixels of each run (runs of 0 pixels dropped).
+    """
+    x0 = np.clip(np.ceil(xy[:, :, 0].min(axis=1) - 0.5), 0, width)
+    x1 = np.clip(np.floor(xy[:, :, 0].max(axis=1) - 0.5), -1, width - 1)
+    y0 = np.clip(np.ceil(xy[:, :, 1].min(axis=1) - 0.5), 0, height).astype(np.int64)
+    y1 = np.clip(np.floor(xy[:, :, 1].max(axis=1) - 0.5), -1, height - 1).astype(np.int64)
+    ny = np.where(ok & (x1 >= x0), np.maximum(y1 - y0 + 1, 0), 0)
+    t = np.repeat(np.arange(len(coef)), ny)
+    row = np.arange(int(ny.sum())) - np.repeat(np.cumsum(ny) - ny, ny) + y0[t]
+    a, b, c = coef[t, :3, 0], coef[t, :3, 1], coef[t, :3, 2]  # (r, 3)
+    rest = -1e-9 - b * (row + 0.5)[:, None] - c  # inside: a x >= rest
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = rest / a
+    lo = np.where(a > 0, bound, -np.inf).max(axis=1)
+    hi = np.where(a < 0, bound, np.inf).min(axis=1)
+    never = ((a == 0) & (rest > 0)).any(axis=1)
+    col0 = np.maximum(np.ceil(np.maximum(lo - 0.5, -1.0)) - 1, x0[t])
+    col1 = np.minimum(np.floor(np.minimum(hi - 0.5, width)) + 1, x1[t])
+    count = np.where(never, 0, np.maximum(col1 - col0 + 1, 0)).astype(np.int64)
+    keep = count > 0
+    return t[keep], row[keep], col0[keep].astype(np.int64), count[keep]
+
+
 def _rasterize(
     screen: np.ndarray, tri: np.ndarray, width: int, height: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Z-buffer of triangles, vectorised over the bounding-box pixels of all triangles.
+    """Z-buffer of triangles, vectorised over the pixels of all triangles at once.
 
     A pixel belongs to a triangle when its centre is inside or on the boundary; of several,
     the nearest wins (the lowest triangle id on equal depth).
@@ -226,67 +297,33 @@ def _rasterize(
     depth = np.full(width * height, np.inf)
     winner = np.full(width * height, -1)
     edge_dist = np.full(width * height, np.inf)
-    p = screen[tri]  # (t, 3 corners, 3)
-    ok = np.isfinite(p).all(axis=(1, 2))
-    p = np.where(ok[:, None, None], p, 0.0)
-    xy, z = p[:, :, :2], p[:, :, 2]
-    e1 = xy[:, 1] - xy[:, 0]
-    e2 = xy[:, 2] - xy[:, 0]
-    area2 = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]  # twice the signed area
-    ok &= np.abs(area2) > 1e-9
-    area2 = np.where(ok, area2, 1.0)
-    # Signed distance (px, positive inside) to the side opposite corner i, as an affine
-    # function a x + b y + c of the pixel centre; then depth from the barycentric weights.
-    coef = np.empty((len(tri), 4, 3))
-    for i in range(3):
-        q, r = xy[:, (i + 1) % 3], xy[:, (i + 2) % 3]
-        d = r - q
-        length = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
-        sign = np.sign(area2) / length
-        coef[:, i, 0] = -d[:, 1] * sign
-        coef[:, i, 1] = d[:, 0] * sign
-        coef[:, i, 2] = (d[:, 1] * q[:, 0] - d[:, 0] * q[:, 1]) * sign
-    heights = np.abs(area2)[:, None] / np.maximum(
-        np.hypot(*np.moveaxis(xy[:, [2, 0, 1]] - xy[:, [1, 2, 0]], -1, 0)), 1e-300
-    )
-    coef[:, 3] = np.einsum("ti,tik->tk", z / heights, coef[:, :3])
-    x0 = np.clip(np.ceil(xy[:, :, 0].min(axis=1) - 0.5), 0, width).astype(np.int64)
-    x1 = np.clip(np.floor(xy[:, :, 0].max(axis=1) - 0.5), -1, width - 1).astype(np.int64)
-    y0 = np.clip(np.ceil(xy[:, :, 1].min(axis=1) - 0.5), 0, height).astype(np.int64)
-    y1 = np.clip(np.floor(xy[:, :, 1].max(axis=1) - 0.5), -1, height - 1).astype(np.int64)
-    nx = x1 - x0 + 1
-    ny = y1 - y0 + 1
-    ok &= (nx > 0) & (ny > 0)
-    ids = np.flatnonzero(ok)
-    if len(ids) == 0:
-        return depth, winner, edge_dist
-    count = nx[ids] * ny[ids]
-    bounds = np.concatenate([[0], np.cumsum(count)])
+    coef, ok = _edge_functions(screen, tri)
+    xy = np.where(ok[:, None, None], screen[tri][:, :, :2], 0.0)
+    run_tri, run_row, run_col, run_len = _row_spans(coef, xy, ok, width, height)
+    by_row = np.ascontiguousarray(coef.transpose(1, 2, 0))  # (4, 3, t): gathers stay compact
+    bounds = np.concatenate([[0], np.cumsum(run_len)])
     start = 0
-    while start < len(ids):
+    while start < len(run_len):
         stop = int(np.searchsorted(bounds, bounds[start] + _CHUNK, side="right")) - 1
         stop = max(stop, start + 1)
-        n_cand = count[start:stop]
-        t = np.repeat(ids[start:stop], n_cand)
-        local = np.arange(int(n_cand.sum())) - np.repeat(bounds[start:stop] - bounds[start], n_cand)
-        row, col = np.divmod(local, nx[t])
-        px = x0[t] + col
-        py = y0[t] + row
-        k = coef[t]  # (m, 4, 3)
-        val = k[:, :, 0] * (px + 0.5)[:, None] + k[:, :, 1] * (py + 0.5)[:, None] + k[:, :, 2]
-        inside = (val[:, :3] >= -1e-9).all(axis=1)
-        t, val = t[inside], val[inside]
-        pix = (py * width + px)[inside]
-        zc = val[:, 3]
-        order = np.lexsort((zc, pix))  # stable: equal depths keep the lower triangle id
-        pix_s = pix[order]
-        first = np.ones(len(order), dtype=bool)
-        first[1:] = pix_s[1:] != pix_s[:-1]
-        best = order[first]
-        best = best[zc[best] < depth[pix[best]]]
-        depth[pix[best]] = zc[best]
-        winner[pix[best]] = t[best]
-        edge_dist[pix[best]] = np.minimum(val[best, 0], val[best, 1])
+        n = run_len[start:stop]
+        run = np.repeat(np.arange(start, stop), n)
+        t = run_tri[run]
+        px = run_col[run] + np.arange(int(n.sum())) - (bounds[run] - bounds[start])
+        py = run_row[run]
+        cx, cy = px + 0.5, py + 0.5
+        val = [by_row[i, 0][t] * cx + by_row[i, 1][t] * cy + by_row[i, 2][t] for i in range(3)]
+        inside = np.flatnonzero((val[0] >= -1e-9) & (val[1] >= -1e-9) & (val[2] >= -1e-9))
+        t, cx, cy = t[inside], cx[inside], cy[inside]
+        pix = py[inside] * width + px[inside]
+        zc = by_row[3, 0][t] * cx + by_row[3, 1][t] * cy + by_row[3, 2][t]
+        before = depth[pix]
+        np.minimum.at(depth, pix, zc)
+        best = (zc == depth[pix]) & (zc < before)  # nearest, and nearer than earlier chunks
+        winner[pix[best]] = len(tri)
+        np.minimum.at(winner, pix[best], t[best])  # of equal depths, the lowest id
+        best &= t == winner[pix]
+        edge_dist[pix[best]] = np.minimum(val[0][inside[best]], val[1][inside[best]])
         start = stop
     return depth, winner, edge_dist
 
@@ -409,42 +446,105 @@ def render_state(
     lut[1::2] = face_rgb
     lut[2::2] = face_rgb * _EDGE_SHADE
     lut = np.clip(np.round(lut), 0, 255).astype(np.uint8)
-    hit = winner >= 0
-    index = np.zeros(big[0] * big[1], dtype=np.int64)
-    index[hit] = 1 + 2 * tri_face[winner[hit]] + (edge_dist[hit] <= line_px * ss)
-    image = lut[index].reshape(big[1], big[0], 3)
+    image = np.empty((big[0] * big[1], 3), dtype=np.uint8)
+    image[:] = lut[0]
+    hit = np.flatnonzero(winner >= 0)  # only these are looked up: most pixels are empty
+    image[hit] = lut[1 + 2 * tri_face[winner[hit]] + (edge_dist[hit] <= line_px * ss)]
+    image = image.reshape(big[1], big[0], 3)
 
     if curve is not None:
         curve_screen = view_ss.project(np.asarray(curve, dtype=float).reshape(-1, 3), big)
         bias = 3.0 / view.scale
         _draw_curve(image, depth, curve_screen, curve_px * ss / 2, bias)
 
-    if ss > 1:
-        acc = image.reshape(height, ss, width, ss, 3).sum(axis=(1, 3), dtype=np.uint32)
-        image = ((acc + ss * ss // 2) // (ss * ss)).astype(np.uint8)
-    return image
+    return _downsample(image, ss) if ss > 1 else image
 
 
-def curve_in_states(cp: CreasePattern, motion: Motion, curve: np.ndarray) -> np.ndarray:
-    """The curve carried along by the fold: ``(s, k, 3) float, mm``.
+def _downsample(image: np.ndarray, ss: int) -> np.ndarray:
+    """Mean of each ``ss x ss`` block of ``(h ss, w ss, 3) uint8``, rounded half up.
 
-    ``curve`` is given in the frame of the designed state (``cp.vertices_3d``). Each point
-    moves rigidly with a face next to it (the nearest face among those around its nearest
-    vertex), so a curve that runs along a crease stays on that crease in every state and
-    coincides with the input in the designed state.
+    Sums the ``ss**2`` strided sub-images (a reduction over the two block axes at once is
+    about ten times slower).
+    """
+    blocks = image.reshape(image.shape[0] // ss, ss, image.shape[1] // ss, ss, 3)
+    acc = np.zeros(blocks[:, 0, :, 0].shape, dtype=np.uint16 if ss <= 16 else np.uint32)
+    for i in range(ss):
+        for j in range(ss):
+            acc += blocks[:, i, :, j]
+    acc += ss * ss // 2
+    acc //= ss * ss
+    return acc.astype(np.uint8)
+
+
+def _vertex_faces(faces: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Faces around each vertex: ``(4f,)`` face ids grouped by vertex, ascending within a
+    vertex, with each vertex's ``start`` and ``count`` ``(n,)`` in that array."""
+    flat = faces.ravel()
+    order = np.argsort(flat, kind="stable")  # by vertex, then by face id
+    count = np.bincount(flat, minlength=n)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    return order // faces.shape[1], start, count
+
+
+def _nearest_vertex(design: np.ndarray, candidates: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Id ``(k,)`` of the nearest of the ``candidates`` vertices to each point; of
+    coincident vertices (glued sheets), the lowest id."""
+    pts = design[candidates]
+    _, first, inverse = np.unique(pts, axis=0, return_index=True, return_inverse=True)
+    _, hit = cKDTree(pts).query(points)
+    return candidates[first[inverse.ravel()[hit]]]
+
+
+def carrier_faces(design: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The face each point moves with, ``(k,) int``.
+
+    Of the faces around the point's nearest vertex, the one whose centroid is nearest (the
+    lowest id on a tie), so a point on a crease goes with a face of that crease.
+
+    Args:
+        design: ``(n, 3) float, mm``: vertex positions the points are given with.
+        faces: ``(f, 4) int``, at least one.
+        points: ``(k, 3) float, mm``.
+    """
+    faces = np.asarray(faces, dtype=int)
+    around, start, count = _vertex_faces(faces, len(design))
+    nearest = _nearest_vertex(design, np.flatnonzero(count), points)
+    slot = np.arange(count.max())
+    valid = slot < count[nearest][:, None]  # (k, most faces at a vertex)
+    cand = around[np.where(valid, start[nearest][:, None] + slot, 0)]
+    centroid = design[faces].mean(axis=1)
+    d = np.linalg.norm(points[:, None] - centroid[cand], axis=-1)
+    pick = np.argmin(np.where(valid, d, np.inf), axis=1)  # the first: the lowest face id
+    return cand[np.arange(len(points)), pick]
+
+
+def carry_curve(
+    design: np.ndarray, faces: np.ndarray, states: np.ndarray, curve: np.ndarray
+) -> np.ndarray:
+    """A curve carried along by the fold: ``(s, k, 3) float, mm``.
+
+    Each point moves rigidly with its carrier face (``carrier_faces``), by that face's
+    least-squares rigid motion (Kabsch) from ``design`` to each state; so a curve that runs
+    along a crease stays on that crease in every state and coincides with the input in the
+    designed state (exactly, in a state equal to ``design``). Time and memory grow as
+    ``k log n + s (k + faces used)``.
+
+    Args:
+        design: ``(n, 3) float, mm``: vertex positions the curve is given with.
+        faces: ``(f, 4) int``.
+        states: ``(s, n, 3) float, mm``: vertex positions of each state.
+        curve: ``(k, 3) float, mm``.
     """
     curve = np.asarray(curve, dtype=float).reshape(-1, 3)
-    design = np.asarray(cp.vertices_3d, dtype=float)
-    faces = np.asarray(cp.faces, dtype=int)
-    nearest = np.argmin(np.linalg.norm(curve[:, None] - design[None], axis=-1), axis=1)
-    centroid = design[faces].mean(axis=1)
-    around = (faces[None, :, :] == nearest[:, None, None]).any(axis=-1)  # (k, f)
-    d = np.linalg.norm(curve[:, None] - centroid[None], axis=-1)
-    d = np.where(around, d, np.inf)
-    carrier = np.argmin(d, axis=1)
+    design = np.asarray(design, dtype=float)
+    faces = np.asarray(faces, dtype=int).reshape(-1, 4)
+    states = np.asarray(states, dtype=float)
+    if len(faces) == 0 or len(curve) == 0:
+        return np.broadcast_to(curve, (len(states), *curve.shape)).copy()
+    carrier = carrier_faces(design, faces, curve)
     used, which = np.unique(carrier, return_inverse=True)
     src = design[faces[used]]  # (u, 4, 3)
-    dst = motion.vertices[:, faces[used]]  # (s, u, 4, 3)
+    dst = states[:, faces[used]]  # (s, u, 4, 3)
     cs = src.mean(axis=1)
     cd = dst.mean(axis=2)
     cov = np.einsum("uki,sukj->suij", src - cs[:, None], dst - cd[:, :, None])
@@ -454,7 +554,19 @@ def curve_in_states(cp: CreasePattern, motion: Motion, curve: np.ndarray) -> np.
     fix[..., -1] = np.sign(det)
     rot = np.swapaxes(vt, -1, -2) @ (fix[..., :, None] * np.swapaxes(u_, -1, -2))
     rel = curve - cs[which]  # (k, 3)
-    return np.einsum("skij,kj->ski", rot[:, which], rel) + cd[:, which]
+    out = np.einsum("skij,kj->ski", rot[:, which], rel) + cd[:, which]
+    # a state that is the design itself gives the curve as given, not a round-off copy
+    out[(states == design).all(axis=(1, 2))] = curve
+    return out
+
+
+def curve_in_states(cp: CreasePattern, motion: Motion, curve: np.ndarray) -> np.ndarray:
+    """The curve carried along by the fold: ``(s, k, 3) float, mm``.
+
+    ``curve`` is given in the frame of the designed state (``cp.vertices_3d``); each point
+    moves rigidly with a face next to it (``carry_curve``).
+    """
+    return carry_curve(cp.vertices_3d, cp.faces, motion.vertices, curve)
 
 
 def _font() -> ImageFont.ImageFont:
