@@ -9,12 +9,15 @@ import pytest
 from PIL import Image
 
 from fabgen.config import load_config
+from fabgen.export import pictures
 from fabgen.export.pictures import (
     AMBIENT,
     BACKGROUND,
     LIGHT,
     View,
     back_tint,
+    carrier_faces,
+    carry_curve,
     curve_in_states,
     fit_view,
     motion_gif,
@@ -141,6 +144,108 @@ def test_render_of_a_thousand_quads_covers_the_view():
         verts, faces, size=(200, 200), view=view, face_colors=sheet_colors(np.arange(len(faces)))
     )
     assert 0.4 < covered(img).mean() < 0.95
+
+
+def brute_zbuffer(screen: np.ndarray, tri: np.ndarray, width: int, height: int):
+    """Every pixel against every triangle: depth, winner (nearest, then lowest id), edge."""
+    coef, ok = pictures._edge_functions(screen, tri)
+    py, px = np.divmod(np.arange(width * height), width)
+    cx, cy = px + 0.5, py + 0.5
+    val = [
+        coef[:, i, 0][:, None] * cx + coef[:, i, 1][:, None] * cy + coef[:, i, 2][:, None]
+        for i in range(4)
+    ]  # (t, pixels) each
+    inside = ok[:, None] & (val[0] >= -1e-9) & (val[1] >= -1e-9) & (val[2] >= -1e-9)
+    z = np.where(inside, val[3], np.inf)
+    depth = z.min(axis=0)
+    hit = np.isfinite(depth)
+    winner = np.where(hit, np.argmax(inside & (z == depth), axis=0), -1)
+    cols = np.arange(width * height)
+    edge = np.where(hit, np.minimum(val[0], val[1])[np.maximum(winner, 0), cols], np.inf)
+    return depth, winner, edge
+
+
+@pytest.mark.parametrize("chunk", [64, 1 << 18])
+def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, monkeypatch):
+    monkeypatch.setattr(pictures, "_CHUNK", chunk)  # small: the z-buffer across chunks
+    rng = np.random.default_rng(7)
+    width, height = 61, 47
+    screen = np.column_stack(
+        [rng.uniform(-8, width + 8, 90), rng.uniform(-8, height + 8, 90), rng.uniform(0, 5, 90)]
+    )
+    screen[[10, 11, 12], 2] = 1.0  # the triangles on these only: one plane, equal depths
+    screen[20] = np.nan  # off the picture: triangles on it are skipped
+    tri = rng.integers(0, 90, (40, 3))
+    tri[5] = tri[6] = tri[7] = [10, 11, 12]  # the same triangle three times: lowest id wins
+    tri[8] = [1, 1, 2]  # degenerate
+    tri[9] = [20, 3, 4]
+    depth, winner, edge = pictures._rasterize(screen, tri, width, height)
+    ref = brute_zbuffer(screen, tri, width, height)
+    np.testing.assert_array_equal(depth, ref[0])
+    np.testing.assert_array_equal(winner, ref[1])
+    np.testing.assert_array_equal(edge, ref[2])
+    assert (winner >= 0).mean() > 0.5 and 5 in winner and not np.isin(winner, [6, 7, 8, 9]).any()
+
+
+@pytest.mark.parametrize("ss", [2, 3])
+def test_downsample_is_the_rounded_block_mean(ss):
+    image = np.random.default_rng(3).integers(0, 256, (4 * ss, 5 * ss, 3), dtype=np.uint8)
+    blocks = image.reshape(4, ss, 5, ss, 3).astype(int)
+    mean = np.floor(blocks.mean(axis=(1, 3)) + 0.5)
+    np.testing.assert_array_equal(pictures._downsample(image, ss), mean.astype(np.uint8))
+
+
+# --- the carried curve -------------------------------------------------------------------
+
+
+def grid_mesh(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """An ``n x n`` grid of quads with a bumpy height, and a second copy of its vertices
+    at the very same places (as glued sheets have) carrying a second copy of its faces."""
+    x, y = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0))
+    one = np.column_stack([x.ravel(), y.ravel(), 0.3 * rng.normal(size=x.size)])
+    idx = np.arange(x.size).reshape(n + 1, n + 1)
+    quads = np.column_stack(
+        [idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()]
+    )
+    return np.concatenate([one, one]), np.concatenate([quads + x.size, quads])
+
+
+def test_carriers_are_the_nearest_faces_around_the_nearest_vertex():
+    rng = np.random.default_rng(11)
+    design, faces = grid_mesh(6, rng)
+    points = np.concatenate([rng.uniform(-0.5, 6.5, (300, 3)), design[:49:5]])
+    # the old all-pairs search: argmin (lowest id on ties) over all vertices, then over faces
+    nearest = np.argmin(np.linalg.norm(points[:, None] - design[None], axis=-1), axis=1)
+    around = (faces[None] == nearest[:, None, None]).any(axis=-1)
+    centroid = design[faces].mean(axis=1)
+    d = np.linalg.norm(points[:, None] - centroid[None], axis=-1)
+    expected = np.argmin(np.where(around, d, np.inf), axis=1)
+    np.testing.assert_array_equal(carrier_faces(design, faces, points), expected)
+    assert (expected >= 36).all()  # of the coincident vertices, the lower ids (second copy)
+
+
+def test_carried_curve_moves_with_its_panel():
+    """Two panels hinged on x = 0; each state turns the right one about the hinge, and
+    then the whole mesh by a rigid motion: every point goes with the panel it lies on."""
+    design = np.array([[-2, 0, 0], [0, 0, 0], [0, 3, 0], [-2, 3, 0], [2, 0, 0], [2, 3, 0]], float)
+    faces = np.array([[0, 1, 2, 3], [1, 4, 5, 2]])
+    curve = np.array([[-1.5, 0.5, 0], [-0.7, 2.5, 0], [0, 1.2, 0], [1.4, 0.4, 0], [1.8, 2.9, 0]])
+    states, expected = [], []
+    for s, fold in enumerate(np.radians([0.0, 30.0, 95.0, 170.0])):
+        c, si = np.cos(fold), np.sin(fold)
+        hinge = np.array([[c, 0, -si], [0, 1, 0], [si, 0, c]])  # about the y axis (x = 0)
+        q, _ = np.linalg.qr(np.random.default_rng(s).normal(size=(3, 3)))
+        whole = q * np.sign(np.linalg.det(q))
+        move = np.array([5.0, -2.0, 1.0]) * s
+        right = design[:, 0] > 0
+        folded = np.where(right[:, None], design @ hinge.T, design)
+        states.append(folded @ whole.T + move)
+        on_right = (curve[:, 0] > 0)[:, None]
+        expected.append(np.where(on_right, curve @ hinge.T, curve) @ whole.T + move)
+    carried = carry_curve(design, faces, np.array(states), curve)
+    np.testing.assert_allclose(carried, np.array(expected), atol=1e-12)
+    # a state that is the design gives the curve exactly
+    np.testing.assert_array_equal(carry_curve(design, faces, design[None], curve)[0], curve)
 
 
 # --- real folds --------------------------------------------------------------------------

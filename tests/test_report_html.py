@@ -25,7 +25,7 @@ import pytest
 
 from fabgen.cli import main
 from fabgen.config import load_config
-from fabgen.export.html import CHECKS, report_html, viewer_data
+from fabgen.export.html import CHECKS, _rounded, report_html, viewer_data
 from fabgen.pipeline import sample_curve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -212,6 +212,7 @@ def test_data_is_rounded_and_the_curve_is_carried(built):
     assert np.abs(states[data["designedIndex"]] - designed).max() <= 5e-5
     curve = np.array(data["curve"][data["designedIndex"]]).reshape(-1, 3)
     assert np.abs(curve - np.array(built.curve)).max() <= 1e-4  # on the input in the design
+    assert curve.ravel().tolist() == [round(x, 4) for x in np.ravel(built.curve)]  # exactly
     assert len(data["curve"]) == len(states)
     assert viewer_data(built.doc, built.report)["curve"] is None
     doc = copy.deepcopy(built.doc)  # a motion state at the designed angle: the designed one
@@ -219,6 +220,20 @@ def test_data_is_rounded_and_the_curve_is_carried(built):
     merged = viewer_data(doc, built.report)
     assert len(merged["states"]) == len(states) - 1
     assert merged["states"][merged["designedIndex"]] == data["states"][data["designedIndex"]]
+
+
+def test_rounding_is_pythons():
+    """The page's numbers are Python's ``round``, also within round-off of a half-way point,
+    where scaling by 1e4 first (``np.round``) can tip them the other way."""
+    rng = np.random.default_rng(5)
+    ties = rng.integers(-(10**7), 10**7, 4000) / 1e4 + 5e-5  # just off or on x.xxxx5
+    x = np.concatenate(
+        [ties, rng.normal(0, 300, 4000), rng.integers(-99, 99, 200) / 32, [0.0, -0.0, -4e-5]]
+    )
+    got = _rounded(x, 4).tolist()
+    expected = [round(float(v), 4) + 0.0 for v in x]
+    assert [repr(v) for v in got] == [repr(v) for v in expected]
+    assert (np.round(x, 4) != np.array(expected)).any()  # the case the fallback is for
 
 
 def test_interference_section(built):
