@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +60,13 @@ class Plan:
     warnings: list[str]
     timings: dict[str, float] = field(default_factory=dict)
     figures: dict[str, Any] = field(default_factory=dict)
+
+    @cached_property
+    def dense(self) -> np.ndarray:
+        """``dense_curve`` of the config, read-only, computed once for pictures and page."""
+        curve = dense_curve(self.loaded)
+        curve.flags.writeable = False
+        return curve
 
 
 @dataclass
@@ -391,7 +399,7 @@ def _write_html(plan: Plan, stage: Path, fold_text_: str, report: dict[str, Any]
         svg,
         plan.loaded.path.read_text(encoding="utf-8"),
         files,
-        curve=dense_curve(plan.loaded).tolist(),
+        curve=plan.dense.tolist(),
     )
     (stage / "report.html").write_text(page, encoding="utf-8")
 
@@ -400,16 +408,16 @@ def _write_pictures(plan: Plan, stage: Path, formats: set[str], progress: Progre
     """``<name>_motion.png`` (a strip of states) and ``<name>_motion.gif`` (the fold)."""
     if not formats & {"png", "gif"}:
         return
-    from fabgen.export.pictures import motion_gif, motion_strip_png
+    from fabgen.export.pictures import curve_in_states, motion_gif, motion_strip_png
 
     name, motion = plan.loaded.name, _with_magnitudes(plan.folded)
-    curve = dense_curve(plan.loaded)
+    carried = curve_in_states(plan.cp, motion, plan.dense)  # once for both pictures
     if "png" in formats:
         with _timed(plan.timings, "png", progress):
-            motion_strip_png(plan.cp, motion, stage / f"{name}_motion.png", curve=curve)
+            motion_strip_png(plan.cp, motion, stage / f"{name}_motion.png", carried=carried)
     if "gif" in formats:
         with _timed(plan.timings, "gif", progress):
-            motion_gif(plan.cp, motion, stage / f"{name}_motion.gif", curve=curve)
+            motion_gif(plan.cp, motion, stage / f"{name}_motion.gif", carried=carried)
 
 
 def _with_magnitudes(folded: FoldedStates):

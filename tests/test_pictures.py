@@ -340,3 +340,12 @@ def test_files_are_byte_identical(plan, motion, tmp_path):
         motion_gif(plan.cp, motion, tmp_path / f"{name}.gif", curve=plan.points, size=(80, 80))
     assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
     assert (tmp_path / "a.gif").read_bytes() == (tmp_path / "b.gif").read_bytes()
+
+
+def test_a_curve_carried_once_draws_the_same_pictures(plan, motion, tmp_path):
+    carried = curve_in_states(plan.cp, motion, plan.points)
+    for name, kw in (("given", dict(curve=plan.points)), ("carried", dict(carried=carried))):
+        motion_strip_png(plan.cp, motion, tmp_path / f"{name}.png", tile=(90, 80), **kw)
+        motion_gif(plan.cp, motion, tmp_path / f"{name}.gif", size=(80, 80), **kw)
+    assert (tmp_path / "given.png").read_bytes() == (tmp_path / "carried.png").read_bytes()
+    assert (tmp_path / "given.gif").read_bytes() == (tmp_path / "carried.gif").read_bytes()

@@ -588,10 +588,15 @@ def _fold_label(angle_rad: float) -> str:
 
 
 def _setup(
-    cp: CreasePattern, motion: Motion, curve: np.ndarray | None, size: tuple[int, int]
+    cp: CreasePattern,
+    motion: Motion,
+    curve: np.ndarray | None,
+    carried: np.ndarray | None,
+    size: tuple[int, int],
 ) -> tuple[View, np.ndarray, np.ndarray | None]:
     states = np.asarray(motion.vertices, dtype=float)
-    carried = None if curve is None else curve_in_states(cp, motion, curve)
+    if carried is None and curve is not None:
+        carried = curve_in_states(cp, motion, curve)
     view = fit_view(states, cp.faces, size, reference=cp.vertices_3d, extra=carried)
     return view, sheet_colors(cp.face_sheet), carried
 
@@ -617,6 +622,7 @@ def motion_strip_png(
     path: Path,
     *,
     curve: np.ndarray | None = None,
+    carried: np.ndarray | None = None,
     frames: int = 6,
     tile: tuple[int, int] = (320, 300),
 ) -> None:
@@ -633,6 +639,9 @@ def motion_strip_png(
         path: PNG file to write.
         curve: ``(k, 3) float, mm``: the input curve in the designed state's frame; drawn
             in red, carried along by the fold (``curve_in_states``).
+        carried: ``(s, k, 3) float, mm``: the curve already carried into every state
+            (``curve_in_states``), to compute it once for several pictures; used instead of
+            ``curve``.
         frames: number of states shown, 5 to 8 (fewer if the motion has fewer states).
         tile: ``(width, height)`` of each state's picture, px, without its label.
 
@@ -641,7 +650,7 @@ def motion_strip_png(
     """
     if not 5 <= frames <= 8:
         raise ValueError(f"frames must be 5 to 8, not {frames}")
-    view, colors, carried = _setup(cp, motion, curve, tile)
+    view, colors, carried = _setup(cp, motion, curve, carried, tile)
     design = float(cp.fold_angle[cp.driver_edge]) if len(cp.fold_angle) else None
     picks = _strip_states(np.asarray(motion.driver_angle, dtype=float), frames, design)
     tw, th = tile
@@ -683,9 +692,11 @@ def motion_gif(
     path: Path,
     *,
     curve: np.ndarray | None = None,
+    carried: np.ndarray | None = None,
     size: tuple[int, int] = (400, 400),
     frame_ms: int = 80,
     hold_ms: int = 600,
+    supersample: int = 1,
 ) -> None:
     """Write the fold as a looping GIF: flat to folded and back.
 
@@ -700,14 +711,20 @@ def motion_gif(
         path: GIF file to write.
         curve: ``(k, 3) float, mm``: the input curve in the designed state's frame, drawn
             in red and carried along by the fold.
+        carried: ``(s, k, 3) float, mm``: the curve already carried into every state, used
+            instead of ``curve`` (as for ``motion_strip_png``).
         size: ``(width, height)`` of the animation, px.
         frame_ms: duration of each frame, ms.
         hold_ms: duration of the first and the last state, ms.
+        supersample: as for ``render_state``. 1 by default: the frames are reduced to one
+            255-colour palette anyway, and the GIF draws ``2 s - 2`` states where the PNG
+            draws 5 to 8, so it renders at its own resolution (a quarter of the pixels of
+            the PNG's 2x).
     """
     width, height = size
     label_h = 18
     pic = (width, height - label_h)
-    view, colors, carried = _setup(cp, motion, curve, pic)
+    view, colors, carried = _setup(cp, motion, curve, carried, pic)
     n = len(motion.vertices)
     order = list(range(n)) + list(range(n - 2, 0, -1))
     rendered: dict[int, np.ndarray] = {}
@@ -720,6 +737,7 @@ def motion_gif(
             view=view,
             face_colors=colors,
             curve=None if carried is None else carried[s],
+            supersample=supersample,
         )
         img.paste(Image.fromarray(state), (0, 0))
         _label(ImageDraw.Draw(img), _fold_label(motion.driver_angle[s]), (0, pic[1], width, height))
