@@ -10,6 +10,7 @@ byte-identical PNG and GIF files (Pillow writes no timestamps; the GIF uses one 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -569,7 +570,9 @@ def curve_in_states(cp: CreasePattern, motion: Motion, curve: np.ndarray) -> np.
     return carry_curve(cp.vertices_3d, cp.faces, motion.vertices, curve)
 
 
+@cache
 def _font() -> ImageFont.ImageFont:
+    """Pillow's default bitmap font, loaded once (each load decodes its image)."""
     loader = getattr(ImageFont, "load_default_imagefont", None)
     return loader() if loader is not None else ImageFont.load_default()
 
