@@ -477,3 +477,117 @@ def test_holes_are_offset_into_the_waste():
     assert hole.area == pytest.approx((10 - kerf) ** 2)
     assert not sheet.layer("ENGRAVE")
     assert len(sheet.layer("SCORE_VALLEY")) == int((cp.assignment == "V").sum())
+
+
+def _reference_labels(quad: np.ndarray, sides: list[tuple[int, str]], text: str) -> list:
+    """Fold marks and the id of one panel, tried one by one with shapely polygons."""
+    from fabgen.export.dxf import _ID_HEIGHTS, _MARK_HEIGHTS, _PAD, GLYPHS, text_strokes
+
+    def readable(a: float) -> float:
+        return float(np.pi / 2 - np.remainder(np.pi / 2 - a, np.pi))
+
+    inner = Polygon(quad).buffer(-0.5 * _PAD, join_style="mitre")
+    lines, boxes = [], []
+    for j, letter in sides:
+        a, b = quad[j], quad[(j + 1) % 4]
+        d = (b - a) / np.linalg.norm(b - a)
+        n = np.array([-d[1], d[0]])
+        for h in _MARK_HEIGHTS:
+            half = 0.5 * h * np.array([GLYPHS[letter][0], 1.0])
+            centre = 0.5 * (a + b) + n * (_PAD + float(np.abs(n) @ half))
+            got, box = text_strokes(letter, centre, 0.0, h)
+            if inner.contains(box) and not any(box.distance(o) < _PAD for o in boxes):
+                lines += got
+                boxes.append(box)
+                break
+    inner = Polygon(quad).buffer(-_PAD, join_style="mitre")
+    if inner.is_empty:
+        return lines
+    side = np.roll(quad, -1, axis=0) - quad
+    longest = side[np.argmax(np.linalg.norm(side, axis=1))]
+    base = readable(float(np.arctan2(longest[1], longest[0])))
+    centre = np.asarray(inner.centroid.coords[0])
+    for h in _ID_HEIGHTS:
+        for ang in (base, readable(base + np.pi / 2)):
+            got, box = text_strokes(text, centre, ang, h)
+            if inner.contains(box) and not any(box.distance(o) < _PAD for o in boxes):
+                return lines + got
+    return lines
+
+
+def test_labels_match_one_panel_at_a_time():
+    """All panels at once place the same marks and ids as trying each panel on its own."""
+    from fabgen.export.dxf import _labels
+
+    rng = np.random.default_rng(7)
+    n = 400
+    # convex counter-clockwise quads from 0.5 to 40 mm, turned every way, some long and thin
+    size = np.exp(rng.uniform(np.log(0.5), np.log(40.0), (n, 1)))
+    aspect = np.exp(rng.uniform(-1.5, 1.5, (n, 1)))
+    ang = np.sort(rng.uniform(0, 2 * np.pi, (n, 4)), axis=1)
+    quads = np.stack([np.cos(ang) * size * aspect, np.sin(ang) * size / aspect], axis=-1)
+    turn = rng.uniform(0, 2 * np.pi, n)
+    c, s = np.cos(turn)[:, None], np.sin(turn)[:, None]
+    quads = np.stack(
+        [quads[..., 0] * c - quads[..., 1] * s, quads[..., 0] * s + quads[..., 1] * c], -1
+    )
+    quads += rng.uniform(0, 1000, (n, 1, 2))
+    letters = rng.choice(np.array(["", "M", "V"]), (n, 4))
+    ids = rng.integers(0, 20000, n)
+    got = _labels(quads, letters, ids)
+    placed = 0
+    for i in range(n):
+        sides = [(j, str(a)) for j, a in enumerate(letters[i]) if a]
+        want = _reference_labels(quads[i], sides, str(int(ids[i])))
+        assert len(got[i]) == len(want), i
+        for p, q in zip(got[i], want, strict=True):
+            np.testing.assert_array_equal(p, q)
+        placed += len(want)
+    assert placed > n  # most panels got an id and some marks: the comparison means something
+    assert sum(len(g) == 0 for g in got) > 0  # and some were too small for anything
+
+
+def test_engraving_inside_its_panel(case: Case):
+    """Every engraved stroke lies in one panel, at least _PAD / 2 inside its sides."""
+    from fabgen.export.dxf import _PAD
+
+    sheets, _ = sheet_drawings(
+        case.cp, case.layout, "x", hinge=case.hinge, panels=case.panels, mountain=case.mountain
+    )
+    for sheet, drawing in enumerate(sheets):
+        quads = []
+        for faces, place in zip(case.layout.pieces, case.layout.placements, strict=True):
+            if place.sheet != sheet:
+                continue
+            if case.panels is None:
+                quads += [place.apply(case.cp.vertices_2d[case.cp.faces[f]]) for f in faces]
+            else:
+                quads += [place.apply(case.panels.vertices[f, 4:, :2]) for f in faces]
+        polys = shapely.polygons(np.array(quads))
+        tree = shapely.STRtree(polys)
+        strokes = drawing.layer("ENGRAVE")
+        assert strokes
+        for s in strokes:
+            line = shapely.LineString(s.points)
+            hits = tree.query(line, predicate="within")
+            assert len(hits) == 1
+            inner = polys[hits[0]].buffer(-0.5 * _PAD + TOL, join_style="mitre")
+            assert inner.contains(line)
+
+
+def test_dxf_bytes_do_not_follow_the_string_hash(tmp_path: Path):
+    """Two processes with different PYTHONHASHSEED write the same DXF (CLASSES in order)."""
+    code = (
+        "import sys; from pathlib import Path; import numpy as np\n"
+        "from fabgen.export.dxf import SheetDrawing, Stroke, write_dxf\n"
+        "d = SheetDrawing('x', (100.0, 50.0), [Stroke('CUT', np.array([[1.0, 1], [9, 1], [9, 9]]),"
+        " closed=True), Stroke('ENGRAVE', np.array([[2.0, 2], [3, 3]]))])\n"
+        "write_dxf(Path(sys.argv[1]), d)\n"
+    )
+    data = set()
+    for seed in ("1", "10"):  # before, 10 iterated ezdxf's set of types the other way
+        path = tmp_path / f"{seed}.dxf"
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        subprocess.run(["python", "-c", code, str(path)], env=env, check=True, timeout=120)
+        data.add(path.read_bytes())
+    assert len(data) == 1

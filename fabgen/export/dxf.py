@@ -30,6 +30,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Literal
 
@@ -37,6 +38,7 @@ import ezdxf
 import ezdxf.units
 import numpy as np
 import shapely
+from ezdxf.sections.classes import REQ_R2004, REQUIRED_CLASSES
 from shapely.geometry import Polygon
 
 from fabgen.fabrication.layout import SheetLayout, kerf_offset
@@ -90,6 +92,7 @@ _PAD = 0.4  # mm from a crease or contour to any label
 _ID_HEIGHTS = (3.0, 2.5, 2.0, 1.6, 1.3, 1.0, 0.8)  # mm, tried in turn for panel ids
 _MARK_HEIGHTS = (1.2, 1.0, 0.8, 0.6)  # mm, for fold marks
 _TRACKING = 0.25  # em between glyphs
+_UNIT_BOX = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # times half sizes
 
 #: Single-stroke glyphs, height 1 em: advance width and strokes (polylines of (x, y)).
 GLYPHS: dict[str, tuple[float, list[list[tuple[float, float]]]]] = {
@@ -150,6 +153,42 @@ class SheetDrawing:
         return [name for name in LAYERS if name in used]
 
 
+@lru_cache(maxsize=4096)
+def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Strokes and box of :func:`text_strokes` before the turn and the shift (cached).
+
+    Returns:
+        Read-only polylines ``(k, 2) mm`` and the box ``(4, 2) mm``, both about the box's
+        middle.
+    """
+    chars = [c for c in text if c in GLYPHS]
+    width = sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
+    origin = np.array([width / 2, 0.5])
+    out, x = [], 0.0
+    for c in chars:
+        advance, strokes = GLYPHS[c]
+        for line in strokes:
+            out.append((np.asarray(line, dtype=float) + [x, 0.0] - origin) * height)
+        x += advance + _TRACKING
+    box = (np.array([[0, 0], [width, 0], [width, 1], [0, 1]], dtype=float) - origin) * height
+    for a in (*out, box):
+        a.flags.writeable = False
+    return tuple(out), box
+
+
+def _rotation(angle: float) -> np.ndarray:
+    return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+
+
+def _placed_text(text: str, centre: np.ndarray, angle: float, height: float) -> list[np.ndarray]:
+    """The polylines of :func:`text_strokes` without the box."""
+    lines, _ = _local_text(text, height)
+    if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
+        return [p + centre for p in lines]
+    rot = _rotation(angle)
+    return [p @ rot.T + centre for p in lines]
+
+
 def text_strokes(
     text: str, centre: np.ndarray, angle: float, height: float
 ) -> tuple[list[np.ndarray], Polygon]:
@@ -164,19 +203,8 @@ def text_strokes(
     Returns:
         Polylines ``(k, 2) mm`` and the text's box (shapely polygon, mm).
     """
-    chars = [c for c in text if c in GLYPHS]
-    width = sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
-    rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
-    origin = np.array([width / 2, 0.5])
-    out, x = [], 0.0
-    for c in chars:
-        advance, strokes = GLYPHS[c]
-        for line in strokes:
-            p = (np.asarray(line, dtype=float) + [x, 0.0] - origin) * height
-            out.append(p @ rot.T + centre)
-        x += advance + _TRACKING
-    box = np.array([[0, 0], [width, 0], [width, 1], [0, 1]], dtype=float) - origin
-    return out, Polygon(box * height @ rot.T + centre)
+    _, box = _local_text(text, height)
+    return _placed_text(text, centre, angle, height), Polygon(box @ _rotation(angle).T + centre)
 
 
 def perforation(a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
@@ -201,58 +229,153 @@ def perforation(a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
     return [np.array([a + s * d, a + (s + dash) * d]) for s in t0]
 
 
-def _readable(angle: float) -> float:
-    """The same line direction turned into ``(-90, 90]`` degrees, for text read from below."""
-    return float(np.pi / 2 - np.remainder(np.pi / 2 - angle, np.pi))
+def _readable(angle):
+    """The same line direction turned into ``(-90, 90]`` degrees, for text read from below.
+
+    ``angle``: rad, a float or an array (returned as the same).
+    """
+    out = np.pi / 2 - np.remainder(np.pi / 2 - angle, np.pi)
+    return float(out) if np.ndim(out) == 0 else out
 
 
-def _marks(
-    quad: np.ndarray, sides: list[tuple[int, str]]
-) -> tuple[list[np.ndarray], list[Polygon]]:
-    """Fold marks inside a counter-clockwise panel, each beside the middle of its side.
-
-    Marks stand upright on the sheet whatever the side's direction: a turned ``M`` reads as
-    ``W`` or a sigma, a turned ``V`` as an arrow.
+def _first_fit(
+    inner: np.ndarray, avoid: list[np.ndarray], tries: list[np.ndarray], todo: np.ndarray
+) -> np.ndarray:
+    """Index of the first box of each panel that fits, -1 where none does.
 
     Args:
-        quad: ``(4, 2) mm`` panel corners on the sheet.
-        sides: ``(side, "M" | "V")``, side ``j`` from corner ``j`` to ``j + 1``.
+        inner: ``(f,)`` shapely polygons: where boxes must lie.
+        avoid: ``(f,)`` shapely polygons (or None) each box must keep :data:`_PAD` from.
+        tries: boxes ``(f, 4, 2) mm`` to try in turn.
+        todo: ``(f,) bool``: panels that want a box.
     """
-    poly = Polygon(quad)
-    inner = poly.buffer(-0.5 * _PAD, join_style="mitre")
-    strokes, boxes = [], []
-    for j, letter in sides:
-        a, b = quad[j], quad[(j + 1) % len(quad)]
-        d = (b - a) / np.linalg.norm(b - a)
-        n = np.array([-d[1], d[0]])  # inwards for counter-clockwise panels
-        for h in _MARK_HEIGHTS:
-            half = 0.5 * h * np.array([GLYPHS[letter][0], 1.0])
-            reach = float(np.abs(n) @ half)  # the upright box's half-extent along n
-            centre = 0.5 * (a + b) + n * (_PAD + reach)
-            lines, box = text_strokes(letter, centre, 0.0, h)
-            if inner.contains(box) and not any(box.distance(o) < _PAD for o in boxes):
-                strokes += lines
-                boxes.append(box)
-                break
-    return strokes, boxes
+    chosen = np.full(len(inner), -1)
+    pending = np.flatnonzero(todo)
+    for k, corners in enumerate(tries):
+        if len(pending) == 0:
+            break
+        box = shapely.polygons(corners[pending])
+        ok = shapely.contains(inner[pending], box)
+        for other in avoid:
+            # NaN (no box there) compares False: nothing to avoid
+            ok &= ~(shapely.distance(box, other[pending]) < _PAD)
+        chosen[pending[ok]] = k
+        pending = pending[~ok]
+    return chosen
 
 
-def _panel_id(quad: np.ndarray, text: str, avoid: list[Polygon]) -> list[np.ndarray]:
-    """The panel's id, as large as fits between its sides and its fold marks."""
-    poly = Polygon(quad)
-    inner = poly.buffer(-_PAD, join_style="mitre")
-    if inner.is_empty:
-        return []
+def _mark_centre(a: np.ndarray, b: np.ndarray, letter: str, h: float) -> np.ndarray:
+    """Middle of an upright mark of height ``h`` beside side ``a -> b``, inside the panel."""
+    d = (b - a) / np.linalg.norm(b - a)
+    n = np.array([-d[1], d[0]])  # inwards for counter-clockwise panels
+    half = 0.5 * h * np.array([GLYPHS[letter][0], 1.0])
+    reach = float(np.abs(n) @ half)  # the upright box's half-extent along n
+    return 0.5 * (a + b) + n * (_PAD + reach)
+
+
+def _mark_tries(quads: np.ndarray, j: int, letters: np.ndarray) -> list[np.ndarray]:
+    """Boxes ``(f, 4, 2)`` of the mark beside side ``j`` of every panel, one per height."""
+    a, b = quads[:, j], quads[:, (j + 1) % quads.shape[1]]
+    d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    advance = np.array([GLYPHS[c][0] if c else 1.0 for c in letters])
+    tries = []
+    for h in _MARK_HEIGHTS:
+        half = 0.5 * h * np.stack([advance, np.ones(len(a))], axis=1)  # (f, 2)
+        reach = np.abs(n[:, 0]) * half[:, 0] + np.abs(n[:, 1]) * half[:, 1]
+        centre = 0.5 * (a + b) + n * (_PAD + reach)[:, None]
+        tries.append(centre[:, None] + _UNIT_BOX * half[:, None])
+    return tries
+
+
+def _id_tries(
+    quads: np.ndarray, texts: list[str], centre: np.ndarray
+) -> tuple[list[np.ndarray], list[tuple[float, int]], np.ndarray]:
+    """Boxes ``(f, 4, 2)`` of every panel's id in the order they are tried.
+
+    Returns:
+        The boxes, ``(height, 0 | 1)`` of each try (1: turned a quarter), and the base angle
+        ``(f,)`` rad (along the longest side, readable from below).
+    """
+    side = np.roll(quads, -1, axis=1) - quads
+    longest = side[np.arange(len(quads)), np.argmax(np.linalg.norm(side, axis=2), axis=1)]
+    base = _readable(np.arctan2(longest[:, 1], longest[:, 0]))
+    angles = (base, _readable(base + np.pi / 2))
+    unit = np.array([_local_text(t, 1.0)[1] for t in texts]).reshape(len(texts), 4, 2)
+    tries, which = [], []
+    for h in _ID_HEIGHTS:
+        for q, ang in enumerate(angles):
+            c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
+            local = unit * h
+            x = local[..., 0] * c - local[..., 1] * s
+            y = local[..., 0] * s + local[..., 1] * c
+            tries.append(np.stack([x, y], axis=-1) + centre[:, None])
+            which.append((h, q))
+    return tries, which, base
+
+
+def _labels(quads: np.ndarray, letters: np.ndarray, ids: np.ndarray) -> list[list[np.ndarray]]:
+    """Fold marks and ids inside counter-clockwise panels, every panel at once.
+
+    Each mark (an upright ``M`` or ``V``: a turned ``M`` reads as ``W`` or a sigma, a turned
+    ``V`` as an arrow) stands beside the middle of its side, at the largest of
+    :data:`_MARK_HEIGHTS` that keeps :data:`_PAD` / 2 inside the panel and :data:`_PAD` from
+    the panel's earlier marks; then the panel's id, as large as fits :data:`_PAD` inside the
+    panel and from its marks, along its longest side or across it.
+
+    Args:
+        quads: ``(f, 4, 2) mm`` panel corners on the sheet.
+        letters: ``(f, 4) str``: ``"M"``, ``"V"`` or ``""`` for side ``j`` (corner ``j`` to
+            ``j + 1``).
+        ids: ``(f,) int``, the engraved ids.
+
+    Returns:
+        Per panel: the marks' polylines ``(k, 2) mm`` in side order, then the id's.
+    """
+    f = len(quads)
+    out: list[list[np.ndarray]] = [[] for _ in range(f)]
+    if f == 0:
+        return out
+    polys = shapely.polygons(quads)
+    # the same offsets as Polygon.buffer (its defaults), for every panel in one call
+    inner_mark = shapely.buffer(polys, -0.5 * _PAD, quad_segs=16, join_style="mitre")
+    inner_id = shapely.buffer(polys, -_PAD, quad_segs=16, join_style="mitre")
+    boxes: list[np.ndarray] = []  # one (f,) array of polygons (None: no mark) per side
+    for j in range(quads.shape[1]):
+        todo = letters[:, j] != ""
+        if not todo.any():
+            continue
+        tries = _mark_tries(quads, j, letters[:, j])
+        chosen = _first_fit(inner_mark, boxes, tries, todo)
+        placed = np.full(f, None, dtype=object)
+        for i in np.flatnonzero(chosen >= 0):
+            letter, h = str(letters[i, j]), _MARK_HEIGHTS[chosen[i]]
+            a, b = quads[i, j], quads[i, (j + 1) % quads.shape[1]]
+            centre = _mark_centre(a, b, letter, h)
+            out[i] += _placed_text(letter, centre, 0.0, h)
+            placed[i] = Polygon(_local_text(letter, h)[1] + centre)
+        boxes.append(placed)
+    texts = [str(int(i)) for i in ids]
+    has_room = ~shapely.is_empty(inner_id)
+    centre = shapely.get_coordinates(shapely.centroid(inner_id))
+    full = np.full((f, 2), np.nan)
+    full[has_room] = centre
+    tries, which, base = _id_tries(quads, texts, np.where(has_room[:, None], full, 0.0))
+    chosen = _first_fit(inner_id, boxes, tries, has_room)
+    for i in np.flatnonzero(chosen >= 0):
+        h, q = which[chosen[i]]
+        ang = _id_angle(quads[i])
+        if q:
+            ang = _readable(ang + np.pi / 2)
+        out[i] += _placed_text(texts[i], full[i], ang, h)
+    return out
+
+
+def _id_angle(quad: np.ndarray) -> float:
+    """Direction of a panel's longest side, readable from below (rad)."""
     side = np.roll(quad, -1, axis=0) - quad
     longest = side[np.argmax(np.linalg.norm(side, axis=1))]
-    base = _readable(float(np.arctan2(longest[1], longest[0])))
-    centre = np.asarray(inner.centroid.coords[0])
-    for h in _ID_HEIGHTS:
-        for ang in (base, _readable(base + np.pi / 2)):
-            lines, box = text_strokes(text, centre, ang, h)
-            if inner.contains(box) and not any(box.distance(o) < _PAD for o in avoid):
-                return lines
-    return []
+    return _readable(float(np.arctan2(longest[1], longest[0])))
 
 
 def _contour_strokes(poly: Polygon, layer: str) -> list[Stroke]:
@@ -364,19 +487,11 @@ def _scored_labels(
     cp: CreasePattern, faces: np.ndarray, xy: np.ndarray, topo, side_assign: np.ndarray
 ) -> list[Stroke]:
     """Panel ids, and one fold mark per crease, on the face to its left."""
-    out = []
-    for f in faces:
-        quad = xy[cp.faces[f]]
-        e = topo.face_edges[f]
-        own = [
-            (j, str(side_assign[f, j]))
-            for j in range(len(e))
-            if side_assign[f, j] in ("M", "V") and topo.left_face[e[j]] == f
-        ]
-        lines, boxes = _marks(quad, own)
-        lines += _panel_id(quad, str(int(f)), boxes)
-        out += [Stroke("ENGRAVE", p) for p in lines]
-    return out
+    quads = xy[cp.faces[faces]]
+    own = topo.left_face[topo.face_edges[faces]] == faces[:, None]
+    letters = np.where(own & np.isin(side_assign[faces], ("M", "V")), side_assign[faces], "")
+    lines = _labels(quads, letters.astype(str), faces)
+    return [Stroke("ENGRAVE", p) for panel in lines for p in panel]
 
 
 def _panel_strokes(
@@ -404,18 +519,14 @@ def _panel_strokes(
             f"the cut contours of panels {a} and {b} run into each other: with loose panels "
             f"the hinge gap must be wider than the kerf ({kerf:g} mm)",
         )
-    out: list[Stroke] = []
-    cuts: list[Stroke] = []
-    for f, contour in zip(faces, contours, strict=True):
-        cuts += _contour_strokes(contour, "CUT")
-        if not labels:
-            continue
-        quad = place.apply(panels.vertices[f, 4:, :2])
-        sides = [(j, str(a)) for j, a in enumerate(side_assign[f]) if a in ("M", "V")]
-        lines, boxes = _marks(quad, sides)
-        lines += _panel_id(quad, str(int(f)), boxes)
-        out += [Stroke("ENGRAVE", p) for p in lines]
-    return out + cuts
+    cuts = [s for contour in contours for s in _contour_strokes(contour, "CUT")]
+    if not labels:
+        return cuts
+    quads = np.array([place.apply(panels.vertices[f, 4:, :2]) for f in faces])
+    marked = np.isin(side_assign[faces], ("M", "V"))
+    letters = np.where(marked, side_assign[faces], "").astype(str)
+    lines = _labels(quads.reshape(len(faces), 4, 2), letters, faces)
+    return [Stroke("ENGRAVE", p) for panel in lines for p in panel] + cuts
 
 
 @contextmanager
@@ -449,7 +560,22 @@ def dxf_document(drawing: SheetDrawing):
             msp.add_lwpolyline(pts, close=False, dxfattribs=attrs)
     w, h = drawing.size
     doc.set_modelspace_vport(height=1.05 * h, center=(w / 2, h / 2))
+    _register_classes(doc)
     return doc
+
+
+def _register_classes(doc) -> None:
+    """The CLASS entries of the document, in a fixed order.
+
+    On saving, ezdxf adds its fixed list of classes and then one per entity type in use,
+    iterating a ``set`` of type names: their order (``ACDBPLACEHOLDER``, ``LAYOUT``) followed
+    the string hash, i.e. ``PYTHONHASHSEED``, so two runs could write different bytes.
+    Registered here first, the fixed list and then the types sorted, ezdxf adds nothing.
+    """
+    for name in REQUIRED_CLASSES.get(doc.dxfversion, REQ_R2004):
+        doc.classes.add_class(name)
+    for name in sorted(doc.entitydb.dxf_types_in_use()):
+        doc.classes.add_class(name)
 
 
 def write_dxf(path: Path, drawing: SheetDrawing) -> Path:

@@ -26,6 +26,7 @@ __all__ = [
     "STL_HEADER",
     "flat_manifold",
     "hex_manifold",
+    "hex_triangles",
     "manifold_arrays",
     "print_pose",
     "stl_files",
@@ -111,17 +112,25 @@ def manifold_arrays(solid: manifold3d.Manifold) -> tuple[np.ndarray, np.ndarray]
     )
 
 
-def write_stl(path: str | PathLike[str], vertices: np.ndarray, triangles: np.ndarray) -> Path:
+def write_stl(
+    path: str | PathLike[str],
+    vertices: np.ndarray,
+    triangles: np.ndarray,
+    canonical: bool = True,
+) -> Path:
     """Write a binary STL, byte-for-byte reproducible.
 
-    Each triangle starts at its lexicographically smallest corner (keeping its winding) and
-    the triangles are sorted by their coordinates, so the bytes do not depend on the order
-    a mesh library happened to produce; the header is :data:`STL_HEADER`.
+    With ``canonical``, each triangle starts at its lexicographically smallest corner
+    (keeping its winding) and the triangles are sorted by the bytes of their corners (one
+    stable sort of the 36-byte rows), so the bytes do not depend on the order a mesh library
+    happened to produce; without, the triangles are written as given (for meshes whose order
+    is already fixed by their input). The header is :data:`STL_HEADER`.
 
     Args:
         path: the ``.stl`` file.
         vertices: ``(n, 3) float, mm``.
         triangles: ``(m, 3) int``, counter-clockwise seen from outside.
+        canonical: sort as above.
 
     Returns:
         The path written.
@@ -131,13 +140,20 @@ def write_stl(path: str | PathLike[str], vertices: np.ndarray, triangles: np.nda
     normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
     length = np.linalg.norm(normal, axis=1, keepdims=True)
     normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
-    c32 = corners.astype("<f4") + np.float32(0.0)  # no negative zeros
-    first = _smallest_corner(c32)  # start each triangle there, keeping its winding
-    c32 = c32[np.arange(len(c32))[:, None], (first[:, None] + np.arange(3)) % 3]
-    order = np.lexsort(c32.reshape(len(c32), 9).T[::-1])
-    record = np.zeros(len(c32), dtype=_STL_DTYPE)
-    record["normal"] = normal.astype("<f4")[order]
-    record["vertices"] = c32[order]
+    c32 = corners.astype("<f4")
+    c32 += np.float32(0.0)  # no negative zeros
+    record = np.empty(len(c32), dtype=_STL_DTYPE)
+    record["attribute"] = 0
+    if canonical:
+        first = _smallest_corner(c32)  # start each triangle there, keeping its winding
+        c32 = np.take_along_axis(c32, ((first[:, None] + np.arange(3)) % 3)[..., None], axis=1)
+        rows = np.ascontiguousarray(c32).reshape(len(c32), 9).view(np.dtype((np.void, 36)))
+        order = np.argsort(rows[:, 0], kind="stable")
+        record["normal"] = normal[order]
+        record["vertices"] = c32[order]
+    else:
+        record["normal"] = normal
+        record["vertices"] = c32
     path = Path(path)
     with path.open("wb") as f:
         f.write(STL_HEADER)
@@ -183,8 +199,38 @@ def stl_files(
     directory = Path(directory)
     out = [directory / f"{name}_flat.stl", directory / f"{name}_folded.stl"]
     flat = np.asarray(flat, dtype=float)
-    placed = print_pose(flat if strips is None else np.concatenate([flat, strips]))
-    body = flat_manifold(placed[: len(flat)], None if strips is None else placed[len(flat) :])
-    write_stl(out[0], *manifold_arrays(body))
-    write_stl(out[1], *manifold_arrays(hex_manifold(designed)))
+    has_strips = strips is not None and len(strips) > 0
+    placed = print_pose(np.concatenate([flat, strips]) if has_strips else flat)
+    if has_strips:  # the union: manifold3d's triangles, put in canonical order
+        write_stl(out[0], *manifold_arrays(flat_manifold(placed[: len(flat)], placed[len(flat) :])))
+    else:
+        write_stl(out[0], *hex_triangles(placed), canonical=False)
+    write_stl(out[1], *hex_triangles(designed), canonical=False)
     return out
+
+
+def hex_triangles(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Disjoint hexahedra as one mesh, each its own closed shell, in the given order.
+
+    What :func:`hex_manifold` makes without a boolean, straight: the triangles are those of
+    ``HEX_TRIANGLES``, hexahedron by hexahedron, so their order depends only on the input.
+    Triangles that collapse in single precision (two corners of a knife edge within round-off)
+    are left out, as manifold3d would collapse them.
+
+    Args:
+        vertices: ``(n, 8, 3) float, mm``.
+
+    Returns:
+        ``(vertices (8 n, 3) float64, triangles (m, 3) int64)``, ``m <= 12 n``.
+
+    Raises:
+        ValueError: a corner is not finite.
+    """
+    vertices = np.asarray(vertices, dtype=float)
+    if not np.isfinite(vertices).all():
+        raise ValueError("hexahedron corners must be finite")
+    flat = vertices.reshape(-1, 3)
+    tris = (HEX_TRIANGLES[None] + 8 * np.arange(len(vertices))[:, None, None]).reshape(-1, 3)
+    c32 = flat.astype("<f4")[tris]  # (m, 3, 3)
+    same = np.all(c32 == np.roll(c32, 1, axis=1), axis=2).any(axis=1)
+    return flat, tris[~same] if same.any() else tris
