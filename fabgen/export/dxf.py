@@ -162,7 +162,7 @@ def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.nd
         middle.
     """
     chars = [c for c in text if c in GLYPHS]
-    width = sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
+    width = _text_width(text)
     origin = np.array([width / 2, 0.5])
     out, x = [], 0.0
     for c in chars:
@@ -174,6 +174,12 @@ def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.nd
     for a in (*out, box):
         a.flags.writeable = False
     return tuple(out), box
+
+
+def _text_width(text: str) -> float:
+    """Width of a text of height 1 (em)."""
+    chars = [c for c in text if c in GLYPHS]
+    return sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
 
 
 def _rotation(angle: float) -> np.ndarray:
@@ -301,7 +307,8 @@ def _id_tries(
     longest = side[np.arange(len(quads)), np.argmax(np.linalg.norm(side, axis=2), axis=1)]
     base = _readable(np.arctan2(longest[:, 1], longest[:, 0]))
     angles = (base, _readable(base + np.pi / 2))
-    unit = np.array([_local_text(t, 1.0)[1] for t in texts]).reshape(len(texts), 4, 2)
+    half = 0.5 * np.stack([[_text_width(t) for t in texts], np.ones(len(texts))], axis=1)
+    unit = _UNIT_BOX * half[:, None]  # (f, 4, 2): the box of height 1 about its middle
     tries, which = [], []
     for h in _ID_HEIGHTS:
         for q, ang in enumerate(angles):
@@ -347,13 +354,16 @@ def _labels(quads: np.ndarray, letters: np.ndarray, ids: np.ndarray) -> list[lis
             continue
         tries = _mark_tries(quads, j, letters[:, j])
         chosen = _first_fit(inner_mark, boxes, tries, todo)
-        placed = np.full(f, None, dtype=object)
-        for i in np.flatnonzero(chosen >= 0):
+        got = np.flatnonzero(chosen >= 0)
+        corners = np.empty((len(got), 4, 2))
+        for k, i in enumerate(got):
             letter, h = str(letters[i, j]), _MARK_HEIGHTS[chosen[i]]
             a, b = quads[i, j], quads[i, (j + 1) % quads.shape[1]]
             centre = _mark_centre(a, b, letter, h)
             out[i] += _placed_text(letter, centre, 0.0, h)
-            placed[i] = Polygon(_local_text(letter, h)[1] + centre)
+            corners[k] = _local_text(letter, h)[1] + centre
+        placed = np.full(f, None, dtype=object)
+        placed[got] = shapely.polygons(corners)
         boxes.append(placed)
     texts = [str(int(i)) for i in ids]
     has_room = ~shapely.is_empty(inner_id)
