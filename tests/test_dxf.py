@@ -591,3 +591,20 @@ def test_dxf_bytes_do_not_follow_the_string_hash(tmp_path: Path):
         subprocess.run(["python", "-c", code, str(path)], env=env, check=True, timeout=120)
         data.add(path.read_bytes())
     assert len(data) == 1
+
+
+def test_fast_writer_matches_ezdxf(case: Case, tmp_path: Path):
+    """write_dxf formats the entities itself: byte for byte what ezdxf saves."""
+    from fabgen.export.dxf import _fixed_metadata, dxf_document, write_dxf
+
+    sheets, membranes = sheet_drawings(
+        case.cp, case.layout, "x", hinge=case.hinge, panels=case.panels, mountain=case.mountain
+    )
+    for drawing in sheets + membranes:
+        kinds = {(s.closed, len(s.points) == 2) for s in drawing.strokes}
+        assert (True, False) in kinds  # contours, and lines or open polylines below
+        doc = dxf_document(drawing)
+        with _fixed_metadata():
+            doc.saveas(tmp_path / "ezdxf.dxf")
+        write_dxf(tmp_path / "fast.dxf", drawing)
+        assert (tmp_path / "fast.dxf").read_bytes() == (tmp_path / "ezdxf.dxf").read_bytes()

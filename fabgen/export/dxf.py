@@ -27,6 +27,7 @@ every entity, no SPLINE, no segment twice. Output depends only on the inputs.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -55,6 +56,7 @@ __all__ = [
     "SheetDrawing",
     "Stroke",
     "dxf_document",
+    "dxf_text",
     "perforation",
     "sheet_drawings",
     "text_strokes",
@@ -550,14 +552,29 @@ def _fixed_metadata() -> Iterator[None]:
         ezdxf.options.write_fixed_meta_data_for_testing = before
 
 
-def dxf_document(drawing: SheetDrawing):
-    """The ezdxf document of one sheet (R2010, mm), not yet saved."""
+def _new_document(drawing: SheetDrawing):
+    """An ezdxf document of one sheet (R2010, mm) with its layers and no entities yet."""
     with _fixed_metadata():  # ezdxf stamps its creation time into the file
         doc = ezdxf.new("R2010", units=ezdxf.units.MM)
     doc.header["$INSUNITS"] = ezdxf.units.MM
     doc.header["$MEASUREMENT"] = 1  # metric
     for layer in drawing.layers:
         doc.layers.add(layer, color=LAYERS[layer])
+    return doc
+
+
+def _finish_document(doc, drawing: SheetDrawing) -> None:
+    w, h = drawing.size
+    doc.set_modelspace_vport(height=1.05 * h, center=(w / 2, h / 2))
+    _register_classes(doc)
+
+
+def dxf_document(drawing: SheetDrawing):
+    """The ezdxf document of one sheet (R2010, mm), not yet saved.
+
+    :func:`write_dxf` writes the same bytes without building an ezdxf entity per stroke.
+    """
+    doc = _new_document(drawing)
     msp = doc.modelspace()
     for s in drawing.strokes:
         attrs = {"layer": s.layer, "color": LAYERS[s.layer]}
@@ -568,10 +585,57 @@ def dxf_document(drawing: SheetDrawing):
             msp.add_line(pts[0], pts[1], dxfattribs=attrs)
         else:
             msp.add_lwpolyline(pts, close=False, dxfattribs=attrs)
-    w, h = drawing.size
-    doc.set_modelspace_vport(height=1.05 * h, center=(w / 2, h / 2))
-    _register_classes(doc)
+    _finish_document(doc, drawing)
     return doc
+
+
+#: The ENTITIES section of a document without entities, as ezdxf writes it.
+_EMPTY_ENTITIES = "  0\nSECTION\n  2\nENTITIES\n  0\nENDSEC\n"
+
+
+def dxf_text(drawing: SheetDrawing) -> str:
+    """The DXF file of one sheet, as :func:`dxf_document` would be saved by ezdxf.
+
+    ezdxf writes the header, tables, blocks and objects; the entities (a LINE or an
+    LWPOLYLINE per stroke, in the tags and handles ezdxf gives them) are formatted here, a
+    few microseconds each instead of ezdxf's entity objects and attribute export.
+    """
+    doc = _new_document(drawing)
+    handles = doc.entitydb.handles
+    first = int(str(handles), 16)
+    handles.reset(f"{first + len(drawing.strokes):X}")  # the entities' handles, in order
+    _finish_document(doc, drawing)
+    stream = io.StringIO()
+    with _fixed_metadata():
+        doc.write(stream)
+    text = stream.getvalue()
+    if text.count(_EMPTY_ENTITIES) != 1:  # pragma: no cover - a different ezdxf layout
+        raise RuntimeError("unexpected ENTITIES section from ezdxf")
+    owner = doc.modelspace().block_record_handle
+    body = _entity_tags(drawing.strokes, first, owner)
+    head, tail = text.split(_EMPTY_ENTITIES)
+    return "".join([head, _EMPTY_ENTITIES[: -len("  0\nENDSEC\n")], body, "  0\nENDSEC\n", tail])
+
+
+def _entity_tags(strokes: list[Stroke], first: int, owner: str) -> str:
+    """DXF tags of the strokes: handles from ``first`` on, owned by the model space."""
+    out = []
+    for k, s in enumerate(strokes):
+        common = f"  5\n{first + k:X}\n330\n{owner}\n100\nAcDbEntity\n  8\n{s.layer}\n 62\n"
+        pts = s.points.tolist()
+        if not s.closed and len(pts) == 2:
+            (x0, y0), (x1, y1) = pts
+            out.append(
+                f"  0\nLINE\n{common}{LAYERS[s.layer]}\n100\nAcDbLine\n"
+                f" 10\n{x0!r}\n 20\n{y0!r}\n 30\n0.0\n 11\n{x1!r}\n 21\n{y1!r}\n 31\n0.0\n"
+            )
+            continue
+        xy = "".join(f" 10\n{x!r}\n 20\n{y!r}\n" for x, y in pts)
+        out.append(
+            f"  0\nLWPOLYLINE\n{common}{LAYERS[s.layer]}\n100\nAcDbPolyline\n"
+            f" 90\n{len(pts)}\n 70\n{int(s.closed)}\n{xy}"
+        )
+    return "".join(out)
 
 
 def _register_classes(doc) -> None:
@@ -590,10 +654,9 @@ def _register_classes(doc) -> None:
 
 def write_dxf(path: Path, drawing: SheetDrawing) -> Path:
     """Write one sheet as DXF; returns the path."""
-    doc = dxf_document(drawing)
-    with _fixed_metadata():
-        doc.saveas(path)
-    return Path(path)
+    path = Path(path)
+    path.write_text(dxf_text(drawing), encoding="utf-8")
+    return path
 
 
 def write_laser_files(
