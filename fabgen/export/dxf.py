@@ -225,16 +225,31 @@ def perforation(a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
         ``(2, 2)`` segments, mm.
     """
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    length = float(np.linalg.norm(b - a))
-    n = int(np.floor((length - PERF_BRIDGE) / (PERF_DASH + PERF_BRIDGE)))
-    if n >= 1:
-        dash = PERF_DASH
-        gap = (length - n * dash) / (n + 1)
-    else:
-        n, dash, gap = 1, length / 3, length / 3
-    t0 = gap + np.arange(n) * (dash + gap)
-    d = (b - a) / length
-    return [np.array([a + s * d, a + (s + dash) * d]) for s in t0]
+    return list(_perforations(a[None], b[None]))
+
+
+def _length(v: np.ndarray) -> np.float64:
+    """``np.linalg.norm`` of one vector (the same dot, so the same round-off), cheaper."""
+    return np.sqrt(v.dot(v))
+
+
+def _perforations(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`perforation` of many creases ``a -> b`` ``(k, 2) mm``: ``(m, 2, 2)``, in order."""
+    if len(a) == 0:
+        return np.zeros((0, 2, 2))
+    length = np.array([_length(v) for v in b - a])
+    n = np.floor((length - PERF_BRIDGE) / (PERF_DASH + PERF_BRIDGE))
+    long = n >= 1
+    dash = np.where(long, PERF_DASH, length / 3)
+    gap = np.where(long, (length - n * PERF_DASH) / (n + 1), length / 3)
+    n = np.where(long, n, 1).astype(int)
+    crease = np.repeat(np.arange(len(a)), n)
+    k = np.arange(len(crease)) - np.repeat(np.cumsum(n) - n, n)  # dash number on its crease
+    s = gap[crease] + k * (dash + gap)[crease]
+    d = (b - a)[crease] / length[crease, None]
+    start = a[crease] + s[:, None] * d
+    end = a[crease] + (s + dash[crease])[:, None] * d
+    return np.stack([start, end], axis=1)
 
 
 def _readable(angle):
@@ -246,27 +261,81 @@ def _readable(angle):
     return float(out) if np.ndim(out) == 0 else out
 
 
+#: mm: a box corner this close to the inset's side (or a box this close to _PAD from
+#: another) is decided by shapely, so that round-off decides as it always did.
+_UNSURE = 1e-9
+
+
+@dataclass(frozen=True)
+class _Inset:
+    """Panels moved inwards by ``offset``, as shapely polygons and as half-planes.
+
+    Attributes:
+        polygons: ``(f,)`` shapely polygons (the mitre buffer, as ``Polygon.buffer``).
+        normal: ``(f, k, 2)`` inward unit normals of the panel's sides.
+        level: ``(f, k) mm``: inside where ``normal . x >= level`` for every side.
+        convex: ``(f,) bool``: strictly convex panels, where the half-planes are the inset.
+    """
+
+    polygons: np.ndarray
+    normal: np.ndarray
+    level: np.ndarray
+    convex: np.ndarray
+
+    @classmethod
+    def of(cls, quads: np.ndarray, polys: np.ndarray, offset: float) -> _Inset:
+        inner = shapely.buffer(polys, -offset, quad_segs=16, join_style="mitre")
+        d = np.roll(quads, -1, axis=1) - quads
+        length = np.linalg.norm(d, axis=2, keepdims=True)
+        normal = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.where(length > 0, length, 1.0)
+        level = np.einsum("fki,fki->fk", normal, quads) + offset
+        turn = (
+            d[..., 0] * np.roll(d, -1, axis=1)[..., 1] - d[..., 1] * np.roll(d, -1, axis=1)[..., 0]
+        )
+        return cls(
+            inner, normal, level, np.all(turn > 0, axis=1) & np.all(length[..., 0] > 0, axis=1)
+        )
+
+    def contains(self, idx: np.ndarray, corners: np.ndarray) -> np.ndarray:
+        """``(p,) bool``: inset ``idx`` holds the box ``corners`` ``(p, 4, 2)``.
+
+        Convex panels by their half-planes; a corner within :data:`_UNSURE` of a side, and
+        other panels, by shapely's ``contains`` (the box on the boundary is inside).
+        """
+        margin = np.einsum("pci,pki->pck", corners, self.normal[idx]) - self.level[idx][:, None]
+        worst = margin.min(axis=(1, 2))
+        ok = worst > _UNSURE
+        unsure = (np.abs(worst) <= _UNSURE) | ~self.convex[idx]
+        if unsure.any():
+            ok[unsure] = shapely.contains(
+                self.polygons[idx[unsure]], shapely.polygons(corners[unsure])
+            )
+        return ok
+
+
 def _first_fit(
-    inner: np.ndarray, avoid: list[np.ndarray], tries: list[np.ndarray], todo: np.ndarray
+    inner: _Inset, avoid: list[np.ndarray], tries: list[np.ndarray], todo: np.ndarray
 ) -> np.ndarray:
     """Index of the first box of each panel that fits, -1 where none does.
 
     Args:
-        inner: ``(f,)`` shapely polygons: where boxes must lie.
+        inner: where boxes must lie.
         avoid: ``(f,)`` shapely polygons (or None) each box must keep :data:`_PAD` from.
         tries: boxes ``(f, 4, 2) mm`` to try in turn.
         todo: ``(f,) bool``: panels that want a box.
     """
-    chosen = np.full(len(inner), -1)
+    chosen = np.full(len(todo), -1)
     pending = np.flatnonzero(todo)
     for k, corners in enumerate(tries):
         if len(pending) == 0:
             break
-        box = shapely.polygons(corners[pending])
-        ok = shapely.contains(inner[pending], box)
-        for other in avoid:
-            # NaN (no box there) compares False: nothing to avoid
-            ok &= ~(shapely.distance(box, other[pending]) < _PAD)
+        ok = inner.contains(pending, corners[pending])
+        inside = np.flatnonzero(ok)  # only those can still clash with the earlier boxes
+        if avoid and len(inside):
+            box = shapely.polygons(corners[pending[inside]])
+            for other in avoid:
+                # NaN (no box there) compares False: nothing to avoid
+                ok[inside] &= ~(shapely.distance(box, other[pending[inside]]) < _PAD)
         chosen[pending[ok]] = k
         pending = pending[~ok]
     return chosen
@@ -274,7 +343,7 @@ def _first_fit(
 
 def _mark_centre(a: np.ndarray, b: np.ndarray, letter: str, h: float) -> np.ndarray:
     """Middle of an upright mark of height ``h`` beside side ``a -> b``, inside the panel."""
-    d = (b - a) / np.linalg.norm(b - a)
+    d = (b - a) / _length(b - a)
     n = np.array([-d[1], d[0]])  # inwards for counter-clockwise panels
     half = 0.5 * h * np.array([GLYPHS[letter][0], 1.0])
     reach = float(np.abs(n) @ half)  # the upright box's half-extent along n
@@ -346,9 +415,8 @@ def _labels(quads: np.ndarray, letters: np.ndarray, ids: np.ndarray) -> list[lis
     if f == 0:
         return out
     polys = shapely.polygons(quads)
-    # the same offsets as Polygon.buffer (its defaults), for every panel in one call
-    inner_mark = shapely.buffer(polys, -0.5 * _PAD, quad_segs=16, join_style="mitre")
-    inner_id = shapely.buffer(polys, -_PAD, quad_segs=16, join_style="mitre")
+    inner_mark = _Inset.of(quads, polys, 0.5 * _PAD)
+    inner_id = _Inset.of(quads, polys, _PAD)
     boxes: list[np.ndarray] = []  # one (f,) array of polygons (None: no mark) per side
     for j in range(quads.shape[1]):
         todo = letters[:, j] != ""
@@ -368,8 +436,8 @@ def _labels(quads: np.ndarray, letters: np.ndarray, ids: np.ndarray) -> list[lis
         placed[got] = shapely.polygons(corners)
         boxes.append(placed)
     texts = [str(int(i)) for i in ids]
-    has_room = ~shapely.is_empty(inner_id)
-    centre = shapely.get_coordinates(shapely.centroid(inner_id))
+    has_room = ~shapely.is_empty(inner_id.polygons)
+    centre = shapely.get_coordinates(shapely.centroid(inner_id.polygons))
     full = np.full((f, 2), np.nan)
     full[has_room] = centre
     tries, which, base = _id_tries(quads, texts, np.where(has_room[:, None], full, 0.0))
@@ -434,10 +502,7 @@ def sheet_drawings(
         raise ValueError("cutting panels needs the panel solids (panels=...)")
     kerf = layout.kerf
     topo = topology(cp.faces, cp.n_vertices)
-    edge_id = {(int(a), int(b)): k for k, (a, b) in enumerate(cp.edges)}
-    side_assign = np.array(
-        [[cp.assignment[edge_id[tuple(e)]] for e in topo.edges[row]] for row in topo.face_edges]
-    )
+    side_assign = cp.assignment[_edge_index(cp.edges, topo.edges)][topo.face_edges]
     if cut_panels:
         assert panels is not None
         bad = np.flatnonzero(degenerate_panels(panels))
@@ -475,6 +540,23 @@ def sheet_drawings(
     return main, extra
 
 
+def _edge_index(edges: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """``(k,) int``: the row of ``edges`` ``(e, 2)`` that is each row of ``wanted`` ``(k, 2)``.
+
+    Raises:
+        KeyError: a wanted edge is not among ``edges`` (in that direction).
+    """
+    scale = int(max(edges.max(initial=0), wanted.max(initial=0))) + 1
+    key = edges[:, 0].astype(np.int64) * scale + edges[:, 1]
+    want = wanted[:, 0].astype(np.int64) * scale + wanted[:, 1]
+    order = np.argsort(key, kind="stable")
+    at = np.minimum(np.searchsorted(key, want, sorter=order), len(key) - 1)
+    found = order[at]
+    if len(want) and not np.array_equal(key[found], want):
+        raise KeyError("an edge of the topology is not an edge of the crease pattern")
+    return found
+
+
 def _crease_strokes(
     cp: CreasePattern, faces: np.ndarray, xy: np.ndarray, mountain: str
 ) -> list[Stroke]:
@@ -482,17 +564,13 @@ def _crease_strokes(
     verts = np.zeros(cp.n_vertices, dtype=bool)
     verts[cp.faces[faces].ravel()] = True
     mine = verts[cp.edges[:, 0]] & verts[cp.edges[:, 1]]
-    out = []
-    for e in np.flatnonzero(mine & (cp.assignment == "V")):
-        a, b = cp.edges[e]
-        out.append(Stroke("SCORE_VALLEY", np.array([xy[a], xy[b]])))
-    for e in np.flatnonzero(mine & (cp.assignment == "M")):
-        a, b = cp.edges[e]
-        if mountain == "score":
-            out.append(Stroke("SCORE_MOUNTAIN", np.array([xy[a], xy[b]])))
-        else:
-            out += [Stroke("PERFORATE", d) for d in perforation(xy[a], xy[b])]
-    return out
+    valley = cp.edges[mine & (cp.assignment == "V")]
+    mount = cp.edges[mine & (cp.assignment == "M")]
+    out = [Stroke("SCORE_VALLEY", p) for p in xy[valley]]
+    if mountain == "score":
+        return out + [Stroke("SCORE_MOUNTAIN", p) for p in xy[mount]]
+    dashes = _perforations(xy[mount[:, 0]], xy[mount[:, 1]])
+    return out + [Stroke("PERFORATE", d) for d in dashes]
 
 
 def _scored_labels(
