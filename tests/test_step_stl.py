@@ -24,9 +24,11 @@ from build123d import import_step
 from fabgen.config import load_config
 from fabgen.export.step import STEP_TIMESTAMP, step_assembly_files, write_step
 from fabgen.export.stl import (
+    _STL_DTYPE,
     STL_HEADER,
     flat_manifold,
     hex_manifold,
+    hex_triangles,
     print_pose,
     stl_files,
     write_stl,
@@ -410,3 +412,43 @@ def test_flat_stl_slices_in_prusaslicer(tmp_path: Path, strip_flexure: Case) -> 
     layers = text.count(";LAYER_CHANGE")
     assert layers >= 2, f"{layers} layer changes"
     assert re.search(r"^G1 .*E[\d.]+", text, flags=re.M)
+
+
+def test_loose_panels_are_written_in_panel_order(tmp_path: Path) -> None:
+    """Without strips there is no union: each file holds every hexahedron's 12 triangles,
+    panel by panel in ``HEX_TRIANGLES`` order, as given (the order is fixed by the input)."""
+    case = _case("helix_strip", "none")
+    flat_path, folded_path = stl_files(tmp_path, "x", case.panels.vertices, case.designed)
+    for path, hexa in (
+        (flat_path, print_pose(case.panels.vertices)),
+        (folded_path, case.designed),
+    ):
+        data = np.frombuffer(path.read_bytes()[84:], dtype=_STL_DTYPE)
+        want = hexa[:, HEX_TRIANGLES].reshape(-1, 3, 3).astype("<f4") + np.float32(0.0)
+        np.testing.assert_array_equal(data["vertices"], want)
+        e1, e2 = want[:, 1] - want[:, 0], want[:, 2] - want[:, 0]
+        n = np.cross(e1, e2)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        np.testing.assert_allclose(data["normal"], n, atol=1e-4)  # unit, outward
+        assert not np.signbit(data["vertices"][data["vertices"] == 0]).any()
+
+
+def test_knife_edge_triangles_are_left_out(tmp_path: Path) -> None:
+    """Triangles that collapse in single precision are not written; the rest stays closed."""
+    box = np.array(
+        [[0, 0, 0], [10, 0, 0], [10, 6, 0], [0, 6, 0], [0, 3, -3], [10, 3, -3], [10, 3, -3],
+         [0, 3, -3]],
+        dtype=float,
+    )  # fmt: skip
+    box[6, 1] += 1e-11  # a rounding error apart: one corner in float32
+    v, t = hex_triangles(np.stack([box, box + [20.0, 0.0, 0.0]]))
+    assert len(t) == 2 * 8  # the back face and two side triangles collapse in each
+    write_stl(tmp_path / "k.stl", v, t, canonical=False)
+    mesh = _load(tmp_path / "k.stl")
+    assert mesh.is_watertight and mesh.is_winding_consistent
+    assert mesh.volume == pytest.approx(2 * 0.5 * 6 * 3 * 10, rel=1e-6)
+    prism = np.concatenate([box[:4], box[:4] - [0.0, 0.0, 3.0]])
+    whole = hex_triangles(prism[None])[1]  # nothing collapses
+    np.testing.assert_array_equal(whole, HEX_TRIANGLES)
+    with pytest.raises(ValueError, match="finite"):
+        hex_triangles(np.full((1, 8, 3), np.nan))

@@ -1,13 +1,13 @@
 """STL files of the panels: the printable flat layout and the designed folded state.
 
-Meshes come straight from the exact polyhedra (12 triangles per hexahedron, outward) through
-manifold3d, never through a general tessellator: ``<name>_flat.stl`` is the flat layout laid
-front-down for printing (the hinge surface on the bed, lowest z at 0); with ``hinge:
-flexure`` the panels and the flexure strips are unioned into one watertight body per sheet.
-``<name>_folded.stl`` is the designed state in the input curve's coordinates. Files are
-binary STL written with numpy: fixed header, triangles in a canonical order, so the same
-input gives the same bytes.
-"""
+Meshes come straight from the exact polyhedra (12 triangles per hexahedron, outward), never
+through a general tessellator: ``<name>_flat.stl`` is the flat layout laid front-down for
+printing (the hinge surface on the bed, lowest z at 0); with ``hinge: flexure`` the panels
+and the flexure strips are unioned by manifold3d into one watertight body per sheet, and its
+triangles are put in a canonical order. Without strips (and in ``<name>_folded.stl``, the
+designed state in the input curve's coordinates) nothing is unioned: the hexahedra's own
+triangles are written panel by panel, an order fixed by the input. Files are binary STL
+written with numpy and a fixed header, so the same input gives the same bytes."""
 
 from __future__ import annotations
 
@@ -35,6 +35,17 @@ __all__ = [
 
 #: The 80-byte binary STL header (no time stamp).
 STL_HEADER = b"fabgen binary STL, units mm".ljust(80, b" ")
+
+#: Corner pairs ``(18, 2)`` joined by an edge of some triangle of ``HEX_TRIANGLES``.
+_HEX_EDGES = np.unique(
+    np.sort(
+        np.concatenate(
+            [HEX_TRIANGLES[:, [0, 1]], HEX_TRIANGLES[:, [1, 2]], HEX_TRIANGLES[:, [2, 0]]]
+        ),
+        axis=1,
+    ),
+    axis=0,
+)
 
 _STL_DTYPE = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
 
@@ -137,14 +148,19 @@ def write_stl(
     """
     v = np.asarray(vertices, dtype=float)
     corners = v[np.asarray(triangles, dtype=np.int64)]  # (m, 3, 3)
-    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    normal = np.empty_like(e1)  # np.cross, term by term as it computes it, without its setup
+    normal[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
+    normal[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
+    normal[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     length = np.linalg.norm(normal, axis=1, keepdims=True)
-    normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
-    c32 = corners.astype("<f4")
-    c32 += np.float32(0.0)  # no negative zeros
-    record = np.empty(len(c32), dtype=_STL_DTYPE)
+    np.divide(normal, length, out=normal, where=length > 0)
+    normal[length[:, 0] == 0] = 0.0
+    record = np.empty(len(corners), dtype=_STL_DTYPE)
     record["attribute"] = 0
     if canonical:
+        c32 = corners.astype("<f4")
+        c32 += np.float32(0.0)  # no negative zeros
         first = _smallest_corner(c32)  # start each triangle there, keeping its winding
         c32 = np.take_along_axis(c32, ((first[:, None] + np.arange(3)) % 3)[..., None], axis=1)
         rows = np.ascontiguousarray(c32).reshape(len(c32), 9).view(np.dtype((np.void, 36)))
@@ -153,7 +169,8 @@ def write_stl(
         record["vertices"] = c32[order]
     else:
         record["normal"] = normal
-        record["vertices"] = c32
+        record["vertices"] = corners
+        record["vertices"] += np.float32(0.0)  # no negative zeros
     path = Path(path)
     with path.open("wb") as f:
         f.write(STL_HEADER)
@@ -231,6 +248,10 @@ def hex_triangles(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError("hexahedron corners must be finite")
     flat = vertices.reshape(-1, 3)
     tris = (HEX_TRIANGLES[None] + 8 * np.arange(len(vertices))[:, None, None]).reshape(-1, 3)
+    v32 = vertices.astype("<f4")
+    i, j = _HEX_EDGES.T
+    if not np.all(v32[:, i] == v32[:, j], axis=2).any():
+        return flat, tris
     c32 = flat.astype("<f4")[tris]  # (m, 3, 3)
     same = np.all(c32 == np.roll(c32, 1, axis=1), axis=2).any(axis=1)
-    return flat, tris[~same] if same.any() else tris
+    return flat, tris[~same]
