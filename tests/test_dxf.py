@@ -608,3 +608,36 @@ def test_fast_writer_matches_ezdxf(case: Case, tmp_path: Path):
             doc.saveas(tmp_path / "ezdxf.dxf")
         write_dxf(tmp_path / "fast.dxf", drawing)
         assert (tmp_path / "fast.dxf").read_bytes() == (tmp_path / "ezdxf.dxf").read_bytes()
+
+
+def test_pieces_are_the_vertex_connected_parts():
+    """find_pieces on a pattern with faces taken out: a partition into connected parts."""
+    import dataclasses
+
+    from fabgen.fabrication.layout import find_pieces
+
+    cp = build(load_config(ROOT / "configs" / "helix_cellular.yaml")).cp
+    keep = np.sort(np.random.default_rng(3).choice(cp.n_faces, cp.n_faces // 2, replace=False))
+    sub = dataclasses.replace(cp, faces=cp.faces[keep], face_sheet=cp.face_sheet[keep])
+    pieces = find_pieces(sub)
+    assert len(pieces) > cp.n_sheets  # taking faces out split some sheets
+    every = np.concatenate(pieces)
+    np.testing.assert_array_equal(np.sort(every), np.arange(len(keep)))
+    firsts = [(int(sub.face_sheet[g[0]]), int(g[0])) for g in pieces]
+    assert firsts == sorted(firsts) and all(np.all(np.diff(g) > 0) for g in pieces)
+    verts = [set(sub.faces[g].ravel().tolist()) for g in pieces]
+    for i, g in enumerate(pieces):
+        assert len(set(sub.face_sheet[g].tolist())) == 1
+        # no vertex shared with another piece of the same sheet
+        for j in range(i + 1, len(pieces)):
+            if sub.face_sheet[pieces[j][0]] == sub.face_sheet[g[0]]:
+                assert not verts[i] & verts[j]
+        # connected: grow from the first face through shared vertices
+        seen, todo = {int(g[0])}, [int(g[0])]
+        while todo:
+            f = todo.pop()
+            for h in g:
+                if int(h) not in seen and set(sub.faces[h]) & set(sub.faces[f]):
+                    seen.add(int(h))
+                    todo.append(int(h))
+        assert seen == set(g.tolist())

@@ -195,28 +195,24 @@ def find_pieces(cp: CreasePattern) -> list[np.ndarray]:
     Returns:
         One ``(k,) int`` array of face ids per piece, ordered by sheet and then by first face.
     """
-    parent = np.arange(cp.n_vertices)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
 
-    def find(i: int) -> int:
-        root = i
-        while parent[root] != root:
-            root = parent[root]
-        while parent[i] != root:
-            parent[i], i = root, parent[i]
-        return root
-
-    for face in cp.faces:
-        r0 = find(int(face[0]))
-        for v in face[1:]:
-            r = find(int(v))
-            if r != r0:
-                parent[r] = r0
-    roots = np.array([find(int(f[0])) for f in cp.faces])
-    keys: dict[tuple[int, int], list[int]] = {}
-    for f, (s, r) in enumerate(zip(cp.face_sheet, roots, strict=True)):
-        keys.setdefault((int(s), int(r)), []).append(f)
-    groups = sorted(keys.values(), key=lambda g: (int(cp.face_sheet[g[0]]), g[0]))
-    return [np.array(g, dtype=int) for g in groups]
+    faces = np.asarray(cp.faces)
+    if len(faces) == 0:
+        return []
+    # vertices joined along every face's corners: a piece is a component of that graph
+    a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()
+    graph = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), (cp.n_vertices,) * 2)
+    _, comp = connected_components(graph, directed=False)
+    key = np.stack([np.asarray(cp.face_sheet, dtype=np.int64), comp[faces[:, 0]]], axis=1)
+    _, group = np.unique(key, axis=0, return_inverse=True)
+    group = group.ravel()
+    order = np.argsort(group, kind="stable")  # faces of a group in increasing order
+    starts = np.flatnonzero(np.r_[True, np.diff(group[order]) != 0])
+    pieces = np.split(order, starts[1:])
+    pieces.sort(key=lambda g: (int(cp.face_sheet[g[0]]), int(g[0])))
+    return [np.asarray(g, dtype=int) for g in pieces]
 
 
 def piece_outline(cp: CreasePattern, faces: np.ndarray) -> Polygon:
