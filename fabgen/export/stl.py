@@ -162,8 +162,9 @@ def write_stl(
         c32 = corners.astype("<f4")
         c32 += np.float32(0.0)  # no negative zeros
         first = _smallest_corner(c32)  # start each triangle there, keeping its winding
-        c32 = np.take_along_axis(c32, ((first[:, None] + np.arange(3)) % 3)[..., None], axis=1)
-        rows = np.ascontiguousarray(c32).reshape(len(c32), 9).view(np.dtype((np.void, 36)))
+        turn = (first[:, None] + np.arange(3)) % 3 + 3 * np.arange(len(c32))[:, None]
+        c32 = c32.reshape(-1, 3)[turn]  # (m, 3, 3), contiguous
+        rows = c32.reshape(len(c32), 9).view(np.dtype((np.void, 36)))
         order = np.argsort(rows[:, 0], kind="stable")
         record["normal"] = normal[order]
         record["vertices"] = c32[order]
