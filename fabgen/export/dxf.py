@@ -27,9 +27,11 @@ every entity, no SPLINE, no segment twice. Output depends only on the inputs.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Literal
 
@@ -37,6 +39,7 @@ import ezdxf
 import ezdxf.units
 import numpy as np
 import shapely
+from ezdxf.sections.classes import REQ_R2004, REQUIRED_CLASSES
 from shapely.geometry import Polygon
 
 from fabgen.fabrication.layout import SheetLayout, kerf_offset
@@ -53,6 +56,7 @@ __all__ = [
     "SheetDrawing",
     "Stroke",
     "dxf_document",
+    "dxf_text",
     "perforation",
     "sheet_drawings",
     "text_strokes",
@@ -90,6 +94,7 @@ _PAD = 0.4  # mm from a crease or contour to any label
 _ID_HEIGHTS = (3.0, 2.5, 2.0, 1.6, 1.3, 1.0, 0.8)  # mm, tried in turn for panel ids
 _MARK_HEIGHTS = (1.2, 1.0, 0.8, 0.6)  # mm, for fold marks
 _TRACKING = 0.25  # em between glyphs
+_UNIT_BOX = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # times half sizes
 
 #: Single-stroke glyphs, height 1 em: advance width and strokes (polylines of (x, y)).
 GLYPHS: dict[str, tuple[float, list[list[tuple[float, float]]]]] = {
@@ -150,6 +155,48 @@ class SheetDrawing:
         return [name for name in LAYERS if name in used]
 
 
+@lru_cache(maxsize=4096)
+def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Strokes and box of :func:`text_strokes` before the turn and the shift (cached).
+
+    Returns:
+        Read-only polylines ``(k, 2) mm`` and the box ``(4, 2) mm``, both about the box's
+        middle.
+    """
+    chars = [c for c in text if c in GLYPHS]
+    width = _text_width(text)
+    origin = np.array([width / 2, 0.5])
+    out, x = [], 0.0
+    for c in chars:
+        advance, strokes = GLYPHS[c]
+        for line in strokes:
+            out.append((np.asarray(line, dtype=float) + [x, 0.0] - origin) * height)
+        x += advance + _TRACKING
+    box = (np.array([[0, 0], [width, 0], [width, 1], [0, 1]], dtype=float) - origin) * height
+    for a in (*out, box):
+        a.flags.writeable = False
+    return tuple(out), box
+
+
+def _text_width(text: str) -> float:
+    """Width of a text of height 1 (em)."""
+    chars = [c for c in text if c in GLYPHS]
+    return sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
+
+
+def _rotation(angle: float) -> np.ndarray:
+    return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+
+
+def _placed_text(text: str, centre: np.ndarray, angle: float, height: float) -> list[np.ndarray]:
+    """The polylines of :func:`text_strokes` without the box."""
+    lines, _ = _local_text(text, height)
+    if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
+        return [p + centre for p in lines]
+    rot = _rotation(angle)
+    return [p @ rot.T + centre for p in lines]
+
+
 def text_strokes(
     text: str, centre: np.ndarray, angle: float, height: float
 ) -> tuple[list[np.ndarray], Polygon]:
@@ -164,19 +211,8 @@ def text_strokes(
     Returns:
         Polylines ``(k, 2) mm`` and the text's box (shapely polygon, mm).
     """
-    chars = [c for c in text if c in GLYPHS]
-    width = sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
-    rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
-    origin = np.array([width / 2, 0.5])
-    out, x = [], 0.0
-    for c in chars:
-        advance, strokes = GLYPHS[c]
-        for line in strokes:
-            p = (np.asarray(line, dtype=float) + [x, 0.0] - origin) * height
-            out.append(p @ rot.T + centre)
-        x += advance + _TRACKING
-    box = np.array([[0, 0], [width, 0], [width, 1], [0, 1]], dtype=float) - origin
-    return out, Polygon(box * height @ rot.T + centre)
+    _, box = _local_text(text, height)
+    return _placed_text(text, centre, angle, height), Polygon(box @ _rotation(angle).T + centre)
 
 
 def perforation(a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
@@ -189,70 +225,237 @@ def perforation(a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
         ``(2, 2)`` segments, mm.
     """
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    length = float(np.linalg.norm(b - a))
-    n = int(np.floor((length - PERF_BRIDGE) / (PERF_DASH + PERF_BRIDGE)))
-    if n >= 1:
-        dash = PERF_DASH
-        gap = (length - n * dash) / (n + 1)
-    else:
-        n, dash, gap = 1, length / 3, length / 3
-    t0 = gap + np.arange(n) * (dash + gap)
-    d = (b - a) / length
-    return [np.array([a + s * d, a + (s + dash) * d]) for s in t0]
+    return list(_perforations(a[None], b[None]))
 
 
-def _readable(angle: float) -> float:
-    """The same line direction turned into ``(-90, 90]`` degrees, for text read from below."""
-    return float(np.pi / 2 - np.remainder(np.pi / 2 - angle, np.pi))
+def _length(v: np.ndarray) -> np.float64:
+    """``np.linalg.norm`` of one vector (the same dot, so the same round-off), cheaper."""
+    return np.sqrt(v.dot(v))
 
 
-def _marks(
-    quad: np.ndarray, sides: list[tuple[int, str]]
-) -> tuple[list[np.ndarray], list[Polygon]]:
-    """Fold marks inside a counter-clockwise panel, each beside the middle of its side.
+def _perforations(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`perforation` of many creases ``a -> b`` ``(k, 2) mm``: ``(m, 2, 2)``, in order."""
+    if len(a) == 0:
+        return np.zeros((0, 2, 2))
+    length = np.array([_length(v) for v in b - a])
+    n = np.floor((length - PERF_BRIDGE) / (PERF_DASH + PERF_BRIDGE))
+    long = n >= 1
+    dash = np.where(long, PERF_DASH, length / 3)
+    gap = np.where(long, (length - n * PERF_DASH) / (n + 1), length / 3)
+    n = np.where(long, n, 1).astype(int)
+    crease = np.repeat(np.arange(len(a)), n)
+    k = np.arange(len(crease)) - np.repeat(np.cumsum(n) - n, n)  # dash number on its crease
+    s = gap[crease] + k * (dash + gap)[crease]
+    d = (b - a)[crease] / length[crease, None]
+    start = a[crease] + s[:, None] * d
+    end = a[crease] + (s + dash[crease])[:, None] * d
+    return np.stack([start, end], axis=1)
 
-    Marks stand upright on the sheet whatever the side's direction: a turned ``M`` reads as
-    ``W`` or a sigma, a turned ``V`` as an arrow.
+
+def _readable(angle):
+    """The same line direction turned into ``(-90, 90]`` degrees, for text read from below.
+
+    ``angle``: rad, a float or an array (returned as the same).
+    """
+    out = np.pi / 2 - np.remainder(np.pi / 2 - angle, np.pi)
+    return float(out) if np.ndim(out) == 0 else out
+
+
+#: mm: a box corner this close to the inset's side (or a box this close to _PAD from
+#: another) is decided by shapely, so that round-off decides as it always did.
+_UNSURE = 1e-9
+
+
+@dataclass(frozen=True)
+class _Inset:
+    """Panels moved inwards by ``offset``, as shapely polygons and as half-planes.
+
+    Attributes:
+        polygons: ``(f,)`` shapely polygons (the mitre buffer, as ``Polygon.buffer``).
+        normal: ``(f, k, 2)`` inward unit normals of the panel's sides.
+        level: ``(f, k) mm``: inside where ``normal . x >= level`` for every side.
+        convex: ``(f,) bool``: strictly convex panels, where the half-planes are the inset.
+    """
+
+    polygons: np.ndarray
+    normal: np.ndarray
+    level: np.ndarray
+    convex: np.ndarray
+
+    @classmethod
+    def of(cls, quads: np.ndarray, polys: np.ndarray, offset: float) -> _Inset:
+        inner = shapely.buffer(polys, -offset, quad_segs=16, join_style="mitre")
+        d = np.roll(quads, -1, axis=1) - quads
+        length = np.linalg.norm(d, axis=2, keepdims=True)
+        normal = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.where(length > 0, length, 1.0)
+        level = np.einsum("fki,fki->fk", normal, quads) + offset
+        turn = (
+            d[..., 0] * np.roll(d, -1, axis=1)[..., 1] - d[..., 1] * np.roll(d, -1, axis=1)[..., 0]
+        )
+        return cls(
+            inner, normal, level, np.all(turn > 0, axis=1) & np.all(length[..., 0] > 0, axis=1)
+        )
+
+    def contains(self, idx: np.ndarray, corners: np.ndarray) -> np.ndarray:
+        """``(p,) bool``: inset ``idx`` holds the box ``corners`` ``(p, 4, 2)``.
+
+        Convex panels by their half-planes; a corner within :data:`_UNSURE` of a side, and
+        other panels, by shapely's ``contains`` (the box on the boundary is inside).
+        """
+        margin = np.einsum("pci,pki->pck", corners, self.normal[idx]) - self.level[idx][:, None]
+        worst = margin.min(axis=(1, 2))
+        ok = worst > _UNSURE
+        unsure = (np.abs(worst) <= _UNSURE) | ~self.convex[idx]
+        if unsure.any():
+            ok[unsure] = shapely.contains(
+                self.polygons[idx[unsure]], shapely.polygons(corners[unsure])
+            )
+        return ok
+
+
+def _first_fit(
+    inner: _Inset, avoid: list[np.ndarray], tries: list[np.ndarray], todo: np.ndarray
+) -> np.ndarray:
+    """Index of the first box of each panel that fits, -1 where none does.
 
     Args:
-        quad: ``(4, 2) mm`` panel corners on the sheet.
-        sides: ``(side, "M" | "V")``, side ``j`` from corner ``j`` to ``j + 1``.
+        inner: where boxes must lie.
+        avoid: ``(f,)`` shapely polygons (or None) each box must keep :data:`_PAD` from.
+        tries: boxes ``(f, 4, 2) mm`` to try in turn.
+        todo: ``(f,) bool``: panels that want a box.
     """
-    poly = Polygon(quad)
-    inner = poly.buffer(-0.5 * _PAD, join_style="mitre")
-    strokes, boxes = [], []
-    for j, letter in sides:
-        a, b = quad[j], quad[(j + 1) % len(quad)]
-        d = (b - a) / np.linalg.norm(b - a)
-        n = np.array([-d[1], d[0]])  # inwards for counter-clockwise panels
-        for h in _MARK_HEIGHTS:
-            half = 0.5 * h * np.array([GLYPHS[letter][0], 1.0])
-            reach = float(np.abs(n) @ half)  # the upright box's half-extent along n
-            centre = 0.5 * (a + b) + n * (_PAD + reach)
-            lines, box = text_strokes(letter, centre, 0.0, h)
-            if inner.contains(box) and not any(box.distance(o) < _PAD for o in boxes):
-                strokes += lines
-                boxes.append(box)
-                break
-    return strokes, boxes
+    chosen = np.full(len(todo), -1)
+    pending = np.flatnonzero(todo)
+    for k, corners in enumerate(tries):
+        if len(pending) == 0:
+            break
+        ok = inner.contains(pending, corners[pending])
+        inside = np.flatnonzero(ok)  # only those can still clash with the earlier boxes
+        if avoid and len(inside):
+            box = shapely.polygons(corners[pending[inside]])
+            for other in avoid:
+                # NaN (no box there) compares False: nothing to avoid
+                ok[inside] &= ~(shapely.distance(box, other[pending[inside]]) < _PAD)
+        chosen[pending[ok]] = k
+        pending = pending[~ok]
+    return chosen
 
 
-def _panel_id(quad: np.ndarray, text: str, avoid: list[Polygon]) -> list[np.ndarray]:
-    """The panel's id, as large as fits between its sides and its fold marks."""
-    poly = Polygon(quad)
-    inner = poly.buffer(-_PAD, join_style="mitre")
-    if inner.is_empty:
-        return []
+def _mark_centre(a: np.ndarray, b: np.ndarray, letter: str, h: float) -> np.ndarray:
+    """Middle of an upright mark of height ``h`` beside side ``a -> b``, inside the panel."""
+    d = (b - a) / _length(b - a)
+    n = np.array([-d[1], d[0]])  # inwards for counter-clockwise panels
+    half = 0.5 * h * np.array([GLYPHS[letter][0], 1.0])
+    reach = float(np.abs(n) @ half)  # the upright box's half-extent along n
+    return 0.5 * (a + b) + n * (_PAD + reach)
+
+
+def _mark_tries(quads: np.ndarray, j: int, letters: np.ndarray) -> list[np.ndarray]:
+    """Boxes ``(f, 4, 2)`` of the mark beside side ``j`` of every panel, one per height."""
+    a, b = quads[:, j], quads[:, (j + 1) % quads.shape[1]]
+    d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    advance = np.array([GLYPHS[c][0] if c else 1.0 for c in letters])
+    tries = []
+    for h in _MARK_HEIGHTS:
+        half = 0.5 * h * np.stack([advance, np.ones(len(a))], axis=1)  # (f, 2)
+        reach = np.abs(n[:, 0]) * half[:, 0] + np.abs(n[:, 1]) * half[:, 1]
+        centre = 0.5 * (a + b) + n * (_PAD + reach)[:, None]
+        tries.append(centre[:, None] + _UNIT_BOX * half[:, None])
+    return tries
+
+
+def _id_tries(
+    quads: np.ndarray, texts: list[str], centre: np.ndarray
+) -> tuple[list[np.ndarray], list[tuple[float, int]], np.ndarray]:
+    """Boxes ``(f, 4, 2)`` of every panel's id in the order they are tried.
+
+    Returns:
+        The boxes, ``(height, 0 | 1)`` of each try (1: turned a quarter), and the base angle
+        ``(f,)`` rad (along the longest side, readable from below).
+    """
+    side = np.roll(quads, -1, axis=1) - quads
+    longest = side[np.arange(len(quads)), np.argmax(np.linalg.norm(side, axis=2), axis=1)]
+    base = _readable(np.arctan2(longest[:, 1], longest[:, 0]))
+    angles = (base, _readable(base + np.pi / 2))
+    half = 0.5 * np.stack([[_text_width(t) for t in texts], np.ones(len(texts))], axis=1)
+    unit = _UNIT_BOX * half[:, None]  # (f, 4, 2): the box of height 1 about its middle
+    tries, which = [], []
+    for h in _ID_HEIGHTS:
+        for q, ang in enumerate(angles):
+            c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
+            local = unit * h
+            x = local[..., 0] * c - local[..., 1] * s
+            y = local[..., 0] * s + local[..., 1] * c
+            tries.append(np.stack([x, y], axis=-1) + centre[:, None])
+            which.append((h, q))
+    return tries, which, base
+
+
+def _labels(quads: np.ndarray, letters: np.ndarray, ids: np.ndarray) -> list[list[np.ndarray]]:
+    """Fold marks and ids inside counter-clockwise panels, every panel at once.
+
+    Each mark (an upright ``M`` or ``V``: a turned ``M`` reads as ``W`` or a sigma, a turned
+    ``V`` as an arrow) stands beside the middle of its side, at the largest of
+    :data:`_MARK_HEIGHTS` that keeps :data:`_PAD` / 2 inside the panel and :data:`_PAD` from
+    the panel's earlier marks; then the panel's id, as large as fits :data:`_PAD` inside the
+    panel and from its marks, along its longest side or across it.
+
+    Args:
+        quads: ``(f, 4, 2) mm`` panel corners on the sheet.
+        letters: ``(f, 4) str``: ``"M"``, ``"V"`` or ``""`` for side ``j`` (corner ``j`` to
+            ``j + 1``).
+        ids: ``(f,) int``, the engraved ids.
+
+    Returns:
+        Per panel: the marks' polylines ``(k, 2) mm`` in side order, then the id's.
+    """
+    f = len(quads)
+    out: list[list[np.ndarray]] = [[] for _ in range(f)]
+    if f == 0:
+        return out
+    polys = shapely.polygons(quads)
+    inner_mark = _Inset.of(quads, polys, 0.5 * _PAD)
+    inner_id = _Inset.of(quads, polys, _PAD)
+    boxes: list[np.ndarray] = []  # one (f,) array of polygons (None: no mark) per side
+    for j in range(quads.shape[1]):
+        todo = letters[:, j] != ""
+        if not todo.any():
+            continue
+        tries = _mark_tries(quads, j, letters[:, j])
+        chosen = _first_fit(inner_mark, boxes, tries, todo)
+        got = np.flatnonzero(chosen >= 0)
+        corners = np.empty((len(got), 4, 2))
+        for k, i in enumerate(got):
+            letter, h = str(letters[i, j]), _MARK_HEIGHTS[chosen[i]]
+            a, b = quads[i, j], quads[i, (j + 1) % quads.shape[1]]
+            centre = _mark_centre(a, b, letter, h)
+            out[i] += _placed_text(letter, centre, 0.0, h)
+            corners[k] = _local_text(letter, h)[1] + centre
+        placed = np.full(f, None, dtype=object)
+        placed[got] = shapely.polygons(corners)
+        boxes.append(placed)
+    texts = [str(int(i)) for i in ids]
+    has_room = ~shapely.is_empty(inner_id.polygons)
+    centre = shapely.get_coordinates(shapely.centroid(inner_id.polygons))
+    full = np.full((f, 2), np.nan)
+    full[has_room] = centre
+    tries, which, base = _id_tries(quads, texts, np.where(has_room[:, None], full, 0.0))
+    chosen = _first_fit(inner_id, boxes, tries, has_room)
+    for i in np.flatnonzero(chosen >= 0):
+        h, q = which[chosen[i]]
+        ang = _id_angle(quads[i])
+        if q:
+            ang = _readable(ang + np.pi / 2)
+        out[i] += _placed_text(texts[i], full[i], ang, h)
+    return out
+
+
+def _id_angle(quad: np.ndarray) -> float:
+    """Direction of a panel's longest side, readable from below (rad)."""
     side = np.roll(quad, -1, axis=0) - quad
     longest = side[np.argmax(np.linalg.norm(side, axis=1))]
-    base = _readable(float(np.arctan2(longest[1], longest[0])))
-    centre = np.asarray(inner.centroid.coords[0])
-    for h in _ID_HEIGHTS:
-        for ang in (base, _readable(base + np.pi / 2)):
-            lines, box = text_strokes(text, centre, ang, h)
-            if inner.contains(box) and not any(box.distance(o) < _PAD for o in avoid):
-                return lines
-    return []
+    return _readable(float(np.arctan2(longest[1], longest[0])))
 
 
 def _contour_strokes(poly: Polygon, layer: str) -> list[Stroke]:
@@ -299,10 +502,7 @@ def sheet_drawings(
         raise ValueError("cutting panels needs the panel solids (panels=...)")
     kerf = layout.kerf
     topo = topology(cp.faces, cp.n_vertices)
-    edge_id = {(int(a), int(b)): k for k, (a, b) in enumerate(cp.edges)}
-    side_assign = np.array(
-        [[cp.assignment[edge_id[tuple(e)]] for e in topo.edges[row]] for row in topo.face_edges]
-    )
+    side_assign = cp.assignment[_edge_index(cp.edges, topo.edges)][topo.face_edges]
     if cut_panels:
         assert panels is not None
         bad = np.flatnonzero(degenerate_panels(panels))
@@ -340,6 +540,23 @@ def sheet_drawings(
     return main, extra
 
 
+def _edge_index(edges: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """``(k,) int``: the row of ``edges`` ``(e, 2)`` that is each row of ``wanted`` ``(k, 2)``.
+
+    Raises:
+        KeyError: a wanted edge is not among ``edges`` (in that direction).
+    """
+    scale = int(max(edges.max(initial=0), wanted.max(initial=0))) + 1
+    key = edges[:, 0].astype(np.int64) * scale + edges[:, 1]
+    want = wanted[:, 0].astype(np.int64) * scale + wanted[:, 1]
+    order = np.argsort(key, kind="stable")
+    at = np.minimum(np.searchsorted(key, want, sorter=order), len(key) - 1)
+    found = order[at]
+    if len(want) and not np.array_equal(key[found], want):
+        raise KeyError("an edge of the topology is not an edge of the crease pattern")
+    return found
+
+
 def _crease_strokes(
     cp: CreasePattern, faces: np.ndarray, xy: np.ndarray, mountain: str
 ) -> list[Stroke]:
@@ -347,36 +564,24 @@ def _crease_strokes(
     verts = np.zeros(cp.n_vertices, dtype=bool)
     verts[cp.faces[faces].ravel()] = True
     mine = verts[cp.edges[:, 0]] & verts[cp.edges[:, 1]]
-    out = []
-    for e in np.flatnonzero(mine & (cp.assignment == "V")):
-        a, b = cp.edges[e]
-        out.append(Stroke("SCORE_VALLEY", np.array([xy[a], xy[b]])))
-    for e in np.flatnonzero(mine & (cp.assignment == "M")):
-        a, b = cp.edges[e]
-        if mountain == "score":
-            out.append(Stroke("SCORE_MOUNTAIN", np.array([xy[a], xy[b]])))
-        else:
-            out += [Stroke("PERFORATE", d) for d in perforation(xy[a], xy[b])]
-    return out
+    valley = cp.edges[mine & (cp.assignment == "V")]
+    mount = cp.edges[mine & (cp.assignment == "M")]
+    out = [Stroke("SCORE_VALLEY", p) for p in xy[valley]]
+    if mountain == "score":
+        return out + [Stroke("SCORE_MOUNTAIN", p) for p in xy[mount]]
+    dashes = _perforations(xy[mount[:, 0]], xy[mount[:, 1]])
+    return out + [Stroke("PERFORATE", d) for d in dashes]
 
 
 def _scored_labels(
     cp: CreasePattern, faces: np.ndarray, xy: np.ndarray, topo, side_assign: np.ndarray
 ) -> list[Stroke]:
     """Panel ids, and one fold mark per crease, on the face to its left."""
-    out = []
-    for f in faces:
-        quad = xy[cp.faces[f]]
-        e = topo.face_edges[f]
-        own = [
-            (j, str(side_assign[f, j]))
-            for j in range(len(e))
-            if side_assign[f, j] in ("M", "V") and topo.left_face[e[j]] == f
-        ]
-        lines, boxes = _marks(quad, own)
-        lines += _panel_id(quad, str(int(f)), boxes)
-        out += [Stroke("ENGRAVE", p) for p in lines]
-    return out
+    quads = xy[cp.faces[faces]]
+    own = topo.left_face[topo.face_edges[faces]] == faces[:, None]
+    letters = np.where(own & np.isin(side_assign[faces], ("M", "V")), side_assign[faces], "")
+    lines = _labels(quads, letters.astype(str), faces)
+    return [Stroke("ENGRAVE", p) for panel in lines for p in panel]
 
 
 def _panel_strokes(
@@ -404,18 +609,14 @@ def _panel_strokes(
             f"the cut contours of panels {a} and {b} run into each other: with loose panels "
             f"the hinge gap must be wider than the kerf ({kerf:g} mm)",
         )
-    out: list[Stroke] = []
-    cuts: list[Stroke] = []
-    for f, contour in zip(faces, contours, strict=True):
-        cuts += _contour_strokes(contour, "CUT")
-        if not labels:
-            continue
-        quad = place.apply(panels.vertices[f, 4:, :2])
-        sides = [(j, str(a)) for j, a in enumerate(side_assign[f]) if a in ("M", "V")]
-        lines, boxes = _marks(quad, sides)
-        lines += _panel_id(quad, str(int(f)), boxes)
-        out += [Stroke("ENGRAVE", p) for p in lines]
-    return out + cuts
+    cuts = [s for contour in contours for s in _contour_strokes(contour, "CUT")]
+    if not labels:
+        return cuts
+    quads = np.array([place.apply(panels.vertices[f, 4:, :2]) for f in faces])
+    marked = np.isin(side_assign[faces], ("M", "V"))
+    letters = np.where(marked, side_assign[faces], "").astype(str)
+    lines = _labels(quads.reshape(len(faces), 4, 2), letters, faces)
+    return [Stroke("ENGRAVE", p) for panel in lines for p in panel] + cuts
 
 
 @contextmanager
@@ -429,14 +630,29 @@ def _fixed_metadata() -> Iterator[None]:
         ezdxf.options.write_fixed_meta_data_for_testing = before
 
 
-def dxf_document(drawing: SheetDrawing):
-    """The ezdxf document of one sheet (R2010, mm), not yet saved."""
+def _new_document(drawing: SheetDrawing):
+    """An ezdxf document of one sheet (R2010, mm) with its layers and no entities yet."""
     with _fixed_metadata():  # ezdxf stamps its creation time into the file
         doc = ezdxf.new("R2010", units=ezdxf.units.MM)
     doc.header["$INSUNITS"] = ezdxf.units.MM
     doc.header["$MEASUREMENT"] = 1  # metric
     for layer in drawing.layers:
         doc.layers.add(layer, color=LAYERS[layer])
+    return doc
+
+
+def _finish_document(doc, drawing: SheetDrawing) -> None:
+    w, h = drawing.size
+    doc.set_modelspace_vport(height=1.05 * h, center=(w / 2, h / 2))
+    _register_classes(doc)
+
+
+def dxf_document(drawing: SheetDrawing):
+    """The ezdxf document of one sheet (R2010, mm), not yet saved.
+
+    :func:`write_dxf` writes the same bytes without building an ezdxf entity per stroke.
+    """
+    doc = _new_document(drawing)
     msp = doc.modelspace()
     for s in drawing.strokes:
         attrs = {"layer": s.layer, "color": LAYERS[s.layer]}
@@ -447,17 +663,78 @@ def dxf_document(drawing: SheetDrawing):
             msp.add_line(pts[0], pts[1], dxfattribs=attrs)
         else:
             msp.add_lwpolyline(pts, close=False, dxfattribs=attrs)
-    w, h = drawing.size
-    doc.set_modelspace_vport(height=1.05 * h, center=(w / 2, h / 2))
+    _finish_document(doc, drawing)
     return doc
+
+
+#: The ENTITIES section of a document without entities, as ezdxf writes it.
+_EMPTY_ENTITIES = "  0\nSECTION\n  2\nENTITIES\n  0\nENDSEC\n"
+
+
+def dxf_text(drawing: SheetDrawing) -> str:
+    """The DXF file of one sheet, as :func:`dxf_document` would be saved by ezdxf.
+
+    ezdxf writes the header, tables, blocks and objects; the entities (a LINE or an
+    LWPOLYLINE per stroke, in the tags and handles ezdxf gives them) are formatted here, a
+    few microseconds each instead of ezdxf's entity objects and attribute export.
+    """
+    doc = _new_document(drawing)
+    handles = doc.entitydb.handles
+    first = int(str(handles), 16)
+    handles.reset(f"{first + len(drawing.strokes):X}")  # the entities' handles, in order
+    _finish_document(doc, drawing)
+    stream = io.StringIO()
+    with _fixed_metadata():
+        doc.write(stream)
+    text = stream.getvalue()
+    if text.count(_EMPTY_ENTITIES) != 1:  # pragma: no cover - a different ezdxf layout
+        raise RuntimeError("unexpected ENTITIES section from ezdxf")
+    owner = doc.modelspace().block_record_handle
+    body = _entity_tags(drawing.strokes, first, owner)
+    head, tail = text.split(_EMPTY_ENTITIES)
+    return "".join([head, _EMPTY_ENTITIES[: -len("  0\nENDSEC\n")], body, "  0\nENDSEC\n", tail])
+
+
+def _entity_tags(strokes: list[Stroke], first: int, owner: str) -> str:
+    """DXF tags of the strokes: handles from ``first`` on, owned by the model space."""
+    out = []
+    for k, s in enumerate(strokes):
+        common = f"  5\n{first + k:X}\n330\n{owner}\n100\nAcDbEntity\n  8\n{s.layer}\n 62\n"
+        pts = s.points.tolist()
+        if not s.closed and len(pts) == 2:
+            (x0, y0), (x1, y1) = pts
+            out.append(
+                f"  0\nLINE\n{common}{LAYERS[s.layer]}\n100\nAcDbLine\n"
+                f" 10\n{x0!r}\n 20\n{y0!r}\n 30\n0.0\n 11\n{x1!r}\n 21\n{y1!r}\n 31\n0.0\n"
+            )
+            continue
+        xy = "".join(f" 10\n{x!r}\n 20\n{y!r}\n" for x, y in pts)
+        out.append(
+            f"  0\nLWPOLYLINE\n{common}{LAYERS[s.layer]}\n100\nAcDbPolyline\n"
+            f" 90\n{len(pts)}\n 70\n{int(s.closed)}\n{xy}"
+        )
+    return "".join(out)
+
+
+def _register_classes(doc) -> None:
+    """The CLASS entries of the document, in a fixed order.
+
+    On saving, ezdxf adds its fixed list of classes and then one per entity type in use,
+    iterating a ``set`` of type names: their order (``ACDBPLACEHOLDER``, ``LAYOUT``) followed
+    the string hash, i.e. ``PYTHONHASHSEED``, so two runs could write different bytes.
+    Registered here first, the fixed list and then the types sorted, ezdxf adds nothing.
+    """
+    for name in REQUIRED_CLASSES.get(doc.dxfversion, REQ_R2004):
+        doc.classes.add_class(name)
+    for name in sorted(doc.entitydb.dxf_types_in_use()):
+        doc.classes.add_class(name)
 
 
 def write_dxf(path: Path, drawing: SheetDrawing) -> Path:
     """Write one sheet as DXF; returns the path."""
-    doc = dxf_document(drawing)
-    with _fixed_metadata():
-        doc.saveas(path)
-    return Path(path)
+    path = Path(path)
+    path.write_text(dxf_text(drawing), encoding="utf-8")
+    return path
 
 
 def write_laser_files(

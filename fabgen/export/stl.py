@@ -1,13 +1,13 @@
 """STL files of the panels: the printable flat layout and the designed folded state.
 
-Meshes come straight from the exact polyhedra (12 triangles per hexahedron, outward) through
-manifold3d, never through a general tessellator: ``<name>_flat.stl`` is the flat layout laid
-front-down for printing (the hinge surface on the bed, lowest z at 0); with ``hinge:
-flexure`` the panels and the flexure strips are unioned into one watertight body per sheet.
-``<name>_folded.stl`` is the designed state in the input curve's coordinates. Files are
-binary STL written with numpy: fixed header, triangles in a canonical order, so the same
-input gives the same bytes.
-"""
+Meshes come straight from the exact polyhedra (12 triangles per hexahedron, outward), never
+through a general tessellator: ``<name>_flat.stl`` is the flat layout laid front-down for
+printing (the hinge surface on the bed, lowest z at 0); with ``hinge: flexure`` the panels
+and the flexure strips are unioned by manifold3d into one watertight body per sheet, and its
+triangles are put in a canonical order. Without strips (and in ``<name>_folded.stl``, the
+designed state in the input curve's coordinates) nothing is unioned: the hexahedra's own
+triangles are written panel by panel, an order fixed by the input. Files are binary STL
+written with numpy and a fixed header, so the same input gives the same bytes."""
 
 from __future__ import annotations
 
@@ -26,6 +26,7 @@ __all__ = [
     "STL_HEADER",
     "flat_manifold",
     "hex_manifold",
+    "hex_triangles",
     "manifold_arrays",
     "print_pose",
     "stl_files",
@@ -34,6 +35,17 @@ __all__ = [
 
 #: The 80-byte binary STL header (no time stamp).
 STL_HEADER = b"fabgen binary STL, units mm".ljust(80, b" ")
+
+#: Corner pairs ``(18, 2)`` joined by an edge of some triangle of ``HEX_TRIANGLES``.
+_HEX_EDGES = np.unique(
+    np.sort(
+        np.concatenate(
+            [HEX_TRIANGLES[:, [0, 1]], HEX_TRIANGLES[:, [1, 2]], HEX_TRIANGLES[:, [2, 0]]]
+        ),
+        axis=1,
+    ),
+    axis=0,
+)
 
 _STL_DTYPE = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
 
@@ -111,33 +123,55 @@ def manifold_arrays(solid: manifold3d.Manifold) -> tuple[np.ndarray, np.ndarray]
     )
 
 
-def write_stl(path: str | PathLike[str], vertices: np.ndarray, triangles: np.ndarray) -> Path:
+def write_stl(
+    path: str | PathLike[str],
+    vertices: np.ndarray,
+    triangles: np.ndarray,
+    canonical: bool = True,
+) -> Path:
     """Write a binary STL, byte-for-byte reproducible.
 
-    Each triangle starts at its lexicographically smallest corner (keeping its winding) and
-    the triangles are sorted by their coordinates, so the bytes do not depend on the order
-    a mesh library happened to produce; the header is :data:`STL_HEADER`.
+    With ``canonical``, each triangle starts at its lexicographically smallest corner
+    (keeping its winding) and the triangles are sorted by the bytes of their corners (one
+    stable sort of the 36-byte rows), so the bytes do not depend on the order a mesh library
+    happened to produce; without, the triangles are written as given (for meshes whose order
+    is already fixed by their input). The header is :data:`STL_HEADER`.
 
     Args:
         path: the ``.stl`` file.
         vertices: ``(n, 3) float, mm``.
         triangles: ``(m, 3) int``, counter-clockwise seen from outside.
+        canonical: sort as above.
 
     Returns:
         The path written.
     """
     v = np.asarray(vertices, dtype=float)
     corners = v[np.asarray(triangles, dtype=np.int64)]  # (m, 3, 3)
-    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    normal = np.empty_like(e1)  # np.cross, term by term as it computes it, without its setup
+    normal[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
+    normal[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
+    normal[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     length = np.linalg.norm(normal, axis=1, keepdims=True)
-    normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
-    c32 = corners.astype("<f4") + np.float32(0.0)  # no negative zeros
-    first = _smallest_corner(c32)  # start each triangle there, keeping its winding
-    c32 = c32[np.arange(len(c32))[:, None], (first[:, None] + np.arange(3)) % 3]
-    order = np.lexsort(c32.reshape(len(c32), 9).T[::-1])
-    record = np.zeros(len(c32), dtype=_STL_DTYPE)
-    record["normal"] = normal.astype("<f4")[order]
-    record["vertices"] = c32[order]
+    np.divide(normal, length, out=normal, where=length > 0)
+    normal[length[:, 0] == 0] = 0.0
+    record = np.empty(len(corners), dtype=_STL_DTYPE)
+    record["attribute"] = 0
+    if canonical:
+        c32 = corners.astype("<f4")
+        c32 += np.float32(0.0)  # no negative zeros
+        first = _smallest_corner(c32)  # start each triangle there, keeping its winding
+        turn = (first[:, None] + np.arange(3)) % 3 + 3 * np.arange(len(c32))[:, None]
+        c32 = c32.reshape(-1, 3)[turn]  # (m, 3, 3), contiguous
+        rows = c32.reshape(len(c32), 9).view(np.dtype((np.void, 36)))
+        order = np.argsort(rows[:, 0], kind="stable")
+        record["normal"] = normal[order]
+        record["vertices"] = c32[order]
+    else:
+        record["normal"] = normal
+        record["vertices"] = corners
+        record["vertices"] += np.float32(0.0)  # no negative zeros
     path = Path(path)
     with path.open("wb") as f:
         f.write(STL_HEADER)
@@ -183,8 +217,42 @@ def stl_files(
     directory = Path(directory)
     out = [directory / f"{name}_flat.stl", directory / f"{name}_folded.stl"]
     flat = np.asarray(flat, dtype=float)
-    placed = print_pose(flat if strips is None else np.concatenate([flat, strips]))
-    body = flat_manifold(placed[: len(flat)], None if strips is None else placed[len(flat) :])
-    write_stl(out[0], *manifold_arrays(body))
-    write_stl(out[1], *manifold_arrays(hex_manifold(designed)))
+    has_strips = strips is not None and len(strips) > 0
+    placed = print_pose(np.concatenate([flat, strips]) if has_strips else flat)
+    if has_strips:  # the union: manifold3d's triangles, put in canonical order
+        write_stl(out[0], *manifold_arrays(flat_manifold(placed[: len(flat)], placed[len(flat) :])))
+    else:
+        write_stl(out[0], *hex_triangles(placed), canonical=False)
+    write_stl(out[1], *hex_triangles(designed), canonical=False)
     return out
+
+
+def hex_triangles(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Disjoint hexahedra as one mesh, each its own closed shell, in the given order.
+
+    What :func:`hex_manifold` makes without a boolean, straight: the triangles are those of
+    ``HEX_TRIANGLES``, hexahedron by hexahedron, so their order depends only on the input.
+    Triangles that collapse in single precision (two corners of a knife edge within round-off)
+    are left out, as manifold3d would collapse them.
+
+    Args:
+        vertices: ``(n, 8, 3) float, mm``.
+
+    Returns:
+        ``(vertices (8 n, 3) float64, triangles (m, 3) int64)``, ``m <= 12 n``.
+
+    Raises:
+        ValueError: a corner is not finite.
+    """
+    vertices = np.asarray(vertices, dtype=float)
+    if not np.isfinite(vertices).all():
+        raise ValueError("hexahedron corners must be finite")
+    flat = vertices.reshape(-1, 3)
+    tris = (HEX_TRIANGLES[None] + 8 * np.arange(len(vertices))[:, None, None]).reshape(-1, 3)
+    v32 = vertices.astype("<f4")
+    i, j = _HEX_EDGES.T
+    if not np.all(v32[:, i] == v32[:, j], axis=2).any():
+        return flat, tris
+    c32 = flat.astype("<f4")[tris]  # (m, 3, 3)
+    same = np.all(c32 == np.roll(c32, 1, axis=1), axis=2).any(axis=1)
+    return flat, tris[~same]
