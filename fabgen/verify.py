@@ -2,6 +2,13 @@
 
 The checks read only what a user's tool would read (the FOLD arrays), so a figure in
 ``report.json`` can never describe geometry other than the file's.
+
+Tolerances are round-off, scaled to the model: :data:`TOLERANCES` hold for panels at most
+:data:`ASPECT_FREE` times thinner than the model near the origin, and grow with
+:func:`tolerance_scale` (the distance from the origin over the size, times the square of the
+size over the thinnest panel's height over ``ASPECT_FREE``). A wrong figure still fails: a
+vertex moved by a millionth of the model's size is caught on any model that is not a sliver
+thousands of times thinner than it is long.
 """
 
 from __future__ import annotations
@@ -22,10 +29,21 @@ from fabgen.geometry.mesh import topology
 from fabgen.kinematics.degree4 import vertex_stars
 from fabgen.kinematics.dof import glued_mesh, numerical_dof
 
-__all__ = ["TOLERANCES", "fold_figures", "tolerance_warnings"]
+__all__ = [
+    "ASPECT_FREE",
+    "TOLERANCES",
+    "fold_figures",
+    "panel_height",
+    "tolerance_scale",
+    "tolerance_warnings",
+    "tolerances",
+]
 
-#: Largest value of each figure that counts as round-off (relative figures are ratios, the
-#: ``_mm`` ones are scaled by the model's size, angles are in degrees).
+#: Largest value of each figure that counts as round-off on a well-shaped model (relative
+#: figures are ratios, the ``_mm`` ones are scaled by the model's size, angles are in
+#: degrees). A model is well shaped when its panels are at most :data:`ASPECT_FREE` times
+#: thinner than the model and it lies within its own size of the origin; beyond that the
+#: limits grow with :func:`tolerance_scale`.
 TOLERANCES = {
     "max_kawasaki_error_deg": 1e-9,
     "max_angle_defect_deg": 1e-9,
@@ -37,6 +55,52 @@ TOLERANCES = {
     "max_fold_angle_mismatch_deg": 1e-9,
     "max_glue_gap_mm": 1e-9,
 }
+
+#: Ratio of the model's (or the crease pattern's) size to its thinnest panel up to which
+#: :data:`TOLERANCES` apply as they stand.
+ASPECT_FREE = 30.0
+
+
+def panel_height(vertices_2d: np.ndarray, faces: np.ndarray) -> float:
+    """Smallest panel height (mm): a panel's area over its longest side or diagonal."""
+    v = vertices_2d[faces]
+    x, y = v[..., 0], v[..., 1]
+    area = 0.5 * np.abs(np.sum(x * np.roll(y, -1, 1) - np.roll(x, -1, 1) * y, axis=1))
+    sides = np.linalg.norm(v - np.roll(v, -1, 1), axis=2).max(axis=1)
+    diagonals = np.maximum(
+        np.linalg.norm(v[:, 0] - v[:, 2], axis=1), np.linalg.norm(v[:, 1] - v[:, 3], axis=1)
+    )
+    return float((area / np.maximum(sides, diagonals)).min())
+
+
+def tolerance_scale(vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarray) -> float:
+    """Factor (>= 1) by which round-off of this model exceeds that of a well-shaped one.
+
+    A coordinate carries round-off ``eps |x|``: far from the origin that is more than ``eps``
+    times the model's size, by ``reach / size``. An angle or a relative figure measured on a
+    panel divides that by the panel's height, and the motion takes its sector angles from the
+    crease pattern, which does so once more: hence the square of ``extent / height``, with
+    ``extent`` the larger of the model's and the crease pattern's size (sheets laid out side
+    by side make the pattern larger than the model).
+
+    Args:
+        vertices_2d: ``(n, 2)`` the crease pattern, mm.
+        states: ``(s, n, 3)`` the 3D states, mm.
+        faces: ``(f, 4)``.
+    """
+    size = float(np.ptp(states[0], axis=0).max())
+    extent = max(size, float(np.ptp(vertices_2d, axis=0).max()))
+    reach = max(float(np.abs(states).max()), float(np.abs(vertices_2d).max()))
+    height = panel_height(vertices_2d, faces)
+    if not (size > 0 and height > 0):
+        return 1.0
+    aspect = extent / height
+    return max(1.0, reach / size) * max(1.0, aspect / ASPECT_FREE) ** 2
+
+
+def tolerances(scale: float) -> dict[str, float]:
+    """Each figure's limit at a :func:`tolerance_scale` (``_mm`` ones before the size)."""
+    return {key: tol * scale for key, tol in TOLERANCES.items()}
 
 
 def _max(a: np.ndarray) -> float:
@@ -51,8 +115,9 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         fold_angle_deg: the configured crease fold angle of the designed state.
 
     Returns:
-        ``panels``, ``vertices``, ``dof``, ``motion_range_deg``, and the ``max_*`` figures of
-        :data:`TOLERANCES`, except the closure error, which is the kinematics' own.
+        ``panels``, ``vertices``, ``dof``, ``motion_range_deg``, the ``max_*`` figures of
+        :data:`TOLERANCES` (except the closure error, which is the kinematics' own), and
+        ``tolerances``: each figure's limit for this model, in its own unit (mm scaled).
     """
     v2 = np.asarray(doc["vertices_coords"], dtype=float)
     faces = np.asarray(doc["faces_vertices"], dtype=int)
@@ -79,7 +144,11 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
     if len(glue):
         gap = np.linalg.norm(states[:, glue[:, 0]] - states[:, glue[:, 1]], axis=-1)
         glued["max_glue_gap_mm"] = float(gap.max())
+    scale = tolerance_scale(v2, states, faces)
+    size = float(np.ptp(states[0], axis=0).max())
+    limits = {k: float(t * size if k.endswith("_mm") else t) for k, t in tolerances(scale).items()}
     return {
+        "tolerances": limits,
         "panels": int(len(faces)),
         "vertices": int(len(v2)),
         "sheets": int(sheets.max()) + 1,
@@ -107,10 +176,15 @@ def _path_edges(edges: np.ndarray, path: np.ndarray) -> np.ndarray:
 
 
 def tolerance_warnings(figures: dict[str, Any], size_mm: float) -> list[str]:
-    """Warnings for every figure above its tolerance (``_mm`` figures scale with ``size_mm``)."""
+    """Warnings for every figure above its tolerance.
+
+    The limits are ``figures["tolerances"]`` (as :func:`fold_figures` gives them, mm limits
+    already scaled); without them, :data:`TOLERANCES` with ``_mm`` figures times ``size_mm``.
+    """
+    given = figures.get("tolerances") or {}
     out = []
     for key, tol in TOLERANCES.items():
-        limit = tol * size_mm if key.endswith("_mm") else tol
+        limit = given.get(key, tol * size_mm if key.endswith("_mm") else tol)
         if key in figures and not figures[key] <= limit:
             out.append(f"{key} = {figures[key]:.3g} exceeds its tolerance {limit:.3g}")
     if figures.get("dof", 1) != 1:

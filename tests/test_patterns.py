@@ -276,7 +276,7 @@ def test_cylinder_section_stays_a_parallelogram_and_collapses_flat(curve):
     b = build_cellular(points, fold, 1, (1, 1), 4.0, 3.0)
     cp = b.cp
     crease, frames = crease_polyline(points, 0.0)
-    grid = lattice(crease, frames, v_rulings(frames, fold, 1))
+    grid = lattice(crease, frames, v_rulings(frames, fold, 1), fold)
 
     def ids_of(row: np.ndarray) -> np.ndarray:
         d = np.linalg.norm(cp.vertices_3d[None, :, :] - row[:, None, :], axis=-1)

@@ -414,8 +414,8 @@ def assert_exact(design: Design, points: np.ndarray, built: Built, known_ok: boo
             failures.append(f"{key} = {figures[key]:.3g} beyond round-off ({limit:.3g})")
     # never silent: every figure above the product's own tolerance is named in its warnings
     warned = "\n".join(tolerance_warnings(figures, size))
-    for key, tol in TOLERANCES.items():
-        if key in figures and figures[key] > tol * (size if key.endswith("_mm") else 1.0):
+    for key, limit in figures["tolerances"].items():
+        if key in figures and figures[key] > limit:
             assert key in warned
             event(f"product tolerance exceeded at round-off: {key}")
     if failures:
@@ -424,29 +424,14 @@ def assert_exact(design: Design, points: np.ndarray, built: Built, known_ok: boo
         event(f"known bug: {known}")
 
 
-def _turns(points: np.ndarray) -> np.ndarray:
-    """How much the polyline turns at each interior vertex (|T_i+1 - T_i|, as ribbon.py)."""
-    t = np.diff(points, axis=0)
-    t /= np.linalg.norm(t, axis=1)[:, None]
-    return np.linalg.norm(t[1:] - t[:-1], axis=1)
-
-
 def known_bug(design: Design, points, *, error=None, figures=None, amp=1.0) -> str | None:
     """The failures pinned as expected failures at the end of this file, recognised narrowly,
     so the property keeps testing everything else. Remove an entry once its bug is fixed (its
     pinned test then passes, and strict xfail says so)."""
-    turns = _turns(points) if points is not None and len(points) > 2 else np.zeros(1)
-    if isinstance(error, ValueError) and "argmax of an empty sequence" in str(error):
-        return "ribbon._best_rotation crashes on a (nearly) straight curve"
     if figures is None:
         return None
-    if figures["dof"] > 1 and turns.max() < 1e-12:
-        return "a straight curve's tessellation/cellular block is not one-DOF"
     if figures["dof"] > 1 and amp > 100:
         return "the numerical DOF miscounts a fine, thin mesh"
-    small = (turns > 1e-13) & (turns < 1e-5)
-    if small.any():
-        return "a nearly straight vertex (turning by 1e-13..1e-5 rad) is not flat-foldable"
     return None
 
 
@@ -637,11 +622,10 @@ def test_make_reports_every_failed_check(tmp_path_factory, design):
     assert isinstance(report["checks_passed"], bool)
     warnings = "\n".join(report["warnings"])
     size = float(np.ptp(np.asarray(fold["file_frames"][0]["vertices_coords"]), axis=0).max())
-    failed = [
-        key
-        for key, tol in TOLERANCES.items()
-        if key in report and not report[key] <= tol * (size if key.endswith("_mm") else 1.0)
-    ]
+    limits = report["tolerances"]
+    for key, tol in TOLERANCES.items():  # scaled to the model, never below round-off
+        assert limits[key] >= tol * (size if key.endswith("_mm") else 1.0) * (1 - 1e-12)
+    failed = [key for key in TOLERANCES if key in report and not report[key] <= limits[key]]
     for key in failed:
         assert key in warnings, f"{key} failed but the warnings do not say so: {warnings}"
     if report["dof"] != 1:
@@ -717,13 +701,6 @@ def test_rulings_that_cross_the_crease_are_refused_by_name(kind, points, fold, s
     _check_points(_designed(kind, points, fold, amplitude=0.0, **sizes), points)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=KinematicsError,
-    reason="an exactly straight run of the curve: the strip builds (flat rulings), but "
-    "tessellation and cellular end in 'vertex 18 asks a fold of edge 32 that its neighbours "
-    "contradict', a KinematicsError naming no key",
-)
 @pytest.mark.parametrize(
     "kind, sizes",
     [
@@ -732,16 +709,29 @@ def test_rulings_that_cross_the_crease_are_refused_by_name(kind, points, fold, s
     ],
 )
 def test_a_straight_run_builds_or_is_refused_by_name(kind, sizes):
-    _check_points(_designed(kind, STRAIGHT_RUN, 90.0, **sizes), STRAIGHT_RUN)
+    """Found here: an exactly straight run ended in 'vertex 18 asks a fold of edge 32 that its
+    neighbours contradict', a KinematicsError naming no key (the degree-4 relations there are
+    ``0 = k * 0`` with ``k`` pure round-off). Now refused by ``curve``, with the samples."""
+    design = _designed(kind, STRAIGHT_RUN, 90.0, **sizes)
+    with pytest.raises(GeometryError) as refusal:
+        build(design, STRAIGHT_RUN)
+    assert_named_refusal(refusal.value, design, len(STRAIGHT_RUN))
+    assert refusal.value.key == "curve"
+    assert "straight at samples 4 to 5" in refusal.value.message
+    assert refusal.value.vertex == 4
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="on a straight polyline the tessellation is built with DOF 2 and the cellular "
-    "block with DOF 3 (each strip folds on its own); make() only warns 'the numerical DOF is "
-    "2, not 1' instead of refusing",
-)
+def test_a_straight_run_is_refused_however_it_is_sampled():
+    """A straight run at the curve's end, and the run resampled: the refusal names the
+    samples of the run, and a strip on the same curve still builds exactly."""
+    points = resample_polyline(STRAIGHT_RUN, 30)
+    sizes = {"strips_left": [2.0], "strips_right": [2.0], "amplitude": 0.0}
+    design = _designed("tessellation", points, 90.0, **sizes)
+    with pytest.raises(GeometryError, match=r"^curve: the curve runs straight at samples"):
+        build(design, points)
+    _check_points(_designed("strip", points, 90.0, width=4.0), points)
+
+
 @pytest.mark.parametrize(
     "kind, sizes",
     [
@@ -750,8 +740,12 @@ def test_a_straight_run_builds_or_is_refused_by_name(kind, sizes):
     ],
 )
 def test_a_straight_curve_is_one_dof_or_refused(kind, sizes):
+    """Found here: on a straight polyline the tessellation was built with DOF 2 and the
+    cellular block with DOF 3 (each strip folds on its own), with only a warning."""
     line = np.column_stack([np.arange(10.0) * 5, np.zeros(10), np.zeros(10)])
-    _check_points(_designed(kind, line, 90.0, **sizes), line)
+    design = _designed(kind, line, 90.0, **sizes)
+    with pytest.raises(GeometryError, match=r"^curve: the curve is straight \(samples 0 to 9"):
+        build(design, line)
 
 
 def _make_report(tmp_path: Path, text: str) -> dict:
@@ -764,14 +758,46 @@ def _make_report(tmp_path: Path, text: str) -> dict:
     return json.loads((tmp_path / "out" / "report.json").read_text(encoding="utf-8"))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="verify.TOLERANCES are 1e-9 degrees (or relative) whatever the panels' aspect: a "
-    "1 mm strip on configs/helix_strip.yaml's helix reports max_angle_defect_deg 1.05e-09, "
-    "max_crease_angle_error_deg 3.2e-09 and checks_passed false (--strict exits 1), though "
-    "its closure error is 4e-12 of the model size: round-off, amplified by size/width",
+def _thin_strip_document() -> tuple[dict, float]:
+    """The FOLD document of a 1 mm strip on configs/helix_strip.yaml's helix, and its size."""
+    cp, _ = build_strip(helix_points(60, 40, 1, 48), math.pi / 2, 1.0, 1)
+    folded = fold_structure(cp, np.radians(np.linspace(2.0, 178.0, 4)))
+    m = folded.motion
+    doc = fold_document(cp, Motion(np.abs(m.driver_angle), m.vertices, m.fold_angle), "thin")
+    return json.loads(json.dumps(doc)), float(np.ptp(cp.vertices_3d, axis=0).max())
+
+
+@pytest.mark.parametrize(
+    "where, figure",
+    [
+        ("folded", "max_angle_defect_deg"),
+        ("folded", "max_isometry_error"),
+        ("folded", "max_planarity_error_mm"),
+        ("crease pattern", "max_kawasaki_error_deg"),
+    ],
 )
+def test_a_wrong_figure_fails_the_scaled_tolerances(where, figure):
+    """The tolerances grow with the panels' aspect, but a vertex moved by a millionth of the
+    model's size (here 300 times the thinnest panel's height) still fails its check."""
+    doc, size = _thin_strip_document()
+    figures = fold_figures(doc, 90.0)
+    assert tolerance_warnings(figures, size) == []
+    scale = figures["tolerances"]["max_isometry_error"] / TOLERANCES["max_isometry_error"]
+    assert scale > 1  # this strip is thinner than ASPECT_FREE allows for
+    vertex = int(doc["fabgen:curve_vertices"][0][20])  # on the crease, mid-curve
+    if where == "folded":
+        coords = doc["file_frames"][1]["vertices_coords"]
+        coords[vertex][2] += 1e-6 * size
+    else:
+        doc["vertices_coords"][vertex][1] += 1e-6 * size
+    warned = "\n".join(tolerance_warnings(fold_figures(doc, 90.0), size))
+    assert figure in warned, warned
+
+
 def test_a_thin_strip_passes_its_checks(tmp_path):
+    """Found here: with fixed 1e-9 tolerances a 1 mm strip on configs/helix_strip.yaml's helix
+    reported max_angle_defect_deg 1.05e-09 and checks_passed false, at round-off amplified by
+    size over width; the tolerances now scale with the panels' aspect."""
     text = (
         "curve: {type: helix, radius: 60, pitch: 40, turns: 1.0, samples: 48}\n"
         "pattern: {type: strip, fold_angle: 90, width: 1}\n"
@@ -780,15 +806,12 @@ def test_a_thin_strip_passes_its_checks(tmp_path):
     assert report["checks_passed"], report["warnings"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="round-off grows with the distance of the curve from the origin, tolerances with "
-    "the model size only: configs/bspline_strip.yaml moved 100 m along x reports "
-    "max_angle_defect_deg 3e-09 and checks_passed false; a 0.2 mm cellular block fails too "
-    "(sheets.py lays sheets out at least 5 mm apart, whatever their size)",
-)
 @pytest.mark.parametrize("case", ["moved 100 m", "scaled 1:1000"])
 def test_the_checks_do_not_depend_on_where_or_how_big(tmp_path, case):
+    """Found here: configs/bspline_strip.yaml moved 100 m along x reported max_angle_defect_deg
+    3e-09 and checks_passed false; a 0.2 mm cellular block failed too (its sheets are laid
+    out at least 5 mm apart). The tolerances now scale with the distance from the origin and
+    with the crease pattern's size over the thinnest panel."""
     ctrl = [[80, 0, 0], [60, 60, 10], [-10, 75, 20], [-60, 30, 40], [-45, -35, 55], [10, -50, 75]]
     if case == "moved 100 m":
         ctrl = [[x + 1e5, y, z] for x, y, z in ctrl + [[40, -10, 90]]]
@@ -804,43 +827,48 @@ def test_the_checks_do_not_depend_on_where_or_how_big(tmp_path, case):
     assert report["checks_passed"], report["warnings"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="kinematics/dof.py counts singular values below 1e-6 of the largest as zero "
-    "(SPARSE_TOL 1e-12 on J^T J), but a fine, thin mesh has genuine ones below that: a "
-    "strip 0.1 mm wide on a 1000-sample helix (and helix_strip.yaml with samples: 10000, "
-    "width: 1) reports DOF 3; a 2000-segment zig-zag, DOF 8, though its spectrum has 7 exact "
-    "zeros (6 rigid motions and the mechanism) and then a continuum from 3.9e-7",
-)
 def test_the_dof_of_a_fine_thin_strip_is_one():
+    """Found here: kinematics/dof.py counted eigenvalues of J^T J below 1e-12 of the largest
+    as zero, but this strip's smallest genuine one is 2.6e-13 (its zeros are at 1e-17): DOF 3.
+    The spectrum is now cut at its widest gap between round-off and 1e-12."""
     from fabgen.kinematics.dof import numerical_dof
 
     cp, _ = build_strip(helix_points(60, 40, 1, 1000), math.pi / 2, 0.1, 1)
     assert numerical_dof(cp.vertices_3d, cp.faces, cp.edges).dof == 1
 
 
+def test_a_fine_thin_strip_with_a_free_flap_counts_two():
+    """The scaled count still sees a genuine second DOF: a flap hinged on a border edge of a
+    strip whose smallest genuine singular value (8e-7) is below the old threshold (1e-6)."""
+    from fabgen.geometry.mesh import edges_of_faces
+    from fabgen.kinematics.dof import numerical_dof
+
+    cp, _ = build_strip(helix_points(60, 40, 1, 300), math.pi / 2, 0.05, 1)
+    v, f = cp.vertices_3d, cp.faces
+    strip = numerical_dof(v, f, cp.edges)
+    assert strip.dof == 1 and strip.smallest_kept < 1e-6
+    a, b = f[-1][2], f[-1][3]  # the last panel's border edge on the left
+    out = v[b] - v[f[-1][0]]  # the flap lies in the panel's plane: a free flat hinge
+    flap_v = np.vstack([v, v[a] + out, v[b] + out])
+    flap_f = np.vstack([f, [b, a, len(v), len(v) + 1]])
+    assert numerical_dof(flap_v, flap_f, edges_of_faces(flap_f)[0]).dof == 2
+
+
 NEARLY_STRAIGHT = [[0, 0, 0], [10, 0, 0], [20, 1e-8, 0], [30, 3e-8, 0], [40, 6e-8, 0]]
 STRIP_4MM = "pattern: {type: strip, width: 4}\n"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="ribbon._best_rotation: on a polyline whose vertices turn by ~1e-9 rad (above "
-    "ribbon._STRAIGHT = 1e-12) every candidate cost is NaN, none is kept, and "
-    "np.argmax([]) raises 'attempt to get argmax of an empty sequence': main() exits 1 with "
-    "'fabgen: internal error'",
-)
 def test_a_nearly_straight_polyline_is_built_or_refused(tmp_path):
+    """Found here: vertices turning by ~1e-9 rad made every seed rotation's cost NaN
+    (``T . dT`` cancels to nothing), and ``ribbon._best_rotation`` crashed on an empty argmax."""
     text = f"curve: {{type: polyline, points: {NEARLY_STRAIGHT}}}\n{STRIP_4MM}"
     _make_report(tmp_path, text)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a planar polyline turning by ~1e-9 rad at its vertices: the rulings at those "
-    "vertices are not flat-foldable, max_kawasaki_error_deg 2.4e-07, checks_passed false",
-)
 def test_a_nearly_straight_planar_polyline_is_exact(tmp_path):
+    """Found here: at vertices turning by ~1e-9 rad the rulings, intersections of nearly
+    coplanar planes, were accurate to eps / angle only (Kawasaki 2.4e-7 degrees); the right
+    ruling is now the mirror image of the left (``vfold.v_rulings``)."""
     text = f"curve: {{type: polyline, points: {NEARLY_STRAIGHT[:4]}}}\n{STRIP_4MM}"
     report = _make_report(tmp_path, text)
     assert report["checks_passed"], report["warnings"]

@@ -17,10 +17,11 @@ import numpy as np
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.ribbon import RibbonFrames
 from fabgen.geometry.sheets import Glue, SheetRows
-from fabgen.geometry.strip import MIN_RULING_ANGLE_DEG, width_limit
+from fabgen.geometry.strip import ruling_refusal, width_limit
 from fabgen.geometry.vfold import VRulings
 
 __all__ = [
+    "STRAIGHT_TURN",
     "Lattice",
     "cellular_sheets",
     "lattice",
@@ -80,25 +81,60 @@ class Lattice:
         return np.einsum("ij,ij->i", np.diff(self.row(a, b), axis=0), self.T)
 
 
-def lattice(points: np.ndarray, frames: RibbonFrames, rulings: VRulings) -> Lattice:
+#: A crease vertex turning by less than this (rad) counts as straight for trimmed strips.
+STRAIGHT_TURN = 1e-6
+
+
+def _refuse_straight_runs(T: np.ndarray) -> None:
+    """Trimmed strips need the crease to turn at every interior vertex.
+
+    On a straight run the rulings are flat and every strip boundary is a straight line: at
+    each of its vertices one relation of the degree-4 motion is ``0 = k * 0`` with ``k`` pure
+    round-off, and the motion, carried through it, contradicts itself. A wholly straight
+    crease is worse: its parallel fold lines fold one by one (two or three DOF).
+    """
+    turn = np.linalg.norm(T[1:] - T[:-1], axis=1)
+    straight = np.nonzero(turn < STRAIGHT_TURN)[0] + 1  # crease vertices
+    if not len(straight):
+        return
+    if len(straight) == len(turn):
+        raise GeometryError(
+            "curve",
+            f"the curve is straight (samples 0 to {len(T)}, turning by less than "
+            f"{STRAIGHT_TURN:g} rad): its strips would fold one by one, not as one mechanism; "
+            "a tessellation or cellular block needs a curve that bends (a straight strip "
+            "builds as type: strip)",
+        )
+    breaks = np.nonzero(np.diff(straight) > 1)[0]
+    first, last = int(straight[0]), int(straight[breaks[0]] if len(breaks) else straight[-1])
+    raise GeometryError(
+        "curve",
+        f"the curve runs straight at samples {first} to {last} (turning by less than "
+        f"{STRAIGHT_TURN:g} rad{f', and {len(breaks)} more run(s)' if len(breaks) else ''}): "
+        "trimmed strips need it to bend at every sample; bend it there, or sample it so that "
+        "no sample falls inside a straight run",
+        vertex=first,
+    )
+
+
+def lattice(
+    points: np.ndarray, frames: RibbonFrames, rulings: VRulings, fold_angle: float
+) -> Lattice:
     """The lattice of a V, after checking that its rulings can carry trimmed strips.
 
+    Args:
+        fold_angle: the crease fold angle of the V, radians (for messages).
+
     Raises:
-        GeometryError: a ruling within :data:`MIN_RULING_ANGLE_DEG` of a crease edge.
+        GeometryError: a straight run of the crease, or a ruling within
+            :data:`MIN_RULING_ANGLE_DEG` of a crease edge.
     """
     T = frames.T
+    _refuse_straight_runs(T)
     # the same test as the strip's: signed, so a ruling that crosses the crease is caught
     _, _, _, bad = width_limit(points, frames, rulings)
     if bad:
-        vertex, name = bad[0]
-        raise GeometryError(
-            "pattern.fold_angle",
-            f"at crease vertex {vertex} the {name} ruling runs within "
-            f"{MIN_RULING_ANGLE_DEG:g} degrees of the crease or crosses it ({len(bad)} in all); "
-            "the rulings run almost along the curve where its torsion is large against "
-            "its curvature: use a larger fold angle or a smoother curve",
-            vertex=int(vertex),
-        )
+        raise ruling_refusal(bad, fold_angle, "use a larger fold angle or a smoother curve")
     lam, wl = trimmed_lengths(T, rulings.left)
     nu, wr = trimmed_lengths(T, rulings.right)
     return Lattice(points, T, rulings.left * lam[:, None], rulings.right * nu[:, None], wl, wr)

@@ -67,7 +67,7 @@ def build_zigzag(
 
 def _grid(points: np.ndarray, fold_angle: float, side: int, amplitude: float):
     crease, frames = crease_polyline(points, amplitude)
-    return lattice(crease, frames, v_rulings(frames, fold_angle, side)), frames
+    return lattice(crease, frames, v_rulings(frames, fold_angle, side), fold_angle), frames
 
 
 def _strip_widths(grid: Lattice, widths: list[float], first: str) -> list[list[float]]:

@@ -18,6 +18,7 @@ __all__ = [
     "ribbon_frames",
     "ribbon_rulings",
     "ruling_alternation",
+    "vertex_mirror",
 ]
 
 _STRAIGHT = 1e-12  # |T_{i+1} - T_i| below this: a straight vertex, the frame is carried across
@@ -54,19 +55,43 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def _step(t_from: np.ndarray, t_to: np.ndarray, n_from: np.ndarray) -> np.ndarray:
-    """Normal of the next edge's quad from eq. 6, for many candidate frames at once.
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.sum(a * b, axis=-1, keepdims=True)
 
-    ``r`` lies in the current quad (``r . N = 0``), makes equal angles with both tangents
-    (``r . dT = 0``), and has unit ``B`` component; solved in closed form as
-    ``r = B - (dT . B / dT . T) T``.
+
+def vertex_mirror(t_from: np.ndarray, t_to: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Reflect ``v`` in the plane that swaps the unit tangents ``t_from`` and ``t_to``.
+
+    All arguments broadcast (``(..., 3)``); the tangents must turn (not be parallel). The
+    mirror is composed as the reflection in the osculating-normal plane ``span(t_from, a)``
+    followed by the rotation about the binormal ``a`` that takes ``t_from`` to ``t_to``: so it
+    takes ``t_from`` onto ``t_to`` to round-off however small the turn. Built from
+    ``u = unit(t_to - t_from)`` instead, it would miss by ``eps / |t_to - t_from|``, since the
+    rounded tangents are unit only to ``eps``.
     """
-    d_t = t_to - t_from
-    if np.linalg.norm(d_t) < _STRAIGHT:
-        return n_from
-    b_from = np.cross(t_from, n_from)
-    r = b_from - ((b_from @ d_t) / (t_from @ d_t))[:, None] * t_from
-    return _unit(np.cross(r, t_to))
+    cross = np.cross(t_from, t_to)
+    sin = np.linalg.norm(cross, axis=-1, keepdims=True)
+    cos = _dot(t_from, t_to)
+    a = cross / sin
+    p = np.cross(a, t_from)  # principal normal of the first edge
+    w = v - 2.0 * _dot(p, v) * p
+    return w * cos + np.cross(a, w) * sin + a * _dot(a, w) * (1.0 - cos)
+
+
+def _step(t_from: np.ndarray, t_to: np.ndarray, n_from: np.ndarray) -> np.ndarray:
+    """Normal of the next edge's quad (eq. 6), for many candidate frames ``(k, 3)`` at once.
+
+    The ruling of eq. 6 makes equal angles with both tangents, so it lies in the mirror plane
+    that swaps them (:func:`vertex_mirror`); the mirror maps the current quad onto the next,
+    and the next normal is minus the mirrored one. This is an orthogonal map, exact to
+    round-off at any turn; the closed form of the linear system (``r = B - (dT . B / dT . T)
+    T``, then ``r x T``) divides by ``-|dT|^2 / 2`` computed from unit vectors, which is
+    nothing but round-off at a vertex turning by 1e-9 rad.
+    """
+    if np.linalg.norm(t_to - t_from) < _STRAIGHT:
+        # no osculating plane: carry the normal across, square to the next edge
+        return _unit(n_from - (n_from @ t_to)[:, None] * t_to)
+    return _unit(-vertex_mirror(t_from, t_to, n_from))
 
 
 def _propagate(T: np.ndarray, seed: int, n_seed: np.ndarray) -> np.ndarray:
@@ -93,11 +118,13 @@ def ribbon_rulings(T: np.ndarray, N: np.ndarray) -> np.ndarray:
     """
     B = np.cross(T, N)
     d_t = T[1:] - T[:-1]
-    a = np.einsum("ij,ij->i", d_t, T[:-1])
+    # r = B - (B . dT / T . dT) T, with T . dT = -|dT|^2 / 2 for unit tangents: computed as
+    # a dot product it cancels to nothing on a nearly straight vertex (1e-9 rad: 5e-19)
+    half_sq = 0.5 * np.einsum("ij,ij->i", d_t, d_t)
     c = np.einsum("...ij,ij->...i", B[..., :-1, :], d_t)
     straight = np.linalg.norm(d_t, axis=1) < _STRAIGHT
-    ratio = np.where(straight, 0.0, c / np.where(straight, 1.0, a))
-    return _unit(B[..., :-1, :] - ratio[..., None] * T[:-1])
+    ratio = np.where(straight, 0.0, c / np.where(straight, 1.0, half_sq))
+    return _unit(B[..., :-1, :] + ratio[..., None] * T[:-1])
 
 
 def _ruling_angles(T: np.ndarray, N: np.ndarray) -> np.ndarray:
@@ -227,7 +254,8 @@ def _best_rotation(T: np.ndarray, seed: int, n0: np.ndarray, b0: np.ndarray) -> 
         return _propagate(T, seed, n_seed)
 
     def cost(phi: np.ndarray) -> np.ndarray:
-        return _alternation(T, frames_for(phi))
+        # a vertex whose ruling is undefined to round-off must not hide the others' cost
+        return np.nan_to_num(_alternation(T, frames_for(phi)), nan=np.inf, posinf=np.inf)
 
     # The cost is pi-periodic (N -> -N gives the same ribbon), so the grid wraps around.
     step = np.pi / _SCAN
@@ -238,6 +266,8 @@ def _best_rotation(T: np.ndarray, seed: int, n0: np.ndarray, b0: np.ndarray) -> 
     found.append((0.0, float(cost(np.zeros(1))[0])))  # the paper's own choice
     limit = max(min(v for _, v in found), _SMOOTH_SWING**2 * (len(T) - 2))
     candidates = np.array([phi for phi, v in found if v <= limit])
+    if not len(candidates):  # no finite cost at all: the paper's own choice
+        return 0.0
     rulings = ribbon_rulings(T, frames_for(candidates))
     clearance = np.linalg.norm(np.cross(rulings, T[:-1]), axis=-1).min(axis=-1)
-    return float(candidates[int(np.argmax(clearance))])
+    return float(candidates[int(np.argmax(np.nan_to_num(clearance, nan=-1.0)))])

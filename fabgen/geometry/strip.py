@@ -17,6 +17,7 @@ __all__ = [
     "StripLayout",
     "build_strip",
     "ruling_lengths",
+    "ruling_refusal",
     "width_limit",
     "working_fold_angles",
 ]
@@ -134,17 +135,7 @@ def build_strip(
     rulings = v_rulings(frames, fold_angle, side)
     limit, j, which, bad = width_limit(points, frames, rulings)
     if bad:
-        v, s = bad[0]
-        raise GeometryError(
-            "pattern.fold_angle",
-            f"at crease vertex {v} the {s} ruling runs within {MIN_RULING_ANGLE_DEG:g} degrees "
-            f"of the crease or crosses it ({len(bad)} ruling(s) in all): at a "
-            f"{np.degrees(fold_angle):g} degree fold the rulings run almost along the curve "
-            "where its torsion is large against its curvature (near inflections and straight "
-            "runs, and more so at shallow folds); "
-            + _working_angles_hint(points, frames, side, width),
-            vertex=v,
-        )
+        raise ruling_refusal(bad, fold_angle, _working_angles_hint(points, frames, side, width))
     if width >= limit:
         raise GeometryError(
             "pattern.width",
@@ -157,6 +148,26 @@ def build_strip(
     right = points + rulings.right * ruling_lengths(frames.T, rulings.right, width / 2)[:, None]
     cp = assemble([SheetRows(rows=[right, points, left], driver_row=1, curve_rows=[1])])
     return cp, frames
+
+
+def ruling_refusal(bad: list[tuple[int, str]], fold_angle: float, advice: str) -> GeometryError:
+    """The refusal of rulings that run within :data:`MIN_RULING_ANGLE_DEG` of the crease or
+    cross it (``bad`` as :func:`width_limit` lists them), for every pattern built on a V.
+
+    Args:
+        fold_angle: the crease fold angle, radians.
+        advice: what would work (the strip lists the fold angles that do).
+    """
+    vertex, name = bad[0]
+    return GeometryError(
+        "pattern.fold_angle",
+        f"at crease vertex {vertex} the {name} ruling runs within {MIN_RULING_ANGLE_DEG:g} "
+        f"degrees of the crease or crosses it ({len(bad)} ruling(s) in all): at a "
+        f"{np.degrees(fold_angle):g} degree fold the rulings run almost along the curve "
+        "where its torsion is large against its curvature (near inflections and straight "
+        f"runs, and more so at shallow folds); {advice}",
+        vertex=int(vertex),
+    )
 
 
 def working_fold_angles(

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fabgen.geometry.ribbon import RibbonFrames
+from fabgen.geometry.ribbon import RibbonFrames, vertex_mirror
 
 __all__ = ["VRulings", "v_rulings"]
 
@@ -35,11 +35,12 @@ class VRulings:
     d_right: np.ndarray
 
 
-def _half_plane_rulings(T: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Intersection lines of consecutive half-planes ``span(T_i, d_i)``.
+def _half_plane_rulings(T: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Intersection lines ``(m - 1, 3)`` of consecutive half-planes ``span(T_i, d_i)``.
 
-    The end vertices repeat their neighbour's ruling (it lies in the end half-plane too):
-    parallel rulings never cross, so the end panels do not limit the width.
+    Returns:
+        The unit rulings at the interior vertices, oriented towards ``d``, and where the two
+        half-planes are coplanar (a straight vertex) ``(m - 1,) bool``.
     """
     n = np.cross(T, d)
     u = np.cross(n[:-1], n[1:])
@@ -51,8 +52,18 @@ def _half_plane_rulings(T: np.ndarray, d: np.ndarray) -> np.ndarray:
     coplanar = size < _COPLANAR
     u = np.where(coplanar[:, None], fallback, u)
     u /= np.linalg.norm(u, axis=1)[:, None]
+    # The cross product of nearly parallel normals is accurate only to eps / size across the
+    # planes; put it back into the first plane (then it is in the second to round-off too).
+    u -= np.einsum("ij,ij->i", u, n[:-1])[:, None] * n[:-1]
+    u /= np.linalg.norm(u, axis=1)[:, None]
     towards = d[:-1] + d[1:]
     u *= np.sign(np.einsum("ij,ij->i", u, towards))[:, None]
+    return u, coplanar
+
+
+def _with_ends(u: np.ndarray) -> np.ndarray:
+    """The end vertices repeat their neighbour's ruling (it lies in the end half-plane too):
+    parallel rulings never cross, so the end panels do not limit the width."""
     return np.vstack([u[:1], u, u[-1:]])
 
 
@@ -72,9 +83,19 @@ def v_rulings(frames: RibbonFrames, fold_angle: float, side: int = 1) -> VRuling
     N = side * frames.N
     d_left = np.cos(theta) * B + np.sin(theta) * N
     d_right = np.cos(theta) * B - np.sin(theta) * N
+    left, coplanar = _half_plane_rulings(frames.T, d_left)
+    right, _ = _half_plane_rulings(frames.T, d_right)
+    # The mirror that carries the frame across a vertex takes the left half-planes onto the
+    # right ones, so the right ruling is the left one mirrored: the vertex is then
+    # developable and flat-foldable (Kawasaki) to round-off however nearly straight it is,
+    # where the intersection of nearly coplanar planes is accurate only to eps / angle.
+    turning = ~coplanar & ~frames.straight
+    with np.errstate(invalid="ignore", divide="ignore"):  # straight vertices are not used
+        mirrored = vertex_mirror(frames.T[:-1], frames.T[1:], left)
+    right = np.where(turning[:, None], mirrored, right)
     return VRulings(
-        left=_half_plane_rulings(frames.T, d_left),
-        right=_half_plane_rulings(frames.T, d_right),
+        left=_with_ends(left),
+        right=_with_ends(right),
         d_left=d_left,
         d_right=d_right,
     )

@@ -8,8 +8,6 @@ import numpy as np
 
 __all__ = ["DofResult", "constraint_jacobian", "glued_mesh", "numerical_dof"]
 
-RANK_TOL = 1e-8  # singular values below this times the largest count as zero
-
 
 @dataclass(frozen=True)
 class DofResult:
@@ -91,7 +89,7 @@ def _dense_dof(jac: np.ndarray) -> DofResult:
     sv = np.linalg.svd(jac, compute_uv=False)
     cols = jac.shape[1]
     sv = np.concatenate([sv, np.zeros(max(cols - len(sv), 0))])
-    rank = int((sv > RANK_TOL * sv[0]).sum())
+    rank = cols - _zero_count((sv / sv[0]) ** 2)
     dropped = sv[rank] / sv[0] if rank < cols else 0.0
     return DofResult(
         dof=cols - rank - 6,
@@ -115,7 +113,8 @@ def _sparse_dof(jac) -> DofResult:
         gram - shift * identity(gram.shape[0]), k=_SPARSE_K, sigma=0.0, which="LM", v0=start
     )
     low = low + shift
-    zero = low < SPARSE_TOL * top
+    zero = np.zeros(len(low), dtype=bool)
+    zero[np.argsort(low)[: _zero_count(low / top)]] = True
     if zero.all():
         # a null space this large (a flat sheet) is beyond what Lanczos separates reliably:
         # say how many at least, which already rules out one DOF
@@ -146,3 +145,29 @@ def glued_mesh(
     used, merged = np.unique(rep[faces], return_inverse=True)
     merged = merged.reshape(faces.shape)
     return vertices[used], merged, edges_of_faces(merged)[0]
+
+
+#: Eigenvalues of ``J^T J`` (relative to the largest) below this are round-off: zero.
+ZERO_EIG = 1e-14
+#: ... and above this, genuine: rigid panels of any aspect stay above it.
+NONZERO_EIG = 1e-12
+
+
+def _zero_count(eig: np.ndarray) -> int:
+    """How many of the smallest eigenvalues of ``J^T J`` (relative to the largest) are zero.
+
+    Exact zeros come out at round-off (``~1e-17``), but a fine, thin mesh has genuine
+    eigenvalues far below any fixed threshold that is safe from round-off (a 0.1 mm strip on a
+    1000-sample helix: 2.6e-13). So between :data:`ZERO_EIG` and :data:`NONZERO_EIG` the
+    spectrum is cut at its widest gap (ratio of neighbours); below it everything is zero.
+    """
+    x = np.sort(np.abs(eig))
+    if not len(x) or x[0] >= NONZERO_EIG:
+        return 0
+    if x[-1] < ZERO_EIG:
+        return len(x)
+    floor = np.maximum(x, 1e-20)  # keep ratios finite at exact zeros (padding, or 0.0)
+    ratio = floor[1:] / floor[:-1]
+    # a cut after value i: its lower side must be possibly zero, its upper side possibly not
+    allowed = (x[:-1] < NONZERO_EIG) & (x[1:] >= ZERO_EIG)
+    return int(np.argmax(np.where(allowed, ratio, 0.0))) + 1
