@@ -877,12 +877,15 @@ def test_a_nearly_straight_planar_polyline_is_exact(tmp_path):
 @pytest.mark.xfail(
     strict=True,
     raises=GeometryError,
-    reason="ribbon.ribbon_frames propagates the frame by the recursion of eq. 6, whose "
-    "round-off grows geometrically along the curve: on one helix the ruling alternation is "
-    "2.8e-08 degrees at 200 samples, 8.4e-05 at 2000, 4.8e-03 at 4000, and the width limit "
-    "falls (helix r 20, pitch 200: 32.9 mm up to 3000 samples, 29.5 mm at 4000); "
-    "configs/helix_strip.yaml's helix with samples: 20000 (allowed) refuses a 10 mm strip, "
-    "'the largest width that works is 7.33 mm', where 166 mm works at 48 samples",
+    reason="finer sampling narrows the strip: the ruling alternation of one helix is 2.8e-08 "
+    "degrees at 200 samples, 8.4e-05 at 2000, 4.8e-03 at 4000, and the width limit falls "
+    "(helix r 20, pitch 200: 32.9 mm up to 3000 samples, 29.5 mm at 4000; helix_strip.yaml's "
+    "helix at 20000 samples refuses 10 mm, 'the largest width that works is 7.33 mm'). Not "
+    "the recursion's round-off (the frames now agree with long-double ones to 4e-15): it is "
+    "the rounding of the sampled points to float64, which the exact discrete ribbon of those "
+    "points amplifies like 1/turn^2 per vertex (the same points in long double, with long "
+    "double frames: 7e-7 degrees at 4000). Exactness allows no smoothing (a frame 1e-8 rad off "
+    "costs Kawasaki 7e-9 rad); the sampling itself would have to change",
 )
 def test_finer_sampling_of_a_helix_does_not_narrow_the_strip():
     fold = math.pi / 2

@@ -126,3 +126,52 @@ def test_crease_curvature_in_the_sheet_is_kappa_cos_alpha():
     h = np.linalg.norm(d, axis=1)
     kappa_2d = np.abs(turn) / (0.5 * (h[1:] + h[:-1]))
     assert kappa_2d.mean() == pytest.approx(kappa * np.cos(alpha), rel=1e-3)
+
+
+@pytest.mark.parametrize("turn", [1e-3, 1e-6, 1e-9, 1e-11])
+def test_the_vertex_mirror_swaps_tangents_at_any_turn(turn):
+    """The frame is carried by the mirror that swaps the tangents: to round-off however small
+    the turn (built from ``unit(T' - T)`` it would miss by eps / turn)."""
+    from fabgen.geometry.ribbon import vertex_mirror
+
+    rng = np.random.default_rng(7)
+    t0 = rng.normal(size=3)
+    t0 /= np.linalg.norm(t0)
+    axis = np.cross(t0, rng.normal(size=3))
+    axis /= np.linalg.norm(axis)
+    t1 = np.cos(turn) * t0 + np.sin(turn) * np.cross(axis, t0)
+    t1 /= np.linalg.norm(t1)
+    assert np.linalg.norm(vertex_mirror(t0, t1, t0) - t1) < 1e-15
+    v = rng.normal(size=(5, 3))
+    back = vertex_mirror(t0, t1, vertex_mirror(t0, t1, v))  # an involution, and orthogonal
+    assert np.abs(back - v).max() < 1e-14
+    mirrored = vertex_mirror(t0, t1, v)
+    assert np.allclose(np.linalg.norm(mirrored, axis=1), np.linalg.norm(v, axis=1), atol=1e-14)
+
+
+@pytest.mark.parametrize("turn", [1e-6, 1e-9])
+def test_a_nearly_straight_twisted_strip_is_developable_and_flat_foldable(turn):
+    """Vertices that turn by ``turn`` rad, the turning plane twisting along the curve: every
+    crease vertex sums to 2 pi and meets Kawasaki to round-off (GEOMETRY.md section 3)."""
+    from fabgen.geometry.checks import angle_defects, kawasaki_errors
+    from fabgen.geometry.mesh import topology
+    from fabgen.kinematics.degree4 import vertex_stars
+
+    def rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+        return v * np.cos(angle) + np.cross(axis, v) * np.sin(angle)  # axis _|_ v
+
+    t, b = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+    points = [np.zeros(3)]
+    for _ in range(12):
+        points.append(points[-1] + 10.0 * t)
+        b = rotate(b, t, 0.4 * turn)  # torsion below curvature: the rulings stand clear
+        t = rotate(t, b, turn)
+        t /= np.linalg.norm(t)
+        b -= (b @ t) * t
+        b /= np.linalg.norm(b)
+    points = np.array(points)
+    cp, _ = build_strip(points, np.pi / 2, 4.0, 1)
+    topo = topology(cp.faces, cp.n_vertices)
+    assert np.abs(angle_defects(cp.vertices_3d, cp.faces, topo)).max() < 1e-12
+    stars = vertex_stars(cp.vertices_2d, topo)
+    assert np.abs(kawasaki_errors(stars.sectors)).max() < 1e-12
