@@ -78,20 +78,25 @@ def vertex_mirror(t_from: np.ndarray, t_to: np.ndarray, v: np.ndarray) -> np.nda
     return w * cos + np.cross(a, w) * sin + a * _dot(a, w) * (1.0 - cos)
 
 
-def _step(t_from: np.ndarray, t_to: np.ndarray, n_from: np.ndarray) -> np.ndarray:
-    """Normal of the next edge's quad (eq. 6), for many candidate frames ``(k, 3)`` at once.
+def _vertex_maps(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Symmetric maps ``(m - 1, 3, 3)`` that carry a quad normal across each vertex (eq. 6),
+    forwards and backwards.
 
     The ruling of eq. 6 makes equal angles with both tangents, so it lies in the mirror plane
     that swaps them (:func:`vertex_mirror`); the mirror maps the current quad onto the next,
-    and the next normal is minus the mirrored one. This is an orthogonal map, exact to
-    round-off at any turn; the closed form of the linear system (``r = B - (dT . B / dT . T)
-    T``, then ``r x T``) divides by ``-|dT|^2 / 2`` computed from unit vectors, which is
-    nothing but round-off at a vertex turning by 1e-9 rad.
+    and the next normal is minus the mirrored one: an orthogonal map, exact to round-off at
+    any turn. (The closed form of the linear system, ``r = B - (dT . B / dT . T) T`` then
+    ``r x T``, divides by ``-|dT|^2 / 2`` computed from unit vectors: nothing but round-off
+    at a vertex turning by 1e-9 rad.) At a straight vertex (no osculating plane) the normal
+    is carried across, squared to the edge it goes to.
     """
-    if np.linalg.norm(t_to - t_from) < _STRAIGHT:
-        # no osculating plane: carry the normal across, square to the next edge
-        return _unit(n_from - (n_from @ t_to)[:, None] * t_to)
-    return _unit(-vertex_mirror(t_from, t_to, n_from))
+    eye = np.broadcast_to(np.eye(3), (len(T) - 1, 3, 3))
+    straight = (np.linalg.norm(T[1:] - T[:-1], axis=1) < _STRAIGHT)[:, None, None]
+    with np.errstate(invalid="ignore", divide="ignore"):  # straight vertices: replaced below
+        mirror = -vertex_mirror(T[:-1, None, :], T[1:, None, :], eye)
+    forward = np.where(straight, eye - T[1:, :, None] * T[1:, None, :], mirror)
+    backward = np.where(straight, eye - T[:-1, :, None] * T[:-1, None, :], mirror)
+    return forward, backward
 
 
 def _propagate(T: np.ndarray, seed: int, n_seed: np.ndarray) -> np.ndarray:
@@ -99,10 +104,13 @@ def _propagate(T: np.ndarray, seed: int, n_seed: np.ndarray) -> np.ndarray:
     m = len(T)
     N = np.empty((len(n_seed), m, 3))
     N[:, seed] = n_seed
+    if m < 2:
+        return N
+    forward, backward = _vertex_maps(T)
     for i in range(seed, m - 1):
-        N[:, i + 1] = _step(T[i], T[i + 1], N[:, i])
+        N[:, i + 1] = _unit(N[:, i] @ forward[i])
     for i in range(seed, 0, -1):
-        N[:, i - 1] = _step(T[i], T[i - 1], N[:, i])
+        N[:, i - 1] = _unit(N[:, i] @ backward[i - 1])
     return N
 
 
