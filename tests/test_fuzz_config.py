@@ -31,8 +31,11 @@ from hypothesis import strategies as st
 from fabgen.cli import main
 from fabgen.config import MAX_CONFIG_BYTES, MAX_ISSUES
 
-#: Seconds each bad config may take, from reading the file to the exit status.
-TIME_LIMIT_S = 5.0
+#: Seconds each bad config may take, from reading the file to the exit status: a bound that
+#: catches a hang or a parse that grows with the square of the input (a 4.9 MB file took 37 s),
+#: with room for a busy machine (the slowest case, the alias bomb, takes 0.3 to 2 s; 8 s was
+#: seen with twelve jobs on the two cores). The README's Limits table states it.
+TIME_LIMIT_S = 15.0
 SCALE = 100 if os.environ.get("HYPOTHESIS_PROFILE") == "long" else 1
 
 VALID = """\
