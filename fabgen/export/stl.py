@@ -23,6 +23,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import manifold3d
 
 __all__ = [
+    "SLIVER_ULPS",
     "STL_HEADER",
     "flat_manifold",
     "hex_manifold",
@@ -93,6 +94,11 @@ def hex_manifold(vertices: np.ndarray) -> manifold3d.Manifold:
     return solid
 
 
+#: Edges of the flexure union shorter than this many float32 steps of the largest coordinate
+#: are collapsed before writing (below an STL's own resolution, so the shape is unchanged).
+SLIVER_ULPS = 8
+
+
 def flat_manifold(panels: np.ndarray, strips: np.ndarray | None = None) -> manifold3d.Manifold:
     """The flat layout as one manifold: the panels, unioned with the flexure strips if any.
 
@@ -111,7 +117,11 @@ def flat_manifold(panels: np.ndarray, strips: np.ndarray | None = None) -> manif
         return body
     # strips overlap one another inside the panels: each is its own operand
     parts = [body] + [hex_manifold(s[None]) for s in np.asarray(strips, dtype=float)]
-    return manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
+    union = manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
+    # The union may keep slivers (edges shorter than single precision can tell apart) that
+    # an STL, in float32, would weld into edges of four triangles: collapse them first.
+    reach = max(float(np.abs(panels).max()), float(np.abs(strips).max()))
+    return union.simplify(SLIVER_ULPS * float(np.finfo(np.float32).eps) * reach)
 
 
 def manifold_arrays(solid: manifold3d.Manifold) -> tuple[np.ndarray, np.ndarray]:
