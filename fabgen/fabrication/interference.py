@@ -53,6 +53,7 @@ from typing import Any
 
 import manifold3d as m3
 import numpy as np
+from scipy.spatial import cKDTree
 
 from fabgen.fabrication.panels import HEX_TRIANGLES, PanelSolids
 from fabgen.geometry.mesh import CreasePattern, topology
@@ -81,6 +82,9 @@ __all__ = [
 
 #: rad: slack of the hinge rule (a crease may reach its trim angle up to this).
 HINGE_TOL = 1e-9
+
+#: :func:`box_pairs` uses a k-d tree while no box is more than this many times the median.
+KD_SIZE_RATIO = 3.0
 
 
 @dataclass(frozen=True)
@@ -245,12 +249,11 @@ def panel_manifolds(vertices: np.ndarray) -> list[m3.Manifold]:
 
 
 def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """All pairs of overlapping axis-aligned boxes, on a uniform grid (closed boxes).
+    """All pairs of overlapping axis-aligned boxes (closed boxes).
 
-    Cells are about one box wide (the median largest side, at least 1/8 of the largest), so a
-    box covers a few cells and a cell holds a few boxes: time and memory grow linearly with
-    the number of boxes for boxes of similar size. A pair is emitted only in the cell of the
-    low corner of the boxes' intersection, so once, without deduplication.
+    Boxes of similar size (the largest side at most ``KD_SIZE_RATIO`` times the median's)
+    go through a k-d tree of their centres (Chebyshev distance up to twice the largest
+    half side, then the exact test); otherwise :func:`_grid_box_pairs`.
 
     Args:
         lo, hi: ``(f, 3) float``: box corners.
@@ -258,6 +261,32 @@ def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     Returns:
         ``(k, 2) int``: every pair ``a < b`` whose boxes overlap on all three axes, and only
         those, sorted.
+    """
+    f = len(lo)
+    if f < 2:
+        return np.zeros((0, 2), dtype=int)
+    side = (hi - lo).max(axis=1)
+    if not side.max() <= KD_SIZE_RATIO * float(np.median(side)):
+        return _grid_box_pairs(lo, hi)
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    size = float(np.abs(lo).max() + np.abs(hi).max())
+    # the centres' and half sides' round-off is far below this margin; the test is exact
+    reach = 2.0 * float(half.max()) * (1 + 1e-9) + 1e-12 * size
+    near = cKDTree(centre).query_pairs(reach, p=np.inf, output_type="ndarray")
+    a, b = np.minimum(near[:, 0], near[:, 1]), np.maximum(near[:, 0], near[:, 1])
+    meet = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+    a, b = a[meet], b[meet]
+    order = np.argsort(a.astype(np.int64) * f + b)
+    return np.stack([a[order], b[order]], axis=1).astype(int)
+
+
+def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """:func:`box_pairs` on a uniform grid, for boxes of any sizes.
+
+    Cells are about one box wide (the median largest side, at least 1/8 of the largest), so a
+    box covers a few cells and a cell holds a few boxes: time and memory grow linearly with
+    the number of boxes for boxes of similar size. A pair is emitted only in the cell of the
+    low corner of the boxes' intersection, so once, without deduplication.
     """
     f = len(lo)
     if f < 2:
@@ -303,6 +332,32 @@ def _face_normals(p: np.ndarray) -> np.ndarray:
     return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
 
+def _own_extent(p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(k, 6)`` twice: smallest and largest projection of panels on their own normals."""
+    h = p @ np.swapaxes(n, 1, 2)
+    return h.min(axis=1), h.max(axis=1)
+
+
+def _axis_overlap(
+    h_ab: np.ndarray,
+    h_ba: np.ndarray,
+    own_a: tuple[np.ndarray, np.ndarray],
+    own_b: tuple[np.ndarray, np.ndarray],
+    scale: np.ndarray,
+) -> np.ndarray:
+    """``(k,)``: smallest overlap of a pair's projections on their 12 face normals, padded.
+
+    Args:
+        h_ab: ``(k, 8, 6)``: ``a``'s vertices on ``b``'s normals; h_ba: the other way.
+        own_a, own_b: :func:`_own_extent` of either panel.
+        scale: ``(k,)`` mm: the largest coordinate of the pair (the projections' round-off).
+    """
+    on_b = np.minimum(own_b[1], h_ab.max(axis=1)) - np.maximum(own_b[0], h_ab.min(axis=1))
+    on_a = np.minimum(own_a[1], h_ba.max(axis=1)) - np.maximum(own_a[0], h_ba.min(axis=1))
+    # round-off of the projections themselves, so that a touching pair cannot look apart
+    return np.minimum(on_a.min(axis=1), on_b.min(axis=1)) + 16 * np.finfo(float).eps * scale
+
+
 def face_axis_overlap(
     pa: np.ndarray, pb: np.ndarray, na: np.ndarray | None = None, nb: np.ndarray | None = None
 ) -> np.ndarray:
@@ -321,14 +376,14 @@ def face_axis_overlap(
         return np.zeros(0)
     na = _face_normals(pa) if na is None else na
     nb = _face_normals(pb) if nb is None else nb
-    axes = np.concatenate([na, nb], axis=1)  # (k, 12, 3)
-    # (k, 8, 12): reducing over the short middle axis keeps numpy vectorised
-    proj_a = pa @ np.swapaxes(axes, 1, 2)
-    proj_b = pb @ np.swapaxes(axes, 1, 2)
-    delta = np.minimum(proj_a.max(1), proj_b.max(1)) - np.maximum(proj_a.min(1), proj_b.min(1))
-    # round-off of the projections themselves, so that a touching pair cannot look apart
+    h_ab, h_ba = pa @ np.swapaxes(nb, 1, 2), pb @ np.swapaxes(na, 1, 2)
     scale = np.maximum(np.abs(pa).max(axis=(1, 2)), np.abs(pb).max(axis=(1, 2)))
-    return delta.min(axis=1) + 16 * np.finfo(float).eps * scale
+    return _axis_overlap(h_ab, h_ba, _own_extent(pa, na), _own_extent(pb, nb), scale)
+
+
+def _slab_bound(overlap: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """``(k,) mm^3``: volume bound of a pair from its SAT overlap and smaller ball radius."""
+    return np.maximum(overlap, 0.0) * np.pi * radius**2
 
 
 def separated(
@@ -356,8 +411,7 @@ def separated(
     delta = face_axis_overlap(pa, pb) if overlap is None else overlap
     ra = np.linalg.norm(pa - pa.mean(1, keepdims=True), axis=-1).max(-1)
     rb = np.linalg.norm(pb - pb.mean(1, keepdims=True), axis=-1).max(-1)
-    bound = np.maximum(delta, 0.0) * np.pi * np.minimum(ra, rb) ** 2
-    return bound <= tol_volume
+    return _slab_bound(delta, np.minimum(ra, rb)) <= tol_volume
 
 
 def intersection_volumes(
@@ -390,29 +444,36 @@ HEX_EDGES = np.array(
 )  # fmt: skip
 
 
-def _corners_inside(
-    p: np.ndarray, q: np.ndarray, n: np.ndarray, slack: np.ndarray
-) -> tuple[np.ndarray, ...]:
-    """Points of ``p``'s boundary in ``q``: its vertices, its edges' crossings of q's planes.
+def _clipped_edges(
+    p: np.ndarray, height: np.ndarray, plane: np.ndarray, slack: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ends of ``p``'s edges clipped to ``q`` (Cyrus-Beck): corners of ``p ^ q``.
+
+    Each edge of ``p`` meets the convex ``q`` in a segment (or not at all); its ends are
+    vertices of ``p`` inside ``q`` or crossings of ``q``'s faces, so every corner of the
+    intersection that lies on ``p``'s edges is one of them, and all of them lie in it.
 
     Args:
-        p, q: ``(k, 8, 3)`` panels; n: ``(k, 6, 3)`` q's unit outward face normals.
+        p: ``(k, 8, 3)`` panels; height: ``(k, 8, 6)``: their vertices projected on ``q``'s
+            unit outward face normals; plane: ``(k, 6)``: ``q``'s face offsets on them.
+        slack: ``(k,)`` mm: how far outside ``q`` still counts as in it (round-off).
 
     Returns:
-        ``(k, 80, 3)`` points and ``(k, 80) bool``: which lie in ``q`` (to ``slack``, mm).
+        ``(k, 24, 3)`` points and ``(k, 24) bool`` which are valid.
     """
-    d = np.einsum("kfi,kfi->kf", n, q[:, HEX_TRIANGLES[::2, 0]])
-    a, b = p[:, HEX_EDGES[:, 0]], p[:, HEX_EDGES[:, 1]]  # (k, 12, 3)
-    nt = np.swapaxes(n, 1, 2)
-    ha, hb = a @ nt, b @ nt  # (k, 12, 6)
-    denom = hb - ha
-    t = (d[:, None, :] - ha) / np.where(denom != 0, denom, 1.0)
-    crossing = (denom != 0) & (t >= 0) & (t <= 1)
-    x = a[:, :, None] + t[..., None] * (b - a)[:, :, None]  # (k, 12, 6, 3)
-    pts = np.concatenate([p, x.reshape(len(p), 72, 3)], axis=1)
-    inside = np.all(pts @ nt <= d[:, None, :] + slack[:, None, None], axis=-1)
-    inside[:, 8:] &= crossing.reshape(len(p), 72)
-    return pts, inside
+    e = height - plane[:, None, :]  # signed distance to each face plane, outward
+    eu, ev = e[:, HEX_EDGES[:, 0]], e[:, HEX_EDGES[:, 1]]  # (k, 12, 6)
+    out_u, out_v = eu > slack[:, None, None], ev > slack[:, None, None]
+    # the crossing of the plane itself where one end is outside (an end within the slack
+    # outside is taken as it is)
+    t = np.clip(eu / np.where(out_u != out_v, eu - ev, 1.0), 0.0, 1.0)
+    t_lo = np.maximum(np.where(out_u & ~out_v, t, 0.0).max(axis=-1), 0.0)
+    t_hi = np.minimum(np.where(~out_u & out_v, t, 1.0).min(axis=-1), 1.0)
+    ok = ~(out_u & out_v).any(axis=-1) & (t_lo <= t_hi)  # (k, 12)
+    u, v = p[:, HEX_EDGES[:, 0]], p[:, HEX_EDGES[:, 1]]
+    d = v - u
+    pts = np.concatenate([u + t_lo[..., None] * d, u + t_hi[..., None] * d], axis=1)
+    return pts, np.concatenate([ok, ok], axis=1)
 
 
 def _frames(na: np.ndarray) -> np.ndarray:
@@ -423,62 +484,98 @@ def _frames(na: np.ndarray) -> np.ndarray:
     return np.stack([e1, e2, np.cross(e1, e2)], axis=1)
 
 
-def _corner_bounds(
-    pts: np.ndarray, ok: np.ndarray, frames: list[np.ndarray], pad: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Volume bounds of the convex hull of each row's valid points.
+def _farthest(pts: np.ndarray, dist: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """``(k, 3)``: per row, the valid point of largest ``dist`` (the first of equal ones)."""
+    k = np.argmax(np.where(ok, dist, -np.inf), axis=1)
+    return pts[np.arange(len(pts)), k]
 
-    Lower: two tetrahedra on the points, either side of a wide triangle (greedy farthest
-    points), inside the hull and disjoint. Upper: the smallest of the boxes around the points
-    in each frame and in the points' principal axes (padded by ``pad``), which hold the hull.
 
-    Args:
-        pts: ``(k, m, 3)`` points; ok: ``(k, m) bool`` which are valid (few: they are
-            compacted into one flat list, each row a segment of it).
-        frames: ``(k, 3, 3)`` orthonormal rows each; pad: ``(k,)`` mm.
+def _tetra_lower(pts: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """``(k,)``: volume of two disjoint tetrahedra on valid points (0 without any).
 
-    Returns:
-        ``(k,)`` lower and ``(k,)`` upper bounds (both 0 without valid points).
+    Either side of a wide triangle (greedy farthest points); both lie in the points' hull.
     """
-    row, col = np.nonzero(ok)
-    lower, upper = np.zeros(len(pts)), np.zeros(len(pts))
-    if len(row) == 0:
-        return lower, upper
-    q = pts[row, col]  # (v, 3), rows ascending
-    starts = np.flatnonzero(np.r_[True, row[1:] != row[:-1]])
-    counts = np.diff(np.r_[starts, len(row)])
-    rows = row[starts]
-
-    def farthest(dist: np.ndarray) -> np.ndarray:
-        """``(r, 3)``: per row, its point of largest ``dist`` (the first of equal ones)."""
-        top = np.repeat(np.maximum.reduceat(dist, starts), counts)
-        hit = np.flatnonzero(dist == top)
-        return q[hit[np.r_[True, row[hit[1:]] != row[hit[:-1]]]]]
-
-    centre = np.add.reduceat(q, starts, axis=0) / counts[:, None]
-    p0 = farthest(np.linalg.norm(q - np.repeat(centre, counts, axis=0), axis=1))
-    r = q - np.repeat(p0, counts, axis=0)
-    p1 = farthest(np.linalg.norm(r, axis=1))
+    w = ok[..., None]
+    n = np.maximum(ok.sum(axis=1), 1)[:, None]
+    centre = np.where(w, pts, 0.0).sum(axis=1) / n
+    p0 = _farthest(pts, np.linalg.norm(pts - centre[:, None], axis=-1), ok)
+    r = pts - p0[:, None]
+    p1 = _farthest(pts, np.linalg.norm(r, axis=-1), ok)
     axis = p1 - p0
     axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
-    axis_v = np.repeat(axis, counts, axis=0)
-    off = r - np.einsum("vi,vi->v", r, axis_v)[:, None] * axis_v
-    p2 = farthest(np.linalg.norm(off, axis=1))
+    off = r - np.einsum("kvi,ki->kv", r, axis)[..., None] * axis[:, None]
+    p2 = _farthest(pts, np.linalg.norm(off, axis=-1), ok)
     normal = np.cross(p1 - p0, p2 - p0)  # |normal| = twice the triangle's area
-    h = np.einsum("vi,vi->v", r, np.repeat(normal, counts, axis=0))  # 6 x signed volume
-    above = np.maximum(np.maximum.reduceat(h, starts), 0.0)
-    below = np.maximum(-np.minimum.reduceat(h, starts), 0.0)
-    lower[rows] = (above + below) / 6.0
+    h = np.where(ok, np.einsum("kvi,ki->kv", r, normal), 0.0)  # 6 x signed volume
+    return (np.maximum(h.max(axis=1), 0.0) + np.maximum(-h.min(axis=1), 0.0)) / 6.0
 
-    box = np.full(len(rows), np.inf)
-    spread = np.einsum("vi,vj->vij", r, r)  # principal axes of the points: slivers' own box
-    _, principal = np.linalg.eigh(np.add.reduceat(spread, starts, axis=0))
-    for frame in [*(f[rows] for f in frames), np.swapaxes(principal, 1, 2)]:
-        x = np.einsum("vij,vj->vi", np.repeat(frame, counts, axis=0), q)
-        extent = np.maximum.reduceat(x, starts, axis=0) - np.minimum.reduceat(x, starts, axis=0)
-        box = np.minimum(box, np.prod(extent + 2 * pad[rows, None], axis=1))
-    upper[rows] = box
+
+def _box_upper(
+    pts: np.ndarray, ok: np.ndarray, frames: list[np.ndarray], pad: np.ndarray
+) -> np.ndarray:
+    """``(k,)``: the smallest box around the valid points in each frame and in their
+    principal axes (padded by ``pad``), which holds their hull (0 without valid points)."""
+    w = ok[..., None]
+    n = np.maximum(ok.sum(axis=1), 1)[:, None]
+    r = np.where(w, pts - (np.where(w, pts, 0.0).sum(axis=1) / n)[:, None], 0.0)
+    _, principal = np.linalg.eigh(np.swapaxes(r, 1, 2) @ r)  # slivers' own box
+    box = np.full(len(pts), np.inf)
+    for frame in [*frames, np.swapaxes(principal, 1, 2)]:
+        x = pts @ np.swapaxes(frame, 1, 2)  # (k, m, 3)
+        extent = np.where(w, x, -np.inf).max(axis=1) - np.where(w, x, np.inf).min(axis=1)
+        box = np.minimum(box, np.prod(extent + 2 * pad[:, None], axis=1))
+    return np.where(ok.any(axis=1), box, 0.0)
+
+
+def _pair_corners(
+    pa: np.ndarray,
+    pb: np.ndarray,
+    h_ab: np.ndarray,
+    h_ba: np.ndarray,
+    plane_a: np.ndarray,
+    plane_b: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Corners of ``a ^ b`` from both panels' clipped edges: ``(k, 48, 3)``, valid, slack."""
+    slack = 1e-9 * _pair_size(pa, pb)
+    pts_a, in_a = _clipped_edges(pa, h_ab, plane_b, slack)
+    pts_b, in_b = _clipped_edges(pb, h_ba, plane_a, slack)
+    return np.concatenate([pts_a, pts_b], axis=1), np.concatenate([in_a, in_b], axis=1), slack
+
+
+def _pair_size(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+    """``(k,)`` mm: the largest distance of a pair's vertices from ``a``'s first vertex."""
+    o = pa[:, :1]
+    return np.maximum(np.abs(pa - o).max(axis=(1, 2)), np.abs(pb - o).max(axis=(1, 2)))
+
+
+def _bounds_from_heights(
+    pa: np.ndarray,
+    pb: np.ndarray,
+    na: np.ndarray,
+    nb: np.ndarray,
+    h_ab: np.ndarray,
+    h_ba: np.ndarray,
+    need_upper: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper volume bounds of pairs whose cross projections are known.
+
+    With ``need_upper``, the upper bound is computed only where the lower one is at most
+    that (elsewhere it is ``inf``: the pair is decided by its lower bound).
+    """
+    plane_a, plane_b = _face_offsets(pa, na), _face_offsets(pb, nb)
+    pts, ok, slack = _pair_corners(pa, pb, h_ab, h_ba, plane_a, plane_b)
+    lower = _tetra_lower(pts, ok)
+    todo = slice(None) if need_upper is None else lower <= need_upper
+    upper = np.full(len(pa), np.inf)
+    frames = [np.broadcast_to(np.eye(3), (len(pa), 3, 3))[todo], _frames(na[todo]),
+              _frames(nb[todo])]  # fmt: skip
+    upper[todo] = _box_upper(pts[todo], ok[todo], frames, 4 * slack[todo])
     return lower, upper
+
+
+def _face_offsets(p: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """``(k, 6)``: a panel's face offsets on its unit outward normals (its largest projections)."""
+    return np.einsum("kvi,kfi->kvf", p, n).max(axis=1)
 
 
 def overlap_bounds(
@@ -486,15 +583,15 @@ def overlap_bounds(
     pb: np.ndarray,
     na: np.ndarray | None = None,
     nb: np.ndarray | None = None,
-    chunk: int = 2048,
+    chunk: int = 4096,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds of the intersection volume of pairs of convex panels (numpy).
 
-    The corners of the intersection of two convex polyhedra are the vertices of either
-    inside the other and the crossings of either's edges with the other's faces; their
-    convex hull is the intersection. Its volume lies between that of two disjoint
-    tetrahedra on the corners and that of the corners' smallest box in four frames (the
-    axes, either panel's own, the corners' principal axes), see :func:`_corner_bounds`.
+    The corners of the intersection of two convex polyhedra lie on the edges of either,
+    clipped to the other (:func:`_clipped_edges`); their convex hull is the intersection.
+    Its volume lies between that of two disjoint tetrahedra on the corners and that of the
+    corners' smallest box in four frames (the axes, either panel's own, the corners'
+    principal axes).
 
     Args:
         pa, pb: ``(k, 8, 3) float, mm``: the two panels of each pair, placed.
@@ -508,20 +605,10 @@ def overlap_bounds(
     na = _face_normals(pa) if na is None else na
     nb = _face_normals(pb) if nb is None else nb
     for s in range(0, len(pa), chunk):
-        a, b = pa[s : s + chunk], pb[s : s + chunk]
-        origin = a.mean(axis=1, keepdims=True)
-        a, b = a - origin, b - origin
-        slack = 1e-9 * np.maximum(np.abs(a).max(axis=(1, 2)), np.abs(b).max(axis=(1, 2)))
-        ma, mb = na[s : s + chunk], nb[s : s + chunk]
-        pts_a, in_a = _corners_inside(a, b, mb, slack)
-        pts_b, in_b = _corners_inside(b, a, ma, slack)
-        frames = [np.broadcast_to(np.eye(3), (len(a), 3, 3)), _frames(ma), _frames(mb)]
-        lower[s : s + chunk], upper[s : s + chunk] = _corner_bounds(
-            np.concatenate([pts_a, pts_b], axis=1),
-            np.concatenate([in_a, in_b], axis=1),
-            frames,
-            4 * slack,
-        )
+        c = slice(s, s + chunk)
+        h_ab = pa[c] @ np.swapaxes(nb[c], 1, 2)
+        h_ba = pb[c] @ np.swapaxes(na[c], 1, 2)
+        lower[c], upper[c] = _bounds_from_heights(pa[c], pb[c], na[c], nb[c], h_ab, h_ba)
     return lower, upper
 
 
@@ -531,41 +618,40 @@ def _pair_keys(pairs: np.ndarray, f: int) -> np.ndarray:
 
 def _clearance(
     solids: list[m3.Manifold],
-    mats: np.ndarray,
-    placed: np.ndarray,
-    normals: np.ndarray,
+    st: _Placed,
     pairs: np.ndarray,
-    box_distance: np.ndarray,
+    lower: np.ndarray,
     search_length: float,
     chunk: int = 256,
 ) -> float:
     """Exact smallest gap among ``pairs`` (capped at ``search_length``), branch and bound.
 
-    Pairs are taken nearest box first, in chunks; within a chunk the bound is sharpened by
-    the face-normal separation (:func:`face_axis_overlap`), and ``min_gap`` is called in
-    order of that bound until no pair can be nearer than the best gap found.
+    Pairs are taken in order of a cheap lower bound of their distance, in chunks; within a
+    chunk the bound is sharpened by the face-normal separation (:func:`_axis_overlap`), and
+    ``min_gap`` is called in order of that bound until no pair can be nearer than the best
+    gap found.
 
     Args:
-        placed: ``(f, 8, 3)`` panel vertices of the state, normals ``(f, 6, 3)`` their faces'.
-        pairs: ``(k, 2) int``; ``box_distance`` ``(k,)`` their boxes' distances, mm.
+        st: the state's panels; pairs: ``(k, 2) int``.
+        lower: ``(k,)`` mm: lower bounds of their distances (boxes, balls).
     """
     best = search_length
     solid: dict[int, m3.Manifold] = {}
-    order = np.argsort(box_distance, kind="stable")
+    order = np.argsort(lower, kind="stable")
     for c in range(0, len(order), chunk):
         idx = order[c : c + chunk]
-        if box_distance[idx[0]] >= best:
+        if lower[idx[0]] >= best:
             break
         i, j = pairs[idx, 0], pairs[idx, 1]
-        sep = -face_axis_overlap(placed[i], placed[j], normals[i], normals[j])
-        lower = np.maximum(box_distance[idx], sep)
-        for k in np.argsort(lower, kind="stable"):
-            if lower[k] >= best:
+        sep = -st.axis_overlap(i, j)[0]
+        sharp = np.maximum(lower[idx], sep)
+        for k in np.argsort(sharp, kind="stable"):
+            if sharp[k] >= best:
                 break
             i, j = int(pairs[idx[k], 0]), int(pairs[idx[k], 1])
             for q in (i, j):
                 if q not in solid:
-                    solid[q] = solids[q].transform(mats[q])
+                    solid[q] = solids[q].transform(st.mats[q])
             best = min(best, solid[i].min_gap(solid[j], best))
             if best <= 0.0:
                 return 0.0
@@ -612,6 +698,11 @@ class Prepared:
         solids: their manifold3d solids in crease-pattern coordinates.
         pairs: their neighbours (:func:`panel_pairs`).
         normals: ``(f, 6, 3)``: unit outward face normals in crease-pattern coordinates.
+        centre: ``(f, 3)``: each panel's vertex mean, crease-pattern coordinates, mm.
+        radius: ``(f,)`` mm: a ball about ``centre`` holding the panel (rigid motions keep
+            it; padded for their round-off).
+        hinge_keys, out_keys: sorted pair keys (``a f + b``) of the hinge pairs and of all
+            pairs left out of the clearance (hinge and touching pairs).
     """
 
     panels: PanelSolids
@@ -619,20 +710,84 @@ class Prepared:
     solids: list[m3.Manifold]
     pairs: PanelPairs
     normals: np.ndarray
-
-    @property
-    def hinge_keys(self) -> np.ndarray:
-        return _pair_keys(self.pairs.hinge, self.cp.n_faces)
-
-    @property
-    def touching_keys(self) -> np.ndarray:
-        return _pair_keys(self.pairs.touching, self.cp.n_faces)
+    centre: np.ndarray
+    radius: np.ndarray
+    hinge_keys: np.ndarray
+    out_keys: np.ndarray
 
 
 def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
     """The panels' manifolds and neighbour pairs (:class:`Prepared`)."""
     solids = panel_manifolds(panels.vertices)
-    return Prepared(panels, cp, solids, panel_pairs(cp), _face_normals(panels.vertices))
+    pairs = panel_pairs(cp)
+    v = panels.vertices
+    centre = v.mean(axis=1)
+    size = float(np.abs(v).max()) + 1.0
+    radius = np.linalg.norm(v - centre[:, None], axis=-1).max(axis=1) * (1 + 1e-12) + 1e-12 * size
+    hinge = np.sort(_pair_keys(pairs.hinge, cp.n_faces))
+    out = np.sort(np.concatenate([hinge, _pair_keys(pairs.touching, cp.n_faces)]))
+    normals = _face_normals(v)
+    return Prepared(panels, cp, solids, pairs, normals, centre, radius, hinge, out)
+
+
+def _contains(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """``(k,) bool``: which ``keys`` are in ``sorted_keys`` (binary search)."""
+    if len(sorted_keys) == 0:
+        return np.zeros(len(keys), dtype=bool)
+    at = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
+    return sorted_keys[at] == keys
+
+
+@dataclass(frozen=True)
+class _Placed:
+    """The panels of one state, with what the tests of their pairs share.
+
+    Attributes:
+        placed: ``(f, 8, 3)`` vertices; normals: ``(f, 6, 3)``; mats: ``(f, 3, 4)``.
+        lo, hi: ``(f, 3)`` their boxes; centre: ``(f, 3)`` their balls' centres.
+        own_lo, own_hi: ``(f, 6)``: :func:`_own_extent`; scale: ``(f,)`` largest coordinate.
+    """
+
+    placed: np.ndarray
+    normals: np.ndarray
+    mats: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    centre: np.ndarray
+    own_lo: np.ndarray
+    own_hi: np.ndarray
+    scale: np.ndarray
+
+    def heights(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(k, 8, 6)`` twice: ``i``'s vertices on ``j``'s normals, and the other way."""
+        pa, pb = self.placed[i], self.placed[j]
+        return pa @ np.swapaxes(self.normals[j], 1, 2), pb @ np.swapaxes(self.normals[i], 1, 2)
+
+    def axis_overlap(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
+        """:func:`face_axis_overlap` of pairs ``(i, j)``, with their :meth:`heights`."""
+        h_ab, h_ba = self.heights(i, j)
+        delta = _axis_overlap(h_ab, h_ba, (self.own_lo[i], self.own_hi[i]),
+                              (self.own_lo[j], self.own_hi[j]),
+                              np.maximum(self.scale[i], self.scale[j]))  # fmt: skip
+        return delta, h_ab, h_ba
+
+
+def _place(prep: Prepared, rot: np.ndarray, t: np.ndarray) -> _Placed:
+    """The panels moved by ``x = R x_cp + t`` (``(f, 3, 3)``, ``(f, 3)``)."""
+    placed = np.einsum("fij,fkj->fki", rot, prep.panels.vertices) + t[:, None, :]
+    normals = np.einsum("fij,fkj->fki", rot, prep.normals)
+    own_lo, own_hi = _own_extent(placed, normals)
+    return _Placed(
+        placed=placed,
+        normals=normals,
+        mats=np.concatenate([rot, t[..., None]], axis=-1),
+        lo=placed.min(axis=1),
+        hi=placed.max(axis=1),
+        centre=np.einsum("fij,fj->fi", rot, prep.centre) + t,
+        own_lo=own_lo,
+        own_hi=own_hi,
+        scale=np.abs(placed).max(axis=(1, 2)),
+    )
 
 
 @dataclass(frozen=True)
@@ -643,7 +798,8 @@ class StateResult:
         angle: rad: crease fold angle of the state.
         pairs: ``(k, 2) int``: colliding pairs, volume pairs first then hinge pairs.
         overlap_mm3, overlap_exact, hinge: ``(k,)``: as in :class:`InterferenceResult`.
-        overlap_upper_mm3: ``(k,)``: an upper bound of each volume (NaN for hinge pairs).
+        overlap_upper_mm3: ``(k,)``: an upper bound of each volume (NaN for hinge pairs;
+            ``inf`` where not computed, as the lower bound decided).
         clearance_mm: smallest distance of panels sharing no vertex (capped).
         extent_mm: ``(3,) float``: size of the panels' box.
         n_box_pairs, n_booleans: broad-phase pairs, exact intersections.
@@ -671,37 +827,32 @@ class StateResult:
 
 def _decide_overlaps(
     prep: Prepared,
-    mats: np.ndarray,
-    placed: np.ndarray,
-    normals: np.ndarray,
+    st: _Placed,
     cand: np.ndarray,
+    h_ab: np.ndarray,
+    h_ba: np.ndarray,
     tol_volume: float,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Volumes of candidate pairs: numpy bounds, manifold3d where they decide nothing.
 
     Returns:
         ``(k,) float, mm^3`` (exact, or a lower bound above ``tol_volume``, or an upper bound
-        below it), ``(k,) bool`` which are exact, and ``(k,)`` upper bounds (mm^3).
+        below it), ``(k,) bool`` which are exact, and ``(k,)`` upper bounds (mm^3; ``inf``
+        where the lower bound decided, see :func:`_exact_overlaps`).
     """
     i, j = cand[:, 0], cand[:, 1]
-    lower, upper = overlap_bounds(placed[i], placed[j], normals[i], normals[j])
     # margins over the bounds' round-off, so that only clear cases skip manifold3d
-    exact = (lower <= tol_volume * (1 + 1e-6) + 1e-9) & (upper >= tol_volume * (1 - 1e-6))
-    vol = np.where(upper < tol_volume * (1 - 1e-6), upper, lower)
-    vol[exact] = intersection_volumes(prep.solids, mats, cand[exact])
+    hit_above, free_below = tol_volume * (1 + 1e-6) + 1e-9, tol_volume * (1 - 1e-6)
+    lower, upper = _bounds_from_heights(
+        st.placed[i], st.placed[j], st.normals[i], st.normals[j], h_ab, h_ba, hit_above
+    )
+    exact = (lower <= hit_above) & (upper >= free_below)
+    vol = np.where(upper < free_below, upper, lower)
+    vol[exact] = intersection_volumes(prep.solids, st.mats, cand[exact])
     return vol, exact, np.where(exact, vol, upper)
 
 
-def _state_clearance(
-    prep: Prepared,
-    mats: np.ndarray,
-    placed: np.ndarray,
-    normals: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    eps: float,
-    search_length: float,
-) -> float:
+def _state_clearance(prep: Prepared, st: _Placed, eps: float, search_length: float) -> float:
     """Exact clearance of one state (capped), broad phase grown only as far as needed.
 
     The boxes grow by ``r / 2`` first for a reach ``r`` of half a panel (at most
@@ -709,8 +860,7 @@ def _state_clearance(
     ``r`` apart on some axis). Otherwise once more with the reach set to the best gap found
     (or ``search_length``), measuring only the pairs not yet measured.
     """
-    f = len(placed)
-    keys_out = np.concatenate([prep.hinge_keys, prep.touching_keys])
+    lo, hi, f = st.lo, st.hi, len(st.lo)
     # panels that share no vertex are about a panel apart or nearer in a folding mesh: half
     # the median panel's box first (the pairs grow with the reach squared)
     first = 0.5 * float(np.median((hi - lo).max(axis=1)))
@@ -720,11 +870,14 @@ def _state_clearance(
         grow = reach / 2 + eps
         pairs = box_pairs(lo - grow, hi + grow)
         keys = _pair_keys(pairs, f)
-        new = ~np.isin(keys, np.concatenate([keys_out, done]))
-        gap = np.maximum(np.maximum(lo[pairs[new, 1]] - hi[pairs[new, 0]],
-                                    lo[pairs[new, 0]] - hi[pairs[new, 1]]), 0.0)  # fmt: skip
-        distance = np.linalg.norm(gap, axis=1)
-        best = _clearance(prep.solids, mats, placed, normals, pairs[new], distance, best)
+        new = ~_contains(prep.out_keys, keys)
+        if len(done):
+            new &= ~np.isin(keys, done)
+        a, b = pairs[new, 0], pairs[new, 1]
+        gap = np.maximum(np.maximum(lo[b] - hi[a], lo[a] - hi[b]), 0.0)
+        balls = np.linalg.norm(st.centre[a] - st.centre[b], axis=1) - prep.radius[[a, b]].sum(0)
+        lower = np.maximum(np.linalg.norm(gap, axis=1), balls - 4 * eps)
+        best = _clearance(prep.solids, st, pairs[new], lower, best)
         if best <= reach or reach >= search_length:
             return best
         # the pairs seen are settled (the best is their smallest gap): only the new ones next
@@ -756,38 +909,40 @@ def sweep_state(
     rho_h = np.asarray(rho)[pp.hinge_edge]
     trim_h = prep.panels.trim_angle[pp.hinge_edge]
     hinge_hit = (rho_h < -(trim_h + HINGE_TOL)) | (rho_h >= np.pi - HINGE_TOL)
-    placed = np.einsum("fij,fkj->fki", rot, prep.panels.vertices) + t[:, None, :]
-    normals = np.einsum("fij,fkj->fki", rot, prep.normals)
-    mats = np.concatenate([rot, t[..., None]], axis=-1)
-    lo, hi = placed.min(axis=1), placed.max(axis=1)
-    size = float(np.abs(placed).max()) + 1.0
+    st = _place(prep, rot, t)
+    lo, hi = st.lo, st.hi
+    size = float(st.scale.max()) + 1.0
     eps = 1e-9 * size
     pairs = box_pairs(lo - 2 * eps, hi + 2 * eps)  # a little wider, then the exact test
-    pairs = pairs[~np.isin(_pair_keys(pairs, n_faces), prep.hinge_keys)]
+    pairs = pairs[~_contains(prep.hinge_keys, _pair_keys(pairs, n_faces))]
     box_gap = np.maximum(np.maximum(lo[pairs[:, 1]] - hi[pairs[:, 0]],
                                     lo[pairs[:, 0]] - hi[pairs[:, 1]]), 0.0)  # fmt: skip
     meet = pairs[np.all(box_gap <= 2 * eps, axis=1)]
     clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
 
     start = time.perf_counter()
-    pa, pb = placed[meet[:, 0]], placed[meet[:, 1]]
-    delta = face_axis_overlap(pa, pb, normals[meet[:, 0]], normals[meet[:, 1]])
-    cand = meet[~separated(pa, pb, tol_volume, delta)]
+    i, j = meet[:, 0], meet[:, 1]
+    # disjoint balls: nothing to test; the rest by the face normals
+    reach = prep.radius[i] + prep.radius[j] + 4 * eps
+    near = meet[np.einsum("ki,ki->k", d := st.centre[i] - st.centre[j], d) <= reach**2]
+    delta, h_ab, h_ba = st.axis_overlap(near[:, 0], near[:, 1])
+    keep = _slab_bound(delta, np.minimum(prep.radius[near[:, 0]], prep.radius[near[:, 1]]))
+    keep = keep > tol_volume
+    cand, h_ab, h_ba = near[keep], h_ab[keep], h_ba[keep]
     clock["sat"] = clock.get("sat", 0.0) + time.perf_counter() - start
 
     start = time.perf_counter()
-    vol, exact, upper = _decide_overlaps(prep, mats, placed, normals, cand, tol_volume)
+    vol, exact, upper = _decide_overlaps(prep, st, cand, h_ab, h_ba, tol_volume)
     hit = vol > tol_volume
     clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
 
     h_hit = np.flatnonzero(hinge_hit)
     start = time.perf_counter()
-    if (hit & ~np.isin(_pair_keys(cand, n_faces), prep.touching_keys)).any():
+    if (hit & ~_contains(prep.out_keys, _pair_keys(cand, n_faces))).any():
         clearance = 0.0
     else:
-        clearance = _state_clearance(prep, mats, placed, normals, lo, hi, eps, search_length)
+        clearance = _state_clearance(prep, st, eps, search_length)
     clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
-    pts = placed.reshape(-1, 3)
     return StateResult(
         angle=float(angle),
         pairs=np.concatenate([cand[hit], pp.hinge[h_hit]]).astype(int),
@@ -796,11 +951,11 @@ def sweep_state(
         overlap_upper_mm3=np.concatenate([upper[hit], np.full(len(h_hit), np.nan)]),
         hinge=np.concatenate([np.zeros(hit.sum(), bool), np.ones(len(h_hit), bool)]),
         clearance_mm=float(clearance),
-        extent_mm=pts.max(axis=0) - pts.min(axis=0),
+        extent_mm=hi.max(axis=0) - lo.min(axis=0),
         n_box_pairs=len(meet),
         n_booleans=int(exact.sum()),
-        mats=mats,
-        placed=placed,
+        mats=st.mats,
+        placed=st.placed,
     )
 
 
@@ -813,8 +968,13 @@ def _exact_overlaps(prep: Prepared, state: StateResult) -> StateResult:
     """
     if state.hinge.any():
         return state
+    upper = state.overlap_upper_mm3.copy()
+    unknown = np.flatnonzero(~np.isfinite(upper))  # decided by the lower bound alone
+    if len(unknown):
+        i, j = state.pairs[unknown, 0], state.pairs[unknown, 1]
+        upper[unknown] = overlap_bounds(state.placed[i], state.placed[j])[1]
     # the margin covers the bounds' round-off
-    todo = ~state.overlap_exact & (state.overlap_upper_mm3 >= state.overlap_mm3.max() * (1 - 1e-6))
+    todo = ~state.overlap_exact & (upper >= state.overlap_mm3.max() * (1 - 1e-6))
     if not todo.any():
         return state
     vol, exact = state.overlap_mm3.copy(), state.overlap_exact.copy()
