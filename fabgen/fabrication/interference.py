@@ -332,10 +332,20 @@ def _face_normals(p: np.ndarray) -> np.ndarray:
     return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
 
-def _own_extent(p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(k, 6)`` twice: smallest and largest projection of panels on their own normals."""
-    h = p @ np.swapaxes(n, 1, 2)
-    return h.min(axis=1), h.max(axis=1)
+def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Dot products over the coordinate axis of pair-last arrays ``(..., 3, k)`` (broadcast)."""
+    return x[..., 0, :] * y[..., 0, :] + x[..., 1, :] * y[..., 1, :] + x[..., 2, :] * y[..., 2, :]
+
+
+def _heights(p: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """``(8, 6, k)``: vertices ``(8, 3, k)`` projected on normals ``(6, 3, k)`` (pair last)."""
+    return (p[:, None, 0] * n[None, :, 0] + p[:, None, 1] * n[None, :, 1]
+            + p[:, None, 2] * n[None, :, 2])  # fmt: skip
+
+
+def _pair_last(x: np.ndarray) -> np.ndarray:
+    """``(k, m, 3) -> (m, 3, k)``, contiguous: small axes first, so numpy reduces them fast."""
+    return np.ascontiguousarray(np.moveaxis(x, 0, -1))
 
 
 def _axis_overlap(
@@ -348,14 +358,22 @@ def _axis_overlap(
     """``(k,)``: smallest overlap of a pair's projections on their 12 face normals, padded.
 
     Args:
-        h_ab: ``(k, 8, 6)``: ``a``'s vertices on ``b``'s normals; h_ba: the other way.
-        own_a, own_b: :func:`_own_extent` of either panel.
+        h_ab: ``(8, 6, k)``: ``a``'s vertices on ``b``'s normals; h_ba: the other way.
+        own_a, own_b: ``(6, k)`` twice: either panel's smallest and largest projection on its
+            own normals (the largest is its face offset).
         scale: ``(k,)`` mm: the largest coordinate of the pair (the projections' round-off).
     """
-    on_b = np.minimum(own_b[1], h_ab.max(axis=1)) - np.maximum(own_b[0], h_ab.min(axis=1))
-    on_a = np.minimum(own_a[1], h_ba.max(axis=1)) - np.maximum(own_a[0], h_ba.min(axis=1))
+    on_b = np.minimum(own_b[1], h_ab.max(axis=0)) - np.maximum(own_b[0], h_ab.min(axis=0))
+    on_a = np.minimum(own_a[1], h_ba.max(axis=0)) - np.maximum(own_a[0], h_ba.min(axis=0))
     # round-off of the projections themselves, so that a touching pair cannot look apart
-    return np.minimum(on_a.min(axis=1), on_b.min(axis=1)) + 16 * np.finfo(float).eps * scale
+    return np.minimum(on_a.min(axis=0), on_b.min(axis=0)) + 16 * np.finfo(float).eps * scale
+
+
+def _own_extent(p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(6, k)`` twice: panels' ``(8, 3, k)`` smallest and largest projections on their own
+    normals ``(6, 3, k)``."""
+    h = _heights(p, n)
+    return h.min(axis=0), h.max(axis=0)
 
 
 def face_axis_overlap(
@@ -376,9 +394,10 @@ def face_axis_overlap(
         return np.zeros(0)
     na = _face_normals(pa) if na is None else na
     nb = _face_normals(pb) if nb is None else nb
-    h_ab, h_ba = pa @ np.swapaxes(nb, 1, 2), pb @ np.swapaxes(na, 1, 2)
+    a, b, ma, mb = (_pair_last(x) for x in (pa, pb, na, nb))
     scale = np.maximum(np.abs(pa).max(axis=(1, 2)), np.abs(pb).max(axis=(1, 2)))
-    return _axis_overlap(h_ab, h_ba, _own_extent(pa, na), _own_extent(pb, nb), scale)
+    return _axis_overlap(_heights(a, mb), _heights(b, ma), _own_extent(a, ma),
+                         _own_extent(b, mb), scale)  # fmt: skip
 
 
 def _slab_bound(overlap: np.ndarray, radius: np.ndarray) -> np.ndarray:
@@ -454,98 +473,79 @@ def _clipped_edges(
     intersection that lies on ``p``'s edges is one of them, and all of them lie in it.
 
     Args:
-        p: ``(k, 8, 3)`` panels; height: ``(k, 8, 6)``: their vertices projected on ``q``'s
-            unit outward face normals; plane: ``(k, 6)``: ``q``'s face offsets on them.
+        p: ``(8, 3, k)`` panels (pair last); height: ``(8, 6, k)``: their vertices projected
+            on ``q``'s unit outward face normals; plane: ``(6, k)``: ``q``'s face offsets.
         slack: ``(k,)`` mm: how far outside ``q`` still counts as in it (round-off).
 
     Returns:
-        ``(k, 24, 3)`` points and ``(k, 24) bool`` which are valid.
+        ``(24, 3, k)`` points and ``(24, k) bool`` which are valid.
     """
-    e = height - plane[:, None, :]  # signed distance to each face plane, outward
-    eu, ev = e[:, HEX_EDGES[:, 0]], e[:, HEX_EDGES[:, 1]]  # (k, 12, 6)
-    out_u, out_v = eu > slack[:, None, None], ev > slack[:, None, None]
+    e = height - plane  # signed distance to each face plane, outward
+    eu, ev = e[HEX_EDGES[:, 0]], e[HEX_EDGES[:, 1]]  # (12, 6, k)
+    out_u, out_v = eu > slack, ev > slack
     # the crossing of the plane itself where one end is outside (an end within the slack
     # outside is taken as it is)
     t = np.clip(eu / np.where(out_u != out_v, eu - ev, 1.0), 0.0, 1.0)
-    t_lo = np.maximum(np.where(out_u & ~out_v, t, 0.0).max(axis=-1), 0.0)
-    t_hi = np.minimum(np.where(~out_u & out_v, t, 1.0).min(axis=-1), 1.0)
-    ok = ~(out_u & out_v).any(axis=-1) & (t_lo <= t_hi)  # (k, 12)
-    u, v = p[:, HEX_EDGES[:, 0]], p[:, HEX_EDGES[:, 1]]
-    d = v - u
-    pts = np.concatenate([u + t_lo[..., None] * d, u + t_hi[..., None] * d], axis=1)
-    return pts, np.concatenate([ok, ok], axis=1)
+    t_lo = np.where(out_u & ~out_v, t, 0.0).max(axis=1)  # (12, k)
+    t_hi = np.where(~out_u & out_v, t, 1.0).min(axis=1)
+    ok = ~(out_u & out_v).any(axis=1) & (t_lo <= t_hi)
+    u = p[HEX_EDGES[:, 0]]
+    d = p[HEX_EDGES[:, 1]] - u  # (12, 3, k)
+    pts = np.concatenate([u + t_lo[:, None] * d, u + t_hi[:, None] * d], axis=0)
+    return pts, np.concatenate([ok, ok], axis=0)
 
 
-def _frames(na: np.ndarray) -> np.ndarray:
-    """``(k, 3, 3)``: orthonormal rows from a panel's front normal and its first side's."""
-    e1 = na[:, 0]
-    e2 = na[:, 2] - np.einsum("ki,ki->k", na[:, 2], e1)[:, None] * e1
-    e2 /= np.linalg.norm(e2, axis=1, keepdims=True)
-    return np.stack([e1, e2, np.cross(e1, e2)], axis=1)
+def _frames(n: np.ndarray) -> np.ndarray:
+    """``(3, 3, k)``: orthonormal rows from a panel's front normal and its first side's
+    (normals ``(6, 3, k)``)."""
+    e1 = n[0]
+    e2 = n[2] - _dot(n[2], e1) * e1
+    e2 = e2 / np.sqrt(_dot(e2, e2))
+    return np.stack([e1, e2, np.cross(e1, e2, axis=0)], axis=0)
 
 
-def _farthest(pts: np.ndarray, dist: np.ndarray, ok: np.ndarray) -> np.ndarray:
-    """``(k, 3)``: per row, the valid point of largest ``dist`` (the first of equal ones)."""
-    k = np.argmax(np.where(ok, dist, -np.inf), axis=1)
-    return pts[np.arange(len(pts)), k]
+def _farthest(pts: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """``(3, k)``: per pair, the point ``(m, 3, k)`` of largest ``dist`` ``(m, k)``."""
+    k = np.argmax(dist, axis=0)
+    return np.take_along_axis(pts, k[None, None, :], axis=0)[0]
 
 
-def _tetra_lower(pts: np.ndarray, ok: np.ndarray) -> np.ndarray:
-    """``(k,)``: volume of two disjoint tetrahedra on valid points (0 without any).
+def _tetra_lower(pts: np.ndarray) -> np.ndarray:
+    """``(k,)``: volume of two disjoint tetrahedra on points ``(m, 3, k)``.
 
     Either side of a wide triangle (greedy farthest points); both lie in the points' hull.
     """
-    w = ok[..., None]
-    n = np.maximum(ok.sum(axis=1), 1)[:, None]
-    centre = np.where(w, pts, 0.0).sum(axis=1) / n
-    p0 = _farthest(pts, np.linalg.norm(pts - centre[:, None], axis=-1), ok)
-    r = pts - p0[:, None]
-    p1 = _farthest(pts, np.linalg.norm(r, axis=-1), ok)
+    centre = pts.mean(axis=0)
+    p0 = _farthest(pts, _dot(pts - centre, pts - centre))
+    r = pts - p0
+    p1 = _farthest(pts, _dot(r, r))
     axis = p1 - p0
-    axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-300)
-    off = r - np.einsum("kvi,ki->kv", r, axis)[..., None] * axis[:, None]
-    p2 = _farthest(pts, np.linalg.norm(off, axis=-1), ok)
-    normal = np.cross(p1 - p0, p2 - p0)  # |normal| = twice the triangle's area
-    h = np.where(ok, np.einsum("kvi,ki->kv", r, normal), 0.0)  # 6 x signed volume
-    return (np.maximum(h.max(axis=1), 0.0) + np.maximum(-h.min(axis=1), 0.0)) / 6.0
+    axis = axis / np.maximum(np.sqrt(_dot(axis, axis)), 1e-300)
+    along = _dot(r, axis)
+    p2 = _farthest(pts, _dot(r, r) - along * along)
+    normal = np.cross(p1 - p0, p2 - p0, axis=0)  # |normal| = twice the triangle's area
+    h = _dot(r, normal)  # 6 x signed volume
+    return (np.maximum(h.max(axis=0), 0.0) + np.maximum(-h.min(axis=0), 0.0)) / 6.0
 
 
-def _box_upper(
-    pts: np.ndarray, ok: np.ndarray, frames: list[np.ndarray], pad: np.ndarray
-) -> np.ndarray:
-    """``(k,)``: the smallest box around the valid points in each frame and in their
-    principal axes (padded by ``pad``), which holds their hull (0 without valid points)."""
-    w = ok[..., None]
-    n = np.maximum(ok.sum(axis=1), 1)[:, None]
-    r = np.where(w, pts - (np.where(w, pts, 0.0).sum(axis=1) / n)[:, None], 0.0)
-    _, principal = np.linalg.eigh(np.swapaxes(r, 1, 2) @ r)  # slivers' own box
-    box = np.full(len(pts), np.inf)
-    for frame in [*frames, np.swapaxes(principal, 1, 2)]:
-        x = pts @ np.swapaxes(frame, 1, 2)  # (k, m, 3)
-        extent = np.where(w, x, -np.inf).max(axis=1) - np.where(w, x, np.inf).min(axis=1)
-        box = np.minimum(box, np.prod(extent + 2 * pad[:, None], axis=1))
-    return np.where(ok.any(axis=1), box, 0.0)
-
-
-def _pair_corners(
-    pa: np.ndarray,
-    pb: np.ndarray,
-    h_ab: np.ndarray,
-    h_ba: np.ndarray,
-    plane_a: np.ndarray,
-    plane_b: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Corners of ``a ^ b`` from both panels' clipped edges: ``(k, 48, 3)``, valid, slack."""
-    slack = 1e-9 * _pair_size(pa, pb)
-    pts_a, in_a = _clipped_edges(pa, h_ab, plane_b, slack)
-    pts_b, in_b = _clipped_edges(pb, h_ba, plane_a, slack)
-    return np.concatenate([pts_a, pts_b], axis=1), np.concatenate([in_a, in_b], axis=1), slack
+def _box_upper(pts: np.ndarray, frames: list[np.ndarray], pad: np.ndarray) -> np.ndarray:
+    """``(k,)``: the smallest box around points ``(m, 3, k)`` in each frame ``(3, 3, k)``,
+    in the axes and in their principal axes (padded by ``pad``), which holds their hull."""
+    r = pts - pts.mean(axis=0)
+    cov = np.einsum("mik,mjk->kij", r, r)
+    _, principal = np.linalg.eigh(cov)  # slivers' own box
+    box = np.prod(pts.max(axis=0) - pts.min(axis=0) + 2 * pad, axis=0)
+    for frame in [*frames, np.transpose(principal, (2, 1, 0))]:
+        extent = [(x := _dot(pts, frame[c])).max(axis=0) - x.min(axis=0) for c in range(3)]
+        box = np.minimum(box, np.prod(np.stack(extent) + 2 * pad, axis=0))
+    return box
 
 
 def _pair_size(pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
-    """``(k,)`` mm: the largest distance of a pair's vertices from ``a``'s first vertex."""
-    o = pa[:, :1]
-    return np.maximum(np.abs(pa - o).max(axis=(1, 2)), np.abs(pb - o).max(axis=(1, 2)))
+    """``(k,)`` mm: the largest coordinate distance of a pair's vertices ``(8, 3, k)`` from
+    ``a``'s first vertex."""
+    o = pa[:1]
+    return np.maximum(np.abs(pa - o).max(axis=(0, 1)), np.abs(pb - o).max(axis=(0, 1)))
 
 
 def _bounds_from_heights(
@@ -555,27 +555,35 @@ def _bounds_from_heights(
     nb: np.ndarray,
     h_ab: np.ndarray,
     h_ba: np.ndarray,
+    plane_a: np.ndarray,
+    plane_b: np.ndarray,
     need_upper: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper volume bounds of pairs whose cross projections are known.
+    """Lower and upper volume bounds of pairs (pair last) whose cross projections are known.
 
-    With ``need_upper``, the upper bound is computed only where the lower one is at most
-    that (elsewhere it is ``inf``: the pair is decided by its lower bound).
+    Args:
+        pa, pb: ``(8, 3, k)``; na, nb: ``(6, 3, k)`` unit outward normals; h_ab, h_ba:
+            ``(8, 6, k)`` (:func:`_heights`); plane_a, plane_b: ``(6, k)`` face offsets.
+        need_upper: if given, the upper bound is computed only where the lower one is at
+            most this (elsewhere it is ``inf``: the pair is decided by its lower bound).
     """
-    plane_a, plane_b = _face_offsets(pa, na), _face_offsets(pb, nb)
-    pts, ok, slack = _pair_corners(pa, pb, h_ab, h_ba, plane_a, plane_b)
-    lower = _tetra_lower(pts, ok)
-    todo = slice(None) if need_upper is None else lower <= need_upper
-    upper = np.full(len(pa), np.inf)
-    frames = [np.broadcast_to(np.eye(3), (len(pa), 3, 3))[todo], _frames(na[todo]),
-              _frames(nb[todo])]  # fmt: skip
-    upper[todo] = _box_upper(pts[todo], ok[todo], frames, 4 * slack[todo])
+    k = pa.shape[-1]
+    slack = 1e-9 * _pair_size(pa, pb)
+    pts_a, in_a = _clipped_edges(pa, h_ab, plane_b, slack)
+    pts_b, in_b = _clipped_edges(pb, h_ba, plane_a, slack)
+    pts, ok = np.concatenate([pts_a, pts_b], axis=0), np.concatenate([in_a, in_b], axis=0)
+    some = ok.any(axis=0)
+    n = np.maximum(ok.sum(axis=0), 1)
+    centre = np.where(ok[:, None], pts, 0.0).sum(axis=0) / n
+    # the points that are no corner are moved to the corners' mean, inside their hull
+    pts = np.where(ok[:, None], pts, centre)
+    lower = np.where(some, _tetra_lower(pts), 0.0)
+    todo = some if need_upper is None else some & (lower <= need_upper)
+    upper = np.where(some, np.inf, 0.0) if need_upper is not None else np.zeros(k)
+    if todo.any():
+        frames = [_frames(na[..., todo]), _frames(nb[..., todo])]
+        upper[todo] = _box_upper(pts[..., todo], frames, 4 * slack[todo])
     return lower, upper
-
-
-def _face_offsets(p: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """``(k, 6)``: a panel's face offsets on its unit outward normals (its largest projections)."""
-    return np.einsum("kvi,kfi->kvf", p, n).max(axis=1)
 
 
 def overlap_bounds(
@@ -606,9 +614,11 @@ def overlap_bounds(
     nb = _face_normals(pb) if nb is None else nb
     for s in range(0, len(pa), chunk):
         c = slice(s, s + chunk)
-        h_ab = pa[c] @ np.swapaxes(nb[c], 1, 2)
-        h_ba = pb[c] @ np.swapaxes(na[c], 1, 2)
-        lower[c], upper[c] = _bounds_from_heights(pa[c], pb[c], na[c], nb[c], h_ab, h_ba)
+        a, b, ma, mb = (_pair_last(x[c]) for x in (pa, pb, na, nb))
+        lower[c], upper[c] = _bounds_from_heights(
+            a, b, ma, mb, _heights(a, mb), _heights(b, ma),
+            _own_extent(a, ma)[1], _own_extent(b, mb)[1],
+        )  # fmt: skip
     return lower, upper
 
 
@@ -743,49 +753,60 @@ class _Placed:
     """The panels of one state, with what the tests of their pairs share.
 
     Attributes:
-        placed: ``(f, 8, 3)`` vertices; normals: ``(f, 6, 3)``; mats: ``(f, 3, 4)``.
-        lo, hi: ``(f, 3)`` their boxes; centre: ``(f, 3)`` their balls' centres.
-        own_lo, own_hi: ``(f, 6)``: :func:`_own_extent`; scale: ``(f,)`` largest coordinate.
+        placed: ``(f, 8, 3)`` vertices; mats: ``(f, 3, 4)`` their ``[R | t]``.
+        verts, normals: ``(8, 3, f)``, ``(6, 3, f)``: vertices and unit outward normals,
+            panel last (pairs are gathered along it).
+        own_lo, own_hi: ``(6, f)``: smallest and largest projection of each panel on its own
+            normals (the largest is the face offset).
+        lo, hi: ``(f, 3)`` their boxes; centre: ``(f, 3)`` their balls' centres; scale:
+            ``(f,)`` largest coordinate.
     """
 
     placed: np.ndarray
-    normals: np.ndarray
     mats: np.ndarray
+    verts: np.ndarray
+    normals: np.ndarray
+    own_lo: np.ndarray
+    own_hi: np.ndarray
     lo: np.ndarray
     hi: np.ndarray
     centre: np.ndarray
-    own_lo: np.ndarray
-    own_hi: np.ndarray
     scale: np.ndarray
 
-    def heights(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(k, 8, 6)`` twice: ``i``'s vertices on ``j``'s normals, and the other way."""
-        pa, pb = self.placed[i], self.placed[j]
-        return pa @ np.swapaxes(self.normals[j], 1, 2), pb @ np.swapaxes(self.normals[i], 1, 2)
+    def gather(self, i: np.ndarray, j: np.ndarray) -> dict[str, np.ndarray]:
+        """The pairs' vertices, normals, cross heights (:func:`_heights`), own extents."""
+        pa, pb = np.take(self.verts, i, axis=2), np.take(self.verts, j, axis=2)
+        na, nb = np.take(self.normals, i, axis=2), np.take(self.normals, j, axis=2)
+        return {
+            "pa": pa, "pb": pb, "na": na, "nb": nb,
+            "h_ab": _heights(pa, nb), "h_ba": _heights(pb, na),
+            "own_a": (np.take(self.own_lo, i, axis=1), np.take(self.own_hi, i, axis=1)),
+            "own_b": (np.take(self.own_lo, j, axis=1), np.take(self.own_hi, j, axis=1)),
+            "scale": np.maximum(self.scale[i], self.scale[j]),
+        }  # fmt: skip
 
-    def axis_overlap(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
-        """:func:`face_axis_overlap` of pairs ``(i, j)``, with their :meth:`heights`."""
-        h_ab, h_ba = self.heights(i, j)
-        delta = _axis_overlap(h_ab, h_ba, (self.own_lo[i], self.own_hi[i]),
-                              (self.own_lo[j], self.own_hi[j]),
-                              np.maximum(self.scale[i], self.scale[j]))  # fmt: skip
-        return delta, h_ab, h_ba
+    def axis_overlap(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, dict]:
+        """:func:`face_axis_overlap` of pairs ``(i, j)``, with what :meth:`gather` gives."""
+        g = self.gather(i, j)
+        return _axis_overlap(g["h_ab"], g["h_ba"], g["own_a"], g["own_b"], g["scale"]), g
 
 
 def _place(prep: Prepared, rot: np.ndarray, t: np.ndarray) -> _Placed:
     """The panels moved by ``x = R x_cp + t`` (``(f, 3, 3)``, ``(f, 3)``)."""
     placed = np.einsum("fij,fkj->fki", rot, prep.panels.vertices) + t[:, None, :]
-    normals = np.einsum("fij,fkj->fki", rot, prep.normals)
-    own_lo, own_hi = _own_extent(placed, normals)
+    verts = _pair_last(placed)
+    normals = _pair_last(np.einsum("fij,fkj->fki", rot, prep.normals))
+    own_lo, own_hi = _own_extent(verts, normals)
     return _Placed(
         placed=placed,
-        normals=normals,
         mats=np.concatenate([rot, t[..., None]], axis=-1),
+        verts=verts,
+        normals=normals,
+        own_lo=own_lo,
+        own_hi=own_hi,
         lo=placed.min(axis=1),
         hi=placed.max(axis=1),
         centre=np.einsum("fij,fj->fi", rot, prep.centre) + t,
-        own_lo=own_lo,
-        own_hi=own_hi,
         scale=np.abs(placed).max(axis=(1, 2)),
     )
 
@@ -826,26 +847,24 @@ class StateResult:
 
 
 def _decide_overlaps(
-    prep: Prepared,
-    st: _Placed,
-    cand: np.ndarray,
-    h_ab: np.ndarray,
-    h_ba: np.ndarray,
-    tol_volume: float,
+    prep: Prepared, st: _Placed, cand: np.ndarray, g: dict[str, np.ndarray], tol_volume: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Volumes of candidate pairs: numpy bounds, manifold3d where they decide nothing.
+
+    Args:
+        g: the pairs' :meth:`_Placed.gather`.
 
     Returns:
         ``(k,) float, mm^3`` (exact, or a lower bound above ``tol_volume``, or an upper bound
         below it), ``(k,) bool`` which are exact, and ``(k,)`` upper bounds (mm^3; ``inf``
         where the lower bound decided, see :func:`_exact_overlaps`).
     """
-    i, j = cand[:, 0], cand[:, 1]
     # margins over the bounds' round-off, so that only clear cases skip manifold3d
     hit_above, free_below = tol_volume * (1 + 1e-6) + 1e-9, tol_volume * (1 - 1e-6)
     lower, upper = _bounds_from_heights(
-        st.placed[i], st.placed[j], st.normals[i], st.normals[j], h_ab, h_ba, hit_above
-    )
+        g["pa"], g["pb"], g["na"], g["nb"], g["h_ab"], g["h_ba"], g["own_a"][1],
+        g["own_b"][1], hit_above,
+    )  # fmt: skip
     exact = (lower <= hit_above) & (upper >= free_below)
     vol = np.where(upper < free_below, upper, lower)
     vol[exact] = intersection_volumes(prep.solids, st.mats, cand[exact])
@@ -925,14 +944,16 @@ def sweep_state(
     # disjoint balls: nothing to test; the rest by the face normals
     reach = prep.radius[i] + prep.radius[j] + 4 * eps
     near = meet[np.einsum("ki,ki->k", d := st.centre[i] - st.centre[j], d) <= reach**2]
-    delta, h_ab, h_ba = st.axis_overlap(near[:, 0], near[:, 1])
+    delta, g = st.axis_overlap(near[:, 0], near[:, 1])
     keep = _slab_bound(delta, np.minimum(prep.radius[near[:, 0]], prep.radius[near[:, 1]]))
     keep = keep > tol_volume
-    cand, h_ab, h_ba = near[keep], h_ab[keep], h_ba[keep]
+    cand = near[keep]
+    g = {k: tuple(x[..., keep] for x in v) if isinstance(v, tuple) else v[..., keep]
+         for k, v in g.items()}  # fmt: skip
     clock["sat"] = clock.get("sat", 0.0) + time.perf_counter() - start
 
     start = time.perf_counter()
-    vol, exact, upper = _decide_overlaps(prep, st, cand, h_ab, h_ba, tol_volume)
+    vol, exact, upper = _decide_overlaps(prep, st, cand, g, tol_volume)
     hit = vol > tol_volume
     clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
 
