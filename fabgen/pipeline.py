@@ -291,6 +291,27 @@ def _bisection_mids(good: float, bad: float, depth: int) -> list[float]:
     return [mid, *_bisection_mids(good, mid, depth - 1), *_bisection_mids(mid, bad, depth - 1)]
 
 
+def _motion_solver(cp: CreasePattern) -> Callable[[np.ndarray], Any]:
+    """``angles (s,) rad -> Motion``: the motion at crease folds (magnitudes), the fold
+    coefficients and topology of a one-sheet pattern worked out once (the same numbers as
+    :func:`fold_structure`, which glued sheets go through)."""
+    from fabgen.geometry.mesh import topology
+    from fabgen.kinematics.motion import Motion, assemble
+
+    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
+    if cp.n_sheets != 1:
+        return lambda at: fold_structure(cp, sign * np.asarray(at)).motion
+    topo = topology(cp.faces, cp.n_vertices)
+    coeff = structure_coefficients(cp)
+
+    def solve(at: np.ndarray) -> Any:
+        driver = sign * np.asarray(at, dtype=float)
+        fold = fold_angles(coeff, driver)
+        return Motion(driver_angle=driver, vertices=assemble(cp, topo, fold)[0], fold_angle=fold)
+
+    return solve
+
+
 def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
     """The interference sweep over the motion states, with the collision-free range's ends
     refined by bisection between the last free and the first colliding state.
@@ -298,23 +319,26 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
     The panels' solids are built once, and every state is swept once: the bisection's states
     are kept and merged with the coarse ones, in angle order. The motion is solved in
     batches (all states one bisection might visit in ``REFINE_BATCH`` steps at once), the
-    sweep only for the states it visits.
+    sweep only for the states it visits; the plan's own motion is used when ``angles`` are
+    its states.
     """
     from fabgen.fabrication.interference import combine, prepare, sweep_state
     from fabgen.fabrication.panels import face_transforms
 
     cp = plan.cp
-    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
     designed = abs(float(cp.fold_angle[cp.driver_edge]))
     prep = prepare(panels, cp)
     clock: dict[str, float] = {}
     placed: dict[float, tuple] = {}
     swept: dict[float, Any] = {}
+    solve = _motion_solver(cp)
+    own = plan.folded.motion
+    same = np.array_equal(np.asarray(angles, dtype=float), np.abs(own.driver_angle))
 
-    def place(at) -> None:
+    def place(at, motion=None) -> None:
         new = [a for a in dict.fromkeys(float(a) for a in at) if a not in placed and a not in swept]
         if new:
-            motion = fold_structure(cp, sign * np.array(new)).motion
+            motion = solve(np.array(new)) if motion is None else motion
             rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
             driver, rho = np.abs(motion.driver_angle), motion.fold_angle
             for k, a in enumerate(new):
@@ -327,7 +351,8 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
             swept[a] = sweep_state(prep, rot, tr, angle, rho, clock=clock)
         return swept[a]
 
-    place(angles)
+    distinct = len(set(np.asarray(angles, dtype=float).tolist())) == len(angles)
+    place(angles, own if same and distinct else None)
     coarse = combine(prep, [state(a) for a in angles], designed, clock=clock)
     extra = []
     free = coarse.collision_free_range_deg

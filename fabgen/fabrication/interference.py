@@ -273,11 +273,27 @@ def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     # the centres' and half sides' round-off is far below this margin; the test is exact
     reach = 2.0 * float(half.max()) * (1 + 1e-9) + 1e-12 * size
     near = cKDTree(centre).query_pairs(reach, p=np.inf, output_type="ndarray")
-    a, b = np.minimum(near[:, 0], near[:, 1]), np.maximum(near[:, 0], near[:, 1])
-    meet = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+    a, b = near[:, 0], near[:, 1]  # a < b
+    meet = _boxes_meet(lo, hi, a, b)
     a, b = a[meet], b[meet]
     order = np.argsort(a.astype(np.int64) * f + b)
     return np.stack([a[order], b[order]], axis=1).astype(int)
+
+
+def _boxes_meet(lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(k,) bool``: the closed boxes ``a`` and ``b`` overlap on all three axes."""
+    out = np.ones(len(a), dtype=bool)
+    for c in range(3):  # column by column: numpy is slow reducing a trailing axis of 3
+        lo_c, hi_c = lo[:, c], hi[:, c]
+        out &= (lo_c[a] <= hi_c[b]) & (lo_c[b] <= hi_c[a])
+    return out
+
+
+def _box_gaps(lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(3, k)`` mm: how far apart the boxes ``a`` and ``b`` are on each axis (0 if they
+    overlap on it)."""
+    return np.stack([np.maximum(np.maximum(lo[b, c] - hi[a, c], lo[a, c] - hi[b, c]), 0.0)
+                     for c in range(3)])  # fmt: skip
 
 
 def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -317,7 +333,7 @@ def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     i = np.repeat(np.arange(len(key)), n)
     j = i + 1 + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
     a, b = box[i], box[j]  # a < b: sorted by box within a cell
-    meet = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+    meet = _boxes_meet(lo, hi, a, b)
     own = np.all(np.maximum(c_lo[a], c_lo[b]) == cells[i], axis=1)
     keep = meet & own
     a, b = a[keep], b[keep]
@@ -893,9 +909,10 @@ def _state_clearance(prep: Prepared, st: _Placed, eps: float, search_length: flo
         if len(done):
             new &= ~np.isin(keys, done)
         a, b = pairs[new, 0], pairs[new, 1]
-        gap = np.maximum(np.maximum(lo[b] - hi[a], lo[a] - hi[b]), 0.0)
-        balls = np.linalg.norm(st.centre[a] - st.centre[b], axis=1) - prep.radius[[a, b]].sum(0)
-        lower = np.maximum(np.linalg.norm(gap, axis=1), balls - 4 * eps)
+        gap = _box_gaps(lo, hi, a, b)
+        d = (st.centre[a] - st.centre[b]).T
+        balls = np.sqrt(_dot(d, d)) - prep.radius[a] - prep.radius[b]
+        lower = np.maximum(np.sqrt(_dot(gap, gap)), balls - 4 * eps)
         best = _clearance(prep.solids, st, pairs[new], lower, best)
         if best <= reach or reach >= search_length:
             return best
@@ -934,16 +951,16 @@ def sweep_state(
     eps = 1e-9 * size
     pairs = box_pairs(lo - 2 * eps, hi + 2 * eps)  # a little wider, then the exact test
     pairs = pairs[~_contains(prep.hinge_keys, _pair_keys(pairs, n_faces))]
-    box_gap = np.maximum(np.maximum(lo[pairs[:, 1]] - hi[pairs[:, 0]],
-                                    lo[pairs[:, 0]] - hi[pairs[:, 1]]), 0.0)  # fmt: skip
-    meet = pairs[np.all(box_gap <= 2 * eps, axis=1)]
+    box_gap = _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1])
+    meet = pairs[(box_gap[0] <= 2 * eps) & (box_gap[1] <= 2 * eps) & (box_gap[2] <= 2 * eps)]
     clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
 
     start = time.perf_counter()
     i, j = meet[:, 0], meet[:, 1]
     # disjoint balls: nothing to test; the rest by the face normals
     reach = prep.radius[i] + prep.radius[j] + 4 * eps
-    near = meet[np.einsum("ki,ki->k", d := st.centre[i] - st.centre[j], d) <= reach**2]
+    d = (st.centre[i] - st.centre[j]).T
+    near = meet[_dot(d, d) <= reach**2]
     delta, g = st.axis_overlap(near[:, 0], near[:, 1])
     keep = _slab_bound(delta, np.minimum(prep.radius[near[:, 0]], prep.radius[near[:, 1]]))
     keep = keep > tol_volume
