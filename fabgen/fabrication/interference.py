@@ -189,13 +189,14 @@ def panel_pairs(cp: CreasePattern) -> PanelPairs:
     v_sorted, f_sorted = v_ids[order], f_ids[order]
     starts = np.flatnonzero(np.r_[True, v_sorted[1:] != v_sorted[:-1]])
     ends = np.r_[starts[1:], len(v_sorted)]
-    pairs = []
-    for s, e in zip(starts, ends, strict=True):
-        if e - s > 1:
-            group = np.unique(f_sorted[s:e])
-            i, j = np.triu_indices(len(group), 1)
-            pairs.append(np.stack([group[i], group[j]], axis=1))
-    touching = np.unique(np.concatenate(pairs), axis=0) if pairs else np.zeros((0, 2), int)
+    # each entry meets the later entries of its vertex's group (faces ascending in it)
+    end = np.repeat(ends, ends - starts)
+    n = end - np.arange(len(v_sorted)) - 1
+    i = np.repeat(np.arange(len(v_sorted)), n)
+    j = i + 1 + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
+    a, b = f_sorted[i], f_sorted[j]
+    keys = np.unique(a[a < b].astype(np.int64) * len(cp.faces) + b[a < b])
+    touching = np.stack(np.divmod(keys, len(cp.faces)), axis=1).astype(int)
     if len(touching) and len(hinge):
         key_t = touching[:, 0] * len(cp.faces) + touching[:, 1]
         key_h = hinge[:, 0] * len(cp.faces) + hinge[:, 1]
