@@ -11,6 +11,7 @@ import pytest
 from fabgen.config import load_config
 from fabgen.fabrication.interference import (
     InterferenceResult,
+    _grid_box_pairs,
     box_pairs,
     hinge_fold_angles,
     overlap_bounds,
@@ -260,7 +261,22 @@ def test_box_pairs_equal_brute_force():
         hi[:5] = lo[:5]  # degenerate boxes touch too
         meet = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
         i, j = np.nonzero(np.triu(meet, 1))
-        assert np.array_equal(box_pairs(lo, hi), np.stack([i, j], axis=1))
+        assert np.array_equal(box_pairs(lo, hi), np.stack([i, j], axis=1))  # k-d tree
+        assert np.array_equal(_grid_box_pairs(lo, hi), np.stack([i, j], axis=1))
+
+
+def test_touching_pairs_equal_brute_force():
+    cp = build(load_config("configs/helix_strip.yaml")).cp
+    assert len(cp.glue) == 0  # shared vertex ids are shared points
+    pp = panel_pairs(cp)
+    inc = np.zeros((cp.n_faces, cp.n_vertices), dtype=int)
+    np.put_along_axis(inc, cp.faces, 1, axis=1)
+    shared = inc @ inc.T
+    i, j = np.nonzero(np.triu(shared == 1, 1))  # one vertex in common: not across a hinge
+    assert len(i) > 10
+    assert np.array_equal(pp.touching, np.stack([i, j], axis=1))
+    hi, hj = np.nonzero(np.triu(shared == 2, 1))
+    assert {tuple(h) for h in pp.hinge.tolist()} == set(zip(hi.tolist(), hj.tolist(), strict=True))
 
 
 def test_box_pairs_on_the_grid_with_mixed_sizes():
