@@ -283,18 +283,14 @@ def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 
 def _boxes_meet(lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``(k,) bool``: the closed boxes ``a`` and ``b`` overlap on all three axes."""
-    out = np.ones(len(a), dtype=bool)
-    for c in range(3):  # column by column: numpy is slow reducing a trailing axis of 3
-        lo_c, hi_c = lo[:, c], hi[:, c]
-        out &= (lo_c[a] <= hi_c[b]) & (lo_c[b] <= hi_c[a])
-    return out
+    m = (lo[a] <= hi[b]) & (lo[b] <= hi[a])  # (k, 3)
+    return m[:, 0] & m[:, 1] & m[:, 2]  # numpy is slow reducing a trailing axis of 3
 
 
 def _box_gaps(lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``(3, k)`` mm: how far apart the boxes ``a`` and ``b`` are on each axis (0 if they
     overlap on it)."""
-    return np.stack([np.maximum(np.maximum(lo[b, c] - hi[a, c], lo[a, c] - hi[b, c]), 0.0)
-                     for c in range(3)])  # fmt: skip
+    return np.maximum(np.maximum(lo[b] - hi[a], lo[a] - hi[b]), 0.0).T
 
 
 def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -863,29 +859,58 @@ class StateResult:
         return len(self.pairs) > 0
 
 
+#: Pairs tested together: the arrays of a chunk (``(12, 6, k)`` floats) stay in cache.
+PAIR_CHUNK = 2048
+
+
 def _decide_overlaps(
-    prep: Prepared, st: _Placed, cand: np.ndarray, g: dict[str, np.ndarray], tol_volume: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Volumes of candidate pairs: numpy bounds, manifold3d where they decide nothing.
+    prep: Prepared,
+    st: _Placed,
+    near: np.ndarray,
+    radius: np.ndarray,
+    tol_volume: float,
+    clock: dict[str, float],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Which pairs collide, in one pass per chunk of pairs: SAT, then numpy volume bounds
+    on the pairs it keeps (from the same projections), manifold3d where they decide nothing.
 
     Args:
-        g: the pairs' :meth:`_Placed.gather`.
+        near: ``(k, 2)`` pairs; radius: ``(k,)`` mm: the smaller panel's ball radius.
 
     Returns:
-        ``(k,) float, mm^3`` (exact, or a lower bound above ``tol_volume``, or an upper bound
-        below it), ``(k,) bool`` which are exact, and ``(k,)`` upper bounds (mm^3; ``inf``
-        where the lower bound decided, see :func:`_exact_overlaps`).
+        The candidates left by the SAT ``(c, 2)``; their volumes ``(c,) float, mm^3``
+        (exact, or a lower bound above ``tol_volume``, or an upper bound below it); ``(c,)
+        bool`` which are exact; ``(c,)`` upper bounds (mm^3; ``inf`` where the lower bound
+        decided, see :func:`_exact_overlaps`).
     """
     # margins over the bounds' round-off, so that only clear cases skip manifold3d
     hit_above, free_below = tol_volume * (1 + 1e-6) + 1e-9, tol_volume * (1 - 1e-6)
-    lower, upper = _bounds_from_heights(
-        g["pa"], g["pb"], g["na"], g["nb"], g["h_ab"], g["h_ba"], g["own_a"][1],
-        g["own_b"][1], hit_above,
-    )  # fmt: skip
-    exact = (lower <= hit_above) & (upper >= free_below)
-    vol = np.where(upper < free_below, upper, lower)
-    vol[exact] = intersection_volumes(prep.solids, st.mats, cand[exact])
-    return vol, exact, np.where(exact, vol, upper)
+    cand, lower, upper = [np.zeros((0, 2), dtype=int)], [np.zeros(0)], [np.zeros(0)]
+    for c in range(0, len(near), PAIR_CHUNK):
+        start = time.perf_counter()
+        part = near[c : c + PAIR_CHUNK]
+        delta, g = st.axis_overlap(part[:, 0], part[:, 1])
+        keep = _slab_bound(delta, radius[c : c + PAIR_CHUNK]) > tol_volume
+        clock["sat"] = clock.get("sat", 0.0) + time.perf_counter() - start
+        start = time.perf_counter()
+        if keep.any():
+            k = {n: tuple(x[..., keep] for x in v) if isinstance(v, tuple) else v[..., keep]
+                 for n, v in g.items()}  # fmt: skip
+            lo, up = _bounds_from_heights(
+                k["pa"], k["pb"], k["na"], k["nb"], k["h_ab"], k["h_ba"], k["own_a"][1],
+                k["own_b"][1], hit_above,
+            )  # fmt: skip
+            cand.append(part[keep])
+            lower.append(lo)
+            upper.append(up)
+        clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
+    start = time.perf_counter()
+    pairs, low, up = np.concatenate(cand), np.concatenate(lower), np.concatenate(upper)
+    exact = (low <= hit_above) & (up >= free_below)
+    vol = np.where(up < free_below, up, low)
+    vol[exact] = intersection_volumes(prep.solids, st.mats, pairs[exact])
+    clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
+    return pairs, vol, exact, np.where(exact, vol, up)
 
 
 def _state_clearance(prep: Prepared, st: _Placed, eps: float, search_length: float) -> float:
@@ -962,18 +987,10 @@ def sweep_state(
     reach = prep.radius[i] + prep.radius[j] + 4 * eps
     d = (st.centre[i] - st.centre[j]).T
     near = meet[_dot(d, d) <= reach**2]
-    delta, g = st.axis_overlap(near[:, 0], near[:, 1])
-    keep = _slab_bound(delta, np.minimum(prep.radius[near[:, 0]], prep.radius[near[:, 1]]))
-    keep = keep > tol_volume
-    cand = near[keep]
-    g = {k: tuple(x[..., keep] for x in v) if isinstance(v, tuple) else v[..., keep]
-         for k, v in g.items()}  # fmt: skip
-    clock["sat"] = clock.get("sat", 0.0) + time.perf_counter() - start
-
-    start = time.perf_counter()
-    vol, exact, upper = _decide_overlaps(prep, st, cand, g, tol_volume)
+    clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
+    radius = np.minimum(prep.radius[near[:, 0]], prep.radius[near[:, 1]])
+    cand, vol, exact, upper = _decide_overlaps(prep, st, near, radius, tol_volume, clock)
     hit = vol > tol_volume
-    clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
 
     h_hit = np.flatnonzero(hinge_hit)
     start = time.perf_counter()
