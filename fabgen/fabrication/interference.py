@@ -5,17 +5,22 @@ Its manifold3d solid is built once, in crease-pattern coordinates, and moved rig
 state (``Manifold.transform`` with ``[R | t]``). Per state:
 
 1. broad phase: axis-aligned boxes of the placed vertices (a convex panel's box is exactly
-   the box of its 8 vertices) on a uniform grid of about one box per cell, vectorised in
-   numpy (linear in the panels); every pair whose boxes overlap is kept, none other;
-2. separating-axis filter (numpy, rigorous): a pair is dropped only when some face normal of
-   either panel proves the intersection volume at most ``tol_volume``: the intersection lies
-   in the slab where the two projections overlap (width ``delta``) and in the smaller
-   panel's circumscribed ball (radius ``r``), so its volume is at most
-   ``max(delta, 0) * pi r^2``;
-3. bounds (numpy, rigorous) from the corners of the intersection: two tetrahedra on them
-   lie inside it, their boxes (in four frames) hold it; where the tetrahedra exceed
-   ``tol_volume`` the pair collides, where a box is below it the pair does not, without a
-   boolean;
+   the box of its 8 vertices); every pair whose boxes overlap is kept, none other. Boxes of
+   similar size go through a k-d tree of their centres (scipy), others through a uniform
+   grid of about one box per cell (numpy); both linear in the panels;
+2. separating-axis filter (numpy, rigorous): pairs whose balls (about each panel's vertex
+   mean, radius fixed in its own frame) are disjoint are dropped; of the others, a pair is
+   dropped only when some face normal of either panel proves the intersection volume at
+   most ``tol_volume``: the intersection lies in the slab where the two projections
+   overlap (width ``delta``) and in the smaller panel's ball (radius ``r``), so its volume
+   is at most ``max(delta, 0) * pi r^2``. A panel's projections on its own normals are
+   taken once per state; a pair needs only each one's vertices on the other's normals;
+3. bounds (numpy, rigorous) from the corners of the intersection, on the same projections
+   in the same pass: every edge of either panel clipped to the other (Cyrus-Beck) ends in
+   corners; two tetrahedra on them lie inside it, their boxes (in four frames) hold it;
+   where the tetrahedra exceed ``tol_volume`` the pair collides, where a box is below it
+   the pair does not, without a boolean (arrays are laid out pair last, in chunks, so that
+   numpy reduces the small axes fast and the chunk stays in cache);
 4. exact phase: ``(a ^ b).volume()`` with manifold3d for the pairs left undecided, and for
    the colliding pairs of the states that ``first_collision`` reports that may be their
    largest overlap; a pair collides when that volume exceeds ``tol_volume``.
@@ -40,7 +45,7 @@ Clearance is measured between panels that share no vertex (and are not hinge pai
 exact distance of their boundaries by manifold3d's ``Manifold.min_gap`` (triangle-to-triangle
 distances; the installed version has it), searched up to ``search_length`` mm (the reported
 value is capped there, so it is exact below the cap), pairs visited in order of a lower bound
-of their distance (box distance, face-normal separation) until no nearer pair can exist;
+of their distance (box and ball distance, face-normal separation) until no nearer pair can exist;
 the broad phase for it reaches half a panel first, and further only when
 no gap that short is found.
 """
