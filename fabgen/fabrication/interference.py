@@ -813,7 +813,7 @@ def _place(prep: Prepared, rot: np.ndarray, t: np.ndarray) -> _Placed:
     """The panels moved by ``x = R x_cp + t`` (``(f, 3, 3)``, ``(f, 3)``)."""
     placed = np.einsum("fij,fkj->fki", rot, prep.panels.vertices) + t[:, None, :]
     verts = _pair_last(placed)
-    normals = _pair_last(np.einsum("fij,fkj->fki", rot, prep.normals))
+    normals = _pair_last(prep.normals @ np.swapaxes(rot, 1, 2))
     own_lo, own_hi = _own_extent(verts, normals)
     return _Placed(
         placed=placed,
@@ -824,7 +824,7 @@ def _place(prep: Prepared, rot: np.ndarray, t: np.ndarray) -> _Placed:
         own_hi=own_hi,
         lo=placed.min(axis=1),
         hi=placed.max(axis=1),
-        centre=np.einsum("fij,fj->fi", rot, prep.centre) + t,
+        centre=(rot @ prep.centre[..., None])[..., 0] + t,
         scale=np.abs(placed).max(axis=(1, 2)),
     )
 
