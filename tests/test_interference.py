@@ -13,9 +13,11 @@ from fabgen.fabrication.interference import (
     InterferenceResult,
     _grid_box_pairs,
     box_pairs,
+    face_axis_overlap,
     hinge_fold_angles,
     overlap_bounds,
     panel_pairs,
+    separated,
     sweep,
     to_report,
 )
@@ -353,6 +355,20 @@ def test_overlap_bounds_hold_the_exact_volume():
     corner = pa[:1] + (np.ptp(pa[0], axis=0) - 1e-3)
     lo, up = overlap_bounds(pa[:1], corner)
     assert up[0] < 1e-6 and lo[0] <= _volume(pa[0], corner[0]) <= up[0]
+
+
+def test_separating_axes_drop_only_pairs_below_the_tolerance():
+    rng = np.random.default_rng(5)
+    pa, pb = _random_hexahedra(rng, 400), _random_hexahedra(rng, 400)
+    exact = np.array([_volume(a, b) for a, b in zip(pa, pb, strict=True)])
+    apart = separated(pa, pb, TOL_VOLUME)
+    assert apart.sum() > 50 and (~apart).sum() > 50
+    assert np.all(exact[apart] <= TOL_VOLUME)
+    # a negative overlap is a gap: no closer than it (vertex distances bound it above)
+    gap = -face_axis_overlap(pa, pb)
+    far = gap > 0
+    closest = np.linalg.norm(pa[:, :, None] - pb[:, None], axis=-1).min(axis=(1, 2))
+    assert far.sum() > 20 and np.all(exact[far] == 0) and np.all(gap[far] <= closest[far])
 
 
 def test_pipeline_sweep_merges_its_states_like_one_sweep():
