@@ -11,10 +11,13 @@ import pytest
 from fabgen.config import load_config
 from fabgen.fabrication.interference import (
     InterferenceResult,
+    _grid_box_pairs,
     box_pairs,
+    face_axis_overlap,
     hinge_fold_angles,
     overlap_bounds,
     panel_pairs,
+    separated,
     sweep,
     to_report,
 )
@@ -260,7 +263,22 @@ def test_box_pairs_equal_brute_force():
         hi[:5] = lo[:5]  # degenerate boxes touch too
         meet = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
         i, j = np.nonzero(np.triu(meet, 1))
-        assert np.array_equal(box_pairs(lo, hi), np.stack([i, j], axis=1))
+        assert np.array_equal(box_pairs(lo, hi), np.stack([i, j], axis=1))  # k-d tree
+        assert np.array_equal(_grid_box_pairs(lo, hi), np.stack([i, j], axis=1))
+
+
+def test_touching_pairs_equal_brute_force():
+    cp = build(load_config("configs/helix_strip.yaml")).cp
+    assert len(cp.glue) == 0  # shared vertex ids are shared points
+    pp = panel_pairs(cp)
+    inc = np.zeros((cp.n_faces, cp.n_vertices), dtype=int)
+    np.put_along_axis(inc, cp.faces, 1, axis=1)
+    shared = inc @ inc.T
+    i, j = np.nonzero(np.triu(shared == 1, 1))  # one vertex in common: not across a hinge
+    assert len(i) > 10
+    assert np.array_equal(pp.touching, np.stack([i, j], axis=1))
+    hi, hj = np.nonzero(np.triu(shared == 2, 1))
+    assert {tuple(h) for h in pp.hinge.tolist()} == set(zip(hi.tolist(), hj.tolist(), strict=True))
 
 
 def test_box_pairs_on_the_grid_with_mixed_sizes():
@@ -337,6 +355,20 @@ def test_overlap_bounds_hold_the_exact_volume():
     corner = pa[:1] + (np.ptp(pa[0], axis=0) - 1e-3)
     lo, up = overlap_bounds(pa[:1], corner)
     assert up[0] < 1e-6 and lo[0] <= _volume(pa[0], corner[0]) <= up[0]
+
+
+def test_separating_axes_drop_only_pairs_below_the_tolerance():
+    rng = np.random.default_rng(5)
+    pa, pb = _random_hexahedra(rng, 400), _random_hexahedra(rng, 400)
+    exact = np.array([_volume(a, b) for a, b in zip(pa, pb, strict=True)])
+    apart = separated(pa, pb, TOL_VOLUME)
+    assert apart.sum() > 50 and (~apart).sum() > 50
+    assert np.all(exact[apart] <= TOL_VOLUME)
+    # a negative overlap is a gap: no closer than it (vertex distances bound it above)
+    gap = -face_axis_overlap(pa, pb)
+    far = gap > 0
+    closest = np.linalg.norm(pa[:, :, None] - pb[:, None], axis=-1).min(axis=(1, 2))
+    assert far.sum() > 20 and np.all(exact[far] == 0) and np.all(gap[far] <= closest[far])
 
 
 def test_pipeline_sweep_merges_its_states_like_one_sweep():
