@@ -134,6 +134,55 @@ def _polyline_points(p: dict) -> np.ndarray:
     return frenet_polyline(lengths, turn, twist) * p["scale"] + np.asarray(p["offset"])
 
 
+def _joined_points(p: dict) -> np.ndarray:
+    """Curved parts joined by exactly straight runs, as polylines exported from other tools
+    have them: a curved polyline, then ``count`` collinear samples put into segment ``at``
+    (interpolated between its ends, so straight to round-off, not bit for bit)."""
+    m = p["segments"]
+    rng = np.random.default_rng(p["seed"])
+    lengths = p["length"] * rng.uniform(0.7, 1.3, m)
+    turn = p["turn"] * rng.uniform(0.6, 1.4, m - 1)
+    twist = p["twist"] * rng.uniform(-1.0, 1.0, m - 1)
+    curved = frenet_polyline(lengths, turn, twist) * p["scale"] + np.asarray(p["offset"])
+    parts, start = [], 0
+    for at, count in sorted(p["runs"]):
+        t = np.linspace(0.0, 1.0, count + 2)[:-1, None]
+        parts += [curved[start:at], curved[at] + t * (curved[at + 1] - curved[at])]
+        start = at + 1
+    return np.concatenate([*parts, curved[start:]])
+
+
+@st.composite
+def joined_polylines(draw) -> Curve:
+    """:func:`_joined_points`' parameters: 1 to 3 runs of 1 to 10 collinear samples, mostly
+    between curved parts, sometimes at an end of the curve."""
+    m = draw(st.integers(4, 24))
+    at = st.integers(1, m - 2) if draw(st.integers(0, 4)) else st.sampled_from([0, m - 1])
+    runs = draw(
+        st.lists(
+            st.tuples(at, st.integers(1, 10)), min_size=1, max_size=3, unique_by=lambda r: r[0]
+        )
+    )
+    # not a 0.1 mm curve 470 mm from the origin: its round-off scales with the distance, which
+    # this file's bound (size over panel height) leaves out; the general property has those
+    scale = draw(st.sampled_from([1.0, 1.0, 0.01, 100.0]))
+    return Curve(
+        "joined",
+        {
+            "segments": m,
+            "seed": draw(st.integers(0, 2**32 - 1)),
+            "length": draw(st.floats(2, 20)),
+            "turn": draw(st.floats(0.05, 0.6)),
+            "twist": draw(st.floats(0.0, 0.3)),
+            "runs": runs,
+            "scale": scale,
+            "offset": draw(st.sampled_from([[0.0, 0.0, 0.0], [250.0, -400.0, 90.0]]))
+            if scale >= 1
+            else [0.0, 0.0, 0.0],
+        },
+    )
+
+
 def _smooth_polyline_points(p: dict) -> np.ndarray:
     """A long, slowly varying polyline (curvature and torsion drift along it)."""
     k = np.arange(p["segments"], dtype=float)
@@ -147,7 +196,7 @@ def _smooth_polyline_points(p: dict) -> np.ndarray:
 class Curve:
     """A made-up curve: what produced it (printed when a case fails) and its sampled points."""
 
-    label: str  # helix | bspline | polyline | smooth_polyline
+    label: str  # helix | bspline | polyline | smooth_polyline | joined
     params: dict = field(default_factory=dict)
 
     def points(self) -> np.ndarray:
@@ -160,6 +209,8 @@ class Curve:
             ctrl = np.asarray(p["control_points"])
             pts = bspline_points(ctrl, p["degree"], p["samples"])
             return clean_polyline(pts, "curve.samples")[0]
+        if self.label == "joined":
+            return clean_polyline(_joined_points(p), "curve.points")[0]
         maker = _polyline_points if self.label == "polyline" else _smooth_polyline_points
         given = clean_polyline(maker(p), "curve.points")[0]
         if p.get("samples") is None:
@@ -262,7 +313,7 @@ fractions = st.floats(-3.0, -0.3).map(lambda e: 10.0**e)  # 0.1 % to 50 % of the
 
 
 @st.composite
-def designs(draw, kinds=KINDS, large_ok: bool = True) -> Design:
+def designs(draw, kinds=KINDS, large_ok: bool = True, curve=None) -> Design:
     kind = draw(st.sampled_from(kinds))
     fold = draw(st.one_of(st.floats(1.0, 179.0), st.sampled_from([1.0, 5.0, 90.0, 175.0, 179.0])))
     rel: dict = {}
@@ -281,7 +332,7 @@ def designs(draw, kinds=KINDS, large_ok: bool = True) -> Design:
         cells = (draw(st.integers(1, 3)), draw(st.integers(1, 3)))
     # cellular blocks and long motions cost the most: keep large curves to the cheap kinds
     heavy = kind in ("tessellation", "cylinder", "cellular")
-    curve = draw(curves(large_ok=large_ok and not heavy))
+    curve = draw(curve if curve is not None else curves(large_ok=large_ok and not heavy))
     return Design(
         curve, kind, fold, draw(st.sampled_from([1, -1])), rel, cells, draw(st.integers(2, 6))
     )
@@ -321,6 +372,7 @@ CURVE_MODELS = {
     "polyline": models.PolylineCurve,
     "bspline": models.BsplineCurve,
     "smooth_polyline": models.PolylineCurve,
+    "joined": models.PolylineCurve,
 }
 
 
@@ -701,35 +753,100 @@ def test_rulings_that_cross_the_crease_are_refused_by_name(kind, points, fold, s
     _check_points(_designed(kind, points, fold, amplitude=0.0, **sizes), points)
 
 
-@pytest.mark.parametrize(
-    "kind, sizes",
-    [
-        ("tessellation", {"strips_left": [2.0, 2.0], "strips_right": [2.0], "amplitude": 0.0}),
-        ("cellular", {"width_a": 2.0, "width_b": 2.0}),
-    ],
-)
-def test_a_straight_run_builds_or_is_refused_by_name(kind, sizes):
+STRAIGHT_SIZES = [
+    ("tessellation", {"strips_left": [2.0, 2.0], "strips_right": [2.0], "amplitude": 0.0}),
+    ("cellular", {"width_a": 2.0, "width_b": 2.0}),
+]
+
+
+def _mirrored_at_the_end(points: np.ndarray) -> np.ndarray:
+    """The polyline and its mirror image in the plane square to its last segment through its
+    last point: an arch whose straight end run becomes a straight run inside."""
+    d = (points[-1] - points[-2]) / np.linalg.norm(points[-1] - points[-2])
+    back = points[-2::-1]
+    return np.concatenate([points, back - 2 * ((back - points[-1]) @ d)[:, None] * d])
+
+
+#: STRAIGHT_RUN and its mirror image: samples 3 to 9 on one line (straight at 4 to 8).
+INNER_RUN = _mirrored_at_the_end(STRAIGHT_RUN)
+
+
+def _run_rulings_stay_flat(built: Built, points: np.ndarray) -> None:
+    """On a straight run the rulings stay flat in every state of the motion (``k = 0``)."""
+    cp = built.cp
+    t = np.diff(points, axis=0)
+    t /= np.linalg.norm(t, axis=1)[:, None]
+    straight = np.nonzero(np.linalg.norm(np.diff(t, axis=0), axis=1) < 1e-13)[0] + 1
+    assert len(straight)
+    pos = np.full(cp.n_vertices, -1)  # sample index along its row, -1 off the listed rows
+    for row in cp.curve_vertices:
+        pos[row] = np.arange(len(row))
+    pa, pb = pos[cp.edges].T
+    across = (pa == pb) | (pa < 0) | (pb < 0)  # rows run along the curve, rulings across
+    ruling = across & (np.isin(pa, straight) | np.isin(pb, straight))
+    assert ruling.sum() >= len(straight)
+    assert set(cp.assignment[ruling]) == {"F"}
+    folded = fold_structure(cp, np.radians(np.linspace(10.0, 170.0, 5)))
+    assert np.abs(folded.motion.fold_angle[:, ruling]).max() < 1e-9
+
+
+@pytest.mark.parametrize("points", [STRAIGHT_RUN, INNER_RUN], ids=["at the end", "inside"])
+@pytest.mark.parametrize("kind, sizes", STRAIGHT_SIZES)
+def test_a_straight_run_builds_exactly(kind, sizes, points):
     """Found here: an exactly straight run ended in 'vertex 18 asks a fold of edge 32 that its
-    neighbours contradict', a KinematicsError naming no key (the degree-4 relations there are
-    ``0 = k * 0`` with ``k`` pure round-off). Now refused by ``curve``, with the samples."""
-    design = _designed(kind, STRAIGHT_RUN, 90.0, **sizes)
+    neighbours contradict' (the degree-4 relations there are ``0 = k * 0`` with ``k`` pure
+    round-off, through which the coefficients were carried), then was refused by ``curve``.
+    Now ``k`` at round-off is 0 and the motion comes through the rows: one DOF, exact."""
+    design = _designed(kind, points, 90.0, **sizes)
+    built = build(design, points)  # no refusal
+    assert_exact(design, points, built, known_ok=False)
+    _run_rulings_stay_flat(built, points)
+
+
+def test_a_resampled_straight_run_builds_exactly():
+    """The run resampled (collinear to round-off, not bit for bit) builds too, and so does a
+    strip on the same curve."""
+    points = resample_polyline(STRAIGHT_RUN, 30)
+    sizes = {"strips_left": [0.2], "strips_right": [0.2], "amplitude": 0.0}
+    design = _designed("tessellation", points, 90.0, **sizes)
+    built = build(design, points)
+    assert_exact(design, points, built, known_ok=False)
+    _run_rulings_stay_flat(built, points)
+    _check_points(_designed("strip", points, 90.0, width=4.0), points)
+
+
+@pytest.mark.parametrize("kind, sizes", STRAIGHT_SIZES)
+def test_a_nearly_straight_run_is_refused_by_name(kind, sizes):
+    """A run turning by 1e-9 rad at each sample is neither straight (its rulings and degree-4
+    ratios are set by round-off) nor bent enough to carry the motion: refused by ``curve``."""
+    points = INNER_RUN.copy()
+    points[4:6, 0] += [1e-8, -1e-8]
+    design = _designed(kind, points, 90.0, **sizes)
     with pytest.raises(GeometryError) as refusal:
-        build(design, STRAIGHT_RUN)
-    assert_named_refusal(refusal.value, design, len(STRAIGHT_RUN))
+        build(design, points)
+    assert_named_refusal(refusal.value, design, len(points))
     assert refusal.value.key == "curve"
-    assert "straight at samples 4 to 5" in refusal.value.message
+    assert "nearly straight at samples 4 to 6" in refusal.value.message
     assert refusal.value.vertex == 4
 
 
-def test_a_straight_run_is_refused_however_it_is_sampled():
-    """A straight run at the curve's end, and the run resampled: the refusal names the
-    samples of the run, and a strip on the same curve still builds exactly."""
-    points = resample_polyline(STRAIGHT_RUN, 30)
-    sizes = {"strips_left": [2.0], "strips_right": [2.0], "amplitude": 0.0}
-    design = _designed("tessellation", points, 90.0, **sizes)
-    with pytest.raises(GeometryError, match=r"^curve: the curve runs straight at samples"):
-        build(design, points)
-    _check_points(_designed("strip", points, 90.0, width=4.0), points)
+@settings(max_examples=30 * SCALE)
+@given(designs(kinds=("tessellation", "cylinder", "cellular"), curve=joined_polylines()))
+def test_straight_runs_build_exactly_or_are_refused_by_name(design):
+    """Curved parts joined by collinear runs of 1 to 10 samples: the trimmed strips build a
+    verified one-DOF structure, or are refused by name (a KinematicsError fails)."""
+    points = design.curve.points()
+    with np.errstate(all="ignore"):
+        try:
+            built = build(design, points)
+        except GeometryError as err:
+            event(f"refused: {err.key}")
+            assert_named_refusal(err, design, len(points))
+            # the runs are exactly straight, the rest bends: neither is refused as straight
+            assert not re.search(r"curve (is|runs( nearly)?) straight", err.message), err.message
+            return
+        assert_exact(design, points, built, known_ok=False)
+    event(f"built: {design.kind}")
 
 
 @pytest.mark.parametrize(

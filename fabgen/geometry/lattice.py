@@ -21,6 +21,7 @@ from fabgen.geometry.strip import ruling_refusal, width_limit
 from fabgen.geometry.vfold import VRulings
 
 __all__ = [
+    "EXACT_TURN",
     "STRAIGHT_TURN",
     "Lattice",
     "cellular_sheets",
@@ -83,21 +84,33 @@ class Lattice:
 
 #: A crease vertex turning by less than this (rad) counts as straight for trimmed strips.
 STRAIGHT_TURN = 1e-6
+#: ... and by less than this as exactly straight (collinear samples, to round-off), or by less
+#: than the round-off of its tangents where that is larger (see :func:`_turn_roundoff`).
+EXACT_TURN = 1e-13
 
 
-def _refuse_straight_runs(T: np.ndarray) -> None:
-    """Trimmed strips need the crease to turn at every interior vertex.
+def _turn_roundoff(points: np.ndarray) -> np.ndarray:
+    """Round-off ``(n - 1,)`` rad of the turn at each interior vertex: the tangents are
+    differences of coordinates that carry ``eps`` times their distance from the origin, over
+    the shorter of the two segments (1e-15 is ``eps`` times 4.5)."""
+    h = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    return 1e-15 * float(np.abs(points).max()) / np.minimum(h[:-1], h[1:])
 
-    On a straight run the rulings are flat and every strip boundary is a straight line: at
-    each of its vertices one relation of the degree-4 motion is ``0 = k * 0`` with ``k`` pure
-    round-off, and the motion, carried through it, contradicts itself. A wholly straight
-    crease is worse: its parallel fold lines fold one by one (two or three DOF).
+
+def _refuse_straight_runs(points: np.ndarray, T: np.ndarray) -> None:
+    """Trimmed strips need the crease to bend somewhere, and to bend clearly or not at all.
+
+    Where the crease runs exactly straight its rulings are square to it and flat, every
+    strip boundary is straight, and the degree-4 relations there say ``0 = k * 0`` (``k`` at
+    round-off, taken as 0 by ``degree4.FLAT_RATIO``): the motion comes through the rows from
+    the parts that bend, so such runs build. A vertex turning by ``EXACT_TURN`` (or the
+    round-off of its tangents) to ``STRAIGHT_TURN`` is neither: its rulings and ratio are set
+    by differences at round-off (``k`` near 1e-12 .. 1e-6, too small to carry the motion, too
+    large to be dropped). A wholly straight crease is refused too: its parallel fold lines
+    fold one by one (two or three DOF).
     """
     turn = np.linalg.norm(T[1:] - T[:-1], axis=1)
-    straight = np.nonzero(turn < STRAIGHT_TURN)[0] + 1  # crease vertices
-    if not len(straight):
-        return
-    if len(straight) == len(turn):
+    if np.all(turn < STRAIGHT_TURN):
         raise GeometryError(
             "curve",
             f"the curve is straight (samples 0 to {len(T)}, turning by less than "
@@ -105,14 +118,19 @@ def _refuse_straight_runs(T: np.ndarray) -> None:
             "a tessellation or cellular block needs a curve that bends (a straight strip "
             "builds as type: strip)",
         )
-    breaks = np.nonzero(np.diff(straight) > 1)[0]
-    first, last = int(straight[0]), int(straight[breaks[0]] if len(breaks) else straight[-1])
+    exact = np.maximum(EXACT_TURN, _turn_roundoff(points))
+    nearly = np.nonzero((turn >= exact) & (turn < STRAIGHT_TURN))[0] + 1  # crease vertices
+    if not len(nearly):
+        return
+    breaks = np.nonzero(np.diff(nearly) > 1)[0]
+    first, last = int(nearly[0]), int(nearly[breaks[0]] if len(breaks) else nearly[-1])
+    more = f", and {len(breaks)} more run(s)" if len(breaks) else ""
     raise GeometryError(
         "curve",
-        f"the curve runs straight at samples {first} to {last} (turning by less than "
-        f"{STRAIGHT_TURN:g} rad{f', and {len(breaks)} more run(s)' if len(breaks) else ''}): "
-        "trimmed strips need it to bend at every sample; bend it there, or sample it so that "
-        "no sample falls inside a straight run",
+        f"the curve runs nearly straight at samples {first} to {last} (turning by as little "
+        f"as {turn[nearly - 1].min():.2g} rad, above round-off but below {STRAIGHT_TURN:g}{more}): "
+        "trimmed strips there would fold by round-off; bend it more there, or make the run "
+        "exactly straight (collinear samples)",
         vertex=first,
     )
 
@@ -126,11 +144,11 @@ def lattice(
         fold_angle: the crease fold angle of the V, radians (for messages).
 
     Raises:
-        GeometryError: a straight run of the crease, or a ruling within
+        GeometryError: a straight crease, a nearly straight run, or a ruling within
             :data:`MIN_RULING_ANGLE_DEG` of a crease edge.
     """
     T = frames.T
-    _refuse_straight_runs(T)
+    _refuse_straight_runs(points, T)
     # the same test as the strip's: signed, so a ruling that crosses the crease is caught
     _, _, _, bad = width_limit(points, frames, rulings)
     if bad:

@@ -21,6 +21,7 @@ from fabgen.geometry.mesh import Topology
 
 __all__ = [
     "CONSISTENCY_TOL",
+    "FLAT_RATIO",
     "Degree4Stars",
     "KinematicsError",
     "fold_coefficients",
@@ -28,6 +29,15 @@ __all__ = [
 ]
 
 _BRANCH_TOL = 1e-6  # rad: how far the designed state may be from an exact branch
+
+#: A ratio ``k`` at or below this is a crease flat by its sector angles (``s1 + s2 = pi``, as
+#: where the curve runs straight): ``cos((s1 + s2) / 2)`` is then the sectors' round-off
+#: (3e-16 on a plain mesh, times the crease pattern's size over its panels), not a fold. Taken
+#: as exactly 0, the crease stays flat and sets no scale for its other vertex: ``c / k`` at
+#: round-off over round-off would contradict the creases that do carry the motion. A genuine
+#: ``k`` this small (``lattice.EXACT_TURN`` keeps it near 1e-12 in trimmed strips) moves
+#: its crease by ``2 k tan(rho_driver / 2)`` if zeroed: 1e-9 rad at 178 degrees, at most.
+FLAT_RATIO = 1e-11
 
 
 class KinematicsError(ValueError):
@@ -104,7 +114,8 @@ def _ratios(stars: Degree4Stars, order: np.ndarray) -> np.ndarray:
     """``k`` of every star from its sectors, after rotation to the alike pair."""
     s = np.take_along_axis(stars.sectors, order, axis=1)
     s1, s2 = s[:, 0], s[:, 1]
-    return np.abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
+    k = np.abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
+    return np.where(k <= FLAT_RATIO, 0.0, k)
 
 
 #: Largest relative mismatch in ``tan(rho / 2)`` a vertex relation may keep once the
