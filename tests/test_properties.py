@@ -769,6 +769,11 @@ def _mirrored_at_the_end(points: np.ndarray) -> np.ndarray:
 
 #: STRAIGHT_RUN and its mirror image: samples 3 to 9 on one line (straight at 4 to 8).
 INNER_RUN = _mirrored_at_the_end(STRAIGHT_RUN)
+#: Three straight arms of 10 mm segments, bent at samples 4 and 8 only, out of plane.
+TWO_BENDS = np.cumsum(
+    np.vstack([np.zeros(3), np.repeat([[10, 0, 0], [8, 6, 0], [0, 9.578, 2.873]], 4, axis=0)]),
+    axis=0,
+)
 
 
 def _run_rulings_stay_flat(built: Built, points: np.ndarray) -> None:
@@ -790,7 +795,9 @@ def _run_rulings_stay_flat(built: Built, points: np.ndarray) -> None:
     assert np.abs(folded.motion.fold_angle[:, ruling]).max() < 1e-9
 
 
-@pytest.mark.parametrize("points", [STRAIGHT_RUN, INNER_RUN], ids=["at the end", "inside"])
+@pytest.mark.parametrize(
+    "points", [STRAIGHT_RUN, INNER_RUN, TWO_BENDS], ids=["at the end", "inside", "two bends"]
+)
 @pytest.mark.parametrize("kind, sizes", STRAIGHT_SIZES)
 def test_a_straight_run_builds_exactly(kind, sizes, points):
     """Found here: an exactly straight run ended in 'vertex 18 asks a fold of edge 32 that its
