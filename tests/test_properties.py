@@ -158,11 +158,8 @@ def joined_polylines(draw) -> Curve:
     between curved parts, sometimes at an end of the curve."""
     m = draw(st.integers(4, 24))
     at = st.integers(1, m - 2) if draw(st.integers(0, 4)) else st.sampled_from([0, m - 1])
-    runs = draw(
-        st.lists(
-            st.tuples(at, st.integers(1, 10)), min_size=1, max_size=3, unique_by=lambda r: r[0]
-        )
-    )
+    some = st.lists(st.tuples(at, st.integers(1, 10)), min_size=1, max_size=3)
+    runs = sorted(dict(draw(some)).items())  # one run per segment
     # not a 0.1 mm curve 470 mm from the origin: its round-off scales with the distance, which
     # this file's bound (size over panel height) leaves out; the general property has those
     scale = draw(st.sampled_from([1.0, 1.0, 0.01, 100.0]))
