@@ -151,3 +151,18 @@ def test_sparse_and_dense_dof_agree_folded_and_flat():
         else:
             # the flat sheet's extra flexes: the sparse count says "at least", and is right
             assert dense.dof > 1 and not sparse.exact and 1 < sparse.dof <= dense.dof
+
+
+def test_sparse_dof_leaves_the_blas_threads_as_they_were():
+    """The count runs BLAS on one thread (same figures on any machine), then restores it."""
+    from geometry_cases import random_helix
+    from threadpoolctl import threadpool_info
+
+    from fabgen.geometry.strip import build_strip
+    from fabgen.kinematics import dof
+
+    cp, _ = build_strip(random_helix(3, samples=30)[0], np.radians(90), 8.0, 1)
+    jac = dof.constraint_jacobian(cp.vertices_3d, cp.faces, cp.edges)
+    before = [(p["filepath"], p["num_threads"]) for p in threadpool_info()]
+    assert dof._sparse_dof(jac).dof == 1
+    assert [(p["filepath"], p["num_threads"]) for p in threadpool_info()] == before

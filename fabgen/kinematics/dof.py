@@ -99,7 +99,20 @@ def _dense_dof(jac: np.ndarray) -> DofResult:
 
 
 def _sparse_dof(jac) -> DofResult:
-    """Nullity from the smallest eigenvalues of ``J^T J``, found around a tiny negative shift."""
+    """Nullity from the smallest eigenvalues of ``J^T J``, found around a tiny negative shift.
+
+    BLAS runs on one thread here: ARPACK's many small products on ``3 n`` vectors gain
+    nothing from threads but their start-up (several times slower on two busy cores), and a
+    threaded sum's order depends on the thread count, so the figures would depend on the
+    machine.
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _sparse_dof_one_thread(jac)
+
+
+def _sparse_dof_one_thread(jac) -> DofResult:
     from scipy.sparse import identity
     from scipy.sparse.linalg import eigsh
 
