@@ -186,11 +186,26 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
 
 
 def _path_edges(edges: np.ndarray, path: np.ndarray) -> np.ndarray:
-    """Edge ids along a vertex path."""
-    key = {(int(a), int(b)): i for i, (a, b) in enumerate(edges)}
-    return np.array(
-        [key[tuple(sorted((int(a), int(b))))] for a, b in zip(path[:-1], path[1:], strict=True)]
-    )
+    """Edge ids along a vertex path.
+
+    Args:
+        edges: ``(e, 2) int``, ``edges[:, 0] < edges[:, 1]``, sorted (as :func:`topology`).
+        path: ``(k,) int`` vertex ids.
+
+    Returns:
+        ``(k - 1,) int``.
+
+    Raises:
+        ValueError: two consecutive vertices of the path are not an edge.
+    """
+    n = int(max(edges.max(initial=0), path.max(initial=0))) + 1
+    keys = edges[:, 0].astype(np.int64) * n + edges[:, 1]
+    a, b = path[:-1], path[1:]
+    wanted = np.minimum(a, b).astype(np.int64) * n + np.maximum(a, b)
+    ids = np.minimum(np.searchsorted(keys, wanted), max(len(keys) - 1, 0))
+    if len(wanted) and (not len(keys) or np.any(keys[ids] != wanted)):
+        raise ValueError("a crease path of fabgen:curve_vertices runs along no edge")
+    return ids
 
 
 def tolerance_warnings(figures: dict[str, Any], size_mm: float) -> list[str]:

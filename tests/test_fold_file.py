@@ -109,3 +109,35 @@ def test_every_number_is_finite(written):
                 walk(y)
 
     walk(doc)
+
+
+def test_crease_paths_map_to_the_edges_they_run_along(written):
+    """``_path_edges`` (searchsorted on edge keys) finds each step's edge, either direction."""
+    from fabgen.geometry.mesh import topology
+    from fabgen.verify import _path_edges
+
+    _, _, cp, doc = written
+    faces = np.asarray(doc["faces_vertices"])
+    edges = topology(faces, len(doc["vertices_coords"])).edges
+    for path in doc["fabgen:curve_vertices"]:
+        for p in (np.asarray(path), np.asarray(path)[::-1]):
+            ids = _path_edges(edges, p)
+            assert np.array_equal(np.sort(edges[ids], axis=1), np.sort(np.c_[p[:-1], p[1:]], 1))
+
+
+def test_a_crease_path_off_the_edges_is_refused(written):
+    _, fold_deg, _, doc = written
+    path = doc["fabgen:curve_vertices"][0]
+    path[1] = path[0]  # a step from a vertex to itself is no edge
+    with pytest.raises(ValueError, match="runs along no edge"):
+        fold_figures(doc, fold_deg)
+
+
+def test_the_document_restores_the_garbage_collector(written):
+    import gc
+
+    _, _, cp, _ = written
+    motion = fold_motion(cp, np.radians(MOTION_DEG[:2])).motion
+    assert gc.isenabled()
+    fold_document(cp, motion, "x")
+    assert gc.isenabled()

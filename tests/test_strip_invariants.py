@@ -137,3 +137,36 @@ def test_side_flips_the_v_to_the_other_half_of_the_ribbon():
         for row in (layout.left, layout.right):
             wing = cp.vertices_3d[row] - points
             assert np.all(sign * np.einsum("ij,ij->i", wing, bn) > 0)
+
+
+def test_cross3_is_np_cross_bit_for_bit():
+    from fabgen.geometry.mesh import cross3
+
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(3, 7, 4, 3)) * 10.0 ** rng.integers(-8, 9, size=(3, 7, 4, 1))
+    b = rng.normal(size=(7, 4, 3))
+    assert np.array_equal(cross3(a, b), np.cross(a, b))
+    assert np.array_equal(cross3(b, a), np.cross(b, a))
+    e = np.eye(3)
+    assert np.array_equal(cross3(e[0], e[1]), e[2])
+
+
+def test_angle_defects_sum_each_vertex_in_loop_order():
+    """The one bincount over states equals a loop of np.add.at over corners, bit for bit."""
+    rng = np.random.default_rng(2)
+    idx = np.arange(6 * 5).reshape(5, 6)
+    faces = np.stack([idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]], -1).reshape(-1, 4)
+    states = rng.normal(size=(3, idx.size, 3))
+    topo = topology(faces, idx.size)
+    v = states[:, faces]
+    prev, nxt = np.roll(v, 1, axis=-2) - v, np.roll(v, -1, axis=-2) - v
+    corner = np.arctan2(
+        np.linalg.norm(np.cross(prev, nxt), axis=-1), np.einsum("...i,...i->...", prev, nxt)
+    )
+    total = np.zeros((3, idx.size))
+    for k in range(4):
+        np.add.at(total, (slice(None), faces[:, k]), corner[:, :, k])
+    expected = 2 * np.pi - total[:, topo.interior_vertex]
+    assert np.array_equal(angle_defects(states, faces, topo), expected)
+    assert np.array_equal(angle_defects(states[1], faces, topo), expected[1])
+    assert topo.interior_vertex.sum() == 4 * 3  # the inner grid points of a 6 x 5 grid

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import gc
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +15,22 @@ from fabgen import __version__
 from fabgen.geometry.mesh import CreasePattern, Motion
 
 __all__ = ["fold_document", "fold_text", "read_fold", "write_fold"]
+
+
+@contextmanager
+def _gc_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector (restored on exit).
+
+    ``tolist`` of a large motion makes millions of new lists and floats, none in a cycle, and
+    each collection started meanwhile scans all of them: most of the time of the document.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def _frame(vertices: np.ndarray, fold: np.ndarray, driver_deg: float, title: str) -> dict:
@@ -39,6 +58,11 @@ def fold_document(cp: CreasePattern, motion: Motion, name: str) -> dict[str, Any
         motion: folded states, ``motion.driver_angle`` increasing.
         name: the design's name, used as title.
     """
+    with _gc_paused():
+        return _document(cp, motion, name)
+
+
+def _document(cp: CreasePattern, motion: Motion, name: str) -> dict[str, Any]:
     driver_deg = float(np.degrees(cp.fold_angle[cp.driver_edge]))
     frames = [_frame(cp.vertices_3d, cp.fold_angle, driver_deg, f"{name}: designed state")]
     for k, angle in enumerate(motion.driver_angle):

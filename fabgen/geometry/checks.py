@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fabgen.geometry.mesh import Topology
+from fabgen.geometry.mesh import Topology, cross3
 
 __all__ = [
     "angle_defects",
@@ -32,14 +32,19 @@ def angle_defects(vertices: np.ndarray, faces: np.ndarray, topo: Topology) -> np
         ``(..., v) float, rad`` for the vertices where ``topo.interior_vertex``.
     """
     v = vertices[..., faces, :]
-    prev = np.roll(v, 1, axis=-2) - v
-    nxt = np.roll(v, -1, axis=-2) - v
+    # the neighbouring corners gathered by rolled ids: the values of np.roll(v), no copy of v
+    prev = vertices[..., np.roll(faces, 1, axis=1), :] - v
+    nxt = vertices[..., np.roll(faces, -1, axis=1), :] - v
     cos = np.einsum("...i,...i->...", prev, nxt)
-    sin = np.linalg.norm(np.cross(prev, nxt), axis=-1)
+    sin = np.linalg.norm(cross3(prev, nxt), axis=-1)
     corner = np.arctan2(sin, cos).reshape(-1, *faces.shape)
-    total = np.zeros((len(corner), vertices.shape[-2]))
-    for k in range(faces.shape[1]):
-        np.add.at(total, (slice(None), faces[:, k]), corner[:, :, k])
+    n = vertices.shape[-2]
+    # one bincount over all states, corners in the order (state, corner k, face): each
+    # vertex's sum is taken in the same order as a loop over k of np.add.at would
+    slot = faces.T.ravel() + n * np.arange(len(corner))[:, None]
+    total = np.bincount(
+        slot.ravel(), weights=corner.transpose(0, 2, 1).ravel(), minlength=n * len(corner)
+    ).reshape(len(corner), n)
     defect = 2 * np.pi - total[:, topo.interior_vertex]
     return defect.reshape(*vertices.shape[:-2], -1)
 
@@ -76,7 +81,7 @@ def planarity_errors(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     v = vertices[..., faces, :]
     d1 = v[..., 2, :] - v[..., 0, :]
     d2 = v[..., 3, :] - v[..., 1, :]
-    n = np.cross(d1, d2)
+    n = cross3(d1, d2)
     gap = np.einsum("...i,...i->...", v[..., 1, :] - v[..., 0, :], n)
     return np.abs(gap) / np.linalg.norm(n, axis=-1)
 

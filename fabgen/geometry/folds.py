@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fabgen.geometry.mesh import Topology, face_normals
+from fabgen.geometry.mesh import Topology, cross3, face_normals
 
 __all__ = ["FLAT_TOL", "assignment_from_angles", "signed_fold_angles"]
 
@@ -32,7 +32,7 @@ def signed_fold_angles(vertices: np.ndarray, faces: np.ndarray, topo: Topology) 
     a, b = topo.edges[inner, 0], topo.edges[inner, 1]
     e = vertices[..., b, :] - vertices[..., a, :]
     e /= np.linalg.norm(e, axis=-1, keepdims=True)
-    sin = -np.einsum("...i,...i->...", np.cross(n1, n2), e)
+    sin = -np.einsum("...i,...i->...", cross3(n1, n2), e)
     cos = np.einsum("...i,...i->...", n1, n2)
     out = np.zeros(vertices.shape[:-2] + (len(topo.edges),))
     out[..., inner] = np.arctan2(sin, cos)

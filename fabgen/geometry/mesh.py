@@ -6,7 +6,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["CreasePattern", "Motion", "Topology", "edges_of_faces", "face_normals", "topology"]
+__all__ = [
+    "CreasePattern",
+    "Motion",
+    "Topology",
+    "cross3",
+    "edges_of_faces",
+    "face_normals",
+    "topology",
+]
 
 
 @dataclass(frozen=True)
@@ -141,6 +149,17 @@ def topology(faces: np.ndarray, n_vertices: int) -> Topology:
     return Topology(edges, face_edges, left, right, interior_edge, used & ~on_boundary)
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of ``(..., 3)`` arrays, the same products and differences as ``np.cross``.
+
+    Bit for bit ``np.cross(a, b)`` (same operations on the same operands), without its
+    axis moves and temporaries: two to three times faster on millions of vectors.
+    """
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Unit normals of quads from the cross product of their diagonals.
 
@@ -152,5 +171,5 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
         ``(..., f, 3) float``; right-handed about the vertex order.
     """
     v = vertices[..., faces, :]
-    n = np.cross(v[..., 2, :] - v[..., 0, :], v[..., 3, :] - v[..., 1, :])
+    n = cross3(v[..., 2, :] - v[..., 0, :], v[..., 3, :] - v[..., 1, :])
     return n / np.linalg.norm(n, axis=-1, keepdims=True)
