@@ -11,14 +11,16 @@ of the crease) and panels ``w / 3`` thick, only finer. Each size is written as a
 config into a temporary folder and runs in a fresh child process (one after the other, never
 two at once), so its max RSS is its own.
 
-Per size and stage (called directly, as ``fabgen.pipeline.make`` calls them, each timed
-alone): the median wall time of ``--runs`` runs (1 for the largest size), and in one more run
-under ``tracemalloc`` the peak of Python/numpy allocations above what was held when the stage
-began; the process max RSS after each stage. STEP is skipped at 10,000 panels or more. Then
-the growth factor from each size to the next, and side-by-side ratios (sizes up to
-``--compare-max`` panels): interference sweep against build123d booleans, STL writer against
-a bare numpy write, STEP export against build123d's ``export_step``, closed-form motion
-against a general Newton solve (``benchmarks/newton.py``).
+Per size and stage (:data:`STAGES`, called directly, as ``fabgen.pipeline.make`` calls and
+groups them: the FOLD text parsed once for the checks and the page, PNG and GIF one
+``pictures`` stage sharing the carried curve; each timed alone): the median wall time of
+``--runs`` runs (1 for the largest size), and in one more run under ``tracemalloc`` the peak
+of Python/numpy allocations above what was held when the stage began; the process max RSS
+after each stage. STEP is skipped at 10,000 panels or more. Then the growth factor from each
+size to the next, and side-by-side ratios (sizes up to ``--compare-max`` panels):
+interference sweep against build123d booleans, STL writer (sorted only for ``flexure``, as
+the pipeline) against a bare numpy write, STEP export against build123d's ``export_step``,
+closed-form motion against a general Newton solve (``benchmarks/newton.py``).
 """
 
 from __future__ import annotations
@@ -53,8 +55,7 @@ STAGES = [
     ("fold", "fold_document + fold_text, written"),
     ("checks", "json.loads of the FOLD text + verify.fold_figures"),
     ("svg", "crease_pattern_svg, written"),
-    ("png", "motion strip picture"),
-    ("gif", "motion animation"),
+    ("pictures", "carried curve once, motion strip PNG + animation GIF (_write_pictures)"),
     ("solids", "trim_cap + panel_solids (thick hexahedra)"),
     ("interference", "pipeline._sweep_motion: sweep of 48 states, ends bisected, + to_report"),
     ("step", "STEP, designed + flat (step_assembly_files)"),
@@ -226,13 +227,12 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
         text = fold_text(fold_document(cp, pipeline._with_magnitudes(folded), name))
         (out / f"{name}.fold").write_text(text, encoding="utf-8")
     with rec("checks"):
-        figures = fold_figures(read_fold_text(text), loaded.config.pattern.fold_angle)
+        doc = read_fold_text(text)  # as make(): parsed once, for the checks and the page
+        figures = fold_figures(doc, loaded.config.pattern.fold_angle)
     with rec("svg"):
         (out / f"{name}_cp.svg").write_text(crease_pattern_svg(cp, name), encoding="utf-8")
-    with rec("png"):
-        pipeline._write_pictures(plan, out, {"png"}, None)
-    with rec("gif"):
-        pipeline._write_pictures(plan, out, {"gif"}, None)
+    with rec("pictures"):  # as make(): the carried curve once for both pictures
+        pipeline._write_pictures(plan, out, {"png", "gif"}, None)
 
     fab = loaded.config.fabrication
     with rec("solids"):
@@ -260,7 +260,7 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     with rec("report"):
         report = pipeline._report(plan, figures)
         write_report_json(out / "report.json", report)
-        pipeline._write_html(plan, out, text, report)
+        pipeline._write_html(plan, out, doc, report)
     return {
         "plan": plan,
         "panels": panels,
@@ -361,12 +361,21 @@ def _bare_stl(path: Path, corners: np.ndarray) -> None:
 
 
 def compare_stl(ctx: dict[str, Any], out: Path, repeat: int) -> dict[str, Any]:
-    """stl_files (and write_stl alone) against a bare numpy write of the same triangles."""
-    from fabgen.export.stl import hex_manifold, manifold_arrays, print_pose, stl_files, write_stl
+    """stl_files (and write_stl alone) against a bare numpy write of the same triangles.
+
+    Both as the pipeline calls them for the config's hinge: ``flexure`` unions the strips
+    and sorts the triangles (canonical), ``membrane`` and ``none`` write the panels' own
+    triangles as given.
+    """
+    from fabgen.export.stl import hex_triangles, print_pose, stl_files, write_stl
     from fabgen.fabrication.panels import HEX_TRIANGLES, face_transforms, place_panels
+    from fabgen.fabrication.solids import flexure_strips
 
     plan, panels = ctx["plan"], ctx["panels"]
     cp = plan.cp
+    fab = plan.loaded.config.fabrication
+    strips = flexure_strips(cp, panels, fab.hinge_layer) if fab.hinge == "flexure" else None
+    canonical = strips is not None
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
     designed = place_panels(panels, rot, tr)[0]
     flat = print_pose(panels.vertices)
@@ -379,18 +388,23 @@ def compare_stl(ctx: dict[str, Any], out: Path, repeat: int) -> dict[str, Any]:
             times.append(_timed(fn)[0])
         return statistics.median(times)
 
-    t_files = med(lambda: stl_files(out, "f", panels.vertices, designed))
+    t_files = med(
+        lambda: stl_files(
+            out, "f", panels.vertices, designed, None if strips is None else strips.vertices
+        )
+    )
     t_floor_files = med(
         lambda: (
             _bare_stl(out / "b_flat.stl", flat[:, HEX_TRIANGLES].reshape(-1, 3, 3)),
             _bare_stl(out / "b_folded.stl", designed[:, HEX_TRIANGLES].reshape(-1, 3, 3)),
         )
     )
-    v, tri = manifold_arrays(hex_manifold(designed))
-    t_writer = med(lambda: write_stl(out / "w.stl", v, tri))
+    v, tri = hex_triangles(designed)  # the folded file's triangles, as stl_files writes them
+    t_writer = med(lambda: write_stl(out / "w.stl", v, tri, canonical=canonical))
     t_floor = med(lambda: _bare_stl(out / "b.stl", v[tri]))
     return {
         "triangles": int(len(tri)),
+        "canonical": canonical,
         "stl_files_s": t_files,
         "floor_files_s": t_floor_files,
         "ratio_files": t_files / t_floor_files,
@@ -730,7 +744,9 @@ def ratio_lines(results: list[dict[str, Any]]) -> list[str]:
         out.append(
             f"- ratio STL ({n} panels, {s['triangles']} triangles per file): stl_files "
             f"{s['stl_files_s'] * 1e3:.1f} ms / bare numpy {s['floor_files_s'] * 1e3:.1f} ms = "
-            f"**{s['ratio_files']:.1f}x**; write_stl alone {s['write_stl_s'] * 1e3:.1f} ms / "
+            f"**{s['ratio_files']:.1f}x**; write_stl alone "
+            f"({'sorted' if s.get('canonical') else 'unsorted, as for this hinge'}) "
+            f"{s['write_stl_s'] * 1e3:.1f} ms / "
             f"{s['floor_s'] * 1e3:.1f} ms = **{s['ratio_writer']:.1f}x** (target <= 3x)"
         )
         out.append(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -206,7 +205,8 @@ def make(
                 (stage / f"{name}.fold").write_text(text, encoding="utf-8")
         with _timed(timings, "checks", progress):
             # the checks read the very bytes that are (or would be) written
-            figures = fold_figures(read_fold_text(text), loaded.config.pattern.fold_angle)
+            doc = read_fold_text(text)  # parsed once: the checks and the page read it
+            figures = fold_figures(doc, loaded.config.pattern.fold_angle)
         if "svg" in formats:
             with _timed(timings, "svg", progress):
                 svg = crease_pattern_svg(plan.cp, name)
@@ -219,7 +219,7 @@ def make(
             write_report_json(stage / "report.json", report)
         if "html" in formats:
             with _timed(timings, "html", progress):
-                _write_html(plan, stage, text, report)
+                _write_html(plan, stage, doc, report)
         written = sorted(p.name for p in stage.iterdir())
     return Result(target, [target / n for n in written], report)
 
@@ -411,8 +411,12 @@ def _interference_figures(flat: dict[str, Any], result) -> dict[str, Any]:
     }
 
 
-def _write_html(plan: Plan, stage: Path, fold_text_: str, report: dict[str, Any]) -> None:
-    """``report.html``: the fold to look at, the checks, the files, the config."""
+def _write_html(plan: Plan, stage: Path, fold_doc: dict[str, Any], report: dict[str, Any]) -> None:
+    """``report.html``: the fold to look at, the checks, the files, the config.
+
+    Args:
+        fold_doc: the FOLD document as read back from its text (not modified).
+    """
     from fabgen.export.html import report_html
 
     files = sorted({p.name for p in stage.iterdir()} | {"report.html"})
@@ -423,7 +427,7 @@ def _write_html(plan: Plan, stage: Path, fold_text_: str, report: dict[str, Any]
         else crease_pattern_svg(plan.cp, plan.loaded.name)
     )
     page = report_html(
-        json.loads(fold_text_),
+        fold_doc,
         report,
         svg,
         plan.loaded.path.read_text(encoding="utf-8"),
