@@ -641,3 +641,45 @@ def test_pieces_are_the_vertex_connected_parts():
                     seen.add(int(h))
                     todo.append(int(h))
         assert seen == set(g.tolist())
+
+
+def test_sheet_svg_formats_every_stroke_as_one_by_one():
+    """The layer-at-once formatting gives the text a per-point loop gives (signs, -0, ties)."""
+    from fabgen.export.dxf import SheetDrawing, Stroke
+    from fabgen.export.sheet_svg import _fmt, sheet_svg
+
+    rng = np.random.default_rng(3)
+    pts = [
+        np.array([[0.0, 50.0], [1e-5, 49.99996], [3.00005, 2.5], [1.25, 1.25]]),  # closed
+        np.array([[0.12345, 7.0], [0.12345, 8.0]]),  # a line, a value shared with the others
+        rng.uniform(-5, 105, size=(7, 2)),  # a polyline
+        np.array([[1.0, 1.0], [2.0, 2.0], [3.0, 1.0]]),
+    ]
+    strokes = [
+        Stroke("CUT", pts[0], True),
+        Stroke("SCORE_VALLEY", pts[1]),
+        Stroke("CUT", pts[2]),
+        Stroke("SCORE_VALLEY", pts[3]),
+    ]
+    svg = sheet_svg(SheetDrawing("t", (100.0, 50.0), strokes))
+    expected = []
+    for s in strokes:
+        p = s.points * np.array([1.0, -1.0]) + np.array([0.0, 50.0])
+        text = " ".join(f"{_fmt(x)},{_fmt(y)}" for x, y in p)
+        if s.closed:
+            expected.append(f'<polygon points="{text}"/>')
+        elif len(p) == 2:
+            (x1, y1), (x2, y2) = p
+            expected.append(
+                f'<line x1="{_fmt(x1)}" y1="{_fmt(y1)}" x2="{_fmt(x2)}" y2="{_fmt(y2)}"/>'
+            )
+        else:
+            expected.append(f'<polyline points="{text}"/>')
+    lines = svg.splitlines()
+    for element in expected:
+        assert element in lines
+    # 1e-5 and 50 - 49.99996 round to 0 (no "-0"); 3.00005 is just below in binary: 3
+    assert '<polygon points="0,0 0,0 3,47.5 1.25,48.75"/>' in lines
+    # layers in LAYERS order, strokes in drawing order within a layer
+    assert lines.index(expected[0]) < lines.index(expected[2]) < lines.index(expected[1])
+    assert lines.index(expected[1]) < lines.index(expected[3])

@@ -34,8 +34,40 @@ def _fmt(value: float) -> str:
     return "0" if s in ("-0", "") else s
 
 
-def _points(p: np.ndarray) -> str:
-    return " ".join(f"{_fmt(x)},{_fmt(y)}" for x, y in p)
+def _formatted(values: np.ndarray) -> list[str]:
+    """:func:`_fmt` of every value, each distinct value formatted once.
+
+    Args:
+        values: ``(k,) float``.
+    """
+    distinct, inverse = np.unique(values, return_inverse=True)
+    text = [_fmt(x) for x in distinct.tolist()]
+    return [text[i] for i in inverse.tolist()]
+
+
+def _layer_elements(strokes: list, flip: np.ndarray, shift: np.ndarray) -> list[str]:
+    """The ``<polygon>``, ``<line>`` and ``<polyline>`` elements of one layer's strokes.
+
+    All points of the layer are flipped and formatted in one go (same numbers, same text as
+    stroke by stroke), then cut back into strokes.
+    """
+    counts = [len(s.points) for s in strokes]
+    p = np.concatenate([s.points for s in strokes]).reshape(-1, 2) * flip + shift
+    xs, ys = _formatted(p[:, 0]), _formatted(p[:, 1])
+    pairs = [f"{x},{y}" for x, y in zip(xs, ys, strict=True)]
+    out = []
+    start = 0
+    for s, n in zip(strokes, counts, strict=True):
+        end = start + n
+        if s.closed:
+            out.append(f'<polygon points="{" ".join(pairs[start:end])}"/>')
+        elif n == 2:
+            x1, x2, y1, y2 = xs[start], xs[start + 1], ys[start], ys[start + 1]
+            out.append(f'<line x1="{x1}" y1="{y1}" x2="{x2}" y2="{y2}"/>')
+        else:
+            out.append(f'<polyline points="{" ".join(pairs[start:end])}"/>')
+        start = end
+    return out
 
 
 def sheet_svg(drawing: SheetDrawing) -> str:
@@ -70,17 +102,7 @@ def sheet_svg(drawing: SheetDrawing) -> str:
             f'stroke-width="{_fmt(LAYER_WIDTHS[layer])}" stroke-linecap="round" '
             'stroke-linejoin="round">'
         )
-        for s in strokes:
-            p = s.points * flip + shift
-            if s.closed:
-                out.append(f'<polygon points="{_points(p)}"/>')
-            elif len(p) == 2:
-                (x1, y1), (x2, y2) = p
-                out.append(
-                    f'<line x1="{_fmt(x1)}" y1="{_fmt(y1)}" x2="{_fmt(x2)}" y2="{_fmt(y2)}"/>'
-                )
-            else:
-                out.append(f'<polyline points="{_points(p)}"/>')
+        out += _layer_elements(strokes, flip, shift)
         out.append("</g>")
     out.append("</svg>")
     return "\n".join(out) + "\n"
