@@ -170,3 +170,19 @@ def test_angle_defects_sum_each_vertex_in_loop_order():
     assert np.array_equal(angle_defects(states, faces, topo), expected)
     assert np.array_equal(angle_defects(states[1], faces, topo), expected[1])
     assert topo.interior_vertex.sum() == 4 * 3  # the inner grid points of a 6 x 5 grid
+
+
+def test_bspline_points_do_not_depend_on_the_evaluation_block(monkeypatch):
+    """The arc-length table evaluated in blocks gives the points of one evaluation, exactly."""
+    from fabgen.geometry import curves
+
+    rng = np.random.default_rng(4)
+    ctrl = np.cumsum(rng.normal(size=(9, 3)) * 20.0, axis=0)
+    whole = curves.bspline_points(ctrl, 3, 150)  # 9,601 table rows: three blocks of 4,096
+    monkeypatch.setattr(curves, "_BLOCK", 10**9)
+    assert np.array_equal(whole, curves.bspline_points(ctrl, 3, 150))
+    monkeypatch.setattr(curves, "_BLOCK", 97)  # blocks that end anywhere, the last one short
+    assert np.array_equal(whole, curves.bspline_points(ctrl, 3, 150))
+    steps = np.linalg.norm(np.diff(whole, axis=0), axis=1)
+    # equal arc lengths: chords are as long, up to the curvature's shortening at kinks
+    assert steps.min() > 0.9 * steps.max()
