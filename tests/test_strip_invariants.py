@@ -156,19 +156,21 @@ def test_angle_defects_sum_each_vertex_in_loop_order():
     rng = np.random.default_rng(2)
     idx = np.arange(6 * 5).reshape(5, 6)
     faces = np.stack([idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]], -1).reshape(-1, 4)
-    states = rng.normal(size=(3, idx.size, 3))
+    states = rng.normal(size=(9, idx.size, 3))  # more states than one block of them
     topo = topology(faces, idx.size)
     v = states[:, faces]
     prev, nxt = np.roll(v, 1, axis=-2) - v, np.roll(v, -1, axis=-2) - v
     corner = np.arctan2(
         np.linalg.norm(np.cross(prev, nxt), axis=-1), np.einsum("...i,...i->...", prev, nxt)
     )
-    total = np.zeros((3, idx.size))
+    total = np.zeros((9, idx.size))
     for k in range(4):
         np.add.at(total, (slice(None), faces[:, k]), corner[:, :, k])
     expected = 2 * np.pi - total[:, topo.interior_vertex]
     assert np.array_equal(angle_defects(states, faces, topo), expected)
     assert np.array_equal(angle_defects(states[1], faces, topo), expected[1])
+    nested = angle_defects(states.reshape(3, 3, idx.size, 3), faces, topo)
+    assert np.array_equal(nested, expected.reshape(3, 3, -1))
     assert topo.interior_vertex.sum() == 4 * 3  # the inner grid points of a 6 x 5 grid
 
 

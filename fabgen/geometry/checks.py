@@ -31,13 +31,13 @@ def angle_defects(vertices: np.ndarray, faces: np.ndarray, topo: Topology) -> np
     Returns:
         ``(..., v) float, rad`` for the vertices where ``topo.interior_vertex``.
     """
-    v = vertices[..., faces, :]
-    # the neighbouring corners gathered by rolled ids: the values of np.roll(v), no copy of v
-    prev = vertices[..., np.roll(faces, 1, axis=1), :] - v
-    nxt = vertices[..., np.roll(faces, -1, axis=1), :] - v
-    cos = np.einsum("...i,...i->...", prev, nxt)
-    sin = np.linalg.norm(cross3(prev, nxt), axis=-1)
-    corner = np.arctan2(sin, cos).reshape(-1, *faces.shape)
+    states = vertices.reshape(-1, *vertices.shape[-2:])
+    corner = np.concatenate(
+        [
+            _corner_angles(states[i : i + _STATE_BLOCK], faces)
+            for i in range(0, len(states), _STATE_BLOCK)
+        ]
+    )
     n = vertices.shape[-2]
     # one bincount over all states, corners in the order (state, corner k, face): each
     # vertex's sum is taken in the same order as a loop over k of np.add.at would
@@ -47,6 +47,20 @@ def angle_defects(vertices: np.ndarray, faces: np.ndarray, topo: Topology) -> np
     ).reshape(len(corner), n)
     defect = 2 * np.pi - total[:, topo.interior_vertex]
     return defect.reshape(*vertices.shape[:-2], -1)
+
+
+_STATE_BLOCK = 4  # states whose corners are measured at once: temporaries stay in cache
+
+
+def _corner_angles(states: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Angle at every corner of every face, ``(s, f, 4) rad``, of states ``(s, n, 3)``."""
+    v = states[:, faces]
+    # the neighbouring corners gathered by rolled ids: the values of np.roll(v), no copy of v
+    prev = states[:, np.roll(faces, 1, axis=1)] - v
+    nxt = states[:, np.roll(faces, -1, axis=1)] - v
+    cos = np.einsum("...i,...i->...", prev, nxt)
+    sin = np.linalg.norm(cross3(prev, nxt), axis=-1)
+    return np.arctan2(sin, cos)
 
 
 def kawasaki_errors(sectors: np.ndarray) -> np.ndarray:
