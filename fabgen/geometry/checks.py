@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fabgen.geometry.mesh import Topology
+from fabgen.geometry.mesh import Topology, cross3
 
 __all__ = [
     "angle_defects",
@@ -31,17 +31,36 @@ def angle_defects(vertices: np.ndarray, faces: np.ndarray, topo: Topology) -> np
     Returns:
         ``(..., v) float, rad`` for the vertices where ``topo.interior_vertex``.
     """
-    v = vertices[..., faces, :]
-    prev = np.roll(v, 1, axis=-2) - v
-    nxt = np.roll(v, -1, axis=-2) - v
-    cos = np.einsum("...i,...i->...", prev, nxt)
-    sin = np.linalg.norm(np.cross(prev, nxt), axis=-1)
-    corner = np.arctan2(sin, cos).reshape(-1, *faces.shape)
-    total = np.zeros((len(corner), vertices.shape[-2]))
-    for k in range(faces.shape[1]):
-        np.add.at(total, (slice(None), faces[:, k]), corner[:, :, k])
+    states = vertices.reshape(-1, *vertices.shape[-2:])
+    corner = np.concatenate(
+        [
+            _corner_angles(states[i : i + _STATE_BLOCK], faces)
+            for i in range(0, len(states), _STATE_BLOCK)
+        ]
+    )
+    n = vertices.shape[-2]
+    # one bincount over all states, corners in the order (state, corner k, face): each
+    # vertex's sum is taken in the same order as a loop over k of np.add.at would
+    slot = faces.T.ravel() + n * np.arange(len(corner))[:, None]
+    total = np.bincount(
+        slot.ravel(), weights=corner.transpose(0, 2, 1).ravel(), minlength=n * len(corner)
+    ).reshape(len(corner), n)
     defect = 2 * np.pi - total[:, topo.interior_vertex]
     return defect.reshape(*vertices.shape[:-2], -1)
+
+
+_STATE_BLOCK = 4  # states whose corners are measured at once: temporaries stay in cache
+
+
+def _corner_angles(states: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Angle at every corner of every face, ``(s, f, 4) rad``, of states ``(s, n, 3)``."""
+    v = states[:, faces]
+    # the neighbouring corners gathered by rolled ids: the values of np.roll(v), no copy of v
+    prev = states[:, np.roll(faces, 1, axis=1)] - v
+    nxt = states[:, np.roll(faces, -1, axis=1)] - v
+    cos = np.einsum("...i,...i->...", prev, nxt)
+    sin = np.linalg.norm(cross3(prev, nxt), axis=-1)
+    return np.arctan2(sin, cos)
 
 
 def kawasaki_errors(sectors: np.ndarray) -> np.ndarray:
@@ -76,7 +95,7 @@ def planarity_errors(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     v = vertices[..., faces, :]
     d1 = v[..., 2, :] - v[..., 0, :]
     d2 = v[..., 3, :] - v[..., 1, :]
-    n = np.cross(d1, d2)
+    n = cross3(d1, d2)
     gap = np.einsum("...i,...i->...", v[..., 1, :] - v[..., 0, :], n)
     return np.abs(gap) / np.linalg.norm(n, axis=-1)
 
