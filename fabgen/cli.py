@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
@@ -12,7 +13,7 @@ from pathlib import Path
 
 from fabgen import __version__
 
-__all__ = ["main"]
+__all__ = ["entry", "main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 #: 128 + the signal number, as a shell reports a process ended by it.
@@ -279,5 +280,25 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def entry() -> None:
+    """The ``fabgen`` command: :func:`main`, then exit with its status.
+
+    After an interrupt the process leaves without the interpreter's finalisation: CPython
+    remembers a KeyboardInterrupt that passed through code an extension module runs while it
+    is imported, and at exit would kill itself with SIGINT even though :func:`main` handled it
+    (seen as status -2 instead of 130 for about half the Ctrl-Cs during the imports). The
+    staging folder is gone by then and the streams are flushed here.
+    """
+    status = main()
+    # the work is done (or cleaned up): a Ctrl-C during the interpreter's exit has nothing
+    # left to stop, and would otherwise end the process by SIGINT after a complete build
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if status in (EXIT_INTERRUPTED, EXIT_TERMINATED):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -486,3 +486,31 @@ def test_ctrl_c_during_the_imports_is_one_line_and_130(tmp_path: Path, monkeypat
     err = capsys.readouterr().err
     assert err.startswith("fabgen: interrupted;") and err.count("\n") == 1, err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_command_exits_130_on_ctrl_c_at_any_moment_of_its_start(tmp_path: Path) -> None:
+    """A real process and a real SIGINT, at times spread over the imports and the build:
+    CPython would report an interrupt caught during an extension's import as death by SIGINT
+    (-2) at exit; the command leaves with 130 (or 0 when the build finished first). The times
+    start after the interpreter's own start-up (about 0.1 s), which no program can catch."""
+    import signal
+    import time
+
+    config = Path(__file__).resolve().parents[1] / "configs" / "helix_strip.yaml"
+    statuses = []
+    for k in range(10):
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "fabgen.cli", "make", str(config), "-o", str(tmp_path / "o")]
+            + ["--formats", "fold,svg,json"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        time.sleep(0.25 + 0.05 * k)
+        proc.send_signal(signal.SIGINT)
+        err = proc.communicate(timeout=60)[1]
+        statuses.append(proc.returncode)
+        assert proc.returncode in (0, 130), (k, proc.returncode, err)
+        if proc.returncode == 130:
+            assert err.splitlines()[-1].startswith("fabgen: interrupted;"), err
+    assert 130 in statuses, statuses
