@@ -68,7 +68,7 @@ from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.assembly import fold_structure
 from fabgen.kinematics.degree4 import KinematicsError
 from fabgen.pipeline import build as build_plan
-from fabgen.verify import TOLERANCES, fold_figures, tolerance_warnings
+from fabgen.verify import TOLERANCES, fold_figures, panel_height, tolerance_warnings
 
 SCALE = 100 if os.environ.get("HYPOTHESIS_PROFILE") == "long" else 1
 KINDS = ("strip", "zigzag", "tessellation", "cylinder", "cellular")
@@ -389,18 +389,6 @@ def assert_named_refusal(err: GeometryError, design: Design, n_points: int | Non
         if n_points is not None:
             assert err.vertex < n_points, f"vertex {err.vertex} off the curve"
         assert re.search(rf"\b{err.vertex}\b", err.message), f"vertex not named: {err.message}"
-
-
-def panel_height(vertices_2d: np.ndarray, faces: np.ndarray) -> float:
-    """Smallest panel area over its longest side or diagonal: the thinnest panel's scale."""
-    v = vertices_2d[faces]
-    x, y = v[..., 0], v[..., 1]
-    area = 0.5 * np.abs(np.sum(x * np.roll(y, -1, 1) - np.roll(x, -1, 1) * y, axis=1))
-    sides = np.linalg.norm(v - np.roll(v, -1, 1), axis=2).max(axis=1)
-    diagonals = np.maximum(
-        np.linalg.norm(v[:, 0] - v[:, 2], axis=1), np.linalg.norm(v[:, 1] - v[:, 3], axis=1)
-    )
-    return float((area / np.maximum(sides, diagonals)).min())
 
 
 def roundoff_scale(cp) -> tuple[float, float]:
