@@ -27,7 +27,12 @@ from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, build_zigzag
 from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
 from fabgen.geometry.strip import build_strip
-from fabgen.kinematics.assembly import fold_angles, fold_structure, structure_coefficients
+from fabgen.kinematics.assembly import (
+    fold_angles,
+    fold_structure,
+    motion_solver,
+    structure_coefficients,
+)
 from fabgen.kinematics.motion import FoldedStates
 from fabgen.verify import fold_figures, read_fold_text, tolerance_warnings
 
@@ -291,27 +296,6 @@ def _bisection_mids(good: float, bad: float, depth: int) -> list[float]:
     return [mid, *_bisection_mids(good, mid, depth - 1), *_bisection_mids(mid, bad, depth - 1)]
 
 
-def _motion_solver(cp: CreasePattern) -> Callable[[np.ndarray], Any]:
-    """``angles (s,) rad -> Motion``: the motion at crease folds (magnitudes), the fold
-    coefficients and topology of a one-sheet pattern worked out once (the same numbers as
-    :func:`fold_structure`, which glued sheets go through)."""
-    from fabgen.geometry.mesh import topology
-    from fabgen.kinematics.motion import Motion, assemble
-
-    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
-    if cp.n_sheets != 1:
-        return lambda at: fold_structure(cp, sign * np.asarray(at)).motion
-    topo = topology(cp.faces, cp.n_vertices)
-    coeff = structure_coefficients(cp)
-
-    def solve(at: np.ndarray) -> Any:
-        driver = sign * np.asarray(at, dtype=float)
-        fold = fold_angles(coeff, driver)
-        return Motion(driver_angle=driver, vertices=assemble(cp, topo, fold)[0], fold_angle=fold)
-
-    return solve
-
-
 def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
     """The interference sweep over the motion states, with the collision-free range's ends
     refined by bisection between the last free and the first colliding state.
@@ -331,7 +315,7 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
     clock: dict[str, float] = {}
     placed: dict[float, tuple] = {}
     swept: dict[float, Any] = {}
-    solve = _motion_solver(cp)
+    solve = motion_solver(cp)
     own = plan.folded.motion
     same = np.array_equal(np.asarray(angles, dtype=float), np.abs(own.driver_angle))
 

@@ -3,17 +3,25 @@
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
 from fabgen.geometry.mesh import CreasePattern, Motion, topology
 from fabgen.kinematics.degree4 import KinematicsError
-from fabgen.kinematics.motion import FoldedStates, fold_motion, motion_coefficients, rigid_fit
+from fabgen.kinematics.motion import (
+    FoldedStates,
+    assemble,
+    fold_motion,
+    motion_coefficients,
+    rigid_fit,
+)
 
 __all__ = [
     "SHEET_RATIO_TOL",
     "fold_angles",
     "fold_structure",
+    "motion_solver",
     "sheet_pattern",
     "structure_coefficients",
 ]
@@ -133,6 +141,27 @@ def fold_structure(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates
         else np.zeros(s)
     )
     return FoldedStates(Motion(driver_angles, verts, fold), closure, gap)
+
+
+def motion_solver(cp: CreasePattern) -> Callable[[np.ndarray], Motion]:
+    """``angles (s,) rad -> Motion``: the motion at driver folds given as magnitudes.
+
+    For one sheet the fold coefficients and the topology are worked out once, so that many
+    small calls (a bisection) cost only the placement; the numbers are those of
+    :func:`fold_structure`, which glued sheets go through.
+    """
+    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
+    if cp.n_sheets != 1:
+        return lambda at: fold_structure(cp, sign * np.asarray(at)).motion
+    topo = topology(cp.faces, cp.n_vertices)
+    coeff = structure_coefficients(cp)
+
+    def solve(at: np.ndarray) -> Motion:
+        driver = sign * np.asarray(at, dtype=float)
+        fold = fold_angles(coeff, driver)
+        return Motion(driver_angle=driver, vertices=assemble(cp, topo, fold)[0], fold_angle=fold)
+
+    return solve
 
 
 def _glue_order(cp: CreasePattern, sheet_of: np.ndarray) -> list[int]:
