@@ -20,12 +20,14 @@ and the tests at the end of this file pin as strict expected failures.
 Round-off, and its scale: a figure measured from coordinates carries the round-off of the
 coordinates (relative ``~1e-16`` of the model size) divided by the thinnest panel's height, and
 the motion takes its sector angles from the developed pattern, which multiplies that once more
-by the model size over the panel height. So with ``r = size / smallest panel height`` (panel
-area over its longest side or diagonal) a relative figure, or an angle in radians, is
-round-off up to ``1e-9 * max(1, r / 30)**2``, and a ``_mm`` figure up to that times the model
-size. Measured over thousands of cases the figures stay 10 to 1000 times below this bound; the
-product's own tolerances (1e-9 degrees, relative, or times the size) ignore ``r`` and are
-exceeded at round-off by panels some 300 times thinner than the model (pinned below).
+by the model size over the panel height. A model far from the origin carries round-off
+relative to its distance, not its size: ``reach / size`` more. So with
+``r = size / smallest panel height`` (panel area over its longest side or diagonal) a
+relative figure, or an angle in radians, is round-off up to
+``1e-9 * max(1, reach / size) * max(1, r / 30)**2``, and a ``_mm`` figure up to that times the
+model size. Measured over thousands of cases the figures stay 10 to 1000 times below this
+bound. The product's own tolerances scale the same way (``verify.tolerance_scale``, which also
+counts the crease pattern's extent); every figure above them must be among its warnings.
 
 Runtime: the ``ci`` profile (tests/conftest.py) runs a fixed 155 examples and 3 large ones (up
 to 2,000 samples) in about 40 s on 2 cores; ``HYPOTHESIS_PROFILE=long`` runs 100 times as many
@@ -394,8 +396,9 @@ def assert_named_refusal(err: GeometryError, design: Design, n_points: int | Non
 def roundoff_scale(cp) -> tuple[float, float]:
     """Model size (mm) and the factor by which its round-off is amplified (see the top)."""
     size = float(np.ptp(cp.vertices_3d, axis=0).max())
+    reach = float(np.abs(cp.vertices_3d).max())
     r = size / panel_height(cp.vertices_2d, cp.faces)
-    return size, max(1.0, r / 30.0) ** 2
+    return size, max(1.0, reach / size) * max(1.0, r / 30.0) ** 2
 
 
 def fold_and_measure(design: Design, built: Built) -> dict:
@@ -1000,3 +1003,28 @@ def test_finer_sampling_of_a_helix_does_not_narrow_the_strip():
     fold = math.pi / 2
     build_strip(helix_points(20, 200, 1, 400), fold, 31.0, 1)  # builds
     build_strip(helix_points(20, 200, 1, 4000), fold, 31.0, 1)
+
+
+def test_a_tiny_zigzag_far_from_the_origin_is_exact_to_its_roundoff():
+    """Found by the long run: a 0.06 mm zig-zag 470 mm from the origin (isometry 1.3e-7, the
+    round-off of coordinates 7,500 times its size away), beyond the bound before that bound
+    counted the distance; the product's scaled tolerances passed it."""
+    curve = Curve(
+        label="polyline",
+        params={
+            "segments": 38,
+            "seed": 1,
+            "length": 1.0,
+            "spread": 0.0,
+            "turn": 0.375,
+            "twist": 0.0,
+            "features": [],
+            "kink": 1.0,
+            "jump": 0.0,
+            "scale": 0.01,
+            "offset": [250.0, -400.0, 90.0],
+            "samples": 4,
+        },
+    )
+    rel = {"width": 0.01, "amplitude": 0.0003455930568394749}
+    check_design(Design(curve, "zigzag", 114.0, 1, rel, (1, 1), 2))
