@@ -472,6 +472,8 @@ def known_bug(design: Design, points, *, error=None, figures=None, amp=1.0) -> s
         return None
     if figures["dof"] > 1 and amp > 100:
         return "the numerical DOF miscounts a fine, thin mesh"
+    if figures["dof"] == 2 and design.kind == "cellular" and design.fold_angle <= 1.0:
+        return "DOF 2 for a cellular block folded 1 degree (pinned below, cause not yet found)"
     return None
 
 
@@ -1028,3 +1030,36 @@ def test_a_tiny_zigzag_far_from_the_origin_is_exact_to_its_roundoff():
     )
     rel = {"width": 0.01, "amplitude": 0.0003455930568394749}
     check_design(Design(curve, "zigzag", 114.0, 1, rel, (1, 1), 2))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="found by the long run, not yet explained: a 1 x 2 cellular block designed at a "
+    "1 degree fold on a nearly straight polyline (turns of 1e-5 rad) has every figure at "
+    "round-off (Kawasaki 7e-13 degrees, glue gap 2e-14 mm) but a numerical DOF of 2 (smallest "
+    "kept singular value 6e-4); whether the near-flat state adds a real infinitesimal "
+    "mechanism or the DOF cut misplaces the gap is open",
+)
+def test_a_cellular_block_folded_one_degree_on_a_nearly_straight_curve_has_one_dof():
+    curve = Curve(
+        label="polyline",
+        params={
+            "segments": 3,
+            "seed": 0,
+            "length": 1.0,
+            "spread": 0.0,
+            "turn": 1e-05,
+            "twist": 0.0,
+            "features": [],
+            "kink": 1.0,
+            "jump": 0.0,
+            "scale": 1.0,
+            "offset": [0.0, 0.0, 0.0],
+            "samples": None,
+        },
+    )
+    rel = {"width_a": 0.1, "width_b": 0.1}
+    design = Design(curve, "cellular", 1.0, 1, rel, (1, 2), 2)
+    points = curve.points()
+    with np.errstate(all="ignore"):
+        assert_exact(design, points, build(design, points), known_ok=False)
