@@ -155,7 +155,6 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
     designed_off = np.abs(crease_deg[0] - fold_angle_deg)
     spread = crease_deg[1:].max(axis=1) - crease_deg[1:].min(axis=1)
     glue = np.asarray(doc.get("fabgen:glue", []), dtype=int).reshape(-1, 2)
-    dof = numerical_dof(*glued_mesh(states[0], faces, glue))
     motion_deg = [f["fabgen:fold_angle"] for f in frames[1:]]
     sheets = np.asarray(doc.get("fabgen:face_sheet", np.zeros(len(faces))), dtype=int)
     glued = {}
@@ -163,6 +162,7 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         gap = np.linalg.norm(states[:, glue[:, 0]] - states[:, glue[:, 1]], axis=-1)
         glued["max_glue_gap_mm"] = float(gap.max())
     scale = tolerance_scale(v2, states, faces)
+    dof = numerical_dof(*glued_mesh(states[0], faces, glue), noise=scale)
     size = float(np.ptp(states[0], axis=0).max())
     limits = {k: float(t * size if k.endswith("_mm") else t) for k, t in tolerances(scale).items()}
     return {

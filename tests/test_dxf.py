@@ -7,6 +7,7 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -588,7 +589,7 @@ def test_dxf_bytes_do_not_follow_the_string_hash(tmp_path: Path):
     for seed in ("1", "10"):  # before, 10 iterated ezdxf's set of types the other way
         path = tmp_path / f"{seed}.dxf"
         env = dict(os.environ, PYTHONHASHSEED=seed)
-        subprocess.run(["python", "-c", code, str(path)], env=env, check=True, timeout=120)
+        subprocess.run([sys.executable, "-c", code, str(path)], env=env, check=True, timeout=120)
         data.add(path.read_bytes())
     assert len(data) == 1
 

@@ -153,6 +153,34 @@ def test_sparse_and_dense_dof_agree_folded_and_flat():
             assert dense.dof > 1 and not sparse.exact and 1 < sparse.dof <= dense.dof
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_a_nearly_second_mechanism_is_not_counted_as_one(seed):
+    """A cellular block on a curve that turns by ~1e-5 rad is nearly a second mechanism: its
+    eighth smallest singular value is the turn times the fold (~1e-8), far above round-off,
+    but its square is below the eigenvalue round-off of J^T J. Dense and sparse counts must
+    both resolve it, and agree on it."""
+    from fabgen.geometry.patterns import build_cellular
+    from fabgen.kinematics import dof
+    from fabgen.kinematics.dof import glued_mesh
+
+    rng = np.random.default_rng(seed)
+    n = 30
+    heading = np.cumsum(rng.uniform(0.5e-5, 2e-5, n) * rng.choice([-1, 1], n))
+    steps = rng.uniform(0.5, 1.5, n)[:, None] * np.column_stack(
+        [np.cos(heading), np.sin(heading), np.zeros(n)]
+    )
+    points = np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
+    built = build_cellular(points, np.radians(rng.uniform(0.5, 5.0)), 1, (1, 2), 2.0, 2.0)
+    cp = built.cp
+    jac = dof.constraint_jacobian(*glued_mesh(cp.vertices_3d, cp.faces, cp.glue))
+    dense, sparse = dof._dense_dof(jac.toarray()), dof._sparse_dof(jac)
+    assert jac.shape[1] > dof.DENSE_LIMIT  # the count in use would be the sparse one
+    assert dense.dof == sparse.dof == 1 and sparse.exact
+    assert 1e-10 < dense.smallest_kept < 1e-6
+    assert sparse.smallest_kept == pytest.approx(dense.smallest_kept, rel=1e-6)
+    assert max(dense.largest_dropped, sparse.largest_dropped) < 1e-3 * dense.smallest_kept
+
+
 def test_sparse_dof_leaves_the_blas_threads_as_they_were():
     """The count runs BLAS on one thread (same figures on any machine), then restores it."""
     from geometry_cases import random_helix

@@ -13,21 +13,21 @@ pattern type on them through the geometry API. Each case must end in one of:
 * a :class:`KinematicsError` (tolerated as the issue allows, though it names no key: the
   designs known to end there are pinned below as expected failures).
 
-Anything else (another exception, a NaN, a figure above round-off, a DOF other than 1) fails,
-unless it is one of the product bugs found here, which :func:`known_bug` recognises narrowly
-and the tests at the end of this file pin as strict expected failures.
+Anything else (another exception, a NaN, a figure above round-off, a DOF other than 1) fails.
+What the long runs found is kept at the end of this file as regular tests.
 
 Round-off, and its scale: a figure measured from coordinates carries the round-off of the
 coordinates (relative ``~1e-16`` of the model size) divided by the thinnest panel's height, and
 the motion takes its sector angles from the developed pattern, which multiplies that once more
 by the model size over the panel height. A model far from the origin carries round-off
 relative to its distance, not its size: ``reach / size`` more. So with
-``r = size / smallest panel height`` (panel area over its longest side or diagonal) a
-relative figure, or an angle in radians, is round-off up to
-``1e-9 * max(1, reach / size) * max(1, r / 30)**2``, and a ``_mm`` figure up to that times the
-model size. Measured over thousands of cases the figures stay 10 to 1000 times below this
-bound. The product's own tolerances scale the same way (``verify.tolerance_scale``, which also
-counts the crease pattern's extent); every figure above them must be among its warnings.
+``r = extent / smallest panel height`` (panel area over its longest side or diagonal, and the
+extent the larger of the model's and the crease pattern's) a relative figure, or an angle in
+radians, is round-off up to ``1e-9 * max(1, reach / size) * max(1, r / 30)**2``, and a ``_mm``
+figure up to that times the model size. That factor is the product's own
+(``verify.tolerance_scale``); measured over thousands of cases the figures stay 10 to 1000
+times below the bound, and every figure above the product's tolerances must be among its
+warnings.
 
 Runtime: the ``ci`` profile (tests/conftest.py) runs a fixed 155 examples and 3 large ones (up
 to 2,000 samples) in about 40 s on 2 cores; ``HYPOTHESIS_PROFILE=long`` runs 100 times as many
@@ -70,7 +70,7 @@ from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.assembly import fold_structure
 from fabgen.kinematics.degree4 import KinematicsError
 from fabgen.pipeline import build as build_plan
-from fabgen.verify import TOLERANCES, fold_figures, panel_height, tolerance_warnings
+from fabgen.verify import TOLERANCES, fold_figures, tolerance_scale, tolerance_warnings
 
 SCALE = 100 if os.environ.get("HYPOTHESIS_PROFILE") == "long" else 1
 KINDS = ("strip", "zigzag", "tessellation", "cylinder", "cellular")
@@ -396,9 +396,7 @@ def assert_named_refusal(err: GeometryError, design: Design, n_points: int | Non
 def roundoff_scale(cp) -> tuple[float, float]:
     """Model size (mm) and the factor by which its round-off is amplified (see the top)."""
     size = float(np.ptp(cp.vertices_3d, axis=0).max())
-    reach = float(np.abs(cp.vertices_3d).max())
-    r = size / panel_height(cp.vertices_2d, cp.faces)
-    return size, max(1.0, reach / size) * max(1.0, r / 30.0) ** 2
+    return size, tolerance_scale(cp.vertices_2d, cp.vertices_3d[None], cp.faces)
 
 
 def fold_and_measure(design: Design, built: Built) -> dict:
@@ -425,7 +423,7 @@ def fold_and_measure(design: Design, built: Built) -> dict:
     return figures
 
 
-def assert_exact(design: Design, points: np.ndarray, built: Built, known_ok: bool = True) -> None:
+def assert_exact(design: Design, points: np.ndarray, built: Built) -> None:
     cp = built.cp
     figures = fold_and_measure(design, built)  # first: the kinematics may still refuse
     topo = topology(cp.faces, cp.n_vertices)  # consistent orientation, manifold
@@ -458,23 +456,7 @@ def assert_exact(design: Design, points: np.ndarray, built: Built, known_ok: boo
         if key in figures and figures[key] > limit:
             assert key in warned
             event(f"product tolerance exceeded at round-off: {key}")
-    if failures:
-        known = known_bug(design, points, figures=figures, amp=amp) if known_ok else None
-        assert known, "; ".join(failures)
-        event(f"known bug: {known}")
-
-
-def known_bug(design: Design, points, *, error=None, figures=None, amp=1.0) -> str | None:
-    """The failures pinned as expected failures at the end of this file, recognised narrowly,
-    so the property keeps testing everything else. Remove an entry once its bug is fixed (its
-    pinned test then passes, and strict xfail says so)."""
-    if figures is None:
-        return None
-    if figures["dof"] > 1 and amp > 100:
-        return "the numerical DOF miscounts a fine, thin mesh"
-    if figures["dof"] == 2 and design.kind == "cellular" and design.fold_angle <= 1.0:
-        return "DOF 2 for a cellular block folded 1 degree (pinned below, cause not yet found)"
-    return None
+    assert not failures, "; ".join(failures)
 
 
 def check_design(design: Design) -> None:
@@ -487,12 +469,6 @@ def check_design(design: Design) -> None:
         except GeometryError as err:
             event(f"refused: {err.key}")
             assert_named_refusal(err, design, None if points is None else len(points))
-            return
-        except ValueError as err:  # not a refusal: a crash, unless it is a pinned one
-            known = known_bug(design, points, error=err)
-            if not known:
-                raise
-            event(f"known bug: {known}")
             return
         try:
             assert_exact(design, points, built)
@@ -619,28 +595,16 @@ def test_make_reports_every_failed_check(tmp_path_factory, design):
     config.write_text(_config_text(design, points), encoding="utf-8")
     out = folder / "out"
     err = io.StringIO()
-    try:
-        with (
-            contextlib.redirect_stderr(err),
-            contextlib.redirect_stdout(io.StringIO()),
-            np.errstate(all="ignore"),
-        ):
-            status = main(["make", str(config), "-o", str(out), "--formats", "fold,svg,json", "-q"])
-    except ValueError as error:
-        known = known_bug(design, points, error=error)
-        if not known:
-            raise
-        event(f"known bug: {known}")
-        return
+    with (
+        contextlib.redirect_stderr(err),
+        contextlib.redirect_stdout(io.StringIO()),
+        np.errstate(all="ignore"),
+    ):
+        status = main(["make", str(config), "-o", str(out), "--formats", "fold,svg,json", "-q"])
     stderr = err.getvalue()
     note(stderr)
     assert "Traceback" not in stderr
-    if status == 1 and "internal error" in stderr:  # main() reports a crash as exit 1
-        known = known_bug(design, points, error=ValueError(stderr))
-        assert known, stderr
-        event(f"known bug: {known}")
-        return
-    assert status in (0, 2), stderr
+    assert status in (0, 2), stderr  # main() reports a crash as exit 1, "internal error"
     if status == 2:
         assert not out.exists() or not any(out.iterdir()), "a refusal wrote files"
         try:
@@ -706,7 +670,7 @@ def _check_points(design: Design, points: np.ndarray) -> None:
         except GeometryError as err:
             assert_named_refusal(err, design, len(points))
             return
-        assert_exact(design, points, built, known_ok=False)
+        assert_exact(design, points, built)
 
 
 #: The same kind of curve as a B-spline with 3 samples: its tessellation was once built with the
@@ -796,7 +760,7 @@ def test_a_straight_run_builds_exactly(kind, sizes, points):
     Now ``k`` at round-off is 0 and the motion comes through the rows: one DOF, exact."""
     design = _designed(kind, points, 90.0, **sizes)
     built = build(design, points)  # no refusal
-    assert_exact(design, points, built, known_ok=False)
+    assert_exact(design, points, built)
     _run_rulings_stay_flat(built, points)
 
 
@@ -807,7 +771,7 @@ def test_a_resampled_straight_run_builds_exactly():
     sizes = {"strips_left": [0.2], "strips_right": [0.2], "amplitude": 0.0}
     design = _designed("tessellation", points, 90.0, **sizes)
     built = build(design, points)
-    assert_exact(design, points, built, known_ok=False)
+    assert_exact(design, points, built)
     _run_rulings_stay_flat(built, points)
     _check_points(_designed("strip", points, 90.0, width=4.0), points)
 
@@ -842,7 +806,7 @@ def test_straight_runs_build_exactly_or_are_refused_by_name(design):
             # the runs are exactly straight, the rest bends: neither is refused as straight
             assert not re.search(r"curve (is|runs( nearly)?) straight", err.message), err.message
             return
-        assert_exact(design, points, built, known_ok=False)
+        assert_exact(design, points, built)
     event(f"built: {design.kind}")
 
 
@@ -1032,15 +996,13 @@ def test_a_tiny_zigzag_far_from_the_origin_is_exact_to_its_roundoff():
     check_design(Design(curve, "zigzag", 114.0, 1, rel, (1, 1), 2))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="found by the long run, not yet explained: a 1 x 2 cellular block designed at a "
-    "1 degree fold on a nearly straight polyline (turns of 1e-5 rad) has every figure at "
-    "round-off (Kawasaki 7e-13 degrees, glue gap 2e-14 mm) but a numerical DOF of 2 (smallest "
-    "kept singular value 6e-4); whether the near-flat state adds a real infinitesimal "
-    "mechanism or the DOF cut misplaces the gap is open",
-)
 def test_a_cellular_block_folded_one_degree_on_a_nearly_straight_curve_has_one_dof():
+    """Found by the long run: a 1 x 2 cellular block at a 1 degree fold on a polyline that
+    turns by 1e-5 rad, every figure at round-off, counted DOF 2. Its second smallest singular
+    value is genuine, 1.2e-8 (the turn times the fold: nearly a second mechanism, as on a
+    straight curve), but kinematics/dof.py counted every eigenvalue of J^T J below 1e-14 as
+    zero. The singular values themselves are now cut, above a floor of 1e-12 times the
+    model's round-off scale."""
     curve = Curve(
         label="polyline",
         params={
@@ -1062,4 +1024,4 @@ def test_a_cellular_block_folded_one_degree_on_a_nearly_straight_curve_has_one_d
     design = Design(curve, "cellular", 1.0, 1, rel, (1, 2), 2)
     points = curve.points()
     with np.errstate(all="ignore"):
-        assert_exact(design, points, build(design, points), known_ok=False)
+        assert_exact(design, points, build(design, points))

@@ -29,11 +29,11 @@ class DofResult:
 
 
 #: Up to this many unknowns the singular values are computed densely (exact); above it the
-#: smallest eigenvalues of J^T J are found by shift-invert Lanczos on the sparse matrix.
+#: near-null space of J^T J is found by shift-invert Lanczos on the sparse matrix.
 DENSE_LIMIT = 300
-#: Eigenvalues of J^T J below this times the largest count as zero (singular values below
-#: its square root, 1e-6).
-SPARSE_TOL = 1e-12
+#: The shift-invert of ``J^T J`` is taken this far (relative to its largest eigenvalue) below
+#: zero, where ``J^T J`` minus the shift is positive definite.
+SPARSE_SHIFT = 1e-12
 _SPARSE_K = 16  # eigenvalues asked for: enough for any mechanism of up to 10 DOF
 
 
@@ -77,19 +77,31 @@ def constraint_jacobian(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarr
     return jac.tocsr()  # duplicate entries (shared corners) are summed
 
 
-def numerical_dof(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray) -> DofResult:
-    """Internal DOF at a state: ``3 n - rank(J) - 6`` (infinitesimal, so take a generic state)."""
+def numerical_dof(
+    vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray, noise: float = 1.0
+) -> DofResult:
+    """Internal DOF at a state: ``3 n - rank(J) - 6`` (infinitesimal, so take a generic state).
+
+    Args:
+        vertices: ``(n, 3)`` float, mm.
+        faces: ``(f, 4)`` int.
+        edges: ``(e, 2)`` int.
+        noise: factor (>= 1) by which the round-off of these coordinates exceeds that of a
+            well-shaped model at the origin (``verify.tolerance_scale``): a mechanism's
+            singular value is round-off up to :data:`ZERO_SV` times it.
+    """
     jac = constraint_jacobian(vertices, faces, edges)
+    floor = ZERO_SV * max(noise, 1.0)
     if jac.shape[1] <= DENSE_LIMIT:
-        return _dense_dof(jac.toarray())
-    return _sparse_dof(jac)
+        return _dense_dof(jac.toarray(), floor)
+    return _sparse_dof(jac, floor)
 
 
-def _dense_dof(jac: np.ndarray) -> DofResult:
+def _dense_dof(jac: np.ndarray, floor: float = 0.0) -> DofResult:
     sv = np.linalg.svd(jac, compute_uv=False)
     cols = jac.shape[1]
     sv = np.concatenate([sv, np.zeros(max(cols - len(sv), 0))])
-    rank = cols - _zero_count((sv / sv[0]) ** 2)
+    rank = cols - _zero_count(sv / sv[0], floor or ZERO_SV)
     dropped = sv[rank] / sv[0] if rank < cols else 0.0
     return DofResult(
         dof=cols - rank - 6,
@@ -98,8 +110,8 @@ def _dense_dof(jac: np.ndarray) -> DofResult:
     )
 
 
-def _sparse_dof(jac) -> DofResult:
-    """Nullity from the smallest eigenvalues of ``J^T J``, found around a tiny negative shift.
+def _sparse_dof(jac, floor: float = 0.0) -> DofResult:
+    """Nullity from the smallest eigenvectors of ``J^T J``, found around a tiny negative shift.
 
     BLAS runs on one thread here: ARPACK's many small products on ``3 n`` vectors gain
     nothing from threads but their start-up (several times slower on two busy cores), and a
@@ -109,12 +121,12 @@ def _sparse_dof(jac) -> DofResult:
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1, user_api="blas"):
-        return _sparse_dof_one_thread(jac)
+        return _sparse_dof_one_thread(jac, floor or ZERO_SV)
 
 
-def _sparse_dof_one_thread(jac) -> DofResult:
+def _sparse_dof_one_thread(jac, floor: float) -> DofResult:
     from scipy.sparse import identity
-    from scipy.sparse.linalg import eigsh
+    from scipy.sparse.linalg import LinearOperator, eigsh, splu
 
     gram = (jac.T @ jac).tocsc()
     # ARPACK starts from a random vector unless given one: a fixed start keeps reports
@@ -122,25 +134,26 @@ def _sparse_dof_one_thread(jac) -> DofResult:
     start = np.linspace(1.0, 2.0, gram.shape[0])
     # the largest eigenvalue only sets the scale: three digits are plenty (and ten times faster)
     top = float(eigsh(gram, k=1, which="LA", return_eigenvectors=False, v0=start, tol=1e-3)[0])
-    shift = -SPARSE_TOL * top
-    low, vec = eigsh(
-        gram - shift * identity(gram.shape[0]), k=_SPARSE_K, sigma=0.0, which="LM", v0=start
-    )
-    low = low + shift
-    zero = np.zeros(len(low), dtype=bool)
-    zero[np.argsort(low)[: _zero_count(low / top)]] = True
-    if zero.all():
+    shifted = (gram + SPARSE_SHIFT * top * identity(gram.shape[0])).tocsc()
+    lu = splu(shifted)
+    inverse = LinearOperator(shifted.shape, matvec=lu.solve, dtype=float)
+    _, vec = eigsh(shifted, k=_SPARSE_K, sigma=0.0, which="LM", v0=start, OPinv=inverse)
+    # An eigenvalue of J^T J is only known to eps times the largest, so a singular value
+    # below 1e-8 would be lost in it; the singular values of J itself on the span of these
+    # vectors are not. One more inverse iteration clears the span of what Lanczos leaves of
+    # the large modes (1e-11 of them), down to what the rounding of J^T J leaves (1e-14 on a
+    # cellular block folded 1 degree: a thousand times below ZERO_SV). Lanczos may return a
+    # vector more than once: take the span, not the vectors.
+    u, s, _ = np.linalg.svd(vec, full_matrices=False)
+    basis = np.linalg.qr(lu.solve(u[:, s > 1e-6 * s.max()]))[0]
+    sv = np.linalg.svd(jac @ basis, compute_uv=False)[::-1] / np.sqrt(top)
+    zeros = _zero_count(sv, floor)
+    if zeros == len(sv):
         # a null space this large (a flat sheet) is beyond what Lanczos separates reliably:
         # say how many at least, which already rules out one DOF
-        return DofResult(dof=_SPARSE_K - 6, smallest_kept=0.0, largest_dropped=0.0, exact=False)
-    # Lanczos may return a zero eigenvalue more than once: count the dimension of the space
-    # the zero vectors span, not the vectors.
-    basis = np.linalg.svd(vec[:, zero], compute_uv=False) if zero.any() else np.zeros(0)
-    nullity = int((basis > 1e-6 * basis.max()).sum()) if len(basis) else 0
-    kept = low[~zero]
-    dropped = np.sqrt(max(float(low[zero].max()), 0.0) / top) if nullity else 0.0
-    smallest = np.sqrt(float(kept.min()) / top) if len(kept) else 0.0
-    return DofResult(dof=nullity - 6, smallest_kept=float(smallest), largest_dropped=float(dropped))
+        return DofResult(dof=zeros - 6, smallest_kept=0.0, largest_dropped=0.0, exact=False)
+    dropped = float(sv[zeros - 1]) if zeros else 0.0
+    return DofResult(dof=zeros - 6, smallest_kept=float(sv[zeros]), largest_dropped=dropped)
 
 
 def glued_mesh(
@@ -161,27 +174,30 @@ def glued_mesh(
     return vertices[used], merged, edges_of_faces(merged)[0]
 
 
-#: Eigenvalues of ``J^T J`` (relative to the largest) below this are round-off: zero.
-ZERO_EIG = 1e-14
+#: Singular values (relative to the largest) below this are round-off, on a model whose
+#: coordinates carry no more than their own round-off (exact zeros come out near 1e-16).
+ZERO_SV = 1e-12
 #: ... and above this, genuine: rigid panels of any aspect stay above it.
-NONZERO_EIG = 1e-12
+NONZERO_SV = 1e-6
 
 
-def _zero_count(eig: np.ndarray) -> int:
-    """How many of the smallest eigenvalues of ``J^T J`` (relative to the largest) are zero.
+def _zero_count(sv: np.ndarray, floor: float = ZERO_SV) -> int:
+    """How many of the smallest singular values (relative to the largest) are zero.
 
-    Exact zeros come out at round-off (``~1e-17``), but a fine, thin mesh has genuine
-    eigenvalues far below any fixed threshold that is safe from round-off (a 0.1 mm strip on a
-    1000-sample helix: 2.6e-13). So between :data:`ZERO_EIG` and :data:`NONZERO_EIG` the
-    spectrum is cut at its widest gap (ratio of neighbours); below it everything is zero.
+    Exact zeros come out at round-off, but a genuine singular value can be far below any
+    fixed threshold that is safe from round-off: a 0.1 mm strip on a 1000-sample helix has
+    one at 5e-7, a cellular block on a curve that turns by 1e-5 rad one at 1e-8 (it is the
+    product of the turn and the fold). So between ``floor`` and :data:`NONZERO_SV` the
+    spectrum is cut at its widest gap (ratio of neighbours); below ``floor`` all is zero.
     """
-    x = np.sort(np.abs(eig))
-    if not len(x) or x[0] >= NONZERO_EIG:
+    x = np.sort(np.abs(sv))
+    floor = min(floor, NONZERO_SV)
+    if not len(x) or x[0] >= NONZERO_SV:
         return 0
-    if x[-1] < ZERO_EIG:
+    if x[-1] < floor:
         return len(x)
-    floor = np.maximum(x, 1e-20)  # keep ratios finite at exact zeros (padding, or 0.0)
-    ratio = floor[1:] / floor[:-1]
+    tiny = np.maximum(x, 1e-300)  # keep ratios finite at exact zeros (padding, or 0.0)
+    ratio = tiny[1:] / tiny[:-1]
     # a cut after value i: its lower side must be possibly zero, its upper side possibly not
-    allowed = (x[:-1] < NONZERO_EIG) & (x[1:] >= ZERO_EIG)
+    allowed = (x[:-1] < NONZERO_SV) & (x[1:] >= floor)
     return int(np.argmax(np.where(allowed, ratio, 0.0))) + 1
