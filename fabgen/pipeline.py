@@ -23,6 +23,7 @@ from fabgen.geometry.curves import (
     helix_points,
     resample_polyline,
 )
+from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, build_zigzag
 from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
@@ -33,8 +34,9 @@ from fabgen.kinematics.assembly import (
     motion_solver,
     structure_coefficients,
 )
+from fabgen.kinematics.degree4 import KinematicsError
 from fabgen.kinematics.motion import FoldedStates
-from fabgen.verify import fold_figures, read_fold_text, tolerance_warnings
+from fabgen.verify import fold_figures, panel_height, read_fold_text, tolerance_warnings
 
 __all__ = [
     "MOTION_RANGE_DEG",
@@ -43,6 +45,7 @@ __all__ = [
     "build",
     "build_pattern",
     "dense_curve",
+    "kinematics_refusal",
     "make",
     "sample_curve",
 ]
@@ -113,8 +116,8 @@ def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
     """Build the pattern and its motion in memory.
 
     Raises:
-        GeometryError: the design cannot be built as configured.
-        KinematicsError: the pattern is not a one-DOF mechanism.
+        GeometryError: the design cannot be built as configured (also where the
+            kinematics refuses the pattern: :func:`kinematics_refusal`).
     """
     timings: dict[str, float] = {}
     with _timed(timings, "curve", progress):
@@ -127,8 +130,47 @@ def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
         lo, hi = MOTION_RANGE_DEG
         sign = np.sign(cp.fold_angle[cp.driver_edge])
         angles = sign * np.radians(np.linspace(lo, hi, loaded.config.motion.steps))
-        folded = fold_structure(cp, angles)
+        try:
+            folded = fold_structure(cp, angles)
+        except KinematicsError as err:
+            raise kinematics_refusal(cp, err) from err
     return Plan(loaded, points, cp, folded, warnings, timings, built.figures)
+
+
+#: A model farther than this many times its size from the origin, or with panels this many
+#: times thinner than it, has round-off enough to explain a kinematic refusal.
+FAR_OUT = 100.0
+THIN = 1000.0
+
+
+def kinematics_refusal(cp: CreasePattern, err: KinematicsError) -> GeometryError:
+    """A refusal by the kinematics of a pattern the geometry built, naming what to change.
+
+    The geometry builds exact one-DOF patterns, so the kinematics refuses one only where the
+    model's round-off outgrows its tolerances (or on a bug): say which of the model's
+    proportions makes its round-off large, and so which key to change.
+    """
+    size = float(np.ptp(cp.vertices_3d, axis=0).max())
+    reach = float(np.abs(cp.vertices_3d).max()) / size if size > 0 else np.inf
+    thin = size / panel_height(cp.vertices_2d, cp.faces) if size > 0 else np.inf
+    text = f"the folding motion cannot be followed: {err}"
+    if reach > FAR_OUT:
+        return GeometryError(
+            "curve",
+            f"{text}. The model lies {reach:.3g} times its own size from the origin, where "
+            "its coordinates keep too few digits: move the curve nearer the origin",
+        )
+    if thin > THIN:
+        return GeometryError(
+            "pattern",
+            f"{text}. Its thinnest panel is {thin:.3g} times thinner than the model, which "
+            "multiplies its round-off: make the panels wider or the curve shorter",
+        )
+    return GeometryError(
+        "pattern",
+        f"{text}. This pattern is neither far from the origin nor thin, so this is a fabgen "
+        "bug: please report it with this config",
+    )
 
 
 def dense_curve(loaded: LoadedConfig) -> np.ndarray:

@@ -397,6 +397,36 @@ def test_console_refusal_exit_2_without_traceback(tmp_path: Path) -> None:
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize(
+    "offset, width, key, says",
+    [
+        (1e6, 10.0, "curve", "times its own size from the origin"),
+        (0.0, 0.02, "pattern", "times thinner than the model"),
+        (0.0, 10.0, "pattern", "fabgen bug"),
+    ],
+    ids=["far-out", "thin", "neither"],
+)
+def test_a_kinematic_refusal_names_the_key_to_change(
+    offset, width, key, says, tmp_path: Path, capsys, monkeypatch
+) -> None:
+    """The geometry builds exact mechanisms, so the kinematics refuses one only where its
+    round-off is large (far out, thin panels) or on a bug: each gets its key and its cause."""
+    from fabgen import pipeline
+    from fabgen.kinematics.degree4 import KinematicsError
+
+    def refuse(cp, angles):
+        raise KinematicsError("vertex 5 asks a fold of edge 9 that its neighbours contradict", 5)
+
+    monkeypatch.setattr(pipeline, "fold_structure", refuse)
+    text = polyline_config(helix_points(60, 40, 1, 12) + offset, width=width)
+    config = write(tmp_path, "kin", text)
+    status, _, stderr = make(capsys, config, tmp_path / "out")
+    assert status == 2
+    assert stderr.startswith(f"{config}:{line_of(text, key + ':')}: {key}: "), stderr
+    assert "vertex 5 asks a fold of edge 9" in stderr and says in stderr, stderr
+    assert "Traceback" not in stderr and not (tmp_path / "out").exists()
+
+
 # --- 4. defined results that must build ---------------------------------------------------------
 
 

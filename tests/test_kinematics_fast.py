@@ -95,6 +95,33 @@ def test_round_off_in_the_crease_pattern_folds_and_a_real_contradiction_is_refus
         fold_motion(replace(cp, vertices_2d=moved), ANGLES[:1])
 
 
+def _sheet_folds_scaled(cp, sheet: int, factor: float):
+    """``cp`` with every ``tan(rho / 2)`` of one sheet times ``factor``: each sheet is still
+    a mechanism of its own (the degree-4 relations are homogeneous), but no longer the
+    others' match."""
+    on = np.isin(cp.edges, np.unique(cp.faces[cp.face_sheet == sheet])).all(axis=1)
+    rho = cp.fold_angle.copy()
+    rho[on] = 2 * np.arctan(factor * np.tan(rho[on] / 2))
+    return replace(cp, fold_angle=rho)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_glued_sheets_that_fold_unequally_are_refused_and_round_off_is_not(seed):
+    rng = np.random.default_rng(seed)
+    points = random_spiral_bspline(seed, samples=16)
+    fold = np.radians(rng.uniform(50, 130))
+    cp = build_cellular(points, fold, 1, (2, 2), 3.0, 3.0).cp
+    sheet = int(rng.integers(1, cp.n_sheets))
+    angles = np.sign(cp.fold_angle[cp.driver_edge]) * ANGLES
+    with pytest.raises(KinematicsError, match=f"sheet {sheet} folds .* equal folds"):
+        fold_structure(_sheet_folds_scaled(cp, sheet, 1.0 + 1e-4), angles)
+    # far below the vertex relations' tolerance: folds, and stays glued to round-off
+    folded = fold_structure(_sheet_folds_scaled(cp, sheet, 1.0 + 1e-8), angles)
+    states = folded.motion.vertices
+    gap = np.linalg.norm(states[:, cp.glue[:, 0]] - states[:, cp.glue[:, 1]], axis=-1)
+    assert gap.max() < 1e-9 * np.ptp(cp.vertices_3d, axis=0).max()
+
+
 def test_a_long_tessellation_stays_rigid_to_round_off():
     """Three hundred faces deep from the driver: every face rigid, every fold as computed.
 

@@ -10,8 +10,9 @@ pattern type on them through the geometry API. Each case must end in one of:
   closure, glue, the degree-4 relation, the crease fold angle, and a numerical DOF of 1;
 * a :class:`GeometryError` whose key is a config key of that curve or pattern type and whose
   vertex (if any) is on the curve and named in the message;
-* a :class:`KinematicsError` (tolerated as the issue allows, though it names no key: the
-  designs known to end there are pinned below as expected failures).
+* a :class:`KinematicsError` that the model's round-off explains (far from the origin, or
+  thin panels: ``pipeline.kinematics_refusal``, which turns it into a refusal naming the
+  key to change); one on a model near the origin with well-shaped panels is a bug.
 
 Anything else (another exception, a NaN, a figure above round-off, a DOF other than 1) fails.
 What the long runs found is kept at the end of this file as regular tests.
@@ -70,6 +71,7 @@ from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.assembly import fold_structure
 from fabgen.kinematics.degree4 import KinematicsError
 from fabgen.pipeline import build as build_plan
+from fabgen.pipeline import kinematics_refusal
 from fabgen.verify import TOLERANCES, fold_figures, tolerance_scale, tolerance_warnings
 
 SCALE = 100 if os.environ.get("HYPOTHESIS_PROFILE") == "long" else 1
@@ -473,9 +475,10 @@ def check_design(design: Design) -> None:
         try:
             assert_exact(design, points, built)
         except KinematicsError as err:
-            # the issue allows it; it names no key (see the pinned cases at the end)
-            event("refused by the kinematics")
-            assert str(err).strip()
+            # the geometry builds exact mechanisms: only round-off explains a refusal here
+            refusal = kinematics_refusal(built.cp, err)
+            event(f"refused by the kinematics: {refusal.key}")
+            assert "fabgen bug" not in refusal.message, refusal.message
             if err.vertex is not None:
                 assert 0 <= err.vertex < built.cp.n_vertices
             return
@@ -613,9 +616,6 @@ def test_make_reports_every_failed_check(tmp_path_factory, design):
         except GeometryError:
             key = r"(curve|pattern)[.\w]*( \(not in the file[^)]*\))?"
             assert re.match(rf"{re.escape(str(config))}:\d+: {key}: ", stderr), stderr
-        except KinematicsError:
-            assert stderr.startswith(f"{config}: "), stderr
-            event("make: refused by the kinematics")
         else:
             pytest.fail(f"exit 2 but the design builds: {stderr}")
         return

@@ -8,7 +8,7 @@ from collections.abc import Callable
 import numpy as np
 
 from fabgen.geometry.mesh import CreasePattern, Motion, topology
-from fabgen.kinematics.degree4 import KinematicsError
+from fabgen.kinematics.degree4 import CONSISTENCY_TOL, KinematicsError
 from fabgen.kinematics.motion import (
     FoldedStates,
     assemble,
@@ -27,8 +27,11 @@ __all__ = [
 ]
 
 #: How far from +-1 the ratio of two sheets' driver folds (in tan(rho/2)) may be: glued
-#: sheets of these patterns fold their creases by equal magnitudes.
-SHEET_RATIO_TOL = 1e-9
+#: sheets of these patterns fold their creases by equal magnitudes. As loose as a vertex
+#: relation (:data:`CONSISTENCY_TOL`): this refuses sheets that are not one mechanism, and the
+#: glue gap (``verify``, with tolerances scaled to the model's round-off) says how exact they
+#: are. At 1e-9, a 0.05 mm block 470 mm from the origin was refused for its round-off.
+SHEET_RATIO_TOL = CONSISTENCY_TOL
 
 
 def sheet_pattern(cp: CreasePattern, sheet: int) -> tuple[CreasePattern, np.ndarray]:
