@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import errno
 import os
+import shutil
+import signal
+import sys
+import traceback
 from pathlib import Path
 
 import pytest
 
-from fabgen.export.staging import staged_output
+from fabgen.export import staging
+from fabgen.export.staging import recover, staged_output
 
 
 def snapshot(folder: Path) -> dict[str, bytes | None]:
@@ -147,3 +153,278 @@ def test_string_target_and_symlinked_target(tmp_path: Path) -> None:
     assert link.is_symlink()
     assert (real / "f.txt").read_text() == "via link"
     assert leftovers(tmp_path) == []
+
+
+# --- a killed run's leftovers are cleaned up by the next run ----------------------------------
+
+#: The output folder before the killed run: its results and the user's files.
+OLD_TREE = {
+    "a.txt": b"old a",
+    "notes.txt": b"my notes",
+    "parts": None,
+    "parts/mine.txt": b"mine",
+    "parts/p1.txt": b"old p1",
+}
+#: The killed run writes these: two rewritten, two new (one in a new subfolder).
+WRITTEN = {"a.txt": b"new a", "b.txt": b"new b", "parts/p1.txt": b"new p1"}
+WRITTEN |= {"parts/new/p2.txt": b"new p2"}
+NEW_TREE = {**OLD_TREE, **WRITTEN, "parts/new": None}
+#: Files of the user's made in the output folder while the links were made (checkpoint "swap").
+STRAYS = {"stray.txt": b"stray", "parts/stray2.txt": b"stray 2"}
+#: What the next run writes.
+NEXT = {"next.txt": b"next"}
+
+
+def _make_tree(folder: Path, tree: dict[str, bytes | None]) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, data in tree.items():
+        path = folder / name
+        if data is None:
+            path.mkdir(parents=True, exist_ok=True)
+        else:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+
+
+def beside(target: Path) -> list[str]:
+    """Everything beside ``target`` (staging folders, claims, backups) and fabgen's inside it."""
+    inside = [p.name for p in target.rglob("*") if ".fabgen-" in p.name]
+    return sorted(p.name for p in target.parent.iterdir() if p != target) + inside
+
+
+def _forked(body) -> int:
+    """Run ``body`` in a forked child (which may SIGKILL itself); returns its wait status."""
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        code = 1
+        try:
+            body()
+            code = 0
+        except BaseException:
+            traceback.print_exc()
+        finally:
+            os._exit(code)
+    return os.waitpid(pid, 0)[1]
+
+
+def _killed_run(target: Path, kill_at: str, mode: str) -> None:
+    """A run writing WRITTEN into ``target``, SIGKILLed at ``kill_at``: a checkpoint of the
+    publish, or "claiming" (the claim file made, not yet recorded), "writing" (one file
+    staged), "keeping" (the first stray moved out of the swapped-out folder), "deleting" (the
+    swapped-out folder partly deleted). ``mode`` "journal" refuses the exchange."""
+    swapped = False
+
+    def kill() -> None:
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    def checkpoint(step: str) -> None:
+        nonlocal swapped
+        if step == "swap":  # the links made, the exchange to come: the user saves files
+            _make_tree(target, STRAYS)
+        swapped = swapped or step == "swapped"
+        if step == kill_at:
+            kill()
+
+    real_write, real_rename, real_rmtree = os.write, os.rename, shutil.rmtree
+
+    def write(fd: int, data: bytes) -> int:
+        if kill_at == "claiming":
+            kill()
+        return real_write(fd, data)
+
+    def rename(src, dst) -> None:
+        real_rename(src, dst)
+        if swapped and kill_at == "keeping":
+            kill()
+
+    def rmtree(path, *args, **kwargs) -> None:
+        if swapped and kill_at == "deleting":
+            for folder, _, files in os.walk(path):
+                if files:
+                    os.unlink(os.path.join(folder, files[0]))
+                    kill()
+        real_rmtree(path, *args, **kwargs)
+
+    def body() -> None:
+        staging._checkpoint = checkpoint
+        os.write, os.rename, shutil.rmtree = write, rename, rmtree
+        if mode == "journal":
+            staging._exchange = _refuse
+        with staged_output(target) as stage:
+            os.write = real_write
+            for i, (name, data) in enumerate(WRITTEN.items()):
+                (stage / name).parent.mkdir(parents=True, exist_ok=True)
+                (stage / name).write_bytes(data)
+                if i == 0 and kill_at == "writing":
+                    kill()
+
+    status = _forked(body)
+    assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL, (kill_at, status)
+
+
+def _refuse(a: Path, b: Path) -> None:
+    raise OSError(errno.EINVAL, "no exchange here")
+
+
+def _steps(target: Path, mode: str) -> list[str]:
+    """The checkpoints of a publish into ``target`` (a copy of the old tree, or none)."""
+    steps: list[str] = []
+
+    def body() -> None:
+        staging._checkpoint = lambda step: steps.append(step)
+        if mode == "journal":
+            staging._exchange = _refuse
+        with staged_output(target) as stage:
+            (stage / "a.txt").write_bytes(b"x")
+        (target.parent / "steps").write_text("\n".join(steps))
+
+    assert _forked(body) == 0
+    return (target.parent / "steps").read_text().splitlines()
+
+
+def _next_run(target: Path) -> None:
+    with staged_output(target) as stage:
+        (stage / "next.txt").write_bytes(NEXT["next.txt"])
+
+
+#: Kill points of each publish, besides its checkpoints; and the steps after which the new
+#: result stands.
+EXTRA = {
+    "swap": ["claiming", "writing", "keeping", "deleting"],
+    "journal": ["claiming", "writing"],
+    "rename": ["claiming", "writing"],
+}
+COMMITS = {"swapped", "keeping", "deleting", "committed", "renamed"}
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="no fork, no advisory locks")
+@pytest.mark.parametrize("mode", ["swap", "journal", "rename"])
+def test_the_next_run_cleans_up_after_a_kill_at_every_step(tmp_path: Path, mode: str) -> None:
+    listing = tmp_path / "list" / "out"
+    if mode != "rename":
+        _make_tree(listing, OLD_TREE)
+    steps = _steps(listing, mode)
+    expected_steps = {
+        "swap": ["swap", "swapped"],
+        "rename": ["rename", "renamed"],
+    }.get(mode, ["swap", "journal"])
+    assert steps[: len(expected_steps)] == expected_steps, steps
+    for kill_at in EXTRA[mode] + steps:
+        target = tmp_path / kill_at.replace(" ", "_").replace("/", "_") / "out"
+        old: dict[str, bytes | None] = {}
+        new = {**WRITTEN, "parts": None, "parts/new": None}
+        if mode != "rename":
+            _make_tree(target, OLD_TREE)
+            old, new = OLD_TREE, NEW_TREE
+        _killed_run(target, kill_at, mode)
+        if kill_at != "renamed":
+            left = [p for p in target.parent.iterdir() if p.is_dir() and ".fabgen-tmp-" in p.name]
+            assert left, f"{kill_at}: the kill left no staging folder to clean up"
+        made_strays = mode != "rename" and kill_at not in EXTRA[mode][:2]
+        strays = STRAYS if made_strays else {}
+        _next_run(target)
+        assert beside(target) == [], f"{kill_at}: left behind"
+        now = snapshot(target)
+        base = new if kill_at in COMMITS else old
+        assert now == {**base, **strays, **NEXT}, kill_at
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="no fork, no advisory locks")
+def test_a_failed_move_of_a_stray_leaves_the_old_folder_for_a_later_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    target = tmp_path / "out"
+    _make_tree(target, OLD_TREE)
+    _killed_run(target, "swapped", "swap")
+    (old,) = [p for p in tmp_path.iterdir() if p.is_dir() and ".fabgen-tmp-" in p.name]
+    before = snapshot(old)
+
+    def refuse(src, dst) -> None:
+        raise OSError(errno.EACCES, "refused")
+
+    monkeypatch.setattr(os, "rename", refuse)
+    recover(target)
+    monkeypatch.undo()
+    assert snapshot(old) == before, "the old folder changed, though its strays could not move"
+    assert "stray.txt" not in snapshot(target)
+    assert recover(target)
+    assert beside(target) == []
+    assert snapshot(target) == {**NEW_TREE, **STRAYS}
+
+
+def test_unclaimed_and_unrecorded_staging_folders_are_left_alone(tmp_path: Path) -> None:
+    target = tmp_path / "out"
+    _make_tree(target, OLD_TREE)
+    legacy = tmp_path / ".out.fabgen-tmp-legacy"  # from a fabgen before claims: no claim
+    _make_tree(legacy, {"a.txt": b"half"})
+    unrecorded = tmp_path / ".out.fabgen-tmp-norec"  # a claim whose record a power cut lost
+    _make_tree(unrecorded, {"b.txt": b"half"})
+    (tmp_path / ".out.fabgen-tmp-norec.lock").write_bytes(b"")
+    _next_run(target)
+    assert snapshot(legacy) == {"a.txt": b"half"}
+    assert snapshot(unrecorded) == {"b.txt": b"half"}
+    assert (tmp_path / ".out.fabgen-tmp-norec.lock").exists()
+    assert snapshot(target) == {**OLD_TREE, **NEXT}
+
+
+def _paused_run(target: Path, pause_at: str) -> tuple[int, int, int]:
+    """A live run writing WRITTEN into ``target`` that stops at ``pause_at`` ("writing", after
+    its first file, or a checkpoint) until told to go on. Returns its pid and the pipes to hear
+    that it stopped and to let it go on."""
+    stopped_r, stopped_w = os.pipe()
+    go_r, go_w = os.pipe()
+
+    def pause() -> None:
+        os.write(stopped_w, b"s")
+        os.read(go_r, 1)
+
+    def checkpoint(step: str) -> None:
+        if step == "swap":
+            _make_tree(target, STRAYS)
+        if step == pause_at:
+            pause()
+
+    def body() -> None:
+        staging._checkpoint = checkpoint
+        with staged_output(target) as stage:
+            for i, (name, data) in enumerate(WRITTEN.items()):
+                (stage / name).parent.mkdir(parents=True, exist_ok=True)
+                (stage / name).write_bytes(data)
+                if i == 0 and pause_at == "writing":
+                    pause()
+
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        code = 1
+        try:
+            body()
+            code = 0
+        except BaseException:
+            traceback.print_exc()
+        finally:
+            os._exit(code)
+    assert os.read(stopped_r, 1) == b"s", "the live run ended before its pause"
+    return pid, go_w, stopped_r
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="no fork, no advisory locks")
+@pytest.mark.parametrize("pause_at", ["writing", "swap", "swapped"])
+def test_a_live_runs_staging_folder_is_left_alone(tmp_path: Path, pause_at: str) -> None:
+    target = tmp_path / "out"
+    _make_tree(target, OLD_TREE)
+    pid, go, _ = _paused_run(target, pause_at)
+    try:
+        live = {p.name: snapshot(p) for p in tmp_path.iterdir() if ".fabgen-tmp-" in p.name}
+        assert any(live.values()), live  # its staging folder (or the old folder), and claim
+        assert not recover(target)
+        if pause_at != "swapped":  # (while swapped the target is the live run's new folder)
+            _next_run(target)
+        now = {p.name: snapshot(p) for p in tmp_path.iterdir() if ".fabgen-tmp-" in p.name}
+        assert now == live, "a live run's staging folder was touched"
+    finally:
+        os.write(go, b"g")
+        status = os.waitpid(pid, 0)[1]
+    assert status == 0
+    assert beside(target) == []
+    nexts = {} if pause_at == "swapped" else NEXT
+    assert snapshot(target) == {**NEW_TREE, **STRAYS, **nexts}

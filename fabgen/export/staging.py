@@ -13,6 +13,13 @@ one of two ways:
   a kill the next run rolls them back (:func:`recover`) before doing anything else.
 
 Files in the output folder that the run did not write are never deleted, moved or changed.
+
+A staging folder that a killed run left behind is cleaned up by the next run into the same
+folder (:func:`recover`). To tell a dead run's staging folder from a live one's, and a staging
+folder from the old output folder that a swap put at its path, each staging folder has a claim
+file beside it (``<staging folder>.lock``), made first and removed last, locked while the run
+lives and recording the folder's inode and whether the exchange may have happened. Nothing of
+it is ever inside the output folder.
 """
 
 from __future__ import annotations
@@ -25,7 +32,7 @@ import shutil
 import sys
 import tempfile
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 try:
@@ -38,6 +45,9 @@ __all__ = ["recover", "staged_output"]
 _TMP_MARK = ".fabgen-tmp-"
 _OLD_MARK = ".fabgen-old-"
 _JOURNAL = "journal.json"
+_CLAIM = ".lock"  # the claim file of staging folder X is X.lock
+_STAGED = b"S"  # claim state: the folder at the staging path is the staging folder
+_SWAPPING = b"X"  # claim state: the exchange may have happened (compare the inode)
 _RENAME_EXCHANGE = 2  # linux/fs.h
 _AT_FDCWD = -100
 
@@ -50,9 +60,10 @@ def _checkpoint(step: str) -> None:
 def staged_output(target: Path | str) -> Iterator[Path]:
     """Yield a fresh temporary folder beside ``target``; on success publish its contents there.
 
-    The staging folder is ``target.parent / ".{target.name}.fabgen-tmp-XXXX"`` (made with
-    :func:`tempfile.mkdtemp`, so it is on the target's filesystem). A publish left unfinished
-    by an earlier, killed run is rolled back first (:func:`recover`). On normal exit: if
+    The staging folder is ``target.parent / ".{target.name}.fabgen-tmp-XXXX"`` (a random
+    name from :mod:`tempfile`, on the target's filesystem), with its claim file beside it
+    while the run lives (module docstring). What earlier, killed runs left (an unfinished
+    journaled publish, staging folders) is cleaned up first (:func:`recover`). On normal exit: if
     ``target`` does not exist the staging folder is renamed to it; otherwise its files are
     published as the module docstring says (swap, else journal), so ``target`` ends up with
     the new files and every other file it held. On any exception (``KeyboardInterrupt`` too)
@@ -77,29 +88,58 @@ def staged_output(target: Path | str) -> Iterator[Path]:
     parent.mkdir(parents=True, exist_ok=True)
     try:
         recover(target)
-        stage = Path(tempfile.mkdtemp(prefix=f".{target.name or 'output'}{_TMP_MARK}", dir=parent))
+        stage, inode, claim = _make_stage(parent, _stage_prefix(target))
     except BaseException:
         _remove_empty(created)
         raise
     try:
-        _use_umask_mode(stage)
-        yield stage
-        _publish(stage, target)
+        try:
+            _use_umask_mode(stage)
+            yield stage
+            _publish(stage, target, claim)
+        finally:
+            # After an exchange the stage path holds the old output folder (even if an
+            # interrupt came right after it): its stray files are kept before it goes.
+            _tidy(stage, inode, target)
+            _release(stage, claim)
     except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
         _remove_empty(created)
         raise
 
 
 def recover(target: Path | str) -> bool:
-    """Roll back a journaled publish into ``target`` that a killed run left unfinished.
+    """Clean up what killed runs into ``target`` left beside it; the first step of every run.
 
-    Publishes of live runs (their backup folder locked) are left alone. Returns whether
-    anything was rolled back or cleaned up.
+    * A journaled publish left unfinished is rolled back.
+    * A staging folder killed before its exchange (partial new files, links to the target's
+      files) is deleted; none of its files is moved into ``target``.
+    * An old output folder that an exchange put at a staging path, killed before it was
+      deleted, first has every file that ``target`` lacks (one made in the output folder while
+      the run published) moved into ``target``; if a move fails it is left for a later run.
+
+    Live runs (their backup folder or claim file locked) are left alone, and so are staging
+    folders without a claim file (from a fabgen before claims, or not fabgen's). Without
+    advisory locks (Windows) staging folders are always left alone, as a live run's cannot be
+    told from a dead one's. Returns whether anything was rolled back or cleaned up.
     """
     target = Path(target).resolve()
     if not target.parent.is_dir():
         return False
+    found = _recover_journals(target)
+    if fcntl is None:
+        return found
+    prefix = _stage_prefix(target)
+    for claim in sorted(
+        p for p in target.parent.iterdir() if p.name.startswith(prefix) and p.name.endswith(_CLAIM)
+    ):
+        with _locked(claim) as mine:
+            if mine:
+                _recover_stage(claim, target)
+                found = True
+    return found
+
+
+def _recover_journals(target: Path) -> bool:
     prefix = f".{target.name}{_OLD_MARK}"
     found = False
     for backup in sorted(p for p in target.parent.iterdir() if p.name.startswith(prefix)):
@@ -117,9 +157,36 @@ def recover(target: Path | str) -> bool:
     return found
 
 
+def _recover_stage(claim: Path, target: Path) -> None:
+    """Clean up the staging path of a dead run, its claim file locked by us."""
+    stage = claim.with_name(claim.name[: -len(_CLAIM)])
+    try:
+        state, number = claim.read_bytes().split()
+        inode = int(number)
+    except (OSError, ValueError):
+        state = None  # killed before the claim was recorded
+    if not os.path.lexists(stage):
+        pass  # killed after its folder was gone (renamed to the target or deleted)
+    elif state is None:
+        try:
+            stage.rmdir()  # the run had not yielded it yet: it is empty, or not ours to judge
+        except OSError:
+            return
+    elif state == _STAGED or os.lstat(stage).st_ino == inode:
+        shutil.rmtree(stage, ignore_errors=True)  # a staging folder: nothing of it may go in
+    else:
+        _discard_old(stage, target)  # the exchange happened: the old output folder
+    if not os.path.lexists(stage):
+        claim.unlink(missing_ok=True)
+
+
 @contextmanager
 def _locked(folder: Path) -> Iterator[bool]:
-    """Hold an advisory lock on a folder; yields False if another process holds it."""
+    """Hold an advisory lock on a folder or file; yields False if another process holds it.
+
+    Also False if, once locked, the path no longer names what was locked: its run finished
+    and removed it meanwhile.
+    """
     try:
         fd = os.open(folder, os.O_RDONLY)
     except OSError:
@@ -134,9 +201,88 @@ def _locked(folder: Path) -> Iterator[bool]:
         except OSError:
             yield False
             return
-        yield True
+        yield _names(folder, fd)
     finally:
         os.close(fd)
+
+
+def _names(path: Path, fd: int) -> bool:
+    """Whether ``path`` still names the file open as ``fd``."""
+    try:
+        return os.path.samestat(os.lstat(path), os.fstat(fd))
+    except OSError:
+        return False
+
+
+def _stage_prefix(target: Path) -> str:
+    return f".{target.name or 'output'}{_TMP_MARK}"
+
+
+def _make_stage(parent: Path, prefix: str) -> tuple[Path, int, int | None]:
+    """Make a staging folder; where there are locks, claim it first. Returns it, its inode and
+    the claim's descriptor (None without locks), which holds the lock until :func:`_release`.
+
+    The claim file is made and locked before the folder, so a folder with a claim is never
+    unclaimed; it records ``S <inode>`` (durably: recovery trusts it after a power cut).
+    """
+    if fcntl is None:
+        stage = Path(tempfile.mkdtemp(prefix=prefix, dir=parent))
+        return stage, stage.lstat().st_ino, None
+    while True:
+        fd, name = tempfile.mkstemp(prefix=prefix, suffix=_CLAIM, dir=parent)
+        claim, stage = Path(name), Path(name[: -len(_CLAIM)])
+        made = False
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)  # waits only while a recover() looks at it
+            if _names(claim, fd):  # else that recover() took it for a dead run's: try again
+                try:
+                    stage.mkdir(mode=0o700)
+                except FileExistsError:  # an unclaimed folder of that name: not ours
+                    claim.unlink()
+                else:
+                    made = True
+                    inode = stage.lstat().st_ino
+                    os.write(fd, _STAGED + f" {inode}\n".encode())
+                    os.fsync(fd)
+                    return stage, inode, fd
+        except BaseException:
+            if made:
+                stage.rmdir()
+            if _names(claim, fd):
+                claim.unlink()
+            os.close(fd)
+            raise
+        os.close(fd)
+
+
+def _mark_claim(fd: int | None, state: bytes) -> None:
+    """Record durably whether the exchange may have happened (one byte, written in place)."""
+    if fd is not None:
+        os.pwrite(fd, state, 0)
+        os.fsync(fd)
+
+
+def _tidy(stage: Path, inode: int, target: Path) -> None:
+    """Remove the staging path: the staging folder, or the old output folder swapped there."""
+    try:
+        now = os.lstat(stage).st_ino
+    except FileNotFoundError:
+        return  # renamed to the target, or already removed
+    if now == inode:
+        shutil.rmtree(stage, ignore_errors=True)
+    else:
+        _discard_old(stage, target)
+
+
+def _release(stage: Path, claim: int | None) -> None:
+    """Remove the claim (unless its staging path is still there for recovery) and unlock it."""
+    if claim is None:
+        return
+    try:
+        if not os.path.lexists(stage):
+            Path(f"{stage}{_CLAIM}").unlink(missing_ok=True)
+    finally:
+        os.close(claim)
 
 
 def _refuse_non_folder(target: Path) -> None:
@@ -174,25 +320,30 @@ def _use_umask_mode(stage: Path) -> None:
     stage.chmod(mode)
 
 
-def _publish(stage: Path, target: Path) -> None:
+def _publish(stage: Path, target: Path, claim: int | None) -> None:
     if not target.exists():
+        _checkpoint("rename")
         try:
             os.rename(stage, target)
+            _checkpoint("renamed")
             return
         except OSError:
             # Someone may have created a non-empty target meanwhile: then merge into it.
             if not target.is_dir():
                 raise
     folders, moves = _plan_moves(stage, target)
-    if not _swap(stage, target):
+    if not _swap(stage, target, claim):
         _publish_journaled(stage, target, folders, moves)
 
 
 # --- swap: one atomic exchange of whole folders --------------------------------------------------
 
 
-def _swap(stage: Path, target: Path) -> bool:
-    """Publish by exchanging the folders; False (nothing changed) where that cannot be done."""
+def _swap(stage: Path, target: Path, claim: int | None = None) -> bool:
+    """Publish by exchanging the folders; False (nothing changed) where that cannot be done.
+
+    The old output folder is then at the ``stage`` path, for the caller to discard.
+    """
     try:
         # Our own working directory would be left in the old folder as it is deleted.
         inside = Path.cwd().is_relative_to(target)
@@ -204,6 +355,7 @@ def _swap(stage: Path, target: Path) -> bool:
     try:
         _link_others(target, stage, linked)
         stage.chmod(target.stat().st_mode & 0o7777)
+        _mark_claim(claim, _SWAPPING)
         _checkpoint("swap")
         _exchange(stage, target)
     except OSError:
@@ -213,11 +365,10 @@ def _swap(stage: Path, target: Path) -> bool:
                 path.rmdir()
             else:
                 path.unlink()
+        with suppress(OSError):  # else recovery compares inodes, which also tells
+            _mark_claim(claim, _STAGED)  # (but need not be trusted on every filesystem)
         return False
-    try:
-        _checkpoint("swapped")
-    finally:
-        _discard_old(stage, target)  # stage now holds the old folder
+    _checkpoint("swapped")  # stage now holds the old folder
     return True
 
 
