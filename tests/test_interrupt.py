@@ -12,9 +12,9 @@ of putting the staged files into place. Afterwards:
   each byte-identical to one reference build (report.json compared parsed, without its
   timings), every file parsing (JSON, SVG with xml.etree), never some old and some new;
 * ``notes.txt`` is untouched;
-* no staging folder is inside the output folder; after SIGKILL one may be left beside it (it
-  cannot be cleaned up), after SIGINT or SIGTERM none, and those exit 130 or 143 with one
-  line and no traceback;
+* no staging folder is inside the output folder; after SIGKILL one may be left beside it,
+  which the next run's first step (``staging.recover``) clears; after SIGINT or SIGTERM
+  none, and those exit 130 or 143 with one line and no traceback;
 * a journaled publish killed part-way is rolled back by the next run's first step
   (``staging.recover``), which leaves no backup folder.
 
@@ -44,6 +44,7 @@ from pathlib import Path
 import pytest
 
 from fabgen.cli import main
+from fabgen.export.staging import recover
 
 NAME = "big"
 OLD = f"name: {NAME}\ncurve: {{type: helix, radius: 60, pitch: 40, turns: 1, samples: 12}}\n"
@@ -208,6 +209,10 @@ def test_a_killed_build_leaves_the_old_or_the_new_result(tmp_path, refs, sig, tr
     assert which == "old", "interrupted, yet the new result is in place"
     if sig == signal.SIGKILL:
         assert status == -signal.SIGKILL
+        # what the kill left beside the folder, the next run's first step clears
+        recover(out)
+        assert not _staging(tmp_path), "the next run left a killed run's staging behind"
+        assert _assert_old_or_new(out, refs) == "old"
     else:
         assert not _staging(tmp_path), f"{sig.name} left a staging folder behind"
         assert status == 128 + sig, stderr
