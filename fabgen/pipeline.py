@@ -36,7 +36,7 @@ from fabgen.kinematics.assembly import (
 )
 from fabgen.kinematics.degree4 import KinematicsError
 from fabgen.kinematics.motion import FoldedStates
-from fabgen.verify import fold_figures, panel_height, read_fold_text, tolerance_warnings
+from fabgen.verify import fold_figures, model_proportions, read_fold_text, tolerance_warnings
 
 __all__ = [
     "MOTION_RANGE_DEG",
@@ -150,9 +150,7 @@ def kinematics_refusal(cp: CreasePattern, err: KinematicsError) -> GeometryError
     model's round-off outgrows its tolerances (or on a bug): say which of the model's
     proportions makes its round-off large, and so which key to change.
     """
-    size = float(np.ptp(cp.vertices_3d, axis=0).max())
-    reach = float(np.abs(cp.vertices_3d).max()) / size if size > 0 else np.inf
-    thin = size / panel_height(cp.vertices_2d, cp.faces) if size > 0 else np.inf
+    reach, thin = model_proportions(cp.vertices_2d, cp.vertices_3d[None], cp.faces)
     text = f"the folding motion cannot be followed: {err}"
     if reach > FAR_OUT:
         return GeometryError(

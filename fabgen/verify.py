@@ -34,7 +34,9 @@ from fabgen.kinematics.dof import glued_mesh, numerical_dof
 __all__ = [
     "ASPECT_FREE",
     "TOLERANCES",
+    "dof_noise",
     "fold_figures",
+    "model_proportions",
     "panel_height",
     "read_fold_text",
     "tolerance_scale",
@@ -76,29 +78,50 @@ def panel_height(vertices_2d: np.ndarray, faces: np.ndarray) -> float:
     return float((area / np.maximum(sides, diagonals)).min())
 
 
-def tolerance_scale(vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarray) -> float:
-    """Factor (>= 1) by which round-off of this model exceeds that of a well-shaped one.
-
-    A coordinate carries round-off ``eps |x|``: far from the origin that is more than ``eps``
-    times the model's size, by ``reach / size``. An angle or a relative figure measured on a
-    panel divides that by the panel's height, and the motion takes its sector angles from the
-    crease pattern, which does so once more: hence the square of ``extent / height``, with
-    ``extent`` the larger of the model's and the crease pattern's size (sheets laid out side
-    by side make the pattern larger than the model).
+def model_proportions(
+    vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarray
+) -> tuple[float, float]:
+    """What multiplies a model's round-off: its distance from the origin and its thinness.
 
     Args:
         vertices_2d: ``(n, 2)`` the crease pattern, mm.
         states: ``(s, n, 3)`` the 3D states, mm.
         faces: ``(f, 4)``.
+
+    Returns:
+        ``reach / size`` (the largest coordinate over the model's size) and
+        ``extent / height`` (the larger of the model's and the crease pattern's size over the
+        thinnest panel's height; sheets laid out side by side make the pattern larger than
+        the model); ``(1, 1)`` for a degenerate model.
     """
     size = float(np.ptp(states[0], axis=0).max())
     extent = max(size, float(np.ptp(vertices_2d, axis=0).max()))
     reach = max(float(np.abs(states).max()), float(np.abs(vertices_2d).max()))
     height = panel_height(vertices_2d, faces)
     if not (size > 0 and height > 0):
-        return 1.0
-    aspect = extent / height
-    return max(1.0, reach / size) * max(1.0, aspect / ASPECT_FREE) ** 2
+        return 1.0, 1.0
+    return reach / size, extent / height
+
+
+def tolerance_scale(vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarray) -> float:
+    """Factor (>= 1) by which round-off of this model exceeds that of a well-shaped one.
+
+    A coordinate carries round-off ``eps |x|``: far from the origin that is more than ``eps``
+    times the model's size, by ``reach / size``. An angle or a relative figure measured on a
+    panel divides that by the panel's height, and the motion takes its sector angles from the
+    crease pattern, which does so once more: hence the square of ``extent / height``
+    (:func:`model_proportions`).
+    """
+    far, thin = model_proportions(vertices_2d, states, faces)
+    return max(1.0, far) * max(1.0, thin / ASPECT_FREE) ** 2
+
+
+def dof_noise(vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarray) -> float:
+    """Factor (>= 1) by which round-off of the constraint Jacobian exceeds a well-shaped
+    model's: its rows are unit directions, so the coordinates' round-off divided once by the
+    panel's height (:func:`tolerance_scale` without the square)."""
+    far, thin = model_proportions(vertices_2d, states, faces)
+    return max(1.0, far) * max(1.0, thin / ASPECT_FREE)
 
 
 def tolerances(scale: float) -> dict[str, float]:
@@ -162,7 +185,7 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         gap = np.linalg.norm(states[:, glue[:, 0]] - states[:, glue[:, 1]], axis=-1)
         glued["max_glue_gap_mm"] = float(gap.max())
     scale = tolerance_scale(v2, states, faces)
-    dof = numerical_dof(*glued_mesh(states[0], faces, glue), noise=scale)
+    dof = numerical_dof(*glued_mesh(states[0], faces, glue), noise=dof_noise(v2, states, faces))
     size = float(np.ptp(states[0], axis=0).max())
     limits = {k: float(t * size if k.endswith("_mm") else t) for k, t in tolerances(scale).items()}
     return {

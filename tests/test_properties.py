@@ -996,13 +996,26 @@ def test_a_tiny_zigzag_far_from_the_origin_is_exact_to_its_roundoff():
     check_design(Design(curve, "zigzag", 114.0, 1, rel, (1, 1), 2))
 
 
+def test_a_sliver_strip_folded_nearly_flat_has_one_dof():
+    """Found by the long run: a 0.01 mm strip on a planar 7-sample circle of 2.5 turns, folded
+    175 degrees, has panels 28,000 times thinner than the model and genuine singular values
+    from 9e-7 up. Scaled by the tolerances' factor (the square of the thinness, 9e5) the DOF
+    floor swallowed the 9e-7 one: DOF 2. The Jacobian differentiates once, so its round-off
+    grows with the thinness itself (verify.dof_noise), not its square."""
+    curve = Curve(label="helix", params={"radius": 5.0, "pitch": 0.0, "turns": 2.5, "samples": 7})
+    design = Design(curve, "strip", 175.0, 1, {"width": 0.001}, (1, 1), 2)
+    points = curve.points()
+    with np.errstate(all="ignore"):
+        assert_exact(design, points, build(design, points))
+
+
 def test_a_cellular_block_folded_one_degree_on_a_nearly_straight_curve_has_one_dof():
     """Found by the long run: a 1 x 2 cellular block at a 1 degree fold on a polyline that
     turns by 1e-5 rad, every figure at round-off, counted DOF 2. Its second smallest singular
     value is genuine, 1.2e-8 (the turn times the fold: nearly a second mechanism, as on a
     straight curve), but kinematics/dof.py counted every eigenvalue of J^T J below 1e-14 as
     zero. The singular values themselves are now cut, above a floor of 1e-12 times the
-    model's round-off scale."""
+    Jacobian's round-off factor (verify.dof_noise)."""
     curve = Curve(
         label="polyline",
         params={

@@ -86,9 +86,9 @@ def numerical_dof(
         vertices: ``(n, 3)`` float, mm.
         faces: ``(f, 4)`` int.
         edges: ``(e, 2)`` int.
-        noise: factor (>= 1) by which the round-off of these coordinates exceeds that of a
-            well-shaped model at the origin (``verify.tolerance_scale``): a mechanism's
-            singular value is round-off up to :data:`ZERO_SV` times it.
+        noise: factor (>= 1) by which the round-off of the Jacobian exceeds that of a
+            well-shaped model at the origin (``verify.dof_noise``): a mechanism's singular
+            value is round-off up to :data:`ZERO_SV` times it.
     """
     jac = constraint_jacobian(vertices, faces, edges)
     floor = ZERO_SV * max(noise, 1.0)
