@@ -20,6 +20,7 @@ from fabgen.export.svg import crease_pattern_svg
 from fabgen.geometry.curves import (
     bspline_points,
     clean_polyline,
+    helix_chords,
     helix_points,
     resample_polyline,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "Result",
     "build",
     "build_pattern",
+    "curve_tangents",
     "dense_curve",
     "kinematics_refusal",
     "make",
@@ -182,21 +184,31 @@ def dense_curve(loaded: LoadedConfig) -> np.ndarray:
     return clean_polyline(given, "curve")[0]
 
 
+def curve_tangents(loaded: LoadedConfig, points: np.ndarray) -> np.ndarray | None:
+    """The sampled curve's unit edge directions where the curve gives them more exactly than
+    the differences of its rounded points (a helix: ``helix_chords``), else None."""
+    curve = loaded.config.curve
+    if curve.type != "helix" or len(points) != curve.samples + 1:
+        return None
+    return helix_chords(curve.radius, curve.pitch, curve.turns, curve.samples)
+
+
 def build_pattern(loaded: LoadedConfig, points: np.ndarray) -> Built:
     """The crease pattern of the configured type along the sampled curve."""
     p = loaded.config.pattern
     fold = np.radians(p.fold_angle)
+    tangents = curve_tangents(loaded, points)
     if p.type == "strip":
-        cp, frames = build_strip(points, fold, p.width, p.side)
+        cp, frames = build_strip(points, fold, p.width, p.side, tangents=tangents)
         return Built(cp, frames)
     if p.type == "zigzag":
-        return build_zigzag(points, fold, p.width, p.side, p.amplitude, dense_curve(loaded))
+        curve = dense_curve(loaded)
+        return build_zigzag(points, fold, p.width, p.side, p.amplitude, curve, tangents)
     if p.type == "tessellation":
-        return build_tessellation(
-            points, fold, p.side, list(p.strips_left), list(p.strips_right), p.amplitude
-        )
+        left, right = list(p.strips_left), list(p.strips_right)
+        return build_tessellation(points, fold, p.side, left, right, p.amplitude, tangents)
     cells = (1, 1) if p.type == "cylinder" else (p.cells[0], p.cells[1])
-    return build_cellular(points, fold, p.side, cells, p.width_a, p.width_b)
+    return build_cellular(points, fold, p.side, cells, p.width_a, p.width_b, tangents)
 
 
 #: Period-2 swing of the ruling angles (degrees) above which the user is told why.

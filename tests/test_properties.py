@@ -61,6 +61,7 @@ from fabgen.export.fold import fold_document
 from fabgen.geometry.curves import (
     bspline_points,
     clean_polyline,
+    helix_chords,
     helix_points,
     resample_polyline,
 )
@@ -952,23 +953,44 @@ def test_a_nearly_straight_planar_polyline_is_exact(tmp_path):
     assert report["checks_passed"], report["warnings"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=GeometryError,
-    reason="finer sampling narrows the strip: the ruling alternation of one helix is 2.8e-08 "
-    "degrees at 200 samples, 8.4e-05 at 2000, 4.8e-03 at 4000, and the width limit falls "
-    "(helix r 20, pitch 200: 32.9 mm up to 3000 samples, 29.5 mm at 4000; helix_strip.yaml's "
-    "helix at 20000 samples refuses 10 mm, 'the largest width that works is 7.33 mm'). Not "
-    "the recursion's round-off (the frames now agree with long-double ones to 4e-15): it is "
-    "the rounding of the sampled points to float64, which the exact discrete ribbon of those "
-    "points amplifies like 1/turn^2 per vertex (the same points in long double, with long "
-    "double frames: 7e-7 degrees at 4000). Exactness allows no smoothing (a frame 1e-8 rad off "
-    "costs Kawasaki 7e-9 rad); the sampling itself would have to change",
-)
-def test_finer_sampling_of_a_helix_does_not_narrow_the_strip():
-    fold = math.pi / 2
-    build_strip(helix_points(20, 200, 1, 400), fold, 31.0, 1)  # builds
-    build_strip(helix_points(20, 200, 1, 4000), fold, 31.0, 1)
+@pytest.mark.parametrize("samples", [400, 4000])
+def test_finer_sampling_of_a_helix_does_not_narrow_the_strip(tmp_path, samples):
+    """Was a strict xfail: the differences of the rounded points of a finely sampled helix
+    are off by eps times the radius, hundreds of times more than eps times the chord, and the
+    exact discrete ribbon amplifies that like 1/turn^2: rulings alternating by 4.8e-3 degrees
+    at 4000 samples, so 31 mm no longer fitted (and helix_strip.yaml's helix at 20000 samples
+    refused 10 mm). The pipeline now takes a helix's chords from curves.helix_chords."""
+    text = (
+        f"curve: {{type: helix, radius: 20, pitch: 200, samples: {samples}}}\n"
+        "pattern: {type: strip, fold_angle: 90, width: 31}\nmotion: {steps: 2}\n"
+    )
+    report = _make_report(tmp_path, text)
+    assert report["checks_passed"], report["warnings"]
+
+
+def test_helix_chords_are_exact_to_round_off_of_the_parameter():
+    """Against the chords of the same parameters' points in long double, on helices the test
+    makes up: off by no more than the rounding of the parameter (eps t), where the rounded
+    points' own chords are off by eps |p| over the chord, hundreds of times more."""
+    if np.finfo(np.longdouble).eps >= np.finfo(float).eps:
+        pytest.skip("no extended long double on this machine (CI has one)")
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        r, pitch = rng.uniform(0.1, 500), rng.uniform(-500, 500)
+        turns, samples = rng.uniform(0.1, 5), int(rng.integers(3, 5000))
+        t = np.linspace(0.0, 2.0 * np.pi * turns, samples + 1).astype(np.longdouble)
+        exact = np.diff(
+            np.column_stack([r * np.cos(t), r * np.sin(t), pitch * t / (2 * np.pi)]), axis=0
+        )
+        exact /= np.linalg.norm(exact, axis=1)[:, None]
+        chords = helix_chords(r, pitch, turns, samples)
+        assert chords.shape == (samples, 3)
+        error = float(np.abs(chords - exact).max())
+        assert error < 8 * np.finfo(float).eps * (1.0 + float(t[-1])), error
+        rounded = np.diff(helix_points(r, pitch, turns, samples), axis=0)
+        rounded /= np.linalg.norm(rounded, axis=1)[:, None]
+        if samples > 1000 * turns:  # fine sampling: the points' chords are far worse
+            assert float(np.abs(rounded - exact).max()) > 10 * error
 
 
 def test_a_tiny_zigzag_far_from_the_origin_is_exact_to_its_roundoff():

@@ -10,6 +10,7 @@ __all__ = [
     "bspline_basis",
     "bspline_points",
     "clean_polyline",
+    "helix_chords",
     "helix_points",
     "resample_polyline",
 ]
@@ -25,6 +26,26 @@ def helix_points(radius: float, pitch: float, turns: float, samples: int) -> np.
     """
     t = np.linspace(0.0, 2.0 * np.pi * turns, samples + 1)
     return np.column_stack([radius * np.cos(t), radius * np.sin(t), pitch * t / (2.0 * np.pi)])
+
+
+def helix_chords(radius: float, pitch: float, turns: float, samples: int) -> np.ndarray:
+    """Unit directions of the chords between consecutive :func:`helix_points`, to round-off.
+
+    The difference of two rounded points is off by ``eps`` times their distance from the
+    origin, which over a chord hundreds of times shorter than the radius is hundreds of times
+    more, and the discrete ribbon amplifies a tangent's error like the inverse square of the
+    turn per sample: at 4000 samples a turn, rulings alternating by 5e-3 degrees instead of
+    1e-6. The chord of ``t0 .. t1`` is ``2 r sin(dt / 2)`` along ``(-sin tm, cos tm)`` at
+    the middle parameter ``tm``, plus ``pitch dt / 2 pi`` up, each part exact to ``eps``.
+
+    Returns:
+        ``(samples, 3) float``.
+    """
+    t = np.linspace(0.0, 2.0 * np.pi * turns, samples + 1)
+    dt, mid = np.diff(t), 0.5 * (t[1:] + t[:-1])
+    across, rise = 2.0 * radius * np.sin(0.5 * dt), pitch * dt / (2.0 * np.pi)
+    chords = np.column_stack([-across * np.sin(mid), across * np.cos(mid), rise])
+    return chords / np.linalg.norm(chords, axis=1)[:, None]
 
 
 def clamped_uniform_knots(n_ctrl: int, degree: int) -> np.ndarray:

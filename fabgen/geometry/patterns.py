@@ -37,9 +37,14 @@ class Built:
     figures: dict = field(default_factory=dict)
 
 
-def crease_polyline(points: np.ndarray, amplitude: float) -> tuple[np.ndarray, RibbonFrames]:
-    """The crease: the sampled curve itself, or its zig-zag for ``amplitude > 0``."""
-    frames = ribbon_frames(points)
+def crease_polyline(
+    points: np.ndarray, amplitude: float, tangents: np.ndarray | None = None
+) -> tuple[np.ndarray, RibbonFrames]:
+    """The crease: the sampled curve itself, or its zig-zag for ``amplitude > 0``.
+
+    ``tangents``: the curve's exact unit edge directions, if it gives them (``ribbon_frames``).
+    """
+    frames = ribbon_frames(points, tangents=tangents)
     if amplitude <= 0:
         return points, frames
     zig = zigzag_polyline(points, frames, amplitude)
@@ -53,20 +58,22 @@ def build_zigzag(
     side: int,
     amplitude: float,
     curve: np.ndarray,
+    tangents: np.ndarray | None = None,
 ) -> Built:
     """The strip on the zig-zag of the curve (seed 4.1), which packs flat instead of rolling up.
 
     Args:
         curve: ``(k, 3)`` the input curve, densely sampled, for the deviation figure.
+        tangents: the curve's exact unit edge directions, if it gives them.
     """
-    zig, _ = crease_polyline(points, amplitude)
+    zig, _ = crease_polyline(points, amplitude, tangents)
     cp, frames = build_strip(zig, fold_angle, width, side, zigzag=True)
     deviation = midline_deviation(cp.vertices_3d[cp.curve_vertices[0]], curve)
     return Built(cp, frames, {"max_curve_deviation_mm": deviation})
 
 
-def _grid(points: np.ndarray, fold_angle: float, side: int, amplitude: float):
-    crease, frames = crease_polyline(points, amplitude)
+def _grid(points: np.ndarray, fold_angle: float, side: int, amplitude: float, tangents=None):
+    crease, frames = crease_polyline(points, amplitude, tangents)
     return lattice(crease, frames, v_rulings(frames, fold_angle, side), fold_angle), frames
 
 
@@ -87,16 +94,18 @@ def build_tessellation(
     strips_left: list[float],
     strips_right: list[float],
     amplitude: float = 0.0,
+    tangents: np.ndarray | None = None,
 ) -> Built:
     """A Miura-like tessellation bent and twisted along the curve (seed 4.2).
 
     Each width is the balanced width of its strip (the geometric mean of its panel widths):
     trimmed strips drift along the curve, and ``figures["strip_widths_mm"]`` gives each
-    strip's smallest and largest panel width, left strips first.
+    strip's smallest and largest panel width, left strips first. ``tangents``: the curve's
+    exact unit edge directions, if it gives them.
     """
     if not strips_left or not strips_right:
         raise GeometryError("pattern.strips_left", "a tessellation needs strips on both sides")
-    grid, frames = _grid(points, fold_angle, side, amplitude)
+    grid, frames = _grid(points, fold_angle, side, amplitude, tangents)
     sheet, _ = tessellation_rows(grid, strips_left, strips_right)
     widths = _strip_widths(grid, strips_left, "l") + _strip_widths(grid, strips_right, "r")
     return Built(assemble([sheet]), frames, {"strip_widths_mm": widths})
@@ -109,13 +118,15 @@ def build_cellular(
     cells: tuple[int, int],
     width_a: float,
     width_b: float,
+    tangents: np.ndarray | None = None,
 ) -> Built:
     """A block of ``m x k`` parallelogram cells; ``(1, 1)`` is the cylinder (seed 4.3).
 
     ``width_a`` is the balanced width of the walls along the left rulings, ``width_b`` of
     those along the right rulings; ``figures["strip_widths_mm"]`` gives their ranges.
+    ``tangents``: the curve's exact unit edge directions, if it gives them.
     """
-    grid, frames = _grid(points, fold_angle, side, 0.0)
+    grid, frames = _grid(points, fold_angle, side, 0.0, tangents)
     sheets, glue = cellular_sheets(grid, cells, width_a, width_b)
     widths = _strip_widths(grid, [width_a], "l") + _strip_widths(grid, [width_b], "r")
     return Built(assemble(sheets, glue), frames, {"strip_widths_mm": widths})

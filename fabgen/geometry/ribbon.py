@@ -194,19 +194,23 @@ def _perpendicular(t: np.ndarray, hint: np.ndarray) -> np.ndarray:
     return _unit(v)
 
 
-def ribbon_frames(points: np.ndarray, zigzag: bool = False) -> RibbonFrames:
+def ribbon_frames(
+    points: np.ndarray, zigzag: bool = False, tangents: np.ndarray | None = None
+) -> RibbonFrames:
     """Frames of the discrete ribbon along a polyline with the least ruling alternation.
 
     Args:
         points: ``(m + 1, 3) float, mm``, no repeated consecutive points.
         zigzag: the polyline zig-zags by design (seed 4.1): its rulings alternate by nature,
             so the ribbon whose rulings stand most nearly square to the edges is taken.
+        tangents: ``(m, 3)`` the unit edge directions, where the curve gives them more
+            exactly than the rounded points do (:func:`~fabgen.geometry.curves.helix_chords`).
 
     Returns:
         The frames of the ``m`` edges; ``N`` at the seed edge points towards the centre of
         curvature, so that ``B`` is close to the curve's binormal.
     """
-    T = edge_tangents(points)
+    T = edge_tangents(points) if tangents is None else np.asarray(tangents, dtype=float)
     seed, hint = _seed_edge(T)
     n0 = _perpendicular(T[seed], hint)
     b0 = np.cross(T[seed], n0)

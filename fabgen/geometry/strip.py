@@ -116,7 +116,12 @@ def width_limit(
 
 
 def build_strip(
-    points: np.ndarray, fold_angle: float, width: float, side: int = 1, zigzag: bool = False
+    points: np.ndarray,
+    fold_angle: float,
+    width: float,
+    side: int = 1,
+    zigzag: bool = False,
+    tangents: np.ndarray | None = None,
 ) -> tuple[CreasePattern, RibbonFrames]:
     """Crease pattern and designed state of the single-crease strip along a polyline.
 
@@ -126,12 +131,14 @@ def build_strip(
         width: full strip width in mm, split evenly between the two sides.
         side: which half of the ribbon carries the V (``+1`` or ``-1``).
         zigzag: the polyline zig-zags by design (see :func:`ribbon_frames`).
+        tangents: ``(m, 3)`` exact unit edge directions, if the curve gives them (see
+            :func:`ribbon_frames`).
 
     Raises:
         GeometryError: rulings that leave their panel, or a width at which a panel is not
             convex; the message names the vertex and what would work.
     """
-    frames = ribbon_frames(points, zigzag=zigzag)
+    frames = ribbon_frames(points, zigzag=zigzag, tangents=tangents)
     rulings = v_rulings(frames, fold_angle, side)
     limit, j, which, bad = width_limit(points, frames, rulings)
     if bad:
