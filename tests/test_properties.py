@@ -219,6 +219,13 @@ class Curve:
             return given
         return clean_polyline(resample_polyline(given, p["samples"]), "curve.points")[0]
 
+    def tangents(self, points: np.ndarray) -> np.ndarray | None:
+        """The exact unit chords the pipeline would pass with ``points`` (a helix's)."""
+        p = self.params
+        if self.label != "helix" or len(points) != p["samples"] + 1:
+            return None
+        return helix_chords(p["radius"], p["pitch"], p["turns"], p["samples"])
+
 
 def _samples(draw, large_ok: bool) -> int:
     """Mostly small, sometimes medium, rarely large: the CI budget stays small."""
@@ -347,17 +354,19 @@ def build(design: Design, points: np.ndarray) -> Built:
         for k, v in design.rel.items()
     }
     fold = math.radians(design.fold_angle)
+    tangents = design.curve.tangents(points)
     if design.kind == "strip":
-        cp, frames = build_strip(points, fold, r["width"], design.side)
+        cp, frames = build_strip(points, fold, r["width"], design.side, tangents=tangents)
         return Built(cp, frames)
     if design.kind == "zigzag":
-        return build_zigzag(points, fold, r["width"], design.side, r["amplitude"], points)
+        amplitude = r["amplitude"]
+        return build_zigzag(points, fold, r["width"], design.side, amplitude, points, tangents)
     if design.kind == "tessellation":
-        return build_tessellation(
-            points, fold, design.side, r["strips_left"], r["strips_right"], r["amplitude"]
-        )
+        left, right, amplitude = r["strips_left"], r["strips_right"], r["amplitude"]
+        return build_tessellation(points, fold, design.side, left, right, amplitude, tangents)
     cells = (1, 1) if design.kind == "cylinder" else design.cells
-    return build_cellular(points, fold, design.side, cells, r["width_a"], r["width_b"])
+    a, b = r["width_a"], r["width_b"]
+    return build_cellular(points, fold, design.side, cells, a, b, tangents)
 
 
 # --- what every case must satisfy -------------------------------------------------------------
