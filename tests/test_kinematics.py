@@ -153,7 +153,7 @@ def test_sparse_and_dense_dof_agree_folded_and_flat():
             assert dense.dof > 1 and not sparse.exact and 1 < sparse.dof <= dense.dof
 
 
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", range(6))
 def test_a_nearly_second_mechanism_is_not_counted_as_one(seed):
     """A cellular block on a curve that turns by ~1e-5 rad is nearly a second mechanism: its
     eighth smallest singular value is the turn times the fold (~1e-8), far above round-off,
@@ -178,7 +178,8 @@ def test_a_nearly_second_mechanism_is_not_counted_as_one(seed):
     assert dense.dof == sparse.dof == 1 and sparse.exact
     assert 1e-10 < dense.smallest_kept < 1e-6
     assert sparse.smallest_kept == pytest.approx(dense.smallest_kept, rel=1e-6)
-    assert max(dense.largest_dropped, sparse.largest_dropped) < 1e-3 * dense.smallest_kept
+    # round-off: without its inverse iteration the sparse count left 1e-12 here (DOF 0 or 2)
+    assert max(dense.largest_dropped, sparse.largest_dropped) < 1e-13
 
 
 def test_sparse_dof_leaves_the_blas_threads_as_they_were():

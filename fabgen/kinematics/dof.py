@@ -140,13 +140,16 @@ def _sparse_dof_one_thread(jac, floor: float) -> DofResult:
     _, vec = eigsh(shifted, k=_SPARSE_K, sigma=0.0, which="LM", v0=start, OPinv=inverse)
     # An eigenvalue of J^T J is only known to eps times the largest, so a singular value
     # below 1e-8 would be lost in it; the singular values of J itself on the span of these
-    # vectors are not. One more inverse iteration clears the span of what Lanczos leaves of
-    # the large modes (1e-11 of them), down to what the rounding of J^T J leaves (1e-14 on a
-    # cellular block folded 1 degree: a thousand times below ZERO_SV). Lanczos may return a
-    # vector more than once: take the span, not the vectors.
+    # vectors are not. Lanczos may return a vector more than once: take the span, not the
+    # vectors. Where a value falls between round-off and certainly genuine, one more inverse
+    # iteration clears the span of what Lanczos leaves of the large modes (1e-11 of them,
+    # enough to count DOF 0 or 2), down to what the rounding of J^T J leaves (1e-14 on a
+    # cellular block folded 1 degree: a hundred times below ZERO_SV).
     u, s, _ = np.linalg.svd(vec, full_matrices=False)
-    basis = np.linalg.qr(lu.solve(u[:, s > 1e-6 * s.max()]))[0]
-    sv = np.linalg.svd(jac @ basis, compute_uv=False)[::-1] / np.sqrt(top)
+    basis = u[:, s > 1e-6 * s.max()]
+    sv = _singular_values(jac, basis, top)
+    if np.any((sv >= floor) & (sv < NONZERO_SV)):
+        sv = _singular_values(jac, np.linalg.qr(lu.solve(basis))[0], top)
     zeros = _zero_count(sv, floor)
     if zeros == len(sv):
         # a null space this large (a flat sheet) is beyond what Lanczos separates reliably:
@@ -154,6 +157,11 @@ def _sparse_dof_one_thread(jac, floor: float) -> DofResult:
         return DofResult(dof=zeros - 6, smallest_kept=0.0, largest_dropped=0.0, exact=False)
     dropped = float(sv[zeros - 1]) if zeros else 0.0
     return DofResult(dof=zeros - 6, smallest_kept=float(sv[zeros]), largest_dropped=dropped)
+
+
+def _singular_values(jac, basis: np.ndarray, top: float) -> np.ndarray:
+    """Singular values of ``J`` on the span of orthonormal ``basis``, ascending, relative."""
+    return np.linalg.svd(jac @ basis, compute_uv=False)[::-1] / np.sqrt(top)
 
 
 def glued_mesh(
