@@ -50,7 +50,7 @@ ROOT = HERE.parent
 #: Stages in the order ``fabgen.pipeline.make`` runs them; ``before_step`` is all before STEP.
 STAGES = [
     ("config", "load_config of the YAML file"),
-    ("geometry", "sample_curve, build_pattern (tessellation), ruling check"),
+    ("geometry", "sampled_curve, build_pattern (tessellation), ruling check"),
     ("kinematics", "fold_structure, whole motion (48 states)"),
     ("fold", "fold_document + fold_text, written"),
     ("checks", "json.loads of the FOLD text + verify.fold_figures"),
@@ -213,8 +213,9 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
         loaded = load_config(config)
     name = loaded.name
     with rec("geometry"):
-        points, warnings = pipeline.sample_curve(loaded)
-        built = pipeline.build_pattern(loaded, points)
+        sampled = pipeline.sampled_curve(loaded)
+        points, warnings = sampled.points, list(sampled.warnings)
+        built = pipeline.build_pattern(loaded, points, sampled.tangents)
         warnings += pipeline._alternation_warnings(loaded, built.frames)
     cp = built.cp
     with rec("kinematics"):

@@ -18,6 +18,9 @@ from fabgen.export.report import write_report_json
 from fabgen.export.staging import staged_output
 from fabgen.export.svg import crease_pattern_svg
 from fabgen.geometry.curves import (
+    bspline_chords,
+    bspline_evaluate,
+    bspline_parameters,
     bspline_points,
     clean_polyline,
     helix_chords,
@@ -43,13 +46,14 @@ __all__ = [
     "MOTION_RANGE_DEG",
     "Plan",
     "Result",
+    "SampledCurve",
     "build",
     "build_pattern",
-    "curve_tangents",
     "dense_curve",
     "kinematics_refusal",
     "make",
     "sample_curve",
+    "sampled_curve",
 ]
 
 #: Crease fold angles of the motion states: from near flat to near fully folded.
@@ -96,22 +100,51 @@ def _timed(timings: dict[str, float], stage: str, progress: Progress | None) -> 
     timings[stage] = round(time.perf_counter() - start, 6)
 
 
-def sample_curve(loaded: LoadedConfig) -> tuple[np.ndarray, list[str]]:
-    """The curve of a config as a cleaned polyline ``(k, 3) float, mm`` and its warnings."""
+@dataclass(frozen=True)
+class SampledCurve:
+    """The curve as the pattern is built on it.
+
+    Attributes:
+        points: ``(k, 3) float, mm``: the cleaned polyline.
+        tangents: ``(k - 1, 3) float``: its unit edge directions to round-off, where the
+            curve gives them more exactly than the differences of the rounded points do
+            (``helix_chords``, ``bspline_chords``); None for polylines, or where cleaning
+            dropped points.
+        warnings: what cleaning did.
+    """
+
+    points: np.ndarray
+    tangents: np.ndarray | None
+    warnings: list[str]
+
+
+def sampled_curve(loaded: LoadedConfig) -> SampledCurve:
+    """The curve of a config, sampled and cleaned, with its exact chords where it has them."""
     curve = loaded.config.curve
     if curve.type == "helix":
         pts = helix_points(curve.radius, curve.pitch, curve.turns, curve.samples)
+        chords = helix_chords(curve.radius, curve.pitch, curve.turns, curve.samples)
     elif curve.type == "bspline":
-        pts = bspline_points(np.asarray(curve.control_points), curve.degree, curve.samples)
+        ctrl = np.asarray(curve.control_points)
+        u = bspline_parameters(ctrl, curve.degree, curve.samples)
+        pts = bspline_evaluate(ctrl, curve.degree, u)
+        chords = bspline_chords(ctrl, curve.degree, u)
     else:
         key = "curve.path" if curve.type == "csv" else "curve.points"
         given = loaded.points if curve.type == "csv" else np.asarray(curve.points, dtype=float)
         given, warnings = clean_polyline(given, key)
         if curve.samples is None:
-            return given, warnings
+            return SampledCurve(given, None, warnings)
         cleaned, more = clean_polyline(resample_polyline(given, curve.samples), key)
-        return cleaned, warnings + more
-    return clean_polyline(pts, "curve.samples")
+        return SampledCurve(cleaned, None, warnings + more)
+    cleaned, warnings = clean_polyline(pts, "curve.samples")
+    return SampledCurve(cleaned, chords if len(cleaned) == len(pts) else None, warnings)
+
+
+def sample_curve(loaded: LoadedConfig) -> tuple[np.ndarray, list[str]]:
+    """The curve of a config as a cleaned polyline ``(k, 3) float, mm`` and its warnings."""
+    sampled = sampled_curve(loaded)
+    return sampled.points, sampled.warnings
 
 
 def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
@@ -123,9 +156,10 @@ def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
     """
     timings: dict[str, float] = {}
     with _timed(timings, "curve", progress):
-        points, warnings = sample_curve(loaded)
+        sampled = sampled_curve(loaded)
+        points, warnings = sampled.points, list(sampled.warnings)
     with _timed(timings, "pattern", progress):
-        built = build_pattern(loaded, points)
+        built = build_pattern(loaded, points, sampled.tangents)
         warnings += _alternation_warnings(loaded, built.frames)
     cp = built.cp
     with _timed(timings, "kinematics", progress):
@@ -184,20 +218,13 @@ def dense_curve(loaded: LoadedConfig) -> np.ndarray:
     return clean_polyline(given, "curve")[0]
 
 
-def curve_tangents(loaded: LoadedConfig, points: np.ndarray) -> np.ndarray | None:
-    """The sampled curve's unit edge directions where the curve gives them more exactly than
-    the differences of its rounded points (a helix: ``helix_chords``), else None."""
-    curve = loaded.config.curve
-    if curve.type != "helix" or len(points) != curve.samples + 1:
-        return None
-    return helix_chords(curve.radius, curve.pitch, curve.turns, curve.samples)
-
-
-def build_pattern(loaded: LoadedConfig, points: np.ndarray) -> Built:
-    """The crease pattern of the configured type along the sampled curve."""
+def build_pattern(
+    loaded: LoadedConfig, points: np.ndarray, tangents: np.ndarray | None = None
+) -> Built:
+    """The crease pattern of the configured type along the sampled curve (and its exact
+    tangents, if it has them: :class:`SampledCurve`)."""
     p = loaded.config.pattern
     fold = np.radians(p.fold_angle)
-    tangents = curve_tangents(loaded, points)
     if p.type == "strip":
         cp, frames = build_strip(points, fold, p.width, p.side, tangents=tangents)
         return Built(cp, frames)

@@ -38,6 +38,7 @@ with random seeds.
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import json
 import math
@@ -59,6 +60,9 @@ from fabgen.cli import main
 from fabgen.config import load_config, models
 from fabgen.export.fold import fold_document
 from fabgen.geometry.curves import (
+    bspline_chords,
+    bspline_evaluate,
+    bspline_parameters,
     bspline_points,
     clean_polyline,
     helix_chords,
@@ -208,8 +212,7 @@ class Curve:
             pts = helix_points(p["radius"], p["pitch"], p["turns"], p["samples"])
             return clean_polyline(pts, "curve.samples")[0]
         if self.label == "bspline":
-            ctrl = np.asarray(p["control_points"])
-            pts = bspline_points(ctrl, p["degree"], p["samples"])
+            pts = _bspline_sample(_key(p["control_points"]), p["degree"], p["samples"])[0]
             return clean_polyline(pts, "curve.samples")[0]
         if self.label == "joined":
             return clean_polyline(_joined_points(p), "curve.points")[0]
@@ -220,11 +223,27 @@ class Curve:
         return clean_polyline(resample_polyline(given, p["samples"]), "curve.points")[0]
 
     def tangents(self, points: np.ndarray) -> np.ndarray | None:
-        """The exact unit chords the pipeline would pass with ``points`` (a helix's)."""
+        """The exact unit chords the pipeline would pass with ``points`` (``curve_tangents``)."""
         p = self.params
-        if self.label != "helix" or len(points) != p["samples"] + 1:
+        if self.label not in ("helix", "bspline") or len(points) != p["samples"] + 1:
             return None
-        return helix_chords(p["radius"], p["pitch"], p["turns"], p["samples"])
+        if self.label == "helix":
+            return helix_chords(p["radius"], p["pitch"], p["turns"], p["samples"])
+        return _bspline_sample(_key(p["control_points"]), p["degree"], p["samples"])[1]
+
+
+def _key(control_points) -> tuple:
+    return tuple(tuple(float(x) for x in c) for c in control_points)
+
+
+@functools.lru_cache(maxsize=64)
+def _bspline_sample(ctrl: tuple, degree: int, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """Points and exact chords of a B-spline, as ``pipeline.sampled_curve`` makes them (the
+    arc-length table once for both)."""
+    u = bspline_parameters(np.asarray(ctrl), degree, samples)
+    return bspline_evaluate(np.asarray(ctrl), degree, u), bspline_chords(
+        np.asarray(ctrl), degree, u
+    )
 
 
 def _samples(draw, large_ok: bool) -> int:
@@ -962,18 +981,31 @@ def test_a_nearly_straight_planar_polyline_is_exact(tmp_path):
     assert report["checks_passed"], report["warnings"]
 
 
-@pytest.mark.parametrize("samples", [400, 4000])
-def test_finer_sampling_of_a_helix_does_not_narrow_the_strip(tmp_path, samples):
-    """Was a strict xfail: the differences of the rounded points of a finely sampled helix
-    are off by eps times the radius, hundreds of times more than eps times the chord, and the
-    exact discrete ribbon amplifies that like 1/turn^2: rulings alternating by 4.8e-3 degrees
-    at 4000 samples, so 31 mm no longer fitted (and helix_strip.yaml's helix at 20000 samples
-    refused 10 mm). The pipeline now takes a helix's chords from curves.helix_chords."""
-    text = (
-        f"curve: {{type: helix, radius: 20, pitch: 200, samples: {samples}}}\n"
-        "pattern: {type: strip, fold_angle: 90, width: 31}\nmotion: {steps: 2}\n"
-    )
-    report = _make_report(tmp_path, text)
+FINE_BSPLINE = (
+    "curve: {{type: bspline, degree: 5, samples: {samples}, control_points: [[80, 0, 0], "
+    "[60, 60, 10], [-10, 75, 20], [-60, 30, 40], [-45, -35, 55], [10, -50, 75], [40, -10, 90]]}}\n"
+    "pattern: {{type: strip, fold_angle: 70, width: 40}}\nmotion: {{steps: 2}}\n"
+)
+FINE_HELIX = (
+    "curve: {{type: helix, radius: 20, pitch: 200, samples: {samples}}}\n"
+    "pattern: {{type: strip, fold_angle: 90, width: 31}}\nmotion: {{steps: 2}}\n"
+)
+
+
+@pytest.mark.parametrize(
+    "text, samples",
+    [(FINE_HELIX, 400), (FINE_HELIX, 4000), (FINE_BSPLINE, 200), (FINE_BSPLINE, 8000)],
+    ids=["helix-400", "helix-4000", "bspline-200", "bspline-8000"],
+)
+def test_finer_sampling_does_not_narrow_the_strip(tmp_path, text, samples):
+    """Was a strict xfail: the differences of the rounded points of a finely sampled curve
+    are off by eps times their distance from the origin, hundreds of times more than eps
+    times the chord, and the exact discrete ribbon amplifies that like 1/turn^2: on the helix,
+    rulings alternating by 4.8e-3 degrees at 4000 samples, so 31 mm no longer fitted
+    (helix_strip.yaml's helix at 20000 samples refused 10 mm); on bspline_strip.yaml's spline
+    the largest width fell from 42 mm to 18 mm at 8000 samples and 0.24 mm at 20000. The
+    pipeline now takes the chords from curves.helix_chords and curves.bspline_chords."""
+    report = _make_report(tmp_path, text.format(samples=samples))
     assert report["checks_passed"], report["warnings"]
 
 
@@ -1000,6 +1032,33 @@ def test_helix_chords_are_exact_to_round_off_of_the_parameter():
         rounded /= np.linalg.norm(rounded, axis=1)[:, None]
         if samples > 1000 * turns:  # fine sampling: the points' chords are far worse
             assert float(np.abs(rounded - exact).max()) > 10 * error
+
+
+@pytest.mark.parametrize("degree", [2, 3, 5])
+def test_bspline_chords_do_not_move_with_the_spline(degree):
+    """A chord does not change when the spline is moved: bspline_chords of control points
+    10^4 mm away agree with those at the origin to the rounding of the moved control points
+    (eps |offset| over a control edge), where the moved points' own chords are off by eps
+    |offset| over the far shorter chord; and they are the points' chords to that rounding."""
+    rng = np.random.default_rng(degree)
+    eps = np.finfo(float).eps
+    for _ in range(5):
+        ctrl = np.cumsum(rng.normal(0, 20, (int(rng.integers(degree + 1, 12)), 3)), axis=0)
+        samples, offset = int(rng.integers(500, 6000)), rng.normal(0, 1e4, 3)
+        u = bspline_parameters(ctrl, degree, samples)  # the same parameters for both
+        chords = bspline_chords(ctrl, degree, u)
+        moved = bspline_chords(ctrl + offset, degree, u)
+        edge = np.linalg.norm(np.diff(ctrl, axis=0), axis=1).min()
+        reach = float(np.abs(ctrl + offset).max())
+        assert float(np.abs(moved - chords).max()) < 1e3 * eps * reach / edge
+        points = bspline_evaluate(ctrl, degree, u)
+        own = np.diff(points, axis=0)
+        length = np.linalg.norm(own, axis=1)
+        bound = 8 * eps * float(np.abs(points).max()) / length.min()
+        assert float(np.abs(own / length[:, None] - chords).max()) < bound
+        far = np.diff(bspline_evaluate(ctrl + offset, degree, u), axis=0)
+        far /= np.linalg.norm(far, axis=1)[:, None]
+        assert float(np.abs(far - chords).max()) > 10 * float(np.abs(moved - chords).max())
 
 
 def test_a_tiny_zigzag_far_from_the_origin_is_exact_to_its_roundoff():

@@ -8,6 +8,9 @@ from fabgen.geometry.errors import GeometryError
 
 __all__ = [
     "bspline_basis",
+    "bspline_chords",
+    "bspline_evaluate",
+    "bspline_parameters",
     "bspline_points",
     "clean_polyline",
     "helix_chords",
@@ -85,15 +88,9 @@ def bspline_basis(u: np.ndarray, knots: np.ndarray, degree: int) -> np.ndarray:
 _BLOCK = 4096  # parameters evaluated at once in bspline_points' arc-length table
 
 
-def bspline_points(control_points: np.ndarray, degree: int, samples: int) -> np.ndarray:
-    """Points on a clamped uniform B-spline, equally spaced in arc length.
-
-    The points are evaluated on the spline itself (not interpolated), so they lie on it
-    exactly; only their spacing carries the error of the dense arc-length table.
-
-    Returns:
-        ``(samples + 1, 3) float, mm``.
-    """
+def bspline_parameters(control_points: np.ndarray, degree: int, samples: int) -> np.ndarray:
+    """Parameters ``(samples + 1,)`` of points equally spaced in arc length on a clamped
+    uniform B-spline, from a dense arc-length table (their spacing carries its error)."""
     ctrl = np.asarray(control_points, dtype=float)
     knots = clamped_uniform_knots(len(ctrl), degree)
     dense_u = np.linspace(0.0, 1.0, max(64 * samples, 4096) + 1)
@@ -108,8 +105,59 @@ def bspline_points(control_points: np.ndarray, degree: int, samples: int) -> np.
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
     if s[-1] <= 0.0:
         raise GeometryError("curve.control_points", "the B-spline has zero length")
-    u = np.interp(np.linspace(0.0, s[-1], samples + 1), s, dense_u)
-    return bspline_basis(u, knots, degree) @ ctrl
+    return np.interp(np.linspace(0.0, s[-1], samples + 1), s, dense_u)
+
+
+def bspline_evaluate(control_points: np.ndarray, degree: int, u: np.ndarray) -> np.ndarray:
+    """Points ``(k, 3)`` of a clamped uniform B-spline at parameters ``(k,)`` in ``[0, 1]``."""
+    ctrl = np.asarray(control_points, dtype=float)
+    return bspline_basis(u, clamped_uniform_knots(len(ctrl), degree), degree) @ ctrl
+
+
+def bspline_points(control_points: np.ndarray, degree: int, samples: int) -> np.ndarray:
+    """Points on a clamped uniform B-spline, equally spaced in arc length.
+
+    The points are evaluated on the spline itself (not interpolated), so they lie on it
+    exactly; only their spacing carries the error of the dense arc-length table.
+
+    Returns:
+        ``(samples + 1, 3) float, mm``.
+    """
+    u = bspline_parameters(control_points, degree, samples)
+    return bspline_evaluate(control_points, degree, u)
+
+
+def bspline_chords(control_points: np.ndarray, degree: int, u: np.ndarray) -> np.ndarray:
+    """Unit directions of the chords between the B-spline's points at parameters ``u``, to
+    round-off.
+
+    As for :func:`helix_chords`, the difference of two rounded points is off by ``eps`` times
+    their distance from the origin, not the chord. Each chord is instead the integral of the
+    derivative spline (degree ``d - 1``) over its parameters, by Gauss-Legendre quadrature
+    on every knot span it crosses: exact for a polynomial, and with nothing to cancel.
+
+    Args:
+        u: ``(k,)`` increasing parameters (:func:`bspline_parameters`).
+
+    Returns:
+        ``(k - 1, 3) float``.
+    """
+    ctrl = np.asarray(control_points, dtype=float)
+    knots = clamped_uniform_knots(len(ctrl), degree)
+    inner = knots[(knots > u[0]) & (knots < u[-1])]
+    cuts = np.union1d(u, inner)  # every piece lies in one knot span
+    first = np.searchsorted(cuts, u[:-1])  # the piece each chord starts with
+    n = len(ctrl)
+    steps = (knots[degree + 1 : n + degree] - knots[1:n])[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slopes = np.where(steps > 0, degree * np.diff(ctrl, axis=0) / steps, 0.0)
+    nodes, weights = np.polynomial.legendre.leggauss(max(degree, 1))
+    half, mid = 0.5 * np.diff(cuts), 0.5 * (cuts[1:] + cuts[:-1])
+    at = (mid[:, None] + half[:, None] * nodes[None, :]).ravel()
+    speed = bspline_basis(at, knots[1:-1], degree - 1) @ slopes
+    pieces = half[:, None] * np.einsum("j,pjk->pk", weights, speed.reshape(len(mid), -1, 3))
+    chords = np.add.reduceat(pieces, first, axis=0)
+    return chords / np.linalg.norm(chords, axis=1)[:, None]
 
 
 def resample_polyline(points: np.ndarray, samples: int) -> np.ndarray:
