@@ -24,6 +24,7 @@ from fabgen.geometry.checks import (
     degree4_residuals,
     isometry_errors,
     kawasaki_errors,
+    panel_height,
     planarity_errors,
 )
 from fabgen.geometry.folds import signed_fold_angles
@@ -64,18 +65,6 @@ TOLERANCES = {
 #: Ratio of the model's (or the crease pattern's) size to its thinnest panel up to which
 #: :data:`TOLERANCES` apply as they stand.
 ASPECT_FREE = 30.0
-
-
-def panel_height(vertices_2d: np.ndarray, faces: np.ndarray) -> float:
-    """Smallest panel height (mm): a panel's area over its longest side or diagonal."""
-    v = vertices_2d[faces]
-    x, y = v[..., 0], v[..., 1]
-    area = 0.5 * np.abs(np.sum(x * np.roll(y, -1, 1) - np.roll(x, -1, 1) * y, axis=1))
-    sides = np.linalg.norm(v - np.roll(v, -1, 1), axis=2).max(axis=1)
-    diagonals = np.maximum(
-        np.linalg.norm(v[:, 0] - v[:, 2], axis=1), np.linalg.norm(v[:, 1] - v[:, 3], axis=1)
-    )
-    return float((area / np.maximum(sides, diagonals)).min())
 
 
 def model_proportions(

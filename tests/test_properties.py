@@ -1099,6 +1099,20 @@ def test_a_sliver_strip_folded_nearly_flat_has_one_dof():
         assert_exact(design, points, build(design, points))
 
 
+def test_a_cylinder_whose_strips_drift_to_slivers_is_refused():
+    """Found by the long run: a cylinder on a 12-sample helix whose trimmed strips drift from
+    6e-5 mm to 1840 mm wide: round-off amplified 1.6e12 times (tolerances of 1500 degrees),
+    DOF 6. Patterns whose thinnest panel is over 1e5 times thinner than they are large are
+    now refused, naming the width."""
+    curve = Curve(label="helix", params={"radius": 5.0, "pitch": 9.0, "turns": 2.0, "samples": 12})
+    design = Design(curve, "cylinder", 38.0, 1, {"width_a": 0.001, "width_b": 10**-0.5}, (1, 1), 2)
+    points = curve.points()
+    with pytest.raises(GeometryError, match="times thinner") as err:
+        build(design, points)
+    assert_named_refusal(err.value, design, len(points))
+    assert err.value.key == "pattern.width_a"
+
+
 def test_a_cellular_block_folded_one_degree_on_a_nearly_straight_curve_has_one_dof():
     """Found by the long run: a 1 x 2 cellular block at a 1 degree fold on a polyline that
     turns by 1e-5 rad, every figure at round-off, counted DOF 2. Its second smallest singular

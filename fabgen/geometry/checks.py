@@ -15,6 +15,7 @@ __all__ = [
     "degree4_residuals",
     "isometry_errors",
     "kawasaki_errors",
+    "panel_height",
     "planarity_errors",
 ]
 
@@ -129,3 +130,15 @@ def degree4_residuals(fold: np.ndarray, star_edges: np.ndarray, sectors: np.ndar
             )
         )
     return np.minimum(out[0], out[1])
+
+
+def panel_height(vertices_2d: np.ndarray, faces: np.ndarray) -> float:
+    """Smallest panel height (mm): a panel's area over its longest side or diagonal."""
+    v = vertices_2d[faces]
+    x, y = v[..., 0], v[..., 1]
+    area = 0.5 * np.abs(np.sum(x * np.roll(y, -1, 1) - np.roll(x, -1, 1) * y, axis=1))
+    sides = np.linalg.norm(v - np.roll(v, -1, 1), axis=2).max(axis=1)
+    diagonals = np.maximum(
+        np.linalg.norm(v[:, 0] - v[:, 2], axis=1), np.linalg.norm(v[:, 1] - v[:, 3], axis=1)
+    )
+    return float((area / np.maximum(sides, diagonals)).min())

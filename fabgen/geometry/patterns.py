@@ -15,7 +15,7 @@ from fabgen.geometry.lattice import Lattice, cellular_sheets, lattice, tessellat
 from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.ribbon import RibbonFrames, ribbon_frames
 from fabgen.geometry.sheets import assemble
-from fabgen.geometry.strip import build_strip
+from fabgen.geometry.strip import build_strip, refuse_slivers
 from fabgen.geometry.vfold import v_rulings
 from fabgen.geometry.zigzag import midline_deviation, zigzag_polyline
 
@@ -108,7 +108,9 @@ def build_tessellation(
     grid, frames = _grid(points, fold_angle, side, amplitude, tangents)
     sheet, _ = tessellation_rows(grid, strips_left, strips_right)
     widths = _strip_widths(grid, strips_left, "l") + _strip_widths(grid, strips_right, "r")
-    return Built(assemble([sheet]), frames, {"strip_widths_mm": widths})
+    cp = assemble([sheet])
+    refuse_slivers(cp, "pattern.strips_left")
+    return Built(cp, frames, {"strip_widths_mm": widths})
 
 
 def build_cellular(
@@ -129,4 +131,6 @@ def build_cellular(
     grid, frames = _grid(points, fold_angle, side, 0.0, tangents)
     sheets, glue = cellular_sheets(grid, cells, width_a, width_b)
     widths = _strip_widths(grid, [width_a], "l") + _strip_widths(grid, [width_b], "r")
-    return Built(assemble(sheets, glue), frames, {"strip_widths_mm": widths})
+    cp = assemble(sheets, glue)
+    refuse_slivers(cp, "pattern.width_a" if min(widths[0]) <= min(widths[1]) else "pattern.width_b")
+    return Built(cp, frames, {"strip_widths_mm": widths})

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fabgen.geometry.checks import panel_height
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.ribbon import RibbonFrames, ribbon_frames
@@ -154,7 +155,34 @@ def build_strip(
     left = points + rulings.left * ruling_lengths(frames.T, rulings.left, width / 2)[:, None]
     right = points + rulings.right * ruling_lengths(frames.T, rulings.right, width / 2)[:, None]
     cp = assemble([SheetRows(rows=[right, points, left], driver_row=1, curve_rows=[1])])
+    refuse_slivers(cp, "pattern.width")
     return cp, frames
+
+
+#: Largest ratio of a pattern's size (or its crease pattern's) to its thinnest panel's height.
+#: Round-off grows with the square of it (``verify.tolerance_scale``): at 1e5 the checks can
+#: promise no better than 1e-2 of the model's size, beyond it nothing they say is worth a file.
+MAX_THINNESS = 1e5
+
+
+def refuse_slivers(cp: CreasePattern, key: str) -> None:
+    """Refuse a pattern whose thinnest panel is over :data:`MAX_THINNESS` times thinner than
+    the pattern (trimmed strips drift: one end of a strip can be a sliver).
+
+    Raises:
+        GeometryError: naming ``key``, the thinnest panel's height and the pattern's size.
+    """
+    extent = max(
+        float(np.ptp(cp.vertices_3d, axis=0).max()), float(np.ptp(cp.vertices_2d, axis=0).max())
+    )
+    height = panel_height(cp.vertices_2d, cp.faces)
+    if not height * MAX_THINNESS >= extent:
+        raise GeometryError(
+            key,
+            f"the thinnest panel is {height:.3g} mm across in a pattern {extent:.4g} mm in size, "
+            f"over {MAX_THINNESS:g} times thinner: round-off would swamp every check. "
+            "Make the panels wider against the curve (or the curve shorter)",
+        )
 
 
 def ruling_refusal(bad: list[tuple[int, str]], fold_angle: float, advice: str) -> GeometryError:
