@@ -313,3 +313,24 @@ def test_cellular_block_too_wide_is_refused():
     points = random_helix(5, samples=24)[0]
     with pytest.raises(GeometryError, match="turn back"):
         build_cellular(points, np.radians(90), 1, (6, 6), 60.0, 60.0)
+
+
+@pytest.mark.parametrize(
+    "make, key",
+    [
+        (lambda p: build_tessellation(p, np.radians(90), 1, [3.0], [1e-5]), "pattern.strips_right"),
+        (
+            lambda p: build_tessellation(p, np.radians(90), 1, [1e-5, 3.0], [3.0]),
+            "pattern.strips_left",
+        ),
+        (lambda p: build_cellular(p, np.radians(90), 1, (1, 1), 3.0, 1e-5), "pattern.width_b"),
+        (lambda p: build_zigzag(p, np.radians(90), 1e-5, 1, 1.0, p), "pattern.width"),
+    ],
+    ids=["tessellation-right", "tessellation-left", "cylinder", "zigzag"],
+)
+def test_slivers_are_refused_naming_the_thin_width(make, key):
+    """Panels over 1e5 times thinner than the pattern: round-off would swamp every check."""
+    points = random_helix(5, samples=24)[0]
+    with pytest.raises(GeometryError, match="times thinner") as err:
+        make(points)
+    assert err.value.key == key

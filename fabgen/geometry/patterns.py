@@ -109,7 +109,9 @@ def build_tessellation(
     sheet, _ = tessellation_rows(grid, strips_left, strips_right)
     widths = _strip_widths(grid, strips_left, "l") + _strip_widths(grid, strips_right, "r")
     cp = assemble([sheet])
-    refuse_slivers(cp, "pattern.strips_left")
+    left = min(w[0] for w in widths[: len(strips_left)])
+    right = min(w[0] for w in widths[len(strips_left) :])
+    refuse_slivers(cp, "pattern.strips_left" if left <= right else "pattern.strips_right")
     return Built(cp, frames, {"strip_widths_mm": widths})
 
 
