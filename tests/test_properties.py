@@ -1113,12 +1113,27 @@ def test_a_cylinder_whose_strips_drift_to_slivers_is_refused():
     assert err.value.key == "pattern.width_a"
 
 
+def test_a_tiny_thin_straight_strip_far_out_has_one_dof():
+    """Found by the long run: a 0.02 mm straight strip 2000 times thinner than long, 500 mm
+    from the origin, folded 1 degree, has a genuine singular value of 9.5e-7; the DOF floor
+    (1e-12 times the Jacobian's round-off factor, 1.1e6 here) was above it: DOF 2. The floor
+    is now 1e-13 times the factor, 15 times the round-off of a mechanism there."""
+    params = {"segments": 3, "seed": 0, "length": 1.0, "spread": 0.0, "turn": 0.0}
+    params |= {"twist": 0.0, "features": [], "kink": 1.0, "jump": 0.0, "scale": 0.01}
+    params |= {"offset": [250.0, -400.0, 90.0], "samples": 12}
+    curve = Curve(label="polyline", params=params)
+    design = Design(curve, "strip", 1.0, 1, {"width": 0.001}, (1, 1), 2)
+    points = curve.points()
+    with np.errstate(all="ignore"):
+        assert_exact(design, points, build(design, points))
+
+
 def test_a_cellular_block_folded_one_degree_on_a_nearly_straight_curve_has_one_dof():
     """Found by the long run: a 1 x 2 cellular block at a 1 degree fold on a polyline that
     turns by 1e-5 rad, every figure at round-off, counted DOF 2. Its second smallest singular
     value is genuine, 1.2e-8 (the turn times the fold: nearly a second mechanism, as on a
     straight curve), but kinematics/dof.py counted every eigenvalue of J^T J below 1e-14 as
-    zero. The singular values themselves are now cut, above a floor of 1e-12 times the
+    zero. The singular values themselves are now cut, above a floor of 1e-13 times the
     Jacobian's round-off factor (verify.dof_noise)."""
     curve = Curve(
         label="polyline",

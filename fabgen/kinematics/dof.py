@@ -144,7 +144,7 @@ def _sparse_dof_one_thread(jac, floor: float) -> DofResult:
     # vectors. Where a value falls between round-off and certainly genuine, one more inverse
     # iteration clears the span of what Lanczos leaves of the large modes (1e-11 of them,
     # enough to count DOF 0 or 2), down to what the rounding of J^T J leaves (1e-14 on a
-    # cellular block folded 1 degree: a hundred times below ZERO_SV).
+    # cellular block folded 1 degree: ten times below ZERO_SV).
     u, s, _ = np.linalg.svd(vec, full_matrices=False)
     basis = u[:, s > 1e-6 * s.max()]
     sv = _singular_values(jac, basis, top)
@@ -183,8 +183,11 @@ def glued_mesh(
 
 
 #: Singular values (relative to the largest) below this are round-off, on a model whose
-#: coordinates carry no more than their own round-off (exact zeros come out near 1e-16).
-ZERO_SV = 1e-12
+#: coordinates carry no more than their own round-off (exact zeros come out near 1e-16). A
+#: mechanism's singular value at rounded coordinates is about ``eps reach / height``, which
+#: is ``30 eps`` times ``verify.dof_noise``: this floor is 15 times that. (At 1e-12 a 0.02 mm
+#: strip 500 mm out, 2000 times thinner than long, lost its genuine 9.5e-7.)
+ZERO_SV = 1e-13
 #: ... and above this, genuine: rigid panels of any aspect stay above it.
 NONZERO_SV = 1e-6
 
