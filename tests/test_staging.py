@@ -192,8 +192,8 @@ def beside(target: Path) -> list[str]:
     return sorted(p.name for p in target.parent.iterdir() if p != target) + inside
 
 
-def _forked(body) -> int:
-    """Run ``body`` in a forked child (which may SIGKILL itself); returns its wait status."""
+def _fork(body) -> int:
+    """Start ``body`` in a forked child (which may SIGKILL itself); returns its pid."""
     pid = os.fork()
     if pid == 0:  # pragma: no cover - the child
         code = 1
@@ -204,7 +204,12 @@ def _forked(body) -> int:
             traceback.print_exc()
         finally:
             os._exit(code)
-    return os.waitpid(pid, 0)[1]
+    return pid
+
+
+def _forked(body) -> int:
+    """Run ``body`` in a forked child (which may SIGKILL itself); returns its wait status."""
+    return os.waitpid(_fork(body), 0)[1]
 
 
 def _killed_run(target: Path, kill_at: str, mode: str) -> None:
@@ -393,16 +398,7 @@ def _paused_run(target: Path, pause_at: str) -> tuple[int, int, int]:
                 if i == 0 and pause_at == "writing":
                     pause()
 
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - the child
-        code = 1
-        try:
-            body()
-            code = 0
-        except BaseException:
-            traceback.print_exc()
-        finally:
-            os._exit(code)
+    pid = _fork(body)
     assert os.read(stopped_r, 1) == b"s", "the live run ended before its pause"
     return pid, go_w, stopped_r
 
