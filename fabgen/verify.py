@@ -20,12 +20,15 @@ from typing import Any
 import numpy as np
 
 from fabgen.geometry.checks import (
+    ASPECT_FREE,
     angle_defects,
     degree4_residuals,
     isometry_errors,
     kawasaki_errors,
+    model_proportions,
     panel_height,
     planarity_errors,
+    tolerance_scale,
 )
 from fabgen.geometry.folds import signed_fold_angles
 from fabgen.geometry.mesh import topology
@@ -61,48 +64,6 @@ TOLERANCES = {
     "max_fold_angle_mismatch_deg": 1e-9,
     "max_glue_gap_mm": 1e-9,
 }
-
-#: Ratio of the model's (or the crease pattern's) size to its thinnest panel up to which
-#: :data:`TOLERANCES` apply as they stand.
-ASPECT_FREE = 30.0
-
-
-def model_proportions(
-    vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarray
-) -> tuple[float, float]:
-    """What multiplies a model's round-off: its distance from the origin and its thinness.
-
-    Args:
-        vertices_2d: ``(n, 2)`` the crease pattern, mm.
-        states: ``(s, n, 3)`` the 3D states, mm.
-        faces: ``(f, 4)``.
-
-    Returns:
-        ``reach / size`` (the largest coordinate over the model's size) and
-        ``extent / height`` (the larger of the model's and the crease pattern's size over the
-        thinnest panel's height; sheets laid out side by side make the pattern larger than
-        the model); ``(1, 1)`` for a degenerate model.
-    """
-    size = float(np.ptp(states[0], axis=0).max())
-    extent = max(size, float(np.ptp(vertices_2d, axis=0).max()))
-    reach = max(float(np.abs(states).max()), float(np.abs(vertices_2d).max()))
-    height = panel_height(vertices_2d, faces)
-    if not (size > 0 and height > 0):
-        return 1.0, 1.0
-    return reach / size, extent / height
-
-
-def tolerance_scale(vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarray) -> float:
-    """Factor (>= 1) by which round-off of this model exceeds that of a well-shaped one.
-
-    A coordinate carries round-off ``eps |x|``: far from the origin that is more than ``eps``
-    times the model's size, by ``reach / size``. An angle or a relative figure measured on a
-    panel divides that by the panel's height, and the motion takes its sector angles from the
-    crease pattern, which does so once more: hence the square of ``extent / height``
-    (:func:`model_proportions`).
-    """
-    far, thin = model_proportions(vertices_2d, states, faces)
-    return max(1.0, far) * max(1.0, thin / ASPECT_FREE) ** 2
 
 
 def dof_noise(vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarray) -> float:

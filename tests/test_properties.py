@@ -1113,19 +1113,35 @@ def test_a_cylinder_whose_strips_drift_to_slivers_is_refused():
     assert err.value.key == "pattern.width_a"
 
 
-def test_a_tiny_thin_straight_strip_far_out_has_one_dof():
-    """Found by the long run: a 0.02 mm straight strip 2000 times thinner than long, 500 mm
-    from the origin, folded 1 degree, has a genuine singular value of 9.5e-7; the DOF floor
-    (1e-12 times the Jacobian's round-off factor, 1.1e6 here) was above it: DOF 2. The floor
-    is now 1e-13 times the factor, 15 times the round-off of a mechanism there."""
-    params = {"segments": 3, "seed": 0, "length": 1.0, "spread": 0.0, "turn": 0.0}
+def _tiny_far_strip(segments, seed, turn, offset, fold) -> Design:
+    params = {"segments": segments, "seed": seed, "length": 1.0, "spread": 0.0, "turn": turn}
     params |= {"twist": 0.0, "features": [], "kink": 1.0, "jump": 0.0, "scale": 0.01}
-    params |= {"offset": [250.0, -400.0, 90.0], "samples": 12}
+    params |= {"offset": offset, "samples": 12 if turn == 0.0 else None}
     curve = Curve(label="polyline", params=params)
-    design = Design(curve, "strip", 1.0, 1, {"width": 0.001}, (1, 1), 2)
-    points = curve.points()
+    return Design(curve, "strip", fold, 1, {"width": 0.001}, (1, 1), 2)
+
+
+@pytest.mark.parametrize(
+    "segments, seed, turn, fold",
+    [(3, 0, 0.0, 1.0), (10, 2, 0.75, 179.0)],
+    ids=["straight-1deg", "zigzag-179deg"],
+)
+def test_a_tiny_thin_strip_far_out_is_refused_by_name_and_exact_nearer(segments, seed, turn, fold):
+    """Found by the long runs: 0.02 mm strips, thousands of times thinner than long, 500 mm
+    from the origin: round-off 7e7 to 8e8 times a well-shaped strip's (tolerances of up to
+    0.8 degrees), and genuine singular values (3e-7, 9.5e-7) within 15 times a mechanism's
+    round-off there, so DOF 2. Such patterns are refused, naming the curve; at the origin the
+    same strip is exact to its round-off with DOF 1."""
+    far = _tiny_far_strip(segments, seed, turn, [250.0, -400.0, 90.0], fold)
+    points = far.curve.points()
+    with pytest.raises(GeometryError, match="from the origin") as err:
+        build(far, points)
+    assert_named_refusal(err.value, far, len(points))
+    assert err.value.key == "curve"
+    near = _tiny_far_strip(segments, seed, turn, [0.0, 0.0, 0.0], fold)
+    points = near.curve.points()
     with np.errstate(all="ignore"):
-        assert_exact(design, points, build(design, points))
+        assert_exact(near, points, build(near, points))
 
 
 def test_a_cellular_block_folded_one_degree_on_a_nearly_straight_curve_has_one_dof():

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fabgen.geometry.checks import panel_height
+from fabgen.geometry.checks import ASPECT_FREE, model_proportions, panel_height, tolerance_scale
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.ribbon import RibbonFrames, ribbon_frames
@@ -160,28 +160,43 @@ def build_strip(
 
 
 #: Largest ratio of a pattern's size (or its crease pattern's) to its thinnest panel's height.
-#: Round-off grows with the square of it (``verify.tolerance_scale``): at 1e5 the checks can
-#: promise no better than 1e-2 of the model's size, beyond it nothing they say is worth a file.
+#: Round-off grows with the square of it (``tolerance_scale``): at 1e5 the checks can promise
+#: no better than 1e-2 of the model's size, beyond it nothing they say is worth a file.
 MAX_THINNESS = 1e5
+#: Largest :func:`~fabgen.geometry.checks.tolerance_scale` of a pattern: that of the thinnest
+#: one at the origin. Far from the origin a small pattern reaches it at a smaller thinness.
+MAX_ROUNDOFF = (MAX_THINNESS / ASPECT_FREE) ** 2
 
 
 def refuse_slivers(cp: CreasePattern, key: str) -> None:
-    """Refuse a pattern whose thinnest panel is over :data:`MAX_THINNESS` times thinner than
-    the pattern (trimmed strips drift: one end of a strip can be a sliver).
+    """Refuse a pattern whose round-off would swamp its checks: its thinnest panel over
+    :data:`MAX_THINNESS` times thinner than the pattern (trimmed strips drift: one end of a
+    strip can be a sliver), or so small and thin for its distance from the origin that its
+    round-off exceeds :data:`MAX_ROUNDOFF` times a well-shaped pattern's.
 
     Raises:
-        GeometryError: naming ``key``, the thinnest panel's height and the pattern's size.
+        GeometryError: naming ``key`` (or ``curve``, for the distance from the origin), the
+            thinnest panel's height and the pattern's size.
     """
-    extent = max(
-        float(np.ptp(cp.vertices_3d, axis=0).max()), float(np.ptp(cp.vertices_2d, axis=0).max())
-    )
     height = panel_height(cp.vertices_2d, cp.faces)
-    if not height * MAX_THINNESS >= extent:
+    far, thin = model_proportions(cp.vertices_2d, cp.vertices_3d[None], cp.faces)
+    extent = thin * height
+    if not thin <= MAX_THINNESS:
         raise GeometryError(
             key,
             f"the thinnest panel is {height:.3g} mm across in a pattern {extent:.4g} mm in size, "
             f"over {MAX_THINNESS:g} times thinner: round-off would swamp every check. "
             "Make the panels wider against the curve (or the curve shorter)",
+        )
+    scale = tolerance_scale(cp.vertices_2d, cp.vertices_3d[None], cp.faces)
+    if not scale <= MAX_ROUNDOFF:
+        raise GeometryError(
+            "curve",
+            f"the pattern is {extent:.3g} mm in size with panels down to {height:.3g} mm, and "
+            f"lies {far:.3g} times its size from the origin, where coordinates keep too few "
+            f"digits for panels that thin (round-off {scale:.2g} times a well-shaped "
+            f"pattern's, over {MAX_ROUNDOFF:.2g}): move the curve nearer the origin, or make "
+            "the pattern larger",
         )
 
 
