@@ -1144,6 +1144,26 @@ def test_a_tiny_thin_strip_far_out_is_refused_by_name_and_exact_nearer(segments,
         assert_exact(near, points, build(near, points))
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="found by the fifth long run, open: a 0.2 mm zig-zag strip on a 226 mm helix "
+    "(402 panels), designed at a 1 degree fold, has no gap in its Jacobian's spectrum (singular "
+    "values from 3e-13 to 2e-9 in even steps: the nearly flat state of a thin sheet), so no "
+    "count is right: the dense SVD says DOF 5, and the sparse count, whose 16 Lanczos vectors "
+    "cannot span a near-null space that wide, says -4. Counting at a better-conditioned state "
+    "of the motion, or reporting the count as undetermined, is the fix to make",
+)
+def test_a_thin_zigzag_designed_nearly_flat_has_one_dof():
+    curve = Curve(
+        label="helix", params={"radius": 91.0, "pitch": 151.0, "turns": 1.5, "samples": 201}
+    )
+    rel = {"width": 0.001, "amplitude": 0.007033729210641569}
+    design = Design(curve, "zigzag", 1.0, 1, rel, (1, 1), 2)
+    points = curve.points()
+    with np.errstate(all="ignore"):
+        assert_exact(design, points, build(design, points))
+
+
 def test_a_cellular_block_folded_one_degree_on_a_nearly_straight_curve_has_one_dof():
     """Found by the long run: a 1 x 2 cellular block at a 1 degree fold on a polyline that
     turns by 1e-5 rad, every figure at round-off, counted DOF 2. Its second smallest singular
