@@ -192,6 +192,15 @@ def beside(target: Path) -> list[str]:
     return sorted(p.name for p in target.parent.iterdir() if p != target) + inside
 
 
+def _write_staged(stage: Path, after_first=None) -> None:
+    """Write :data:`WRITTEN` into ``stage``, calling ``after_first`` once the first is in."""
+    for i, (name, data) in enumerate(WRITTEN.items()):
+        (stage / name).parent.mkdir(parents=True, exist_ok=True)
+        (stage / name).write_bytes(data)
+        if i == 0 and after_first is not None:
+            after_first()
+
+
 def _fork(body) -> int:
     """Start ``body`` in a forked child (which may SIGKILL itself); returns its pid."""
     pid = os.fork()
@@ -257,11 +266,7 @@ def _killed_run(target: Path, kill_at: str, mode: str) -> None:
             staging._exchange = _refuse
         with staged_output(target) as stage:
             os.write = real_write
-            for i, (name, data) in enumerate(WRITTEN.items()):
-                (stage / name).parent.mkdir(parents=True, exist_ok=True)
-                (stage / name).write_bytes(data)
-                if i == 0 and kill_at == "writing":
-                    kill()
+            _write_staged(stage, kill if kill_at == "writing" else None)
 
     status = _forked(body)
     assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL, (kill_at, status)
@@ -392,11 +397,7 @@ def _paused_run(target: Path, pause_at: str) -> tuple[int, int, int]:
     def body() -> None:
         staging._checkpoint = checkpoint
         with staged_output(target) as stage:
-            for i, (name, data) in enumerate(WRITTEN.items()):
-                (stage / name).parent.mkdir(parents=True, exist_ok=True)
-                (stage / name).write_bytes(data)
-                if i == 0 and pause_at == "writing":
-                    pause()
+            _write_staged(stage, pause if pause_at == "writing" else None)
 
     pid = _fork(body)
     assert os.read(stopped_r, 1) == b"s", "the live run ended before its pause"

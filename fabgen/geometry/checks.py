@@ -19,6 +19,7 @@ __all__ = [
     "model_proportions",
     "panel_height",
     "planarity_errors",
+    "proportions_scale",
     "tolerance_scale",
 ]
 
@@ -186,5 +187,9 @@ def tolerance_scale(vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarr
     crease pattern, which does so once more: hence the square of ``extent / height``
     (:func:`model_proportions`).
     """
-    far, thin = model_proportions(vertices_2d, states, faces)
+    return proportions_scale(*model_proportions(vertices_2d, states, faces))
+
+
+def proportions_scale(far: float, thin: float) -> float:
+    """:func:`tolerance_scale` of a model with these :func:`model_proportions`."""
     return max(1.0, far) * max(1.0, thin / ASPECT_FREE) ** 2

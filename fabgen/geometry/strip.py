@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fabgen.geometry.checks import ASPECT_FREE, model_proportions, panel_height, tolerance_scale
+from fabgen.geometry.checks import ASPECT_FREE, model_proportions, panel_height, proportions_scale
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.ribbon import RibbonFrames, ribbon_frames
@@ -188,7 +188,7 @@ def refuse_slivers(cp: CreasePattern, key: str) -> None:
             f"over {MAX_THINNESS:g} times thinner: round-off would swamp every check. "
             "Make the panels wider against the curve (or the curve shorter)",
         )
-    scale = tolerance_scale(cp.vertices_2d, cp.vertices_3d[None], cp.faces)
+    scale = proportions_scale(far, thin)  # measured once, above
     if not scale <= MAX_ROUNDOFF:
         raise GeometryError(
             "curve",
