@@ -87,12 +87,20 @@ def _refusal(loaded, err) -> str:
     return f"{where}: {key}{default}: {text}"
 
 
+def _dof_text(report: dict) -> str:
+    if report["dof"] is None:
+        return "undetermined"
+    where = report.get("dof_fold_angle_deg", report["fold_angle_deg"])
+    at = "" if abs(where - report["fold_angle_deg"]) < 1e-9 else f" (at the {where:.4g} deg frame)"
+    return f"{report['dof']}{at}"
+
+
 def _summary(result) -> str:
     r = result.report
     lines = [f"fabgen: {r['name']} ({r['pattern']}) -> {result.output_dir}"]
     lines += [f"  wrote {p.name}" for p in result.files]
     lines.append(
-        f"  {r['panels']} panels, {r['vertices']} vertices, DOF {r['dof']}, "
+        f"  {r['panels']} panels, {r['vertices']} vertices, DOF {_dof_text(r)}, "
         f"designed at {r['fold_angle_deg']:.4g} deg, motion "
         f"{r['motion_range_deg'][0]:g}..{r['motion_range_deg'][1]:g} deg"
     )

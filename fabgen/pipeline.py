@@ -565,6 +565,7 @@ REPORT_KEYS = (
     "max_crease_angle_error_deg",
     "max_fold_angle_mismatch_deg",
     "dof_smallest_singular_value",
+    "dof_fold_angle_deg",
     "tolerances",
     "max_curve_deviation_mm",
     "strip_widths_mm",

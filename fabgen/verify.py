@@ -33,11 +33,13 @@ from fabgen.geometry.checks import (
 from fabgen.geometry.folds import signed_fold_angles
 from fabgen.geometry.mesh import topology
 from fabgen.kinematics.degree4 import vertex_stars
-from fabgen.kinematics.dof import glued_mesh, numerical_dof
+from fabgen.kinematics.dof import DofResult, glued_mesh, numerical_dof
 
 __all__ = [
     "ASPECT_FREE",
+    "GENERIC_FOLD_DEG",
     "TOLERANCES",
+    "dof_at_a_clear_state",
     "dof_noise",
     "fold_figures",
     "model_proportions",
@@ -72,6 +74,40 @@ def dof_noise(vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarray) ->
     panel's height (:func:`tolerance_scale` without the square)."""
     far, thin = model_proportions(vertices_2d, states, faces)
     return max(1.0, far) * max(1.0, thin / ASPECT_FREE)
+
+
+#: Where the designed state's DOF cannot be told from round-off, it is counted again at the
+#: written frame folded nearest this (deg): the most generic state of a rigid folding motion,
+#: furthest from the flat and the folded-flat ones.
+GENERIC_FOLD_DEG = 90.0
+
+
+def dof_at_a_clear_state(
+    states: np.ndarray, faces: np.ndarray, glue: np.ndarray, fold_deg: np.ndarray, noise: float
+) -> tuple[DofResult, float]:
+    """The DOF at the designed state, or at a better-conditioned written one.
+
+    The count is infinitesimal, so it holds at a generic state: a nearly flat state of a
+    long, thin sheet has genuine singular values all the way down into round-off, so no cut
+    is right there. Then the frame folded nearest :data:`GENERIC_FOLD_DEG` is counted.
+
+    Args:
+        states: ``(k, n, 3)`` float, mm: the designed state, then the motion's frames.
+        faces: ``(f, 4)`` int.
+        glue: ``(g, 2)`` int vertex pairs glued together.
+        fold_deg: ``(k,)`` float, deg: each state's crease fold angle.
+        noise: the Jacobian's round-off factor (:func:`dof_noise`).
+
+    Returns:
+        The count and the fold angle (deg) of the state it was taken at; the count is
+        ``determined`` only where some state's spectrum has a gap.
+    """
+    first = numerical_dof(*glued_mesh(states[0], faces, glue), noise=noise)
+    if first.determined or len(states) < 2:
+        return first, float(fold_deg[0])
+    k = 1 + int(np.argmin(np.abs(fold_deg[1:] - GENERIC_FOLD_DEG)))
+    again = numerical_dof(*glued_mesh(states[k], faces, glue), noise=noise)
+    return (again, float(fold_deg[k])) if again.determined else (first, float(fold_deg[0]))
 
 
 def tolerances(scale: float) -> dict[str, float]:
@@ -135,7 +171,9 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         gap = np.linalg.norm(states[:, glue[:, 0]] - states[:, glue[:, 1]], axis=-1)
         glued["max_glue_gap_mm"] = float(gap.max())
     scale = tolerance_scale(v2, states, faces)
-    dof = numerical_dof(*glued_mesh(states[0], faces, glue), noise=dof_noise(v2, states, faces))
+    dof, dof_deg = dof_at_a_clear_state(
+        states, faces, glue, crease_deg.mean(axis=1), dof_noise(v2, states, faces)
+    )
     size = float(np.ptp(states[0], axis=0).max())
     limits = {k: float(t * size if k.endswith("_mm") else t) for k, t in tolerances(scale).items()}
     return {
@@ -144,7 +182,8 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         "vertices": int(len(v2)),
         "sheets": int(sheets.max()) + 1,
         **glued,
-        "dof": dof.dof,
+        "dof": dof.dof if dof.determined else None,
+        "dof_fold_angle_deg": dof_deg,
         "dof_smallest_singular_value": dof.smallest_kept,
         "fold_angle_deg": float(crease_deg[0].mean()),
         "motion_range_deg": [float(min(motion_deg)), float(max(motion_deg))],
@@ -193,6 +232,13 @@ def tolerance_warnings(figures: dict[str, Any], size_mm: float) -> list[str]:
         limit = given.get(key, tol * size_mm if key.endswith("_mm") else tol)
         if key in figures and not figures[key] <= limit:
             out.append(f"{key} = {figures[key]:.3g} exceeds its tolerance {limit:.3g}")
-    if figures.get("dof", 1) != 1:
+    if "dof" in figures and figures["dof"] is None:
+        out.append(
+            "the numerical DOF cannot be told from round-off: the rigid-panel Jacobian's "
+            "singular values have no gap at the designed state nor at the motion frame folded "
+            f"nearest {GENERIC_FOLD_DEG:g} deg (a long, thin sheet nearly flat); more "
+            "motion.steps put a frame nearer it"
+        )
+    elif figures.get("dof", 1) != 1:
         out.append(f"the numerical DOF is {figures['dof']}, not 1")
     return out

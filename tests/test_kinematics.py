@@ -182,6 +182,40 @@ def test_a_nearly_second_mechanism_is_not_counted_as_one(seed):
     assert max(dense.largest_dropped, sparse.largest_dropped) < 1e-13
 
 
+@pytest.mark.parametrize("seed", [1, 2, 5, 7])  # of 0..7, the helices whose values reach 1e-8
+def test_the_augmented_count_resolves_what_the_gram_matrix_cannot(seed):
+    """A long, thin zig-zag strip nearly flat has genuine singular values from 1e-11 up:
+    below the ~1e-8 that the eigenvalues of J^T J resolve. The augmented matrix's block
+    inverse iteration finds the same smallest values as the dense SVD, and exact zeros for
+    the rigid motions and the one DOF."""
+    from geometry_cases import random_helix
+    from scipy.sparse.linalg import eigsh
+
+    from fabgen.geometry.patterns import build_zigzag
+    from fabgen.kinematics import dof
+
+    points, _ = random_helix(seed, samples=120)
+    size = float(np.ptp(points, axis=0).max())
+    fold = np.radians(1.0)
+    cp = build_zigzag(points, fold, 0.001 * size, 1, 0.005 * size, points).cp
+    jac = dof.constraint_jacobian(cp.vertices_3d, cp.faces, cp.edges)
+    assert jac.shape[1] > dof.DENSE_LIMIT
+    dense = np.linalg.svd(jac.toarray(), compute_uv=False)
+    dense = np.sort(np.concatenate([dense / dense[0], np.zeros(jac.shape[1] - len(dense))]))
+    gram = (jac.T @ jac).tocsc()
+    top = float(
+        eigsh(
+            gram, k=1, which="LA", return_eigenvectors=False, tol=1e-6, v0=np.ones(gram.shape[0])
+        )[0]
+    )
+    found, settled = dof._augmented_singular_values(jac, top)
+    assert settled
+    assert np.all(found[:7] < 1e-15) and np.all(dense[:7] < 1e-15)
+    assert found[7:12] == pytest.approx(dense[7:12], rel=1e-3)
+    assert dense[7] < 1e-8  # the regime the gram matrix cannot resolve
+    assert dof._sparse_dof(jac).dof == 1
+
+
 def test_sparse_dof_leaves_the_blas_threads_as_they_were():
     """The count runs BLAS on one thread (same figures on any machine), then restores it."""
     from geometry_cases import random_helix

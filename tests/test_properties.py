@@ -7,7 +7,9 @@ pattern type on them through the geometry API. Each case must end in one of:
 
 * a structure whose checks hold at round-off, measured on the FOLD document as written
   (JSON round trip, so a NaN cannot hide): angle sums, Kawasaki, isometry, planarity,
-  closure, glue, the degree-4 relation, the crease fold angle, and a numerical DOF of 1;
+  closure, glue, the degree-4 relation, the crease fold angle, and a numerical DOF of 1
+  (at the designed state, or where that is nearly singular, at the frame folded nearest 90
+  degrees: every motion drawn has 3 to 6 frames, so one lies near it);
 * a :class:`GeometryError` whose key is a config key of that curve or pattern type and whose
   vertex (if any) is on the curve and named in the message;
 * a :class:`KinematicsError` that the model's round-off explains (far from the origin, or
@@ -362,7 +364,7 @@ def designs(draw, kinds=KINDS, large_ok: bool = True, curve=None) -> Design:
     heavy = kind in ("tessellation", "cylinder", "cellular")
     curve = draw(curve if curve is not None else curves(large_ok=large_ok and not heavy))
     return Design(
-        curve, kind, fold, draw(st.sampled_from([1, -1])), rel, cells, draw(st.integers(2, 6))
+        curve, kind, fold, draw(st.sampled_from([1, -1])), rel, cells, draw(st.integers(3, 6))
     )
 
 
@@ -1144,24 +1146,43 @@ def test_a_tiny_thin_strip_far_out_is_refused_by_name_and_exact_nearer(segments,
         assert_exact(near, points, build(near, points))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="found by the fifth long run, open: a 0.2 mm zig-zag strip on a 226 mm helix "
-    "(402 panels), designed at a 1 degree fold, has no gap in its Jacobian's spectrum (singular "
-    "values from 3e-13 to 2e-9 in even steps: the nearly flat state of a thin sheet), so no "
-    "count is right: the dense SVD says DOF 5, and the sparse count, whose 16 Lanczos vectors "
-    "cannot span a near-null space that wide, says -4. Counting at a better-conditioned state "
-    "of the motion, or reporting the count as undetermined, is the fix to make",
-)
-def test_a_thin_zigzag_designed_nearly_flat_has_one_dof():
+def _thin_zigzag_nearly_flat(steps: int) -> tuple[Design, np.ndarray]:
     curve = Curve(
         label="helix", params={"radius": 91.0, "pitch": 151.0, "turns": 1.5, "samples": 201}
     )
     rel = {"width": 0.001, "amplitude": 0.007033729210641569}
-    design = Design(curve, "zigzag", 1.0, 1, rel, (1, 1), 2)
-    points = curve.points()
+    return Design(curve, "zigzag", 1.0, 1, rel, (1, 1), steps), curve.points()
+
+
+def test_a_thin_zigzag_designed_nearly_flat_counts_its_dof_mid_fold():
+    """Found by the fifth long run: a 0.2 mm zig-zag strip on a 226 mm helix (402 panels),
+    designed at a 1 degree fold, has no gap in its Jacobian's spectrum (genuine singular
+    values from 3e-13 up in even steps: a long, thin sheet nearly flat), so no cut is right
+    there: the dense SVD said DOF 5, and the sparse count, whose Lanczos vectors of J^T J
+    cannot resolve singular values below 1e-8, said -4 (after 90 s). The count is now taken
+    at the frame folded nearest 90 degrees, whose spectrum has a gap (0 to 7.5e-9); and the
+    sparse count agrees with the dense one there."""
+    design, points = _thin_zigzag_nearly_flat(3)
+    built = build(design, points)
     with np.errstate(all="ignore"):
-        assert_exact(design, points, build(design, points))
+        assert_exact(design, points, built)
+    figures = fold_and_measure(design, built)
+    assert figures["dof_fold_angle_deg"] == pytest.approx(90.0, abs=1e-6)
+    assert 1e-9 < figures["dof_smallest_singular_value"] < 1e-8
+
+
+def test_a_dof_that_no_written_state_determines_is_reported_as_such():
+    """The same zig-zag with only its nearly flat (2 degrees) and nearly folded (178 degrees)
+    frames: no state's spectrum has a gap, so the report says the DOF is undetermined (null)
+    and warns, naming the key that adds frames, instead of printing a guess."""
+    design, points = _thin_zigzag_nearly_flat(2)
+    figures = fold_and_measure(design, build(design, points))
+    assert figures["dof"] is None
+    assert figures["dof_fold_angle_deg"] == pytest.approx(1.0, abs=1e-6)
+    size = float(np.ptp(points, axis=0).max())
+    warned = [w for w in tolerance_warnings(figures, size) if "DOF" in w]
+    assert len(warned) == 1 and "cannot be told from round-off" in warned[0]
+    assert "motion.steps" in warned[0]
 
 
 def test_a_cellular_block_folded_one_degree_on_a_nearly_straight_curve_has_one_dof():

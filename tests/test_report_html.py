@@ -257,6 +257,18 @@ def test_minimal_inputs(built):
     assert data["sheetCount"] == 1 and data["curve"] is None
 
 
+@pytest.mark.parametrize(
+    "dof, where, shown, verdict",
+    [(None, 1.0, "undetermined", "fail"), (1, 90.0, ">1<", "pass"), (2, 1.0, ">2<", "fail")],
+)
+def test_the_dof_row_says_where_it_was_counted(built, dof, where, shown, verdict):
+    report = {"dof": dof, "dof_fold_angle_deg": where, "fold_angle_deg": 1.0, "warnings": []}
+    text = report_html(built.doc, report, "<svg viewBox='0 0 1 1'></svg>", "", [])
+    row = dict(re.findall(r'<tr data-key="([^"]+)">(.*?)</tr>', text))["dof"]
+    assert shown in row and verdict in row
+    assert ("counted at the 90 deg frame" in row) == (where == 90.0)
+
+
 # ---------------------------------------------------------------------------------------------
 # the page in a browser
 

@@ -439,11 +439,8 @@ def _checks_section(doc: dict[str, Any], report: dict[str, Any]) -> str:
     size = _model_size(doc)
     given = report.get("tolerances") or {}
     rows = []
-    dof = report.get("dof")
-    if dof is not None:
-        rows.append(
-            _row("dof", "DOF", "one-degree-of-freedom mechanism", str(dof), "= 1", dof == 1)
-        )
+    if "dof" in report:
+        rows.append(_dof_row(report))
     for key, label, what, unit in CHECKS:
         suffix = f" {unit}" if unit else ""
         if key not in report:
@@ -490,6 +487,15 @@ def _checks_section(doc: dict[str, Any], report: dict[str, Any]) -> str:
         f'<p class="fg-muted fg-small">report.json: checks {verdict}.{escape(scaled)}</p>'
         "</section>"
     )
+
+
+def _dof_row(report: dict[str, Any]) -> str:
+    dof, where = report["dof"], report.get("dof_fold_angle_deg")
+    what = "one-degree-of-freedom mechanism"
+    if where is not None and not math.isclose(where, report.get("fold_angle_deg", where)):
+        what += f", counted at the {where:.4g} deg frame (the designed state is nearly singular)"
+    value = "undetermined" if dof is None else str(dof)
+    return _row("dof", "DOF", what, value, "= 1", dof == 1)
 
 
 def _row(key: str, label: str, what: str, value: str, tol: str, ok: bool | None) -> str:

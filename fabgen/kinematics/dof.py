@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["DofResult", "constraint_jacobian", "glued_mesh", "numerical_dof"]
+__all__ = ["DofResult", "constraint_jacobian", "glued_mesh", "is_determined", "numerical_dof"]
 
 
 @dataclass(frozen=True)
@@ -18,14 +18,18 @@ class DofResult:
         smallest_kept: smallest singular value counted as non-zero, relative to the largest.
         largest_dropped: largest singular value counted as zero, relative to the largest (0
             where the constraints are independent and the nullity is the count of unknowns).
-        exact: False when ``dof`` is only a lower bound (the sparse count of a large null
-            space, as of a flat sheet).
+        exact: False when ``dof`` is only a lower bound (the sparse count of a null space
+            larger than its block, as of a flat sheet).
+        determined: False when the spectrum has no gap that tells the null space from
+            round-off (see :func:`is_determined`): then ``dof`` is a guess, to be counted
+            again at a better-conditioned state.
     """
 
     dof: int
     smallest_kept: float
     largest_dropped: float
     exact: bool = True
+    determined: bool = True
 
 
 #: Up to this many unknowns the singular values are computed densely (exact); above it the
@@ -35,6 +39,13 @@ DENSE_LIMIT = 300
 #: zero, where ``J^T J`` minus the shift is positive definite.
 SPARSE_SHIFT = 1e-12
 _SPARSE_K = 16  # eigenvalues asked for: enough for any mechanism of up to 10 DOF
+_SPARSE_RESTARTS = 20  # ARPACK restarts: a count takes one or two, a thrashing one thousands
+#: Shift ``d`` of the augmented matrix (relative to J's largest singular value): singular
+#: values above it are told apart from zero, and the factors stay accurate (condition 1/d).
+AUGMENTED_SHIFT = 1e-14
+AUGMENTED_ITERATIONS = 20
+_BLOCK = 24  # vectors iterated: room for 16 beyond the rigid motions and one DOF
+_SETTLED = 16  # the smallest values whose change is watched
 
 
 def constraint_jacobian(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray):
@@ -93,8 +104,26 @@ def numerical_dof(
     jac = constraint_jacobian(vertices, faces, edges)
     floor = ZERO_SV * max(noise, 1.0)
     if jac.shape[1] <= DENSE_LIMIT:
-        return _dense_dof(jac.toarray(), floor)
-    return _sparse_dof(jac, floor)
+        result = _dense_dof(jac.toarray(), floor)
+    else:
+        result = _sparse_dof(jac, floor)
+    return replace(result, determined=is_determined(result, floor))
+
+
+def is_determined(result: DofResult, floor: float) -> bool:
+    """Whether a count's cut is a gap between round-off and genuine singular values.
+
+    It is when everything dropped lies below the round-off ``floor``, everything kept above
+    it, and the two sides are :data:`MIN_GAP` apart; a lower bound (``exact`` False) is
+    determined where it already rules out one DOF. A nearly flat state of a long, thin
+    sheet has none: its genuine singular values run down into round-off in even steps
+    (3e-13 to 2e-9 on a 402-panel zig-zag strip folded 1 degree, where the same strip at
+    90 degrees has none below 7.5e-9).
+    """
+    if not result.exact:
+        return result.dof > 1
+    kept, dropped = result.smallest_kept, result.largest_dropped
+    return result.dof >= 0 and dropped < floor <= kept and kept >= MIN_GAP * dropped
 
 
 def _dense_dof(jac: np.ndarray, floor: float = 0.0) -> DofResult:
@@ -111,7 +140,8 @@ def _dense_dof(jac: np.ndarray, floor: float = 0.0) -> DofResult:
 
 
 def _sparse_dof(jac, floor: float = 0.0) -> DofResult:
-    """Nullity from the smallest eigenvectors of ``J^T J``, found around a tiny negative shift.
+    """Nullity from J's singular values on the span of the smallest eigenvectors of ``J^T J``
+    (shift-invert Lanczos), or where that span cannot resolve them, of the augmented matrix.
 
     BLAS runs on one thread here: ARPACK's many small products on ``3 n`` vectors gain
     nothing from threads but their start-up (several times slower on two busy cores), and a
@@ -125,38 +155,101 @@ def _sparse_dof(jac, floor: float = 0.0) -> DofResult:
 
 
 def _sparse_dof_one_thread(jac, floor: float) -> DofResult:
-    from scipy.sparse import identity
-    from scipy.sparse.linalg import LinearOperator, eigsh, splu
+    from scipy.sparse.linalg import eigsh
 
     gram = (jac.T @ jac).tocsc()
+    # the largest eigenvalue only sets the scale: three digits are plenty (and ten times faster)
+    top = float(
+        eigsh(gram, k=1, which="LA", return_eigenvectors=False, v0=_start(gram), tol=1e-3)[0]
+    )
+    sv = _gram_singular_values(jac, gram, top)
+    complete = True
+    if sv is None or sv[-1] < NONZERO_SV or np.any((sv >= floor) & (sv < NONZERO_SV)):
+        sv, complete = _augmented_singular_values(jac, top)
+    zeros = _zero_count(sv, floor)
+    if zeros == len(sv) or not complete:
+        # a null space larger than the block (a flat sheet), or a block that did not settle:
+        # its values below the floor are a lower bound of the count (J's singular values on
+        # a subspace are at least its own)
+        low = int(np.sum(sv < floor))
+        return DofResult(dof=low - 6, smallest_kept=0.0, largest_dropped=0.0, exact=False)
+    dropped = float(sv[zeros - 1]) if zeros else 0.0
+    return DofResult(dof=zeros - 6, smallest_kept=float(sv[zeros]), largest_dropped=dropped)
+
+
+def _start(gram) -> np.ndarray:
     # ARPACK starts from a random vector unless given one: a fixed start keeps reports
     # byte-identical from run to run
-    start = np.linspace(1.0, 2.0, gram.shape[0])
-    # the largest eigenvalue only sets the scale: three digits are plenty (and ten times faster)
-    top = float(eigsh(gram, k=1, which="LA", return_eigenvectors=False, v0=start, tol=1e-3)[0])
+    return np.linspace(1.0, 2.0, gram.shape[0])
+
+
+def _gram_singular_values(jac, gram, top: float) -> np.ndarray | None:
+    """J's singular values on the span of the smallest eigenvectors of ``J^T J``.
+
+    Fast, but an eigenvalue of ``J^T J`` is only known to eps times the largest: singular
+    values below about 1e-8 are one cluster with the zeros, from which Lanczos takes any 16.
+    So the answer holds only where the span reaches past that cluster (its largest value at
+    least :data:`NONZERO_SV`) and has nothing between round-off and genuine; the caller
+    checks that. None where ARPACK does not converge (a cluster wider than the span).
+    """
+    from scipy.sparse import identity
+    from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigsh, splu
+
     shifted = (gram + SPARSE_SHIFT * top * identity(gram.shape[0])).tocsc()
     lu = splu(shifted)
     inverse = LinearOperator(shifted.shape, matvec=lu.solve, dtype=float)
-    _, vec = eigsh(shifted, k=_SPARSE_K, sigma=0.0, which="LM", v0=start, OPinv=inverse)
-    # An eigenvalue of J^T J is only known to eps times the largest, so a singular value
-    # below 1e-8 would be lost in it; the singular values of J itself on the span of these
-    # vectors are not. Lanczos may return a vector more than once: take the span, not the
-    # vectors. Where a value falls between round-off and certainly genuine, one more inverse
-    # iteration clears the span of what Lanczos leaves of the large modes (1e-11 of them,
-    # enough to count DOF 0 or 2), down to what the rounding of J^T J leaves (1e-14 on a
-    # cellular block folded 1 degree: ten times below ZERO_SV).
+    try:
+        _, vec = eigsh(
+            shifted,
+            k=_SPARSE_K,
+            sigma=0.0,
+            which="LM",
+            v0=_start(gram),
+            OPinv=inverse,
+            maxiter=_SPARSE_RESTARTS,
+        )
+    except ArpackNoConvergence:
+        return None
+    # Lanczos may return a vector more than once: take the span, not the vectors
     u, s, _ = np.linalg.svd(vec, full_matrices=False)
-    basis = u[:, s > 1e-6 * s.max()]
-    sv = _singular_values(jac, basis, top)
-    if np.any((sv >= floor) & (sv < NONZERO_SV)):
-        sv = _singular_values(jac, np.linalg.qr(lu.solve(basis))[0], top)
-    zeros = _zero_count(sv, floor)
-    if zeros == len(sv):
-        # a null space this large (a flat sheet) is beyond what Lanczos separates reliably:
-        # say how many at least, which already rules out one DOF
-        return DofResult(dof=zeros - 6, smallest_kept=0.0, largest_dropped=0.0, exact=False)
-    dropped = float(sv[zeros - 1]) if zeros else 0.0
-    return DofResult(dof=zeros - 6, smallest_kept=float(sv[zeros]), largest_dropped=dropped)
+    return _singular_values(jac, u[:, s > 1e-6 * s.max()], top)
+
+
+def _augmented_singular_values(jac, top: float) -> tuple[np.ndarray, bool]:
+    """J's smallest singular values by block inverse iteration on the augmented matrix.
+
+    ``K = [[-d I, J], [J^T, d I]]`` (J scaled to a largest singular value of 1) has
+    eigenvalues ``+-sqrt(s^2 + d^2)`` for J's singular values ``s``, and the lower half of
+    ``K^-1 [0; v]`` is ``d (J^T J + d^2)^-1 v``: the shift-invert of ``J^T J`` without
+    forming it, so singular values are resolved down to ``d`` (:data:`AUGMENTED_SHIFT`, below
+    any floor) rather than to the square root of eps. Its factors are about three times
+    those of ``J^T J``, so it serves where the fast count cannot.
+
+    Returns:
+        The ascending relative singular values of J on the block's span, and whether they
+        settled within :data:`AUGMENTED_ITERATIONS`.
+    """
+    from scipy import sparse
+    from scipy.sparse.linalg import splu
+
+    scaled = (jac / np.sqrt(top)).tocsr()
+    m, n = scaled.shape
+    d = AUGMENTED_SHIFT
+    aug = sparse.bmat([[-d * sparse.identity(m), scaled], [scaled.T, d * sparse.identity(n)]])
+    lu = splu(aug.tocsc())
+    # a fixed seed keeps the figures byte-identical from run to run
+    block = np.linalg.qr(np.random.default_rng(0).standard_normal((n, _BLOCK)))[0]
+    top_rhs = np.zeros((m, _BLOCK))
+    previous = None
+    for _ in range(AUGMENTED_ITERATIONS):
+        block = np.linalg.qr(lu.solve(np.vstack([top_rhs, block]))[m:])[0]
+        sv = np.linalg.svd(scaled @ block, compute_uv=False)[::-1]
+        if previous is not None and np.allclose(
+            sv[:_SETTLED], previous[:_SETTLED], rtol=1e-3, atol=1e-15
+        ):
+            return sv, True
+        previous = sv
+    return sv, False
 
 
 def _singular_values(jac, basis: np.ndarray, top: float) -> np.ndarray:
@@ -190,6 +283,10 @@ def glued_mesh(
 ZERO_SV = 1e-13
 #: ... and above this, genuine: rigid panels of any aspect stay above it.
 NONZERO_SV = 1e-6
+#: A cut is a gap when the smallest kept singular value is at least this many times the
+#: largest dropped one (round-off scatters over a decade or two; the property tests' cuts
+#: are all over 2e5 apart but on a nearly flat thin sheet, where there is no gap).
+MIN_GAP = 100.0
 
 
 def _zero_count(sv: np.ndarray, floor: float = ZERO_SV) -> int:
