@@ -562,8 +562,13 @@ def _strict(design: Design, points: np.ndarray) -> None:
 @settings(max_examples=40 * SCALE)
 @given(designs(kinds=("strip",), large_ok=False))
 def test_what_a_strip_refusal_says_works_does_work(design):
-    """Refused for its width: the largest width the message gives builds. Refused for its
-    fold angle: the first fold angle the message lists as working builds."""
+    follow_strip_refusal(design)
+
+
+def follow_strip_refusal(design: Design) -> None:
+    """Refused for its width: the largest width the message gives builds, or where it says
+    no width works, the widest convex one is a sliver. Refused for its fold angle: the first
+    fold angle the message lists as working builds."""
     note(repr(design))
     with np.errstate(all="ignore"):
         try:
@@ -573,7 +578,19 @@ def test_what_a_strip_refusal_says_works_does_work(design):
         except GeometryError as err:
             refusal = err
     size = float(np.ptp(points, axis=0).max())
-    if refusal.key == "pattern.width":
+    if refusal.key == "pattern.width" and refusal.message.startswith("the thinnest panel"):
+        event("width refusal: a sliver at the width asked for")  # it gives no figure to try
+    elif refusal.key == "pattern.width" and "no width works" in refusal.message:
+        # the widest convex strip is a sliver, and narrower ones are thinner still
+        found = re.search(
+            r"at ([0-9.e+-]+) mm, the widest whose panels are convex", refusal.message
+        )
+        assert found, refusal.message
+        event("width refusal: no width works")
+        widest = {"width": float(found[1]) / size}
+        with np.errstate(all="ignore"), pytest.raises(GeometryError, match="thinner|origin"):
+            build(Design(design.curve, "strip", design.fold_angle, design.side, widest), points)
+    elif refusal.key == "pattern.width":
         found = re.search(r"largest width that works is ([0-9.e+-]+) mm", refusal.message)
         assert found, refusal.message
         largest = float(found[1])
@@ -1144,6 +1161,28 @@ def test_a_tiny_thin_strip_far_out_is_refused_by_name_and_exact_nearer(segments,
     points = near.curve.points()
     with np.errstate(all="ignore"):
         assert_exact(near, points, build(near, points))
+
+
+@pytest.mark.parametrize(
+    "seed, segments, spread, twist, fold, widest",
+    [(170225, 15, 2.3125, -0.4375, 168.0, "0.00203"), (0, 9, 3.0, 0.375, 127.0, "0.000409")],
+    ids=["far-for-its-size", "over-1e5-thinner"],
+)
+def test_a_width_refusal_says_so_when_no_width_works(seed, segments, spread, twist, fold, widest):
+    """Found by the sixth long run: a strip refused for its width advised the widest convex
+    width (2e-3 and 4e-4 mm on 29 and 38 mm polylines), which the sliver refusal then
+    refused. The advice is now tried first: where it is a sliver, the message says that no
+    width works at this fold angle, and why."""
+    params = {"segments": segments, "seed": seed, "length": 1.0, "spread": spread, "turn": 0.05}
+    params |= {"twist": twist, "features": [], "kink": 1.0, "jump": 0.0, "scale": 1.0}
+    params |= {"offset": [0.0, 0.0, 0.0], "samples": None}
+    design = Design(Curve(label="polyline", params=params), "strip", fold, 1, {"width": 0.1})
+    points = design.curve.points()
+    with pytest.raises(GeometryError, match="no width works at this fold angle") as err:
+        build(design, points)
+    assert err.value.key == "pattern.width"
+    assert f"at {widest} mm, the widest whose panels are convex" in err.value.message
+    follow_strip_refusal(design)
 
 
 def _thin_zigzag_nearly_flat(steps: int) -> tuple[Design, np.ndarray]:

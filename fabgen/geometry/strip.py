@@ -145,18 +145,37 @@ def build_strip(
     if bad:
         raise ruling_refusal(bad, fold_angle, _working_angles_hint(points, frames, side, width))
     if width >= limit:
+        where = f"{width:g} mm makes the {which} panel between crease vertices {j} and {j + 1}"
+        advice = _width_advice(points, frames, rulings, limit)
         raise GeometryError(
-            "pattern.width",
-            f"{width:g} mm makes the {which} panel between crease vertices {j} and {j + 1} "
-            f"non-convex (its rulings cross); the largest width that works is "
-            f"{_round_down(limit)} mm",
-            vertex=j,
+            "pattern.width", f"{where} non-convex (its rulings cross); {advice}", vertex=j
         )
+    return _strip_pattern(points, frames, rulings, width), frames
+
+
+def _strip_pattern(
+    points: np.ndarray, frames: RibbonFrames, rulings: VRulings, width: float
+) -> CreasePattern:
+    """The strip's crease pattern at ``width``, refused where it is a sliver."""
     left = points + rulings.left * ruling_lengths(frames.T, rulings.left, width / 2)[:, None]
     right = points + rulings.right * ruling_lengths(frames.T, rulings.right, width / 2)[:, None]
     cp = assemble([SheetRows(rows=[right, points, left], driver_row=1, curve_rows=[1])])
     refuse_slivers(cp, "pattern.width")
-    return cp, frames
+    return cp
+
+
+def _width_advice(points: np.ndarray, frames: RibbonFrames, rulings: VRulings, limit: float) -> str:
+    """The largest width that works, tried: below the convexity limit it may be a sliver."""
+    largest = _round_down(limit)
+    try:
+        _strip_pattern(points, frames, rulings, float(largest))
+    except GeometryError as err:
+        return (
+            f"no width works at this fold angle: at {largest} mm, the widest whose panels are "
+            f"convex, {err.message[0].lower()}{err.message[1:]}; try another fold angle, or "
+            "smooth the curve there"
+        )
+    return f"the largest width that works is {largest} mm"
 
 
 #: Largest ratio of a pattern's size (or its crease pattern's) to its thinnest panel's height.
