@@ -352,11 +352,12 @@ def test_twisted_curve_with_inflection_is_refused_at_every_fold(tmp_path: Path, 
 
 
 def test_fold_angle_advice_is_right(tmp_path: Path, capsys) -> None:
-    """A steep helix at a shallow fold: the refusal lists the fold angles that work."""
+    """A steep helix at a shallow fold: the refusal lists the fold angles whose rulings clear
+    the crease, and says that the first of them builds."""
     bad = GOOD_HELIX_STEEP.format(fold=5)
     status, _, stderr = make(capsys, write(tmp_path, "steep", bad), tmp_path / "a")
     assert status == 2
-    found = re.search(r"fold angles that work at 4 mm: (\d+) to (\d+) degrees", stderr)
+    found = re.search(r"rulings clear the crease at 4 mm: (\d+) to (\d+) degrees", stderr)
     assert found, stderr
     low, high = int(found.group(1)), int(found.group(2))
     assert 5 < low < high

@@ -599,12 +599,20 @@ def follow_strip_refusal(design: Design) -> None:
         smaller = {"width": largest / size}
         _strict(Design(design.curve, "strip", design.fold_angle, design.side, smaller), points)
     elif refusal.key == "pattern.fold_angle":
-        spans = re.search(r"fold angles that work at [^:]+: ([0-9]+)", refusal.message)
+        spans = re.search(r"rulings clear the crease at [^:]+: ([0-9]+)", refusal.message)
         if spans is None:
             assert "no fold angle works" in refusal.message, refusal.message
             return
+        first = Design(design.curve, "strip", float(spans[1]), design.side, design.rel)
+        if f"but at {spans[1]} degrees" in refusal.message:
+            # the first angle listed is said to be a sliver: it is
+            event("fold angle refusal: the first listed is a sliver")
+            with np.errstate(all="ignore"), pytest.raises(GeometryError, match="thinner|origin"):
+                build(first, points)
+            return
+        assert f"({spans[1]} builds)" in refusal.message, refusal.message
         event("fold angle refusal followed")
-        _strict(Design(design.curve, "strip", float(spans[1]), design.side, design.rel), points)
+        _strict(first, points)
 
 
 # --- through make(): report.json tells the truth ---------------------------------------------
@@ -1163,25 +1171,54 @@ def test_a_tiny_thin_strip_far_out_is_refused_by_name_and_exact_nearer(segments,
         assert_exact(near, points, build(near, points))
 
 
-@pytest.mark.parametrize(
-    "seed, segments, spread, twist, fold, widest",
-    [(170225, 15, 2.3125, -0.4375, 168.0, "0.00203"), (0, 9, 3.0, 0.375, 127.0, "0.000409")],
-    ids=["far-for-its-size", "over-1e5-thinner"],
-)
-def test_a_width_refusal_says_so_when_no_width_works(seed, segments, spread, twist, fold, widest):
-    """Found by the sixth long run: a strip refused for its width advised the widest convex
-    width (2e-3 and 4e-4 mm on 29 and 38 mm polylines), which the sliver refusal then
-    refused. The advice is now tried first: where it is a sliver, the message says that no
-    width works at this fold angle, and why."""
-    params = {"segments": segments, "seed": seed, "length": 1.0, "spread": spread, "turn": 0.05}
-    params |= {"twist": twist, "features": [], "kink": 1.0, "jump": 0.0, "scale": 1.0}
+def _sixth_run_polyline(**changed) -> Curve:
+    params = {"segments": 3, "seed": 0, "length": 1.0, "spread": 0.0, "turn": 0.05}
+    params |= {"twist": 0.5, "features": [], "kink": 1.0, "jump": 0.0, "scale": 1.0}
     params |= {"offset": [0.0, 0.0, 0.0], "samples": None}
-    design = Design(Curve(label="polyline", params=params), "strip", fold, 1, {"width": 0.1})
-    points = design.curve.points()
-    with pytest.raises(GeometryError, match="no width works at this fold angle") as err:
-        build(design, points)
-    assert err.value.key == "pattern.width"
-    assert f"at {widest} mm, the widest whose panels are convex" in err.value.message
+    return Curve(label="polyline", params=params | changed)
+
+
+@pytest.mark.parametrize(
+    "curve, fold, width, says",
+    [
+        (
+            _sixth_run_polyline(segments=15, seed=170225, spread=2.3125, twist=-0.4375),
+            168.0,
+            0.1,
+            "the largest width that works is 0.00183 mm",
+        ),
+        (
+            _sixth_run_polyline(segments=9, spread=3.0, twist=0.375),
+            127.0,
+            0.1,
+            "no width works at this fold angle: at 0.000368 mm",
+        ),
+        (
+            _sixth_run_polyline(segments=5, length=3.0, spread=4.0, turn=0.5, twist=0.125),
+            14.0,
+            0.1,
+            "the largest width that works is 0.0160 mm",
+        ),
+        (
+            _sixth_run_polyline(turn=0.2, scale=0.01, offset=[250.0, -400.0, 90.0]),
+            1.0,
+            0.001,
+            "64 to 179 degrees; but at 64 degrees the pattern is",
+        ),
+    ],
+    ids=["far-for-its-size", "over-1e5-thinner", "nearly-degenerate-panel", "tiny-far-out"],
+)
+def test_what_a_strip_refusal_advises_was_tried(curve, fold, width, says):
+    """Found by the sixth long run: strip refusals advised what then failed. The widest
+    convex width (2e-3 and 4e-4 mm on 29 and 38 mm polylines) was a sliver; just below it a
+    panel degenerates toward a triangle (DOF 2 at a round-off 1.2e6 times a regular
+    panel's); the first fold angle whose rulings clear the crease made a 0.02 mm strip 470
+    mm out too thin for its distance. The advice now keeps 0.9 of the widest convex width
+    and is built before it is given; where it fails, the message says so and why."""
+    design = Design(curve, "strip", fold, 1, {"width": width})
+    with pytest.raises(GeometryError) as err:
+        build(design, curve.points())
+    assert says in err.value.message, err.value.message
     follow_strip_refusal(design)
 
 

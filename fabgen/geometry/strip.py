@@ -164,18 +164,23 @@ def _strip_pattern(
     return cp
 
 
+#: The width advised is this much of the widest convex one: nearer it a panel degenerates
+#: toward a triangle (a nearly free hinge, and round-off a thousand times a regular panel's).
+WIDTH_MARGIN = 0.9
+
+
 def _width_advice(points: np.ndarray, frames: RibbonFrames, rulings: VRulings, limit: float) -> str:
     """The largest width that works, tried: below the convexity limit it may be a sliver."""
-    largest = _round_down(limit)
+    largest = _round_down(WIDTH_MARGIN * limit)
     try:
         _strip_pattern(points, frames, rulings, float(largest))
     except GeometryError as err:
         return (
             f"no width works at this fold angle: at {largest} mm, the widest whose panels are "
-            f"convex, {err.message[0].lower()}{err.message[1:]}; try another fold angle, or "
-            "smooth the curve there"
+            f"convex and regular, {err.message[0].lower()}{err.message[1:]}; try another fold "
+            "angle, or smooth the curve there"
         )
-    return f"the largest width that works is {largest} mm"
+    return f"the largest width that works is {largest} mm (the panels degenerate at {limit:.4g} mm)"
 
 
 #: Largest ratio of a pattern's size (or its crease pattern's) to its thinnest panel's height.
@@ -242,7 +247,8 @@ def ruling_refusal(bad: list[tuple[int, str]], fold_angle: float, advice: str) -
 def working_fold_angles(
     points: np.ndarray, frames: RibbonFrames, side: int, width: float
 ) -> np.ndarray:
-    """Whole-degree fold angles (1..179) at which a strip of this width can be built."""
+    """Whole-degree fold angles (1..179) at which a strip of this width has rulings that
+    clear the crease and convex panels (whether its panels are slivers takes a build)."""
     ok = []
     for deg in range(1, 180):
         limit, _, _, bad = width_limit(points, frames, v_rulings(frames, np.radians(deg), side))
@@ -257,7 +263,13 @@ def _working_angles_hint(points: np.ndarray, frames: RibbonFrames, side: int, wi
         return "no fold angle works on this curve: smooth it or reduce its torsion there"
     runs = np.split(ok, np.nonzero(np.diff(ok) > 1)[0] + 1)
     spans = ", ".join(f"{r[0]}" if len(r) == 1 else f"{r[0]} to {r[-1]}" for r in runs)
-    return f"fold angles that work at {width:g} mm: {spans} degrees"
+    listed = f"fold angles whose rulings clear the crease at {width:g} mm: {spans} degrees"
+    first = int(ok[0])
+    try:  # one build, so that the first angle listed is known to work
+        _strip_pattern(points, frames, v_rulings(frames, np.radians(first), side), width)
+    except GeometryError as err:
+        return f"{listed}; but at {first} degrees {err.message[0].lower()}{err.message[1:]}"
+    return f"{listed} ({first} builds)"
 
 
 def _round_down(x: float) -> str:
