@@ -573,6 +573,11 @@ def follow_strip_refusal(design: Design) -> None:
     with np.errstate(all="ignore"):
         try:
             points = design.curve.points()
+        except GeometryError as err:  # the curve itself (repeated points): no strip advice
+            assert_named_refusal(err, design, None)
+            event("curve refused")
+            return
+        try:
             build(design, points)
             return
         except GeometryError as err:
@@ -1219,6 +1224,18 @@ def test_what_a_strip_refusal_advises_was_tried(curve, fold, width, says):
     with pytest.raises(GeometryError) as err:
         build(design, curve.points())
     assert says in err.value.message, err.value.message
+    follow_strip_refusal(design)
+
+
+def test_a_strip_refusal_of_the_curve_itself_names_the_curve():
+    """Found by the seventh long run: a circle sampled 4 times over 2 turns turns back on
+    itself at vertex 1, so the curve is refused before any strip; the property test took
+    every refusal for a strip's and crashed on it."""
+    curve = Curve(label="helix", params={"radius": 5.0, "pitch": 0.0, "turns": 2.0, "samples": 4})
+    design = Design(curve, "strip", 1.0, 1, {"width": 0.1})
+    with pytest.raises(GeometryError, match="turns back on itself") as err:
+        curve.points()
+    assert err.value.key == "curve.samples"
     follow_strip_refusal(design)
 
 
