@@ -177,7 +177,7 @@ def _width_advice(points: np.ndarray, frames: RibbonFrames, rulings: VRulings, l
     except GeometryError as err:
         return (
             f"no width works at this fold angle: at {largest} mm, the widest whose panels are "
-            f"convex and regular, {err.message[0].lower()}{err.message[1:]}; try another fold "
+            f"convex and regular, {_quoted(err)}; try another fold "
             "angle, or smooth the curve there"
         )
     return f"the largest width that works is {largest} mm (the panels degenerate at {limit:.4g} mm)"
@@ -268,8 +268,13 @@ def _working_angles_hint(points: np.ndarray, frames: RibbonFrames, side: int, wi
     try:  # one build, so that the first angle listed is known to work
         _strip_pattern(points, frames, v_rulings(frames, np.radians(first), side), width)
     except GeometryError as err:
-        return f"{listed}; but at {first} degrees {err.message[0].lower()}{err.message[1:]}"
+        return f"{listed}; but at {first} degrees {_quoted(err)}"
     return f"{listed} ({first} builds)"
+
+
+def _quoted(err: GeometryError) -> str:
+    """A refusal's message to quote inside another sentence."""
+    return err.message[0].lower() + err.message[1:]
 
 
 def _round_down(x: float) -> str:
