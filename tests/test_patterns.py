@@ -11,6 +11,7 @@ from fabgen.geometry.checks import (
     degree4_residuals,
     isometry_errors,
     kawasaki_errors,
+    panel_height,
     planarity_errors,
 )
 from fabgen.geometry.errors import GeometryError
@@ -23,6 +24,7 @@ from fabgen.geometry.patterns import (
     build_zigzag,
     crease_polyline,
 )
+from fabgen.geometry.strip import build_strip
 from fabgen.geometry.vfold import v_rulings
 from fabgen.geometry.zigzag import point_polyline_distance
 from fabgen.kinematics.assembly import fold_structure
@@ -334,3 +336,45 @@ def test_slivers_are_refused_naming_the_thin_width(make, key):
     with pytest.raises(GeometryError, match="times thinner") as err:
         make(points)
     assert err.value.key == key
+
+
+def _helix_with_a_short_segment(seed: int, at: int, fraction: float) -> np.ndarray:
+    """``(41, 3)``: a random helix sampled 40 times evenly, plus one point ``fraction`` of a
+    step after sample ``at`` (a near-duplicate, as noisy exported points have)."""
+    params = random_helix(seed)[1]
+    s = np.linspace(0, 2 * np.pi * params["turns"], 40)
+    s = np.sort(np.r_[s, s[at] + fraction * (s[1] - s[0])])
+    radius, rise = params["radius"], params["pitch"] / (2 * np.pi)
+    return np.column_stack([radius * np.cos(s), radius * np.sin(s), rise * s])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_sliver_across_a_short_curve_segment_names_the_segment(seed):
+    """Widening cannot help a panel that is thin because the curve segment under it is: the
+    refusal names the curve and the two points (quoted in the width refusal where the strip
+    is also too wide there), and without the extra point the strip builds."""
+    at = 7 + 3 * seed
+    points = _helix_with_a_short_segment(seed, at, 1e-4)
+    short = float(np.linalg.norm(points[at + 1] - points[at]))
+    width = 10 * short
+    with pytest.raises(GeometryError, match="times thinner") as err:
+        build_strip(points, np.radians(90), width)
+    if err.value.key == "pattern.width":
+        assert "no width works at this fold angle" in err.value.message
+    else:
+        assert err.value.key == "curve"
+    assert err.value.vertex == at
+    assert f"crease vertices {at} and {at + 1}, {short:.3g} mm apart" in err.value.message
+    assert "sample the curve more evenly" in err.value.message
+    cp, _ = build_strip(np.delete(points, at + 1, axis=0), np.radians(90), width)
+    assert panel_height(cp.vertices_2d, cp.faces) > short
+
+
+def test_a_uniformly_thin_strip_names_its_width_and_where():
+    """A strip thin everywhere is refused for its width, at the thinnest panel."""
+    points = random_helix(2)[0]
+    with pytest.raises(GeometryError, match="times thinner") as err:
+        build_strip(points, np.radians(90), 1e-4)
+    assert err.value.key == "pattern.width"
+    assert f"at crease vertices {err.value.vertex} and {err.value.vertex + 1}" in err.value.message
+    assert "Make the panels wider" in err.value.message

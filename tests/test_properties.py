@@ -618,6 +618,9 @@ def follow_strip_refusal(design: Design) -> None:
         assert f"({spans[1]} builds)" in refusal.message, refusal.message
         event("fold angle refusal followed")
         _strict(first, points)
+    else:  # the curve: too far out for its size, or a segment too short for its panel
+        assert_named_refusal(refusal, design, len(points))
+        event(f"refusal of {refusal.key}")
 
 
 # --- through make(): report.json tells the truth ---------------------------------------------

@@ -18,6 +18,7 @@ __all__ = [
     "kawasaki_errors",
     "model_proportions",
     "panel_height",
+    "panel_heights",
     "planarity_errors",
     "proportions_scale",
     "tolerance_scale",
@@ -136,8 +137,8 @@ def degree4_residuals(fold: np.ndarray, star_edges: np.ndarray, sectors: np.ndar
     return np.minimum(out[0], out[1])
 
 
-def panel_height(vertices_2d: np.ndarray, faces: np.ndarray) -> float:
-    """Smallest panel height (mm): a panel's area over its longest side or diagonal."""
+def panel_heights(vertices_2d: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``(f,) float, mm``: each panel's height, its area over its longest side or diagonal."""
     v = vertices_2d[faces]
     x, y = v[..., 0], v[..., 1]
     area = 0.5 * np.abs(np.sum(x * np.roll(y, -1, 1) - np.roll(x, -1, 1) * y, axis=1))
@@ -145,7 +146,12 @@ def panel_height(vertices_2d: np.ndarray, faces: np.ndarray) -> float:
     diagonals = np.maximum(
         np.linalg.norm(v[:, 0] - v[:, 2], axis=1), np.linalg.norm(v[:, 1] - v[:, 3], axis=1)
     )
-    return float((area / np.maximum(sides, diagonals)).min())
+    return area / np.maximum(sides, diagonals)
+
+
+def panel_height(vertices_2d: np.ndarray, faces: np.ndarray) -> float:
+    """Smallest panel height (mm): see :func:`panel_heights`."""
+    return float(panel_heights(vertices_2d, faces).min())
 
 
 #: Ratio of the model's (or the crease pattern's) size to its thinnest panel up to which

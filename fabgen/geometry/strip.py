@@ -6,7 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fabgen.geometry.checks import ASPECT_FREE, model_proportions, panel_height, proportions_scale
+from fabgen.geometry.checks import (
+    ASPECT_FREE,
+    model_proportions,
+    panel_heights,
+    proportions_scale,
+)
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.ribbon import RibbonFrames, ribbon_frames
@@ -192,25 +197,53 @@ MAX_THINNESS = 1e5
 MAX_ROUNDOFF = (MAX_THINNESS / ASPECT_FREE) ** 2
 
 
+#: A curve segment this much shorter than the median one is named as the cause of a sliver:
+#: a panel across it is that much thinner, whatever the width.
+SHORT_SEGMENT = 0.1
+
+
 def refuse_slivers(cp: CreasePattern, key: str) -> None:
     """Refuse a pattern whose round-off would swamp its checks: its thinnest panel over
     :data:`MAX_THINNESS` times thinner than the pattern (trimmed strips drift: one end of a
-    strip can be a sliver), or so small and thin for its distance from the origin that its
-    round-off exceeds :data:`MAX_ROUNDOFF` times a well-shaped pattern's.
+    strip can be a sliver; a very short curve segment makes one), or so small and thin for
+    its distance from the origin that its round-off exceeds :data:`MAX_ROUNDOFF` times a
+    well-shaped pattern's.
 
     Raises:
-        GeometryError: naming ``key`` (or ``curve``, for the distance from the origin), the
-            thinnest panel's height and the pattern's size.
+        GeometryError: naming ``key`` (``curve`` where the thinnest panel lies across a curve
+            segment :data:`SHORT_SEGMENT` of the median one while the median panel is not a
+            sliver, or for the distance from the origin), the thinnest panel's height, where
+            it lies and the pattern's size.
     """
-    height = panel_height(cp.vertices_2d, cp.faces)
+    heights = panel_heights(cp.vertices_2d, cp.faces)
+    face = int(np.argmin(heights))
+    height = float(heights[face])
     far, thin = model_proportions(cp.vertices_2d, cp.vertices_3d[None], cp.faces)
     extent = thin * height
     if not thin <= MAX_THINNESS:
+        place = _segment_of(cp, face)
+        said = (
+            f"the thinnest panel is {height:.3g} mm across in a pattern {extent:.4g} mm in size, "
+            f"over {MAX_THINNESS:g} times thinner: round-off would swamp every check"
+        )
+        if place is None:
+            raise GeometryError(
+                key, f"{said}. Make the panels wider against the curve (or the curve shorter)"
+            )
+        j, length, median = place
+        where = f"{said}. It lies at crease vertices {j} and {j + 1}"
+        typical = extent / float(np.median(heights))
+        if length < SHORT_SEGMENT * median and typical <= MAX_THINNESS:
+            raise GeometryError(
+                "curve",
+                f"{where}, {length:.3g} mm apart against a median segment of {median:.3g} mm: "
+                "sample the curve more evenly there (or drop one of the two points)",
+                vertex=j,
+            )
         raise GeometryError(
             key,
-            f"the thinnest panel is {height:.3g} mm across in a pattern {extent:.4g} mm in size, "
-            f"over {MAX_THINNESS:g} times thinner: round-off would swamp every check. "
-            "Make the panels wider against the curve (or the curve shorter)",
+            f"{where}. Make the panels wider against the curve (or the curve shorter)",
+            vertex=j,
         )
     scale = proportions_scale(far, thin)  # measured once, above
     if not scale <= MAX_ROUNDOFF:
@@ -222,6 +255,21 @@ def refuse_slivers(cp: CreasePattern, key: str) -> None:
             f"pattern's, over {MAX_ROUNDOFF:.2g}): move the curve nearer the origin, or make "
             "the pattern larger",
         )
+
+
+def _segment_of(cp: CreasePattern, face: int) -> tuple[int, float, float] | None:
+    """Where a panel lies along the curve: the first crease polyline along the curve that
+    holds one of its sides, as (index of the side's first vertex along it, the side's length
+    and the polyline's median segment length, mm); None if no such polyline holds a side."""
+    corners = cp.faces[face]
+    for row in cp.curve_vertices:
+        at = np.flatnonzero(np.isin(row, corners))
+        consecutive = at[:-1][np.diff(at) == 1]
+        if len(consecutive):
+            segments = np.linalg.norm(np.diff(cp.vertices_2d[row], axis=0), axis=1)
+            j = int(consecutive[0])
+            return j, float(segments[j]), float(np.median(segments))
+    return None
 
 
 def ruling_refusal(bad: list[tuple[int, str]], fold_angle: float, advice: str) -> GeometryError:
