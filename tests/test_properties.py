@@ -1242,6 +1242,31 @@ def test_a_strip_refusal_of_the_curve_itself_names_the_curve():
     follow_strip_refusal(design)
 
 
+@pytest.mark.parametrize("radius", [0.3, 5.0, 70.0, 900.0])
+@pytest.mark.parametrize("samples, turns", [(3, 3.0), (4, 4.0), (5, 10.0), (6, 12.0)])
+def test_a_circle_sampled_at_whole_turns_is_refused_for_its_samples(
+    tmp_path, radius, samples, turns
+):
+    """Found by a long run of the make() property: a circle (pitch 0) of radius 5 sampled 3
+    times over 3 turns puts every sample on one point, apart by round-off only (1e-15 mm). The
+    curve passed as a 4e-15 mm polyline, and the width refusal blamed the panels. The samples
+    are now taken as repeated, and the refusal names ``curve.samples`` on its line."""
+    text = (
+        "name: ring\ncurve:\n  type: helix\n"
+        f"  radius: {radius!r}\n  pitch: 0\n  turns: {turns!r}\n  samples: {samples}\n"
+        f"pattern:\n  type: strip\n  fold_angle: 1\n  width: {radius / 10!r}\n"
+    )
+    config = tmp_path / "ring.yaml"
+    config.write_text(text, encoding="utf-8")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        status = main(["make", str(config), "-o", str(tmp_path / "out"), "-q"])
+    assert status == 2
+    assert err.getvalue().startswith(f"{config}:7: curve.samples: needs at least 3 distinct")
+    assert f"the other {samples} coincide with it" in err.getvalue()
+    assert not (tmp_path / "out").exists()
+
+
 def _thin_zigzag_nearly_flat(steps: int) -> tuple[Design, np.ndarray]:
     curve = Curve(
         label="helix", params={"radius": 91.0, "pitch": 151.0, "turns": 1.5, "samples": 201}

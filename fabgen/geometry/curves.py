@@ -7,6 +7,7 @@ import numpy as np
 from fabgen.geometry.errors import GeometryError
 
 __all__ = [
+    "REPEAT_ULPS",
     "bspline_basis",
     "bspline_chords",
     "bspline_evaluate",
@@ -170,8 +171,16 @@ def resample_polyline(points: np.ndarray, samples: int) -> np.ndarray:
     return np.column_stack([np.interp(target, s, pts[:, k]) for k in range(3)])
 
 
+#: Points closer than this many units in the last place of their largest coordinate repeat
+#: one another: the sampled curve put them at one point and round-off moved them apart (a
+#: circle sampled at whole turns).
+REPEAT_ULPS = 64
+
+
 def clean_polyline(points: np.ndarray, key: str = "curve") -> tuple[np.ndarray, list[str]]:
-    """Drop repeated consecutive points and refuse polylines no strip can be built on.
+    """Drop repeated consecutive points (within 1e-9 of the curve's size, or within
+    :data:`REPEAT_ULPS` of round-off of its coordinates) and refuse polylines no strip can be
+    built on.
 
     Args:
         points: ``(k, 3) float, mm``.
@@ -189,14 +198,22 @@ def clean_polyline(points: np.ndarray, key: str = "curve") -> tuple[np.ndarray, 
         raise GeometryError(key, f"needs at least 3 points, found {len(pts)}")
     size = float(np.ptp(pts, axis=0).max())
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    repeated = np.nonzero(seg <= 1e-9 * max(size, 1e-300))[0] + 1
+    roundoff = REPEAT_ULPS * np.finfo(float).eps * float(np.abs(pts).max(initial=0.0))
+    repeated = np.nonzero(seg <= max(1e-9 * size, roundoff))[0] + 1
     if len(repeated):
         pts = np.delete(pts, repeated, axis=0)
         shown = ", ".join(str(i) for i in repeated[:10]) + (" ..." if len(repeated) > 10 else "")
         warnings.append(f"{key}: dropped {len(repeated)} repeated point(s) at index {shown}")
     if len(pts) < 3:
+        them = "it" if len(pts) == 1 else "them"
+        others = f" (the other {len(repeated)} coincide with {them})" if len(repeated) else ""
+        advice = (
+            "change the samples or the turns (samples at whole turns of a circle coincide)"
+            if key == "curve.samples"
+            else "give more points"
+        )
         raise GeometryError(
-            key, f"needs at least 3 distinct points, found {len(pts)}: give more points"
+            key, f"needs at least 3 distinct points, found {len(pts)}{others}: {advice}"
         )
     t = np.diff(pts, axis=0)
     t /= np.linalg.norm(t, axis=1)[:, None]
