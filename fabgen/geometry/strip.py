@@ -211,8 +211,8 @@ def refuse_slivers(cp: CreasePattern, key: str) -> None:
 
     Raises:
         GeometryError: naming ``key`` (``curve`` where the thinnest panel lies across a curve
-            segment :data:`SHORT_SEGMENT` of the median one while the median panel is not a
-            sliver, or for the distance from the origin), the thinnest panel's height, where
+            segment under :data:`SHORT_SEGMENT` times the median one while the median panel is
+            no sliver, or for the distance from the origin), the thinnest panel's height, where
             it lies and the pattern's size.
     """
     heights = panel_heights(cp.vertices_2d, cp.faces)
