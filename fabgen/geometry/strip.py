@@ -221,29 +221,24 @@ def refuse_slivers(cp: CreasePattern, key: str) -> None:
     far, thin = model_proportions(cp.vertices_2d, cp.vertices_3d[None], cp.faces)
     extent = thin * height
     if not thin <= MAX_THINNESS:
-        place = _segment_of(cp, face)
         said = (
             f"the thinnest panel is {height:.3g} mm across in a pattern {extent:.4g} mm in size, "
             f"over {MAX_THINNESS:g} times thinner: round-off would swamp every check"
         )
-        if place is None:
-            raise GeometryError(
-                key, f"{said}. Make the panels wider against the curve (or the curve shorter)"
-            )
-        j, length, median = place
-        where = f"{said}. It lies at crease vertices {j} and {j + 1}"
-        typical = extent / float(np.median(heights))
-        if length < SHORT_SEGMENT * median and typical <= MAX_THINNESS:
-            raise GeometryError(
-                "curve",
-                f"{where}, {length:.3g} mm apart against a median segment of {median:.3g} mm: "
-                "sample the curve more evenly there (or drop one of the two points)",
-                vertex=j,
-            )
+        place = _segment_of(cp, face)
+        j = None
+        if place is not None:
+            j, length, median = place
+            said += f". It lies at crease vertices {j} and {j + 1}"
+            if length < SHORT_SEGMENT * median and extent / np.median(heights) <= MAX_THINNESS:
+                raise GeometryError(
+                    "curve",
+                    f"{said}, {length:.3g} mm apart against a median segment of {median:.3g} "
+                    "mm: sample the curve more evenly there (or drop one of the two points)",
+                    vertex=j,
+                )
         raise GeometryError(
-            key,
-            f"{where}. Make the panels wider against the curve (or the curve shorter)",
-            vertex=j,
+            key, f"{said}. Make the panels wider against the curve (or the curve shorter)", vertex=j
         )
     scale = proportions_scale(far, thin)  # measured once, above
     if not scale <= MAX_ROUNDOFF:
