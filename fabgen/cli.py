@@ -109,8 +109,35 @@ def _summary(result) -> str:
         f"{r['max_isometry_error']:.1e}, planarity {r['max_planarity_error_mm']:.1e} mm, "
         f"closure {r['max_closure_error_mm']:.1e} mm"
     )
+    lines += _fabrication_lines(r)
     lines += [f"  warning: {w}" for w in r["warnings"]] or ["  no warnings"]
     return "\n".join(lines)
+
+
+def _fabrication_lines(r: dict) -> list[str]:
+    """The verdict on the thick panels: buildable with its range, or what is wrong."""
+    if r.get("buildable") is None:
+        return []
+    if not r["buildable"]:
+        return [f"  NOT BUILDABLE: {p}" for p in r["fabrication_problems"]]
+    lo, hi = r["collision_free_range_deg"]
+    return [
+        f"  buildable: thick panels collision-free from {lo:.4g} to {hi:.4g} deg "
+        f"(designed {r['fold_angle_deg']:.4g}), trimmed to fold {r['fold_cap_deg']:.4g} deg "
+        "at most"
+    ]
+
+
+def _strict_failures(r: dict) -> list[str]:
+    """Why ``--strict`` exits 1: failed checks, an undetermined DOF, an unbuildable design."""
+    reasons = []
+    if not r["checks_passed"]:
+        reasons.append("a check exceeds its tolerance (see the warnings)")
+    if r.get("buildable") is False:
+        reasons += r["fabrication_problems"]
+    elif r.get("designed_state_collides"):
+        reasons.append("the thick panels collide in the designed state")
+    return reasons
 
 
 def _plan_text(plan) -> str:
@@ -281,9 +308,9 @@ def _run(args: argparse.Namespace) -> int:
         print(_summary(result))
     if args.open:
         _open_report(result.output_dir / "report.html")
-    if args.strict and (
-        not result.report["checks_passed"] or result.report.get("designed_state_collides")
-    ):
+    if args.strict and (reasons := _strict_failures(result.report)):
+        for reason in reasons:
+            print(f"fabgen: --strict: {reason}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
 

@@ -33,7 +33,6 @@ from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, 
 from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.assembly import (
-    fold_angles,
     fold_structure,
     motion_solver,
     structure_coefficients,
@@ -321,29 +320,35 @@ def fabricate(
         The report's fabrication figures.
     """
     from fabgen.fabrication.interference import to_report
-    from fabgen.fabrication.panels import panel_solids, trim_cap
+    from fabgen.fabrication.verdict import build_panels, designed_state, verdict
 
     fab = plan.loaded.config.fabrication
     cp, name, timings = plan.cp, plan.loaded.name, plan.timings
     sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
     gap = 0.0 if fab.hinge == "membrane" else fab.hinge_gap
+    wanted = np.radians(fab.max_fold_angle)
     with _timed(timings, "panels", progress):
         coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
-        wanted = np.radians(fab.max_fold_angle)
-        cap = trim_cap(cp, coeff, fab.thickness, gap, wanted)
-        if cap < wanted:  # a little short of the limit, so no panel's back is a knife edge
-            cap = max(cap - np.radians(CAP_MARGIN_DEG), 0.5 * cap)
-        panels = panel_solids(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap)
+
+        def make_panels(thickness: float):
+            return build_panels(cp, coeff, thickness, gap, wanted)
+
+        panels, cap = make_panels(fab.thickness)
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
-    if cap < wanted:
-        plan.warnings.append(
-            f"fabrication.max_fold_angle: {fab.thickness:g} mm panels can be trimmed for "
-            f"{np.degrees(cap):.1f} degrees at most, not {fab.max_fold_angle:g}: the panels are "
-            "trimmed for that; thinner panels or wider strips fold further"
-        )
+    if cap < wanted and plan.loaded.has_key("fabrication.max_fold_angle"):
+        plan.warnings.append(_cap_warning(plan, coeff, gap, cap))
     with _timed(timings, "interference", progress):
         result = _sweep_motion(plan, panels, np.abs(plan.folded.motion.driver_angle))
         sweep_report = to_report(result)
+        judged = verdict(
+            cp,
+            result,
+            designed_state(cp, panels),
+            fab.thickness,
+            float(np.degrees(cap)),
+            lambda t: make_panels(t)[0],
+        )
+    figures.update(judged.to_report())
     figures.update(_interference_figures(sweep_report, result))
     if formats & {"step", "stl"}:
         _write_solids(plan, stage, formats, panels, progress)
@@ -359,8 +364,9 @@ def fabricate(
     return figures
 
 
-#: Bisection steps that pin down where collisions begin between two motion states.
-REFINE_STEPS = 6
+#: Degrees of crease fold to which the ends of the collision-free range are pinned down by
+#: bisection, whatever the spacing of the motion states.
+REFINE_TOL_DEG = 0.01
 
 
 #: Bisection steps whose candidate states are placed in one batch (``2^n - 1`` states).
@@ -375,15 +381,23 @@ def _bisection_mids(good: float, bad: float, depth: int) -> list[float]:
     return [mid, *_bisection_mids(good, mid, depth - 1), *_bisection_mids(mid, bad, depth - 1)]
 
 
-def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
-    """The interference sweep over the motion states, with the collision-free range's ends
-    refined by bisection between the last free and the first colliding state.
+def _refine_steps(good: float, bad: float) -> int:
+    """Bisection steps that bring ``[good, bad]`` (rad) under ``REFINE_TOL_DEG``."""
+    width = abs(np.degrees(bad - good))
+    return max(0, int(np.ceil(np.log2(width / REFINE_TOL_DEG)))) if width > 0 else 0
 
-    The panels' solids are built once, and every state is swept once: the bisection's states
-    are kept and merged with the coarse ones, in angle order. The motion is solved in
-    batches (all states one bisection might visit in ``REFINE_BATCH`` steps at once), the
-    sweep only for the states it visits; the plan's own motion is used when ``angles`` are
-    its states.
+
+def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
+    """The interference sweep over the motion states and the designed state, with the
+    collision-free range's ends refined by bisection between the last free and the first
+    colliding state, to ``REFINE_TOL_DEG``.
+
+    The designed state is always swept (placed from the designed coordinates themselves), so
+    the verdict on it does not depend on how the motion is sampled. The panels' solids are
+    built once, and every state is swept once: the bisection's states are kept and merged
+    with the coarse ones, in angle order. The motion is solved in batches (all states one
+    bisection might visit in ``REFINE_BATCH`` steps at once), the sweep only for the states
+    it visits; the plan's own motion is used when ``angles`` are its states.
     """
     from fabgen.fabrication.interference import combine, prepare, sweep_state
     from fabgen.fabrication.panels import face_transforms
@@ -416,7 +430,11 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
 
     distinct = len(set(np.asarray(angles, dtype=float).tolist())) == len(angles)
     place(angles, own if same and distinct else None)
-    coarse = combine(prep, [state(a) for a in angles], designed, clock=clock)
+    if designed not in placed:
+        rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
+        placed[designed] = (rot[0], tr[0], designed, cp.fold_angle)
+    coarse_at = np.unique(np.append(np.asarray(angles, dtype=float), designed))
+    coarse = combine(prep, [state(a) for a in coarse_at], designed, clock=clock)
     extra = []
     free = coarse.collision_free_range_deg
     for side, end in (("below", 0), ("above", 1)):
@@ -424,9 +442,10 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
         if hit is None or free is None:
             continue
         good, bad = np.radians(free[end]), np.radians(hit["angle_deg"])
-        for step in range(REFINE_STEPS):
+        steps = _refine_steps(good, bad)
+        for step in range(steps):
             if step % REFINE_BATCH == 0:
-                place(_bisection_mids(good, bad, min(REFINE_BATCH, REFINE_STEPS - step)))
+                place(_bisection_mids(good, bad, min(REFINE_BATCH, steps - step)))
             mid = 0.5 * (good + bad)
             if state(mid).collides:
                 bad = mid
@@ -435,13 +454,25 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
         extra += [good, bad]
     if not extra:
         return coarse
-    at = np.unique(np.concatenate([angles, extra]))
+    at = np.unique(np.concatenate([coarse_at, extra]))
     place(at)
     return combine(prep, [state(a) for a in at], designed, clock=clock)
 
 
-#: How far below the thickness limit the panels are trimmed (degrees of crease fold).
-CAP_MARGIN_DEG = 0.5
+def _cap_warning(plan: Plan, coeff: np.ndarray, gap: float, cap: float) -> str:
+    """The warning for a ``max_fold_angle`` the panels cannot be trimmed for, with the
+    largest thickness that can (checked by the trim itself)."""
+    from fabgen.fabrication.verdict import cap_reaching_thickness
+
+    fab = plan.loaded.config.fabrication
+    wanted = np.radians(fab.max_fold_angle)
+    thinner = cap_reaching_thickness(plan.cp, coeff, gap, wanted, fab.thickness)
+    fix = f"{thinner:g} mm panels can be" if thinner is not None else "no thinner panels tried can"
+    return (
+        f"fabrication.max_fold_angle: {fab.thickness:g} mm panels can be trimmed for "
+        f"{np.degrees(cap):.1f} degrees of fold at most, not {fab.max_fold_angle:g} "
+        f"({fix} trimmed for {fab.max_fold_angle:g}; wider panels fold further too)"
+    )
 
 
 def _write_solids(plan: Plan, stage: Path, formats: set[str], panels, progress) -> None:
@@ -572,6 +603,8 @@ REPORT_KEYS = (
     "fold_cap_deg",
     "collision_free_range_deg",
     "designed_state_collides",
+    "designed_collision",
+    "largest_collision_free_thickness_mm",
     "first_collision",
     "folded_extent_mm",
     "folded_volume_cm3",
@@ -590,6 +623,9 @@ def _report(plan: Plan, figures: dict[str, Any]) -> dict[str, Any]:
         **{k: figures[k] for k in REPORT_KEYS if k in figures},
         "curve_samples": int(len(plan.points) - 1),
         "checks_passed": not failures,
+        # None where no fabrication file was asked for (no panels were swept)
+        "buildable": figures.get("buildable"),
+        "fabrication_problems": figures.get("fabrication_problems", []),
         "warnings": plan.warnings + failures,
         "timings_s": plan.timings,
     }

@@ -112,7 +112,8 @@ def report_html(
     script = package_files("fabgen.export").joinpath("viewer.js").read_text(encoding="utf-8")
     if "</script" in script.lower():
         raise ValueError("viewer.js must not contain '</script'")
-    passed = bool(report.get("checks_passed", False))
+    checks, rows_ok = _checks_section(doc, report)
+    status, passed = _status(report, rows_ok)
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en">',
@@ -126,8 +127,9 @@ def report_html(
         '<header class="fg-head">',
         f'<div><h1>{escape(name)}</h1><p class="fg-sub">{escape(_subtitle(doc, report))}</p></div>',
         f'<span class="fg-pill {"fg-ok" if passed else "fg-bad"}" id="fg-status">'
-        f"{'all checks passed' if passed else 'checks failed'}</span>",
+        f"{escape(status)}</span>",
         "</header>",
+        _problems(report.get("fabrication_problems", [])),
         _warnings(report.get("warnings", [])),
         '<main class="fg-grid">',
         '<div class="fg-col">',
@@ -136,7 +138,7 @@ def report_html(
         "</div>",
         '<div class="fg-col">',
         _cp_section(svg),
-        _checks_section(doc, report),
+        checks,
         "</div>",
         _files_section(files, config_text),
         "</main>",
@@ -255,6 +257,28 @@ def _num(x: float, digits: int = 3) -> str:
 
 def _sci(x: float) -> str:
     return "0" if x == 0 else f"{float(x):.2e}"
+
+
+def _status(report: dict[str, Any], rows_ok: bool) -> tuple[str, bool]:
+    """The badge: what it says, and whether it is green. It is green only where the
+    geometry's checks passed, every row below passed and the design is buildable."""
+    if not report.get("checks_passed", False):
+        return "checks failed", False
+    if report.get("buildable") is False:
+        return "not buildable: the panels collide", False
+    if not rows_ok:
+        return "checks failed", False
+    return "all checks passed", True
+
+
+def _problems(problems: list[str]) -> str:
+    if not problems:
+        return ""
+    items = "".join(f"<li>{escape(str(p))}</li>" for p in problems)
+    return (
+        f'<section class="fg-warn" id="fg-problems"><h2>Not buildable</h2><ul>{items}</ul>'
+        "</section>"
+    )
 
 
 def _warnings(warnings: list[str]) -> str:
@@ -435,7 +459,8 @@ def _model_size(doc: dict[str, Any]) -> float:
     return float(np.ptp(v, axis=0).max()) if v.size else 0.0
 
 
-def _checks_section(doc: dict[str, Any], report: dict[str, Any]) -> str:
+def _checks_section(doc: dict[str, Any], report: dict[str, Any]) -> tuple[str, bool]:
+    """The checks table, and whether no row of it failed."""
     size = _model_size(doc)
     given = report.get("tolerances") or {}
     rows = []
@@ -480,16 +505,17 @@ def _checks_section(doc: dict[str, Any], report: dict[str, Any]) -> str:
             f"({_num(size, 4)} mm) for lengths."
         )
     )
-    return (
+    html = (
         '<section class="fg-card fg-checks"><h2>Checks</h2>'
         '<table id="fg-checks"><thead><tr><th>check</th><th>value</th><th>tolerance</th>'
-        f"<th>result</th></tr></thead><tbody>{''.join(rows)}</tbody></table>"
+        f"<th>result</th></tr></thead><tbody>{''.join(r for r, _ in rows)}</tbody></table>"
         f'<p class="fg-muted fg-small">report.json: checks {verdict}.{escape(scaled)}</p>'
         "</section>"
     )
+    return html, all(ok is not False for _, ok in rows)
 
 
-def _dof_row(report: dict[str, Any]) -> str:
+def _dof_row(report: dict[str, Any]) -> tuple[str, bool | None]:
     dof, where = report["dof"], report.get("dof_fold_angle_deg")
     what = "one-degree-of-freedom mechanism"
     if where is not None and not math.isclose(where, report.get("fold_angle_deg", where)):
@@ -498,7 +524,10 @@ def _dof_row(report: dict[str, Any]) -> str:
     return _row("dof", "DOF", what, value, "= 1", dof == 1)
 
 
-def _row(key: str, label: str, what: str, value: str, tol: str, ok: bool | None) -> str:
+def _row(
+    key: str, label: str, what: str, value: str, tol: str, ok: bool | None
+) -> tuple[str, bool | None]:
+    """A row of the checks table and its result."""
     if ok is None:
         badge = '<span class="fg-na">n/a</span>'
     else:
@@ -507,7 +536,7 @@ def _row(key: str, label: str, what: str, value: str, tol: str, ok: bool | None)
         f'<tr data-key="{escape(key)}"><td><b>{escape(label)}</b>'
         f'<div class="fg-what">{escape(what)}</div></td><td class="fg-val">{escape(value)}</td>'
         f'<td class="fg-val">{escape(tol)}</td><td>{badge}</td></tr>'
-    )
+    ), ok
 
 
 #: What a written file is, by the end of its name (first match).

@@ -1,0 +1,263 @@
+"""Can the thick panels be built? The verdict on a design's fabrication, with checked fixes.
+
+A design is *buildable* when its thick panels, as made, are collision-free in the designed
+state (which the interference sweep always includes) and can be trimmed for the designed
+fold. Where they are not, the fix offered is one the sweep has verified: the largest panel
+thickness found (by bisection, each try swept in the designed state) at which the designed
+state is collision-free. Nothing here is estimated: every thickness named was swept.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from fabgen.fabrication.interference import (
+    InterferenceResult,
+    StateResult,
+    prepare,
+    sweep_state,
+)
+from fabgen.fabrication.panels import PanelSolids, face_transforms, panel_solids, trim_cap
+from fabgen.geometry.mesh import CreasePattern
+from fabgen.kinematics.assembly import fold_angles
+
+__all__ = [
+    "CAP_MARGIN_DEG",
+    "Verdict",
+    "build_panels",
+    "cap_reaching_thickness",
+    "designed_state",
+    "free_runs_deg",
+    "largest_free_thickness",
+    "verdict",
+]
+
+#: How far below the thickness limit the panels are trimmed (degrees of crease fold), so
+#: that no panel's back is a knife edge.
+CAP_MARGIN_DEG = 0.5
+
+#: Halvings of the thickness tried before no thickness is taken to work.
+HALVINGS = 10
+
+#: Bisection steps between the thickest free try and the thinnest colliding one.
+BISECTIONS = 8
+
+
+def build_panels(
+    cp: CreasePattern,
+    coefficients: np.ndarray,
+    thickness: float,
+    gap: float,
+    max_fold: float,
+) -> tuple[PanelSolids, float]:
+    """The thick panels as the pipeline makes them, and the fold they are trimmed for.
+
+    Args:
+        coefficients: ``(e,)``: :func:`fabgen.kinematics.assembly.structure_coefficients`,
+            signed so that positive folds are the structure's.
+        thickness: mm. gap: mm, the hinge gap (0 for a continuous hinge).
+        max_fold: rad, the fold the panels should allow.
+
+    Returns:
+        The panels, and the trim fold in rad: ``max_fold``, or a little under the largest
+        fold every panel can be trimmed for (``CAP_MARGIN_DEG``).
+    """
+    cap = trim_cap(cp, coefficients, thickness, gap, max_fold)
+    if cap < max_fold:
+        cap = max(cap - math.radians(CAP_MARGIN_DEG), 0.5 * cap)
+    return panel_solids(cp, fold_angles(coefficients, [cap])[0], thickness, gap), cap
+
+
+def designed_state(cp: CreasePattern, panels: PanelSolids) -> StateResult:
+    """The collisions of ``panels`` in the designed state (no clearance search)."""
+    rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
+    designed = abs(float(cp.fold_angle[cp.driver_edge]))
+    return sweep_state(
+        prepare(panels, cp), rot[0], tr[0], designed, cp.fold_angle, search_length=0.0
+    )
+
+
+def _round_down(x: float) -> float:
+    """``x`` cut to two significant digits (a thickness a maker can buy or set)."""
+    scale = 10.0 ** (math.floor(math.log10(x)) - 1)
+    return math.floor(x / scale) * scale
+
+
+def largest_free_thickness(
+    cp: CreasePattern, make: Callable[[float], PanelSolids], thickness: float
+) -> float | None:
+    """The largest thickness found under ``thickness`` whose panels are collision-free in
+    the designed state, every candidate swept there.
+
+    Halves the thickness until a try is free (``HALVINGS`` at most), bisects between that
+    and the last colliding one (``BISECTIONS``), then offers the result cut to two
+    significant digits where that is free too.
+
+    Args:
+        make: the panels at a thickness (mm), as the pipeline builds them.
+        thickness: mm, a thickness whose panels collide.
+
+    Returns:
+        mm, a thickness verified free; None where none down to ``thickness / 2^HALVINGS``
+        is (the panels' surface itself meets in the designed state).
+    """
+
+    def free(t: float) -> bool:
+        return not designed_state(cp, make(t)).collides
+
+    hi, lo = thickness, None
+    for _ in range(HALVINGS):
+        t = hi / 2
+        if free(t):
+            lo = t
+            break
+        hi = t
+    if lo is None:
+        return None
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if free(mid) else (lo, mid)
+    nice = _round_down(lo)
+    return nice if nice > 0 and free(nice) else lo
+
+
+def cap_reaching_thickness(
+    cp: CreasePattern, coefficients: np.ndarray, gap: float, fold: float, thickness: float
+) -> float | None:
+    """The largest thickness (to 2 significant digits, below ``thickness``) whose panels can
+    be trimmed for ``fold`` rad; None where none down to ``thickness / 2^HALVINGS`` can."""
+
+    def reaches(t: float) -> bool:
+        return trim_cap(cp, coefficients, t, gap, fold) >= fold
+
+    hi, lo = thickness, None
+    for _ in range(HALVINGS):
+        t = hi / 2
+        if reaches(t):
+            lo = t
+            break
+        hi = t
+    if lo is None:
+        return None
+    for _ in range(2 * BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if reaches(mid) else (lo, mid)
+    nice = _round_down(lo)
+    return nice if nice > 0 and reaches(nice) else lo
+
+
+def free_runs_deg(result: InterferenceResult) -> list[tuple[float, float]]:
+    """Runs of consecutive swept states without a collision, ``(lo, hi)`` in degrees."""
+    order = np.argsort(result.angles_deg, kind="stable")
+    angles, free = result.angles_deg[order], ~result.collides[order]
+    runs, start = [], None
+    for k in range(len(angles) + 1):
+        if k < len(angles) and free[k]:
+            start = k if start is None else start
+        elif start is not None:
+            runs.append((float(angles[start]), float(angles[k - 1])))
+            start = None
+    return runs
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The fabrication verdict (plain data).
+
+    Attributes:
+        buildable: the panels as made are collision-free in the designed state.
+        problems: one sentence per problem, naming the key to change and a verified fix.
+        designed_collision: ``{"faces": [a, b], "kind": "overlap" | "hinge", "overlap_mm3",
+            "pairs"}`` of the designed state's largest collision; None where it is free.
+        largest_free_thickness_mm: the verified thickness, where the design collides (None
+            where it does not, or where no thickness tried is free).
+    """
+
+    buildable: bool
+    problems: list[str] = field(default_factory=list)
+    designed_collision: dict[str, Any] | None = None
+    largest_free_thickness_mm: float | None = None
+
+    def to_report(self) -> dict[str, Any]:
+        """The entries of ``report.json``."""
+        out: dict[str, Any] = {
+            "buildable": self.buildable,
+            "fabrication_problems": list(self.problems),
+            "designed_collision": self.designed_collision,
+        }
+        if not self.buildable:
+            out["largest_collision_free_thickness_mm"] = self.largest_free_thickness_mm
+        return out
+
+
+def _largest_collision(state: StateResult) -> dict[str, Any]:
+    """The designed state's worst pair: hinge pairs first, then the largest overlap."""
+    key = np.where(state.hinge, np.inf, state.overlap_mm3)
+    k = int(np.argmax(key))
+    a, b = (int(x) for x in state.pairs[k])
+    volume = None if state.hinge[k] else float(state.overlap_mm3[k])
+    return {
+        "faces": [a, b],
+        "kind": "hinge" if state.hinge[k] else "overlap",
+        "overlap_mm3": volume,
+        "pairs": int(len(state.pairs)),
+    }
+
+
+def _runs_text(runs: list[tuple[float, float]]) -> str:
+    if not runs:
+        return "no swept state of the motion is collision-free"
+    spans = ", ".join(f"{lo:.4g} to {hi:.4g}" for lo, hi in runs)
+    return f"the motion is collision-free only from {spans} degrees"
+
+
+def verdict(
+    cp: CreasePattern,
+    result: InterferenceResult,
+    designed: StateResult,
+    thickness: float,
+    cap_deg: float,
+    make: Callable[[float], PanelSolids],
+) -> Verdict:
+    """The verdict on the swept design, with a verified fix where it is not buildable.
+
+    Args:
+        result: the sweep (it holds the designed state).
+        designed: the designed state's own sweep.
+        thickness: mm, the configured thickness. cap_deg: the trim fold of the panels.
+        make: the panels at a thickness, as the pipeline builds them.
+    """
+    if not designed.collides:
+        return Verdict(True)
+    hit = _largest_collision(designed)
+    angle = math.degrees(designed.angle)
+    a, b = hit["faces"]
+    if hit["kind"] == "hinge":
+        what = (
+            f"panels {a} and {b} close past their hinge trim: {thickness:g} mm panels can be "
+            f"trimmed for {cap_deg:.1f} degrees of fold at most, short of the designed "
+            f"{angle:.4g}"
+        )
+    else:
+        what = f"panels {a} and {b} overlap by {hit['overlap_mm3']:.3g} mm3"
+    if hit["pairs"] > 1:
+        what += f" ({hit['pairs'] - 1} more colliding pairs)"
+    fix = largest_free_thickness(cp, make, thickness)
+    if fix is None:
+        advice = (
+            f"no thickness down to {thickness / 2**HALVINGS:.2g} mm is collision-free there, "
+            "so the panels' surface itself meets: change the pattern (widths, fold angle "
+            "or curve)"
+        )
+    else:
+        advice = f"{fix:g} mm panels are collision-free in the designed state (swept)"
+    text = (
+        f"fabrication.thickness: the {thickness:g} mm panels collide in the designed state "
+        f"({angle:.4g} deg): {what}; {_runs_text(free_runs_deg(result))}; {advice}"
+    )
+    return Verdict(False, [text], hit, fix)
