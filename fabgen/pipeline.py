@@ -326,7 +326,7 @@ def fabricate(
     cp, name, timings = plan.cp, plan.loaded.name, plan.timings
     sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
     gap = 0.0 if fab.hinge == "membrane" else fab.hinge_gap
-    wanted = np.radians(fab.max_fold_angle)
+    wanted = np.radians(max_fold_deg(fab))
     with _timed(timings, "panels", progress):
         coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
 
@@ -335,7 +335,7 @@ def fabricate(
 
         panels, cap = make_panels(fab.thickness)
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
-    if cap < wanted and plan.loaded.has_key("fabrication.max_fold_angle"):
+    if cap < wanted and fab.max_fold_angle is not None:
         plan.warnings.append(_cap_warning(plan, coeff, gap, cap))
     with _timed(timings, "interference", progress):
         result = _sweep_motion(plan, panels, np.abs(plan.folded.motion.driver_angle))
@@ -457,6 +457,14 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
     at = np.unique(np.concatenate([coarse_at, extra]))
     place(at)
     return combine(prep, [state(a) for a in at], designed, clock=clock)
+
+
+def max_fold_deg(fab) -> float:
+    """Degrees the panels are trimmed for: ``max_fold_angle``, or by default as far as the
+    thickness allows up to ``DEFAULT_MAX_FOLD_DEG``."""
+    from fabgen.config.models import DEFAULT_MAX_FOLD_DEG
+
+    return DEFAULT_MAX_FOLD_DEG if fab.max_fold_angle is None else fab.max_fold_angle
 
 
 def _cap_warning(plan: Plan, coeff: np.ndarray, gap: float, cap: float) -> str:

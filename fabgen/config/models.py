@@ -294,6 +294,11 @@ class OutputConfig(_Model):
     formats: Annotated[list[Format], Field(min_length=1)] = list(FORMATS)
 
 
+#: Degrees of crease fold the panels are trimmed for where ``max_fold_angle`` is not set
+#: (and the thickness allows it).
+DEFAULT_MAX_FOLD_DEG = 170.0
+
+
 class FabricationConfig(_Model):
     """How the structure is made: thick panels, hinges, laser sheets.
 
@@ -305,7 +310,9 @@ class FabricationConfig(_Model):
         hinge_layer: mm, membrane or flexure thickness.
         hinge_gap: mm, gap between neighbouring panels for ``flexure`` and ``none`` (printed
             or loose panels must not touch); membrane panels meet at the crease.
-        max_fold_angle: degrees, the crease fold the panels are trimmed for; capped below 180.
+        max_fold_angle: degrees, the crease fold the panels must be trimmed for (a warning
+            where the thickness cannot reach it); unset, they are trimmed as far as the thickness
+            allows, up to 170.
         kerf: mm, laser kerf, compensated on cut contours.
         sheet: mm, ``[width, height]`` of the laser bed; the layout spills onto more sheets.
         labels: engrave panel ids and fold marks for assembly.
@@ -315,7 +322,7 @@ class FabricationConfig(_Model):
     hinge: Literal["membrane", "flexure", "none"] = "membrane"
     hinge_layer: Annotated[float, Field(gt=0, le=10)] = 0.4
     hinge_gap: Annotated[float, Field(gt=0, le=10)] = 0.4
-    max_fold_angle: Annotated[float, Field(gt=0, lt=180)] = 170.0
+    max_fold_angle: Annotated[float, Field(gt=0, lt=180)] | None = None
     kerf: Annotated[float, Field(ge=0, le=5)] = 0.15
     sheet: Annotated[list[Length], Field(min_length=2, max_length=2)] = [
         600.0,

@@ -25,7 +25,7 @@ fabrication:
   hinge: membrane      # membrane (panels on fabric/paper/film) | flexure (one printed body) | none
   hinge_layer: 0.4     # mm, membrane or flexure thickness
   hinge_gap: 0.4       # mm, gap between panels for flexure and none
-  max_fold_angle: 170  # degrees the panels are trimmed for (capped by the thickness)
+  # max_fold_angle: 150  # degrees the panels must fold to; unset: as far as the thickness allows
   kerf: 0.15           # mm, laser kerf compensated on cut contours
   sheet: [600, 400]    # mm, laser bed; the layout spills onto more sheets
   labels: true         # engrave panel ids and fold marks
