@@ -365,3 +365,51 @@ def test_make_writes_the_page_with_its_real_sweep(browser, tmp_path):
     r = json.loads(proc.stdout.strip().splitlines()[-1])
     assert r["pageErrors"] == [] and r["consoleErrors"] == [] and r["blocked"] == []
     assert r["marks"]["hit"] > 0 and r["marks"]["free"] == 1  # the zig-zag collides past 155
+
+
+def _badge(text: str) -> str:
+    return re.search(r'id="fg-status">([^<]*)<', text).group(1)
+
+
+def test_the_badge_never_contradicts_a_row(built):
+    """Made-up sweeps and verdicts: the badge is green only where every row passed, the
+    geometry passed and the design is buildable."""
+    doc = built.doc
+    angles = [f["fabgen:fold_angle"] for f in doc["file_frames"][1:]]
+    designed = built.report["fold_angle_deg"]
+    for free, buildable in (
+        ([angles[0], angles[-1]], True),
+        ([angles[0], designed - 5.0], False),  # the designed state collides
+        (None, False),
+    ):
+        report = copy.deepcopy(built.report)
+        report["interference"] = dict(_sweep(doc), collision_free_range_deg=free)
+        report["buildable"] = buildable
+        report["fabrication_problems"] = [] if buildable else ["fabrication.thickness: collide"]
+        text = built.page(report)
+        rows = dict(re.findall(r'<tr data-key="([^"]+)">(.*?)</tr>', text))
+        failed = [k for k, row in rows.items() if "fg-fail" in row]
+        assert ("interference" in failed) is not buildable
+        if failed:
+            assert _badge(text) != "all checks passed", failed
+        else:
+            assert _badge(text) == "all checks passed"
+        if not buildable:
+            assert _badge(text).startswith("not buildable")
+            assert 'id="fg-problems"' in text and "fabrication.thickness: collide" in text
+
+
+def test_a_colliding_design_is_not_badged_as_passed(tmp_path: Path):
+    config = tmp_path / "thick.yaml"
+    config.write_text(
+        "curve: {type: helix, radius: 50, pitch: 60, turns: 0.6, samples: 24}\n"
+        "pattern: {type: tessellation, strips_left: [6, 6], strips_right: [6], fold_angle: 90}\n"
+        "fabrication: {thickness: 6}\n",
+        encoding="utf-8",
+    )
+    assert main(["make", str(config), "-o", str(tmp_path / "o"), "-q", "--formats", "html"]) == 0
+    text = (tmp_path / "o" / "report.html").read_text(encoding="utf-8")
+    assert _badge(text) == "not buildable: the panels collide"
+    rows = dict(re.findall(r'<tr data-key="([^"]+)">(.*?)</tr>', text))
+    assert "fg-fail" in rows["interference"]
+    assert "6 mm panels collide in the designed state" in text
