@@ -348,11 +348,12 @@ def fabricate(
     if formats & {"step", "stl"}:
         _write_solids(plan, stage, formats, panels, progress)
     if "dxf" in formats:
-        from fabgen.export.dxf import write_laser_files
-        from fabgen.fabrication.layout import layout_sheets
+        from fabgen.export.dxf import laser_layout, write_laser_files
 
         with _timed(timings, "dxf", progress):
-            layout = layout_sheets(cp, list(fab.sheet), kerf=fab.kerf)
+            layout = laser_layout(
+                cp, list(fab.sheet), fab.kerf, fab.labels, panels, cut_panels=fab.hinge == "none"
+            )
             write_laser_files(
                 stage, cp, layout, name, hinge=fab.hinge, labels=fab.labels, panels=panels
             )

@@ -31,7 +31,6 @@ import io
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 from typing import Literal
 
@@ -42,7 +41,19 @@ import shapely
 from ezdxf.sections.classes import REQ_R2004, REQUIRED_CLASSES
 from shapely.geometry import Polygon
 
-from fabgen.fabrication.layout import SheetLayout, kerf_offset
+from fabgen.export.labels import (
+    GLYPHS,
+    Labels,
+    PartsEntry,
+    free_spot,
+    most_columns,
+    parts_list_lines,
+    parts_list_size,
+    parts_list_strokes,
+    place_labels,
+    text_strokes,
+)
+from fabgen.fabrication.layout import LayoutError, SheetLayout, kerf_offset, layout_sheets
 from fabgen.fabrication.panels import PanelSolids, degenerate_panels
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern, topology
@@ -57,6 +68,7 @@ __all__ = [
     "Stroke",
     "dxf_document",
     "dxf_text",
+    "laser_layout",
     "perforation",
     "sheet_drawings",
     "text_strokes",
@@ -89,29 +101,6 @@ _ORDER = ("ENGRAVE", "SCORE_VALLEY", "SCORE_MOUNTAIN", "PERFORATE", "MEMBRANE", 
 PERF_DASH = 2.0
 #: ... and the least uncut bridge between dashes and at both ends of a mountain crease.
 PERF_BRIDGE = 1.0
-
-_PAD = 0.4  # mm from a crease or contour to any label
-_ID_HEIGHTS = (3.0, 2.5, 2.0, 1.6, 1.3, 1.0, 0.8)  # mm, tried in turn for panel ids
-_MARK_HEIGHTS = (1.2, 1.0, 0.8, 0.6)  # mm, for fold marks
-_TRACKING = 0.25  # em between glyphs
-_UNIT_BOX = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # times half sizes
-
-#: Single-stroke glyphs, height 1 em: advance width and strokes (polylines of (x, y)).
-GLYPHS: dict[str, tuple[float, list[list[tuple[float, float]]]]] = {
-    "0": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)]]),
-    "1": (0.6, [[(0.2, 0.85), (0.35, 1), (0.35, 0)]]),
-    "2": (0.6, [[(0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5), (0, 0), (0.6, 0)]]),
-    "3": (0.6, [[(0, 1), (0.6, 1), (0.6, 0), (0, 0)], [(0.1, 0.5), (0.6, 0.5)]]),
-    "4": (0.6, [[(0, 1), (0, 0.5), (0.6, 0.5)], [(0.6, 1), (0.6, 0)]]),
-    "5": (0.6, [[(0.6, 1), (0, 1), (0, 0.5), (0.6, 0.5), (0.6, 0), (0, 0)]]),
-    "6": (0.6, [[(0.6, 1), (0, 1), (0, 0), (0.6, 0), (0.6, 0.5), (0, 0.5)]]),
-    "7": (0.6, [[(0, 1), (0.6, 1), (0.6, 0)]]),
-    "8": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)], [(0, 0.5), (0.6, 0.5)]]),
-    "9": (0.6, [[(0.6, 0.5), (0, 0.5), (0, 1), (0.6, 1), (0.6, 0), (0, 0)]]),
-    "M": (0.7, [[(0, 0), (0, 1), (0.35, 0.45), (0.7, 1), (0.7, 0)]]),
-    "V": (0.7, [[(0, 1), (0.35, 0), (0.7, 1)]]),
-    "-": (0.5, [[(0.1, 0.5), (0.4, 0.5)]]),
-}
 
 
 @dataclass(frozen=True)
@@ -155,66 +144,6 @@ class SheetDrawing:
         return [name for name in LAYERS if name in used]
 
 
-@lru_cache(maxsize=4096)
-def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
-    """Strokes and box of :func:`text_strokes` before the turn and the shift (cached).
-
-    Returns:
-        Read-only polylines ``(k, 2) mm`` and the box ``(4, 2) mm``, both about the box's
-        middle.
-    """
-    chars = [c for c in text if c in GLYPHS]
-    width = _text_width(text)
-    origin = np.array([width / 2, 0.5])
-    out, x = [], 0.0
-    for c in chars:
-        advance, strokes = GLYPHS[c]
-        for line in strokes:
-            out.append((np.asarray(line, dtype=float) + [x, 0.0] - origin) * height)
-        x += advance + _TRACKING
-    box = (np.array([[0, 0], [width, 0], [width, 1], [0, 1]], dtype=float) - origin) * height
-    for a in (*out, box):
-        a.flags.writeable = False
-    return tuple(out), box
-
-
-def _text_width(text: str) -> float:
-    """Width of a text of height 1 (em)."""
-    chars = [c for c in text if c in GLYPHS]
-    return sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
-
-
-def _rotation(angle: float) -> np.ndarray:
-    return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
-
-
-def _placed_text(text: str, centre: np.ndarray, angle: float, height: float) -> list[np.ndarray]:
-    """The polylines of :func:`text_strokes` without the box."""
-    lines, _ = _local_text(text, height)
-    if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
-        return [p + centre for p in lines]
-    rot = _rotation(angle)
-    return [p @ rot.T + centre for p in lines]
-
-
-def text_strokes(
-    text: str, centre: np.ndarray, angle: float, height: float
-) -> tuple[list[np.ndarray], Polygon]:
-    """Single-stroke text centred on a point.
-
-    Args:
-        text: characters of :data:`GLYPHS` (others are skipped).
-        centre: ``(2,) mm``: the middle of the text's box.
-        angle: rad, direction of the baseline.
-        height: mm, cap height.
-
-    Returns:
-        Polylines ``(k, 2) mm`` and the text's box (shapely polygon, mm).
-    """
-    _, box = _local_text(text, height)
-    return _placed_text(text, centre, angle, height), Polygon(box @ _rotation(angle).T + centre)
-
-
 def perforation(a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
     """Dashes along a crease from ``a`` to ``b`` (mm), evenly spread, bridges at both ends.
 
@@ -250,212 +179,6 @@ def _perforations(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     start = a[crease] + s[:, None] * d
     end = a[crease] + (s + dash[crease])[:, None] * d
     return np.stack([start, end], axis=1)
-
-
-def _readable(angle):
-    """The same line direction turned into ``(-90, 90]`` degrees, for text read from below.
-
-    ``angle``: rad, a float or an array (returned as the same).
-    """
-    out = np.pi / 2 - np.remainder(np.pi / 2 - angle, np.pi)
-    return float(out) if np.ndim(out) == 0 else out
-
-
-#: mm: a box corner this close to the inset's side (or a box this close to _PAD from
-#: another) is decided by shapely, so that round-off decides as it always did.
-_UNSURE = 1e-9
-
-
-@dataclass(frozen=True)
-class _Inset:
-    """Panels moved inwards by ``offset``, as shapely polygons and as half-planes.
-
-    Attributes:
-        polygons: ``(f,)`` shapely polygons (the mitre buffer, as ``Polygon.buffer``).
-        normal: ``(f, k, 2)`` inward unit normals of the panel's sides.
-        level: ``(f, k) mm``: inside where ``normal . x >= level`` for every side.
-        convex: ``(f,) bool``: strictly convex panels, where the half-planes are the inset.
-    """
-
-    polygons: np.ndarray
-    normal: np.ndarray
-    level: np.ndarray
-    convex: np.ndarray
-
-    @classmethod
-    def of(cls, quads: np.ndarray, polys: np.ndarray, offset: float) -> _Inset:
-        inner = shapely.buffer(polys, -offset, quad_segs=16, join_style="mitre")
-        d = np.roll(quads, -1, axis=1) - quads
-        length = np.linalg.norm(d, axis=2, keepdims=True)
-        normal = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.where(length > 0, length, 1.0)
-        level = np.einsum("fki,fki->fk", normal, quads) + offset
-        turn = (
-            d[..., 0] * np.roll(d, -1, axis=1)[..., 1] - d[..., 1] * np.roll(d, -1, axis=1)[..., 0]
-        )
-        return cls(
-            inner, normal, level, np.all(turn > 0, axis=1) & np.all(length[..., 0] > 0, axis=1)
-        )
-
-    def contains(self, idx: np.ndarray, corners: np.ndarray) -> np.ndarray:
-        """``(p,) bool``: inset ``idx`` holds the box ``corners`` ``(p, 4, 2)``.
-
-        Convex panels by their half-planes; a corner within :data:`_UNSURE` of a side, and
-        other panels, by shapely's ``contains`` (the box on the boundary is inside).
-        """
-        margin = np.einsum("pci,pki->pck", corners, self.normal[idx]) - self.level[idx][:, None]
-        worst = margin.min(axis=(1, 2))
-        ok = worst > _UNSURE
-        unsure = (np.abs(worst) <= _UNSURE) | ~self.convex[idx]
-        if unsure.any():
-            ok[unsure] = shapely.contains(
-                self.polygons[idx[unsure]], shapely.polygons(corners[unsure])
-            )
-        return ok
-
-
-def _first_fit(
-    inner: _Inset, avoid: list[np.ndarray], tries: list[np.ndarray], todo: np.ndarray
-) -> np.ndarray:
-    """Index of the first box of each panel that fits, -1 where none does.
-
-    Args:
-        inner: where boxes must lie.
-        avoid: ``(f,)`` shapely polygons (or None) each box must keep :data:`_PAD` from.
-        tries: boxes ``(f, 4, 2) mm`` to try in turn.
-        todo: ``(f,) bool``: panels that want a box.
-    """
-    chosen = np.full(len(todo), -1)
-    pending = np.flatnonzero(todo)
-    for k, corners in enumerate(tries):
-        if len(pending) == 0:
-            break
-        ok = inner.contains(pending, corners[pending])
-        inside = np.flatnonzero(ok)  # only those can still clash with the earlier boxes
-        if avoid and len(inside):
-            box = shapely.polygons(corners[pending[inside]])
-            for other in avoid:
-                # NaN (no box there) compares False: nothing to avoid
-                ok[inside] &= ~(shapely.distance(box, other[pending[inside]]) < _PAD)
-        chosen[pending[ok]] = k
-        pending = pending[~ok]
-    return chosen
-
-
-def _mark_centre(a: np.ndarray, b: np.ndarray, letter: str, h: float) -> np.ndarray:
-    """Middle of an upright mark of height ``h`` beside side ``a -> b``, inside the panel."""
-    d = (b - a) / _length(b - a)
-    n = np.array([-d[1], d[0]])  # inwards for counter-clockwise panels
-    half = 0.5 * h * np.array([GLYPHS[letter][0], 1.0])
-    reach = float(np.abs(n) @ half)  # the upright box's half-extent along n
-    return 0.5 * (a + b) + n * (_PAD + reach)
-
-
-def _mark_tries(quads: np.ndarray, j: int, letters: np.ndarray) -> list[np.ndarray]:
-    """Boxes ``(f, 4, 2)`` of the mark beside side ``j`` of every panel, one per height."""
-    a, b = quads[:, j], quads[:, (j + 1) % quads.shape[1]]
-    d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
-    n = np.stack([-d[:, 1], d[:, 0]], axis=1)
-    advance = np.array([GLYPHS[c][0] if c else 1.0 for c in letters])
-    tries = []
-    for h in _MARK_HEIGHTS:
-        half = 0.5 * h * np.stack([advance, np.ones(len(a))], axis=1)  # (f, 2)
-        reach = np.abs(n[:, 0]) * half[:, 0] + np.abs(n[:, 1]) * half[:, 1]
-        centre = 0.5 * (a + b) + n * (_PAD + reach)[:, None]
-        tries.append(centre[:, None] + _UNIT_BOX * half[:, None])
-    return tries
-
-
-def _id_tries(
-    quads: np.ndarray, texts: list[str], centre: np.ndarray
-) -> tuple[list[np.ndarray], list[tuple[float, int]], np.ndarray]:
-    """Boxes ``(f, 4, 2)`` of every panel's id in the order they are tried.
-
-    Returns:
-        The boxes, ``(height, 0 | 1)`` of each try (1: turned a quarter), and the base angle
-        ``(f,)`` rad (along the longest side, readable from below).
-    """
-    side = np.roll(quads, -1, axis=1) - quads
-    longest = side[np.arange(len(quads)), np.argmax(np.linalg.norm(side, axis=2), axis=1)]
-    base = _readable(np.arctan2(longest[:, 1], longest[:, 0]))
-    angles = (base, _readable(base + np.pi / 2))
-    half = 0.5 * np.stack([[_text_width(t) for t in texts], np.ones(len(texts))], axis=1)
-    unit = _UNIT_BOX * half[:, None]  # (f, 4, 2): the box of height 1 about its middle
-    tries, which = [], []
-    for h in _ID_HEIGHTS:
-        for q, ang in enumerate(angles):
-            c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
-            local = unit * h
-            x = local[..., 0] * c - local[..., 1] * s
-            y = local[..., 0] * s + local[..., 1] * c
-            tries.append(np.stack([x, y], axis=-1) + centre[:, None])
-            which.append((h, q))
-    return tries, which, base
-
-
-def _labels(quads: np.ndarray, letters: np.ndarray, ids: np.ndarray) -> list[list[np.ndarray]]:
-    """Fold marks and ids inside counter-clockwise panels, every panel at once.
-
-    Each mark (an upright ``M`` or ``V``: a turned ``M`` reads as ``W`` or a sigma, a turned
-    ``V`` as an arrow) stands beside the middle of its side, at the largest of
-    :data:`_MARK_HEIGHTS` that keeps :data:`_PAD` / 2 inside the panel and :data:`_PAD` from
-    the panel's earlier marks; then the panel's id, as large as fits :data:`_PAD` inside the
-    panel and from its marks, along its longest side or across it.
-
-    Args:
-        quads: ``(f, 4, 2) mm`` panel corners on the sheet.
-        letters: ``(f, 4) str``: ``"M"``, ``"V"`` or ``""`` for side ``j`` (corner ``j`` to
-            ``j + 1``).
-        ids: ``(f,) int``, the engraved ids.
-
-    Returns:
-        Per panel: the marks' polylines ``(k, 2) mm`` in side order, then the id's.
-    """
-    f = len(quads)
-    out: list[list[np.ndarray]] = [[] for _ in range(f)]
-    if f == 0:
-        return out
-    polys = shapely.polygons(quads)
-    inner_mark = _Inset.of(quads, polys, 0.5 * _PAD)
-    inner_id = _Inset.of(quads, polys, _PAD)
-    boxes: list[np.ndarray] = []  # one (f,) array of polygons (None: no mark) per side
-    for j in range(quads.shape[1]):
-        todo = letters[:, j] != ""
-        if not todo.any():
-            continue
-        tries = _mark_tries(quads, j, letters[:, j])
-        chosen = _first_fit(inner_mark, boxes, tries, todo)
-        got = np.flatnonzero(chosen >= 0)
-        corners = np.empty((len(got), 4, 2))
-        for k, i in enumerate(got):
-            letter, h = str(letters[i, j]), _MARK_HEIGHTS[chosen[i]]
-            a, b = quads[i, j], quads[i, (j + 1) % quads.shape[1]]
-            centre = _mark_centre(a, b, letter, h)
-            out[i] += _placed_text(letter, centre, 0.0, h)
-            corners[k] = _local_text(letter, h)[1] + centre
-        placed = np.full(f, None, dtype=object)
-        placed[got] = shapely.polygons(corners)
-        boxes.append(placed)
-    texts = [str(int(i)) for i in ids]
-    has_room = ~shapely.is_empty(inner_id.polygons)
-    centre = shapely.get_coordinates(shapely.centroid(inner_id.polygons))
-    full = np.full((f, 2), np.nan)
-    full[has_room] = centre
-    tries, which, base = _id_tries(quads, texts, np.where(has_room[:, None], full, 0.0))
-    chosen = _first_fit(inner_id, boxes, tries, has_room)
-    for i in np.flatnonzero(chosen >= 0):
-        h, q = which[chosen[i]]
-        ang = _id_angle(quads[i])
-        if q:
-            ang = _readable(ang + np.pi / 2)
-        out[i] += _placed_text(texts[i], full[i], ang, h)
-    return out
-
-
-def _id_angle(quad: np.ndarray) -> float:
-    """Direction of a panel's longest side, readable from below (rad)."""
-    side = np.roll(quad, -1, axis=0) - quad
-    longest = side[np.argmax(np.linalg.norm(side, axis=1))]
-    return _readable(float(np.arctan2(longest[1], longest[0])))
 
 
 def _contour_strokes(poly: Polygon, layer: str) -> list[Stroke]:
@@ -515,6 +238,7 @@ def sheet_drawings(
     xy_all, _ = layout.vertex_positions(cp)
     sheets: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]
     membranes: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]
+    listed: list[list[PartsEntry]] = [[] for _ in range(layout.n_sheets)]  # parts lists
     for k, (faces, place) in enumerate(zip(layout.pieces, layout.placements, strict=True)):
         out = sheets[place.sheet]
         outline = kerf_offset(layout.outlines[k], kerf)
@@ -522,12 +246,16 @@ def sheet_drawings(
             membranes[place.sheet] += _contour_strokes(place.apply_polygon(outline), "MEMBRANE")
         if cut_panels:
             assert panels is not None
-            out += _panel_strokes(cp, faces, place, panels, kerf, side_assign, labels)
+            out += _panel_strokes(
+                cp, faces, place, panels, kerf, side_assign, labels, topo, listed[place.sheet]
+            )
             continue
         out += _crease_strokes(cp, faces, xy_all, mountain)
         if labels:
-            out += _scored_labels(cp, faces, xy_all, topo, side_assign)
+            out += _scored_labels(cp, faces, xy_all, topo, side_assign, listed[place.sheet])
         out += _contour_strokes(place.apply_polygon(outline), "CUT")
+    for s, entries in enumerate(listed):
+        sheets[s] += _parts_list(entries, layout, s)
 
     def drawing(kind: str, i: int, strokes: list[Stroke]) -> SheetDrawing:
         ordered = sorted(strokes, key=lambda s: _ORDER.index(s.layer))  # stable
@@ -573,15 +301,53 @@ def _crease_strokes(
     return out + [Stroke("PERFORATE", d) for d in dashes]
 
 
+def _letters(
+    cp: CreasePattern, faces: np.ndarray, topo, side_assign: np.ndarray, scored: bool
+) -> np.ndarray:
+    """``(k, 4) str``: the fold mark of each side of each panel of a piece (``""``: none).
+
+    On a scored sheet one per crease, on the face to its left; loose panels each carry the
+    marks of all their creases.
+    """
+    marked = np.isin(side_assign[faces], ("M", "V"))
+    if scored:
+        marked &= topo.left_face[topo.face_edges[faces]] == faces[:, None]
+    return np.where(marked, side_assign[faces], "").astype(str)
+
+
+def _entries(faces: np.ndarray, found: Labels, topo) -> list[PartsEntry]:
+    """The parts list's entries of one piece: its panels without their id."""
+    engraved = np.zeros(int(topo.face_edges.shape[0]), dtype=bool)
+    engraved[faces[found.on_panel]] = True
+    out = []
+    for i in found.listed:
+        f = int(faces[i])
+        e = topo.face_edges[f]
+        e = e[topo.interior_edge[e]]
+        across = np.where(topo.left_face[e] == f, topo.right_face[e], topo.left_face[e])
+        across = np.unique(across)
+        shown = across[engraved[across]]
+        near = shown if len(shown) else across
+        out.append(PartsEntry(f, found.point[i], tuple(int(g) for g in near)))
+    return out
+
+
 def _scored_labels(
-    cp: CreasePattern, faces: np.ndarray, xy: np.ndarray, topo, side_assign: np.ndarray
+    cp: CreasePattern,
+    faces: np.ndarray,
+    xy: np.ndarray,
+    topo,
+    side_assign: np.ndarray,
+    listed: list[PartsEntry],
 ) -> list[Stroke]:
-    """Panel ids, and one fold mark per crease, on the face to its left."""
+    """Panel ids, and one fold mark per crease, on the face to its left.
+
+    The panels too small for their id are added to ``listed``.
+    """
     quads = xy[cp.faces[faces]]
-    own = topo.left_face[topo.face_edges[faces]] == faces[:, None]
-    letters = np.where(own & np.isin(side_assign[faces], ("M", "V")), side_assign[faces], "")
-    lines = _labels(quads, letters.astype(str), faces)
-    return [Stroke("ENGRAVE", p) for panel in lines for p in panel]
+    found = place_labels(quads, _letters(cp, faces, topo, side_assign, True), faces)
+    listed += _entries(faces, found, topo)
+    return [Stroke("ENGRAVE", p) for panel in found.strokes for p in panel]
 
 
 def _panel_strokes(
@@ -592,8 +358,13 @@ def _panel_strokes(
     kerf: float,
     side_assign: np.ndarray,
     labels: bool,
+    topo,
+    listed: list[PartsEntry],
 ) -> list[Stroke]:
-    """Every panel of a piece cut on its own, with its id and a fold mark on each crease."""
+    """Every panel of a piece cut on its own, with its id and a fold mark on each crease.
+
+    The panels too small for their id are added to ``listed``.
+    """
     contours = []
     for f in faces:
         back = Polygon(panels.vertices[f, 4:, :2])
@@ -613,10 +384,110 @@ def _panel_strokes(
     if not labels:
         return cuts
     quads = np.array([place.apply(panels.vertices[f, 4:, :2]) for f in faces])
-    marked = np.isin(side_assign[faces], ("M", "V"))
-    letters = np.where(marked, side_assign[faces], "").astype(str)
-    lines = _labels(quads.reshape(len(faces), 4, 2), letters, faces)
-    return [Stroke("ENGRAVE", p) for panel in lines for p in panel] + cuts
+    letters = _letters(cp, faces, topo, side_assign, False)
+    found = place_labels(quads.reshape(len(faces), 4, 2), letters, faces)
+    listed += _entries(faces, found, topo)
+    return [Stroke("ENGRAVE", p) for panel in found.strokes for p in panel] + cuts
+
+
+def _parts_list(entries: list[PartsEntry], layout: SheetLayout, sheet: int) -> list[Stroke]:
+    """The parts list of one sheet in a free corner of it (no entries: nothing).
+
+    Raises:
+        LayoutError: no room for it on the sheet (:func:`laser_layout` leaves room).
+    """
+    lines = parts_list_lines(entries)
+    if not lines:
+        return []
+    corner, n_cols = _list_spot(lines, layout, sheet)
+    if corner is None:
+        raise LayoutError(
+            "fabrication.sheet",
+            f"sheet {sheet + 1} has no room for the parts list of the {len(entries)} panels "
+            "too small for their ids; use a larger sheet (or lay the sheets out with "
+            "fabgen.export.dxf.laser_layout, which keeps room for it)",
+        )
+    return [Stroke("ENGRAVE", p) for p in parts_list_strokes(lines, corner, n_cols)]
+
+
+def _list_spot(lines: list[str], layout: SheetLayout, sheet: int):
+    """Where the list of ``lines`` goes on ``sheet``: its lower-left corner (None: nowhere)
+    and its number of columns, the fewest that find room."""
+    obstacles = [
+        layout.placements[k].apply_polygon(kerf_offset(layout.outlines[k], layout.kerf))
+        for k in layout.on_sheet(sheet)
+    ]
+    for n in range(1, most_columns(lines, layout.sheet_size[0] - 2 * layout.margin) + 1):
+        size = parts_list_size(lines, n)
+        spot = free_spot(size, obstacles, layout.sheet_size, layout.margin, layout.spacing)
+        if spot is not None:
+            return spot, n
+    return None, 1
+
+
+def laser_layout(
+    cp: CreasePattern,
+    sheet: tuple[float, float] | list[float],
+    kerf: float,
+    labels: bool = True,
+    panels: PanelSolids | None = None,
+    cut_panels: bool = False,
+) -> SheetLayout:
+    """:func:`~fabgen.fabrication.layout.layout_sheets` with room for every parts list.
+
+    Which panels are too small for their ids does not depend on where the layout puts
+    them: the lists are made for the crease pattern as it is, with the longest coordinates
+    a sheet can have. Where one does not fit beside the pieces of its sheet, the sheets are
+    laid out again with a band along their top kept free for the longest list.
+
+    Args:
+        cp: the crease pattern.
+        sheet: ``(width, height)`` mm.
+        kerf: mm.
+        labels: engraved labels (without, there is no list).
+        panels: the tapered panels, when panels are cut on their own (``cut_panels``).
+        cut_panels: the sheets cut every panel on its own (their back faces get labels).
+
+    Raises:
+        LayoutError: as ``layout_sheets``, or no room for a list even so.
+    """
+    layout = layout_sheets(cp, sheet, kerf=kerf)
+    if not labels:
+        return layout
+    topo = topology(cp.faces, cp.n_vertices)
+    side_assign = cp.assignment[_edge_index(cp.edges, topo.edges)][topo.face_edges]
+    big = float(10 ** len(str(int(max(sheet)))) - 1)  # the widest coordinate
+    lines: dict[int, list[PartsEntry]] = {}
+    for k, faces in enumerate(layout.pieces):
+        quads = panels.vertices[faces, 4:, :2] if cut_panels and panels is not None else None
+        if quads is None:
+            quads = cp.vertices_2d[cp.faces[faces]]
+        found = place_labels(quads, _letters(cp, faces, topo, side_assign, not cut_panels), faces)
+        lines[k] = [
+            PartsEntry(e.id, np.array([big, big]), e.neighbours)
+            for e in _entries(faces, found, topo)
+        ]
+
+    def fits(lay: SheetLayout) -> bool:
+        for s in range(lay.n_sheets):
+            mine = parts_list_lines([e for k in lay.on_sheet(s) for e in lines[k]])
+            if mine and _list_spot(mine, lay, s)[0] is None:
+                return False
+        return True
+
+    if fits(layout):
+        return layout
+    every = parts_list_lines([e for k in sorted(lines) for e in lines[k]])
+    size = parts_list_size(every, most_columns(every, float(sheet[0]) - 2 * layout.margin))
+    layout = layout_sheets(cp, sheet, kerf=kerf, reserve=float(size[1]))
+    if not fits(layout):
+        raise LayoutError(
+            "fabrication.sheet",
+            f"the parts list of the {len(every) - 2} panels too small for their ids does not "
+            f"fit on a {sheet[0]:g} x {sheet[1]:g} mm sheet beside the pieces; use a larger "
+            "sheet or wider panels",
+        )
+    return layout
 
 
 @contextmanager

@@ -489,6 +489,7 @@ def layout_sheets(
     kerf: float = 0.15,
     margin: float = DEFAULT_MARGIN,
     spacing: float = DEFAULT_SPACING,
+    reserve: float = 0.0,
 ) -> SheetLayout:
     """Place every piece of a crease pattern on laser sheets.
 
@@ -504,6 +505,8 @@ def layout_sheets(
         kerf: mm.
         margin: mm free along the sheet edges.
         spacing: mm between pieces.
+        reserve: mm kept free along the top of every sheet (inside the margin, and
+            ``spacing`` from the pieces), e.g. for an engraved parts list.
 
     Returns:
         The layout.
@@ -515,6 +518,8 @@ def layout_sheets(
     """
     size = np.asarray(sheet, dtype=float)
     usable = size - 2 * margin
+    if reserve > 0:
+        usable = usable - [0.0, reserve + spacing]
     if size.shape != (2,) or np.any(usable <= 0):
         raise LayoutError(
             "fabrication.sheet",
@@ -532,7 +537,7 @@ def layout_sheets(
         hull = np.asarray(poly.convex_hull.exterior.coords)
         cands = [o for o in _orientations(hull, clearance) if np.all(o.size <= usable)]
         if not cands:
-            raise _size_error(cp, k, pieces, hull, size, usable, margin, clearance)
+            raise _size_error(cp, k, pieces, hull, size, usable, margin, clearance, reserve)
         options.append(cands)
     placements = _pack(options, usable, margin, spacing, clearance)
     return SheetLayout(
@@ -597,6 +602,10 @@ def _pack(
     return [placed[k] for k in range(len(options))]
 
 
+def _reserved(reserve: float) -> str:
+    return f" and {reserve:.0f} mm for the parts list" if reserve > 0 else ""
+
+
 def _dims(v: np.ndarray) -> str:
     return f"{v[0]:.1f} x {v[1]:.1f}"
 
@@ -635,15 +644,16 @@ def _size_error(
     usable: np.ndarray,
     margin: float,
     clearance: float,
+    reserve: float = 0.0,
 ) -> LayoutError:
     best = min(_orientations(hull, clearance), key=lambda o: float(np.prod(o.size)))
     dims = np.sort(best.size)[::-1]
-    need = dims + 2 * margin
+    need = dims + 2 * margin + [0.0, float(size[1] - 2 * margin - usable[1])]  # and the band
     name = f"piece {k + 1} of {len(pieces)}" if len(pieces) > 1 else "the crease pattern"
     text = (
         f"{name} measures {_dims(dims)} mm at its tightest rotation and does not fit the "
         f"{size[0]:g} x {size[1]:g} mm sheet ({_dims(usable)} mm inside {margin:g} mm "
-        f"margins) at any rotation; fabrication.sheet needs at least "
+        f"margins{_reserved(reserve)}) at any rotation; fabrication.sheet needs at least "
         f"[{np.ceil(need[0]):g}, {np.ceil(need[1]):g}]"
     )
     split = _split_for_size(cp, pieces[k], usable, clearance)

@@ -1,0 +1,601 @@
+"""Engraved labels of the laser sheets: panel ids, fold marks and the parts list.
+
+Everything engraved is single-stroke text (:data:`GLYPHS`) placed by its box. Every box
+lies inside its panel at least :data:`EDGE_MARGIN` from the panel's sides (the cut, score
+and perforation lines all run along them) and :data:`LABEL_GAP` from every other box of the
+panel, so no two labels touch and none runs into a line the laser cuts or scores.
+
+- *Fold marks*: an upright ``M`` or ``V`` (turned, an ``M`` reads as ``W`` and a ``V`` as an
+  arrow) beside the middle of the side it names, :data:`MARK_HEIGHTS`; a mark with no room
+  is left out (the crease's line type says the same on a scored sheet, and on loose panels
+  the neighbour carries the mark of the same crease).
+- *Panel ids*: along the panel's longest side or across it, as large as fits, never below
+  :data:`MIN_TEXT_HEIGHT`. Where a panel is too small for its id at that height even on its
+  own, the panel gets a ring (``o``, the marker) and its id goes into the sheet's parts
+  list: one line per panel, ``117 X52 Y131 NEXT TO 116 118``, the marker's place in mm from
+  the sheet's lower-left corner and the ids of its neighbours across its creases (those
+  engraved on their panels where it has any), so the panel can be found on the cut sheet
+  by its neighbours and by measuring.
+- *The parts list* goes into a free corner of its sheet (:func:`parts_list_strokes`), at
+  least the layout's spacing from every piece; :func:`parts_list_size` says how much room
+  one needs so that the layout can keep it free.
+
+Panels are placed all at once (numpy, shapely's vectorised predicates); the order of the
+tries and the tie-breaks are fixed, so the same panels get the same labels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+__all__ = [
+    "EDGE_MARGIN",
+    "GLYPHS",
+    "ID_HEIGHTS",
+    "LABEL_GAP",
+    "LIST_HEIGHT",
+    "MARKER_SIZES",
+    "MARK_HEIGHTS",
+    "MIN_TEXT_HEIGHT",
+    "Labels",
+    "PartsEntry",
+    "free_spot",
+    "parts_list_lines",
+    "most_columns",
+    "parts_list_size",
+    "parts_list_strokes",
+    "place_labels",
+    "text_strokes",
+]
+
+#: mm from a panel's sides (cut, score or perforation lines) to any engraved box: the
+#: engraved line is 0.1 to 0.2 mm wide and the beam lands within about 0.1 mm.
+EDGE_MARGIN = 0.5
+#: mm between the boxes of two labels of one panel.
+LABEL_GAP = 0.4
+#: mm: the smallest cap height engraved. Below about 1.5 mm the strokes of single-stroke
+#: digits (0.1 to 0.2 mm wide) run together and a maker misreads 3, 8 and 9.
+MIN_TEXT_HEIGHT = 1.5
+#: mm, panel id heights tried in turn (the largest that fits is engraved).
+ID_HEIGHTS = (3.0, 2.5, 2.0, MIN_TEXT_HEIGHT)
+#: mm, fold mark heights: a lone capital reads down to 1.2 mm.
+MARK_HEIGHTS = (1.5, 1.2)
+#: mm, diameters of the ring that marks a panel whose id is in the parts list.
+MARKER_SIZES = (1.5, 1.0, 0.6)
+#: mm, cap height of the parts list's text, and its line pitch in heights.
+LIST_HEIGHT = 2.0
+_LEADING = 1.6
+_COLUMN_GAP = 2.0  # em between the list's columns
+#: em between glyphs.
+_TRACKING = 0.25
+_UNIT_BOX = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # times half sizes
+#: mm: a box corner this close to the inset's side is decided by shapely.
+_UNSURE = 1e-9
+
+
+def _ring(n: int = 16) -> list[list[tuple[float, float]]]:
+    t = np.linspace(0.0, 2 * np.pi, n + 1)
+    return [[(0.5 + 0.5 * float(np.cos(a)), 0.5 + 0.5 * float(np.sin(a))) for a in t]]
+
+
+#: Single-stroke glyphs, height 1 em: width and strokes (polylines of (x, y)). ``o`` is the
+#: marker ring; letters are only those the parts list uses, drawn apart from the digits
+#: (``O`` has bevelled corners, unlike ``0``; ``S`` rounded ones, unlike ``5``).
+GLYPHS: dict[str, tuple[float, list[list[tuple[float, float]]]]] = {
+    "0": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)]]),
+    "1": (0.6, [[(0.2, 0.85), (0.35, 1), (0.35, 0)]]),
+    "2": (0.6, [[(0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5), (0, 0), (0.6, 0)]]),
+    "3": (0.6, [[(0, 1), (0.6, 1), (0.6, 0), (0, 0)], [(0.1, 0.5), (0.6, 0.5)]]),
+    "4": (0.6, [[(0, 1), (0, 0.5), (0.6, 0.5)], [(0.6, 1), (0.6, 0)]]),
+    "5": (0.6, [[(0.6, 1), (0, 1), (0, 0.5), (0.6, 0.5), (0.6, 0), (0, 0)]]),
+    "6": (0.6, [[(0.6, 1), (0, 1), (0, 0), (0.6, 0), (0.6, 0.5), (0, 0.5)]]),
+    "7": (0.6, [[(0, 1), (0.6, 1), (0.6, 0)]]),
+    "8": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)], [(0, 0.5), (0.6, 0.5)]]),
+    "9": (0.6, [[(0.6, 0.5), (0, 0.5), (0, 1), (0.6, 1), (0.6, 0), (0, 0)]]),
+    "M": (0.7, [[(0, 0), (0, 1), (0.35, 0.45), (0.7, 1), (0.7, 0)]]),
+    "V": (0.7, [[(0, 1), (0.35, 0), (0.7, 1)]]),
+    "-": (0.5, [[(0.1, 0.5), (0.4, 0.5)]]),
+    " ": (0.35, []),
+    "o": (1.0, _ring()),
+    "A": (0.6, [[(0, 0), (0.3, 1), (0.6, 0)], [(0.12, 0.4), (0.48, 0.4)]]),
+    "D": (0.6, [[(0, 0), (0, 1), (0.35, 1), (0.6, 0.75), (0.6, 0.25), (0.35, 0), (0, 0)]]),
+    "E": (0.55, [[(0.55, 0), (0, 0), (0, 1), (0.55, 1)], [(0, 0.5), (0.4, 0.5)]]),
+    "F": (0.55, [[(0, 0), (0, 1), (0.55, 1)], [(0, 0.5), (0.4, 0.5)]]),
+    "H": (0.6, [[(0, 0), (0, 1)], [(0.6, 0), (0.6, 1)], [(0, 0.5), (0.6, 0.5)]]),
+    "I": (0.2, [[(0.1, 0), (0.1, 1)]]),
+    "L": (0.55, [[(0, 1), (0, 0), (0.55, 0)]]),
+    "N": (0.6, [[(0, 0), (0, 1), (0.6, 0), (0.6, 1)]]),
+    "O": (
+        0.6,
+        [
+            [
+                (0.15, 0),
+                (0.45, 0),
+                (0.6, 0.2),
+                (0.6, 0.8),
+                (0.45, 1),
+                (0.15, 1),
+                (0, 0.8),
+                (0, 0.2),
+                (0.15, 0),
+            ]
+        ],
+    ),  # fmt: skip
+    "P": (0.6, [[(0, 0), (0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5)]]),
+    "R": (0.6, [[(0, 0), (0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5)], [(0.2, 0.5), (0.6, 0)]]),
+    "S": (
+        0.6,
+        [
+            [
+                (0.6, 0.9),
+                (0.5, 1),
+                (0.1, 1),
+                (0, 0.9),
+                (0, 0.6),
+                (0.1, 0.5),
+                (0.5, 0.5),
+                (0.6, 0.4),
+                (0.6, 0.1),
+                (0.5, 0),
+                (0.1, 0),
+                (0, 0.1),
+            ]
+        ],
+    ),  # fmt: skip
+    "T": (0.6, [[(0, 1), (0.6, 1)], [(0.3, 1), (0.3, 0)]]),
+    "W": (0.8, [[(0, 1), (0.2, 0), (0.4, 0.6), (0.6, 0), (0.8, 1)]]),
+    "X": (0.6, [[(0, 0), (0.6, 1)], [(0, 1), (0.6, 0)]]),
+    "Y": (0.6, [[(0, 1), (0.3, 0.5), (0.6, 1)], [(0.3, 0.5), (0.3, 0)]]),
+}
+
+#: The parts list's heading, above its entries.
+_HEADING = ("o IDS NOT ON THEIR PANEL", "X Y MM FROM SHEET LOWER LEFT")
+
+
+@lru_cache(maxsize=4096)
+def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Strokes and box of :func:`text_strokes` before the turn and the shift (cached).
+
+    Returns:
+        Read-only polylines ``(k, 2) mm`` and the box ``(4, 2) mm``, both about the box's
+        middle.
+    """
+    chars = [c for c in text if c in GLYPHS]
+    width = _text_width(text)
+    origin = np.array([width / 2, 0.5])
+    out, x = [], 0.0
+    for c in chars:
+        advance, strokes = GLYPHS[c]
+        for line in strokes:
+            out.append((np.asarray(line, dtype=float) + [x, 0.0] - origin) * height)
+        x += advance + _TRACKING
+    box = (np.array([[0, 0], [width, 0], [width, 1], [0, 1]], dtype=float) - origin) * height
+    for a in (*out, box):
+        a.flags.writeable = False
+    return tuple(out), box
+
+
+def _text_width(text: str) -> float:
+    """Width of a text of height 1 (em)."""
+    chars = [c for c in text if c in GLYPHS]
+    return sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
+
+
+def _rotation(angle: float) -> np.ndarray:
+    return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+
+
+def _placed_text(text: str, centre: np.ndarray, angle: float, height: float) -> list[np.ndarray]:
+    """The polylines of :func:`text_strokes` without the box."""
+    lines, _ = _local_text(text, height)
+    if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
+        return [p + centre for p in lines]
+    rot = _rotation(angle)
+    return [p @ rot.T + centre for p in lines]
+
+
+def text_strokes(
+    text: str, centre: np.ndarray, angle: float, height: float
+) -> tuple[list[np.ndarray], Polygon]:
+    """Single-stroke text centred on a point.
+
+    Args:
+        text: characters of :data:`GLYPHS` (others are skipped).
+        centre: ``(2,) mm``: the middle of the text's box.
+        angle: rad, direction of the baseline.
+        height: mm, cap height.
+
+    Returns:
+        Polylines ``(k, 2) mm`` and the text's box (shapely polygon, mm).
+    """
+    _, box = _local_text(text, height)
+    return _placed_text(text, centre, angle, height), Polygon(box @ _rotation(angle).T + centre)
+
+
+def _readable(angle):
+    """The same line direction turned into ``(-90, 90]`` degrees, for text read from below.
+
+    ``angle``: rad, a float or an array (returned as the same).
+    """
+    out = np.pi / 2 - np.remainder(np.pi / 2 - angle, np.pi)
+    return float(out) if np.ndim(out) == 0 else out
+
+
+@dataclass(frozen=True)
+class _Inset:
+    """Panels moved inwards by ``offset``, as shapely polygons and as half-planes.
+
+    Attributes:
+        polygons: ``(f,)`` shapely polygons (the mitre buffer, as ``Polygon.buffer``).
+        normal: ``(f, k, 2)`` inward unit normals of the panel's sides.
+        level: ``(f, k) mm``: inside where ``normal . x >= level`` for every side.
+        convex: ``(f,) bool``: strictly convex panels, where the half-planes are the inset.
+    """
+
+    polygons: np.ndarray
+    normal: np.ndarray
+    level: np.ndarray
+    convex: np.ndarray
+
+    @classmethod
+    def of(cls, quads: np.ndarray, polys: np.ndarray, offset: float) -> _Inset:
+        inner = shapely.buffer(polys, -offset, quad_segs=16, join_style="mitre")
+        d = np.roll(quads, -1, axis=1) - quads
+        length = np.linalg.norm(d, axis=2, keepdims=True)
+        normal = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.where(length > 0, length, 1.0)
+        level = np.einsum("fki,fki->fk", normal, quads) + offset
+        turn = (
+            d[..., 0] * np.roll(d, -1, axis=1)[..., 1] - d[..., 1] * np.roll(d, -1, axis=1)[..., 0]
+        )
+        return cls(
+            inner, normal, level, np.all(turn > 0, axis=1) & np.all(length[..., 0] > 0, axis=1)
+        )
+
+    def contains(self, idx: np.ndarray, corners: np.ndarray) -> np.ndarray:
+        """``(p,) bool``: inset ``idx`` holds the box ``corners`` ``(p, 4, 2)``.
+
+        Convex panels by their half-planes; a corner within :data:`_UNSURE` of a side, and
+        other panels, by shapely's ``contains`` (the box on the boundary is inside).
+        """
+        margin = np.einsum("pci,pki->pck", corners, self.normal[idx]) - self.level[idx][:, None]
+        worst = margin.min(axis=(1, 2))
+        ok = worst > _UNSURE
+        unsure = (np.abs(worst) <= _UNSURE) | ~self.convex[idx]
+        if unsure.any():
+            ok[unsure] = shapely.contains(
+                self.polygons[idx[unsure]], shapely.polygons(corners[unsure])
+            )
+        return ok
+
+
+def _first_fit(
+    inner: _Inset, avoid: list[np.ndarray], tries: list[np.ndarray], todo: np.ndarray
+) -> np.ndarray:
+    """Index of the first box of each panel that fits, -1 where none does.
+
+    Args:
+        inner: where boxes must lie.
+        avoid: ``(f,)`` shapely polygons (or None) each box must keep :data:`LABEL_GAP` from.
+        tries: boxes ``(f, 4, 2) mm`` to try in turn.
+        todo: ``(f,) bool``: panels that want a box.
+    """
+    chosen = np.full(len(todo), -1)
+    pending = np.flatnonzero(todo)
+    for k, corners in enumerate(tries):
+        if len(pending) == 0:
+            break
+        ok = inner.contains(pending, corners[pending])
+        inside = np.flatnonzero(ok)  # only those can still clash with the earlier boxes
+        if avoid and len(inside):
+            box = shapely.polygons(corners[pending[inside]])
+            for other in avoid:
+                # NaN (no box there) compares False: nothing to avoid
+                ok[inside] &= ~(shapely.distance(box, other[pending[inside]]) < LABEL_GAP)
+        chosen[pending[ok]] = k
+        pending = pending[~ok]
+    return chosen
+
+
+def _mark_centres(
+    a: np.ndarray, b: np.ndarray, width: np.ndarray, h: float, t: float
+) -> np.ndarray:
+    """Middles ``(f, 2) mm`` of upright marks of height ``h`` beside sides ``a -> b``.
+
+    Args:
+        a, b: ``(f, 2) mm`` the sides' ends (counter-clockwise panels: inwards is left).
+        width: ``(f,)`` em, the marks' widths.
+        h: mm, the marks' height.
+        t: where along the side (0 at ``a``, 1 at ``b``).
+    """
+    d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    reach = 0.5 * h * (np.abs(n[:, 0]) * width + np.abs(n[:, 1]))  # half-extent along n
+    return a + t * (b - a) + n * (EDGE_MARGIN + reach)[:, None]
+
+
+#: Where along its side a mark is tried, in turn at each height: the middle first.
+_MARK_PLACES = (0.5, 0.3, 0.7)
+
+
+@dataclass(frozen=True)
+class Labels:
+    """What :func:`place_labels` engraved on each panel.
+
+    Attributes:
+        strokes: per panel, polylines ``(k, 2) mm``: its marks (in side order), then its id
+            or marker.
+        texts: per panel, the text of each label (``"M"``, ``"V"``, the id, or ``"o"``).
+        boxes: per panel, each label's box (shapely polygons, mm), as ``texts``.
+        on_panel: ``(f,) bool``: the id is engraved on the panel; elsewhere it belongs in
+            the parts list.
+        point: ``(f, 2) mm``: where the id or the marker sits (the panel's middle where
+            neither fits).
+    """
+
+    strokes: list[list[np.ndarray]]
+    texts: list[list[str]]
+    boxes: list[list[Polygon]]
+    on_panel: np.ndarray
+    point: np.ndarray
+
+    @property
+    def listed(self) -> np.ndarray:
+        """``(l,) int``: panels (local indices) whose ids go into the parts list."""
+        return np.flatnonzero(~self.on_panel)
+
+
+@dataclass
+class _Board:
+    """Labels as they are placed: strokes, texts and boxes per panel, boxes per round."""
+
+    strokes: list[list[np.ndarray]]
+    texts: list[list[str]]
+    boxes: list[list[Polygon]]
+    rounds: list[np.ndarray]  # (f,) object arrays of boxes (None: nothing), for _first_fit
+
+    @classmethod
+    def empty(cls, f: int) -> _Board:
+        return cls([[] for _ in range(f)], [[] for _ in range(f)], [[] for _ in range(f)], [])
+
+    def add(self, i: int, text: str, centre: np.ndarray, angle: float, h: float) -> Polygon:
+        lines, box = text_strokes(text, centre, angle, h)
+        self.strokes[i] += lines
+        self.texts[i].append(text)
+        self.boxes[i].append(box)
+        return box
+
+
+def _marks(
+    board: _Board, quads: np.ndarray, letters: np.ndarray, inner: _Inset, todo: np.ndarray
+) -> None:
+    """Fold marks of the ``todo`` panels, side by side, each clear of the boxes so far."""
+    f, k = letters.shape
+    for j in range(k):
+        want = todo & (letters[:, j] != "")
+        if not want.any():
+            continue
+        a, b = quads[:, j], quads[:, (j + 1) % k]
+        width = np.array([GLYPHS[c][0] if c else 1.0 for c in letters[:, j]])
+        heights = [h for h in MARK_HEIGHTS for _ in _MARK_PLACES]
+        centres = [_mark_centres(a, b, width, h, t) for h in MARK_HEIGHTS for t in _MARK_PLACES]
+        tries = [
+            c[:, None] + _UNIT_BOX * (0.5 * h * np.stack([width, np.ones(f)], axis=1))[:, None]
+            for c, h in zip(centres, heights, strict=True)
+        ]
+        chosen = _first_fit(inner, board.rounds, tries, want)
+        placed = np.full(f, None, dtype=object)
+        for i in np.flatnonzero(chosen >= 0):
+            c = chosen[i]
+            placed[i] = board.add(i, str(letters[i, j]), centres[c][i], 0.0, heights[c])
+        board.rounds.append(placed)
+
+
+def _text_tries(
+    texts: list[str], centre: np.ndarray, angles: tuple[np.ndarray, ...], heights
+) -> tuple[list[np.ndarray], list[tuple[float, int]]]:
+    """Boxes ``(f, 4, 2)`` of a text per panel at each height and angle, in that order."""
+    half = 0.5 * np.stack([[_text_width(t) for t in texts], np.ones(len(texts))], axis=1)
+    unit = _UNIT_BOX * half[:, None]  # (f, 4, 2): the box of height 1 about its middle
+    tries, which = [], []
+    for h in heights:
+        for q, ang in enumerate(angles):
+            c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
+            local = unit * h
+            x = local[..., 0] * c - local[..., 1] * s
+            y = local[..., 0] * s + local[..., 1] * c
+            tries.append(np.stack([x, y], axis=-1) + centre[:, None])
+            which.append((h, q))
+    return tries, which
+
+
+def _primary(
+    board: _Board,
+    texts: list[str],
+    centre: np.ndarray,
+    angles: tuple[np.ndarray, ...],
+    heights,
+    inner: _Inset,
+    todo: np.ndarray,
+) -> np.ndarray:
+    """The id (or marker) of the ``todo`` panels, clear of the boxes so far; ``(f,) bool``."""
+    tries, which = _text_tries(texts, centre, angles, heights)
+    chosen = _first_fit(inner, board.rounds, tries, todo)
+    placed = np.full(len(texts), None, dtype=object)
+    for i in np.flatnonzero(chosen >= 0):
+        h, q = which[chosen[i]]
+        placed[i] = board.add(i, texts[i], centre[i], float(angles[q][i]), h)
+    board.rounds.append(placed)
+    return chosen >= 0
+
+
+def place_labels(quads: np.ndarray, letters: np.ndarray, ids: np.ndarray) -> Labels:
+    """Fold marks and ids inside counter-clockwise panels, every panel at once.
+
+    A panel whose id fits on its own at :data:`MIN_TEXT_HEIGHT` (at least
+    :data:`EDGE_MARGIN` inside it) gets it: first its marks and then the id, as large as
+    fits :data:`LABEL_GAP` from them; where the marks leave no room, the id at the least
+    height first and then the marks that still fit. Any other panel gets the marker ring at
+    its middle, as large as fits, and then its marks; its id goes into the parts list. Ids
+    stand at the middle of the inset panel, along the longest side or across it; whether an
+    id fits does not depend on how the panel is turned on the sheet (the marks, upright on
+    the sheet, do).
+
+    Args:
+        quads: ``(f, k, 2) mm`` panel corners on the sheet.
+        letters: ``(f, k) str``: ``"M"``, ``"V"`` or ``""`` for side ``j`` (corner ``j`` to
+            ``j + 1``).
+        ids: ``(f,) int``, the engraved ids.
+
+    Returns:
+        The labels of every panel.
+    """
+    f = len(quads)
+    board = _Board.empty(f)
+    if f == 0:
+        return Labels([], [], [], np.zeros(0, dtype=bool), np.zeros((0, 2)))
+    polys = shapely.polygons(quads)
+    inner = _Inset.of(quads, polys, EDGE_MARGIN)
+    has_room = ~shapely.is_empty(inner.polygons)
+    middle = shapely.get_coordinates(shapely.centroid(polys))
+    centre = middle.copy()
+    centre[has_room] = shapely.get_coordinates(shapely.centroid(inner.polygons[has_room]))
+    side = np.roll(quads, -1, axis=1) - quads
+    longest = side[np.arange(f), np.argmax(np.linalg.norm(side, axis=2), axis=1)]
+    base = _readable(np.arctan2(longest[:, 1], longest[:, 0]))
+    angles = (base, _readable(base + np.pi / 2))
+    texts = [str(int(i)) for i in ids]
+    alone, _ = _text_tries(texts, centre, angles, (MIN_TEXT_HEIGHT,))
+    fits = _first_fit(inner, [], alone, has_room) >= 0
+    # ids that fit: marks first, then the id as large as fits between them
+    _marks(board, quads, letters, inner, fits)
+    got = _primary(board, texts, centre, angles, ID_HEIGHTS, inner, fits)
+    # where the marks crowd the id out: the id at the least height, then the marks again
+    again = fits & ~got
+    for i in np.flatnonzero(again):
+        board.strokes[i], board.texts[i], board.boxes[i] = [], [], []
+    board.rounds = []
+    _primary(board, texts, centre, angles, (MIN_TEXT_HEIGHT,), inner, again)
+    # panels too small for their id: the marker, then the marks
+    rings = ["o"] * f
+    ring = _primary(board, rings, centre, (np.zeros(f),), MARKER_SIZES, inner, has_room & ~fits)
+    _marks(board, quads, letters, inner, again | ~fits)
+    point = np.where((fits | ring)[:, None], centre, middle)
+    return Labels(board.strokes, board.texts, board.boxes, fits, point)
+
+
+@dataclass(frozen=True)
+class PartsEntry:
+    """One line of a parts list: a panel whose id is not on it.
+
+    Attributes:
+        id: the panel's id.
+        point: ``(2,) mm`` on the sheet: its marker (or its middle).
+        neighbours: ids of the panels across its creases, those with their id engraved
+            first (only those, where it has any).
+    """
+
+    id: int
+    point: np.ndarray
+    neighbours: tuple[int, ...]
+
+    @property
+    def text(self) -> str:
+        x, y = (int(np.floor(v + 0.5)) for v in self.point)
+        out = f"{self.id} X{x} Y{y}"
+        if self.neighbours:
+            out += " NEXT TO " + " ".join(str(n) for n in self.neighbours)
+        return out
+
+
+def parts_list_lines(entries: list[PartsEntry]) -> list[str]:
+    """The heading and one line per entry, ids in increasing order (no entries: none)."""
+    if not entries:
+        return []
+    return [*_HEADING, *(e.text for e in sorted(entries, key=lambda e: e.id))]
+
+
+def _columns(lines: list[str], n_cols: int) -> tuple[list[list[str]], np.ndarray]:
+    """The heading over the entries in ``n_cols`` columns; the block's ``(w, h) mm``."""
+    head, body = lines[: len(_HEADING)], lines[len(_HEADING) :]
+    rows = -(-len(body) // n_cols)
+    cols = [body[c * rows : (c + 1) * rows] for c in range(n_cols)]
+    widths = [max((_text_width(t) for t in c), default=0.0) for c in cols]
+    body_w = sum(widths) + _COLUMN_GAP * (n_cols - 1)
+    w = max(body_w, max(_text_width(t) for t in head)) * LIST_HEIGHT
+    h = ((len(head) + rows - 1) * _LEADING + 1) * LIST_HEIGHT
+    return [head, *cols], np.array([w, h])
+
+
+def parts_list_size(lines: list[str], n_cols: int) -> np.ndarray:
+    """``(w, h) mm`` of the list with its entries in ``n_cols`` columns."""
+    return _columns(lines, n_cols)[1] if lines else np.zeros(2)
+
+
+def most_columns(lines: list[str], width: float) -> int:
+    """The most columns the list's entries can take within ``width`` mm (at least 1)."""
+    n = 1
+    while n < len(lines) - len(_HEADING) and parts_list_size(lines, n + 1)[0] <= width:
+        n += 1
+    return n
+
+
+def free_spot(
+    size: np.ndarray, obstacles: list[Polygon], sheet: tuple[float, float], margin: float,
+    spacing: float,
+) -> np.ndarray | None:  # fmt: skip
+    """Lower-left corner ``(2,) mm`` of a free ``size`` rectangle on the sheet, or None.
+
+    The rectangle keeps ``margin`` from the sheet's edges and ``spacing`` from every
+    obstacle. Candidates are the corners the obstacles' boxes and the margins make; the
+    first free one nearest the sheet's top, then its left, is taken.
+    """
+    w, h = (float(v) for v in size)
+    sw, sh = sheet
+    box = np.array([o.bounds for o in obstacles]).reshape(-1, 4)
+    xs = np.concatenate([[margin, sw - margin - w], box[:, 2] + spacing, box[:, 0] - spacing - w])
+    ys = np.concatenate([[margin, sh - margin - h], box[:, 3] + spacing, box[:, 1] - spacing - h])
+    xs = np.unique(xs[(xs >= margin) & (xs + w <= sw - margin + 1e-9)])
+    ys = np.unique(ys[(ys >= margin) & (ys + h <= sh - margin + 1e-9)])
+    if len(xs) == 0 or len(ys) == 0:
+        return None
+    gx, gy = np.meshgrid(xs, ys[::-1])  # top rows first, then left to right
+    corner = np.column_stack([gx.ravel(), gy.ravel()])
+    if not obstacles:
+        return corner[0]
+    rects = shapely.box(corner[:, 0], corner[:, 1], corner[:, 0] + w, corner[:, 1] + h)
+    tree = shapely.STRtree(obstacles)
+    # touching the spacing is fine; closer is not
+    hit, _ = tree.query(rects, predicate="dwithin", distance=spacing * (1 - 1e-9))
+    free = np.ones(len(rects), dtype=bool)
+    free[hit] = False
+    k = np.flatnonzero(free)
+    return corner[k[0]] if len(k) else None
+
+
+def parts_list_strokes(lines: list[str], corner: np.ndarray, n_cols: int) -> list[np.ndarray]:
+    """Polylines ``(k, 2) mm`` of the list in ``n_cols`` columns, lower-left at ``corner``."""
+    if not lines:
+        return []
+    cols, size = _columns(lines, n_cols)
+    head, body = cols[0], cols[1:]
+    out: list[np.ndarray] = []
+    top = corner[1] + size[1] - 0.5 * LIST_HEIGHT  # middle of the first line
+    pitch = _LEADING * LIST_HEIGHT
+
+    def put(text: str, x: float, y: float) -> None:
+        w = _text_width(text) * LIST_HEIGHT
+        out.extend(_placed_text(text, np.array([x + w / 2, y]), 0.0, LIST_HEIGHT))
+
+    for r, text in enumerate(head):
+        put(text, corner[0], top - r * pitch)
+    x = corner[0]
+    for col in body:
+        for r, text in enumerate(col):
+            put(text, x, top - (len(head) + r) * pitch)
+        x += (max((_text_width(t) for t in col), default=0.0) + _COLUMN_GAP) * LIST_HEIGHT
+    return out
