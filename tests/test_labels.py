@@ -1,0 +1,437 @@
+"""Engraved labels: inside their panels, apart, legible, and every id on its panel or listed."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import ezdxf
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString, Polygon
+
+from fabgen.config import load_config
+from fabgen.export.dxf import (
+    _edge_index,
+    _letters,
+    laser_layout,
+    sheet_drawings,
+    write_laser_files,
+)
+from fabgen.export.labels import (
+    EDGE_MARGIN,
+    LABEL_GAP,
+    MARK_HEIGHTS,
+    MIN_TEXT_HEIGHT,
+    _text_width,
+    free_spot,
+    place_labels,
+)
+from fabgen.fabrication.layout import LayoutError, SheetLayout, layout_sheets
+from fabgen.fabrication.panels import PanelSolids, panel_solids, trim_cap
+from fabgen.geometry.curves import helix_points
+from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.geometry.strip import build_strip
+from fabgen.kinematics.assembly import fold_angles, structure_coefficients
+from fabgen.pipeline import build
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = sorted(p.stem for p in (ROOT / "configs").glob("*.yaml"))
+TOL = 1e-7
+#: The sheets a maker gets: scored sheet, loose panels, board panels cut for a membrane.
+MODES = {
+    "scored": dict(hinge="membrane", cut_panels=False),
+    "loose": dict(hinge="none", cut_panels=True),
+    "membrane_cut": dict(hinge="membrane", cut_panels=True),
+}
+
+
+def _trimmed_panels(cp: CreasePattern, thickness: float, gap: float) -> PanelSolids:
+    """Panels trimmed for the largest fold they allow up to 170 degrees (as ``make`` does)."""
+    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
+    coeff = sign * structure_coefficients(cp)
+    cap = trim_cap(cp, coeff, thickness, gap, np.radians(170.0))
+    return panel_solids(cp, fold_angles(coeff, [0.97 * cap])[0], thickness, gap)
+
+
+@dataclass
+class Sheets:
+    cp: CreasePattern
+    layout: SheetLayout
+    panels: PanelSolids | None
+    mode: str
+    files: list[Path]
+
+
+def _sheets(tmp: Path, cp: CreasePattern, sheet, kerf, mode: str, thickness=3.0, gap=0.5):
+    opts = MODES[mode]
+    panels = _trimmed_panels(cp, thickness, gap) if opts["cut_panels"] else None
+    layout = laser_layout(cp, sheet, kerf, panels=panels, cut_panels=opts["cut_panels"])
+    files = write_laser_files(tmp, cp, layout, "t", panels=panels, **opts)
+    return Sheets(cp, layout, panels, mode, files)
+
+
+@pytest.fixture(scope="module", params=[(c, m) for c in CONFIGS for m in MODES])
+def example(request, tmp_path_factory) -> Sheets:
+    config, mode = request.param
+    plan = build(load_config(ROOT / "configs" / f"{config}.yaml"))
+    fab = plan.loaded.config.fabrication
+    tmp = tmp_path_factory.mktemp(f"{config}-{mode}")
+    return _sheets(tmp, plan.cp, fab.sheet, fab.kerf, mode, fab.thickness, fab.hinge_gap)
+
+
+def _narrow_strip(seed: int) -> CreasePattern:
+    """A helix strip whose panels are a few millimetres wide (a made-up curve per seed)."""
+    rng = np.random.default_rng(seed)
+    radius, pitch = rng.uniform(25, 60), rng.uniform(10, 60)
+    samples = int(rng.integers(20, 45))
+    cp, _ = build_strip(
+        helix_points(radius, pitch, rng.uniform(0.5, 0.9), samples),
+        np.radians(rng.uniform(60, 120)),
+        rng.uniform(3.0, 8.0),
+    )
+    return cp
+
+
+@pytest.fixture(scope="module", params=[(s, m) for s in (1, 2, 3) for m in ("scored", "loose")])
+def narrow(request, tmp_path_factory) -> Sheets:
+    seed, mode = request.param
+    tmp = tmp_path_factory.mktemp(f"narrow-{seed}-{mode}")
+    return _sheets(tmp, _narrow_strip(seed), (600.0, 400.0), 0.15, mode, 1.0, 0.3)
+
+
+def _panel_quads(s: Sheets, piece: int) -> np.ndarray:
+    """``(k, 4, 2) mm`` the panels of a piece as cut (back faces of loose panels), on the sheet."""
+    faces, place = s.layout.pieces[piece], s.layout.placements[piece]
+    if s.panels is not None:
+        return place.apply(s.panels.vertices[faces, 4:, :2])
+    return place.apply(s.cp.vertices_2d[s.cp.faces[faces]])
+
+
+def _expected(s: Sheets):
+    """Per sheet: the labels of its pieces ``(faces, quads, Labels)``."""
+    topo = topology(s.cp.faces, s.cp.n_vertices)
+    side = s.cp.assignment[_edge_index(s.cp.edges, topo.edges)][topo.face_edges]
+    out = [[] for _ in range(s.layout.n_sheets)]
+    for k, faces in enumerate(s.layout.pieces):
+        quads = _panel_quads(s, k)
+        letters = _letters(s.cp, faces, topo, side, s.panels is None)
+        out[s.layout.placements[k].sheet].append(
+            (faces, quads, place_labels(quads, letters, faces))
+        )
+    return out, topo
+
+
+def _entities(path: Path) -> dict[str, list[np.ndarray]]:
+    by_layer: dict[str, list[np.ndarray]] = {}
+    for e in ezdxf.readfile(path).modelspace():
+        if e.dxftype() == "LINE":
+            pts = np.array([[e.dxf.start.x, e.dxf.start.y], [e.dxf.end.x, e.dxf.end.y]])
+        else:
+            pts = np.array([(x, y) for x, y in e.get_points("xy")])
+            if e.closed:
+                pts = np.vstack([pts, pts[:1]])
+        by_layer.setdefault(e.dxf.layer, []).append(pts)
+    return by_layer
+
+
+def _check(s: Sheets) -> dict[str, int]:
+    """Every invariant of the labels of ``s``; returns counts (ids on panels, listed)."""
+    per_sheet, topo = _expected(s)
+    paths = [p for p in s.files if re.fullmatch(r"t_sheet_\d\d\.dxf", p.name)]
+    assert len(paths) == s.layout.n_sheets
+    w, h = s.layout.sheet_size
+    counts = {"on_panel": 0, "listed": 0, "marks": 0}
+    seen: list[int] = []
+    for sheet, path in enumerate(paths):
+        doc = ezdxf.readfile(path)
+        auditor = doc.audit()
+        assert not auditor.has_errors, [str(e) for e in auditor.errors]
+        layers = _entities(path)
+        engraved = layers.get("ENGRAVE", [])
+        drawn = ("CUT", "SCORE_VALLEY", "SCORE_MOUNTAIN", "PERFORATE")
+        lines = [LineString(p) for layer in drawn for p in layers.get(layer, [])]
+        cut_tree = shapely.STRtree(lines)
+        on_panels: list[np.ndarray] = []
+        entries = []
+        for faces, quads, found in per_sheet[sheet]:
+            for i, f in enumerate(faces):
+                panel = Polygon(quads[i])
+                inner = panel.buffer(-EDGE_MARGIN + TOL, join_style="mitre")
+                texts, boxes = found.texts[i], found.boxes[i]
+                for t, box in zip(texts, boxes, strict=True):
+                    assert inner.contains(box), (int(f), t)
+                    side = sorted(np.linalg.norm(np.diff(box.exterior.coords, axis=0), axis=1))
+                    height = side[-1] if _text_width(t) < 1 else side[0]  # width = em * height
+                    if t in ("M", "V"):
+                        assert height >= min(MARK_HEIGHTS) - TOL
+                        counts["marks"] += 1
+                    elif t != "o":
+                        assert t == str(int(f))
+                        assert height >= MIN_TEXT_HEIGHT - TOL
+                for a in range(len(boxes)):
+                    for b in range(a + 1, len(boxes)):
+                        assert boxes[a].distance(boxes[b]) >= LABEL_GAP - TOL, (int(f), texts)
+                ids = [t for t in texts if t not in ("M", "V", "o")]
+                assert (ids == [str(int(f))]) == bool(found.on_panel[i])
+                if not found.on_panel[i]:
+                    assert ids == [] and texts.count("o") <= 1
+                strokes = found.strokes[i]
+                for p in strokes:  # every stroke in its label's box, so in the panel
+                    assert any(box.buffer(TOL).contains(LineString(p)) for box in boxes)
+                on_panels += strokes
+                seen.append(int(f))
+            counts["on_panel"] += int(found.on_panel.sum())
+            counts["listed"] += len(found.listed)
+            for i in found.listed:
+                entries.append((int(faces[i]), found.point[i], Polygon(quads[i])))
+        # the file holds the panels' labels and the list, nothing else
+        key = {np.round(p, 6).tobytes() for p in on_panels}
+        rest = [p for p in engraved if np.round(p, 6).tobytes() not in key]
+        assert len(engraved) == len(on_panels) + len(rest)
+        for p in engraved:
+            if np.round(p, 6).tobytes() in key:  # panel labels keep off every line
+                near = cut_tree.query(
+                    LineString(p), predicate="dwithin", distance=EDGE_MARGIN - 1e-6
+                )
+                assert len(near) == 0, p
+        if not entries:
+            assert rest == []
+            continue
+        # the parts list: a block inside the margins, spacing clear of every contour
+        block = shapely.box(*shapely.MultiLineString([LineString(p) for p in rest]).bounds)
+        margin, spacing = s.layout.margin, s.layout.spacing
+        assert shapely.box(margin, margin, w - margin, h - margin).buffer(TOL).contains(block)
+        cuts = [Polygon(p) for p in layers["CUT"]]
+        assert min(block.distance(c) for c in cuts) >= spacing - 1e-6
+        # each listed panel: its point on it, and it has neighbours to be found by
+        for f, point, panel in entries:
+            assert panel.distance(shapely.Point(point)) <= TOL
+            e = topo.face_edges[f]
+            e = e[topo.interior_edge[e]]
+            across = set(np.where(topo.left_face[e] == f, topo.right_face[e], topo.left_face[e]))
+            assert across or len(s.cp.faces) == 1
+    assert sorted(seen) == list(range(s.cp.n_faces))  # every panel once, on its sheet
+    return counts
+
+
+def _listed_lines(s: Sheets) -> list[str]:
+    """The parts list's lines as :func:`sheet_drawings` composed them (from its entries)."""
+    from fabgen.export import dxf
+
+    got: list[str] = []
+    real = dxf.parts_list_lines
+
+    def spy(entries):
+        got.extend(e.text for e in entries)
+        return real(entries)
+
+    dxf.parts_list_lines = spy
+    try:
+        sheet_drawings(s.cp, s.layout, "t", panels=s.panels, **MODES[s.mode])
+    finally:
+        dxf.parts_list_lines = real
+    return got
+
+
+def test_examples(example: Sheets):
+    counts = _check(example)
+    assert counts["on_panel"] + counts["listed"] == example.cp.n_faces
+    lines = _listed_lines(example)
+    assert len(lines) == counts["listed"]
+    first = [int(t.split()[0]) for t in lines]
+    assert len(set(first)) == len(first)
+
+
+def test_narrow_strips(narrow: Sheets):
+    counts = _check(narrow)
+    lines = _listed_lines(narrow)
+    assert len(lines) == counts["listed"]
+    per_sheet, topo = _expected(narrow)
+    labelled = {int(f) for sheet in per_sheet for faces, _, L in sheet for f in faces[L.on_panel]}
+    for t in lines:  # "117 X52 Y131 NEXT TO 116 118": true neighbours, engraved where any are
+        m = re.fullmatch(r"(\d+) X(\d+) Y(\d+)(?: NEXT TO ([\d ]+))?", t)
+        assert m, t
+        f = int(m.group(1))
+        e = topo.face_edges[f]
+        e = e[topo.interior_edge[e]]
+        across = set(np.where(topo.left_face[e] == f, topo.right_face[e], topo.left_face[e]))
+        named = {int(x) for x in (m.group(4) or "").split()}
+        assert named <= across
+        shown = across & labelled
+        assert named == (shown or across)
+
+
+def test_narrow_strips_list_some_ids():
+    """The made-up narrow strips do need the parts list (else the test above tests little)."""
+    cp = _narrow_strip(2)
+    topo = topology(cp.faces, cp.n_vertices)
+    side = cp.assignment[_edge_index(cp.edges, topo.edges)][topo.face_edges]
+    faces = np.arange(cp.n_faces)
+    quads = _trimmed_panels(cp, 1.0, 0.3).vertices[:, 4:, :2]
+    found = place_labels(quads, _letters(cp, faces, topo, side, False), faces)
+    assert 0 < len(found.listed) < cp.n_faces
+
+
+def _random_quads(rng, n: int) -> np.ndarray:
+    size = np.exp(rng.uniform(np.log(0.5), np.log(40.0), (n, 1)))
+    aspect = np.exp(rng.uniform(-1.5, 1.5, (n, 1)))
+    ang = np.sort(rng.uniform(0, 2 * np.pi, (n, 4)), axis=1)
+    q = np.stack([np.cos(ang) * size * aspect, np.sin(ang) * size / aspect], axis=-1)
+    turn = rng.uniform(0, 2 * np.pi, n)
+    c, s = np.cos(turn)[:, None], np.sin(turn)[:, None]
+    q = np.stack([q[..., 0] * c - q[..., 1] * s, q[..., 0] * s + q[..., 1] * c], -1)
+    return q + rng.uniform(0, 1000, (n, 1, 2))
+
+
+@pytest.mark.parametrize("seed", [7, 8, 9])
+def test_random_panels(seed: int):
+    """Convex quads 0.5 to 40 mm, every way round: labels inside, apart, ids or listed."""
+    rng = np.random.default_rng(seed)
+    n = 300
+    quads = _random_quads(rng, n)
+    letters = rng.choice(np.array(["", "M", "V"]), (n, 4))
+    ids = rng.integers(0, 20000, n)
+    found = place_labels(quads, letters, ids)
+    for i in range(n):
+        inner = Polygon(quads[i]).buffer(-EDGE_MARGIN + TOL, join_style="mitre")
+        boxes = found.boxes[i]
+        assert all(inner.contains(b) for b in boxes)
+        assert all(
+            boxes[a].distance(boxes[b]) >= LABEL_GAP - TOL
+            for a in range(len(boxes))
+            for b in range(a + 1, len(boxes))
+        )
+        ids_here = [t for t in found.texts[i] if t not in ("M", "V", "o")]
+        assert ids_here == ([str(int(ids[i]))] if found.on_panel[i] else [])
+        # the marks each name a side that has one, at most once
+        marks = [t for t in found.texts[i] if t in ("M", "V")]
+        assert len(marks) <= int((letters[i] != "").sum())
+        # an id left off fits nowhere at the least height, even alone
+        if not found.on_panel[i]:
+            alone = place_labels(quads[i : i + 1], np.full((1, 4), ""), ids[i : i + 1])
+            assert not alone.on_panel[0]
+    # the sample has panels of every kind
+    assert found.on_panel.sum() > n / 4 and (~found.on_panel).sum() > 10
+
+
+def test_free_spot_keeps_clear():
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        boxes = [
+            shapely.box(x, y, x + rng.uniform(5, 80), y + rng.uniform(5, 80))
+            for x, y in rng.uniform(0, 300, (int(rng.integers(1, 8)), 2))
+        ]
+        size = rng.uniform(10, 120, 2)
+        spot = free_spot(size, boxes, (400.0, 300.0), 5.0, 5.0)
+        if spot is None:
+            continue
+        rect = shapely.box(spot[0], spot[1], spot[0] + size[0], spot[1] + size[1])
+        assert shapely.box(5, 5, 395, 295).buffer(1e-9).contains(rect)
+        assert all(rect.distance(b) >= 5.0 - 1e-9 for b in boxes)
+
+
+def test_layout_keeps_the_band_free():
+    """layout_sheets(reserve=...) keeps a band along the top of every sheet free."""
+    plan = build(load_config(ROOT / "configs" / "helix_cellular.yaml"))
+    for sheet, reserve in (((600.0, 400.0), 120.0), ((300.0, 250.0), 40.0)):
+        layout = layout_sheets(plan.cp, sheet, kerf=0.15, reserve=reserve)
+        top = sheet[1] - layout.margin - reserve - layout.spacing
+        for place, outline in zip(layout.placements, layout.outlines, strict=True):
+            assert place.apply_polygon(outline).bounds[3] <= top
+    with pytest.raises(LayoutError, match="for the parts list"):
+        layout_sheets(plan.cp, (600.0, 400.0), reserve=300.0)
+
+
+def test_deterministic_with_a_list(tmp_path: Path):
+    cp = _narrow_strip(1)
+    outs = []
+    for k in range(2):
+        (tmp_path / str(k)).mkdir()
+        s = _sheets(tmp_path / str(k), cp, (600.0, 400.0), 0.15, "loose", 1.0, 0.3)
+        outs.append([p.read_bytes() for p in s.files])
+    assert outs[0] == outs[1]
+
+
+def _reference(quad: np.ndarray, sides: list[tuple[int, str]], text: str):
+    """The labels of one panel as the docstring of place_labels says, shapely box by box.
+
+    Returns:
+        The texts placed, their strokes, and whether the id is on the panel.
+    """
+    from fabgen.export.labels import _MARK_PLACES, GLYPHS, ID_HEIGHTS, MARKER_SIZES, text_strokes
+
+    def readable(a: float) -> float:
+        return float(np.pi / 2 - np.remainder(np.pi / 2 - a, np.pi))
+
+    inner = Polygon(quad).buffer(-EDGE_MARGIN, join_style="mitre")
+    centre = np.asarray((Polygon(quad) if inner.is_empty else inner).centroid.coords[0])
+    side = np.roll(quad, -1, axis=0) - quad
+    longest = side[np.argmax(np.linalg.norm(side, axis=1))]
+    base = readable(float(np.arctan2(longest[1], longest[0])))
+    angles = (base, readable(base + np.pi / 2))
+    placed: list[tuple[str, list, Polygon]] = []
+
+    def put(label: str, where: np.ndarray, ang: float, h: float) -> bool:
+        lines, box = text_strokes(label, where, ang, h)
+        if inner.contains(box) and all(box.distance(b) >= LABEL_GAP for _, _, b in placed):
+            placed.append((label, lines, box))
+            return True
+        return False
+
+    def marks() -> None:
+        for j, letter in sides:
+            a, b = quad[j], quad[(j + 1) % 4]
+            d = (b - a) / np.linalg.norm(b - a)
+            n = np.array([-d[1], d[0]])
+            reach = 0.5 * np.abs(n) @ np.array([GLYPHS[letter][0], 1.0])
+            done = False
+            for h in MARK_HEIGHTS:
+                for t in _MARK_PLACES:
+                    if put(letter, a + t * (b - a) + n * (EDGE_MARGIN + h * reach), 0.0, h):
+                        done = True
+                        break
+                if done:
+                    break
+
+    def id_at(heights) -> bool:
+        return any(put(text, centre, ang, h) for h in heights for ang in angles)
+
+    fits = not inner.is_empty and any(
+        inner.contains(text_strokes(text, centre, ang, MIN_TEXT_HEIGHT)[1]) for ang in angles
+    )
+    if fits:
+        marks()
+        if not id_at(ID_HEIGHTS):
+            placed.clear()
+            id_at((MIN_TEXT_HEIGHT,))
+            marks()
+    else:
+        if not inner.is_empty:
+            any(put("o", centre, 0.0, d) for d in MARKER_SIZES)
+        marks()
+    return placed, fits
+
+
+def test_labels_match_one_panel_at_a_time():
+    """All panels at once place the same marks, ids and markers as each panel on its own."""
+    rng = np.random.default_rng(7)
+    n = 400
+    quads = _random_quads(rng, n)
+    letters = rng.choice(np.array(["", "M", "V"]), (n, 4))
+    ids = rng.integers(0, 20000, n)
+    got = place_labels(quads, letters, ids)
+    kinds = set()
+    for i in range(n):
+        sides = [(j, str(a)) for j, a in enumerate(letters[i]) if a]
+        want, fits = _reference(quads[i], sides, str(int(ids[i])))
+        assert bool(got.on_panel[i]) == fits, i
+        assert got.texts[i] == [t for t, _, _ in want], i
+        strokes = [p for _, lines, _ in want for p in lines]
+        assert len(got.strokes[i]) == len(strokes), i
+        for p, q in zip(got.strokes[i], strokes, strict=True):
+            np.testing.assert_array_equal(p, q)
+        kinds |= {("id" if fits else "listed"), *(t for t, _, _ in want if t in ("M", "V", "o"))}
+    assert kinds == {"id", "listed", "M", "V", "o"}
