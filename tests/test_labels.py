@@ -16,11 +16,13 @@ from fabgen.config import load_config
 from fabgen.export.dxf import (
     _edge_index,
     _letters,
+    _twins,
     laser_layout,
     sheet_drawings,
     write_laser_files,
 )
 from fabgen.export.labels import (
+    _MARK_OFFSET,
     EDGE_MARGIN,
     LABEL_GAP,
     MARK_HEIGHTS,
@@ -115,11 +117,13 @@ def _expected(s: Sheets):
     topo = topology(s.cp.faces, s.cp.n_vertices)
     side = s.cp.assignment[_edge_index(s.cp.edges, topo.edges)][topo.face_edges]
     out = [[] for _ in range(s.layout.n_sheets)]
+    scored = s.panels is None
     for k, faces in enumerate(s.layout.pieces):
         quads = _panel_quads(s, k)
-        letters = _letters(s.cp, faces, topo, side, s.panels is None)
+        letters = _letters(s.cp, faces, topo, side, scored)
+        twins = _twins(topo, faces) if scored else None
         out[s.layout.placements[k].sheet].append(
-            (faces, quads, place_labels(quads, letters, faces))
+            (faces, quads, place_labels(quads, letters, faces, twins))
         )
     return out, topo
 
@@ -140,6 +144,8 @@ def _entities(path: Path) -> dict[str, list[np.ndarray]]:
 def _check(s: Sheets) -> dict[str, int]:
     """Every invariant of the labels of ``s``; returns counts (ids on panels, listed)."""
     per_sheet, topo = _expected(s)
+    side_assign = s.cp.assignment[_edge_index(s.cp.edges, topo.edges)][topo.face_edges]
+    named: list[tuple[int, int]] = []  # (crease, panel) of every mark
     paths = [p for p in s.files if re.fullmatch(r"t_sheet_\d\d\.dxf", p.name)]
     assert len(paths) == s.layout.n_sheets
     w, h = s.layout.sheet_size
@@ -161,8 +167,15 @@ def _check(s: Sheets) -> dict[str, int]:
                 panel = Polygon(quads[i])
                 inner = panel.buffer(-EDGE_MARGIN + TOL, join_style="mitre")
                 texts, boxes = found.texts[i], found.boxes[i]
-                for t, box in zip(texts, boxes, strict=True):
+                for t, box, j in zip(texts, boxes, found.sides[i], strict=True):
                     assert inner.contains(box), (int(f), t)
+                    if t in ("M", "V"):  # beside the crease it names, of that kind
+                        assert side_assign[f, j] == t
+                        crease = LineString([quads[i, j], quads[i, (j + 1) % len(quads[i])]])
+                        assert box.distance(crease) <= _MARK_OFFSET + 1e-6
+                        named.append((int(topo.face_edges[f, j]), int(f)))
+                    else:
+                        assert j == -1
                     side = sorted(np.linalg.norm(np.diff(box.exterior.coords, axis=0), axis=1))
                     height = side[-1] if _text_width(t) < 1 else side[0]  # width = em * height
                     if t in ("M", "V"):
@@ -214,6 +227,9 @@ def _check(s: Sheets) -> dict[str, int]:
             across = set(np.where(topo.left_face[e] == f, topo.right_face[e], topo.left_face[e]))
             assert across or len(s.cp.faces) == 1
     assert sorted(seen) == list(range(s.cp.n_faces))  # every panel once, on its sheet
+    # one mark per crease on a scored sheet, one per panel side on loose panels
+    keys = [c for c, _ in named] if s.panels is None else named
+    assert len(set(keys)) == len(keys)
     return counts
 
 
@@ -361,7 +377,15 @@ def _reference(quad: np.ndarray, sides: list[tuple[int, str]], text: str):
     Returns:
         The texts placed, their strokes, and whether the id is on the panel.
     """
-    from fabgen.export.labels import _MARK_PLACES, GLYPHS, ID_HEIGHTS, MARKER_SIZES, text_strokes
+    from fabgen.export.labels import (
+        _ID_SHIFTS,
+        _MARK_OFFSET,
+        _MARK_PLACES,
+        GLYPHS,
+        ID_HEIGHTS,
+        MARKER_SIZES,
+        text_strokes,
+    )
 
     def readable(a: float) -> float:
         return float(np.pi / 2 - np.remainder(np.pi / 2 - a, np.pi))
@@ -386,25 +410,35 @@ def _reference(quad: np.ndarray, sides: list[tuple[int, str]], text: str):
             a, b = quad[j], quad[(j + 1) % 4]
             d = (b - a) / np.linalg.norm(b - a)
             n = np.array([-d[1], d[0]])
-            reach = 0.5 * np.abs(n) @ np.array([GLYPHS[letter][0], 1.0])
+            w = GLYPHS[letter][0]
             done = False
             for h in MARK_HEIGHTS:
+                reach = 0.5 * h * (abs(n[0]) * w + abs(n[1]))  # the box's half-extent along n
                 for t in _MARK_PLACES:
-                    if put(letter, a + t * (b - a) + n * (EDGE_MARGIN + h * reach), 0.0, h):
+                    if put(letter, a + t * (b - a) + n * (_MARK_OFFSET + reach), 0.0, h):
                         done = True
                         break
                 if done:
                     break
 
-    def id_at(heights) -> bool:
-        return any(put(text, centre, ang, h) for h in heights for ang in angles)
+    def id_at(heights, shifts=((0.0, 0.0),)) -> bool:
+        for h in heights:
+            for ang in angles:
+                c, s = np.cos(ang), np.sin(ang)
+                for du, dv in shifts:
+                    mid = centre
+                    if du or dv:
+                        mid = centre + h * np.array([du * c - dv * s, du * s + dv * c])
+                    if put(text, mid, ang, h):
+                        return True
+        return False
 
     fits = not inner.is_empty and any(
         inner.contains(text_strokes(text, centre, ang, MIN_TEXT_HEIGHT)[1]) for ang in angles
     )
     if fits:
         marks()
-        if not id_at(ID_HEIGHTS):
+        if not id_at(ID_HEIGHTS, _ID_SHIFTS):
             placed.clear()
             id_at((MIN_TEXT_HEIGHT,))
             marks()

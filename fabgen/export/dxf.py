@@ -315,6 +315,22 @@ def _letters(
     return np.where(marked, side_assign[faces], "").astype(str)
 
 
+def _twins(topo, faces: np.ndarray) -> np.ndarray:
+    """``(k, 4, 2) int``: for each side of each panel of a piece, the panel (index into
+    ``faces``) and side across its crease; -1 where it has none in the piece."""
+    local = np.full(len(topo.face_edges), -1)
+    local[faces] = np.arange(len(faces))
+    e = topo.face_edges[faces]
+    mine = topo.left_face[e] == faces[:, None]
+    across = np.where(mine, topo.right_face[e], topo.left_face[e])
+    ok = (across >= 0) & topo.interior_edge[e]
+    across = np.where(ok, across, 0)
+    side = np.argmax(topo.face_edges[across] == e[..., None], axis=-1)
+    out = np.stack([np.where(ok, local[across], -1), np.where(ok, side, -1)], axis=-1)
+    out[out[..., 0] < 0] = -1
+    return out
+
+
 def _entries(faces: np.ndarray, found: Labels, topo) -> list[PartsEntry]:
     """The parts list's entries of one piece: its panels without their id."""
     engraved = np.zeros(int(topo.face_edges.shape[0]), dtype=bool)
@@ -345,7 +361,8 @@ def _scored_labels(
     The panels too small for their id are added to ``listed``.
     """
     quads = xy[cp.faces[faces]]
-    found = place_labels(quads, _letters(cp, faces, topo, side_assign, True), faces)
+    letters = _letters(cp, faces, topo, side_assign, True)
+    found = place_labels(quads, letters, faces, _twins(topo, faces))
     listed += _entries(faces, found, topo)
     return [Stroke("ENGRAVE", p) for panel in found.strokes for p in panel]
 
@@ -462,7 +479,8 @@ def laser_layout(
         quads = panels.vertices[faces, 4:, :2] if cut_panels and panels is not None else None
         if quads is None:
             quads = cp.vertices_2d[cp.faces[faces]]
-        found = place_labels(quads, _letters(cp, faces, topo, side_assign, not cut_panels), faces)
+        letters = _letters(cp, faces, topo, side_assign, not cut_panels)
+        found = place_labels(quads, letters, faces, None if cut_panels else _twins(topo, faces))
         lines[k] = [
             PartsEntry(e.id, np.array([big, big]), e.neighbours)
             for e in _entries(faces, found, topo)

@@ -301,6 +301,13 @@ def _first_fit(
     return chosen
 
 
+#: mm from a mark's box to the side it names: a little more than EDGE_MARGIN, so that whether
+#: the box fits never hangs on round-off at that side.
+_MARK_OFFSET = EDGE_MARGIN + 0.1
+#: Where along its side a mark is tried, in turn at each height: the middle first.
+_MARK_PLACES = (0.5, 0.3, 0.7, 0.15, 0.85)
+
+
 def _mark_centres(
     a: np.ndarray, b: np.ndarray, width: np.ndarray, h: float, t: float
 ) -> np.ndarray:
@@ -315,11 +322,7 @@ def _mark_centres(
     d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
     n = np.stack([-d[:, 1], d[:, 0]], axis=1)
     reach = 0.5 * h * (np.abs(n[:, 0]) * width + np.abs(n[:, 1]))  # half-extent along n
-    return a + t * (b - a) + n * (EDGE_MARGIN + reach)[:, None]
-
-
-#: Where along its side a mark is tried, in turn at each height: the middle first.
-_MARK_PLACES = (0.5, 0.3, 0.7)
+    return a + t * (b - a) + n * (_MARK_OFFSET + reach)[:, None]
 
 
 @dataclass(frozen=True)
@@ -331,6 +334,8 @@ class Labels:
             or marker.
         texts: per panel, the text of each label (``"M"``, ``"V"``, the id, or ``"o"``).
         boxes: per panel, each label's box (shapely polygons, mm), as ``texts``.
+        sides: per panel, the side each label names (a mark: ``j`` for corner ``j`` to
+            ``j + 1``; an id or a marker: -1), as ``texts``.
         on_panel: ``(f,) bool``: the id is engraved on the panel; elsewhere it belongs in
             the parts list.
         point: ``(f, 2) mm``: where the id or the marker sits (the panel's middle where
@@ -340,6 +345,7 @@ class Labels:
     strokes: list[list[np.ndarray]]
     texts: list[list[str]]
     boxes: list[list[Polygon]]
+    sides: list[list[int]]
     on_panel: np.ndarray
     point: np.ndarray
 
@@ -356,24 +362,51 @@ class _Board:
     strokes: list[list[np.ndarray]]
     texts: list[list[str]]
     boxes: list[list[Polygon]]
+    sides: list[list[int]]
     rounds: list[np.ndarray]  # (f,) object arrays of boxes (None: nothing), for _first_fit
 
     @classmethod
     def empty(cls, f: int) -> _Board:
-        return cls([[] for _ in range(f)], [[] for _ in range(f)], [[] for _ in range(f)], [])
+        return cls(*([[] for _ in range(f)] for _ in range(4)), [])
 
-    def add(self, i: int, text: str, centre: np.ndarray, angle: float, h: float) -> Polygon:
+    def add(
+        self, i: int, text: str, centre: np.ndarray, angle: float, h: float, side: int = -1
+    ) -> Polygon:
         lines, box = text_strokes(text, centre, angle, h)
         self.strokes[i] += lines
         self.texts[i].append(text)
         self.boxes[i].append(box)
+        self.sides[i].append(side)
         return box
+
+    def clear(self, i: int) -> None:
+        self.strokes[i], self.texts[i], self.boxes[i], self.sides[i] = [], [], [], []
+
+    def every_box(self) -> list[np.ndarray]:
+        """Rounds that hold every box placed so far (the m-th box of each panel in round m)."""
+        most = max((len(b) for b in self.boxes), default=0)
+        out = []
+        for m in range(most):
+            r = np.full(len(self.boxes), None, dtype=object)
+            for i, b in enumerate(self.boxes):
+                if m < len(b):
+                    r[i] = b[m]
+            out.append(r)
+        return out
 
 
 def _marks(
-    board: _Board, quads: np.ndarray, letters: np.ndarray, inner: _Inset, todo: np.ndarray
+    board: _Board,
+    quads: np.ndarray,
+    letters: np.ndarray,
+    inner: _Inset,
+    todo: np.ndarray,
+    done: np.ndarray,
 ) -> None:
-    """Fold marks of the ``todo`` panels, side by side, each clear of the boxes so far."""
+    """Fold marks of the ``todo`` panels, side by side, each clear of the boxes so far.
+
+    ``done`` ``(f, k) bool`` is set where a mark is placed.
+    """
     f, k = letters.shape
     for j in range(k):
         want = todo & (letters[:, j] != "")
@@ -391,14 +424,28 @@ def _marks(
         placed = np.full(f, None, dtype=object)
         for i in np.flatnonzero(chosen >= 0):
             c = chosen[i]
-            placed[i] = board.add(i, str(letters[i, j]), centres[c][i], 0.0, heights[c])
+            placed[i] = board.add(i, str(letters[i, j]), centres[c][i], 0.0, heights[c], j)
+            done[i, j] = True
         board.rounds.append(placed)
 
 
+#: Where an id is tried about the middle of its panel, in text heights (along its
+#: baseline, across it): the middle first, then off it so that the marks keep their room.
+_ID_SHIFTS = ((0.0, 0.0), (0.0, 0.7), (0.0, -0.7), (0.7, 0.0), (-0.7, 0.0))
+
+
 def _text_tries(
-    texts: list[str], centre: np.ndarray, angles: tuple[np.ndarray, ...], heights
-) -> tuple[list[np.ndarray], list[tuple[float, int]]]:
-    """Boxes ``(f, 4, 2)`` of a text per panel at each height and angle, in that order."""
+    texts: list[str],
+    centre: np.ndarray,
+    angles: tuple[np.ndarray, ...],
+    heights,
+    shifts=((0.0, 0.0),),
+) -> tuple[list[np.ndarray], list[tuple[float, int, np.ndarray]]]:
+    """Boxes ``(f, 4, 2)`` of a text per panel at each height, angle and shift, in turn.
+
+    Returns:
+        The boxes, and ``(height, angle index, middles (f, 2) mm)`` of each try.
+    """
     half = 0.5 * np.stack([[_text_width(t) for t in texts], np.ones(len(texts))], axis=1)
     unit = _UNIT_BOX * half[:, None]  # (f, 4, 2): the box of height 1 about its middle
     tries, which = [], []
@@ -408,8 +455,13 @@ def _text_tries(
             local = unit * h
             x = local[..., 0] * c - local[..., 1] * s
             y = local[..., 0] * s + local[..., 1] * c
-            tries.append(np.stack([x, y], axis=-1) + centre[:, None])
-            which.append((h, q))
+            box = np.stack([x, y], axis=-1)
+            for du, dv in shifts:
+                mid = centre
+                if du or dv:
+                    mid = centre + h * np.concatenate([du * c - dv * s, du * s + dv * c], axis=1)
+                tries.append(box + mid[:, None])
+                which.append((h, q, mid))
     return tries, which
 
 
@@ -421,35 +473,42 @@ def _primary(
     heights,
     inner: _Inset,
     todo: np.ndarray,
+    shifts=((0.0, 0.0),),
 ) -> np.ndarray:
     """The id (or marker) of the ``todo`` panels, clear of the boxes so far; ``(f,) bool``."""
-    tries, which = _text_tries(texts, centre, angles, heights)
+    tries, which = _text_tries(texts, centre, angles, heights, shifts)
     chosen = _first_fit(inner, board.rounds, tries, todo)
     placed = np.full(len(texts), None, dtype=object)
     for i in np.flatnonzero(chosen >= 0):
-        h, q = which[chosen[i]]
-        placed[i] = board.add(i, texts[i], centre[i], float(angles[q][i]), h)
+        h, q, mid = which[chosen[i]]
+        placed[i] = board.add(i, texts[i], mid[i], float(angles[q][i]), h)
     board.rounds.append(placed)
     return chosen >= 0
 
 
-def place_labels(quads: np.ndarray, letters: np.ndarray, ids: np.ndarray) -> Labels:
+def place_labels(
+    quads: np.ndarray, letters: np.ndarray, ids: np.ndarray, twins: np.ndarray | None = None
+) -> Labels:
     """Fold marks and ids inside counter-clockwise panels, every panel at once.
 
     A panel whose id fits on its own at :data:`MIN_TEXT_HEIGHT` (at least
     :data:`EDGE_MARGIN` inside it) gets it: first its marks and then the id, as large as
-    fits :data:`LABEL_GAP` from them; where the marks leave no room, the id at the least
+    fits :data:`LABEL_GAP` from them (at the middle or beside it); where the marks leave no
+    room, the id at the least
     height first and then the marks that still fit. Any other panel gets the marker ring at
     its middle, as large as fits, and then its marks; its id goes into the parts list. Ids
     stand at the middle of the inset panel, along the longest side or across it; whether an
     id fits does not depend on how the panel is turned on the sheet (the marks, upright on
-    the sheet, do).
+    the sheet, do). Last, a mark with no room on its panel goes to the other side of its
+    crease (``twins``), where that has room.
 
     Args:
         quads: ``(f, k, 2) mm`` panel corners on the sheet.
         letters: ``(f, k) str``: ``"M"``, ``"V"`` or ``""`` for side ``j`` (corner ``j`` to
             ``j + 1``).
         ids: ``(f,) int``, the engraved ids.
+        twins: ``(f, k, 2) int``: the panel and side across side ``j`` (-1: none), for
+            marks wanted once per crease; None: no second try.
 
     Returns:
         The labels of every panel.
@@ -457,7 +516,7 @@ def place_labels(quads: np.ndarray, letters: np.ndarray, ids: np.ndarray) -> Lab
     f = len(quads)
     board = _Board.empty(f)
     if f == 0:
-        return Labels([], [], [], np.zeros(0, dtype=bool), np.zeros((0, 2)))
+        return Labels([], [], [], [], np.zeros(0, dtype=bool), np.zeros((0, 2)))
     polys = shapely.polygons(quads)
     inner = _Inset.of(quads, polys, EDGE_MARGIN)
     has_room = ~shapely.is_empty(inner.polygons)
@@ -471,21 +530,32 @@ def place_labels(quads: np.ndarray, letters: np.ndarray, ids: np.ndarray) -> Lab
     texts = [str(int(i)) for i in ids]
     alone, _ = _text_tries(texts, centre, angles, (MIN_TEXT_HEIGHT,))
     fits = _first_fit(inner, [], alone, has_room) >= 0
+    done = np.zeros(letters.shape, dtype=bool)
     # ids that fit: marks first, then the id as large as fits between them
-    _marks(board, quads, letters, inner, fits)
-    got = _primary(board, texts, centre, angles, ID_HEIGHTS, inner, fits)
+    _marks(board, quads, letters, inner, fits, done)
+    got = _primary(board, texts, centre, angles, ID_HEIGHTS, inner, fits, _ID_SHIFTS)
     # where the marks crowd the id out: the id at the least height, then the marks again
     again = fits & ~got
     for i in np.flatnonzero(again):
-        board.strokes[i], board.texts[i], board.boxes[i] = [], [], []
+        board.clear(i)
+    done[again] = False
     board.rounds = []
     _primary(board, texts, centre, angles, (MIN_TEXT_HEIGHT,), inner, again)
     # panels too small for their id: the marker, then the marks
     rings = ["o"] * f
     ring = _primary(board, rings, centre, (np.zeros(f),), MARKER_SIZES, inner, has_room & ~fits)
-    _marks(board, quads, letters, inner, again | ~fits)
+    _marks(board, quads, letters, inner, again | ~fits, done)
+    if twins is not None:
+        # marks with no room on their panel, on the other side of the crease
+        i, j = np.nonzero((letters != "") & ~done & (twins[..., 0] >= 0))
+        p, k = twins[i, j, 0], twins[i, j, 1]
+        free = letters[p, k] == ""  # that side wants no mark of its own
+        other = np.full(letters.shape, "", dtype=letters.dtype)
+        other[p[free], k[free]] = letters[i[free], j[free]]
+        board.rounds = board.every_box()
+        _marks(board, quads, other, inner, (other != "").any(axis=1), np.zeros_like(done))
     point = np.where((fits | ring)[:, None], centre, middle)
-    return Labels(board.strokes, board.texts, board.boxes, fits, point)
+    return Labels(board.strokes, board.texts, board.boxes, board.sides, fits, point)
 
 
 @dataclass(frozen=True)
