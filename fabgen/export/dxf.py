@@ -416,7 +416,8 @@ def _parts_list(entries: list[PartsEntry], layout: SheetLayout, sheet: int) -> l
     lines = parts_list_lines(entries)
     if not lines:
         return []
-    corner, n_cols = _list_spot(lines, layout, sheet)
+    near = np.mean([e.point for e in entries], axis=0)  # beside the panels it names
+    corner, n_cols = _list_spot(lines, layout, sheet, near)
     if corner is None:
         raise LayoutError(
             "fabrication.sheet",
@@ -427,16 +428,16 @@ def _parts_list(entries: list[PartsEntry], layout: SheetLayout, sheet: int) -> l
     return [Stroke("ENGRAVE", p) for p in parts_list_strokes(lines, corner, n_cols)]
 
 
-def _list_spot(lines: list[str], layout: SheetLayout, sheet: int):
+def _list_spot(lines: list[str], layout: SheetLayout, sheet: int, near: np.ndarray | None = None):
     """Where the list of ``lines`` goes on ``sheet``: its lower-left corner (None: nowhere)
-    and its number of columns, the fewest that find room."""
+    and its number of columns, the fewest that find room, nearest ``near`` ``(2,) mm``."""
     obstacles = [
         layout.placements[k].apply_polygon(kerf_offset(layout.outlines[k], layout.kerf))
         for k in layout.on_sheet(sheet)
     ]
     for n in range(1, most_columns(lines, layout.sheet_size[0] - 2 * layout.margin) + 1):
         size = parts_list_size(lines, n)
-        spot = free_spot(size, obstacles, layout.sheet_size, layout.margin, layout.spacing)
+        spot = free_spot(size, obstacles, layout.sheet_size, layout.margin, layout.spacing, near)
         if spot is not None:
             return spot, n
     return None, 1

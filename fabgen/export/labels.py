@@ -617,12 +617,14 @@ def most_columns(lines: list[str], width: float) -> int:
 def free_spot(
     size: np.ndarray, obstacles: list[Polygon], sheet: tuple[float, float], margin: float,
     spacing: float,
+    near: np.ndarray | None = None,
 ) -> np.ndarray | None:  # fmt: skip
     """Lower-left corner ``(2,) mm`` of a free ``size`` rectangle on the sheet, or None.
 
     The rectangle keeps ``margin`` from the sheet's edges and ``spacing`` from every
-    obstacle. Candidates are the corners the obstacles' boxes and the margins make; the
-    first free one nearest the sheet's top, then its left, is taken.
+    obstacle. Candidates are the corners the obstacles' boxes and the margins make; of the
+    free ones, the one whose middle is nearest ``near`` (``(2,) mm``; None: the sheet's
+    top left), ties to the topmost, then the leftmost.
     """
     w, h = (float(v) for v in size)
     sw, sh = sheet
@@ -636,7 +638,7 @@ def free_spot(
     gx, gy = np.meshgrid(xs, ys[::-1])  # top rows first, then left to right
     corner = np.column_stack([gx.ravel(), gy.ravel()])
     if not obstacles:
-        return corner[0]
+        obstacles = [shapely.Point(-1e9, -1e9)]  # nothing to avoid
     rects = shapely.box(corner[:, 0], corner[:, 1], corner[:, 0] + w, corner[:, 1] + h)
     tree = shapely.STRtree(obstacles)
     # touching the spacing is fine; closer is not
@@ -644,7 +646,12 @@ def free_spot(
     free = np.ones(len(rects), dtype=bool)
     free[hit] = False
     k = np.flatnonzero(free)
-    return corner[k[0]] if len(k) else None
+    if len(k) == 0:
+        return None
+    if near is None:
+        return corner[k[0]]
+    d = np.linalg.norm(corner[k] + 0.5 * np.array([w, h]) - near, axis=1)
+    return corner[k[np.argmin(d)]]  # the first of equals: the order above
 
 
 def parts_list_strokes(lines: list[str], corner: np.ndarray, n_cols: int) -> list[np.ndarray]:
