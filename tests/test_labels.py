@@ -361,6 +361,38 @@ def test_layout_keeps_the_band_free():
         layout_sheets(plan.cp, (600.0, 400.0), reserve=300.0)
 
 
+def test_layout_makes_room_for_the_list(tmp_path: Path, monkeypatch):
+    """Where the pieces fill the sheets, laser_layout keeps a band free for the list."""
+    from fabgen.export import dxf
+
+    reserves: list[float] = []
+    real = dxf.layout_sheets
+
+    def spy(*args, **kwargs):
+        reserves.append(kwargs.get("reserve", 0.0))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(dxf, "layout_sheets", spy)
+    cp = build(load_config(ROOT / "configs" / "helix_cellular.yaml")).cp
+    s = _sheets(tmp_path, cp, (300.0, 200.0), 0.15, "loose")
+    assert reserves[0] == 0.0 and reserves[-1] > 0.0  # the plain layout left no corner
+    counts = _check(s)
+    assert counts["listed"] > 0
+    band = s.layout.sheet_size[1] - s.layout.margin - reserves[-1] - s.layout.spacing
+    for place, outline in zip(s.layout.placements, s.layout.outlines, strict=True):
+        assert place.apply_polygon(outline).bounds[3] <= band + 1e-9
+
+
+def test_no_room_for_the_list_is_refused():
+    """A layout made without room for a list is refused with what to do, never cut short."""
+    cp = build(load_config(ROOT / "configs" / "helix_cellular.yaml")).cp
+    panels = _trimmed_panels(cp, 3.0, 0.5)
+    layout = layout_sheets(cp, (300.0, 200.0), kerf=0.15)
+    with pytest.raises(LayoutError, match="no room for the parts list") as err:
+        sheet_drawings(cp, layout, "t", hinge="none", panels=panels)
+    assert err.value.key == "fabrication.sheet" and "larger sheet" in str(err.value)
+
+
 def test_deterministic_with_a_list(tmp_path: Path):
     cp = _narrow_strip(1)
     outs = []

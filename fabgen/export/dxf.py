@@ -468,6 +468,7 @@ def laser_layout(
 
     Raises:
         LayoutError: as ``layout_sheets``, or no room for a list even so.
+        ValueError: ``cut_panels`` without ``panels``.
     """
     layout = layout_sheets(cp, sheet, kerf=kerf)
     if not labels:
@@ -476,9 +477,12 @@ def laser_layout(
     side_assign = cp.assignment[_edge_index(cp.edges, topo.edges)][topo.face_edges]
     big = float(10 ** len(str(int(max(sheet)))) - 1)  # the widest coordinate
     lines: dict[int, list[PartsEntry]] = {}
+    if cut_panels and panels is None:
+        raise ValueError("cutting panels needs the panel solids (panels=...)")
     for k, faces in enumerate(layout.pieces):
-        quads = panels.vertices[faces, 4:, :2] if cut_panels and panels is not None else None
-        if quads is None:
+        if cut_panels:
+            quads = panels.vertices[faces, 4:, :2]
+        else:
             quads = cp.vertices_2d[cp.faces[faces]]
         letters = _letters(cp, faces, topo, side_assign, not cut_panels)
         found = place_labels(quads, letters, faces, None if cut_panels else _twins(topo, faces))
@@ -487,26 +491,40 @@ def laser_layout(
             for e in _entries(faces, found, topo)
         ]
 
-    def fits(lay: SheetLayout) -> bool:
-        for s in range(lay.n_sheets):
-            mine = parts_list_lines([e for k in lay.on_sheet(s) for e in lines[k]])
-            if mine and _list_spot(mine, lay, s)[0] is None:
-                return False
-        return True
+    width = float(sheet[0]) - 2 * layout.margin
 
-    if fits(layout):
+    def band(entries: list[PartsEntry]) -> float:
+        """mm: the height of the list of ``entries`` in as many columns as the sheet takes."""
+        text = parts_list_lines(entries)
+        return float(parts_list_size(text, most_columns(text, width))[1]) if text else 0.0
+
+    def misfits(lay: SheetLayout) -> list[float]:
+        """The bands of the sheets whose lists find no room."""
+        out = []
+        for s in range(lay.n_sheets):
+            mine = [e for k in lay.on_sheet(s) for e in lines[k]]
+            if mine and _list_spot(parts_list_lines(mine), lay, s)[0] is None:
+                out.append(band(mine))
+        return out
+
+    missing = misfits(layout)
+    if not missing:
         return layout
-    every = parts_list_lines([e for k in sorted(lines) for e in lines[k]])
-    size = parts_list_size(every, most_columns(every, float(sheet[0]) - 2 * layout.margin))
-    layout = layout_sheets(cp, sheet, kerf=kerf, reserve=float(size[1]))
-    if not fits(layout):
-        raise LayoutError(
-            "fabrication.sheet",
-            f"the parts list of the {len(every) - 2} panels too small for their ids does not "
-            f"fit on a {sheet[0]:g} x {sheet[1]:g} mm sheet beside the pieces; use a larger "
-            "sheet or wider panels",
-        )
-    return layout
+    # the band of the longest list that found no room, else that of the whole design's
+    every = [e for k in sorted(lines) for e in lines[k]]
+    for reserve in (max(missing), band(every)):
+        try:
+            layout = layout_sheets(cp, sheet, kerf=kerf, reserve=reserve)
+        except LayoutError:
+            continue
+        if not misfits(layout):
+            return layout
+    raise LayoutError(
+        "fabrication.sheet",
+        f"the parts list of the {len(every)} panels too small for their ids does not fit "
+        f"on a {sheet[0]:g} x {sheet[1]:g} mm sheet beside the pieces; use a larger sheet or "
+        "wider panels",
+    )
 
 
 @contextmanager
