@@ -17,8 +17,12 @@ What is on a sheet depends on how the structure is made (``fabrication.hinge``):
   kerf-compensated) of every piece at the same place, so the two materials register.
 
 ``ENGRAVE`` (with ``labels``) carries single-stroke panel ids (the crease pattern's face
-ids) and fold marks, a small upright ``M`` or ``V`` beside the crease it names: one per crease
-on a scored sheet, one on each side of every crease on loose panels.
+ids) and fold marks, an upright ``M`` or ``V`` beside the crease it names: one per crease on a
+scored sheet (on the face to its left, else on the other), one on each side of every crease on
+loose panels. Every label lies inside its panel, clear of the lines the laser cuts or scores,
+and apart from the others (:mod:`fabgen.export.labels`); a panel too small for its id at a
+legible height carries a ring instead, and its id goes into the sheet's parts list beside the
+pieces (:func:`laser_layout` lays the sheets out with room for it).
 
 Files follow GEOMETRY.md section 7: R2010, millimetres (``$INSUNITS`` 4, ``$MEASUREMENT``
 1), closed LWPOLYLINE for every contour, LINE for every score or dash, explicit colours on
