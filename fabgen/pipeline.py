@@ -351,9 +351,7 @@ def fabricate(
         from fabgen.export.dxf import laser_layout, write_laser_files
 
         with _timed(timings, "dxf", progress):
-            layout = laser_layout(
-                cp, list(fab.sheet), fab.kerf, fab.labels, panels, cut_panels=fab.hinge == "none"
-            )
+            layout = laser_layout(cp, list(fab.sheet), fab.kerf, fab.hinge, fab.labels, panels)
             write_laser_files(
                 stage, cp, layout, name, hinge=fab.hinge, labels=fab.labels, panels=panels
             )

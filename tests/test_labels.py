@@ -70,7 +70,7 @@ class Sheets:
 def _sheets(tmp: Path, cp: CreasePattern, sheet, kerf, mode: str, thickness=3.0, gap=0.5):
     opts = MODES[mode]
     panels = _trimmed_panels(cp, thickness, gap) if opts["cut_panels"] else None
-    layout = laser_layout(cp, sheet, kerf, panels=panels, cut_panels=opts["cut_panels"])
+    layout = laser_layout(cp, sheet, kerf, panels=panels, **opts)
     files = write_laser_files(tmp, cp, layout, "t", panels=panels, **opts)
     return Sheets(cp, layout, panels, mode, files)
 

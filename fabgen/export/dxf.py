@@ -451,24 +451,25 @@ def laser_layout(
     cp: CreasePattern,
     sheet: tuple[float, float] | list[float],
     kerf: float,
+    hinge: Literal["membrane", "flexure", "none"] = "membrane",
     labels: bool = True,
     panels: PanelSolids | None = None,
-    cut_panels: bool = False,
+    cut_panels: bool | None = None,
 ) -> SheetLayout:
     """:func:`~fabgen.fabrication.layout.layout_sheets` with room for every parts list.
 
     Which panels are too small for their ids does not depend on where the layout puts
     them: the lists are made for the crease pattern as it is, with the longest coordinates
     a sheet can have. Where one does not fit beside the pieces of its sheet, the sheets are
-    laid out again with a band along their top kept free for the longest list.
+    laid out again with a band along their top kept free for the longest list that did not,
+    else for the whole design's.
 
     Args:
         cp: the crease pattern.
         sheet: ``(width, height)`` mm.
         kerf: mm.
-        labels: engraved labels (without, there is no list).
-        panels: the tapered panels, when panels are cut on their own (``cut_panels``).
-        cut_panels: the sheets cut every panel on its own (their back faces get labels).
+        hinge, labels, panels, cut_panels: as for :func:`sheet_drawings` (the same values:
+            they say which panels carry labels).
 
     Raises:
         LayoutError: as ``layout_sheets``, or no room for a list even so.
@@ -477,6 +478,7 @@ def laser_layout(
     layout = layout_sheets(cp, sheet, kerf=kerf)
     if not labels:
         return layout
+    cut_panels = hinge == "none" if cut_panels is None else cut_panels  # as sheet_drawings
     topo = topology(cp.faces, cp.n_vertices)
     side_assign = cp.assignment[_edge_index(cp.edges, topo.edges)][topo.face_edges]
     big = float(10 ** len(str(int(max(sheet)))) - 1)  # the widest coordinate
