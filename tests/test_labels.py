@@ -27,10 +27,10 @@ from fabgen.export.labels import (
     LABEL_GAP,
     MARK_HEIGHTS,
     MIN_TEXT_HEIGHT,
-    _text_width,
-    free_spot,
     place_labels,
+    text_width,
 )
+from fabgen.export.parts_list import free_spot
 from fabgen.fabrication.layout import LayoutError, SheetLayout, layout_sheets
 from fabgen.fabrication.panels import PanelSolids, panel_solids, trim_cap
 from fabgen.geometry.curves import helix_points
@@ -177,7 +177,7 @@ def _check(s: Sheets) -> dict[str, int]:
                     else:
                         assert j == -1
                     side = sorted(np.linalg.norm(np.diff(box.exterior.coords, axis=0), axis=1))
-                    height = side[-1] if _text_width(t) < 1 else side[0]  # width = em * height
+                    height = side[-1] if text_width(t) < 1 else side[0]  # width = em * height
                     if t in ("M", "V"):
                         assert height >= min(MARK_HEIGHTS) - TOL
                         counts["marks"] += 1
@@ -238,7 +238,7 @@ def _listed_lines(s: Sheets) -> list[str]:
     from fabgen.export import dxf
 
     got: list[str] = []
-    real = dxf.parts_list_lines
+    real = dxf.parts_list_lines  # as dxf.py imported it
 
     def spy(entries):
         got.extend(e.text for e in entries)

@@ -45,17 +45,14 @@ import shapely
 from ezdxf.sections.classes import REQ_R2004, REQUIRED_CLASSES
 from shapely.geometry import Polygon
 
-from fabgen.export.labels import (
-    GLYPHS,
-    Labels,
+from fabgen.export.labels import GLYPHS, Labels, place_labels, text_strokes
+from fabgen.export.parts_list import (
     PartsEntry,
     free_spot,
     most_columns,
     parts_list_lines,
     parts_list_size,
     parts_list_strokes,
-    place_labels,
-    text_strokes,
 )
 from fabgen.fabrication.layout import LayoutError, SheetLayout, kerf_offset, layout_sheets
 from fabgen.fabrication.panels import PanelSolids, degenerate_panels

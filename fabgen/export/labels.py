@@ -1,4 +1,4 @@
-"""Engraved labels of the laser sheets: panel ids, fold marks and the parts list.
+"""Engraved labels of the laser sheets: panel ids and fold marks, and the glyphs.
 
 Everything engraved is single-stroke text (:data:`GLYPHS`) placed by its box. Every box
 lies inside its panel at least :data:`EDGE_MARGIN` from the panel's sides (the cut, score
@@ -6,19 +6,14 @@ and perforation lines all run along them) and :data:`LABEL_GAP` from every other
 panel, so no two labels touch and none runs into a line the laser cuts or scores.
 
 - *Fold marks*: an upright ``M`` or ``V`` (turned, an ``M`` reads as ``W`` and a ``V`` as an
-  arrow) beside the middle of the side it names, :data:`MARK_HEIGHTS`; a mark with no room
-  is left out (the crease's line type says the same on a scored sheet, and on loose panels
-  the neighbour carries the mark of the same crease).
-- *Panel ids*: along the panel's longest side or across it, as large as fits, never below
-  :data:`MIN_TEXT_HEIGHT`. Where a panel is too small for its id at that height even on its
-  own, the panel gets a ring (``o``, the marker) and its id goes into the sheet's parts
-  list: one line per panel, ``117 X52 Y131 NEXT TO 116 118``, the marker's place in mm from
-  the sheet's lower-left corner and the ids of its neighbours across its creases (those
-  engraved on their panels where it has any), so the panel can be found on the cut sheet
-  by its neighbours and by measuring.
-- *The parts list* goes into a free corner of its sheet (:func:`parts_list_strokes`), at
-  least the layout's spacing from every piece; :func:`parts_list_size` says how much room
-  one needs so that the layout can keep it free.
+  arrow) beside the side it names, its middle first and then along it, :data:`MARK_HEIGHTS`.
+  A mark wanted once per crease (a scored sheet) that finds no room goes to the panel on the
+  other side; one with no room there either is left out (the crease's line type says the
+  same on a scored sheet; loose panels carry one on each side of a crease).
+- *Panel ids*: along the panel's longest side or across it, at its middle or beside it, as
+  large as fits, never below :data:`MIN_TEXT_HEIGHT`. A panel too small for its id at that
+  height even on its own gets a ring (``o``, the marker) and its id goes into the sheet's
+  parts list (:mod:`fabgen.export.parts_list`).
 
 Panels are placed all at once (numpy, shapely's vectorised predicates); the order of the
 tries and the tie-breaks are fixed, so the same panels get the same labels.
@@ -38,19 +33,13 @@ __all__ = [
     "GLYPHS",
     "ID_HEIGHTS",
     "LABEL_GAP",
-    "LIST_HEIGHT",
     "MARKER_SIZES",
     "MARK_HEIGHTS",
     "MIN_TEXT_HEIGHT",
     "Labels",
-    "PartsEntry",
-    "free_spot",
-    "parts_list_lines",
-    "most_columns",
-    "parts_list_size",
-    "parts_list_strokes",
     "place_labels",
     "text_strokes",
+    "text_width",
 ]
 
 #: mm from a panel's sides (cut, score or perforation lines) to any engraved box: the
@@ -67,10 +56,6 @@ ID_HEIGHTS = (3.0, 2.5, 2.0, MIN_TEXT_HEIGHT)
 MARK_HEIGHTS = (1.5, 1.2)
 #: mm, diameters of the ring that marks a panel whose id is in the parts list.
 MARKER_SIZES = (1.5, 1.0, 0.6)
-#: mm, cap height of the parts list's text, and its line pitch in heights.
-LIST_HEIGHT = 2.0
-_LEADING = 1.6
-_COLUMN_GAP = 2.0  # em between the list's columns
 #: em between glyphs.
 _TRACKING = 0.25
 _UNIT_BOX = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # times half sizes
@@ -153,9 +138,6 @@ GLYPHS: dict[str, tuple[float, list[list[tuple[float, float]]]]] = {
     "Y": (0.6, [[(0, 1), (0.3, 0.5), (0.6, 1)], [(0.3, 0.5), (0.3, 0)]]),
 }
 
-#: The parts list's heading, above its entries.
-_HEADING = ("o IDS NOT ON THEIR PANEL", "X Y MM FROM SHEET LOWER LEFT")
-
 
 @lru_cache(maxsize=4096)
 def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
@@ -166,7 +148,7 @@ def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.nd
         middle.
     """
     chars = [c for c in text if c in GLYPHS]
-    width = _text_width(text)
+    width = text_width(text)
     origin = np.array([width / 2, 0.5])
     out, x = [], 0.0
     for c in chars:
@@ -180,7 +162,7 @@ def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.nd
     return tuple(out), box
 
 
-def _text_width(text: str) -> float:
+def text_width(text: str) -> float:
     """Width of a text of height 1 (em)."""
     chars = [c for c in text if c in GLYPHS]
     return sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
@@ -446,7 +428,7 @@ def _text_tries(
     Returns:
         The boxes, and ``(height, angle index, middles (f, 2) mm)`` of each try.
     """
-    half = 0.5 * np.stack([[_text_width(t) for t in texts], np.ones(len(texts))], axis=1)
+    half = 0.5 * np.stack([[text_width(t) for t in texts], np.ones(len(texts))], axis=1)
     unit = _UNIT_BOX * half[:, None]  # (f, 4, 2): the box of height 1 about its middle
     tries, which = [], []
     for h in heights:
@@ -556,123 +538,3 @@ def place_labels(
         _marks(board, quads, other, inner, (other != "").any(axis=1), np.zeros_like(done))
     point = np.where((fits | ring)[:, None], centre, middle)
     return Labels(board.strokes, board.texts, board.boxes, board.sides, fits, point)
-
-
-@dataclass(frozen=True)
-class PartsEntry:
-    """One line of a parts list: a panel whose id is not on it.
-
-    Attributes:
-        id: the panel's id.
-        point: ``(2,) mm`` on the sheet: its marker (or its middle).
-        neighbours: ids of the panels across its creases, those with their id engraved
-            first (only those, where it has any).
-    """
-
-    id: int
-    point: np.ndarray
-    neighbours: tuple[int, ...]
-
-    @property
-    def text(self) -> str:
-        x, y = (int(np.floor(v + 0.5)) for v in self.point)
-        out = f"{self.id} X{x} Y{y}"
-        if self.neighbours:
-            out += " NEXT TO " + " ".join(str(n) for n in self.neighbours)
-        return out
-
-
-def parts_list_lines(entries: list[PartsEntry]) -> list[str]:
-    """The heading and one line per entry, ids in increasing order (no entries: none)."""
-    if not entries:
-        return []
-    return [*_HEADING, *(e.text for e in sorted(entries, key=lambda e: e.id))]
-
-
-def _columns(lines: list[str], n_cols: int) -> tuple[list[list[str]], np.ndarray]:
-    """The heading over the entries in ``n_cols`` columns; the block's ``(w, h) mm``."""
-    head, body = lines[: len(_HEADING)], lines[len(_HEADING) :]
-    rows = -(-len(body) // n_cols)
-    cols = [body[c * rows : (c + 1) * rows] for c in range(n_cols)]
-    widths = [max((_text_width(t) for t in c), default=0.0) for c in cols]
-    body_w = sum(widths) + _COLUMN_GAP * (n_cols - 1)
-    w = max(body_w, max(_text_width(t) for t in head)) * LIST_HEIGHT
-    h = ((len(head) + rows - 1) * _LEADING + 1) * LIST_HEIGHT
-    return [head, *cols], np.array([w, h])
-
-
-def parts_list_size(lines: list[str], n_cols: int) -> np.ndarray:
-    """``(w, h) mm`` of the list with its entries in ``n_cols`` columns."""
-    return _columns(lines, n_cols)[1] if lines else np.zeros(2)
-
-
-def most_columns(lines: list[str], width: float) -> int:
-    """The most columns the list's entries can take within ``width`` mm (at least 1)."""
-    n = 1
-    while n < len(lines) - len(_HEADING) and parts_list_size(lines, n + 1)[0] <= width:
-        n += 1
-    return n
-
-
-def free_spot(
-    size: np.ndarray, obstacles: list[Polygon], sheet: tuple[float, float], margin: float,
-    spacing: float,
-    near: np.ndarray | None = None,
-) -> np.ndarray | None:  # fmt: skip
-    """Lower-left corner ``(2,) mm`` of a free ``size`` rectangle on the sheet, or None.
-
-    The rectangle keeps ``margin`` from the sheet's edges and ``spacing`` from every
-    obstacle. Candidates are the corners the obstacles' boxes and the margins make; of the
-    free ones, the one whose middle is nearest ``near`` (``(2,) mm``; None: the sheet's
-    top left), ties to the topmost, then the leftmost.
-    """
-    w, h = (float(v) for v in size)
-    sw, sh = sheet
-    box = np.array([o.bounds for o in obstacles]).reshape(-1, 4)
-    xs = np.concatenate([[margin, sw - margin - w], box[:, 2] + spacing, box[:, 0] - spacing - w])
-    ys = np.concatenate([[margin, sh - margin - h], box[:, 3] + spacing, box[:, 1] - spacing - h])
-    xs = np.unique(xs[(xs >= margin) & (xs + w <= sw - margin + 1e-9)])
-    ys = np.unique(ys[(ys >= margin) & (ys + h <= sh - margin + 1e-9)])
-    if len(xs) == 0 or len(ys) == 0:
-        return None
-    gx, gy = np.meshgrid(xs, ys[::-1])  # top rows first, then left to right
-    corner = np.column_stack([gx.ravel(), gy.ravel()])
-    if not obstacles:
-        obstacles = [shapely.Point(-1e9, -1e9)]  # nothing to avoid
-    rects = shapely.box(corner[:, 0], corner[:, 1], corner[:, 0] + w, corner[:, 1] + h)
-    tree = shapely.STRtree(obstacles)
-    # touching the spacing is fine; closer is not
-    hit, _ = tree.query(rects, predicate="dwithin", distance=spacing * (1 - 1e-9))
-    free = np.ones(len(rects), dtype=bool)
-    free[hit] = False
-    k = np.flatnonzero(free)
-    if len(k) == 0:
-        return None
-    if near is None:
-        return corner[k[0]]
-    d = np.linalg.norm(corner[k] + 0.5 * np.array([w, h]) - near, axis=1)
-    return corner[k[np.argmin(d)]]  # the first of equals: the order above
-
-
-def parts_list_strokes(lines: list[str], corner: np.ndarray, n_cols: int) -> list[np.ndarray]:
-    """Polylines ``(k, 2) mm`` of the list in ``n_cols`` columns, lower-left at ``corner``."""
-    if not lines:
-        return []
-    cols, size = _columns(lines, n_cols)
-    head, body = cols[0], cols[1:]
-    out: list[np.ndarray] = []
-    top = corner[1] + size[1] - 0.5 * LIST_HEIGHT  # middle of the first line
-    pitch = _LEADING * LIST_HEIGHT
-
-    def put(text: str, x: float, y: float) -> None:
-        w = _text_width(text) * LIST_HEIGHT
-        out.extend(_placed_text(text, np.array([x + w / 2, y]), 0.0, LIST_HEIGHT))
-
-    for r, text in enumerate(head):
-        put(text, corner[0], top - r * pitch)
-    x = corner[0]
-    for col in body:
-        for r, text in enumerate(col):
-            put(text, x, top - (len(head) + r) * pitch)
-        x += (max((_text_width(t) for t in col), default=0.0) + _COLUMN_GAP) * LIST_HEIGHT
-    return out
