@@ -28,9 +28,10 @@ from fabgen.export.labels import (
     MARK_HEIGHTS,
     MIN_TEXT_HEIGHT,
     place_labels,
+    text_strokes,
     text_width,
 )
-from fabgen.export.parts_list import free_spot
+from fabgen.export.parts_list import PartsEntry, free_spot, parts_list_lines
 from fabgen.fabrication.layout import LayoutError, SheetLayout, layout_sheets
 from fabgen.fabrication.panels import PanelSolids, panel_solids, trim_cap
 from fabgen.geometry.curves import helix_points
@@ -144,6 +145,8 @@ def _entities(path: Path) -> dict[str, list[np.ndarray]]:
 def _check(s: Sheets) -> dict[str, int]:
     """Every invariant of the labels of ``s``; returns counts (ids on panels, listed)."""
     per_sheet, topo = _expected(s)
+    lists = _lists(s)
+    labelled = {int(f) for sheet in per_sheet for faces, _, L in sheet for f in faces[L.on_panel]}
     side_assign = s.cp.assignment[_edge_index(s.cp.edges, topo.edges)][topo.face_edges]
     named: list[tuple[int, int]] = []  # (crease, panel) of every mark
     paths = [p for p in s.files if re.fullmatch(r"t_sheet_\d\d\.dxf", p.name)]
@@ -211,7 +214,7 @@ def _check(s: Sheets) -> dict[str, int]:
                 )
                 assert len(near) == 0, p
         if not entries:
-            assert rest == []
+            assert rest == [] and lists[sheet] == []
             continue
         # the parts list: a block inside the margins, spacing clear of every contour
         block = shapely.box(*shapely.MultiLineString([LineString(p) for p in rest]).bounds)
@@ -219,13 +222,14 @@ def _check(s: Sheets) -> dict[str, int]:
         assert shapely.box(margin, margin, w - margin, h - margin).buffer(TOL).contains(block)
         cuts = [Polygon(p) for p in layers["CUT"]]
         assert min(block.distance(c) for c in cuts) >= spacing - 1e-6
-        # each listed panel: its point on it, and it has neighbours to be found by
-        for f, point, panel in entries:
-            assert panel.distance(shapely.Point(point)) <= TOL
-            e = topo.face_edges[f]
-            e = e[topo.interior_edge[e]]
-            across = set(np.where(topo.left_face[e] == f, topo.right_face[e], topo.left_face[e]))
-            assert across or len(s.cp.faces) == 1
+        # the list names exactly the sheet's panels without their id, once each, as engraved
+        listed = lists[sheet]
+        assert sorted(e.id for e in listed) == sorted(f for f, _, _ in entries)
+        text = parts_list_lines(listed)
+        assert len(rest) == sum(len(text_strokes(t, np.zeros(2), 0.0, 1.0)[0]) for t in text)
+        panels = {f: panel for f, _, panel in entries}
+        for e in listed:
+            _check_entry(e, panels[e.id], topo, labelled)
     assert sorted(seen) == list(range(s.cp.n_faces))  # every panel once, on its sheet
     # one mark per crease on a scored sheet, one per panel side on loose panels
     keys = [c for c, _ in named] if s.panels is None else named
@@ -233,15 +237,15 @@ def _check(s: Sheets) -> dict[str, int]:
     return counts
 
 
-def _listed_lines(s: Sheets) -> list[str]:
-    """The parts list's lines as :func:`sheet_drawings` composed them (from its entries)."""
+def _lists(s: Sheets) -> list[list[PartsEntry]]:
+    """The entries of each sheet's parts list, as :func:`sheet_drawings` made them."""
     from fabgen.export import dxf
 
-    got: list[str] = []
-    real = dxf.parts_list_lines  # as dxf.py imported it
+    got: list[list[PartsEntry]] = []
+    real = dxf.parts_list_lines  # as dxf.py imported it: called once per sheet, in order
 
     def spy(entries):
-        got.extend(e.text for e in entries)
+        got.append(list(entries))
         return real(entries)
 
     dxf.parts_list_lines = spy
@@ -249,35 +253,36 @@ def _listed_lines(s: Sheets) -> list[str]:
         sheet_drawings(s.cp, s.layout, "t", panels=s.panels, **MODES[s.mode])
     finally:
         dxf.parts_list_lines = real
+    assert len(got) == s.layout.n_sheets
     return got
+
+
+def _check_entry(e: PartsEntry, panel: Polygon, topo, labelled: set[int]) -> None:
+    """``117 X52 Y131 NEXT TO 116 118``: its point on the panel, rounded to the mm, and its
+    true neighbours, those with engraved ids where it has any."""
+    m = re.fullmatch(r"(\d+) X(\d+) Y(\d+)(?: NEXT TO ([\d ]+))?", e.text)
+    assert m, e.text
+    assert int(m.group(1)) == e.id
+    assert panel.distance(shapely.Point(e.point)) <= TOL
+    assert np.abs(np.array([int(m.group(2)), int(m.group(3))]) - e.point).max() <= 0.5
+    f = e.id
+    sides = topo.face_edges[f]
+    sides = sides[topo.interior_edge[sides]]
+    across = set(
+        np.where(topo.left_face[sides] == f, topo.right_face[sides], topo.left_face[sides])
+    )
+    named = {int(x) for x in (m.group(4) or "").split()}
+    assert named == ((across & labelled) or across)
 
 
 def test_examples(example: Sheets):
     counts = _check(example)
     assert counts["on_panel"] + counts["listed"] == example.cp.n_faces
-    lines = _listed_lines(example)
-    assert len(lines) == counts["listed"]
-    first = [int(t.split()[0]) for t in lines]
-    assert len(set(first)) == len(first)
 
 
 def test_narrow_strips(narrow: Sheets):
     counts = _check(narrow)
-    lines = _listed_lines(narrow)
-    assert len(lines) == counts["listed"]
-    per_sheet, topo = _expected(narrow)
-    labelled = {int(f) for sheet in per_sheet for faces, _, L in sheet for f in faces[L.on_panel]}
-    for t in lines:  # "117 X52 Y131 NEXT TO 116 118": true neighbours, engraved where any are
-        m = re.fullmatch(r"(\d+) X(\d+) Y(\d+)(?: NEXT TO ([\d ]+))?", t)
-        assert m, t
-        f = int(m.group(1))
-        e = topo.face_edges[f]
-        e = e[topo.interior_edge[e]]
-        across = set(np.where(topo.left_face[e] == f, topo.right_face[e], topo.left_face[e]))
-        named = {int(x) for x in (m.group(4) or "").split()}
-        assert named <= across
-        shown = across & labelled
-        assert named == (shown or across)
+    assert counts["on_panel"] + counts["listed"] == narrow.cp.n_faces
 
 
 def test_narrow_strips_list_some_ids():
