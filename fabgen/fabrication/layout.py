@@ -518,12 +518,13 @@ def layout_sheets(
     """
     size = np.asarray(sheet, dtype=float)
     usable = size - 2 * margin
-    if reserve > 0:
+    if reserve > 0 and size.shape == (2,):
         usable = usable - [0.0, reserve + spacing]
     if size.shape != (2,) or np.any(usable <= 0):
         raise LayoutError(
             "fabrication.sheet",
-            f"a {_dims(size)} mm sheet leaves no room inside {margin:g} mm margins",
+            f"a {_dims(size)} mm sheet leaves no room inside {margin:g} mm margins"
+            f"{_reserved(reserve)}",
         )
     pieces = find_pieces(cp)
     for faces in pieces:
