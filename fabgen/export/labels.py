@@ -1,0 +1,540 @@
+"""Engraved labels of the laser sheets: panel ids and fold marks, and the glyphs.
+
+Everything engraved is single-stroke text (:data:`GLYPHS`) placed by its box. Every box
+lies inside its panel at least :data:`EDGE_MARGIN` from the panel's sides (the cut, score
+and perforation lines all run along them) and :data:`LABEL_GAP` from every other box of the
+panel, so no two labels touch and none runs into a line the laser cuts or scores.
+
+- *Fold marks*: an upright ``M`` or ``V`` (turned, an ``M`` reads as ``W`` and a ``V`` as an
+  arrow) beside the side it names, its middle first and then along it, :data:`MARK_HEIGHTS`.
+  A mark wanted once per crease (a scored sheet) that finds no room goes to the panel on the
+  other side; one with no room there either is left out (the crease's line type says the
+  same on a scored sheet; loose panels carry one on each side of a crease).
+- *Panel ids*: along the panel's longest side or across it, at its middle or beside it, as
+  large as fits, never below :data:`MIN_TEXT_HEIGHT`. A panel too small for its id at that
+  height even on its own gets a ring (``o``, the marker) and its id goes into the sheet's
+  parts list (:mod:`fabgen.export.parts_list`).
+
+Panels are placed all at once (numpy, shapely's vectorised predicates); the order of the
+tries and the tie-breaks are fixed, so the same panels get the same labels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+__all__ = [
+    "EDGE_MARGIN",
+    "GLYPHS",
+    "ID_HEIGHTS",
+    "LABEL_GAP",
+    "MARKER_SIZES",
+    "MARK_HEIGHTS",
+    "MIN_TEXT_HEIGHT",
+    "Labels",
+    "place_labels",
+    "text_strokes",
+    "text_width",
+]
+
+#: mm from a panel's sides (cut, score or perforation lines) to any engraved box: the
+#: engraved line is 0.1 to 0.2 mm wide and the beam lands within about 0.1 mm.
+EDGE_MARGIN = 0.5
+#: mm between the boxes of two labels of one panel.
+LABEL_GAP = 0.4
+#: mm: the smallest cap height engraved. Below about 1.5 mm the strokes of single-stroke
+#: digits (0.1 to 0.2 mm wide) run together and a maker misreads 3, 8 and 9.
+MIN_TEXT_HEIGHT = 1.5
+#: mm, panel id heights tried in turn (the largest that fits is engraved).
+ID_HEIGHTS = (3.0, 2.5, 2.0, MIN_TEXT_HEIGHT)
+#: mm, fold mark heights: a lone capital reads down to 1.2 mm.
+MARK_HEIGHTS = (1.5, 1.2)
+#: mm, diameters of the ring that marks a panel whose id is in the parts list.
+MARKER_SIZES = (1.5, 1.0, 0.6)
+#: em between glyphs.
+_TRACKING = 0.25
+_UNIT_BOX = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # times half sizes
+#: mm: a box corner this close to the inset's side is decided by shapely.
+_UNSURE = 1e-9
+
+
+def _ring(n: int = 16) -> list[list[tuple[float, float]]]:
+    t = np.linspace(0.0, 2 * np.pi, n + 1)
+    return [[(0.5 + 0.5 * float(np.cos(a)), 0.5 + 0.5 * float(np.sin(a))) for a in t]]
+
+
+#: Single-stroke glyphs, height 1 em: width and strokes (polylines of (x, y)). ``o`` is the
+#: marker ring; letters are only those the parts list uses, drawn apart from the digits
+#: (``O`` has bevelled corners, unlike ``0``; ``S`` rounded ones, unlike ``5``).
+GLYPHS: dict[str, tuple[float, list[list[tuple[float, float]]]]] = {
+    "0": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)]]),
+    "1": (0.6, [[(0.2, 0.85), (0.35, 1), (0.35, 0)]]),
+    "2": (0.6, [[(0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5), (0, 0), (0.6, 0)]]),
+    "3": (0.6, [[(0, 1), (0.6, 1), (0.6, 0), (0, 0)], [(0.1, 0.5), (0.6, 0.5)]]),
+    "4": (0.6, [[(0, 1), (0, 0.5), (0.6, 0.5)], [(0.6, 1), (0.6, 0)]]),
+    "5": (0.6, [[(0.6, 1), (0, 1), (0, 0.5), (0.6, 0.5), (0.6, 0), (0, 0)]]),
+    "6": (0.6, [[(0.6, 1), (0, 1), (0, 0), (0.6, 0), (0.6, 0.5), (0, 0.5)]]),
+    "7": (0.6, [[(0, 1), (0.6, 1), (0.6, 0)]]),
+    "8": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)], [(0, 0.5), (0.6, 0.5)]]),
+    "9": (0.6, [[(0.6, 0.5), (0, 0.5), (0, 1), (0.6, 1), (0.6, 0), (0, 0)]]),
+    "M": (0.7, [[(0, 0), (0, 1), (0.35, 0.45), (0.7, 1), (0.7, 0)]]),
+    "V": (0.7, [[(0, 1), (0.35, 0), (0.7, 1)]]),
+    "-": (0.5, [[(0.1, 0.5), (0.4, 0.5)]]),
+    " ": (0.35, []),
+    "o": (1.0, _ring()),
+    "A": (0.6, [[(0, 0), (0.3, 1), (0.6, 0)], [(0.12, 0.4), (0.48, 0.4)]]),
+    "D": (0.6, [[(0, 0), (0, 1), (0.35, 1), (0.6, 0.75), (0.6, 0.25), (0.35, 0), (0, 0)]]),
+    "E": (0.55, [[(0.55, 0), (0, 0), (0, 1), (0.55, 1)], [(0, 0.5), (0.4, 0.5)]]),
+    "F": (0.55, [[(0, 0), (0, 1), (0.55, 1)], [(0, 0.5), (0.4, 0.5)]]),
+    "H": (0.6, [[(0, 0), (0, 1)], [(0.6, 0), (0.6, 1)], [(0, 0.5), (0.6, 0.5)]]),
+    "I": (0.2, [[(0.1, 0), (0.1, 1)]]),
+    "L": (0.55, [[(0, 1), (0, 0), (0.55, 0)]]),
+    "N": (0.6, [[(0, 0), (0, 1), (0.6, 0), (0.6, 1)]]),
+    "O": (
+        0.6,
+        [
+            [
+                (0.15, 0),
+                (0.45, 0),
+                (0.6, 0.2),
+                (0.6, 0.8),
+                (0.45, 1),
+                (0.15, 1),
+                (0, 0.8),
+                (0, 0.2),
+                (0.15, 0),
+            ]
+        ],
+    ),  # fmt: skip
+    "P": (0.6, [[(0, 0), (0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5)]]),
+    "R": (0.6, [[(0, 0), (0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5)], [(0.2, 0.5), (0.6, 0)]]),
+    "S": (
+        0.6,
+        [
+            [
+                (0.6, 0.9),
+                (0.5, 1),
+                (0.1, 1),
+                (0, 0.9),
+                (0, 0.6),
+                (0.1, 0.5),
+                (0.5, 0.5),
+                (0.6, 0.4),
+                (0.6, 0.1),
+                (0.5, 0),
+                (0.1, 0),
+                (0, 0.1),
+            ]
+        ],
+    ),  # fmt: skip
+    "T": (0.6, [[(0, 1), (0.6, 1)], [(0.3, 1), (0.3, 0)]]),
+    "W": (0.8, [[(0, 1), (0.2, 0), (0.4, 0.6), (0.6, 0), (0.8, 1)]]),
+    "X": (0.6, [[(0, 0), (0.6, 1)], [(0, 1), (0.6, 0)]]),
+    "Y": (0.6, [[(0, 1), (0.3, 0.5), (0.6, 1)], [(0.3, 0.5), (0.3, 0)]]),
+}
+
+
+@lru_cache(maxsize=4096)
+def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Strokes and box of :func:`text_strokes` before the turn and the shift (cached).
+
+    Returns:
+        Read-only polylines ``(k, 2) mm`` and the box ``(4, 2) mm``, both about the box's
+        middle.
+    """
+    chars = [c for c in text if c in GLYPHS]
+    width = text_width(text)
+    origin = np.array([width / 2, 0.5])
+    out, x = [], 0.0
+    for c in chars:
+        advance, strokes = GLYPHS[c]
+        for line in strokes:
+            out.append((np.asarray(line, dtype=float) + [x, 0.0] - origin) * height)
+        x += advance + _TRACKING
+    box = (np.array([[0, 0], [width, 0], [width, 1], [0, 1]], dtype=float) - origin) * height
+    for a in (*out, box):
+        a.flags.writeable = False
+    return tuple(out), box
+
+
+def text_width(text: str) -> float:
+    """Width of a text of height 1 (em)."""
+    chars = [c for c in text if c in GLYPHS]
+    return sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
+
+
+def _rotation(angle: float) -> np.ndarray:
+    return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+
+
+def _placed_text(text: str, centre: np.ndarray, angle: float, height: float) -> list[np.ndarray]:
+    """The polylines of :func:`text_strokes` without the box."""
+    lines, _ = _local_text(text, height)
+    if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
+        return [p + centre for p in lines]
+    rot = _rotation(angle)
+    return [p @ rot.T + centre for p in lines]
+
+
+def text_strokes(
+    text: str, centre: np.ndarray, angle: float, height: float
+) -> tuple[list[np.ndarray], Polygon]:
+    """Single-stroke text centred on a point.
+
+    Args:
+        text: characters of :data:`GLYPHS` (others are skipped).
+        centre: ``(2,) mm``: the middle of the text's box.
+        angle: rad, direction of the baseline.
+        height: mm, cap height.
+
+    Returns:
+        Polylines ``(k, 2) mm`` and the text's box (shapely polygon, mm).
+    """
+    _, box = _local_text(text, height)
+    return _placed_text(text, centre, angle, height), Polygon(box @ _rotation(angle).T + centre)
+
+
+def _readable(angle):
+    """The same line direction turned into ``(-90, 90]`` degrees, for text read from below.
+
+    ``angle``: rad, a float or an array (returned as the same).
+    """
+    out = np.pi / 2 - np.remainder(np.pi / 2 - angle, np.pi)
+    return float(out) if np.ndim(out) == 0 else out
+
+
+@dataclass(frozen=True)
+class _Inset:
+    """Panels moved inwards by ``offset``, as shapely polygons and as half-planes.
+
+    Attributes:
+        polygons: ``(f,)`` shapely polygons (the mitre buffer, as ``Polygon.buffer``).
+        normal: ``(f, k, 2)`` inward unit normals of the panel's sides.
+        level: ``(f, k) mm``: inside where ``normal . x >= level`` for every side.
+        convex: ``(f,) bool``: strictly convex panels, where the half-planes are the inset.
+    """
+
+    polygons: np.ndarray
+    normal: np.ndarray
+    level: np.ndarray
+    convex: np.ndarray
+
+    @classmethod
+    def of(cls, quads: np.ndarray, polys: np.ndarray, offset: float) -> _Inset:
+        inner = shapely.buffer(polys, -offset, quad_segs=16, join_style="mitre")
+        d = np.roll(quads, -1, axis=1) - quads
+        length = np.linalg.norm(d, axis=2, keepdims=True)
+        normal = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.where(length > 0, length, 1.0)
+        level = np.einsum("fki,fki->fk", normal, quads) + offset
+        turn = (
+            d[..., 0] * np.roll(d, -1, axis=1)[..., 1] - d[..., 1] * np.roll(d, -1, axis=1)[..., 0]
+        )
+        return cls(
+            inner, normal, level, np.all(turn > 0, axis=1) & np.all(length[..., 0] > 0, axis=1)
+        )
+
+    def contains(self, idx: np.ndarray, corners: np.ndarray) -> np.ndarray:
+        """``(p,) bool``: inset ``idx`` holds the box ``corners`` ``(p, 4, 2)``.
+
+        Convex panels by their half-planes; a corner within :data:`_UNSURE` of a side, and
+        other panels, by shapely's ``contains`` (the box on the boundary is inside).
+        """
+        margin = np.einsum("pci,pki->pck", corners, self.normal[idx]) - self.level[idx][:, None]
+        worst = margin.min(axis=(1, 2))
+        ok = worst > _UNSURE
+        unsure = (np.abs(worst) <= _UNSURE) | ~self.convex[idx]
+        if unsure.any():
+            ok[unsure] = shapely.contains(
+                self.polygons[idx[unsure]], shapely.polygons(corners[unsure])
+            )
+        return ok
+
+
+def _first_fit(
+    inner: _Inset, avoid: list[np.ndarray], tries: list[np.ndarray], todo: np.ndarray
+) -> np.ndarray:
+    """Index of the first box of each panel that fits, -1 where none does.
+
+    Args:
+        inner: where boxes must lie.
+        avoid: ``(f,)`` shapely polygons (or None) each box must keep :data:`LABEL_GAP` from.
+        tries: boxes ``(f, 4, 2) mm`` to try in turn.
+        todo: ``(f,) bool``: panels that want a box.
+    """
+    chosen = np.full(len(todo), -1)
+    pending = np.flatnonzero(todo)
+    for k, corners in enumerate(tries):
+        if len(pending) == 0:
+            break
+        ok = inner.contains(pending, corners[pending])
+        inside = np.flatnonzero(ok)  # only those can still clash with the earlier boxes
+        if avoid and len(inside):
+            box = shapely.polygons(corners[pending[inside]])
+            for other in avoid:
+                # NaN (no box there) compares False: nothing to avoid
+                ok[inside] &= ~(shapely.distance(box, other[pending[inside]]) < LABEL_GAP)
+        chosen[pending[ok]] = k
+        pending = pending[~ok]
+    return chosen
+
+
+#: mm from a mark's box to the side it names: a little more than EDGE_MARGIN, so that whether
+#: the box fits never hangs on round-off at that side.
+_MARK_OFFSET = EDGE_MARGIN + 0.1
+#: Where along its side a mark is tried, in turn at each height: the middle first.
+_MARK_PLACES = (0.5, 0.3, 0.7, 0.15, 0.85)
+
+
+def _mark_centres(
+    a: np.ndarray, b: np.ndarray, width: np.ndarray, h: float, t: float
+) -> np.ndarray:
+    """Middles ``(f, 2) mm`` of upright marks of height ``h`` beside sides ``a -> b``.
+
+    Args:
+        a, b: ``(f, 2) mm`` the sides' ends (counter-clockwise panels: inwards is left).
+        width: ``(f,)`` em, the marks' widths.
+        h: mm, the marks' height.
+        t: where along the side (0 at ``a``, 1 at ``b``).
+    """
+    d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    reach = 0.5 * h * (np.abs(n[:, 0]) * width + np.abs(n[:, 1]))  # half-extent along n
+    return a + t * (b - a) + n * (_MARK_OFFSET + reach)[:, None]
+
+
+@dataclass(frozen=True)
+class Labels:
+    """What :func:`place_labels` engraved on each panel.
+
+    Attributes:
+        strokes: per panel, polylines ``(k, 2) mm``: its marks (in side order), then its id
+            or marker.
+        texts: per panel, the text of each label (``"M"``, ``"V"``, the id, or ``"o"``).
+        boxes: per panel, each label's box (shapely polygons, mm), as ``texts``.
+        sides: per panel, the side each label names (a mark: ``j`` for corner ``j`` to
+            ``j + 1``; an id or a marker: -1), as ``texts``.
+        on_panel: ``(f,) bool``: the id is engraved on the panel; elsewhere it belongs in
+            the parts list.
+        point: ``(f, 2) mm``: where the id or the marker sits (the panel's middle where
+            neither fits).
+    """
+
+    strokes: list[list[np.ndarray]]
+    texts: list[list[str]]
+    boxes: list[list[Polygon]]
+    sides: list[list[int]]
+    on_panel: np.ndarray
+    point: np.ndarray
+
+    @property
+    def listed(self) -> np.ndarray:
+        """``(l,) int``: panels (local indices) whose ids go into the parts list."""
+        return np.flatnonzero(~self.on_panel)
+
+
+@dataclass
+class _Board:
+    """Labels as they are placed: strokes, texts and boxes per panel, boxes per round."""
+
+    strokes: list[list[np.ndarray]]
+    texts: list[list[str]]
+    boxes: list[list[Polygon]]
+    sides: list[list[int]]
+    rounds: list[np.ndarray]  # (f,) object arrays of boxes (None: nothing), for _first_fit
+
+    @classmethod
+    def empty(cls, f: int) -> _Board:
+        return cls(*([[] for _ in range(f)] for _ in range(4)), [])
+
+    def add(
+        self, i: int, text: str, centre: np.ndarray, angle: float, h: float, side: int = -1
+    ) -> Polygon:
+        lines, box = text_strokes(text, centre, angle, h)
+        self.strokes[i] += lines
+        self.texts[i].append(text)
+        self.boxes[i].append(box)
+        self.sides[i].append(side)
+        return box
+
+    def clear(self, i: int) -> None:
+        self.strokes[i], self.texts[i], self.boxes[i], self.sides[i] = [], [], [], []
+
+    def every_box(self) -> list[np.ndarray]:
+        """Rounds that hold every box placed so far (the m-th box of each panel in round m)."""
+        most = max((len(b) for b in self.boxes), default=0)
+        out = []
+        for m in range(most):
+            r = np.full(len(self.boxes), None, dtype=object)
+            for i, b in enumerate(self.boxes):
+                if m < len(b):
+                    r[i] = b[m]
+            out.append(r)
+        return out
+
+
+def _marks(
+    board: _Board,
+    quads: np.ndarray,
+    letters: np.ndarray,
+    inner: _Inset,
+    todo: np.ndarray,
+    done: np.ndarray,
+) -> None:
+    """Fold marks of the ``todo`` panels, side by side, each clear of the boxes so far.
+
+    ``done`` ``(f, k) bool`` is set where a mark is placed.
+    """
+    f, k = letters.shape
+    for j in range(k):
+        want = todo & (letters[:, j] != "")
+        if not want.any():
+            continue
+        a, b = quads[:, j], quads[:, (j + 1) % k]
+        width = np.array([GLYPHS[c][0] if c else 1.0 for c in letters[:, j]])
+        heights = [h for h in MARK_HEIGHTS for _ in _MARK_PLACES]
+        centres = [_mark_centres(a, b, width, h, t) for h in MARK_HEIGHTS for t in _MARK_PLACES]
+        tries = [
+            c[:, None] + _UNIT_BOX * (0.5 * h * np.stack([width, np.ones(f)], axis=1))[:, None]
+            for c, h in zip(centres, heights, strict=True)
+        ]
+        chosen = _first_fit(inner, board.rounds, tries, want)
+        placed = np.full(f, None, dtype=object)
+        for i in np.flatnonzero(chosen >= 0):
+            c = chosen[i]
+            placed[i] = board.add(i, str(letters[i, j]), centres[c][i], 0.0, heights[c], j)
+            done[i, j] = True
+        board.rounds.append(placed)
+
+
+#: Where an id is tried about the middle of its panel, in text heights (along its
+#: baseline, across it): the middle first, then off it so that the marks keep their room.
+_ID_SHIFTS = ((0.0, 0.0), (0.0, 0.7), (0.0, -0.7), (0.7, 0.0), (-0.7, 0.0))
+
+
+def _text_tries(
+    texts: list[str],
+    centre: np.ndarray,
+    angles: tuple[np.ndarray, ...],
+    heights,
+    shifts=((0.0, 0.0),),
+) -> tuple[list[np.ndarray], list[tuple[float, int, np.ndarray]]]:
+    """Boxes ``(f, 4, 2)`` of a text per panel at each height, angle and shift, in turn.
+
+    Returns:
+        The boxes, and ``(height, angle index, middles (f, 2) mm)`` of each try.
+    """
+    half = 0.5 * np.stack([[text_width(t) for t in texts], np.ones(len(texts))], axis=1)
+    unit = _UNIT_BOX * half[:, None]  # (f, 4, 2): the box of height 1 about its middle
+    tries, which = [], []
+    for h in heights:
+        for q, ang in enumerate(angles):
+            c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
+            local = unit * h
+            x = local[..., 0] * c - local[..., 1] * s
+            y = local[..., 0] * s + local[..., 1] * c
+            box = np.stack([x, y], axis=-1)
+            for du, dv in shifts:
+                mid = centre
+                if du or dv:
+                    mid = centre + h * np.concatenate([du * c - dv * s, du * s + dv * c], axis=1)
+                tries.append(box + mid[:, None])
+                which.append((h, q, mid))
+    return tries, which
+
+
+def _primary(
+    board: _Board,
+    texts: list[str],
+    centre: np.ndarray,
+    angles: tuple[np.ndarray, ...],
+    heights,
+    inner: _Inset,
+    todo: np.ndarray,
+    shifts=((0.0, 0.0),),
+) -> np.ndarray:
+    """The id (or marker) of the ``todo`` panels, clear of the boxes so far; ``(f,) bool``."""
+    tries, which = _text_tries(texts, centre, angles, heights, shifts)
+    chosen = _first_fit(inner, board.rounds, tries, todo)
+    placed = np.full(len(texts), None, dtype=object)
+    for i in np.flatnonzero(chosen >= 0):
+        h, q, mid = which[chosen[i]]
+        placed[i] = board.add(i, texts[i], mid[i], float(angles[q][i]), h)
+    board.rounds.append(placed)
+    return chosen >= 0
+
+
+def place_labels(
+    quads: np.ndarray, letters: np.ndarray, ids: np.ndarray, twins: np.ndarray | None = None
+) -> Labels:
+    """Fold marks and ids inside counter-clockwise panels, every panel at once.
+
+    A panel whose id fits on its own at :data:`MIN_TEXT_HEIGHT` (at least
+    :data:`EDGE_MARGIN` inside it) gets it: first its marks and then the id, as large as
+    fits :data:`LABEL_GAP` from them (at the middle or beside it); where the marks leave no
+    room, the id at the least
+    height first and then the marks that still fit. Any other panel gets the marker ring at
+    its middle, as large as fits, and then its marks; its id goes into the parts list. Ids
+    stand at the middle of the inset panel, along the longest side or across it; whether an
+    id fits does not depend on how the panel is turned on the sheet (the marks, upright on
+    the sheet, do). Last, a mark with no room on its panel goes to the other side of its
+    crease (``twins``), where that has room.
+
+    Args:
+        quads: ``(f, k, 2) mm`` panel corners on the sheet.
+        letters: ``(f, k) str``: ``"M"``, ``"V"`` or ``""`` for side ``j`` (corner ``j`` to
+            ``j + 1``).
+        ids: ``(f,) int``, the engraved ids.
+        twins: ``(f, k, 2) int``: the panel and side across side ``j`` (-1: none), for
+            marks wanted once per crease; None: no second try.
+
+    Returns:
+        The labels of every panel.
+    """
+    f = len(quads)
+    board = _Board.empty(f)
+    if f == 0:
+        return Labels([], [], [], [], np.zeros(0, dtype=bool), np.zeros((0, 2)))
+    polys = shapely.polygons(quads)
+    inner = _Inset.of(quads, polys, EDGE_MARGIN)
+    has_room = ~shapely.is_empty(inner.polygons)
+    middle = shapely.get_coordinates(shapely.centroid(polys))
+    centre = middle.copy()
+    centre[has_room] = shapely.get_coordinates(shapely.centroid(inner.polygons[has_room]))
+    side = np.roll(quads, -1, axis=1) - quads
+    longest = side[np.arange(f), np.argmax(np.linalg.norm(side, axis=2), axis=1)]
+    base = _readable(np.arctan2(longest[:, 1], longest[:, 0]))
+    angles = (base, _readable(base + np.pi / 2))
+    texts = [str(int(i)) for i in ids]
+    alone, _ = _text_tries(texts, centre, angles, (MIN_TEXT_HEIGHT,))
+    fits = _first_fit(inner, [], alone, has_room) >= 0
+    done = np.zeros(letters.shape, dtype=bool)
+    # ids that fit: marks first, then the id as large as fits between them
+    _marks(board, quads, letters, inner, fits, done)
+    got = _primary(board, texts, centre, angles, ID_HEIGHTS, inner, fits, _ID_SHIFTS)
+    # where the marks crowd the id out: the id at the least height, then the marks again
+    again = fits & ~got
+    for i in np.flatnonzero(again):
+        board.clear(i)
+    done[again] = False
+    board.rounds = []
+    _primary(board, texts, centre, angles, (MIN_TEXT_HEIGHT,), inner, again)
+    # panels too small for their id: the marker, then the marks
+    rings = ["o"] * f
+    ring = _primary(board, rings, centre, (np.zeros(f),), MARKER_SIZES, inner, has_room & ~fits)
+    _marks(board, quads, letters, inner, again | ~fits, done)
+    if twins is not None:
+        # marks with no room on their panel, on the other side of the crease
+        i, j = np.nonzero((letters != "") & ~done & (twins[..., 0] >= 0))
+        p, k = twins[i, j, 0], twins[i, j, 1]
+        free = letters[p, k] == ""  # that side wants no mark of its own
+        other = np.full(letters.shape, "", dtype=letters.dtype)
+        other[p[free], k[free]] = letters[i[free], j[free]]
+        board.rounds = board.every_box()
+        _marks(board, quads, other, inner, (other != "").any(axis=1), np.zeros_like(done))
+    point = np.where((fits | ring)[:, None], centre, middle)
+    return Labels(board.strokes, board.texts, board.boxes, board.sides, fits, point)
