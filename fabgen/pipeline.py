@@ -321,12 +321,12 @@ def fabricate(
         The report's fabrication figures.
     """
     from fabgen.fabrication.interference import to_report
-    from fabgen.fabrication.panels import panel_solids, trim_cap
+    from fabgen.fabrication.panels import as_made, panel_solids, trim_cap
 
     fab = plan.loaded.config.fabrication
     cp, name, timings = plan.cp, plan.loaded.name, plan.timings
     sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
-    gap = 0.0 if fab.hinge == "membrane" else fab.hinge_gap
+    gap = 0.0 if fab.hinge == "scored" else fab.hinge_gap
     with _timed(timings, "panels", progress):
         coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
         wanted = np.radians(fab.max_fold_angle)
@@ -334,6 +334,7 @@ def fabricate(
         if cap < wanted:  # a little short of the limit, so no panel's back is a knife edge
             cap = max(cap - np.radians(CAP_MARGIN_DEG), 0.5 * cap)
         panels = panel_solids(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap)
+        panels = as_made(panels, fab.hinge)  # swept and written as they will be made
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
     if cap < wanted:
         plan.warnings.append(
@@ -345,7 +346,7 @@ def fabricate(
         result = _sweep_motion(plan, panels, np.abs(plan.folded.motion.driver_angle))
         sweep_report = to_report(result)
     figures.update(_interference_figures(sweep_report, result))
-    if formats & {"step", "stl"}:
+    if formats & {"step", "stl"} and fab.hinge != "scored":  # a scored sheet is not printed
         _write_solids(plan, stage, formats, panels, progress)
     if "dxf" in formats:
         from fabgen.export.dxf import write_laser_files

@@ -299,12 +299,17 @@ class FabricationConfig(_Model):
 
     Attributes:
         thickness: mm, panel thickness.
-        hinge: ``membrane`` (panels on a continuous sheet: fabric, paper, film), ``flexure``
-            (thin printed strips join neighbours: one printable body) or ``none`` (loose
-            panels with a hinge gap).
+        hinge: how the panels are joined, named for what the maker does. ``membrane``
+            (default): rigid panels cut one by one from board and glued on a continuous
+            sheet (fabric, paper, film) that is cut on its own and marked where each panel
+            goes; ``scored``: one thin sheet that folds itself (paper, card, polypropylene),
+            cut as one outline with scored and perforated creases, ``thickness`` being the
+            sheet's (no STL or STEP: nothing is printed); ``flexure``: thin printed strips
+            join neighbours (one printable body); ``none``: loose panels with a hinge gap.
         hinge_layer: mm, membrane or flexure thickness.
-        hinge_gap: mm, gap between neighbouring panels for ``flexure`` and ``none`` (printed
-            or loose panels must not touch); membrane panels meet at the crease.
+        hinge_gap: mm, gap between neighbouring panels at every crease for ``membrane``,
+            ``flexure`` and ``none`` (room for the membrane or flexure to bend; laser-cut
+            panels need it wider than the kerf); a scored sheet has none.
         max_fold_angle: degrees, the crease fold the panels are trimmed for; capped below 180.
         kerf: mm, laser kerf, compensated on cut contours.
         sheet: mm, ``[width, height]`` of the laser bed; the layout spills onto more sheets.
@@ -312,7 +317,7 @@ class FabricationConfig(_Model):
     """
 
     thickness: Annotated[float, Field(gt=0, le=100)] = 3.0
-    hinge: Literal["membrane", "flexure", "none"] = "membrane"
+    hinge: Literal["membrane", "scored", "flexure", "none"] = "membrane"
     hinge_layer: Annotated[float, Field(gt=0, le=10)] = 0.4
     hinge_gap: Annotated[float, Field(gt=0, le=10)] = 0.4
     max_fold_angle: Annotated[float, Field(gt=0, lt=180)] = 170.0

@@ -2,19 +2,26 @@
 
 What is on a sheet depends on how the structure is made (``fabrication.hinge``):
 
-- *scored sheet* (``membrane`` and ``flexure``): each piece of the crease pattern is cut
+- *scored sheet* (``scored``, and ``flexure``): each piece of the crease pattern is cut
   out whole (``CUT``: its outline, moved outwards by kerf/2); valley creases are scored on
   the front, the side that faces the laser (``SCORE_VALLEY``, one line per crease); mountain
   creases would need the score on the back, so they are perforated instead: through-cut
   dashes with uncut bridges, one at each end (``PERFORATE``). With ``mountain="score"``
   they are whole lines on ``SCORE_MOUNTAIN`` instead, to be scored from the back (turn the
   sheet over and mirror that layer in the laser software).
-- *loose panels* (``none``, or ``cut_panels=True`` for rigid boards): every panel is cut
-  on its own (``CUT``: the back face of the tapered panel, the prism a vertical beam can
-  cut that clears every taper, moved outwards by kerf/2); there is no outline and nothing
-  is scored, the creases lie in the gaps.
-- ``membrane`` adds ``<name>_membrane_NN.dxf``: the hinge sheet's outline (``MEMBRANE``,
-  kerf-compensated) of every piece at the same place, so the two materials register.
+- *rigid panels* (``membrane`` and ``none``, or ``cut_panels=True``): every panel is cut
+  on its own from board (``CUT``: one closed contour per panel, the back face of the
+  tapered panel, i.e. the straight prism a vertical beam can cut that clears every taper,
+  moved outwards by kerf/2); there is no outline and nothing is scored, the creases lie in
+  the gaps.
+- ``membrane`` adds ``<name>_membrane_NN.dxf``, one per laser sheet: the hinge sheet's
+  outline (``MEMBRANE``, kerf-compensated) of every piece at the same place, and on
+  ``ENGRAVE`` each panel's place (its outline, one closed contour per panel, and with
+  ``labels`` its id) so that every panel is glued on where it belongs. Both sheets of a
+  membrane build are drawn as seen from the back, the side the panels go on (mirrored
+  left to right on the sheet, text still readable, fold marks as seen from that side): the
+  membrane is engraved on the face the panels are glued to, and the boards on the panels'
+  outer faces, so nothing is turned over and no mark is hidden under glue.
 
 ``ENGRAVE`` (with ``labels``) carries single-stroke panel ids (the crease pattern's face
 ids) and fold marks, a small upright ``M`` or ``V`` beside the crease it names: one per crease
@@ -41,8 +48,9 @@ import numpy as np
 import shapely
 from ezdxf.sections.classes import REQ_R2004, REQUIRED_CLASSES
 from shapely.geometry import Polygon
+from shapely.geometry.polygon import orient
 
-from fabgen.fabrication.layout import SheetLayout, kerf_offset
+from fabgen.fabrication.layout import Placement, SheetLayout, kerf_offset
 from fabgen.fabrication.panels import PanelSolids, degenerate_panels
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern, topology
@@ -468,7 +476,7 @@ def sheet_drawings(
     cp: CreasePattern,
     layout: SheetLayout,
     name: str,
-    hinge: Literal["membrane", "flexure", "none"] = "membrane",
+    hinge: Literal["membrane", "scored", "flexure", "none"] = "membrane",
     labels: bool = True,
     panels: PanelSolids | None = None,
     cut_panels: bool | None = None,
@@ -482,8 +490,9 @@ def sheet_drawings(
         name: design name, the start of every file stem.
         hinge: ``fabrication.hinge``.
         labels: engrave panel ids and fold marks.
-        panels: the tapered panels (``(f, 8, 3) mm``); needed when panels are cut.
-        cut_panels: cut every panel on its own; default ``hinge == "none"``.
+        panels: the panels (``(f, 8, 3) mm``, tapered or straight: their back quads are
+            cut); needed when panels are cut.
+        cut_panels: cut every panel on its own; default for ``membrane`` and ``none``.
         mountain: ``perforate`` (default) or ``score`` (whole lines, from the back).
 
     Returns:
@@ -491,15 +500,16 @@ def sheet_drawings(
         (``<name>_membrane_NN``), one per laser sheet.
 
     Raises:
-        ValueError: ``cut_panels`` without ``panels``, or an unknown ``mountain``.
+        ValueError: ``cut_panels`` or ``membrane`` without ``panels``, or an unknown
+            ``mountain``.
         GeometryError: a panel too thick to keep a back face, or panel contours that run
             into each other after the kerf offset (the hinge gap is not wider than the kerf).
     """
     if mountain not in ("perforate", "score"):
         raise ValueError(f"mountain must be 'perforate' or 'score', got {mountain!r}")
-    cut_panels = hinge == "none" if cut_panels is None else cut_panels
-    if cut_panels and panels is None:
-        raise ValueError("cutting panels needs the panel solids (panels=...)")
+    cut_panels = hinge in ("membrane", "none") if cut_panels is None else cut_panels
+    if (cut_panels or hinge == "membrane") and panels is None:
+        raise ValueError("cutting panels or marking them on a membrane needs panels=...")
     kerf = layout.kerf
     topo = topology(cp.faces, cp.n_vertices)
     side_assign = cp.assignment[_edge_index(cp.edges, topo.edges)][topo.face_edges]
@@ -518,11 +528,14 @@ def sheet_drawings(
     for k, (faces, place) in enumerate(zip(layout.pieces, layout.placements, strict=True)):
         out = sheets[place.sheet]
         outline = kerf_offset(layout.outlines[k], kerf)
-        if hinge == "membrane":
-            membranes[place.sheet] += _contour_strokes(place.apply_polygon(outline), "MEMBRANE")
+        if hinge == "membrane":  # both sheets seen from the panels' side
+            place = _FromBack(place, layout.sheet_size[0])
+            assert panels is not None
+            membranes[place.sheet] += _membrane_strokes(faces, place, outline, panels, labels)
         if cut_panels:
             assert panels is not None
-            out += _panel_strokes(cp, faces, place, panels, kerf, side_assign, labels)
+            assign = _seen_from_back(side_assign) if hinge == "membrane" else side_assign
+            out += _panel_strokes(cp, faces, place, panels, kerf, assign, labels)
             continue
         out += _crease_strokes(cp, faces, xy_all, mountain)
         if labels:
@@ -538,6 +551,59 @@ def sheet_drawings(
     if hinge != "membrane":
         extra = []
     return main, extra
+
+
+@dataclass(frozen=True)
+class _FromBack:
+    """A placement followed by the mirror ``x -> width - x`` of its sheet: the sheet seen
+    from the back. Contours come out counter-clockwise again, as on any sheet."""
+
+    place: Placement
+    width: float
+
+    @property
+    def sheet(self) -> int:
+        return self.place.sheet
+
+    def apply(self, xy: np.ndarray) -> np.ndarray:
+        """Crease-pattern points ``(..., 2) mm`` -> mirrored sheet points (clockwise now)."""
+        out = self.place.apply(xy)
+        out[..., 0] = self.width - out[..., 0]
+        return out
+
+    def apply_polygon(self, poly: Polygon) -> Polygon:
+        return orient(shapely.transform(poly, self.apply), 1.0)
+
+
+def _seen_from_back(side_assign: np.ndarray) -> np.ndarray:
+    """Crease letters as seen from the back: a mountain there is a valley."""
+    return np.where(side_assign == "M", "V", np.where(side_assign == "V", "M", side_assign))
+
+
+def _placed_quads(place, quads: np.ndarray) -> np.ndarray:
+    """``(f, 4, 2)`` crease-pattern quads on the sheet, counter-clockwise (a mirrored
+    placement reverses them: corner order ``3, 2, 1, 0``, so side ``j`` is old ``2 - j``)."""
+    out = place.apply(quads)
+    return out[:, ::-1] if isinstance(place, _FromBack) else out
+
+
+def _placed_letters(place, letters: np.ndarray) -> np.ndarray:
+    """Side letters ``(f, 4)`` in the side order of :func:`_placed_quads`."""
+    return letters[:, [2, 1, 0, 3]] if isinstance(place, _FromBack) else letters
+
+
+def _membrane_strokes(
+    faces: np.ndarray, place, outline: Polygon, panels: PanelSolids, labels: bool
+) -> list[Stroke]:
+    """A membrane piece: where each panel goes (``ENGRAVE``: its outline, one closed
+    contour per panel, exactly the panel as cut, and its id), then the outline to cut
+    (``MEMBRANE``, kerf-compensated)."""
+    quads = _placed_quads(place, panels.vertices[faces, 4:, :2])
+    out = [Stroke("ENGRAVE", q, closed=True) for q in quads]
+    if labels:
+        lines = _labels(quads, np.full(quads.shape[:2], "", dtype=str), faces)
+        out += [Stroke("ENGRAVE", p) for panel in lines for p in panel]
+    return out + _contour_strokes(place.apply_polygon(outline), "MEMBRANE")
 
 
 def _edge_index(edges: np.ndarray, wanted: np.ndarray) -> np.ndarray:
@@ -612,9 +678,9 @@ def _panel_strokes(
     cuts = [s for contour in contours for s in _contour_strokes(contour, "CUT")]
     if not labels:
         return cuts
-    quads = np.array([place.apply(panels.vertices[f, 4:, :2]) for f in faces])
+    quads = _placed_quads(place, panels.vertices[faces, 4:, :2])
     marked = np.isin(side_assign[faces], ("M", "V"))
-    letters = np.where(marked, side_assign[faces], "").astype(str)
+    letters = _placed_letters(place, np.where(marked, side_assign[faces], "").astype(str))
     lines = _labels(quads.reshape(len(faces), 4, 2), letters, faces)
     return [Stroke("ENGRAVE", p) for panel in lines for p in panel] + cuts
 
@@ -742,7 +808,7 @@ def write_laser_files(
     cp: CreasePattern,
     layout: SheetLayout,
     name: str,
-    hinge: Literal["membrane", "flexure", "none"] = "membrane",
+    hinge: Literal["membrane", "scored", "flexure", "none"] = "membrane",
     labels: bool = True,
     panels: PanelSolids | None = None,
     cut_panels: bool | None = None,

@@ -4,10 +4,14 @@ Meshes come straight from the exact polyhedra (12 triangles per hexahedron, outw
 through a general tessellator: ``<name>_flat.stl`` is the flat layout laid front-down for
 printing (the hinge surface on the bed, lowest z at 0); with ``hinge: flexure`` the panels
 and the flexure strips are unioned by manifold3d into one watertight body per sheet, and its
-triangles are put in a canonical order. Without strips (and in ``<name>_folded.stl``, the
-designed state in the input curve's coordinates) nothing is unioned: the hexahedra's own
-triangles are written panel by panel, an order fixed by the input. Files are binary STL
-written with numpy and a fixed header, so the same input gives the same bytes."""
+triangles are put in a canonical order. Without strips the panels are separate parts (to be
+glued on a membrane, or loose): each is its own closed shell, spread apart from the layout's
+middle until every two are more than :data:`PRINT_GAP` apart, so that a slicer keeps them
+apart. ``<name>_folded.stl`` is the designed state in the input curve's coordinates, the
+panels as made (neighbours apart by the hinge gap, so every shell is closed and no edge is
+shared). Without a union, the hexahedra's own triangles are written panel by panel, an order
+fixed by the input. Files are binary STL written with numpy and a fixed header, so the same
+input gives the same bytes."""
 
 from __future__ import annotations
 
@@ -23,6 +27,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import manifold3d
 
 __all__ = [
+    "PRINT_GAP",
     "SLIVER_ULPS",
     "STL_HEADER",
     "flat_manifold",
@@ -33,6 +38,10 @@ __all__ = [
     "stl_files",
     "write_stl",
 ]
+
+#: mm, the least gap between separate printed parts in a flat print (over two extrusion
+#: widths of a 0.4 mm nozzle, so that neither the first layer nor the slicer joins them).
+PRINT_GAP = 1.0
 
 #: The 80-byte binary STL header (no time stamp).
 STL_HEADER = b"fabgen binary STL, units mm".ljust(80, b" ")
@@ -209,17 +218,22 @@ def stl_files(
     flat: np.ndarray,
     designed: np.ndarray,
     strips: np.ndarray | None = None,
+    print_gap: float = PRINT_GAP,
 ) -> list[Path]:
     """Write ``<name>_flat.stl`` (print layout) and ``<name>_folded.stl`` (designed state).
 
     Args:
         directory: an existing folder.
         name: the file stem.
-        flat: ``(f, 8, 3) float, mm``: panels in the crease pattern (``PanelSolids.vertices``).
-        designed: ``(f, 8, 3) float, mm``: panels in the designed state.
+        flat: ``(f, 8, 3) float, mm``: panels in the crease pattern (``PanelSolids.vertices``,
+            as made).
+        designed: ``(f, 8, 3) float, mm``: the same panels in the designed state.
         strips: for ``hinge: flexure``, ``FlexureStrips.vertices`` ``(h, 8, 3)``, unioned
             with the panels in the flat file; None for ``membrane`` and ``none`` (panels as
             separate shells). The folded file holds the panels only (a strip bends).
+        print_gap: mm, without strips: the panels are spread apart
+            (:func:`fabgen.fabrication.layout.spread_apart`) until every two are more than
+            this apart; 0 leaves them in place.
 
     Returns:
         The two paths, flat first.
@@ -228,6 +242,12 @@ def stl_files(
     out = [directory / f"{name}_flat.stl", directory / f"{name}_folded.stl"]
     flat = np.asarray(flat, dtype=float)
     has_strips = strips is not None and len(strips) > 0
+    if not has_strips and print_gap > 0:
+        from fabgen.fabrication.layout import spread_apart
+
+        # the footprint is the widest section of a panel: its front (the back is inset)
+        shift = spread_apart(flat[:, :4, :2], print_gap)
+        flat = flat + np.concatenate([shift, np.zeros((len(flat), 1))], axis=1)[:, None]
     placed = print_pose(np.concatenate([flat, strips]) if has_strips else flat)
     if has_strips:  # the union: manifold3d's triangles, put in canonical order
         write_stl(out[0], *manifold_arrays(flat_manifold(placed[: len(flat)], placed[len(flat) :])))

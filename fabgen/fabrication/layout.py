@@ -41,6 +41,7 @@ __all__ = [
     "piece_columns",
     "piece_outline",
     "self_overlap",
+    "spread_apart",
 ]
 
 #: mm between the sheet edge and any kerf-compensated contour.
@@ -650,3 +651,42 @@ def _size_error(
     if split > 1:
         text += f", or a shorter curve (split along rulings it would take {split} pieces)"
     return LayoutError("fabrication.sheet", text)
+
+
+def spread_apart(footprints: np.ndarray, gap: float, steps: int = 40) -> np.ndarray:
+    """Shifts that move convex footprints apart until every two are more than ``gap`` apart.
+
+    Each footprint moves away from the middle of all of them, along its own centre's offset
+    times one common factor, the smallest that bisection finds to keep every pair apart (two
+    disjoint convex parts only part further as the factor grows: the line that separates
+    them has each centre on its own side). The layout stays recognisable: panels keep their
+    places and turns, only the gaps grow.
+
+    Args:
+        footprints: ``(f, k, 2) mm``: convex polygons (e.g. the straight panels' quads).
+        gap: mm, the least distance wanted between any two.
+        steps: bisection steps on the factor.
+
+    Returns:
+        ``(f, 2) mm``: the shift of each footprint (zeros where they are apart already).
+    """
+    footprints = np.asarray(footprints, dtype=float)
+    centre = footprints.mean(axis=1)
+    away = centre - centre.mean(axis=0)
+
+    def too_close(factor: float) -> bool:
+        polys = shapely.polygons(footprints + factor * away[:, None])
+        i, j = shapely.STRtree(polys).query(polys, predicate="dwithin", distance=gap)
+        return bool(np.any(i != j))
+
+    if len(footprints) < 2 or not too_close(0.0):
+        return np.zeros_like(away)
+    lo, hi = 0.0, 1.0 / 16
+    while too_close(hi):
+        if hi > 2.0**20:  # coincident centres: no factor parts them
+            raise ValueError("footprints with the same centre cannot be spread apart")
+        lo, hi = hi, 2 * hi
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if too_close(mid) else (lo, mid)
+    return hi * away

@@ -19,12 +19,15 @@ from fabgen.geometry.mesh import CreasePattern, Topology, topology
 
 __all__ = [
     "HEX_TRIANGLES",
+    "LASER_CUT_HINGES",
     "PanelSolids",
+    "as_made",
     "degenerate_panels",
     "face_transforms",
     "inset_polygons",
     "panel_solids",
     "place_panels",
+    "straight_panels",
     "trim_cap",
 ]
 
@@ -124,6 +127,38 @@ def panel_solids(
         axis=1,
     )
     return PanelSolids(verts, back_off, trim, float(thickness))
+
+
+#: Hinge methods whose panels are cut from board by a laser (a vertical beam: straight sides).
+LASER_CUT_HINGES = ("membrane", "none")
+
+
+def straight_panels(panels: PanelSolids) -> PanelSolids:
+    """The straight-cut prism inside each tapered panel, as a laser cuts it from board.
+
+    A vertical beam cuts straight sides, so the largest such prism inside a tapered panel
+    is the one on its back quad (the taper's smallest section): the front quad moves onto
+    the back quad, at the front's depth. Every side is then set back by what its taper
+    needs on the closing side (and half the hinge gap), front and back alike. Still 8
+    corners in the layout of :data:`HEX_TRIANGLES`, so the sweep and the exporters take it
+    as they take tapered panels; it lies inside the tapered panel, so it collides no more.
+
+    Args:
+        panels: from :func:`panel_solids`.
+
+    Returns:
+        The prisms: ``vertices`` ``(f, 8, 3) mm`` with ``vertices[:, :4, :2] ==
+        vertices[:, 4:, :2]``; ``setback``, ``trim_angle`` and ``thickness`` unchanged.
+    """
+    verts = panels.vertices.copy()
+    verts[:, :4, :2] = panels.vertices[:, 4:, :2]
+    return PanelSolids(verts, panels.setback, panels.trim_angle, panels.thickness)
+
+
+def as_made(panels: PanelSolids, hinge: str) -> PanelSolids:
+    """The panels as they will be made: straight prisms for laser-cut boards
+    (:data:`LASER_CUT_HINGES`), the tapered panels themselves for prints and scored sheets."""
+    return straight_panels(panels) if hinge in LASER_CUT_HINGES else panels
 
 
 def degenerate_panels(panels: PanelSolids) -> np.ndarray:

@@ -22,9 +22,9 @@ motion:
   steps: 24            # folded states written, from flat to fully folded
 fabrication:
   thickness: 3.0       # mm, panel thickness (thick panels are trimmed so they can fold)
-  hinge: membrane      # membrane (panels on fabric/paper/film) | flexure (one printed body) | none
+  hinge: membrane      # membrane (board panels glued on fabric/film) | scored (one thin sheet) | flexure (one printed body) | none (loose panels)
   hinge_layer: 0.4     # mm, membrane or flexure thickness
-  hinge_gap: 0.4       # mm, gap between panels for flexure and none
+  hinge_gap: 0.4       # mm, gap between panels at every crease (not for scored)
   max_fold_angle: 170  # degrees the panels are trimmed for (capped by the thickness)
   kerf: 0.15           # mm, laser kerf compensated on cut contours
   sheet: [600, 400]    # mm, laser bed; the layout spills onto more sheets
