@@ -33,7 +33,7 @@ from fabgen.fabrication.layout import (
     layout_sheets,
     self_overlap,
 )
-from fabgen.fabrication.panels import PanelSolids, panel_solids
+from fabgen.fabrication.panels import PanelSolids, as_made, panel_solids
 from fabgen.geometry.curves import helix_points
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern, edges_of_faces
@@ -64,10 +64,10 @@ def _case(
     hinge = hinge or fab.hinge
     layout = layout_sheets(plan.cp, sheet or fab.sheet, kerf=fab.kerf)
     panels = None
-    if hinge == "none":
-        # designed fold angles as the largest the panels are trimmed for; gap = hinge_layer
+    if hinge in CUT_PANELS:
+        # designed fold angles as the largest the panels are trimmed for; straight prisms
         t = thickness or fab.thickness
-        panels = panel_solids(plan.cp, plan.cp.fold_angle, t, gap=fab.hinge_layer)
+        panels = as_made(panel_solids(plan.cp, plan.cp.fold_angle, t, fab.hinge_gap), hinge)
     name = f"{config}-{hinge}-{mountain}"
     files = write_laser_files(
         tmp, plan.cp, layout, name, hinge=hinge, labels=fab.labels, panels=panels,
@@ -76,9 +76,14 @@ def _case(
     return Case(name, plan.cp, layout, hinge, panels, mountain, files)
 
 
+#: Hinge methods whose panels are cut one by one (the rest cut whole scored pieces).
+CUT_PANELS = ("membrane", "none")
+
 CASES = {
     "strip": dict(config="helix_strip"),
-    "strip_scored_mountains": dict(config="helix_strip", hinge="flexure", mountain="score"),
+    "strip_scored": dict(config="helix_strip", hinge="scored"),
+    "strip_scored_mountains": dict(config="helix_strip", hinge="scored", mountain="score"),
+    "strip_flexure": dict(config="helix_strip", hinge="flexure"),
     "cellular": dict(config="helix_cellular"),
     "cellular_small_sheets": dict(config="helix_cellular", sheet=(300.0, 200.0)),
     "strip_loose_panels": dict(config="helix_strip", hinge="none"),
@@ -89,6 +94,19 @@ CASES = {
 @pytest.fixture(scope="module", params=list(CASES))
 def case(request, tmp_path_factory) -> Case:
     return _case(tmp_path_factory.mktemp(request.param), **CASES[request.param])
+
+
+def sheet_quads(case: Case, place, quads: np.ndarray) -> np.ndarray:
+    """Crease-pattern points on the sheet as the writer draws them: a membrane build's
+    sheets are seen from the back (mirrored left to right), every other sheet as placed."""
+    out = place.apply(quads)
+    if case.hinge == "membrane":
+        out[..., 0] = case.layout.sheet_size[0] - out[..., 0]
+    return out
+
+
+def sheet_polygon(case: Case, place, poly: Polygon) -> Polygon:
+    return shapely.transform(poly, lambda xy: sheet_quads(case, place, xy))
 
 
 def dxf_files(case: Case, kind: str = "sheet") -> list[Path]:
@@ -189,7 +207,7 @@ def test_audit_units_and_entities(case: Case):
         assert cuts
         assert all(e.dxftype() == "LWPOLYLINE" and e.closed for e in cuts)
         assert {e.dxf.layer for e in msp} <= (
-            {"MEMBRANE"} if cut_layer == "MEMBRANE" else set(LAYERS) - {"MEMBRANE"}
+            {"MEMBRANE", "ENGRAVE"} if cut_layer == "MEMBRANE" else set(LAYERS) - {"MEMBRANE"}
         )
 
 
@@ -205,7 +223,7 @@ def test_every_crease_once_on_its_layer(case: Case):
     cp, layout = case.cp, case.layout
     xy, sheet_of = layout.vertex_positions(cp)
     paths = dxf_files(case)
-    if case.hinge == "none":
+    if case.hinge in CUT_PANELS:
         for path in paths:
             assert not on_layer(path, "SCORE_VALLEY") + on_layer(path, "SCORE_MOUNTAIN")
             assert not on_layer(path, "PERFORATE")
@@ -271,11 +289,11 @@ def _raw_parts(case: Case, sheet: int) -> list[Polygon]:
     out = []
     for k in case.layout.on_sheet(sheet):
         place = case.layout.placements[k]
-        if case.hinge == "none":
+        if case.hinge in CUT_PANELS:
             for f in case.layout.pieces[k]:
-                out.append(place.apply_polygon(Polygon(case.panels.vertices[f, 4:, :2])))
+                out.append(sheet_polygon(case, place, Polygon(case.panels.vertices[f, 4:, :2])))
         else:
-            out.append(place.apply_polygon(case.layout.outlines[k]))
+            out.append(sheet_polygon(case, place, case.layout.outlines[k]))
     return out
 
 
@@ -291,7 +309,7 @@ def _check_kerf(case: Case, layer: str):
     for s, path in enumerate(dxf_files(case, kind)):
         cuts = _cut_polygons(path, layer)
         raws = _raw_parts(case, s) if layer == "CUT" else [
-            case.layout.placements[k].apply_polygon(case.layout.outlines[k])
+            sheet_polygon(case, case.layout.placements[k], case.layout.outlines[k])
             for k in case.layout.on_sheet(s)
         ]  # fmt: skip
         assert len(cuts) == len(raws)
@@ -364,7 +382,7 @@ def test_hinge_gap_narrower_than_kerf_refused():
     panels = panel_solids(cp, cp.fold_angle, 3.0, gap=0.3)
     with pytest.raises(GeometryError, match="wider than the kerf"):
         sheet_drawings(cp, layout, "x", hinge="none", panels=panels)
-    with pytest.raises(ValueError, match="panel solids"):
+    with pytest.raises(ValueError, match="needs panels"):
         sheet_drawings(cp, layout, "x", hinge="none")
 
 
@@ -563,7 +581,7 @@ def test_engraving_inside_its_panel(case: Case):
             if case.panels is None:
                 quads += [place.apply(case.cp.vertices_2d[case.cp.faces[f]]) for f in faces]
             else:
-                quads += [place.apply(case.panels.vertices[f, 4:, :2]) for f in faces]
+                quads += [sheet_quads(case, place, case.panels.vertices[f, 4:, :2]) for f in faces]
         polys = shapely.polygons(np.array(quads))
         tree = shapely.STRtree(polys)
         strokes = drawing.layer("ENGRAVE")

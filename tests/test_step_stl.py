@@ -25,6 +25,7 @@ from fabgen.config import load_config
 from fabgen.export.step import STEP_TIMESTAMP, step_assembly_files, write_step
 from fabgen.export.stl import (
     _STL_DTYPE,
+    PRINT_GAP,
     STL_HEADER,
     flat_manifold,
     hex_manifold,
@@ -36,6 +37,7 @@ from fabgen.export.stl import (
 from fabgen.fabrication.panels import (
     HEX_TRIANGLES,
     PanelSolids,
+    as_made,
     face_transforms,
     panel_solids,
     place_panels,
@@ -50,13 +52,14 @@ from fabgen.fabrication.solids import (
     panel_solid,
     sheet_colors,
 )
+from fabgen.fabrication.layout import spread_apart
 from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.kinematics.assembly import fold_angles, structure_coefficients
 from fabgen.pipeline import build
 
 ROOT = Path(__file__).resolve().parents[1]
 THICKNESS = 3.0
-GAP = {"membrane": 0.0, "flexure": 1.0, "none": 0.4}  # hinge gap of each hinge style, mm
+GAP = {"membrane": 0.4, "flexure": 1.0, "none": 0.4}  # hinge gap of each hinge style, mm
 
 
 def volumes(vertices: np.ndarray) -> np.ndarray:
@@ -80,7 +83,7 @@ def _case(config: str, hinge: str) -> Case:
     coeff = np.sign(cp.fold_angle[cp.driver_edge]) * structure_coefficients(cp)
     gap = GAP[hinge]
     cap = trim_cap(cp, coeff, THICKNESS, gap, np.radians(170))
-    panels = panel_solids(cp, fold_angles(coeff, [cap])[0], THICKNESS, gap)
+    panels = as_made(panel_solids(cp, fold_angles(coeff, [cap])[0], THICKNESS, gap), hinge)
     rot, t = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
     designed = place_panels(panels, rot, t)[0]
     strips = flexure_strips(cp, panels) if hinge == "flexure" else None
@@ -320,14 +323,9 @@ def test_stl_files(case: Case, tmp_path: Path) -> None:
     assert flat.bounds[0] == pytest.approx([0.0, 0.0, 0.0], abs=1e-4)
     assert flat.bounds[1][2] == pytest.approx(THICKNESS, abs=1e-4)
     assert folded.volume == pytest.approx(panel_volume, rel=1e-5)
-    if case.hinge == "membrane":
-        # without a gap, neighbours meet on the creases: every panel is a closed shell, but a
-        # mesh welded by position is not 2-manifold along the shared crease edges
-        assert flat.volume == pytest.approx(panel_volume, rel=1e-5)
-        return
     assert flat.is_watertight and folded.is_watertight
     assert _bodies(folded) == case.cp.n_faces
-    if case.hinge == "none":
+    if case.hinge in ("membrane", "none"):  # separate straight-cut panels, spread apart
         assert flat.volume == pytest.approx(panel_volume, rel=1e-5)
         assert _bodies(flat) == case.cp.n_faces
     else:  # flexure: the union, one body per sheet
@@ -415,8 +413,10 @@ def test_loose_panels_are_written_in_panel_order(tmp_path: Path) -> None:
     panel by panel in ``HEX_TRIANGLES`` order, as given (the order is fixed by the input)."""
     case = _case("helix_strip", "none")
     flat_path, folded_path = stl_files(tmp_path, "x", case.panels.vertices, case.designed)
+    shift = spread_apart(case.panels.vertices[:, :4, :2], PRINT_GAP)
+    spread = case.panels.vertices + np.concatenate([shift, 0 * shift[:, :1]], axis=1)[:, None]
     for path, hexa in (
-        (flat_path, print_pose(case.panels.vertices)),
+        (flat_path, print_pose(spread)),
         (folded_path, case.designed),
     ):
         data = np.frombuffer(path.read_bytes()[84:], dtype=_STL_DTYPE)
