@@ -34,6 +34,7 @@ from fabgen.export.stl import (
     stl_files,
     write_stl,
 )
+from fabgen.fabrication.layout import spread_apart
 from fabgen.fabrication.panels import (
     HEX_TRIANGLES,
     PanelSolids,
@@ -52,7 +53,6 @@ from fabgen.fabrication.solids import (
     panel_solid,
     sheet_colors,
 )
-from fabgen.fabrication.layout import spread_apart
 from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.kinematics.assembly import fold_angles, structure_coefficients
 from fabgen.pipeline import build
