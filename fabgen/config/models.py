@@ -27,6 +27,7 @@ __all__ = [
     "MIN_LENGTH_MM",
     "MIN_RELATIVE_SIZE",
     "NAME_PATTERN",
+    "SCORED_MAX_THICKNESS",
     "BsplineCurve",
     "Config",
     "CsvCurve",
@@ -298,14 +299,15 @@ class FabricationConfig(_Model):
     """How the structure is made: thick panels, hinges, laser sheets.
 
     Attributes:
-        thickness: mm, panel thickness.
+        thickness: mm, panel thickness (for ``scored``, the sheet's).
         hinge: how the panels are joined, named for what the maker does. ``membrane``
             (default): rigid panels cut one by one from board and glued on a continuous
             sheet (fabric, paper, film) that is cut on its own and marked where each panel
             goes; ``scored``: one thin sheet that folds itself (paper, card, polypropylene),
             cut as one outline with scored and perforated creases, ``thickness`` being the
-            sheet's (no STL or STEP: nothing is printed); ``flexure``: thin printed strips
-            join neighbours (one printable body); ``none``: loose panels with a hinge gap.
+            sheet's, at most 1 mm (no STL or STEP: nothing is printed); ``flexure``: thin
+            printed strips join neighbours (one printable body); ``none``: loose panels cut
+            from board with a hinge gap.
         hinge_layer: mm, membrane or flexure thickness.
         hinge_gap: mm, gap between neighbouring panels at every crease for ``membrane``,
             ``flexure`` and ``none`` (room for the membrane or flexure to bend; laser-cut
@@ -327,6 +329,24 @@ class FabricationConfig(_Model):
         400.0,
     ]
     labels: bool = True
+
+    @model_validator(mode="after")
+    def _scored_sheet_is_thin(self) -> FabricationConfig:
+        if self.hinge == "scored" and self.thickness > SCORED_MAX_THICKNESS:
+            # reported on fabrication.thickness (the loader reads ctx["field"])
+            raise PydanticCustomError(
+                "scored_too_thick",
+                "a scored sheet folds at its scores only when thin (paper, card, "
+                "polypropylene, up to {most} mm), not {thickness} mm board: lower thickness, "
+                "or use hinge: membrane (board panels glued on a membrane)",
+                {"field": "thickness", "most": SCORED_MAX_THICKNESS, "thickness": self.thickness},
+            )
+        return self
+
+
+#: mm, the thickest sheet ``hinge: scored`` accepts (card and polypropylene fold at a score;
+#: board does not).
+SCORED_MAX_THICKNESS = 1.0
 
 
 class Config(_Model):

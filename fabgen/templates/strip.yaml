@@ -20,7 +20,7 @@ motion:
   steps: 24            # folded states written, from flat to fully folded
 fabrication:
   thickness: 3.0       # mm, panel thickness (thick panels are trimmed so they can fold)
-  hinge: membrane      # membrane (board panels on fabric) | scored (thin sheet) | flexure | none
+  hinge: membrane      # membrane (board panels on fabric) | scored (sheet <= 1 mm) | flexure | none
   hinge_layer: 0.4     # mm, membrane or flexure thickness
   hinge_gap: 0.4       # mm, gap between panels at every crease (not for scored)
   max_fold_angle: 170  # degrees the panels are trimmed for (capped by the thickness)
