@@ -413,7 +413,7 @@ def test_loose_panels_are_written_in_panel_order(tmp_path: Path) -> None:
     panel by panel in ``HEX_TRIANGLES`` order, as given (the order is fixed by the input)."""
     case = _case("helix_strip", "none")
     flat_path, folded_path = stl_files(tmp_path, "x", case.panels.vertices, case.designed)
-    shift = spread_apart(case.panels.vertices[:, :4, :2], PRINT_GAP)
+    shift = spread_apart(case.panels.vertices[:, :4, :2], PRINT_GAP * (1 + 1e-3))
     spread = case.panels.vertices + np.concatenate([shift, 0 * shift[:, :1]], axis=1)[:, None]
     for path, hexa in (
         (flat_path, print_pose(spread)),

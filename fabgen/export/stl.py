@@ -245,8 +245,9 @@ def stl_files(
     if not has_strips and print_gap > 0:
         from fabgen.fabrication.layout import spread_apart
 
-        # the footprint is the widest section of a panel: its front (the back is inset)
-        shift = spread_apart(flat[:, :4, :2], print_gap)
+        # the footprint is the widest section of a panel: its front (the back is inset);
+        # a thousandth more, so that the gap survives the float32 corners of the file
+        shift = spread_apart(flat[:, :4, :2], print_gap * (1 + 1e-3))
         flat = flat + np.concatenate([shift, np.zeros((len(flat), 1))], axis=1)[:, None]
     placed = print_pose(np.concatenate([flat, strips]) if has_strips else flat)
     if has_strips:  # the union: manifold3d's triangles, put in canonical order

@@ -1,0 +1,441 @@
+"""Every hinge method's files, on every pattern type: what the maker cuts, prints and glues.
+
+Each case is a small design on a helix the test makes up, built by ``fabgen make`` and read
+back by the programs that will read it: ezdxf (audit), LibreCAD, trimesh, PrusaSlicer. The
+readers are skipped when not installed, and fail instead when ``CI`` is set.
+
+- ``membrane``: one closed CUT contour per panel, kerf/2 outside a straight prism that is
+  the tapered panel's back quad (inset on every crease by half the hinge gap, and on the
+  closing side of a mountain by ``thickness * tan(trim / 2)``); the membrane sheet marks each
+  panel's place inside the membrane outline, exactly where the panel's cut lands;
+- ``scored``: one outline per piece, every crease scored or perforated, nothing printed;
+- ``flexure``: one printed body per sheet; ``none``: loose straight-cut panels;
+- every STL is a set of closed shells, no edge shared by more than two triangles, winding
+  consistent; separate parts of a flat print lie more than ``PRINT_GAP`` apart.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import ezdxf
+import numpy as np
+import pytest
+import shapely
+import trimesh
+import yaml
+from shapely.geometry import Polygon
+
+from fabgen.cli import main
+from fabgen.config import load_config
+from fabgen.export.stl import PRINT_GAP
+from fabgen.fabrication.layout import layout_sheets
+from fabgen.fabrication.panels import (
+    HEX_TRIANGLES,
+    degenerate_panels,
+    panel_solids,
+    straight_panels,
+)
+from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.kinematics.assembly import fold_angles, structure_coefficients
+from fabgen.pipeline import build
+
+HINGES = ("membrane", "scored", "flexure", "none")
+#: one small design per pattern type (helix curves vary per case)
+PATTERNS = {
+    "strip": {"type": "strip", "fold_angle": 90, "width": 20},
+    "zigzag": {"type": "zigzag", "fold_angle": 60, "width": 12, "amplitude": 3},
+    "tessellation": {
+        "type": "tessellation",
+        "fold_angle": 90,
+        "strips_left": [8, 8],
+        "strips_right": [8, 8],
+    },
+    "cylinder": {"type": "cylinder", "fold_angle": 100, "width_a": 12, "width_b": 9},
+    "cellular": {
+        "type": "cellular",
+        "fold_angle": 100,
+        "cells": [2, 2],
+        "width_a": 8,
+        "width_b": 8,
+    },
+}
+KERF = 0.15
+GAP = 0.4
+TOL = 1e-6
+
+
+@dataclass
+class Case:
+    hinge: str
+    pattern: str
+    out: Path
+    cp: CreasePattern
+    report: dict
+    config: dict
+
+
+def _make(tmp: Path, pattern: str, hinge: str, *, seed: int) -> Case:
+    """A small design on a random helix, built by ``fabgen make`` (another helix if one is
+    refused: the refusals are tested elsewhere)."""
+    rng = np.random.default_rng(seed)
+    refused = []
+    for attempt in range(6):
+        config = {
+            "name": f"{pattern}-{hinge}",
+            "curve": {
+                "type": "helix",
+                "radius": float(rng.uniform(50, 75)),
+                "pitch": float(rng.uniform(60, 130)),
+                "turns": float(rng.uniform(0.5, 0.9)),
+                "samples": int(rng.integers(14, 22)),
+            },
+            "pattern": PATTERNS[pattern],
+            "motion": {"steps": 8},
+            "fabrication": {
+                "hinge": hinge,
+                "thickness": 0.5 if hinge == "scored" else float(rng.uniform(1.5, 3.0)),
+                "hinge_gap": GAP,
+                "kerf": KERF,
+                "sheet": [800, 600],
+            },
+            "output": {"formats": ["json", "dxf", "stl"]},
+        }
+        path = tmp / f"{pattern}-{hinge}-{attempt}.yaml"
+        path.write_text(yaml.safe_dump(config), encoding="utf-8")
+        out = tmp / f"out-{attempt}"
+        if main(["make", str(path), "-o", str(out), "-q"]) == 0:
+            report = json.loads((out / "report.json").read_text(encoding="utf-8"))
+            return Case(hinge, pattern, out, build(load_config(path)).cp, report, config)
+        refused.append(config["curve"])
+    raise AssertionError(f"every helix was refused: {refused}")
+
+
+CASES = [(p, h) for p in PATTERNS for h in HINGES]
+_built: dict[tuple[str, str], Case] = {}
+
+
+def cases(*hinges: str):
+    """Parametrize ``case`` over every pattern type with these hinge methods."""
+    chosen = [c for c in CASES if c[1] in hinges]
+    return pytest.mark.parametrize(
+        "case", chosen, ids=[f"{p}-{h}" for p, h in chosen], indirect=True
+    )
+
+
+@pytest.fixture
+def case(request, tmp_path_factory) -> Case:
+    """Each design is built once per module run, whichever test asks first."""
+    key = request.param
+    if key not in _built:
+        tmp = tmp_path_factory.mktemp("-".join(key))
+        _built[key] = _make(tmp, *key, seed=CASES.index(key))
+    return _built[key]
+
+
+PRINTED = ("membrane", "flexure", "none")
+
+
+def _files(case: Case, kind: str, ext: str = "dxf") -> list[Path]:
+    return sorted(case.out.glob(f"*_{kind}_[0-9][0-9].{ext}"))
+
+
+def _entities(path: Path, layer: str) -> list:
+    return [e for e in ezdxf.readfile(path).modelspace() if e.dxf.layer == layer]
+
+
+def _polygons(path: Path, layer: str) -> list[Polygon]:
+    """The closed contours of a layer (every entity on it must be one)."""
+    out = []
+    for e in _entities(path, layer):
+        assert e.dxftype() == "LWPOLYLINE" and e.closed, (path.name, layer, e.dxftype())
+        out.append(Polygon([(x, y) for x, y in e.get_points("xy")]))
+    return out
+
+
+def _closed_engravings(path: Path) -> list[Polygon]:
+    return [
+        Polygon([(x, y) for x, y in e.get_points("xy")])
+        for e in _entities(path, "ENGRAVE")
+        if e.dxftype() == "LWPOLYLINE" and e.closed
+    ]
+
+
+def _placed_faces(case: Case) -> tuple[list[np.ndarray], np.ndarray, list[int]]:
+    """Every face's crease-pattern quad on its sheet as the writer draws it (a membrane
+    build's sheets seen from the back: mirrored left to right), its face id and sheet."""
+    fab = case.config["fabrication"]
+    layout = layout_sheets(case.cp, fab["sheet"], kerf=fab["kerf"])
+    quads, ids, sheets = [], [], []
+    for faces, place in zip(layout.pieces, layout.placements, strict=True):
+        q = place.apply(case.cp.vertices_2d[case.cp.faces[faces]])
+        if case.hinge == "membrane":
+            q[..., 0] = layout.sheet_size[0] - q[..., 0]
+        quads += list(q)
+        ids += list(faces)
+        sheets += [place.sheet] * len(faces)
+    return quads, np.array(ids), sheets
+
+
+def _side_setbacks(quad: np.ndarray, part: Polygon) -> np.ndarray:
+    """``(4,) mm``: how far the part keeps from each side line of its (convex) quad."""
+    pts = np.asarray(part.exterior.coords)[:-1]
+    out = []
+    for j in range(4):
+        a, b = quad[j], quad[(j + 1) % 4]
+        d = (b - a) / np.linalg.norm(b - a)
+        out.append(np.abs((pts - a) @ np.array([-d[1], d[0]])).min())
+    return np.array(out)
+
+
+def _expected_setbacks(case: Case) -> np.ndarray:
+    """``(f, 4) mm`` from the theory: 0 on borders, half the gap on every crease, and on a
+    crease that closes the backs (a mountain) also ``thickness * tan(trim / 2)``, the crease
+    trimmed for its fold when the structure folds to the reported cap."""
+    cp = case.cp
+    topo = topology(cp.faces, cp.n_vertices)
+    sign = np.sign(cp.fold_angle[cp.driver_edge])
+    fold = fold_angles(
+        sign * structure_coefficients(cp), [np.radians(case.report["fold_cap_deg"])]
+    )[0]
+    thickness = case.config["fabrication"]["thickness"]
+    per_edge = np.where(topo.interior_edge, GAP / 2, 0.0)
+    per_edge += np.where(topo.interior_edge & (fold < 0), thickness * np.tan(-fold / 2), 0.0)
+    return per_edge[topo.face_edges]
+
+
+@cases(*HINGES)
+def test_every_method_writes_its_files_and_no_others(case: Case):
+    names = {p.name for p in case.out.iterdir()}
+    stem = case.config["name"]
+    sheets = _files(case, "sheet")
+    assert sheets and all(p.with_suffix(".svg").name in names for p in sheets)
+    membranes = _files(case, "membrane")
+    assert (len(membranes) == len(sheets)) if case.hinge == "membrane" else not membranes
+    printed = {f"{stem}_flat.stl", f"{stem}_folded.stl"}
+    # a scored sheet is cut and folded, not printed
+    assert (printed <= names) if case.hinge != "scored" else not printed & names
+    for path in [*sheets, *membranes]:
+        doc = ezdxf.readfile(path)
+        auditor = doc.audit()
+        assert not auditor.has_errors, (path.name, [str(e) for e in auditor.errors])
+
+
+@cases("membrane", "none")
+def test_board_panels_are_cut_one_by_one_kerf_compensated(case: Case):
+    """membrane and none: one closed CUT contour per panel, each kerf/2 outside a straight
+    prism inside its face, set back on every side by what its crease needs."""
+    quads, ids, sheet_of = _placed_faces(case)
+    want = _expected_setbacks(case)
+    found = np.zeros(case.cp.n_faces, dtype=int)
+    for s, path in enumerate(_files(case, "sheet")):
+        assert not _entities(path, "SCORE_VALLEY") + _entities(path, "PERFORATE")
+        cuts = _polygons(path, "CUT")
+        mine = [k for k in range(len(ids)) if sheet_of[k] == s]
+        assert len(cuts) == len(mine)
+        tree = shapely.STRtree([Polygon(quads[k]) for k in mine])
+        for cut in cuts:
+            # the part the beam leaves: its setbacks below are the theory's only if the
+            # contour is the part grown by exactly kerf/2
+            panel = cut.buffer(-KERF / 2, join_style="mitre")
+            assert panel.is_valid and not panel.is_empty
+            near = [mine[int(i)] for i in tree.query(panel, predicate="intersects")]
+            hits = [k for k in near if Polygon(quads[k]).buffer(TOL).contains(panel)]
+            assert len(hits) == 1, "each cut panel lies in exactly one face"
+            k = hits[0]
+            found[ids[k]] += 1
+            np.testing.assert_allclose(_side_setbacks(quads[k], panel), want[ids[k]], atol=1e-6)
+    assert np.all(found == 1), "every panel is cut exactly once"
+
+
+@cases("membrane")
+def test_membrane_marks_each_panel_where_its_cut_lands(case: Case):
+    """The membrane sheet: its outline (MEMBRANE), and inside it one closed ENGRAVE mark per
+    panel, the panel as cut (the CUT contour of the board sheet less the kerf), on the same
+    place of the same-numbered sheet."""
+    total = 0
+    for board, membrane in zip(_files(case, "sheet"), _files(case, "membrane"), strict=True):
+        outlines = _polygons(membrane, "MEMBRANE")
+        marks = _closed_engravings(membrane)
+        panels = [c.buffer(-KERF / 2, join_style="mitre") for c in _polygons(board, "CUT")]
+        assert len(marks) == len(panels) and outlines
+        total += len(marks)
+        tree = shapely.STRtree(marks)
+        used = set()
+        for panel in panels:
+            near = [int(i) for i in tree.query(panel.centroid)]
+            match = [i for i in near if marks[i].hausdorff_distance(panel) < 1e-6]
+            assert len(match) == 1
+            used.add(match[0])
+        assert len(used) == len(marks)
+        for mark in marks:  # on the membrane, inside its outline
+            assert sum(o.buffer(TOL).contains(mark) for o in outlines) == 1
+    assert total == case.cp.n_faces
+
+
+@cases("scored", "flexure")
+def test_scored_sheet_is_one_outline_with_every_crease(case: Case):
+    """A sheet that folds itself (and a flexure build's sheet): one outline per piece, every
+    valley scored, every mountain perforated."""
+    cp = case.cp
+    n_cut = sum(len(_polygons(p, "CUT")) for p in _files(case, "sheet"))
+    fab = case.config["fabrication"]
+    layout = layout_sheets(cp, fab["sheet"], kerf=fab["kerf"])
+    holes = sum(len(o.interiors) for o in layout.outlines)  # a piece's inner contours
+    assert n_cut == len(layout.pieces) + holes
+    valleys = sum(len(_entities(p, "SCORE_VALLEY")) for p in _files(case, "sheet"))
+    assert valleys == int((cp.assignment == "V").sum())
+    mountains = int((cp.assignment == "M").sum())
+    assert sum(len(_entities(p, "PERFORATE")) for p in _files(case, "sheet")) >= mountains
+
+
+def _mesh(path: Path) -> trimesh.Trimesh:
+    return trimesh.load(path, force="mesh")
+
+
+@cases(*PRINTED)
+def test_every_stl_is_manifold(case: Case):
+    """Closed shells, no edge of more than two triangles, winding consistent; the parts are
+    the panels (separate), or one body per sheet for a flexure print."""
+    stem = case.config["name"]
+    for kind in ("flat", "folded"):
+        mesh = _mesh(case.out / f"{stem}_{kind}.stl")
+        edges = np.sort(mesh.edges, axis=1)
+        _, count = np.unique(edges, axis=0, return_counts=True)
+        assert np.all(count == 2), f"{kind}: {int((count != 2).sum())} edges not in two triangles"
+        assert mesh.is_watertight and mesh.is_winding_consistent
+        bodies = mesh.split(only_watertight=False)
+        assert all(b.is_watertight and b.volume > 0 for b in bodies)
+        want = case.cp.n_sheets if (kind, case.hinge) == ("flat", "flexure") else case.cp.n_faces
+        assert len(bodies) == want, kind
+
+
+@cases(*PRINTED)
+def test_flat_print_parts_lie_a_print_gap_apart_and_are_as_made(case: Case):
+    mesh = _mesh(case.out / f"{case.config['name']}_flat.stl")
+    bodies = mesh.split(only_watertight=False)
+    thickness = case.config["fabrication"]["thickness"]
+    feet = [shapely.convex_hull(shapely.multipoints(b.vertices[:, :2])) for b in bodies]
+    if case.hinge != "flexure":  # separate panels (convex: the hull is the footprint)
+        i, j = shapely.STRtree(feet).query(feet, predicate="dwithin", distance=PRINT_GAP)
+        assert np.all(i == j), "two printed parts closer than the print gap"
+    assert mesh.bounds[0][2] == pytest.approx(0.0, abs=1e-4)
+    assert mesh.bounds[1][2] == pytest.approx(thickness, abs=1e-4)
+    prism = [b.volume / (f.area * thickness) for b, f in zip(bodies, feet, strict=True)]
+    if case.hinge in ("membrane", "none"):  # laser-cut: straight sides, volume = area x depth
+        np.testing.assert_allclose(prism, 1.0, rtol=1e-4)
+    else:  # printed tapered panels joined by strips: less than their footprint's prism
+        assert all(p < 1.0 for p in prism)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_straight_prism_lies_inside_its_tapered_panel(seed: int, tmp_path: Path):
+    """On random helices, every pattern type: the prism has straight sides (both quads the
+    tapered panel's back quad), the tapered panel's depth, and every corner inside the
+    tapered hexahedron."""
+    rng = np.random.default_rng(100 + seed)
+    path = tmp_path / "c.yaml"
+    config = {
+        "curve": {
+            "type": "helix",
+            "radius": float(rng.uniform(40, 80)),
+            "pitch": float(rng.uniform(40, 140)),
+            "turns": float(rng.uniform(0.4, 1.0)),
+            "samples": 20,
+        },
+        "pattern": PATTERNS[list(PATTERNS)[seed % len(PATTERNS)]],
+    }
+    path.write_text(yaml.safe_dump(config), encoding="utf-8")
+    cp = build(load_config(path)).cp
+    thickness, gap = float(rng.uniform(0.5, 2.0)), float(rng.uniform(0.0, 1.0))
+    tapered = panel_solids(cp, cp.fold_angle, thickness, gap)
+    straight = straight_panels(tapered)
+    keep = ~degenerate_panels(tapered)  # a panel too thin for its taper has no prism
+    assert keep.mean() > 0.5
+    v, s = tapered.vertices[keep], straight.vertices[keep]
+    np.testing.assert_array_equal(s[:, :4, :2], s[:, 4:, :2])
+    np.testing.assert_array_equal(s[:, 4:], v[:, 4:])
+    np.testing.assert_array_equal(s[:, :4, 2], v[:, :4, 2])
+    # every face plane of the tapered hexahedron, outward: corners on its inner side
+    tri = v[:, HEX_TRIANGLES]  # (f, 12, 3, 3)
+    normal = np.cross(tri[:, :, 1] - tri[:, :, 0], tri[:, :, 2] - tri[:, :, 0])
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    side = (
+        np.einsum("fti,fki->ftk", normal, s)
+        - np.einsum("fti,fti->ft", normal, tri[:, :, 0])[..., None]
+    )
+    assert side.max() <= 1e-9 * max(1.0, np.abs(v).max())
+    assert (straight.trim_angle == tapered.trim_angle).all() and straight.thickness == thickness
+
+
+def _reader(name: str) -> str:
+    exe = shutil.which(name)
+    if exe is None:
+        if os.environ.get("CI"):
+            pytest.fail(f"{name} is not installed in CI")
+        pytest.skip(f"{name} not installed")
+    return exe
+
+
+@cases(*HINGES)
+def test_librecad_reads_every_sheet(case: Case, tmp_path: Path):
+    exe = _reader("librecad")
+    paths = [*_files(case, "sheet"), *_files(case, "membrane")]
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
+    done = subprocess.run(
+        [exe, "dxf2pdf", "-a", "-t", str(tmp_path), *map(str, paths)],
+        env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    for path in paths:
+        pdf = tmp_path / f"{path.stem}.pdf"
+        assert pdf.exists() and pdf.read_bytes().startswith(b"%PDF"), done.stdout + done.stderr
+        # a contour prints to about 1 kB: a drawing with one per panel is far above empty
+        assert pdf.stat().st_size > 2000, path.name
+
+
+@pytest.mark.parametrize("hinge", PRINTED)
+def test_prusaslicer_slices_the_flat_print(hinge: str, tmp_path: Path):
+    """Every method that prints: PrusaSlicer reads the flat print as manifold, with one part
+    per panel (or per flexure sheet), and slices it."""
+    exe = shutil.which("prusa-slicer") or shutil.which("prusa-slicer-console")
+    if exe is None:
+        if os.environ.get("CI"):
+            pytest.fail("PrusaSlicer is not installed in CI (apt-get install prusa-slicer)")
+        pytest.skip("prusa-slicer not installed")
+    case = _make(tmp_path, "strip", hinge, seed=99)
+    flat = case.out / f"{case.config['name']}_flat.stl"
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
+    info = subprocess.run(
+        [exe, "--info", str(flat)], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert info.returncode == 0, info.stdout + info.stderr
+    assert re.search(r"^manifold = yes", info.stdout, flags=re.M), info.stdout
+    parts = re.search(r"^number_of_parts =\s*(\d+)$", info.stdout, flags=re.M)
+    want = case.cp.n_sheets if hinge == "flexure" else case.cp.n_faces
+    assert parts and int(parts.group(1)) == want, info.stdout
+    size = _mesh(flat).extents
+    bed_x, bed_y = (float(np.ceil(s / 10.0) * 10.0 + 20.0) for s in size[:2])
+    gcode = tmp_path / "out.gcode"
+    result = subprocess.run(
+        [
+            exe,
+            "--export-gcode",
+            "--loglevel", "1",
+            "--bed-shape", f"0x0,{bed_x:g}x0,{bed_x:g}x{bed_y:g},0x{bed_y:g}",
+            "--center", f"{bed_x / 2:g},{bed_y / 2:g}",
+            "--output", str(gcode),
+            str(flat),
+        ],
+        env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stdout + result.stderr
+    text = gcode.read_text()
+    assert text.count(";LAYER_CHANGE") >= 2
+    assert re.search(r"^G1 .*E[\d.]+", text, flags=re.M)
