@@ -10,10 +10,15 @@ inside the functions that need it, so importing fabgen stays light.
 
 Hinge styles (``fabrication.hinge``):
 
-* ``membrane``: panels only; the membrane is a separate material, cut from the DXF.
-* ``flexure``: panels and :func:`flexure_strips`, thin printed strips on the hinge-surface
-  side across every interior crease, so that the flat layout prints as one body per sheet.
-* ``none``: loose panels; the hinge gap is already in the panels (``panel_solids(gap=...)``).
+* ``membrane``: panels only, the straight prisms cut from board
+  (:func:`fabgen.fabrication.panels.as_made`); the membrane is a separate material, cut
+  from the DXF.
+* ``flexure``: tapered panels and :func:`flexure_strips`, thin printed strips on the
+  hinge-surface side across every interior crease, so that the flat layout prints as one
+  body per sheet.
+* ``none``: loose straight-cut panels; the hinge gap is already in the panels
+  (``panel_solids(gap=...)``).
+* ``scored``: no solids are written (a sheet that folds itself is not printed).
 """
 
 from __future__ import annotations
