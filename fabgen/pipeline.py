@@ -321,7 +321,7 @@ def fabricate(
         The report's fabrication figures.
     """
     from fabgen.fabrication.interference import to_report
-    from fabgen.fabrication.panels import as_made, panel_solids, trim_cap
+    from fabgen.fabrication.panels import as_made, panel_solids, refuse_vanishing_backs, trim_cap
 
     fab = plan.loaded.config.fabrication
     cp, name, timings = plan.cp, plan.loaded.name, plan.timings
@@ -333,8 +333,9 @@ def fabricate(
         cap = trim_cap(cp, coeff, fab.thickness, gap, wanted)
         if cap < wanted:  # a little short of the limit, so no panel's back is a knife edge
             cap = max(cap - np.radians(CAP_MARGIN_DEG), 0.5 * cap)
-        panels = panel_solids(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap)
-        panels = as_made(panels, fab.hinge)  # swept and written as they will be made
+        fold_at_cap = fold_angles(coeff, [cap])[0]
+        refuse_vanishing_backs(cp, fold_at_cap, fab.thickness, gap, fab.kerf)
+        panels = as_made(panel_solids(cp, fold_at_cap, fab.thickness, gap), fab.hinge)
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
     if cap < wanted:
         plan.warnings.append(

@@ -337,7 +337,15 @@ def test_width_advice_works(tmp_path: Path, capsys) -> None:
     assert status == 2
     largest = float(re.search(r"the largest width that works is ([0-9.]+) mm", stderr).group(1))
     assert 0 < largest < 60
-    config = write(tmp_path, "ok", helix_config(20, 10, 0.99 * largest, name="ok"))
+    text = helix_config(20, 10, 0.99 * largest, name="ok")
+    # the geometry builds there; its shortest panel sides (0.4 mm on the inner edge) are too
+    # short for the default membrane's board panels with their 0.4 mm gap, and the refusal
+    # says which gap works
+    status, _, stderr = make(capsys, write(tmp_path, "gap", text), tmp_path / "gap")
+    assert status == 2 and "fabrication.hinge_gap" in stderr, stderr
+    gap = float(re.search(r"the largest gap that keeps every panel is ([0-9.]+) mm", stderr)[1])
+    assert 0 < gap < 0.4
+    config = write(tmp_path, "ok", text + f"fabrication:\n  hinge_gap: {0.99 * gap!r}\n")
     out = tmp_path / "out"
     status, _, stderr = make(capsys, config, out)
     assert status == 0, stderr

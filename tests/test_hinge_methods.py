@@ -40,8 +40,10 @@ from fabgen.fabrication.panels import (
     HEX_TRIANGLES,
     degenerate_panels,
     panel_solids,
+    refuse_vanishing_backs,
     straight_panels,
 )
+from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.kinematics.assembly import fold_angles, structure_coefficients
 from fabgen.pipeline import build
@@ -439,3 +441,33 @@ def test_prusaslicer_slices_the_flat_print(hinge: str, tmp_path: Path):
     text = gcode.read_text()
     assert text.count(";LAYER_CHANGE") >= 2
     assert re.search(r"^G1 .*E[\d.]+", text, flags=re.M)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_gap_too_wide_for_the_panels_is_refused_with_the_gap_that_works(
+    seed: int, tmp_path: Path
+):
+    """Panels with sides shorter than the hinge gap (a tight helix, wide strip) lose their
+    back at any fold: the refusal names fabrication.hinge_gap and the largest gap that works,
+    and that gap is tight (every back kept just below it, some lost just above)."""
+    rng = np.random.default_rng(200 + seed)
+    path = tmp_path / "c.yaml"
+    config = {
+        "curve": {"type": "helix", "radius": 20, "pitch": 10, "samples": int(rng.integers(40, 60))},
+        "pattern": {"type": "strip", "fold_angle": 90, "width": float(rng.uniform(46, 49))},
+    }
+    path.write_text(yaml.safe_dump(config), encoding="utf-8")
+    cp = build(load_config(path)).cp
+    thickness, kerf = float(rng.uniform(1.0, 3.0)), 0.15
+    untrimmed = np.zeros(len(topology(cp.faces, cp.n_vertices).edges))
+    with pytest.raises(GeometryError) as err:
+        refuse_vanishing_backs(cp, untrimmed, thickness, 2.0, kerf)
+    assert err.value.key == "fabrication.hinge_gap"
+    gap = float(
+        re.search(r"the largest gap that keeps every panel is ([0-9.e-]+) mm", str(err.value))[1]
+    )
+    assert 0 < gap < 2.0
+    # 3 significant digits: just below keeps every back, just above loses one
+    assert not degenerate_panels(panel_solids(cp, untrimmed, thickness, 0.99 * gap)).any()
+    assert degenerate_panels(panel_solids(cp, untrimmed, thickness, 1.01 * gap)).any()
+    refuse_vanishing_backs(cp, untrimmed, thickness, 0.99 * gap, kerf)  # no refusal

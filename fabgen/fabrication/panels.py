@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern, Topology, topology
 
 __all__ = [
@@ -27,6 +28,7 @@ __all__ = [
     "inset_polygons",
     "panel_solids",
     "place_panels",
+    "refuse_vanishing_backs",
     "straight_panels",
     "trim_cap",
 ]
@@ -159,6 +161,55 @@ def as_made(panels: PanelSolids, hinge: str) -> PanelSolids:
     """The panels as they will be made: straight prisms for laser-cut boards
     (:data:`LASER_CUT_HINGES`), the tapered panels themselves for prints and scored sheets."""
     return straight_panels(panels) if hinge in LASER_CUT_HINGES else panels
+
+
+def refuse_vanishing_backs(
+    cp: CreasePattern, fold_at_max: np.ndarray, thickness: float, gap: float, kerf: float
+) -> None:
+    """Refuse panels whose back face vanishes, naming what to change.
+
+    With a hinge gap every crease sets each back back by half the gap, trimmed or not: a
+    panel with a side shorter than that loses its back at any fold (no thickness mends it),
+    and the largest gap that keeps every back is found by bisection.
+
+    Args:
+        fold_at_max: ``(e,) rad``, as for :func:`panel_solids`.
+        thickness, gap, kerf: mm (the kerf: laser-cut panels need a gap wider than it).
+
+    Raises:
+        GeometryError: on ``fabrication.hinge_gap`` where the gap alone is too wide, else on
+            ``fabrication.thickness``.
+    """
+    topo = topology(cp.faces, cp.n_vertices)
+    bad = np.flatnonzero(degenerate_panels(panel_solids(cp, fold_at_max, thickness, gap, topo)))
+    if not len(bad):
+        return
+    untrimmed = np.zeros_like(fold_at_max)
+
+    def vanish(g: float) -> np.ndarray:
+        return degenerate_panels(panel_solids(cp, untrimmed, thickness, g, topo))
+
+    if gap > 0 and vanish(gap).any():
+        lo, hi = 0.0, gap
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if vanish(mid).any() else (mid, hi)
+        first = int(np.flatnonzero(vanish(gap))[0])
+        fix = (
+            f"the largest gap that keeps every panel is {lo:.3g} mm"
+            + (f", no wider than the {kerf:g} mm kerf" if lo <= kerf else "")
+            + "; or longer panel sides (pattern widths, curve.samples), or hinge: scored (one sheet, no gap)"
+        )
+        raise GeometryError(
+            "fabrication.hinge_gap",
+            f"a {gap:g} mm hinge gap leaves no back face on {int(vanish(gap).sum())} panels "
+            f"(first: {first}), whose sides are too short for it: {fix}",
+        )
+    raise GeometryError(
+        "fabrication.thickness",
+        f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the back "
+        "face vanishes; use thinner panels or a smaller max_fold_angle",
+    )
 
 
 def degenerate_panels(panels: PanelSolids) -> np.ndarray:
