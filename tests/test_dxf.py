@@ -169,12 +169,14 @@ def test_files_are_named_per_sheet(case: Case):
     expected = [f"{stem}_sheet_{i:02d}.dxf" for i in range(1, n + 1)]
     assert [p.name for p in dxf_files(case)] == expected
     svgs = [p.name for p in case.files if p.suffix == ".svg"]
-    assert svgs == [f"{stem}_sheet_{i:02d}.svg" for i in range(1, n + 1)]
     membranes = [p.name for p in dxf_files(case, "membrane")]
+    sheet_svgs = [f"{stem}_sheet_{i:02d}.svg" for i in range(1, n + 1)]
     if case.hinge == "membrane":
         assert membranes == [f"{stem}_membrane_{i:02d}.dxf" for i in range(1, n + 1)]
+        assert svgs == sheet_svgs + [m.replace(".dxf", ".svg") for m in membranes]
     else:
         assert membranes == []
+        assert svgs == sheet_svgs
     assert all(p.stat().st_size > 0 for p in case.files)
 
 
@@ -354,7 +356,7 @@ def test_never_mirrored(case: Case):
 
 
 def test_svg_preview_matches(case: Case):
-    for path in dxf_files(case):
+    for path in [*dxf_files(case), *dxf_files(case, "membrane")]:
         svg = path.with_suffix(".svg")
         root = ET.fromstring(svg.read_bytes())
         w, h = case.layout.sheet_size

@@ -220,6 +220,7 @@ def test_every_method_writes_its_files_and_no_others(case: Case):
     assert sheets and all(p.with_suffix(".svg").name in names for p in sheets)
     membranes = _files(case, "membrane")
     assert (len(membranes) == len(sheets)) if case.hinge == "membrane" else not membranes
+    assert all(p.with_suffix(".svg").name in names for p in membranes)
     printed = {f"{stem}_flat.stl", f"{stem}_folded.stl"}
     # a scored sheet is cut and folded, not printed
     assert (printed <= names) if case.hinge != "scored" else not printed & names
@@ -471,3 +472,17 @@ def test_a_gap_too_wide_for_the_panels_is_refused_with_the_gap_that_works(
     assert not degenerate_panels(panel_solids(cp, untrimmed, thickness, 0.99 * gap)).any()
     assert degenerate_panels(panel_solids(cp, untrimmed, thickness, 1.01 * gap)).any()
     refuse_vanishing_backs(cp, untrimmed, thickness, 0.99 * gap, kerf)  # no refusal
+
+
+@pytest.mark.parametrize("hinge", ["membrane", "none"])
+def test_cut_and_printed_files_are_the_same_bytes_every_time(hinge: str, tmp_path: Path):
+    """The same design twice: the same sheets, membrane marks and (spread) prints."""
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    a = _make(tmp_path / "a", "tessellation", hinge, seed=5)
+    b = _make(tmp_path / "b", "tessellation", hinge, seed=5)
+    files = sorted(p.name for p in a.out.iterdir() if p.suffix in (".dxf", ".svg", ".stl"))
+    assert any(n.endswith("_flat.stl") for n in files) and any(n.endswith(".dxf") for n in files)
+    assert files == sorted(p.name for p in b.out.iterdir() if p.suffix in (".dxf", ".svg", ".stl"))
+    for name in files:
+        assert (a.out / name).read_bytes() == (b.out / name).read_bytes(), name

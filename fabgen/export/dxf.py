@@ -815,10 +815,9 @@ def write_laser_files(
     mountain: Literal["perforate", "score"] = "perforate",
     svg: bool = True,
 ) -> list[Path]:
-    """Write ``<name>_sheet_NN.dxf`` (and ``.svg``) and ``<name>_membrane_NN.dxf``.
+    """Write ``<name>_sheet_NN.dxf`` and ``<name>_membrane_NN.dxf`` (and their ``.svg``).
 
-    Arguments as for :func:`sheet_drawings`; ``svg`` adds a 1:1 preview of each laser
-    sheet (not of the membrane sheets).
+    Arguments as for :func:`sheet_drawings`; ``svg`` adds a 1:1 preview of each sheet.
 
     Returns:
         The files written, in order.
@@ -838,4 +837,8 @@ def write_laser_files(
             written.append(path)
     for d in membranes:
         written.append(write_dxf(directory / f"{d.stem}.dxf", d))
+        if svg:
+            path = directory / f"{d.stem}.svg"
+            path.write_text(sheet_svg(d), encoding="utf-8")
+            written.append(path)
     return written

@@ -198,7 +198,8 @@ def refuse_vanishing_backs(
         fix = (
             f"the largest gap that keeps every panel is {lo:.3g} mm"
             + (f", no wider than the {kerf:g} mm kerf" if lo <= kerf else "")
-            + "; or longer panel sides (pattern widths, curve.samples), or hinge: scored (one sheet, no gap)"
+            + "; or longer panel sides (pattern widths, curve.samples), or hinge: scored "
+            "(one sheet, no gap)"
         )
         raise GeometryError(
             "fabrication.hinge_gap",
