@@ -34,7 +34,7 @@ from shapely.geometry import Polygon
 
 from fabgen.cli import main
 from fabgen.config import load_config
-from fabgen.export.stl import PRINT_GAP
+from fabgen.export.stl import PRINT_GAP, shares_corners, stl_files
 from fabgen.fabrication.layout import layout_sheets
 from fabgen.fabrication.panels import (
     HEX_TRIANGLES,
@@ -315,8 +315,13 @@ def test_every_stl_is_manifold(case: Case):
         assert mesh.is_watertight and mesh.is_winding_consistent
         bodies = mesh.split(only_watertight=False)
         assert all(b.is_watertight and b.volume > 0 for b in bodies)
-        want = case.cp.n_sheets if (kind, case.hinge) == ("flat", "flexure") else case.cp.n_faces
-        assert len(bodies) == want, kind
+        if (kind, case.hinge) == ("flat", "flexure"):
+            assert len(bodies) == case.cp.n_sheets, kind
+        elif kind == "folded" and len(case.cp.glue):
+            # glued sheets: panels that touch across a glue line are written as one body
+            assert 1 <= len(bodies) <= case.cp.n_faces
+        else:
+            assert len(bodies) == case.cp.n_faces, kind
 
 
 @cases(*PRINTED)
@@ -486,3 +491,37 @@ def test_cut_and_printed_files_are_the_same_bytes_every_time(hinge: str, tmp_pat
     assert files == sorted(p.name for p in b.out.iterdir() if p.suffix in (".dxf", ".svg", ".stl"))
     for name in files:
         assert (a.out / name).read_bytes() == (b.out / name).read_bytes(), name
+
+
+def _box(lo, hi) -> np.ndarray:
+    (x0, y0, z0), (x1, y1, z1) = lo, hi
+    return np.array(
+        [[x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1],
+         [x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0]],
+        dtype=float,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_panels_that_touch_in_the_folded_state_are_written_as_one_body(seed: int, tmp_path):
+    """Glued panels (sharing a face, turned and moved anywhere) make one closed body in the
+    folded STL; panels that do not touch stay separate shells, written as they are."""
+    rng = np.random.default_rng(300 + seed)
+    a, b, c = _box((0, 0, 0), (1, 1, 1)), _box((1, 0, 0), (2, 1, 1)), _box((5, 0, 0), (6, 1, 1))
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.linalg.det(q))  # a rotation
+    shift = rng.uniform(-200, 200, 3)
+    scale = rng.uniform(2, 20)
+    designed = np.stack([a, b, c]) * scale @ q.T + shift
+    assert shares_corners(designed) and not shares_corners(designed[[0, 2]])
+    flat = np.stack([a, b + [0.5, 0, 0], c])  # a laid-out print
+    _, folded = stl_files(tmp_path, "x", flat, designed)
+    mesh = _mesh(folded)
+    edges = np.sort(mesh.edges, axis=1)
+    assert np.all(np.unique(edges, axis=0, return_counts=True)[1] == 2)
+    assert mesh.is_watertight and mesh.is_winding_consistent
+    bodies = mesh.split(only_watertight=False)
+    # the glued pair fused into one body of twice the volume, the third box on its own
+    volumes = sorted(b.volume / scale**3 for b in bodies)
+    np.testing.assert_allclose(volumes, [1.0, 2.0], rtol=1e-5)
+    assert mesh.volume == pytest.approx(3 * scale**3, rel=1e-5)

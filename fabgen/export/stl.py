@@ -9,7 +9,8 @@ glued on a membrane, or loose): each is its own closed shell, spread apart from 
 middle until every two are more than :data:`PRINT_GAP` apart, so that a slicer keeps them
 apart. ``<name>_folded.stl`` is the designed state in the input curve's coordinates, the
 panels as made (neighbours apart by the hinge gap, so every shell is closed and no edge is
-shared). Without a union, the hexahedra's own triangles are written panel by panel, an order
+shared); panels that touch there (glued ones, sharing corners) are written as their union,
+one body. Without a union, the hexahedra's own triangles are written panel by panel, an order
 fixed by the input. Files are binary STL written with numpy and a fixed header, so the same
 input gives the same bytes."""
 
@@ -33,8 +34,10 @@ __all__ = [
     "flat_manifold",
     "hex_manifold",
     "hex_triangles",
+    "manifold3d_union",
     "manifold_arrays",
     "print_pose",
+    "shares_corners",
     "stl_files",
     "write_stl",
 ]
@@ -119,18 +122,16 @@ def flat_manifold(panels: np.ndarray, strips: np.ndarray | None = None) -> manif
         Without strips, the panels as separate shells (no boolean); with strips, their
         union: one body per connected sheet.
     """
-    import manifold3d
 
     body = hex_manifold(panels)
     if strips is None or len(strips) == 0:
         return body
     # strips overlap one another inside the panels: each is its own operand
     parts = [body] + [hex_manifold(s[None]) for s in np.asarray(strips, dtype=float)]
-    union = manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
     # The union may keep slivers (edges shorter than single precision can tell apart) that
     # an STL, in float32, would weld into edges of four triangles: collapse them first.
     reach = max(float(np.abs(panels).max()), float(np.abs(strips).max()))
-    return union.simplify(SLIVER_ULPS * float(np.finfo(np.float32).eps) * reach)
+    return manifold3d_union(parts, reach)
 
 
 def manifold_arrays(solid: manifold3d.Manifold) -> tuple[np.ndarray, np.ndarray]:
@@ -254,8 +255,38 @@ def stl_files(
         write_stl(out[0], *manifold_arrays(flat_manifold(placed[: len(flat)], placed[len(flat) :])))
     else:
         write_stl(out[0], *hex_triangles(placed), canonical=False)
-    write_stl(out[1], *hex_triangles(designed), canonical=False)
+    designed = np.asarray(designed, dtype=float)
+    if shares_corners(designed):  # panels that touch (glued): one body, as they are built
+        parts = [hex_manifold(p[None]) for p in designed]
+        union = manifold3d_union(parts, float(np.abs(designed).max()))
+        write_stl(out[1], *manifold_arrays(union))
+    else:
+        write_stl(out[1], *hex_triangles(designed), canonical=False)
     return out
+
+
+def shares_corners(vertices: np.ndarray) -> bool:
+    """Whether two hexahedra ``(n, 8, 3)`` share a corner in single precision.
+
+    Separate shells that touch (glued panels along their glue faces) would share corners in
+    an STL, and a mesh welded by position would not be 2-manifold there: such panels are
+    written as their union instead.
+    """
+    v32 = np.ascontiguousarray(np.asarray(vertices, dtype="<f4") + np.float32(0.0))
+    rows = v32.reshape(-1, 3).view(np.dtype((np.void, 12))).ravel()
+    _, corner = np.unique(rows, return_inverse=True)
+    owner = np.repeat(np.arange(len(v32)), v32.shape[1])
+    pairs = np.unique(corner.astype(np.int64) * max(len(v32), 1) + owner)  # (corner, panel)
+    return bool(np.any(np.bincount(pairs // max(len(v32), 1)) > 1))
+
+
+def manifold3d_union(parts: list, reach: float) -> manifold3d.Manifold:
+    """The union of manifolds, with the slivers a float32 STL would weld collapsed
+    (edges under :data:`SLIVER_ULPS` float32 steps of ``reach``, the largest coordinate)."""
+    import manifold3d
+
+    union = manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
+    return union.simplify(SLIVER_ULPS * float(np.finfo(np.float32).eps) * reach)
 
 
 def hex_triangles(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
