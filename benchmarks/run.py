@@ -204,7 +204,7 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     from fabgen.export.svg import crease_pattern_svg
     from fabgen.fabrication.interference import to_report
     from fabgen.fabrication.layout import layout_sheets
-    from fabgen.fabrication.panels import face_transforms, panel_solids, trim_cap
+    from fabgen.fabrication.panels import as_made, face_transforms, panel_solids, trim_cap
     from fabgen.kinematics.assembly import fold_angles, fold_structure, structure_coefficients
     from fabgen.verify import fold_figures, read_fold_text
 
@@ -238,12 +238,14 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     fab = loaded.config.fabrication
     with rec("solids"):
         coeff = sign * structure_coefficients(cp)
-        gap = 0.0 if fab.hinge == "membrane" else fab.hinge_gap
+        gap = 0.0 if fab.hinge == "scored" else fab.hinge_gap
         wanted = np.radians(fab.max_fold_angle)
         cap = trim_cap(cp, coeff, fab.thickness, gap, wanted)
         if cap < wanted:
             cap = max(cap - np.radians(pipeline.CAP_MARGIN_DEG), 0.5 * cap)
-        panels = panel_solids(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap)
+        panels = as_made(
+            panel_solids(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap), fab.hinge
+        )
     figures["fold_cap_deg"] = float(np.degrees(cap))
     motion = folded.motion
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)  # for the ratios
