@@ -672,8 +672,8 @@ def _panel_strokes(
         a, b = int(faces[i[hit][0]]), int(faces[j[hit][0]])
         raise GeometryError(
             "fabrication.hinge_gap",
-            f"the cut contours of panels {a} and {b} run into each other: with loose panels "
-            f"the hinge gap must be wider than the kerf ({kerf:g} mm)",
+            f"the cut contours of panels {a} and {b} run into each other: with panels cut one "
+            f"by one the hinge gap must be wider than the kerf ({kerf:g} mm)",
         )
     cuts = [s for contour in contours for s in _contour_strokes(contour, "CUT")]
     if not labels:
