@@ -525,3 +525,38 @@ def test_panels_that_touch_in_the_folded_state_are_written_as_one_body(seed: int
     volumes = sorted(b.volume / scale**3 for b in bodies)
     np.testing.assert_allclose(volumes, [1.0, 2.0], rtol=1e-5)
     assert mesh.volume == pytest.approx(3 * scale**3, rel=1e-5)
+
+
+@pytest.mark.parametrize("hinge", HINGES)
+def test_the_sweep_checks_the_panels_as_made(hinge: str, tmp_path: Path, monkeypatch):
+    """Laser-cut boards are swept as straight prisms, prints and scored sheets tapered: the
+    panels the pipeline hands the sweep, and the same ones it writes."""
+    import fabgen.pipeline as pipeline
+
+    swept = []
+    original = pipeline._sweep_motion
+
+    def recording(plan, panels, angles):
+        swept.append(panels)
+        return original(plan, panels, angles)
+
+    monkeypatch.setattr(pipeline, "_sweep_motion", recording)
+    case = _make(tmp_path, "zigzag", hinge, seed=11)
+    (panels,) = swept
+    straight = np.abs(panels.vertices[:, :4, :2] - panels.vertices[:, 4:, :2]).max(axis=(1, 2))
+    if hinge in ("membrane", "none"):
+        np.testing.assert_array_equal(straight, 0.0)
+    else:  # the taper shows on every panel with a closing crease
+        faces_edges = topology(case.cp.faces, case.cp.n_vertices).face_edges
+        closing = panels.trim_angle[faces_edges].max(axis=1) > 1e-6
+        assert closing.any() and np.all(straight[closing] > 0)
+    if hinge != "scored":  # the folded print holds exactly these panels
+        mesh = _mesh(case.out / f"{case.config['name']}_folded.stl")
+        volume = np.abs(
+            np.einsum(
+                "nti,nti->n",
+                (p := panels.vertices[:, HEX_TRIANGLES])[:, :, 0],
+                np.cross(p[:, :, 1], p[:, :, 2]),
+            )
+        ).sum()
+        assert mesh.volume == pytest.approx(volume / 6, rel=1e-5)
