@@ -528,14 +528,18 @@ def sheet_drawings(
     for k, (faces, place) in enumerate(zip(layout.pieces, layout.placements, strict=True)):
         out = sheets[place.sheet]
         outline = kerf_offset(layout.outlines[k], kerf)
-        if hinge == "membrane":  # both sheets seen from the panels' side
-            place = _FromBack(place, layout.sheet_size[0])
+        if hinge == "membrane":  # the membrane and its panels seen from the panels' side
+            back = _FromBack(place, layout.sheet_size[0])
             assert panels is not None
-            membranes[place.sheet] += _membrane_strokes(faces, place, outline, panels, labels)
+            membranes[place.sheet] += _membrane_strokes(faces, back, outline, panels, labels)
         if cut_panels:
             assert panels is not None
-            assign = _seen_from_back(side_assign) if hinge == "membrane" else side_assign
-            out += _panel_strokes(cp, faces, place, panels, kerf, assign, labels)
+            if hinge == "membrane":
+                out += _panel_strokes(
+                    cp, faces, back, panels, kerf, _seen_from_back(side_assign), labels
+                )
+            else:
+                out += _panel_strokes(cp, faces, place, panels, kerf, side_assign, labels)
             continue
         out += _crease_strokes(cp, faces, xy_all, mountain)
         if labels:
