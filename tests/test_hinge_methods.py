@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import ezdxf
+import manifold3d
 import numpy as np
 import pytest
 import shapely
@@ -333,6 +334,19 @@ def test_flat_print_parts_lie_a_print_gap_apart_and_are_as_made(case: Case):
     if case.hinge != "flexure":  # separate panels (convex: the hull is the footprint)
         i, j = shapely.STRtree(feet).query(feet, predicate="dwithin", distance=PRINT_GAP)
         assert np.all(i == j), "two printed parts closer than the print gap"
+    else:  # one body per sheet: the sheets apart too (exact distance of the meshes)
+        solids = [
+            manifold3d.Manifold(
+                manifold3d.Mesh64(
+                    vert_properties=np.ascontiguousarray(b.vertices, dtype=float),
+                    tri_verts=np.ascontiguousarray(b.faces, dtype=np.uint64),
+                )
+            )
+            for b in bodies
+        ]
+        for k, a in enumerate(solids):
+            for b in solids[k + 1 :]:
+                assert a.min_gap(b, 2 * PRINT_GAP) > PRINT_GAP
     assert mesh.bounds[0][2] == pytest.approx(0.0, abs=1e-4)
     assert mesh.bounds[1][2] == pytest.approx(thickness, abs=1e-4)
     prism = [b.volume / (f.area * thickness) for b, f in zip(bodies, feet, strict=True)]
@@ -560,3 +574,23 @@ def test_the_sweep_checks_the_panels_as_made(hinge: str, tmp_path: Path, monkeyp
             )
         ).sum()
         assert mesh.volume == pytest.approx(volume / 6, rel=1e-5)
+
+
+def test_a_scored_sheet_of_board_is_refused(tmp_path: Path, capsys):
+    """Board does not fold at a score: hinge: scored with the default 3 mm is refused on
+    fabrication.thickness (exit 2, no traceback), naming the method that takes board."""
+    path = tmp_path / "board.yaml"
+    config = {
+        "curve": {"type": "helix", "radius": 60, "pitch": 100, "samples": 16},
+        "pattern": PATTERNS["strip"],
+        "fabrication": {"hinge": "scored"},
+    }
+    path.write_text(yaml.safe_dump(config), encoding="utf-8")
+    assert main(["make", str(path), "-o", str(tmp_path / "out"), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert re.search(r"fabrication\.thickness.*not 3(\.0)? mm board.*hinge: membrane", err), err
+    assert not (tmp_path / "out").exists()
+    config["fabrication"]["thickness"] = 1.0  # the thickest sheet it takes
+    path.write_text(yaml.safe_dump(config), encoding="utf-8")
+    assert main(["make", str(path), "-o", str(tmp_path / "out"), "-q", "--formats", "json"]) == 0
