@@ -36,7 +36,7 @@ from shapely.geometry import Polygon
 from fabgen.cli import main
 from fabgen.config import load_config
 from fabgen.export.stl import PRINT_GAP, shares_corners, stl_files
-from fabgen.fabrication.layout import layout_sheets
+from fabgen.fabrication.layout import layout_sheets, spread_apart
 from fabgen.fabrication.panels import (
     HEX_TRIANGLES,
     degenerate_panels,
@@ -594,3 +594,22 @@ def test_a_scored_sheet_of_board_is_refused(tmp_path: Path, capsys):
     config["fabrication"]["thickness"] = 1.0  # the thickest sheet it takes
     path.write_text(yaml.safe_dump(config), encoding="utf-8")
     assert main(["make", str(path), "-o", str(tmp_path / "out"), "-q", "--formats", "json"]) == 0
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_spread_apart_parts_every_two_by_the_gap_and_keeps_their_shapes(seed: int):
+    """Random convex quads, some touching or overlapping: after the shifts every two are
+    more than the gap apart, each moved without turning, and a layout already apart stays."""
+    rng = np.random.default_rng(400 + seed)
+    n = 60
+    ang = np.sort(rng.uniform(0, 2 * np.pi, (n, 4)), axis=1)
+    quads = np.stack([np.cos(ang), np.sin(ang)], axis=-1) * rng.uniform(2, 6, (n, 1, 1))
+    quads += rng.uniform(0, 40, (n, 1, 2))  # crowded: many overlap
+    gap = float(rng.uniform(0.5, 2.0))
+    shift = spread_apart(quads, gap)
+    moved = shapely.polygons(quads + shift[:, None])
+    i, j = shapely.STRtree(moved).query(moved, predicate="dwithin", distance=gap)
+    assert np.all(i == j)
+    assert np.abs(shift).max() > 0
+    apart = quads + shift[:, None] * 1.5  # further out: already apart
+    np.testing.assert_array_equal(spread_apart(apart, gap), 0.0)

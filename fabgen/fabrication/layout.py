@@ -668,7 +668,9 @@ def spread_apart(footprints: np.ndarray, gap: float, steps: int = 40) -> np.ndar
         steps: bisection steps on the factor.
 
     Returns:
-        ``(f, 2) mm``: the shift of each footprint (zeros where they are apart already).
+        ``(f, 2) mm``: the shift of each footprint (zeros where they are apart already; a
+        layout that lies on itself, two centres on one point, is spread as far as it goes,
+        the overlap being refused by :func:`self_overlap` where it matters, on the sheets).
     """
     footprints = np.asarray(footprints, dtype=float)
     centre = footprints.mean(axis=1)
@@ -683,8 +685,8 @@ def spread_apart(footprints: np.ndarray, gap: float, steps: int = 40) -> np.ndar
         return np.zeros_like(away)
     lo, hi = 0.0, 1.0 / 16
     while too_close(hi):
-        if hi > 2.0**20:  # coincident centres: no factor parts them
-            raise ValueError("footprints with the same centre cannot be spread apart")
+        if hi > 2.0**20:  # coincident centres (a layout on top of itself): none parts them
+            return hi * away
         lo, hi = hi, 2 * hi
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
