@@ -422,16 +422,16 @@ def test_librecad_reads_every_sheet(case: Case, tmp_path: Path):
         assert pdf.stat().st_size > 2000, path.name
 
 
-@pytest.mark.parametrize("hinge", PRINTED)
-def test_prusaslicer_slices_the_flat_print(hinge: str, tmp_path: Path):
-    """Every method that prints: PrusaSlicer reads the flat print as manifold, with one part
-    per panel (or per flexure sheet), and slices it."""
+@cases(*PRINTED)
+def test_prusaslicer_slices_the_flat_print(case: Case, tmp_path: Path):
+    """Every method that prints, every pattern type: PrusaSlicer reads the flat print as
+    manifold, with one part per panel (or per flexure sheet), and slices it."""
     exe = shutil.which("prusa-slicer") or shutil.which("prusa-slicer-console")
     if exe is None:
         if os.environ.get("CI"):
             pytest.fail("PrusaSlicer is not installed in CI (apt-get install prusa-slicer)")
         pytest.skip("prusa-slicer not installed")
-    case = _make(tmp_path, "strip", hinge, seed=99)
+    hinge = case.hinge
     flat = case.out / f"{case.config['name']}_flat.stl"
     env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
     info = subprocess.run(
