@@ -239,9 +239,9 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     fab = loaded.config.fabrication
     with rec("solids"):
         coeff = sign * structure_coefficients(cp)
-        gap = 0.0 if fab.hinge == "membrane" else fab.hinge_gap
+        gap = 0.0 if fab.hinge == "scored" else fab.hinge_gap
         wanted = np.radians(pipeline.max_fold_deg(fab))
-        panels, cap = build_panels(cp, coeff, fab.thickness, gap, wanted)
+        panels, cap = build_panels(cp, coeff, fab.thickness, gap, wanted, fab.hinge)
     figures["fold_cap_deg"] = float(np.degrees(cap))
     motion = folded.motion
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)  # for the ratios

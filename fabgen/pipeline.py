@@ -33,6 +33,7 @@ from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, 
 from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.assembly import (
+    fold_angles,
     fold_structure,
     motion_solver,
     structure_coefficients,
@@ -320,20 +321,22 @@ def fabricate(
         The report's fabrication figures.
     """
     from fabgen.fabrication.interference import to_report
+    from fabgen.fabrication.panels import refuse_vanishing_backs
     from fabgen.fabrication.verdict import build_panels, designed_state, verdict
 
     fab = plan.loaded.config.fabrication
     cp, name, timings = plan.cp, plan.loaded.name, plan.timings
     sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
-    gap = 0.0 if fab.hinge == "membrane" else fab.hinge_gap
+    gap = 0.0 if fab.hinge == "scored" else fab.hinge_gap
     wanted = np.radians(max_fold_deg(fab))
     with _timed(timings, "panels", progress):
         coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
 
         def make_panels(thickness: float):
-            return build_panels(cp, coeff, thickness, gap, wanted)
+            return build_panels(cp, coeff, thickness, gap, wanted, fab.hinge)
 
         panels, cap = make_panels(fab.thickness)
+        refuse_vanishing_backs(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap, fab.kerf)
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
     if cap < wanted and fab.max_fold_angle is not None:
         plan.warnings.append(_cap_warning(plan, coeff, gap, cap))
@@ -350,7 +353,7 @@ def fabricate(
         )
     figures.update(judged.to_report())
     figures.update(_interference_figures(sweep_report, result))
-    if formats & {"step", "stl"}:
+    if formats & {"step", "stl"} and fab.hinge != "scored":  # a scored sheet is not printed
         _write_solids(plan, stage, formats, panels, progress)
     if "dxf" in formats:
         from fabgen.export.dxf import laser_layout, write_laser_files

@@ -27,6 +27,7 @@ __all__ = [
     "MIN_LENGTH_MM",
     "MIN_RELATIVE_SIZE",
     "NAME_PATTERN",
+    "SCORED_MAX_THICKNESS",
     "BsplineCurve",
     "Config",
     "CsvCurve",
@@ -303,13 +304,19 @@ class FabricationConfig(_Model):
     """How the structure is made: thick panels, hinges, laser sheets.
 
     Attributes:
-        thickness: mm, panel thickness.
-        hinge: ``membrane`` (panels on a continuous sheet: fabric, paper, film), ``flexure``
-            (thin printed strips join neighbours: one printable body) or ``none`` (loose
-            panels with a hinge gap).
+        thickness: mm, panel thickness (for ``scored``, the sheet's).
+        hinge: how the panels are joined, named for what the maker does. ``membrane``
+            (default): rigid panels cut one by one from board and glued on a continuous
+            sheet (fabric, paper, film) that is cut on its own and marked where each panel
+            goes; ``scored``: one thin sheet that folds itself (paper, card, polypropylene),
+            cut as one outline with scored and perforated creases, ``thickness`` being the
+            sheet's, at most 1 mm (no STL or STEP: nothing is printed); ``flexure``: thin
+            printed strips join neighbours (one printable body); ``none``: loose panels cut
+            from board with a hinge gap.
         hinge_layer: mm, membrane or flexure thickness.
-        hinge_gap: mm, gap between neighbouring panels for ``flexure`` and ``none`` (printed
-            or loose panels must not touch); membrane panels meet at the crease.
+        hinge_gap: mm, gap between neighbouring panels at every crease for ``membrane``,
+            ``flexure`` and ``none`` (room for the membrane or flexure to bend; laser-cut
+            panels need it wider than the kerf); a scored sheet has none.
         max_fold_angle: degrees, the crease fold the panels must be trimmed for (a warning
             where the thickness cannot reach it); unset, they are trimmed as far as the thickness
             allows, up to 170.
@@ -319,7 +326,7 @@ class FabricationConfig(_Model):
     """
 
     thickness: Annotated[float, Field(gt=0, le=100)] = 3.0
-    hinge: Literal["membrane", "flexure", "none"] = "membrane"
+    hinge: Literal["membrane", "scored", "flexure", "none"] = "membrane"
     hinge_layer: Annotated[float, Field(gt=0, le=10)] = 0.4
     hinge_gap: Annotated[float, Field(gt=0, le=10)] = 0.4
     max_fold_angle: Annotated[float, Field(gt=0, lt=180)] | None = None
@@ -329,6 +336,24 @@ class FabricationConfig(_Model):
         400.0,
     ]
     labels: bool = True
+
+    @model_validator(mode="after")
+    def _scored_sheet_is_thin(self) -> FabricationConfig:
+        if self.hinge == "scored" and self.thickness > SCORED_MAX_THICKNESS:
+            # reported on fabrication.thickness (the loader reads ctx["field"])
+            raise PydanticCustomError(
+                "scored_too_thick",
+                "a scored sheet folds at its scores only when thin (paper, card, "
+                "polypropylene, up to {most} mm), not {thickness} mm board: lower thickness, "
+                "or use hinge: membrane (board panels glued on a membrane)",
+                {"field": "thickness", "most": SCORED_MAX_THICKNESS, "thickness": self.thickness},
+            )
+        return self
+
+
+#: mm, the thickest sheet ``hinge: scored`` accepts (card and polypropylene fold at a score;
+#: board does not).
+SCORED_MAX_THICKNESS = 1.0
 
 
 class Config(_Model):

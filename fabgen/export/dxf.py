@@ -2,19 +2,26 @@
 
 What is on a sheet depends on how the structure is made (``fabrication.hinge``):
 
-- *scored sheet* (``membrane`` and ``flexure``): each piece of the crease pattern is cut
+- *scored sheet* (``scored``, and ``flexure``): each piece of the crease pattern is cut
   out whole (``CUT``: its outline, moved outwards by kerf/2); valley creases are scored on
   the front, the side that faces the laser (``SCORE_VALLEY``, one line per crease); mountain
   creases would need the score on the back, so they are perforated instead: through-cut
   dashes with uncut bridges, one at each end (``PERFORATE``). With ``mountain="score"``
   they are whole lines on ``SCORE_MOUNTAIN`` instead, to be scored from the back (turn the
   sheet over and mirror that layer in the laser software).
-- *loose panels* (``none``, or ``cut_panels=True`` for rigid boards): every panel is cut
-  on its own (``CUT``: the back face of the tapered panel, the prism a vertical beam can
-  cut that clears every taper, moved outwards by kerf/2); there is no outline and nothing
-  is scored, the creases lie in the gaps.
-- ``membrane`` adds ``<name>_membrane_NN.dxf``: the hinge sheet's outline (``MEMBRANE``,
-  kerf-compensated) of every piece at the same place, so the two materials register.
+- *rigid panels* (``membrane`` and ``none``, or ``cut_panels=True``): every panel is cut
+  on its own from board (``CUT``: one closed contour per panel, the back face of the
+  tapered panel, i.e. the straight prism a vertical beam can cut that clears every taper,
+  moved outwards by kerf/2); there is no outline and nothing is scored, the creases lie in
+  the gaps.
+- ``membrane`` adds ``<name>_membrane_NN.dxf``, one per laser sheet: the hinge sheet's
+  outline (``MEMBRANE``, kerf-compensated) of every piece at the same place, and on
+  ``ENGRAVE`` each panel's place (its outline, one closed contour per panel, and with
+  ``labels`` its id) so that every panel is glued on where it belongs. Both sheets of a
+  membrane build are drawn as seen from the back, the side the panels go on (mirrored
+  left to right on the sheet, text still readable, fold marks as seen from that side): the
+  membrane is engraved on the face the panels are glued to, and the boards on the panels'
+  outer faces, so nothing is turned over and no mark is hidden under glue.
 
 ``ENGRAVE`` (with ``labels``) carries single-stroke panel ids (the crease pattern's face
 ids) and fold marks, an upright ``M`` or ``V`` beside the crease it names: one per crease on a
@@ -44,6 +51,7 @@ import numpy as np
 import shapely
 from ezdxf.sections.classes import REQ_R2004, REQUIRED_CLASSES
 from shapely.geometry import Polygon
+from shapely.geometry.polygon import orient
 
 from fabgen.export.labels import GLYPHS, Labels, place_labels, text_strokes
 from fabgen.export.parts_list import (
@@ -54,7 +62,13 @@ from fabgen.export.parts_list import (
     parts_list_size,
     parts_list_strokes,
 )
-from fabgen.fabrication.layout import LayoutError, SheetLayout, kerf_offset, layout_sheets
+from fabgen.fabrication.layout import (
+    LayoutError,
+    Placement,
+    SheetLayout,
+    kerf_offset,
+    layout_sheets,
+)
 from fabgen.fabrication.panels import PanelSolids, degenerate_panels
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern, topology
@@ -192,7 +206,7 @@ def sheet_drawings(
     cp: CreasePattern,
     layout: SheetLayout,
     name: str,
-    hinge: Literal["membrane", "flexure", "none"] = "membrane",
+    hinge: Literal["membrane", "scored", "flexure", "none"] = "membrane",
     labels: bool = True,
     panels: PanelSolids | None = None,
     cut_panels: bool | None = None,
@@ -206,8 +220,9 @@ def sheet_drawings(
         name: design name, the start of every file stem.
         hinge: ``fabrication.hinge``.
         labels: engrave panel ids and fold marks.
-        panels: the tapered panels (``(f, 8, 3) mm``); needed when panels are cut.
-        cut_panels: cut every panel on its own; default ``hinge == "none"``.
+        panels: the panels (``(f, 8, 3) mm``, tapered or straight: their back quads are
+            cut); needed when panels are cut.
+        cut_panels: cut every panel on its own; default for ``membrane`` and ``none``.
         mountain: ``perforate`` (default) or ``score`` (whole lines, from the back).
 
     Returns:
@@ -215,15 +230,16 @@ def sheet_drawings(
         (``<name>_membrane_NN``), one per laser sheet.
 
     Raises:
-        ValueError: ``cut_panels`` without ``panels``, or an unknown ``mountain``.
+        ValueError: ``cut_panels`` or ``membrane`` without ``panels``, or an unknown
+            ``mountain``.
         GeometryError: a panel too thick to keep a back face, or panel contours that run
             into each other after the kerf offset (the hinge gap is not wider than the kerf).
     """
     if mountain not in ("perforate", "score"):
         raise ValueError(f"mountain must be 'perforate' or 'score', got {mountain!r}")
-    cut_panels = hinge == "none" if cut_panels is None else cut_panels
-    if cut_panels and panels is None:
-        raise ValueError("cutting panels needs the panel solids (panels=...)")
+    cut_panels = _cuts_panels(hinge, cut_panels)
+    if (cut_panels or hinge == "membrane") and panels is None:
+        raise ValueError("cutting panels or marking them on a membrane needs panels=...")
     kerf = layout.kerf
     topo = topology(cp.faces, cp.n_vertices)
     side_assign = cp.assignment[_edge_index(cp.edges, topo.edges)][topo.face_edges]
@@ -243,20 +259,30 @@ def sheet_drawings(
     for k, (faces, place) in enumerate(zip(layout.pieces, layout.placements, strict=True)):
         out = sheets[place.sheet]
         outline = kerf_offset(layout.outlines[k], kerf)
-        if hinge == "membrane":
-            membranes[place.sheet] += _contour_strokes(place.apply_polygon(outline), "MEMBRANE")
+        if hinge == "membrane":  # the membrane and its panels seen from the panels' side
+            back = _FromBack(place, layout.sheet_size[0])
+            assert panels is not None
+            membranes[place.sheet] += _membrane_strokes(faces, back, outline, panels, labels)
         if cut_panels:
             assert panels is not None
-            out += _panel_strokes(
-                cp, faces, place, panels, kerf, side_assign, labels, topo, listed[place.sheet]
-            )
+            if hinge == "membrane":
+                out += _panel_strokes(
+                    cp, faces, back, panels, kerf, _seen_from_back(side_assign), labels, topo,
+                    listed[place.sheet],
+                )  # fmt: skip
+            else:
+                out += _panel_strokes(
+                    cp, faces, place, panels, kerf, side_assign, labels, topo,
+                    listed[place.sheet],
+                )  # fmt: skip
             continue
         out += _crease_strokes(cp, faces, xy_all, mountain)
         if labels:
             out += _scored_labels(cp, faces, xy_all, topo, side_assign, listed[place.sheet])
         out += _contour_strokes(place.apply_polygon(outline), "CUT")
     for s, entries in enumerate(listed):
-        sheets[s] += _parts_list(entries, layout, s)
+        from_back = hinge == "membrane" and cut_panels
+        sheets[s] += _parts_list(entries, layout, s, from_back)
 
     def drawing(kind: str, i: int, strokes: list[Stroke]) -> SheetDrawing:
         ordered = sorted(strokes, key=lambda s: _ORDER.index(s.layer))  # stable
@@ -267,6 +293,71 @@ def sheet_drawings(
     if hinge != "membrane":
         extra = []
     return main, extra
+
+
+@dataclass(frozen=True)
+class _FromBack:
+    """A placement followed by the mirror ``x -> width - x`` of its sheet: the sheet seen
+    from the back. Contours come out counter-clockwise again, as on any sheet."""
+
+    place: Placement
+    width: float
+
+    @property
+    def sheet(self) -> int:
+        return self.place.sheet
+
+    def apply(self, xy: np.ndarray) -> np.ndarray:
+        """Crease-pattern points ``(..., 2) mm`` -> mirrored sheet points (clockwise now)."""
+        out = self.place.apply(xy)
+        out[..., 0] = self.width - out[..., 0]
+        return out
+
+    def apply_polygon(self, poly: Polygon) -> Polygon:
+        return orient(shapely.transform(poly, self.apply), 1.0)
+
+
+#: The placement that leaves crease-pattern coordinates as they are.
+_IDENTITY = Placement(0, 0, 0.0, np.zeros(2))
+
+
+def _cuts_panels(hinge: str, cut_panels: bool | None) -> bool:
+    """Whether every panel is cut on its own: ``cut_panels``, by default for laser-cut
+    boards (``membrane`` and ``none``)."""
+    return hinge in ("membrane", "none") if cut_panels is None else cut_panels
+
+
+def _seen_from_back(side_assign: np.ndarray) -> np.ndarray:
+    """Crease letters as seen from the back: a mountain there is a valley."""
+    return np.where(side_assign == "M", "V", np.where(side_assign == "V", "M", side_assign))
+
+
+def _placed_quads(place, quads: np.ndarray) -> np.ndarray:
+    """``(f, 4, 2)`` crease-pattern quads on the sheet, counter-clockwise (a mirrored
+    placement reverses them: corner order ``3, 2, 1, 0``, so side ``j`` is old ``2 - j``)."""
+    out = place.apply(quads)
+    return out[:, ::-1] if isinstance(place, _FromBack) else out
+
+
+def _placed_letters(place, letters: np.ndarray) -> np.ndarray:
+    """Side letters ``(f, 4)`` in the side order of :func:`_placed_quads`."""
+    return letters[:, [2, 1, 0, 3]] if isinstance(place, _FromBack) else letters
+
+
+def _membrane_strokes(
+    faces: np.ndarray, place, outline: Polygon, panels: PanelSolids, labels: bool
+) -> list[Stroke]:
+    """A membrane piece: where each panel goes (``ENGRAVE``: its outline, one closed
+    contour per panel, exactly the panel as cut, and its id), then the outline to cut
+    (``MEMBRANE``, kerf-compensated)."""
+    quads = _placed_quads(place, panels.vertices[faces, 4:, :2])
+    out = [Stroke("ENGRAVE", q, closed=True) for q in quads]
+    if labels:
+        # a panel too small for its id gets the ring, as on its board: the board's parts
+        # list gives the id at the same sheet coordinates
+        found = place_labels(quads, np.full(quads.shape[:2], "", dtype=str), faces)
+        out += [Stroke("ENGRAVE", p) for panel in found.strokes for p in panel]
+    return out + _contour_strokes(place.apply_polygon(outline), "MEMBRANE")
 
 
 def _edge_index(edges: np.ndarray, wanted: np.ndarray) -> np.ndarray:
@@ -395,21 +486,24 @@ def _panel_strokes(
         a, b = int(faces[i[hit][0]]), int(faces[j[hit][0]])
         raise GeometryError(
             "fabrication.hinge_gap",
-            f"the cut contours of panels {a} and {b} run into each other: with loose panels "
-            f"the hinge gap must be wider than the kerf ({kerf:g} mm)",
+            f"the cut contours of panels {a} and {b} run into each other: with panels cut one "
+            f"by one the hinge gap must be wider than the kerf ({kerf:g} mm)",
         )
     cuts = [s for contour in contours for s in _contour_strokes(contour, "CUT")]
     if not labels:
         return cuts
-    quads = np.array([place.apply(panels.vertices[f, 4:, :2]) for f in faces])
-    letters = _letters(cp, faces, topo, side_assign, False)
+    quads = _placed_quads(place, panels.vertices[faces, 4:, :2])
+    letters = _placed_letters(place, _letters(cp, faces, topo, side_assign, False))
     found = place_labels(quads.reshape(len(faces), 4, 2), letters, faces)
     listed += _entries(faces, found, topo)
     return [Stroke("ENGRAVE", p) for panel in found.strokes for p in panel] + cuts
 
 
-def _parts_list(entries: list[PartsEntry], layout: SheetLayout, sheet: int) -> list[Stroke]:
-    """The parts list of one sheet in a free corner of it (no entries: nothing).
+def _parts_list(
+    entries: list[PartsEntry], layout: SheetLayout, sheet: int, from_back: bool = False
+) -> list[Stroke]:
+    """The parts list of one sheet in a free corner of it (no entries: nothing);
+    ``from_back``: the sheet is drawn seen from the back (membrane boards).
 
     Raises:
         LayoutError: no room for it on the sheet (:func:`laser_layout` leaves room).
@@ -418,7 +512,7 @@ def _parts_list(entries: list[PartsEntry], layout: SheetLayout, sheet: int) -> l
     if not lines:
         return []
     near = np.mean([e.point for e in entries], axis=0)  # beside the panels it names
-    corner, n_cols = _list_spot(lines, layout, sheet, near)
+    corner, n_cols = _list_spot(lines, layout, sheet, near, from_back)
     if corner is None:
         raise LayoutError(
             "fabrication.sheet",
@@ -429,12 +523,23 @@ def _parts_list(entries: list[PartsEntry], layout: SheetLayout, sheet: int) -> l
     return [Stroke("ENGRAVE", p) for p in parts_list_strokes(lines, corner, n_cols)]
 
 
-def _list_spot(lines: list[str], layout: SheetLayout, sheet: int, near: np.ndarray | None = None):
+def _list_spot(
+    lines: list[str],
+    layout: SheetLayout,
+    sheet: int,
+    near: np.ndarray | None = None,
+    from_back: bool = False,
+):
     """Where the list of ``lines`` goes on ``sheet``: its lower-left corner (None: nowhere)
-    and its number of columns, the fewest that find room, nearest ``near`` ``(2,) mm``."""
+    and its number of columns, the fewest that find room, nearest ``near`` ``(2,) mm``
+    (the pieces mirrored where the sheet is drawn ``from_back``)."""
+    width = layout.sheet_size[0]
+    places = [layout.placements[k] for k in layout.on_sheet(sheet)]
     obstacles = [
-        layout.placements[k].apply_polygon(kerf_offset(layout.outlines[k], layout.kerf))
-        for k in layout.on_sheet(sheet)
+        (_FromBack(p, width) if from_back else p).apply_polygon(
+            kerf_offset(layout.outlines[p.piece], layout.kerf)
+        )
+        for p in places
     ]
     for n in range(1, most_columns(lines, layout.sheet_size[0] - 2 * layout.margin) + 1):
         size = parts_list_size(lines, n)
@@ -448,7 +553,7 @@ def laser_layout(
     cp: CreasePattern,
     sheet: tuple[float, float] | list[float],
     kerf: float,
-    hinge: Literal["membrane", "flexure", "none"] = "membrane",
+    hinge: Literal["membrane", "scored", "flexure", "none"] = "membrane",
     labels: bool = True,
     panels: PanelSolids | None = None,
     cut_panels: bool | None = None,
@@ -475,7 +580,8 @@ def laser_layout(
     layout = layout_sheets(cp, sheet, kerf=kerf)
     if not labels:
         return layout
-    cut_panels = hinge == "none" if cut_panels is None else cut_panels  # as sheet_drawings
+    cut_panels = _cuts_panels(hinge, cut_panels)
+    from_back = hinge == "membrane" and cut_panels
     topo = topology(cp.faces, cp.n_vertices)
     side_assign = cp.assignment[_edge_index(cp.edges, topo.edges)][topo.face_edges]
     big = float(10 ** len(str(int(max(sheet)))) - 1)  # the widest coordinate
@@ -483,11 +589,14 @@ def laser_layout(
     if cut_panels and panels is None:
         raise ValueError("cutting panels needs the panel solids (panels=...)")
     for k, faces in enumerate(layout.pieces):
-        if cut_panels:
-            quads = panels.vertices[faces, 4:, :2]
+        if cut_panels:  # as drawn: membrane boards are seen from the back
+            back = _FromBack(_IDENTITY, 0.0) if hinge == "membrane" else _IDENTITY
+            sides = _seen_from_back(side_assign) if hinge == "membrane" else side_assign
+            quads = _placed_quads(back, panels.vertices[faces, 4:, :2])
+            letters = _placed_letters(back, _letters(cp, faces, topo, sides, False))
         else:
             quads = cp.vertices_2d[cp.faces[faces]]
-        letters = _letters(cp, faces, topo, side_assign, not cut_panels)
+            letters = _letters(cp, faces, topo, side_assign, True)
         found = place_labels(quads, letters, faces, None if cut_panels else _twins(topo, faces))
         lines[k] = [
             PartsEntry(e.id, np.array([big, big]), e.neighbours)
@@ -506,7 +615,7 @@ def laser_layout(
         out = []
         for s in range(lay.n_sheets):
             mine = [e for k in lay.on_sheet(s) for e in lines[k]]
-            if mine and _list_spot(parts_list_lines(mine), lay, s)[0] is None:
+            if mine and _list_spot(parts_list_lines(mine), lay, s, None, from_back)[0] is None:
                 out.append(band(mine))
         return out
 
@@ -653,17 +762,16 @@ def write_laser_files(
     cp: CreasePattern,
     layout: SheetLayout,
     name: str,
-    hinge: Literal["membrane", "flexure", "none"] = "membrane",
+    hinge: Literal["membrane", "scored", "flexure", "none"] = "membrane",
     labels: bool = True,
     panels: PanelSolids | None = None,
     cut_panels: bool | None = None,
     mountain: Literal["perforate", "score"] = "perforate",
     svg: bool = True,
 ) -> list[Path]:
-    """Write ``<name>_sheet_NN.dxf`` (and ``.svg``) and ``<name>_membrane_NN.dxf``.
+    """Write ``<name>_sheet_NN.dxf`` and ``<name>_membrane_NN.dxf`` (and their ``.svg``).
 
-    Arguments as for :func:`sheet_drawings`; ``svg`` adds a 1:1 preview of each laser
-    sheet (not of the membrane sheets).
+    Arguments as for :func:`sheet_drawings`; ``svg`` adds a 1:1 preview of each sheet.
 
     Returns:
         The files written, in order.
@@ -683,4 +791,8 @@ def write_laser_files(
             written.append(path)
     for d in membranes:
         written.append(write_dxf(directory / f"{d.stem}.dxf", d))
+        if svg:
+            path = directory / f"{d.stem}.svg"
+            path.write_text(sheet_svg(d), encoding="utf-8")
+            written.append(path)
     return written

@@ -15,16 +15,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern, Topology, topology
 
 __all__ = [
     "HEX_TRIANGLES",
+    "LASER_CUT_HINGES",
     "PanelSolids",
+    "as_made",
     "degenerate_panels",
     "face_transforms",
     "inset_polygons",
     "panel_solids",
     "place_panels",
+    "refuse_vanishing_backs",
+    "straight_panels",
     "trim_cap",
 ]
 
@@ -124,6 +129,88 @@ def panel_solids(
         axis=1,
     )
     return PanelSolids(verts, back_off, trim, float(thickness))
+
+
+#: Hinge methods whose panels are cut from board by a laser (a vertical beam: straight sides).
+LASER_CUT_HINGES = ("membrane", "none")
+
+
+def straight_panels(panels: PanelSolids) -> PanelSolids:
+    """The straight-cut prism inside each tapered panel, as a laser cuts it from board.
+
+    A vertical beam cuts straight sides, so the largest such prism inside a tapered panel
+    is the one on its back quad (the taper's smallest section): the front quad moves onto
+    the back quad, at the front's depth. Every side is then set back by what its taper
+    needs on the closing side (and half the hinge gap), front and back alike. Still 8
+    corners in the layout of :data:`HEX_TRIANGLES`, so the sweep and the exporters take it
+    as they take tapered panels; it lies inside the tapered panel, so it collides no more.
+
+    Args:
+        panels: from :func:`panel_solids`.
+
+    Returns:
+        The prisms: ``vertices`` ``(f, 8, 3) mm`` with ``vertices[:, :4, :2] ==
+        vertices[:, 4:, :2]``; ``setback``, ``trim_angle`` and ``thickness`` unchanged.
+    """
+    verts = panels.vertices.copy()
+    verts[:, :4, :2] = panels.vertices[:, 4:, :2]
+    return PanelSolids(verts, panels.setback, panels.trim_angle, panels.thickness)
+
+
+def as_made(panels: PanelSolids, hinge: str) -> PanelSolids:
+    """The panels as they will be made: straight prisms for laser-cut boards
+    (:data:`LASER_CUT_HINGES`), the tapered panels themselves for prints and scored sheets."""
+    return straight_panels(panels) if hinge in LASER_CUT_HINGES else panels
+
+
+def refuse_vanishing_backs(
+    cp: CreasePattern, fold_at_max: np.ndarray, thickness: float, gap: float, kerf: float
+) -> None:
+    """Refuse panels whose back face vanishes, naming what to change.
+
+    With a hinge gap every crease sets each back back by half the gap, trimmed or not: a
+    panel with a side shorter than that loses its back at any fold (no thickness mends it),
+    and the largest gap that keeps every back is found by bisection.
+
+    Args:
+        fold_at_max: ``(e,) rad``, as for :func:`panel_solids`.
+        thickness, gap, kerf: mm (the kerf: laser-cut panels need a gap wider than it).
+
+    Raises:
+        GeometryError: on ``fabrication.hinge_gap`` where the gap alone is too wide, else on
+            ``fabrication.thickness``.
+    """
+    topo = topology(cp.faces, cp.n_vertices)
+    bad = np.flatnonzero(degenerate_panels(panel_solids(cp, fold_at_max, thickness, gap, topo)))
+    if not len(bad):
+        return
+    untrimmed = np.zeros_like(fold_at_max)
+
+    def vanish(g: float) -> np.ndarray:
+        return degenerate_panels(panel_solids(cp, untrimmed, thickness, g, topo))
+
+    if gap > 0 and vanish(gap).any():
+        lo, hi = 0.0, gap
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if vanish(mid).any() else (mid, hi)
+        first = int(np.flatnonzero(vanish(gap))[0])
+        fix = (
+            f"the largest gap that keeps every panel is {lo:.3g} mm"
+            + (f", no wider than the {kerf:g} mm kerf" if lo <= kerf else "")
+            + "; or longer panel sides (pattern widths, curve.samples), or hinge: scored "
+            "(one sheet, no gap)"
+        )
+        raise GeometryError(
+            "fabrication.hinge_gap",
+            f"a {gap:g} mm hinge gap leaves no back face on {int(vanish(gap).sum())} panels "
+            f"(first: {first}), whose sides are too short for it: {fix}",
+        )
+    raise GeometryError(
+        "fabrication.thickness",
+        f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the back "
+        "face vanishes; use thinner panels or a smaller max_fold_angle",
+    )
 
 
 def degenerate_panels(panels: PanelSolids) -> np.ndarray:

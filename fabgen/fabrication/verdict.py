@@ -22,7 +22,13 @@ from fabgen.fabrication.interference import (
     prepare,
     sweep_state,
 )
-from fabgen.fabrication.panels import PanelSolids, face_transforms, panel_solids, trim_cap
+from fabgen.fabrication.panels import (
+    PanelSolids,
+    as_made,
+    face_transforms,
+    panel_solids,
+    trim_cap,
+)
 from fabgen.geometry.mesh import CreasePattern
 from fabgen.kinematics.assembly import fold_angles
 
@@ -34,6 +40,7 @@ __all__ = [
     "designed_state",
     "free_runs_deg",
     "largest_free_thickness",
+    "trim_fold",
     "verdict",
 ]
 
@@ -48,29 +55,40 @@ HALVINGS = 10
 BISECTIONS = 8
 
 
+def trim_fold(
+    cp: CreasePattern, coefficients: np.ndarray, thickness: float, gap: float, max_fold: float
+) -> float:
+    """The fold the panels are trimmed for, rad: ``max_fold``, or a little under the largest
+    fold every panel can be trimmed for (``CAP_MARGIN_DEG``)."""
+    cap = trim_cap(cp, coefficients, thickness, gap, max_fold)
+    if cap < max_fold:
+        cap = max(cap - math.radians(CAP_MARGIN_DEG), 0.5 * cap)
+    return cap
+
+
 def build_panels(
     cp: CreasePattern,
     coefficients: np.ndarray,
     thickness: float,
     gap: float,
     max_fold: float,
+    hinge: str,
 ) -> tuple[PanelSolids, float]:
     """The thick panels as the pipeline makes them, and the fold they are trimmed for.
 
     Args:
         coefficients: ``(e,)``: :func:`fabgen.kinematics.assembly.structure_coefficients`,
             signed so that positive folds are the structure's.
-        thickness: mm. gap: mm, the hinge gap (0 for a continuous hinge).
+        thickness: mm. gap: mm, the hinge gap (0 for a scored sheet).
         max_fold: rad, the fold the panels should allow.
+        hinge: ``fabrication.hinge``: laser-cut boards are straight prisms (:func:`as_made`).
 
     Returns:
-        The panels, and the trim fold in rad: ``max_fold``, or a little under the largest
-        fold every panel can be trimmed for (``CAP_MARGIN_DEG``).
+        The panels as made, and the trim fold in rad (:func:`trim_fold`).
     """
-    cap = trim_cap(cp, coefficients, thickness, gap, max_fold)
-    if cap < max_fold:
-        cap = max(cap - math.radians(CAP_MARGIN_DEG), 0.5 * cap)
-    return panel_solids(cp, fold_angles(coefficients, [cap])[0], thickness, gap), cap
+    cap = trim_fold(cp, coefficients, thickness, gap, max_fold)
+    tapered = panel_solids(cp, fold_angles(coefficients, [cap])[0], thickness, gap)
+    return as_made(tapered, hinge), cap
 
 
 def designed_state(cp: CreasePattern, panels: PanelSolids) -> StateResult:
