@@ -17,3 +17,5 @@ pattern:
   fold_angle: 90
   strips_left: [6, 6, 6]     # mm, balanced width of each strip left of the crease
   strips_right: [6, 6]
+fabrication:
+  thickness: 2   # mm: 3 mm board on these 6 mm strips cannot be trimmed for the 90 degree fold

@@ -22,6 +22,7 @@ from fabgen.config import load_config
 from fabgen.export.dxf import (
     LAYERS,
     PERF_BRIDGE,
+    laser_layout,
     perforation,
     sheet_drawings,
     write_laser_files,
@@ -62,12 +63,13 @@ def _case(
     plan = build(load_config(ROOT / "configs" / f"{config}.yaml"))
     fab = plan.loaded.config.fabrication
     hinge = hinge or fab.hinge
-    layout = layout_sheets(plan.cp, sheet or fab.sheet, kerf=fab.kerf)
     panels = None
     if hinge in CUT_PANELS:
         # designed fold angles as the largest the panels are trimmed for; straight prisms
         t = thickness or fab.thickness
         panels = as_made(panel_solids(plan.cp, plan.cp.fold_angle, t, fab.hinge_gap), hinge)
+    # with room for the parts lists, as make() lays the sheets out
+    layout = laser_layout(plan.cp, sheet or fab.sheet, fab.kerf, hinge, fab.labels, panels)
     name = f"{config}-{hinge}-{mountain}"
     files = write_laser_files(
         tmp, plan.cp, layout, name, hinge=hinge, labels=fab.labels, panels=panels,

@@ -15,7 +15,11 @@ from shapely.geometry import LineString, Polygon
 from fabgen.config import load_config
 from fabgen.export.dxf import (
     _edge_index,
+    _FromBack,
     _letters,
+    _placed_letters,
+    _placed_quads,
+    _seen_from_back,
     _twins,
     laser_layout,
     sheet_drawings,
@@ -45,7 +49,7 @@ CONFIGS = sorted(p.stem for p in (ROOT / "configs").glob("*.yaml"))
 TOL = 1e-7
 #: The sheets a maker gets: scored sheet, loose panels, board panels cut for a membrane.
 MODES = {
-    "scored": dict(hinge="membrane", cut_panels=False),
+    "scored": dict(hinge="scored", cut_panels=False),
     "loose": dict(hinge="none", cut_panels=True),
     "membrane_cut": dict(hinge="membrane", cut_panels=True),
 }
@@ -105,11 +109,22 @@ def narrow(request, tmp_path_factory) -> Sheets:
     return _sheets(tmp, _narrow_strip(seed), (600.0, 400.0), 0.15, mode, 1.0, 0.3)
 
 
+def _from_back(s: Sheets) -> bool:
+    """Membrane boards are drawn seen from the back (mirrored on the sheet)."""
+    return s.panels is not None and MODES[s.mode]["hinge"] == "membrane"
+
+
+def _placement(s: Sheets, piece: int):
+    place = s.layout.placements[piece]
+    return _FromBack(place, s.layout.sheet_size[0]) if _from_back(s) else place
+
+
 def _panel_quads(s: Sheets, piece: int) -> np.ndarray:
-    """``(k, 4, 2) mm`` the panels of a piece as cut (back faces of loose panels), on the sheet."""
-    faces, place = s.layout.pieces[piece], s.layout.placements[piece]
+    """``(k, 4, 2) mm`` the panels of a piece as cut (back faces of loose panels), on the
+    sheet, counter-clockwise."""
+    faces, place = s.layout.pieces[piece], _placement(s, piece)
     if s.panels is not None:
-        return place.apply(s.panels.vertices[faces, 4:, :2])
+        return _placed_quads(place, s.panels.vertices[faces, 4:, :2])
     return place.apply(s.cp.vertices_2d[s.cp.faces[faces]])
 
 
@@ -121,7 +136,8 @@ def _expected(s: Sheets):
     scored = s.panels is None
     for k, faces in enumerate(s.layout.pieces):
         quads = _panel_quads(s, k)
-        letters = _letters(s.cp, faces, topo, side, scored)
+        sides = _seen_from_back(side) if _from_back(s) else side
+        letters = _placed_letters(_placement(s, k), _letters(s.cp, faces, topo, sides, scored))
         twins = _twins(topo, faces) if scored else None
         out[s.layout.placements[k].sheet].append(
             (faces, quads, place_labels(quads, letters, faces, twins))
@@ -148,6 +164,10 @@ def _check(s: Sheets) -> dict[str, int]:
     lists = _lists(s)
     labelled = {int(f) for sheet in per_sheet for faces, _, L in sheet for f in faces[L.on_panel]}
     side_assign = s.cp.assignment[_edge_index(s.cp.edges, topo.edges)][topo.face_edges]
+    face_edges = topo.face_edges
+    if _from_back(s):  # side j of a mirrored panel is side 2 - j, and M and V swap
+        order = [2, 1, 0, 3]
+        side_assign, face_edges = _seen_from_back(side_assign)[:, order], face_edges[:, order]
     named: list[tuple[int, int]] = []  # (crease, panel) of every mark
     paths = [p for p in s.files if re.fullmatch(r"t_sheet_\d\d\.dxf", p.name)]
     assert len(paths) == s.layout.n_sheets
@@ -176,7 +196,7 @@ def _check(s: Sheets) -> dict[str, int]:
                         assert side_assign[f, j] == t
                         crease = LineString([quads[i, j], quads[i, (j + 1) % len(quads[i])]])
                         assert box.distance(crease) <= _MARK_OFFSET + 1e-6
-                        named.append((int(topo.face_edges[f, j]), int(f)))
+                        named.append((int(face_edges[f, j]), int(f)))
                     else:
                         assert j == -1
                     side = sorted(np.linalg.norm(np.diff(box.exterior.coords, axis=0), axis=1))
