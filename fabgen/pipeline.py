@@ -321,7 +321,7 @@ def fabricate(
         The report's fabrication figures.
     """
     from fabgen.fabrication.interference import to_report
-    from fabgen.fabrication.panels import panel_solids, trim_cap
+    from fabgen.fabrication.panels import glue_sides, panel_solids, trim_cap
 
     fab = plan.loaded.config.fabrication
     cp, name, timings = plan.cp, plan.loaded.name, plan.timings
@@ -330,10 +330,12 @@ def fabricate(
     with _timed(timings, "panels", progress):
         coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
         wanted = np.radians(fab.max_fold_angle)
-        cap = trim_cap(cp, coeff, fab.thickness, gap, wanted)
+        glue = glue_sides(cp, motion_solver(cp), wanted)  # room across glue lines
+        cap = trim_cap(cp, coeff, fab.thickness, gap, wanted, glue)
         if cap < wanted:  # a little short of the limit, so no panel's back is a knife edge
             cap = max(cap - np.radians(CAP_MARGIN_DEG), 0.5 * cap)
-        panels = panel_solids(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap)
+        fold = fold_angles(coeff, [cap])[0]
+        panels = panel_solids(cp, fold, fab.thickness, gap, glue=glue, reach=cap)
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
     if cap < wanted:
         plan.warnings.append(

@@ -11,20 +11,25 @@ as they are.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from fabgen.geometry.mesh import CreasePattern, Topology, topology
+from fabgen.geometry.mesh import CreasePattern, Motion, Topology, topology
 
 __all__ = [
     "HEX_TRIANGLES",
+    "GlueSides",
     "PanelSolids",
     "degenerate_panels",
     "face_transforms",
+    "glue_sides",
+    "glued_vertices",
     "inset_polygons",
     "panel_solids",
     "place_panels",
+    "side_wedges",
     "trim_cap",
 ]
 
@@ -54,12 +59,20 @@ class PanelSolids:
         trim_angle: ``(e,) float, rad``: the fold each edge is trimmed for (0 where the back
             opens, and on borders).
         thickness: mm.
+        glue_wedge: ``(f, 4) float, rad``: for a side whose back faces a panel of another
+            sheet across a glue line, the smallest wedge between them it is trimmed for
+            (:func:`glue_sides`); NaN elsewhere.
     """
 
     vertices: np.ndarray
     setback: np.ndarray
     trim_angle: np.ndarray
     thickness: float
+    glue_wedge: np.ndarray = field(default=None)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        if self.glue_wedge is None:
+            object.__setattr__(self, "glue_wedge", np.full(self.setback.shape, np.nan))
 
 
 def inset_polygons(poly: np.ndarray, offset: np.ndarray) -> np.ndarray:
@@ -90,6 +103,8 @@ def panel_solids(
     thickness: float,
     gap: float = 0.0,
     topo: Topology | None = None,
+    glue: GlueSides | None = None,
+    reach: float | None = None,
 ) -> PanelSolids:
     """Tapered thick panels for a crease pattern.
 
@@ -100,6 +115,10 @@ def panel_solids(
         thickness: panel thickness, mm.
         gap: hinge gap at every interior edge, mm (loose panels); 0 for a continuous hinge.
         topo: the pattern's topology, when the caller has it already.
+        glue: the sides that face another sheet's panel across a glue line
+            (:func:`glue_sides`); each is set back by the bisector of the smallest wedge
+            that panel leaves it between the designed state and ``reach``.
+        reach: rad: the driver fold the panels are trimmed for (``glue``'s last state if None).
 
     Returns:
         The panels; a panel whose back would vanish is left for :func:`check_panels`-style
@@ -112,6 +131,18 @@ def panel_solids(
     side_edges = topo.face_edges  # side j of face f is edge face_edges[f, j]
     front_off = np.where(topo.interior_edge[side_edges], gap / 2, 0.0)
     back_off = front_off + thickness * np.tan(trim[side_edges] / 2)
+    wedge = np.full(side_edges.shape, np.nan)
+    if glue is not None and len(glue.face):
+        alpha = glue.room(reach)
+        wedge[glue.face, glue.side] = alpha
+        # a shared wedge is split by its bisector, which leaves depth d at d cot(alpha / 2)
+        # from the line; a side alone in its wedge may reach the neighbour's front, d
+        # cot(alpha) from the line: the bisector of twice the wedge. Beyond pi, no room.
+        span = np.minimum(np.where(glue.shared, alpha, 2 * alpha), np.pi)
+        room = thickness / np.tan(span / 2)
+        back_off[glue.face, glue.side] = np.maximum(
+            back_off[glue.face, glue.side], front_off[glue.face, glue.side] + room
+        )
     quad = cp.vertices_2d[cp.faces]
     front = inset_polygons(quad, front_off) if gap > 0 else quad
     back = inset_polygons(quad, back_off)
@@ -123,7 +154,164 @@ def panel_solids(
         ],
         axis=1,
     )
-    return PanelSolids(verts, back_off, trim, float(thickness))
+    return PanelSolids(verts, back_off, trim, float(thickness), wedge)
+
+
+def glued_vertices(n: int, glue: np.ndarray) -> np.ndarray:
+    """``(n,) int``: for every vertex the smallest id of the vertices it is glued to (itself
+    included): one id per point of the folded structure."""
+    canon = np.arange(n)
+    pairs = np.asarray(glue, dtype=int).reshape(-1, 2)
+    while len(pairs):  # each pass carries the smaller label across every pair
+        new = canon.copy()
+        low = np.minimum(canon[pairs[:, 0]], canon[pairs[:, 1]])
+        np.minimum.at(new, pairs[:, 0], low)
+        np.minimum.at(new, pairs[:, 1], low)
+        if np.array_equal(new, canon):
+            break
+        canon = new
+    return canon
+
+
+def side_wedges(cp: CreasePattern, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The wedge on the back of every panel side, up to the next panel around its line.
+
+    Sides lie on lines of the folded structure: a crease, a border, or a glue line, where
+    the sides of several sheets meet (glue pairs merged). Around that line every panel
+    leaves it in one direction; the back of a side (``-z`` of its panel) looks into the
+    wedge up to the next panel turning that way.
+
+    Args:
+        rot: ``(s, f, 3, 3)`` rotations of :func:`face_transforms`.
+
+    Returns:
+        ``wedge`` ``(s, f, 4) float, rad`` in ``[0, 2 pi)``, ``2 pi`` on a line no other
+        panel meets; ``neighbour`` ``(s, f, 4) int``: the face across the wedge (-1 there);
+        ``shared`` ``(s, f, 4) bool``: the neighbour's back looks into the same wedge (both
+        panels' thickness is in it). For a crease alone the wedge is ``pi - |rho|`` where it
+        is a mountain, ``pi + |rho|`` where a valley, and shared (one sheet, one back).
+    """
+    faces = cp.faces
+    n_f, k = faces.shape
+    a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()  # side j: corner j -> j + 1
+    canon = glued_vertices(cp.n_vertices, cp.glue)
+    ca, cb = canon[a], canon[b]
+    _, line = np.unique(
+        np.minimum(ca, cb) * cp.n_vertices + np.maximum(ca, cb), return_inverse=True
+    )
+    line = line.ravel()
+    along = np.where(ca < cb, 1.0, -1.0)  # the side runs along its line's axis, or against
+    d = cp.vertices_2d[b] - cp.vertices_2d[a]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    zero = np.zeros((len(d), 1))
+    u2 = np.concatenate([d, zero], axis=1) * along[:, None]
+    w2 = np.concatenate([-d[:, 1:], d[:, :1], zero], axis=1)  # into the face (counter-clockwise)
+    r = rot[:, np.repeat(np.arange(n_f), k)]  # (s, 4f, 3, 3)
+    axis = np.einsum("skij,kj->ski", r, u2)
+    w = np.einsum("skij,kj->ski", r, w2)
+    # each line's frame: the axis and the first of its sides, turning about the axis
+    first = np.full(line.max() + 1, len(line))
+    np.minimum.at(first, line, np.arange(len(line)))
+    e1, ax = w[:, first[line]], axis[:, first[line]]
+    e2 = np.cross(ax, e1)
+    phi = np.arctan2(np.einsum("ski,ski->sk", w, e2), np.einsum("ski,ski->sk", w, e1))
+    # turning w about the axis by +90 deg gives along * n: the back (-n) lies at -along
+    turn = -along
+    order = np.argsort(line, kind="stable")
+    counts = np.bincount(line)
+    start = np.cumsum(counts) - counts
+    members = np.full((len(counts), counts.max()), -1)
+    members[line[order], np.arange(len(line)) - start[line[order]]] = order
+    others = members[line]  # (4f, m): the sides on each side's line (itself included)
+    valid = (others >= 0) & (others != np.arange(len(line))[:, None])
+    phi_o = phi[:, np.maximum(others, 0)]  # (s, 4f, m)
+    delta = np.mod(turn[None, :, None] * (phi_o - phi[..., None]), 2 * np.pi)
+    delta = np.where(valid[None], delta, np.inf)
+    best = np.argmin(delta, axis=-1)
+    wedge = np.take_along_axis(delta, best[..., None], axis=-1)[..., 0]
+    alone = ~np.isfinite(wedge)
+    nb = np.take_along_axis(np.broadcast_to(others, delta.shape), best[..., None], axis=-1)[..., 0]
+    nb = np.where(alone, -1, nb)
+    # the wedge is shared when the neighbour's back looks into it too: its neighbour is us,
+    # turning the other way (else it looks into the rest of the turn, 2 pi - wedge)
+    back_of_nb = np.take_along_axis(nb, np.maximum(nb, 0), axis=-1)
+    facing = turn[np.maximum(nb, 0)] == -turn
+    shared = ~alone & (back_of_nb == np.arange(len(line))) & facing
+    wedge = np.where(alone, 2 * np.pi, wedge)
+    shape = (rot.shape[0], n_f, k)
+    return wedge.reshape(shape), np.where(alone, -1, nb // k).reshape(shape), shared.reshape(shape)
+
+
+@dataclass(frozen=True)
+class GlueSides:
+    """Panel sides whose back faces a panel of another sheet across a glue line.
+
+    Attributes:
+        face, side: ``(g,) int``: the sides (side ``j`` from corner ``j`` to ``j + 1``).
+        neighbour: ``(g,) int``: the other sheet's face across the wedge (designed state).
+        shared: ``(g,) bool``: the neighbour's thickness is in the wedge too (designed state).
+        angles: ``(m,) float, rad``: driver folds (magnitudes) of the states sampled, from the
+            designed state on.
+        wedge: ``(m, g) float, rad``: the wedge of each side in each state.
+    """
+
+    face: np.ndarray
+    side: np.ndarray
+    neighbour: np.ndarray
+    shared: np.ndarray
+    angles: np.ndarray
+    wedge: np.ndarray
+
+    def room(self, reach: float | None = None) -> np.ndarray:
+        """``(g,)``: the smallest wedge of each side between the designed state and the
+        driver fold ``reach`` (every state sampled if None)."""
+        if reach is None:
+            return self.wedge.min(axis=0)
+        lo, hi = sorted((float(self.angles[0]), float(reach)))
+        # the states in [lo, hi], and the designed state (the first) in any case
+        keep = (self.angles >= lo - 1e-12) & (self.angles <= hi + 1e-12)
+        keep[0] = True
+        return self.wedge[keep].min(axis=0)
+
+
+#: Motion states sampled between the designed state and the trim fold for the glue wedges.
+GLUE_SAMPLES = 48
+
+
+def glue_sides(
+    cp: CreasePattern,
+    solve: Callable[[np.ndarray], Motion],
+    reach: float,
+    samples: int = GLUE_SAMPLES,
+) -> GlueSides:
+    """The sides that face another sheet's panel across a glue line, and their wedges from
+    the designed state to the driver fold ``reach``.
+
+    Args:
+        solve: ``driver folds (s,) rad -> Motion`` (``kinematics.assembly.motion_solver``).
+        reach: rad, the fold the panels are trimmed for (``fabrication.max_fold_angle``).
+        samples: states between the designed state and ``reach`` (the wedges are smooth in
+            the driver fold, and monotone in the patterns fabgen builds).
+
+    Returns:
+        :class:`GlueSides`; empty for a pattern without glue.
+    """
+    empty = np.zeros(0, dtype=int)
+    designed = abs(float(cp.fold_angle[cp.driver_edge]))
+    angles = np.concatenate([[designed], np.linspace(designed, reach, samples + 1)[1:]])
+    if len(cp.glue) == 0:
+        none = np.zeros(0, dtype=bool)
+        return GlueSides(empty, empty, empty, none, angles, np.zeros((len(angles), 0)))
+    states = np.concatenate([cp.vertices_3d[None], solve(angles[1:]).vertices])
+    rot, _ = face_transforms(cp.vertices_2d, cp.faces, states)
+    wedge, nb, shared = side_wedges(cp, rot)
+    sheet = cp.face_sheet
+    own = np.broadcast_to(sheet[:, None], nb.shape[1:])
+    glued = (nb[0] >= 0) & (sheet[np.maximum(nb[0], 0)] != own)
+    face, side = np.nonzero(glued)
+    return GlueSides(
+        face, side, nb[0][face, side], shared[0][face, side], angles, wedge[:, face, side]
+    )
 
 
 def degenerate_panels(panels: PanelSolids) -> np.ndarray:
@@ -140,6 +328,7 @@ def trim_cap(
     thickness: float,
     gap: float,
     max_fold: float,
+    glue: GlueSides | None = None,
 ) -> float:
     """The largest crease fold, up to ``max_fold``, that every panel can be trimmed for.
 
@@ -151,6 +340,7 @@ def trim_cap(
             main-crease fold ``rho`` (as :func:`fabgen.kinematics.assembly.structure_coefficients`,
             signed so that positive ``rho`` is the way the structure folds).
         max_fold: the requested fold, rad.
+        glue: the glue sides (:func:`glue_sides`), trimmed for the wedges up to each fold.
 
     Returns:
         The fold in rad (``max_fold`` itself when every panel allows it; 0 if none).
@@ -160,7 +350,8 @@ def trim_cap(
 
     def fits(angle: float) -> bool:
         fold = 2 * np.arctan(coefficients * np.tan(angle / 2))
-        return not degenerate_panels(panel_solids(cp, fold, thickness, gap, topo)).any()
+        panels = panel_solids(cp, fold, thickness, gap, topo, glue, angle)
+        return not degenerate_panels(panels).any()
 
     if fits(max_fold):
         return max_fold

@@ -216,13 +216,18 @@ def _sheet_paths(m: int, k: int) -> list[list[tuple[int, int]]]:
     Sheet ``c`` holds the walls whose lattice index sums to ``c``: left walls
     ``(i, q)-(i+1, q)`` and right walls ``(i, q)-(i, q+1)`` with ``i + q = c``; in order of
     ``i - q`` they form one path whose steps alternate between the two families.
+
+    The path's direction sets the sheet's back, where its thick panels go (panels lie on
+    the back of every sheet): sheet 0 runs forwards, its back outside the block; every
+    other sheet backwards, its back towards the cells of its own index. So no glued line
+    has thickness of two sheets in one wedge (docs/thick_glued_panels.md).
     """
     paths = []
     for c in range(m + k):
         walls = [((i, c - i), (i + 1, c - i)) for i in range(m) if 0 <= c - i <= k]
         walls += [((i, c - i), (i, c - i + 1)) for i in range(m + 1) if 0 <= c - i <= k - 1]
         points = sorted({p for w in walls for p in w}, key=lambda p: p[0] - p[1])
-        paths.append(points if c % 2 == 0 else points[::-1])
+        paths.append(points if c == 0 else points[::-1])
     return paths
 
 
@@ -232,8 +237,8 @@ def cellular_sheets(
     """An ``m x k`` block of parallelogram cells, as staircase sheets glued where they meet.
 
     Cells ``(1, 1)`` give the cylinder: the V around the crease and the V around the opposite
-    corner, glued along the other two corners. Odd sheets run backwards so that each cell's
-    walls are consistently oriented.
+    corner, glued along the other two corners. The sheets' backs (the side their thick
+    panels go to) are chosen as :func:`_sheet_paths` says.
 
     Raises:
         GeometryError: cells that turn inside out along the curve, or widths that make a
