@@ -33,10 +33,8 @@ from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, 
 from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.assembly import (
-    fold_angles,
     fold_structure,
     motion_solver,
-    structure_coefficients,
 )
 from fabgen.kinematics.degree4 import KinematicsError
 from fabgen.kinematics.motion import FoldedStates
@@ -321,21 +319,15 @@ def fabricate(
         The report's fabrication figures.
     """
     from fabgen.fabrication.interference import to_report
-    from fabgen.fabrication.panels import glue_sides, panel_solids, trim_cap
+    from fabgen.fabrication.panels import made_panels
 
     fab = plan.loaded.config.fabrication
     cp, name, timings = plan.cp, plan.loaded.name, plan.timings
-    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
     gap = 0.0 if fab.hinge == "membrane" else fab.hinge_gap
     with _timed(timings, "panels", progress):
-        coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
         wanted = np.radians(fab.max_fold_angle)
-        glue = glue_sides(cp, motion_solver(cp), wanted)  # room across glue lines
-        cap = trim_cap(cp, coeff, fab.thickness, gap, wanted, glue)
-        if cap < wanted:  # a little short of the limit, so no panel's back is a knife edge
-            cap = max(cap - np.radians(CAP_MARGIN_DEG), 0.5 * cap)
-        fold = fold_angles(coeff, [cap])[0]
-        panels = panel_solids(cp, fold, fab.thickness, gap, glue=glue, reach=cap)
+        margin = np.radians(CAP_MARGIN_DEG)  # a little short of the limit: no knife edges
+        panels, cap = made_panels(cp, fab.thickness, gap, wanted, margin)
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
     if cap < wanted:
         plan.warnings.append(

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fabgen.geometry.mesh import CreasePattern, Motion, Topology, topology
+from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
 
 __all__ = [
     "HEX_TRIANGLES",
@@ -27,6 +28,7 @@ __all__ = [
     "glue_sides",
     "glued_vertices",
     "inset_polygons",
+    "made_panels",
     "panel_solids",
     "place_panels",
     "side_wedges",
@@ -391,3 +393,26 @@ def face_transforms(
 def place_panels(panels: PanelSolids, rot: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Panel vertices ``(s, f, 8, 3)`` in every state."""
     return np.einsum("sfij,fkj->sfki", rot, panels.vertices) + t[:, :, None, :]
+
+
+def made_panels(
+    cp: CreasePattern, thickness: float, gap: float, max_fold: float, margin: float
+) -> tuple[PanelSolids, float]:
+    """The panels as fabgen makes them, and the driver fold they are trimmed for.
+
+    Creases are trimmed for ``max_fold``, or where the thickness does not allow it, for
+    ``margin`` less than the largest fold it allows (so no back is a knife edge); sides on
+    glue lines for their wedges from the designed state to that fold.
+
+    Args:
+        thickness, gap: mm (:func:`panel_solids`).
+        max_fold, margin: rad.
+    """
+    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
+    coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
+    glue = glue_sides(cp, motion_solver(cp), max_fold)
+    cap = trim_cap(cp, coeff, thickness, gap, max_fold, glue)
+    if cap < max_fold:
+        cap = max(cap - margin, 0.5 * cap)
+    fold = fold_angles(coeff, [cap])[0]
+    return panel_solids(cp, fold, thickness, gap, glue=glue, reach=cap), float(cap)
