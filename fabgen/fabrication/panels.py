@@ -188,7 +188,8 @@ def side_wedges(cp: CreasePattern, rot: np.ndarray) -> tuple[np.ndarray, np.ndar
 
     Returns:
         ``wedge`` ``(s, f, 4) float, rad`` in ``[0, 2 pi)``, ``2 pi`` on a line no other
-        panel meets; ``neighbour`` ``(s, f, 4) int``: the face across the wedge (-1 there);
+        panel meets; ``neighbour`` ``(s, f, 4) int``: the face across the wedge (-1 there),
+        and ``neighbour_side`` ``(s, f, 4) int``: its side on the line;
         ``shared`` ``(s, f, 4) bool``: the neighbour's back looks into the same wedge (both
         panels' thickness is in it). For a crease alone the wedge is ``pi - |rho|`` where it
         is a mountain, ``pi + |rho|`` where a valley, and shared (one sheet, one back).
@@ -241,7 +242,9 @@ def side_wedges(cp: CreasePattern, rot: np.ndarray) -> tuple[np.ndarray, np.ndar
     shared = ~alone & (back_of_nb == np.arange(len(line))) & facing
     wedge = np.where(alone, 2 * np.pi, wedge)
     shape = (rot.shape[0], n_f, k)
-    return wedge.reshape(shape), np.where(alone, -1, nb // k).reshape(shape), shared.reshape(shape)
+    nb_face = np.where(alone, -1, nb // k).reshape(shape)
+    nb_side = np.where(alone, -1, nb % k).reshape(shape)
+    return wedge.reshape(shape), nb_face, nb_side, shared.reshape(shape)
 
 
 @dataclass(frozen=True)
@@ -255,6 +258,9 @@ class GlueSides:
         angles: ``(m,) float, rad``: driver folds (magnitudes) of the states sampled, from the
             designed state on.
         wedge: ``(m, g) float, rad``: the wedge of each side in each state.
+        tilt: ``(m, g) float, rad``: in each state the larger fold of the neighbour's two
+            creases at the ends of the line: the panels beyond them lean into the wedge by
+            up to that much near the ends, so the side is trimmed for ``wedge - tilt``.
     """
 
     face: np.ndarray
@@ -263,17 +269,19 @@ class GlueSides:
     shared: np.ndarray
     angles: np.ndarray
     wedge: np.ndarray
+    tilt: np.ndarray
 
     def room(self, reach: float | None = None) -> np.ndarray:
-        """``(g,)``: the smallest wedge of each side between the designed state and the
-        driver fold ``reach`` (every state sampled if None)."""
+        """``(g,)``: the smallest wedge less tilt of each side between the designed state
+        and the driver fold ``reach`` (every state sampled if None)."""
+        room = self.wedge - self.tilt
         if reach is None:
-            return self.wedge.min(axis=0)
+            return room.min(axis=0)
         lo, hi = sorted((float(self.angles[0]), float(reach)))
         # the states in [lo, hi], and the designed state (the first) in any case
         keep = (self.angles >= lo - 1e-12) & (self.angles <= hi + 1e-12)
         keep[0] = True
-        return self.wedge[keep].min(axis=0)
+        return room[keep].min(axis=0)
 
 
 #: Motion states sampled between the designed state and the trim fold for the glue wedges.
@@ -302,18 +310,23 @@ def glue_sides(
     designed = abs(float(cp.fold_angle[cp.driver_edge]))
     angles = np.concatenate([[designed], np.linspace(designed, reach, samples + 1)[1:]])
     if len(cp.glue) == 0:
-        none = np.zeros(0, dtype=bool)
-        return GlueSides(empty, empty, empty, none, angles, np.zeros((len(angles), 0)))
-    states = np.concatenate([cp.vertices_3d[None], solve(angles[1:]).vertices])
+        none, zero = np.zeros(0, dtype=bool), np.zeros((len(angles), 0))
+        return GlueSides(empty, empty, empty, none, angles, zero, zero)
+    motion = solve(angles[1:])
+    states = np.concatenate([cp.vertices_3d[None], motion.vertices])
+    folds = np.abs(np.concatenate([cp.fold_angle[None], motion.fold_angle]))  # (m, e)
     rot, _ = face_transforms(cp.vertices_2d, cp.faces, states)
-    wedge, nb, shared = side_wedges(cp, rot)
+    wedge, nb, nb_side, shared = side_wedges(cp, rot)
     sheet = cp.face_sheet
     own = np.broadcast_to(sheet[:, None], nb.shape[1:])
     glued = (nb[0] >= 0) & (sheet[np.maximum(nb[0], 0)] != own)
     face, side = np.nonzero(glued)
-    return GlueSides(
-        face, side, nb[0][face, side], shared[0][face, side], angles, wedge[:, face, side]
-    )
+    g, gj = nb[0][face, side], nb_side[0][face, side]
+    # the neighbour's sides before and after its side on the line: the creases at its ends
+    face_edges = topology(cp.faces, cp.n_vertices).face_edges
+    ends = face_edges[g[:, None], (gj[:, None] + np.array([-1, 1])) % cp.faces.shape[1]]
+    tilt = folds[:, ends].max(axis=-1)  # (m, g); 0 on borders (no fold)
+    return GlueSides(face, side, g, shared[0][face, side], angles, wedge[:, face, side], tilt)
 
 
 def degenerate_panels(panels: PanelSolids) -> np.ndarray:

@@ -1,0 +1,184 @@
+"""Thick panels of glued sheets (cylinders, cellular blocks): room at every glue line.
+
+The construction (docs/thick_glued_panels.md) on blocks nobody picked: helices of random
+radius, pitch and length, cylinders and cellular blocks of random cell counts, widths and fold
+angles. Panels of glued sheets must never overlap, from the designed state to the fold they
+are trimmed for, and must touch where the construction says they do: a side alone in a wedge
+narrower than 90 degrees is cut back to the neighbour's front, and lies on it at the wedge's
+smallest angle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fabgen.fabrication.interference import panel_manifolds, panel_pairs, sweep
+from fabgen.fabrication.panels import (
+    face_transforms,
+    glue_sides,
+    made_panels,
+    panel_solids,
+    place_panels,
+    side_wedges,
+)
+from fabgen.geometry.curves import helix_chords, helix_points
+from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.patterns import build_cellular
+from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
+
+MARGIN = math.radians(0.5)  # as the pipeline trims
+MAX_FOLD = math.radians(170.0)
+
+
+def _block(seed: int, fold_range: tuple[float, float] = (55.0, 130.0), kind: str | None = None):
+    """A cylinder or cellular block (even seeds cylinders, odd ones cellular, unless
+    ``kind`` says) on a random helix that builds, and panels that reach past its designed
+    state: ``(cp, panels, cap, thickness)``."""
+    rng = np.random.default_rng(seed)
+    kind = kind or ("cylinder" if seed % 2 == 0 else "cellular")
+    for _ in range(50):
+        radius = rng.uniform(40, 120)
+        pitch = rng.choice([-1, 1]) * rng.uniform(20, 200)
+        turns, samples = rng.uniform(0.3, 0.7), int(rng.integers(16, 29))
+        cells = (1, 1)
+        while kind == "cellular" and cells == (1, 1):
+            cells = tuple(int(c) for c in rng.integers(1, 4, 2))
+        wa, wb = rng.uniform(0.06, 0.14, 2) * radius
+        fold = math.radians(rng.uniform(*fold_range))
+        side = int(rng.choice([-1, 1]))
+        points = helix_points(radius, pitch, turns, samples)
+        tangents = helix_chords(radius, pitch, turns, samples)
+        try:
+            cp = build_cellular(points, fold, side, cells, wa, wb, tangents).cp
+        except GeometryError:
+            continue
+        designed = abs(float(cp.fold_angle[cp.driver_edge]))
+        thickness = 0.12 * min(wa, wb)
+        for _ in range(6):  # thinner until the panels reach past the designed state
+            panels, cap = made_panels(cp, thickness, 0.0, MAX_FOLD, MARGIN)
+            if cap > designed + math.radians(2):
+                return cp, panels, cap, thickness
+            thickness /= 2
+    raise AssertionError(f"seed {seed}: no block built")
+
+
+def _states(cp, cap: float, n: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """Driver folds from the designed state to ``cap`` and the panels' rotations there."""
+    designed = abs(float(cp.fold_angle[cp.driver_edge]))
+    angles = np.linspace(designed, cap, n)
+    states = np.concatenate([cp.vertices_3d[None], motion_solver(cp)(angles[1:]).vertices])
+    return angles, states
+
+
+def _glued_pairs(cp) -> np.ndarray:
+    """Pairs of faces of different sheets that share a point of the folded structure."""
+    touching = panel_pairs(cp).touching
+    return touching[cp.face_sheet[touching[:, 0]] != cp.face_sheet[touching[:, 1]]]
+
+
+SEEDS = range(6)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_glued_panels_never_overlap_from_design_to_trim_fold(seed):
+    cp, panels, cap, thickness = _block(seed)
+    angles, states = _states(cp, cap)
+    rot, t = face_transforms(cp.vertices_2d, cp.faces, states)
+    placed = place_panels(panels, rot, t)
+    pairs = _glued_pairs(cp)
+    assert len(pairs), "a glued block has panels of different sheets meeting"
+    worst = 0.0
+    for s in range(len(angles)):
+        solids = panel_manifolds(placed[s])
+        vol = [(solids[a] ^ solids[b]).volume() for a, b in pairs]
+        worst = max(worst, max(vol))
+    assert worst <= 1e-6 * thickness**3, f"glued panels overlap by {worst:.3g} mm^3"
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_no_glue_wedge_holds_two_sheets(seed):
+    """The sheets' backs are chosen so that wherever a glue line closes (a wedge under 180
+    degrees between panels of two sheets) only one of them puts its thickness in it; a
+    cylinder's glue lines do not close on its thickness at all (it is all outside)."""
+    cp, _, cap, _ = _block(seed)
+    glue = glue_sides(cp, motion_solver(cp), cap)
+    closing = glue.wedge < np.pi - 1e-9
+    if cp.n_sheets == 2:  # the cylinder
+        assert not closing.any()
+        return
+    assert closing[0].any(), "a block has glue lines that close"
+    assert not glue.shared[closing[0]].any()
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_sides_alone_in_a_narrow_wedge_reach_the_neighbours_front(seed):
+    """Below 90 degrees a side alone in its wedge is cut back towards the plane of the panel
+    across it, short of it by the tilt of the panels beyond that one's end creases: at the
+    state where wedge less tilt is smallest, its front edge lies on the glue line and its
+    back edge ``t sin(tilt) / sin(wedge - tilt)`` in front of the neighbour's front."""
+    cp, panels, cap, thickness = _block(seed, (55.0, 85.0), "cellular")
+    glue = glue_sides(cp, motion_solver(cp), cap)
+    room = glue.room(cap)
+    claims = np.flatnonzero(~glue.shared & (room < np.pi / 2 - 1e-6))
+    assert len(claims), "a block folded under 90 degrees has narrow glue wedges"
+    where = np.argmin((glue.wedge - glue.tilt)[:, claims], axis=0)  # where each is smallest
+    size = float(np.ptp(cp.vertices_3d, axis=0).max())
+    checked = 0
+    for s in np.unique(where):
+        here = claims[where == s]
+        a = glue.angles[s]
+        states = cp.vertices_3d[None] if s == 0 else motion_solver(cp)([a]).vertices
+        rot, t = face_transforms(cp.vertices_2d, cp.faces, states)
+        placed = place_panels(panels, rot, t)[0]
+        f, j, g = glue.face[here], glue.side[here], glue.neighbour[here]
+        normal, on = rot[0, g, :, 2], placed[g, 0]  # the neighbour's front plane
+        alpha, tilt = glue.wedge[s, here], glue.tilt[s, here]
+        want = thickness * np.sin(tilt) / np.sin(alpha - tilt)
+        for corner in (4 + j, 4 + (j + 1) % 4):  # the back edge
+            gap = np.abs(np.einsum("ki,ki->k", placed[f, corner] - on, normal))
+            assert np.abs(gap - want).max() <= 1e-9 * size, f"{np.abs(gap - want).max():.3g}"
+        for corner in (j, (j + 1) % 4):  # the front edge, on the glue line
+            gap = np.einsum("ki,ki->k", placed[f, corner] - on, normal)
+            assert np.abs(gap).max() <= 1e-9 * size
+        checked += len(here)
+    assert checked == len(claims)
+
+
+@pytest.mark.parametrize("seed", SEEDS[:3])
+def test_the_sweep_counts_glue_contact_as_free_and_overlap_as_collision(seed):
+    """Made panels: no glued pair collides in the sweep, though narrow wedges make them
+    touch. The same panels without the glue room collide across the glue at the design."""
+    cp, panels, cap, thickness = _block(seed, (55.0, 85.0), "cellular")
+    angles, states = _states(cp, cap, 4)
+    rot, t = face_transforms(cp.vertices_2d, cp.faces, states)
+    designed = float(angles[0])
+    glued = {tuple(p) for p in _glued_pairs(cp).tolist()}
+    made = sweep(panels, cp, rot, t, angles, designed_angle=designed)
+    assert not glued & {tuple(p) for p in made.colliding_pairs[:, 1:].tolist()}
+    coeff = float(np.sign(cp.fold_angle[cp.driver_edge])) * structure_coefficients(cp)
+    bare = panel_solids(cp, fold_angles(coeff, [cap])[0], thickness, 0.0)
+    at_design = sweep(bare, cp, rot[:1], t[:1], angles[:1], designed_angle=designed)
+    hit = {tuple(p) for p in at_design.colliding_pairs[:, 1:].tolist()}
+    assert hit & glued, "untrimmed sides on glue lines must be seen to overlap"
+
+
+def test_wedges_of_a_crease_are_its_fold():
+    """Around a crease alone the wedge on the back is pi - |rho| at a mountain and pi + |rho|
+    at a valley, shared by its two panels: the crease trim's rule is this rule."""
+    cp, _, _, _ = _block(7)
+    rot, _ = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
+    wedge, nb, _, shared = side_wedges(cp, rot)
+    from fabgen.geometry.mesh import topology
+
+    topo = topology(cp.faces, cp.n_vertices)
+    e = topo.face_edges
+    same = (nb[0] >= 0) & (cp.face_sheet[np.maximum(nb[0], 0)] == cp.face_sheet[:, None])
+    crease = topo.interior_edge[e] & same
+    rho = cp.fold_angle[e]
+    want = np.where(rho < 0, np.pi - np.abs(rho), np.pi + np.abs(rho))
+    assert crease.sum() > 10
+    assert np.abs(wedge[0][crease] - want[crease]).max() < 1e-9
+    assert shared[0][crease].all()
