@@ -705,6 +705,212 @@ def test_make_reports_every_failed_check(tmp_path_factory, design):
     event("make: checks passed" if report["checks_passed"] else "make: checks failed, and said so")
 
 
+# --- the thin limit: thick panels collide only where the surface does -----------------------
+
+
+def _smallest_height(cp) -> float:
+    """The smallest panel height, mm: area over the longest side or diagonal."""
+    v = cp.vertices_2d[cp.faces]
+    x, y = v[..., 0], v[..., 1]
+    area = 0.5 * np.abs(np.sum(x * np.roll(y, -1, 1) - np.roll(x, -1, 1) * y, axis=1))
+    chords = [np.linalg.norm(v[:, i] - v[:, j], axis=1) for i, j in ((0, 1), (1, 2), (2, 3),
+              (3, 0), (0, 2), (1, 3))]  # fmt: skip
+    return float((area / np.max(chords, axis=0)).min())
+
+
+def _point_triangle(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Distances ``(k,)`` of points ``(k, 3)`` to triangles ``(k, 3, 3)``."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    h = np.einsum("ki,ki->k", p - a, n)
+    q = p - h[:, None] * n  # the foot in the plane: inside, the distance is |h|
+    inside = np.ones(len(p), dtype=bool)
+    for u, w in ((a, b), (b, c), (c, a)):
+        inside &= np.einsum("ki,ki->k", np.cross(w - u, q - u), n) >= 0
+    edges = [_segment_segment(p, p, u, w) for u, w in ((a, b), (b, c), (c, a))]
+    return np.where(inside, np.abs(h), np.min(edges, axis=0))
+
+
+def _segment_segment(p0, p1, q0, q1) -> np.ndarray:
+    """Distances ``(k,)`` between segments ``p0 p1`` and ``q0 q1`` (``(k, 3)`` each)."""
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a, e = np.einsum("ki,ki->k", d1, d1), np.einsum("ki,ki->k", d2, d2)
+    b, c, f = (np.einsum("ki,ki->k", d1, d2), np.einsum("ki,ki->k", d1, r),
+               np.einsum("ki,ki->k", d2, r))  # fmt: skip
+    denom = a * e - b * b
+    with np.errstate(all="ignore"):
+        s = np.where(denom > 1e-30 * np.maximum(a * e, 1e-300), (b * f - c * e) / denom, 0.0)
+        s = np.clip(np.where(a > 0, s, 0.0), 0, 1)
+        t = np.where(e > 0, (b * s + f) / e, 0.0)
+        t_c = np.clip(t, 0, 1)
+        s = np.where(t != t_c, np.clip(np.where(a > 0, (b * t_c - c) / a, 0.0), 0, 1), s)
+    return np.linalg.norm(p0 + s[:, None] * d1 - q0 - t_c[:, None] * d2, axis=1)
+
+
+def _crosses(p0, p1, tri) -> np.ndarray:
+    """``(k,) bool``: segment ``p0 p1`` passes through triangle ``tri`` (Moller-Trumbore)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    d, e1, e2 = p1 - p0, b - a, c - a
+    pv = np.cross(d, e2)
+    det = np.einsum("ki,ki->k", e1, pv)
+    with np.errstate(all="ignore"):
+        inv = 1 / det
+        tv = p0 - a
+        u = np.einsum("ki,ki->k", tv, pv) * inv
+        qv = np.cross(tv, e1)
+        v = np.einsum("ki,ki->k", d, qv) * inv
+        s = np.einsum("ki,ki->k", e2, qv) * inv
+        return (np.abs(det) > 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (s >= 0) & (s <= 1)
+
+
+def test_quad_distances_bound_the_sampled_ones():
+    """The distance helper against dense samples of random quads (planar, convex)."""
+    rng = np.random.default_rng(3)
+    k = 40
+    corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) + rng.uniform(
+        -0.2, 0.2, (k, 2, 4, 2)
+    )
+    quads = np.concatenate([corners, np.zeros((k, 2, 4, 1))], axis=-1)
+    for i in range(2):  # a random rigid motion each, so some cross and some do not
+        q, _ = np.linalg.qr(rng.normal(size=(k, 3, 3)))
+        quads[:, i] = quads[:, i] @ q + rng.uniform(-1, 1, (k, 1, 3))
+    got = quad_distances(quads[:, 0], quads[:, 1])
+    u = np.linspace(0, 1, 41)
+    uu, vv = [x.ravel() for x in np.meshgrid(u, u)]
+    w = np.stack([(1 - uu) * (1 - vv), uu * (1 - vv), uu * vv, (1 - uu) * vv], axis=1)
+    for n in range(k):
+        pa, pb = w @ quads[n, 0], w @ quads[n, 1]
+        sampled = np.linalg.norm(pa[:, None] - pb[None], axis=-1).min()
+        assert got[n] <= sampled + 1e-12
+        assert got[n] >= sampled - 0.1  # the samples are 1/40 of a side apart
+    assert (got == 0).any() and (got > 0).any()
+
+
+def quad_distances(quads_a: np.ndarray, quads_b: np.ndarray) -> np.ndarray:
+    """Distances ``(k,)`` between planar convex quads ``(k, 4, 3)`` (0 where they cross):
+    the nearest points of two disjoint convex polygons are a corner and a face, or two
+    sides."""
+    tris = ((0, 1, 2), (0, 2, 3))
+    best = np.full(len(quads_a), np.inf)
+    for p, q in ((quads_a, quads_b), (quads_b, quads_a)):
+        for tri in tris:
+            t = q[:, tri]
+            for i in range(4):
+                best = np.minimum(best, _point_triangle(p[:, i], t))
+                crossing = _crosses(p[:, i], p[:, (i + 1) % 4], t)
+                best = np.where(crossing, 0.0, best)
+    for i in range(4):
+        for j in range(4):
+            seg = _segment_segment(
+                quads_a[:, i], quads_a[:, (i + 1) % 4], quads_b[:, j], quads_b[:, (j + 1) % 4]
+            )
+            best = np.minimum(best, seg)
+    return best
+
+
+#: Panels this many times thinner than the smallest panel: the thin limit, and ten times it.
+THIN = (1e-3, 1e-2)
+
+
+@st.composite
+def plain_designs(draw, kind: str) -> Design:
+    """Designs of one kind on helices of moderate shape, which mostly build (the thin limit
+    needs built designs; :func:`designs` tries the refusals)."""
+    curve = Curve(
+        "helix",
+        {
+            "radius": draw(st.floats(30, 120)),
+            "pitch": draw(st.floats(-150, 150)),
+            "turns": draw(st.floats(0.2, 0.8)),
+            "samples": draw(st.integers(12, 30)),
+        },
+    )
+    width = st.floats(0.02, 0.1)
+    rel: dict = {}
+    if kind in ("strip", "zigzag"):
+        rel["width"] = draw(width)
+    if kind == "zigzag":
+        rel["amplitude"] = rel["width"] * draw(st.floats(0.1, 0.5))
+    if kind == "tessellation":
+        rel["strips_left"] = draw(st.lists(width, min_size=1, max_size=3))
+        rel["strips_right"] = draw(st.lists(width, min_size=1, max_size=3))
+        rel["amplitude"] = 0.0
+    if kind in ("cylinder", "cellular"):
+        rel["width_a"], rel["width_b"] = draw(width), draw(width)
+    cells = (draw(st.integers(1, 3)), draw(st.integers(1, 3))) if kind == "cellular" else (1, 1)
+    fold = draw(st.floats(20, 160))
+    return Design(curve, kind, fold, draw(st.sampled_from([1, -1])), rel, cells, 3)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@settings(max_examples=8 * SCALE)
+@given(data=st.data())
+def test_thin_panels_collide_only_where_the_surface_meets_itself(kind, data):
+    """Issue 14, item 7. With panels 1e-3 of the smallest panel's height, the designed state
+    (and every state up to the trim fold) is collision-free wherever the zero-thickness
+    surface keeps clear of itself: every pair that collides has faces within twice the
+    thickness (a panel lies within its thickness of its face), and no crease is folded past
+    its trim. Ten times thicker, the
+    collision-free states are a subset (the thinner panels lie inside the thicker ones and
+    are trimmed for at least the same folds): the range grows as the thickness shrinks."""
+    from fabgen.fabrication.interference import sweep
+    from fabgen.fabrication.panels import face_transforms, made_panels
+
+    design = data.draw(st.one_of(plain_designs(kind), designs(kinds=(kind,), large_ok=False)))
+    note(repr(design))
+    with np.errstate(all="ignore"):
+        try:
+            points = design.curve.points()
+            cp = build(design, points).cp
+            sign = np.sign(cp.fold_angle[cp.driver_edge])
+            angles = np.radians(np.linspace(*MOTION_DEG, 4))
+            motion = fold_structure(cp, sign * angles).motion
+        except (GeometryError, KinematicsError) as err:
+            event(f"refused: {type(err).__name__}")
+            return
+    designed = abs(float(cp.fold_angle[cp.driver_edge]))
+    at = np.concatenate([[designed], angles])
+    states = np.concatenate([cp.vertices_3d[None], motion.vertices])
+    rho = np.concatenate([cp.fold_angle[None], motion.fold_angle])
+    rot, tr = face_transforms(cp.vertices_2d, cp.faces, states)
+    h = _smallest_height(cp)
+    size = float(np.ptp(cp.vertices_3d, axis=0).max())
+    free = []
+    for k, factor in enumerate(THIN):
+        thickness = factor * h
+        reach = max(math.radians(170), designed)  # trimmed for the design at least
+        with np.errstate(all="ignore"):
+            panels, cap = made_panels(cp, thickness, 0.0, reach, math.radians(0.5))
+        # volumes far below a panel's, yet above the round-off of manifold3d's booleans
+        tol = 1e-3 * thickness**3
+        result = sweep(panels, cp, rot, tr, at, designed_angle=designed, fold_angle=rho,
+                       tol_volume=tol)  # fmt: skip
+        free.append(~result.collides)
+        if k > 0:
+            continue
+        assert cap >= designed - 1e-9, "thin panels are trimmed for the designed fold"
+        # in every state up to the trim fold: no crease past its trim, and panels collide
+        # only where their faces come within twice the thickness
+        state = result.colliding_pairs[:, 0]
+        hinge = result.hinge_collision & (at[state] <= cap + 1e-9)
+        assert not hinge.any(), f"a crease folded past its trim at {np.degrees(at[state[hinge]])}"
+        over = ~result.hinge_collision
+        if over.any():
+            faces = result.colliding_pairs[over, 1:]
+            quads = states[state[over][:, None, None], cp.faces[faces]]  # (k, 2, 4, 3)
+            dist = quad_distances(quads[:, 0], quads[:, 1])
+            assert dist.max() <= 2 * thickness * (1 + 1e-6) + 1e-9 * size, (
+                f"panels {faces[np.argmax(dist)].tolist()} collide "
+                f"{dist.max():.3g} mm apart on the surface (thickness {thickness:.3g} mm)"
+            )
+        if result.collides[0]:
+            event("designed state: collisions only where the surface nearly meets itself")
+        else:
+            event("designed state collision-free")
+    assert np.all(free[0] | ~free[1]), "a state free with thicker panels collides with thinner"
+
+
 # --- pinned failures found by the properties (product bugs) ----------------------------------
 
 #: Five points; the strip refuses it at every fold angle (its rulings cross the crease).

@@ -5,8 +5,11 @@ Hinges stay on the zero-thickness surface, so thick panels move exactly like the
 a copy at depth ``thickness`` behind it, on the back of the sheet; every side is trimmed by
 the plane that bisects the dihedral its crease reaches at ``max_fold_angle`` (Tachi 2011): on
 the side that closes, the back sets back by ``depth * tan(rho_max / 2)``; nothing is trimmed
-on the side that opens. Numpy only: the CAD kernel and mesh libraries take these polyhedra
-as they are.
+on the side that opens. Where sheets are glued (cylinders, cellular blocks), several panels of
+two sheets meet around one line: every side whose back looks into a wedge up to another
+sheet's panel is set back for the smallest wedge between the designed state and that fold
+(:func:`side_wedges`, :func:`glue_sides`; docs/thick_glued_panels.md). Numpy only: the CAD
+kernel and mesh libraries take these polyhedra as they are.
 """
 
 from __future__ import annotations
@@ -62,8 +65,8 @@ class PanelSolids:
             opens, and on borders).
         thickness: mm.
         glue_wedge: ``(f, 4) float, rad``: for a side whose back faces a panel of another
-            sheet across a glue line, the smallest wedge between them it is trimmed for
-            (:func:`glue_sides`); NaN elsewhere.
+            sheet across a glue line, the wedge it is trimmed for (the smallest wedge less
+            tilt, :meth:`GlueSides.room`); NaN elsewhere.
     """
 
     vertices: np.ndarray
@@ -118,8 +121,10 @@ def panel_solids(
         gap: hinge gap at every interior edge, mm (loose panels); 0 for a continuous hinge.
         topo: the pattern's topology, when the caller has it already.
         glue: the sides that face another sheet's panel across a glue line
-            (:func:`glue_sides`); each is set back by the bisector of the smallest wedge
-            that panel leaves it between the designed state and ``reach``.
+            (:func:`glue_sides`), each set back for the smallest wedge (less tilt) that
+            panel leaves it between the designed state and ``reach``: by the bisector where
+            both panels' thickness is in the wedge, up to the neighbour's front where only
+            its own is (docs/thick_glued_panels.md).
         reach: rad: the driver fold the panels are trimmed for (``glue``'s last state if None).
 
     Returns:
@@ -140,7 +145,8 @@ def panel_solids(
         # a shared wedge is split by its bisector, which leaves depth d at d cot(alpha / 2)
         # from the line; a side alone in its wedge may reach the neighbour's front, d
         # cot(alpha) from the line: the bisector of twice the wedge. Beyond pi, no room.
-        span = np.minimum(np.where(glue.shared, alpha, 2 * alpha), np.pi)
+        # (a wedge closed by the tilt has no room: the panel vanishes, the cap comes down)
+        span = np.clip(np.where(glue.shared, alpha, 2 * alpha), 1e-12, np.pi)
         room = thickness / np.tan(span / 2)
         back_off[glue.face, glue.side] = np.maximum(
             back_off[glue.face, glue.side], front_off[glue.face, glue.side] + room
