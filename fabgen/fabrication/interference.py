@@ -38,8 +38,10 @@ the hinge each panel lies in a wedge, and the two wedges are disjoint exactly wh
 * the crease is a valley (the fronts close) and ``rho_e < pi`` (fronts meet at 180 degrees).
 
 So a hinge pair collides when ``rho_e < -(trim_angle[e] + 1e-9)`` or ``rho_e >= pi - 1e-9``.
-Faces sharing only a vertex (also through a glue pair) touch at a point or along a line by
-construction; they are tested by volume like any other pair, with the tolerance.
+Faces sharing only a vertex (also through a glue pair), and faces of two sheets meeting along
+a glue line, touch at a point, along a line, or (a side cut back to the panel across a narrow
+glue wedge, docs/thick_glued_panels.md) nearly along a face by construction; they are tested
+by volume like any other pair, with the tolerance, so a contact is free and an overlap is not.
 
 Clearance is measured between panels that share no vertex (and are not hinge pairs): the
 exact distance of their boundaries by manifold3d's ``Manifold.min_gap`` (triangle-to-triangle
@@ -60,7 +62,7 @@ import manifold3d as m3
 import numpy as np
 from scipy.spatial import cKDTree
 
-from fabgen.fabrication.panels import HEX_TRIANGLES, PanelSolids
+from fabgen.fabrication.panels import HEX_TRIANGLES, PanelSolids, glued_vertices
 from fabgen.geometry.mesh import CreasePattern, topology
 
 __all__ = [
@@ -163,30 +165,13 @@ class InterferenceResult:
     timings_s: dict[str, float]
 
 
-def _canonical_vertices(n: int, glue: np.ndarray) -> np.ndarray:
-    """``(n,) int``: one representative id per point (union-find over glue pairs)."""
-    parent = np.arange(n)
-
-    def root(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for a, b in np.asarray(glue, dtype=int).reshape(-1, 2):
-        ra, rb = root(int(a)), root(int(b))
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    return np.array([root(i) for i in range(n)])
-
-
 def panel_pairs(cp: CreasePattern) -> PanelPairs:
     """Hinge neighbours (shared interior edge) and touching pairs (shared vertex) of a pattern."""
     topo = topology(cp.faces, cp.n_vertices)
     inner = np.flatnonzero(topo.interior_edge)
     a, b = topo.left_face[inner], topo.right_face[inner]
     hinge = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
-    canon = _canonical_vertices(cp.n_vertices, cp.glue)
+    canon = glued_vertices(cp.n_vertices, cp.glue)
     fv = canon[cp.faces]  # (f, 4)
     f_ids = np.repeat(np.arange(len(cp.faces)), fv.shape[1])
     v_ids = fv.ravel()

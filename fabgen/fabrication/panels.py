@@ -23,6 +23,7 @@ from fabgen.geometry.mesh import CreasePattern, Motion, Topology, topology
 from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
 
 __all__ = [
+    "GLUE_SAMPLES",
     "HEX_TRIANGLES",
     "GlueSides",
     "PanelSolids",
