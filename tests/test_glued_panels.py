@@ -10,6 +10,7 @@ smallest angle.
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -182,3 +183,36 @@ def test_wedges_of_a_crease_are_its_fold():
     assert crease.sum() > 10
     assert np.abs(wedge[0][crease] - want[crease]).max() < 1e-9
     assert shared[0][crease].all()
+
+
+@pytest.mark.parametrize(
+    "config", ["configs/helix_cellular.yaml", "configs/helix_cylinder.yaml", "cellular", "cylinder"]
+)
+def test_glued_examples_and_starters_are_free_at_their_design(config, tmp_path):
+    """Issue 14: the gallery's block collided in every state, the cellular starter at its
+    design. Through ``make`` (3 mm panels, as shipped): the designed state lies inside the
+    collision-free range, and no glued pair ends it above the design."""
+    from pathlib import Path
+
+    from fabgen.cli import main
+    from fabgen.config import load_config
+    from fabgen.pipeline import build
+
+    root = Path(__file__).parents[1]
+    path = root / config
+    if not config.endswith(".yaml"):  # a starter of `fabgen new`
+        path = tmp_path / f"{config}.yaml"
+        assert main(["new", config, str(path)]) == 0
+    out = tmp_path / "out"
+    assert main(["make", str(path), "-o", str(out), "-q", "--formats", "json,stl"]) == 0
+    report = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert report["designed_state_collides"] is False
+    lo, hi = report["collision_free_range_deg"]
+    assert lo < report["fold_angle_deg"] < hi
+    cp = build(load_config(path)).cp
+    assert cp.n_sheets >= 2
+    glued = {tuple(p) for p in _glued_pairs(cp).tolist()}
+    # folding on from the design the glue room holds (below it the glue wedges close: the
+    # range ends there, docs/thick_glued_panels.md)
+    hit = report["first_collision"]["above"]
+    assert hit is None or tuple(sorted(hit["faces"])) not in glued, hit

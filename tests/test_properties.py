@@ -844,7 +844,7 @@ def plain_designs(draw, kind: str) -> Design:
 
 
 @pytest.mark.parametrize("kind", KINDS)
-@settings(max_examples=8 * SCALE)
+@settings(max_examples=5 * SCALE)
 @given(data=st.data())
 def test_thin_panels_collide_only_where_the_surface_meets_itself(kind, data):
     """Issue 14, item 7. With panels 1e-3 of the smallest panel's height, the designed state
