@@ -416,7 +416,13 @@ def place_panels(panels: PanelSolids, rot: np.ndarray, t: np.ndarray) -> np.ndar
 
 
 def made_panels(
-    cp: CreasePattern, thickness: float, gap: float, max_fold: float, margin: float
+    cp: CreasePattern,
+    thickness: float,
+    gap: float,
+    max_fold: float,
+    margin: float,
+    coefficients: np.ndarray | None = None,
+    glue: GlueSides | None = None,
 ) -> tuple[PanelSolids, float]:
     """The panels as fabgen makes them, and the driver fold they are trimmed for.
 
@@ -427,12 +433,18 @@ def made_panels(
     Args:
         thickness, gap: mm (:func:`panel_solids`).
         max_fold, margin: rad.
+        coefficients: :func:`fabgen.kinematics.assembly.structure_coefficients`, signed so
+            that positive folds are the structure's, if the caller has them.
+        glue: :func:`glue_sides` up to ``max_fold``, if the caller has them (they do not
+            depend on the thickness: a search over thicknesses computes them once).
     """
-    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
-    coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
-    glue = glue_sides(cp, motion_solver(cp), max_fold)
-    cap = trim_cap(cp, coeff, thickness, gap, max_fold, glue)
+    if coefficients is None:
+        sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
+        coefficients = sign * structure_coefficients(cp)  # the folds without placing faces
+    if glue is None:
+        glue = glue_sides(cp, motion_solver(cp), max_fold)
+    cap = trim_cap(cp, coefficients, thickness, gap, max_fold, glue)
     if cap < max_fold:
         cap = max(cap - margin, 0.5 * cap)
-    fold = fold_angles(coeff, [cap])[0]
+    fold = fold_angles(coefficients, [cap])[0]
     return panel_solids(cp, fold, thickness, gap, glue=glue, reach=cap), float(cap)
