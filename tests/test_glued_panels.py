@@ -18,6 +18,7 @@ import pytest
 
 from fabgen.fabrication.interference import panel_manifolds, panel_pairs, sweep
 from fabgen.fabrication.panels import (
+    UNFOLD_FLOOR_DEG,
     face_transforms,
     glue_sides,
     made_panels,
@@ -66,12 +67,19 @@ def _block(seed: int, fold_range: tuple[float, float] = (55.0, 130.0), kind: str
     raise AssertionError(f"seed {seed}: no block built")
 
 
-def _states(cp, cap: float, n: int = 5) -> tuple[np.ndarray, np.ndarray]:
-    """Driver folds from the designed state to ``cap`` and the panels' rotations there."""
+def _states(cp, cap: float, n: int = 5, low: float | None = None):
+    """Driver folds from ``low`` (the designed state if None) to ``cap``, the designed state
+    first, and the vertices there."""
     designed = abs(float(cp.fold_angle[cp.driver_edge]))
-    angles = np.linspace(designed, cap, n)
+    start = designed if low is None or not np.isfinite(low) else low
+    angles = np.concatenate([[designed], np.linspace(start, cap, n)])
     states = np.concatenate([cp.vertices_3d[None], motion_solver(cp)(angles[1:]).vertices])
     return angles, states
+
+
+def _glue(cp):
+    """The glue sides as :func:`made_panels` samples them."""
+    return glue_sides(cp, motion_solver(cp), MAX_FOLD, low=math.radians(UNFOLD_FLOOR_DEG))
 
 
 def _glued_pairs(cp) -> np.ndarray:
@@ -84,9 +92,12 @@ SEEDS = range(6)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_glued_panels_never_overlap_from_design_to_trim_fold(seed):
+def test_glued_panels_never_overlap_over_the_folds_they_are_cut_for(seed):
+    """From the flattest fold the glue sides are cut for (down from the design as far as the
+    panels allow) to the trim fold, no two panels of different sheets overlap."""
     cp, panels, cap, thickness = _block(seed)
-    angles, states = _states(cp, cap)
+    assert panels.glue_low <= abs(cp.fold_angle[cp.driver_edge]) + 1e-12
+    angles, states = _states(cp, cap, 6, panels.glue_low)
     rot, t = face_transforms(cp.vertices_2d, cp.faces, states)
     placed = place_panels(panels, rot, t)
     pairs = _glued_pairs(cp)
@@ -117,15 +128,18 @@ def test_no_glue_wedge_holds_two_sheets(seed):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_sides_alone_in_a_narrow_wedge_reach_the_neighbours_front(seed):
     """Below 90 degrees a side alone in its wedge is cut back towards the plane of the panel
-    across it, short of it by the tilt of the panels beyond that one's end creases: at the
-    state where wedge less tilt is smallest, its front edge lies on the glue line and its
-    back edge ``t sin(tilt) / sin(wedge - tilt)`` in front of the neighbour's front."""
+    across it, short of it by the tilt of the panels beyond that one's end creases: in the
+    state it is cut for (where wedge less tilt is smallest), its front edge lies on the glue
+    line and its back edge ``t sin(tilt) / sin(wedge - tilt)`` in front of the neighbour's
+    front."""
     cp, panels, cap, thickness = _block(seed, (55.0, 85.0), "cellular")
-    glue = glue_sides(cp, motion_solver(cp), cap)
-    room = glue.room(cap)
-    claims = np.flatnonzero(~glue.shared & (room < np.pi / 2 - 1e-6))
+    glue = _glue(cp)
+    cut = panels.glue_wedge[glue.face, glue.side]  # the wedge each side is cut for
+    claims = np.flatnonzero(~glue.shared & (cut < np.pi / 2 - 1e-6))
     assert len(claims), "a block folded under 90 degrees has narrow glue wedges"
-    where = np.argmin((glue.wedge - glue.tilt)[:, claims], axis=0)  # where each is smallest
+    room = glue.wedge - glue.tilt
+    where = np.argmin(np.abs(room[:, claims] - cut[claims]), axis=0)  # the state it is cut for
+    assert np.abs(room[where, claims] - cut[claims]).max() < 1e-12
     size = float(np.ptp(cp.vertices_3d, axis=0).max())
     checked = 0
     for s in np.unique(where):

@@ -851,10 +851,11 @@ def test_thin_panels_collide_only_where_the_surface_meets_itself(kind, data):
     (and every state up to the trim fold) is collision-free wherever the zero-thickness
     surface keeps clear of itself: every pair that collides has faces within twice the
     thickness (a panel lies within its thickness of its face), and no crease is folded past
-    its trim. Ten times thicker, the
+    its trim; glued panels do not collide at all from the flattest fold their glue sides are
+    cut for to the trim fold. Ten times thicker, the
     collision-free states are a subset (the thinner panels lie inside the thicker ones and
     are trimmed for at least the same folds): the range grows as the thickness shrinks."""
-    from fabgen.fabrication.interference import sweep
+    from fabgen.fabrication.interference import panel_pairs, sweep
     from fabgen.fabrication.panels import face_transforms, made_panels
 
     design = data.draw(st.one_of(plain_designs(kind), designs(kinds=(kind,), large_ok=False)))
@@ -895,6 +896,18 @@ def test_thin_panels_collide_only_where_the_surface_meets_itself(kind, data):
         state = result.colliding_pairs[:, 0]
         hinge = result.hinge_collision & (at[state] <= cap + 1e-9)
         assert not hinge.any(), f"a crease folded past its trim at {np.degrees(at[state[hinge]])}"
+        # glued panels (two sheets meeting at a point or a glue line) never collide over the
+        # folds their glue sides are cut for (down to the flattest the panels allow)
+        touching = panel_pairs(cp).touching
+        glued = touching[cp.face_sheet[touching[:, 0]] != cp.face_sheet[touching[:, 1]]]
+        keys = set((glued[:, 0] * cp.n_faces + glued[:, 1]).tolist())
+        low = panels.glue_low if np.isfinite(panels.glue_low) else designed
+        inside = (at[state] >= low - 1e-9) & (at[state] <= cap + 1e-9)
+        pair_keys = result.colliding_pairs[:, 1] * cp.n_faces + result.colliding_pairs[:, 2]
+        hit = [k in keys for k in pair_keys[inside].tolist()]
+        assert not any(hit), "glued panels collide over the folds they are cut for"
+        if len(glued):
+            event(f"glue sides cut down to {math.degrees(low):.0f} deg")
         over = ~result.hinge_collision
         if over.any():
             faces = result.colliding_pairs[over, 1:]

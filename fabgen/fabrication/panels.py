@@ -14,6 +14,7 @@ kernel and mesh libraries take these polyhedra as they are.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -25,6 +26,7 @@ from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coe
 __all__ = [
     "GLUE_SAMPLES",
     "HEX_TRIANGLES",
+    "UNFOLD_FLOOR_DEG",
     "GlueSides",
     "PanelSolids",
     "degenerate_panels",
@@ -68,6 +70,8 @@ class PanelSolids:
         glue_wedge: ``(f, 4) float, rad``: for a side whose back faces a panel of another
             sheet across a glue line, the wedge it is trimmed for (the smallest wedge less
             tilt, :meth:`GlueSides.room`); NaN elsewhere.
+        glue_low: rad: the flattest driver fold the glue sides are cut for (they are cut for
+            every fold from there to the trim fold); NaN without glue.
     """
 
     vertices: np.ndarray
@@ -75,6 +79,7 @@ class PanelSolids:
     trim_angle: np.ndarray
     thickness: float
     glue_wedge: np.ndarray = field(default=None)  # type: ignore[assignment]
+    glue_low: float = float("nan")
 
     def __post_init__(self) -> None:
         if self.glue_wedge is None:
@@ -111,6 +116,7 @@ def panel_solids(
     topo: Topology | None = None,
     glue: GlueSides | None = None,
     reach: float | None = None,
+    low: float | None = None,
 ) -> PanelSolids:
     """Tapered thick panels for a crease pattern.
 
@@ -127,6 +133,8 @@ def panel_solids(
             both panels' thickness is in the wedge, up to the neighbour's front where only
             its own is (docs/thick_glued_panels.md).
         reach: rad: the driver fold the panels are trimmed for (``glue``'s last state if None).
+        low: rad: the flattest driver fold the glue sides are cut for (the designed state if
+            None).
 
     Returns:
         The panels; a panel whose back would vanish is left for :func:`check_panels`-style
@@ -141,7 +149,7 @@ def panel_solids(
     back_off = front_off + thickness * np.tan(trim[side_edges] / 2)
     wedge = np.full(side_edges.shape, np.nan)
     if glue is not None and len(glue.face):
-        alpha = glue.room(reach)
+        alpha = glue.room(reach, low)
         wedge[glue.face, glue.side] = alpha
         # a shared wedge is split by its bisector, which leaves depth d at d cot(alpha / 2)
         # from the line; a side alone in its wedge may reach the neighbour's front, d
@@ -163,7 +171,12 @@ def panel_solids(
         ],
         axis=1,
     )
-    return PanelSolids(verts, back_off, trim, float(thickness), wedge)
+    flattest = (
+        np.nan
+        if glue is None or not len(glue.face)
+        else float(min(glue.angles[0], low if low is not None else glue.angles[0]))
+    )
+    return PanelSolids(verts, back_off, trim, float(thickness), wedge, flattest)
 
 
 def glued_vertices(n: int, glue: np.ndarray) -> np.ndarray:
@@ -262,8 +275,8 @@ class GlueSides:
         face, side: ``(g,) int``: the sides (side ``j`` from corner ``j`` to ``j + 1``).
         neighbour: ``(g,) int``: the other sheet's face across the wedge (designed state).
         shared: ``(g,) bool``: the neighbour's thickness is in the wedge too (designed state).
-        angles: ``(m,) float, rad``: driver folds (magnitudes) of the states sampled, from the
-            designed state on.
+        angles: ``(m,) float, rad``: driver folds (magnitudes) of the states sampled: the
+            designed state first, then towards the trim fold, then towards flat.
         wedge: ``(m, g) float, rad``: the wedge of each side in each state.
         tilt: ``(m, g) float, rad``: in each state the larger fold of the neighbour's two
             creases at the ends of the line: the panels beyond them lean into the wedge by
@@ -278,21 +291,36 @@ class GlueSides:
     wedge: np.ndarray
     tilt: np.ndarray
 
-    def room(self, reach: float | None = None) -> np.ndarray:
-        """``(g,)``: the smallest wedge less tilt of each side between the designed state
-        and the driver fold ``reach`` (every state sampled if None)."""
+    def room(self, reach: float | None = None, low: float | None = None) -> np.ndarray:
+        """``(g,)``: the smallest wedge less tilt of each side over the driver folds from
+        ``low`` (the designed state if None) to ``reach`` (every state sampled if both are
+        None).
+
+        Between samples the states next beyond each end count too: the wedges change
+        monotonically between samples, so this holds the smallest at the ends themselves.
+        """
         room = self.wedge - self.tilt
-        if reach is None:
+        if reach is None and low is None:
             return room.min(axis=0)
-        lo, hi = sorted((float(self.angles[0]), float(reach)))
-        # the states in [lo, hi], and the designed state (the first) in any case
-        keep = (self.angles >= lo - 1e-12) & (self.angles <= hi + 1e-12)
+        a, designed = self.angles, float(self.angles[0])
+        ends = [designed] + [float(x) for x in (reach, low) if x is not None]
+        lo, hi = min(ends), max(ends)
+        keep = (a >= lo - 1e-12) & (a <= hi + 1e-12)
         keep[0] = True
+        for end, beyond in ((lo, a < lo - 1e-12), (hi, a > hi + 1e-12)):
+            sampled = np.any(np.abs(a - end) <= 1e-12)
+            if beyond.any() and not sampled:  # the nearest state beyond an end between two
+                keep[np.flatnonzero(beyond)[np.argmin(np.abs(a[beyond] - end))]] = True
         return room[keep].min(axis=0)
 
 
-#: Motion states sampled between the designed state and the trim fold for the glue wedges.
+#: Motion states sampled between the designed state and the trim fold for the glue wedges
+#: (and as many towards flat).
 GLUE_SAMPLES = 48
+
+#: Degrees of driver fold: the flattest state the glue sides are cut for, where the panels
+#: allow it (the flattest state the pipeline sweeps, ``pipeline.MOTION_RANGE_DEG[0]``).
+UNFOLD_FLOOR_DEG = 2.0
 
 
 def glue_sides(
@@ -300,22 +328,26 @@ def glue_sides(
     solve: Callable[[np.ndarray], Motion],
     reach: float,
     samples: int = GLUE_SAMPLES,
+    low: float | None = None,
 ) -> GlueSides:
     """The sides that face another sheet's panel across a glue line, and their wedges from
-    the designed state to the driver fold ``reach``.
+    the designed state to the driver fold ``reach`` (and down to ``low``, if given).
 
     Args:
         solve: ``driver folds (s,) rad -> Motion`` (``kinematics.assembly.motion_solver``).
         reach: rad, the fold the panels are trimmed for (``fabrication.max_fold_angle``).
-        samples: states between the designed state and ``reach`` (the wedges are smooth in
+        samples: states between the designed state and each end (the wedges are smooth in
             the driver fold, and monotone in the patterns fabgen builds).
+        low: rad, the flattest fold to sample, below the designed state.
 
     Returns:
         :class:`GlueSides`; empty for a pattern without glue.
     """
     empty = np.zeros(0, dtype=int)
     designed = abs(float(cp.fold_angle[cp.driver_edge]))
-    angles = np.concatenate([[designed], np.linspace(designed, reach, samples + 1)[1:]])
+    down = [] if low is None or low >= designed else np.linspace(designed, low, samples + 1)[1:]
+    up = np.linspace(designed, reach, samples + 1)[1:]
+    angles = np.concatenate([[designed], up, down])
     if len(cp.glue) == 0:
         none, zero = np.zeros(0, dtype=bool), np.zeros((len(angles), 0))
         return GlueSides(empty, empty, empty, none, angles, zero, zero)
@@ -442,9 +474,26 @@ def made_panels(
         sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
         coefficients = sign * structure_coefficients(cp)  # the folds without placing faces
     if glue is None:
-        glue = glue_sides(cp, motion_solver(cp), max_fold)
+        glue = glue_sides(cp, motion_solver(cp), max_fold, low=math.radians(UNFOLD_FLOOR_DEG))
     cap = trim_cap(cp, coefficients, thickness, gap, max_fold, glue)
     if cap < max_fold:
         cap = max(cap - margin, 0.5 * cap)
     fold = fold_angles(coefficients, [cap])[0]
-    return panel_solids(cp, fold, thickness, gap, glue=glue, reach=cap), float(cap)
+    topo = topology(cp.faces, cp.n_vertices)
+
+    def made(low: float | None) -> PanelSolids:
+        return panel_solids(cp, fold, thickness, gap, topo, glue, cap, low)
+
+    # then down towards flat, as far as the room the creases leave allows: the sampled
+    # folds below the design, nearest first; the glue setbacks only grow as they go down
+    below = np.sort(glue.angles[glue.angles < glue.angles[0] - 1e-12])[::-1]
+    good, lo, hi = None, 0, len(below)  # below[:lo] fit, below[hi:] do not
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if degenerate_panels(made(float(below[mid]))).any():
+            hi = mid
+        else:
+            lo = mid + 1
+    if lo > 0:
+        good = float(below[lo - 1])
+    return made(good), float(cap)
