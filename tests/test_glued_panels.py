@@ -230,3 +230,22 @@ def test_glued_examples_and_starters_are_free_at_their_design(config, tmp_path):
     # range ends there, docs/thick_glued_panels.md)
     hit = report["first_collision"]["above"]
     assert hit is None or tuple(sorted(hit["faces"])) not in glued, hit
+
+
+@pytest.mark.parametrize("seed", SEEDS[:2])
+def test_panels_too_thick_for_the_glue_room_are_made_and_seen_to_collide(seed):
+    """Where the design's own glue wedges want more room than a panel has, no panel of
+    that thickness fits: made_panels still gives valid solids (the verdict's thickness
+    search sweeps them), and the sweep finds the designed state colliding."""
+    from fabgen.fabrication.panels import degenerate_panels
+
+    cp, _, _, thickness = _block(seed, (55.0, 65.0), "cellular")
+    thick = 40 * thickness
+    panels, cap = made_panels(cp, thick, 0.0, MAX_FOLD, MARGIN)
+    assert np.isnan(panels.glue_low) and np.isnan(panels.glue_wedge).all()  # made without
+    assert not degenerate_panels(panels).any()
+    panel_manifolds(panels.vertices)  # raises on an invalid solid
+    rot, t = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
+    designed = abs(float(cp.fold_angle[cp.driver_edge]))
+    result = sweep(panels, cp, rot, t, np.array([designed]), designed_angle=designed)
+    assert result.collides[0]

@@ -851,14 +851,20 @@ def test_thin_panels_collide_only_where_the_surface_meets_itself(kind, data):
     (and every state up to the trim fold) is collision-free wherever the zero-thickness
     surface keeps clear of itself: every pair that collides has faces within twice the
     thickness (a panel lies within its thickness of its face), and no crease is folded past
-    its trim; glued panels do not collide at all from the flattest fold their glue sides are
-    cut for to the trim fold. Ten times thicker, the
+    its trim; panels of two sheets meeting along a glue line do not collide at all from the
+    flattest fold their glue sides are cut for to the trim fold. Ten times thicker, the
     collision-free states are a subset (the thinner panels lie inside the thicker ones and
     are trimmed for at least the same folds): the range grows as the thickness shrinks."""
-    from fabgen.fabrication.interference import panel_pairs, sweep
-    from fabgen.fabrication.panels import face_transforms, made_panels
+    check_thin_limit(
+        data.draw(st.one_of(plain_designs(kind), designs(kinds=(kind,), large_ok=False)))
+    )
 
-    design = data.draw(st.one_of(plain_designs(kind), designs(kinds=(kind,), large_ok=False)))
+
+def check_thin_limit(design: Design) -> None:
+    """The thin-limit claims on one design (see the property above)."""
+    from fabgen.fabrication.interference import panel_pairs, sweep
+    from fabgen.fabrication.panels import face_transforms, glued_vertices, made_panels
+
     note(repr(design))
     with np.errstate(all="ignore"):
         try:
@@ -866,7 +872,8 @@ def test_thin_panels_collide_only_where_the_surface_meets_itself(kind, data):
             cp = build(design, points).cp
             sign = np.sign(cp.fold_angle[cp.driver_edge])
             angles = np.radians(np.linspace(*MOTION_DEG, 4))
-            motion = fold_structure(cp, sign * angles).motion
+            folded = fold_structure(cp, sign * angles)
+            motion = folded.motion
         except (GeometryError, KinematicsError) as err:
             event(f"refused: {type(err).__name__}")
             return
@@ -883,8 +890,23 @@ def test_thin_panels_collide_only_where_the_surface_meets_itself(kind, data):
         reach = max(math.radians(170), designed)  # trimmed for the design at least
         with np.errstate(all="ignore"):
             panels, cap = made_panels(cp, thickness, 0.0, reach, math.radians(0.5))
-        # volumes far below a panel's, yet above the round-off of manifold3d's booleans
-        tol = 1e-3 * thickness**3
+        # volumes far below a panel's, yet above what the motion's round-off can make: glued
+        # or closing vertices off by delta (glue gap, closure error) move a panel that much
+        # into its neighbour, over at most its face area (on slivers a 1e-11 mm glue gap
+        # made 1e-16 mm^3 over a face 1e-5 mm thick)
+        delta = max(float(np.max(folded.glue_gap)), float(np.max(folded.closure_error)))
+        v2 = cp.vertices_2d[cp.faces]
+        area = (
+            0.5
+            * np.abs(
+                np.sum(
+                    v2[..., 0] * np.roll(v2[..., 1], -1, 1)
+                    - np.roll(v2[..., 0], -1, 1) * v2[..., 1],
+                    1,
+                )
+            ).max()
+        )
+        tol = 1e-3 * thickness**3 + 10 * delta * area
         result = sweep(panels, cp, rot, tr, at, designed_angle=designed, fold_angle=rho,
                        tol_volume=tol)  # fmt: skip
         free.append(~result.collides)
@@ -896,10 +918,16 @@ def test_thin_panels_collide_only_where_the_surface_meets_itself(kind, data):
         state = result.colliding_pairs[:, 0]
         hinge = result.hinge_collision & (at[state] <= cap + 1e-9)
         assert not hinge.any(), f"a crease folded past its trim at {np.degrees(at[state[hinge]])}"
-        # glued panels (two sheets meeting at a point or a glue line) never collide over the
-        # folds their glue sides are cut for (down to the flattest the panels allow)
+        # panels of two sheets meeting along a glue line never collide over the folds their
+        # glue sides are cut for (down to the flattest the panels allow). Those meeting only
+        # at a point are held to the rule for all pairs below: the tilt allowance is first
+        # order (docs/thick_glued_panels.md; a helix sampled at 3 points over 2 turns had
+        # such a pair overlap by 0.003 t^3 at 2 degrees)
         touching = panel_pairs(cp).touching
-        glued = touching[cp.face_sheet[touching[:, 0]] != cp.face_sheet[touching[:, 1]]]
+        canon = glued_vertices(cp.n_vertices, cp.glue)[cp.faces]
+        common = (canon[touching[:, 0], :, None] == canon[touching[:, 1], None, :]).sum((1, 2))
+        across = cp.face_sheet[touching[:, 0]] != cp.face_sheet[touching[:, 1]]
+        glued = touching[across & (common >= 2)]
         keys = set((glued[:, 0] * cp.n_faces + glued[:, 1]).tolist())
         low = panels.glue_low if np.isfinite(panels.glue_low) else designed
         inside = (at[state] >= low - 1e-9) & (at[state] <= cap + 1e-9)
@@ -1554,3 +1582,31 @@ def test_a_cellular_block_folded_one_degree_on_a_nearly_straight_curve_has_one_d
     points = curve.points()
     with np.errstate(all="ignore"):
         assert_exact(design, points, build(design, points))
+
+
+def test_glued_slivers_in_the_thin_limit_meet_within_their_round_off():
+    """Found by a run of the thin-limit property with random seeds: a cylinder of 0.01 mm
+    walls on a 22-segment polyline, designed at 1 degree, 1e-5 mm panels. Panels of its two
+    sheets overlapped by 1e-16 mm^3 (1e-11 mm deep) at 60 and 119 degrees, above the 1e-3 t^3
+    tolerance: its glue gap is 1e-11 mm (the slivers amplify round-off), and glued panels that
+    touch are moved into each other by that much. The tolerance now counts the motion's
+    round-off (glue gap and closure error over a panel's face)."""
+    curve = Curve(
+        "polyline",
+        {
+            "segments": 22, "seed": 0, "length": 1.0, "spread": 0.0, "turn": 0.2,
+            "twist": 0.0, "features": [], "kink": 1.0, "jump": 0.0, "scale": 1.0,
+            "offset": [0.0, 0.0, 0.0], "samples": None,
+        },
+    )  # fmt: skip
+    check_thin_limit(Design(curve, "cylinder", 1.0, 1, {"width_a": 0.001, "width_b": 0.001}))
+
+
+def test_a_coarse_glued_block_in_the_thin_limit():
+    """Found by the same run: a 1 x 2 block on a helix of 3 samples over 2 turns (ruling
+    creases folded by tens of degrees), at a 169 degree fold. Two panels of different sheets
+    sharing only a vertex overlap by 0.003 t^3 at 2 degrees: the tilt allowance is first
+    order (docs/thick_glued_panels.md). Panels meeting along a glue line do not collide."""
+    curve = Curve("helix", {"radius": 5.0, "pitch": 9.0, "turns": 2.0, "samples": 3})
+    rel = {"width_a": 0.1, "width_b": 0.1}
+    check_thin_limit(Design(curve, "cellular", 169.0, 1, rel, (1, 2)))

@@ -293,8 +293,8 @@ class GlueSides:
 
     def room(self, reach: float | None = None, low: float | None = None) -> np.ndarray:
         """``(g,)``: the smallest wedge less tilt of each side over the driver folds from
-        ``low`` (the designed state if None) to ``reach`` (every state sampled if both are
-        None).
+        ``low`` (the designed state if None) up to ``reach`` (the designed state if None or
+        below it); every state sampled if both are None.
 
         Between samples the states next beyond each end count too: the wedges change
         monotonically between samples, so this holds the smallest at the ends themselves.
@@ -303,8 +303,9 @@ class GlueSides:
         if reach is None and low is None:
             return room.min(axis=0)
         a, designed = self.angles, float(self.angles[0])
-        ends = [designed] + [float(x) for x in (reach, low) if x is not None]
-        lo, hi = min(ends), max(ends)
+        # up from the design to reach (nothing above it if reach is below), down to low
+        lo = designed if low is None else min(designed, float(low))
+        hi = designed if reach is None else max(designed, float(reach))
         keep = (a >= lo - 1e-12) & (a <= hi + 1e-12)
         keep[0] = True
         for end, beyond in ((lo, a < lo - 1e-12), (hi, a > hi + 1e-12)):
@@ -460,7 +461,10 @@ def made_panels(
 
     Creases are trimmed for ``max_fold``, or where the thickness does not allow it, for
     ``margin`` less than the largest fold it allows (so no back is a knife edge); sides on
-    glue lines for their wedges from the designed state to that fold.
+    glue lines for their wedges from the designed state to that fold, and then down towards
+    flat as far as the room the creases leave allows (:attr:`PanelSolids.glue_low`). Where
+    the design's own glue wedges want more room than a panel has, no panel of this
+    thickness fits: they are made without the glue room, and the sweep finds the overlap.
 
     Args:
         thickness, gap: mm (:func:`panel_solids`).
@@ -484,6 +488,14 @@ def made_panels(
     def made(low: float | None) -> PanelSolids:
         return panel_solids(cp, fold, thickness, gap, topo, glue, cap, low)
 
+    if degenerate_panels(made(None)).any():
+        # even the design's glue wedges want more room than the panels have: no thick
+        # panels fit, so make them without it (the sweep finds where they overlap)
+        cap = trim_cap(cp, coefficients, thickness, gap, max_fold)
+        if cap < max_fold:
+            cap = max(cap - margin, 0.5 * cap)
+        fold = fold_angles(coefficients, [cap])[0]
+        return panel_solids(cp, fold, thickness, gap, topo), float(cap)
     # then down towards flat, as far as the room the creases leave allows: the sampled
     # folds below the design, nearest first; the glue setbacks only grow as they go down
     below = np.sort(glue.angles[glue.angles < glue.angles[0] - 1e-12])[::-1]
