@@ -195,7 +195,9 @@ def glued_vertices(n: int, glue: np.ndarray) -> np.ndarray:
     return canon
 
 
-def side_wedges(cp: CreasePattern, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def side_wedges(
+    cp: CreasePattern, rot: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The wedge on the back of every panel side, up to the next panel around its line.
 
     Sides lie on lines of the folded structure: a crease, a border, or a glue line, where
