@@ -321,7 +321,7 @@ def fabricate(
         The report's fabrication figures.
     """
     from fabgen.fabrication.interference import to_report
-    from fabgen.fabrication.panels import refuse_vanishing_backs
+    from fabgen.fabrication.panels import UNFOLD_FLOOR_DEG, glue_sides, refuse_vanishing_backs
     from fabgen.fabrication.verdict import build_panels, designed_state, verdict
 
     fab = plan.loaded.config.fabrication
@@ -331,15 +331,17 @@ def fabricate(
     wanted = np.radians(max_fold_deg(fab))
     with _timed(timings, "panels", progress):
         coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
+        # the wedges at glue lines do not depend on the thickness: sampled once
+        glue = glue_sides(cp, motion_solver(cp), wanted, low=np.radians(UNFOLD_FLOOR_DEG))
 
         def make_panels(thickness: float):
-            return build_panels(cp, coeff, thickness, gap, wanted, fab.hinge)
+            return build_panels(cp, coeff, thickness, gap, wanted, fab.hinge, glue)
 
         panels, cap = make_panels(fab.thickness)
         refuse_vanishing_backs(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap, fab.kerf)
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
     if cap < wanted and fab.max_fold_angle is not None:
-        plan.warnings.append(_cap_warning(plan, coeff, gap, cap))
+        plan.warnings.append(_cap_warning(plan, coeff, gap, cap, glue))
     with _timed(timings, "interference", progress):
         result = _sweep_motion(plan, panels, np.abs(plan.folded.motion.driver_angle))
         sweep_report = to_report(result)
@@ -469,14 +471,14 @@ def max_fold_deg(fab) -> float:
     return DEFAULT_MAX_FOLD_DEG if fab.max_fold_angle is None else fab.max_fold_angle
 
 
-def _cap_warning(plan: Plan, coeff: np.ndarray, gap: float, cap: float) -> str:
+def _cap_warning(plan: Plan, coeff: np.ndarray, gap: float, cap: float, glue) -> str:
     """The warning for a ``max_fold_angle`` the panels cannot be trimmed for, with the
     largest thickness that can (checked by the trim itself)."""
     from fabgen.fabrication.verdict import cap_reaching_thickness
 
     fab = plan.loaded.config.fabrication
     wanted = np.radians(fab.max_fold_angle)
-    thinner = cap_reaching_thickness(plan.cp, coeff, gap, wanted, fab.thickness)
+    thinner = cap_reaching_thickness(plan.cp, coeff, gap, wanted, fab.thickness, glue)
     fix = f"{thinner:g} mm panels can be" if thinner is not None else "no thinner panels tried can"
     return (
         f"fabrication.max_fold_angle: {fab.thickness:g} mm panels can be trimmed for "

@@ -5,31 +5,44 @@ Hinges stay on the zero-thickness surface, so thick panels move exactly like the
 a copy at depth ``thickness`` behind it, on the back of the sheet; every side is trimmed by
 the plane that bisects the dihedral its crease reaches at ``max_fold_angle`` (Tachi 2011): on
 the side that closes, the back sets back by ``depth * tan(rho_max / 2)``; nothing is trimmed
-on the side that opens. Numpy only: the CAD kernel and mesh libraries take these polyhedra
-as they are.
+on the side that opens. Where sheets are glued (cylinders, cellular blocks), several panels of
+two sheets meet around one line: every side whose back looks into a wedge up to another
+sheet's panel is set back for the smallest wedge between the designed state and that fold
+(:func:`side_wedges`, :func:`glue_sides`; docs/thick_glued_panels.md). Numpy only: the CAD
+kernel and mesh libraries take these polyhedra as they are.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from fabgen.geometry.errors import GeometryError
-from fabgen.geometry.mesh import CreasePattern, Topology, topology
+from fabgen.geometry.mesh import CreasePattern, Motion, Topology, topology
+from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
 
 __all__ = [
+    "GLUE_SAMPLES",
     "HEX_TRIANGLES",
     "LASER_CUT_HINGES",
+    "UNFOLD_FLOOR_DEG",
+    "GlueSides",
     "PanelSolids",
     "as_made",
     "degenerate_panels",
     "face_transforms",
+    "glue_sides",
+    "glued_vertices",
     "inset_polygons",
+    "made_panels",
     "panel_solids",
     "place_panels",
     "refuse_vanishing_backs",
     "straight_panels",
+    "side_wedges",
     "trim_cap",
 ]
 
@@ -59,12 +72,23 @@ class PanelSolids:
         trim_angle: ``(e,) float, rad``: the fold each edge is trimmed for (0 where the back
             opens, and on borders).
         thickness: mm.
+        glue_wedge: ``(f, 4) float, rad``: for a side whose back faces a panel of another
+            sheet across a glue line, the wedge it is trimmed for (the smallest wedge less
+            tilt, :meth:`GlueSides.room`); NaN elsewhere.
+        glue_low: rad: the flattest driver fold the glue sides are cut for (they are cut for
+            every fold from there to the trim fold); NaN without glue.
     """
 
     vertices: np.ndarray
     setback: np.ndarray
     trim_angle: np.ndarray
     thickness: float
+    glue_wedge: np.ndarray = field(default=None)  # type: ignore[assignment]
+    glue_low: float = float("nan")
+
+    def __post_init__(self) -> None:
+        if self.glue_wedge is None:
+            object.__setattr__(self, "glue_wedge", np.full(self.setback.shape, np.nan))
 
 
 def inset_polygons(poly: np.ndarray, offset: np.ndarray) -> np.ndarray:
@@ -95,6 +119,9 @@ def panel_solids(
     thickness: float,
     gap: float = 0.0,
     topo: Topology | None = None,
+    glue: GlueSides | None = None,
+    reach: float | None = None,
+    low: float | None = None,
 ) -> PanelSolids:
     """Tapered thick panels for a crease pattern.
 
@@ -105,6 +132,14 @@ def panel_solids(
         thickness: panel thickness, mm.
         gap: hinge gap at every interior edge, mm (loose panels); 0 for a continuous hinge.
         topo: the pattern's topology, when the caller has it already.
+        glue: the sides that face another sheet's panel across a glue line
+            (:func:`glue_sides`), each set back for the smallest wedge (less tilt) that
+            panel leaves it between the designed state and ``reach``: by the bisector where
+            both panels' thickness is in the wedge, up to the neighbour's front where only
+            its own is (docs/thick_glued_panels.md).
+        reach: rad: the driver fold the panels are trimmed for (``glue``'s last state if None).
+        low: rad: the flattest driver fold the glue sides are cut for (the designed state if
+            None).
 
     Returns:
         The panels; a panel whose back would vanish is left for :func:`check_panels`-style
@@ -117,6 +152,19 @@ def panel_solids(
     side_edges = topo.face_edges  # side j of face f is edge face_edges[f, j]
     front_off = np.where(topo.interior_edge[side_edges], gap / 2, 0.0)
     back_off = front_off + thickness * np.tan(trim[side_edges] / 2)
+    wedge = np.full(side_edges.shape, np.nan)
+    if glue is not None and len(glue.face):
+        alpha = glue.room(reach, low)
+        wedge[glue.face, glue.side] = alpha
+        # a shared wedge is split by its bisector, which leaves depth d at d cot(alpha / 2)
+        # from the line; a side alone in its wedge may reach the neighbour's front, d
+        # cot(alpha) from the line: the bisector of twice the wedge. Beyond pi, no room.
+        # (a wedge closed by the tilt has no room: the panel vanishes, the cap comes down)
+        span = np.clip(np.where(glue.shared, alpha, 2 * alpha), 1e-12, np.pi)
+        room = thickness / np.tan(span / 2)
+        back_off[glue.face, glue.side] = np.maximum(
+            back_off[glue.face, glue.side], front_off[glue.face, glue.side] + room
+        )
     quad = cp.vertices_2d[cp.faces]
     front = inset_polygons(quad, front_off) if gap > 0 else quad
     back = inset_polygons(quad, back_off)
@@ -128,7 +176,204 @@ def panel_solids(
         ],
         axis=1,
     )
-    return PanelSolids(verts, back_off, trim, float(thickness))
+    flattest = (
+        np.nan
+        if glue is None or not len(glue.face)
+        else float(min(glue.angles[0], low if low is not None else glue.angles[0]))
+    )
+    return PanelSolids(verts, back_off, trim, float(thickness), wedge, flattest)
+
+
+def glued_vertices(n: int, glue: np.ndarray) -> np.ndarray:
+    """``(n,) int``: for every vertex the smallest id of the vertices it is glued to (itself
+    included): one id per point of the folded structure."""
+    canon = np.arange(n)
+    pairs = np.asarray(glue, dtype=int).reshape(-1, 2)
+    while len(pairs):  # each pass carries the smaller label across every pair
+        new = canon.copy()
+        low = np.minimum(canon[pairs[:, 0]], canon[pairs[:, 1]])
+        np.minimum.at(new, pairs[:, 0], low)
+        np.minimum.at(new, pairs[:, 1], low)
+        if np.array_equal(new, canon):
+            break
+        canon = new
+    return canon
+
+
+def side_wedges(
+    cp: CreasePattern, rot: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The wedge on the back of every panel side, up to the next panel around its line.
+
+    Sides lie on lines of the folded structure: a crease, a border, or a glue line, where
+    the sides of several sheets meet (glue pairs merged). Around that line every panel
+    leaves it in one direction; the back of a side (``-z`` of its panel) looks into the
+    wedge up to the next panel turning that way.
+
+    Args:
+        rot: ``(s, f, 3, 3)`` rotations of :func:`face_transforms`.
+
+    Returns:
+        ``wedge`` ``(s, f, 4) float, rad`` in ``[0, 2 pi)``, ``2 pi`` on a line no other
+        panel meets; ``neighbour`` ``(s, f, 4) int``: the face across the wedge (-1 there),
+        and ``neighbour_side`` ``(s, f, 4) int``: its side on the line;
+        ``shared`` ``(s, f, 4) bool``: the neighbour's back looks into the same wedge (both
+        panels' thickness is in it). For a crease alone the wedge is ``pi - |rho|`` where it
+        is a mountain, ``pi + |rho|`` where a valley, and shared (one sheet, one back).
+    """
+    faces = cp.faces
+    n_f, k = faces.shape
+    a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()  # side j: corner j -> j + 1
+    canon = glued_vertices(cp.n_vertices, cp.glue)
+    ca, cb = canon[a], canon[b]
+    _, line = np.unique(
+        np.minimum(ca, cb) * cp.n_vertices + np.maximum(ca, cb), return_inverse=True
+    )
+    line = line.ravel()
+    along = np.where(ca < cb, 1.0, -1.0)  # the side runs along its line's axis, or against
+    d = cp.vertices_2d[b] - cp.vertices_2d[a]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    zero = np.zeros((len(d), 1))
+    u2 = np.concatenate([d, zero], axis=1) * along[:, None]
+    w2 = np.concatenate([-d[:, 1:], d[:, :1], zero], axis=1)  # into the face (counter-clockwise)
+    r = rot[:, np.repeat(np.arange(n_f), k)]  # (s, 4f, 3, 3)
+    axis = np.einsum("skij,kj->ski", r, u2)
+    w = np.einsum("skij,kj->ski", r, w2)
+    # each line's frame: the axis and the first of its sides, turning about the axis
+    first = np.full(line.max() + 1, len(line))
+    np.minimum.at(first, line, np.arange(len(line)))
+    e1, ax = w[:, first[line]], axis[:, first[line]]
+    e2 = np.cross(ax, e1)
+    phi = np.arctan2(np.einsum("ski,ski->sk", w, e2), np.einsum("ski,ski->sk", w, e1))
+    # turning w about the axis by +90 deg gives along * n: the back (-n) lies at -along
+    turn = -along
+    order = np.argsort(line, kind="stable")
+    counts = np.bincount(line)
+    start = np.cumsum(counts) - counts
+    members = np.full((len(counts), counts.max()), -1)
+    members[line[order], np.arange(len(line)) - start[line[order]]] = order
+    others = members[line]  # (4f, m): the sides on each side's line (itself included)
+    valid = (others >= 0) & (others != np.arange(len(line))[:, None])
+    phi_o = phi[:, np.maximum(others, 0)]  # (s, 4f, m)
+    delta = np.mod(turn[None, :, None] * (phi_o - phi[..., None]), 2 * np.pi)
+    delta = np.where(valid[None], delta, np.inf)
+    best = np.argmin(delta, axis=-1)
+    wedge = np.take_along_axis(delta, best[..., None], axis=-1)[..., 0]
+    alone = ~np.isfinite(wedge)
+    nb = np.take_along_axis(np.broadcast_to(others, delta.shape), best[..., None], axis=-1)[..., 0]
+    nb = np.where(alone, -1, nb)
+    # the wedge is shared when the neighbour's back looks into it too: its neighbour is us,
+    # turning the other way (else it looks into the rest of the turn, 2 pi - wedge)
+    back_of_nb = np.take_along_axis(nb, np.maximum(nb, 0), axis=-1)
+    facing = turn[np.maximum(nb, 0)] == -turn
+    shared = ~alone & (back_of_nb == np.arange(len(line))) & facing
+    wedge = np.where(alone, 2 * np.pi, wedge)
+    shape = (rot.shape[0], n_f, k)
+    nb_face = np.where(alone, -1, nb // k).reshape(shape)
+    nb_side = np.where(alone, -1, nb % k).reshape(shape)
+    return wedge.reshape(shape), nb_face, nb_side, shared.reshape(shape)
+
+
+@dataclass(frozen=True)
+class GlueSides:
+    """Panel sides whose back faces a panel of another sheet across a glue line.
+
+    Attributes:
+        face, side: ``(g,) int``: the sides (side ``j`` from corner ``j`` to ``j + 1``).
+        neighbour: ``(g,) int``: the other sheet's face across the wedge (designed state).
+        shared: ``(g,) bool``: the neighbour's thickness is in the wedge too (designed state).
+        angles: ``(m,) float, rad``: driver folds (magnitudes) of the states sampled: the
+            designed state first, then towards the trim fold, then towards flat.
+        wedge: ``(m, g) float, rad``: the wedge of each side in each state.
+        tilt: ``(m, g) float, rad``: in each state the larger fold of the neighbour's two
+            creases at the ends of the line: the panels beyond them lean into the wedge by
+            up to that much near the ends, so the side is trimmed for ``wedge - tilt``.
+    """
+
+    face: np.ndarray
+    side: np.ndarray
+    neighbour: np.ndarray
+    shared: np.ndarray
+    angles: np.ndarray
+    wedge: np.ndarray
+    tilt: np.ndarray
+
+    def room(self, reach: float | None = None, low: float | None = None) -> np.ndarray:
+        """``(g,)``: the smallest wedge less tilt of each side over the driver folds from
+        ``low`` (the designed state if None) up to ``reach`` (the designed state if None or
+        below it); every state sampled if both are None.
+
+        Between samples the states next beyond each end count too: the wedges change
+        monotonically between samples, so this holds the smallest at the ends themselves.
+        """
+        room = self.wedge - self.tilt
+        if reach is None and low is None:
+            return room.min(axis=0)
+        a, designed = self.angles, float(self.angles[0])
+        # up from the design to reach (nothing above it if reach is below), down to low
+        lo = designed if low is None else min(designed, float(low))
+        hi = designed if reach is None else max(designed, float(reach))
+        keep = (a >= lo - 1e-12) & (a <= hi + 1e-12)
+        keep[0] = True
+        for end, beyond in ((lo, a < lo - 1e-12), (hi, a > hi + 1e-12)):
+            sampled = np.any(np.abs(a - end) <= 1e-12)
+            if beyond.any() and not sampled:  # the nearest state beyond an end between two
+                keep[np.flatnonzero(beyond)[np.argmin(np.abs(a[beyond] - end))]] = True
+        return room[keep].min(axis=0)
+
+
+#: Motion states sampled between the designed state and the trim fold for the glue wedges
+#: (and as many towards flat).
+GLUE_SAMPLES = 48
+
+#: Degrees of driver fold: the flattest state the glue sides are cut for, where the panels
+#: allow it (the flattest state the pipeline sweeps, ``pipeline.MOTION_RANGE_DEG[0]``).
+UNFOLD_FLOOR_DEG = 2.0
+
+
+def glue_sides(
+    cp: CreasePattern,
+    solve: Callable[[np.ndarray], Motion],
+    reach: float,
+    samples: int = GLUE_SAMPLES,
+    low: float | None = None,
+) -> GlueSides:
+    """The sides that face another sheet's panel across a glue line, and their wedges from
+    the designed state to the driver fold ``reach`` (and down to ``low``, if given).
+
+    Args:
+        solve: ``driver folds (s,) rad -> Motion`` (``kinematics.assembly.motion_solver``).
+        reach: rad, the fold the panels are trimmed for (``fabrication.max_fold_angle``).
+        samples: states between the designed state and each end (the wedges are smooth in
+            the driver fold, and monotone in the patterns fabgen builds).
+        low: rad, the flattest fold to sample, below the designed state.
+
+    Returns:
+        :class:`GlueSides`; empty for a pattern without glue.
+    """
+    empty = np.zeros(0, dtype=int)
+    designed = abs(float(cp.fold_angle[cp.driver_edge]))
+    down = [] if low is None or low >= designed else np.linspace(designed, low, samples + 1)[1:]
+    up = np.linspace(designed, reach, samples + 1)[1:]
+    angles = np.concatenate([[designed], up, down])
+    if len(cp.glue) == 0:
+        none, zero = np.zeros(0, dtype=bool), np.zeros((len(angles), 0))
+        return GlueSides(empty, empty, empty, none, angles, zero, zero)
+    motion = solve(angles[1:])
+    states = np.concatenate([cp.vertices_3d[None], motion.vertices])
+    folds = np.abs(np.concatenate([cp.fold_angle[None], motion.fold_angle]))  # (m, e)
+    rot, _ = face_transforms(cp.vertices_2d, cp.faces, states)
+    wedge, nb, nb_side, shared = side_wedges(cp, rot)
+    sheet = cp.face_sheet
+    own = np.broadcast_to(sheet[:, None], nb.shape[1:])
+    glued = (nb[0] >= 0) & (sheet[np.maximum(nb[0], 0)] != own)
+    face, side = np.nonzero(glued)
+    g, gj = nb[0][face, side], nb_side[0][face, side]
+    # the neighbour's sides before and after its side on the line: the creases at its ends
+    face_edges = topology(cp.faces, cp.n_vertices).face_edges
+    ends = face_edges[g[:, None], (gj[:, None] + np.array([-1, 1])) % cp.faces.shape[1]]
+    tilt = folds[:, ends].max(axis=-1)  # (m, g); 0 on borders (no fold)
+    return GlueSides(face, side, g, shared[0][face, side], angles, wedge[:, face, side], tilt)
 
 
 #: Hinge methods whose panels are cut from board by a laser (a vertical beam: straight sides).
@@ -154,7 +399,7 @@ def straight_panels(panels: PanelSolids) -> PanelSolids:
     """
     verts = panels.vertices.copy()
     verts[:, :4, :2] = panels.vertices[:, 4:, :2]
-    return PanelSolids(verts, panels.setback, panels.trim_angle, panels.thickness)
+    return replace(panels, vertices=verts)
 
 
 def as_made(panels: PanelSolids, hinge: str) -> PanelSolids:
@@ -227,6 +472,7 @@ def trim_cap(
     thickness: float,
     gap: float,
     max_fold: float,
+    glue: GlueSides | None = None,
 ) -> float:
     """The largest crease fold, up to ``max_fold``, that every panel can be trimmed for.
 
@@ -238,6 +484,7 @@ def trim_cap(
             main-crease fold ``rho`` (as :func:`fabgen.kinematics.assembly.structure_coefficients`,
             signed so that positive ``rho`` is the way the structure folds).
         max_fold: the requested fold, rad.
+        glue: the glue sides (:func:`glue_sides`), trimmed for the wedges up to each fold.
 
     Returns:
         The fold in rad (``max_fold`` itself when every panel allows it; 0 if none).
@@ -247,7 +494,8 @@ def trim_cap(
 
     def fits(angle: float) -> bool:
         fold = 2 * np.arctan(coefficients * np.tan(angle / 2))
-        return not degenerate_panels(panel_solids(cp, fold, thickness, gap, topo)).any()
+        panels = panel_solids(cp, fold, thickness, gap, topo, glue, angle)
+        return not degenerate_panels(panels).any()
 
     if fits(max_fold):
         return max_fold
@@ -287,3 +535,66 @@ def face_transforms(
 def place_panels(panels: PanelSolids, rot: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Panel vertices ``(s, f, 8, 3)`` in every state."""
     return np.einsum("sfij,fkj->sfki", rot, panels.vertices) + t[:, :, None, :]
+
+
+def made_panels(
+    cp: CreasePattern,
+    thickness: float,
+    gap: float,
+    max_fold: float,
+    margin: float,
+    coefficients: np.ndarray | None = None,
+    glue: GlueSides | None = None,
+) -> tuple[PanelSolids, float]:
+    """The panels as fabgen makes them, and the driver fold they are trimmed for.
+
+    Creases are trimmed for ``max_fold``, or where the thickness does not allow it, for
+    ``margin`` less than the largest fold it allows (so no back is a knife edge); sides on
+    glue lines for their wedges from the designed state to that fold, and then down towards
+    flat as far as the room the creases leave allows (:attr:`PanelSolids.glue_low`). Where
+    the design's own glue wedges want more room than a panel has, no panel of this
+    thickness fits: they are made without the glue room, and the sweep finds the overlap.
+
+    Args:
+        thickness, gap: mm (:func:`panel_solids`).
+        max_fold, margin: rad.
+        coefficients: :func:`fabgen.kinematics.assembly.structure_coefficients`, signed so
+            that positive folds are the structure's, if the caller has them.
+        glue: :func:`glue_sides` up to ``max_fold``, if the caller has them (they do not
+            depend on the thickness: a search over thicknesses computes them once).
+    """
+    if coefficients is None:
+        sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
+        coefficients = sign * structure_coefficients(cp)  # the folds without placing faces
+    if glue is None:
+        glue = glue_sides(cp, motion_solver(cp), max_fold, low=math.radians(UNFOLD_FLOOR_DEG))
+    cap = trim_cap(cp, coefficients, thickness, gap, max_fold, glue)
+    if cap < max_fold:
+        cap = max(cap - margin, 0.5 * cap)
+    fold = fold_angles(coefficients, [cap])[0]
+    topo = topology(cp.faces, cp.n_vertices)
+
+    def made(low: float | None) -> PanelSolids:
+        return panel_solids(cp, fold, thickness, gap, topo, glue, cap, low)
+
+    if degenerate_panels(made(None)).any():
+        # even the design's glue wedges want more room than the panels have: no thick
+        # panels fit, so make them without it (the sweep finds where they overlap)
+        cap = trim_cap(cp, coefficients, thickness, gap, max_fold)
+        if cap < max_fold:
+            cap = max(cap - margin, 0.5 * cap)
+        fold = fold_angles(coefficients, [cap])[0]
+        return panel_solids(cp, fold, thickness, gap, topo), float(cap)
+    # then down towards flat, as far as the room the creases leave allows: the sampled
+    # folds below the design, nearest first; the glue setbacks only grow as they go down
+    below = np.sort(glue.angles[glue.angles < glue.angles[0] - 1e-12])[::-1]
+    good, lo, hi = None, 0, len(below)  # below[:lo] fit, below[hi:] do not
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if degenerate_panels(made(float(below[mid]))).any():
+            hi = mid
+        else:
+            lo = mid + 1
+    if lo > 0:
+        good = float(below[lo - 1])
+    return made(good), float(cap)

@@ -23,14 +23,14 @@ from fabgen.fabrication.interference import (
     sweep_state,
 )
 from fabgen.fabrication.panels import (
+    GlueSides,
     PanelSolids,
     as_made,
     face_transforms,
-    panel_solids,
+    made_panels,
     trim_cap,
 )
 from fabgen.geometry.mesh import CreasePattern
-from fabgen.kinematics.assembly import fold_angles
 
 __all__ = [
     "CAP_MARGIN_DEG",
@@ -40,7 +40,6 @@ __all__ = [
     "designed_state",
     "free_runs_deg",
     "largest_free_thickness",
-    "trim_fold",
     "verdict",
 ]
 
@@ -55,17 +54,6 @@ HALVINGS = 10
 BISECTIONS = 8
 
 
-def trim_fold(
-    cp: CreasePattern, coefficients: np.ndarray, thickness: float, gap: float, max_fold: float
-) -> float:
-    """The fold the panels are trimmed for, rad: ``max_fold``, or a little under the largest
-    fold every panel can be trimmed for (``CAP_MARGIN_DEG``)."""
-    cap = trim_cap(cp, coefficients, thickness, gap, max_fold)
-    if cap < max_fold:
-        cap = max(cap - math.radians(CAP_MARGIN_DEG), 0.5 * cap)
-    return cap
-
-
 def build_panels(
     cp: CreasePattern,
     coefficients: np.ndarray,
@@ -73,6 +61,7 @@ def build_panels(
     gap: float,
     max_fold: float,
     hinge: str,
+    glue: GlueSides | None = None,
 ) -> tuple[PanelSolids, float]:
     """The thick panels as the pipeline makes them, and the fold they are trimmed for.
 
@@ -82,12 +71,16 @@ def build_panels(
         thickness: mm. gap: mm, the hinge gap (0 for a scored sheet).
         max_fold: rad, the fold the panels should allow.
         hinge: ``fabrication.hinge``: laser-cut boards are straight prisms (:func:`as_made`).
+        glue: :func:`~fabgen.fabrication.panels.glue_sides` up to ``max_fold`` (computed
+            here if not given; a search over thicknesses passes them once).
 
     Returns:
-        The panels as made, and the trim fold in rad (:func:`trim_fold`).
+        The panels as made (:func:`~fabgen.fabrication.panels.made_panels`, then
+        :func:`as_made`), and the trim fold in rad: ``max_fold``, or ``CAP_MARGIN_DEG`` under
+        the largest fold every panel can be trimmed for.
     """
-    cap = trim_fold(cp, coefficients, thickness, gap, max_fold)
-    tapered = panel_solids(cp, fold_angles(coefficients, [cap])[0], thickness, gap)
+    margin = math.radians(CAP_MARGIN_DEG)
+    tapered, cap = made_panels(cp, thickness, gap, max_fold, margin, coefficients, glue)
     return as_made(tapered, hinge), cap
 
 
@@ -145,13 +138,19 @@ def largest_free_thickness(
 
 
 def cap_reaching_thickness(
-    cp: CreasePattern, coefficients: np.ndarray, gap: float, fold: float, thickness: float
+    cp: CreasePattern,
+    coefficients: np.ndarray,
+    gap: float,
+    fold: float,
+    thickness: float,
+    glue: GlueSides | None = None,
 ) -> float | None:
     """The largest thickness (to 2 significant digits, below ``thickness``) whose panels can
-    be trimmed for ``fold`` rad; None where none down to ``thickness / 2^HALVINGS`` can."""
+    be trimmed for ``fold`` rad (their glue sides too, ``glue``); None where none down to
+    ``thickness / 2^HALVINGS`` can."""
 
     def reaches(t: float) -> bool:
-        return trim_cap(cp, coefficients, t, gap, fold) >= fold
+        return trim_cap(cp, coefficients, t, gap, fold, glue) >= fold
 
     hi, lo = thickness, None
     for _ in range(HALVINGS):
