@@ -320,8 +320,9 @@ def fabricate(
     Returns:
         The report's fabrication figures.
     """
+    from fabgen.fabrication.glue import UNFOLD_FLOOR_DEG, glue_sides
     from fabgen.fabrication.interference import to_report
-    from fabgen.fabrication.panels import UNFOLD_FLOOR_DEG, glue_sides, refuse_vanishing_backs
+    from fabgen.fabrication.made import refuse_vanishing_backs
     from fabgen.fabrication.verdict import build_panels, designed_state, verdict
 
     fab = plan.loaded.config.fabrication

@@ -34,7 +34,8 @@ from fabgen.fabrication.layout import (
     layout_sheets,
     self_overlap,
 )
-from fabgen.fabrication.panels import PanelSolids, as_made, panel_solids
+from fabgen.fabrication.made import as_made
+from fabgen.fabrication.panels import PanelSolids, panel_solids
 from fabgen.geometry.curves import helix_points
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern, edges_of_faces

@@ -16,16 +16,10 @@ import math
 import numpy as np
 import pytest
 
+from fabgen.fabrication.glue import UNFOLD_FLOOR_DEG, glue_sides, side_wedges
 from fabgen.fabrication.interference import panel_manifolds, panel_pairs, sweep
-from fabgen.fabrication.panels import (
-    UNFOLD_FLOOR_DEG,
-    face_transforms,
-    glue_sides,
-    made_panels,
-    panel_solids,
-    place_panels,
-    side_wedges,
-)
+from fabgen.fabrication.made import made_panels
+from fabgen.fabrication.panels import face_transforms, panel_solids, place_panels
 from fabgen.geometry.curves import helix_chords, helix_points
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.patterns import build_cellular

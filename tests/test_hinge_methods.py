@@ -37,13 +37,8 @@ from fabgen.cli import main
 from fabgen.config import load_config
 from fabgen.export.stl import PRINT_GAP, shares_corners, stl_files
 from fabgen.fabrication.layout import layout_sheets, spread_apart
-from fabgen.fabrication.panels import (
-    HEX_TRIANGLES,
-    degenerate_panels,
-    panel_solids,
-    refuse_vanishing_backs,
-    straight_panels,
-)
+from fabgen.fabrication.made import refuse_vanishing_backs, straight_panels
+from fabgen.fabrication.panels import HEX_TRIANGLES, degenerate_panels, panel_solids
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.kinematics.assembly import fold_angles, structure_coefficients

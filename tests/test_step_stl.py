@@ -35,10 +35,10 @@ from fabgen.export.stl import (
     write_stl,
 )
 from fabgen.fabrication.layout import spread_apart
+from fabgen.fabrication.made import as_made
 from fabgen.fabrication.panels import (
     HEX_TRIANGLES,
     PanelSolids,
-    as_made,
     face_transforms,
     panel_solids,
     place_panels,

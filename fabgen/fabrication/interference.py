@@ -62,7 +62,8 @@ import manifold3d as m3
 import numpy as np
 from scipy.spatial import cKDTree
 
-from fabgen.fabrication.panels import HEX_TRIANGLES, PanelSolids, glued_vertices
+from fabgen.fabrication.glue import glued_vertices
+from fabgen.fabrication.panels import HEX_TRIANGLES, PanelSolids
 from fabgen.geometry.mesh import CreasePattern, topology
 
 __all__ = [

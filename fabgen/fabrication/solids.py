@@ -11,7 +11,7 @@ inside the functions that need it, so importing fabgen stays light.
 Hinge styles (``fabrication.hinge``):
 
 * ``membrane``: panels only, the straight prisms cut from board
-  (:func:`fabgen.fabrication.panels.as_made`); the membrane is a separate material, cut
+  (:func:`fabgen.fabrication.made.as_made`); the membrane is a separate material, cut
   from the DXF.
 * ``flexure``: tapered panels and :func:`flexure_strips`, thin printed strips on the
   hinge-surface side across every interior crease, so that the flat layout prints as one

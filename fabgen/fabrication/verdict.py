@@ -16,20 +16,15 @@ from typing import Any
 
 import numpy as np
 
+from fabgen.fabrication.glue import GlueSides
 from fabgen.fabrication.interference import (
     InterferenceResult,
     StateResult,
     prepare,
     sweep_state,
 )
-from fabgen.fabrication.panels import (
-    GlueSides,
-    PanelSolids,
-    as_made,
-    face_transforms,
-    made_panels,
-    trim_cap,
-)
+from fabgen.fabrication.made import as_made, made_panels
+from fabgen.fabrication.panels import PanelSolids, face_transforms, trim_cap
 from fabgen.geometry.mesh import CreasePattern
 
 __all__ = [
@@ -71,11 +66,11 @@ def build_panels(
         thickness: mm. gap: mm, the hinge gap (0 for a scored sheet).
         max_fold: rad, the fold the panels should allow.
         hinge: ``fabrication.hinge``: laser-cut boards are straight prisms (:func:`as_made`).
-        glue: :func:`~fabgen.fabrication.panels.glue_sides` up to ``max_fold`` (computed
+        glue: :func:`~fabgen.fabrication.glue.glue_sides` up to ``max_fold`` (computed
             here if not given; a search over thicknesses passes them once).
 
     Returns:
-        The panels as made (:func:`~fabgen.fabrication.panels.made_panels`, then
+        The panels as made (:func:`~fabgen.fabrication.made.made_panels`, then
         :func:`as_made`), and the trim fold in rad: ``max_fold``, or ``CAP_MARGIN_DEG`` under
         the largest fold every panel can be trimmed for.
     """

@@ -1,0 +1,169 @@
+"""The panels as fabgen makes them for a hinge method: trimmed for their fold, given room at
+glue lines, and cut as the method cuts them (straight prisms for laser-cut boards).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from fabgen.fabrication.glue import UNFOLD_FLOOR_DEG, GlueSides, glue_sides
+from fabgen.fabrication.panels import PanelSolids, degenerate_panels, panel_solids, trim_cap
+from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
+
+__all__ = [
+    "LASER_CUT_HINGES",
+    "as_made",
+    "made_panels",
+    "refuse_vanishing_backs",
+    "straight_panels",
+]
+
+
+#: Hinge methods whose panels are cut from board by a laser (a vertical beam: straight sides).
+LASER_CUT_HINGES = ("membrane", "none")
+
+
+def straight_panels(panels: PanelSolids) -> PanelSolids:
+    """The straight-cut prism inside each tapered panel, as a laser cuts it from board.
+
+    A vertical beam cuts straight sides, so the largest such prism inside a tapered panel
+    is the one on its back quad (the taper's smallest section): the front quad moves onto
+    the back quad, at the front's depth. Every side is then set back by what its taper
+    needs on the closing side (and half the hinge gap), front and back alike. Still 8
+    corners in the layout of :data:`HEX_TRIANGLES`, so the sweep and the exporters take it
+    as they take tapered panels; it lies inside the tapered panel, so it collides no more.
+
+    Args:
+        panels: from :func:`panel_solids`.
+
+    Returns:
+        The prisms: ``vertices`` ``(f, 8, 3) mm`` with ``vertices[:, :4, :2] ==
+        vertices[:, 4:, :2]``; ``setback``, ``trim_angle`` and ``thickness`` unchanged.
+    """
+    verts = panels.vertices.copy()
+    verts[:, :4, :2] = panels.vertices[:, 4:, :2]
+    return replace(panels, vertices=verts)
+
+
+def as_made(panels: PanelSolids, hinge: str) -> PanelSolids:
+    """The panels as they will be made: straight prisms for laser-cut boards
+    (:data:`LASER_CUT_HINGES`), the tapered panels themselves for prints and scored sheets."""
+    return straight_panels(panels) if hinge in LASER_CUT_HINGES else panels
+
+
+def refuse_vanishing_backs(
+    cp: CreasePattern, fold_at_max: np.ndarray, thickness: float, gap: float, kerf: float
+) -> None:
+    """Refuse panels whose back face vanishes, naming what to change.
+
+    With a hinge gap every crease sets each back back by half the gap, trimmed or not: a
+    panel with a side shorter than that loses its back at any fold (no thickness mends it),
+    and the largest gap that keeps every back is found by bisection.
+
+    Args:
+        fold_at_max: ``(e,) rad``, as for :func:`panel_solids`.
+        thickness, gap, kerf: mm (the kerf: laser-cut panels need a gap wider than it).
+
+    Raises:
+        GeometryError: on ``fabrication.hinge_gap`` where the gap alone is too wide, else on
+            ``fabrication.thickness``.
+    """
+    topo = topology(cp.faces, cp.n_vertices)
+    bad = np.flatnonzero(degenerate_panels(panel_solids(cp, fold_at_max, thickness, gap, topo)))
+    if not len(bad):
+        return
+    untrimmed = np.zeros_like(fold_at_max)
+
+    def vanish(g: float) -> np.ndarray:
+        return degenerate_panels(panel_solids(cp, untrimmed, thickness, g, topo))
+
+    if gap > 0 and vanish(gap).any():
+        lo, hi = 0.0, gap
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if vanish(mid).any() else (mid, hi)
+        first = int(np.flatnonzero(vanish(gap))[0])
+        fix = (
+            f"the largest gap that keeps every panel is {lo:.3g} mm"
+            + (f", no wider than the {kerf:g} mm kerf" if lo <= kerf else "")
+            + "; or longer panel sides (pattern widths, curve.samples), or hinge: scored "
+            "(one sheet, no gap)"
+        )
+        raise GeometryError(
+            "fabrication.hinge_gap",
+            f"a {gap:g} mm hinge gap leaves no back face on {int(vanish(gap).sum())} panels "
+            f"(first: {first}), whose sides are too short for it: {fix}",
+        )
+    raise GeometryError(
+        "fabrication.thickness",
+        f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the back "
+        "face vanishes; use thinner panels or a smaller max_fold_angle",
+    )
+
+
+def made_panels(
+    cp: CreasePattern,
+    thickness: float,
+    gap: float,
+    max_fold: float,
+    margin: float,
+    coefficients: np.ndarray | None = None,
+    glue: GlueSides | None = None,
+) -> tuple[PanelSolids, float]:
+    """The panels as fabgen makes them, and the driver fold they are trimmed for.
+
+    Creases are trimmed for ``max_fold``, or where the thickness does not allow it, for
+    ``margin`` less than the largest fold it allows (so no back is a knife edge); sides on
+    glue lines for their wedges from the designed state to that fold, and then down towards
+    flat as far as the room the creases leave allows (:attr:`PanelSolids.glue_low`). Where
+    the design's own glue wedges want more room than a panel has, no panel of this
+    thickness fits: they are made without the glue room, and the sweep finds the overlap.
+
+    Args:
+        thickness, gap: mm (:func:`panel_solids`).
+        max_fold, margin: rad.
+        coefficients: :func:`fabgen.kinematics.assembly.structure_coefficients`, signed so
+            that positive folds are the structure's, if the caller has them.
+        glue: :func:`glue_sides` up to ``max_fold``, if the caller has them (they do not
+            depend on the thickness: a search over thicknesses computes them once).
+    """
+    if coefficients is None:
+        sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
+        coefficients = sign * structure_coefficients(cp)  # the folds without placing faces
+    if glue is None:
+        glue = glue_sides(cp, motion_solver(cp), max_fold, low=math.radians(UNFOLD_FLOOR_DEG))
+    cap = trim_cap(cp, coefficients, thickness, gap, max_fold, glue)
+    if cap < max_fold:
+        cap = max(cap - margin, 0.5 * cap)
+    fold = fold_angles(coefficients, [cap])[0]
+    topo = topology(cp.faces, cp.n_vertices)
+
+    def made(low: float | None) -> PanelSolids:
+        return panel_solids(cp, fold, thickness, gap, topo, glue, cap, low)
+
+    if degenerate_panels(made(None)).any():
+        # even the design's glue wedges want more room than the panels have: no thick
+        # panels fit, so make them without it (the sweep finds where they overlap)
+        cap = trim_cap(cp, coefficients, thickness, gap, max_fold)
+        if cap < max_fold:
+            cap = max(cap - margin, 0.5 * cap)
+        fold = fold_angles(coefficients, [cap])[0]
+        return panel_solids(cp, fold, thickness, gap, topo), float(cap)
+    # then down towards flat, as far as the room the creases leave allows: the sampled
+    # folds below the design, nearest first; the glue setbacks only grow as they go down
+    below = np.sort(glue.angles[glue.angles < glue.angles[0] - 1e-12])[::-1]
+    good, lo, hi = None, 0, len(below)  # below[:lo] fit, below[hi:] do not
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if degenerate_panels(made(float(below[mid]))).any():
+            hi = mid
+        else:
+            lo = mid + 1
+    if lo > 0:
+        good = float(below[lo - 1])
+    return made(good), float(cap)
