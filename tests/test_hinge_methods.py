@@ -37,7 +37,7 @@ from fabgen.cli import main
 from fabgen.config import load_config
 from fabgen.export.stl import PRINT_GAP, shares_corners, stl_files
 from fabgen.fabrication.layout import layout_sheets, spread_apart
-from fabgen.fabrication.made import refuse_vanishing_backs, straight_panels
+from fabgen.fabrication.made import made_panels, refuse_vanishing_backs, straight_panels
 from fabgen.fabrication.panels import HEX_TRIANGLES, degenerate_panels, panel_solids
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern, topology
@@ -195,17 +195,26 @@ def _side_setbacks(quad: np.ndarray, part: Polygon) -> np.ndarray:
 def _expected_setbacks(case: Case) -> np.ndarray:
     """``(f, 4) mm`` from the theory: 0 on borders, half the gap on every crease, and on a
     crease that closes the backs (a mountain) also ``thickness * tan(trim / 2)``, the crease
-    trimmed for its fold when the structure folds to the reported cap."""
+    trimmed for its fold when the structure folds to the reported cap. Borders on a glue
+    line (cylinders, cellular blocks; in a block, creases too) are set back for the room the
+    glue needs, which ``tests/test_glued_panels.py`` checks: here they take the
+    construction's own setback."""
     cp = case.cp
     topo = topology(cp.faces, cp.n_vertices)
     sign = np.sign(cp.fold_angle[cp.driver_edge])
-    fold = fold_angles(
-        sign * structure_coefficients(cp), [np.radians(case.report["fold_cap_deg"])]
-    )[0]
+    coeff = sign * structure_coefficients(cp)
+    cap = np.radians(case.report["fold_cap_deg"])
+    fold = fold_angles(coeff, [cap])[0]
     thickness = case.config["fabrication"]["thickness"]
     per_edge = np.where(topo.interior_edge, GAP / 2, 0.0)
     per_edge += np.where(topo.interior_edge & (fold < 0), thickness * np.tan(-fold / 2), 0.0)
-    return per_edge[topo.face_edges]
+    want = per_edge[topo.face_edges]
+    if len(cp.glue):
+        made, _ = made_panels(cp, thickness, GAP, np.radians(170.0), np.radians(0.5), coeff)
+        on_glue = np.isfinite(made.glue_wedge)
+        assert on_glue.any()
+        want[on_glue] = made.setback[on_glue]
+    return want
 
 
 @cases(*HINGES)
