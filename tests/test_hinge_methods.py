@@ -32,6 +32,7 @@ import shapely
 import trimesh
 import yaml
 from shapely.geometry import Polygon
+from slicer import prusa_slice
 
 from fabgen.cli import main
 from fabgen.config import load_config
@@ -430,41 +431,9 @@ def test_librecad_reads_every_sheet(case: Case, tmp_path: Path):
 def test_prusaslicer_slices_the_flat_print(case: Case, tmp_path: Path):
     """Every method that prints, every pattern type: PrusaSlicer reads the flat print as
     manifold, with one part per panel (or per flexure sheet), and slices it."""
-    exe = shutil.which("prusa-slicer") or shutil.which("prusa-slicer-console")
-    if exe is None:
-        if os.environ.get("CI"):
-            pytest.fail("PrusaSlicer is not installed in CI (apt-get install prusa-slicer)")
-        pytest.skip("prusa-slicer not installed")
-    hinge = case.hinge
     flat = case.out / f"{case.config['name']}_flat.stl"
-    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
-    info = subprocess.run(
-        [exe, "--info", str(flat)], env=env, capture_output=True, text=True, timeout=300
-    )
-    assert info.returncode == 0, info.stdout + info.stderr
-    assert re.search(r"^manifold = yes", info.stdout, flags=re.M), info.stdout
-    parts = re.search(r"^number_of_parts =\s*(\d+)$", info.stdout, flags=re.M)
-    want = case.cp.n_sheets if hinge == "flexure" else case.cp.n_faces
-    assert parts and int(parts.group(1)) == want, info.stdout
-    size = _mesh(flat).extents
-    bed_x, bed_y = (float(np.ceil(s / 10.0) * 10.0 + 20.0) for s in size[:2])
-    gcode = tmp_path / "out.gcode"
-    result = subprocess.run(
-        [
-            exe,
-            "--export-gcode",
-            "--loglevel", "1",
-            "--bed-shape", f"0x0,{bed_x:g}x0,{bed_x:g}x{bed_y:g},0x{bed_y:g}",
-            "--center", f"{bed_x / 2:g},{bed_y / 2:g}",
-            "--output", str(gcode),
-            str(flat),
-        ],
-        env=env, capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
-    assert result.returncode == 0, result.stdout + result.stderr
-    text = gcode.read_text()
-    assert text.count(";LAYER_CHANGE") >= 2
-    assert re.search(r"^G1 .*E[\d.]+", text, flags=re.M)
+    parts = case.cp.n_sheets if case.hinge == "flexure" else case.cp.n_faces
+    prusa_slice(flat, _mesh(flat).extents, parts, tmp_path)
 
 
 @pytest.mark.parametrize("seed", range(3))

@@ -7,9 +7,7 @@ when the ``CI`` environment variable is set (CI must never skip).
 
 from __future__ import annotations
 
-import os
 import re
-import shutil
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -20,6 +18,7 @@ import numpy as np
 import pytest
 import trimesh
 from build123d import import_step
+from slicer import prusa_slice
 
 from fabgen.config import load_config
 from fabgen.export.step import STEP_TIMESTAMP, step_assembly_files, write_step
@@ -367,45 +366,11 @@ def test_stl_bytes_are_reproducible(tmp_path: Path, strip_flexure: Case) -> None
 
 
 def test_flat_stl_slices_in_prusaslicer(tmp_path: Path, strip_flexure: Case) -> None:
-    exe = shutil.which("prusa-slicer") or shutil.which("prusa-slicer-console")
-    if exe is None:
-        if os.environ.get("CI"):
-            pytest.fail("PrusaSlicer is not installed in CI (apt-get install prusa-slicer)")
-        pytest.skip("prusa-slicer not installed")
     case = strip_flexure
     flat_path, _ = stl_files(
         tmp_path, case.name, case.panels.vertices, case.designed, case.strips.vertices
     )
-    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")  # no display needed
-    info = subprocess.run(
-        [exe, "--info", str(flat_path)], env=env, capture_output=True, text=True, timeout=300
-    )
-    assert info.returncode == 0, info.stdout + info.stderr
-    assert re.search(r"^manifold = yes", info.stdout, flags=re.M), info.stdout
-    assert re.search(r"^number_of_parts =\s*1$", info.stdout, flags=re.M), info.stdout
-    size = _load(flat_path).extents
-    bed_x, bed_y = (float(np.ceil(s / 10.0) * 10.0 + 20.0) for s in size[:2])
-    gcode = tmp_path / "out.gcode"
-    result = subprocess.run(
-        [
-            exe,
-            "--export-gcode",
-            "--loglevel", "1",
-            "--bed-shape", f"0x0,{bed_x:g}x0,{bed_x:g}x{bed_y:g},0x{bed_y:g}",
-            "--center", f"{bed_x / 2:g},{bed_y / 2:g}",
-            "--output", str(gcode),
-            str(flat_path),
-        ],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )  # fmt: skip
-    assert result.returncode == 0, result.stdout + result.stderr
-    text = gcode.read_text()
-    layers = text.count(";LAYER_CHANGE")
-    assert layers >= 2, f"{layers} layer changes"
-    assert re.search(r"^G1 .*E[\d.]+", text, flags=re.M)
+    prusa_slice(flat_path, _load(flat_path).extents, 1, tmp_path)
 
 
 def test_loose_panels_are_written_in_panel_order(tmp_path: Path) -> None:

@@ -94,15 +94,33 @@ def _round_down(x: float) -> float:
     return math.floor(x / scale) * scale
 
 
+def _largest_passing(passes: Callable[[float], bool], above: float, bisections: int):
+    """The largest thickness found under ``above`` (mm, which fails) that ``passes``: halve
+    until one does (``HALVINGS`` at most), bisect between it and the last failing one, then
+    take it cut to two significant digits where that passes too. None where no halving
+    passes; every value returned has passed."""
+    hi, lo = above, None
+    for _ in range(HALVINGS):
+        t = hi / 2
+        if passes(t):
+            lo = t
+            break
+        hi = t
+    if lo is None:
+        return None
+    for _ in range(bisections):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if passes(mid) else (lo, mid)
+    nice = _round_down(lo)
+    return nice if nice > 0 and passes(nice) else lo
+
+
 def largest_free_thickness(
     cp: CreasePattern, make: Callable[[float], PanelSolids], thickness: float
 ) -> float | None:
     """The largest thickness found under ``thickness`` whose panels are collision-free in
-    the designed state, every candidate swept there.
-
-    Halves the thickness until a try is free (``HALVINGS`` at most), bisects between that
-    and the last colliding one (``BISECTIONS``), then offers the result cut to two
-    significant digits where that is free too.
+    the designed state, every candidate swept there (:func:`_largest_passing`,
+    ``BISECTIONS`` steps).
 
     Args:
         make: the panels at a thickness (mm), as the pipeline builds them.
@@ -112,24 +130,9 @@ def largest_free_thickness(
         mm, a thickness verified free; None where none down to ``thickness / 2^HALVINGS``
         is (the panels' surface itself meets in the designed state).
     """
-
-    def free(t: float) -> bool:
-        return not designed_state(cp, make(t)).collides
-
-    hi, lo = thickness, None
-    for _ in range(HALVINGS):
-        t = hi / 2
-        if free(t):
-            lo = t
-            break
-        hi = t
-    if lo is None:
-        return None
-    for _ in range(BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if free(mid) else (lo, mid)
-    nice = _round_down(lo)
-    return nice if nice > 0 and free(nice) else lo
+    return _largest_passing(
+        lambda t: not designed_state(cp, make(t)).collides, thickness, BISECTIONS
+    )
 
 
 def cap_reaching_thickness(
@@ -140,27 +143,14 @@ def cap_reaching_thickness(
     thickness: float,
     glue: GlueSides | None = None,
 ) -> float | None:
-    """The largest thickness (to 2 significant digits, below ``thickness``) whose panels can
-    be trimmed for ``fold`` rad (their glue sides too, ``glue``); None where none down to
-    ``thickness / 2^HALVINGS`` can."""
-
-    def reaches(t: float) -> bool:
-        return trim_cap(cp, coefficients, t, gap, fold, glue) >= fold
-
-    hi, lo = thickness, None
-    for _ in range(HALVINGS):
-        t = hi / 2
-        if reaches(t):
-            lo = t
-            break
-        hi = t
-    if lo is None:
-        return None
-    for _ in range(2 * BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if reaches(mid) else (lo, mid)
-    nice = _round_down(lo)
-    return nice if nice > 0 and reaches(nice) else lo
+    """The largest thickness found under ``thickness`` whose panels can be trimmed for
+    ``fold`` rad (their glue sides too, ``glue``); None where none down to
+    ``thickness / 2^HALVINGS`` can. The trim is cheap: twice the bisection steps."""
+    return _largest_passing(
+        lambda t: trim_cap(cp, coefficients, t, gap, fold, glue) >= fold,
+        thickness,
+        2 * BISECTIONS,
+    )
 
 
 def free_runs_deg(result: InterferenceResult) -> list[tuple[float, float]]:
