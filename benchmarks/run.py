@@ -204,8 +204,8 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     from fabgen.export.svg import crease_pattern_svg
     from fabgen.fabrication.interference import to_report
     from fabgen.fabrication.layout import layout_sheets
+    from fabgen.fabrication.made import build_panels
     from fabgen.fabrication.panels import face_transforms
-    from fabgen.fabrication.verdict import build_panels
     from fabgen.kinematics.assembly import fold_structure, structure_coefficients
     from fabgen.verify import fold_figures, read_fold_text
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from fabgen.cli import PATTERN_TYPES, main
-from fabgen.pipeline import REFINE_TOL_DEG
+from fabgen.fabrication.sweep import REFINE_TOL_DEG
 
 ROOT = Path(__file__).parents[1]
 EXAMPLES = sorted((ROOT / "configs").glob("*.yaml"))

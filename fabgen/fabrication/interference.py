@@ -26,7 +26,7 @@ state (``Manifold.transform`` with ``[R | t]``). Per state:
    largest overlap; a pair collides when that volume exceeds ``tol_volume``.
 
 States are independent: :func:`sweep_state` sweeps one, :func:`combine` makes the result of
-any list of them, so a caller refining the motion (``pipeline._sweep_motion``) sweeps each
+any list of them, so a caller refining the motion (``fabrication.sweep.sweep_motion``) sweeps each
 state once, with the solids of :func:`prepare` built once.
 
 Neighbours across a hinge (faces sharing an edge) are not tested by volume: their panels

@@ -16,8 +16,10 @@ from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
 
 __all__ = [
+    "CAP_MARGIN_DEG",
     "LASER_CUT_HINGES",
     "as_made",
+    "build_panels",
     "made_panels",
     "refuse_vanishing_backs",
     "straight_panels",
@@ -167,3 +169,38 @@ def made_panels(
     if lo > 0:
         good = float(below[lo - 1])
     return made(good), float(cap)
+
+
+#: How far below the thickness limit the panels are trimmed (degrees of crease fold), so
+#: that no panel's back is a knife edge.
+CAP_MARGIN_DEG = 0.5
+
+
+def build_panels(
+    cp: CreasePattern,
+    coefficients: np.ndarray,
+    thickness: float,
+    gap: float,
+    max_fold: float,
+    hinge: str,
+    glue: GlueSides | None = None,
+) -> tuple[PanelSolids, float]:
+    """The thick panels as the pipeline makes them, and the fold they are trimmed for.
+
+    Args:
+        coefficients: ``(e,)``: :func:`fabgen.kinematics.assembly.structure_coefficients`,
+            signed so that positive folds are the structure's.
+        thickness: mm. gap: mm, the hinge gap (0 for a scored sheet).
+        max_fold: rad, the fold the panels should allow.
+        hinge: ``fabrication.hinge``: laser-cut boards are straight prisms (:func:`as_made`).
+        glue: :func:`~fabgen.fabrication.glue.glue_sides` up to ``max_fold`` (computed
+            here if not given; a search over thicknesses passes them once).
+
+    Returns:
+        The panels as made (:func:`made_panels`, then :func:`as_made`), and the trim fold in
+        rad: ``max_fold``, or ``CAP_MARGIN_DEG`` under the largest fold every panel can be
+        trimmed for.
+    """
+    margin = math.radians(CAP_MARGIN_DEG)
+    tapered, cap = made_panels(cp, thickness, gap, max_fold, margin, coefficients, glue)
+    return as_made(tapered, hinge), cap

@@ -23,14 +23,11 @@ from fabgen.fabrication.interference import (
     prepare,
     sweep_state,
 )
-from fabgen.fabrication.made import as_made, made_panels
 from fabgen.fabrication.panels import PanelSolids, face_transforms, trim_cap
 from fabgen.geometry.mesh import CreasePattern
 
 __all__ = [
-    "CAP_MARGIN_DEG",
     "Verdict",
-    "build_panels",
     "cap_reaching_thickness",
     "designed_state",
     "free_runs_deg",
@@ -38,45 +35,11 @@ __all__ = [
     "verdict",
 ]
 
-#: How far below the thickness limit the panels are trimmed (degrees of crease fold), so
-#: that no panel's back is a knife edge.
-CAP_MARGIN_DEG = 0.5
-
 #: Halvings of the thickness tried before no thickness is taken to work.
 HALVINGS = 10
 
 #: Bisection steps between the thickest free try and the thinnest colliding one.
 BISECTIONS = 8
-
-
-def build_panels(
-    cp: CreasePattern,
-    coefficients: np.ndarray,
-    thickness: float,
-    gap: float,
-    max_fold: float,
-    hinge: str,
-    glue: GlueSides | None = None,
-) -> tuple[PanelSolids, float]:
-    """The thick panels as the pipeline makes them, and the fold they are trimmed for.
-
-    Args:
-        coefficients: ``(e,)``: :func:`fabgen.kinematics.assembly.structure_coefficients`,
-            signed so that positive folds are the structure's.
-        thickness: mm. gap: mm, the hinge gap (0 for a scored sheet).
-        max_fold: rad, the fold the panels should allow.
-        hinge: ``fabrication.hinge``: laser-cut boards are straight prisms (:func:`as_made`).
-        glue: :func:`~fabgen.fabrication.glue.glue_sides` up to ``max_fold`` (computed
-            here if not given; a search over thicknesses passes them once).
-
-    Returns:
-        The panels as made (:func:`~fabgen.fabrication.made.made_panels`, then
-        :func:`as_made`), and the trim fold in rad: ``max_fold``, or ``CAP_MARGIN_DEG`` under
-        the largest fold every panel can be trimmed for.
-    """
-    margin = math.radians(CAP_MARGIN_DEG)
-    tapered, cap = made_panels(cp, thickness, gap, max_fold, margin, coefficients, glue)
-    return as_made(tapered, hinge), cap
 
 
 def designed_state(cp: CreasePattern, panels: PanelSolids) -> StateResult:
