@@ -216,22 +216,48 @@ class _Terminated(BaseException):
     """SIGTERM, raised like KeyboardInterrupt so that the staging folder is cleaned up."""
 
 
+#: Signals received while the command runs. numpy turns an exception raised inside some of
+#: its operations (comparing structured arrays) into a TypeError, so the error that reaches
+#: the command may not say that it was interrupted; this does.
+_RECEIVED: set[int] = set()
+
+
 @contextmanager
 def _sigterm_raises() -> Iterator[None]:
-    """Turn SIGTERM into :class:`_Terminated` while the command runs (main thread only)."""
+    """Turn SIGTERM into :class:`_Terminated`, and note it and SIGINT, while the command
+    runs (main thread only)."""
 
     def raise_terminated(signum, frame):
+        _RECEIVED.add(signal.SIGTERM)
         raise _Terminated
 
+    def raise_interrupt(signum, frame):
+        _RECEIVED.add(signal.SIGINT)
+        raise KeyboardInterrupt
+
+    _RECEIVED.clear()
     try:
         previous = signal.signal(signal.SIGTERM, raise_terminated)
     except ValueError:  # not the main thread: leave signals alone
         yield
         return
+    previous_int = signal.getsignal(signal.SIGINT)
+    if previous_int is signal.default_int_handler:
+        signal.signal(signal.SIGINT, raise_interrupt)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+        if previous_int is signal.default_int_handler:
+            signal.signal(signal.SIGINT, previous_int)
+
+
+def _reraise_signal(err: Exception) -> None:
+    """Raise the signal that ``err`` stands for, if one was received (see ``_RECEIVED``)."""
+    if signal.SIGTERM in _RECEIVED:
+        raise _Terminated from err
+    if signal.SIGINT in _RECEIVED:
+        raise KeyboardInterrupt from err
 
 
 def _write_failure(err: OSError, target: Path) -> str:
@@ -296,6 +322,7 @@ def _run(args: argparse.Namespace) -> int:
         print(_write_failure(err, args.output or loaded.output_dir), file=sys.stderr)
         return EXIT_FAILED
     except Exception as err:  # a bug: say so plainly, keep the traceback for --debug
+        _reraise_signal(err)  # a signal, turned into another error on its way up
         if args.debug:
             raise
         print(

@@ -553,3 +553,33 @@ def test_the_command_exits_130_on_ctrl_c_at_any_moment_of_its_start(tmp_path: Pa
         if proc.returncode == 130:
             assert err.splitlines()[-1].startswith("fabgen: interrupted;"), err
     assert 130 in statuses, statuses
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_a_signal_numpy_turned_into_another_error_still_exits_as_the_signal(
+    tmp_path: Path, capsys, monkeypatch, sig: str
+) -> None:
+    """numpy turns an exception raised inside some of its operations (comparing structured
+    arrays) into a TypeError: a Ctrl-C or SIGTERM that lands there must still exit 130 or
+    143 with its one line, not as an internal error."""
+    import signal
+    import time
+
+    import fabgen.pipeline
+
+    number = getattr(signal, sig)
+
+    def build_interrupted(loaded, progress=None):
+        try:
+            os.kill(os.getpid(), number)
+            time.sleep(5)  # the handler raises here
+        except BaseException:
+            raise TypeError("Cannot compare structured arrays unless ...") from None
+        raise AssertionError("the signal never arrived")
+
+    monkeypatch.setattr(fabgen.pipeline, "build", build_interrupted)
+    status, _, stderr = make(capsys, write(tmp_path, "good", GOOD), tmp_path / "out")
+    assert status == 128 + number, stderr
+    assert "internal error" not in stderr
+    assert ("terminated" if sig == "SIGTERM" else "interrupted") in stderr
+    assert not (tmp_path / "out").exists()
