@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from geometry_cases import random_spiral_bspline
 
-from fabgen.fabrication.panels import degenerate_panels, panel_solids, trim_cap
+from fabgen.fabrication.panels import narrow_panels, panel_solids, trim_cap
 from fabgen.geometry.checks import angle_defects, isometry_errors, kawasaki_errors
 from fabgen.geometry.folds import signed_fold_angles
 from fabgen.geometry.mesh import topology
@@ -53,7 +53,7 @@ def _cap_by_folding(cp, thickness: float, max_fold: float) -> float:
 
     def fits(a: float) -> bool:
         fold = fold_structure(cp, sign * np.array([a])).motion.fold_angle[0]
-        return not degenerate_panels(panel_solids(cp, fold, thickness)).any()
+        return not narrow_panels(panel_solids(cp, fold, thickness)).any()
 
     lo, hi = 0.0, max_fold
     for _ in range(40):
@@ -72,7 +72,7 @@ def test_trim_cap_from_coefficients_is_the_cap_of_the_folded_structure(make):
     assert cap == pytest.approx(_cap_by_folding(cp, thickness, wanted), abs=1e-10)
     ok = panel_solids(cp, fold_angles(coeff, [cap])[0], thickness)
     over = panel_solids(cp, fold_angles(coeff, [cap + 1e-6])[0], thickness)
-    assert not degenerate_panels(ok).any() and degenerate_panels(over).any()
+    assert not narrow_panels(ok).any() and narrow_panels(over).any()
 
 
 def test_round_off_in_the_crease_pattern_folds_and_a_real_contradiction_is_refused():

@@ -10,7 +10,13 @@ from dataclasses import replace
 import numpy as np
 
 from fabgen.fabrication.glue import UNFOLD_FLOOR_DEG, GlueSides, glue_sides
-from fabgen.fabrication.panels import PanelSolids, degenerate_panels, panel_solids, trim_cap
+from fabgen.fabrication.panels import (
+    PanelSolids,
+    degenerate_panels,
+    narrow_panels,
+    panel_solids,
+    trim_cap,
+)
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
@@ -148,7 +154,7 @@ def made_panels(
     def made(low: float | None) -> PanelSolids:
         return panel_solids(cp, fold, thickness, gap, topo, glue, cap, low)
 
-    if degenerate_panels(made(None)).any():
+    if narrow_panels(made(None)).any():
         # even the design's glue wedges want more room than the panels have: no thick
         # panels fit, so make them without it (the sweep finds where they overlap)
         cap = trim_cap(cp, coefficients, thickness, gap, max_fold)
@@ -162,7 +168,7 @@ def made_panels(
     good, lo, hi = None, 0, len(below)  # below[:lo] fit, below[hi:] do not
     while lo < hi:
         mid = (lo + hi) // 2
-        if degenerate_panels(made(float(below[mid]))).any():
+        if narrow_panels(made(float(below[mid]))).any():
             hi = mid
         else:
             lo = mid + 1

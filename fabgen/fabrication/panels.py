@@ -30,8 +30,11 @@ __all__ = [
     "PanelSolids",
     "degenerate_panels",
     "face_transforms",
+    "MIN_BACK_SHARE",
     "inset_polygons",
+    "narrow_panels",
     "panel_solids",
+    "panel_widths",
     "place_panels",
     "trim_cap",
 ]
@@ -183,6 +186,35 @@ def degenerate_panels(panels: PanelSolids) -> np.ndarray:
     return np.any(turn <= 0, axis=1)
 
 
+#: The least share of its width a panel's back keeps: the trim stops there. A laser-cut
+#: board is the back face (``made.straight_panels``), and a sliver of it breaks or will not
+#: glue; a printed panel's taper would end in a knife edge.
+MIN_BACK_SHARE = 0.25
+
+
+def panel_widths(quads: np.ndarray) -> np.ndarray:
+    """``(f,) mm``: the width of convex polygons ``(f, k, 2)``, the least distance between
+    two parallel lines that hold one (for a convex polygon it is across one of its sides)."""
+    d = np.roll(quads, -1, axis=1) - quads
+    normal = np.stack([-d[..., 1], d[..., 0]], axis=-1)
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    # distance of every corner i from the line of every side j
+    along = (
+        np.einsum("fjk,fik->fji", normal, quads)
+        - np.einsum("fjk,fjk->fj", normal, quads)[..., None]
+    )
+    return np.abs(along).max(axis=-1).min(axis=-1)
+
+
+def narrow_panels(panels: PanelSolids) -> np.ndarray:
+    """``(f,) bool``: panels degenerate (:func:`degenerate_panels`) or whose back keeps less
+    than ``MIN_BACK_SHARE`` of their width."""
+    bad = degenerate_panels(panels)
+    front, back = panels.vertices[~bad, :4, :2], panels.vertices[~bad, 4:, :2]
+    bad[~bad] = panel_widths(back) < MIN_BACK_SHARE * panel_widths(front)
+    return bad
+
+
 def trim_cap(
     cp: CreasePattern,
     coefficients: np.ndarray,
@@ -194,7 +226,8 @@ def trim_cap(
     """The largest crease fold, up to ``max_fold``, that every panel can be trimmed for.
 
     A thick panel cannot reach 180 degrees: on the closing side its back sets back by
-    ``thickness * tan(rho / 2)``, which outgrows the panel.
+    ``thickness * tan(rho / 2)``, which outgrows the panel. The trim stops where a back
+    would keep less than ``MIN_BACK_SHARE`` of its panel's width (:func:`narrow_panels`).
 
     Args:
         coefficients: ``(e,) float``: ``c_e`` with ``tan(rho_e / 2) = c_e tan(rho / 2)`` at a
@@ -213,7 +246,7 @@ def trim_cap(
     def fits(angle: float) -> bool:
         fold = 2 * np.arctan(coefficients * np.tan(angle / 2))
         panels = panel_solids(cp, fold, thickness, gap, topo, glue, angle)
-        return not degenerate_panels(panels).any()
+        return not narrow_panels(panels).any()
 
     if fits(max_fold):
         return max_fold

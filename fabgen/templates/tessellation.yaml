@@ -21,7 +21,7 @@ pattern:
 motion:
   steps: 24            # folded states written, from flat to fully folded
 fabrication:
-  thickness: 3.0       # mm, panel thickness (thick panels are trimmed so they can fold)
+  thickness: 2.0       # mm, panel thickness (3 mm cannot be trimmed for this fold here)
   hinge: membrane      # membrane (board panels on fabric) | scored (sheet <= 1 mm) | flexure | none
   hinge_layer: 0.4     # mm, membrane or flexure thickness
   hinge_gap: 0.4       # mm, gap between panels at every crease (not for scored)
