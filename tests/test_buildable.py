@@ -175,3 +175,47 @@ def test_a_colliding_verdict_does_not_depend_on_the_motion_steps(tmp_path: Path)
         reports.append(_make(path, tmp_path / f"o{steps}"))
     assert {r["buildable"] for r in reports} == {False}
     assert len({r["largest_collision_free_thickness_mm"] for r in reports}) == 1
+
+
+def test_panel_widths_are_the_least_width_of_convex_polygons() -> None:
+    """Against a brute-force search over 20,000 directions, on made-up convex quads."""
+    from fabgen.fabrication.panels import panel_widths
+
+    rng = np.random.default_rng(3)
+    ang = np.sort(rng.uniform(0, 2 * np.pi, (200, 4)), axis=1)
+    scale = np.exp(rng.uniform(-1, 3, (200, 1, 1))) * np.stack(
+        [np.ones((200, 4)), np.exp(rng.uniform(-2, 0, (200, 1))) * np.ones((200, 4))], axis=-1
+    )
+    quads = np.stack([np.cos(ang), np.sin(ang)], axis=-1) * scale + rng.normal(size=(200, 1, 2))
+    theta = np.linspace(0, np.pi, 20000, endpoint=False)
+    u = np.stack([np.cos(theta), np.sin(theta)], axis=-1)
+    proj = np.einsum("fki,ti->ftk", quads, u)
+    brute = (proj.max(axis=-1) - proj.min(axis=-1)).min(axis=-1)
+    diameter = np.linalg.norm(quads[:, :, None] - quads[:, None], axis=-1).max(axis=(1, 2))
+    got = panel_widths(quads)
+    assert np.all(got <= brute + 1e-12)
+    assert np.all(brute - got <= diameter * np.pi / len(theta))
+
+
+@pytest.mark.parametrize("config", EXAMPLES, ids=lambda p: p.stem)
+def test_no_panel_as_made_is_a_sliver_of_its_face(config: Path) -> None:
+    """The trim stops where a back would keep under MIN_BACK_SHARE of its panel's width:
+    a laser-cut board (the back face) is never a sliver of the face it stands for."""
+    import math
+
+    from fabgen.config import load_config
+    from fabgen.fabrication.made import build_panels
+    from fabgen.fabrication.panels import MIN_BACK_SHARE, panel_widths
+    from fabgen.kinematics.assembly import structure_coefficients
+    from fabgen.pipeline import build, max_fold_deg
+
+    plan = build(load_config(config))
+    cp, fab = plan.cp, plan.loaded.config.fabrication
+    coeff = np.sign(cp.fold_angle[cp.driver_edge]) * structure_coefficients(cp)
+    panels, _ = build_panels(
+        cp, coeff, fab.thickness, fab.hinge_gap, math.radians(max_fold_deg(fab)), "membrane"
+    )
+    board = panel_widths(panels.vertices[:, 4:, :2])
+    face = panel_widths(cp.vertices_2d[cp.faces])
+    # the gap's own inset comes on top of the trim's share
+    assert np.all(board >= MIN_BACK_SHARE * face - fab.hinge_gap), (board / face).min()
