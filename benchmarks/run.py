@@ -60,7 +60,7 @@ STAGES = [
     ("interference", "pipeline._sweep_motion: sweep of 48 states, ends bisected, + to_report"),
     ("step", "STEP, designed + flat (step_assembly_files)"),
     ("stl", "STL, flat + folded (stl_files)"),
-    ("dxf", "layout_sheets + write_laser_files"),
+    ("dxf", "laser_layout + write_laser_files (labels off at 10,000 panels)"),
     ("report", "report dict + report.json + report.html"),
 ]
 MOTION_STATES = 48
@@ -87,9 +87,17 @@ def design(panels: int) -> dict[str, Any]:
         "k": k,
         "samples": samples,
         "width": width,
-        "thickness": round(width / 3, 4),
+        # thin enough to be trimmed past the 90 degree design while every board keeps a
+        # quarter of its width (panels.MIN_BACK_SHARE): buildable at every size
+        "thickness": round(width / 5, 4),
         "panels": 2 * k * samples,
     }
+
+
+#: Panels up to which the benchmark engraves labels: at 10,000 every panel is too small for
+#: its id and their parts list does not fit a sheet (``fabgen make`` refuses it, naming
+#: ``fabrication.labels``), so the largest size is cut without them.
+LABELS_UP_TO = 5000
 
 
 def config_yaml(panels: int) -> str:
@@ -116,6 +124,7 @@ motion:
 fabrication:
   thickness: {d["thickness"]:g}
   sheet: [1200, 900]
+  labels: {"true" if d["panels"] <= LABELS_UP_TO else "false"}
 output:
   dir: out
 """
@@ -198,12 +207,11 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     """Every stage of ``fabgen make`` (all formats), each called and timed on its own."""
     from fabgen import pipeline
     from fabgen.config import load_config
-    from fabgen.export.dxf import write_laser_files
+    from fabgen.export.dxf import laser_layout, write_laser_files
     from fabgen.export.fold import fold_document, fold_text
     from fabgen.export.report import write_report_json
     from fabgen.export.svg import crease_pattern_svg
     from fabgen.fabrication.interference import to_report
-    from fabgen.fabrication.layout import layout_sheets
     from fabgen.fabrication.made import build_panels
     from fabgen.fabrication.panels import face_transforms
     from fabgen.kinematics.assembly import fold_structure, structure_coefficients
@@ -254,7 +262,7 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     with rec("stl"):
         pipeline._write_solids(plan, out, {"stl"}, panels, None)
     with rec("dxf"):
-        layout = layout_sheets(cp, list(fab.sheet), kerf=fab.kerf)
+        layout = laser_layout(cp, list(fab.sheet), fab.kerf, fab.hinge, fab.labels, panels)
         write_laser_files(out, cp, layout, name, hinge=fab.hinge, labels=fab.labels, panels=panels)
     with rec("report"):
         report = pipeline._report(plan, figures)

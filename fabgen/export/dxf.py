@@ -634,8 +634,8 @@ def laser_layout(
     raise LayoutError(
         "fabrication.sheet",
         f"the parts list of the {len(every)} panels too small for their ids does not fit "
-        f"on a {sheet[0]:g} x {sheet[1]:g} mm sheet beside the pieces; use a larger sheet or "
-        "wider panels",
+        f"on a {sheet[0]:g} x {sheet[1]:g} mm sheet beside the pieces; use a larger sheet, "
+        "wider panels, or fabrication.labels: false (no ids engraved)",
     )
 
 

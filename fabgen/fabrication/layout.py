@@ -664,7 +664,7 @@ def _size_error(
     return LayoutError("fabrication.sheet", text)
 
 
-def spread_apart(footprints: np.ndarray, gap: float, steps: int = 40) -> np.ndarray:
+def spread_apart(footprints: np.ndarray, gap: float, steps: int = 12) -> np.ndarray:
     """Shifts that move convex footprints apart until every two are more than ``gap`` apart.
 
     Each footprint moves away from the middle of all of them, along its own centre's offset
@@ -676,7 +676,8 @@ def spread_apart(footprints: np.ndarray, gap: float, steps: int = 40) -> np.ndar
     Args:
         footprints: ``(f, k, 2) mm``: convex polygons (e.g. the straight panels' quads).
         gap: mm, the least distance wanted between any two.
-        steps: bisection steps on the factor.
+        steps: bisection steps on the factor (12 pin it to 1/4096 of its bracket: the
+            parts end at most that share of their spread further apart than they need).
 
     Returns:
         ``(f, 2) mm``: the shift of each footprint (zeros where they are apart already; a
