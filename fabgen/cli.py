@@ -129,14 +129,13 @@ def _fabrication_lines(r: dict) -> list[str]:
 
 
 def _strict_failures(r: dict) -> list[str]:
-    """Why ``--strict`` exits 1: failed checks, an undetermined DOF, an unbuildable design."""
+    """Why ``--strict`` exits 1: failed checks (an undetermined DOF among them), an
+    unbuildable design (its thick panels collide in the designed state)."""
     reasons = []
     if not r["checks_passed"]:
         reasons.append("a check exceeds its tolerance (see the warnings)")
     if r.get("buildable") is False:
         reasons += r["fabrication_problems"]
-    elif r.get("designed_state_collides"):
-        reasons.append("the thick panels collide in the designed state")
     return reasons
 
 

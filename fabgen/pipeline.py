@@ -323,7 +323,7 @@ def fabricate(
     from fabgen.fabrication.glue import UNFOLD_FLOOR_DEG, glue_sides
     from fabgen.fabrication.interference import to_report
     from fabgen.fabrication.made import build_panels, refuse_vanishing_backs
-    from fabgen.fabrication.verdict import designed_state, verdict
+    from fabgen.fabrication.verdict import verdict
 
     fab = plan.loaded.config.fabrication
     cp, name, timings = plan.cp, plan.loaded.name, plan.timings
@@ -349,7 +349,6 @@ def fabricate(
         judged = verdict(
             cp,
             result,
-            designed_state(cp, panels),
             fab.thickness,
             float(np.degrees(cap)),
             lambda t: make_panels(t)[0],

@@ -76,6 +76,7 @@ __all__ = [
     "box_pairs",
     "combine",
     "face_axis_overlap",
+    "free_runs",
     "hinge_fold_angles",
     "intersection_volumes",
     "panel_manifolds",
@@ -86,6 +87,7 @@ __all__ = [
     "sweep",
     "sweep_state",
     "to_report",
+    "worst_pair",
 ]
 
 #: rad: slack of the hinge rule (a crease may reach its trim angle up to this).
@@ -672,9 +674,9 @@ def _clearance(
     return float(best)
 
 
-def _run_containing(free: np.ndarray, angles: np.ndarray, designed: float) -> tuple[int, int]:
-    """Indices ``(i, j)`` (sorted order) of the free run around ``designed``; ``(-1, -1)``."""
-    k = len(angles)
+def free_runs(free: np.ndarray) -> list[tuple[int, int]]:
+    """Runs ``(i, j)`` (inclusive) of consecutive True in ``free``, in order."""
+    k = len(free)
     runs, start = [], None
     for i in range(k + 1):
         if i < k and free[i]:
@@ -682,20 +684,30 @@ def _run_containing(free: np.ndarray, angles: np.ndarray, designed: float) -> tu
         elif start is not None:
             runs.append((start, i - 1))
             start = None
+    return runs
+
+
+def _run_containing(free: np.ndarray, angles: np.ndarray, designed: float) -> tuple[int, int]:
+    """Indices ``(i, j)`` (sorted order) of the free run around ``designed``; ``(-1, -1)``."""
     tol = 1e-12 * max(1.0, abs(designed))
-    for i, j in runs:
+    for i, j in free_runs(free):
         if angles[i] - tol <= designed <= angles[j] + tol:
             return i, j
     return -1, -1
 
 
+def worst_pair(state: int, pairs: np.ndarray, overlap: np.ndarray, hinge: np.ndarray) -> int:
+    """The row of ``pairs`` (``[state, a, b]``) of a state's worst collision: hinge pairs
+    first (their overlap is NaN), then the largest overlap volume."""
+    here = np.flatnonzero(pairs[:, 0] == state)
+    key = np.where(hinge[here], np.inf, overlap[here])
+    return int(here[int(np.argmax(key))])
+
+
 def _collision_info(
     state: int, angles_deg: np.ndarray, pairs: np.ndarray, overlap: np.ndarray, hinge: np.ndarray
 ) -> dict[str, Any]:
-    here = np.flatnonzero(pairs[:, 0] == state)
-    # hinge pairs first (their overlap is NaN), then by overlap volume, largest first
-    key = np.where(hinge[here], np.inf, overlap[here])
-    k = here[int(np.argmax(key))]
+    k = worst_pair(state, pairs, overlap, hinge)
     return {
         "angle_deg": float(angles_deg[state]),
         "faces": [int(pairs[k, 1]), int(pairs[k, 2])],

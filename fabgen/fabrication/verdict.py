@@ -20,14 +20,17 @@ from fabgen.fabrication.glue import GlueSides
 from fabgen.fabrication.interference import (
     InterferenceResult,
     StateResult,
+    free_runs,
     prepare,
     sweep_state,
+    worst_pair,
 )
 from fabgen.fabrication.panels import PanelSolids, face_transforms, trim_cap
 from fabgen.geometry.mesh import CreasePattern
 
 __all__ = [
     "Verdict",
+    "designed_collision",
     "cap_reaching_thickness",
     "designed_state",
     "free_runs_deg",
@@ -119,15 +122,8 @@ def cap_reaching_thickness(
 def free_runs_deg(result: InterferenceResult) -> list[tuple[float, float]]:
     """Runs of consecutive swept states without a collision, ``(lo, hi)`` in degrees."""
     order = np.argsort(result.angles_deg, kind="stable")
-    angles, free = result.angles_deg[order], ~result.collides[order]
-    runs, start = [], None
-    for k in range(len(angles) + 1):
-        if k < len(angles) and free[k]:
-            start = k if start is None else start
-        elif start is not None:
-            runs.append((float(angles[start]), float(angles[k - 1])))
-            start = None
-    return runs
+    angles = result.angles_deg[order]
+    return [(float(angles[i]), float(angles[j])) for i, j in free_runs(~result.collides[order])]
 
 
 @dataclass(frozen=True)
@@ -160,17 +156,20 @@ class Verdict:
         return out
 
 
-def _largest_collision(state: StateResult) -> dict[str, Any]:
-    """The designed state's worst pair: hinge pairs first, then the largest overlap."""
-    key = np.where(state.hinge, np.inf, state.overlap_mm3)
-    k = int(np.argmax(key))
-    a, b = (int(x) for x in state.pairs[k])
-    volume = None if state.hinge[k] else float(state.overlap_mm3[k])
+def designed_collision(result: InterferenceResult) -> dict[str, Any] | None:
+    """The designed state's worst collision in the sweep (which holds that state):
+    ``{"faces", "kind", "overlap_mm3", "pairs"}``; None where it is collision-free."""
+    (state,) = np.flatnonzero(result.angles_deg == result.designed_angle_deg)
+    rows = result.colliding_pairs[:, 0] == state
+    if not rows.any():
+        return None
+    k = worst_pair(state, result.colliding_pairs, result.overlap_mm3, result.hinge_collision)
+    hinge = bool(result.hinge_collision[k])
     return {
-        "faces": [a, b],
-        "kind": "hinge" if state.hinge[k] else "overlap",
-        "overlap_mm3": volume,
-        "pairs": int(len(state.pairs)),
+        "faces": [int(x) for x in result.colliding_pairs[k, 1:]],
+        "kind": "hinge" if hinge else "overlap",
+        "overlap_mm3": None if hinge else float(result.overlap_mm3[k]),
+        "pairs": int(rows.sum()),
     }
 
 
@@ -184,7 +183,6 @@ def _runs_text(runs: list[tuple[float, float]]) -> str:
 def verdict(
     cp: CreasePattern,
     result: InterferenceResult,
-    designed: StateResult,
     thickness: float,
     cap_deg: float,
     make: Callable[[float], PanelSolids],
@@ -193,14 +191,13 @@ def verdict(
 
     Args:
         result: the sweep (it holds the designed state).
-        designed: the designed state's own sweep.
         thickness: mm, the configured thickness. cap_deg: the trim fold of the panels.
         make: the panels at a thickness, as the pipeline builds them.
     """
-    if not designed.collides:
+    hit = designed_collision(result)
+    if hit is None:
         return Verdict(True)
-    hit = _largest_collision(designed)
-    angle = math.degrees(designed.angle)
+    angle = result.designed_angle_deg
     a, b = hit["faces"]
     if hit["kind"] == "hinge":
         what = (
