@@ -77,14 +77,9 @@ class _Progress:
 
 def _refusal(loaded, err) -> str:
     """``file:line: key: message`` for a design the geometry refuses."""
-    key = getattr(err, "key", "")
-    line = loaded.line_of(key) if key else None
-    where = f"{loaded.path}:{line}" if line else f"{loaded.path}"
-    text = getattr(err, "message", str(err))
-    if not key:
-        return f"{where}: {text}"
-    default = "" if loaded.has_key(key) else " (not in the file, so its default was used)"
-    return f"{where}: {key}{default}: {text}"
+    from fabgen.refusal import refusal_of
+
+    return refusal_of(loaded, err).text
 
 
 def _dof_text(report: dict) -> str:

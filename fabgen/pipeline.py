@@ -52,6 +52,7 @@ __all__ = [
     "dense_curve",
     "kinematics_refusal",
     "make",
+    "preflight",
     "sample_curve",
     "sampled_curve",
 ]
@@ -171,6 +172,15 @@ def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
         except KinematicsError as err:
             raise kinematics_refusal(cp, err) from err
     return Plan(loaded, points, cp, folded, warnings, timings, built.figures)
+
+
+def preflight(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
+    """Every refusal ``make`` would raise that needs no solids, without writing anything.
+
+    Raises:
+        GeometryError: the first design refusal, as ``make`` would raise it.
+    """
+    return build(loaded, progress)
 
 
 #: A model farther than this many times its size from the origin, or with panels this many
