@@ -1,4 +1,4 @@
-"""Command line: ``fabgen make CONFIG``, ``fabgen check CONFIG``."""
+"""Command line: ``fabgen make CONFIG``, ``fabgen check CONFIG``, ``fabgen view CONFIG``."""
 
 from __future__ import annotations
 
@@ -49,8 +49,21 @@ def _parser() -> argparse.ArgumentParser:
     new.add_argument("type", choices=PATTERN_TYPES, help="the pattern type")
     new.add_argument("path", type=Path, nargs="?", help="default: <type>.yaml here")
     sub.add_parser("schema", help="print the JSON Schema of the config")
+    view = sub.add_parser(
+        "view", help="build, serve report.html on 127.0.0.1 and rebuild on every save"
+    )
+    view.add_argument("config", type=Path, help="the YAML config")
+    view.add_argument("-o", "--output", type=Path, help="output folder (default: output.dir)")
+    view.add_argument("--port", type=_port, default=0, help="port (default: a free one)")
     make.add_argument("--open", action="store_true", help="open report.html when done")
     return p
+
+
+def _port(text: str) -> int:
+    """A TCP port number for ``--port`` (0: any free port)."""
+    if not text.isdigit() or int(text) > 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port (0 to 65535; 0: a free one)")
+    return int(text)
 
 
 class _Progress:
@@ -284,6 +297,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.command == "schema":
         sys.stdout.write(schema_text())
         return EXIT_OK
+    if args.command == "view":
+        return _view(args)
     from fabgen.config import ConfigError, load_config
     from fabgen.geometry.errors import GeometryError
     from fabgen.kinematics.degree4 import KinematicsError
@@ -336,6 +351,36 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _view(args: argparse.Namespace) -> int:
+    """``fabgen view``: serve and rebuild until Ctrl-C or SIGTERM, which end it with status 0
+    (stopping is how a view ends); 2 if the config file is missing or the port is taken."""
+    from fabgen.view import HOST, LiveView
+
+    if not args.config.is_file():
+        print(f"fabgen view: {args.config}: no such file", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        live = LiveView(args.config, args.output, args.port, say=_say, reraise=_reraise_signal)
+    except OSError as err:
+        print(
+            f"fabgen view: --port {args.port}: cannot listen on {HOST}:{args.port} "
+            f"({err.strerror or err}); leave --port out for a free port",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+    try:
+        live.run()
+    except (KeyboardInterrupt, _Terminated):
+        how = "terminated" if signal.SIGTERM in _RECEIVED else "interrupted"
+        print(f"fabgen view: {how}; stopped; {_KEPT}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _say(line: str) -> None:
+    """A line of the view on stdout, at once (a test or a pipe reads the URL from it)."""
+    print(line, flush=True)
+
+
 def entry() -> None:
     """The ``fabgen`` command: :func:`main`, then exit with its status.
 
@@ -349,7 +394,7 @@ def entry() -> None:
     # the work is done (or cleaned up): a Ctrl-C during the interpreter's exit has nothing
     # left to stop, and would otherwise end the process by SIGINT after a complete build
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if status in (EXIT_INTERRUPTED, EXIT_TERMINATED):
+    if status in (EXIT_INTERRUPTED, EXIT_TERMINATED) or _RECEIVED:  # also a stopped view
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)
