@@ -307,6 +307,8 @@ class LiveView:
         self._lock = threading.Lock()
         self._status = BuildStatus(name=self.config.stem, output_dir=self.output)
         self._csv: Path | None = None
+        #: the watched files as the last build read them (``_stamps``); None before it
+        self._read_stamps: dict[Path, tuple[int, int] | None] | None = None
         self._wanted = threading.Event()
         self._stop = threading.Event()
         # binding here: a port in use is an OSError before anything runs
@@ -322,10 +324,6 @@ class LiveView:
         """The current status (a snapshot)."""
         with self._lock:
             return self._status
-
-    def _update(self, **changes) -> None:
-        with self._lock:
-            self._status = replace(self._status, **changes)
 
     # the pages ---------------------------------------------------------------------------
 
@@ -347,6 +345,24 @@ class LiveView:
         and as resolved (an editor may replace a link, or write to its target)."""
         files = [self.config] + ([self._csv] if self._csv else [])
         return {Path(os.path.abspath(f)) for f in files} | {f.resolve() for f in files}
+
+    def _stamps(self) -> dict[Path, tuple[int, int] | None]:
+        """``(mtime ns, size)`` of each watched file, None for a missing one."""
+        out: dict[Path, tuple[int, int] | None] = {}
+        for f in self.watched():
+            try:
+                st = f.stat()
+                out[f] = (st.st_mtime_ns, st.st_size)
+            except OSError:
+                out[f] = None
+        return out
+
+    def _check_stamps(self) -> None:
+        """Ask for a build if a watched file changed since the last build read it: a save
+        made while the watcher was being set up (a new CSV folder) has no event."""
+        with self._lock:
+            if self._read_stamps is not None and self._stamps() != self._read_stamps:
+                self._wanted.set()
 
     def _watch(self) -> None:
         """Ask for a build whenever a watched file changes, until the view stops."""
@@ -372,6 +388,8 @@ class LiveView:
                 ):
                     if changes:
                         self._wanted.set()
+                    else:  # twice a second, and once the watch is in place
+                        self._check_stamps()
                     if self.watched() != files:  # the CSV path changed: watch its folder
                         break
             except (OSError, RuntimeError):  # a folder went away; watch again what is left
@@ -389,13 +407,19 @@ class LiveView:
 
         start = time.perf_counter()
         done = self.status().number + 1
-        base = dict(number=done, building=False, details=[], svg=None)
+        base = dict(number=done, building=False)
         try:
             loaded = load_config(self.config)
-        except ConfigError as err:
-            return replace(self.status(), **base, state="config", text=str(err))
+        except ConfigError as err:  # the name and folder stay those of the last good load
+            return replace(
+                self.status(), **base, state="config", text=str(err), details=[], svg=None
+            )
         curve = loaded.config.curve
-        self._csv = (self.config.parent / curve.path) if curve.type == "csv" else None
+        csv = (self.config.parent / curve.path) if curve.type == "csv" else None
+        if csv != self._csv:
+            with self._lock:
+                self._csv = csv
+                self._read_stamps = self._stamps()  # only just read: a later save is new
         target = self.output or loaded.output_dir
         base |= dict(name=loaded.name, output_dir=target)
         # the view serves report.html, whatever else the config asks for
@@ -450,9 +474,22 @@ class LiveView:
                 # a timed wait: signals reach the main thread between the waits
                 if not self._wanted.wait(0.25):
                     continue
-                self._wanted.clear()  # a save from now on asks for one more build
-                self._update(building=True)
-                status = self._build()
+                with self._lock:
+                    self._wanted.clear()  # a save from now on asks for one more build
+                    self._read_stamps = self._stamps()
+                    self._status = replace(self._status, building=True)
+                try:
+                    status = self._build()
+                except Exception as err:  # a bug of the view itself: shown, the view goes on
+                    if self.reraise:
+                        self.reraise(err)
+                    status = replace(
+                        self.status(),
+                        number=self.status().number + 1,
+                        building=False,
+                        state="error",
+                        text=f"internal error of the view: {traceback.format_exc()}",
+                    )
                 with self._lock:
                     self._status = status
                 self._say_build(status)
