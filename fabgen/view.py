@@ -460,7 +460,8 @@ class LiveView:
 
     def run(self) -> None:
         """Serve and rebuild until interrupted (KeyboardInterrupt, or the CLI's SIGTERM
-        exception, from the main thread); then close the server and stop the watcher."""
+        exception, in the main thread) or :meth:`stop`; then close the server and stop the
+        watcher."""
         threads = [
             threading.Thread(target=self.server.serve_forever, name="fabgen-serve", daemon=True),
             threading.Thread(target=self._watch, name="fabgen-watch", daemon=True),
@@ -470,7 +471,7 @@ class LiveView:
                 t.start()
             self.say(f"fabgen view: serving {self.url}; Ctrl-C stops")
             self._wanted.set()
-            while True:
+            while not self._stop.is_set():
                 # a timed wait: signals reach the main thread between the waits
                 if not self._wanted.wait(0.25):
                     continue
@@ -495,6 +496,14 @@ class LiveView:
                 self._say_build(status)
         finally:
             self.close(threads)
+
+    def stop(self) -> None:
+        """Make :meth:`run` return after the build it is running (from another thread)."""
+        self._stop.set()
+
+    def rebuild(self) -> None:
+        """Ask for a build, as a save does."""
+        self._wanted.set()
 
     def close(self, threads: list[threading.Thread] = ()) -> None:
         """Stop the watcher and the server and release the port."""

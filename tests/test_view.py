@@ -351,3 +351,127 @@ def test_a_signal_stops_it_cleanly(tmp_path, sig, when):
         socket.create_connection(("127.0.0.1", v.port), timeout=5).close()
     # a build stopped part-way leaves no staging folder (make's cleanup ran)
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".fabgen-")]
+
+
+# ---------------------------------------------------------------------------------------------
+# the build loop, in-process
+
+
+class InProcess:
+    """A :class:`LiveView` run in a thread of this process, ``pipeline.make`` wrapped to
+    count the builds running at once."""
+
+    def __init__(self, config: Path, out: Path, monkeypatch) -> None:
+        import fabgen.pipeline as pipeline
+        from fabgen.view import LiveView
+
+        self.running = self.most = self.calls = 0
+        self.lock = threading.Lock()
+        self.gate = threading.Event()
+        self.gate.set()
+        self.fail: Exception | None = None
+        real = pipeline.make
+
+        def make(*args, **kw):
+            with self.lock:
+                self.running += 1
+                self.calls += 1
+                self.most = max(self.most, self.running)
+            try:
+                assert self.gate.wait(TIMEOUT_S)
+                if self.fail is not None:
+                    raise self.fail
+                return real(*args, **kw)
+            finally:
+                with self.lock:
+                    self.running -= 1
+
+        monkeypatch.setattr(pipeline, "make", make)
+        self.done: list = []  # the status after each build, as the view announces it
+
+        def say(line: str) -> None:
+            if line.startswith("fabgen view: build "):
+                self.done.append(self.view.status())
+
+        self.view = LiveView(config, out, say=say)
+        self.thread = threading.Thread(target=self.view.run, daemon=True)
+        self.thread.start()
+
+    def wait_build(self, number: int):
+        """The status after build ``number``, once it has finished."""
+        deadline = time.monotonic() + TIMEOUT_S
+        while len(self.done) < number:
+            assert time.monotonic() < deadline, f"no build {number}: {self.view.status()}"
+            time.sleep(0.02)
+        return self.done[number - 1]
+
+    def close(self) -> None:
+        self.gate.set()
+        self.view.stop()
+        self.thread.join(TIMEOUT_S)
+        assert not self.thread.is_alive()
+
+
+def test_saves_during_a_build_give_one_more_build(tmp_path, monkeypatch):
+    config = tmp_path / "live.yaml"
+    config.write_text(_config(np.random.default_rng(2), 80, 12, 10.0), encoding="utf-8")
+    live = InProcess(config, tmp_path / "out", monkeypatch)
+    try:
+        first = live.wait_build(1)
+        live.gate.clear()  # the next build waits at the gate
+        live.view.rebuild()
+        deadline = time.monotonic() + TIMEOUT_S
+        while live.running == 0:  # the second build has started
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
+        for _ in range(3):  # three saves while it runs
+            live.view.rebuild()
+        live.gate.set()
+        second, third = live.wait_build(2), live.wait_build(3)
+        assert live.most == 1  # never two builds at once
+        assert [s.number for s in (first, second, third)] == [1, 2, 3]
+        assert (first.state, second.state, third.state) == ("ok", "ok", "ok")
+        # the three saves gave one build: none is asked for, none is running
+        assert live.calls == 3 and not live.view._wanted.is_set() and live.running == 0
+    finally:
+        live.close()
+
+
+def test_an_internal_error_is_shown_and_the_view_goes_on(tmp_path, monkeypatch):
+    config = tmp_path / "live.yaml"
+    config.write_text(_config(np.random.default_rng(4), 80, 12, 10.0), encoding="utf-8")
+    live = InProcess(config, tmp_path / "out", monkeypatch)
+    try:
+        good = live.wait_build(1)
+        live.fail = RuntimeError("a bug, on purpose")
+        live.view.rebuild()
+        bad = live.wait_build(2)
+        assert bad.state == "error" and "RuntimeError: a bug, on purpose" in bad.text
+        page = live.view.page(bad, "")
+        assert "a bug, on purpose" in page and "fg-live-script" in page
+        last = live.view.page(bad, "last")  # the last good report, still on disk
+        assert last.startswith("<!DOCTYPE html>") and 'id="fg-canvas"' in last
+        live.fail = None
+        live.view.rebuild()
+        assert good.state == "ok" and live.wait_build(3).state == "ok"
+    finally:
+        live.close()
+
+
+def test_a_refusal_is_served_in_place_of_the_report(view):
+    import html
+
+    first = view.wait_build(0)
+    on_disk = (view.out / "report.html").read_bytes()
+    good = view.config.read_text(encoding="utf-8")
+    refused = good.replace("width: 10", "width: 900")
+    refusal = _refusal_text(refused, view.config)  # restores the good config
+    view.config.write_text(refused, encoding="utf-8")
+    s = view.wait_build(first["build"])
+    assert s["state"] == "refused" and s["text"] == refusal
+    code, body = view.get("/report.html")
+    assert code == 200 and html.escape(refusal).encode() in body and b'id="fg-refusal"' in body
+    assert b"fg-live-script" in body and b'id="fg-canvas"' not in body
+    code, last = view.get("/report.html?last")  # the last good report, as on disk
+    assert code == 200 and b'id="fg-canvas"' in last and b"fg-live-script" in last
+    assert (view.out / "report.html").read_bytes() == on_disk
