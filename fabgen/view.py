@@ -186,12 +186,16 @@ def problem_page(status: BuildStatus, config: Path, last_good: bool) -> str:
     if status.svg:
         parts.append(f'<div id="fg-problem-svg">{_inline_svg(status.svg)}</div>')
     if status.state != "starting":
-        kept = (
-            ' (<a href="/report.html?last" id="fg-last-good">its report</a>)' if last_good else ""
-        )
+        folder = esc(str(status.output_dir or "the output folder"))
+        if last_good:
+            kept = (
+                f"The files in {folder} are those of the last good build "
+                '(<a href="/report.html?last" id="fg-last-good">its report</a>).'
+            )
+        else:
+            kept = f"No report is in {folder} yet."
         parts.append(
-            f'<p class="fg-muted">The files in {esc(str(status.output_dir or "the output folder"))}'
-            f" are those of the last good build{kept}. Save {esc(str(config))} to build again;"
+            f'<p class="fg-muted">{kept} Save {esc(str(config))} to build again;'
             " this page follows.</p>"
         )
     parts += ["</main>", _reload_block(status.number), "</body></html>"]

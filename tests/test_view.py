@@ -475,3 +475,36 @@ def test_a_refusal_is_served_in_place_of_the_report(view):
     code, last = view.get("/report.html?last")  # the last good report, as on disk
     assert code == 200 and b'id="fg-canvas"' in last and b"fg-live-script" in last
     assert (view.out / "report.html").read_bytes() == on_disk
+
+
+def test_the_problem_page_shows_the_details_and_the_picture(tmp_path):
+    from fabgen.view import BuildStatus, problem_page
+
+    rng = np.random.default_rng(6)
+    xyz = rng.uniform(-100, 100, size=3)
+    details = [f"first bad sample at ({xyz[0]:.1f}, {xyz[1]:.1f}, {xyz[2]:.1f}) mm", "a < b & c"]
+    svg = '<?xml version="1.0"?>\n<svg xmlns="http://www.w3.org/2000/svg" id="pic"></svg>'
+    s = BuildStatus(
+        number=4,
+        state="refused",
+        name="d",
+        text="d.yaml:3: curve: <bad>",
+        details=details,
+        svg=svg,
+        output_dir=tmp_path,
+    )
+    page = problem_page(s, tmp_path / "d.yaml", last_good=False)
+    assert "d.yaml:3: curve: &lt;bad&gt;" in page and "<li>a &lt; b &amp; c</li>" in page
+    assert details[0] in page and '<div id="fg-problem-svg"><svg' in page and "<?xml" not in page
+    assert 'id="fg-last-good"' not in page and "seen = 4," in page
+    assert 'id="fg-last-good"' in problem_page(s, tmp_path / "d.yaml", last_good=True)
+
+
+def test_a_missing_config_is_refused_with_status_2(tmp_path, capsys):
+    from fabgen.cli import main
+
+    assert main(["view", str(tmp_path / "nope.yaml")]) == 2
+    assert "nope.yaml: no such file" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:  # argparse: a port out of range
+        main(["view", str(tmp_path / "nope.yaml"), "--port", "70000"])
+    assert stop.value.code == 2
