@@ -3,11 +3,11 @@
 Three threads: the main one builds (one build at a time, so that Ctrl-C reaches the build
 and the staging folder is cleaned up as in ``make``), a watcher (``watchfiles``) that asks
 for a build when the config or its CSV file is saved, and the standard library's HTTP
-server. The page polls ``/__fabgen/build`` and reloads itself when the build number moves.
-A refused design, a config error or an internal error is shown as a page of its own; the
-files on disk stay those of the last good build (``make`` writes all or nothing), and
-``report.html`` on disk is exactly as ``make`` wrote it: the reload script is added only to
-what the server sends.
+server. The page polls ``/__fabgen/build`` (a long poll, answered when the state moves) and
+reloads itself when the build number moves. A refused design, a config error or an internal
+error is shown as a page of its own; the files on disk stay those of the last good build
+(``make`` writes all or nothing), and ``report.html`` on disk is exactly as ``make`` wrote
+it: the reload script is added only to what the server sends.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
-from urllib.parse import unquote, urlsplit
+from urllib.parse import parse_qs, unquote, urlsplit
 
 __all__ = [
     "HOST",
@@ -40,8 +40,10 @@ __all__ = [
 HOST = "127.0.0.1"
 #: The endpoint the page polls: the build number and state, as JSON.
 STATUS_PATH = "/__fabgen/build"
-#: How often the page asks for the build number, ms (a local request costs well under 1 ms).
-POLL_MS = 400
+#: The longest the server holds a poll of the build number open, s (the page asks again).
+LONG_POLL_S = 20.0
+#: How long the page waits before asking again when the view does not answer, ms.
+RETRY_MS = 2000
 #: Wait after the first change of a save before building, ms: editors write in steps.
 DEBOUNCE_MS = 200
 
@@ -91,18 +93,20 @@ class BuildStatus:
 
 
 _RELOAD_JS = """(function () {
-  var seen = %(build)d, badge = document.getElementById("fg-live");
+  var seen = %(build)d, building = false, badge = document.getElementById("fg-live");
   document.documentElement.dataset.fabgenBuild = String(seen);
   function show(text) { if (badge) badge.textContent = text; }
+  // a long poll: the server answers when the build number or the building flag moves
   function tick() {
-    fetch("%(status)s", { cache: "no-store" })
+    fetch("%(status)s?build=" + seen + "&building=" + (building ? 1 : 0), { cache: "no-store" })
       .then(function (r) { return r.json(); })
       .then(function (s) {
         if (s.build !== seen) { show("reloading for build " + s.build); location.reload(); return; }
-        show(s.building ? "rebuilding\\u2026" : "live \\u00b7 build " + seen);
-        setTimeout(tick, %(poll)d);
+        building = s.building;
+        show(building ? "rebuilding\u2026" : "live \u00b7 build " + seen);
+        tick();
       })
-      .catch(function () { show("view stopped"); setTimeout(tick, 4 * %(poll)d); });
+      .catch(function () { show("view stopped"); setTimeout(tick, %(retry)d); });
   }
   tick();
 })();"""
@@ -116,7 +120,7 @@ _BADGE_CSS = (
 
 def _reload_block(build: int) -> str:
     """The badge and the script that reloads the page when build ``build`` is superseded."""
-    script = _RELOAD_JS % {"build": build, "status": STATUS_PATH, "poll": POLL_MS}
+    script = _RELOAD_JS % {"build": build, "status": STATUS_PATH, "retry": RETRY_MS}
     return (
         f'<style>{_BADGE_CSS}</style><div id="fg-live">live · build {build}</div>'
         f'<script id="fg-live-script">{script}</script>'
@@ -226,6 +230,11 @@ def served_file(root: Path, url_path: str) -> Path | None:
 # the server
 
 
+def _int(text: str) -> int:
+    """An integer of a query, -1 if it is none (then any state is news)."""
+    return int(text) if text.isdigit() else -1
+
+
 def _handler(view: LiveView) -> type[BaseHTTPRequestHandler]:
     """A request handler class that serves ``view``'s output folder and status."""
 
@@ -253,6 +262,10 @@ def _handler(view: LiveView) -> type[BaseHTTPRequestHandler]:
             if url.path == "/":
                 self._send(HTTPStatus.FOUND, b"", "text/plain", head, {"Location": "/report.html"})
             elif url.path == STATUS_PATH:
+                known = parse_qs(url.query)
+                if "build" in known:  # a long poll: answer once this state is out of date
+                    seen = (_int(known["build"][0]), known.get("building", ["0"])[0] == "1")
+                    status = view.wait_status(seen, LONG_POLL_S)
                 body = json.dumps(status.as_json()).encode()
                 self._send(HTTPStatus.OK, body, "application/json", head)
             elif url.path == "/report.html":
@@ -308,7 +321,7 @@ class LiveView:
         self.output = Path(output).resolve() if output is not None else None
         self.say = say
         self.reraise = reraise
-        self._lock = threading.Lock()
+        self._lock = threading.Condition()  # guards the status; notified when it changes
         self._status = BuildStatus(name=self.config.stem, output_dir=self.output)
         self._csv: Path | None = None
         #: the watched files as the last build read them (``_stamps``); None before it
@@ -328,6 +341,23 @@ class LiveView:
         """The current status (a snapshot)."""
         with self._lock:
             return self._status
+
+    def wait_status(self, seen: tuple[int, bool], timeout: float) -> BuildStatus:
+        """The status once its ``(number, building)`` differs from ``seen``, or after
+        ``timeout`` seconds, or as the view stops."""
+
+        def news() -> bool:
+            s = self._status
+            return self._stop.is_set() or (s.number, s.building) != seen
+
+        with self._lock:
+            self._lock.wait_for(news, timeout)
+            return self._status
+
+    def _set_status(self, status: BuildStatus) -> None:
+        with self._lock:
+            self._status = status
+            self._lock.notify_all()
 
     # the pages ---------------------------------------------------------------------------
 
@@ -482,7 +512,7 @@ class LiveView:
                 with self._lock:
                     self._wanted.clear()  # a save from now on asks for one more build
                     self._read_stamps = self._stamps()
-                    self._status = replace(self._status, building=True)
+                    self._set_status(replace(self._status, building=True))
                 try:
                     status = self._build()
                 except Exception as err:  # a bug of the view itself: shown, the view goes on
@@ -495,23 +525,24 @@ class LiveView:
                         state="error",
                         text=f"internal error of the view: {traceback.format_exc()}",
                     )
-                with self._lock:
-                    self._status = status
+                self._set_status(status)
                 self._say_build(status)
         finally:
             self.close(threads)
 
     def stop(self) -> None:
         """Make :meth:`run` return after the build it is running (from another thread)."""
-        self._stop.set()
+        with self._lock:
+            self._stop.set()
+            self._lock.notify_all()
 
     def rebuild(self) -> None:
         """Ask for a build, as a save does."""
         self._wanted.set()
 
     def close(self, threads: list[threading.Thread] = ()) -> None:
-        """Stop the watcher and the server and release the port."""
-        self._stop.set()
+        """Stop the watcher and the server (and the polls it holds open); release the port."""
+        self.stop()
         if threads and threads[0].is_alive():
             self.server.shutdown()
         self.server.server_close()
