@@ -16,6 +16,7 @@ import html
 import json
 import mimetypes
 import os
+import sys
 import threading
 import time
 import traceback
@@ -235,6 +236,16 @@ def _int(text: str) -> int:
     return int(text) if text.isdigit() else -1
 
 
+class _Server(ThreadingHTTPServer):
+    """The HTTP server; a request that fails is one line on stderr, not a traceback."""
+
+    daemon_threads = True  # a poll held open does not hold up the exit
+
+    def handle_error(self, request, client_address) -> None:
+        err = sys.exc_info()[1]
+        print(f"fabgen view: a request failed ({type(err).__name__}: {err})", file=sys.stderr)
+
+
 def _handler(view: LiveView) -> type[BaseHTTPRequestHandler]:
     """A request handler class that serves ``view``'s output folder and status."""
 
@@ -242,7 +253,7 @@ def _handler(view: LiveView) -> type[BaseHTTPRequestHandler]:
         server_version = "fabgen-view"
 
         def log_message(self, format: str, *args) -> None:
-            """Requests are not logged: the page polls several times a second."""
+            """Requests are not logged: every poll of the page would be a line."""
 
         def do_HEAD(self) -> None:
             self._answer(head=True)
@@ -255,6 +266,9 @@ def _handler(view: LiveView) -> type[BaseHTTPRequestHandler]:
                 self._route(head)
             except (BrokenPipeError, ConnectionResetError):
                 pass  # the page went away mid-answer (a reload)
+            except OSError:  # a file replaced as it was read (a build published): ask again
+                body = b"the output folder is being replaced; reload\n"
+                self._send(HTTPStatus.SERVICE_UNAVAILABLE, body, "text/plain", head)
 
         def _route(self, head: bool) -> None:
             url = urlsplit(self.path)
@@ -329,8 +343,7 @@ class LiveView:
         self._wanted = threading.Event()
         self._stop = threading.Event()
         # binding here: a port in use is an OSError before anything runs
-        self.server = ThreadingHTTPServer((HOST, port), _handler(self))
-        self.server.daemon_threads = True
+        self.server = _Server((HOST, port), _handler(self))
 
     @property
     def url(self) -> str:
