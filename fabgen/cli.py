@@ -50,7 +50,7 @@ def _parser() -> argparse.ArgumentParser:
     new.add_argument("path", type=Path, nargs="?", help="default: <type>.yaml here")
     sub.add_parser("schema", help="print the JSON Schema of the config")
     view = sub.add_parser(
-        "view", help="build, serve report.html on 127.0.0.1 and rebuild on every save"
+        "view", help="build (with html), serve report.html on 127.0.0.1, rebuild on every save"
     )
     view.add_argument("config", type=Path, help="the YAML config")
     view.add_argument("-o", "--output", type=Path, help="output folder (default: output.dir)")
