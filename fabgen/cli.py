@@ -55,6 +55,9 @@ def _parser() -> argparse.ArgumentParser:
     view.add_argument("config", type=Path, help="the YAML config")
     view.add_argument("-o", "--output", type=Path, help="output folder (default: output.dir)")
     view.add_argument("--port", type=_port, default=0, help="port (default: a free one)")
+    view.add_argument(
+        "--formats", help="comma-separated files to write, instead of output.formats; html added"
+    )
     make.add_argument("--open", action="store_true", help="open report.html when done")
     return p
 
@@ -359,8 +362,13 @@ def _view(args: argparse.Namespace) -> int:
     if not args.config.is_file():
         print(f"fabgen view: {args.config}: no such file", file=sys.stderr)
         return EXIT_BAD_INPUT
+    formats = _formats(args.formats) if args.formats else None
+    if formats is False:
+        return EXIT_BAD_INPUT
     try:
-        live = LiveView(args.config, args.output, args.port, say=_say, reraise=_reraise_signal)
+        live = LiveView(
+            args.config, args.output, args.port, _say, _reraise_signal, formats=formats or None
+        )
     except OSError as err:
         print(
             f"fabgen view: --port {args.port}: cannot listen on {HOST}:{args.port} "

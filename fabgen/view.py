@@ -319,6 +319,7 @@ class LiveView:
         output: the output folder, else ``output.dir`` of the config (as ``make``).
         port: the port to listen on; 0 for a free one.
         say: where the view's lines go (the URL, one line per build).
+        formats: the files to write, instead of ``output.formats``; html is always added.
         reraise: called with an unexpected exception before it is shown; raises
             ``KeyboardInterrupt`` where it stands for a signal (see ``cli._reraise_signal``).
     """
@@ -330,8 +331,10 @@ class LiveView:
         port: int = 0,
         say: Say = print,
         reraise: Callable[[Exception], None] | None = None,
+        formats: list[str] | None = None,
     ) -> None:
         self.config = Path(config)
+        self.formats = formats
         self.output = Path(output).resolve() if output is not None else None
         self.say = say
         self.reraise = reraise
@@ -470,7 +473,7 @@ class LiveView:
         target = self.output or loaded.output_dir
         base |= dict(name=loaded.name, output_dir=target)
         # the view serves report.html, whatever else the config asks for
-        formats = sorted(set(loaded.config.output.formats) | {"html"})
+        formats = sorted(set(self.formats or loaded.config.output.formats) | {"html"})
         try:
             result = make(loaded, target, formats=formats)
         except (GeometryError, KinematicsError) as err:

@@ -508,3 +508,19 @@ def test_a_missing_config_is_refused_with_status_2(tmp_path, capsys):
     with pytest.raises(SystemExit) as stop:  # argparse: a port out of range
         main(["view", str(tmp_path / "nope.yaml"), "--port", "70000"])
     assert stop.value.code == 2
+
+
+def test_formats_replace_the_configs_and_html_is_always_written(tmp_path, capsys):
+    from fabgen.cli import main
+
+    config = tmp_path / "live.yaml"
+    config.write_text(_config(np.random.default_rng(7), 75, 12, 10.0), encoding="utf-8")
+    v = View(config, tmp_path / "out", "--formats", "svg")
+    try:
+        assert v.wait_build(0)["state"] == "ok"
+    finally:
+        status, err = v.stop()
+    assert status == 0, err
+    assert {p.name for p in (tmp_path / "out").iterdir()} == {"report.html", "live_cp.svg"}
+    assert main(["view", str(config), "--formats", "svg,nope"]) == 2
+    assert "--formats: unknown nope" in capsys.readouterr().err
