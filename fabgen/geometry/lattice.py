@@ -10,6 +10,7 @@ the two ruling families (the joint rule), and glued sheets share lattice polylin
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,13 +136,25 @@ def _refuse_straight_runs(points: np.ndarray, T: np.ndarray) -> None:
     )
 
 
+#: What would work, computed (by building it) only when a refusal needs it; None: no advice.
+Advice = Callable[[], str] | None
+#: The same for widths that make a row turn back: takes the largest factor of the widths that
+#: keeps every row running forward, and says which widths build.
+WidthAdvice = Callable[[float], str] | None
+
+
 def lattice(
-    points: np.ndarray, frames: RibbonFrames, rulings: VRulings, fold_angle: float
+    points: np.ndarray,
+    frames: RibbonFrames,
+    rulings: VRulings,
+    fold_angle: float,
+    advice: Advice = None,
 ) -> Lattice:
     """The lattice of a V, after checking that its rulings can carry trimmed strips.
 
     Args:
         fold_angle: the crease fold angle of the V, radians (for messages).
+        advice: the fold angles that work, for a ruling refusal.
 
     Raises:
         GeometryError: a straight crease, a nearly straight run, or a ruling within
@@ -152,13 +165,15 @@ def lattice(
     # the same test as the strip's: signed, so a ruling that crosses the crease is caught
     _, _, _, bad = width_limit(points, frames, rulings)
     if bad:
-        raise ruling_refusal(bad, fold_angle, "use a larger fold angle or a smoother curve")
+        raise ruling_refusal(bad, fold_angle, advice() if advice else "")
     lam, wl = trimmed_lengths(T, rulings.left)
     nu, wr = trimmed_lengths(T, rulings.right)
     return Lattice(points, T, rulings.left * lam[:, None], rulings.right * nu[:, None], wl, wr)
 
 
-def _check_rows(grid: Lattice, coords: list[tuple[float, float]], key: str) -> None:
+def _check_rows(
+    grid: Lattice, coords: list[tuple[float, float]], key: str, advice: WidthAdvice = None
+) -> None:
     """Every corner polyline must run forward along the crease: else panels turn over."""
     worst, where = np.inf, (0, 0.0, 0.0)
     for a, b in coords:
@@ -173,20 +188,23 @@ def _check_rows(grid: Lattice, coords: list[tuple[float, float]], key: str) -> N
         raise GeometryError(
             key,
             f"the widths make the corner polyline at offset ({where[1]:g}, {where[2]:g}) mm "
-            f"turn back between crease vertices {j} and {j + 1} (its panels would fold over); "
-            f"widths up to {0.999 * worst:.3g} times the given ones work",
+            f"turn back between crease vertices {j} and {j + 1} (its panels would fold over)"
+            + (f"; {advice(worst)}" if advice else ""),
             vertex=j,
         )
 
 
 def tessellation_rows(
-    grid: Lattice, strips_left: list[float], strips_right: list[float]
+    grid: Lattice, strips_left: list[float], strips_right: list[float], advice: WidthAdvice = None
 ) -> tuple[SheetRows, list[tuple[float, float]]]:
     """One sheet of alternating strips on both sides of the crease.
 
     Beyond the V, strips alternate between ``-u_R`` and ``+u_L`` on the left and between
     ``-u_L`` and ``+u_R`` on the right, so that every corner polyline joins its two strips
     along ``{+u_L, +u_R}`` or ``{-u_L, -u_R}`` (the developable joints).
+
+    Args:
+        advice: the widths that work, for widths that make a row turn back.
 
     Returns:
         The sheet and the lattice coordinates ``(a, b)`` of its rows, right to left.
@@ -199,7 +217,7 @@ def tessellation_rows(
         a, b = right[-1]
         right.append((a, b + w) if k % 2 == 0 else (a - w, b))
     coords = right[:0:-1] + left
-    _check_rows(grid, coords, "pattern.strips_left")
+    _check_rows(grid, coords, "pattern.strips_left", advice)
     crease = len(strips_right)
     interior = [k for k in range(1, len(coords) - 1) if k != crease]
     sheet = SheetRows(
@@ -232,13 +250,22 @@ def _sheet_paths(m: int, k: int) -> list[list[tuple[int, int]]]:
 
 
 def cellular_sheets(
-    grid: Lattice, cells: tuple[int, int], width_a: float, width_b: float
+    grid: Lattice,
+    cells: tuple[int, int],
+    width_a: float,
+    width_b: float,
+    fold_advice: Advice = None,
+    width_advice: WidthAdvice = None,
 ) -> tuple[list[SheetRows], list[Glue]]:
     """An ``m x k`` block of parallelogram cells, as staircase sheets glued where they meet.
 
     Cells ``(1, 1)`` give the cylinder: the V around the crease and the V around the opposite
     corner, glued along the other two corners. The sheets' backs (the side their thick
     panels go to) are chosen as :func:`_sheet_paths` says.
+
+    Args:
+        fold_advice: the fold angles that work, for a cell section that flattens.
+        width_advice: the widths that work, for widths that make a row turn back.
 
     Raises:
         GeometryError: cells that turn inside out along the curve, or widths that make a
@@ -251,12 +278,14 @@ def cellular_sheets(
         raise GeometryError(
             "pattern.fold_angle",
             f"the cell section flattens at crease vertex {j}: its two ruling directions turn "
-            "parallel, so cells would pass through each other; change the fold angle",
+            "parallel, so cells would pass through each other"
+            + (f"; {fold_advice()}" if fold_advice else ""),
             vertex=j,
         )
     paths = _sheet_paths(m, k)
     coords = {(i, q) for path in paths for (i, q) in path}
-    _check_rows(grid, [(i * width_a, q * width_b) for i, q in sorted(coords)], "pattern.width_a")
+    rows = [(i * width_a, q * width_b) for i, q in sorted(coords)]
+    _check_rows(grid, rows, "pattern.width_a", width_advice)
     sheets, where = [], {}
     for c, path in enumerate(paths):
         rows = [grid.row(i * width_a, q * width_b) for i, q in path]

@@ -6,16 +6,23 @@ the figures only that pattern has (strip widths, curve deviation).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from fabgen.geometry.advice import DEGREES, fold_angle_advice, fold_screen, round_down
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.lattice import Lattice, cellular_sheets, lattice, tessellation_rows
 from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.ribbon import RibbonFrames, ribbon_frames
 from fabgen.geometry.sheets import assemble
-from fabgen.geometry.strip import build_strip, refuse_slivers
+from fabgen.geometry.strip import (
+    MIN_RULING_ANGLE_DEG,
+    build_strip,
+    no_fold_angle,
+    refuse_slivers,
+)
 from fabgen.geometry.vfold import v_rulings
 from fabgen.geometry.zigzag import midline_deviation, zigzag_polyline
 
@@ -72,9 +79,78 @@ def build_zigzag(
     return Built(cp, frames, {"max_curve_deviation_mm": deviation})
 
 
-def _grid(points: np.ndarray, fold_angle: float, side: int, amplitude: float, tangents=None):
-    crease, frames = crease_polyline(points, amplitude, tangents)
-    return lattice(crease, frames, v_rulings(frames, fold_angle, side), fold_angle), frames
+@dataclass(frozen=True)
+class _Retry:
+    """A lattice pattern rebuilt with another fold angle or widths, to find what works.
+
+    Attributes:
+        crease: ``(n + 1, 3)`` the crease polyline; ``frames`` its frames (they do not
+            depend on the fold angle or the widths, so they are computed once).
+        build: builds the pattern at a fold angle (rad) and widths, without advice.
+        fold_angle: the configured fold angle, rad.
+        widths: the configured widths by key (a list per key, or one number).
+    """
+
+    crease: np.ndarray
+    frames: RibbonFrames
+    side: int
+    build: Callable[[float, dict], Built]
+    fold_angle: float
+    widths: dict
+
+    def refusal(self, fold_angle: float, widths: dict) -> GeometryError | None:
+        try:
+            self.build(fold_angle, widths)
+        except GeometryError as err:
+            return err
+        return None
+
+    def fold_angles(self) -> str:
+        """The fold angles at which the pattern builds with its widths (each one built)."""
+        screen = fold_screen(self.crease, self.frames, self.side, MIN_RULING_ANGLE_DEG)
+        if not screen.clear.any():
+            return no_fold_angle(screen)
+        rows = sum(len(w) if isinstance(w, list) else 2 for w in self.widths.values())
+        return fold_angle_advice(
+            DEGREES[screen.clear],
+            np.degrees(self.fold_angle),
+            lambda deg: self.refusal(np.radians(deg), self.widths),
+            rows * (len(self.crease) - 1),
+            "the rulings clear the crease",
+        )
+
+    def widths_up_to(self, factor: float) -> str:
+        """Widths that build, each ``WIDTH_FACTORS`` times ``factor`` times the given ones
+        tried in turn (below ``factor`` every row runs forward; nearer it panels degenerate)."""
+        for f in WIDTH_FACTORS:
+            widths = {k: _scaled(w, f * factor) for k, w in self.widths.items()}
+            if self.refusal(self.fold_angle, widths) is None:
+                said = ", ".join(f"{k}: {_listed(w)}" for k, w in widths.items())
+                return f"{said} work (built; any widths above {factor:.3g} times the given fail)"
+        return f"widths under {factor:.3g} times the given ones keep every row forward, but " + (
+            "none of those tried builds; " + self.fold_angles()
+        )
+
+
+#: Fractions of the largest width factor tried, in turn, when widths make a row turn back.
+WIDTH_FACTORS = (0.9, 0.5, 0.25)
+
+
+def _scaled(w: list[float] | float, f: float) -> list[float] | float:
+    if isinstance(w, list):
+        return [float(round_down(f * x)) for x in w]
+    return float(round_down(f * w))
+
+
+def _listed(w: list[float] | float) -> str:
+    return "[" + ", ".join(f"{x:g}" for x in w) + "]" if isinstance(w, list) else f"{w:g}"
+
+
+def _grid(
+    crease: np.ndarray, frames: RibbonFrames, fold_angle: float, side: int, retry: _Retry | None
+) -> Lattice:
+    rulings = v_rulings(frames, fold_angle, side)
+    return lattice(crease, frames, rulings, fold_angle, retry.fold_angles if retry else None)
 
 
 def _strip_widths(grid: Lattice, widths: list[float], first: str) -> list[list[float]]:
@@ -105,13 +181,36 @@ def build_tessellation(
     """
     if not strips_left or not strips_right:
         raise GeometryError("pattern.strips_left", "a tessellation needs strips on both sides")
-    grid, frames = _grid(points, fold_angle, side, amplitude, tangents)
-    sheet, _ = tessellation_rows(grid, strips_left, strips_right)
+    crease, frames = crease_polyline(points, amplitude, tangents)
+    widths = {"strips_left": list(strips_left), "strips_right": list(strips_right)}
+    return _tessellation(crease, frames, fold_angle, side, widths, advise=True)
+
+
+def _tessellation(
+    crease: np.ndarray,
+    frames: RibbonFrames,
+    fold_angle: float,
+    side: int,
+    given: dict,
+    advise: bool,
+) -> Built:
+    """:func:`build_tessellation` on its crease; ``advise``: refusals say what works."""
+
+    def again(fold: float, widths: dict) -> Built:
+        return _tessellation(crease, frames, fold, side, widths, advise=False)
+
+    retry = _Retry(crease, frames, side, again, fold_angle, given) if advise else None
+    strips_left, strips_right = given["strips_left"], given["strips_right"]
+    grid = _grid(crease, frames, fold_angle, side, retry)
+    sheet, _ = tessellation_rows(
+        grid, strips_left, strips_right, retry.widths_up_to if retry else None
+    )
     widths = _strip_widths(grid, strips_left, "l") + _strip_widths(grid, strips_right, "r")
     cp = assemble([sheet])
     left = min(w[0] for w in widths[: len(strips_left)])
     right = min(w[0] for w in widths[len(strips_left) :])
-    refuse_slivers(cp, "pattern.strips_left" if left <= right else "pattern.strips_right")
+    key = "pattern.strips_left" if left <= right else "pattern.strips_right"
+    refuse_slivers(cp, key, retry.fold_angles if retry else None)
     return Built(cp, frames, {"strip_widths_mm": widths})
 
 
@@ -130,9 +229,38 @@ def build_cellular(
     those along the right rulings; ``figures["strip_widths_mm"]`` gives their ranges.
     ``tangents``: the curve's exact unit edge directions, if it gives them.
     """
-    grid, frames = _grid(points, fold_angle, side, 0.0, tangents)
-    sheets, glue = cellular_sheets(grid, cells, width_a, width_b)
+    crease, frames = crease_polyline(points, 0.0, tangents)
+    given = {"width_a": width_a, "width_b": width_b}
+    return _cellular(crease, frames, fold_angle, side, cells, given, advise=True)
+
+
+def _cellular(
+    crease: np.ndarray,
+    frames: RibbonFrames,
+    fold_angle: float,
+    side: int,
+    cells: tuple[int, int],
+    given: dict,
+    advise: bool,
+) -> Built:
+    """:func:`build_cellular` on its crease; ``advise``: refusals say what works."""
+
+    def again(fold: float, widths: dict) -> Built:
+        return _cellular(crease, frames, fold, side, cells, widths, advise=False)
+
+    retry = _Retry(crease, frames, side, again, fold_angle, given) if advise else None
+    width_a, width_b = given["width_a"], given["width_b"]
+    grid = _grid(crease, frames, fold_angle, side, retry)
+    sheets, glue = cellular_sheets(
+        grid,
+        cells,
+        width_a,
+        width_b,
+        retry.fold_angles if retry else None,
+        retry.widths_up_to if retry else None,
+    )
     widths = _strip_widths(grid, [width_a], "l") + _strip_widths(grid, [width_b], "r")
     cp = assemble(sheets, glue)
-    refuse_slivers(cp, "pattern.width_a" if min(widths[0]) <= min(widths[1]) else "pattern.width_b")
+    key = "pattern.width_a" if min(widths[0]) <= min(widths[1]) else "pattern.width_b"
+    refuse_slivers(cp, key, retry.fold_angles if retry else None)
     return Built(cp, frames, {"strip_widths_mm": widths})

@@ -2,10 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from fabgen.geometry.advice import (
+    DEGREES,
+    FoldScreen,
+    fold_angle_advice,
+    fold_screen,
+    problem_of,
+    round_down,
+    spans,
+)
 from fabgen.geometry.checks import (
     ASPECT_FREE,
     model_proportions,
@@ -25,6 +35,7 @@ __all__ = [
     "ruling_lengths",
     "ruling_refusal",
     "width_limit",
+    "no_fold_angle",
     "working_fold_angles",
 ]
 
@@ -147,25 +158,36 @@ def build_strip(
     frames = ribbon_frames(points, zigzag=zigzag, tangents=tangents)
     rulings = v_rulings(frames, fold_angle, side)
     limit, j, which, bad = width_limit(points, frames, rulings)
+    hint_args = (points, frames, side, width, fold_angle)
     if bad:
-        raise ruling_refusal(bad, fold_angle, _working_angles_hint(points, frames, side, width))
+        hint = _working_angles_hint(*hint_args)
+        raise ruling_refusal(bad, fold_angle, hint)
     if width >= limit:
         where = f"{width:g} mm makes the {which} panel between crease vertices {j} and {j + 1}"
-        advice = _width_advice(points, frames, rulings, limit)
+        advice = _width_advice(
+            points, frames, rulings, limit, lambda: _working_angles_hint(*hint_args)
+        )
         raise GeometryError(
             "pattern.width", f"{where} non-convex (its rulings cross); {advice}", vertex=j
         )
-    return _strip_pattern(points, frames, rulings, width), frames
+    return _strip_pattern(
+        points, frames, rulings, width, lambda: _working_angles_hint(*hint_args)
+    ), frames
 
 
 def _strip_pattern(
-    points: np.ndarray, frames: RibbonFrames, rulings: VRulings, width: float
+    points: np.ndarray,
+    frames: RibbonFrames,
+    rulings: VRulings,
+    width: float,
+    advice: Callable[[], str] | None = None,
 ) -> CreasePattern:
-    """The strip's crease pattern at ``width``, refused where it is a sliver."""
+    """The strip's crease pattern at ``width``, refused where it is a sliver (``advice``: what
+    works instead, for that refusal)."""
     left = points + rulings.left * ruling_lengths(frames.T, rulings.left, width / 2)[:, None]
     right = points + rulings.right * ruling_lengths(frames.T, rulings.right, width / 2)[:, None]
     cp = assemble([SheetRows(rows=[right, points, left], driver_row=1, curve_rows=[1])])
-    refuse_slivers(cp, "pattern.width")
+    refuse_slivers(cp, "pattern.width", advice)
     return cp
 
 
@@ -174,16 +196,22 @@ def _strip_pattern(
 WIDTH_MARGIN = 0.9
 
 
-def _width_advice(points: np.ndarray, frames: RibbonFrames, rulings: VRulings, limit: float) -> str:
-    """The largest width that works, tried: below the convexity limit it may be a sliver."""
-    largest = _round_down(WIDTH_MARGIN * limit)
+def _width_advice(
+    points: np.ndarray,
+    frames: RibbonFrames,
+    rulings: VRulings,
+    limit: float,
+    otherwise: Callable[[], str],
+) -> str:
+    """The largest width that works, tried: below the convexity limit it may be a sliver;
+    ``otherwise`` says what works where no width does (the fold angles that do)."""
+    largest = round_down(WIDTH_MARGIN * limit)
     try:
         _strip_pattern(points, frames, rulings, float(largest))
     except GeometryError as err:
         return (
             f"no width works at this fold angle: at {largest} mm, the widest whose panels are "
-            f"convex and regular, {_quoted(err)}; try another fold "
-            "angle, or smooth the curve there"
+            f"convex and regular, {problem_of(err)}; {otherwise()}"
         )
     return f"the largest width that works is {largest} mm (the panels degenerate at {limit:.4g} mm)"
 
@@ -202,12 +230,13 @@ MAX_ROUNDOFF = (MAX_THINNESS / ASPECT_FREE) ** 2
 SHORT_SEGMENT = 0.1
 
 
-def refuse_slivers(cp: CreasePattern, key: str) -> None:
+def refuse_slivers(cp: CreasePattern, key: str, advice: Callable[[], str] | None = None) -> None:
     """Refuse a pattern whose round-off would swamp its checks: its thinnest panel over
     :data:`MAX_THINNESS` times thinner than the pattern (trimmed strips drift: one end of a
     strip can be a sliver; a very short curve segment makes one), or so small and thin for
     its distance from the origin that its round-off exceeds :data:`MAX_ROUNDOFF` times a
-    well-shaped pattern's.
+    well-shaped pattern's. ``advice``: what works (built), for a pattern that is too thin;
+    wider panels are not advised as such, since they may be refused as non-convex.
 
     Raises:
         GeometryError: naming ``key`` (``curve`` where the thinnest panel lies across a curve
@@ -237,9 +266,7 @@ def refuse_slivers(cp: CreasePattern, key: str) -> None:
                     "mm: sample the curve more evenly there (or drop one of the two points)",
                     vertex=j,
                 )
-        raise GeometryError(
-            key, f"{said}. Make the panels wider against the curve (or the curve shorter)", vertex=j
-        )
+        raise GeometryError(key, said + (f"; {advice()}" if advice else ""), vertex=j)
     scale = proportions_scale(far, thin)  # measured once, above
     if not scale <= MAX_ROUNDOFF:
         raise GeometryError(
@@ -273,7 +300,8 @@ def ruling_refusal(bad: list[tuple[int, str]], fold_angle: float, advice: str) -
 
     Args:
         fold_angle: the crease fold angle, radians.
-        advice: what would work (the strip lists the fold angles that do).
+        advice: what would work, found by building it (empty: no advice, as in the builds
+            made to find some).
     """
     vertex, name = bad[0]
     return GeometryError(
@@ -282,7 +310,7 @@ def ruling_refusal(bad: list[tuple[int, str]], fold_angle: float, advice: str) -
         f"degrees of the crease or crosses it ({len(bad)} ruling(s) in all): at a "
         f"{np.degrees(fold_angle):g} degree fold the rulings run almost along the curve "
         "where its torsion is large against its curvature (near inflections and straight "
-        f"runs, and more so at shallow folds); {advice}",
+        "runs, and more so at shallow folds)" + (f"; {advice}" if advice else ""),
         vertex=int(vertex),
     )
 
@@ -292,36 +320,64 @@ def working_fold_angles(
 ) -> np.ndarray:
     """Whole-degree fold angles (1..179) at which a strip of this width has rulings that
     clear the crease and convex panels (whether its panels are slivers takes a build)."""
-    ok = []
-    for deg in range(1, 180):
-        limit, _, _, bad = width_limit(points, frames, v_rulings(frames, np.radians(deg), side))
-        if not bad and width < limit:
-            ok.append(deg)
-    return np.array(ok, dtype=int)
+    screen = fold_screen(points, frames, side, MIN_RULING_ANGLE_DEG)
+    return DEGREES[screen.clear & (width < screen.width_limit)]
 
 
-def _working_angles_hint(points: np.ndarray, frames: RibbonFrames, side: int, width: float) -> str:
-    ok = working_fold_angles(points, frames, side, width)
-    if not len(ok):
-        return "no fold angle works on this curve: smooth it or reduce its torsion there"
-    runs = np.split(ok, np.nonzero(np.diff(ok) > 1)[0] + 1)
-    spans = ", ".join(f"{r[0]}" if len(r) == 1 else f"{r[0]} to {r[-1]}" for r in runs)
-    listed = f"fold angles whose rulings clear the crease at {width:g} mm: {spans} degrees"
-    first = int(ok[0])
-    try:  # one build, so that the first angle listed is known to work
-        _strip_pattern(points, frames, v_rulings(frames, np.radians(first), side), width)
+def no_fold_angle(screen: FoldScreen) -> str:
+    """Why no fold angle gives rulings that clear the crease, and where to change the curve."""
+    span = screen.always_bad()
+    if span is not None:
+        where = f"the rulings at crease vertices {span[0]} to {span[1]}"
+        when = "at every fold angle from 1 to 179 degrees"
+    else:
+        at = np.flatnonzero(screen.bad.any(axis=0))
+        where = f"some ruling between crease vertices {at[0]} and {at[-1]}"
+        when = "at every fold angle from 1 to 179 degrees (different ones at different angles)"
+    return (
+        f"no fold angle works: {where} run within {MIN_RULING_ANGLE_DEG:g} degrees of the "
+        f"crease or cross it {when}, as they do where the curve's torsion is large against "
+        "its curvature; smooth the curve there (see fabgen fix)"
+    )
+
+
+def _strip_at(
+    points: np.ndarray, frames: RibbonFrames, side: int, width: float, deg: float
+) -> GeometryError | None:
+    """The strip's refusal at a fold angle (degrees), None if it builds."""
+    rulings = v_rulings(frames, np.radians(deg), side)
+    limit, j, which, bad = width_limit(points, frames, rulings)
+    if bad:
+        return ruling_refusal(bad, np.radians(deg), "")
+    if width >= limit:
+        return GeometryError("pattern.width", f"{width:g} mm makes a panel non-convex", vertex=j)
+    try:
+        _strip_pattern(points, frames, rulings, width)
     except GeometryError as err:
-        return f"{listed}; but at {first} degrees {_quoted(err)}"
-    return f"{listed} ({first} builds)"
+        return err
+    return None
 
 
-def _quoted(err: GeometryError) -> str:
-    """A refusal's message to quote inside another sentence."""
-    return err.message[0].lower() + err.message[1:]
-
-
-def _round_down(x: float) -> str:
-    """A width strictly below ``x``, in three significant figures, for messages."""
-    digits = 3 - int(np.floor(np.log10(x))) - 1
-    value = np.floor(x * 0.999 * 10**digits) / 10**digits
-    return f"{value:.{max(digits, 0)}f}"
+def _working_angles_hint(
+    points: np.ndarray, frames: RibbonFrames, side: int, width: float, fold_angle: float
+) -> str:
+    """The fold angles at which this strip builds (each one claimed is built), or why none."""
+    screen = fold_screen(points, frames, side, MIN_RULING_ANGLE_DEG)
+    if not screen.clear.any():
+        return no_fold_angle(screen)
+    candidates = DEGREES[screen.clear & (width < screen.width_limit)]
+    if not len(candidates):
+        clear = DEGREES[screen.clear]
+        widest = float(screen.width_limit[screen.clear].max())
+        return (
+            f"no fold angle works at {width:g} mm: the rulings clear the crease at "
+            f"{spans(clear)} degrees, but the panels are convex there only below "
+            f"{widest:.4g} mm (at the best of them); a narrower width would work at those angles"
+        )
+    return fold_angle_advice(
+        candidates,
+        np.degrees(fold_angle),
+        lambda deg: _strip_at(points, frames, side, width, deg),
+        2 * (len(points) - 1),
+        f"the rulings clear the crease and the panels are convex at {width:g} mm",
+    )
