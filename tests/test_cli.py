@@ -356,16 +356,15 @@ def test_twisted_curve_with_inflection_is_refused_at_every_fold(tmp_path: Path, 
     text = polyline_config(_twisted_points(), width=10)
     status, _, stderr = make(capsys, write(tmp_path, "twist", text), tmp_path)
     assert status == 2
-    assert "pattern.fold_angle" in stderr and "no fold angle works on this curve" in stderr
+    assert "pattern.fold_angle" in stderr and "no fold angle works" in stderr
 
 
 def test_fold_angle_advice_is_right(tmp_path: Path, capsys) -> None:
-    """A steep helix at a shallow fold: the refusal lists the fold angles whose rulings clear
-    the crease, and says that the first of them builds."""
+    """A steep helix at a shallow fold: the refusal lists the fold angles that build."""
     bad = GOOD_HELIX_STEEP.format(fold=5)
     status, _, stderr = make(capsys, write(tmp_path, "steep", bad), tmp_path / "a")
     assert status == 2
-    found = re.search(r"rulings clear the crease at 4 mm: (\d+) to (\d+) degrees", stderr)
+    found = re.search(r"fold angles that work: (\d+) to (\d+) degrees \(each built\)", stderr)
     assert found, stderr
     low, high = int(found.group(1)), int(found.group(2))
     assert 5 < low < high

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from geometry_cases import explicit_polyline, random_helix, random_spiral_bspline
@@ -303,11 +305,16 @@ def test_cylinder_section_stays_a_parallelogram_and_collapses_flat(curve):
 
 def test_tessellation_too_wide_is_refused_with_the_scale_that_works():
     points = random_helix(5, samples=24)[0]
-    with pytest.raises(GeometryError, match=r"widths up to ([0-9.]+) times") as err:
+    with pytest.raises(GeometryError, match=r"turn back") as err:
         build_tessellation(points, np.radians(90), 1, [40.0] * 6, [40.0] * 6)
-    scale = float(err.value.message.split("widths up to ")[1].split(" times")[0])
-    assert 0 < scale < 1
-    built = build_tessellation(points, np.radians(90), 1, [40 * scale] * 6, [40 * scale] * 6)
+    found = re.search(
+        r"strips_left: \[([0-9., ]+)\], strips_right: \[([0-9., ]+)\] work \(built",
+        err.value.message,
+    )
+    assert found, err.value.message
+    left, right = ([float(x) for x in g.split(", ")] for g in found.groups())
+    assert all(0 < w < 40 for w in left + right)
+    built = build_tessellation(points, np.radians(90), 1, left, right)
     assert built.cp.n_faces == 12 * 24
 
 
@@ -377,4 +384,4 @@ def test_a_uniformly_thin_strip_names_its_width_and_where():
         build_strip(points, np.radians(90), 1e-4)
     assert err.value.key == "pattern.width"
     assert f"at crease vertices {err.value.vertex} and {err.value.vertex + 1}" in err.value.message
-    assert "Make the panels wider" in err.value.message
+    assert re.search(r"a width of [0-9.]+ mm works \(built", err.value.message)

@@ -568,7 +568,7 @@ def test_what_a_strip_refusal_says_works_does_work(design):
 def follow_strip_refusal(design: Design) -> None:
     """Refused for its width: the largest width the message gives builds, or where it says
     no width works, the widest convex one is a sliver. Refused for its fold angle: the first
-    fold angle the message lists as working builds."""
+    (or the nearest) fold angle the message says works builds."""
     note(repr(design))
     with np.errstate(all="ignore"):
         try:
@@ -604,20 +604,15 @@ def follow_strip_refusal(design: Design) -> None:
         smaller = {"width": largest / size}
         _strict(Design(design.curve, "strip", design.fold_angle, design.side, smaller), points)
     elif refusal.key == "pattern.fold_angle":
-        spans = re.search(r"rulings clear the crease at [^:]+: ([0-9]+)", refusal.message)
-        if spans is None:
+        found = re.search(
+            r"fold angles that work: ([0-9]+)|the nearest: ([0-9]+) degrees", refusal.message
+        )
+        if found is None:
             assert "no fold angle works" in refusal.message, refusal.message
             return
-        first = Design(design.curve, "strip", float(spans[1]), design.side, design.rel)
-        if f"but at {spans[1]} degrees" in refusal.message:
-            # the first angle listed is said to be a sliver: it is
-            event("fold angle refusal: the first listed is a sliver")
-            with np.errstate(all="ignore"), pytest.raises(GeometryError, match="thinner|origin"):
-                build(first, points)
-            return
-        assert f"({spans[1]} builds)" in refusal.message, refusal.message
+        angle = float(found[1] or found[2])
         event("fold angle refusal followed")
-        _strict(first, points)
+        _strict(Design(design.curve, "strip", angle, design.side, design.rel), points)
     else:  # the curve: too far out for its size, or a segment too short for its panel
         assert_named_refusal(refusal, design, len(points))
         event(f"refusal of {refusal.key}")
@@ -1460,7 +1455,8 @@ def _sixth_run_polyline(**changed) -> Curve:
             _sixth_run_polyline(turn=0.2, scale=0.01, offset=[250.0, -400.0, 90.0]),
             1.0,
             0.001,
-            "64 to 179 degrees; but at 64 degrees the pattern is",
+            "at 64 to 179 degrees, but each of those is refused when built (at 64 degrees the "
+            "pattern is",
         ),
     ],
     ids=["far-for-its-size", "over-1e5-thinner", "nearly-degenerate-panel", "tiny-far-out"],

@@ -155,9 +155,49 @@ def problem_of(err: GeometryError) -> str:
     return text[0].lower() + text[1:]
 
 
-def _build_order(candidates: np.ndarray, configured: float) -> np.ndarray:
-    """Nearest to the configured angle first (the smallest change), ties to the larger."""
-    return candidates[np.lexsort((-candidates, np.abs(candidates - configured)))]
+def _sample(candidates: np.ndarray, count: int) -> list[int]:
+    """``count`` candidates spread evenly, the ends of every range among them."""
+    runs = np.split(candidates, np.nonzero(np.diff(candidates) > 1)[0] + 1)
+    ends = [int(x) for r in runs for x in (r[0], r[-1])]
+    even = candidates[np.unique(np.linspace(0, len(candidates) - 1, count).round().astype(int))]
+    return sorted(set(ends) | {int(x) for x in even})
+
+
+class _Builds:
+    """Builds made so far: the angles that work and the refusals of the others."""
+
+    def __init__(self, builds: Callable[[float], GeometryError | None]) -> None:
+        self.builds = builds
+        self.works: list[int] = []
+        self.refused: dict[int, GeometryError] = {}
+
+    def __call__(self, deg: int) -> bool:
+        err = self.builds(float(deg))
+        if err is None:
+            self.works.append(deg)
+        else:
+            self.refused[deg] = err
+        return err is None
+
+    def done(self, deg: int) -> bool:
+        return deg in self.refused or deg in self.works
+
+
+def _nearest_edge(found: _Builds, candidates: np.ndarray, configured: float, budget: int) -> None:
+    """Bisect towards the configured angle from the nearest angle that works, over the
+    candidates between it and the nearest refused one, while builds are left."""
+    near = min(found.works, key=lambda d: (abs(d - configured), -d))
+    toward = [d for d in found.refused if (d - near) * (configured - near) > 0]
+    if not toward:
+        return
+    lo, hi = min(toward, key=lambda d: abs(d - near)), near  # refused, works
+    while budget > 0:
+        between = candidates[(candidates > min(lo, hi)) & (candidates < max(lo, hi))]
+        if not len(between):
+            return
+        mid = int(between[len(between) // 2])
+        budget -= 1
+        lo, hi = (lo, mid) if found(mid) else (mid, hi)
 
 
 def fold_angle_advice(
@@ -169,60 +209,77 @@ def fold_angle_advice(
 ) -> str:
     """Which of the candidate fold angles work, each one claimed built.
 
+    Every candidate is built where that is affordable (:data:`ADVICE_PANEL_BUILDS`); else an
+    even sample of them and the ends of every range, then a bisection from the nearest angle
+    that works towards the configured one.
+
     Args:
         candidates: whole degrees that pass the screen, ascending.
         configured_deg: the fold angle of the refused design.
         builds: builds the design at a fold angle (degrees); the refusal, or None if it builds.
         n_panels: panels of one build (sets how many builds are affordable).
-        what: what the candidates are, for the message (e.g. "the rulings clear the crease").
+        what: what the candidates pass, for the message (e.g. "the rulings clear the crease").
 
     Returns:
-        ``"fold angles that work with these widths: 30 to 150 degrees (each built)"``, or
-        where not every candidate could be built, the screened ranges and the built ones.
+        ``"fold angles that work: 30 to 150 degrees (each built)"``, or where not every
+        candidate was built, the screened ranges and the angles built, which work and which not.
     """
     budget = max(MIN_BUILDS, ADVICE_PANEL_BUILDS // max(n_panels, 1))
-    order = _build_order(candidates, configured_deg)
-    if len(order) > budget:  # the nearest first, then the ends of every range
-        runs = np.split(candidates, np.nonzero(np.diff(candidates) > 1)[0] + 1)
-        ends = [int(x) for r in runs for x in (r[0], r[-1])]
-        near = [int(x) for x in order[: budget // 2]]
-        rest = [int(x) for x in order if x not in near and x not in ends]
-        order = np.array(list(dict.fromkeys(near + ends + rest))[:budget], dtype=int)
-    works, refusals = [], {}
-    for deg in order:
-        err = builds(float(deg))
-        if err is None:
-            works.append(int(deg))
-        else:
-            refusals[int(deg)] = err
-    if len(order) == len(candidates):
-        return _all_built(np.array(sorted(works), dtype=int), refusals, what)
-    return _some_built(candidates, works, refusals, what)
+    found = _Builds(builds)
+    if len(candidates) <= budget:
+        for deg in candidates:
+            found(int(deg))
+        return _all_built(found, what)
+    sample = _sample(candidates, budget // 2)
+    for deg in sample:
+        found(deg)
+    left = budget - len(sample)
+    if found.works:
+        _nearest_edge(found, candidates, configured_deg, left)
+    else:  # nothing sampled works: the rest of the builds on the nearest untried ones
+        rest = [int(d) for d in candidates if not found.done(int(d))]
+        for deg in sorted(rest, key=lambda d: (abs(d - configured_deg), -d))[:left]:
+            found(deg)
+    return _some_built(candidates, found, configured_deg, what)
 
 
-def _all_built(works: np.ndarray, refusals: dict[int, GeometryError], what: str) -> str:
-    if len(works):
-        return f"fold angles that work: {spans(works)} degrees (each built)"
-    first = min(refusals)
+def _all_built(found: _Builds, what: str) -> str:
+    if found.works:
+        return f"fold angles that work: {spans(np.array(sorted(found.works)))} degrees (each built)"
+    first = min(found.refused)
     return (
-        f"no fold angle works: {what} at {spans(np.array(sorted(refusals)))} degrees, but "
-        f"each of those is refused when built (at {first} degrees {problem_of(refusals[first])})"
+        f"no fold angle works: {what} at {spans(np.array(sorted(found.refused)))} degrees, "
+        f"but each of those is refused when built (at {first} degrees "
+        f"{problem_of(found.refused[first])})"
     )
 
 
-def _some_built(
-    candidates: np.ndarray, works: list[int], refusals: dict[int, GeometryError], what: str
-) -> str:
-    said = f"{what} at {spans(candidates)} degrees"
-    if works:
-        nearest = works[0]
-        built = ", ".join(str(d) for d in sorted(works))
-        said += f"; built, these work: {built} (the nearest: {nearest} degrees)"
-    if refusals:
-        first = min(refusals)
+#: Built angles listed one by one up to this many; beyond it, how many and their ends.
+_LISTED = 6
+
+
+def _listing(degrees: list[int], verb: str) -> str:
+    words = [str(d) for d in sorted(degrees)]
+    if len(words) > _LISTED:
+        return f"{len(words)} {verb}, from {words[0]} to {words[-1]}"
+    return (words[0] if len(words) == 1 else ", ".join(words[:-1]) + " and " + words[-1]) + (
+        f" {verb}"
+    )
+
+
+def _some_built(candidates: np.ndarray, found: _Builds, configured: float, what: str) -> str:
+    built = len(found.works) + len(found.refused)
+    said = f"{what} at {spans(candidates)} degrees; of the {built} of those built, "
+    if found.works:
+        nearest = min(found.works, key=lambda d: (abs(d - configured), -d))
+        said += f"{_listing(found.works, 'work')} (the nearest: {nearest} degrees)"
+    else:
+        said += "none works"
+    if found.refused:
+        first = min(found.refused)
         said += (
-            f"; refused when built: {spans(np.array(sorted(refusals)))} degrees (at {first}: "
-            f"{problem_of(refusals[first])})"
+            f"; {_listing(list(found.refused), 'are refused')} (at {first}: "
+            f"{problem_of(found.refused[first])})"
         )
     return said
 

@@ -126,7 +126,8 @@ class _Retry:
             widths = {k: _scaled(w, f * factor) for k, w in self.widths.items()}
             if self.refusal(self.fold_angle, widths) is None:
                 said = ", ".join(f"{k}: {_listed(w)}" for k, w in widths.items())
-                return f"{said} work (built; any widths above {factor:.3g} times the given fail)"
+                turns = f"over {factor:.3g} times the given widths, a row turns back"
+                return f"{said} work (built; {turns})"
         return f"widths under {factor:.3g} times the given ones keep every row forward, but " + (
             "none of those tried builds; " + self.fold_angles()
         )

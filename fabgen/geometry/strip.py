@@ -170,9 +170,32 @@ def build_strip(
         raise GeometryError(
             "pattern.width", f"{where} non-convex (its rulings cross); {advice}", vertex=j
         )
-    return _strip_pattern(
-        points, frames, rulings, width, lambda: _working_angles_hint(*hint_args)
-    ), frames
+
+    def sliver_advice() -> str:
+        return _wider_advice(points, frames, rulings, limit, width, hint_args)
+
+    return _strip_pattern(points, frames, rulings, width, sliver_advice), frames
+
+
+def _wider_advice(
+    points: np.ndarray,
+    frames: RibbonFrames,
+    rulings: VRulings,
+    limit: float,
+    width: float,
+    hint_args: tuple,
+) -> str:
+    """For a strip too thin: the widest regular width, if wider and it builds; else the fold
+    angles at which this width builds."""
+    if np.isfinite(limit) and float(round_down(WIDTH_MARGIN * limit)) > width:
+        wider = round_down(WIDTH_MARGIN * limit)
+        try:
+            _strip_pattern(points, frames, rulings, float(wider))
+        except GeometryError:
+            pass
+        else:
+            return f"a width of {wider} mm works (built; the panels degenerate at {limit:.4g} mm)"
+    return _working_angles_hint(*hint_args)
 
 
 def _strip_pattern(
