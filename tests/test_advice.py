@@ -25,6 +25,9 @@ from fabgen.geometry.strip import MIN_RULING_ANGLE_DEG, width_limit
 from fabgen.geometry.vfold import v_rulings
 from fabgen.pipeline import build, build_pattern, sampled_curve
 
+#: Refusals saying no fold angle works that are checked at every whole degree (they take
+#: 179 builds each; the others are counted).
+FULL_CHECKS = 4
 PATTERNS = ("strip", "zigzag", "tessellation", "zigzag_tessellation", "cylinder", "cellular")
 WAVY = [[0, 0, 0], [60, 40, 10], [120, -20, 30], [180, 30, 20], [240, 0, 50]]
 
@@ -152,19 +155,30 @@ def claimed_widths(message: str, design: Design) -> list[dict]:
     return out
 
 
-def follow(tmp_path: Path, design: Design, err: GeometryError, rng: np.random.Generator) -> str:
-    """Apply every value the refusal gives and check the design builds; what was followed."""
+def follow(
+    tmp_path: Path, design: Design, err: GeometryError, rng: np.random.Generator, every=True
+) -> str:
+    """Apply every value the refusal gives and check the design builds; what was followed.
+    ``every``: check a claim that no fold angle works at every whole degree."""
     message = err.message
     angles = claimed_angles(message, rng)
     widths = claimed_widths(message, design)
+    both = re.search(r"at ([0-9]+) degrees with (.+), it builds", message)
+    if both:
+        given = dict(re.findall(r"(\w+): (\[[0-9., ]+\]|[0-9.]+)", both[2]))
+        at = {**design.widths, **{k: eval(v) for k, v in given.items()}}  # noqa: S307
+        again = refusal(tmp_path, replace(design, fold=float(both[1]), widths=at))
+        assert again is None, f"{design.text()}\n{message}\nat {both[1]} with {at}: {again}"
     for deg in angles:
         again = refusal(tmp_path, replace(design, fold=float(deg)))
         assert again is None, f"{design.text()}\n{message}\nat {deg}: {again}"
     for w in widths:
         again = refusal(tmp_path, replace(design, widths=w))
         assert again is None, f"{design.text()}\n{message}\nwith {w}: {again}"
-    if angles or widths:
+    if angles or widths or both:
         return "followed"
+    if "no fold angle works" in message and not every:
+        return "none works"
     if "no fold angle works" in message:
         works = pattern_refused_at(tmp_path, design, DEGREES)
         assert works == [], f"{design.text()}\n{message}\nbuilds at {works}"
@@ -185,7 +199,8 @@ def test_what_refusals_say_works_does_work(tmp_path: Path) -> None:
         if err is None:
             outcomes["builds"] = outcomes.get("builds", 0) + 1
             continue
-        what = follow(tmp_path, design, err, rng)
+        checked = outcomes.get("none works, checked", 0)
+        what = follow(tmp_path, design, err, rng, every=checked < FULL_CHECKS)
         outcomes[what] = outcomes.get(what, 0) + 1
         if what == "no value given":
             keys_without_value.append((err.key, err.message))
@@ -202,10 +217,11 @@ def test_wavy_bspline_advice_is_true_for_every_pattern(tmp_path: Path, pattern: 
     curve = f"{{type: bspline, degree: 3, samples: 40, control_points: {WAVY}}}"
     design = Design(curve, pattern, 90.0, random_widths(np.random.default_rng(1), pattern))
     err = refusal(tmp_path, design)
-    assert err is not None and err.key == "pattern.fold_angle", err
+    assert err is not None, design.text()
     assert "larger fold angle" not in err.message
-    assert "no fold angle works" in err.message and "crease vertices" in err.message
-    assert pattern_refused_at(tmp_path, design, DEGREES) == []
+    if err.key == "pattern.fold_angle":  # the zig-zag bends everywhere: refused for its width
+        assert "no fold angle works" in err.message and "crease vertices" in err.message
+    follow(tmp_path, design, err, np.random.default_rng(2))
 
 
 def test_wavy_tessellation_through_the_cli(tmp_path: Path, capsys) -> None:

@@ -206,7 +206,7 @@ def fold_angle_advice(
     builds: Callable[[float], GeometryError | None],
     n_panels: int,
     what: str,
-) -> str:
+) -> tuple[str, list[int]]:
     """Which of the candidate fold angles work, each one claimed built.
 
     Every candidate is built where that is affordable (:data:`ADVICE_PANEL_BUILDS`); else an
@@ -222,14 +222,15 @@ def fold_angle_advice(
 
     Returns:
         ``"fold angles that work: 30 to 150 degrees (each built)"``, or where not every
-        candidate was built, the screened ranges and the angles built, which work and which not.
+        candidate was built, the screened ranges and the angles built, which work and which
+        not; and the angles built that work.
     """
     budget = max(MIN_BUILDS, ADVICE_PANEL_BUILDS // max(n_panels, 1))
     found = _Builds(builds)
     if len(candidates) <= budget:
         for deg in candidates:
             found(int(deg))
-        return _all_built(found, what)
+        return _all_built(found, what), sorted(found.works)
     sample = _sample(candidates, budget // 2)
     for deg in sample:
         found(deg)
@@ -240,7 +241,7 @@ def fold_angle_advice(
         rest = [int(d) for d in candidates if not found.done(int(d))]
         for deg in sorted(rest, key=lambda d: (abs(d - configured_deg), -d))[:left]:
             found(deg)
-    return _some_built(candidates, found, configured_deg, what)
+    return _some_built(candidates, found, configured_deg, what), sorted(found.works)
 
 
 def _all_built(found: _Builds, what: str) -> str:

@@ -111,13 +111,25 @@ class _Retry:
         if not screen.clear.any():
             return no_fold_angle(screen)
         rows = sum(len(w) if isinstance(w, list) else 2 for w in self.widths.values())
-        return fold_angle_advice(
-            DEGREES[screen.clear],
+        clear = DEGREES[screen.clear]
+        said, works = fold_angle_advice(
+            clear,
             np.degrees(self.fold_angle),
             lambda deg: self.refusal(np.radians(deg), self.widths),
             rows * (len(self.crease) - 1),
             "the rulings clear the crease",
         )
+        return said if works else said + self._narrower_at(clear)
+
+    def _narrower_at(self, clear: np.ndarray) -> str:
+        """Narrower widths at the clear fold angle nearest the configured one, if any builds."""
+        configured = np.degrees(self.fold_angle)
+        deg = int(min(clear, key=lambda d: (abs(d - configured), -d)))
+        for f in NARROWER:
+            widths = {k: _scaled(w, f) for k, w in self.widths.items()}
+            if self.refusal(np.radians(deg), widths) is None:
+                return f"; at {deg} degrees with {_said(widths)}, it builds"
+        return ""
 
     def widths_up_to(self, factor: float) -> str:
         """Widths that build, each ``WIDTH_FACTORS`` times ``factor`` times the given ones
@@ -125,7 +137,7 @@ class _Retry:
         for f in WIDTH_FACTORS:
             widths = {k: _scaled(w, f * factor) for k, w in self.widths.items()}
             if self.refusal(self.fold_angle, widths) is None:
-                said = ", ".join(f"{k}: {_listed(w)}" for k, w in widths.items())
+                said = _said(widths)
                 turns = f"over {factor:.3g} times the given widths, a row turns back"
                 return f"{said} work (built; {turns})"
         return f"widths under {factor:.3g} times the given ones keep every row forward, but " + (
@@ -133,6 +145,8 @@ class _Retry:
         )
 
 
+#: Fractions of the given widths tried at another fold angle where none works with them.
+NARROWER = (0.5, 0.25, 0.1)
 #: Fractions of the largest width factor tried, in turn, when widths make a row turn back.
 WIDTH_FACTORS = (0.9, 0.5, 0.25)
 
@@ -141,6 +155,10 @@ def _scaled(w: list[float] | float, f: float) -> list[float] | float:
     if isinstance(w, list):
         return [float(round_down(f * x)) for x in w]
     return float(round_down(f * w))
+
+
+def _said(widths: dict) -> str:
+    return ", ".join(f"{k}: {_listed(w)}" for k, w in widths.items())
 
 
 def _listed(w: list[float] | float) -> str:

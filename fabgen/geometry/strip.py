@@ -397,10 +397,11 @@ def _working_angles_hint(
             f"{spans(clear)} degrees, but the panels are convex there only below "
             f"{widest:.4g} mm (at the best of them); a narrower width would work at those angles"
         )
-    return fold_angle_advice(
+    said, _ = fold_angle_advice(
         candidates,
         np.degrees(fold_angle),
         lambda deg: _strip_at(points, frames, side, width, deg),
         2 * (len(points) - 1),
         f"the rulings clear the crease and the panels are convex at {width:g} mm",
     )
+    return said
