@@ -208,7 +208,7 @@ def kinematics_refusal(cp: CreasePattern, err: KinematicsError) -> GeometryError
         return GeometryError(
             "pattern",
             f"{text}. Its thinnest panel is {thin:.3g} times thinner than the model, which "
-            "multiplies its round-off: make the panels wider or the curve shorter",
+            "multiplies its round-off",  # wider panels may be refused as non-convex: no advice
         )
     return GeometryError(
         "pattern",
@@ -349,7 +349,12 @@ def fabricate(
             return build_panels(cp, coeff, thickness, gap, wanted, fab.hinge, glue)
 
         panels, cap = make_panels(fab.thickness)
-        refuse_vanishing_backs(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap, fab.kerf)
+
+        def fold_for(thickness: float) -> np.ndarray:  # the trim of panels that thick
+            return fold_angles(coeff, [make_panels(thickness)[1]])[0]
+
+        at_cap = fold_angles(coeff, [cap])[0]
+        refuse_vanishing_backs(cp, at_cap, fab.thickness, gap, fab.kerf, fold_for)
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
     if cap < wanted and fab.max_fold_angle is not None:
         plan.warnings.append(_cap_warning(plan, coeff, gap, cap, glue))

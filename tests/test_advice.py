@@ -250,3 +250,31 @@ def test_screen_is_the_ruling_test_at_every_degree(seed: int) -> None:
         limit, _, _, bad = width_limit(points, frames, v_rulings(frames, np.radians(deg), side))
         assert sorted({v for v, _ in bad}) == list(np.flatnonzero(screen.bad[i]))
         assert np.isclose(limit, screen.width_limit[i], rtol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_thickness_advice_keeps_every_back(tmp_path: Path, seed: int) -> None:
+    """Panels too thick for their trim: the thickness the refusal gives keeps every back face
+    under the same trim (here a fixed deep fold, so the thickness alone decides)."""
+    from fabgen.fabrication.made import refuse_vanishing_backs
+    from fabgen.fabrication.panels import degenerate_panels, panel_solids
+    from fabgen.kinematics.assembly import fold_angles, structure_coefficients
+
+    rng = np.random.default_rng(seed)
+    r, pitch = rng.uniform(30, 60), rng.uniform(20, 80)
+    curve = f"{{type: helix, radius: {r:.3f}, pitch: {pitch:.3f}, samples: 30}}"
+    design = Design(curve, "strip", float(rng.integers(60, 120)), {"width": 10.0})
+    cp = build(loaded(tmp_path, design)).cp
+    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
+    deep = fold_angles(sign * structure_coefficients(cp), [np.radians(175)])[0]
+    thickness = 50.0
+    assert degenerate_panels(panel_solids(cp, deep, thickness, 0.0)).any()
+    with pytest.raises(GeometryError) as err:
+        refuse_vanishing_backs(cp, deep, thickness, 0.0, 0.15, lambda t: deep)
+    assert err.value.key == "fabrication.thickness"
+    found = re.search(r"panels ([0-9.e-]+) mm thick keep every back", err.value.message)
+    assert found, err.value.message
+    value = float(found[1])
+    assert 0 < value < thickness
+    assert not degenerate_panels(panel_solids(cp, deep, value, 0.0)).any()
+    refuse_vanishing_backs(cp, deep, value, 0.0, 0.15, lambda t: deep)  # no refusal

@@ -250,7 +250,7 @@ def sheet_drawings(
             raise GeometryError(
                 "fabrication.thickness",
                 f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the "
-                "back face vanishes; use thinner panels or a smaller max_fold_angle",
+                "back face vanishes",  # which thickness works takes the trim: made.py says
             )
     xy_all, _ = layout.vertex_positions(cp)
     sheets: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]

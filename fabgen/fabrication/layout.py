@@ -629,11 +629,10 @@ def _overlap_error(
         text += (
             f"Split along rulings it needs {found.pieces_needed} pieces that do not overlap "
             f"(new pieces at panel columns {', '.join(str(c) for c in found.cuts)}): "
-            f"make it from {found.pieces_needed} shorter curves, or use fewer turns, a "
-            "larger radius or a smaller fold angle"
+            f"make it from {found.pieces_needed} shorter curves split there"
         )
-    else:
-        text += "A split along rulings does not help: use fewer turns or a larger radius"
+    else:  # fewer turns or a larger radius would be guesses: nothing here builds them
+        text += "A split along rulings does not help: two panels of one column overlap"
     return LayoutError("curve", text, found.pieces_needed)
 
 

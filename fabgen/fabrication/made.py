@@ -5,6 +5,7 @@ glue lines, and cut as the method cuts them (straight prisms for laser-cut board
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -17,8 +18,9 @@ from fabgen.fabrication.panels import (
     panel_solids,
     trim_cap,
 )
+from fabgen.geometry.advice import round_down
 from fabgen.geometry.errors import GeometryError
-from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.geometry.mesh import CreasePattern, Topology, topology
 from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
 
 __all__ = [
@@ -65,7 +67,12 @@ def as_made(panels: PanelSolids, hinge: str) -> PanelSolids:
 
 
 def refuse_vanishing_backs(
-    cp: CreasePattern, fold_at_max: np.ndarray, thickness: float, gap: float, kerf: float
+    cp: CreasePattern,
+    fold_at_max: np.ndarray,
+    thickness: float,
+    gap: float,
+    kerf: float,
+    fold_for: Callable[[float], np.ndarray] | None = None,
 ) -> None:
     """Refuse panels whose back face vanishes, naming what to change.
 
@@ -76,6 +83,8 @@ def refuse_vanishing_backs(
     Args:
         fold_at_max: ``(e,) rad``, as for :func:`panel_solids`.
         thickness, gap, kerf: mm (the kerf: laser-cut panels need a gap wider than it).
+        fold_for: the ``fold_at_max`` the pipeline trims panels of a given thickness (mm)
+            for; with it, the refusal of a thickness names the largest that keeps every back.
 
     Raises:
         GeometryError: on ``fabrication.hinge_gap`` where the gap alone is too wide, else on
@@ -96,22 +105,53 @@ def refuse_vanishing_backs(
             mid = 0.5 * (lo + hi)
             lo, hi = (lo, mid) if vanish(mid).any() else (mid, hi)
         first = int(np.flatnonzero(vanish(gap))[0])
-        fix = (
-            f"the largest gap that keeps every panel is {lo:.3g} mm"
-            + (f", no wider than the {kerf:g} mm kerf" if lo <= kerf else "")
-            + "; or longer panel sides (pattern widths, curve.samples), or hinge: scored "
-            "(one sheet, no gap)"
+        # (longer panel sides or a scored sheet are not advised: neither is checked here,
+        # and a scored sheet is refused above SCORED_MAX_THICKNESS)
+        fix = f"the largest gap that keeps every panel is {round_down(lo)} mm" + (
+            f", no wider than the {kerf:g} mm kerf, which laser-cut panels need"
+            if lo <= kerf
+            else ""
         )
         raise GeometryError(
             "fabrication.hinge_gap",
             f"a {gap:g} mm hinge gap leaves no back face on {int(vanish(gap).sum())} panels "
             f"(first: {first}), whose sides are too short for it: {fix}",
         )
+    fix = _thickness_advice(cp, thickness, gap, topo, fold_for) if fold_for else ""
     raise GeometryError(
         "fabrication.thickness",
         f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the back "
-        "face vanishes; use thinner panels or a smaller max_fold_angle",
+        "face vanishes" + (f"; {fix}" if fix else ""),
     )
+
+
+def _thickness_advice(
+    cp: CreasePattern,
+    thickness: float,
+    gap: float,
+    topo: Topology,
+    fold_for: Callable[[float], np.ndarray],
+) -> str:
+    """The largest thickness (three figures, bisected) whose panels, trimmed as the pipeline
+    trims them, all keep a back face; checked at the value given. Empty if none is found."""
+
+    def keeps(t: float) -> bool:
+        return not degenerate_panels(panel_solids(cp, fold_for(t), t, gap, topo)).any()
+
+    lo, hi = 0.0, thickness
+    for _ in range(THICKNESS_STEPS):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if keeps(mid) else (lo, mid)
+    if lo <= 0:
+        return ""
+    value = float(round_down(lo))
+    if value <= 0 or not keeps(value):
+        return ""
+    return f"panels {value:g} mm thick keep every back (checked)"
+
+
+#: Bisection steps of the thickness advice (each trims the panels once): 2^-12 of the given.
+THICKNESS_STEPS = 12
 
 
 def made_panels(
