@@ -32,10 +32,10 @@ __all__ = [
     "MIN_RULING_ANGLE_DEG",
     "StripLayout",
     "build_strip",
+    "no_fold_angle",
     "ruling_lengths",
     "ruling_refusal",
     "width_limit",
-    "no_fold_angle",
     "working_fold_angles",
 ]
 
