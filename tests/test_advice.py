@@ -237,6 +237,31 @@ def test_wavy_tessellation_through_the_cli(tmp_path: Path, capsys) -> None:
     assert "Traceback" not in stderr and "larger fold angle" not in stderr
 
 
+@pytest.mark.parametrize("pattern", ["tessellation", "cylinder"])
+def test_fold_angle_the_cli_names_passes_check(tmp_path: Path, capsys, pattern: str) -> None:
+    """A steep helix at a shallow fold, through ``fabgen check``: the nearest fold angle the
+    refusal names passes ``check``, and the configured one does not."""
+    from fabgen.cli import main
+
+    rng = np.random.default_rng(7)
+    curve = f"{{type: helix, radius: 20, pitch: {rng.uniform(300, 500):.2f}, samples: 40}}"
+    widths = (
+        random_widths(rng, pattern)
+        if pattern == "cylinder"
+        else {"strips_left": [3, 3], "strips_right": [3, 3]}
+    )
+    design = Design(curve, pattern, 5.0, widths)
+    config = tmp_path / "steep.yaml"
+    config.write_text(design.text(), encoding="utf-8")
+    assert main(["check", str(config)]) == 2
+    stderr = capsys.readouterr().err
+    found = re.search(r"fold angles that work: ([0-9]+)|the nearest: ([0-9]+) degrees", stderr)
+    assert found, stderr
+    angle = float(found[1] or found[2])
+    config.write_text(replace(design, fold=angle).text(), encoding="utf-8")
+    assert main(["check", str(config)]) == 0, capsys.readouterr().err
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_screen_is_the_ruling_test_at_every_degree(seed: int) -> None:
     """The vectorised screen equals width_limit, angle by angle (bad vertices and limits)."""

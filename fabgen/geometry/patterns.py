@@ -122,13 +122,17 @@ class _Retry:
         return said if works else said + self._narrower_at(clear)
 
     def _narrower_at(self, clear: np.ndarray) -> str:
-        """Narrower widths at the clear fold angle nearest the configured one, if any builds."""
+        """Narrower widths at the clear fold angle nearest the configured one, else at the
+        middle of the widest clear range, if any builds."""
         configured = np.degrees(self.fold_angle)
-        deg = int(min(clear, key=lambda d: (abs(d - configured), -d)))
-        for f in NARROWER:
-            widths = {k: _scaled(w, f) for k, w in self.widths.items()}
-            if self.refusal(np.radians(deg), widths) is None:
-                return f"; at {deg} degrees with {_said(widths)}, it builds"
+        nearest = int(min(clear, key=lambda d: (abs(d - configured), -d)))
+        runs = np.split(clear, np.nonzero(np.diff(clear) > 1)[0] + 1)
+        widest = max(runs, key=len)
+        for deg in dict.fromkeys([nearest, int(widest[len(widest) // 2])]):
+            for f in NARROWER:
+                widths = {k: _scaled(w, f) for k, w in self.widths.items()}
+                if self.refusal(np.radians(deg), widths) is None:
+                    return f"; at {deg} degrees with {_said(widths)}, it builds"
         return ""
 
     def widths_up_to(self, factor: float) -> str:
