@@ -42,8 +42,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     make.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     make.add_argument("--debug", action="store_true", help="show tracebacks")
-    check = sub.add_parser("check", help="validate a config and print the plan; write nothing")
+    check = sub.add_parser(
+        "check",
+        help="run every refusal make would (no solids, no sweep) and print the plan; "
+        "write nothing",
+    )
     check.add_argument("config", type=Path)
+    check.add_argument("-o", "--output", type=Path, help="output folder make would write to")
+    check.add_argument("--formats", help="comma-separated files make would write, as for make")
     check.add_argument("--debug", action="store_true", help="show tracebacks")
     new = sub.add_parser("new", help="write a commented starter config")
     new.add_argument("type", choices=PATTERN_TYPES, help="the pattern type")
@@ -134,22 +140,30 @@ def _strict_failures(r: dict) -> list[str]:
     return reasons
 
 
-def _plan_text(plan) -> str:
+def _plan_text(plan, files: list[str], target: Path) -> str:
+    """What ``fabgen check`` prints: the design, its sheets and the files ``make`` writes."""
     c = plan.loaded.config
     cp = plan.cp
-    return "\n".join(
-        [
-            f"fabgen check: {plan.loaded.path} is valid",
-            f"  name {plan.loaded.name}, curve {c.curve.type} with {len(plan.points) - 1} segments",
-            f"  pattern {c.pattern.type}: "
-            + ", ".join(f"{k} {v}" for k, v in c.pattern.model_dump().items() if k != "type"),
-            f"  {cp.n_faces} panels in {cp.n_sheets} sheet(s), {cp.n_vertices} vertices, "
-            f"{c.motion.steps} motion states",
-            f"  would write to {plan.loaded.output_dir}: {plan.loaded.name}.fold, "
-            f"{plan.loaded.name}_cp.svg, report.json",
-        ]
-        + [f"  warning: {w}" for w in plan.warnings]
-    )
+    lines = [
+        f"fabgen check: {plan.loaded.path} is valid",
+        f"  name {plan.loaded.name}, curve {c.curve.type} with {len(plan.points) - 1} segments",
+        f"  pattern {c.pattern.type}: "
+        + ", ".join(f"{k} {v}" for k, v in c.pattern.model_dump().items() if k != "type"),
+        f"  {cp.n_faces} panels in {cp.n_sheets} sheet(s), {cp.n_vertices} vertices, "
+        f"{c.motion.steps} motion states",
+    ]
+    made = plan.fabrication
+    if made is not None:
+        import math
+
+        sheets = "" if made.layout is None else f", {made.layout.n_sheets} laser sheet(s)"
+        lines.append(
+            f"  {c.fabrication.thickness:g} mm panels ({c.fabrication.hinge}), trimmed to fold "
+            f"{math.degrees(made.cap):.4g} deg at most{sheets}"
+        )
+        lines += [f"  NOT BUILDABLE: {p}" for p in made.problems]
+    lines.append(f"  would write to {target}: {', '.join(files)}")
+    return "\n".join(lines + [f"  warning: {w}" for w in plan.warnings])
 
 
 def _open_report(path: Path) -> None:
@@ -287,7 +301,7 @@ def _run(args: argparse.Namespace) -> int:
     from fabgen.config import ConfigError, load_config
     from fabgen.geometry.errors import GeometryError
     from fabgen.kinematics.degree4 import KinematicsError
-    from fabgen.pipeline import build, make
+    from fabgen.pipeline import make, planned_files, preflight
 
     try:
         loaded = load_config(args.config)
@@ -295,12 +309,14 @@ def _run(args: argparse.Namespace) -> int:
         print(str(err), file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        if args.command == "check":
-            print(_plan_text(build(loaded)))
-            return EXIT_OK
         formats = _formats(args.formats) if args.formats else None
         if formats is False:
             return EXIT_BAD_INPUT
+        if args.command == "check":
+            plan = preflight(loaded, formats=formats)
+            files = planned_files(loaded, formats, plan)
+            print(_plan_text(plan, files, args.output or loaded.output_dir))
+            return EXIT_OK
         progress = None if args.quiet else _Progress(sys.stderr)
         result = make(loaded, args.output, progress, formats=formats)
         if progress:

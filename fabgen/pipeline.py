@@ -8,7 +8,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -42,16 +42,25 @@ from fabgen.kinematics.degree4 import KinematicsError
 from fabgen.kinematics.motion import FoldedStates
 from fabgen.verify import fold_figures, model_proportions, read_fold_text, tolerance_warnings
 
+if TYPE_CHECKING:  # the fabrication modules load shapely and scipy: only where needed
+    from fabgen.fabrication.glue import GlueSides
+    from fabgen.fabrication.layout import SheetLayout
+    from fabgen.fabrication.panels import PanelSolids
+
 __all__ = [
+    "FABRICATION_FORMATS",
     "MOTION_RANGE_DEG",
+    "Fabrication",
     "Plan",
     "Result",
     "SampledCurve",
     "build",
     "build_pattern",
     "dense_curve",
+    "fabrication_plan",
     "kinematics_refusal",
     "make",
+    "planned_files",
     "preflight",
     "sample_curve",
     "sampled_curve",
@@ -74,6 +83,8 @@ class Plan:
     warnings: list[str]
     timings: dict[str, float] = field(default_factory=dict)
     figures: dict[str, Any] = field(default_factory=dict)
+    #: the thick panels and sheets, checked (:func:`fabrication_plan`); None until then
+    fabrication: Fabrication | None = None
 
     @cached_property
     def dense(self) -> np.ndarray:
@@ -149,12 +160,18 @@ def sample_curve(loaded: LoadedConfig) -> tuple[np.ndarray, list[str]]:
 
 
 def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
-    """Build the pattern and its motion in memory.
+    """Build the pattern and its motion (``motion.steps`` states) in memory.
 
     Raises:
         GeometryError: the design cannot be built as configured (also where the
             kinematics refuses the pattern: :func:`kinematics_refusal`).
     """
+    return _build(loaded, progress, whole_motion=True)
+
+
+def _build(loaded: LoadedConfig, progress: Progress | None, whole_motion: bool) -> Plan:
+    """:func:`build`; without ``whole_motion`` only the designed state is folded (every
+    kinematic refusal comes from the fold coefficients, the same for one state or many)."""
     timings: dict[str, float] = {}
     with _timed(timings, "curve", progress):
         sampled = sampled_curve(loaded)
@@ -164,9 +181,13 @@ def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
         warnings += _alternation_warnings(loaded, built.frames)
     cp = built.cp
     with _timed(timings, "kinematics", progress):
-        lo, hi = MOTION_RANGE_DEG
-        sign = np.sign(cp.fold_angle[cp.driver_edge])
-        angles = sign * np.radians(np.linspace(lo, hi, loaded.config.motion.steps))
+        driver = cp.fold_angle[cp.driver_edge]
+        if whole_motion:
+            lo, hi = MOTION_RANGE_DEG
+            steps = loaded.config.motion.steps
+            angles = np.sign(driver) * np.radians(np.linspace(lo, hi, steps))
+        else:
+            angles = np.array([driver])
         try:
             folded = fold_structure(cp, angles)
         except KinematicsError as err:
@@ -174,13 +195,29 @@ def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
     return Plan(loaded, points, cp, folded, warnings, timings, built.figures)
 
 
-def preflight(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
-    """Every refusal ``make`` would raise that needs no solids, without writing anything.
+def preflight(
+    loaded: LoadedConfig, progress: Progress | None = None, formats: list[str] | None = None
+) -> Plan:
+    """Every refusal ``make`` would raise, in the order it meets them, without writing a
+    file or building a solid: curve, rulings, widths, slivers, kinematics; then for the
+    fabrication formats the thick panels, and for ``dxf`` the laser layout and the cut
+    contours (:func:`fabrication_plan`).
+
+    Args:
+        formats: the files ``make`` would write; default ``output.formats`` of the config.
+
+    Returns:
+        The plan, with only the designed state folded (``folded`` holds one state) and its
+        :attr:`Plan.fabrication` where the formats need one.
 
     Raises:
         GeometryError: the first design refusal, as ``make`` would raise it.
     """
-    return build(loaded, progress)
+    plan = _build(loaded, progress, whole_motion=False)
+    wanted = set(formats or loaded.config.output.formats)
+    if wanted & FABRICATION_FORMATS:
+        plan.fabrication = fabrication_plan(plan, wanted, progress)
+    return plan
 
 
 #: A model farther than this many times its size from the origin, or with panels this many
@@ -291,6 +328,8 @@ def make(
     target = Path(output_dir) if output_dir is not None else loaded.output_dir
     name = loaded.name
     formats = set(formats or loaded.config.output.formats)
+    if formats & FABRICATION_FORMATS:  # its refusals before anything is swept or written
+        plan.fabrication = fabrication_plan(plan, formats, progress)
     timings = plan.timings
     with staged_output(target) as stage:
         with _timed(timings, "fold", progress):
@@ -322,21 +361,51 @@ def make(
 FABRICATION_FORMATS = {"dxf", "step", "stl", "html"}
 
 
-def fabricate(
-    plan: Plan, stage: Path, formats: set[str], progress: Progress | None = None
-) -> dict[str, Any]:
-    """Thick panels, their interference over the motion, and the files to make them.
+@dataclass
+class Fabrication:
+    """The thick panels as made and their laser sheets, checked; nothing swept or written.
 
-    Returns:
-        The report's fabrication figures.
+    Attributes:
+        coefficients: ``(e,) float``: :func:`structure_coefficients`, signed so that
+            positive folds are the structure's.
+        glue: the wedges at glue lines up to ``wanted`` (independent of the thickness).
+        gap: mm, the hinge gap (0 for a scored sheet).
+        wanted: rad, the driver fold the panels should be trimmed for (:func:`max_fold_deg`).
+        panels: the panels as made (:func:`fabgen.fabrication.made.build_panels`).
+        cap: rad, the driver fold they are trimmed for.
+        layout: the laser sheets (:func:`fabgen.export.dxf.laser_layout`); None without dxf.
+        contours: :func:`fabgen.export.dxf.cut_contours` (None where pieces are cut whole).
+        problems: what makes the design unbuildable without a sweep (a trim short of the
+            designed fold), as ``make``'s verdict will find it.
+    """
+
+    coefficients: np.ndarray
+    glue: GlueSides
+    gap: float
+    wanted: float
+    panels: PanelSolids
+    cap: float
+    layout: SheetLayout | None = None
+    contours: list | None = None
+    problems: list[str] = field(default_factory=list)
+
+
+def fabrication_plan(
+    plan: Plan, formats: set[str], progress: Progress | None = None
+) -> Fabrication:
+    """The refusals of the thick panels and (with ``dxf``) of the laser sheets, as ``make``
+    and ``check`` both meet them: panels that keep no back, a piece that overlaps itself in
+    the plane or does not fit the sheet, no room for a parts list, cut contours that run
+    into each other. Warnings (a ``max_fold_angle`` the trim cannot reach) go to the plan's.
+
+    Raises:
+        GeometryError: the first of them.
     """
     from fabgen.fabrication.glue import UNFOLD_FLOOR_DEG, glue_sides
-    from fabgen.fabrication.interference import to_report
     from fabgen.fabrication.made import build_panels, refuse_vanishing_backs
-    from fabgen.fabrication.verdict import verdict
 
     fab = plan.loaded.config.fabrication
-    cp, name, timings = plan.cp, plan.loaded.name, plan.timings
+    cp, timings = plan.cp, plan.timings
     sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
     gap = 0.0 if fab.hinge == "scored" else fab.hinge_gap
     wanted = np.radians(max_fold_deg(fab))
@@ -344,38 +413,148 @@ def fabricate(
         coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
         # the wedges at glue lines do not depend on the thickness: sampled once
         glue = glue_sides(cp, motion_solver(cp), wanted, low=np.radians(UNFOLD_FLOOR_DEG))
-
-        def make_panels(thickness: float):
-            return build_panels(cp, coeff, thickness, gap, wanted, fab.hinge, glue)
-
-        panels, cap = make_panels(fab.thickness)
+        panels, cap = build_panels(cp, coeff, fab.thickness, gap, wanted, fab.hinge, glue)
         refuse_vanishing_backs(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap, fab.kerf)
-    figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
+    made = Fabrication(coeff, glue, gap, wanted, panels, cap)
     if cap < wanted and fab.max_fold_angle is not None:
         plan.warnings.append(_cap_warning(plan, coeff, gap, cap, glue))
+    made.problems += _short_trim(plan, made)
+    if "dxf" in formats:
+        _lay_out_sheets(plan, made, progress)
+    return made
+
+
+def _lay_out_sheets(plan: Plan, made: Fabrication, progress: Progress | None) -> None:
+    """The laser layout and the cut contours of ``made``, checked (sets both)."""
+    from fabgen.export.dxf import cut_contours, laser_layout
+
+    fab = plan.loaded.config.fabrication
+    with _timed(plan.timings, "layout", progress):
+        made.layout = laser_layout(
+            plan.cp, list(fab.sheet), fab.kerf, fab.hinge, fab.labels, made.panels
+        )
+        made.contours = cut_contours(plan.cp, made.layout, fab.hinge, made.panels)
+
+
+def _short_trim(plan: Plan, made: Fabrication) -> list[str]:
+    """The trim short of the designed fold: every mountain crease then closes past its trim
+    in the designed state, which ``make``'s sweep finds (the hinge rule) and calls
+    unbuildable; said here without the sweep, with the thickness the trim can reach it at."""
+    from fabgen.fabrication.verdict import cap_reaching_thickness
+
+    cp, fab = plan.cp, plan.loaded.config.fabrication
+    designed = abs(float(cp.fold_angle[cp.driver_edge]))
+    if made.cap >= designed - 1e-9 or not np.any(cp.assignment == "M"):
+        return []
+    thinner = cap_reaching_thickness(
+        cp, made.coefficients, made.gap, designed, fab.thickness, made.glue
+    )
+    fix = (
+        f"{thinner:g} mm panels can be trimmed for it"
+        if thinner is not None
+        else "no thinner panels tried can be trimmed for it"
+    )
+    return [
+        f"fabrication.thickness: {fab.thickness:g} mm panels can be trimmed for "
+        f"{np.degrees(made.cap):.1f} degrees of fold at most, short of the designed "
+        f"{np.degrees(designed):.4g}, so they collide in the designed state ({fix})"
+    ]
+
+
+def fabricate(
+    plan: Plan, stage: Path, formats: set[str], progress: Progress | None = None
+) -> dict[str, Any]:
+    """Interference of the thick panels (:attr:`Plan.fabrication`, computed here if the
+    plan has none) over the motion, the verdict, and the files to make them.
+
+    Returns:
+        The report's fabrication figures.
+    """
+    from fabgen.fabrication.interference import to_report
+    from fabgen.fabrication.made import build_panels
+    from fabgen.fabrication.verdict import verdict
+
+    if plan.fabrication is None:
+        plan.fabrication = fabrication_plan(plan, formats, progress)
+    made = plan.fabrication
+    fab = plan.loaded.config.fabrication
+    cp, name, timings = plan.cp, plan.loaded.name, plan.timings
+
+    def make_panels(thickness: float):
+        return build_panels(
+            cp, made.coefficients, thickness, made.gap, made.wanted, fab.hinge, made.glue
+        )
+
+    figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(made.cap))}
     with _timed(timings, "interference", progress):
-        result = _sweep_motion(plan, panels, np.abs(plan.folded.motion.driver_angle))
+        result = _sweep_motion(plan, made.panels, np.abs(plan.folded.motion.driver_angle))
         sweep_report = to_report(result)
         judged = verdict(
             cp,
             result,
             fab.thickness,
-            float(np.degrees(cap)),
+            float(np.degrees(made.cap)),
             lambda t: make_panels(t)[0],
         )
     figures.update(judged.to_report())
     figures.update(_interference_figures(sweep_report, result))
     if formats & {"step", "stl"} and fab.hinge != "scored":  # a scored sheet is not printed
-        _write_solids(plan, stage, formats, panels, progress)
+        _write_solids(plan, stage, formats, made.panels, progress)
     if "dxf" in formats:
-        from fabgen.export.dxf import laser_layout, write_laser_files
+        from fabgen.export.dxf import write_laser_files
 
+        if made.layout is None:  # a plan checked without dxf
+            _lay_out_sheets(plan, made, progress)
         with _timed(timings, "dxf", progress):
-            layout = laser_layout(cp, list(fab.sheet), fab.kerf, fab.hinge, fab.labels, panels)
             write_laser_files(
-                stage, cp, layout, name, hinge=fab.hinge, labels=fab.labels, panels=panels
+                stage,
+                cp,
+                made.layout,
+                name,
+                hinge=fab.hinge,
+                labels=fab.labels,
+                panels=made.panels,
+                contours=made.contours,
             )
     return figures
+
+
+def planned_files(
+    loaded: LoadedConfig, formats: list[str] | None = None, plan: Plan | None = None
+) -> list[str]:
+    """The names of the files ``make`` writes for a config, sorted.
+
+    Args:
+        formats: as for :func:`make`; default ``output.formats`` of the config.
+        plan: a :func:`preflight` (or :func:`make`) plan of the config, whose laser layout
+            gives the number of sheets; without it (or its layout) one is made here.
+
+    Raises:
+        GeometryError: as :func:`preflight`, where the sheets must be laid out to count them.
+    """
+    wanted = set(formats or loaded.config.output.formats)
+    name, hinge = loaded.name, loaded.config.fabrication.hinge
+    singles = {
+        "fold": [f"{name}.fold"],
+        "svg": [f"{name}_cp.svg"],
+        "png": [f"{name}_motion.png"],
+        "gif": [f"{name}_motion.gif"],
+        "json": ["report.json"],
+        "html": ["report.html"],
+    }
+    if hinge != "scored":  # a scored sheet is not printed
+        singles["step"] = [f"{name}.step", f"{name}_flat.step"]
+        singles["stl"] = [f"{name}_flat.stl", f"{name}_folded.stl"]
+    files = [f for kind in wanted for f in singles.get(kind, [])]
+    if "dxf" in wanted:
+        if plan is None or plan.fabrication is None or plan.fabrication.layout is None:
+            plan = preflight(loaded, formats=sorted(wanted))
+        assert plan.fabrication is not None and plan.fabrication.layout is not None
+        kinds = ("sheet", "membrane") if hinge == "membrane" else ("sheet",)
+        for kind in kinds:
+            for i in range(plan.fabrication.layout.n_sheets):
+                files += [f"{name}_{kind}_{i + 1:02d}.dxf", f"{name}_{kind}_{i + 1:02d}.svg"]
+    return sorted(files)
 
 
 def _sweep_motion(plan: Plan, panels, angles: np.ndarray):

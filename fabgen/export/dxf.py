@@ -81,6 +81,7 @@ __all__ = [
     "PERF_DASH",
     "SheetDrawing",
     "Stroke",
+    "cut_contours",
     "dxf_document",
     "dxf_text",
     "laser_layout",
@@ -211,6 +212,7 @@ def sheet_drawings(
     panels: PanelSolids | None = None,
     cut_panels: bool | None = None,
     mountain: Literal["perforate", "score"] = "perforate",
+    contours: list[list[Polygon]] | None = None,
 ) -> tuple[list[SheetDrawing], list[SheetDrawing]]:
     """What goes on every laser sheet (and every membrane sheet).
 
@@ -224,6 +226,8 @@ def sheet_drawings(
             cut); needed when panels are cut.
         cut_panels: cut every panel on its own; default for ``membrane`` and ``none``.
         mountain: ``perforate`` (default) or ``score`` (whole lines, from the back).
+        contours: :func:`cut_contours` of these arguments, if the caller has checked them
+            already (computed here otherwise).
 
     Returns:
         The sheets (``<name>_sheet_NN``) and, for ``membrane``, the membrane sheets
@@ -243,15 +247,8 @@ def sheet_drawings(
     kerf = layout.kerf
     topo = topology(cp.faces, cp.n_vertices)
     side_assign = cp.assignment[_edge_index(cp.edges, topo.edges)][topo.face_edges]
-    if cut_panels:
-        assert panels is not None
-        bad = np.flatnonzero(degenerate_panels(panels))
-        if len(bad):
-            raise GeometryError(
-                "fabrication.thickness",
-                f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the "
-                "back face vanishes; use thinner panels or a smaller max_fold_angle",
-            )
+    if cut_panels and contours is None:
+        contours = cut_contours(cp, layout, hinge, panels, cut_panels)
     xy_all, _ = layout.vertex_positions(cp)
     sheets: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]
     membranes: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]
@@ -265,16 +262,12 @@ def sheet_drawings(
             membranes[place.sheet] += _membrane_strokes(faces, back, outline, panels, labels)
         if cut_panels:
             assert panels is not None
-            if hinge == "membrane":
-                out += _panel_strokes(
-                    cp, faces, back, panels, kerf, _seen_from_back(side_assign), labels, topo,
-                    listed[place.sheet],
-                )  # fmt: skip
-            else:
-                out += _panel_strokes(
-                    cp, faces, place, panels, kerf, side_assign, labels, topo,
-                    listed[place.sheet],
-                )  # fmt: skip
+            assert contours is not None
+            placed = back if hinge == "membrane" else place
+            sides = _seen_from_back(side_assign) if hinge == "membrane" else side_assign
+            out += _panel_strokes(
+                cp, faces, placed, panels, contours[k], sides, labels, topo, listed[place.sheet]
+            )
             continue
         out += _crease_strokes(cp, faces, xy_all, mountain)
         if labels:
@@ -464,31 +457,17 @@ def _panel_strokes(
     faces: np.ndarray,
     place,
     panels: PanelSolids,
-    kerf: float,
+    contours: list[Polygon],
     side_assign: np.ndarray,
     labels: bool,
     topo,
     listed: list[PartsEntry],
 ) -> list[Stroke]:
-    """Every panel of a piece cut on its own, with its id and a fold mark on each crease.
+    """Every panel of a piece cut on its own (its ``contours``, from :func:`cut_contours`),
+    with its id and a fold mark on each crease.
 
     The panels too small for their id are added to ``listed``.
     """
-    contours = []
-    for f in faces:
-        back = Polygon(panels.vertices[f, 4:, :2])
-        contours.append(place.apply_polygon(kerf_offset(back, kerf)))
-    arr = np.array(contours, dtype=object)
-    tree = shapely.STRtree(arr)
-    i, j = tree.query(arr, predicate="intersects")
-    hit = i < j
-    if np.any(hit):
-        a, b = int(faces[i[hit][0]]), int(faces[j[hit][0]])
-        raise GeometryError(
-            "fabrication.hinge_gap",
-            f"the cut contours of panels {a} and {b} run into each other: with panels cut one "
-            f"by one the hinge gap must be wider than the kerf ({kerf:g} mm)",
-        )
     cuts = [s for contour in contours for s in _contour_strokes(contour, "CUT")]
     if not labels:
         return cuts
@@ -497,6 +476,66 @@ def _panel_strokes(
     found = place_labels(quads.reshape(len(faces), 4, 2), letters, faces)
     listed += _entries(faces, found, topo)
     return [Stroke("ENGRAVE", p) for panel in found.strokes for p in panel] + cuts
+
+
+def cut_contours(
+    cp: CreasePattern,
+    layout: SheetLayout,
+    hinge: Literal["membrane", "scored", "flexure", "none"] = "membrane",
+    panels: PanelSolids | None = None,
+    cut_panels: bool | None = None,
+) -> list[list[Polygon]] | None:
+    """The kerf-compensated cut contour of every panel as placed on its sheet, checked: the
+    refusals of :func:`sheet_drawings`, which need no drawing.
+
+    Args:
+        cp, layout, hinge, panels, cut_panels: as for :func:`sheet_drawings`.
+
+    Returns:
+        Per piece of the layout, one polygon (mm, on the sheet) per panel in piece order;
+        None where panels are not cut one by one (the pieces are cut whole).
+
+    Raises:
+        ValueError: panels cut without ``panels``.
+        GeometryError: a panel too thick to keep a back face, or two panel contours that
+            run into each other after the kerf offset (the hinge gap is not wider than the
+            kerf).
+    """
+    if not _cuts_panels(hinge, cut_panels):
+        return None
+    if panels is None:
+        raise ValueError("cutting panels needs the panel solids (panels=...)")
+    bad = np.flatnonzero(degenerate_panels(panels))
+    if len(bad):
+        raise GeometryError(
+            "fabrication.thickness",
+            f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the "
+            "back face vanishes; use thinner panels or a smaller max_fold_angle",
+        )
+    out = []
+    for faces, place in zip(layout.pieces, layout.placements, strict=True):
+        placed = _FromBack(place, layout.sheet_size[0]) if hinge == "membrane" else place
+        contours = [
+            placed.apply_polygon(kerf_offset(Polygon(panels.vertices[f, 4:, :2]), layout.kerf))
+            for f in faces
+        ]
+        _refuse_touching(contours, faces, layout.kerf)
+        out.append(contours)
+    return out
+
+
+def _refuse_touching(contours: list[Polygon], faces: np.ndarray, kerf: float) -> None:
+    """Refuse panel contours of one piece that run into each other (hinge gap <= kerf)."""
+    arr = np.array(contours, dtype=object)
+    i, j = shapely.STRtree(arr).query(arr, predicate="intersects")
+    hit = i < j
+    if np.any(hit):
+        a, b = int(faces[i[hit][0]]), int(faces[j[hit][0]])
+        raise GeometryError(
+            "fabrication.hinge_gap",
+            f"the cut contours of panels {a} and {b} run into each other: with panels cut one "
+            f"by one the hinge gap must be wider than the kerf ({kerf:g} mm)",
+        )
 
 
 def _parts_list(
@@ -768,6 +807,7 @@ def write_laser_files(
     cut_panels: bool | None = None,
     mountain: Literal["perforate", "score"] = "perforate",
     svg: bool = True,
+    contours: list[list[Polygon]] | None = None,
 ) -> list[Path]:
     """Write ``<name>_sheet_NN.dxf`` and ``<name>_membrane_NN.dxf`` (and their ``.svg``).
 
@@ -780,7 +820,7 @@ def write_laser_files(
 
     directory = Path(directory)
     sheets, membranes = sheet_drawings(
-        cp, layout, name, hinge, labels, panels, cut_panels, mountain
+        cp, layout, name, hinge, labels, panels, cut_panels, mountain, contours
     )
     written = []
     for d in sheets:

@@ -12,21 +12,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from fabgen.fabrication.glue import GlueSides
-from fabgen.fabrication.interference import (
-    InterferenceResult,
-    StateResult,
-    free_runs,
-    prepare,
-    sweep_state,
-    worst_pair,
-)
 from fabgen.fabrication.panels import PanelSolids, face_transforms, trim_cap
 from fabgen.geometry.mesh import CreasePattern
+
+if TYPE_CHECKING:  # the sweep needs manifold3d; the trim (fabgen check) must not load it
+    from fabgen.fabrication.interference import InterferenceResult, StateResult
 
 __all__ = [
     "Verdict",
@@ -47,6 +42,8 @@ BISECTIONS = 8
 
 def designed_state(cp: CreasePattern, panels: PanelSolids) -> StateResult:
     """The collisions of ``panels`` in the designed state (no clearance search)."""
+    from fabgen.fabrication.interference import prepare, sweep_state
+
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
     designed = abs(float(cp.fold_angle[cp.driver_edge]))
     return sweep_state(
@@ -121,6 +118,8 @@ def cap_reaching_thickness(
 
 def free_runs_deg(result: InterferenceResult) -> list[tuple[float, float]]:
     """Runs of consecutive swept states without a collision, ``(lo, hi)`` in degrees."""
+    from fabgen.fabrication.interference import free_runs
+
     order = np.argsort(result.angles_deg, kind="stable")
     angles = result.angles_deg[order]
     return [(float(angles[i]), float(angles[j])) for i, j in free_runs(~result.collides[order])]
@@ -159,6 +158,8 @@ class Verdict:
 def designed_collision(result: InterferenceResult) -> dict[str, Any] | None:
     """The designed state's worst collision in the sweep (which holds that state):
     ``{"faces", "kind", "overlap_mm3", "pairs"}``; None where it is collision-free."""
+    from fabgen.fabrication.interference import worst_pair
+
     (state,) = np.flatnonzero(result.angles_deg == result.designed_angle_deg)
     rows = result.colliding_pairs[:, 0] == state
     if not rows.any():
