@@ -44,8 +44,7 @@ def _parser() -> argparse.ArgumentParser:
     make.add_argument("--debug", action="store_true", help="show tracebacks")
     check = sub.add_parser(
         "check",
-        help="run every refusal make would (no solids, no sweep) and print the plan; "
-        "write nothing",
+        help="run every refusal make would (no solids, no sweep) and print the plan; write nothing",
     )
     check.add_argument("config", type=Path)
     check.add_argument("-o", "--output", type=Path, help="output folder make would write to")

@@ -45,11 +45,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-import ezdxf
-import ezdxf.units
 import numpy as np
 import shapely
-from ezdxf.sections.classes import REQ_R2004, REQUIRED_CLASSES
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
@@ -681,6 +678,8 @@ def laser_layout(
 @contextmanager
 def _fixed_metadata() -> Iterator[None]:
     """Fixed dates and GUIDs in the header, so that equal inputs give equal files."""
+    import ezdxf  # here, not at the top: the layout checks (fabgen check) need no ezdxf
+
     before = ezdxf.options.write_fixed_meta_data_for_testing
     ezdxf.options.write_fixed_meta_data_for_testing = True
     try:
@@ -691,6 +690,9 @@ def _fixed_metadata() -> Iterator[None]:
 
 def _new_document(drawing: SheetDrawing):
     """An ezdxf document of one sheet (R2010, mm) with its layers and no entities yet."""
+    import ezdxf
+    import ezdxf.units
+
     with _fixed_metadata():  # ezdxf stamps its creation time into the file
         doc = ezdxf.new("R2010", units=ezdxf.units.MM)
     doc.header["$INSUNITS"] = ezdxf.units.MM
@@ -783,6 +785,8 @@ def _register_classes(doc) -> None:
     the string hash, i.e. ``PYTHONHASHSEED``, so two runs could write different bytes.
     Registered here first, the fixed list and then the types sorted, ezdxf adds nothing.
     """
+    from ezdxf.sections.classes import REQ_R2004, REQUIRED_CLASSES
+
     for name in REQUIRED_CLASSES.get(doc.dxfversion, REQ_R2004):
         doc.classes.add_class(name)
     for name in sorted(doc.entitydb.dxf_types_in_use()):
