@@ -518,6 +518,55 @@ def time_make(config: Path, out: Path, skip_step: bool) -> float:
     return time.perf_counter() - start
 
 
+#: Panel counts at which ``fabgen check`` is timed (the issue: under 2 s at 1,000).
+CHECK_SIZES = (1000, 10000)
+
+
+def time_check(sizes: tuple[int, ...] = CHECK_SIZES, runs: int = 3) -> list[dict[str, Any]]:
+    """Wall time of the whole ``fabgen check`` command (a fresh interpreter: imports, config,
+    pattern, designed state, thick panels, laser layout and cut contours, every format) on
+    the benchmark design of each size; the median of ``runs``, one at a time."""
+    out = []
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    code = "import sys; from fabgen.cli import main; sys.exit(main(sys.argv[1:]))"
+    with tempfile.TemporaryDirectory(prefix="fabgen-check-") as tmp:
+        for n in sizes:
+            config = Path(tmp) / f"bench_{design(n)['panels']}.yaml"
+            config.write_text(config_yaml(n), encoding="utf-8")
+            seconds, status = [], 0
+            for _ in range(runs):
+                start = time.perf_counter()
+                proc = subprocess.run(
+                    [sys.executable, "-c", code, "check", str(config), "-o", str(Path(tmp) / "o")],
+                    capture_output=True,
+                    text=True,
+                    env=env,
+                )
+                seconds.append(time.perf_counter() - start)
+                status = status or proc.returncode
+            out.append(
+                {
+                    "panels": design(n)["panels"],
+                    "check_s": statistics.median(seconds),
+                    "all_s": seconds,
+                    "status": status,
+                }
+            )
+    return out
+
+
+def check_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """One line per size: the ``fabgen check`` wall time."""
+    lines = []
+    for r in rows:
+        each = ", ".join(f"{x:.2f}" for x in r["all_s"])
+        lines.append(
+            f"- `fabgen check` ({r['panels']} panels, whole command in a fresh process, median "
+            f"of {len(r['all_s'])}): {r['check_s']:.2f} s (runs {each}; exit status {r['status']})"
+        )
+    return lines
+
+
 def child(
     panels: int,
     runs: int,
@@ -824,6 +873,9 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="do not also time fabgen.pipeline.make end to end (sizes with ratios)",
     )
+    ap.add_argument(
+        "--check", action="store_true", help="time only the fabgen check command (1,000, 10,000)"
+    )
     ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--child-make", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--child-runs", type=int, default=1, help=argparse.SUPPRESS)
@@ -836,6 +888,10 @@ def main(argv: list[str] | None = None) -> int:
                     not args.no_memory and not args.quick, profile,
                     args.child_make)  # fmt: skip
         print("BENCH-JSON " + json.dumps(res))
+        return 0
+
+    if args.check:
+        print("\n".join(check_lines(time_check(runs=args.runs))))
         return 0
 
     sizes = [100] if args.quick else [int(s) for s in args.sizes.split(",") if s.strip()]
@@ -873,6 +929,8 @@ def main(argv: list[str] | None = None) -> int:
     ]
     body = legend + [""] + tables(results)
     ratios = ratio_lines(results)
+    if not args.quick:  # the pre-flight, after the stages (one process at a time)
+        ratios += check_lines(time_check(runs=args.runs))
     text = "\n".join(["", *body, "", "Ratios (same run, same panels and states):", "", *ratios,
                       "", "Designs and details:", "", *notes(results), ""])  # fmt: skip
     print(text)

@@ -28,7 +28,7 @@ from fabgen.geometry.curves import (
     resample_polyline,
 )
 from fabgen.geometry.errors import GeometryError
-from fabgen.geometry.mesh import CreasePattern
+from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, build_zigzag
 from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
 from fabgen.geometry.strip import build_strip
@@ -85,6 +85,8 @@ class Plan:
     figures: dict[str, Any] = field(default_factory=dict)
     #: the thick panels and sheets, checked (:func:`fabrication_plan`); None until then
     fabrication: Fabrication | None = None
+    #: ``(e,)`` :func:`structure_coefficients` (unsigned), where the build worked them out
+    coefficients: np.ndarray | None = None
 
     @cached_property
     def dense(self) -> np.ndarray:
@@ -180,19 +182,39 @@ def _build(loaded: LoadedConfig, progress: Progress | None, whole_motion: bool) 
         built = build_pattern(loaded, points, sampled.tangents)
         warnings += _alternation_warnings(loaded, built.frames)
     cp = built.cp
+    coefficients = None
     with _timed(timings, "kinematics", progress):
         driver = cp.fold_angle[cp.driver_edge]
-        if whole_motion:
-            lo, hi = MOTION_RANGE_DEG
-            steps = loaded.config.motion.steps
-            angles = np.sign(driver) * np.radians(np.linspace(lo, hi, steps))
-        else:
-            angles = np.array([driver])
         try:
-            folded = fold_structure(cp, angles)
+            if whole_motion:
+                lo, hi = MOTION_RANGE_DEG
+                steps = loaded.config.motion.steps
+                angles = np.sign(driver) * np.radians(np.linspace(lo, hi, steps))
+                folded = fold_structure(cp, angles)
+            elif cp.n_sheets == 1:
+                # one sheet folds by its coefficients (where every kinematic refusal comes
+                # from): worked out once, for the designed state and the thick panels
+                coefficients = structure_coefficients(cp)
+                folded = _designed_state(cp, coefficients)
+            else:  # glued sheets: their order and ratios are refused as make meets them
+                folded = fold_structure(cp, np.array([driver]))
         except KinematicsError as err:
             raise kinematics_refusal(cp, err) from err
-    return Plan(loaded, points, cp, folded, warnings, timings, built.figures)
+    plan = Plan(loaded, points, cp, folded, warnings, timings, built.figures)
+    plan.coefficients = coefficients
+    return plan
+
+
+def _designed_state(cp: CreasePattern, coefficients: np.ndarray) -> FoldedStates:
+    """The one-sheet pattern folded to its designed state by its fold ``coefficients``,
+    with its closure residual (:func:`fabgen.kinematics.motion.assemble`)."""
+    from fabgen.geometry.mesh import Motion
+    from fabgen.kinematics.motion import assemble
+
+    driver = np.array([cp.fold_angle[cp.driver_edge]])
+    fold = fold_angles(coefficients, driver)
+    verts, closure = assemble(cp, topology(cp.faces, cp.n_vertices), fold)
+    return FoldedStates(Motion(driver, verts, fold), closure)
 
 
 def preflight(
@@ -410,9 +432,13 @@ def fabrication_plan(
     gap = 0.0 if fab.hinge == "scored" else fab.hinge_gap
     wanted = np.radians(max_fold_deg(fab))
     with _timed(timings, "panels", progress):
-        coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
-        # the wedges at glue lines do not depend on the thickness: sampled once
-        glue = glue_sides(cp, motion_solver(cp), wanted, low=np.radians(UNFOLD_FLOOR_DEG))
+        # the fold angles without placing faces (worked out by the build, where it did)
+        unsigned = plan.coefficients
+        coeff = sign * (structure_coefficients(cp) if unsigned is None else unsigned)
+        # the wedges at glue lines do not depend on the thickness: sampled once; the
+        # solver works out the fold coefficients again, so only where there is glue
+        solve = motion_solver(cp) if len(cp.glue) else _no_glue_solver
+        glue = glue_sides(cp, solve, wanted, low=np.radians(UNFOLD_FLOOR_DEG))
         panels, cap = build_panels(cp, coeff, fab.thickness, gap, wanted, fab.hinge, glue)
         refuse_vanishing_backs(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap, fab.kerf)
     made = Fabrication(coeff, glue, gap, wanted, panels, cap)
@@ -422,6 +448,11 @@ def fabrication_plan(
     if "dxf" in formats:
         _lay_out_sheets(plan, made, progress)
     return made
+
+
+def _no_glue_solver(angles: np.ndarray):
+    """:func:`glue_sides` asks a pattern without glue for no motion."""
+    raise AssertionError("a pattern without glue line needs no motion for its glue sides")
 
 
 def _lay_out_sheets(plan: Plan, made: Fabrication, progress: Progress | None) -> None:
