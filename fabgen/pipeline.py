@@ -8,7 +8,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -17,6 +17,13 @@ from fabgen.export.fold import fold_document, fold_text
 from fabgen.export.report import write_report_json
 from fabgen.export.staging import staged_output
 from fabgen.export.svg import crease_pattern_svg
+from fabgen.fabrication_plan import (
+    Fabrication,
+    fabrication_plan,
+    flexure_strips_of,
+    lay_out_sheets,
+    max_fold_deg,
+)
 from fabgen.geometry.curves import (
     bspline_chords,
     bspline_evaluate,
@@ -35,17 +42,11 @@ from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.assembly import (
     fold_angles,
     fold_structure,
-    motion_solver,
     structure_coefficients,
 )
 from fabgen.kinematics.degree4 import KinematicsError
 from fabgen.kinematics.motion import FoldedStates
 from fabgen.verify import fold_figures, model_proportions, read_fold_text, tolerance_warnings
-
-if TYPE_CHECKING:  # the fabrication modules load shapely and scipy: only where needed
-    from fabgen.fabrication.glue import GlueSides
-    from fabgen.fabrication.layout import SheetLayout
-    from fabgen.fabrication.panels import PanelSolids
 
 __all__ = [
     "FABRICATION_FORMATS",
@@ -60,6 +61,7 @@ __all__ = [
     "fabrication_plan",
     "kinematics_refusal",
     "make",
+    "max_fold_deg",
     "planned_files",
     "preflight",
     "sample_curve",
@@ -383,115 +385,6 @@ def make(
 FABRICATION_FORMATS = {"dxf", "step", "stl", "html"}
 
 
-@dataclass
-class Fabrication:
-    """The thick panels as made and their laser sheets, checked; nothing swept or written.
-
-    Attributes:
-        coefficients: ``(e,) float``: :func:`structure_coefficients`, signed so that
-            positive folds are the structure's.
-        glue: the wedges at glue lines up to ``wanted`` (independent of the thickness).
-        gap: mm, the hinge gap (0 for a scored sheet).
-        wanted: rad, the driver fold the panels should be trimmed for (:func:`max_fold_deg`).
-        panels: the panels as made (:func:`fabgen.fabrication.made.build_panels`).
-        cap: rad, the driver fold they are trimmed for.
-        layout: the laser sheets (:func:`fabgen.export.dxf.laser_layout`); None without dxf.
-        contours: :func:`fabgen.export.dxf.cut_contours` (None where pieces are cut whole).
-        problems: what makes the design unbuildable without a sweep (a trim short of the
-            designed fold), as ``make``'s verdict will find it.
-    """
-
-    coefficients: np.ndarray
-    glue: GlueSides
-    gap: float
-    wanted: float
-    panels: PanelSolids
-    cap: float
-    layout: SheetLayout | None = None
-    contours: list | None = None
-    problems: list[str] = field(default_factory=list)
-
-
-def fabrication_plan(
-    plan: Plan, formats: set[str], progress: Progress | None = None
-) -> Fabrication:
-    """The refusals of the thick panels and (with ``dxf``) of the laser sheets, as ``make``
-    and ``check`` both meet them: panels that keep no back, a piece that overlaps itself in
-    the plane or does not fit the sheet, no room for a parts list, cut contours that run
-    into each other. Warnings (a ``max_fold_angle`` the trim cannot reach) go to the plan's.
-
-    Raises:
-        GeometryError: the first of them.
-    """
-    from fabgen.fabrication.glue import UNFOLD_FLOOR_DEG, glue_sides
-    from fabgen.fabrication.made import build_panels, refuse_vanishing_backs
-
-    fab = plan.loaded.config.fabrication
-    cp, timings = plan.cp, plan.timings
-    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
-    gap = 0.0 if fab.hinge == "scored" else fab.hinge_gap
-    wanted = np.radians(max_fold_deg(fab))
-    with _timed(timings, "panels", progress):
-        # the fold angles without placing faces (worked out by the build, where it did)
-        unsigned = plan.coefficients
-        coeff = sign * (structure_coefficients(cp) if unsigned is None else unsigned)
-        # the wedges at glue lines do not depend on the thickness: sampled once; the
-        # solver works out the fold coefficients again, so only where there is glue
-        solve = motion_solver(cp) if len(cp.glue) else _no_glue_solver
-        glue = glue_sides(cp, solve, wanted, low=np.radians(UNFOLD_FLOOR_DEG))
-        panels, cap = build_panels(cp, coeff, fab.thickness, gap, wanted, fab.hinge, glue)
-        refuse_vanishing_backs(cp, fold_angles(coeff, [cap])[0], fab.thickness, gap, fab.kerf)
-    made = Fabrication(coeff, glue, gap, wanted, panels, cap)
-    if cap < wanted and fab.max_fold_angle is not None:
-        plan.warnings.append(_cap_warning(plan, coeff, gap, cap, glue))
-    made.problems += _short_trim(plan, made)
-    if "dxf" in formats:
-        _lay_out_sheets(plan, made, progress)
-    return made
-
-
-def _no_glue_solver(angles: np.ndarray):
-    """:func:`glue_sides` asks a pattern without glue for no motion."""
-    raise AssertionError("a pattern without glue line needs no motion for its glue sides")
-
-
-def _lay_out_sheets(plan: Plan, made: Fabrication, progress: Progress | None) -> None:
-    """The laser layout and the cut contours of ``made``, checked (sets both)."""
-    from fabgen.export.dxf import cut_contours, laser_layout
-
-    fab = plan.loaded.config.fabrication
-    with _timed(plan.timings, "layout", progress):
-        made.layout = laser_layout(
-            plan.cp, list(fab.sheet), fab.kerf, fab.hinge, fab.labels, made.panels
-        )
-        made.contours = cut_contours(plan.cp, made.layout, fab.hinge, made.panels)
-
-
-def _short_trim(plan: Plan, made: Fabrication) -> list[str]:
-    """The trim short of the designed fold: every mountain crease then closes past its trim
-    in the designed state, which ``make``'s sweep finds (the hinge rule) and calls
-    unbuildable; said here without the sweep, with the thickness the trim can reach it at."""
-    from fabgen.fabrication.verdict import cap_reaching_thickness
-
-    cp, fab = plan.cp, plan.loaded.config.fabrication
-    designed = abs(float(cp.fold_angle[cp.driver_edge]))
-    if made.cap >= designed - 1e-9 or not np.any(cp.assignment == "M"):
-        return []
-    thinner = cap_reaching_thickness(
-        cp, made.coefficients, made.gap, designed, fab.thickness, made.glue
-    )
-    fix = (
-        f"{thinner:g} mm panels can be trimmed for it"
-        if thinner is not None
-        else "no thinner panels tried can be trimmed for it"
-    )
-    return [
-        f"fabrication.thickness: {fab.thickness:g} mm panels can be trimmed for "
-        f"{np.degrees(made.cap):.1f} degrees of fold at most, short of the designed "
-        f"{np.degrees(designed):.4g}, so they collide in the designed state ({fix})"
-    ]
-
-
 def fabricate(
     plan: Plan, stage: Path, formats: set[str], progress: Progress | None = None
 ) -> dict[str, Any]:
@@ -535,7 +428,7 @@ def fabricate(
         from fabgen.export.dxf import write_laser_files
 
         if made.layout is None:  # a plan checked without dxf
-            _lay_out_sheets(plan, made, progress)
+            lay_out_sheets(plan, made, progress)
         with _timed(timings, "dxf", progress):
             write_laser_files(
                 stage,
@@ -595,39 +488,20 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
     return sweep_motion(plan.cp, panels, angles, plan.folded.motion)
 
 
-def max_fold_deg(fab) -> float:
-    """Degrees the panels are trimmed for: ``max_fold_angle``, or by default as far as the
-    thickness allows up to ``DEFAULT_MAX_FOLD_DEG``."""
-    from fabgen.config.models import DEFAULT_MAX_FOLD_DEG
-
-    return DEFAULT_MAX_FOLD_DEG if fab.max_fold_angle is None else fab.max_fold_angle
-
-
-def _cap_warning(plan: Plan, coeff: np.ndarray, gap: float, cap: float, glue) -> str:
-    """The warning for a ``max_fold_angle`` the panels cannot be trimmed for, with the
-    largest thickness that can (checked by the trim itself)."""
-    from fabgen.fabrication.verdict import cap_reaching_thickness
-
-    fab = plan.loaded.config.fabrication
-    wanted = np.radians(fab.max_fold_angle)
-    thinner = cap_reaching_thickness(plan.cp, coeff, gap, wanted, fab.thickness, glue)
-    fix = f"{thinner:g} mm panels can be" if thinner is not None else "no thinner panels tried can"
-    return (
-        f"fabrication.max_fold_angle: {fab.thickness:g} mm panels can be trimmed for "
-        f"{np.degrees(cap):.1f} degrees of fold at most, not {fab.max_fold_angle:g} "
-        f"({fix} trimmed for {fab.max_fold_angle:g}; wider panels fold further too)"
-    )
-
-
 def _write_solids(plan: Plan, stage: Path, formats: set[str], panels, progress) -> None:
     """``<name>.step``/``_flat.step`` and ``<name>_flat.stl``/``_folded.stl``."""
     from fabgen.fabrication.panels import face_transforms, place_panels
-    from fabgen.fabrication.solids import flexure_strips, panel_names, sheet_colors
+    from fabgen.fabrication.solids import panel_names, sheet_colors
 
     cp, name, fab = plan.cp, plan.loaded.name, plan.loaded.config.fabrication
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
     designed = place_panels(panels, rot, tr)[0]
-    strips = flexure_strips(cp, panels, fab.hinge_layer) if fab.hinge == "flexure" else None
+    strips = None
+    if fab.hinge == "flexure":  # checked with the panels (fabrication_plan)
+        made = plan.fabrication
+        strips = made.strips if made is not None and made.strips is not None else None
+        if strips is None:
+            strips = flexure_strips_of(plan, panels)
     if "step" in formats:
         from fabgen.export.step import step_assembly_files
 

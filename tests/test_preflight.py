@@ -131,6 +131,7 @@ def refused_designs(rng: np.random.Generator) -> dict[str, str]:
         "small_sheet": helix_yaml("small", rng, sheet=[80, 60]),
         "gap_too_wide": helix_yaml("wide", rng, hinge_gap=10, thickness=2),
         "rulings": wavy,
+        "flexure_layer": helix_yaml("flex", rng, hinge="flexure", thickness=0.3),
     }
 
 
@@ -143,6 +144,7 @@ def refused_designs(rng: np.random.Generator) -> dict[str, str]:
         ("small_sheet", "fabrication.sheet"),
         ("gap_too_wide", "fabrication.hinge_gap"),
         ("rulings", "pattern.fold_angle"),
+        ("flexure_layer", "fabrication.hinge_layer"),  # make met it only after the sweep
     ],
 )
 def test_check_refuses_as_make_does(kind: str, key: str, tmp_path, capsys) -> None:
