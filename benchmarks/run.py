@@ -523,9 +523,10 @@ CHECK_SIZES = (1000, 10000)
 
 
 def time_check(sizes: tuple[int, ...] = CHECK_SIZES, runs: int = 3) -> list[dict[str, Any]]:
-    """Wall time of the whole ``fabgen check`` command (a fresh interpreter: imports, config,
-    pattern, designed state, thick panels, laser layout and cut contours, every format) on
-    the benchmark design of each size; the median of ``runs``, one at a time."""
+    """Wall and CPU time of the whole ``fabgen check`` command (a fresh interpreter: imports,
+    config, pattern, designed state, thick panels, laser layout and cut contours, every
+    format) on the benchmark design of each size; the medians of ``runs``, one at a time
+    (the CPU time, user + system, tells a shared machine's load apart)."""
     out = []
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     code = "import sys; from fabgen.cli import main; sys.exit(main(sys.argv[1:]))"
@@ -533,8 +534,9 @@ def time_check(sizes: tuple[int, ...] = CHECK_SIZES, runs: int = 3) -> list[dict
         for n in sizes:
             config = Path(tmp) / f"bench_{design(n)['panels']}.yaml"
             config.write_text(config_yaml(n), encoding="utf-8")
-            seconds, status = [], 0
+            seconds, cpu, status = [], [], 0
             for _ in range(runs):
+                used = resource.getrusage(resource.RUSAGE_CHILDREN)
                 start = time.perf_counter()
                 proc = subprocess.run(
                     [sys.executable, "-c", code, "check", str(config), "-o", str(Path(tmp) / "o")],
@@ -543,12 +545,15 @@ def time_check(sizes: tuple[int, ...] = CHECK_SIZES, runs: int = 3) -> list[dict
                     env=env,
                 )
                 seconds.append(time.perf_counter() - start)
+                now = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpu.append(now.ru_utime + now.ru_stime - used.ru_utime - used.ru_stime)
                 status = status or proc.returncode
             out.append(
                 {
                     "panels": design(n)["panels"],
                     "check_s": statistics.median(seconds),
                     "all_s": seconds,
+                    "cpu_s": statistics.median(cpu),
                     "status": status,
                 }
             )
@@ -562,7 +567,8 @@ def check_lines(rows: list[dict[str, Any]]) -> list[str]:
         each = ", ".join(f"{x:.2f}" for x in r["all_s"])
         lines.append(
             f"- `fabgen check` ({r['panels']} panels, whole command in a fresh process, median "
-            f"of {len(r['all_s'])}): {r['check_s']:.2f} s (runs {each}; exit status {r['status']})"
+            f"of {len(r['all_s'])}): {r['check_s']:.2f} s wall, {r['cpu_s']:.2f} s CPU (runs "
+            f"{each}; exit status {r['status']}; load {os.getloadavg()[0]:.1f})"
         )
     return lines
 
