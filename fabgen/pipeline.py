@@ -17,6 +17,13 @@ from fabgen.export.fold import fold_document, fold_text
 from fabgen.export.report import write_report_json
 from fabgen.export.staging import staged_output
 from fabgen.export.svg import crease_pattern_svg
+from fabgen.fabrication_plan import (
+    Fabrication,
+    fabrication_plan,
+    flexure_strips_of,
+    lay_out_sheets,
+    max_fold_deg,
+)
 from fabgen.geometry.curves import (
     bspline_chords,
     bspline_evaluate,
@@ -28,14 +35,13 @@ from fabgen.geometry.curves import (
     resample_polyline,
 )
 from fabgen.geometry.errors import GeometryError
-from fabgen.geometry.mesh import CreasePattern
+from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, build_zigzag
 from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.assembly import (
     fold_angles,
     fold_structure,
-    motion_solver,
     structure_coefficients,
 )
 from fabgen.kinematics.degree4 import KinematicsError
@@ -43,15 +49,20 @@ from fabgen.kinematics.motion import FoldedStates
 from fabgen.verify import fold_figures, model_proportions, read_fold_text, tolerance_warnings
 
 __all__ = [
+    "FABRICATION_FORMATS",
     "MOTION_RANGE_DEG",
+    "Fabrication",
     "Plan",
     "Result",
     "SampledCurve",
     "build",
     "build_pattern",
     "dense_curve",
+    "fabrication_plan",
     "kinematics_refusal",
     "make",
+    "max_fold_deg",
+    "planned_files",
     "preflight",
     "sample_curve",
     "sampled_curve",
@@ -74,6 +85,10 @@ class Plan:
     warnings: list[str]
     timings: dict[str, float] = field(default_factory=dict)
     figures: dict[str, Any] = field(default_factory=dict)
+    #: the thick panels and sheets, checked (:func:`fabrication_plan`); None until then
+    fabrication: Fabrication | None = None
+    #: ``(e,)`` :func:`structure_coefficients` (unsigned), where the build worked them out
+    coefficients: np.ndarray | None = None
 
     @cached_property
     def dense(self) -> np.ndarray:
@@ -149,12 +164,18 @@ def sample_curve(loaded: LoadedConfig) -> tuple[np.ndarray, list[str]]:
 
 
 def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
-    """Build the pattern and its motion in memory.
+    """Build the pattern and its motion (``motion.steps`` states) in memory.
 
     Raises:
         GeometryError: the design cannot be built as configured (also where the
             kinematics refuses the pattern: :func:`kinematics_refusal`).
     """
+    return _build(loaded, progress, whole_motion=True)
+
+
+def _build(loaded: LoadedConfig, progress: Progress | None, whole_motion: bool) -> Plan:
+    """:func:`build`; without ``whole_motion`` only the designed state is folded (every
+    kinematic refusal comes from the fold coefficients, the same for one state or many)."""
     timings: dict[str, float] = {}
     with _timed(timings, "curve", progress):
         sampled = sampled_curve(loaded)
@@ -163,24 +184,64 @@ def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
         built = build_pattern(loaded, points, sampled.tangents)
         warnings += _alternation_warnings(loaded, built.frames)
     cp = built.cp
+    coefficients = None
     with _timed(timings, "kinematics", progress):
-        lo, hi = MOTION_RANGE_DEG
-        sign = np.sign(cp.fold_angle[cp.driver_edge])
-        angles = sign * np.radians(np.linspace(lo, hi, loaded.config.motion.steps))
+        driver = cp.fold_angle[cp.driver_edge]
         try:
-            folded = fold_structure(cp, angles)
+            if whole_motion:
+                lo, hi = MOTION_RANGE_DEG
+                steps = loaded.config.motion.steps
+                angles = np.sign(driver) * np.radians(np.linspace(lo, hi, steps))
+                folded = fold_structure(cp, angles)
+            elif cp.n_sheets == 1:
+                # one sheet folds by its coefficients (where every kinematic refusal comes
+                # from): worked out once, for the designed state and the thick panels
+                coefficients = structure_coefficients(cp)
+                folded = _designed_state(cp, coefficients)
+            else:  # glued sheets: their order and ratios are refused as make meets them
+                folded = fold_structure(cp, np.array([driver]))
         except KinematicsError as err:
             raise kinematics_refusal(cp, err) from err
-    return Plan(loaded, points, cp, folded, warnings, timings, built.figures)
+    plan = Plan(loaded, points, cp, folded, warnings, timings, built.figures)
+    plan.coefficients = coefficients
+    return plan
 
 
-def preflight(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
-    """Every refusal ``make`` would raise that needs no solids, without writing anything.
+def _designed_state(cp: CreasePattern, coefficients: np.ndarray) -> FoldedStates:
+    """The one-sheet pattern folded to its designed state by its fold ``coefficients``,
+    with its closure residual (:func:`fabgen.kinematics.motion.assemble`)."""
+    from fabgen.geometry.mesh import Motion
+    from fabgen.kinematics.motion import assemble
+
+    driver = np.array([cp.fold_angle[cp.driver_edge]])
+    fold = fold_angles(coefficients, driver)
+    verts, closure = assemble(cp, topology(cp.faces, cp.n_vertices), fold)
+    return FoldedStates(Motion(driver, verts, fold), closure)
+
+
+def preflight(
+    loaded: LoadedConfig, progress: Progress | None = None, formats: list[str] | None = None
+) -> Plan:
+    """Every refusal ``make`` would raise, in the order it meets them, without writing a
+    file or building a solid: curve, rulings, widths, slivers, kinematics; then for the
+    fabrication formats the thick panels, and for ``dxf`` the laser layout and the cut
+    contours (:func:`fabrication_plan`).
+
+    Args:
+        formats: the files ``make`` would write; default ``output.formats`` of the config.
+
+    Returns:
+        The plan, with only the designed state folded (``folded`` holds one state) and its
+        :attr:`Plan.fabrication` where the formats need one.
 
     Raises:
         GeometryError: the first design refusal, as ``make`` would raise it.
     """
-    return build(loaded, progress)
+    plan = _build(loaded, progress, whole_motion=False)
+    wanted = set(formats or loaded.config.output.formats)
+    if wanted & FABRICATION_FORMATS:
+        plan.fabrication = fabrication_plan(plan, wanted, progress)
+    return plan
 
 
 #: A model farther than this many times its size from the origin, or with panels this many
@@ -291,6 +352,8 @@ def make(
     target = Path(output_dir) if output_dir is not None else loaded.output_dir
     name = loaded.name
     formats = set(formats or loaded.config.output.formats)
+    if formats & FABRICATION_FORMATS:  # its refusals before anything is swept or written
+        plan.fabrication = fabrication_plan(plan, formats, progress)
     timings = plan.timings
     with staged_output(target) as stage:
         with _timed(timings, "fold", progress):
@@ -325,62 +388,97 @@ FABRICATION_FORMATS = {"dxf", "step", "stl", "html"}
 def fabricate(
     plan: Plan, stage: Path, formats: set[str], progress: Progress | None = None
 ) -> dict[str, Any]:
-    """Thick panels, their interference over the motion, and the files to make them.
+    """Interference of the thick panels (:attr:`Plan.fabrication`, computed here if the
+    plan has none) over the motion, the verdict, and the files to make them.
 
     Returns:
         The report's fabrication figures.
     """
-    from fabgen.fabrication.glue import UNFOLD_FLOOR_DEG, glue_sides
     from fabgen.fabrication.interference import to_report
-    from fabgen.fabrication.made import build_panels, refuse_vanishing_backs
+    from fabgen.fabrication.made import build_panels
     from fabgen.fabrication.verdict import verdict
 
+    if plan.fabrication is None:
+        plan.fabrication = fabrication_plan(plan, formats, progress)
+    made = plan.fabrication
     fab = plan.loaded.config.fabrication
     cp, name, timings = plan.cp, plan.loaded.name, plan.timings
-    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
-    gap = 0.0 if fab.hinge == "scored" else fab.hinge_gap
-    wanted = np.radians(max_fold_deg(fab))
-    with _timed(timings, "panels", progress):
-        coeff = sign * structure_coefficients(cp)  # the fold angles without placing faces
-        # the wedges at glue lines do not depend on the thickness: sampled once
-        glue = glue_sides(cp, motion_solver(cp), wanted, low=np.radians(UNFOLD_FLOOR_DEG))
 
-        def make_panels(thickness: float):
-            return build_panels(cp, coeff, thickness, gap, wanted, fab.hinge, glue)
+    def make_panels(thickness: float):
+        return build_panels(
+            cp, made.coefficients, thickness, made.gap, made.wanted, fab.hinge, made.glue
+        )
 
-        panels, cap = make_panels(fab.thickness)
-
-        def fold_for(thickness: float) -> np.ndarray:  # the trim of panels that thick
-            return fold_angles(coeff, [make_panels(thickness)[1]])[0]
-
-        at_cap = fold_angles(coeff, [cap])[0]
-        refuse_vanishing_backs(cp, at_cap, fab.thickness, gap, fab.kerf, fold_for)
-    figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(cap))}
-    if cap < wanted and fab.max_fold_angle is not None:
-        plan.warnings.append(_cap_warning(plan, coeff, gap, cap, glue))
+    figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(made.cap))}
     with _timed(timings, "interference", progress):
-        result = _sweep_motion(plan, panels, np.abs(plan.folded.motion.driver_angle))
+        result = _sweep_motion(plan, made.panels, np.abs(plan.folded.motion.driver_angle))
         sweep_report = to_report(result)
         judged = verdict(
             cp,
             result,
             fab.thickness,
-            float(np.degrees(cap)),
+            float(np.degrees(made.cap)),
             lambda t: make_panels(t)[0],
         )
     figures.update(judged.to_report())
     figures.update(_interference_figures(sweep_report, result))
     if formats & {"step", "stl"} and fab.hinge != "scored":  # a scored sheet is not printed
-        _write_solids(plan, stage, formats, panels, progress)
+        _write_solids(plan, stage, formats, made.panels, progress)
     if "dxf" in formats:
-        from fabgen.export.dxf import laser_layout, write_laser_files
+        from fabgen.export.dxf import write_laser_files
 
+        if made.layout is None:  # a plan checked without dxf
+            lay_out_sheets(plan, made, progress)
         with _timed(timings, "dxf", progress):
-            layout = laser_layout(cp, list(fab.sheet), fab.kerf, fab.hinge, fab.labels, panels)
             write_laser_files(
-                stage, cp, layout, name, hinge=fab.hinge, labels=fab.labels, panels=panels
+                stage,
+                cp,
+                made.layout,
+                name,
+                hinge=fab.hinge,
+                labels=fab.labels,
+                panels=made.panels,
+                contours=made.contours,
             )
     return figures
+
+
+def planned_files(
+    loaded: LoadedConfig, formats: list[str] | None = None, plan: Plan | None = None
+) -> list[str]:
+    """The names of the files ``make`` writes for a config, sorted.
+
+    Args:
+        formats: as for :func:`make`; default ``output.formats`` of the config.
+        plan: a :func:`preflight` (or :func:`make`) plan of the config, whose laser layout
+            gives the number of sheets; without it (or its layout) one is made here.
+
+    Raises:
+        GeometryError: as :func:`preflight`, where the sheets must be laid out to count them.
+    """
+    wanted = set(formats or loaded.config.output.formats)
+    name, hinge = loaded.name, loaded.config.fabrication.hinge
+    singles = {
+        "fold": [f"{name}.fold"],
+        "svg": [f"{name}_cp.svg"],
+        "png": [f"{name}_motion.png"],
+        "gif": [f"{name}_motion.gif"],
+        "json": ["report.json"],
+        "html": ["report.html"],
+    }
+    if hinge != "scored":  # a scored sheet is not printed
+        singles["step"] = [f"{name}.step", f"{name}_flat.step"]
+        singles["stl"] = [f"{name}_flat.stl", f"{name}_folded.stl"]
+    files = [f for kind in wanted for f in singles.get(kind, [])]
+    if "dxf" in wanted:
+        if plan is None or plan.fabrication is None or plan.fabrication.layout is None:
+            plan = preflight(loaded, formats=sorted(wanted))
+        assert plan.fabrication is not None and plan.fabrication.layout is not None
+        kinds = ("sheet", "membrane") if hinge == "membrane" else ("sheet",)
+        for kind in kinds:
+            for i in range(plan.fabrication.layout.n_sheets):
+                files += [f"{name}_{kind}_{i + 1:02d}.dxf", f"{name}_{kind}_{i + 1:02d}.svg"]
+    return sorted(files)
 
 
 def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
@@ -390,39 +488,20 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
     return sweep_motion(plan.cp, panels, angles, plan.folded.motion)
 
 
-def max_fold_deg(fab) -> float:
-    """Degrees the panels are trimmed for: ``max_fold_angle``, or by default as far as the
-    thickness allows up to ``DEFAULT_MAX_FOLD_DEG``."""
-    from fabgen.config.models import DEFAULT_MAX_FOLD_DEG
-
-    return DEFAULT_MAX_FOLD_DEG if fab.max_fold_angle is None else fab.max_fold_angle
-
-
-def _cap_warning(plan: Plan, coeff: np.ndarray, gap: float, cap: float, glue) -> str:
-    """The warning for a ``max_fold_angle`` the panels cannot be trimmed for, with the
-    largest thickness that can (checked by the trim itself)."""
-    from fabgen.fabrication.verdict import cap_reaching_thickness
-
-    fab = plan.loaded.config.fabrication
-    wanted = np.radians(fab.max_fold_angle)
-    thinner = cap_reaching_thickness(plan.cp, coeff, gap, wanted, fab.thickness, glue)
-    fix = f"{thinner:g} mm panels can be" if thinner is not None else "no thinner panels tried can"
-    return (
-        f"fabrication.max_fold_angle: {fab.thickness:g} mm panels can be trimmed for "
-        f"{np.degrees(cap):.1f} degrees of fold at most, not {fab.max_fold_angle:g} "
-        f"({fix} trimmed for {fab.max_fold_angle:g}; wider panels fold further too)"
-    )
-
-
 def _write_solids(plan: Plan, stage: Path, formats: set[str], panels, progress) -> None:
     """``<name>.step``/``_flat.step`` and ``<name>_flat.stl``/``_folded.stl``."""
     from fabgen.fabrication.panels import face_transforms, place_panels
-    from fabgen.fabrication.solids import flexure_strips, panel_names, sheet_colors
+    from fabgen.fabrication.solids import panel_names, sheet_colors
 
     cp, name, fab = plan.cp, plan.loaded.name, plan.loaded.config.fabrication
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
     designed = place_panels(panels, rot, tr)[0]
-    strips = flexure_strips(cp, panels, fab.hinge_layer) if fab.hinge == "flexure" else None
+    strips = None
+    if fab.hinge == "flexure":  # checked with the panels (fabrication_plan)
+        made = plan.fabrication
+        strips = made.strips if made is not None and made.strips is not None else None
+        if strips is None:
+            strips = flexure_strips_of(plan, panels)
     if "step" in formats:
         from fabgen.export.step import step_assembly_files
 
