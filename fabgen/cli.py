@@ -44,6 +44,9 @@ def _parser() -> argparse.ArgumentParser:
     make.add_argument("--debug", action="store_true", help="show tracebacks")
     check = sub.add_parser("check", help="validate a config and print the plan; write nothing")
     check.add_argument("config", type=Path)
+    check.add_argument(
+        "-q", "--quiet", action="store_true", help="on a refusal, write no problem picture"
+    )
     check.add_argument("--debug", action="store_true", help="show tracebacks")
     new = sub.add_parser("new", help="write a commented starter config")
     new.add_argument("type", choices=PATTERN_TYPES, help="the pattern type")
@@ -75,11 +78,51 @@ class _Progress:
             self.stream.flush()
 
 
-def _refusal(loaded, err) -> str:
-    """``file:line: key: message`` for a design the geometry refuses."""
-    from fabgen.refusal import refusal_of
+def _refusal(loaded, err, folder: Path | None) -> str:
+    """``file:line: key: message`` for a design the geometry refuses, the lines saying where
+    on the curve, and (into ``folder``, unless None) the problem picture."""
+    from fabgen.refusal import problem_name, refusal_of
 
-    return refusal_of(loaded, err).text
+    refusal = refusal_of(loaded, err)
+    lines = [refusal.text, *refusal.details]
+    if folder is not None and refusal.svg is not None:
+        target = folder / problem_name(loaded)
+        try:
+            _write_whole(target, refusal.svg)
+            lines.append(f"  picture of the problem: {target}")
+        except OSError as failed:
+            lines.append(f"  (no picture of the problem: {failed.strerror or failed})")
+    return "\n".join(lines)
+
+
+def _write_whole(target: Path, text: str) -> None:
+    """Write ``text`` to ``target`` through a temporary file beside it, so that no half file
+    is ever seen there and nothing else in the folder is touched."""
+    import tempfile
+
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as out:
+            out.write(text)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _drop_stale_problem(loaded, folder: Path) -> None:
+    """A successful build leaves no problem picture of an earlier refusal behind."""
+    from fabgen.refusal import problem_name
+
+    (folder / problem_name(loaded)).unlink(missing_ok=True)
 
 
 def _dof_text(report: dict) -> str:
@@ -308,7 +351,8 @@ def _run(args: argparse.Namespace) -> int:
     except (GeometryError, KinematicsError) as err:
         if args.debug:
             raise
-        print(_refusal(loaded, err), file=sys.stderr)
+        folder = None if args.quiet else (getattr(args, "output", None) or loaded.output_dir)
+        print(_refusal(loaded, err, folder), file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as err:
         if args.debug:
@@ -325,6 +369,7 @@ def _run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_FAILED
+    _drop_stale_problem(loaded, result.output_dir)
     if not args.quiet:
         print(_summary(result))
     if args.open:

@@ -71,6 +71,7 @@ from fabgen.fabrication.layout import (
 )
 from fabgen.fabrication.panels import PanelSolids, degenerate_panels
 from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.locate import face_span
 from fabgen.geometry.mesh import CreasePattern, topology
 
 __all__ = [
@@ -251,6 +252,7 @@ def sheet_drawings(
                 "fabrication.thickness",
                 f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the "
                 "back face vanishes; use thinner panels or a smaller max_fold_angle",
+                span=face_span(cp, bad),
             )
     xy_all, _ = layout.vertex_positions(cp)
     sheets: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]
@@ -488,6 +490,7 @@ def _panel_strokes(
             "fabrication.hinge_gap",
             f"the cut contours of panels {a} and {b} run into each other: with panels cut one "
             f"by one the hinge gap must be wider than the kerf ({kerf:g} mm)",
+            span=face_span(cp, [a, b]),
         )
     cuts = [s for contour in contours for s in _contour_strokes(contour, "CUT")]
     if not labels:

@@ -24,6 +24,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.locate import face_span
 from fabgen.geometry.mesh import CreasePattern, topology
 
 __all__ = [
@@ -63,8 +64,14 @@ class LayoutError(GeometryError):
             needs (None for other refusals).
     """
 
-    def __init__(self, key: str, message: str, pieces_needed: int | None = None) -> None:
-        super().__init__(key, message)
+    def __init__(
+        self,
+        key: str,
+        message: str,
+        pieces_needed: int | None = None,
+        span: tuple[int, int] | None = None,
+    ) -> None:
+        super().__init__(key, message, span=span)
         self.pieces_needed = pieces_needed
 
 
@@ -634,7 +641,7 @@ def _overlap_error(
         )
     else:
         text += "A split along rulings does not help: use fewer turns or a larger radius"
-    return LayoutError("curve", text, found.pieces_needed)
+    return LayoutError("curve", text, found.pieces_needed, span=face_span(cp, found.pairs))
 
 
 def _size_error(

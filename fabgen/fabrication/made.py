@@ -18,6 +18,7 @@ from fabgen.fabrication.panels import (
     trim_cap,
 )
 from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.locate import face_span
 from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
 
@@ -106,11 +107,13 @@ def refuse_vanishing_backs(
             "fabrication.hinge_gap",
             f"a {gap:g} mm hinge gap leaves no back face on {int(vanish(gap).sum())} panels "
             f"(first: {first}), whose sides are too short for it: {fix}",
+            span=face_span(cp, np.flatnonzero(vanish(gap))),
         )
     raise GeometryError(
         "fabrication.thickness",
         f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the back "
         "face vanishes; use thinner panels or a smaller max_fold_angle",
+        span=face_span(cp, bad),
     )
 
 

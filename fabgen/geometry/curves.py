@@ -225,5 +225,6 @@ def clean_polyline(points: np.ndarray, key: str = "curve") -> tuple[np.ndarray, 
             f"the curve turns back on itself at vertex {back[0] + 1} (a 180 degree turn); "
             "no strip can follow it there",
             vertex=int(back[0] + 1),
+            span=(int(back[0] + 1), int(back[-1] + 1)),
         )
     return pts, warnings

@@ -117,6 +117,7 @@ def _refuse_straight_runs(points: np.ndarray, T: np.ndarray) -> None:
             f"{STRAIGHT_TURN:g} rad): its strips would fold one by one, not as one mechanism; "
             "a tessellation or cellular block needs a curve that bends (a straight strip "
             "builds as type: strip)",
+            span=(0, len(T)),
         )
     exact = np.maximum(EXACT_TURN, _turn_roundoff(points))
     nearly = np.nonzero((turn >= exact) & (turn < STRAIGHT_TURN))[0] + 1  # crease vertices
@@ -132,6 +133,7 @@ def _refuse_straight_runs(points: np.ndarray, T: np.ndarray) -> None:
         "trimmed strips there would fold by round-off; bend it more there, or make the run "
         "exactly straight (collinear samples)",
         vertex=first,
+        span=(first, last),
     )
 
 
@@ -176,6 +178,7 @@ def _check_rows(grid: Lattice, coords: list[tuple[float, float]], key: str) -> N
             f"turn back between crease vertices {j} and {j + 1} (its panels would fold over); "
             f"widths up to {0.999 * worst:.3g} times the given ones work",
             vertex=j,
+            span=(j, j + 1),
         )
 
 
@@ -253,6 +256,7 @@ def cellular_sheets(
             f"the cell section flattens at crease vertex {j}: its two ruling directions turn "
             "parallel, so cells would pass through each other; change the fold angle",
             vertex=j,
+            span=(j, j + 1),
         )
     paths = _sheet_paths(m, k)
     coords = {(i, q) for path in paths for (i, q) in path}

@@ -13,6 +13,7 @@ from fabgen.geometry.checks import (
     proportions_scale,
 )
 from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.locate import face_span
 from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.ribbon import RibbonFrames, ribbon_frames
 from fabgen.geometry.sheets import SheetRows, assemble
@@ -153,7 +154,10 @@ def build_strip(
         where = f"{width:g} mm makes the {which} panel between crease vertices {j} and {j + 1}"
         advice = _width_advice(points, frames, rulings, limit)
         raise GeometryError(
-            "pattern.width", f"{where} non-convex (its rulings cross); {advice}", vertex=j
+            "pattern.width",
+            f"{where} non-convex (its rulings cross); {advice}",
+            vertex=j,
+            span=(j, j + 1),
         )
     return _strip_pattern(points, frames, rulings, width), frames
 
@@ -236,9 +240,13 @@ def refuse_slivers(cp: CreasePattern, key: str) -> None:
                     f"{said}, {length:.3g} mm apart against a median segment of {median:.3g} "
                     "mm: sample the curve more evenly there (or drop one of the two points)",
                     vertex=j,
+                    span=face_span(cp, [face]),
                 )
         raise GeometryError(
-            key, f"{said}. Make the panels wider against the curve (or the curve shorter)", vertex=j
+            key,
+            f"{said}. Make the panels wider against the curve (or the curve shorter)",
+            vertex=j,
+            span=face_span(cp, [face]),
         )
     scale = proportions_scale(far, thin)  # measured once, above
     if not scale <= MAX_ROUNDOFF:
@@ -249,6 +257,7 @@ def refuse_slivers(cp: CreasePattern, key: str) -> None:
             f"digits for panels that thin (round-off {scale:.2g} times a well-shaped "
             f"pattern's, over {MAX_ROUNDOFF:.2g}): move the curve nearer the origin, or make "
             "the pattern larger",
+            span=face_span(cp, [face]),
         )
 
 
@@ -284,6 +293,7 @@ def ruling_refusal(bad: list[tuple[int, str]], fold_angle: float, advice: str) -
         "where its torsion is large against its curvature (near inflections and straight "
         f"runs, and more so at shallow folds); {advice}",
         vertex=int(vertex),
+        span=(int(bad[0][0]), int(max(v for v, _ in bad))),
     )
 
 
