@@ -169,16 +169,23 @@ def _marks(view: _View, name: str, pic: ProblemPicture) -> list[str]:
             f'<polyline points="{view.path(region)}" fill="none" stroke="{BAD_COLOUR}" '
             'stroke-width="5" stroke-linecap="round" stroke-linejoin="round" opacity="0.85"/>'
         )
-        for tag, i in (("first", first), ("last", last)):
+        for tag, i, dy in (("first", first, -8.0), ("last", last, 16.0)):
             ((x, y),) = view.xy(pic.curve[i : i + 1])
             out.append(
                 f'<circle class="{tag}" data-sample="{i}" cx="{_num(x)}" cy="{_num(y)}" '
                 f'r="4.5" fill="white" stroke="{BAD_COLOUR}" stroke-width="2"/>'
-                f'<text x="{_num(x + 6)}" y="{_num(y + 14)}" font-size="10" '
+                f'<text x="{_num(x + 6)}" y="{_num(y + dy)}" font-size="10" '
                 f'fill="{BAD_COLOUR}">{tag} {i}</text>'
             )
         out.append("</g>")
     governing = pic.governing if pic.governing is not None else np.zeros(0, dtype=int)
+    others = np.setdiff1d(np.arange(len(inputs)), governing)
+    for i in others:  # faint, so that the governing ones stand out
+        ((x, y),) = view.xy(inputs[i : i + 1])
+        out.append(
+            f'<circle class="input" data-index="{int(i)}" cx="{_num(x)}" cy="{_num(y)}" '
+            f'r="2" fill="none" stroke="{INPUT_COLOUR}" opacity="0.6"/>'
+        )
     for i in governing:
         ((x, y),) = view.xy(inputs[i : i + 1])
         out.append(

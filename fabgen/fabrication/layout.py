@@ -641,7 +641,8 @@ def _overlap_error(
         )
     else:
         text += "A split along rulings does not help: use fewer turns or a larger radius"
-    return LayoutError("curve", text, found.pieces_needed, span=face_span(cp, found.pairs))
+    # the two panels that share the most: one place on the curve over another
+    return LayoutError("curve", text, found.pieces_needed, span=face_span(cp, [a, b]))
 
 
 def _size_error(
