@@ -64,7 +64,10 @@ def refusal_of(loaded: LoadedConfig, err: GeometryError) -> Refusal:
     else:
         default = "" if loaded.has_key(key) else " (not in the file, so its default was used)"
         text = f"{where}: {key}{default}: {message}"
-    place = locate_refusal(loaded, getattr(err, "span", None))
+    try:
+        place = locate_refusal(loaded, getattr(err, "span", None))
+    except GeometryError:  # a curve too broken to draw: the refusal's text says why
+        place = None
     if place is None:
         return Refusal(key, message, text)
     return Refusal(

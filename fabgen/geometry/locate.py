@@ -21,6 +21,7 @@ from fabgen.geometry.curves import (
     clean_polyline,
     helix_points,
 )
+from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern
 
 __all__ = [
@@ -164,7 +165,10 @@ def polyline_place(
     ``given``, so CSV rows in file order)."""
     given = np.asarray(given, dtype=float)
     at = _clipped(span, len(curve))
-    kept, _ = clean_polyline(given)
+    try:
+        kept, _ = clean_polyline(given)
+    except GeometryError:  # the refusal is the cleaning's own: its indices are the given ones
+        kept = given
     kept_index = _given_index(given, kept)
     s_kept = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(kept, axis=0), axis=1))])
     if samples is None:
