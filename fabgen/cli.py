@@ -337,6 +337,7 @@ def _run(args: argparse.Namespace) -> int:
     except ConfigError as err:
         print(str(err), file=sys.stderr)
         return EXIT_BAD_INPUT
+    progress = None
     try:
         if args.command == "check":
             print(_plan_text(build(loaded)))
@@ -351,6 +352,8 @@ def _run(args: argparse.Namespace) -> int:
     except (GeometryError, KinematicsError) as err:
         if args.debug:
             raise
+        if progress:
+            progress.done()  # the refusal starts its own line on a terminal
         folder = None if args.quiet else (getattr(args, "output", None) or loaded.output_dir)
         print(_refusal(loaded, err, folder), file=sys.stderr)
         return EXIT_BAD_INPUT

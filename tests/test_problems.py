@@ -338,3 +338,44 @@ def test_face_span_is_the_column_along_the_curve(seed: int, tmp_path: Path) -> N
                 assert face_span(cp, [f]) == (on[0], on[1])
                 checked += 1
     assert checked >= 2 * 24
+
+
+WIDE = {
+    "strip": "  type: strip\n  width: 300",
+    "cellular": "  type: cellular\n  width_a: 200\n  width_b: 10",
+    "tessellation": "  type: tessellation\n  strips_left: [150, 150]\n  strips_right: [10, 10]",
+    "zigzag": "  type: zigzag\n  width: 300\n  amplitude: 1",
+    "tessellation-zigzag": "  type: tessellation\n  amplitude: 2\n  strips_left: [150, 150]",
+}
+
+
+@pytest.mark.parametrize("kind", sorted(WIDE))
+def test_helix_refusal_of_every_pattern_lies_on_the_helix(
+    kind: str, tmp_path: Path, capsys
+) -> None:
+    """Widths too large for every pattern type (trimmed rows, zig-zag creases too): the
+    panel refused lies between the crease vertices the message names, and the samples
+    printed are the helix's at the printed parameter, which is theirs."""
+    rng = np.random.default_rng(len(kind))
+    radius, pitch, turns = rng.uniform(25, 40), rng.uniform(15, 40), rng.uniform(1.1, 1.6)
+    path = tmp_path / "h.yaml"
+    path.write_text(
+        f"name: h\ncurve:\n  type: helix\n  radius: {radius:.4f}\n  pitch: {pitch:.4f}\n"
+        f"  turns: {turns:.4f}\n  samples: 40\npattern:\n  fold_angle: 90\n{WIDE[kind]}\n",
+        encoding="utf-8",
+    )
+    r, p, n = float(f"{radius:.4f}"), float(f"{pitch:.4f}"), float(f"{turns:.4f}")
+    code, err = _run(capsys, "check", path)
+    assert code == 2
+    got = _parsed(err)
+    j = int(re.search(r"between crease vertices (\d+) and", err).group(1))
+    assert got["span"] == got["samples"] == (j, j + 1)
+    for i in range(2):
+        m = re.fullmatch(r"t ([0-9.]+) turns \(([0-9.]+) deg\)", got["param"][i])
+        t = float(m.group(1))
+        assert t == pytest.approx(got["samples"][i] / 40 * n, abs=2e-6)
+        assert float(m.group(2)) == pytest.approx(360 * t, abs=0.01)
+        a = 2 * np.pi * t
+        helix = [r * np.cos(a), r * np.sin(a), p * t]
+        np.testing.assert_allclose(got["xyz"][i], helix, atol=2e-3)
+    assert (tmp_path / "output" / "h" / "h_problem.svg").exists()
