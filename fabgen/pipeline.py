@@ -28,6 +28,7 @@ from fabgen.geometry.curves import (
     resample_polyline,
 )
 from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.locate import vertex_column
 from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, build_zigzag
 from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
@@ -198,22 +199,27 @@ def kinematics_refusal(cp: CreasePattern, err: KinematicsError) -> GeometryError
     """
     reach, thin = model_proportions(cp.vertices_2d, cp.vertices_3d[None], cp.faces)
     text = f"the folding motion cannot be followed: {err}"
+    at = None if err.vertex is None else vertex_column(cp, err.vertex)
+    span = None if at is None else (at, at)
     if reach > FAR_OUT:
         return GeometryError(
             "curve",
             f"{text}. The model lies {reach:.3g} times its own size from the origin, where "
             "its coordinates keep too few digits: move the curve nearer the origin",
+            span=span,
         )
     if thin > THIN:
         return GeometryError(
             "pattern",
             f"{text}. Its thinnest panel is {thin:.3g} times thinner than the model, which "
             "multiplies its round-off: make the panels wider or the curve shorter",
+            span=span,
         )
     return GeometryError(
         "pattern",
         f"{text}. This pattern is neither far from the origin nor thin, so this is a fabgen "
         "bug: please report it with this config",
+        span=span,
     )
 
 

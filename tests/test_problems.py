@@ -379,3 +379,27 @@ def test_helix_refusal_of_every_pattern_lies_on_the_helix(
         helix = [r * np.cos(a), r * np.sin(a), p * t]
         np.testing.assert_allclose(got["xyz"][i], helix, atol=2e-3)
     assert (tmp_path / "output" / "h" / "h_problem.svg").exists()
+
+
+def test_a_kinematic_refusal_is_located_at_its_vertex_column(
+    tmp_path: Path, capsys, monkeypatch
+) -> None:
+    """The kinematics names a mesh vertex; the refusal lies at that vertex's crease vertex
+    along the curve, whichever row of the strip it is in."""
+    from fabgen import pipeline
+    from fabgen.kinematics.degree4 import KinematicsError
+
+    rng = np.random.default_rng(7)
+    row, column = int(rng.integers(0, 3)), int(rng.integers(1, 12))
+
+    def refuse(cp, angles):
+        raise KinematicsError("vertex asks a fold its neighbours contradict", row * 13 + column)
+
+    monkeypatch.setattr(pipeline, "fold_structure", refuse)
+    path = tmp_path / "kin.yaml"
+    path.write_text(GOOD.format(name="kin"), encoding="utf-8")
+    code, err = _run(capsys, "make", path, "-o", tmp_path / "out")
+    assert code == 2
+    got = _parsed(err)
+    assert got["samples"] == (column, column)
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["kin_problem.svg"]

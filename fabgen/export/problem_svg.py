@@ -55,6 +55,18 @@ class ProblemPicture:
     polygon: bool = False
 
 
+#: Points drawn of a polyline at most: a picture, not a file to build from, stays small.
+MAX_DRAWN = 1500
+
+
+def _thinned(points: np.ndarray) -> np.ndarray:
+    """Every n-th point of a long polyline (both ends kept), at most :data:`MAX_DRAWN`."""
+    if len(points) <= MAX_DRAWN:
+        return points
+    stride = int(np.ceil((len(points) - 1) / (MAX_DRAWN - 1)))
+    return points[np.unique(np.append(np.arange(0, len(points), stride), len(points) - 1))]
+
+
 def _nice_step(span: float) -> float:
     """A 1, 2 or 5 times a power of ten step giving 3 to 6 ticks over ``span`` mm."""
     raw = max(span, 1e-9) / 4.0
@@ -152,7 +164,7 @@ def _axes(view: _View, name: str, title: str) -> list[str]:
 def _marks(view: _View, name: str, pic: ProblemPicture) -> list[str]:
     """The curve, the inputs, the bad stretch and the governing inputs in one view."""
     out = [
-        f'<polyline class="curve" points="{view.path(pic.curve)}" fill="none" '
+        f'<polyline class="curve" points="{view.path(_thinned(pic.curve))}" fill="none" '
         f'stroke="{CURVE_COLOUR}" stroke-width="1.4"/>'
     ]
     inputs = pic.inputs if pic.inputs is not None else np.zeros((0, 3))
@@ -166,7 +178,7 @@ def _marks(view: _View, name: str, pic: ProblemPicture) -> list[str]:
         region = pic.curve[first : last + 1]
         out.append(
             f'<g class="bad" id="bad-{name}" data-first="{first}" data-last="{last}">'
-            f'<polyline points="{view.path(region)}" fill="none" stroke="{BAD_COLOUR}" '
+            f'<polyline points="{view.path(_thinned(region))}" fill="none" stroke="{BAD_COLOUR}" '
             'stroke-width="5" stroke-linecap="round" stroke-linejoin="round" opacity="0.85"/>'
         )
         for tag, i, dy in (("first", first, -8.0), ("last", last, 16.0)):

@@ -31,5 +31,5 @@ class GeometryError(ValueError):
             span = (int(vertex), int(vertex))
         if span is not None:
             span = (int(min(span)), int(max(span)))
-        self.vertex = vertex if vertex is not None or span is None else span[0]
+        self.vertex = vertex  # named in the message; span need not be
         self.span = span

@@ -32,6 +32,7 @@ __all__ = [
     "helix_place",
     "polyline_place",
     "unlocated",
+    "vertex_column",
 ]
 
 
@@ -77,6 +78,11 @@ def face_span(cp: CreasePattern, faces: np.ndarray | list[int]) -> tuple[int, in
     per_row = len(cp.curve_vertices[0])
     cols = np.asarray(cp.faces[np.asarray(faces, dtype=int)]) % per_row
     return int(cols.min()), int(cols.max())
+
+
+def vertex_column(cp: CreasePattern, vertex: int) -> int:
+    """The crease vertex (column along the curve) of a mesh vertex (see :func:`face_span`)."""
+    return int(vertex) % len(cp.curve_vertices[0])
 
 
 def _clipped(span: tuple[int, int], k: int) -> np.ndarray:
@@ -147,13 +153,15 @@ def bspline_place(
 
 
 def _given_index(given: np.ndarray, cleaned: np.ndarray) -> np.ndarray:
-    """Index ``(k,)`` in ``given`` of each cleaned point (cleaning keeps the first of each
-    run of repeated points, so the first equal point from the previous match on)."""
-    out, start = np.empty(len(cleaned), dtype=int), 0
-    for i, p in enumerate(cleaned):
-        hits = np.flatnonzero(np.all(given[start:] == p, axis=1))
-        start = start + int(hits[0]) if len(hits) else start
-        out[i] = start
+    """Index ``(k,)`` in ``given`` of each cleaned point: cleaning keeps the first of each
+    run of repeated points and drops the rest, so one pass matches them in order."""
+    rows = [tuple(r) for r in given.tolist()]
+    out, j = np.empty(len(cleaned), dtype=int), 0
+    for i, p in enumerate(tuple(r) for r in cleaned.tolist()):
+        while j < len(rows) - 1 and rows[j] != p:
+            j += 1
+        out[i] = j
+        j = min(j + 1, len(rows) - 1)
     return out
 
 
