@@ -14,6 +14,12 @@ import numpy as np
 
 from fabgen.config import LoadedConfig
 from fabgen.export.problem_svg import ProblemPicture, problem_svg
+from fabgen.geometry.curves import (
+    bspline_evaluate,
+    bspline_parameters,
+    clean_polyline,
+    helix_points,
+)
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.locate import (
     CurvePlace,
@@ -75,15 +81,24 @@ def refusal_of(loaded: LoadedConfig, err: GeometryError) -> Refusal:
     )
 
 
-def _sampled(loaded: LoadedConfig) -> np.ndarray | None:
-    """The sampled curve, or its raw points where sampling itself was refused."""
+def _sampled(loaded: LoadedConfig) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The sampled curve (its raw points where sampling itself was refused, None if there
+    are none) and, for a B-spline, its samples' parameters before cleaning."""
     from fabgen.pipeline import sampled_curve  # the pipeline imports the exporters
 
+    curve = loaded.config.curve
     try:
-        return sampled_curve(loaded).points
+        if curve.type == "bspline":  # the points alone: the exact chords take as long again
+            ctrl = np.asarray(curve.control_points, dtype=float)
+            u = bspline_parameters(ctrl, curve.degree, curve.samples)
+            points = bspline_evaluate(ctrl, curve.degree, u)
+            return clean_polyline(points, "curve.samples")[0], u
+        return sampled_curve(loaded).points, None
     except GeometryError:
         raw = _inputs(loaded)
-        return raw if raw is not None and len(raw) >= 2 else None
+        if curve.type == "helix":  # e.g. a circle sampled at whole turns: draw it anyway
+            raw = helix_points(curve.radius, curve.pitch, curve.turns, curve.samples)
+        return (raw if raw is not None and len(raw) >= 2 else None), None
 
 
 def _inputs(loaded: LoadedConfig) -> np.ndarray | None:
@@ -101,7 +116,7 @@ def _inputs(loaded: LoadedConfig) -> np.ndarray | None:
 def locate_refusal(loaded: LoadedConfig, span: tuple[int, int] | None) -> CurvePlace | None:
     """Where a refusal's crease-vertex ``span`` lies on the config's curve (the curve alone
     if ``span`` is None); None if the curve cannot even be sampled."""
-    points = _sampled(loaded)
+    points, u_all = _sampled(loaded)
     if points is None:
         return None
     curve = loaded.config.curve
@@ -109,8 +124,10 @@ def locate_refusal(loaded: LoadedConfig, span: tuple[int, int] | None) -> CurveP
         return unlocated(points, _inputs(loaded))
     if curve.type == "helix":
         return helix_place(points, span, curve.turns, curve.samples, curve.radius, curve.pitch)
-    if curve.type == "bspline":
-        return bspline_place(points, span, _inputs(loaded), curve.degree, curve.samples)
+    if curve.type == "bspline" and u_all is not None:
+        return bspline_place(points, span, _inputs(loaded), curve.degree, u_all)
+    if curve.type == "bspline":  # refused while sampled: no place on it to name
+        return unlocated(points, _inputs(loaded))
     return polyline_place(points, span, _inputs(loaded), curve.samples)
 
 

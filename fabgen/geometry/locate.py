@@ -16,7 +16,6 @@ import numpy as np
 
 from fabgen.geometry.curves import (
     bspline_basis,
-    bspline_parameters,
     clamped_uniform_knots,
     clean_polyline,
     helix_points,
@@ -139,15 +138,22 @@ def bspline_place(
     span: tuple[int, int],
     control_points: np.ndarray,
     degree: int,
-    samples: int,
+    u_all: np.ndarray,
 ) -> CurvePlace:
     """A span of a B-spline's samples; its parameter ``u`` and the control points whose
-    basis is nonzero over the bad parameters."""
+    basis is nonzero over the bad parameters.
+
+    Args:
+        u_all: ``(samples + 1,)`` the samples' parameters before cleaning
+            (:func:`~fabgen.geometry.curves.bspline_parameters`).
+    """
     ctrl = np.asarray(control_points, dtype=float)
     at = _clipped(span, len(curve))
-    u_all = bspline_parameters(ctrl, degree, samples)
-    raw = bspline_basis(u_all, clamped_uniform_knots(len(ctrl), degree), degree) @ ctrl
-    u = u_all[_raw_index(curve, raw, at)]
+    if len(curve) == len(u_all):
+        u = u_all[at]
+    else:  # cleaning dropped repeated samples: find the two among all of them
+        raw = bspline_basis(u_all, clamped_uniform_knots(len(ctrl), degree), degree) @ ctrl
+        u = u_all[_raw_index(curve, raw, at)]
     gov = bspline_governing(len(ctrl), degree, float(u[0]), float(u[1]))
     return CurvePlace(curve, at, curve[at], u, gov, ctrl[gov], ctrl)
 
