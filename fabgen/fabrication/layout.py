@@ -268,7 +268,11 @@ def piece_outline(cp: CreasePattern, faces: np.ndarray) -> Polygon:
                 return orient(poly, 1.0)
     union = shapely.union_all([Polygon(q) for q in cp.vertices_2d[sub]])
     if not isinstance(union, Polygon):
-        raise LayoutError("pattern", "a piece of the crease pattern is not one polygon")
+        raise LayoutError(
+            "pattern",
+            "a piece of the crease pattern is not one polygon",
+            span=face_span(cp, faces),
+        )
     return orient(union, 1.0)
 
 
@@ -669,7 +673,7 @@ def _size_error(
     split = _split_for_size(cp, pieces[k], usable, clearance)
     if split > 1:
         text += f", or a shorter curve (split along rulings it would take {split} pieces)"
-    return LayoutError("fabrication.sheet", text)
+    return LayoutError("fabrication.sheet", text, span=face_span(cp, pieces[k]))
 
 
 def spread_apart(footprints: np.ndarray, gap: float, steps: int = 12) -> np.ndarray:
