@@ -68,6 +68,7 @@ from fabgen.fabrication.layout import (
 )
 from fabgen.fabrication.panels import PanelSolids, degenerate_panels
 from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.locate import face_span
 from fabgen.geometry.mesh import CreasePattern, topology
 
 __all__ = [
@@ -508,6 +509,7 @@ def cut_contours(
             "fabrication.thickness",
             f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the "
             "back face vanishes",  # which thickness works takes the trim: made.py says
+            span=face_span(cp, bad),
         )
     out = []
     for faces, place in zip(layout.pieces, layout.placements, strict=True):
@@ -516,12 +518,14 @@ def cut_contours(
             placed.apply_polygon(kerf_offset(Polygon(panels.vertices[f, 4:, :2]), layout.kerf))
             for f in faces
         ]
-        _refuse_touching(contours, faces, layout.kerf)
+        _refuse_touching(cp, contours, faces, layout.kerf)
         out.append(contours)
     return out
 
 
-def _refuse_touching(contours: list[Polygon], faces: np.ndarray, kerf: float) -> None:
+def _refuse_touching(
+    cp: CreasePattern, contours: list[Polygon], faces: np.ndarray, kerf: float
+) -> None:
     """Refuse panel contours of one piece that run into each other (hinge gap <= kerf)."""
     arr = np.array(contours, dtype=object)
     i, j = shapely.STRtree(arr).query(arr, predicate="intersects")
@@ -532,6 +536,7 @@ def _refuse_touching(contours: list[Polygon], faces: np.ndarray, kerf: float) ->
             "fabrication.hinge_gap",
             f"the cut contours of panels {a} and {b} run into each other: with panels cut one "
             f"by one the hinge gap must be wider than the kerf ({kerf:g} mm)",
+            span=face_span(cp, [a, b]),
         )
 
 

@@ -24,6 +24,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.locate import face_span
 from fabgen.geometry.mesh import CreasePattern, topology
 
 __all__ = [
@@ -63,8 +64,14 @@ class LayoutError(GeometryError):
             needs (None for other refusals).
     """
 
-    def __init__(self, key: str, message: str, pieces_needed: int | None = None) -> None:
-        super().__init__(key, message)
+    def __init__(
+        self,
+        key: str,
+        message: str,
+        pieces_needed: int | None = None,
+        span: tuple[int, int] | None = None,
+    ) -> None:
+        super().__init__(key, message, span=span)
         self.pieces_needed = pieces_needed
 
 
@@ -261,7 +268,11 @@ def piece_outline(cp: CreasePattern, faces: np.ndarray) -> Polygon:
                 return orient(poly, 1.0)
     union = shapely.union_all([Polygon(q) for q in cp.vertices_2d[sub]])
     if not isinstance(union, Polygon):
-        raise LayoutError("pattern", "a piece of the crease pattern is not one polygon")
+        raise LayoutError(
+            "pattern",
+            "a piece of the crease pattern is not one polygon",
+            span=face_span(cp, faces),
+        )
     return orient(union, 1.0)
 
 
@@ -633,7 +644,8 @@ def _overlap_error(
         )
     else:  # fewer turns or a larger radius would be guesses: nothing here builds them
         text += "A split along rulings does not help: two panels of one column overlap"
-    return LayoutError("curve", text, found.pieces_needed)
+    # the two panels that share the most: one place on the curve over another
+    return LayoutError("curve", text, found.pieces_needed, span=face_span(cp, [a, b]))
 
 
 def _size_error(
@@ -660,7 +672,7 @@ def _size_error(
     split = _split_for_size(cp, pieces[k], usable, clearance)
     if split > 1:
         text += f", or a shorter curve (split along rulings it would take {split} pieces)"
-    return LayoutError("fabrication.sheet", text)
+    return LayoutError("fabrication.sheet", text, span=face_span(cp, pieces[k]))
 
 
 def spread_apart(footprints: np.ndarray, gap: float, steps: int = 12) -> np.ndarray:

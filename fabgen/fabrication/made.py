@@ -20,6 +20,7 @@ from fabgen.fabrication.panels import (
 )
 from fabgen.geometry.advice import round_down
 from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.locate import face_span
 from fabgen.geometry.mesh import CreasePattern, Topology, topology
 from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
 
@@ -116,12 +117,14 @@ def refuse_vanishing_backs(
             "fabrication.hinge_gap",
             f"a {gap:g} mm hinge gap leaves no back face on {int(vanish(gap).sum())} panels "
             f"(first: {first}), whose sides are too short for it: {fix}",
+            span=face_span(cp, np.flatnonzero(vanish(gap))),
         )
     fix = _thickness_advice(cp, thickness, gap, topo, fold_for) if fold_for else ""
     raise GeometryError(
         "fabrication.thickness",
         f"{len(bad)} panels (first: {int(bad[0])}) are too thick for their taper: the back "
         "face vanishes" + (f"; {fix}" if fix else ""),
+        span=face_span(cp, bad),
     )
 
 

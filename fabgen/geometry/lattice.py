@@ -118,6 +118,7 @@ def _refuse_straight_runs(points: np.ndarray, T: np.ndarray) -> None:
             f"{STRAIGHT_TURN:g} rad): its strips would fold one by one, not as one mechanism; "
             "a tessellation or cellular block needs a curve that bends (a straight strip "
             "builds as type: strip)",
+            span=(0, len(T)),
         )
     exact = np.maximum(EXACT_TURN, _turn_roundoff(points))
     nearly = np.nonzero((turn >= exact) & (turn < STRAIGHT_TURN))[0] + 1  # crease vertices
@@ -133,6 +134,7 @@ def _refuse_straight_runs(points: np.ndarray, T: np.ndarray) -> None:
         "trimmed strips there would fold by round-off; bend it more there, or make the run "
         "exactly straight (collinear samples)",
         vertex=first,
+        span=(first, last),
     )
 
 
@@ -191,6 +193,7 @@ def _check_rows(
             f"turn back between crease vertices {j} and {j + 1} (its panels would fold over)"
             + (f"; {advice(worst)}" if advice else ""),
             vertex=j,
+            span=(j, j + 1),
         )
 
 
@@ -281,6 +284,7 @@ def cellular_sheets(
             "parallel, so cells would pass through each other"
             + (f"; {fold_advice()}" if fold_advice else ""),
             vertex=j,
+            span=(j, j + 1),
         )
     paths = _sheet_paths(m, k)
     coords = {(i, q) for path in paths for (i, q) in path}

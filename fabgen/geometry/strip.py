@@ -23,6 +23,7 @@ from fabgen.geometry.checks import (
     proportions_scale,
 )
 from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.locate import face_span
 from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.ribbon import RibbonFrames, ribbon_frames
 from fabgen.geometry.sheets import SheetRows, assemble
@@ -168,7 +169,10 @@ def build_strip(
             points, frames, rulings, limit, lambda: _working_angles_hint(*hint_args)
         )
         raise GeometryError(
-            "pattern.width", f"{where} non-convex (its rulings cross); {advice}", vertex=j
+            "pattern.width",
+            f"{where} non-convex (its rulings cross); {advice}",
+            vertex=j,
+            span=(j, j + 1),
         )
 
     def sliver_advice() -> str:
@@ -288,8 +292,14 @@ def refuse_slivers(cp: CreasePattern, key: str, advice: Callable[[], str] | None
                     f"{said}, {length:.3g} mm apart against a median segment of {median:.3g} "
                     "mm: sample the curve more evenly there (or drop one of the two points)",
                     vertex=j,
+                    span=face_span(cp, [face]),
                 )
-        raise GeometryError(key, said + (f"; {advice()}" if advice else ""), vertex=j)
+        raise GeometryError(
+            key,
+            said + (f"; {advice()}" if advice else ""),
+            vertex=j,
+            span=face_span(cp, [face]),
+        )
     scale = proportions_scale(far, thin)  # measured once, above
     if not scale <= MAX_ROUNDOFF:
         raise GeometryError(
@@ -299,6 +309,7 @@ def refuse_slivers(cp: CreasePattern, key: str, advice: Callable[[], str] | None
             f"digits for panels that thin (round-off {scale:.2g} times a well-shaped "
             f"pattern's, over {MAX_ROUNDOFF:.2g}): move the curve nearer the origin, or make "
             "the pattern larger",
+            span=face_span(cp, [face]),
         )
 
 
@@ -335,6 +346,7 @@ def ruling_refusal(bad: list[tuple[int, str]], fold_angle: float, advice: str) -
         "where its torsion is large against its curvature (near inflections and straight "
         "runs, and more so at shallow folds)" + (f"; {advice}" if advice else ""),
         vertex=int(vertex),
+        span=(int(bad[0][0]), int(max(v for v, _ in bad))),
     )
 
 
