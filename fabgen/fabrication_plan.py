@@ -65,7 +65,7 @@ class Fabrication:
 
 
 def fabrication_plan(
-    plan: Plan, formats: set[str], progress: Progress | None = None
+    plan: Plan, formats: set[str], progress: Progress | None = None, notes: bool = True
 ) -> Fabrication:
     """The refusals of the thick panels and (with ``dxf``) of the laser sheets, as ``make``
     and ``check`` both meet them: panels that keep no back, flexure strips the panels
@@ -76,6 +76,8 @@ def fabrication_plan(
     Args:
         plan: from :func:`fabgen.pipeline.build` or :func:`fabgen.pipeline.preflight`.
         formats: the files to be written (the layout only for ``dxf``).
+        notes: also the warnings and problems, with the thickness that would mend them
+            (not for a check that only asks whether it is refused).
 
     Raises:
         GeometryError: the first of them.
@@ -106,9 +108,10 @@ def fabrication_plan(
         at_cap = fold_angles(coeff, [cap])[0]
         refuse_vanishing_backs(cp, at_cap, fab.thickness, gap, fab.kerf, fold_for)
     made = Fabrication(coeff, glue, gap, wanted, panels, cap)
-    if cap < wanted and fab.max_fold_angle is not None:
+    if notes and cap < wanted and fab.max_fold_angle is not None:
         plan.warnings.append(_cap_warning(plan, coeff, gap, cap, glue))
-    made.problems += _short_trim(plan, made)
+    if notes:
+        made.problems += _short_trim(plan, made)
     if fab.hinge == "flexure" and formats & {"step", "stl"}:
         made.strips = flexure_strips_of(plan, panels)
     if "dxf" in formats:

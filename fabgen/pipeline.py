@@ -61,6 +61,7 @@ __all__ = [
     "dense_curve",
     "fabrication_plan",
     "kinematics_refusal",
+    "later_stages",
     "make",
     "max_fold_deg",
     "planned_files",
@@ -164,17 +165,28 @@ def sample_curve(loaded: LoadedConfig) -> tuple[np.ndarray, list[str]]:
     return sampled.points, sampled.warnings
 
 
-def build(loaded: LoadedConfig, progress: Progress | None = None) -> Plan:
+def build(
+    loaded: LoadedConfig, progress: Progress | None = None, formats: list[str] | None = None
+) -> Plan:
     """Build the pattern and its motion (``motion.steps`` states) in memory.
+
+    Args:
+        formats: the files to be written (what a refusal advises must pass the stages they
+            need); default ``output.formats`` of the config.
 
     Raises:
         GeometryError: the design cannot be built as configured (also where the
             kinematics refuses the pattern: :func:`kinematics_refusal`).
     """
-    return _build(loaded, progress, whole_motion=True)
+    return _build(loaded, progress, whole_motion=True, formats=formats)
 
 
-def _build(loaded: LoadedConfig, progress: Progress | None, whole_motion: bool) -> Plan:
+def _build(
+    loaded: LoadedConfig,
+    progress: Progress | None,
+    whole_motion: bool,
+    formats: list[str] | None = None,
+) -> Plan:
     """:func:`build`; without ``whole_motion`` only the designed state is folded (every
     kinematic refusal comes from the fold coefficients, the same for one state or many)."""
     timings: dict[str, float] = {}
@@ -182,30 +194,59 @@ def _build(loaded: LoadedConfig, progress: Progress | None, whole_motion: bool) 
         sampled = sampled_curve(loaded)
         points, warnings = sampled.points, list(sampled.warnings)
     with _timed(timings, "pattern", progress):
-        built = build_pattern(loaded, points, sampled.tangents)
+        later = later_stages(loaded, points, formats)
+        built = build_pattern(loaded, points, sampled.tangents, later)
         warnings += _alternation_warnings(loaded, built.frames)
-    cp = built.cp
-    coefficients = None
     with _timed(timings, "kinematics", progress):
-        driver = cp.fold_angle[cp.driver_edge]
-        try:
-            if whole_motion:
-                lo, hi = MOTION_RANGE_DEG
-                steps = loaded.config.motion.steps
-                angles = np.sign(driver) * np.radians(np.linspace(lo, hi, steps))
-                folded = fold_structure(cp, angles)
-            elif cp.n_sheets == 1:
-                # one sheet folds by its coefficients (where every kinematic refusal comes
-                # from): worked out once, for the designed state and the thick panels
-                coefficients = structure_coefficients(cp)
-                folded = _designed_state(cp, coefficients)
-            else:  # glued sheets: their order and ratios are refused as make meets them
-                folded = fold_structure(cp, np.array([driver]))
-        except KinematicsError as err:
-            raise kinematics_refusal(cp, err) from err
-    plan = Plan(loaded, points, cp, folded, warnings, timings, built.figures)
+        plan = _folded_plan(loaded, points, built.cp, whole_motion)
+    plan.warnings, plan.timings, plan.figures = warnings, timings, built.figures
+    return plan
+
+
+def _folded_plan(loaded: LoadedConfig, points: np.ndarray, cp: CreasePattern, whole: bool) -> Plan:
+    """The plan of a crease pattern, folded over the whole motion or (not ``whole``) only in
+    its designed state."""
+    coefficients = None
+    driver = cp.fold_angle[cp.driver_edge]
+    try:
+        if whole:
+            lo, hi = MOTION_RANGE_DEG
+            steps = loaded.config.motion.steps
+            angles = np.sign(driver) * np.radians(np.linspace(lo, hi, steps))
+            folded = fold_structure(cp, angles)
+        elif cp.n_sheets == 1:
+            # one sheet folds by its coefficients (where every kinematic refusal comes
+            # from): worked out once, for the designed state and the thick panels
+            coefficients = structure_coefficients(cp)
+            folded = _designed_state(cp, coefficients)
+        else:  # glued sheets: their order and ratios are refused as make meets them
+            folded = fold_structure(cp, np.array([driver]))
+    except KinematicsError as err:
+        raise kinematics_refusal(cp, err) from err
+    plan = Plan(loaded, points, cp, folded, [])
     plan.coefficients = coefficients
     return plan
+
+
+def later_stages(
+    loaded: LoadedConfig, points: np.ndarray, formats: list[str] | None = None
+) -> Callable[[CreasePattern], GeometryError | None]:
+    """The stages after the pattern (kinematics, and for the fabrication formats the thick
+    panels and sheets) as a check of a crease pattern: its first refusal, or None. The
+    pattern builders run it on the widths and fold angles a refusal would advise, so that
+    what is advised passes the whole pre-flight (:data:`fabgen.geometry.advice.Later`)."""
+    wanted = set(formats or loaded.config.output.formats)
+
+    def refusal(cp: CreasePattern) -> GeometryError | None:
+        try:
+            plan = _folded_plan(loaded, points, cp, whole=False)
+            if wanted & FABRICATION_FORMATS:
+                fabrication_plan(plan, wanted, notes=False)
+        except GeometryError as err:
+            return err
+        return None
+
+    return refusal
 
 
 def _designed_state(cp: CreasePattern, coefficients: np.ndarray) -> FoldedStates:
@@ -238,7 +279,7 @@ def preflight(
     Raises:
         GeometryError: the first design refusal, as ``make`` would raise it.
     """
-    plan = _build(loaded, progress, whole_motion=False)
+    plan = _build(loaded, progress, whole_motion=False, formats=formats)
     wanted = set(formats or loaded.config.output.formats)
     if wanted & FABRICATION_FORMATS:
         plan.fabrication = fabrication_plan(plan, wanted, progress)
@@ -296,23 +337,27 @@ def dense_curve(loaded: LoadedConfig) -> np.ndarray:
 
 
 def build_pattern(
-    loaded: LoadedConfig, points: np.ndarray, tangents: np.ndarray | None = None
+    loaded: LoadedConfig,
+    points: np.ndarray,
+    tangents: np.ndarray | None = None,
+    later: Callable[[CreasePattern], GeometryError | None] | None = None,
 ) -> Built:
     """The crease pattern of the configured type along the sampled curve (and its exact
-    tangents, if it has them: :class:`SampledCurve`)."""
+    tangents, if it has them: :class:`SampledCurve`); ``later``: the stages after it, which
+    what a refusal advises must pass too (:func:`later_stages`)."""
     p = loaded.config.pattern
     fold = np.radians(p.fold_angle)
     if p.type == "strip":
-        cp, frames = build_strip(points, fold, p.width, p.side, tangents=tangents)
+        cp, frames = build_strip(points, fold, p.width, p.side, tangents=tangents, later=later)
         return Built(cp, frames)
     if p.type == "zigzag":
         curve = dense_curve(loaded)
-        return build_zigzag(points, fold, p.width, p.side, p.amplitude, curve, tangents)
+        return build_zigzag(points, fold, p.width, p.side, p.amplitude, curve, tangents, later)
     if p.type == "tessellation":
         left, right = list(p.strips_left), list(p.strips_right)
-        return build_tessellation(points, fold, p.side, left, right, p.amplitude, tangents)
+        return build_tessellation(points, fold, p.side, left, right, p.amplitude, tangents, later)
     cells = (1, 1) if p.type == "cylinder" else (p.cells[0], p.cells[1])
-    return build_cellular(points, fold, p.side, cells, p.width_a, p.width_b, tangents)
+    return build_cellular(points, fold, p.side, cells, p.width_a, p.width_b, tangents, later)
 
 
 #: Period-2 swing of the ruling angles (degrees) above which the user is told why.
@@ -354,7 +399,7 @@ def make(
     Args:
         formats: the files to write; default ``output.formats`` of the config.
     """
-    plan = build(loaded, progress)
+    plan = build(loaded, progress, formats)
     target = Path(output_dir) if output_dir is not None else loaded.output_dir
     name = loaded.name
     formats = set(formats or loaded.config.output.formats)

@@ -14,11 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.mesh import CreasePattern
 from fabgen.geometry.ribbon import RibbonFrames, vertex_mirror
 
 __all__ = [
     "ADVICE_PANEL_BUILDS",
     "DEGREES",
+    "Later",
     "FoldScreen",
     "fold_angle_advice",
     "fold_screen",
@@ -26,6 +28,11 @@ __all__ = [
     "round_down",
     "spans",
 ]
+
+#: The stages after the pattern (kinematics, thick panels, sheets) as the pipeline runs them
+#: on a crease pattern: its first refusal, or None. Advice builds run them too, so that a
+#: value advised passes the whole pre-flight, not the pattern alone.
+Later = Callable[[CreasePattern], GeometryError | None] | None
 
 #: The whole-degree fold angles tried (both ends excluded: flat and folded onto itself).
 DEGREES = np.arange(1, 180)

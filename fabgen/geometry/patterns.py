@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fabgen.geometry.advice import DEGREES, fold_angle_advice, fold_screen, round_down
+from fabgen.geometry.advice import DEGREES, Later, fold_angle_advice, fold_screen, round_down
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.lattice import Lattice, cellular_sheets, lattice, tessellation_rows
 from fabgen.geometry.mesh import CreasePattern
@@ -66,15 +66,17 @@ def build_zigzag(
     amplitude: float,
     curve: np.ndarray,
     tangents: np.ndarray | None = None,
+    later: Later = None,
 ) -> Built:
     """The strip on the zig-zag of the curve (seed 4.1), which packs flat instead of rolling up.
 
     Args:
         curve: ``(k, 3)`` the input curve, densely sampled, for the deviation figure.
         tangents: the curve's exact unit edge directions, if it gives them.
+        later: the stages after the pattern, which what a refusal advises must pass too.
     """
     zig, _ = crease_polyline(points, amplitude, tangents)
-    cp, frames = build_strip(zig, fold_angle, width, side, zigzag=True)
+    cp, frames = build_strip(zig, fold_angle, width, side, zigzag=True, later=later)
     deviation = midline_deviation(cp.vertices_3d[cp.curve_vertices[0]], curve)
     return Built(cp, frames, {"max_curve_deviation_mm": deviation})
 
@@ -89,6 +91,7 @@ class _Retry:
         build: builds the pattern at a fold angle (rad) and widths, without advice.
         fold_angle: the configured fold angle, rad.
         widths: the configured widths by key (a list per key, or one number).
+        later: the stages after the pattern, which what is advised must pass too.
     """
 
     crease: np.ndarray
@@ -97,13 +100,16 @@ class _Retry:
     build: Callable[[float, dict], Built]
     fold_angle: float
     widths: dict
+    later: Later = None
 
     def refusal(self, fold_angle: float, widths: dict) -> GeometryError | None:
+        """The refusal of the pattern at that fold angle (rad) and widths, by its builder
+        and then the ``later`` stages; None if it passes them all."""
         try:
-            self.build(fold_angle, widths)
+            built = self.build(fold_angle, widths)
         except GeometryError as err:
             return err
-        return None
+        return self.later(built.cp) if self.later else None
 
     def fold_angles(self) -> str:
         """The fold angles at which the pattern builds with its widths (each one built)."""
@@ -194,19 +200,21 @@ def build_tessellation(
     strips_right: list[float],
     amplitude: float = 0.0,
     tangents: np.ndarray | None = None,
+    later: Later = None,
 ) -> Built:
     """A Miura-like tessellation bent and twisted along the curve (seed 4.2).
 
     Each width is the balanced width of its strip (the geometric mean of its panel widths):
     trimmed strips drift along the curve, and ``figures["strip_widths_mm"]`` gives each
     strip's smallest and largest panel width, left strips first. ``tangents``: the curve's
-    exact unit edge directions, if it gives them.
+    exact unit edge directions, if it gives them; ``later``: the stages after the pattern,
+    which what a refusal advises must pass too.
     """
     if not strips_left or not strips_right:
         raise GeometryError("pattern.strips_left", "a tessellation needs strips on both sides")
     crease, frames = crease_polyline(points, amplitude, tangents)
     widths = {"strips_left": list(strips_left), "strips_right": list(strips_right)}
-    return _tessellation(crease, frames, fold_angle, side, widths, advise=True)
+    return _tessellation(crease, frames, fold_angle, side, widths, advise=True, later=later)
 
 
 def _tessellation(
@@ -216,13 +224,14 @@ def _tessellation(
     side: int,
     given: dict,
     advise: bool,
+    later: Later = None,
 ) -> Built:
     """:func:`build_tessellation` on its crease; ``advise``: refusals say what works."""
 
     def again(fold: float, widths: dict) -> Built:
         return _tessellation(crease, frames, fold, side, widths, advise=False)
 
-    retry = _Retry(crease, frames, side, again, fold_angle, given) if advise else None
+    retry = _Retry(crease, frames, side, again, fold_angle, given, later) if advise else None
     strips_left, strips_right = given["strips_left"], given["strips_right"]
     grid = _grid(crease, frames, fold_angle, side, retry)
     sheet, _ = tessellation_rows(
@@ -245,16 +254,18 @@ def build_cellular(
     width_a: float,
     width_b: float,
     tangents: np.ndarray | None = None,
+    later: Later = None,
 ) -> Built:
     """A block of ``m x k`` parallelogram cells; ``(1, 1)`` is the cylinder (seed 4.3).
 
     ``width_a`` is the balanced width of the walls along the left rulings, ``width_b`` of
     those along the right rulings; ``figures["strip_widths_mm"]`` gives their ranges.
-    ``tangents``: the curve's exact unit edge directions, if it gives them.
+    ``tangents``: the curve's exact unit edge directions, if it gives them; ``later``: the
+    stages after the pattern, which what a refusal advises must pass too.
     """
     crease, frames = crease_polyline(points, 0.0, tangents)
     given = {"width_a": width_a, "width_b": width_b}
-    return _cellular(crease, frames, fold_angle, side, cells, given, advise=True)
+    return _cellular(crease, frames, fold_angle, side, cells, given, advise=True, later=later)
 
 
 def _cellular(
@@ -265,13 +276,14 @@ def _cellular(
     cells: tuple[int, int],
     given: dict,
     advise: bool,
+    later: Later = None,
 ) -> Built:
     """:func:`build_cellular` on its crease; ``advise``: refusals say what works."""
 
     def again(fold: float, widths: dict) -> Built:
         return _cellular(crease, frames, fold, side, cells, widths, advise=False)
 
-    retry = _Retry(crease, frames, side, again, fold_angle, given) if advise else None
+    retry = _Retry(crease, frames, side, again, fold_angle, given, later) if advise else None
     width_a, width_b = given["width_a"], given["width_b"]
     grid = _grid(crease, frames, fold_angle, side, retry)
     sheets, glue = cellular_sheets(

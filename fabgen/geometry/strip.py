@@ -10,6 +10,7 @@ import numpy as np
 from fabgen.geometry.advice import (
     DEGREES,
     FoldScreen,
+    Later,
     fold_angle_advice,
     fold_screen,
     problem_of,
@@ -140,6 +141,7 @@ def build_strip(
     side: int = 1,
     zigzag: bool = False,
     tangents: np.ndarray | None = None,
+    later: Later = None,
 ) -> tuple[CreasePattern, RibbonFrames]:
     """Crease pattern and designed state of the single-crease strip along a polyline.
 
@@ -151,6 +153,8 @@ def build_strip(
         zigzag: the polyline zig-zags by design (see :func:`ribbon_frames`).
         tangents: ``(m, 3)`` exact unit edge directions, if the curve gives them (see
             :func:`ribbon_frames`).
+        later: the stages after the pattern, which the widths and fold angles a refusal
+            advises must pass too (:data:`~fabgen.geometry.advice.Later`).
 
     Raises:
         GeometryError: rulings that leave their panel, or a width at which a panel is not
@@ -159,14 +163,14 @@ def build_strip(
     frames = ribbon_frames(points, zigzag=zigzag, tangents=tangents)
     rulings = v_rulings(frames, fold_angle, side)
     limit, j, which, bad = width_limit(points, frames, rulings)
-    hint_args = (points, frames, side, width, fold_angle)
+    hint_args = (points, frames, side, width, fold_angle, later)
     if bad:
         hint = _working_angles_hint(*hint_args)
         raise ruling_refusal(bad, fold_angle, hint)
     if width >= limit:
         where = f"{width:g} mm makes the {which} panel between crease vertices {j} and {j + 1}"
         advice = _width_advice(
-            points, frames, rulings, limit, lambda: _working_angles_hint(*hint_args)
+            points, frames, rulings, limit, lambda: _working_angles_hint(*hint_args), later
         )
         raise GeometryError(
             "pattern.width",
@@ -193,13 +197,21 @@ def _wider_advice(
     angles at which this width builds."""
     if np.isfinite(limit) and float(round_down(WIDTH_MARGIN * limit)) > width:
         wider = round_down(WIDTH_MARGIN * limit)
-        try:
-            _strip_pattern(points, frames, rulings, float(wider))
-        except GeometryError:
-            pass
-        else:
+        if _strip_refusal(points, frames, rulings, float(wider), hint_args[-1]) is None:
             return f"a width of {wider} mm works (built; the panels degenerate at {limit:.4g} mm)"
     return _working_angles_hint(*hint_args)
+
+
+def _strip_refusal(
+    points: np.ndarray, frames: RibbonFrames, rulings: VRulings, width: float, later: Later
+) -> GeometryError | None:
+    """The refusal of the strip at ``width`` (the pattern, then the ``later`` stages), or
+    None if it passes them all."""
+    try:
+        cp = _strip_pattern(points, frames, rulings, width)
+    except GeometryError as err:
+        return err
+    return later(cp) if later else None
 
 
 def _strip_pattern(
@@ -229,13 +241,12 @@ def _width_advice(
     rulings: VRulings,
     limit: float,
     otherwise: Callable[[], str],
+    later: Later = None,
 ) -> str:
     """The largest width that works, tried: below the convexity limit it may be a sliver;
     ``otherwise`` says what works where no width does (the fold angles that do)."""
     largest = round_down(WIDTH_MARGIN * limit)
-    try:
-        _strip_pattern(points, frames, rulings, float(largest))
-    except GeometryError as err:
+    if (err := _strip_refusal(points, frames, rulings, float(largest), later)) is not None:
         return (
             f"no width works at this fold angle: at {largest} mm, the widest whose panels are "
             f"convex and regular, {problem_of(err)}; {otherwise()}"
@@ -377,24 +388,25 @@ def no_fold_angle(screen: FoldScreen) -> str:
 
 
 def _strip_at(
-    points: np.ndarray, frames: RibbonFrames, side: int, width: float, deg: float
+    points: np.ndarray, frames: RibbonFrames, side: int, width: float, deg: float, later: Later
 ) -> GeometryError | None:
-    """The strip's refusal at a fold angle (degrees), None if it builds."""
+    """The strip's refusal at a fold angle (degrees), None if it passes every stage."""
     rulings = v_rulings(frames, np.radians(deg), side)
     limit, j, which, bad = width_limit(points, frames, rulings)
     if bad:
         return ruling_refusal(bad, np.radians(deg), "")
     if width >= limit:
         return GeometryError("pattern.width", f"{width:g} mm makes a panel non-convex", vertex=j)
-    try:
-        _strip_pattern(points, frames, rulings, width)
-    except GeometryError as err:
-        return err
-    return None
+    return _strip_refusal(points, frames, rulings, width, later)
 
 
 def _working_angles_hint(
-    points: np.ndarray, frames: RibbonFrames, side: int, width: float, fold_angle: float
+    points: np.ndarray,
+    frames: RibbonFrames,
+    side: int,
+    width: float,
+    fold_angle: float,
+    later: Later = None,
 ) -> str:
     """The fold angles at which this strip builds (each one claimed is built), or why none."""
     screen = fold_screen(points, frames, side, MIN_RULING_ANGLE_DEG)
@@ -412,7 +424,7 @@ def _working_angles_hint(
     said, _ = fold_angle_advice(
         candidates,
         np.degrees(fold_angle),
-        lambda deg: _strip_at(points, frames, side, width, deg),
+        lambda deg: _strip_at(points, frames, side, width, deg, later),
         2 * (len(points) - 1),
         f"the rulings clear the crease and the panels are convex at {width:g} mm",
     )
