@@ -1,0 +1,472 @@
+"""The nearest config that builds: what ``fabgen fix`` offers for a refused design.
+
+Three kinds of change, tried in this order for a ruling refusal (rulings within
+:data:`~fabgen.geometry.strip.MIN_RULING_ANGLE_DEG` of the crease, or crossing it):
+
+1. the smallest move of the B-spline's control points (or the polyline's points) that makes
+   every ruling clear the crease at the configured fold angle: SLSQP over the points that
+   govern the bad region, minimising the largest displacement of the curve subject to every
+   ruling-crease angle staying above the threshold plus a margin;
+2. the nearest whole-degree fold angle that builds;
+3. for width refusals (and after a curve move that leaves panels non-convex), the largest
+   common scale of the widths that builds.
+
+Every candidate is judged by :func:`fabgen.pipeline.preflight`, so what is offered builds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize
+
+from fabgen.config import LoadedConfig
+from fabgen.geometry.curves import bspline_basis, clamped_uniform_knots
+from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.patterns import crease_polyline
+from fabgen.geometry.ribbon import ribbon_frames
+from fabgen.geometry.strip import MIN_RULING_ANGLE_DEG, WIDTH_MARGIN, ruling_lengths
+from fabgen.geometry.vfold import v_rulings
+from fabgen.geometry.zigzag import point_polyline_distance
+from fabgen.kinematics.degree4 import KinematicsError
+from fabgen.pipeline import dense_curve, preflight, sampled_curve
+
+__all__ = [
+    "Change",
+    "NoRepair",
+    "Repair",
+    "curve_change",
+    "refusal_of_build",
+    "repair",
+    "ruling_sines",
+]
+
+#: Margins (degrees) above the ruling threshold tried in turn, until the widths as given
+#: build: rulings that only just clear the crease leave panels convex only when very narrow
+#: (the smallest margin absorbs the optimiser's tolerance and the rounding).
+MARGINS_DEG = (0.5, 2.0, 5.0, 10.0)
+#: Coordinates of moved points are written to this many decimals (1 um).
+DECIMALS = 3
+#: A curve move larger than this fraction of the curve's size is no repair of the design.
+MAX_MOVE_FRACTION = 0.25
+#: Width scales tried, largest first, after the convexity bound (``WIDTH_STEPS`` halvings).
+WIDTH_STEPS = 12
+#: Width keys of each pattern type.
+WIDTH_KEYS = {
+    "strip": ("width",),
+    "zigzag": ("width",),
+    "tessellation": ("strips_left", "strips_right"),
+    "cylinder": ("width_a", "width_b"),
+    "cellular": ("width_a", "width_b"),
+}
+#: Pattern types whose rulings are the V of :func:`v_rulings` on the (crease) curve.
+V_TYPES = ("strip", "tessellation", "cylinder", "cellular")
+
+
+class NoRepair(Exception):
+    """Nothing ``fix`` can find builds; the message says why."""
+
+
+@dataclass(frozen=True)
+class Change:
+    """One value changed in the config file.
+
+    Attributes:
+        path: key path in the file, e.g. ``("curve", "control_points", 2)``.
+        old: the value as it was (a number, or a point ``[x, y, z]``).
+        new: the value written.
+    """
+
+    path: tuple[str | int, ...]
+    old: Any
+    new: Any
+
+
+@dataclass(frozen=True)
+class Repair:
+    """A repaired design that builds.
+
+    Attributes:
+        loaded: the repaired config (in memory).
+        changes: the values changed, in file order.
+        notes: one line per kind of change, for the file's comments and the terminal.
+        refusal: the refusal of the original design.
+        curve_change_mm: the largest distance between the old and the new curve (both ways,
+            densely sampled), or None where the curve was not moved.
+    """
+
+    loaded: LoadedConfig
+    changes: list[Change]
+    notes: list[str]
+    refusal: GeometryError
+    curve_change_mm: float | None
+
+
+def refusal_of_build(loaded: LoadedConfig) -> GeometryError | None:
+    """The pre-flight's refusal of a config, or None if it builds."""
+    try:
+        preflight(loaded)
+    except GeometryError as err:
+        return err
+    except KinematicsError as err:
+        return GeometryError("pattern", str(err))
+    return None
+
+
+def _with_curve(loaded: LoadedConfig, **values: Any) -> LoadedConfig:
+    curve = loaded.config.curve.model_copy(update=values)
+    return dataclasses.replace(loaded, config=loaded.config.model_copy(update={"curve": curve}))
+
+
+def _with_pattern(loaded: LoadedConfig, **values: Any) -> LoadedConfig:
+    pattern = loaded.config.pattern.model_copy(update=values)
+    return dataclasses.replace(loaded, config=loaded.config.model_copy(update={"pattern": pattern}))
+
+
+def _curve_points(loaded: LoadedConfig) -> tuple[str, np.ndarray]:
+    """The key (``control_points`` or ``points``) and ``(n, 3) float, mm`` values moved."""
+    curve = loaded.config.curve
+    key = "control_points" if curve.type == "bspline" else "points"
+    return key, np.asarray(getattr(curve, key), dtype=float)
+
+
+def _v_of(loaded: LoadedConfig) -> tuple[np.ndarray, Any, Any]:
+    """The crease polyline ``(m + 1, 3) float, mm``, its frames and its V rulings."""
+    p = loaded.config.pattern
+    sampled = sampled_curve(loaded)
+    points, frames = sampled.points, ribbon_frames(sampled.points, tangents=sampled.tangents)
+    if p.type != "strip" and getattr(p, "amplitude", 0) > 0:
+        points, frames = crease_polyline(sampled.points, p.amplitude, sampled.tangents)
+    return points, frames, v_rulings(frames, np.radians(p.fold_angle), p.side)
+
+
+def ruling_sines(loaded: LoadedConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Sine of the angle between every ruling and the crease edge beside it, signed
+    (negative where the ruling crosses the crease), as the patterns test it.
+
+    Returns:
+        ``(2, 2, m) float``: [left, right] x [ruling at the edge's end, at its start] per
+        crease edge, and ``(m + 1, 3) float, mm`` the crease's vertices.
+    """
+    sines, _, points = _panel_terms(loaded)
+    return sines, points
+
+
+def _panel_terms(loaded: LoadedConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ruling sines (as :func:`ruling_sines`), the strip's convexity margins and the crease.
+
+    The convexity margin of a panel is ``min(k_b, k_a) + min(x, 0) w`` over its scale
+    (``k``, ``x`` as in ``strip._panel_limits``, per unit width): positive while a strip of
+    full width ``w = width / WIDTH_MARGIN`` keeps the panel convex, ``(2, m) float``.
+    """
+    points, frames, rulings = _v_of(loaded)
+    p = loaded.config.pattern
+    wide = getattr(p, "width", 0.0) / WIDTH_MARGIN if p.type == "strip" else 0.0
+    a, b = points[:-1], points[1:]
+    edge = b - a
+    scale = np.linalg.norm(edge, axis=1)
+    sines, convex = [], []
+    for u, d in ((rulings.left, rulings.d_left), (rulings.right, rulings.d_right)):
+        n = np.cross(edge, d)
+        n /= np.linalg.norm(n, axis=1)[:, None]
+        ends = u * ruling_lengths(frames.T, u, 0.5)[:, None]
+        k_b, k_a, x = (
+            np.einsum("ij,ij->i", np.cross(e, f), n)
+            for e, f in ((edge, ends[1:]), (edge, ends[:-1]), (ends[1:], ends[:-1]))
+        )
+        sines.append([k_b / (scale * np.linalg.norm(ends[1:], axis=1)),
+                      k_a / (scale * np.linalg.norm(ends[:-1], axis=1))])
+        convex.append((np.minimum(k_b, k_a) + np.minimum(x, 0.0) * wide) / scale)
+    return np.asarray(sines), np.asarray(convex), points
+
+
+def _bad_vertices(sines: np.ndarray, threshold: float) -> np.ndarray:
+    """Crease vertices ``(q,) int`` whose rulings fall below ``threshold`` (a sine)."""
+    m = sines.shape[-1]
+    at_end = np.nonzero((sines[:, 0] < threshold).any(axis=0))[0] + 1
+    at_start = np.nonzero((sines[:, 1] < threshold).any(axis=0))[0]
+    return np.unique(np.concatenate([at_end, at_start]).clip(0, m))
+
+
+def _displacement_map(loaded: LoadedConfig, n_points: int) -> np.ndarray:
+    """``(k, n) float``: the curve's displacement at ``k`` dense places per unit move of each
+    point (B-spline basis at fixed parameters; a polyline moves with its vertices)."""
+    curve = loaded.config.curve
+    if curve.type != "bspline":
+        return np.eye(n_points)
+    u = np.linspace(0.0, 1.0, 8 * curve.samples + 1)
+    return bspline_basis(u, clamped_uniform_knots(n_points, curve.degree), curve.degree)
+
+
+def _governing(loaded: LoadedConfig, bad: np.ndarray, n_points: int) -> np.ndarray:
+    """Indices of the points whose move changes the curve at the bad crease vertices."""
+    curve = loaded.config.curve
+    m = len(sampled_curve(loaded).points) - 1
+    where = bad / max(m, 1)  # fraction along the curve (samples are equal in arc length)
+    if curve.type == "bspline":
+        # parameter ~ arc-length fraction is enough to pick the basis functions that matter
+        basis = bspline_basis(
+            np.clip(where, 0, 1), clamped_uniform_knots(n_points, curve.degree), curve.degree
+        )
+        return np.nonzero((basis > 1e-6).any(axis=0))[0]
+    _, pts = _curve_points(loaded)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    nearest = np.searchsorted(s / s[-1], where).clip(0, n_points - 1)
+    # a vertex's rulings depend on its two edges and the frames beside them
+    near = (nearest[:, None] + np.arange(-2, 3)[None, :]).ravel()
+    return np.unique(near.clip(0, n_points - 1))
+
+
+def _moved(loaded: LoadedConfig, key: str, pts: np.ndarray) -> LoadedConfig:
+    values = [[float(x) for x in p] for p in pts]
+    return _with_curve(loaded, **{key: values})
+
+
+def _optimal_move(
+    loaded: LoadedConfig, free: np.ndarray, margin_deg: float
+) -> np.ndarray | None:
+    """The points after the smallest move of ``free`` that clears the rulings (SLSQP), or
+    None where the optimiser finds none.
+
+    Variables: the moves ``(len(free), 3)`` and their bound ``t``; minimise ``t`` with
+    ``|displacement of the curve| <= t`` everywhere (dense, at fixed parameters) and every
+    ruling sine above ``sin(MIN_RULING_ANGLE_DEG + margin_deg)``.
+    """
+    key, pts = _curve_points(loaded)
+    threshold = np.sin(np.radians(MIN_RULING_ANGLE_DEG + margin_deg))
+    effect = _displacement_map(loaded, len(pts))[:, free]  # (k, f)
+    f = len(free)
+    size = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+
+    def points_of(x: np.ndarray) -> np.ndarray:
+        out = pts.copy()
+        out[free] += x[:-1].reshape(f, 3)
+        return out
+
+    def clearance(x: np.ndarray) -> np.ndarray:
+        try:
+            sines, convex, _ = _panel_terms(_moved(loaded, key, points_of(x)))
+        except (GeometryError, FloatingPointError, ValueError):
+            return -np.ones(1)
+        return np.concatenate([(sines.ravel() - threshold) / threshold, convex.ravel()])
+
+    def bound(x: np.ndarray) -> np.ndarray:
+        disp = effect @ x[:-1].reshape(f, 3)
+        return (x[-1] ** 2 - np.einsum("ij,ij->i", disp, disp)) / size**2
+
+    def bound_jac(x: np.ndarray) -> np.ndarray:
+        disp = effect @ x[:-1].reshape(f, 3)  # (k, 3)
+        jac = np.zeros((len(disp), len(x)))
+        jac[:, :-1] = (-2.0 * effect[:, :, None] * disp[:, None, :]).reshape(len(disp), -1)
+        jac[:, -1] = 2.0 * x[-1]
+        return jac / size**2
+
+    step = 1e-4 * size
+
+    def clearance_jac(x: np.ndarray) -> np.ndarray:
+        base = clearance(x)
+        cols = []
+        for i in range(len(x) - 1):
+            xi = x.copy()
+            xi[i] += step
+            c = clearance(xi)
+            cols.append((c - base) / step if c.shape == base.shape else np.zeros_like(base))
+        return np.column_stack([*cols, np.zeros_like(base)])
+
+    x0 = np.zeros(3 * f + 1)
+    x0[-1] = 1e-3 * size
+    result = minimize(
+        lambda x: x[-1] / size,
+        x0,
+        jac=lambda x: np.concatenate([np.zeros(3 * f), [1.0 / size]]),
+        method="SLSQP",
+        constraints=[
+            {"type": "ineq", "fun": clearance, "jac": clearance_jac},
+            {"type": "ineq", "fun": bound, "jac": bound_jac},
+        ],
+        options={"maxiter": 60, "ftol": 1e-6},
+    )
+    x = result.x
+    # SLSQP meets its constraints to its tolerance: the margin absorbs that and the rounding
+    too_far = x[-1] > MAX_MOVE_FRACTION * size or bound(x).min() < -1e-6
+    if too_far or clearance(x).min() < -1e-6:
+        return None
+    return points_of(x).round(DECIMALS)
+
+
+def curve_change(old: LoadedConfig, new: LoadedConfig) -> float:
+    """Largest distance (mm) between the two configs' curves, densely sampled, both ways."""
+    a, b = dense_curve(old), dense_curve(new)
+    return float(max(point_polyline_distance(a, b).max(), point_polyline_distance(b, a).max()))
+
+
+def _curve_repair(loaded: LoadedConfig) -> tuple[LoadedConfig, list[Change], str] | None:
+    """The smallest control-point (or point) move that builds, or None."""
+    key, pts = _curve_points(loaded)
+    sines, _ = ruling_sines(loaded)
+    bad = _bad_vertices(sines, np.sin(np.radians(MIN_RULING_ANGLE_DEG)))
+    if not len(bad):
+        return None
+    governing = _governing(loaded, bad, len(pts))
+    everything = np.arange(len(pts))
+    tried = [governing] if len(governing) == len(pts) else [governing, everything]
+    fallback = None  # a move whose rulings clear but whose widths must shrink too
+    for free in tried:
+        for margin in MARGINS_DEG:
+            new = _optimal_move(loaded, free, margin)
+            if new is None:
+                break  # a larger margin will not be easier
+            candidate = _moved(loaded, key, new)
+            err = refusal_of_build(candidate)
+            if err is None:
+                return _curve_outcome(loaded, candidate, key, pts, new)
+            if err.key != "pattern.fold_angle" and fallback is None:
+                fallback = _curve_outcome(loaded, candidate, key, pts, new)
+        if fallback is not None:
+            return fallback
+    return None
+
+
+def _curve_outcome(
+    loaded: LoadedConfig, candidate: LoadedConfig, key: str, old: np.ndarray, new: np.ndarray
+) -> tuple[LoadedConfig, list[Change], str]:
+    moved = np.nonzero(np.abs(new - old).max(axis=1) > 0)[0]
+    changes = [
+        Change(("curve", key, int(i)), _as_written(old[i]), _as_written(new[i])) for i in moved
+    ]
+    distance = curve_change(loaded, candidate)
+    what = "control points" if key == "control_points" else "points"
+    note = f"moved {what} {_spans(moved)}: the curve moves by at most {distance:.3g} mm"
+    return candidate, changes, note
+
+
+def _as_written(point: np.ndarray) -> list[float | int]:
+    return [int(v) if float(v).is_integer() else float(v) for v in point]
+
+
+def _spans(idx: np.ndarray) -> str:
+    runs = np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1)
+    return ", ".join(f"{r[0]}" if len(r) == 1 else f"{r[0]}-{r[-1]}" for r in runs)
+
+
+def _fold_angle_repair(loaded: LoadedConfig) -> tuple[LoadedConfig, list[Change], str] | None:
+    """The nearest whole-degree fold angle that builds, or None."""
+    now = loaded.config.pattern.fold_angle
+    start = round(now)
+    for step in range(0, 180):
+        for deg in sorted({start - step, start + step}, key=lambda d: abs(d - now)):
+            if not 1 <= deg <= 179 or deg == now:
+                continue
+            candidate = _with_pattern(loaded, fold_angle=deg)
+            if _rulings_clear(candidate) and refusal_of_build(candidate) is None:
+                note = f"fold angle {now:g} -> {deg} degrees, the nearest that builds"
+                return candidate, [Change(("pattern", "fold_angle"), now, deg)], note
+    return None
+
+
+def _rulings_clear(loaded: LoadedConfig) -> bool:
+    """Whether every ruling clears the crease: the cheap test before a build."""
+    p = loaded.config.pattern
+    if p.type not in V_TYPES:
+        return True
+    try:
+        sines, _ = ruling_sines(loaded)
+    except GeometryError:
+        return True  # the build says what is wrong
+    return bool(sines.min() >= np.sin(np.radians(MIN_RULING_ANGLE_DEG)))
+
+
+def _widths(loaded: LoadedConfig) -> dict[str, Any]:
+    p = loaded.config.pattern
+    return {k: getattr(p, k) for k in WIDTH_KEYS.get(p.type, ())}
+
+
+def _scaled(widths: dict[str, Any], s: float) -> dict[str, Any]:
+    def one(w: float) -> float:
+        return float(np.floor(w * s * 1000) / 1000)
+
+    return {k: [one(w) for w in v] if isinstance(v, list) else one(v) for k, v in widths.items()}
+
+
+def _width_repair(loaded: LoadedConfig) -> tuple[LoadedConfig, list[Change], str] | None:
+    """The largest common scale of the widths (under 1) that builds, or None.
+
+    Bisection between a scale that builds and one that does not: the width limits (convexity,
+    corner polylines that turn back) fall monotonically with the scale.
+    """
+    widths = _widths(loaded)
+    if not widths:
+        return None
+    lo, hi = 0.0, 1.0
+    s = 0.5
+    for _ in range(WIDTH_STEPS):
+        if refusal_of_build(_with_pattern(loaded, **_scaled(widths, s))) is None:
+            lo = s
+        else:
+            hi = s
+        s = 0.5 * (lo + hi) if lo > 0 else s / 2
+    if lo <= 0:
+        return None
+    new = _scaled(widths, lo)
+    candidate = _with_pattern(loaded, **new)
+    if refusal_of_build(candidate) is not None:  # floor rounding: recheck what is written
+        return None
+    changes = [Change(("pattern", k), widths[k], new[k]) for k in widths if new[k] != widths[k]]
+    note = f"widths scaled by {lo:.3g}, the largest scale that builds"
+    return candidate, changes, note
+
+
+def _merge(first: list[Change], then: list[Change]) -> list[Change]:
+    later = {c.path for c in then}
+    return [c for c in first if c.path not in later] + then
+
+
+def repair(loaded: LoadedConfig) -> Repair | None:
+    """The nearest config that builds, or None if the config builds already.
+
+    Raises:
+        NoRepair: nothing tried builds (the message says what was tried and why it failed).
+    """
+    err = refusal_of_build(loaded)
+    if err is None:
+        return None
+    key = err.key
+    curve = loaded.config.curve
+    p = loaded.config.pattern
+    steps: list[tuple[LoadedConfig, list[Change], str]] = []
+    if key == "pattern.fold_angle":
+        found = None
+        if curve.type in ("bspline", "polyline") and p.type in V_TYPES:
+            found = _curve_repair(loaded)
+        found = found or _fold_angle_repair(loaded)
+        if found is None:
+            raise NoRepair(
+                "no move of the curve's points within "
+                f"{MAX_MOVE_FRACTION:.0%} of its size and no fold angle from 1 to 179 degrees "
+                "builds: the curve's torsion is too large against its curvature"
+            )
+        steps.append(found)
+    elif key.startswith("pattern.") and key.split(".")[1] in WIDTH_KEYS.get(p.type, ()):
+        pass  # the widths, below
+    else:
+        raise NoRepair(f"fix changes curves, fold angles and widths; this refusal is of {key}")
+    current = steps[-1][0] if steps else loaded
+    rest = refusal_of_build(current)
+    if rest is not None:
+        if not rest.key.startswith("pattern.") or rest.key.split(".")[1] not in WIDTH_KEYS.get(
+            p.type, ()
+        ):
+            raise NoRepair(f"after the changes tried, the design is refused: {rest.message}")
+        widths = _width_repair(current)
+        if widths is None:
+            raise NoRepair(f"no smaller widths build: {rest.message}")
+        steps.append(widths)
+    changes: list[Change] = []
+    for _, more, _ in steps:
+        changes = _merge(changes, more)
+    moved = next((s[0] for s in steps if s[1] and s[1][0].path[0] == "curve"), None)
+    distance = curve_change(loaded, moved) if moved is not None else None
+    return Repair(steps[-1][0], changes, [s[2] for s in steps], err, distance)
