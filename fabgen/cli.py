@@ -1,4 +1,4 @@
-"""Command line: ``fabgen make CONFIG``, ``fabgen check CONFIG``."""
+"""Command line: ``fabgen make CONFIG``, ``fabgen check CONFIG``, ``fabgen fix CONFIG``."""
 
 from __future__ import annotations
 
@@ -45,6 +45,12 @@ def _parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="validate a config and print the plan; write nothing")
     check.add_argument("config", type=Path)
     check.add_argument("--debug", action="store_true", help="show tracebacks")
+    fix = sub.add_parser("fix", help="write the nearest config that builds, for a refused one")
+    fix.add_argument("config", type=Path)
+    fix.add_argument(
+        "-o", "--output", type=Path, help="the fixed config (default: <stem>_fixed.yaml beside it)"
+    )
+    fix.add_argument("--debug", action="store_true", help="show tracebacks")
     new = sub.add_parser("new", help="write a commented starter config")
     new.add_argument("type", choices=PATTERN_TYPES, help="the pattern type")
     new.add_argument("path", type=Path, nargs="?", help="default: <type>.yaml here")
@@ -277,6 +283,33 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_TERMINATED
 
 
+def _fix(loaded, args: argparse.Namespace) -> int:
+    """``fabgen fix``: the nearest config that builds, written beside the config."""
+    from fabgen.repair import NoRepair, default_output, refuse_target, repair, write_fixed
+
+    target = args.output or default_output(args.config)
+    if why := refuse_target(args.config, target):
+        print(f"fabgen fix: {why}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        found = repair(loaded)
+        if found is None:
+            print(f"fabgen fix: {args.config} already builds; nothing to fix")
+            return EXIT_OK
+        write_fixed(loaded, found, target)
+    except NoRepair as err:
+        print(f"fabgen fix: {args.config}: nothing fix can find builds: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as err:
+        print(f"fabgen fix: cannot write {target}: {err.strerror or err}", file=sys.stderr)
+        return EXIT_FAILED
+    print(f"fabgen fix: {args.config} was refused: {_refusal(loaded, found.refusal)}")
+    for note in found.notes:
+        print(f"  {note}")
+    print(f"  wrote {target} (loaded back and pre-flown: it builds)")
+    return EXIT_OK
+
+
 def _run(args: argparse.Namespace) -> int:
     """The command of parsed arguments; returns the exit status."""
     if args.command == "new":
@@ -294,6 +327,8 @@ def _run(args: argparse.Namespace) -> int:
     except ConfigError as err:
         print(str(err), file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.command == "fix":
+        return _fix(loaded, args)
     try:
         if args.command == "check":
             print(_plan_text(build(loaded)))

@@ -17,15 +17,19 @@ Every candidate is judged by :func:`fabgen.pipeline.preflight`, so what is offer
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize
 
-from fabgen.config import LoadedConfig
+from fabgen.config import ConfigError, LoadedConfig, load_config
+from fabgen.config.edit import edited_text, write_atomic, written_by_fix
 from fabgen.geometry.curves import bspline_basis, clamped_uniform_knots
 from fabgen.geometry.errors import GeometryError
+from fabgen.geometry.lattice import trimmed_lengths
 from fabgen.geometry.patterns import crease_polyline
 from fabgen.geometry.ribbon import ribbon_frames
 from fabgen.geometry.strip import MIN_RULING_ANGLE_DEG, WIDTH_MARGIN, ruling_lengths
@@ -39,7 +43,10 @@ __all__ = [
     "NoRepair",
     "Repair",
     "curve_change",
+    "default_output",
+    "write_fixed",
     "refusal_of_build",
+    "refuse_target",
     "repair",
     "ruling_sines",
 ]
@@ -47,7 +54,7 @@ __all__ = [
 #: Margins (degrees) above the ruling threshold tried in turn, until the widths as given
 #: build: rulings that only just clear the crease leave panels convex only when very narrow
 #: (the smallest margin absorbs the optimiser's tolerance and the rounding).
-MARGINS_DEG = (0.5, 2.0, 5.0, 10.0)
+MARGINS_DEG = (0.5, 2.0, 5.0)
 #: Coordinates of moved points are written to this many decimals (1 um).
 DECIMALS = 3
 #: A curve move larger than this fraction of the curve's size is no repair of the design.
@@ -177,10 +184,46 @@ def _panel_terms(loaded: LoadedConfig) -> tuple[np.ndarray, np.ndarray, np.ndarr
             np.einsum("ij,ij->i", np.cross(e, f), n)
             for e, f in ((edge, ends[1:]), (edge, ends[:-1]), (ends[1:], ends[:-1]))
         )
-        sines.append([k_b / (scale * np.linalg.norm(ends[1:], axis=1)),
-                      k_a / (scale * np.linalg.norm(ends[:-1], axis=1))])
+        sines.append(
+            [
+                k_b / (scale * np.linalg.norm(ends[1:], axis=1)),
+                k_a / (scale * np.linalg.norm(ends[:-1], axis=1)),
+            ]
+        )
         convex.append((np.minimum(k_b, k_a) + np.minimum(x, 0.0) * wide) / scale)
-    return np.asarray(sines), np.asarray(convex), points
+    margins = np.concatenate(convex)
+    if p.type == "tessellation":
+        margins = np.concatenate([margins, _row_margins(points, frames.T, rulings, p)])
+    return np.asarray(sines), margins, points
+
+
+def _row_margins(points: np.ndarray, T: np.ndarray, rulings: Any, p: Any) -> np.ndarray:
+    """Length along the crease of every tessellation row's edges over the crease edge's,
+    ``(rows * m,) float``: positive while no corner polyline turns back (``lattice.
+    _check_rows``), here at the widths over ``WIDTH_MARGIN``."""
+    lam, _ = trimmed_lengths(T, rulings.left)
+    nu, _ = trimmed_lengths(T, rulings.right)
+    step_l, step_r = rulings.left * lam[:, None], rulings.right * nu[:, None]
+    h = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    out = []
+    for a, b in _tessellation_offsets(list(p.strips_left), list(p.strips_right)):
+        row = points + (a * step_l + b * step_r) / WIDTH_MARGIN
+        out.append(np.einsum("ij,ij->i", np.diff(row, axis=0), T) / h)
+    return np.concatenate(out)
+
+
+def _tessellation_offsets(left: list[float], right: list[float]) -> list[tuple[float, float]]:
+    """Lattice offsets ``(a, b)`` of a tessellation's rows (``lattice.tessellation_rows``)."""
+    rows = []
+    for widths, first_left in ((left, True), (right, False)):
+        a = b = 0.0
+        for k, w in enumerate(widths):
+            if (k % 2 == 0) == first_left:
+                a += w if first_left else -w
+            else:
+                b += -w if first_left else w
+            rows.append((a, b))
+    return rows
 
 
 def _bad_vertices(sines: np.ndarray, threshold: float) -> np.ndarray:
@@ -226,14 +269,15 @@ def _moved(loaded: LoadedConfig, key: str, pts: np.ndarray) -> LoadedConfig:
 
 
 def _optimal_move(
-    loaded: LoadedConfig, free: np.ndarray, margin_deg: float
+    loaded: LoadedConfig, free: np.ndarray, margin_deg: float, keep_widths: bool = True
 ) -> np.ndarray | None:
     """The points after the smallest move of ``free`` that clears the rulings (SLSQP), or
     None where the optimiser finds none.
 
     Variables: the moves ``(len(free), 3)`` and their bound ``t``; minimise ``t`` with
     ``|displacement of the curve| <= t`` everywhere (dense, at fixed parameters) and every
-    ruling sine above ``sin(MIN_RULING_ANGLE_DEG + margin_deg)``.
+    ruling sine above ``sin(MIN_RULING_ANGLE_DEG + margin_deg)``; with ``keep_widths``, also
+    the widths as given working (strips: convex panels; tessellations: rows that run forward).
     """
     key, pts = _curve_points(loaded)
     threshold = np.sin(np.radians(MIN_RULING_ANGLE_DEG + margin_deg))
@@ -251,7 +295,8 @@ def _optimal_move(
             sines, convex, _ = _panel_terms(_moved(loaded, key, points_of(x)))
         except (GeometryError, FloatingPointError, ValueError):
             return -np.ones(1)
-        return np.concatenate([(sines.ravel() - threshold) / threshold, convex.ravel()])
+        clear = (sines.ravel() - threshold) / threshold
+        return np.concatenate([clear, convex.ravel()]) if keep_widths else clear
 
     def bound(x: np.ndarray) -> np.ndarray:
         disp = effect @ x[:-1].reshape(f, 3)
@@ -291,7 +336,8 @@ def _optimal_move(
     )
     x = result.x
     # SLSQP meets its constraints to its tolerance: the margin absorbs that and the rounding
-    too_far = x[-1] > MAX_MOVE_FRACTION * size or bound(x).min() < -1e-6
+    disp = effect @ x[:-1].reshape(f, 3)
+    too_far = np.linalg.norm(disp, axis=1).max() > MAX_MOVE_FRACTION * size
     if too_far or clearance(x).min() < -1e-6:
         return None
     return points_of(x).round(DECIMALS)
@@ -315,16 +361,17 @@ def _curve_repair(loaded: LoadedConfig) -> tuple[LoadedConfig, list[Change], str
     tried = [governing] if len(governing) == len(pts) else [governing, everything]
     fallback = None  # a move whose rulings clear but whose widths must shrink too
     for free in tried:
-        for margin in MARGINS_DEG:
-            new = _optimal_move(loaded, free, margin)
-            if new is None:
-                break  # a larger margin will not be easier
-            candidate = _moved(loaded, key, new)
-            err = refusal_of_build(candidate)
-            if err is None:
-                return _curve_outcome(loaded, candidate, key, pts, new)
-            if err.key != "pattern.fold_angle" and fallback is None:
-                fallback = _curve_outcome(loaded, candidate, key, pts, new)
+        for keep, margins in ((True, MARGINS_DEG[:1]), (False, MARGINS_DEG)):
+            for margin in margins:
+                new = _optimal_move(loaded, free, margin, keep)
+                if new is None:
+                    break  # a larger margin will not be easier
+                candidate = _moved(loaded, key, new)
+                err = refusal_of_build(candidate)
+                if err is None:
+                    return _curve_outcome(loaded, candidate, key, pts, new)
+                if err.key != "pattern.fold_angle" and fallback is None:
+                    fallback = _curve_outcome(loaded, candidate, key, pts, new)
         if fallback is not None:
             return fallback
     return None
@@ -470,3 +517,52 @@ def repair(loaded: LoadedConfig) -> Repair | None:
     moved = next((s[0] for s in steps if s[1] and s[1][0].path[0] == "curve"), None)
     distance = curve_change(loaded, moved) if moved is not None else None
     return Repair(steps[-1][0], changes, [s[2] for s in steps], err, distance)
+
+
+def default_output(config: Path) -> Path:
+    """``<stem>_fixed.yaml`` beside the config."""
+    return config.with_name(f"{config.stem}_fixed{config.suffix or '.yaml'}")
+
+
+def refuse_target(config: Path, target: Path) -> str | None:
+    """Why ``fix`` may not write ``target``, or None: it never replaces the config itself,
+    nor a file it did not write (one holding no ``fabgen fix`` comment)."""
+    if target.exists() and config.exists() and os.path.samefile(config, target):
+        return f"{target} is the config itself; fix never overwrites it: give another -o"
+    if target.exists() and not written_by_fix(target):
+        return f"{target} exists and was not written by fabgen fix; give another -o"
+    return None
+
+
+def _notes(found: Repair) -> dict[tuple[str | int, ...], str]:
+    """The summary comment of a curve move, on the points' key."""
+    curve = [c for c in found.changes if c.path[0] == "curve"]
+    if not curve:
+        return {}
+    return {curve[0].path[:2]: next(n for n in found.notes if n.startswith("moved"))}
+
+
+def write_fixed(loaded: LoadedConfig, found: Repair, target: Path) -> None:
+    """Write the repaired config to ``target``, after building it from the very text written.
+
+    The text goes to a hidden file beside ``target``, is loaded back and pre-flown there,
+    and only then takes ``target``'s place (so a failure leaves ``target`` as it was).
+
+    Raises:
+        NoRepair: the written file does not load or does not build (then nothing is written).
+    """
+    text = Path(loaded.path).read_text(encoding="utf-8")
+    fixed = edited_text(text, [(c.path, c.new) for c in found.changes], _notes(found))
+    trial = target.with_name(f".{target.stem}.fixing{target.suffix}")
+    write_atomic(trial, fixed)
+    try:
+        try:
+            reloaded = load_config(trial)
+        except ConfigError as err:
+            raise NoRepair(f"the fixed file does not load: {err}") from err
+        err = refusal_of_build(reloaded)
+        if err is not None:
+            raise NoRepair(f"the fixed file is refused: {err.message}")
+        os.replace(trial, target)
+    finally:
+        trial.unlink(missing_ok=True)

@@ -90,7 +90,9 @@ def _comment(parent: CommentedMap | CommentedSeq, key: str | int, text: str) -> 
     parent.yaml_add_eol_comment(text, key, column=0)
 
 
-def edited_text(text: str, changes: Sequence[tuple[KeyPath, Any]], notes: dict[KeyPath, str]) -> str:
+def edited_text(
+    text: str, changes: Sequence[tuple[KeyPath, Any]], notes: dict[KeyPath, str]
+) -> str:
     """The config text with values changed, each marked by a comment.
 
     Args:
@@ -130,8 +132,12 @@ def written_by_fix(path: Path) -> bool:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` all at once: a temporary file beside it, then a rename."""
+    """Write ``text`` to ``path`` all at once: a temporary file beside it, then a rename
+    (with the permissions a new file gets, not the temporary file's owner-only ones)."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
