@@ -805,6 +805,85 @@ def notes(results: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
+#: Pattern sections of the ``fix`` benchmark's designs (fold angles fixed per design).
+FIX_PATTERNS = (
+    "  type: strip\n  fold_angle: {fold}\n  width: 10\n",
+    "  type: tessellation\n  fold_angle: {fold}\n  strips_left: [6, 6]\n  strips_right: [6]\n",
+)
+
+
+def fix_design(seed: int) -> str:
+    """A generated config for the ``fix`` benchmark: a wavy B-spline of 5-7 control points
+    like issue 15's (x rising 240 mm, y and z random within 40 mm; degree 5 where it has
+    enough points, else 3), or a 9-point polyline sampled from one, as a strip or a
+    tessellation at 90 or 120 degrees."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(5, 8))
+    ctrl = np.column_stack(
+        [np.linspace(0, 240, n), rng.uniform(-40, 40, n), rng.uniform(-20, 50, n)]
+    ).round(0)
+    degree = 5 if n >= 6 else 3
+    if rng.random() < 0.3:
+        from fabgen.geometry.curves import bspline_points
+
+        pts = bspline_points(ctrl, degree, 8).round(2)
+        curve = "  type: polyline\n  points:\n" + "".join(
+            f"    - [{p[0]:g}, {p[1]:g}, {p[2]:g}]\n" for p in pts
+        )
+    else:
+        curve = f"  type: bspline\n  degree: {degree}\n  samples: 40\n  control_points:\n"
+        curve += "".join(f"    - [{p[0]:g}, {p[1]:g}, {p[2]:g}]\n" for p in ctrl)
+    pattern = FIX_PATTERNS[int(rng.integers(0, 2))].format(fold=int(rng.choice([90, 120])))
+    return f"# fix benchmark design {seed}\nname: fix{seed}\ncurve:\n{curve}pattern:\n{pattern}"
+
+
+def fix_benchmark(count: int) -> dict[str, Any]:
+    """How many of ``count`` generated designs are refused, how many ``fabgen fix`` repairs
+    (the fixed file is written, loaded back and builds), the curve change and time per fix."""
+    from fabgen.config import load_config
+    from fabgen.repair import NoRepair, refusal_of_build, repair, write_fixed
+
+    refused, repaired, moves, times, kinds = 0, 0, [], [], {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in range(count):
+            path = Path(tmp) / f"fix{seed}.yaml"
+            path.write_text(fix_design(seed), encoding="utf-8")
+            loaded = load_config(path)
+            if refusal_of_build(loaded) is None:
+                continue
+            refused += 1
+            start = time.perf_counter()
+            try:
+                found = repair(loaded)
+                write_fixed(loaded, found, path.with_name(f"fix{seed}_fixed.yaml"))
+            except NoRepair:
+                kinds["none"] = kinds.get("none", 0) + 1
+                continue
+            finally:
+                times.append(time.perf_counter() - start)
+            ok = refusal_of_build(load_config(path.with_name(f"fix{seed}_fixed.yaml"))) is None
+            repaired += ok
+            kind = "+".join(sorted({c.path[1] for c in found.changes}))
+            kinds[kind] = kinds.get(kind, 0) + 1
+            if found.curve_change_mm is not None:
+                moves.append(found.curve_change_mm)
+    return {
+        "designs": count,
+        "refused": refused,
+        "repaired": repaired,
+        "changes": kinds,
+        "curve_change_mm": {
+            "moved": len(moves),
+            "median": statistics.median(moves) if moves else None,
+            "max": max(moves) if moves else None,
+        },
+        "seconds_per_fix": {
+            "median": statistics.median(times) if times else None,
+            "max": max(times) if times else None,
+        },
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="100,1000,10000", help="panel counts, comma separated")
@@ -824,12 +903,18 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="do not also time fabgen.pipeline.make end to end (sizes with ratios)",
     )
+    ap.add_argument(
+        "--fix", type=int, default=0, help="only the fabgen fix benchmark, on this many designs"
+    )
     ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--child-make", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--child-runs", type=int, default=1, help=argparse.SUPPRESS)
     ap.add_argument("--child-compare", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
 
+    if args.fix:
+        print(json.dumps(fix_benchmark(args.fix), indent=2))
+        return 0
     if args.child is not None:
         profile = {x for x in args.profile.split(",") if x}
         res = child(args.child, args.child_runs, args.child_compare, args.quick,
