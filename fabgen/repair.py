@@ -27,11 +27,24 @@ from scipy.optimize import minimize
 
 from fabgen.config import ConfigError, LoadedConfig, load_config
 from fabgen.config.edit import edited_text, write_atomic, written_by_fix
-from fabgen.geometry.curves import bspline_basis, clamped_uniform_knots
+from fabgen.geometry.curves import (
+    bspline_basis,
+    bspline_chords,
+    bspline_evaluate,
+    bspline_parameters,
+    clamped_uniform_knots,
+)
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.lattice import trimmed_lengths
 from fabgen.geometry.patterns import crease_polyline
-from fabgen.geometry.ribbon import ribbon_frames
+from fabgen.geometry.ribbon import (  # the seed search, reused near a known seed
+    RibbonFrames,
+    _alternation,
+    _perpendicular,
+    _propagate,
+    edge_tangents,
+    ribbon_frames,
+)
 from fabgen.geometry.strip import MIN_RULING_ANGLE_DEG, WIDTH_MARGIN, ruling_lengths
 from fabgen.geometry.vfold import v_rulings
 from fabgen.geometry.zigzag import point_polyline_distance
@@ -140,9 +153,73 @@ def _curve_points(loaded: LoadedConfig) -> tuple[str, np.ndarray]:
     return key, np.asarray(getattr(curve, key), dtype=float)
 
 
-def _v_of(loaded: LoadedConfig) -> tuple[np.ndarray, Any, Any]:
-    """The crease polyline ``(m + 1, 3) float, mm``, its frames and its V rulings."""
+@dataclass(frozen=True)
+class _Fast:
+    """What the optimiser keeps fixed while it moves the points: the B-spline's sample
+    parameters (the arc-length table of every trial would cost a third of its time) and the
+    ribbon's seed (edge and normal), near which each trial's frames are refined."""
+
+    u: np.ndarray | None
+    seed: int
+    normal: np.ndarray
+
+
+def _fast_of(loaded: LoadedConfig) -> _Fast:
+    sampled = sampled_curve(loaded)
+    frames = ribbon_frames(sampled.points, tangents=sampled.tangents)
+    curve = loaded.config.curve
+    u = None
+    if curve.type == "bspline":
+        u = bspline_parameters(np.asarray(curve.control_points), curve.degree, curve.samples)
+    return _Fast(u, frames.seed_edge, frames.N[frames.seed_edge])
+
+
+#: Half-range (rad) of the seed rotations tried around the original ribbon's in a trial.
+SEED_RANGE = 0.05
+SEED_SCAN = 41
+SEED_ROUNDS = 3
+
+
+def _frames_near(T: np.ndarray, fast: _Fast) -> RibbonFrames:
+    """The ribbon frames of a slightly moved curve: its seed rotation refined near the
+    original's (``ribbon_frames`` scans all of them, which is most of a trial's cost)."""
+    n0 = _perpendicular(T[fast.seed], fast.normal)
+    b0 = np.cross(T[fast.seed], n0)
+
+    def frames_for(phi: np.ndarray) -> np.ndarray:
+        n_seed = np.cos(phi)[:, None] * n0 + np.sin(phi)[:, None] * b0
+        return _propagate(T, fast.seed, n_seed)
+
+    def cost(phi: np.ndarray) -> np.ndarray:
+        return np.nan_to_num(_alternation(T, frames_for(phi)), nan=np.inf, posinf=np.inf)
+
+    # a scan, then two finer ones around its best: half of _refine's cost, to ~1e-6 rad
+    lo, hi = -SEED_RANGE, SEED_RANGE
+    for _ in range(SEED_ROUNDS):
+        grid = np.linspace(lo, hi, SEED_SCAN)
+        j = int(np.argmin(cost(grid)))
+        lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, SEED_SCAN - 1)]
+    phi = grid[j]
+    N = frames_for(np.array([phi]))[0]
+    straight = np.linalg.norm(T[1:] - T[:-1], axis=1) < 1e-12
+    return RibbonFrames(T=T, N=N, B=np.cross(T, N), seed_edge=fast.seed, straight=straight)
+
+
+def _v_of(loaded: LoadedConfig, fast: _Fast | None = None) -> tuple[np.ndarray, Any, Any]:
+    """The crease polyline ``(m + 1, 3) float, mm``, its frames and its V rulings (with
+    ``fast``, as the optimiser's trials compute them)."""
     p = loaded.config.pattern
+    curve = loaded.config.curve
+    if fast is not None and getattr(p, "amplitude", 0) <= 0:
+        if fast.u is not None:
+            ctrl = np.asarray(curve.control_points, dtype=float)
+            points = bspline_evaluate(ctrl, curve.degree, fast.u)
+            T = bspline_chords(ctrl, curve.degree, fast.u)
+        else:
+            points = sampled_curve(loaded).points
+            T = edge_tangents(points)
+        frames = _frames_near(T, fast)
+        return points, frames, v_rulings(frames, np.radians(p.fold_angle), p.side)
     sampled = sampled_curve(loaded)
     points, frames = sampled.points, ribbon_frames(sampled.points, tangents=sampled.tangents)
     if p.type != "strip" and getattr(p, "amplitude", 0) > 0:
@@ -162,14 +239,16 @@ def ruling_sines(loaded: LoadedConfig) -> tuple[np.ndarray, np.ndarray]:
     return sines, points
 
 
-def _panel_terms(loaded: LoadedConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _panel_terms(
+    loaded: LoadedConfig, fast: _Fast | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Ruling sines (as :func:`ruling_sines`), the strip's convexity margins and the crease.
 
     The convexity margin of a panel is ``min(k_b, k_a) + min(x, 0) w`` over its scale
     (``k``, ``x`` as in ``strip._panel_limits``, per unit width): positive while a strip of
     full width ``w = width / WIDTH_MARGIN`` keeps the panel convex, ``(2, m) float``.
     """
-    points, frames, rulings = _v_of(loaded)
+    points, frames, rulings = _v_of(loaded, fast)
     p = loaded.config.pattern
     wide = getattr(p, "width", 0.0) / WIDTH_MARGIN if p.type == "strip" else 0.0
     a, b = points[:-1], points[1:]
@@ -280,6 +359,7 @@ def _optimal_move(
     the widths as given working (strips: convex panels; tessellations: rows that run forward).
     """
     key, pts = _curve_points(loaded)
+    fast = _fast_of(loaded)
     threshold = np.sin(np.radians(MIN_RULING_ANGLE_DEG + margin_deg))
     effect = _displacement_map(loaded, len(pts))[:, free]  # (k, f)
     f = len(free)
@@ -292,7 +372,7 @@ def _optimal_move(
 
     def clearance(x: np.ndarray) -> np.ndarray:
         try:
-            sines, convex, _ = _panel_terms(_moved(loaded, key, points_of(x)))
+            sines, convex, _ = _panel_terms(_moved(loaded, key, points_of(x)), fast)
         except (GeometryError, FloatingPointError, ValueError):
             return -np.ones(1)
         clear = (sines.ravel() - threshold) / threshold
@@ -332,7 +412,7 @@ def _optimal_move(
             {"type": "ineq", "fun": clearance, "jac": clearance_jac},
             {"type": "ineq", "fun": bound, "jac": bound_jac},
         ],
-        options={"maxiter": 60, "ftol": 1e-6},
+        options={"maxiter": 40, "ftol": 1e-6},
     )
     x = result.x
     # SLSQP meets its constraints to its tolerance: the margin absorbs that and the rounding
