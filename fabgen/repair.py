@@ -68,6 +68,8 @@ __all__ = [
 #: build: rulings that only just clear the crease leave panels convex only when very narrow
 #: (the smallest margin absorbs the optimiser's tolerance and the rounding).
 MARGINS_DEG = (0.5, 2.0, 5.0)
+#: SLSQP iterations per optimisation (a trial costs some 3 ms, an iteration one per variable).
+MAX_ITER = 100
 #: Coordinates of moved points are written to this many decimals (1 um).
 DECIMALS = 3
 #: A curve move larger than this fraction of the curve's size is no repair of the design.
@@ -370,24 +372,32 @@ def _optimal_move(
         out[free] += x[:-1].reshape(f, 3)
         return out
 
+    # the width margins are scaled to order one like the ruling ones, for SLSQP's sake
+    _, convex0, _ = _panel_terms(loaded, fast)
+    unit = max(float(np.median(np.abs(convex0))), 1e-12)
+
     def clearance(x: np.ndarray) -> np.ndarray:
         try:
             sines, convex, _ = _panel_terms(_moved(loaded, key, points_of(x)), fast)
         except (GeometryError, FloatingPointError, ValueError):
             return -np.ones(1)
         clear = (sines.ravel() - threshold) / threshold
-        return np.concatenate([clear, convex.ravel()]) if keep_widths else clear
+        return np.concatenate([clear, convex.ravel() / unit]) if keep_widths else clear
+
+    soft = (1e-6 * size) ** 2  # keeps |displacement| differentiable where it is zero
 
     def bound(x: np.ndarray) -> np.ndarray:
         disp = effect @ x[:-1].reshape(f, 3)
-        return (x[-1] ** 2 - np.einsum("ij,ij->i", disp, disp)) / size**2
+        return (x[-1] - np.sqrt(np.einsum("ij,ij->i", disp, disp) + soft)) / size
 
     def bound_jac(x: np.ndarray) -> np.ndarray:
         disp = effect @ x[:-1].reshape(f, 3)  # (k, 3)
+        length = np.sqrt(np.einsum("ij,ij->i", disp, disp) + soft)
         jac = np.zeros((len(disp), len(x)))
-        jac[:, :-1] = (-2.0 * effect[:, :, None] * disp[:, None, :]).reshape(len(disp), -1)
-        jac[:, -1] = 2.0 * x[-1]
-        return jac / size**2
+        per = -effect[:, :, None] * (disp / length[:, None])[:, None, :]
+        jac[:, :-1] = per.reshape(len(disp), -1)
+        jac[:, -1] = 1.0
+        return jac / size
 
     step = 1e-4 * size
 
@@ -412,7 +422,8 @@ def _optimal_move(
             {"type": "ineq", "fun": clearance, "jac": clearance_jac},
             {"type": "ineq", "fun": bound, "jac": bound_jac},
         ],
-        options={"maxiter": 40, "ftol": 1e-6},
+        bounds=[(None, None)] * (3 * f) + [(0.0, MAX_MOVE_FRACTION * size)],
+        options={"maxiter": MAX_ITER, "ftol": 1e-6},
     )
     x = result.x
     # SLSQP meets its constraints to its tolerance: the margin absorbs that and the rounding
@@ -445,7 +456,7 @@ def _curve_repair(loaded: LoadedConfig) -> tuple[LoadedConfig, list[Change], str
             for margin in margins:
                 new = _optimal_move(loaded, free, margin, keep)
                 if new is None:
-                    break  # a larger margin will not be easier
+                    continue  # SLSQP from another margin may converge
                 candidate = _moved(loaded, key, new)
                 err = refusal_of_build(candidate)
                 if err is None:
