@@ -34,10 +34,25 @@ class Refusal:
     svg: str | None = None
 
 
+#: Refused keys that ``fabgen fix`` changes (fold angle, widths); a ruling refusal is on the
+#: fold angle, and for B-splines and polylines fix moves the curve's points.
+FIXABLE_KEYS = frozenset(
+    {"pattern.fold_angle", "pattern.width", "pattern.strips_left", "pattern.strips_right",
+     "pattern.width_a", "pattern.width_b"}
+)  # fmt: skip
+
+
+def _fix_hint(loaded: LoadedConfig, key: str) -> str:
+    """The sentence that points to ``fabgen fix`` where it would help."""
+    if key not in FIXABLE_KEYS:
+        return ""
+    return f". fabgen fix {loaded.path} writes the nearest design that builds"
+
+
 def refusal_of(loaded: LoadedConfig, err: GeometryError) -> Refusal:
     """The :class:`Refusal` of a design the geometry (or the kinematics) refused."""
     key = getattr(err, "key", "")
-    message = getattr(err, "message", str(err))
+    message = getattr(err, "message", str(err)) + _fix_hint(loaded, key)
     line = loaded.line_of(key) if key else None
     where = f"{loaded.path}:{line}" if line else f"{loaded.path}"
     if not key:

@@ -180,3 +180,13 @@ def test_fix_shrinks_a_strip_too_wide_to_build(tmp_path, capsys):
     wider = config.read_text().replace("width: 400", f"width: {width * 1.01:.3f}")
     config.write_text(wider)
     assert refusal_of_build(load_config(config)) is not None
+
+
+def test_a_ruling_refusal_points_to_fix_and_fix_clears_it(tmp_path, capsys):
+    """``make``'s refusal names ``fabgen fix CONFIG``; the fixed file then passes ``check``."""
+    config = refused_designs("bspline", 1, tmp_path)[0]
+    code, _, err = run(capsys, "check", str(config))
+    assert code == 2 and f"fabgen fix {config}" in err
+    assert run(capsys, "fix", str(config))[0] == 0
+    code, out, err = run(capsys, "check", str(tmp_path / f"{config.stem}_fixed.yaml"))
+    assert code == 0, err
