@@ -301,7 +301,19 @@ def _fix(loaded, args: argparse.Namespace) -> int:
         print(f"fabgen fix: {args.config}: nothing fix can find builds: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as err:
+        if args.debug:
+            raise
         print(f"fabgen fix: cannot write {target}: {err.strerror or err}", file=sys.stderr)
+        return EXIT_FAILED
+    except Exception as err:  # a bug: say so plainly, keep the traceback for --debug
+        _reraise_signal(err)
+        if args.debug:
+            raise
+        print(
+            f"fabgen fix: internal error ({type(err).__name__}: {err}); {target} was not "
+            "written. Run again with --debug for the traceback, and please report it.",
+            file=sys.stderr,
+        )
         return EXIT_FAILED
     print(f"fabgen fix: {args.config} was refused: {_refusal(loaded, found.refusal)}")
     for note in found.notes:

@@ -124,6 +124,10 @@ def test_fix_repairs_a_refused_curve(tmp_path, capsys, kind):
     for a, b in zip(lines_old, lines_new, strict=True):
         if "fabgen fix:" not in b:
             assert a == b
+    # a file fix wrote may be replaced by fix, with the same bytes (deterministic)
+    written = fixed.read_bytes()
+    assert run(capsys, "fix", str(config), "-o", str(fixed))[0] == 0
+    assert fixed.read_bytes() == written
 
 
 def test_fix_leaves_a_design_that_builds(tmp_path, capsys):
