@@ -843,7 +843,7 @@ def fix_benchmark(count: int) -> dict[str, Any]:
     from fabgen.config import load_config
     from fabgen.repair import NoRepair, refusal_of_build, repair, write_fixed
 
-    refused, repaired, moves, times, kinds = 0, 0, [], [], {}
+    refused, repaired, moves, times, kinds, scales = 0, 0, [], [], {}, []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(count):
             path = Path(tmp) / f"fix{seed}.yaml"
@@ -867,6 +867,11 @@ def fix_benchmark(count: int) -> dict[str, Any]:
             kinds[kind] = kinds.get(kind, 0) + 1
             if found.curve_change_mm is not None:
                 moves.append(found.curve_change_mm)
+            scales += [
+                float(np.ravel(c.new)[0]) / float(np.ravel(c.old)[0])
+                for c in found.changes[-1:]
+                if c.path[0] == "pattern" and c.path[1] != "fold_angle"
+            ]
     return {
         "designs": count,
         "refused": refused,
@@ -876,6 +881,11 @@ def fix_benchmark(count: int) -> dict[str, Any]:
             "moved": len(moves),
             "median": statistics.median(moves) if moves else None,
             "max": max(moves) if moves else None,
+        },
+        "width_scale": {
+            "scaled": len(scales),
+            "median": statistics.median(scales) if scales else None,
+            "min": min(scales) if scales else None,
         },
         "seconds_per_fix": {
             "median": statistics.median(times) if times else None,
