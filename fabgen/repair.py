@@ -25,28 +25,12 @@ from typing import Any
 import numpy as np
 from scipy.optimize import minimize
 
+from fabgen.clearance import panel_terms, ruling_sines, trial_of
 from fabgen.config import ConfigError, LoadedConfig, load_config
 from fabgen.config.edit import edited_text, write_atomic, written_by_fix
-from fabgen.geometry.curves import (
-    bspline_basis,
-    bspline_chords,
-    bspline_evaluate,
-    bspline_parameters,
-    clamped_uniform_knots,
-)
+from fabgen.geometry.curves import bspline_basis, clamped_uniform_knots
 from fabgen.geometry.errors import GeometryError
-from fabgen.geometry.lattice import trimmed_lengths
-from fabgen.geometry.patterns import crease_polyline
-from fabgen.geometry.ribbon import (  # the seed search, reused near a known seed
-    RibbonFrames,
-    _alternation,
-    _perpendicular,
-    _propagate,
-    edge_tangents,
-    ribbon_frames,
-)
-from fabgen.geometry.strip import MIN_RULING_ANGLE_DEG, WIDTH_MARGIN, ruling_lengths
-from fabgen.geometry.vfold import v_rulings
+from fabgen.geometry.strip import MIN_RULING_ANGLE_DEG
 from fabgen.geometry.zigzag import point_polyline_distance
 from fabgen.kinematics.degree4 import KinematicsError
 from fabgen.pipeline import dense_curve, preflight, sampled_curve
@@ -61,7 +45,6 @@ __all__ = [
     "refusal_of_build",
     "refuse_target",
     "repair",
-    "ruling_sines",
 ]
 
 #: Margins (degrees) above the ruling threshold tried in turn, until the widths as given
@@ -155,158 +138,6 @@ def _curve_points(loaded: LoadedConfig) -> tuple[str, np.ndarray]:
     return key, np.asarray(getattr(curve, key), dtype=float)
 
 
-@dataclass(frozen=True)
-class _Fast:
-    """What the optimiser keeps fixed while it moves the points: the B-spline's sample
-    parameters (the arc-length table of every trial would cost a third of its time) and the
-    ribbon's seed (edge and normal), near which each trial's frames are refined."""
-
-    u: np.ndarray | None
-    seed: int
-    normal: np.ndarray
-
-
-def _fast_of(loaded: LoadedConfig) -> _Fast:
-    sampled = sampled_curve(loaded)
-    frames = ribbon_frames(sampled.points, tangents=sampled.tangents)
-    curve = loaded.config.curve
-    u = None
-    if curve.type == "bspline":
-        u = bspline_parameters(np.asarray(curve.control_points), curve.degree, curve.samples)
-    return _Fast(u, frames.seed_edge, frames.N[frames.seed_edge])
-
-
-#: Half-range (rad) of the seed rotations tried around the original ribbon's in a trial.
-SEED_RANGE = 0.05
-SEED_SCAN = 41
-SEED_ROUNDS = 3
-
-
-def _frames_near(T: np.ndarray, fast: _Fast) -> RibbonFrames:
-    """The ribbon frames of a slightly moved curve: its seed rotation refined near the
-    original's (``ribbon_frames`` scans all of them, which is most of a trial's cost)."""
-    n0 = _perpendicular(T[fast.seed], fast.normal)
-    b0 = np.cross(T[fast.seed], n0)
-
-    def frames_for(phi: np.ndarray) -> np.ndarray:
-        n_seed = np.cos(phi)[:, None] * n0 + np.sin(phi)[:, None] * b0
-        return _propagate(T, fast.seed, n_seed)
-
-    def cost(phi: np.ndarray) -> np.ndarray:
-        return np.nan_to_num(_alternation(T, frames_for(phi)), nan=np.inf, posinf=np.inf)
-
-    # a scan, then two finer ones around its best: half of _refine's cost, to ~1e-6 rad
-    lo, hi = -SEED_RANGE, SEED_RANGE
-    for _ in range(SEED_ROUNDS):
-        grid = np.linspace(lo, hi, SEED_SCAN)
-        j = int(np.argmin(cost(grid)))
-        lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, SEED_SCAN - 1)]
-    phi = grid[j]
-    N = frames_for(np.array([phi]))[0]
-    straight = np.linalg.norm(T[1:] - T[:-1], axis=1) < 1e-12
-    return RibbonFrames(T=T, N=N, B=np.cross(T, N), seed_edge=fast.seed, straight=straight)
-
-
-def _v_of(loaded: LoadedConfig, fast: _Fast | None = None) -> tuple[np.ndarray, Any, Any]:
-    """The crease polyline ``(m + 1, 3) float, mm``, its frames and its V rulings (with
-    ``fast``, as the optimiser's trials compute them)."""
-    p = loaded.config.pattern
-    curve = loaded.config.curve
-    if fast is not None and getattr(p, "amplitude", 0) <= 0:
-        if fast.u is not None:
-            ctrl = np.asarray(curve.control_points, dtype=float)
-            points = bspline_evaluate(ctrl, curve.degree, fast.u)
-            T = bspline_chords(ctrl, curve.degree, fast.u)
-        else:
-            points = sampled_curve(loaded).points
-            T = edge_tangents(points)
-        frames = _frames_near(T, fast)
-        return points, frames, v_rulings(frames, np.radians(p.fold_angle), p.side)
-    sampled = sampled_curve(loaded)
-    points, frames = sampled.points, ribbon_frames(sampled.points, tangents=sampled.tangents)
-    if p.type != "strip" and getattr(p, "amplitude", 0) > 0:
-        points, frames = crease_polyline(sampled.points, p.amplitude, sampled.tangents)
-    return points, frames, v_rulings(frames, np.radians(p.fold_angle), p.side)
-
-
-def ruling_sines(loaded: LoadedConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Sine of the angle between every ruling and the crease edge beside it, signed
-    (negative where the ruling crosses the crease), as the patterns test it.
-
-    Returns:
-        ``(2, 2, m) float``: [left, right] x [ruling at the edge's end, at its start] per
-        crease edge, and ``(m + 1, 3) float, mm`` the crease's vertices.
-    """
-    sines, _, points = _panel_terms(loaded)
-    return sines, points
-
-
-def _panel_terms(
-    loaded: LoadedConfig, fast: _Fast | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Ruling sines (as :func:`ruling_sines`), the strip's convexity margins and the crease.
-
-    The convexity margin of a panel is ``min(k_b, k_a) + min(x, 0) w`` over its scale
-    (``k``, ``x`` as in ``strip._panel_limits``, per unit width): positive while a strip of
-    full width ``w = width / WIDTH_MARGIN`` keeps the panel convex, ``(2, m) float``.
-    """
-    points, frames, rulings = _v_of(loaded, fast)
-    p = loaded.config.pattern
-    wide = getattr(p, "width", 0.0) / WIDTH_MARGIN if p.type == "strip" else 0.0
-    a, b = points[:-1], points[1:]
-    edge = b - a
-    scale = np.linalg.norm(edge, axis=1)
-    sines, convex = [], []
-    for u, d in ((rulings.left, rulings.d_left), (rulings.right, rulings.d_right)):
-        n = np.cross(edge, d)
-        n /= np.linalg.norm(n, axis=1)[:, None]
-        ends = u * ruling_lengths(frames.T, u, 0.5)[:, None]
-        k_b, k_a, x = (
-            np.einsum("ij,ij->i", np.cross(e, f), n)
-            for e, f in ((edge, ends[1:]), (edge, ends[:-1]), (ends[1:], ends[:-1]))
-        )
-        sines.append(
-            [
-                k_b / (scale * np.linalg.norm(ends[1:], axis=1)),
-                k_a / (scale * np.linalg.norm(ends[:-1], axis=1)),
-            ]
-        )
-        convex.append((np.minimum(k_b, k_a) + np.minimum(x, 0.0) * wide) / scale)
-    margins = np.concatenate(convex)
-    if p.type == "tessellation":
-        margins = np.concatenate([margins, _row_margins(points, frames.T, rulings, p)])
-    return np.asarray(sines), margins, points
-
-
-def _row_margins(points: np.ndarray, T: np.ndarray, rulings: Any, p: Any) -> np.ndarray:
-    """Length along the crease of every tessellation row's edges over the crease edge's,
-    ``(rows * m,) float``: positive while no corner polyline turns back (``lattice.
-    _check_rows``), here at the widths over ``WIDTH_MARGIN``."""
-    lam, _ = trimmed_lengths(T, rulings.left)
-    nu, _ = trimmed_lengths(T, rulings.right)
-    step_l, step_r = rulings.left * lam[:, None], rulings.right * nu[:, None]
-    h = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    out = []
-    for a, b in _tessellation_offsets(list(p.strips_left), list(p.strips_right)):
-        row = points + (a * step_l + b * step_r) / WIDTH_MARGIN
-        out.append(np.einsum("ij,ij->i", np.diff(row, axis=0), T) / h)
-    return np.concatenate(out)
-
-
-def _tessellation_offsets(left: list[float], right: list[float]) -> list[tuple[float, float]]:
-    """Lattice offsets ``(a, b)`` of a tessellation's rows (``lattice.tessellation_rows``)."""
-    rows = []
-    for widths, first_left in ((left, True), (right, False)):
-        a = b = 0.0
-        for k, w in enumerate(widths):
-            if (k % 2 == 0) == first_left:
-                a += w if first_left else -w
-            else:
-                b += -w if first_left else w
-            rows.append((a, b))
-    return rows
-
-
 def _bad_vertices(sines: np.ndarray, threshold: float) -> np.ndarray:
     """Crease vertices ``(q,) int`` whose rulings fall below ``threshold`` (a sine)."""
     m = sines.shape[-1]
@@ -361,7 +192,7 @@ def _optimal_move(
     the widths as given working (strips: convex panels; tessellations: rows that run forward).
     """
     key, pts = _curve_points(loaded)
-    fast = _fast_of(loaded)
+    fast = trial_of(loaded)
     threshold = np.sin(np.radians(MIN_RULING_ANGLE_DEG + margin_deg))
     effect = _displacement_map(loaded, len(pts))[:, free]  # (k, f)
     f = len(free)
@@ -373,12 +204,12 @@ def _optimal_move(
         return out
 
     # the width margins are scaled to order one like the ruling ones, for SLSQP's sake
-    _, convex0, _ = _panel_terms(loaded, fast)
+    _, convex0, _ = panel_terms(loaded, fast)
     unit = max(float(np.median(np.abs(convex0))), 1e-12)
 
     def clearance(x: np.ndarray) -> np.ndarray:
         try:
-            sines, convex, _ = _panel_terms(_moved(loaded, key, points_of(x)), fast)
+            sines, convex, _ = panel_terms(_moved(loaded, key, points_of(x)), fast)
         except (GeometryError, FloatingPointError, ValueError):
             return -np.ones(1)
         clear = (sines.ravel() - threshold) / threshold
