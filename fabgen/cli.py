@@ -1,4 +1,4 @@
-"""Command line: ``fabgen make CONFIG``, ``fabgen check CONFIG``, ``fabgen view CONFIG``."""
+"""Command line: ``fabgen make``, ``check``, ``fix`` and ``view`` of a CONFIG."""
 
 from __future__ import annotations
 
@@ -53,6 +53,12 @@ def _parser() -> argparse.ArgumentParser:
         "-q", "--quiet", action="store_true", help="on a refusal, write no problem picture"
     )
     check.add_argument("--debug", action="store_true", help="show tracebacks")
+    fix = sub.add_parser("fix", help="write the nearest config that builds, for a refused one")
+    fix.add_argument("config", type=Path)
+    fix.add_argument(
+        "-o", "--output", type=Path, help="the fixed config (default: <stem>_fixed.yaml beside it)"
+    )
+    fix.add_argument("--debug", action="store_true", help="show tracebacks")
     new = sub.add_parser("new", help="write a commented starter config")
     new.add_argument("type", choices=PATTERN_TYPES, help="the pattern type")
     new.add_argument("path", type=Path, nargs="?", help="default: <type>.yaml here")
@@ -349,6 +355,45 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_TERMINATED
 
 
+def _fix(loaded, args: argparse.Namespace) -> int:
+    """``fabgen fix``: the nearest config that builds, written beside the config."""
+    from fabgen.repair import NoRepair, default_output, refuse_target, repair, write_fixed
+
+    target = args.output or default_output(args.config)
+    if why := refuse_target(args.config, target):
+        print(f"fabgen fix: {why}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        found = repair(loaded)
+        if found is None:
+            print(f"fabgen fix: {args.config} already builds; nothing to fix")
+            return EXIT_OK
+        write_fixed(loaded, found, target)
+    except NoRepair as err:
+        print(f"fabgen fix: {args.config}: nothing fix can find builds: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as err:
+        if args.debug:
+            raise
+        print(f"fabgen fix: cannot write {target}: {err.strerror or err}", file=sys.stderr)
+        return EXIT_FAILED
+    except Exception as err:  # a bug: say so plainly, keep the traceback for --debug
+        _reraise_signal(err)
+        if args.debug:
+            raise
+        print(
+            f"fabgen fix: internal error ({type(err).__name__}: {err}); {target} was not "
+            "written. Run again with --debug for the traceback, and please report it.",
+            file=sys.stderr,
+        )
+        return EXIT_FAILED
+    print(f"fabgen fix: {args.config} was refused: {_refusal(loaded, found.refusal)}")
+    for note in found.notes:
+        print(f"  {note}")
+    print(f"  wrote {target} (loaded back and pre-flown: it builds)")
+    return EXIT_OK
+
+
 def _run(args: argparse.Namespace) -> int:
     """The command of parsed arguments; returns the exit status."""
     if args.command == "new":
@@ -368,6 +413,8 @@ def _run(args: argparse.Namespace) -> int:
     except ConfigError as err:
         print(str(err), file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.command == "fix":
+        return _fix(loaded, args)
     progress = None
     try:
         formats = _formats(args.formats) if args.formats else None

@@ -383,7 +383,7 @@ def no_fold_angle(screen: FoldScreen) -> str:
     return (
         f"no fold angle works: {where} run within {MIN_RULING_ANGLE_DEG:g} degrees of the "
         f"crease or cross it {when}, as they do where the curve's torsion is large against "
-        "its curvature; smooth the curve there (see fabgen fix)"
+        "its curvature; smooth the curve there"
     )
 
 
