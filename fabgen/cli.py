@@ -357,6 +357,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _fix(loaded, args: argparse.Namespace) -> int:
     """``fabgen fix``: the nearest config that builds, written beside the config."""
+    from fabgen.refusal import refusal_of
     from fabgen.repair import NoRepair, default_output, refuse_target, repair, write_fixed
 
     target = args.output or default_output(args.config)
@@ -387,7 +388,7 @@ def _fix(loaded, args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_FAILED
-    print(f"fabgen fix: {args.config} was refused: {_refusal(loaded, found.refusal)}")
+    print(f"fabgen fix: {args.config} was refused: {refusal_of(loaded, found.refusal).text}")
     for note in found.notes:
         print(f"  {note}")
     print(f"  wrote {target} (loaded back and pre-flown: it builds)")

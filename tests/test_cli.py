@@ -254,7 +254,7 @@ BAD = [
         helix_config(20, 10, 60),
         re.escape("pattern.width"),
         "width:",
-        [r"the largest width that works is [0-9.]+ mm"],
+        [r"(?:the largest width that works is|a width of) [0-9.]+ mm"],
     ),
     (
         "twisted_inflection",
@@ -333,23 +333,28 @@ def test_bad_input_is_refused_cleanly(
 
 
 def test_width_advice_works(tmp_path: Path, capsys) -> None:
+    """The width a too-wide strip is advised passes every stage of make, hinges included
+    (the widest convex width keeps inner panel sides too short for the default 0.4 mm
+    gap, and the refusal says so and gives a narrower one); the wider one it names fails."""
     status, _, stderr = make(capsys, write(tmp_path, "tight", helix_config(20, 10, 60)), tmp_path)
     assert status == 2
-    largest = float(re.search(r"the largest width that works is ([0-9.]+) mm", stderr).group(1))
-    assert 0 < largest < 60
-    text = helix_config(20, 10, 0.99 * largest, name="ok")
-    # the geometry builds there; its shortest panel sides (0.4 mm on the inner edge) are too
-    # short for the default membrane's board panels with their 0.4 mm gap, and the refusal
-    # says which gap works
-    status, _, stderr = make(capsys, write(tmp_path, "gap", text), tmp_path / "gap")
-    assert status == 2 and "fabrication.hinge_gap" in stderr, stderr
-    gap = float(re.search(r"the largest gap that keeps every panel is ([0-9.]+) mm", stderr)[1])
-    assert 0 < gap < 0.4
-    config = write(tmp_path, "ok", text + f"fabrication:\n  hinge_gap: {0.99 * gap!r}\n")
+    found = re.search(
+        r"(?:the largest width that works is|a width of) ([0-9.]+) mm(?: works \(built; at "
+        r"([0-9.]+) mm)?",
+        stderr,
+    )
+    assert found, stderr
+    width = float(found[1])
+    assert 0 < width < 60
     out = tmp_path / "out"
-    status, _, stderr = make(capsys, config, out)
+    text = helix_config(20, 10, width, name="ok")
+    status, _, stderr = make(capsys, write(tmp_path, "ok", text), out)
     assert status == 0, stderr
     assert_round_off(read_report(out))
+    if found[2] is not None:  # the wider width it names is refused, by make too
+        wider = helix_config(20, 10, float(found[2]), name="wider")
+        status, _, _ = make(capsys, write(tmp_path, "wider", wider), tmp_path / "wider")
+        assert status == 2
 
 
 def test_twisted_curve_with_inflection_is_refused_at_every_fold(tmp_path: Path, capsys) -> None:
@@ -568,7 +573,7 @@ def test_a_signal_numpy_turned_into_another_error_still_exits_as_the_signal(
 
     number = getattr(signal, sig)
 
-    def build_interrupted(loaded, progress=None):
+    def build_interrupted(loaded, progress=None, formats=None):
         try:
             os.kill(os.getpid(), number)
             time.sleep(5)  # the handler raises here

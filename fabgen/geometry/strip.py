@@ -243,15 +243,34 @@ def _width_advice(
     otherwise: Callable[[], str],
     later: Later = None,
 ) -> str:
-    """The largest width that works, tried: below the convexity limit it may be a sliver;
+    """The largest width that works, tried: below the convexity limit it may be a sliver or
+    keep too short a side for the hinges (``later``), so narrower ones are tried in turn;
     ``otherwise`` says what works where no width does (the fold angles that do)."""
-    largest = round_down(WIDTH_MARGIN * limit)
-    if (err := _strip_refusal(points, frames, rulings, float(largest), later)) is not None:
-        return (
-            f"no width works at this fold angle: at {largest} mm, the widest whose panels are "
-            f"convex and regular, {problem_of(err)}; {otherwise()}"
-        )
-    return f"the largest width that works is {largest} mm (the panels degenerate at {limit:.4g} mm)"
+    tried: list[tuple[str, GeometryError]] = []
+    for share in NARROWER_WIDTHS:
+        width = round_down(share * limit)
+        err = _strip_refusal(points, frames, rulings, float(width), later)
+        if err is None and not tried:
+            return (
+                f"the largest width that works is {width} mm (the panels degenerate at "
+                f"{limit:.4g} mm)"
+            )
+        if err is None:
+            wider, why = tried[-1]
+            return f"a width of {width} mm works (built; at {wider} mm {problem_of(why)})"
+        tried.append((width, err))
+    widest, why = tried[0]
+    return (
+        f"no width works at this fold angle: at {widest} mm, the widest whose panels are "
+        f"convex and regular, {problem_of(why)}, and so down to {tried[-1][0]} mm; "
+        f"{otherwise()}"
+    )
+
+
+#: Shares of the widest convex width tried, in turn, for a strip too wide: nearer the
+#: widest a panel degenerates toward a triangle (a nearly free hinge, and round-off a
+#: thousand times a regular panel's), and narrower panels keep longer sides for the hinges.
+NARROWER_WIDTHS = (WIDTH_MARGIN, 0.75, 0.5, 0.25)
 
 
 #: Largest ratio of a pattern's size (or its crease pattern's) to its thinnest panel's height.
