@@ -16,11 +16,11 @@ from fabgen.geometry.errors import GeometryError
 from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
 
 if TYPE_CHECKING:
+    from fabgen.design import Plan
     from fabgen.fabrication.glue import GlueSides
     from fabgen.fabrication.layout import SheetLayout
     from fabgen.fabrication.panels import PanelSolids
     from fabgen.fabrication.solids import FlexureStrips
-    from fabgen.pipeline import Plan
 
 __all__ = [
     "Fabrication",
@@ -74,7 +74,7 @@ def fabrication_plan(
     other. Warnings (a ``max_fold_angle`` the trim cannot reach) go to the plan's.
 
     Args:
-        plan: from :func:`fabgen.pipeline.build` or :func:`fabgen.pipeline.preflight`.
+        plan: from :func:`fabgen.design.build` or :func:`fabgen.design.preflight`.
         formats: the files to be written (the layout only for ``dxf``).
         notes: also the warnings and problems, with the thickness that would mend them
             (not for a check that only asks whether it is refused).
@@ -82,16 +82,16 @@ def fabrication_plan(
     Raises:
         GeometryError: the first of them.
     """
+    from fabgen.design import timed  # the stage timer (design imports this module)
     from fabgen.fabrication.glue import UNFOLD_FLOOR_DEG, glue_sides
     from fabgen.fabrication.made import build_panels, refuse_vanishing_backs
-    from fabgen.pipeline import _timed  # the pipeline's stage timer (it imports this module)
 
     fab = plan.loaded.config.fabrication
     cp, timings = plan.cp, plan.timings
     sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
     gap = 0.0 if fab.hinge == "scored" else fab.hinge_gap
     wanted = np.radians(max_fold_deg(fab))
-    with _timed(timings, "panels", progress):
+    with timed(timings, "panels", progress):
         # the fold angles without placing faces (worked out by the build, where it did)
         unsigned = plan.coefficients
         coeff = sign * (structure_coefficients(cp) if unsigned is None else unsigned)
@@ -144,11 +144,11 @@ def _no_glue_solver(angles: np.ndarray):
 
 def lay_out_sheets(plan: Plan, made: Fabrication, progress: Progress | None) -> None:
     """The laser layout and the cut contours of ``made``, checked (sets both)."""
+    from fabgen.design import timed
     from fabgen.export.dxf import cut_contours, laser_layout
-    from fabgen.pipeline import _timed
 
     fab = plan.loaded.config.fabrication
-    with _timed(plan.timings, "layout", progress):
+    with timed(plan.timings, "layout", progress):
         made.layout = laser_layout(
             plan.cp, list(fab.sheet), fab.kerf, fab.hinge, fab.labels, made.panels
         )

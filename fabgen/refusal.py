@@ -77,7 +77,8 @@ def _fix_hint(loaded: LoadedConfig, key: str) -> str:
 def refusal_of(loaded: LoadedConfig, err: GeometryError) -> Refusal:
     """The :class:`Refusal` of a design the geometry (or the kinematics) refused."""
     key = getattr(err, "key", "")
-    message = getattr(err, "message", str(err)) + _fix_hint(loaded, key)
+    said = getattr(err, "message", str(err))  # the picture's, which names no path
+    message = said + _fix_hint(loaded, key)
     line = loaded.line_of(key) if key else None
     where = f"{loaded.path}:{line}" if line else f"{loaded.path}"
     if not key:
@@ -91,9 +92,7 @@ def refusal_of(loaded: LoadedConfig, err: GeometryError) -> Refusal:
         place = None
     if place is None:
         return Refusal(key, message, text)
-    return Refusal(
-        key, message, text, _details(loaded, place), _picture(loaded, key, message, place)
-    )
+    return Refusal(key, message, text, _details(loaded, place), _picture(loaded, key, said, place))
 
 
 def _sampled(loaded: LoadedConfig) -> tuple[np.ndarray | None, np.ndarray | None]:

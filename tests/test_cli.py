@@ -424,13 +424,13 @@ def test_a_kinematic_refusal_names_the_key_to_change(
 ) -> None:
     """The geometry builds exact mechanisms, so the kinematics refuses one only where its
     round-off is large (far out, thin panels) or on a bug: each gets its key and its cause."""
-    from fabgen import pipeline
+    from fabgen import design
     from fabgen.kinematics.degree4 import KinematicsError
 
     def refuse(cp, angles):
         raise KinematicsError("vertex 5 asks a fold of edge 9 that its neighbours contradict", 5)
 
-    monkeypatch.setattr(pipeline, "fold_structure", refuse)
+    monkeypatch.setattr(design, "fold_structure", refuse)
     text = polyline_config(helix_points(60, 40, 1, 12) + offset, width=width)
     config = write(tmp_path, "kin", text)
     status, _, stderr = make(capsys, config, tmp_path / "out")

@@ -43,6 +43,25 @@ def test_gallery_crease_patterns_are_current(name, tmp_path):
     )
 
 
+PROBLEMS = sorted(re.findall(r"docs/images/(\w+)_problem\.svg", (ROOT / "README.md").read_text()))
+
+
+def test_readme_shows_a_problem_picture():
+    assert PROBLEMS, "the README's designer's loop shows a _problem.svg"
+
+
+@pytest.mark.parametrize("name", PROBLEMS)
+def test_problem_pictures_are_what_check_writes(name, tmp_path, capsys):
+    """The README's refused example is refused by ``check``, which writes that picture."""
+    config = ROOT / "docs" / "examples" / f"{name}.yaml"
+    assert main(["check", str(config), "-o", str(tmp_path)]) == 2
+    assert "picture of the problem" in capsys.readouterr().err
+    built = (tmp_path / f"{name}_problem.svg").read_bytes()
+    assert built == (ROOT / "docs" / "images" / f"{name}_problem.svg").read_bytes(), (
+        f"docs/images/{name}_problem.svg is stale: rebuild it with fabgen check -o"
+    )
+
+
 def test_readme_config_reference_is_generated_from_the_models():
     from fabgen.config.reference import config_reference
 

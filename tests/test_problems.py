@@ -386,7 +386,7 @@ def test_a_kinematic_refusal_is_located_at_its_vertex_column(
 ) -> None:
     """The kinematics names a mesh vertex; the refusal lies at that vertex's crease vertex
     along the curve, whichever row of the strip it is in."""
-    from fabgen import pipeline
+    from fabgen import design
     from fabgen.kinematics.degree4 import KinematicsError
 
     rng = np.random.default_rng(7)
@@ -395,7 +395,7 @@ def test_a_kinematic_refusal_is_located_at_its_vertex_column(
     def refuse(cp, angles):
         raise KinematicsError("vertex asks a fold its neighbours contradict", row * 13 + column)
 
-    monkeypatch.setattr(pipeline, "fold_structure", refuse)
+    monkeypatch.setattr(design, "fold_structure", refuse)
     path = tmp_path / "kin.yaml"
     path.write_text(GOOD.format(name="kin"), encoding="utf-8")
     code, err = _run(capsys, "make", path, "-o", tmp_path / "out")
