@@ -949,6 +949,60 @@ def fix_benchmark(count: int) -> dict[str, Any]:
     }
 
 
+def fix_lines(res: dict[str, Any]) -> list[str]:
+    """The ``fabgen fix`` figures as markdown lines."""
+    moved, scaled, took = res["curve_change_mm"], res["width_scale"], res["seconds_per_fix"]
+
+    def mm(x: float | None) -> str:
+        return "-" if x is None else f"{x:.1f} mm"
+
+    changes = ", ".join(f"{k}: {v}" for k, v in sorted(res["changes"].items()))
+    lines = [
+        f"- designs: {res['designs']} generated (`fix_design`), refused: {res['refused']}, "
+        f"repaired (the fixed file written, loaded back and pre-flown): {res['repaired']}",
+        f"- what fix changed: {changes or 'nothing'}",
+        f"- curve change (largest distance between old and new curve) over the "
+        f"{moved['moved']} moved: median {mm(moved['median'])}, max {mm(moved['max'])}",
+    ]
+    if scaled["scaled"]:
+        lines.append(
+            f"- widths scaled in {scaled['scaled']}: median factor {scaled['median']:.3g}, "
+            f"smallest {scaled['min']:.3g}"
+        )
+    if took["median"] is not None:
+        lines.append(f"- time per fix: median {took['median']:.1f} s, max {took['max']:.1f} s")
+    return lines
+
+
+FIX_START, FIX_END = "<!-- fix benchmark: start -->", "<!-- fix benchmark: end -->"
+
+
+def write_fix_markdown(path: Path, lines: list[str]) -> None:
+    """Put the ``fabgen fix`` section into ``path`` between its markers (after the measured
+    block when it has none yet), leaving the rest of the file as it is."""
+    info = machine()
+    block = "\n".join(
+        [
+            FIX_START,
+            "## fabgen fix on generated designs",
+            "",
+            f"- machine: {info['cpu']}, load {info['load']}; date: {info['date']}; command: "
+            f"`python benchmarks/run.py {' '.join(sys.argv[1:])}`",
+            *lines,
+            FIX_END,
+        ]
+    )
+    text = Path(path).read_text(encoding="utf-8") if Path(path).exists() else "# Benchmarks\n"
+    if FIX_START in text and FIX_END in text:
+        head, rest = text.split(FIX_START, 1)
+        text = head + block + rest.split(FIX_END, 1)[1]
+    else:
+        marker = "<!-- end of measured -->"
+        at = text.index(marker) + len(marker) if marker in text else len(text)
+        text = text[:at] + "\n\n" + block + "\n" + text[at:]
+    Path(path).write_text(text, encoding="utf-8")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="100,1000,10000", help="panel counts, comma separated")
@@ -981,7 +1035,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     if args.fix:
-        print(json.dumps(fix_benchmark(args.fix), indent=2))
+        res = fix_benchmark(args.fix)
+        print(json.dumps(res, indent=2))
+        if args.out:
+            write_fix_markdown(args.out, fix_lines(res))
+            print(f"wrote the fix section of {args.out}")
         return 0
     if args.child is not None:
         profile = {x for x in args.profile.split(",") if x}
