@@ -205,7 +205,7 @@ def warm_imports() -> float:
 
 def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[str, Any]:
     """Every stage of ``fabgen make`` (all formats), each called and timed on its own."""
-    from fabgen import pipeline
+    from fabgen import design, pipeline
     from fabgen.config import load_config
     from fabgen.export.dxf import laser_layout, write_laser_files
     from fabgen.export.fold import fold_document, fold_text
@@ -225,7 +225,7 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
         sampled = pipeline.sampled_curve(loaded)
         points, warnings = sampled.points, list(sampled.warnings)
         built = pipeline.build_pattern(loaded, points, sampled.tangents)
-        warnings += pipeline._alternation_warnings(loaded, built.frames)
+        warnings += design._alternation_warnings(loaded, built.frames)
     cp = built.cp
     with rec("kinematics"):
         lo, hi = pipeline.MOTION_RANGE_DEG
