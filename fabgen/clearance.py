@@ -29,7 +29,21 @@ from fabgen.geometry.strip import WIDTH_MARGIN, ruling_lengths
 from fabgen.geometry.vfold import v_rulings
 from fabgen.pipeline import sampled_curve
 
-__all__ = ["Trial", "frames_near", "panel_terms", "ruling_sines", "trial_of"]
+__all__ = ["Trial", "frames_near", "hinge_need", "panel_terms", "ruling_sines", "trial_of"]
+
+#: Extra side length (mm) asked of a strip panel beyond its hinge gap, and the share of the
+#: gap added: the gap insets every creased side by half of it, and the kerf and the taper
+#: of thick panels take a little more.
+SIDE_MARGIN_MM = 0.1
+SIDE_MARGIN_SHARE = 0.5
+
+
+def hinge_need(loaded: LoadedConfig) -> float:
+    """The width (mm) a strip panel needs across each of its ruling sides at its far end to
+    keep a back face with the config's hinge gap (none for a scored sheet)."""
+    fab = loaded.config.fabrication
+    gap = 0.0 if fab.hinge == "scored" else float(fab.hinge_gap)
+    return gap * (1.0 + SIDE_MARGIN_SHARE) + SIDE_MARGIN_MM if gap > 0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -127,7 +141,10 @@ def panel_terms(
 
     The convexity margin of a panel is ``min(k_b, k_a) + min(x, 0) w`` over its scale
     (``k``, ``x`` as in ``strip._panel_limits``, per unit width): positive while a strip of
-    full width ``w = width / WIDTH_MARGIN`` keeps the panel convex, ``(2, m) float``.
+    full width ``w = width / WIDTH_MARGIN`` keeps the panel convex, ``(2, m) float``. A
+    strip's margins also hold its side margins: the distance of each far corner from the line
+    of the other ruling side, at the width as given, less :func:`hinge_need`, over the
+    panel's scale (positive while the hinge gap leaves the panel a back face).
     """
     points, frames, rulings = _v_of(loaded, fast)
     p = loaded.config.pattern
@@ -135,7 +152,9 @@ def panel_terms(
     a, b = points[:-1], points[1:]
     edge = b - a
     scale = np.linalg.norm(edge, axis=1)
-    sines, convex = [], []
+    given = getattr(p, "width", 0.0) if p.type == "strip" else 0.0
+    need = hinge_need(loaded) if given > 0 else 0.0
+    sines, convex, sides = [], [], []
     for u, d in ((rulings.left, rulings.d_left), (rulings.right, rulings.d_right)):
         n = np.cross(edge, d)
         n /= np.linalg.norm(n, axis=1)[:, None]
@@ -151,10 +170,25 @@ def panel_terms(
             ]
         )
         convex.append((np.minimum(k_b, k_a) + np.minimum(x, 0.0) * wide) / scale)
-    margins = np.concatenate(convex)
+        if need > 0:
+            far = _far_sides(a, b, ends[:-1] * given, ends[1:] * given, need)
+            sides.append(far / np.tile(scale, 2))
+    margins = np.concatenate(convex + sides)
     if p.type == "tessellation":
         margins = np.concatenate([margins, _row_margins(points, frames.T, rulings, p)])
     return np.asarray(sines), margins, points
+
+
+def _far_sides(
+    a: np.ndarray, b: np.ndarray, end_a: np.ndarray, end_b: np.ndarray, need: float
+) -> np.ndarray:
+    """``(2 m,) float``: distance (mm) of each panel's far corner from the line of its other
+    ruling (``a`` to ``a + end_a`` and ``b`` to ``b + end_b``), less ``need``."""
+    out = []
+    for base, ruling, corner in ((a, end_a, b + end_b), (b, end_b, a + end_a)):
+        unit = ruling / np.linalg.norm(ruling, axis=1)[:, None]
+        out.append(np.linalg.norm(np.cross(corner - base, unit), axis=1) - need)
+    return np.concatenate(out)
 
 
 def _row_margins(points: np.ndarray, T: np.ndarray, rulings: Any, p: Any) -> np.ndarray:

@@ -181,15 +181,23 @@ def _moved(loaded: LoadedConfig, key: str, pts: np.ndarray) -> LoadedConfig:
 
 
 def _optimal_move(
-    loaded: LoadedConfig, free: np.ndarray, margin_deg: float, keep_widths: bool = True
-) -> np.ndarray | None:
+    loaded: LoadedConfig,
+    free: np.ndarray,
+    margin_deg: float,
+    keep_widths: bool = True,
+    start: np.ndarray | None = None,
+) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The points after the smallest move of ``free`` that clears the rulings (SLSQP), or
-    None where the optimiser finds none.
+    None where the optimiser finds none; and the optimiser's last moves ``(len(free), 3)``
+    (None where they leave the curve unusable), a start for the next optimisation.
 
-    Variables: the moves ``(len(free), 3)`` and their bound ``t``; minimise ``t`` with
+    Variables: the moves ``(len(free), 3)``, each coordinate within
+    :data:`MAX_MOVE_FRACTION` of the curve's size, and their bound ``t``; minimise ``t`` with
     ``|displacement of the curve| <= t`` everywhere (dense, at fixed parameters) and every
     ruling sine above ``sin(MIN_RULING_ANGLE_DEG + margin_deg)``; with ``keep_widths``, also
-    the widths as given working (strips: convex panels; tessellations: rows that run forward).
+    the widths as given working (strips: convex panels whose ruling sides keep a back face
+    with the hinge gap; tessellations: rows that run forward). ``start``: the moves to start
+    from (none by default).
     """
     key, pts = _curve_points(loaded)
     fast = trial_of(loaded)
@@ -197,6 +205,7 @@ def _optimal_move(
     effect = _displacement_map(loaded, len(pts))[:, free]  # (k, f)
     f = len(free)
     size = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    reach = MAX_MOVE_FRACTION * size
 
     def points_of(x: np.ndarray) -> np.ndarray:
         out = pts.copy()
@@ -217,13 +226,15 @@ def _optimal_move(
 
     soft = (1e-6 * size) ** 2  # keeps |displacement| differentiable where it is zero
 
-    def bound(x: np.ndarray) -> np.ndarray:
+    def length_of(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         disp = effect @ x[:-1].reshape(f, 3)
-        return (x[-1] - np.sqrt(np.einsum("ij,ij->i", disp, disp) + soft)) / size
+        return disp, np.sqrt(np.einsum("ij,ij->i", disp, disp) + soft)
+
+    def bound(x: np.ndarray) -> np.ndarray:
+        return (x[-1] - length_of(x)[1]) / size
 
     def bound_jac(x: np.ndarray) -> np.ndarray:
-        disp = effect @ x[:-1].reshape(f, 3)  # (k, 3)
-        length = np.sqrt(np.einsum("ij,ij->i", disp, disp) + soft)
+        disp, length = length_of(x)
         jac = np.zeros((len(disp), len(x)))
         per = -effect[:, :, None] * (disp / length[:, None])[:, None, :]
         jac[:, :-1] = per.reshape(len(disp), -1)
@@ -243,7 +254,9 @@ def _optimal_move(
         return np.column_stack([*cols, np.zeros_like(base)])
 
     x0 = np.zeros(3 * f + 1)
-    x0[-1] = 1e-3 * size
+    if start is not None:
+        x0[:-1] = start.ravel()
+    x0[-1] = max(float(length_of(x0)[1].max()), 1e-3 * size)
     result = minimize(
         lambda x: x[-1] / size,
         x0,
@@ -253,16 +266,17 @@ def _optimal_move(
             {"type": "ineq", "fun": clearance, "jac": clearance_jac},
             {"type": "ineq", "fun": bound, "jac": bound_jac},
         ],
-        bounds=[(None, None)] * (3 * f) + [(0.0, MAX_MOVE_FRACTION * size)],
+        bounds=[(-reach, reach)] * (3 * f) + [(0.0, reach)],
         options={"maxiter": MAX_ITER, "ftol": 1e-6},
     )
     x = result.x
+    moves = x[:-1].reshape(f, 3)
+    usable = clearance(x).shape != (1,) and bool(np.isfinite(x).all())
     # SLSQP meets its constraints to its tolerance: the margin absorbs that and the rounding
-    disp = effect @ x[:-1].reshape(f, 3)
-    too_far = np.linalg.norm(disp, axis=1).max() > MAX_MOVE_FRACTION * size
-    if too_far or clearance(x).min() < -1e-6:
-        return None
-    return points_of(x).round(DECIMALS)
+    too_far = length_of(x)[1].max() > reach
+    if not usable or too_far or clearance(x).min() < -1e-6:
+        return None, (moves if usable else None)
+    return points_of(x).round(DECIMALS), moves
 
 
 def curve_change(old: LoadedConfig, new: LoadedConfig) -> float:
@@ -272,7 +286,14 @@ def curve_change(old: LoadedConfig, new: LoadedConfig) -> float:
 
 
 def _curve_repair(loaded: LoadedConfig) -> tuple[LoadedConfig, list[Change], str] | None:
-    """The smallest control-point (or point) move that builds, or None."""
+    """The smallest control-point (or point) move that builds, or None.
+
+    Continuation over the clearance margin: at each margin of :data:`MARGINS_DEG` the
+    rulings alone are cleared first (from the last margin's moves), and from there the
+    widths as given are asked for too; the first move that builds is the answer (the
+    margins rise, and so do the moves). Where none keeps the widths, the smallest move that
+    clears the rulings is returned, for the widths to be shrunk after it.
+    """
     key, pts = _curve_points(loaded)
     sines, _ = ruling_sines(loaded)
     bad = _bad_vertices(sines, np.sin(np.radians(MIN_RULING_ANGLE_DEG)))
@@ -283,20 +304,25 @@ def _curve_repair(loaded: LoadedConfig) -> tuple[LoadedConfig, list[Change], str
     tried = [governing] if len(governing) == len(pts) else [governing, everything]
     fallback = None  # a move whose rulings clear but whose widths must shrink too
     for free in tried:
-        for keep, margins in ((True, MARGINS_DEG[:1]), (False, MARGINS_DEG)):
-            for margin in margins:
-                new = _optimal_move(loaded, free, margin, keep)
-                if new is None:
-                    continue  # SLSQP from another margin may converge
-                candidate = _moved(loaded, key, new)
+        start = None
+        for margin in MARGINS_DEG:
+            clear, moves = _optimal_move(loaded, free, margin, False, start)
+            start = moves if moves is not None else start
+            # widths kept: from the rulings' own move, then (a restart) from no move
+            for begin in (start, None):
+                new, _ = _optimal_move(loaded, free, margin, True, begin)
+                if new is not None:
+                    candidate = _moved(loaded, key, new)
+                    if refusal_of_build(candidate) is None:
+                        return _curve_outcome(loaded, candidate, key, pts, new)
+            if clear is not None and fallback is None:
+                candidate = _moved(loaded, key, clear)
                 err = refusal_of_build(candidate)
                 if err is None:
-                    return _curve_outcome(loaded, candidate, key, pts, new)
-                if err.key != "pattern.fold_angle" and fallback is None:
-                    fallback = _curve_outcome(loaded, candidate, key, pts, new)
-        if fallback is not None:
-            return fallback
-    return None
+                    return _curve_outcome(loaded, candidate, key, pts, clear)
+                if err.key != "pattern.fold_angle":
+                    fallback = _curve_outcome(loaded, candidate, key, pts, clear)
+    return fallback
 
 
 def _curve_outcome(
