@@ -4,12 +4,14 @@ Three kinds of change, tried in this order for a ruling refusal (rulings within
 :data:`~fabgen.geometry.strip.MIN_RULING_ANGLE_DEG` of the crease, or crossing it):
 
 1. the smallest move of the B-spline's control points (or the polyline's points) that makes
-   every ruling clear the crease at the configured fold angle: SLSQP over the points that
-   govern the bad region, minimising the largest displacement of the curve subject to every
-   ruling-crease angle staying above the threshold plus a margin;
-2. the nearest whole-degree fold angle that builds;
-3. for width refusals (and after a curve move that leaves panels non-convex), the largest
-   common scale of the widths that builds.
+   every ruling clear the crease at the configured fold angle and keeps the widths as given
+   working (convex strip panels whose sides keep a back face with the hinge gap; forward
+   tessellation rows): SLSQP over the points that govern the bad region (then all of them),
+   minimising the largest displacement of the curve, with continuation over the clearance
+   margin and a restart from the unmoved curve;
+2. else the nearest whole-degree fold angle that builds;
+3. else the smallest move that clears the rulings, and after it (as for width refusals) the
+   largest common scale of the widths that builds.
 
 Every candidate is judged by :func:`fabgen.pipeline.preflight`, so what is offered builds.
 """
@@ -285,8 +287,11 @@ def curve_change(old: LoadedConfig, new: LoadedConfig) -> float:
     return float(max(point_polyline_distance(a, b).max(), point_polyline_distance(b, a).max()))
 
 
-def _curve_repair(loaded: LoadedConfig) -> tuple[LoadedConfig, list[Change], str] | None:
-    """The smallest control-point (or point) move that builds, or None.
+def _curve_repair(
+    loaded: LoadedConfig,
+) -> tuple[tuple[LoadedConfig, list[Change], str] | None, bool]:
+    """The smallest control-point (or point) move that builds, or None; and whether it builds
+    as it is (False: the widths must shrink after it).
 
     Continuation over the clearance margin: at each margin of :data:`MARGINS_DEG` the
     rulings alone are cleared first (from the last margin's moves), and from there the
@@ -298,7 +303,7 @@ def _curve_repair(loaded: LoadedConfig) -> tuple[LoadedConfig, list[Change], str
     sines, _ = ruling_sines(loaded)
     bad = _bad_vertices(sines, np.sin(np.radians(MIN_RULING_ANGLE_DEG)))
     if not len(bad):
-        return None
+        return None, False
     governing = _governing(loaded, bad, len(pts))
     everything = np.arange(len(pts))
     tried = [governing] if len(governing) == len(pts) else [governing, everything]
@@ -309,20 +314,20 @@ def _curve_repair(loaded: LoadedConfig) -> tuple[LoadedConfig, list[Change], str
             clear, moves = _optimal_move(loaded, free, margin, False, start)
             start = moves if moves is not None else start
             # widths kept: from the rulings' own move, then (a restart) from no move
-            for begin in (start, None):
+            for begin in (start, None) if start is not None else (None,):
                 new, _ = _optimal_move(loaded, free, margin, True, begin)
                 if new is not None:
                     candidate = _moved(loaded, key, new)
                     if refusal_of_build(candidate) is None:
-                        return _curve_outcome(loaded, candidate, key, pts, new)
+                        return _curve_outcome(loaded, candidate, key, pts, new), True
             if clear is not None and fallback is None:
                 candidate = _moved(loaded, key, clear)
                 err = refusal_of_build(candidate)
                 if err is None:
-                    return _curve_outcome(loaded, candidate, key, pts, clear)
+                    return _curve_outcome(loaded, candidate, key, pts, clear), True
                 if err.key != "pattern.fold_angle":
                     fallback = _curve_outcome(loaded, candidate, key, pts, clear)
-    return fallback
+    return fallback, False
 
 
 def _curve_outcome(
@@ -433,10 +438,13 @@ def repair(loaded: LoadedConfig) -> Repair | None:
     p = loaded.config.pattern
     steps: list[tuple[LoadedConfig, list[Change], str]] = []
     if key == "pattern.fold_angle":
-        found = None
+        # a curve move that keeps everything else, else a fold angle that does, else a curve
+        # move after which the widths shrink (below)
+        found, builds = None, False
         if curve.type in ("bspline", "polyline") and p.type in V_TYPES:
-            found = _curve_repair(loaded)
-        found = found or _fold_angle_repair(loaded)
+            found, builds = _curve_repair(loaded)
+        if not builds:
+            found = _fold_angle_repair(loaded) or found
         if found is None:
             raise NoRepair(
                 "no move of the curve's points within "

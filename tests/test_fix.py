@@ -50,10 +50,11 @@ def design_text(seed: int, kind: str) -> str:
     )
 
 
-def refused_designs(kind: str, count: int, tmp: Path) -> list[Path]:
-    """The first ``count`` refused ruling designs of ``kind`` among the seeds, written."""
+def refused_designs(kind: str, count: int, tmp: Path, first: int = 0) -> list[Path]:
+    """The first ``count`` refused ruling designs of ``kind`` among the seeds from ``first``,
+    written."""
     out = []
-    for seed in range(200):
+    for seed in range(first, first + 200):
         path = tmp / f"{kind}{seed}.yaml"
         path.write_text(design_text(seed, kind), encoding="utf-8")
         err = refusal_of_build(load_config(path))
@@ -128,6 +129,44 @@ def test_fix_repairs_a_refused_curve(tmp_path, capsys, kind):
     written = fixed.read_bytes()
     assert run(capsys, "fix", str(config), "-o", str(fixed))[0] == 0
     assert fixed.read_bytes() == written
+
+
+#: The generated designs every outcome of fix is checked on: the first refused ones of each
+#: kind from these seeds (the seeds of the other tests excluded), whatever fix makes of them.
+SET_SEEDS = {"bspline": 2, "polyline": 2}
+SET_COUNT = 2
+
+
+def test_fix_on_a_set_of_refused_designs(tmp_path, capsys):
+    """Each of a fixed set of refused designs is either repaired (the file written loads,
+    passes ``fabgen check`` and its printed curve change is the one measured here) or
+    refused with a reason and nothing written; most are repaired."""
+    outcomes = []
+    for kind, first in SET_SEEDS.items():
+        for config in refused_designs(kind, SET_COUNT, tmp_path, first):
+            fixed = tmp_path / f"{config.stem}_fixed.yaml"
+            code, out, err = run(capsys, "fix", str(config))
+            if code == 2:
+                assert "nothing fix can find builds: " in err and "Traceback" not in err
+                assert not fixed.exists()
+                outcomes.append((config.stem, False))
+                continue
+            assert code == 0, err
+            assert run(capsys, "check", str(fixed))[0] == 0
+            old, new = load_config(config), load_config(fixed)
+            measured = hausdorff(dense(old), dense(new))
+            said = re.search(r"moves by at most ([0-9.e+-]+) mm", out)
+            if said is None:
+                assert measured == 0.0  # the curve was left as it was
+            else:
+                spacing = max(
+                    np.linalg.norm(np.diff(dense(x), axis=0), axis=1).max() for x in (old, new)
+                )
+                assert abs(float(said.group(1)) - measured) <= 0.005 * measured + spacing
+            outcomes.append((config.stem, True))
+    repaired = sum(ok for _, ok in outcomes)
+    print(f"fix repaired {repaired} of {len(outcomes)}: {outcomes}")
+    assert repaired > len(outcomes) / 2, outcomes
 
 
 def test_fix_leaves_a_design_that_builds(tmp_path, capsys):
