@@ -894,11 +894,12 @@ def fix_design(seed: int) -> str:
 
 def fix_benchmark(count: int) -> dict[str, Any]:
     """How many of ``count`` generated designs are refused, how many ``fabgen fix`` repairs
-    (the fixed file is written, loaded back and builds), the curve change and time per fix."""
+    (the fixed file is written, loaded back and builds) and how many of those keep the widths,
+    the curve change and time per fix."""
     from fabgen.config import load_config
     from fabgen.repair import NoRepair, refusal_of_build, repair, write_fixed
 
-    refused, repaired, moves, times, kinds, scales = 0, 0, [], [], {}, []
+    refused, repaired, kept, moves, times, kinds, scales = 0, 0, 0, [], [], {}, []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(count):
             path = Path(tmp) / f"fix{seed}.yaml"
@@ -918,6 +919,9 @@ def fix_benchmark(count: int) -> dict[str, Any]:
                 times.append(time.perf_counter() - start)
             ok = refusal_of_build(load_config(path.with_name(f"fix{seed}_fixed.yaml"))) is None
             repaired += ok
+            kept += ok and not any(
+                c.path[0] == "pattern" and c.path[1] != "fold_angle" for c in found.changes
+            )
             kind = "+".join(sorted({c.path[1] for c in found.changes}))
             kinds[kind] = kinds.get(kind, 0) + 1
             if found.curve_change_mm is not None:
@@ -931,6 +935,7 @@ def fix_benchmark(count: int) -> dict[str, Any]:
         "designs": count,
         "refused": refused,
         "repaired": repaired,
+        "repaired_widths_kept": kept,
         "changes": kinds,
         "curve_change_mm": {
             "moved": len(moves),
