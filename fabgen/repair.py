@@ -53,6 +53,10 @@ __all__ = [
 #: build: rulings that only just clear the crease leave panels convex only when very narrow
 #: (the smallest margin absorbs the optimiser's tolerance and the rounding).
 MARGINS_DEG = (0.5, 2.0, 5.0)
+#: Further margins of the moves that only clear the rulings, offered with narrower widths
+#: where none keeps them: rulings further from the crease keep wider panels convex, wide
+#: enough for the hinge gap.
+WIDER_MARGINS_DEG = (10.0, 15.0)
 #: SLSQP iterations per optimisation (a trial costs some 3 ms, an iteration one per variable).
 MAX_ITER = 100
 #: Coordinates of moved points are written to this many decimals (1 um).
@@ -289,44 +293,46 @@ def curve_change(old: LoadedConfig, new: LoadedConfig) -> float:
 
 def _curve_repair(
     loaded: LoadedConfig,
-) -> tuple[tuple[LoadedConfig, list[Change], str] | None, bool]:
-    """The smallest control-point (or point) move that builds, or None; and whether it builds
-    as it is (False: the widths must shrink after it).
+) -> tuple[list[tuple[LoadedConfig, list[Change], str]], bool]:
+    """The smallest control-point (or point) move that builds and True; else the moves that
+    clear the rulings but need narrower widths, smallest margin first, and False.
 
     Continuation over the clearance margin: at each margin of :data:`MARGINS_DEG` the
     rulings alone are cleared first (from the last margin's moves), and from there the
     widths as given are asked for too; the first move that builds is the answer (the
-    margins rise, and so do the moves). Where none keeps the widths, the smallest move that
-    clears the rulings is returned, for the widths to be shrunk after it.
+    margins rise, and so do the moves). Where none keeps the widths, the moves that only
+    clear the rulings, at these margins and :data:`WIDER_MARGINS_DEG`, are returned, for the
+    widths to be shrunk after one of them.
     """
     key, pts = _curve_points(loaded)
     sines, _ = ruling_sines(loaded)
     bad = _bad_vertices(sines, np.sin(np.radians(MIN_RULING_ANGLE_DEG)))
     if not len(bad):
-        return None, False
+        return [], False
     governing = _governing(loaded, bad, len(pts))
     everything = np.arange(len(pts))
     tried = [governing] if len(governing) == len(pts) else [governing, everything]
-    fallback = None  # a move whose rulings clear but whose widths must shrink too
+    fallback = []  # moves whose rulings clear but whose widths must shrink too
     for free in tried:
         start = None
-        for margin in MARGINS_DEG:
+        for margin in MARGINS_DEG + WIDER_MARGINS_DEG:
             clear, moves = _optimal_move(loaded, free, margin, False, start)
             start = moves if moves is not None else start
             # widths kept: from the rulings' own move, then (a restart) from no move
-            for begin in (start, None) if start is not None else (None,):
+            keeps = margin in MARGINS_DEG
+            for begin in ((start, None) if start is not None else (None,)) if keeps else ():
                 new, _ = _optimal_move(loaded, free, margin, True, begin)
                 if new is not None:
                     candidate = _moved(loaded, key, new)
                     if refusal_of_build(candidate) is None:
-                        return _curve_outcome(loaded, candidate, key, pts, new), True
-            if clear is not None and fallback is None:
+                        return [_curve_outcome(loaded, candidate, key, pts, new)], True
+            if clear is not None and (free is tried[0] or not fallback):
                 candidate = _moved(loaded, key, clear)
                 err = refusal_of_build(candidate)
                 if err is None:
-                    return _curve_outcome(loaded, candidate, key, pts, clear), True
+                    return [_curve_outcome(loaded, candidate, key, pts, clear)], True
                 if err.key != "pattern.fold_angle":
-                    fallback = _curve_outcome(loaded, candidate, key, pts, clear)
+                    fallback.append(_curve_outcome(loaded, candidate, key, pts, clear))
     return fallback, False
 
 
@@ -440,18 +446,29 @@ def repair(loaded: LoadedConfig) -> Repair | None:
     if key == "pattern.fold_angle":
         # a curve move that keeps everything else, else a fold angle that does, else a curve
         # move after which the widths shrink (below)
-        found, builds = None, False
+        moves, builds = [], False
         if curve.type in ("bspline", "polyline") and p.type in V_TYPES:
-            found, builds = _curve_repair(loaded)
-        if not builds:
-            found = _fold_angle_repair(loaded) or found
+            moves, builds = _curve_repair(loaded)
+        found = moves[0] if builds else _fold_angle_repair(loaded)
+        if found is None:
+            # the first move, by margin, after which narrower widths build
+            for move in moves:
+                narrower = _width_repair(move[0])
+                if narrower is not None:
+                    found = move
+                    steps.append(move)
+                    break
+            found = found or (moves[0] if moves else None)
         if found is None:
             raise NoRepair(
                 "no move of the curve's points within "
                 f"{MAX_MOVE_FRACTION:.0%} of its size and no fold angle from 1 to 179 degrees "
                 "builds: the curve's torsion is too large against its curvature"
             )
-        steps.append(found)
+        if not steps:
+            steps.append(found)
+        else:
+            steps.append(narrower)
     elif key.startswith("pattern.") and key.split(".")[1] in WIDTH_KEYS.get(p.type, ()):
         pass  # the widths, below
     else:

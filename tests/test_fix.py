@@ -62,6 +62,7 @@ def refused_designs(kind: str, count: int, tmp: Path, first: int = 0) -> list[Pa
             out.append(path)
             if len(out) == count:
                 return out
+            continue
         path.unlink()
     raise AssertionError(f"no refused {kind} among the seeds")
 
