@@ -4,12 +4,14 @@ Three kinds of change, tried in this order for a ruling refusal (rulings within
 :data:`~fabgen.geometry.strip.MIN_RULING_ANGLE_DEG` of the crease, or crossing it):
 
 1. the smallest move of the B-spline's control points (or the polyline's points) that makes
-   every ruling clear the crease at the configured fold angle: SLSQP over the points that
-   govern the bad region, minimising the largest displacement of the curve subject to every
-   ruling-crease angle staying above the threshold plus a margin;
-2. the nearest whole-degree fold angle that builds;
-3. for width refusals (and after a curve move that leaves panels non-convex), the largest
-   common scale of the widths that builds.
+   every ruling clear the crease at the configured fold angle and keeps the widths as given
+   working (convex strip panels whose sides keep a back face with the hinge gap; forward
+   tessellation rows): SLSQP over the points that govern the bad region (then all of them),
+   minimising the largest displacement of the curve, with continuation over the clearance
+   margin and a restart from the unmoved curve;
+2. else the nearest whole-degree fold angle that builds;
+3. else the smallest move that clears the rulings, and after it (as for width refusals) the
+   largest common scale of the widths that builds.
 
 Every candidate is judged by :func:`fabgen.pipeline.preflight`, so what is offered builds.
 """
@@ -51,6 +53,10 @@ __all__ = [
 #: build: rulings that only just clear the crease leave panels convex only when very narrow
 #: (the smallest margin absorbs the optimiser's tolerance and the rounding).
 MARGINS_DEG = (0.5, 2.0, 5.0)
+#: Further margins of the moves that only clear the rulings, offered with narrower widths
+#: where none keeps them: rulings further from the crease keep wider panels convex, wide
+#: enough for the hinge gap.
+WIDER_MARGINS_DEG = (10.0, 15.0)
 #: SLSQP iterations per optimisation (a trial costs some 3 ms, an iteration one per variable).
 MAX_ITER = 100
 #: Coordinates of moved points are written to this many decimals (1 um).
@@ -181,15 +187,23 @@ def _moved(loaded: LoadedConfig, key: str, pts: np.ndarray) -> LoadedConfig:
 
 
 def _optimal_move(
-    loaded: LoadedConfig, free: np.ndarray, margin_deg: float, keep_widths: bool = True
-) -> np.ndarray | None:
+    loaded: LoadedConfig,
+    free: np.ndarray,
+    margin_deg: float,
+    keep_widths: bool = True,
+    start: np.ndarray | None = None,
+) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The points after the smallest move of ``free`` that clears the rulings (SLSQP), or
-    None where the optimiser finds none.
+    None where the optimiser finds none; and the optimiser's last moves ``(len(free), 3)``
+    (None where they leave the curve unusable), a start for the next optimisation.
 
-    Variables: the moves ``(len(free), 3)`` and their bound ``t``; minimise ``t`` with
+    Variables: the moves ``(len(free), 3)``, each coordinate within
+    :data:`MAX_MOVE_FRACTION` of the curve's size, and their bound ``t``; minimise ``t`` with
     ``|displacement of the curve| <= t`` everywhere (dense, at fixed parameters) and every
     ruling sine above ``sin(MIN_RULING_ANGLE_DEG + margin_deg)``; with ``keep_widths``, also
-    the widths as given working (strips: convex panels; tessellations: rows that run forward).
+    the widths as given working (strips: convex panels whose ruling sides keep a back face
+    with the hinge gap; tessellations: rows that run forward). ``start``: the moves to start
+    from (none by default).
     """
     key, pts = _curve_points(loaded)
     fast = trial_of(loaded)
@@ -197,6 +211,7 @@ def _optimal_move(
     effect = _displacement_map(loaded, len(pts))[:, free]  # (k, f)
     f = len(free)
     size = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    reach = MAX_MOVE_FRACTION * size
 
     def points_of(x: np.ndarray) -> np.ndarray:
         out = pts.copy()
@@ -217,13 +232,15 @@ def _optimal_move(
 
     soft = (1e-6 * size) ** 2  # keeps |displacement| differentiable where it is zero
 
-    def bound(x: np.ndarray) -> np.ndarray:
+    def length_of(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         disp = effect @ x[:-1].reshape(f, 3)
-        return (x[-1] - np.sqrt(np.einsum("ij,ij->i", disp, disp) + soft)) / size
+        return disp, np.sqrt(np.einsum("ij,ij->i", disp, disp) + soft)
+
+    def bound(x: np.ndarray) -> np.ndarray:
+        return (x[-1] - length_of(x)[1]) / size
 
     def bound_jac(x: np.ndarray) -> np.ndarray:
-        disp = effect @ x[:-1].reshape(f, 3)  # (k, 3)
-        length = np.sqrt(np.einsum("ij,ij->i", disp, disp) + soft)
+        disp, length = length_of(x)
         jac = np.zeros((len(disp), len(x)))
         per = -effect[:, :, None] * (disp / length[:, None])[:, None, :]
         jac[:, :-1] = per.reshape(len(disp), -1)
@@ -243,7 +260,9 @@ def _optimal_move(
         return np.column_stack([*cols, np.zeros_like(base)])
 
     x0 = np.zeros(3 * f + 1)
-    x0[-1] = 1e-3 * size
+    if start is not None:
+        x0[:-1] = start.ravel()
+    x0[-1] = max(float(length_of(x0)[1].max()), 1e-3 * size)
     result = minimize(
         lambda x: x[-1] / size,
         x0,
@@ -253,16 +272,17 @@ def _optimal_move(
             {"type": "ineq", "fun": clearance, "jac": clearance_jac},
             {"type": "ineq", "fun": bound, "jac": bound_jac},
         ],
-        bounds=[(None, None)] * (3 * f) + [(0.0, MAX_MOVE_FRACTION * size)],
+        bounds=[(-reach, reach)] * (3 * f) + [(0.0, reach)],
         options={"maxiter": MAX_ITER, "ftol": 1e-6},
     )
     x = result.x
+    moves = x[:-1].reshape(f, 3)
+    usable = clearance(x).shape != (1,) and bool(np.isfinite(x).all())
     # SLSQP meets its constraints to its tolerance: the margin absorbs that and the rounding
-    disp = effect @ x[:-1].reshape(f, 3)
-    too_far = np.linalg.norm(disp, axis=1).max() > MAX_MOVE_FRACTION * size
-    if too_far or clearance(x).min() < -1e-6:
-        return None
-    return points_of(x).round(DECIMALS)
+    too_far = length_of(x)[1].max() > reach
+    if not usable or too_far or clearance(x).min() < -1e-6:
+        return None, (moves if usable else None)
+    return points_of(x).round(DECIMALS), moves
 
 
 def curve_change(old: LoadedConfig, new: LoadedConfig) -> float:
@@ -271,32 +291,49 @@ def curve_change(old: LoadedConfig, new: LoadedConfig) -> float:
     return float(max(point_polyline_distance(a, b).max(), point_polyline_distance(b, a).max()))
 
 
-def _curve_repair(loaded: LoadedConfig) -> tuple[LoadedConfig, list[Change], str] | None:
-    """The smallest control-point (or point) move that builds, or None."""
+def _curve_repair(
+    loaded: LoadedConfig,
+) -> tuple[list[tuple[LoadedConfig, list[Change], str]], bool]:
+    """The smallest control-point (or point) move that builds and True; else the moves that
+    clear the rulings but need narrower widths, smallest margin first, and False.
+
+    Continuation over the clearance margin: at each margin of :data:`MARGINS_DEG` the
+    rulings alone are cleared first (from the last margin's moves), and from there the
+    widths as given are asked for too; the first move that builds is the answer (the
+    margins rise, and so do the moves). Where none keeps the widths, the moves that only
+    clear the rulings, at these margins and :data:`WIDER_MARGINS_DEG`, are returned, for the
+    widths to be shrunk after one of them.
+    """
     key, pts = _curve_points(loaded)
     sines, _ = ruling_sines(loaded)
     bad = _bad_vertices(sines, np.sin(np.radians(MIN_RULING_ANGLE_DEG)))
     if not len(bad):
-        return None
+        return [], False
     governing = _governing(loaded, bad, len(pts))
     everything = np.arange(len(pts))
     tried = [governing] if len(governing) == len(pts) else [governing, everything]
-    fallback = None  # a move whose rulings clear but whose widths must shrink too
+    fallback = []  # moves whose rulings clear but whose widths must shrink too
     for free in tried:
-        for keep, margins in ((True, MARGINS_DEG[:1]), (False, MARGINS_DEG)):
-            for margin in margins:
-                new = _optimal_move(loaded, free, margin, keep)
-                if new is None:
-                    continue  # SLSQP from another margin may converge
-                candidate = _moved(loaded, key, new)
+        start = None
+        for margin in MARGINS_DEG + WIDER_MARGINS_DEG:
+            clear, moves = _optimal_move(loaded, free, margin, False, start)
+            start = moves if moves is not None else start
+            # widths kept: from the rulings' own move, then (a restart) from no move
+            keeps = margin in MARGINS_DEG
+            for begin in ((start, None) if start is not None else (None,)) if keeps else ():
+                new, _ = _optimal_move(loaded, free, margin, True, begin)
+                if new is not None:
+                    candidate = _moved(loaded, key, new)
+                    if refusal_of_build(candidate) is None:
+                        return [_curve_outcome(loaded, candidate, key, pts, new)], True
+            if clear is not None and (free is tried[0] or not fallback):
+                candidate = _moved(loaded, key, clear)
                 err = refusal_of_build(candidate)
                 if err is None:
-                    return _curve_outcome(loaded, candidate, key, pts, new)
-                if err.key != "pattern.fold_angle" and fallback is None:
-                    fallback = _curve_outcome(loaded, candidate, key, pts, new)
-        if fallback is not None:
-            return fallback
-    return None
+                    return [_curve_outcome(loaded, candidate, key, pts, clear)], True
+                if err.key != "pattern.fold_angle":
+                    fallback.append(_curve_outcome(loaded, candidate, key, pts, clear))
+    return fallback, False
 
 
 def _curve_outcome(
@@ -407,17 +444,31 @@ def repair(loaded: LoadedConfig) -> Repair | None:
     p = loaded.config.pattern
     steps: list[tuple[LoadedConfig, list[Change], str]] = []
     if key == "pattern.fold_angle":
-        found = None
+        # a curve move that keeps everything else, else a fold angle that does, else a curve
+        # move after which the widths shrink (below)
+        moves, builds = [], False
         if curve.type in ("bspline", "polyline") and p.type in V_TYPES:
-            found = _curve_repair(loaded)
-        found = found or _fold_angle_repair(loaded)
+            moves, builds = _curve_repair(loaded)
+        found = moves[0] if builds else _fold_angle_repair(loaded)
+        if found is None:
+            # the first move, by margin, after which narrower widths build
+            for move in moves:
+                narrower = _width_repair(move[0])
+                if narrower is not None:
+                    found = move
+                    steps.append(move)
+                    break
+            found = found or (moves[0] if moves else None)
         if found is None:
             raise NoRepair(
                 "no move of the curve's points within "
                 f"{MAX_MOVE_FRACTION:.0%} of its size and no fold angle from 1 to 179 degrees "
                 "builds: the curve's torsion is too large against its curvature"
             )
-        steps.append(found)
+        if not steps:
+            steps.append(found)
+        else:
+            steps.append(narrower)
     elif key.startswith("pattern.") and key.split(".")[1] in WIDTH_KEYS.get(p.type, ()):
         pass  # the widths, below
     else:
