@@ -234,3 +234,35 @@ def test_a_ruling_refusal_points_to_fix_and_fix_clears_it(tmp_path, capsys):
     assert run(capsys, "fix", str(config))[0] == 0
     code, out, err = run(capsys, "check", str(tmp_path / f"{config.stem}_fixed.yaml"))
     assert code == 0, err
+
+
+def test_an_inline_point_list_stays_one_line_with_what_it_was(tmp_path) -> None:
+    """Changed points of a flow-style list: the list keeps its one line (a comment inside
+    it would break it over lines), the comment after it says what each changed one was."""
+    from fabgen.config.edit import edited_text
+
+    rng = np.random.default_rng(3)
+    ctrl = _wavy(rng, 5)
+    listed = ", ".join(f"[{p[0]:g}, {p[1]:g}, {p[2]:g}]" for p in ctrl)
+    text = (
+        "# inline control points\ncurve:\n  type: bspline\n"
+        f"  control_points: [{listed}]  # as drawn\n  samples: 30\n"
+        "pattern:\n  type: strip\n  fold_angle: 90\n  width: 8\n"
+    )
+    moved = {1: [1.5, 2.0, 3.0], 3: [4.0, 5.0, 6.25]}
+    changes = [(("curve", "control_points", i), p) for i, p in moved.items()]
+    out = edited_text(text, changes, {("curve", "control_points"): "moved 1 and 3"})
+    (line,) = [x for x in out.splitlines() if x.lstrip().startswith("control_points:")]
+    assert line.split("#")[0].rstrip().endswith("]]")  # the whole list on its own line
+    for i in moved:
+        was = "[" + ", ".join(f"{x:g}" for x in ctrl[i]) + "]"
+        assert f"[{i}] was {was}" in line
+    assert "as drawn" in line and "moved 1 and 3" in line
+    assert out.splitlines()[0] == "# inline control points"
+    config = tmp_path / "inline.yaml"
+    config.write_text(out, encoding="utf-8")
+    got = np.asarray(load_config(config).config.curve.control_points)
+    want = ctrl.astype(float)
+    for i, p in moved.items():
+        want[i] = p
+    np.testing.assert_array_equal(got, want)

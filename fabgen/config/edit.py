@@ -105,6 +105,7 @@ def edited_text(
     """
     yaml = _yaml(text)
     doc = yaml.load(text)
+    notes = dict(notes)
     for path, value in changes:
         parent = doc
         for part in path[:-1]:
@@ -112,7 +113,12 @@ def edited_text(
         old = parent[path[-1]]
         was = _shown(list(old) if isinstance(old, CommentedSeq) else old)
         _set(parent, path[-1], value)
-        _comment(parent, path[-1], f"{FIX_MARK} was {was}")
+        if isinstance(parent, CommentedSeq) and parent.fa.flow_style():
+            # a comment inside an inline list would break it over lines: say it after it
+            said = notes.get(path[:-1], "").rstrip(";")
+            notes[path[:-1]] = f"{said}; [{path[-1]}] was {was}".lstrip("; ")
+        else:
+            _comment(parent, path[-1], f"{FIX_MARK} was {was}")
     for path, note in notes.items():
         parent = doc
         for part in path[:-1]:
