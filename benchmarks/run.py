@@ -964,7 +964,8 @@ def fix_lines(res: dict[str, Any]) -> list[str]:
     changes = ", ".join(f"{k}: {v}" for k, v in sorted(res["changes"].items()))
     lines = [
         f"- designs: {res['designs']} generated (`fix_design`), refused: {res['refused']}, "
-        f"repaired (the fixed file written, loaded back and pre-flown): {res['repaired']}",
+        f"repaired (the fixed file written, loaded back and pre-flown): {res['repaired']}, "
+        f"of which with the widths as given: {res.get('repaired_widths_kept', '-')}",
         f"- what fix changed: {changes or 'nothing'}",
         f"- curve change (largest distance between old and new curve) over the "
         f"{moved['moved']} moved: median {mm(moved['median'])}, max {mm(moved['max'])}",
