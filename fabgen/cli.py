@@ -110,7 +110,7 @@ def _refusal(loaded, err, folder: Path | None) -> str:
     on the curve, and (into ``folder``, unless None) the problem picture."""
     from fabgen.refusal import problem_name, refusal_of
 
-    refusal = refusal_of(loaded, err)
+    refusal = refusal_of(loaded, err, picture=folder is not None)
     lines = [refusal.text, *refusal.details]
     if folder is not None and refusal.svg is not None:
         target = folder / problem_name(loaded)
@@ -388,7 +388,8 @@ def _fix(loaded, args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_FAILED
-    print(f"fabgen fix: {args.config} was refused: {refusal_of(loaded, found.refusal).text}")
+    said = refusal_of(loaded, found.refusal, picture=False).text
+    print(f"fabgen fix: {args.config} was refused: {said}")
     for note in found.notes:
         print(f"  {note}")
     print(f"  wrote {target} (loaded back and pre-flown: it builds)")

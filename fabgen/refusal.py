@@ -74,8 +74,9 @@ def _fix_hint(loaded: LoadedConfig, key: str) -> str:
     return f"; fabgen fix {loaded.path} looks for the nearest design that builds"
 
 
-def refusal_of(loaded: LoadedConfig, err: GeometryError) -> Refusal:
-    """The :class:`Refusal` of a design the geometry (or the kinematics) refused."""
+def refusal_of(loaded: LoadedConfig, err: GeometryError, picture: bool = True) -> Refusal:
+    """The :class:`Refusal` of a design the geometry (or the kinematics) refused; without
+    ``picture`` its ``svg`` is None (drawing it takes up to most of a second)."""
     key = getattr(err, "key", "")
     said = getattr(err, "message", str(err))  # the picture's, which names no path
     message = said + _fix_hint(loaded, key)
@@ -92,7 +93,8 @@ def refusal_of(loaded: LoadedConfig, err: GeometryError) -> Refusal:
         place = None
     if place is None:
         return Refusal(key, message, text)
-    return Refusal(key, message, text, _details(loaded, place), _picture(loaded, key, said, place))
+    svg = _picture(loaded, key, said, place) if picture else None
+    return Refusal(key, message, text, _details(loaded, place), svg)
 
 
 def _sampled(loaded: LoadedConfig) -> tuple[np.ndarray | None, np.ndarray | None]:
