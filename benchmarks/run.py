@@ -1023,6 +1023,23 @@ def write_section(
     Path(path).write_text(text, encoding="utf-8")
 
 
+def _child_command(args: argparse.Namespace, n: int, runs: int) -> list[str]:
+    """The command line of the child process that measures size ``n``."""
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(n),
+           "--child-runs", str(runs)]  # fmt: skip
+    if n <= args.compare_max:
+        cmd.append("--child-compare")
+        if not args.quick and not args.no_make:
+            cmd.append("--child-make")
+    if args.quick:
+        cmd.append("--quick")
+    if args.no_memory:
+        cmd.append("--no-memory")
+    if args.profile:
+        cmd += ["--profile", args.profile]
+    return cmd
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="100,1000,10000", help="panel counts, comma separated")
@@ -1080,18 +1097,7 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     for k, n in enumerate(sizes):
         r_runs = 1 if (k == len(sizes) - 1 and len(sizes) > 1) else runs
-        cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(n),
-               "--child-runs", str(r_runs)]  # fmt: skip
-        if n <= args.compare_max:
-            cmd.append("--child-compare")
-            if not args.quick and not args.no_make:
-                cmd.append("--child-make")
-        if args.quick:
-            cmd.append("--quick")
-        if args.no_memory:
-            cmd.append("--no-memory")
-        if args.profile:
-            cmd += ["--profile", args.profile]
+        cmd = _child_command(args, n, r_runs)
         print(f"size {n}: {design(n)['panels']} panels, {r_runs} run(s) ...", flush=True)
         start = time.perf_counter()
         proc = subprocess.run(cmd, capture_output=True, text=True)

@@ -403,8 +403,6 @@ def _run(args: argparse.Namespace) -> int:
     if args.command == "sweep":
         return _sweep(args)
     from fabgen.config import ConfigError, load_config
-    from fabgen.errors import FabgenError
-    from fabgen.pipeline import make, planned_files, preflight
 
     try:
         loaded = load_config(args.config)
@@ -413,6 +411,14 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     if args.command == "fix":
         return _fix(loaded, args)
+    return _check_or_make(loaded, args)
+
+
+def _check_or_make(loaded, args: argparse.Namespace) -> int:
+    """``fabgen check`` or ``fabgen make`` of a loaded config; returns the exit status."""
+    from fabgen.errors import FabgenError
+    from fabgen.pipeline import make, planned_files, preflight
+
     progress = None
     try:
         formats = _formats(args.formats) if args.formats else None
@@ -450,6 +456,11 @@ def _run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_FAILED
+    return _after_make(loaded, args, result)
+
+
+def _after_make(loaded, args: argparse.Namespace, result) -> int:
+    """Tidy, print, open and judge (``--strict``) what ``make`` wrote."""
     _drop_stale_problem(loaded, result.output_dir)
     if not args.quiet:
         print(_summary(result))

@@ -7,9 +7,7 @@ through :func:`~fabgen.fabrication_plan.fabrication_plan`).
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -30,13 +28,14 @@ from fabgen.geometry.curves import (
 )
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.locate import vertex_column
-from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.geometry.mesh import CreasePattern, Motion, topology
 from fabgen.geometry.patterns import Built, build_cellular, build_tessellation, build_zigzag
 from fabgen.geometry.ribbon import RibbonFrames, ruling_alternation
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.assembly import fold_angles, fold_structure, structure_coefficients
 from fabgen.kinematics.degree4 import KinematicsError
-from fabgen.kinematics.motion import FoldedStates
+from fabgen.kinematics.motion import FoldedStates, assemble
+from fabgen.timing import Progress, timed
 from fabgen.verify import model_proportions
 
 __all__ = [
@@ -45,7 +44,6 @@ __all__ = [
     "Checks",
     "Fabricated",
     "Plan",
-    "Progress",
     "SampledCurve",
     "build",
     "build_pattern",
@@ -53,16 +51,11 @@ __all__ = [
     "kinematics_refusal",
     "later_stages",
     "preflight",
-    "sample_curve",
     "sampled_curve",
-    "timed",
 ]
 
 #: Crease fold angles of the motion states: from near flat to near fully folded.
 MOTION_RANGE_DEG = (2.0, 178.0)
-
-
-Progress = Callable[[str], None]
 
 
 @dataclass
@@ -123,15 +116,6 @@ class Fabricated:
     deployed_extent_mm: np.ndarray
 
 
-@contextmanager
-def timed(timings: dict[str, float], stage: str, progress: Progress | None) -> Iterator[None]:
-    if progress:
-        progress(stage)
-    start = time.perf_counter()
-    yield
-    timings[stage] = round(time.perf_counter() - start, 6)
-
-
 @dataclass(frozen=True)
 class SampledCurve:
     """The curve as the pattern is built on it.
@@ -172,12 +156,6 @@ def sampled_curve(loaded: LoadedConfig) -> SampledCurve:
         return SampledCurve(cleaned, None, warnings + more)
     cleaned, warnings = clean_polyline(pts, "curve.samples")
     return SampledCurve(cleaned, chords if len(cleaned) == len(pts) else None, warnings)
-
-
-def sample_curve(loaded: LoadedConfig) -> tuple[np.ndarray, list[str]]:
-    """The curve of a config as a cleaned polyline ``(k, 3) float, mm`` and its warnings."""
-    sampled = sampled_curve(loaded)
-    return sampled.points, sampled.warnings
 
 
 def build(
@@ -267,9 +245,6 @@ def later_stages(
 def _designed_state(cp: CreasePattern, coefficients: np.ndarray) -> FoldedStates:
     """The one-sheet pattern folded to its designed state by its fold ``coefficients``,
     with its closure residual (:func:`fabgen.kinematics.motion.assemble`)."""
-    from fabgen.geometry.mesh import Motion
-    from fabgen.kinematics.motion import assemble
-
     driver = np.array([cp.fold_angle[cp.driver_edge]])
     fold = fold_angles(coefficients, driver)
     verts, closure = assemble(cp, topology(cp.faces, cp.n_vertices), fold)

@@ -6,7 +6,6 @@ numpy, shapely and scipy only (no solid modeller): ``fabgen check`` runs all of 
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -14,6 +13,7 @@ import numpy as np
 
 from fabgen.geometry.errors import GeometryError
 from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
+from fabgen.timing import Progress, timed
 
 if TYPE_CHECKING:
     from fabgen.design import Plan
@@ -29,8 +29,6 @@ __all__ = [
     "lay_out_sheets",
     "max_fold_deg",
 ]
-
-Progress = Callable[[str], None]
 
 
 @dataclass
@@ -82,7 +80,6 @@ def fabrication_plan(
     Raises:
         GeometryError: the first of them.
     """
-    from fabgen.design import timed  # the stage timer (design imports this module)
     from fabgen.fabrication.glue import UNFOLD_FLOOR_DEG, glue_sides
     from fabgen.fabrication.made import build_panels, refuse_vanishing_backs
 
@@ -144,7 +141,6 @@ def _no_glue_solver(angles: np.ndarray):
 
 def lay_out_sheets(plan: Plan, made: Fabrication, progress: Progress | None) -> None:
     """The laser layout and the cut contours of ``made``, checked (sets both)."""
-    from fabgen.design import timed
     from fabgen.export.dxf import cut_contours, laser_layout
 
     fab = plan.loaded.config.fabrication

@@ -20,7 +20,6 @@ from fabgen.design import (
     Checks,
     Fabricated,
     Plan,
-    Progress,
     SampledCurve,
     build,
     build_pattern,
@@ -28,9 +27,7 @@ from fabgen.design import (
     kinematics_refusal,
     later_stages,
     preflight,
-    sample_curve,
     sampled_curve,
-    timed,
 )
 from fabgen.export.fold import fold_document, fold_text
 from fabgen.export.report import write_report_json
@@ -44,6 +41,7 @@ from fabgen.fabrication_plan import (
     max_fold_deg,
 )
 from fabgen.kinematics.motion import FoldedStates
+from fabgen.timing import Progress, timed
 from fabgen.verify import fold_figures, read_fold_text, tolerance_warnings
 
 __all__ = [
@@ -68,7 +66,6 @@ __all__ = [
     "planned_files",
     "preflight",
     "report",
-    "sample_curve",
     "sampled_curve",
     "write",
 ]

@@ -245,6 +245,16 @@ class _Server(ThreadingHTTPServer):
         print(f"fabgen view: a request failed ({type(err).__name__}: {err})", file=sys.stderr)
 
 
+def _status_body(view: LiveView, status, query: str) -> bytes:
+    """The status as JSON; with ``build=N`` a long poll, answered once that state is out
+    of date (or after :data:`LONG_POLL_S`)."""
+    known = parse_qs(query)
+    if "build" in known:
+        seen = (_int(known["build"][0]), known.get("building", ["0"])[0] == "1")
+        status = view.wait_status(seen, LONG_POLL_S)
+    return json.dumps(status.as_json()).encode()
+
+
 def _handler(view: LiveView) -> type[BaseHTTPRequestHandler]:
     """A request handler class that serves ``view``'s output folder and status."""
 
@@ -275,11 +285,7 @@ def _handler(view: LiveView) -> type[BaseHTTPRequestHandler]:
             if url.path == "/":
                 self._send(HTTPStatus.FOUND, b"", "text/plain", head, {"Location": "/report.html"})
             elif url.path == STATUS_PATH:
-                known = parse_qs(url.query)
-                if "build" in known:  # a long poll: answer once this state is out of date
-                    seen = (_int(known["build"][0]), known.get("building", ["0"])[0] == "1")
-                    status = view.wait_status(seen, LONG_POLL_S)
-                body = json.dumps(status.as_json()).encode()
+                body = _status_body(view, status, url.query)
                 self._send(HTTPStatus.OK, body, "application/json", head)
             elif url.path == "/report.html":
                 self._send(HTTPStatus.OK, view.page(status, url.query).encode(), "text/html", head)

@@ -26,7 +26,7 @@ import pytest
 from fabgen.cli import main
 from fabgen.config import load_config
 from fabgen.export.html import CHECKS, _rounded, report_html, viewer_data
-from fabgen.pipeline import sample_curve
+from fabgen.pipeline import sampled_curve
 
 ROOT = Path(__file__).resolve().parents[1]
 JS_DIR = ROOT / "tests" / "js"
@@ -64,7 +64,7 @@ class Built:
         self.report = json.loads((out / "report.json").read_text(encoding="utf-8"))
         self.svg = (out / f"{name}_cp.svg").read_text(encoding="utf-8")
         self.config = cfg.read_text(encoding="utf-8")
-        self.curve = sample_curve(load_config(cfg))[0].tolist()
+        self.curve = sampled_curve(load_config(cfg)).points.tolist()
         self.files = sorted({p.name for p in out.iterdir()} | {"report.html"})
 
     def page(self, report: dict | None = None, **kw) -> str:

@@ -30,9 +30,10 @@ from fabgen.api import SUMMARY_FIGURES
 from fabgen.cli import main
 from fabgen.config import load_config, with_values
 from fabgen.config.sweep import Constraint, Goal, SweepSpec
-from fabgen.sweep.outputs import PNG_SIZE_PX, cell, pareto_front
+from fabgen.sweep.outputs import PNG_SIZE_PX, pareto_front
 from fabgen.sweep.run import TIME_LIMIT_TEXT, WORKER_DIED_TEXT, SchedulerError, run_sweep
 from fabgen.sweep.store import ResultStore
+from fabgen.sweep.table import cell
 
 ROOT = Path(__file__).resolve().parents[1]
 HELIX = ROOT / "configs" / "helix_strip.yaml"

@@ -31,7 +31,7 @@ A sweep file is YAML; every key but ``base`` and ``parameters`` is optional::
     workers: null               # local worker processes; default: one per core
     output: null                # the sweep folder; default output/<name> (from the cwd)
 
-Figures (objective, constraints, plot) are the names in ``fabgen.api.SUMMARY_FIGURES``.
+Figures (objective, constraints, plot) are the names in ``fabgen.figures.SUMMARY_FIGURES``.
 A sweep has at most :data:`MAX_DESIGNS` designs, numbered from 0 in file order. ``load_sweep``
 checks everything, including every design's config, and raises one ``ConfigError`` listing
 every problem with the sweep file's line (a base file's own problems with its lines); a value
@@ -72,6 +72,7 @@ from fabgen.config.sweep_designs import (
     sampled_designs,
 )
 from fabgen.config.values import config_from_dict
+from fabgen.figures import SUMMARY_FIGURES
 
 __all__ = ["MAX_DESIGNS", "OPERATORS", "Constraint", "Goal", "SweepSpec", "load_sweep"]
 
@@ -84,7 +85,7 @@ class Goal:
     """A figure to make large or small (the objective, or an axis of the plot).
 
     Attributes:
-        figure: a name in ``fabgen.api.SUMMARY_FIGURES``.
+        figure: a name in ``fabgen.figures.SUMMARY_FIGURES``.
         maximize: True when larger is better.
     """
 
@@ -97,7 +98,7 @@ class Constraint:
     """A condition on one figure that a feasible design meets.
 
     Attributes:
-        figure: a name in ``fabgen.api.SUMMARY_FIGURES``.
+        figure: a name in ``fabgen.figures.SUMMARY_FIGURES``.
         op: how the figure compares with ``value``.
         value: the bound (a number) or the value to equal (a number or a bool).
     """
@@ -208,15 +209,8 @@ class _SweepFile(_Strict):
 # --- checking -------------------------------------------------------------------------------
 
 
-def _figure_names() -> tuple[str, ...]:
-    # Imported here: fabgen.api builds designs, and imports this package.
-    from fabgen.api import SUMMARY_FIGURES
-
-    return tuple(SUMMARY_FIGURES)
-
-
 def _figure_ok(check: Check, path: KeyPath, name: str) -> bool:
-    figures = _figure_names()
+    figures = SUMMARY_FIGURES
     if name in figures:
         return True
     check.add(path, f"unknown figure {name!r}{_hint(name, figures)}; one of: {', '.join(figures)}")

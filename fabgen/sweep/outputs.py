@@ -8,9 +8,7 @@ which reads back to the same float). Every file is written through a temporary f
 
 from __future__ import annotations
 
-import csv
 import io
-import json
 import math
 import numbers
 import shutil
@@ -19,6 +17,10 @@ from pathlib import Path
 from typing import Any
 
 from fabgen.atomic import write_atomic as _write
+from fabgen.errors import FabgenError
+from fabgen.figures import FIGURE_HELP, SUMMARY_FIGURES
+from fabgen.sweep.page import sweep_html
+from fabgen.sweep.table import BEST_DIR, CSV_NAME, HTML_NAME, PNG_NAME, cell, csv_text
 
 __all__ = [
     "BEST_DIR",
@@ -35,7 +37,6 @@ __all__ = [
     "write_outputs",
 ]
 
-CSV_NAME, HTML_NAME, PNG_NAME, BEST_DIR = "sweep.csv", "sweep.html", "sweep_pareto.png", "best"
 #: Width and height of the Pareto picture, pixels.
 PNG_SIZE_PX = (800, 600)
 _DPI = 100
@@ -47,8 +48,6 @@ def write_outputs(spec: Any, folder: Path, records: list[dict[str, Any]]):
     Returns:
         ``(rows, counts, best, files)`` as :class:`fabgen.sweep.run.SweepResult` holds them.
     """
-    from fabgen.sweep.page import sweep_html
-
     rows = sweep_rows(spec, records)
     counts = {s: sum(r["status"] == s for r in rows) for s in ("built", "refused", "failed")}
     folder.mkdir(parents=True, exist_ok=True)
@@ -65,8 +64,6 @@ def write_outputs(spec: Any, folder: Path, records: list[dict[str, Any]]):
 def sweep_rows(spec: Any, records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One row per design: index, parameter values, status, figures, feasible, rank, hash
     and time (the CSV's columns plus ``time_s``)."""
-    from fabgen.api import SUMMARY_FIGURES
-
     rows = []
     for index, (values, record) in enumerate(zip(spec.designs, records, strict=True)):
         built = record["status"] == "built"
@@ -111,49 +108,6 @@ def best_rows(spec: Any, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return chosen[: spec.best]
 
 
-def csv_columns(spec: Any) -> list[str]:
-    """The header of ``sweep.csv``."""
-    from fabgen.api import SUMMARY_FIGURES
-
-    return [
-        "design",
-        *spec.parameters,
-        "status",
-        "key",
-        "message",
-        *SUMMARY_FIGURES,
-        "feasible",
-        "rank",
-        "hash",
-    ]
-
-
-def cell(value: Any) -> str:
-    """A value as the CSV writes it: None empty, bools true/false, floats as repr."""
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, numbers.Integral):
-        return str(int(value))
-    if isinstance(value, numbers.Real):
-        return repr(float(value))
-    if isinstance(value, str):
-        return value
-    return json.dumps(value, sort_keys=True)
-
-
-def csv_text(spec: Any, rows: list[dict[str, Any]]) -> str:
-    """``sweep.csv``: a header and one row per design, in design order."""
-    columns = csv_columns(spec)
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(columns)
-    for row in rows:
-        writer.writerow([cell(row[c]) for c in columns])
-    return out.getvalue()
-
-
 def pareto_front(points: list[tuple[float, float]], maximize: tuple[bool, bool]) -> list[int]:
     """Indices of the points no other point beats on both axes, in order along x.
 
@@ -179,8 +133,6 @@ def pareto_png(spec: Any, rows: list[dict[str, Any]]) -> bytes:
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
-
-    from fabgen.api import FIGURE_HELP
 
     gx, gy = spec.plot
     plotted = [r for r in rows if r["status"] == "built"]
@@ -229,7 +181,6 @@ def make_best(spec: Any, folder: Path, chosen: list[dict[str, Any]]):
         ``(design index, folder or None, why it was not made or None)`` per design.
     """
     import fabgen
-    from fabgen.errors import FabgenError
 
     best_dir = folder / BEST_DIR
     digits = max(4, len(str(len(spec.designs) - 1)))

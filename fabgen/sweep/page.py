@@ -11,6 +11,8 @@ import base64
 from html import escape
 from typing import Any
 
+from fabgen.sweep.table import BEST_DIR, cell, csv_columns
+
 __all__ = ["sweep_html"]
 
 _STYLE = """
@@ -57,8 +59,6 @@ def sweep_html(
 ) -> str:
     """The page of a sweep from its rows (``sweep_rows``), counts, best designs
     (``make_best``) and the Pareto picture's PNG bytes (None: no picture)."""
-    from fabgen.sweep.outputs import BEST_DIR, csv_columns
-
     columns = [c for c in csv_columns(spec) if c != "hash"] + ["time_s", "hash"]
     parts = [
         "<!DOCTYPE html>",
@@ -112,16 +112,12 @@ _OPS = {"at_least": ">=", "at_most": "<=", "equals": "="}
 
 
 def _constraint_text(constraint: Any) -> str:
-    from fabgen.sweep.outputs import cell
-
     op = _OPS.get(constraint.op, constraint.op)
     return f"{constraint.figure} {op} {cell(constraint.value)}"
 
 
 def _best_list(spec: Any, rows: list[dict[str, Any]], best: tuple, best_dir: str) -> str:
     """The best designs, each linked to its report.html (or why it was not made)."""
-    from fabgen.sweep.outputs import cell
-
     if not best:
         return "<p>No feasible design.</p>"
     items = []
@@ -152,8 +148,6 @@ def _row(row: dict[str, Any], columns: list[str]) -> str:
 def _short(value: Any, column: str) -> str:
     """A cell of the page: floats to 6 significant digits, times to the millisecond, the
     hash's start (the CSV has them whole), so that a large sweep's page stays small."""
-    from fabgen.sweep.outputs import cell
-
     if isinstance(value, float):
         return f"{value:.3f}" if column == "time_s" else f"{value:.6g}"
     if column == "hash":  # enough to tell designs apart; the CSV has it whole
