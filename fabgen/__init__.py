@@ -42,7 +42,7 @@ __all__ = [
 
 #: where each public name lives
 _HOMES = {
-    "SUMMARY_FIGURES": "fabgen.api",
+    "SUMMARY_FIGURES": "fabgen.figures",
     "Design": "fabgen.api",
     "build": "fabgen.api",
     "evaluate": "fabgen.api",
@@ -69,7 +69,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
-    from fabgen.api import SUMMARY_FIGURES, Design, build, evaluate, make
+    from fabgen.api import Design, build, evaluate, make
     from fabgen.config import (
         ConfigError,
         LoadedConfig,
@@ -80,6 +80,7 @@ if TYPE_CHECKING:
         with_values,
     )
     from fabgen.errors import FabgenError
+    from fabgen.figures import SUMMARY_FIGURES
     from fabgen.geometry.errors import GeometryError
     from fabgen.kinematics.degree4 import KinematicsError
     from fabgen.sweep import run_sweep
