@@ -202,17 +202,24 @@ def test_write_failure_keeps_earlier_results(tmp_path):
     assert (out / "api_helix.fold").read_bytes() == before
 
 
-def readme_python() -> str:
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+#: The pages whose Python examples run as written: the README's short one, docs/use.md's loop.
+PYTHON_EXAMPLES = ["README.md", "docs/use.md"]
+
+
+def python_example(page: str) -> str:
+    """The first ``python`` code block of a page."""
+    text = (ROOT / page).read_text(encoding="utf-8")
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    assert blocks, "the README has a Python example"
+    assert blocks, f"{page} has a Python example"
     return blocks[0]
 
 
-def test_readme_python_example_runs(tmp_path, monkeypatch):
-    """The README's Python example runs as written, from the project folder."""
+@pytest.mark.parametrize("page", PYTHON_EXAMPLES)
+def test_python_examples_run(page, tmp_path, monkeypatch):
+    """The Python examples of the README and docs/use.md run as written, from the project
+    folder."""
     monkeypatch.chdir(ROOT)
-    code = readme_python().replace('"output/', f'"{tmp_path}/')
+    code = python_example(page).replace('"output/', f'"{tmp_path}/')
     namespace: dict = {}
-    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102
+    exec(compile(code, page, "exec"), namespace)  # noqa: S102
     assert list(tmp_path.iterdir()), "the example writes files"
