@@ -6,6 +6,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from fabgen.geometry.weld import glued_vertices
+
 __all__ = ["DofResult", "constraint_jacobian", "glued_mesh", "is_determined", "numerical_dof"]
 
 
@@ -260,16 +262,19 @@ def _singular_values(jac, basis: np.ndarray, top: float) -> np.ndarray:
 def glued_mesh(
     vertices: np.ndarray, faces: np.ndarray, glue: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One vertex for each glued pair: the mesh whose DOF is the assembly's.
+    """One vertex for each point glued together: the mesh whose DOF is the assembly's.
+
+    Args:
+        vertices: ``(n, 3) float, mm``; faces: ``(f, 4) int``; glue: ``(k, 2) int`` vertex
+            pairs (any order, chains merge all their vertices).
 
     Returns:
-        Vertices, faces and edges of the merged mesh (glue-line edges appear once).
+        Vertices, faces and edges of the merged mesh (glue-line edges appear once); each
+        point keeps the coordinates of its smallest vertex id.
     """
     from fabgen.geometry.mesh import edges_of_faces
 
-    rep = np.arange(len(vertices))
-    for a, b in glue:
-        rep[max(a, b)] = min(rep[a], rep[b])
+    rep = glued_vertices(len(vertices), glue)
     used, merged = np.unique(rep[faces], return_inverse=True)
     merged = merged.reshape(faces.shape)
     return vertices[used], merged, edges_of_faces(merged)[0]
