@@ -174,7 +174,7 @@ def fabricated(plan: Plan, progress: Progress | None = None) -> Fabricated:
     """
     if plan.fabricated is not None:
         return plan.fabricated
-    from fabgen.fabrication.interference import to_report
+    from fabgen.fabrication.interference import sweep_motion, to_report
     from fabgen.fabrication.made import build_panels
     from fabgen.fabrication.panels import face_transforms, place_panels
     from fabgen.fabrication.verdict import verdict
@@ -192,7 +192,8 @@ def fabricated(plan: Plan, progress: Progress | None = None) -> Fabricated:
 
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(made.cap))}
     with timed(plan.timings, "interference", progress):
-        result = _sweep_motion(plan, made.panels, np.abs(plan.folded.motion.driver_angle))
+        motion = plan.folded.motion
+        result = sweep_motion(cp, made.panels, np.abs(motion.driver_angle), motion)
         sweep_report = to_report(result)
         judged = verdict(
             cp,
@@ -279,13 +280,6 @@ def planned_files(
             for i in range(plan.fabrication.layout.n_sheets):
                 files += [f"{name}_{kind}_{i + 1:02d}.dxf", f"{name}_{kind}_{i + 1:02d}.svg"]
     return sorted(files)
-
-
-def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
-    """:func:`fabgen.fabrication.sweep.sweep_motion` of the plan's pattern and motion."""
-    from fabgen.fabrication.sweep import sweep_motion
-
-    return sweep_motion(plan.cp, panels, angles, plan.folded.motion)
 
 
 def _write_solids(plan: Plan, stage: Path, formats: set[str], panels, progress) -> None:

@@ -11,7 +11,7 @@ import pytest
 from examples import EXAMPLE_CONFIGS
 
 from fabgen.cli import PATTERN_TYPES, main
-from fabgen.fabrication.sweep import REFINE_TOL_DEG
+from fabgen.fabrication.interference import REFINE_TOL_DEG
 
 ROOT = Path(__file__).parents[1]
 EXAMPLES = EXAMPLE_CONFIGS

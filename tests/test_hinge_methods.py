@@ -518,16 +518,17 @@ def test_panels_that_touch_in_the_folded_state_are_written_as_one_body(seed: int
 def test_the_sweep_checks_the_panels_as_made(hinge: str, tmp_path: Path, monkeypatch):
     """Laser-cut boards are swept as straight prisms, prints and scored sheets tapered: the
     panels the pipeline hands the sweep, and the same ones it writes."""
-    import fabgen.pipeline as pipeline
+    import fabgen.fabrication.interference as interference
 
     swept = []
-    original = pipeline._sweep_motion
+    original = interference.sweep_motion
 
-    def recording(plan, panels, angles):
+    def recording(cp, panels, angles, own=None):
         swept.append(panels)
-        return original(plan, panels, angles)
+        return original(cp, panels, angles, own)
 
-    monkeypatch.setattr(pipeline, "_sweep_motion", recording)
+    # the pipeline imports the sweep when it sweeps, so it calls this one
+    monkeypatch.setattr(interference, "sweep_motion", recording)
     case = _make(tmp_path, "zigzag", hinge, seed=11)
     (panels,) = swept
     straight = np.abs(panels.vertices[:, :4, :2] - panels.vertices[:, 4:, :2]).max(axis=(1, 2))

@@ -11,7 +11,6 @@ import pytest
 from fabgen.config import load_config
 from fabgen.fabrication.interference import (
     InterferenceResult,
-    _grid_box_pairs,
     box_pairs,
     face_axis_overlap,
     hinge_fold_angles,
@@ -19,8 +18,10 @@ from fabgen.fabrication.interference import (
     panel_pairs,
     separated,
     sweep,
+    sweep_motion,
     to_report,
 )
+from fabgen.fabrication.interference.broad import _grid_box_pairs
 from fabgen.fabrication.panels import (
     HEX_TRIANGLES,
     PanelSolids,
@@ -372,13 +373,11 @@ def test_separating_axes_drop_only_pairs_below_the_tolerance():
 
 
 def test_pipeline_sweep_merges_its_states_like_one_sweep():
-    from fabgen.pipeline import _sweep_motion
-
     plan = build(load_config("configs/helix_strip.yaml"))
     cp = plan.cp
     panels = _panels(cp, 3.0)
     angles = np.radians(np.linspace(2, 178, 12))
-    merged = _sweep_motion(plan, panels, angles)
+    merged = sweep_motion(cp, panels, angles, plan.folded.motion)
     assert len(merged.angles_deg) > len(angles)  # the bisection added states
     motion = fold_structure(cp, _sign(cp) * np.radians(merged.angles_deg)).motion
     rot, t = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)

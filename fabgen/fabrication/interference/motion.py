@@ -1,23 +1,84 @@
-"""The interference sweep over a folding motion, with the ends of the collision-free range
-refined by bisection, whatever the motion's spacing.
+"""The interference sweep over a folding motion: every state of it, or the states it needs.
 
-The designed state is always swept (placed from the designed coordinates themselves), so
-the verdict on it does not depend on how the motion is sampled; each state is swept once
-(:func:`fabgen.fabrication.interference.sweep_state`) and the states combined.
+:func:`sweep` sweeps the given states of a motion and combines them. :func:`sweep_motion`
+sweeps the motion states and the designed state, with the ends of the collision-free range
+refined by bisection, whatever the motion's spacing. The designed state is always swept
+(placed from the designed coordinates themselves), so the verdict on it does not depend on
+how the motion is sampled; each state is swept once (:func:`sweep_state`) and the states
+combined.
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
 
-from fabgen.fabrication.interference import InterferenceResult, combine, prepare, sweep_state
+from fabgen.fabrication.interference.pairs import hinge_fold_angles
+from fabgen.fabrication.interference.placed import Prepared, prepare
+from fabgen.fabrication.interference.result import InterferenceResult, combine
+from fabgen.fabrication.interference.state import sweep_state
 from fabgen.fabrication.panels import PanelSolids, face_transforms
 from fabgen.geometry.mesh import CreasePattern, Motion
 from fabgen.kinematics.assembly import motion_solver
 
-__all__ = ["REFINE_BATCH", "REFINE_TOL_DEG", "sweep_motion"]
+__all__ = ["REFINE_BATCH", "REFINE_TOL_DEG", "sweep", "sweep_motion"]
+
+
+def sweep(
+    panels: PanelSolids,
+    cp: CreasePattern,
+    rot: np.ndarray,
+    t: np.ndarray,
+    angles: np.ndarray,
+    *,
+    tol_volume: float = 1e-3,
+    designed_angle: float,
+    search_length: float = 10.0,
+    fold_angle: np.ndarray | None = None,
+    prepared: Prepared | None = None,
+) -> InterferenceResult:
+    """Collisions of the thick panels in every state of a motion.
+
+    Args:
+        panels: the panels (:func:`panel_solids`), ``vertices (f, 8, 3)`` in crease-pattern
+            coordinates.
+        cp: their crease pattern.
+        rot, t: ``(s, f, 3, 3)`` and ``(s, f, 3)``: rigid motion of every panel into every
+            state (:func:`face_transforms`), ``x = R x_cp + t``, mm.
+        angles: ``(s,) float, rad``: crease fold angle (magnitude) of each state.
+        tol_volume: mm^3: a pair collides when its panels intersect by more than this.
+        designed_angle: rad: crease fold angle (magnitude) of the designed state.
+        search_length: mm: how far the clearance is searched (values are capped there).
+        fold_angle: ``(s, e) float, rad``: signed fold of every edge in every state, if known
+            (e.g. ``Motion.fold_angle``); measured from ``rot`` otherwise.
+        prepared: :func:`prepare` of ``panels, cp``, if already built.
+
+    Returns:
+        The collisions, the clearance per state, the collision-free range around the design
+        and the folded extent (see :class:`InterferenceResult`). The hinge rule for
+        neighbours across a crease: they collide when ``rho_e < -(trim_angle[e] + 1e-9)``
+        (mountain, the backs close past the trim) or ``rho_e >= pi - 1e-9`` (valley, the
+        fronts meet); see the module docstring.
+    """
+    start_all = time.perf_counter()
+    angles = np.asarray(angles, dtype=float)
+    n_states = rot.shape[0]
+    if len(angles) != n_states:
+        raise ValueError(f"{len(angles)} angles for {n_states} states")
+    start = time.perf_counter()
+    prep = prepare(panels, cp) if prepared is None else prepared
+    clock = {"build": time.perf_counter() - start}
+    rho = hinge_fold_angles(cp, rot) if fold_angle is None else np.asarray(fold_angle)
+    states = [
+        sweep_state(prep, rot[s], t[s], angles[s], rho[s], tol_volume=tol_volume,
+                    search_length=search_length, clock=clock)
+        for s in range(n_states)
+    ]  # fmt: skip
+    result = combine(prep, states, designed_angle, search_length, clock)
+    result.timings_s["total"] = round(time.perf_counter() - start_all, 6)
+    return result
 
 
 #: Degrees of crease fold to which the ends of the collision-free range are pinned down by

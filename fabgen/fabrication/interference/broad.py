@@ -1,0 +1,104 @@
+"""Broad phase: every pair of panels whose axis-aligned boxes overlap, and only those.
+
+Boxes of similar size go through a k-d tree of their centres (scipy), others through a
+uniform grid of about one box per cell (numpy); both linear in the panels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = ["KD_SIZE_RATIO", "box_pairs"]
+
+#: :func:`box_pairs` uses a k-d tree while no box is more than this many times the median.
+KD_SIZE_RATIO = 3.0
+
+
+def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """All pairs of overlapping axis-aligned boxes (closed boxes).
+
+    Boxes of similar size (the largest side at most ``KD_SIZE_RATIO`` times the median's)
+    go through a k-d tree of their centres (Chebyshev distance up to twice the largest
+    half side, then the exact test); otherwise :func:`_grid_box_pairs`.
+
+    Args:
+        lo, hi: ``(f, 3) float``: box corners.
+
+    Returns:
+        ``(k, 2) int``: every pair ``a < b`` whose boxes overlap on all three axes, and only
+        those, sorted.
+    """
+    f = len(lo)
+    if f < 2:
+        return np.zeros((0, 2), dtype=int)
+    side = (hi - lo).max(axis=1)
+    if not side.max() <= KD_SIZE_RATIO * float(np.median(side)):
+        return _grid_box_pairs(lo, hi)
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    size = float(np.abs(lo).max() + np.abs(hi).max())
+    # the centres' and half sides' round-off is far below this margin; the test is exact
+    reach = 2.0 * float(half.max()) * (1 + 1e-9) + 1e-12 * size
+    near = cKDTree(centre).query_pairs(reach, p=np.inf, output_type="ndarray")
+    a, b = near[:, 0], near[:, 1]  # a < b
+    meet = _boxes_meet(lo, hi, a, b)
+    a, b = a[meet], b[meet]
+    order = np.argsort(a.astype(np.int64) * f + b)
+    return np.stack([a[order], b[order]], axis=1).astype(int)
+
+
+def _boxes_meet(lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(k,) bool``: the closed boxes ``a`` and ``b`` overlap on all three axes."""
+    m = (lo[a] <= hi[b]) & (lo[b] <= hi[a])  # (k, 3)
+    return m[:, 0] & m[:, 1] & m[:, 2]  # numpy is slow reducing a trailing axis of 3
+
+
+def _box_gaps(lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(3, k)`` mm: how far apart the boxes ``a`` and ``b`` are on each axis (0 if they
+    overlap on it)."""
+    return np.maximum(np.maximum(lo[b] - hi[a], lo[a] - hi[b]), 0.0).T
+
+
+def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """:func:`box_pairs` on a uniform grid, for boxes of any sizes.
+
+    Cells are about one box wide (the median largest side, at least 1/8 of the largest), so a
+    box covers a few cells and a cell holds a few boxes: time and memory grow linearly with
+    the number of boxes for boxes of similar size. A pair is emitted only in the cell of the
+    low corner of the boxes' intersection, so once, without deduplication.
+    """
+    f = len(lo)
+    if f < 2:
+        return np.zeros((0, 2), dtype=int)
+    side = (hi - lo).max(axis=1)
+    cell = max(float(np.median(side)), float(side.max()) / 8.0)
+    origin = lo.min(axis=0)
+    if not cell > 0.0:  # boxes that are points: one cell per distinct corner
+        cell = max(float(np.abs(hi - origin).max()), 1.0)
+    c_lo = np.floor((lo - origin) / cell).astype(np.int64)
+    c_hi = np.maximum(np.floor((hi - origin) / cell).astype(np.int64), c_lo)
+    span = c_hi - c_lo + 1
+    count = span.prod(axis=1)
+    box = np.repeat(np.arange(f), count)
+    local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    sx, sy = span[box, 0], span[box, 1]
+    cx = c_lo[box, 0] + local % sx
+    cy = c_lo[box, 1] + (local // sx) % sy
+    cz = c_lo[box, 2] + local // (sx * sy)
+    dims = c_hi.max(axis=0) + 1
+    key = (cx * dims[1] + cy) * dims[2] + cz
+    order = np.argsort(key, kind="stable")  # entries come in box order: kept within a cell
+    key, box, cells = key[order], box[order], np.stack([cx, cy, cz], axis=1)[order]
+    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    ends = np.r_[starts[1:], len(key)]
+    end = np.repeat(ends, ends - starts)  # each entry meets the later entries of its cell
+    n = np.maximum(end - np.arange(len(key)) - 1, 0)
+    i = np.repeat(np.arange(len(key)), n)
+    j = i + 1 + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
+    a, b = box[i], box[j]  # a < b: sorted by box within a cell
+    meet = _boxes_meet(lo, hi, a, b)
+    own = np.all(np.maximum(c_lo[a], c_lo[b]) == cells[i], axis=1)
+    keep = meet & own
+    a, b = a[keep], b[keep]
+    order = np.argsort(a.astype(np.int64) * f + b)
+    return np.stack([a[order], b[order]], axis=1)

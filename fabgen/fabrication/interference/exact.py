@@ -1,0 +1,140 @@
+"""Exact phase with manifold3d: panel solids, intersection volumes, and the clearance.
+
+The volumes are ``(a ^ b).volume()`` of the panels moved rigidly into a state; the clearance
+is ``Manifold.min_gap`` between panels that share no vertex, visited in order of a lower
+bound of their distance, the broad phase grown only as far as a gap may lie.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import manifold3d as m3
+import numpy as np
+
+from fabgen.fabrication.interference.bounds import _dot
+from fabgen.fabrication.interference.broad import _box_gaps, box_pairs
+from fabgen.fabrication.interference.pairs import _contains, _pair_keys
+from fabgen.fabrication.panels import HEX_TRIANGLES
+
+if TYPE_CHECKING:
+    from fabgen.fabrication.interference.placed import Prepared, _Placed
+
+__all__ = ["intersection_volumes", "panel_manifolds"]
+
+
+def panel_manifolds(vertices: np.ndarray) -> list[m3.Manifold]:
+    """One manifold3d solid per panel from its exact polyhedron.
+
+    Args:
+        vertices: ``(f, 8, 3) float, mm`` (float64 meshes, no rounding to float32).
+
+    Raises:
+        ValueError: a panel is not a valid solid (e.g. its back quad turned over).
+    """
+    tri = np.ascontiguousarray(HEX_TRIANGLES, dtype=np.uint64)
+    out = []
+    for i, v in enumerate(np.asarray(vertices, dtype=np.float64)):
+        solid = m3.Manifold(m3.Mesh64(np.ascontiguousarray(v), tri))
+        if solid.status() != m3.Error.NoError or solid.is_empty() or solid.volume() <= 0:
+            raise ValueError(f"panel {i} is not a valid solid ({solid.status()})")
+        out.append(solid)
+    return out
+
+
+def intersection_volumes(
+    solids: list[m3.Manifold], mats: np.ndarray, pairs: np.ndarray
+) -> np.ndarray:
+    """Exact intersection volumes of placed panel pairs (manifold3d booleans).
+
+    Args:
+        solids: the panels' manifolds in crease-pattern coordinates.
+        mats: ``(f, 3, 4) float``: ``[R | t]`` of every panel in one state.
+        pairs: ``(k, 2) int``.
+
+    Returns:
+        ``(k,) float, mm^3``.
+    """
+    placed: dict[int, m3.Manifold] = {}
+
+    def get(i: int) -> m3.Manifold:
+        if i not in placed:
+            placed[i] = solids[i].transform(mats[i])
+        return placed[i]
+
+    return np.array([(get(int(a)) ^ get(int(b))).volume() for a, b in pairs], dtype=float)
+
+
+def _clearance(
+    solids: list[m3.Manifold],
+    st: _Placed,
+    pairs: np.ndarray,
+    lower: np.ndarray,
+    search_length: float,
+    chunk: int = 256,
+) -> float:
+    """Exact smallest gap among ``pairs`` (capped at ``search_length``), branch and bound.
+
+    Pairs are taken in order of a cheap lower bound of their distance, in chunks; within a
+    chunk the bound is sharpened by the face-normal separation (:func:`_axis_overlap`), and
+    ``min_gap`` is called in order of that bound until no pair can be nearer than the best
+    gap found.
+
+    Args:
+        st: the state's panels; pairs: ``(k, 2) int``.
+        lower: ``(k,)`` mm: lower bounds of their distances (boxes, balls).
+    """
+    best = search_length
+    solid: dict[int, m3.Manifold] = {}
+    order = np.argsort(lower, kind="stable")
+    for c in range(0, len(order), chunk):
+        idx = order[c : c + chunk]
+        if lower[idx[0]] >= best:
+            break
+        i, j = pairs[idx, 0], pairs[idx, 1]
+        sep = -st.axis_overlap(i, j)[0]
+        sharp = np.maximum(lower[idx], sep)
+        for k in np.argsort(sharp, kind="stable"):
+            if sharp[k] >= best:
+                break
+            i, j = int(pairs[idx[k], 0]), int(pairs[idx[k], 1])
+            for q in (i, j):
+                if q not in solid:
+                    solid[q] = solids[q].transform(st.mats[q])
+            best = min(best, solid[i].min_gap(solid[j], best))
+            if best <= 0.0:
+                return 0.0
+    return float(best)
+
+
+def _state_clearance(prep: Prepared, st: _Placed, eps: float, search_length: float) -> float:
+    """Exact clearance of one state (capped), broad phase grown only as far as needed.
+
+    The boxes grow by ``r / 2`` first for a reach ``r`` of half a panel (at most
+    ``search_length``); a gap found below ``r`` is the answer (a pair left out is more than
+    ``r`` apart on some axis). Otherwise once more with the reach set to the best gap found
+    (or ``search_length``), measuring only the pairs not yet measured.
+    """
+    lo, hi, f = st.lo, st.hi, len(st.lo)
+    # panels that share no vertex are about a panel apart or nearer in a folding mesh: half
+    # the median panel's box first (the pairs grow with the reach squared)
+    first = 0.5 * float(np.median((hi - lo).max(axis=1)))
+    reach, best = min(max(search_length, 0.0), first), search_length
+    done = np.zeros(0, dtype=np.int64)
+    while True:
+        grow = reach / 2 + eps
+        pairs = box_pairs(lo - grow, hi + grow)
+        keys = _pair_keys(pairs, f)
+        new = ~_contains(prep.out_keys, keys)
+        if len(done):
+            new &= ~np.isin(keys, done)
+        a, b = pairs[new, 0], pairs[new, 1]
+        gap = _box_gaps(lo, hi, a, b)
+        d = (st.centre[a] - st.centre[b]).T
+        balls = np.sqrt(_dot(d, d)) - prep.radius[a] - prep.radius[b]
+        lower = np.maximum(np.sqrt(_dot(gap, gap)), balls - 4 * eps)
+        best = _clearance(prep.solids, st, pairs[new], lower, best)
+        if best <= reach or reach >= search_length:
+            return best
+        # the pairs seen are settled (the best is their smallest gap): only the new ones next
+        reach, done = min(best, search_length), np.concatenate([done, keys[new]])

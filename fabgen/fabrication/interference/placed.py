@@ -1,0 +1,134 @@
+"""The panels prepared once for a sweep (:class:`Prepared`) and placed in one state.
+
+:func:`prepare` builds the manifold3d solids, neighbour pairs, face normals and balls in
+crease-pattern coordinates; :func:`_place` moves them rigidly into a state and takes once
+what the tests of their pairs share (projections on their own normals, boxes, balls).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from fabgen.fabrication.interference.bounds import (
+    _axis_overlap,
+    _face_normals,
+    _heights,
+    _own_extent,
+    _pair_last,
+)
+from fabgen.fabrication.interference.exact import panel_manifolds
+from fabgen.fabrication.interference.pairs import PanelPairs, _pair_keys, panel_pairs
+from fabgen.fabrication.panels import PanelSolids
+from fabgen.geometry.mesh import CreasePattern
+
+if TYPE_CHECKING:
+    import manifold3d as m3
+
+__all__ = ["Prepared", "prepare"]
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """What a sweep needs of the panels, built once for any number of states.
+
+    Attributes:
+        panels, cp: the panels and their crease pattern.
+        solids: their manifold3d solids in crease-pattern coordinates.
+        pairs: their neighbours (:func:`panel_pairs`).
+        normals: ``(f, 6, 3)``: unit outward face normals in crease-pattern coordinates.
+        centre: ``(f, 3)``: each panel's vertex mean, crease-pattern coordinates, mm.
+        radius: ``(f,)`` mm: a ball about ``centre`` holding the panel (rigid motions keep
+            it; padded for their round-off).
+        hinge_keys, out_keys: sorted pair keys (``a f + b``) of the hinge pairs and of all
+            pairs left out of the clearance (hinge and touching pairs).
+    """
+
+    panels: PanelSolids
+    cp: CreasePattern
+    solids: list[m3.Manifold]
+    pairs: PanelPairs
+    normals: np.ndarray
+    centre: np.ndarray
+    radius: np.ndarray
+    hinge_keys: np.ndarray
+    out_keys: np.ndarray
+
+
+def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
+    """The panels' manifolds and neighbour pairs (:class:`Prepared`)."""
+    solids = panel_manifolds(panels.vertices)
+    pairs = panel_pairs(cp)
+    v = panels.vertices
+    centre = v.mean(axis=1)
+    size = float(np.abs(v).max()) + 1.0
+    radius = np.linalg.norm(v - centre[:, None], axis=-1).max(axis=1) * (1 + 1e-12) + 1e-12 * size
+    hinge = np.sort(_pair_keys(pairs.hinge, cp.n_faces))
+    out = np.sort(np.concatenate([hinge, _pair_keys(pairs.touching, cp.n_faces)]))
+    normals = _face_normals(v)
+    return Prepared(panels, cp, solids, pairs, normals, centre, radius, hinge, out)
+
+
+@dataclass(frozen=True)
+class _Placed:
+    """The panels of one state, with what the tests of their pairs share.
+
+    Attributes:
+        placed: ``(f, 8, 3)`` vertices; mats: ``(f, 3, 4)`` their ``[R | t]``.
+        verts, normals: ``(8, 3, f)``, ``(6, 3, f)``: vertices and unit outward normals,
+            panel last (pairs are gathered along it).
+        own_lo, own_hi: ``(6, f)``: smallest and largest projection of each panel on its own
+            normals (the largest is the face offset).
+        lo, hi: ``(f, 3)`` their boxes; centre: ``(f, 3)`` their balls' centres; scale:
+            ``(f,)`` largest coordinate.
+    """
+
+    placed: np.ndarray
+    mats: np.ndarray
+    verts: np.ndarray
+    normals: np.ndarray
+    own_lo: np.ndarray
+    own_hi: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    centre: np.ndarray
+    scale: np.ndarray
+
+    def gather(self, i: np.ndarray, j: np.ndarray) -> dict[str, np.ndarray]:
+        """The pairs' vertices, normals, cross heights (:func:`_heights`), own extents."""
+        pa, pb = np.take(self.verts, i, axis=2), np.take(self.verts, j, axis=2)
+        na, nb = np.take(self.normals, i, axis=2), np.take(self.normals, j, axis=2)
+        return {
+            "pa": pa, "pb": pb, "na": na, "nb": nb,
+            "h_ab": _heights(pa, nb), "h_ba": _heights(pb, na),
+            "own_a": (np.take(self.own_lo, i, axis=1), np.take(self.own_hi, i, axis=1)),
+            "own_b": (np.take(self.own_lo, j, axis=1), np.take(self.own_hi, j, axis=1)),
+            "scale": np.maximum(self.scale[i], self.scale[j]),
+        }  # fmt: skip
+
+    def axis_overlap(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, dict]:
+        """:func:`face_axis_overlap` of pairs ``(i, j)``, with what :meth:`gather` gives."""
+        g = self.gather(i, j)
+        return _axis_overlap(g["h_ab"], g["h_ba"], g["own_a"], g["own_b"], g["scale"]), g
+
+
+def _place(prep: Prepared, rot: np.ndarray, t: np.ndarray) -> _Placed:
+    """The panels moved by ``x = R x_cp + t`` (``(f, 3, 3)``, ``(f, 3)``)."""
+    placed = np.einsum("fij,fkj->fki", rot, prep.panels.vertices) + t[:, None, :]
+    verts = _pair_last(placed)
+    normals = _pair_last(prep.normals @ np.swapaxes(rot, 1, 2))
+    own_lo, own_hi = _own_extent(verts, normals)
+    return _Placed(
+        placed=placed,
+        mats=np.concatenate([rot, t[..., None]], axis=-1),
+        verts=verts,
+        normals=normals,
+        own_lo=own_lo,
+        own_hi=own_hi,
+        lo=placed.min(axis=1),
+        hi=placed.max(axis=1),
+        centre=(rot @ prep.centre[..., None])[..., 0] + t,
+        scale=np.abs(placed).max(axis=(1, 2)),
+    )

@@ -1,0 +1,180 @@
+"""One state of the motion: which pairs collide, by how much, and the clearance.
+
+Per state: broad phase (:func:`box_pairs`), disjoint balls dropped, the separating-axis
+filter and volume bounds in one pass per chunk of pairs, manifold3d for the pairs they leave
+undecided, the hinge rule for neighbours across a crease, and the exact clearance
+(:class:`StateResult`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.fabrication.interference.bounds import _bounds_from_heights, _dot, _slab_bound
+from fabgen.fabrication.interference.broad import _box_gaps, box_pairs
+from fabgen.fabrication.interference.exact import _state_clearance, intersection_volumes
+from fabgen.fabrication.interference.pairs import HINGE_TOL, _contains, _pair_keys
+from fabgen.fabrication.interference.placed import Prepared, _place, _Placed
+
+__all__ = ["PAIR_CHUNK", "StateResult", "sweep_state"]
+
+
+@dataclass(frozen=True)
+class StateResult:
+    """The collisions of one state (plain data; :func:`combine` makes the sweep of them).
+
+    Attributes:
+        angle: rad: crease fold angle of the state.
+        pairs: ``(k, 2) int``: colliding pairs, volume pairs first then hinge pairs.
+        overlap_mm3, overlap_exact, hinge: ``(k,)``: as in :class:`InterferenceResult`.
+        overlap_upper_mm3: ``(k,)``: an upper bound of each volume (NaN for hinge pairs;
+            ``inf`` where not computed, as the lower bound decided).
+        clearance_mm: smallest distance of panels sharing no vertex (capped).
+        extent_mm: ``(3,) float``: size of the panels' box.
+        n_box_pairs, n_booleans: broad-phase pairs, exact intersections.
+        mats: ``(f, 3, 4)``: the panels' ``[R | t]`` (for exact volumes later).
+        placed: ``(f, 8, 3)``: the panels' vertices.
+    """
+
+    angle: float
+    pairs: np.ndarray
+    overlap_mm3: np.ndarray
+    overlap_exact: np.ndarray
+    overlap_upper_mm3: np.ndarray
+    hinge: np.ndarray
+    clearance_mm: float
+    extent_mm: np.ndarray
+    n_box_pairs: int
+    n_booleans: int
+    mats: np.ndarray
+    placed: np.ndarray
+
+    @property
+    def collides(self) -> bool:
+        return len(self.pairs) > 0
+
+
+#: Pairs tested together: the arrays of a chunk (``(12, 6, k)`` floats) stay in cache.
+PAIR_CHUNK = 2048
+
+
+def _decide_overlaps(
+    prep: Prepared,
+    st: _Placed,
+    near: np.ndarray,
+    radius: np.ndarray,
+    tol_volume: float,
+    clock: dict[str, float],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Which pairs collide, in one pass per chunk of pairs: SAT, then numpy volume bounds
+    on the pairs it keeps (from the same projections), manifold3d where they decide nothing.
+
+    Args:
+        near: ``(k, 2)`` pairs; radius: ``(k,)`` mm: the smaller panel's ball radius.
+
+    Returns:
+        The candidates left by the SAT ``(c, 2)``; their volumes ``(c,) float, mm^3``
+        (exact, or a lower bound above ``tol_volume``, or an upper bound below it); ``(c,)
+        bool`` which are exact; ``(c,)`` upper bounds (mm^3; ``inf`` where the lower bound
+        decided, see :func:`_exact_overlaps`).
+    """
+    # margins over the bounds' round-off, so that only clear cases skip manifold3d
+    hit_above, free_below = tol_volume * (1 + 1e-6) + 1e-9, tol_volume * (1 - 1e-6)
+    cand, lower, upper = [np.zeros((0, 2), dtype=int)], [np.zeros(0)], [np.zeros(0)]
+    for c in range(0, len(near), PAIR_CHUNK):
+        start = time.perf_counter()
+        part = near[c : c + PAIR_CHUNK]
+        delta, g = st.axis_overlap(part[:, 0], part[:, 1])
+        keep = _slab_bound(delta, radius[c : c + PAIR_CHUNK]) > tol_volume
+        clock["sat"] = clock.get("sat", 0.0) + time.perf_counter() - start
+        start = time.perf_counter()
+        if keep.any():
+            k = {n: tuple(x[..., keep] for x in v) if isinstance(v, tuple) else v[..., keep]
+                 for n, v in g.items()}  # fmt: skip
+            lo, up = _bounds_from_heights(
+                k["pa"], k["pb"], k["na"], k["nb"], k["h_ab"], k["h_ba"], k["own_a"][1],
+                k["own_b"][1], hit_above,
+            )  # fmt: skip
+            cand.append(part[keep])
+            lower.append(lo)
+            upper.append(up)
+        clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
+    start = time.perf_counter()
+    pairs, low, up = np.concatenate(cand), np.concatenate(lower), np.concatenate(upper)
+    exact = (low <= hit_above) & (up >= free_below)
+    vol = np.where(up < free_below, up, low)
+    vol[exact] = intersection_volumes(prep.solids, st.mats, pairs[exact])
+    clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
+    return pairs, vol, exact, np.where(exact, vol, up)
+
+
+def sweep_state(
+    prep: Prepared,
+    rot: np.ndarray,
+    t: np.ndarray,
+    angle: float,
+    rho: np.ndarray,
+    *,
+    tol_volume: float = 1e-3,
+    search_length: float = 10.0,
+    clock: dict[str, float] | None = None,
+) -> StateResult:
+    """The collisions and clearance of one state.
+
+    Args:
+        rot, t: ``(f, 3, 3)``, ``(f, 3)``: the panels' rigid motions, mm.
+        angle: rad: its crease fold angle.
+        rho: ``(e,) float, rad``: signed fold of every edge.
+        clock: seconds per phase, added to.
+    """
+    clock = {} if clock is None else clock
+    start = time.perf_counter()
+    pp, n_faces = prep.pairs, len(rot)
+    rho_h = np.asarray(rho)[pp.hinge_edge]
+    trim_h = prep.panels.trim_angle[pp.hinge_edge]
+    hinge_hit = (rho_h < -(trim_h + HINGE_TOL)) | (rho_h >= np.pi - HINGE_TOL)
+    st = _place(prep, rot, t)
+    lo, hi = st.lo, st.hi
+    size = float(st.scale.max()) + 1.0
+    eps = 1e-9 * size
+    pairs = box_pairs(lo - 2 * eps, hi + 2 * eps)  # a little wider, then the exact test
+    pairs = pairs[~_contains(prep.hinge_keys, _pair_keys(pairs, n_faces))]
+    box_gap = _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1])
+    meet = pairs[(box_gap[0] <= 2 * eps) & (box_gap[1] <= 2 * eps) & (box_gap[2] <= 2 * eps)]
+    clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
+
+    start = time.perf_counter()
+    i, j = meet[:, 0], meet[:, 1]
+    # disjoint balls: nothing to test; the rest by the face normals
+    reach = prep.radius[i] + prep.radius[j] + 4 * eps
+    d = (st.centre[i] - st.centre[j]).T
+    near = meet[_dot(d, d) <= reach**2]
+    clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
+    radius = np.minimum(prep.radius[near[:, 0]], prep.radius[near[:, 1]])
+    cand, vol, exact, upper = _decide_overlaps(prep, st, near, radius, tol_volume, clock)
+    hit = vol > tol_volume
+
+    h_hit = np.flatnonzero(hinge_hit)
+    start = time.perf_counter()
+    if (hit & ~_contains(prep.out_keys, _pair_keys(cand, n_faces))).any():
+        clearance = 0.0
+    else:
+        clearance = _state_clearance(prep, st, eps, search_length)
+    clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
+    return StateResult(
+        angle=float(angle),
+        pairs=np.concatenate([cand[hit], pp.hinge[h_hit]]).astype(int),
+        overlap_mm3=np.concatenate([vol[hit], np.full(len(h_hit), np.nan)]),
+        overlap_exact=np.concatenate([exact[hit], np.zeros(len(h_hit), bool)]),
+        overlap_upper_mm3=np.concatenate([upper[hit], np.full(len(h_hit), np.nan)]),
+        hinge=np.concatenate([np.zeros(hit.sum(), bool), np.ones(len(h_hit), bool)]),
+        clearance_mm=float(clearance),
+        extent_mm=hi.max(axis=0) - lo.min(axis=0),
+        n_box_pairs=len(meet),
+        n_booleans=int(exact.sum()),
+        mats=st.mats,
+        placed=st.placed,
+    )
