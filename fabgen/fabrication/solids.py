@@ -295,6 +295,18 @@ class FlexureStrips:
         return [f"flexure_{int(e)}" for e in self.edge]
 
 
+def _check_strip_sizes(hinge_layer: float, width: float, margin: float, thickness: float) -> None:
+    """Raise ValueError unless ``0 < hinge_layer < thickness``, ``width > 0``, ``margin >= 0``
+    (mm)."""
+    if not 0 < hinge_layer < thickness:
+        raise ValueError(
+            f"hinge_layer {hinge_layer:g} mm must be > 0 and below the panel thickness "
+            f"{thickness:g} mm"
+        )
+    if width <= 0 or margin < 0:
+        raise ValueError("flexure width must be > 0 and margin >= 0")
+
+
 def flexure_strips(
     cp: CreasePattern,
     panels: PanelSolids,
@@ -330,13 +342,7 @@ def flexure_strips(
         ValueError: no hinge gap, a gap as wide as the strip, a layer as thick as the
             panels, or a panel too small for a strip along one of its creases.
     """
-    if not 0 < hinge_layer < panels.thickness:
-        raise ValueError(
-            f"hinge_layer {hinge_layer:g} mm must be > 0 and below the panel thickness "
-            f"{panels.thickness:g} mm"
-        )
-    if width <= 0 or margin < 0:
-        raise ValueError("flexure width must be > 0 and margin >= 0")
+    _check_strip_sizes(hinge_layer, width, margin, panels.thickness)
     topo = topology(cp.faces, cp.n_vertices)
     edge_ids = np.flatnonzero(topo.interior_edge)
     if len(edge_ids) == 0:
