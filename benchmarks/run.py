@@ -57,7 +57,7 @@ STAGES = [
     ("svg", "crease_pattern_svg, written"),
     ("pictures", "carried curve once, motion strip PNG + animation GIF (_write_pictures)"),
     ("solids", "trim_cap + panel_solids (thick hexahedra)"),
-    ("interference", "pipeline._sweep_motion: sweep of 48 states, ends bisected, + to_report"),
+    ("interference", "interference.sweep_motion: sweep of 48 states, ends bisected, + to_report"),
     ("step", "STEP, designed + flat (step_assembly_files)"),
     ("stl", "STL, flat + folded (stl_files)"),
     ("3mf", "3MF, print plate + designed state (threemf_files)"),
@@ -213,7 +213,7 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     from fabgen.export.fold import fold_document, fold_text
     from fabgen.export.report import write_report_json
     from fabgen.export.svg import crease_pattern_svg
-    from fabgen.fabrication.interference import to_report
+    from fabgen.fabrication.interference import sweep_motion, to_report
     from fabgen.fabrication.made import build_panels
     from fabgen.fabrication.panels import face_transforms
     from fabgen.kinematics.assembly import fold_structure, structure_coefficients
@@ -256,7 +256,7 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     motion = folded.motion
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)  # for the ratios
     with rec("interference"):  # the pipeline's sweep: 48 states, ends of the free range bisected
-        result = pipeline._sweep_motion(plan, panels, np.abs(motion.driver_angle))
+        result = sweep_motion(plan.cp, panels, np.abs(motion.driver_angle), plan.folded.motion)
         figures.update(pipeline._interference_figures(to_report(result), result))
     if not skip_step:
         with rec("step"):

@@ -857,10 +857,10 @@ def test_thin_panels_collide_only_where_the_surface_meets_itself(kind, data):
 
 def check_thin_limit(design: Design) -> None:
     """The thin-limit claims on one design (see the property above)."""
-    from fabgen.fabrication.glue import glued_vertices
     from fabgen.fabrication.interference import panel_pairs, sweep
     from fabgen.fabrication.made import made_panels
     from fabgen.fabrication.panels import face_transforms
+    from fabgen.geometry.weld import glued_vertices
 
     note(repr(design))
     with np.errstate(all="ignore"):

@@ -17,31 +17,15 @@ import numpy as np
 
 from fabgen.fabrication.panels import face_transforms
 from fabgen.geometry.mesh import CreasePattern, Motion, topology
+from fabgen.geometry.weld import glued_vertices
 
 __all__ = [
     "GLUE_SAMPLES",
     "UNFOLD_FLOOR_DEG",
     "GlueSides",
     "glue_sides",
-    "glued_vertices",
     "side_wedges",
 ]
-
-
-def glued_vertices(n: int, glue: np.ndarray) -> np.ndarray:
-    """``(n,) int``: for every vertex the smallest id of the vertices it is glued to (itself
-    included): one id per point of the folded structure."""
-    canon = np.arange(n)
-    pairs = np.asarray(glue, dtype=int).reshape(-1, 2)
-    while len(pairs):  # each pass carries the smaller label across every pair
-        new = canon.copy()
-        low = np.minimum(canon[pairs[:, 0]], canon[pairs[:, 1]])
-        np.minimum.at(new, pairs[:, 0], low)
-        np.minimum.at(new, pairs[:, 1], low)
-        if np.array_equal(new, canon):
-            break
-        canon = new
-    return canon
 
 
 def side_wedges(
