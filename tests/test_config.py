@@ -19,6 +19,7 @@ from fabgen.config import (
     StripPattern,
     load_config,
     read_points_csv,
+    yaml_lines,
 )
 from fabgen.config import loader as loader_module
 
@@ -481,7 +482,7 @@ def test_alias_loop_and_alias_bomb(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     path = write(tmp_path, "loop.yaml", "curve: &a {type: polyline, points: *a}\n")
     err = load_error(path)
     assert any("alias refers to a value that contains it" in i.message for i in err.issues)
-    monkeypatch.setattr(loader_module, "_MAX_NODES", 1000)
+    monkeypatch.setattr(yaml_lines, "_MAX_NODES", 1000)
     lines = ["a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]"]
     lines += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]" for i in range(1, 8)]
     path = write(tmp_path, "bomb.yaml", "\n".join(lines) + "\n")

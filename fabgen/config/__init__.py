@@ -6,14 +6,8 @@ This package is the only place that reads YAML; everything else takes a ``Loaded
 from __future__ import annotations
 
 from fabgen.config.csv_points import MAX_CSV_BYTES, MAX_CSV_ROWS, read_points_csv
-from fabgen.config.loader import (
-    MAX_CONFIG_BYTES,
-    MAX_ISSUES,
-    ConfigError,
-    ConfigIssue,
-    LoadedConfig,
-    load_config,
-)
+from fabgen.config.errors import MAX_ISSUES, ConfigError, ConfigIssue
+from fabgen.config.loader import MAX_CONFIG_BYTES, LoadedConfig, load_config
 from fabgen.config.models import (
     MAX_LENGTH_MM,
     MAX_SAMPLES,

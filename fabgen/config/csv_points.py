@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fabgen.config.loader import ConfigError, ConfigIssue, short_repr
+from fabgen.config.errors import ConfigError, ConfigIssue, short_repr
 
 __all__ = ["MAX_CSV_BYTES", "MAX_CSV_ROWS", "MIN_CSV_POINTS", "read_points_csv"]
 

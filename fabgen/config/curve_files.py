@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fabgen.config.loader import ConfigError, ConfigIssue, short_repr
+from fabgen.config.errors import ConfigError, ConfigIssue, short_repr
 from fabgen.config.models import FILE_UNITS
 
 __all__ = [

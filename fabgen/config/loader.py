@@ -1,43 +1,47 @@
-"""Loading a config file: YAML with line numbers, validated by the models in ``models``.
+"""Loading a config file: read, parsed with line numbers, validated by the models in ``models``.
 
 Every problem is reported as a ``ConfigIssue`` with the file, the line and the dotted key path,
 worded for the designer who wrote the file. All problems of a file are collected and raised
-together in one ``ConfigError``; ``load_config`` raises nothing else.
+together in one ``ConfigError``; ``load_config`` raises nothing else. The YAML is read by
+``yaml_lines``, pydantic's errors are worded by ``messages``; this module puts them together
+and adds the checks across keys: a CSV or CAD file's points, pattern sizes against the curve.
 """
 
 from __future__ import annotations
 
-import datetime as _dt
-import difflib
 import re
 import stat
-import types
-import typing
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ValidationError
-from pydantic.fields import FieldInfo
-from yaml.constructor import SafeConstructor
-from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
+from pydantic import ValidationError
 
-from fabgen.config.models import MIN_RELATIVE_SIZE, Config
-from fabgen.errors import FabgenError
+from fabgen.config.csv_points import read_points_csv
+from fabgen.config.curve_files import read_curve_file
+from fabgen.config.errors import (
+    MAX_ISSUES,
+    ConfigError,
+    ConfigIssue,
+    KeyPath,
+    _dotted,
+    _fail,
+    _line_for,
+    short_repr,
+)
+from fabgen.config.messages import _describe, _model_issues
+from fabgen.config.models import FILE_UNITS, MIN_RELATIVE_SIZE, Config
+from fabgen.config.yaml_lines import YamlTree, compose, line_of
 
 __all__ = [
     "MAX_CONFIG_BYTES",
-    "MAX_ISSUES",
-    "ConfigError",
-    "ConfigIssue",
     "LoadedConfig",
     "load_config",
     "only_config_errors",
     "read_mapping",
-    "short_repr",
     "validated",
 ]
 
@@ -50,80 +54,8 @@ _TOO_LARGE = (
     f"a config file may be at most {MAX_CONFIG_BYTES // 1024} kB; "
     "put a long list of points in a CSV file (curve type csv)"
 )
-#: At most this many problems are reported; the rest are counted.
-MAX_ISSUES = 50
-# Aliases can make a small file expand exponentially ("billion laughs"); a real config is tiny.
-# A file of MAX_CONFIG_BYTES holds fewer than MAX_CONFIG_BYTES / 2 values without aliases.
-_MAX_NODES = 200_000
-_MAP_TAG = "tag:yaml.org,2002:map"
-_SEQ_TAG = "tag:yaml.org,2002:seq"
-_MERGE_TAG = "tag:yaml.org,2002:merge"
-_FLOAT_TAG = "tag:yaml.org,2002:float"
-_INT_TAG = "tag:yaml.org,2002:int"
-_STR_TAG = "tag:yaml.org,2002:str"
-_POINT_LISTS = frozenset({"points", "control_points"})
-# Error types raised by validators in `models`, whose message is already worded for designers.
-_OWN_ERRORS = frozenset({"empty_dir", "too_few_control_points"})
 
-KeyPath = tuple[str | int, ...]
 T = TypeVar("T")
-
-
-# libyaml's parser when PyYAML was built with it: several times faster than the pure-Python one.
-_BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-
-
-class _Loader(_BaseLoader):  # type: ignore[misc, valid-type]
-    """SafeLoader that also reads ``1e3`` and ``2.5e-3`` as numbers.
-
-    YAML 1.1 (PyYAML) needs a dot and a signed exponent (``1.0e+3``); anything else is text,
-    which would then be rejected as "expected a number, found '1e3'", a needless surprise.
-    """
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."),
-)
-
-
-class ConfigIssue(NamedTuple):
-    """One problem in a config file.
-
-    Attributes:
-        file: the file as given (config file, or the CSV file for a bad CSV row).
-        line: 1-based line, or None when the problem is with the file as a whole.
-        key: dotted key path such as ``curve.radius`` or ``curve.points[2]``; "" for none.
-        message: what was found and what is allowed.
-    """
-
-    file: str
-    line: int | None
-    key: str
-    message: str
-
-    def __str__(self) -> str:
-        where = self.file if self.line is None else f"{self.file}:{self.line}"
-        return f"{where}: {self.key}: {self.message}" if self.key else f"{where}: {self.message}"
-
-
-class ConfigError(FabgenError):
-    """A config could not be loaded; ``issues`` lists every problem found.
-
-    ``key``, ``message`` and ``location`` are those of the first issue; ``str()`` lists them
-    all, one per line.
-    """
-
-    def __init__(self, issues: Iterable[ConfigIssue]) -> None:
-        self.issues: list[ConfigIssue] = list(issues)
-        super().__init__(self.issues)
-        first = self.issues[0] if self.issues else ConfigIssue("", None, "", "")
-        self.key, self.message = first.key, first.message
-        self.location = first.file if first.line is None else f"{first.file}:{first.line}"
-
-    def __str__(self) -> str:
-        return "\n".join(str(issue) for issue in self.issues)
 
 
 @dataclass(frozen=True, eq=False)  # eq=False: field-wise == is ambiguous on numpy arrays
@@ -172,410 +104,6 @@ class LoadedConfig:
         return tuple(key.split(".")) in self.lines
 
 
-def short_repr(value: object, limit: int = 40) -> str:
-    """``repr(value)`` cut to about ``limit`` characters."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def _describe(value: Any) -> str:
-    """The found value as a designer would recognise it from the YAML."""
-    if value is None:
-        return "nothing (an empty value)"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int | float):
-        return repr(value)
-    if isinstance(value, str):
-        return short_repr(value)
-    if isinstance(value, dict):
-        keys = ", ".join(str(k) for k in value)
-        return f"a mapping (keys: {short_repr(keys)[1:-1]})" if keys else "an empty mapping"
-    if isinstance(value, list):
-        return f"a list {short_repr(value)}" if value else "an empty list"
-    if isinstance(value, _dt.date):
-        return f"the date {value.isoformat()}"
-    return short_repr(value)
-
-
-def _num(value: Any) -> str:
-    """A bound from pydantic's ctx, without the ``.0`` that pydantic adds to float bounds."""
-    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
-        return str(int(value))
-    return str(value)
-
-
-def _allowed_range(field: FieldInfo | None, ctx: dict[str, Any]) -> str:
-    """The whole allowed range of a bounded number, not only the bound that was broken."""
-    bounds = dict(ctx)
-    for meta in field.metadata if field is not None else ():
-        for name in ("gt", "ge", "lt", "le"):
-            if getattr(meta, name, None) is not None:
-                bounds.setdefault(name, getattr(meta, name))
-    low = (
-        f"greater than {_num(bounds['gt'])}"
-        if "gt" in bounds
-        else f"at least {_num(bounds['ge'])}"
-        if "ge" in bounds
-        else ""
-    )
-    high = (
-        f"less than {_num(bounds['lt'])}"
-        if "lt" in bounds
-        else f"at most {_num(bounds['le'])}"
-        if "le" in bounds
-        else ""
-    )
-    if low and high:
-        lo = _num(bounds.get("gt", bounds.get("ge")))
-        hi = _num(bounds.get("lt", bounds.get("le")))
-        left = "(exclusive)" if "gt" in bounds else "(inclusive)"
-        right = "(exclusive)" if "lt" in bounds else "(inclusive)"
-        if left == right:
-            return f"between {lo} and {hi} {left}"
-        return f"{low} and {high}"
-    return low or high
-
-
-def _as_number_hint(value: Any) -> str:
-    if isinstance(value, str):
-        try:
-            float(value)
-        except ValueError:
-            return ""
-        return " (a number in quotes is text: remove the quotes)"
-    return ""
-
-
-def _dotted(path: KeyPath) -> str:
-    out = ""
-    for seg in path:
-        out += f"[{seg}]" if isinstance(seg, int) else (f".{seg}" if out else str(seg))
-    return out
-
-
-def _hint(word: Any, options: Iterable[str]) -> str:
-    if not isinstance(word, str):
-        return ""
-    match = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
-    return f" (did you mean '{match[0]}'?)" if match else ""
-
-
-def _line_of(node: Node) -> int:
-    return node.start_mark.line + 1
-
-
-class _Tree:
-    """Plain data built from a YAML node tree, with the line of every key path."""
-
-    def __init__(self, file: str) -> None:
-        self.file = file
-        self.lines: dict[KeyPath, int] = {}
-        self.issues: list[ConfigIssue] = []
-        self._constructor = SafeConstructor()
-        self._open: set[int] = set()  # ids of collections being built: detects alias loops
-        self._count = 0
-
-    def _issue(self, line: int | None, path: KeyPath, message: str) -> None:
-        self.issues.append(ConfigIssue(self.file, line, _dotted(path), message))
-
-    def build(self, node: Node, path: KeyPath = ()) -> Any:
-        """Plain Python data for ``node``; records lines and structural issues on the way."""
-        self._count += 1
-        if self._count > _MAX_NODES:
-            raise ConfigError(
-                [
-                    ConfigIssue(
-                        self.file,
-                        None,
-                        "",
-                        f"more than {_MAX_NODES} values once aliases are "
-                        "expanded; this is not a config file",
-                    )
-                ]
-            )
-        if isinstance(node, ScalarNode):
-            return self._scalar(node, path)
-        if id(node) in self._open:
-            self._issue(_line_of(node), path, "an alias refers to a value that contains it")
-            return None
-        if node.tag not in (_MAP_TAG, _SEQ_TAG):
-            self._issue(_line_of(node), path, f"unsupported YAML tag {node.tag!r}")
-            return None
-        self._open.add(id(node))
-        try:
-            if isinstance(node, SequenceNode):
-                items = []
-                for i, item in enumerate(node.value):
-                    self.lines[path + (i,)] = _line_of(item)
-                    items.append(self.build(item, path + (i,)))
-                return items
-            assert isinstance(node, MappingNode)
-            mapping = {}
-            for name, (line, value) in self._entries(node, path).items():
-                self.lines[path + (name,)] = line
-                mapping[name] = self.build(value, path + (name,))
-            return mapping
-        finally:
-            self._open.discard(id(node))
-
-    def _scalar(self, node: ScalarNode, path: KeyPath) -> Any:
-        """The value of a scalar; an unreadable one is an issue on its line."""
-        text = node.value
-        if node.tag == _STR_TAG:
-            return text  # what SafeConstructor.construct_yaml_str returns
-        # Plain numbers, the bulk of a long point list, without the YAML constructor: Python
-        # reads a YAML 1.1 float the same way (else ValueError: ".inf", "1:30"), and an int
-        # of digits without a leading 0 (YAML 1.1 reads "012" as octal).
-        if node.tag == _FLOAT_TAG:
-            try:
-                return float(text)
-            except ValueError:
-                pass
-        elif node.tag == _INT_TAG and text.isdigit() and (text[0] != "0" or text == "0"):
-            try:
-                return int(text)
-            except ValueError:
-                pass  # too many digits: worded below
-        constructors = self._constructor.yaml_constructors
-        # Called directly, not through construct_object, which would memoise every node.
-        construct = constructors.get(node.tag) or constructors[None]
-        try:
-            return construct(self._constructor, node)
-        except yaml.YAMLError as exc:
-            problem = getattr(exc, "problem", None) or str(exc)
-            self._issue(_line_of(node), path, f"cannot read this value: {problem}")
-        except ValueError as exc:
-            # int() refuses more than sys.get_int_max_str_digits() digits (4300 by default).
-            if node.tag.endswith(":int"):
-                message = f"a whole number of {len(node.value)} characters is far out of range"
-            else:
-                message = f"cannot read this value: {exc}"
-            self._issue(_line_of(node), path, message)
-        return None
-
-    def _entries(self, node: MappingNode, path: KeyPath) -> dict[str, tuple[int, Node]]:
-        """Line of the key and value node of each key of a mapping, ``<<`` merges expanded."""
-        own: dict[str, tuple[int, Node]] = {}
-        first_line: dict[str, int] = {}
-        merges: list[Node] = []
-        for key_node, value_node in node.value:
-            if key_node.tag == _MERGE_TAG:
-                merges.append(value_node)
-                continue
-            if not isinstance(key_node, ScalarNode):
-                self._issue(
-                    _line_of(key_node), path, "a key must be a plain word, not a list or mapping"
-                )
-                continue
-            # The key's text, not its YAML 1.1 value: `on:` is the word "on", not True.
-            name = str(key_node.value)
-            line = _line_of(key_node)
-            if name in first_line:
-                self._issue(
-                    line,
-                    path + (name,),
-                    f"duplicate key '{name}' (first on line {first_line[name]}); "
-                    "YAML would silently keep only the last one",
-                )
-            else:
-                first_line[name] = line
-            own[name] = (line, value_node)
-        merged: dict[str, tuple[int, Node]] = {}
-        for value_node in merges:
-            if isinstance(value_node, MappingNode):
-                sources = [value_node]
-            elif isinstance(value_node, SequenceNode) and all(
-                isinstance(s, MappingNode) for s in value_node.value
-            ):
-                sources = list(value_node.value)
-            else:
-                self._issue(
-                    _line_of(value_node),
-                    path,
-                    "'<<' must be followed by a mapping (an alias such as *base) or a list of them",
-                )
-                continue
-            for source in sources:
-                if id(source) in self._open:
-                    self._issue(_line_of(source), path, "'<<' merges a mapping into itself")
-                    continue
-                self._open.add(id(source))
-                try:
-                    entries = self._entries(source, path)
-                finally:
-                    self._open.discard(id(source))
-                # Earlier merge sources win over later ones, and explicit keys over all (YAML).
-                for name, entry in entries.items():
-                    if name not in own and name not in merged:
-                        merged[name] = entry
-        return {**merged, **own}
-
-
-# --- mapping pydantic errors to key paths -------------------------------------------------------
-
-
-def _models_in(annotation: Any) -> list[type[BaseModel]]:
-    """Model classes named by an annotation: a model, an optional model or a union of models."""
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return [annotation]
-    origin = typing.get_origin(annotation)
-    if origin is typing.Union or origin is types.UnionType or origin is typing.Annotated:
-        found: list[type[BaseModel]] = []
-        for arg in typing.get_args(annotation):
-            found.extend(_models_in(arg))
-        return found
-    return []
-
-
-def _tags(field: FieldInfo) -> dict[str, type[BaseModel]]:
-    """Tag value of each member of a discriminated-union field, in declaration order."""
-    disc = field.discriminator
-    assert isinstance(disc, str)
-    tags: dict[str, type[BaseModel]] = {}
-    for model in _models_in(field.annotation):
-        for tag in typing.get_args(model.model_fields[disc].annotation):
-            tags[tag] = model
-    return tags
-
-
-class _Where(NamedTuple):
-    path: KeyPath  # loc without union tags
-    container: type[BaseModel] | None  # model of the mapping holding the last key
-    field: FieldInfo | None  # field of the last key
-
-
-def _locate(loc: tuple[str | int, ...], root: type[BaseModel] = Config) -> _Where:
-    """Strip discriminated-union tags from a pydantic ``loc``, following the schema of ``root``."""
-    path: list[str | int] = []
-    annotation: Any = root
-    container: type[BaseModel] | None = None
-    field: FieldInfo | None = None
-    i = 0
-    while i < len(loc):
-        seg = loc[i]
-        i += 1
-        path.append(seg)
-        if isinstance(seg, int):
-            if typing.get_origin(annotation) is typing.Annotated:
-                annotation = typing.get_args(annotation)[0]
-            args = typing.get_args(annotation) if typing.get_origin(annotation) is list else ()
-            annotation = args[0] if args else None
-            container = None
-            # An item of a list of bounded numbers (a coordinate): keep its bounds for messages.
-            field = FieldInfo.from_annotation(annotation) if annotation is not None else None
-            continue
-        models = _models_in(annotation)
-        container = models[0] if len(models) == 1 else None
-        field = container.model_fields.get(seg) if container is not None else None
-        if field is None:
-            annotation = None
-            continue
-        annotation = field.annotation
-        if isinstance(field.discriminator, str) and i < len(loc):
-            tags = _tags(field)
-            if loc[i] in tags:
-                annotation = tags[loc[i]]  # type: ignore[index]
-                i += 1
-    return _Where(tuple(path), container, field)
-
-
-def _message(err: dict[str, Any], where: _Where) -> tuple[KeyPath, str]:
-    """Key path and designer-facing message for one pydantic error."""
-    kind: str = err["type"]
-    ctx: dict[str, Any] = err.get("ctx") or {}
-    value = err.get("input")
-    found = _describe(value)
-    path = where.path
-    last = path[-1] if path else ""
-
-    if kind == "missing":
-        return path, f"required key '{last}' is missing"
-    if kind == "extra_forbidden":
-        allowed = sorted(where.container.model_fields) if where.container else []
-        msg = f"unknown key '{last}'"
-        if allowed:
-            msg += f"; allowed here: {', '.join(allowed)}{_hint(last, allowed)}"
-        return path, msg
-    if kind in ("union_tag_not_found", "union_tag_invalid") and where.field is not None:
-        disc = str(where.field.discriminator)
-        tags = list(_tags(where.field))
-        tag_path = path + (disc,)
-        if kind == "union_tag_not_found":
-            return tag_path, f"{_dotted(tag_path)} is required; one of: {', '.join(tags)}"
-        tag = value.get(disc) if isinstance(value, dict) else ctx.get("tag")
-        return tag_path, (
-            f"{_describe(tag)} is not a {last} type; allowed: {', '.join(tags)}{_hint(tag, tags)}"
-        )
-    if isinstance(ctx.get("field"), str):
-        # Our model validators name the field they are about (see models.BsplineCurve).
-        return path + (ctx["field"],), err["msg"]
-    if kind in _OWN_ERRORS:
-        return path, err["msg"]
-    if kind in ("float_type", "float_parsing"):
-        return path, f"expected a number, found {found}{_as_number_hint(value)}"
-    if kind in ("int_type", "int_parsing", "int_from_float"):
-        return path, f"expected a whole number, found {found}{_as_number_hint(value)}"
-    if kind == "bool_not_number" and where.field is not None:
-        options = typing.get_args(where.field.annotation)
-        if options:
-            return path, f"must be {' or '.join(repr(o) for o in options)}, found {found}"
-        return path, f"expected a number, found {found}"
-    if kind == "finite_number":
-        return path, f"must be a finite number, found {found}"
-    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-        return path, f"must be {_allowed_range(where.field, ctx)}, found {found}"
-    if kind == "literal_error":
-        return path, f"must be {ctx['expected']}, found {found}"
-    if kind == "string_type":
-        return path, f"expected text, found {found}"
-    if kind == "string_pattern_mismatch":
-        if path == ("name",):
-            return path, (
-                "must be usable as a file name: letters, digits, '_', '-' and '.', "
-                f"not starting with '.'; found {found}"
-            )
-        return path, f"has an invalid form, found {found}"
-    if kind == "string_too_short":
-        return path, "must not be empty"
-    if kind == "string_too_long":
-        return path, f"must be at most {ctx['max_length']} characters long"
-    if kind in ("too_short", "too_long"):
-        n = ctx.get("actual_length")
-        if isinstance(last, int):
-            return path, f"a point needs exactly 3 numbers [x, y, z], found {n}"
-        bound = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
-        noun = "points" if last in _POINT_LISTS else "items"
-        limit = "at least" if kind == "too_short" else "at most"
-        return path, f"needs {limit} {bound} {noun}, found {n}"
-    if kind == "list_type":
-        if isinstance(last, int) or last in _POINT_LISTS:
-            what = "a point [x, y, z]" if isinstance(last, int) else "a list of points [x, y, z]"
-            return path, f"expected {what}, found {found}"
-        return path, f"expected a list, found {found}"
-    if kind in ("model_type", "model_attributes_type", "dict_type"):
-        return path, f"expected a mapping of keys, found {found}"
-    if kind == "path_type":
-        return path, f"expected a folder path, found {found}"
-    return path, f"{err['msg']}; found {found}"
-
-
-def _line_for(path: KeyPath, lines: dict[KeyPath, int]) -> int | None:
-    """Line of the deepest key on ``path`` that exists in the file."""
-    for n in range(len(path), -1, -1):
-        line = lines.get(path[:n])
-        if line is not None:
-            return line
-    return None
-
-
-# --- reading ------------------------------------------------------------------------------------
-
-
-def _fail(file: str, message: str, line: int | None = None) -> ConfigError:
-    return ConfigError([ConfigIssue(file, line, "", message)])
-
-
 def _read_text(path: Path, file: str) -> str:
     try:
         st = path.stat()
@@ -603,44 +131,6 @@ def _read_text(path: Path, file: str) -> str:
             f"is not UTF-8 text (invalid byte 0x{data[exc.start]:02x} on line {line}); "
             "save it as UTF-8",
         ) from exc
-
-
-#: Deeper flow nesting (``[[[...``) is certainly not a config; YAML parsers keep a list per
-#: level that they scan at every token, so 20,000 levels take seconds.
-_MAX_FLOW_DEPTH = 200
-
-
-def _flow_depth(text: str) -> int:
-    """Upper bound of the nesting of ``[`` and ``{`` (brackets in quotes count too)."""
-    codes = np.frombuffer(text.encode("utf-32-le"), dtype=np.uint32)
-    step = np.isin(codes, (ord("["), ord("{"))).astype(np.int64)
-    step -= np.isin(codes, (ord("]"), ord("}")))
-    return int(np.cumsum(step).max(initial=0))
-
-
-def _compose(text: str, file: str) -> Node | None:
-    if _flow_depth(text) > _MAX_FLOW_DEPTH:
-        # Refused before parsing: both YAML parsers take time quadratic in the depth.
-        raise _fail(file, f"values are nested too deeply (more than {_MAX_FLOW_DEPTH} levels)")
-    try:
-        return yaml.compose(text, Loader=_Loader)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = mark.line + 1 if mark else None
-        # PyYAML words its errors to be read as "<context>, <problem>".
-        detail = exc.problem or ""
-        if exc.context:
-            where = exc.context_mark.line + 1 if exc.context_mark else None
-            context = exc.context if where in (None, line) else f"{exc.context} (line {where})"
-            detail = f"{context}, {detail}" if detail else context
-        raise _fail(file, f"invalid YAML: {detail or exc}", line) from exc
-    except yaml.reader.ReaderError as exc:
-        line = text.count("\n", 0, exc.position) + 1
-        raise _fail(
-            file, f"invalid YAML: character {exc.character!r} is not allowed", line
-        ) from exc
-    except yaml.YAMLError as exc:
-        raise _fail(file, f"invalid YAML: {exc}") from exc
 
 
 def _safe_stem(stem: str) -> str:
@@ -704,14 +194,8 @@ def _csv_points(
 def _read_points(curve: dict[str, Any], target: Path, file: str) -> np.ndarray | None:
     """The points of a csv curve, or of a file curve whose select and units are valid (the
     model reports them otherwise)."""
-    # Imported here: both modules import ConfigError and ConfigIssue from this one.
-    from fabgen.config.csv_points import read_points_csv
-
     if curve["type"] == "csv":
         return read_points_csv(target, key="curve.path", config_file=file)
-    from fabgen.config.curve_files import read_curve_file
-    from fabgen.config.models import FILE_UNITS
-
     select, units = curve.get("select"), curve.get("units")
     if not (select is None or isinstance(select, str) or type(select) is int):
         return None
@@ -719,18 +203,6 @@ def _read_points(curve: dict[str, Any], target: Path, file: str) -> np.ndarray |
         return None
     label = str(curve["path"])
     return read_curve_file(target, select=select, units=units, label=label, file=file)
-
-
-def _model_issues(
-    exc: ValidationError, file: str, lines: dict[KeyPath, int], root: type[BaseModel] = Config
-) -> list[ConfigIssue]:
-    """The first :data:`MAX_ISSUES` pydantic errors of a ``root`` model (a config, or a sweep
-    file) as issues: worded, with key and line."""
-    issues = []
-    for err in exc.errors(include_url=False)[:MAX_ISSUES]:
-        key_path, message = _message(dict(err), _locate(tuple(err["loc"]), root))
-        issues.append(ConfigIssue(file, _line_for(key_path, lines), _dotted(key_path), message))
-    return issues
 
 
 #: Pattern keys that are sizes in mm, compared with the curve's extent.
@@ -794,7 +266,9 @@ def _load(path: Path, file: str) -> LoadedConfig:
     return validated(data, path, file, tree.lines, text, list(tree.issues))
 
 
-def read_mapping(path: Path, file: str, empty: str, keys: str) -> tuple[dict[str, Any], _Tree, str]:
+def read_mapping(
+    path: Path, file: str, empty: str, keys: str
+) -> tuple[dict[str, Any], YamlTree, str]:
     """A YAML file whose top level is a mapping: its data, its tree (lines and the issues
     found reading it) and its text.
 
@@ -808,11 +282,11 @@ def read_mapping(path: Path, file: str, empty: str, keys: str) -> tuple[dict[str
     """
     text = _read_text(path, file)
     try:
-        root = _compose(text, file)
+        root = compose(text, file)
         if root is None:
             raise _fail(file, empty)
-        tree = _Tree(file)
-        tree.lines[()] = _line_of(root)
+        tree = YamlTree(file)
+        tree.lines[()] = line_of(root)
         data = tree.build(root)
     except RecursionError as exc:
         raise _fail(file, "values are nested too deeply") from exc
@@ -822,7 +296,7 @@ def read_mapping(path: Path, file: str, empty: str, keys: str) -> tuple[dict[str
                 *tree.issues[:MAX_ISSUES],
                 ConfigIssue(
                     file,
-                    _line_of(root),
+                    line_of(root),
                     "",
                     f"the top level must be a mapping of keys such as {keys}, "
                     f"found {_describe(data)}",

@@ -49,20 +49,16 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
 
+from fabgen.config.errors import ConfigError, KeyPath, _line_for
 from fabgen.config.loader import (
-    ConfigError,
-    KeyPath,
     LoadedConfig,
-    _describe,
-    _hint,
-    _line_for,
-    _model_issues,
     _safe_stem,
     _sort,
     load_config,
     only_config_errors,
     read_mapping,
 )
+from fabgen.config.messages import _describe, _hint, _model_issues
 from fabgen.config.models import NAME_PATTERN, _reject_empty
 from fabgen.config.sweep_designs import (
     MAX_DESIGNS,

@@ -10,16 +10,9 @@ import typing
 from collections.abc import Mapping
 from typing import Any
 
-from fabgen.config.loader import (
-    ConfigError,
-    ConfigIssue,
-    KeyPath,
-    LoadedConfig,
-    _describe,
-    _dotted,
-    _hint,
-    _line_for,
-)
+from fabgen.config.errors import ConfigError, ConfigIssue, KeyPath, _dotted, _line_for
+from fabgen.config.loader import LoadedConfig
+from fabgen.config.messages import _describe, _hint
 from fabgen.config.values import with_values
 
 if typing.TYPE_CHECKING:

@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from fabgen import __version__
-from fabgen.config.loader import ConfigError, ConfigIssue, KeyPath, LoadedConfig, validated
+from fabgen.config.errors import ConfigError, ConfigIssue, KeyPath
+from fabgen.config.loader import LoadedConfig, validated
 
 __all__ = ["config_from_dict", "config_hash", "key_path", "with_values"]
 
