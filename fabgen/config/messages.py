@@ -177,15 +177,24 @@ def _locate(loc: tuple[str | int, ...], root: type[BaseModel] = Config) -> _Wher
     return _Where(tuple(path), container, field)
 
 
+#: Key path and message for one pydantic error, or None for an error of other kinds.
+_Worded = tuple[KeyPath, str] | None
+
+
 def _message(err: dict[str, Any], where: _Where) -> tuple[KeyPath, str]:
     """Key path and designer-facing message for one pydantic error."""
+    for wording in (_key_message, _own_message, _number_message, _text_message, _list_message):
+        worded = wording(err, where)
+        if worded is not None:
+            return worded
+    return where.path, f"{err['msg']}; found {_describe(err.get('input'))}"
+
+
+def _key_message(err: dict[str, Any], where: _Where) -> _Worded:
+    """A key missing or unknown, or the tag key of a union (``curve.type``) missing or unknown."""
     kind: str = err["type"]
-    ctx: dict[str, Any] = err.get("ctx") or {}
-    value = err.get("input")
-    found = _describe(value)
     path = where.path
     last = path[-1] if path else ""
-
     if kind == "missing":
         return path, f"required key '{last}' is missing"
     if kind == "extra_forbidden":
@@ -200,15 +209,32 @@ def _message(err: dict[str, Any], where: _Where) -> tuple[KeyPath, str]:
         tag_path = path + (disc,)
         if kind == "union_tag_not_found":
             return tag_path, f"{_dotted(tag_path)} is required; one of: {', '.join(tags)}"
+        value = err.get("input")
+        ctx: dict[str, Any] = err.get("ctx") or {}
         tag = value.get(disc) if isinstance(value, dict) else ctx.get("tag")
         return tag_path, (
             f"{_describe(tag)} is not a {last} type; allowed: {', '.join(tags)}{_hint(tag, tags)}"
         )
+    return None
+
+
+def _own_message(err: dict[str, Any], where: _Where) -> _Worded:
+    """An error of a validator in ``models``, whose message is already worded for designers."""
+    ctx: dict[str, Any] = err.get("ctx") or {}
     if isinstance(ctx.get("field"), str):
         # Our model validators name the field they are about (see models.BsplineCurve).
-        return path + (ctx["field"],), err["msg"]
-    if kind in _OWN_ERRORS:
-        return path, err["msg"]
+        return where.path + (ctx["field"],), err["msg"]
+    if err["type"] in _OWN_ERRORS:
+        return where.path, err["msg"]
+    return None
+
+
+def _number_message(err: dict[str, Any], where: _Where) -> _Worded:
+    """A number expected but something else found, or a number out of its range."""
+    kind: str = err["type"]
+    value = err.get("input")
+    found = _describe(value)
+    path = where.path
     if kind in ("float_type", "float_parsing"):
         return path, f"expected a number, found {found}{_as_number_hint(value)}"
     if kind in ("int_type", "int_parsing", "int_from_float"):
@@ -221,7 +247,16 @@ def _message(err: dict[str, Any], where: _Where) -> tuple[KeyPath, str]:
     if kind == "finite_number":
         return path, f"must be a finite number, found {found}"
     if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-        return path, f"must be {_allowed_range(where.field, ctx)}, found {found}"
+        return path, f"must be {_allowed_range(where.field, err.get('ctx') or {})}, found {found}"
+    return None
+
+
+def _text_message(err: dict[str, Any], where: _Where) -> _Worded:
+    """Text (or a folder path, or one of some words) expected, or text of the wrong form."""
+    kind: str = err["type"]
+    ctx: dict[str, Any] = err.get("ctx") or {}
+    found = _describe(err.get("input"))
+    path = where.path
     if kind == "literal_error":
         return path, f"must be {ctx['expected']}, found {found}"
     if kind == "string_type":
@@ -237,6 +272,18 @@ def _message(err: dict[str, Any], where: _Where) -> tuple[KeyPath, str]:
         return path, "must not be empty"
     if kind == "string_too_long":
         return path, f"must be at most {ctx['max_length']} characters long"
+    if kind == "path_type":
+        return path, f"expected a folder path, found {found}"
+    return None
+
+
+def _list_message(err: dict[str, Any], where: _Where) -> _Worded:
+    """A list (of points, or a point) or a mapping expected, or a list of the wrong length."""
+    kind: str = err["type"]
+    ctx: dict[str, Any] = err.get("ctx") or {}
+    found = _describe(err.get("input"))
+    path = where.path
+    last = path[-1] if path else ""
     if kind in ("too_short", "too_long"):
         n = ctx.get("actual_length")
         if isinstance(last, int):
@@ -252,9 +299,7 @@ def _message(err: dict[str, Any], where: _Where) -> tuple[KeyPath, str]:
         return path, f"expected a list, found {found}"
     if kind in ("model_type", "model_attributes_type", "dict_type"):
         return path, f"expected a mapping of keys, found {found}"
-    if kind == "path_type":
-        return path, f"expected a folder path, found {found}"
-    return path, f"{err['msg']}; found {found}"
+    return None
 
 
 def _model_issues(
