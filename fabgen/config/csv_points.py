@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import csv
 import math
-import stat
 from pathlib import Path
 
 import numpy as np
 
+from fabgen.config.bounded import Wording, read_bounded
 from fabgen.config.errors import ConfigError, ConfigIssue, short_repr
 
 __all__ = ["MAX_CSV_BYTES", "MAX_CSV_ROWS", "MIN_CSV_POINTS", "read_points_csv"]
@@ -52,41 +52,31 @@ def read_points_csv(
     """
     csv_label = str(path)
     whole_file = config_file if config_file is not None else csv_label
-
-    def fail(message: str) -> ConfigError:
-        return ConfigError([ConfigIssue(whole_file, None, key, message)])
-
-    try:
-        st = path.stat()
-        if not stat.S_ISREG(st.st_mode):
-            raise fail(f"CSV file '{csv_label}' is not a regular file")
-        if st.st_size > MAX_CSV_BYTES:
-            raise fail(
-                f"CSV file '{csv_label}' is too large ({st.st_size / 2**20:.1f} MB); "
-                f"at most {MAX_CSV_BYTES // 2**20} MB"
-            )
-        with open(path, "rb") as f:
-            # Read one byte past the limit: the file may have grown since stat().
-            data = f.read(MAX_CSV_BYTES + 1)
-    except OSError as exc:
-        raise fail(f"cannot read CSV file '{csv_label}': {exc.strerror or exc}") from exc
-    if len(data) > MAX_CSV_BYTES:
-        raise fail(f"CSV file '{csv_label}' is too large; at most {MAX_CSV_BYTES // 2**20} MB")
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
+    words = Wording(f"CSV file '{csv_label}'", f"at most {MAX_CSV_BYTES // 2**20} MB")
+    text = read_bounded(path, MAX_CSV_BYTES, words, file=whole_file, key=key)
+    rows, issues = _rows(text, csv_label, whole_file, key)
+    if issues:
+        raise ConfigError(issues)
+    if len(rows) < MIN_CSV_POINTS:
         raise ConfigError(
             [
                 ConfigIssue(
-                    csv_label,
-                    line,
+                    whole_file,
+                    None,
                     key,
-                    f"not UTF-8 text (invalid byte 0x{data[exc.start]:02x}); save it as UTF-8",
+                    f"CSV file '{csv_label}' has {len(rows)} point{'s' if len(rows) != 1 else ''}; "
+                    f"at least {MIN_CSV_POINTS} are needed",
                 )
             ]
-        ) from exc
+        )
+    return np.asarray(rows, dtype=np.float64).reshape(-1, 3)
 
+
+def _rows(
+    text: str, csv_label: str, whole_file: str, key: str
+) -> tuple[list[list[float]], list[ConfigIssue]]:
+    """The points of a CSV file's text and the issues of its bad rows (at most
+    :data:`_MAX_ROW_ISSUES`, then a count), or of too many points (on ``whole_file``)."""
     rows: list[list[float]] = []
     issues: list[ConfigIssue] = []
     bad_rows = 0
@@ -118,13 +108,7 @@ def read_points_csv(
         if len(cells) != 3:
             bad(lineno, f"expected 3 columns x, y, z, found {len(cells)}: {short_repr(stripped)}")
             continue
-        problems = []
-        for axis, cell, value in zip(_AXES, cells, values, strict=True):
-            if value is None:
-                what = "is empty" if cell == "" else f"{short_repr(cell)} is not a number"
-                problems.append(f"{axis} {what}")
-            elif not math.isfinite(value):
-                problems.append(f"{axis} is {cell}; only finite numbers are allowed")
+        problems = _cell_problems(cells, values)
         if problems:
             bad(lineno, "; ".join(problems))
             continue
@@ -145,11 +129,16 @@ def read_points_csv(
         issues.append(
             ConfigIssue(csv_label, None, key, f"... and {bad_rows - _MAX_ROW_ISSUES} more bad rows")
         )
-    if issues:
-        raise ConfigError(issues)
-    if len(rows) < MIN_CSV_POINTS:
-        raise fail(
-            f"CSV file '{csv_label}' has {len(rows)} point{'s' if len(rows) != 1 else ''}; "
-            f"at least {MIN_CSV_POINTS} are needed"
-        )
-    return np.asarray(rows, dtype=np.float64).reshape(-1, 3)
+    return rows, issues
+
+
+def _cell_problems(cells: list[str], values: list[float | None]) -> list[str]:
+    """What is wrong with each of a row's three cells (empty, not a number, not finite)."""
+    problems = []
+    for axis, cell, value in zip(_AXES, cells, values, strict=True):
+        if value is None:
+            what = "is empty" if cell == "" else f"{short_repr(cell)} is not a number"
+            problems.append(f"{axis} {what}")
+        elif not math.isfinite(value):
+            problems.append(f"{axis} is {cell}; only finite numbers are allowed")
+    return problems

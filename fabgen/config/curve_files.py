@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fabgen.config.bounded import Wording, check_bounded
 from fabgen.config.errors import ConfigError, ConfigIssue, short_repr
 from fabgen.config.models import FILE_UNITS
 
@@ -313,17 +314,6 @@ def _select(curves: list[CurveInFile], select: str | int | None, label: str, fil
     )
 
 
-def _check_size(path: Path, label: str, file: str) -> None:
-    size = path.stat().st_size
-    if size > MAX_CURVE_FILE_BYTES:
-        raise _fail(
-            file,
-            "curve.path",
-            f"{label} is too large ({size / 2**20:.1f} MB); at most "
-            f"{MAX_CURVE_FILE_BYTES // 2**20} MB",
-        )
-
-
 def read_curve_file(
     path: Path, *, select: str | int | None, units: str | None, label: str, file: str
 ) -> np.ndarray:
@@ -353,7 +343,9 @@ def read_curve_file(
     kind = CURVE_FILE_TYPES[path.suffix.lower()]
     if units is not None and kind in ("step", "iges"):
         raise _fail(file, "curve.units", f"a {kind.upper()} file says its own unit; drop it")
-    _check_size(path, label, file)
+    # Only checked here: the libraries read the file by its name (OCP takes nothing else).
+    words = Wording(label, f"at most {MAX_CURVE_FILE_BYTES // 2**20} MB")
+    check_bounded(path, MAX_CURVE_FILE_BYTES, words, file=file, key="curve.path")
     try:
         curves = curves_in_file(path, units)
     except _UnitsError as exc:  # on curve.units where the config says one

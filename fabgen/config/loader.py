@@ -10,7 +10,6 @@ and adds the checks across keys: a CSV or CAD file's points, pattern sizes again
 from __future__ import annotations
 
 import re
-import stat
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +19,7 @@ import numpy as np
 import yaml
 from pydantic import ValidationError
 
+from fabgen.config.bounded import Wording, read_bounded
 from fabgen.config.csv_points import read_points_csv
 from fabgen.config.curve_files import read_curve_file
 from fabgen.config.errors import (
@@ -104,33 +104,31 @@ class LoadedConfig:
         return tuple(key.split(".")) in self.lines
 
 
-def _read_text(path: Path, file: str) -> str:
-    try:
-        st = path.stat()
-        if stat.S_ISDIR(st.st_mode):
-            raise _fail(file, "is a folder, not a config file")
-        if not stat.S_ISREG(st.st_mode):
-            raise _fail(file, "is not a regular file")
-        if st.st_size > MAX_CONFIG_BYTES:
-            raise _fail(file, f"file is too large ({st.st_size / 1024:.0f} kB); {_TOO_LARGE}")
-        with open(path, "rb") as f:
-            # One byte past the limit: the file may have grown since stat().
-            data = f.read(MAX_CONFIG_BYTES + 1)
-    except FileNotFoundError as exc:
-        raise _fail(file, "file not found") from exc
-    except OSError as exc:
-        raise _fail(file, f"cannot read the file: {exc.strerror or exc}") from exc
-    if len(data) > MAX_CONFIG_BYTES:
-        raise _fail(file, f"file is too large; {_TOO_LARGE}")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        raise _fail(
-            file,
-            f"is not UTF-8 text (invalid byte 0x{data[exc.start]:02x} on line {line}); "
-            "save it as UTF-8",
-        ) from exc
+class _ConfigWording(Wording):
+    """The refusals of a config file: the issue's location already names the file."""
+
+    def size(self, n_bytes: int) -> str:
+        return f"{n_bytes / 1024:.0f} kB"
+
+    def folder(self) -> str:
+        return "is a folder, not a config file"
+
+    def not_regular(self) -> str:
+        return "is not a regular file"
+
+    def not_found(self, reason: str) -> str:
+        return "file not found"
+
+    def unreadable(self, reason: str) -> str:
+        return f"cannot read the file: {reason}"
+
+    def not_utf8(self, byte: int, line: int) -> tuple[int | None, str]:
+        return None, (
+            f"is not UTF-8 text (invalid byte 0x{byte:02x} on line {line}); save it as UTF-8"
+        )
+
+
+_CONFIG_WORDING = _ConfigWording("file", _TOO_LARGE)
 
 
 def _safe_stem(stem: str) -> str:
@@ -280,7 +278,7 @@ def read_mapping(
     Raises:
         ConfigError: the file cannot be read as YAML, or its top level is not a mapping.
     """
-    text = _read_text(path, file)
+    text = read_bounded(path, MAX_CONFIG_BYTES, _CONFIG_WORDING, file=file)
     try:
         root = compose(text, file)
         if root is None:
