@@ -29,6 +29,7 @@ from fabgen.config.errors import (
 )
 from fabgen.config.models import Config
 
+# Package-internal: loader and the sweep modules import its helpers by name.
 __all__: list[str] = []
 
 _POINT_LISTS = frozenset({"points", "control_points"})
