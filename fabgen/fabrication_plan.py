@@ -145,7 +145,8 @@ def _no_glue_solver(angles: np.ndarray):
 def lay_out_sheets(plan: Plan, made: Fabrication, progress: Progress | None) -> None:
     """The laser layout and the cut contours of ``made``, checked (sets both)."""
     from fabgen.design import timed
-    from fabgen.export.dxf import cut_contours, laser_layout
+    from fabgen.export.sheet_drawing import cut_contours
+    from fabgen.export.sheet_layout import laser_layout
 
     fab = plan.loaded.config.fabrication
     with timed(plan.timings, "layout", progress):

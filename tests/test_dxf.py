@@ -19,14 +19,10 @@ from readers import assert_librecad_prints
 from shapely.geometry import Polygon
 
 from fabgen.config import load_config
-from fabgen.export.dxf import (
-    LAYERS,
-    PERF_BRIDGE,
-    laser_layout,
-    perforation,
-    sheet_drawings,
-    write_laser_files,
-)
+from fabgen.export.dxf import write_laser_files
+from fabgen.export.laser_style import LAYERS
+from fabgen.export.sheet_drawing import PERF_BRIDGE, perforation, sheet_drawings
+from fabgen.export.sheet_layout import laser_layout
 from fabgen.fabrication.layout import (
     MITRE_LIMIT,
     LayoutError,
@@ -486,7 +482,8 @@ def test_dxf_bytes_do_not_follow_the_string_hash(tmp_path: Path):
     """Two processes with different PYTHONHASHSEED write the same DXF (CLASSES in order)."""
     code = (
         "import sys; from pathlib import Path; import numpy as np\n"
-        "from fabgen.export.dxf import SheetDrawing, Stroke, write_dxf\n"
+        "from fabgen.export.dxf import write_dxf\n"
+        "from fabgen.export.sheet_drawing import SheetDrawing, Stroke\n"
         "d = SheetDrawing('x', (100.0, 50.0), [Stroke('CUT', np.array([[1.0, 1], [9, 1], [9, 9]]),"
         " closed=True), Stroke('ENGRAVE', np.array([[2.0, 2], [3, 3]]))])\n"
         "write_dxf(Path(sys.argv[1]), d)\n"
@@ -552,7 +549,7 @@ def test_pieces_are_the_vertex_connected_parts():
 
 def test_sheet_svg_formats_every_stroke_as_one_by_one():
     """The layer-at-once formatting gives the text a per-point loop gives (signs, -0, ties)."""
-    from fabgen.export.dxf import SheetDrawing, Stroke
+    from fabgen.export.sheet_drawing import SheetDrawing, Stroke
     from fabgen.export.sheet_svg import _fmt, sheet_svg
 
     rng = np.random.default_rng(3)

@@ -14,18 +14,7 @@ from examples import EXAMPLE_CONFIGS
 from shapely.geometry import LineString, Polygon
 
 from fabgen.config import load_config
-from fabgen.export.dxf import (
-    _edge_index,
-    _FromBack,
-    _letters,
-    _placed_letters,
-    _placed_quads,
-    _seen_from_back,
-    _twins,
-    laser_layout,
-    sheet_drawings,
-    write_laser_files,
-)
+from fabgen.export.dxf import write_laser_files
 from fabgen.export.labels import (
     _MARK_OFFSET,
     EDGE_MARGIN,
@@ -33,10 +22,20 @@ from fabgen.export.labels import (
     MARK_HEIGHTS,
     MIN_TEXT_HEIGHT,
     place_labels,
-    text_strokes,
-    text_width,
 )
 from fabgen.export.parts_list import PartsEntry, free_spot, parts_list_lines
+from fabgen.export.sheet_drawing import sheet_drawings
+from fabgen.export.sheet_layout import laser_layout
+from fabgen.export.sheet_panels import (
+    FromBack,
+    crease_twins,
+    edge_index,
+    fold_letters,
+    placed_letters,
+    placed_quads,
+    seen_from_back,
+)
+from fabgen.export.stroke_font import text_strokes, text_width
 from fabgen.fabrication.layout import LayoutError, SheetLayout, layout_sheets
 from fabgen.fabrication.panels import PanelSolids, panel_solids, trim_cap
 from fabgen.geometry.curves import helix_points
@@ -117,7 +116,7 @@ def _from_back(s: Sheets) -> bool:
 
 def _placement(s: Sheets, piece: int):
     place = s.layout.placements[piece]
-    return _FromBack(place, s.layout.sheet_size[0]) if _from_back(s) else place
+    return FromBack(place, s.layout.sheet_size[0]) if _from_back(s) else place
 
 
 def _panel_quads(s: Sheets, piece: int) -> np.ndarray:
@@ -125,21 +124,21 @@ def _panel_quads(s: Sheets, piece: int) -> np.ndarray:
     sheet, counter-clockwise."""
     faces, place = s.layout.pieces[piece], _placement(s, piece)
     if s.panels is not None:
-        return _placed_quads(place, s.panels.vertices[faces, 4:, :2])
+        return placed_quads(place, s.panels.vertices[faces, 4:, :2])
     return place.apply(s.cp.vertices_2d[s.cp.faces[faces]])
 
 
 def _expected(s: Sheets):
     """Per sheet: the labels of its pieces ``(faces, quads, Labels)``."""
     topo = topology(s.cp.faces, s.cp.n_vertices)
-    side = s.cp.assignment[_edge_index(s.cp.edges, topo.edges)][topo.face_edges]
+    side = s.cp.assignment[edge_index(s.cp.edges, topo.edges)][topo.face_edges]
     out = [[] for _ in range(s.layout.n_sheets)]
     scored = s.panels is None
     for k, faces in enumerate(s.layout.pieces):
         quads = _panel_quads(s, k)
-        sides = _seen_from_back(side) if _from_back(s) else side
-        letters = _placed_letters(_placement(s, k), _letters(s.cp, faces, topo, sides, scored))
-        twins = _twins(topo, faces) if scored else None
+        sides = seen_from_back(side) if _from_back(s) else side
+        letters = placed_letters(_placement(s, k), fold_letters(s.cp, faces, topo, sides, scored))
+        twins = crease_twins(topo, faces) if scored else None
         out[s.layout.placements[k].sheet].append(
             (faces, quads, place_labels(quads, letters, faces, twins))
         )
@@ -164,11 +163,11 @@ def _check(s: Sheets) -> dict[str, int]:
     per_sheet, topo = _expected(s)
     lists = _lists(s)
     labelled = {int(f) for sheet in per_sheet for faces, _, L in sheet for f in faces[L.on_panel]}
-    side_assign = s.cp.assignment[_edge_index(s.cp.edges, topo.edges)][topo.face_edges]
+    side_assign = s.cp.assignment[edge_index(s.cp.edges, topo.edges)][topo.face_edges]
     face_edges = topo.face_edges
     if _from_back(s):  # side j of a mirrored panel is side 2 - j, and M and V swap
         order = [2, 1, 0, 3]
-        side_assign, face_edges = _seen_from_back(side_assign)[:, order], face_edges[:, order]
+        side_assign, face_edges = seen_from_back(side_assign)[:, order], face_edges[:, order]
     named: list[tuple[int, int]] = []  # (crease, panel) of every mark
     paths = [p for p in s.files if re.fullmatch(r"t_sheet_\d\d\.dxf", p.name)]
     assert len(paths) == s.layout.n_sheets
@@ -260,20 +259,20 @@ def _check(s: Sheets) -> dict[str, int]:
 
 def _lists(s: Sheets) -> list[list[PartsEntry]]:
     """The entries of each sheet's parts list, as :func:`sheet_drawings` made them."""
-    from fabgen.export import dxf
+    from fabgen.export import sheet_drawing
 
     got: list[list[PartsEntry]] = []
-    real = dxf.parts_list_lines  # as dxf.py imported it: called once per sheet, in order
+    real = sheet_drawing.parts_list_lines  # as imported there: called once per sheet, in order
 
     def spy(entries):
         got.append(list(entries))
         return real(entries)
 
-    dxf.parts_list_lines = spy
+    sheet_drawing.parts_list_lines = spy
     try:
         sheet_drawings(s.cp, s.layout, "t", panels=s.panels, **MODES[s.mode])
     finally:
-        dxf.parts_list_lines = real
+        sheet_drawing.parts_list_lines = real
     assert len(got) == s.layout.n_sheets
     return got
 
@@ -310,10 +309,10 @@ def test_narrow_strips_list_some_ids():
     """The made-up narrow strips do need the parts list (else the test above tests little)."""
     cp = _narrow_strip(2)
     topo = topology(cp.faces, cp.n_vertices)
-    side = cp.assignment[_edge_index(cp.edges, topo.edges)][topo.face_edges]
+    side = cp.assignment[edge_index(cp.edges, topo.edges)][topo.face_edges]
     faces = np.arange(cp.n_faces)
     quads = _trimmed_panels(cp, 1.0, 0.3).vertices[:, 4:, :2]
-    found = place_labels(quads, _letters(cp, faces, topo, side, False), faces)
+    found = place_labels(quads, fold_letters(cp, faces, topo, side, False), faces)
     assert 0 < len(found.listed) < cp.n_faces
 
 
@@ -389,16 +388,16 @@ def test_layout_keeps_the_band_free():
 
 def test_layout_makes_room_for_the_list(tmp_path: Path, monkeypatch):
     """Where the pieces fill the sheets, laser_layout keeps a band free for the list."""
-    from fabgen.export import dxf
+    from fabgen.export import sheet_layout
 
     reserves: list[float] = []
-    real = dxf.layout_sheets
+    real = sheet_layout.layout_sheets
 
     def spy(*args, **kwargs):
         reserves.append(kwargs.get("reserve", 0.0))
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(dxf, "layout_sheets", spy)
+    monkeypatch.setattr(sheet_layout, "layout_sheets", spy)
     cp = build(load_config(ROOT / "configs" / "helix_cellular.yaml")).cp
     s = _sheets(tmp_path, cp, (300.0, 200.0), 0.15, "loose")
     assert reserves[0] == 0.0 and reserves[-1] > 0.0  # the plain layout left no corner
@@ -439,11 +438,10 @@ def _reference(quad: np.ndarray, sides: list[tuple[int, str]], text: str):
         _ID_SHIFTS,
         _MARK_OFFSET,
         _MARK_PLACES,
-        GLYPHS,
         ID_HEIGHTS,
         MARKER_SIZES,
-        text_strokes,
     )
+    from fabgen.export.stroke_font import GLYPHS
 
     def readable(a: float) -> float:
         return float(np.pi / 2 - np.remainder(np.pi / 2 - a, np.pi))

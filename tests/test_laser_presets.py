@@ -25,14 +25,10 @@ from readers import assert_librecad_prints
 from fabgen.cli import main
 from fabgen.config import ConfigError, load_config
 from fabgen.config.models import DXF_NAME_FORBIDDEN, R12_NAME
-from fabgen.export.dxf import (
-    _fixed_metadata,
-    dxf_document,
-    dxf_text,
-    laser_layout,
-    sheet_drawings,
-)
+from fabgen.export.dxf import _fixed_metadata, dxf_document, dxf_text
 from fabgen.export.laser_style import DEFAULT_STYLE, SHEET_OPERATIONS, laser_style
+from fabgen.export.sheet_drawing import sheet_drawings
+from fabgen.export.sheet_layout import laser_layout
 from fabgen.pipeline import build
 
 HINGES = ("membrane", "scored", "flexure", "none")

@@ -1,9 +1,9 @@
-"""Engraved labels of the laser sheets: panel ids and fold marks, and the glyphs.
+"""Engraved labels of the laser sheets: where panel ids and fold marks go on their panels.
 
-Everything engraved is single-stroke text (:data:`GLYPHS`) placed by its box. Every box
-lies inside its panel at least :data:`EDGE_MARGIN` from the panel's sides (the cut, score
-and perforation lines all run along them) and :data:`LABEL_GAP` from every other box of the
-panel, so no two labels touch and none runs into a line the laser cuts or scores.
+Everything engraved is single-stroke text (:mod:`fabgen.export.stroke_font`) placed by its
+box. Every box lies inside its panel at least :data:`EDGE_MARGIN` from the panel's sides (the
+cut, score and perforation lines all run along them) and :data:`LABEL_GAP` from every other
+box of the panel, so no two labels touch and none runs into a line the laser cuts or scores.
 
 - *Fold marks*: an upright ``M`` or ``V`` (turned, an ``M`` reads as ``W`` and a ``V`` as an
   arrow) beside the side it names, its middle first and then along it, :data:`MARK_HEIGHTS`.
@@ -22,15 +22,15 @@ tries and the tie-breaks are fixed, so the same panels get the same labels.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
+from fabgen.export.stroke_font import GLYPHS, text_strokes, text_width
+
 __all__ = [
     "EDGE_MARGIN",
-    "GLYPHS",
     "ID_HEIGHTS",
     "LABEL_GAP",
     "MARKER_SIZES",
@@ -38,8 +38,6 @@ __all__ = [
     "MIN_TEXT_HEIGHT",
     "Labels",
     "place_labels",
-    "text_strokes",
-    "text_width",
 ]
 
 #: mm from a panel's sides (cut, score or perforation lines) to any engraved box: the
@@ -56,147 +54,9 @@ ID_HEIGHTS = (3.0, 2.5, 2.0, MIN_TEXT_HEIGHT)
 MARK_HEIGHTS = (1.5, 1.2)
 #: mm, diameters of the ring that marks a panel whose id is in the parts list.
 MARKER_SIZES = (1.5, 1.0, 0.6)
-#: em between glyphs.
-_TRACKING = 0.25
 _UNIT_BOX = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])  # times half sizes
 #: mm: a box corner this close to the inset's side is decided by shapely.
 _UNSURE = 1e-9
-
-
-def _ring(n: int = 16) -> list[list[tuple[float, float]]]:
-    t = np.linspace(0.0, 2 * np.pi, n + 1)
-    return [[(0.5 + 0.5 * float(np.cos(a)), 0.5 + 0.5 * float(np.sin(a))) for a in t]]
-
-
-#: Single-stroke glyphs, height 1 em: width and strokes (polylines of (x, y)). ``o`` is the
-#: marker ring; letters are only those the parts list uses, drawn apart from the digits
-#: (``O`` has bevelled corners, unlike ``0``; ``S`` rounded ones, unlike ``5``).
-GLYPHS: dict[str, tuple[float, list[list[tuple[float, float]]]]] = {
-    "0": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)]]),
-    "1": (0.6, [[(0.2, 0.85), (0.35, 1), (0.35, 0)]]),
-    "2": (0.6, [[(0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5), (0, 0), (0.6, 0)]]),
-    "3": (0.6, [[(0, 1), (0.6, 1), (0.6, 0), (0, 0)], [(0.1, 0.5), (0.6, 0.5)]]),
-    "4": (0.6, [[(0, 1), (0, 0.5), (0.6, 0.5)], [(0.6, 1), (0.6, 0)]]),
-    "5": (0.6, [[(0.6, 1), (0, 1), (0, 0.5), (0.6, 0.5), (0.6, 0), (0, 0)]]),
-    "6": (0.6, [[(0.6, 1), (0, 1), (0, 0), (0.6, 0), (0.6, 0.5), (0, 0.5)]]),
-    "7": (0.6, [[(0, 1), (0.6, 1), (0.6, 0)]]),
-    "8": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)], [(0, 0.5), (0.6, 0.5)]]),
-    "9": (0.6, [[(0.6, 0.5), (0, 0.5), (0, 1), (0.6, 1), (0.6, 0), (0, 0)]]),
-    "M": (0.7, [[(0, 0), (0, 1), (0.35, 0.45), (0.7, 1), (0.7, 0)]]),
-    "V": (0.7, [[(0, 1), (0.35, 0), (0.7, 1)]]),
-    "-": (0.5, [[(0.1, 0.5), (0.4, 0.5)]]),
-    " ": (0.35, []),
-    "o": (1.0, _ring()),
-    "A": (0.6, [[(0, 0), (0.3, 1), (0.6, 0)], [(0.12, 0.4), (0.48, 0.4)]]),
-    "D": (0.6, [[(0, 0), (0, 1), (0.35, 1), (0.6, 0.75), (0.6, 0.25), (0.35, 0), (0, 0)]]),
-    "E": (0.55, [[(0.55, 0), (0, 0), (0, 1), (0.55, 1)], [(0, 0.5), (0.4, 0.5)]]),
-    "F": (0.55, [[(0, 0), (0, 1), (0.55, 1)], [(0, 0.5), (0.4, 0.5)]]),
-    "H": (0.6, [[(0, 0), (0, 1)], [(0.6, 0), (0.6, 1)], [(0, 0.5), (0.6, 0.5)]]),
-    "I": (0.2, [[(0.1, 0), (0.1, 1)]]),
-    "L": (0.55, [[(0, 1), (0, 0), (0.55, 0)]]),
-    "N": (0.6, [[(0, 0), (0, 1), (0.6, 0), (0.6, 1)]]),
-    "O": (
-        0.6,
-        [
-            [
-                (0.15, 0),
-                (0.45, 0),
-                (0.6, 0.2),
-                (0.6, 0.8),
-                (0.45, 1),
-                (0.15, 1),
-                (0, 0.8),
-                (0, 0.2),
-                (0.15, 0),
-            ]
-        ],
-    ),  # fmt: skip
-    "P": (0.6, [[(0, 0), (0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5)]]),
-    "R": (0.6, [[(0, 0), (0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5)], [(0.2, 0.5), (0.6, 0)]]),
-    "S": (
-        0.6,
-        [
-            [
-                (0.6, 0.9),
-                (0.5, 1),
-                (0.1, 1),
-                (0, 0.9),
-                (0, 0.6),
-                (0.1, 0.5),
-                (0.5, 0.5),
-                (0.6, 0.4),
-                (0.6, 0.1),
-                (0.5, 0),
-                (0.1, 0),
-                (0, 0.1),
-            ]
-        ],
-    ),  # fmt: skip
-    "T": (0.6, [[(0, 1), (0.6, 1)], [(0.3, 1), (0.3, 0)]]),
-    "W": (0.8, [[(0, 1), (0.2, 0), (0.4, 0.6), (0.6, 0), (0.8, 1)]]),
-    "X": (0.6, [[(0, 0), (0.6, 1)], [(0, 1), (0.6, 0)]]),
-    "Y": (0.6, [[(0, 1), (0.3, 0.5), (0.6, 1)], [(0.3, 0.5), (0.3, 0)]]),
-}
-
-
-@lru_cache(maxsize=4096)
-def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
-    """Strokes and box of :func:`text_strokes` before the turn and the shift (cached).
-
-    Returns:
-        Read-only polylines ``(k, 2) mm`` and the box ``(4, 2) mm``, both about the box's
-        middle.
-    """
-    chars = [c for c in text if c in GLYPHS]
-    width = text_width(text)
-    origin = np.array([width / 2, 0.5])
-    out, x = [], 0.0
-    for c in chars:
-        advance, strokes = GLYPHS[c]
-        for line in strokes:
-            out.append((np.asarray(line, dtype=float) + [x, 0.0] - origin) * height)
-        x += advance + _TRACKING
-    box = (np.array([[0, 0], [width, 0], [width, 1], [0, 1]], dtype=float) - origin) * height
-    for a in (*out, box):
-        a.flags.writeable = False
-    return tuple(out), box
-
-
-def text_width(text: str) -> float:
-    """Width of a text of height 1 (em)."""
-    chars = [c for c in text if c in GLYPHS]
-    return sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
-
-
-def _rotation(angle: float) -> np.ndarray:
-    return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
-
-
-def _placed_text(text: str, centre: np.ndarray, angle: float, height: float) -> list[np.ndarray]:
-    """The polylines of :func:`text_strokes` without the box."""
-    lines, _ = _local_text(text, height)
-    if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
-        return [p + centre for p in lines]
-    rot = _rotation(angle)
-    return [p @ rot.T + centre for p in lines]
-
-
-def text_strokes(
-    text: str, centre: np.ndarray, angle: float, height: float
-) -> tuple[list[np.ndarray], Polygon]:
-    """Single-stroke text centred on a point.
-
-    Args:
-        text: characters of :data:`GLYPHS` (others are skipped).
-        centre: ``(2,) mm``: the middle of the text's box.
-        angle: rad, direction of the baseline.
-        height: mm, cap height.
-
-    Returns:
-        Polylines ``(k, 2) mm`` and the text's box (shapely polygon, mm).
-    """
-    _, box = _local_text(text, height)
-    return _placed_text(text, centre, angle, height), Polygon(box @ _rotation(angle).T + centre)
 
 
 def _readable(angle):

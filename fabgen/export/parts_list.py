@@ -17,7 +17,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from fabgen.export.labels import text_strokes, text_width
+from fabgen.export.stroke_font import text_strokes, text_width
 
 __all__ = [
     "LIST_HEIGHT",

@@ -15,8 +15,8 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
-from fabgen.export.dxf import SheetDrawing
 from fabgen.export.laser_style import LAYER_WIDTHS
+from fabgen.export.sheet_drawing import SheetDrawing, Stroke
 
 __all__ = ["LAYER_WIDTHS", "sheet_svg"]
 
@@ -39,7 +39,7 @@ def _formatted(values: np.ndarray) -> list[str]:
     return [text[i] for i in inverse.tolist()]
 
 
-def _layer_elements(strokes: list, flip: np.ndarray, shift: np.ndarray) -> list[str]:
+def _layer_elements(strokes: list[Stroke], flip: np.ndarray, shift: np.ndarray) -> list[str]:
     """The ``<polygon>``, ``<line>`` and ``<polyline>`` elements of one layer's strokes.
 
     All points of the layer are flipped and formatted in one go (same numbers, same text as
@@ -68,8 +68,8 @@ def sheet_svg(drawing: SheetDrawing) -> str:
     """The SVG document of one sheet.
 
     Args:
-        drawing: a sheet from :func:`fabgen.export.dxf.sheet_drawings`; points ``(k, 2) mm``
-            with the origin at the sheet's lower-left corner.
+        drawing: a sheet from :func:`fabgen.export.sheet_drawing.sheet_drawings`; points
+            ``(k, 2) mm`` with the origin at the sheet's lower-left corner.
 
     Returns:
         The document (UTF-8 XML declaration included), ending in a newline.

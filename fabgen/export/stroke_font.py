@@ -1,0 +1,155 @@
+"""Single-stroke font of the engraved text: glyphs, widths and placed strokes.
+
+Every glyph is a few polylines in a box one em high (:data:`GLYPHS`), drawn once by the laser
+(no outlines, no fill). :func:`text_strokes` lays a text out centred on a point, turned and
+scaled to a cap height in mm, with its box for the placement checks of
+:mod:`fabgen.export.labels` and :mod:`fabgen.export.parts_list`.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from shapely.geometry import Polygon
+
+__all__ = ["GLYPHS", "text_strokes", "text_width"]
+
+#: em between glyphs.
+_TRACKING = 0.25
+
+
+def _ring(n: int = 16) -> list[list[tuple[float, float]]]:
+    t = np.linspace(0.0, 2 * np.pi, n + 1)
+    return [[(0.5 + 0.5 * float(np.cos(a)), 0.5 + 0.5 * float(np.sin(a))) for a in t]]
+
+
+#: Single-stroke glyphs, height 1 em: width and strokes (polylines of (x, y)). ``o`` is the
+#: marker ring; letters are only those the parts list uses, drawn apart from the digits
+#: (``O`` has bevelled corners, unlike ``0``; ``S`` rounded ones, unlike ``5``).
+GLYPHS: dict[str, tuple[float, list[list[tuple[float, float]]]]] = {
+    "0": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)]]),
+    "1": (0.6, [[(0.2, 0.85), (0.35, 1), (0.35, 0)]]),
+    "2": (0.6, [[(0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5), (0, 0), (0.6, 0)]]),
+    "3": (0.6, [[(0, 1), (0.6, 1), (0.6, 0), (0, 0)], [(0.1, 0.5), (0.6, 0.5)]]),
+    "4": (0.6, [[(0, 1), (0, 0.5), (0.6, 0.5)], [(0.6, 1), (0.6, 0)]]),
+    "5": (0.6, [[(0.6, 1), (0, 1), (0, 0.5), (0.6, 0.5), (0.6, 0), (0, 0)]]),
+    "6": (0.6, [[(0.6, 1), (0, 1), (0, 0), (0.6, 0), (0.6, 0.5), (0, 0.5)]]),
+    "7": (0.6, [[(0, 1), (0.6, 1), (0.6, 0)]]),
+    "8": (0.6, [[(0, 0), (0.6, 0), (0.6, 1), (0, 1), (0, 0)], [(0, 0.5), (0.6, 0.5)]]),
+    "9": (0.6, [[(0.6, 0.5), (0, 0.5), (0, 1), (0.6, 1), (0.6, 0), (0, 0)]]),
+    "M": (0.7, [[(0, 0), (0, 1), (0.35, 0.45), (0.7, 1), (0.7, 0)]]),
+    "V": (0.7, [[(0, 1), (0.35, 0), (0.7, 1)]]),
+    "-": (0.5, [[(0.1, 0.5), (0.4, 0.5)]]),
+    " ": (0.35, []),
+    "o": (1.0, _ring()),
+    "A": (0.6, [[(0, 0), (0.3, 1), (0.6, 0)], [(0.12, 0.4), (0.48, 0.4)]]),
+    "D": (0.6, [[(0, 0), (0, 1), (0.35, 1), (0.6, 0.75), (0.6, 0.25), (0.35, 0), (0, 0)]]),
+    "E": (0.55, [[(0.55, 0), (0, 0), (0, 1), (0.55, 1)], [(0, 0.5), (0.4, 0.5)]]),
+    "F": (0.55, [[(0, 0), (0, 1), (0.55, 1)], [(0, 0.5), (0.4, 0.5)]]),
+    "H": (0.6, [[(0, 0), (0, 1)], [(0.6, 0), (0.6, 1)], [(0, 0.5), (0.6, 0.5)]]),
+    "I": (0.2, [[(0.1, 0), (0.1, 1)]]),
+    "L": (0.55, [[(0, 1), (0, 0), (0.55, 0)]]),
+    "N": (0.6, [[(0, 0), (0, 1), (0.6, 0), (0.6, 1)]]),
+    "O": (
+        0.6,
+        [
+            [
+                (0.15, 0),
+                (0.45, 0),
+                (0.6, 0.2),
+                (0.6, 0.8),
+                (0.45, 1),
+                (0.15, 1),
+                (0, 0.8),
+                (0, 0.2),
+                (0.15, 0),
+            ]
+        ],
+    ),  # fmt: skip
+    "P": (0.6, [[(0, 0), (0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5)]]),
+    "R": (0.6, [[(0, 0), (0, 1), (0.6, 1), (0.6, 0.5), (0, 0.5)], [(0.2, 0.5), (0.6, 0)]]),
+    "S": (
+        0.6,
+        [
+            [
+                (0.6, 0.9),
+                (0.5, 1),
+                (0.1, 1),
+                (0, 0.9),
+                (0, 0.6),
+                (0.1, 0.5),
+                (0.5, 0.5),
+                (0.6, 0.4),
+                (0.6, 0.1),
+                (0.5, 0),
+                (0.1, 0),
+                (0, 0.1),
+            ]
+        ],
+    ),  # fmt: skip
+    "T": (0.6, [[(0, 1), (0.6, 1)], [(0.3, 1), (0.3, 0)]]),
+    "W": (0.8, [[(0, 1), (0.2, 0), (0.4, 0.6), (0.6, 0), (0.8, 1)]]),
+    "X": (0.6, [[(0, 0), (0.6, 1)], [(0, 1), (0.6, 0)]]),
+    "Y": (0.6, [[(0, 1), (0.3, 0.5), (0.6, 1)], [(0.3, 0.5), (0.3, 0)]]),
+}
+
+
+@lru_cache(maxsize=4096)
+def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Strokes and box of :func:`text_strokes` before the turn and the shift (cached).
+
+    Returns:
+        Read-only polylines ``(k, 2) mm`` and the box ``(4, 2) mm``, both about the box's
+        middle.
+    """
+    chars = [c for c in text if c in GLYPHS]
+    width = text_width(text)
+    origin = np.array([width / 2, 0.5])
+    out, x = [], 0.0
+    for c in chars:
+        advance, strokes = GLYPHS[c]
+        for line in strokes:
+            out.append((np.asarray(line, dtype=float) + [x, 0.0] - origin) * height)
+        x += advance + _TRACKING
+    box = (np.array([[0, 0], [width, 0], [width, 1], [0, 1]], dtype=float) - origin) * height
+    for a in (*out, box):
+        a.flags.writeable = False
+    return tuple(out), box
+
+
+def text_width(text: str) -> float:
+    """Width of a text of height 1 (em)."""
+    chars = [c for c in text if c in GLYPHS]
+    return sum(GLYPHS[c][0] for c in chars) + _TRACKING * max(len(chars) - 1, 0)
+
+
+def _rotation(angle: float) -> np.ndarray:
+    return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+
+
+def _placed_text(text: str, centre: np.ndarray, angle: float, height: float) -> list[np.ndarray]:
+    """The polylines of :func:`text_strokes` without the box."""
+    lines, _ = _local_text(text, height)
+    if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
+        return [p + centre for p in lines]
+    rot = _rotation(angle)
+    return [p @ rot.T + centre for p in lines]
+
+
+def text_strokes(
+    text: str, centre: np.ndarray, angle: float, height: float
+) -> tuple[list[np.ndarray], Polygon]:
+    """Single-stroke text centred on a point.
+
+    Args:
+        text: characters of :data:`GLYPHS` (others are skipped).
+        centre: ``(2,) mm``: the middle of the text's box.
+        angle: rad, direction of the baseline.
+        height: mm, cap height.
+
+    Returns:
+        Polylines ``(k, 2) mm`` and the text's box (shapely polygon, mm).
+    """
+    _, box = _local_text(text, height)
+    return _placed_text(text, centre, angle, height), Polygon(box @ _rotation(angle).T + centre)
