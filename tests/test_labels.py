@@ -16,11 +16,16 @@ from shapely.geometry import LineString, Polygon
 from fabgen.config import load_config
 from fabgen.export.dxf import write_laser_files
 from fabgen.export.labels import (
+    _ID_SHIFTS,
     _MARK_OFFSET,
+    _MARK_PLACES,
     EDGE_MARGIN,
+    ID_HEIGHTS,
     LABEL_GAP,
     MARK_HEIGHTS,
+    MARKER_SIZES,
     MIN_TEXT_HEIGHT,
+    Labels,
     place_labels,
 )
 from fabgen.export.parts_list import PartsEntry, free_spot, parts_list_lines
@@ -35,7 +40,7 @@ from fabgen.export.sheet_panels import (
     placed_quads,
     seen_from_back,
 )
-from fabgen.export.stroke_font import text_strokes, text_width
+from fabgen.export.stroke_font import GLYPHS, text_strokes, text_width
 from fabgen.fabrication.layout import LayoutError, SheetLayout, layout_sheets
 from fabgen.fabrication.panels import PanelSolids, panel_solids, trim_cap
 from fabgen.geometry.curves import helix_points
@@ -158,6 +163,106 @@ def _entities(path: Path) -> dict[str, list[np.ndarray]]:
     return by_layer
 
 
+def _check_label_height(t: str, box: Polygon, f: int, counts: dict[str, int]) -> None:
+    """A mark at least the least mark height, an id its panel's, at least the least text
+    height (the box's short side, or its long one for a text narrower than 1 em)."""
+    side = sorted(np.linalg.norm(np.diff(box.exterior.coords, axis=0), axis=1))
+    height = side[-1] if text_width(t) < 1 else side[0]  # width = em * height
+    if t in ("M", "V"):
+        assert height >= min(MARK_HEIGHTS) - TOL
+        counts["marks"] += 1
+    elif t != "o":
+        assert t == str(f)
+        assert height >= MIN_TEXT_HEIGHT - TOL
+
+
+def _check_panel(
+    f: int,
+    quad: np.ndarray,
+    found: Labels,
+    i: int,
+    sides: tuple[np.ndarray, np.ndarray],
+    named: list[tuple[int, int]],
+    counts: dict[str, int],
+) -> list[np.ndarray]:
+    """The labels of panel ``f`` (``i`` in its piece, corners ``quad``): inside it, marks
+    beside the creases they name (``sides``: the assignment and the edge of each side, as
+    placed; added to ``named``), legible, apart, its id there or listed. Returns its strokes.
+    """
+    side_assign, face_edges = sides
+    inner = Polygon(quad).buffer(-EDGE_MARGIN + TOL, join_style="mitre")
+    texts, boxes = found.texts[i], found.boxes[i]
+    for t, box, j in zip(texts, boxes, found.sides[i], strict=True):
+        assert inner.contains(box), (f, t)
+        if t in ("M", "V"):  # beside the crease it names, of that kind
+            assert side_assign[f, j] == t
+            crease = LineString([quad[j], quad[(j + 1) % len(quad)]])
+            assert box.distance(crease) <= _MARK_OFFSET + 1e-6
+            named.append((int(face_edges[f, j]), f))
+        else:
+            assert j == -1
+        _check_label_height(t, box, f, counts)
+    for a in range(len(boxes)):
+        for b in range(a + 1, len(boxes)):
+            assert boxes[a].distance(boxes[b]) >= LABEL_GAP - TOL, (f, texts)
+    ids = [t for t in texts if t not in ("M", "V", "o")]
+    assert (ids == [str(f)]) == bool(found.on_panel[i])
+    if not found.on_panel[i]:
+        assert ids == [] and texts.count("o") <= 1
+    strokes = found.strokes[i]
+    for p in strokes:  # every stroke in its label's box, so in the panel
+        assert any(box.buffer(TOL).contains(LineString(p)) for box in boxes)
+    return strokes
+
+
+def _rest_of_engraved(
+    engraved: list[np.ndarray], on_panels: list[np.ndarray], cut_tree: shapely.STRtree
+) -> list[np.ndarray]:
+    """The engraved polylines of a sheet that are not its panels' labels (the parts list);
+    the labels keep off every line the laser cuts or scores."""
+    key = {np.round(p, 6).tobytes() for p in on_panels}
+    rest = [p for p in engraved if np.round(p, 6).tobytes() not in key]
+    assert len(engraved) == len(on_panels) + len(rest)
+    for p in engraved:
+        if np.round(p, 6).tobytes() in key:  # panel labels keep off every line
+            near = cut_tree.query(LineString(p), predicate="dwithin", distance=EDGE_MARGIN - 1e-6)
+            assert len(near) == 0, p
+    return rest
+
+
+def _check_parts_list(
+    s: Sheets,
+    rest: list[np.ndarray],
+    cuts: list[Polygon],
+    listed: list[PartsEntry],
+    entries: list[tuple[int, np.ndarray, Polygon]],
+    topo,
+    labelled: set[int],
+) -> None:
+    """The parts list of a sheet (its ``rest`` of engraved strokes): a block inside the
+    margins, spacing clear of every contour, naming exactly the sheet's panels without
+    their id (``entries``), once each, as engraved."""
+    w, h = s.layout.sheet_size
+    block = shapely.box(*shapely.MultiLineString([LineString(p) for p in rest]).bounds)
+    margin, spacing = s.layout.margin, s.layout.spacing
+    assert shapely.box(margin, margin, w - margin, h - margin).buffer(TOL).contains(block)
+    assert min(block.distance(c) for c in cuts) >= spacing - 1e-6
+    assert sorted(e.id for e in listed) == sorted(f for f, _, _ in entries)
+    text = parts_list_lines(listed)
+    assert len(rest) == sum(len(text_strokes(t, np.zeros(2), 0.0, 1.0)[0]) for t in text)
+    panels = {f: panel for f, _, panel in entries}
+    for e in listed:
+        _check_entry(e, panels[e.id], topo, labelled)
+
+
+def _sheet_layers(path: Path) -> dict[str, list[np.ndarray]]:
+    """The polylines of a DXF file by layer, the file audited first."""
+    doc = ezdxf.readfile(path)
+    auditor = doc.audit()
+    assert not auditor.has_errors, [str(e) for e in auditor.errors]
+    return _entities(path)
+
+
 def _check(s: Sheets) -> dict[str, int]:
     """Every invariant of the labels of ``s``; returns counts (ids on panels, listed)."""
     per_sheet, topo = _expected(s)
@@ -171,85 +276,31 @@ def _check(s: Sheets) -> dict[str, int]:
     named: list[tuple[int, int]] = []  # (crease, panel) of every mark
     paths = [p for p in s.files if re.fullmatch(r"t_sheet_\d\d\.dxf", p.name)]
     assert len(paths) == s.layout.n_sheets
-    w, h = s.layout.sheet_size
     counts = {"on_panel": 0, "listed": 0, "marks": 0}
     seen: list[int] = []
     for sheet, path in enumerate(paths):
-        doc = ezdxf.readfile(path)
-        auditor = doc.audit()
-        assert not auditor.has_errors, [str(e) for e in auditor.errors]
-        layers = _entities(path)
-        engraved = layers.get("ENGRAVE", [])
+        layers = _sheet_layers(path)
         drawn = ("CUT", "SCORE_VALLEY", "SCORE_MOUNTAIN", "PERFORATE")
         lines = [LineString(p) for layer in drawn for p in layers.get(layer, [])]
-        cut_tree = shapely.STRtree(lines)
         on_panels: list[np.ndarray] = []
         entries = []
         for faces, quads, found in per_sheet[sheet]:
             for i, f in enumerate(faces):
-                panel = Polygon(quads[i])
-                inner = panel.buffer(-EDGE_MARGIN + TOL, join_style="mitre")
-                texts, boxes = found.texts[i], found.boxes[i]
-                for t, box, j in zip(texts, boxes, found.sides[i], strict=True):
-                    assert inner.contains(box), (int(f), t)
-                    if t in ("M", "V"):  # beside the crease it names, of that kind
-                        assert side_assign[f, j] == t
-                        crease = LineString([quads[i, j], quads[i, (j + 1) % len(quads[i])]])
-                        assert box.distance(crease) <= _MARK_OFFSET + 1e-6
-                        named.append((int(face_edges[f, j]), int(f)))
-                    else:
-                        assert j == -1
-                    side = sorted(np.linalg.norm(np.diff(box.exterior.coords, axis=0), axis=1))
-                    height = side[-1] if text_width(t) < 1 else side[0]  # width = em * height
-                    if t in ("M", "V"):
-                        assert height >= min(MARK_HEIGHTS) - TOL
-                        counts["marks"] += 1
-                    elif t != "o":
-                        assert t == str(int(f))
-                        assert height >= MIN_TEXT_HEIGHT - TOL
-                for a in range(len(boxes)):
-                    for b in range(a + 1, len(boxes)):
-                        assert boxes[a].distance(boxes[b]) >= LABEL_GAP - TOL, (int(f), texts)
-                ids = [t for t in texts if t not in ("M", "V", "o")]
-                assert (ids == [str(int(f))]) == bool(found.on_panel[i])
-                if not found.on_panel[i]:
-                    assert ids == [] and texts.count("o") <= 1
-                strokes = found.strokes[i]
-                for p in strokes:  # every stroke in its label's box, so in the panel
-                    assert any(box.buffer(TOL).contains(LineString(p)) for box in boxes)
-                on_panels += strokes
+                sides = (side_assign, face_edges)
+                on_panels += _check_panel(int(f), quads[i], found, i, sides, named, counts)
                 seen.append(int(f))
             counts["on_panel"] += int(found.on_panel.sum())
             counts["listed"] += len(found.listed)
             for i in found.listed:
                 entries.append((int(faces[i]), found.point[i], Polygon(quads[i])))
         # the file holds the panels' labels and the list, nothing else
-        key = {np.round(p, 6).tobytes() for p in on_panels}
-        rest = [p for p in engraved if np.round(p, 6).tobytes() not in key]
-        assert len(engraved) == len(on_panels) + len(rest)
-        for p in engraved:
-            if np.round(p, 6).tobytes() in key:  # panel labels keep off every line
-                near = cut_tree.query(
-                    LineString(p), predicate="dwithin", distance=EDGE_MARGIN - 1e-6
-                )
-                assert len(near) == 0, p
+        engraved = layers.get("ENGRAVE", [])
+        rest = _rest_of_engraved(engraved, on_panels, shapely.STRtree(lines))
         if not entries:
             assert rest == [] and lists[sheet] == []
             continue
-        # the parts list: a block inside the margins, spacing clear of every contour
-        block = shapely.box(*shapely.MultiLineString([LineString(p) for p in rest]).bounds)
-        margin, spacing = s.layout.margin, s.layout.spacing
-        assert shapely.box(margin, margin, w - margin, h - margin).buffer(TOL).contains(block)
         cuts = [Polygon(p) for p in layers["CUT"]]
-        assert min(block.distance(c) for c in cuts) >= spacing - 1e-6
-        # the list names exactly the sheet's panels without their id, once each, as engraved
-        listed = lists[sheet]
-        assert sorted(e.id for e in listed) == sorted(f for f, _, _ in entries)
-        text = parts_list_lines(listed)
-        assert len(rest) == sum(len(text_strokes(t, np.zeros(2), 0.0, 1.0)[0]) for t in text)
-        panels = {f: panel for f, _, panel in entries}
-        for e in listed:
-            _check_entry(e, panels[e.id], topo, labelled)
+        _check_parts_list(s, rest, cuts, lists[sheet], entries, topo, labelled)
     assert sorted(seen) == list(range(s.cp.n_faces))  # every panel once, on its sheet
     # one mark per crease on a scored sheet, one per panel side on loose panels
     keys = [c for c, _ in named] if s.panels is None else named
@@ -428,56 +479,53 @@ def test_deterministic_with_a_list(tmp_path: Path):
     assert outs[0] == outs[1]
 
 
-def _reference(quad: np.ndarray, sides: list[tuple[int, str]], text: str):
-    """The labels of one panel as the docstring of place_labels says, shapely box by box.
+def _readable_angle(a: float) -> float:
+    """rad: the line direction ``a`` turned into ``(-90, 90]`` degrees."""
+    return float(np.pi / 2 - np.remainder(np.pi / 2 - a, np.pi))
 
-    Returns:
-        The texts placed, their strokes, and whether the id is on the panel.
+
+@dataclass
+class _OnePanel:
+    """Labels put on one panel box by box, each inside its inset and apart from the others.
+
+    Attributes:
+        quad: ``(4, 2) mm`` the panel's corners, counter-clockwise.
+        inner: the panel moved inwards by :data:`EDGE_MARGIN`.
+        placed: ``(text, strokes, box)`` of every label put so far.
     """
-    from fabgen.export.labels import (
-        _ID_SHIFTS,
-        _MARK_OFFSET,
-        _MARK_PLACES,
-        ID_HEIGHTS,
-        MARKER_SIZES,
-    )
-    from fabgen.export.stroke_font import GLYPHS
 
-    def readable(a: float) -> float:
-        return float(np.pi / 2 - np.remainder(np.pi / 2 - a, np.pi))
+    quad: np.ndarray
+    inner: Polygon
+    placed: list[tuple[str, list, Polygon]]
 
-    inner = Polygon(quad).buffer(-EDGE_MARGIN, join_style="mitre")
-    centre = np.asarray((Polygon(quad) if inner.is_empty else inner).centroid.coords[0])
-    side = np.roll(quad, -1, axis=0) - quad
-    longest = side[np.argmax(np.linalg.norm(side, axis=1))]
-    base = readable(float(np.arctan2(longest[1], longest[0])))
-    angles = (base, readable(base + np.pi / 2))
-    placed: list[tuple[str, list, Polygon]] = []
-
-    def put(label: str, where: np.ndarray, ang: float, h: float) -> bool:
+    def put(self, label: str, where: np.ndarray, ang: float, h: float) -> bool:
+        """Put ``label`` there if it fits; whether it did."""
         lines, box = text_strokes(label, where, ang, h)
-        if inner.contains(box) and all(box.distance(b) >= LABEL_GAP for _, _, b in placed):
-            placed.append((label, lines, box))
+        if self.inner.contains(box) and all(
+            box.distance(b) >= LABEL_GAP for _, _, b in self.placed
+        ):
+            self.placed.append((label, lines, box))
             return True
         return False
 
-    def marks() -> None:
-        for j, letter in sides:
-            a, b = quad[j], quad[(j + 1) % 4]
-            d = (b - a) / np.linalg.norm(b - a)
-            n = np.array([-d[1], d[0]])
-            w = GLYPHS[letter][0]
-            done = False
-            for h in MARK_HEIGHTS:
-                reach = 0.5 * h * (abs(n[0]) * w + abs(n[1]))  # the box's half-extent along n
-                for t in _MARK_PLACES:
-                    if put(letter, a + t * (b - a) + n * (_MARK_OFFSET + reach), 0.0, h):
-                        done = True
-                        break
-                if done:
-                    break
+    def mark(self, j: int, letter: str) -> None:
+        """The fold mark of side ``j``: the first height and place along it that fits."""
+        a, b = self.quad[j], self.quad[(j + 1) % 4]
+        d = (b - a) / np.linalg.norm(b - a)
+        n = np.array([-d[1], d[0]])
+        w = GLYPHS[letter][0]
+        for h in MARK_HEIGHTS:
+            reach = 0.5 * h * (abs(n[0]) * w + abs(n[1]))  # the box's half-extent along n
+            for t in _MARK_PLACES:
+                if self.put(letter, a + t * (b - a) + n * (_MARK_OFFSET + reach), 0.0, h):
+                    return
 
-    def id_at(heights, shifts=((0.0, 0.0),)) -> bool:
+    def marks(self, sides: list[tuple[int, str]]) -> None:
+        for j, letter in sides:
+            self.mark(j, letter)
+
+    def id_at(self, text: str, centre: np.ndarray, angles, heights, shifts=((0.0, 0.0),)) -> bool:
+        """The id at the first height, angle and shift about ``centre`` that fits."""
         for h in heights:
             for ang in angles:
                 c, s = np.cos(ang), np.sin(ang)
@@ -485,24 +533,38 @@ def _reference(quad: np.ndarray, sides: list[tuple[int, str]], text: str):
                     mid = centre
                     if du or dv:
                         mid = centre + h * np.array([du * c - dv * s, du * s + dv * c])
-                    if put(text, mid, ang, h):
+                    if self.put(text, mid, ang, h):
                         return True
         return False
 
+
+def _reference(quad: np.ndarray, sides: list[tuple[int, str]], text: str):
+    """The labels of one panel as the docstring of place_labels says, shapely box by box.
+
+    Returns:
+        The texts placed, their strokes, and whether the id is on the panel.
+    """
+    inner = Polygon(quad).buffer(-EDGE_MARGIN, join_style="mitre")
+    centre = np.asarray((Polygon(quad) if inner.is_empty else inner).centroid.coords[0])
+    side = np.roll(quad, -1, axis=0) - quad
+    longest = side[np.argmax(np.linalg.norm(side, axis=1))]
+    base = _readable_angle(float(np.arctan2(longest[1], longest[0])))
+    angles = (base, _readable_angle(base + np.pi / 2))
+    panel = _OnePanel(quad, inner, [])
     fits = not inner.is_empty and any(
         inner.contains(text_strokes(text, centre, ang, MIN_TEXT_HEIGHT)[1]) for ang in angles
     )
     if fits:
-        marks()
-        if not id_at(ID_HEIGHTS, _ID_SHIFTS):
-            placed.clear()
-            id_at((MIN_TEXT_HEIGHT,))
-            marks()
+        panel.marks(sides)
+        if not panel.id_at(text, centre, angles, ID_HEIGHTS, _ID_SHIFTS):
+            panel.placed.clear()
+            panel.id_at(text, centre, angles, (MIN_TEXT_HEIGHT,))
+            panel.marks(sides)
     else:
         if not inner.is_empty:
-            any(put("o", centre, 0.0, d) for d in MARKER_SIZES)
-        marks()
-    return placed, fits
+            any(panel.put("o", centre, 0.0, d) for d in MARKER_SIZES)
+        panel.marks(sides)
+    return panel.placed, fits
 
 
 def test_labels_match_one_panel_at_a_time():
