@@ -197,8 +197,9 @@ def write_laser_files(
 ) -> list[Path]:
     """Write ``<name>_sheet_NN.dxf`` and ``<name>_membrane_NN.dxf`` (and their ``.svg``).
 
-    Arguments as for :func:`sheet_drawings`; ``svg`` adds a 1:1 preview of each sheet;
-    ``style``: the layers, colours and DXF version (``fabrication.laser``).
+    Arguments as for :func:`~fabgen.export.sheet_drawing.sheet_drawings`; ``svg`` adds a
+    1:1 preview of each sheet; ``style``: the layers, colours and DXF version
+    (``fabrication.laser``).
 
     Returns:
         The files written, in order.

@@ -408,7 +408,8 @@ def _parts_list(
     ``from_back``: the sheet is drawn seen from the back (membrane boards).
 
     Raises:
-        LayoutError: no room for it on the sheet (:func:`laser_layout` leaves room).
+        LayoutError: no room for it on the sheet
+            (:func:`~fabgen.export.sheet_layout.laser_layout` leaves room).
     """
     lines = parts_list_lines(entries)
     if not lines:
