@@ -43,8 +43,8 @@ class Fabrication:
         wanted: rad, the driver fold the panels should be trimmed for (:func:`max_fold_deg`).
         panels: the panels as made (:func:`fabgen.fabrication.made.build_panels`).
         cap: rad, the driver fold they are trimmed for.
-        layout: the laser sheets (:func:`fabgen.export.dxf.laser_layout`); None without dxf.
-        contours: :func:`fabgen.export.dxf.cut_contours` (None where pieces are cut whole).
+        layout: the laser sheets (:func:`fabgen.export.sheet_layout.laser_layout`); None without dxf.
+        contours: :func:`fabgen.export.sheet_drawing.cut_contours` (None where pieces are cut whole).
         strips: the flexure strips (``hinge: flexure`` with STEP or STL), else None.
         problems: what makes the design unbuildable without a sweep (a trim short of the
             designed fold), as ``make``'s verdict will find it.
@@ -141,7 +141,8 @@ def _no_glue_solver(angles: np.ndarray):
 
 def lay_out_sheets(plan: Plan, made: Fabrication, progress: Progress | None) -> None:
     """The laser layout and the cut contours of ``made``, checked (sets both)."""
-    from fabgen.export.dxf import cut_contours, laser_layout
+    from fabgen.export.sheet_drawing import cut_contours
+    from fabgen.export.sheet_layout import laser_layout
 
     fab = plan.loaded.config.fabrication
     with timed(plan.timings, "layout", progress):
