@@ -209,9 +209,10 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     """Every stage of ``fabgen make`` (all formats), each called and timed on its own."""
     from fabgen import design, pipeline
     from fabgen.config import load_config
-    from fabgen.export.dxf import laser_layout, write_laser_files
+    from fabgen.export.dxf import write_laser_files
     from fabgen.export.fold import fold_document, fold_text
     from fabgen.export.report import write_report_json
+    from fabgen.export.sheet_layout import laser_layout
     from fabgen.export.svg import crease_pattern_svg
     from fabgen.fabrication.interference import sweep_motion, to_report
     from fabgen.fabrication.made import build_panels

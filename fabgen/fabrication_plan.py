@@ -43,8 +43,10 @@ class Fabrication:
         wanted: rad, the driver fold the panels should be trimmed for (:func:`max_fold_deg`).
         panels: the panels as made (:func:`fabgen.fabrication.made.build_panels`).
         cap: rad, the driver fold they are trimmed for.
-        layout: the laser sheets (:func:`fabgen.export.sheet_layout.laser_layout`); None without dxf.
-        contours: :func:`fabgen.export.sheet_drawing.cut_contours` (None where pieces are cut whole).
+        layout: the laser sheets (:func:`fabgen.export.sheet_layout.laser_layout`); None
+            without dxf.
+        contours: :func:`fabgen.export.sheet_drawing.cut_contours` (None where pieces are
+            cut whole).
         strips: the flexure strips (``hinge: flexure`` with STEP or STL), else None.
         problems: what makes the design unbuildable without a sweep (a trim short of the
             designed fold), as ``make``'s verdict will find it.
