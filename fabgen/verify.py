@@ -9,6 +9,8 @@ Tolerances are round-off, scaled to the model: :data:`TOLERANCES` hold for panel
 size over the thinnest panel's height over ``ASPECT_FREE``). A wrong figure still fails: a
 vertex moved by a millionth of the model's size is caught on any model that is not a sliver
 thousands of times thinner than it is long.
+
+The figures and the scaling of their tolerances are docs/geometry.md §10.
 """
 
 from __future__ import annotations

@@ -6,6 +6,8 @@ side in a state; :func:`glue_sides` samples it over the motion, from the designe
 trim fold and down towards flat, for every side whose back faces another sheet's panel across
 a glue line; :func:`fabgen.fabrication.panels.panel_solids` sets those sides back for the
 smallest wedge (docs/thick_glued_panels.md). Numpy only.
+
+See docs/geometry.md §8.3.
 """
 
 from __future__ import annotations

@@ -1,5 +1,7 @@
 """The panels as fabgen makes them for a hinge method: trimmed for their fold, given room at
 glue lines, and cut as the method cuts them (straight prisms for laser-cut boards).
+
+The trim rule and its cap are docs/geometry.md §8.1 and §8.2.
 """
 
 from __future__ import annotations

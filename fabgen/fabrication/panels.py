@@ -1,9 +1,10 @@
 """Thick panels as exact polyhedra, and the rigid motion of every panel in every state.
 
 Hinges stay on the zero-thickness surface, so thick panels move exactly like the ideal model
-(GEOMETRY.md section 6). Each panel is the prism between its face (on the hinge surface) and
+(docs/geometry.md §8). Each panel is the prism between its face (on the hinge surface) and
 a copy at depth ``thickness`` behind it, on the back of the sheet; every side is trimmed by
-the plane that bisects the dihedral its crease reaches at ``max_fold_angle`` (Tachi 2011): on
+the plane that bisects the dihedral its crease reaches at ``max_fold_angle`` (the tapered
+panels of Tachi, "Rigid-Foldable Thick Origami", 2011; docs/geometry.md §8.1): on
 the side that closes, the back sets back by ``depth * tan(rho_max / 2)``; nothing is trimmed
 on the side that opens. Where sheets are glued (cylinders, cellular blocks), several panels of
 two sheets meet around one line: every side whose back looks into a wedge up to another

@@ -2,6 +2,8 @@
 
 Every figure here is recomputed from vertex positions (the data that is written to files),
 never taken from the construction that produced them.
+
+What each figure measures and how its tolerance scales: docs/geometry.md §10.
 """
 
 from __future__ import annotations

@@ -1,4 +1,7 @@
-"""Space curves sampled into polylines: helix, B-spline, polyline, all by arc length."""
+"""Space curves sampled into polylines: helix, B-spline, polyline, all by arc length.
+
+Sampling and exact chords: docs/geometry.md §2.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""Exact development of a planar-quad mesh into the plane (its crease pattern)."""
+"""Exact development of a planar-quad mesh into the plane (its crease pattern).
+
+The construction is docs/geometry.md §5.1.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""Fold angles measured from vertex positions, and the mountain/valley assignment."""
+"""Fold angles measured from vertex positions, and the mountain/valley assignment.
+
+The conventions are docs/geometry.md §1.2.
+"""
 
 from __future__ import annotations
 

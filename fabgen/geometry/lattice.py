@@ -1,8 +1,8 @@
 """Corner polylines edge-wise parallel to the crease: tessellations, cylinders, cellular blocks.
 
 Every strip beyond the V is trimmed so that its far boundary is parallel, edge by edge, to the
-crease (GEOMETRY.md section 5). Its rulings are ``+-u_L`` or ``+-u_R`` of the V at the same
-vertex, so all corner polylines are points of one lattice per vertex,
+crease (Tachi 2011 §4.2 and §4.3; docs/geometry.md §7). Its rulings are ``+-u_L`` or ``+-u_R``
+of the V at the same vertex, so all corner polylines are points of one lattice per vertex,
 ``P_j + a lam_j u_L,j + b nu_j u_R,j``, with ``lam`` and ``nu`` the trimmed ruling lengths per
 unit of strip width. A sheet is a path through that lattice whose steps alternate between
 the two ruling families (the joint rule), and glued sheets share lattice polylines.

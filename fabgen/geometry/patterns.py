@@ -1,4 +1,4 @@
-"""The pattern family of seed section 4: strip, zig-zag, tessellation, cylinder, cellular.
+"""The pattern family of Tachi 2011 §4: strip, zig-zag, tessellation, cylinder, cellular.
 
 Each builder takes the sampled curve and plain numbers and returns the crease pattern with
 the figures only that pattern has (strip widths, curve deviation).
@@ -68,7 +68,7 @@ def build_zigzag(
     tangents: np.ndarray | None = None,
     later: Later = None,
 ) -> Built:
-    """The strip on the zig-zag of the curve (seed 4.1), which packs flat instead of rolling up.
+    """The strip on the zig-zag of the curve (Tachi 2011 §4.1): it packs flat, not rolling up.
 
     Args:
         curve: ``(k, 3)`` the input curve, densely sampled, for the deviation figure.
@@ -202,7 +202,7 @@ def build_tessellation(
     tangents: np.ndarray | None = None,
     later: Later = None,
 ) -> Built:
-    """A Miura-like tessellation bent and twisted along the curve (seed 4.2).
+    """A Miura-like tessellation bent and twisted along the curve (Tachi 2011 §4.2).
 
     Each width is the balanced width of its strip (the geometric mean of its panel widths):
     trimmed strips drift along the curve, and ``figures["strip_widths_mm"]`` gives each
@@ -256,7 +256,7 @@ def build_cellular(
     tangents: np.ndarray | None = None,
     later: Later = None,
 ) -> Built:
-    """A block of ``m x k`` parallelogram cells; ``(1, 1)`` is the cylinder (seed 4.3).
+    """A block of ``m x k`` parallelogram cells; ``(1, 1)`` is the cylinder (Tachi 2011 §4.3).
 
     ``width_a`` is the balanced width of the walls along the left rulings, ``width_b`` of
     those along the right rulings; ``figures["strip_widths_mm"]`` gives their ranges.

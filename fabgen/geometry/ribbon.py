@@ -1,7 +1,7 @@
-"""Discrete ribbon frames of a polyline (seed eq. 6), seeded so that rulings do not alternate.
+"""Discrete ribbon frames of a polyline (Tachi 2011 §3.1), seeded so that rulings do not alternate.
 
 The recursion of eq. 6 carries any error of the initial frame along the whole strip as rulings
-that alternate with period 2 (GEOMETRY.md section 2). We seed at an interior edge with a central
+that alternate with period 2 (docs/geometry.md §3.2). We seed at an interior edge with a central
 difference, propagate both ways, and then choose the rotation of the seed frame about its
 tangent that minimises the alternation of the ruling angles.
 """
@@ -201,7 +201,7 @@ def ribbon_frames(
 
     Args:
         points: ``(m + 1, 3) float, mm``, no repeated consecutive points.
-        zigzag: the polyline zig-zags by design (seed 4.1): its rulings alternate by nature,
+        zigzag: the polyline zig-zags by design (Tachi 2011 §4.1): its rulings alternate by nature,
             so the ribbon whose rulings stand most nearly square to the edges is taken.
         tangents: ``(m, 3)`` the unit edge directions, where the curve gives them more
             exactly than the rounded points do (:func:`~fabgen.geometry.curves.helix_chords`).

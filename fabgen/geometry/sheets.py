@@ -5,6 +5,8 @@ each; the quads between consecutive rows are its panels. Several sheets, glued a
 they share, make cylinders and cellular blocks. This module turns such rows into the one
 :class:`CreasePattern` every later stage reads: one vertex numbering, each sheet developed
 on its own and laid out beside the others, glue pairs, and a driver crease per sheet.
+
+See docs/geometry.md §5.2 and §5.3.
 """
 
 from __future__ import annotations

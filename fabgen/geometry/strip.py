@@ -1,4 +1,8 @@
-"""The single-crease strip: a 2 x m quad mesh, the V around the sampled curve."""
+"""The single-crease strip: a 2 x m quad mesh, the V around the sampled curve.
+
+The strip of Tachi 2011 §4.1 on the V of Tachi 2011 §3.2; its widths are
+docs/geometry.md §4.3.
+"""
 
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
-"""Constant-angle discrete curved folding (seed 3.2): the V of half-planes along a ribbon.
+"""Constant-angle discrete curved folding (Tachi 2011 §3.2): the V of half-planes on a ribbon.
 
 Both half-planes start from the same half of the ribbon (``+B``, or ``-B`` for the mirror
 design) and are rotated about ``T`` by ``+theta`` and ``-theta``, ``theta = pi/2 - alpha``
-(GEOMETRY.md section 3). The other plausible reading is not developable.
+(docs/geometry.md §4.1). The other plausible reading is not developable.
 """
 
 from __future__ import annotations

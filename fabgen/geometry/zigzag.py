@@ -1,4 +1,5 @@
-"""The zig-zag polyline of seed 4.1, and how far a polyline strays from a curve."""
+"""The zig-zag polyline of Tachi 2011 §4.1 (docs/geometry.md §3.4), and how far a polyline
+strays from a curve."""
 
 from __future__ import annotations
 

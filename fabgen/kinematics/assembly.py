@@ -1,4 +1,7 @@
-"""One DOF for glued sheets: each sheet folds in closed form, the glue places it."""
+"""One DOF for glued sheets: each sheet folds in closed form, the glue places it.
+
+See docs/geometry.md §6.4 (glued sheets) and Tachi 2011 §4.3.
+"""
 
 from __future__ import annotations
 

@@ -9,6 +9,9 @@ sector ``c2..c3``:
 
 with ``sigma = +-1`` fixed by the branch. Since every relation is linear in ``tan(rho/2)``, a
 connected mesh of such vertices folds with ``tan(rho_e / 2) = c_e * tan(rho_driver / 2)``.
+
+Tachi 2011 §4 counts the DOF; the law, its branches and its refusals are
+docs/geometry.md §6.1 to §6.3.
 """
 
 from __future__ import annotations

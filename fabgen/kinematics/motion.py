@@ -1,4 +1,7 @@
-"""The one-DOF motion of a flat-foldable quad mesh, from fold angles to vertex positions."""
+"""The one-DOF motion of a flat-foldable quad mesh, from fold angles to vertex positions.
+
+The fold law and the placement of faces: docs/geometry.md §6.1, §6.2 and §6.4.
+"""
 
 from __future__ import annotations
 
