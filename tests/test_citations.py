@@ -11,8 +11,9 @@ Scanned: ``fabgen/**/*.py``, ``docs/*.md``, ``README.md``, ``CONTRIBUTING.md`` a
 (c) ``Tachi 2011 §N`` names a section of the paper (:data:`PAPER_SECTIONS`);
 (d) the old form "seed N.N" (and "seed section N") does not appear.
 
-A ``§`` in Python that follows no source (``x.md`` or ``Tachi 2011``) is ambiguous and fails
-too. A source may list several sections: ``Tachi 2011 §4.2 and §4.3``, ``§2, §3``.
+A ``§N`` or ``section N`` in Python that follows no source (``x.md`` or ``Tachi 2011``) is
+ambiguous and fails too. A source may list several sections: ``Tachi 2011 §4.2 and §4.3``,
+``x.md §2, §3``.
 """
 
 from __future__ import annotations
@@ -44,7 +45,6 @@ _FILE_CITE = re.compile(r"([\w./-]*\w\.md)" + _GAP + r"(" + _SECTION + _MORE + r
 _PAPER_CITE = re.compile(
     r"Tachi" + _GAP + r"2011" + _GAP + r",?" + _GAP + r"(" + _SECTION + _MORE + r")"
 )
-_ANY_SECTION = re.compile(r"§\s*(\d+(?:\.\d+)*)")
 _BARE_SECTION = re.compile(r"(?<![\w.-])(?:§\s*|sections?\s+)(\d+(?:\.\d+)*)" + _MORE)
 _NUMBER = re.compile(r"\d+(?:\.\d+)*")
 _MD_PATH = re.compile(r"(?<![\w/.-])([\w./-]*\w\.md)\b")
@@ -119,8 +119,9 @@ def section_problems(path: Path, text: str) -> list[str]:
         for n in _NUMBER.findall(m.group(1)):
             if n not in PAPER_SECTIONS:
                 out.append(f"{_where(path, text, m.start())}: Tachi 2011 has no section {n}")
-    bare = _BARE_SECTION if path.suffix == ".md" else _ANY_SECTION
-    for m in bare.finditer(text):
+    for m in _SEED.finditer(text):  # rule (d) reports it
+        cited.update(range(m.start(), m.end()))
+    for m in _BARE_SECTION.finditer(text):
         if m.start() in cited:
             continue
         if path.suffix == ".md":
@@ -132,8 +133,8 @@ def section_problems(path: Path, text: str) -> list[str]:
                     )
         else:
             out.append(
-                f"{_where(path, text, m.start())}: §{m.group(1)} cites no source (write "
-                "'docs/geometry.md §N' or 'Tachi 2011 §N')"
+                f"{_where(path, text, m.start())}: '{m.group().strip()}' cites no source "
+                "(write 'docs/geometry.md §N' or 'Tachi 2011 §N')"
             )
     return out
 
@@ -148,11 +149,12 @@ def seed_problems(path: Path, text: str) -> list[str]:
 
 
 def all_problems(files: list[Path]) -> list[str]:
+    """Every problem of every file, each once (a line may mention a path twice)."""
     out = []
     for path in files:
         text = path.read_text(encoding="utf-8")
         out += path_problems(path, text) + section_problems(path, text) + seed_problems(path, text)
-    return out
+    return list(dict.fromkeys(out))
 
 
 def test_citations_point_at_what_exists():
@@ -178,6 +180,7 @@ def test_paper_sections_are_the_notes_reference_list():
         ("(Tachi 2011 §4.4)", ["Tachi 2011 has no section 4.4"]),
         ("the zig-zag (seed 4.1)", ["'seed 4.1' cites the paper"]),
         ("a bare §3", ["cites no source"]),
+        ("as in section 4", ["'section 4' cites no source"]),
         ("docs/geometry.md\n# §3.2 and Tachi 2011 §4.1", []),
         ("docs/thick_glued_panels.md §4, README.md", []),
     ],
