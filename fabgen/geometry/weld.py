@@ -4,6 +4,8 @@ Sheets glued along a line share its points; a glue pair ``(a, b)`` says vertices
 ``b`` are one point. Pairs chain (``a-b``, ``b-c`` make one point of three), so the merge is
 the connected components of the glue graph, whatever the order of the pairs. Numpy, with
 ``scipy.sparse.csgraph`` loaded when there is glue to merge.
+
+The glue wedges of docs/geometry.md §8.3 are measured on the merged vertices.
 """
 
 from __future__ import annotations
