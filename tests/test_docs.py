@@ -82,24 +82,13 @@ def test_config_reference_is_generated_from_the_models():
 README_MAX_WORDS = 1500
 README_MAX_SENTENCE_WORDS = 50
 
-#: The pages whose relative links must point at files: the README, CONTRIBUTING.md and the
-#: docs pages written for them.
+#: The pages whose relative links must point at files: the README, CONTRIBUTING.md and every
+#: page in docs/.
 LINKED_PAGES = [
     "README.md",
     "CONTRIBUTING.md",
-    "docs/checks.md",
-    "docs/config.md",
-    "docs/fabrication.md",
-    "docs/limits.md",
-    "docs/outputs.md",
-    "docs/patterns.md",
-    "docs/robustness.md",
-    "docs/use.md",
+    *sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "docs").glob("*.md")),
 ]
-
-#: Link targets that may be missing for now: docs/geometry.md is written on another branch.
-#: Remove this exemption once it is merged.
-PENDING_TARGETS = {"docs/geometry.md"}
 
 
 def prose(markdown: str) -> str:
@@ -189,8 +178,7 @@ def test_relative_links_point_at_files(name):
         linked = (page.parent / path).resolve() if path else page
         relative = linked.relative_to(ROOT).as_posix() if linked.is_relative_to(ROOT) else None
         if not linked.exists():
-            if relative not in PENDING_TARGETS:
-                broken.append(f"{target}: no such file")
+            broken.append(f"{target}: no such file")
         elif anchor and linked.suffix == ".md" and anchor not in anchors(linked):
             broken.append(f"{target}: no heading #{anchor} in {relative}")
     assert not broken, f"{name}: " + "; ".join(broken)

@@ -47,7 +47,7 @@ SECTORS = [(1.2, 0.9), (1.79, 0.99), (0.6, 1.4), (2.2, 0.5)]
 
 
 def _k(s1: float, s2: float, alike: int) -> float:
-    """GEOMETRY.md section 4, written out independently of the code under test: rays 0, 2
+    """docs/geometry.md §6.1, written out independently of the code under test: rays 0, 2
     folding alike, or rays 1, 3 (sector s1 lies between rays 0 and 1, s2 between 1 and 2)."""
     if alike == 0:
         return abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
@@ -79,7 +79,7 @@ def test_exactly_one_sign_of_the_closed_form_closes(s1, s2, alike):
 
 
 def test_ratio_matches_the_measured_example_of_the_notes():
-    # sectors 102.80 / 56.94 deg, crease 91.67 deg, rulings 22.25 deg (GEOMETRY.md section 4)
+    # sectors 102.80 / 56.94 deg, crease 91.67 deg, rulings 22.25 deg (docs/geometry.md §6.1)
     s1, s2 = np.radians([102.80, 56.94])
     rng = np.random.default_rng(0)
     v2, faces, topo, rays = _single_vertex(s1, s2, rng)

@@ -1,4 +1,4 @@
-"""Ribbon frames and V rulings against the smooth theory (GEOMETRY.md sections 2 and 3)."""
+"""Ribbon frames and V rulings against the smooth theory (docs/geometry.md §3 and §4)."""
 
 from __future__ import annotations
 
@@ -99,7 +99,7 @@ def test_rulings_reflect_at_the_crease_and_meet_fuchs_tabachnikov():
     kappa, tau = r / (r**2 + c**2), c / (r**2 + c**2)
     theory = np.degrees(np.arctan2(kappa * np.sin(alpha), tau))
     assert theory == pytest.approx(67.305, abs=1e-3)
-    expected = {80: (65.80, 68.80), 320: (66.93, 67.68)}  # GEOMETRY.md section 3
+    expected = {80: (65.80, 68.80), 320: (66.93, 67.68)}  # the helix of docs/geometry.md §4.2
     widths = []
     for n in (80, 320):
         left_prev, left_next, right_prev, right_next = _crease_pattern_ruling_angles(
@@ -152,7 +152,7 @@ def test_the_vertex_mirror_swaps_tangents_at_any_turn(turn):
 @pytest.mark.parametrize("turn", [1e-6, 1e-9])
 def test_a_nearly_straight_twisted_strip_is_developable_and_flat_foldable(turn):
     """Vertices that turn by ``turn`` rad, the turning plane twisting along the curve: every
-    crease vertex sums to 2 pi and meets Kawasaki to round-off (GEOMETRY.md section 3)."""
+    crease vertex sums to 2 pi and meets Kawasaki to round-off (docs/geometry.md §4.1)."""
     from fabgen.geometry.checks import angle_defects, kawasaki_errors
     from fabgen.geometry.mesh import topology
     from fabgen.kinematics.degree4 import vertex_stars

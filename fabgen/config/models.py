@@ -243,7 +243,7 @@ class StripPattern(_FoldedPattern):
 
 
 class ZigzagPattern(StripPattern):
-    """The strip on a zig-zag of the curve (seed 4.1): it packs flat instead of rolling up.
+    """The strip on a zig-zag of the curve (Tachi 2011 §4.1): it packs flat, not rolling up.
 
     Attributes:
         amplitude: mm: alternate vertices move this far along the curve's normal.
@@ -254,7 +254,7 @@ class ZigzagPattern(StripPattern):
 
 
 class TessellationPattern(_FoldedPattern):
-    """A Miura-like tessellation bent along the curve (seed 4.2).
+    """A Miura-like tessellation bent along the curve (Tachi 2011 §4.2).
 
     Attributes:
         strips_left: mm, one balanced width per strip on the left of the crease.
@@ -269,7 +269,7 @@ class TessellationPattern(_FoldedPattern):
 
 
 class CylinderPattern(_FoldedPattern):
-    """A transformable cylinder with parallelogram section (seed 4.3).
+    """A transformable cylinder with parallelogram section (Tachi 2011 §4.3).
 
     Attributes:
         width_a: mm, the section's side along the left rulings.
@@ -282,7 +282,7 @@ class CylinderPattern(_FoldedPattern):
 
 
 class CellularPattern(CylinderPattern):
-    """A block of ``m x k`` cylinder cells sharing walls (seed 4.3).
+    """A block of ``m x k`` cylinder cells sharing walls (Tachi 2011 §4.3).
 
     Attributes:
         cells: ``[m, k]``: cells along the left and along the right rulings.

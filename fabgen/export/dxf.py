@@ -5,7 +5,7 @@ The drawing of each sheet (:class:`~fabgen.export.sheet_drawing.SheetDrawing`, f
 :func:`write_laser_files` writes every sheet of a design, each with its SVG preview
 (:mod:`fabgen.export.sheet_svg`).
 
-Files follow GEOMETRY.md section 7: R2010 (or R12: :mod:`fabgen.export.laser_style` has the
+Files follow docs/geometry.md §1.4: R2010 (or R12: :mod:`fabgen.export.laser_style` has the
 layers and colours), millimetres (``$INSUNITS`` 4, ``$MEASUREMENT`` 1), closed LWPOLYLINE
 (R12: POLYLINE) for every contour, LINE for every score or dash, explicit colours on every
 entity, no SPLINE, no segment twice. Output depends only on the inputs.

@@ -1,4 +1,7 @@
-"""Numerical degrees of freedom of a panel-hinge mesh: the nullity of its constraint Jacobian."""
+"""Numerical degrees of freedom of a panel-hinge mesh: the nullity of its constraint Jacobian.
+
+The count and its gap are docs/geometry.md §10.3.
+"""
 
 from __future__ import annotations
 

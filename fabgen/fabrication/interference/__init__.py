@@ -31,7 +31,7 @@ state once, with the solids of :func:`prepare` built once.
 
 Neighbours across a hinge (faces sharing an edge) are not tested by volume: their panels
 meet along the hinge line by construction. They follow the hinge rule of tapered panels
-(Tachi 2011; GEOMETRY.md section 6), which is exact for convex panels: in the plane across
+(docs/geometry.md §9.1), which is exact for convex panels: in the plane across
 the hinge each panel lies in a wedge, and the two wedges are disjoint exactly while
 
 * the crease is a mountain (the backs close) and ``|rho_e| <= trim_angle[e] + 1e-9``, or
