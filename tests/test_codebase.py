@@ -136,6 +136,32 @@ def test_no_import_cycles():
     assert not found, "import cycles:\n" + "\n".join(said)
 
 
+#: What each layer may import besides itself (CONTRIBUTING.md, "Layers"): the numpy layers
+#: nothing above them; ``fabgen`` is the package's ``__version__``.
+LAYER_IMPORTS = {
+    "geometry": {"errors"},
+    "kinematics": {"errors", "geometry"},
+    "fabrication": {"errors", "geometry", "kinematics", "palette"},
+    "export": {"fabgen", "errors", "geometry", "kinematics", "fabrication", "palette", "atomic"},
+    "config": {"fabgen", "errors", "figures", "sweep"},
+}
+
+
+def _layer(module: str) -> str:
+    return module.split(".")[1] if "." in module else module
+
+
+def test_layers_import_only_what_lies_below():
+    wrong = [
+        f"{m} imports {t}"
+        for m, targets in sorted(import_graph().items())
+        if (layer := _layer(m)) in LAYER_IMPORTS
+        for t in sorted(targets)
+        if _layer(t) != layer and _layer(t) not in LAYER_IMPORTS[layer]
+    ]
+    assert not wrong, "imports across the layers:\n" + "\n".join(wrong)
+
+
 def test_no_library_module_over_the_limit():
     long = {
         str(p.relative_to(ROOT)): n
