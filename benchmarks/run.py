@@ -433,7 +433,8 @@ def compare_step(ctx: dict[str, Any], out: Path) -> dict[str, Any]:
 
     from fabgen.export.step import step_assembly_files, write_step
     from fabgen.fabrication.panels import face_transforms, place_panels
-    from fabgen.fabrication.solids import panel_compound, panel_names, sheet_colors
+    from fabgen.fabrication.solids import panel_compound, panel_names
+    from fabgen.palette import sheet_colors
 
     plan, panels = ctx["plan"], ctx["panels"]
     cp = plan.cp

@@ -291,7 +291,8 @@ def _sweep_motion(plan: Plan, panels, angles: np.ndarray):
 def _write_solids(plan: Plan, stage: Path, formats: set[str], panels, progress) -> None:
     """``<name>.step``/``_flat.step`` and ``<name>_flat.stl``/``_folded.stl``."""
     from fabgen.fabrication.panels import face_transforms, place_panels
-    from fabgen.fabrication.solids import panel_names, sheet_colors
+    from fabgen.fabrication.solids import panel_names
+    from fabgen.palette import sheet_colors
 
     cp, name, fab = plan.cp, plan.loaded.name, plan.loaded.config.fabrication
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])

@@ -20,7 +20,7 @@ from readers import node_with
 from scipy.spatial.transform import Rotation
 
 from fabgen.cli import main
-from fabgen.fabrication.solids import PALETTE
+from fabgen.palette import PALETTE
 
 ROOT = Path(__file__).resolve().parents[1]
 JS_DIR = ROOT / "tests" / "js"

@@ -9,23 +9,13 @@ import pytest
 from PIL import Image
 
 from fabgen.config import load_config
-from fabgen.export import pictures
-from fabgen.export.pictures import (
-    AMBIENT,
-    BACKGROUND,
-    LIGHT,
-    View,
-    back_tint,
-    carrier_faces,
-    carry_curve,
-    curve_in_states,
-    fit_view,
-    motion_gif,
-    motion_strip_png,
-    render_state,
-    sheet_colors,
-)
+from fabgen.export import render
+from fabgen.export.camera import View, fit_view
+from fabgen.export.carried_curve import carrier_faces, carry_curve, curve_in_states
+from fabgen.export.pictures import motion_gif, motion_strip_png
+from fabgen.export.render import AMBIENT, LIGHT, render_state
 from fabgen.geometry.mesh import Motion
+from fabgen.palette import BACKGROUND, back_tint, sheet_colors_rgb8
 from fabgen.pipeline import build
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -141,14 +131,18 @@ def test_render_of_a_thousand_quads_covers_the_view():
     )
     view = fit_view(verts, faces, (200, 200))
     img = render_state(
-        verts, faces, size=(200, 200), view=view, face_colors=sheet_colors(np.arange(len(faces)))
+        verts,
+        faces,
+        size=(200, 200),
+        view=view,
+        face_colors=sheet_colors_rgb8(np.arange(len(faces))),
     )
     assert 0.4 < covered(img).mean() < 0.95
 
 
 def brute_zbuffer(screen: np.ndarray, tri: np.ndarray, width: int, height: int):
     """Every pixel against every triangle: depth, winner (nearest, then lowest id), edge."""
-    coef, ok = pictures._edge_functions(screen, tri)
+    coef, ok = render._edge_functions(screen, tri)
     py, px = np.divmod(np.arange(width * height), width)
     cx, cy = px + 0.5, py + 0.5
     val = [
@@ -167,7 +161,7 @@ def brute_zbuffer(screen: np.ndarray, tri: np.ndarray, width: int, height: int):
 
 @pytest.mark.parametrize("chunk", [64, 1 << 18])
 def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, monkeypatch):
-    monkeypatch.setattr(pictures, "_CHUNK", chunk)  # small: the z-buffer across chunks
+    monkeypatch.setattr(render, "_CHUNK", chunk)  # small: the z-buffer across chunks
     rng = np.random.default_rng(7)
     width, height = 61, 47
     screen = np.column_stack(
@@ -179,7 +173,7 @@ def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, monkeypatc
     tri[5] = tri[6] = tri[7] = [10, 11, 12]  # the same triangle three times: lowest id wins
     tri[8] = [1, 1, 2]  # degenerate
     tri[9] = [20, 3, 4]
-    depth, winner, edge = pictures._rasterize(screen, tri, width, height)
+    depth, winner, edge = render._rasterize(screen, tri, width, height)
     ref = brute_zbuffer(screen, tri, width, height)
     np.testing.assert_array_equal(depth, ref[0])
     np.testing.assert_array_equal(winner, ref[1])
@@ -192,7 +186,7 @@ def test_downsample_is_the_rounded_block_mean(ss):
     image = np.random.default_rng(3).integers(0, 256, (4 * ss, 5 * ss, 3), dtype=np.uint8)
     blocks = image.reshape(4, ss, 5, ss, 3).astype(int)
     mean = np.floor(blocks.mean(axis=(1, 3)) + 0.5)
-    np.testing.assert_array_equal(pictures._downsample(image, ss), mean.astype(np.uint8))
+    np.testing.assert_array_equal(render._downsample(image, ss), mean.astype(np.uint8))
 
 
 # --- the carried curve -------------------------------------------------------------------
@@ -254,7 +248,7 @@ def test_carried_curve_moves_with_its_panel():
 def test_states_differ_and_are_not_blank(plan, motion):
     size = (160, 160)
     view = fit_view(motion.vertices, plan.cp.faces, size, reference=plan.cp.vertices_3d)
-    colors = sheet_colors(plan.cp.face_sheet)
+    colors = sheet_colors_rgb8(plan.cp.face_sheet)
     flat, folded = (
         render_state(motion.vertices[i], plan.cp.faces, size=size, view=view, face_colors=colors)
         for i in (0, -1)
@@ -268,7 +262,7 @@ def test_red_curve_drawn_only_when_given(plan, motion):
     size = (160, 160)
     carried = curve_in_states(plan.cp, motion, plan.points)
     view = fit_view(motion.vertices, plan.cp.faces, size, reference=plan.cp.vertices_3d)
-    colors = sheet_colors(plan.cp.face_sheet)
+    colors = sheet_colors_rgb8(plan.cp.face_sheet)
     for s in (0, len(motion.vertices) // 2):
         kw = dict(size=size, view=view, face_colors=colors)
         with_curve = render_state(motion.vertices[s], plan.cp.faces, curve=carried[s], **kw)

@@ -44,16 +44,15 @@ from fabgen.fabrication.panels import (
     trim_cap,
 )
 from fabgen.fabrication.solids import (
-    PALETTE,
     FlexureStrips,
     flexure_strips,
     panel_compound,
     panel_names,
     panel_solid,
-    sheet_colors,
 )
 from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.kinematics.assembly import fold_angles, structure_coefficients
+from fabgen.palette import PALETTE, sheet_colors
 from fabgen.pipeline import build
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -27,7 +27,7 @@ import yaml
 from fabgen.cli import main
 from fabgen.config import load_config
 from fabgen.fabrication.panels import HEX_TRIANGLES, face_transforms, place_panels
-from fabgen.fabrication.solids import PALETTE
+from fabgen.palette import PALETTE
 from fabgen.pipeline import build, fabrication_plan
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,8 +10,8 @@ interpolation). Without the animation (a still viewer) the nodes stand in the de
 
 glTF's conventions: metres (every coordinate is mm / 1000) and +y up, so the panels hang
 under a root node ``fabgen`` that turns the input's +z to +y (a quarter turn about x).
-Colours: one material per sheet (:data:`fabgen.fabrication.solids.PALETTE`, the STEP and 3MF
-colours, converted from sRGB to glTF's linear ``baseColorFactor``). Mountain and valley
+Colours: one material per sheet (:data:`fabgen.palette.PALETTE`, the colours of every
+output, converted from sRGB to glTF's linear ``baseColorFactor``). Mountain and valley
 creases are line primitives (red and blue materials, emissive so that they show without
 normals) along the crease, each in the mesh of its left face: both faces of a crease move
 it alike, since it is their hinge axis.

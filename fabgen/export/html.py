@@ -19,9 +19,20 @@ from urllib.parse import quote
 
 import numpy as np
 
+from fabgen.export.camera import view_rotation
+from fabgen.export.carried_curve import carry_curve
 from fabgen.export.html_plot import clearance_svg
 from fabgen.export.html_style import CSS
-from fabgen.export.pictures import SHEET_PALETTE, carry_curve, view_rotation
+from fabgen.palette import (
+    BACK_MIX,
+    BACK_SHARE,
+    BACKGROUND,
+    COLLISION_COLOR,
+    CURVE_COLOR,
+    PALETTE_RGB8,
+    back_tint,
+    css_hex,
+)
 
 __all__ = ["CHECKS", "report_html", "viewer_data"]
 
@@ -89,6 +100,7 @@ def viewer_data(
         "interference": _interference(report.get("interference")),
         "creases": _creases(doc),
         "panels": None if panels is None else _panels(doc, panels),
+        "palette": _palette(),
     }
 
 
@@ -320,18 +332,19 @@ def _viewer_section(data: dict[str, Any]) -> str:
     palette = "".join(
         f'<span class="fg-key"><i style="background:{_sheet_css(s, False)}"></i>'
         f'<i style="background:{_sheet_css(s, True)}"></i>sheet {s + 1}</span>'
-        for s in range(min(data["sheetCount"], len(_PALETTE)))
+        for s in range(min(data["sheetCount"], len(PALETTE_RGB8)))
     )
     more = (
         '<span class="fg-note">(colours repeat)</span>'
-        if data["sheetCount"] > len(_PALETTE)
+        if data["sheetCount"] > len(PALETTE_RGB8)
         else ""
     )
     extras = (
         '<span class="fg-key"><i class="fg-line"></i>input curve</span>' if data["curve"] else ""
     )
     if data["interference"]:
-        extras += '<span class="fg-key"><i style="background:#e040c8"></i>colliding panels</span>'
+        hit = css_hex(COLLISION_COLOR)
+        extras += f'<span class="fg-key"><i style="background:{hit}"></i>colliding panels</span>'
     lo, hi = data["angles"][0], data["angles"][-1]
     return f"""<section class="fg-card fg-viewer">
 <h2>Folding motion</h2>
@@ -519,16 +532,20 @@ def _files_section(files: list[str], config_text: str) -> str:
 # ---------------------------------------------------------------------------------------------
 # look
 
-#: Front colour of each sheet (cycled): the PNG pictures' palette; the back is mixed with paper.
-_PALETTE = SHEET_PALETTE
-_BACK_MIX, _BACK_SHARE = (255, 238, 205), 0.55
-
 
 def _sheet_css(sheet: int, back: bool) -> str:
-    c = _PALETTE[sheet % len(_PALETTE)]
-    if back:
-        c = tuple(
-            round(a * (1 - _BACK_SHARE) + b * _BACK_SHARE)
-            for a, b in zip(c, _BACK_MIX, strict=True)
-        )
-    return "#" + "".join(f"{v:02x}" for v in c)
+    """CSS colour of a sheet's front or back (the palette cycled)."""
+    c = PALETTE_RGB8[sheet % len(PALETTE_RGB8)]
+    return css_hex(back_tint(c) if back else c)
+
+
+def _palette() -> dict[str, Any]:
+    """The colours the viewer draws with (8-bit sRGB), from :mod:`fabgen.palette`."""
+    return {
+        "sheets": [list(c) for c in PALETTE_RGB8],
+        "backMix": list(BACK_MIX),
+        "backShare": BACK_SHARE,
+        "curve": list(CURVE_COLOR),
+        "collision": list(COLLISION_COLOR),
+        "background": list(BACKGROUND),
+    }

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from fabgen.palette import BACKGROUND, CURVE_COLOR, css_hex
+
 __all__ = ["CSS"]
 
-CSS = """
+# $stage: the 3D view's background, $curve: the input curve's key (the palette's colours)
+_CSS = """
 :root{--ink:#1f2328;--muted:#6a717b;--line:#e2e2dc;--bg:#f4f4f0;--card:#fff}
 *{box-sizing:border-box}
 body{margin:0;padding:24px 28px 40px;background:var(--bg);color:var(--ink);
@@ -31,7 +34,7 @@ gap:8px 24px}
 .fg-val{white-space:nowrap}
 .fg-card{background:var(--card);border:1px solid var(--line);border-radius:12px;padding:16px 18px;
 box-shadow:0 1px 2px rgba(0,0,0,.04);min-width:0}
-.fg-stage{position:relative;border-radius:8px;overflow:hidden;background:#f7f7f4;
+.fg-stage{position:relative;border-radius:8px;overflow:hidden;background:$stage;
 border:1px solid var(--line)}
 #fg-canvas{display:block;width:100%;height:min(62vh,560px);min-height:320px;cursor:grab;
 touch-action:none}
@@ -70,7 +73,7 @@ transparent;border-top-color:#1f2328}
 .fg-key{display:inline-flex;align-items:center;gap:3px}
 .fg-key i{display:inline-block;width:14px;height:14px;border-radius:3px;border:1px solid
 rgba(0,0,0,.15)}
-.fg-key i.fg-line{height:3px;width:20px;border:0;background:#d7191c;border-radius:2px}
+.fg-key i.fg-line{height:3px;width:20px;border:0;background:$curve;border-radius:2px}
 .fg-note{color:var(--muted)}
 .fg-cp-svg{background:#fff;border:1px solid var(--line);border-radius:8px;padding:8px;
 display:flex;justify-content:center}
@@ -97,3 +100,4 @@ font-size:13px}
 .fg-key i.fg-mtn{height:3px;width:20px;border:0;background:#d62728}
 .fg-key i.fg-vly{height:3px;width:20px;border:0;background:#1f77b4}
 """
+CSS = _CSS.replace("$stage", css_hex(BACKGROUND)).replace("$curve", css_hex(CURVE_COLOR))

@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fabgen.palette import FLEXURE_COLOR
+
 if TYPE_CHECKING:  # pragma: no cover
     import build123d
     from OCP.TDF import TDF_Label
@@ -242,14 +244,15 @@ def step_assembly_files(
             (``place_panels(...)[0]``).
         flat: ``(f, 8, 3) float, mm``: panels in the crease pattern (``PanelSolids.vertices``).
         names: ``f`` part names, e.g. ``panel_names(range(f))``.
-        colors: ``(f, 3)`` RGB in ``[0, 1]`` (e.g. ``sheet_colors(cp.face_sheet)``), or None.
+        colors: ``(f, 3)`` RGB in ``[0, 1]`` (e.g.
+            ``fabgen.palette.sheet_colors(cp.face_sheet)``), or None.
         strips: for ``hinge: flexure``, the strips, added to the flat file as parts
             ``flexure_<edge id>`` (they overlap the panels' front layer: one printed body).
 
     Returns:
         The two paths, designed first.
     """
-    from fabgen.fabrication.solids import FLEXURE_COLOR, panel_compound
+    from fabgen.fabrication.solids import panel_compound
 
     directory = Path(directory)
     out = [directory / f"{name}.step", directory / f"{name}_flat.step"]

@@ -11,12 +11,6 @@
 (function () {
   "use strict";
 
-  const PALETTE = [[72, 132, 196], [92, 168, 112], [226, 168, 60], [150, 112, 190],
-    [60, 160, 170], [140, 140, 140]];
-  const BACK_MIX = [255, 238, 205], BACK_SHARE = 0.55;
-  const HIT = [224, 64, 200];           // colliding panels
-  const CURVE = "rgb(215,25,28)";
-  const BACKGROUND = "#f7f7f4";
   const AMBIENT = 0.45;
   const LIGHT = normalize([-0.35, 0.55, 0.76]); // camera space: x right, y up, z to the viewer
   const SNAP_DEG = 0.15;                 // slider values this close to a stored state snap to it
@@ -28,6 +22,12 @@
     [3, 7, 4, 0]];
 
   const data = JSON.parse(document.getElementById("fabgen-data").textContent);
+  // the colours: fabgen/palette.py, as html.py puts them in the data
+  const PALETTE = data.palette.sheets;
+  const BACK_MIX = data.palette.backMix, BACK_SHARE = data.palette.backShare;
+  const HIT = data.palette.collision;   // colliding panels
+  const CURVE = `rgb(${data.palette.curve.join(",")})`;
+  const BACKGROUND = `rgb(${data.palette.background.join(",")})`;
   const $ = (id) => document.getElementById(id);
   const canvas = $("fg-canvas"), ctx = canvas.getContext("2d");
   const slider = $("fg-slider"), readout = $("fg-readout"), playBtn = $("fg-play");

@@ -31,13 +31,13 @@ import numpy as np
 
 from fabgen.fabrication.panels import HEX_TRIANGLES, PanelSolids
 from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.palette import PALETTE  # public here too: pipeline's 3MF and glTF stages read it
 
 if TYPE_CHECKING:  # pragma: no cover
     import build123d
     from OCP.TopoDS import TopoDS_Solid
 
 __all__ = [
-    "FLEXURE_COLOR",
     "HEX_QUADS",
     "MERGE_TOLERANCE",
     "MIN_LENGTH",
@@ -50,7 +50,6 @@ __all__ = [
     "panel_compound",
     "panel_names",
     "panel_solid",
-    "sheet_colors",
 ]
 
 #: The 6 faces of a hexahedron as quads of its corner ids, counter-clockwise seen from
@@ -58,21 +57,6 @@ __all__ = [
 HEX_QUADS = np.array(
     [[0, 1, 2, 3], [4, 7, 6, 5], [0, 4, 5, 1], [1, 5, 6, 2], [2, 6, 7, 3], [3, 7, 4, 0]]
 )
-
-#: Panel colours by sheet (RGB in ``[0, 1]``), cycled when there are more sheets.
-PALETTE = np.array(
-    [
-        [0.90, 0.62, 0.25],  # amber
-        [0.30, 0.55, 0.80],  # blue
-        [0.45, 0.70, 0.35],  # green
-        [0.80, 0.35, 0.40],  # red
-        [0.60, 0.45, 0.75],  # violet
-        [0.35, 0.70, 0.70],  # teal
-    ]
-)
-
-#: Colour of flexure strips (RGB in ``[0, 1]``).
-FLEXURE_COLOR = np.array([0.25, 0.25, 0.25])
 
 #: Corners closer than this are one vertex of the B-rep (mm). A panel whose back tapers to a
 #: knife edge (the trim cap found by bisection) has corners ~1e-11 mm apart.
@@ -89,11 +73,6 @@ MIN_OVERLAP = 0.25
 def panel_names(face_ids: Sequence[int] | np.ndarray) -> list[str]:
     """Solid names ``panel_<id>`` for FOLD face ids."""
     return [f"panel_{int(i)}" for i in face_ids]
-
-
-def sheet_colors(face_sheet: np.ndarray) -> np.ndarray:
-    """``(f, 3) float`` RGB in ``[0, 1]``: the :data:`PALETTE` colour of each face's sheet."""
-    return PALETTE[np.asarray(face_sheet, dtype=int) % len(PALETTE)]
 
 
 def hex_volumes(vertices: np.ndarray) -> np.ndarray:
@@ -242,8 +221,8 @@ def panel_compound(
     Args:
         panels_vertices: ``(f, 8, 3) float, mm``: panels (or flexure strips) in any state.
         names: ``f`` child labels, e.g. :func:`panel_names` of the FOLD face ids.
-        colors: ``(f, 3)`` or ``(f, 4) float`` RGB(A) in ``[0, 1]`` (e.g. :func:`sheet_colors`),
-            or None for no colour.
+        colors: ``(f, 3)`` or ``(f, 4) float`` RGB(A) in ``[0, 1]`` (e.g.
+            :func:`fabgen.palette.sheet_colors`), or None for no colour.
         label: the compound's own label (the STEP file's product name).
 
     Returns:

@@ -1,0 +1,132 @@
+"""The camera of the fold pictures and the report's view: an orthographic view fitted to a motion.
+
+:func:`view_rotation` turns a cloud of points so that it is seen face on and from above;
+:func:`fit_view` makes one :class:`View` for a whole motion (every state in frame at one
+scale), so that every frame of a picture has the same direction, centre and scale.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fabgen.geometry.mesh import face_normals
+
+__all__ = ["View", "fit_view", "view_rotation"]
+
+
+@dataclass(frozen=True)
+class View:
+    """An orthographic camera.
+
+    Attributes:
+        rotation: ``(3, 3) float``: rows are the image right, image up and towards-the-viewer
+            directions, in world coordinates (orthonormal, right-handed).
+        center: ``(3,) float, mm``: the world point drawn at the centre of the image.
+        scale: image pixels per mm.
+    """
+
+    rotation: np.ndarray
+    center: np.ndarray
+    scale: float
+
+    def project(self, points: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+        """Image coordinates of world points.
+
+        Args:
+            points: ``(..., 3) float, mm``.
+            size: ``(width, height)`` of the image, px.
+
+        Returns:
+            ``(..., 3) float``: pixel ``x`` (right), pixel ``y`` (down), both continuous with
+            pixel ``(i, j)`` covering ``[j, j+1) x [i, i+1)``, and depth in mm (smaller is
+            nearer the viewer).
+        """
+        cam = (np.asarray(points, dtype=float) - self.center) @ self.rotation.T
+        w, h = size
+        return np.stack(
+            [w / 2 + self.scale * cam[..., 0], h / 2 - self.scale * cam[..., 1], -cam[..., 2]],
+            axis=-1,
+        )
+
+
+def _principal_axes(points: np.ndarray) -> np.ndarray:
+    """Rows: principal axes of ``(m, 3)`` points, largest spread first."""
+    centred = points - points.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    return vt
+
+
+def view_rotation(points: np.ndarray, front: np.ndarray, tilt_deg: float) -> np.ndarray:
+    """Camera axes (rows: right, up, towards the viewer) for a cloud of points.
+
+    Looks along the smallest principal axis of ``points`` ``(m, 3)``, from the side that
+    ``front`` (a normal) points to, with the largest axis across and its sign fixed by the
+    world axis it is closest to, then tilted by ``tilt_deg`` for a view from above.
+    """
+    axes = _principal_axes(points)
+    right, toward = axes[0], axes[2]
+    if front @ toward < 0:
+        toward = -toward
+    k = int(np.argmax(np.abs(right)))
+    if right[k] < 0:
+        right = -right
+    up = np.cross(toward, right)
+    t = np.radians(tilt_deg)
+    toward, up = np.cos(t) * toward + np.sin(t) * up, np.cos(t) * up - np.sin(t) * toward
+    return np.stack([right, up, toward])
+
+
+def fit_view(
+    states: np.ndarray,
+    faces: np.ndarray,
+    size: tuple[int, int],
+    *,
+    reference: np.ndarray | None = None,
+    extra: np.ndarray | None = None,
+    tilt_deg: float = 25.0,
+    margin: float = 0.06,
+) -> View:
+    """One camera for a whole motion: every state in view at the same scale.
+
+    The camera looks along the smallest principal axis of all the states' vertices, turned so
+    that the reference state shows its front (the side the faces' counter-clockwise normals
+    point to), with the largest principal axis across the image, and then tilted by
+    ``tilt_deg`` about the image horizontal for a three-quarter view from above. It is
+    centred on, and scaled to fit, the union of all states (and ``extra`` points) with
+    ``margin`` (a share of the image size) left on each side.
+
+    Args:
+        states: ``(s, n, 3) float, mm``: vertex positions of each state (or ``(n, 3)``).
+        faces: ``(f, 4) int``: quads, counter-clockwise on their front side.
+        size: ``(width, height)`` of the image the view is for, px.
+        reference: ``(n, 3) float, mm``: the state the direction is chosen from (the
+            designed state); the first state if not given.
+        extra: ``(..., 3) float, mm``: more points to keep in the frame (the curve).
+        tilt_deg: tilt of the view towards the image up direction, degrees.
+        margin: free border on each side, as a share of the width and of the height.
+
+    Returns:
+        The view.
+    """
+    states = np.asarray(states, dtype=float).reshape(-1, np.shape(states)[-2], 3)
+    ref = states[0] if reference is None else np.asarray(reference, dtype=float)
+    pts = states.reshape(-1, 3)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    normals = face_normals(ref, faces)
+    v = ref[faces]
+    area = 0.5 * np.linalg.norm(
+        np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 1]), axis=-1, keepdims=True
+    )
+    rotation = view_rotation(pts, np.nansum(normals * area, axis=0), tilt_deg)
+    if extra is not None:
+        more = np.asarray(extra, dtype=float).reshape(-1, 3)
+        pts = np.concatenate([pts, more[np.isfinite(more).all(axis=1)]])
+    cam = pts @ rotation.T
+    lo, hi = cam.min(axis=0), cam.max(axis=0)
+    mid = (lo + hi) / 2
+    extent = np.maximum(hi - lo, 1e-9)
+    w, h = size
+    scale = min(w * (1 - 2 * margin) / extent[0], h * (1 - 2 * margin) / extent[1])
+    return View(rotation=rotation, center=mid @ rotation, scale=float(scale))
