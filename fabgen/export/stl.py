@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fabgen.fabrication.layout.spread import spread_apart
 from fabgen.fabrication.panels import HEX_TRIANGLES
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -244,8 +245,6 @@ def stl_files(
     flat = np.asarray(flat, dtype=float)
     has_strips = strips is not None and len(strips) > 0
     if not has_strips and print_gap > 0:
-        from fabgen.fabrication.layout import spread_apart
-
         # the footprint is the widest section of a panel: its front (the back is inset);
         # a thousandth more, so that the gap survives the float32 corners of the file
         shift = spread_apart(flat[:, :4, :2], print_gap * (1 + 1e-3))

@@ -3,8 +3,8 @@
 A 3MF file (3MF core specification 1.3) is a zip of three parts: ``[Content_Types].xml``,
 ``_rels/.rels`` and ``3D/3dmodel.model``, an XML model whose ``unit="millimeter"`` makes the
 coordinates mm. Each object is a mesh (vertices, triangles) with a name and a base material
-of a ``<basematerials>`` group, one material per sheet in :data:`fabgen.fabrication.solids.
-PALETTE` (the colours of the STEP files); every object is one ``<item>`` of the build.
+of a ``<basematerials>`` group, one material per sheet in :data:`fabgen.palette.PALETTE`
+(the colours of every output); every object is one ``<item>`` of the build.
 
 A 3MF file has one build, and a slicer puts every object of it on its plate: PrusaSlicer
 (2.5, ``--ensure-on-bed`` on by default) moves each object to the bed on its own, so the
@@ -43,6 +43,7 @@ from fabgen.export.stl import (
     manifold_arrays,
     print_pose,
 )
+from fabgen.fabrication.layout.spread import spread_apart
 
 __all__ = [
     "CONTENT_TYPES",
@@ -199,8 +200,6 @@ def threemf_files(
         plate = _flexure_bodies(flat, np.asarray(strips, float), np.asarray(strip_faces), sheet)
     else:
         if print_gap > 0:  # the layout of <name>_flat.stl (stl_files)
-            from fabgen.fabrication.layout import spread_apart
-
             shift = spread_apart(flat[:, :4, :2], print_gap * (1 + 1e-3))
             flat = flat + np.concatenate([shift, np.zeros((len(flat), 1))], axis=1)[:, None]
         plate = _panel_meshes(print_pose(flat), names, sheet)
