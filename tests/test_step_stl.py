@@ -122,7 +122,8 @@ def test_panel_solids_are_exact(case: Case) -> None:
         vol = np.array([s.volume for s in solids])
         np.testing.assert_allclose(vol, volumes(vertices), rtol=1e-9)
         for s, sheet in zip(solids, case.cp.face_sheet, strict=True):
-            np.testing.assert_allclose(tuple(s.color)[:3], PALETTE[sheet % len(PALETTE)])
+            want = PALETTE[sheet % len(PALETTE)]  # the kernel keeps a colour in float32
+            np.testing.assert_allclose(tuple(s.color)[:3], want, atol=1e-6)
 
 
 def test_knife_edge_panel_is_a_valid_wedge() -> None:

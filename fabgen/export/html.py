@@ -64,7 +64,8 @@ def viewer_data(
     vertex), so it coincides with the input curve in the designed state. ``creases`` are the
     mountain (-1) and valley (+1) edges; ``panels`` (the thick panels as made, ``(f, 8, 3)``
     mm in crease-pattern coordinates) go in with the crease pattern, which the viewer moves
-    them with: each panel by the rigid motion of its face.
+    them with: each panel by the rigid motion of its face. ``palette`` holds the colours the
+    viewer draws with (:mod:`fabgen.palette`, 8-bit sRGB).
     """
     frames = doc["file_frames"]
     faces = [[int(i) for i in f] for f in doc["faces_vertices"]]
