@@ -320,8 +320,8 @@ def _write_solids(plan: Plan, stage: Path, formats: set[str], panels, progress) 
             )
     if "3mf" in formats:
         from fabgen.export.threemf import threemf_files
-        from fabgen.fabrication.solids import PALETTE
         from fabgen.geometry.mesh import topology
+        from fabgen.palette import PALETTE
 
         strip_faces = None
         if strips is not None:  # the two panels each strip joins
@@ -345,8 +345,9 @@ def _write_motion_glb(plan: Plan, stage: Path, panels) -> None:
     """``<name>_motion.glb``: the panels as made, moved rigidly through the motion's states."""
     from fabgen.export.gltf import write_motion_glb
     from fabgen.fabrication.panels import face_transforms
-    from fabgen.fabrication.solids import PALETTE, panel_names
+    from fabgen.fabrication.solids import panel_names
     from fabgen.geometry.mesh import topology
+    from fabgen.palette import PALETTE
 
     cp = plan.cp
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, plan.folded.motion.vertices)
@@ -422,7 +423,8 @@ def _write_pictures(plan: Plan, stage: Path, formats: set[str], progress: Progre
     """``<name>_motion.png`` (a strip of states) and ``<name>_motion.gif`` (the fold)."""
     if not formats & {"png", "gif"}:
         return
-    from fabgen.export.pictures import curve_in_states, motion_gif, motion_strip_png
+    from fabgen.export.carried_curve import curve_in_states
+    from fabgen.export.pictures import motion_gif, motion_strip_png
 
     name, motion = plan.loaded.name, _with_magnitudes(plan.folded)
     carried = curve_in_states(plan.cp, motion, plan.dense)  # once for both pictures

@@ -31,7 +31,6 @@ import numpy as np
 
 from fabgen.fabrication.panels import HEX_TRIANGLES, PanelSolids
 from fabgen.geometry.mesh import CreasePattern, topology
-from fabgen.palette import PALETTE  # public here too: pipeline's 3MF and glTF stages read it
 
 if TYPE_CHECKING:  # pragma: no cover
     import build123d
@@ -43,7 +42,6 @@ __all__ = [
     "MIN_LENGTH",
     "MIN_OVERLAP",
     "PLANAR_TOLERANCE",
-    "PALETTE",
     "FlexureStrips",
     "flexure_strips",
     "hex_volumes",

@@ -7,9 +7,10 @@ inside a margin and apart by a spacing, both measured from the kerf-compensated 
 
 Two designs are refused with a :class:`LayoutError` that says what would work: a piece
 larger than the sheet, and a piece whose development overlaps itself in the plane (a long or
-tightly wound curve develops into a spiral whose turns lie on top of each other, GEOMETRY.md
-section 5). For the second, the number of pieces it needs is found by a greedy split along
-the rulings (the quad columns across the curve); the split itself is not made.
+tightly wound curve develops into a spiral whose turns lie on top of each other,
+docs/geometry.md §5.3). For the second, the number of pieces it needs is found by a
+greedy split along the rulings (the quad columns across the curve); the split itself is
+not made.
 
 Numpy and shapely only; the writers read :class:`SheetLayout`.
 """
