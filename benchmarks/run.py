@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from baseline import BASELINE_PANELS, GROWTH_LIMIT, bare_build123d, target_lines
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -67,7 +68,7 @@ STAGES = [
 ]
 MOTION_STATES = 48
 STEP_LIMIT = 10_000  # STEP is skipped from this many panels on (as the issue says)
-TARGET_EXPONENT = math.log(4.5) / math.log(4.0)  # "4x panels -> at most 4.5x time"
+TARGET_EXPONENT = GROWTH_LIMIT  # issue 19: no stage faster than n^1.05
 
 
 # --------------------------------------------------------------------------- the design
@@ -641,7 +642,13 @@ def child(
             "n_booleans": int(ctx["sweep"].n_booleans.sum()),
             "sweep_parts_s": ctx["sweep"].timings_s,
             "profiles": profiles,
+            # ru_maxrss after the first run's last stage: that run's peak, imports included
+            "peak_rss": max(rss.values()) if rss else None,
         }
+        if d["panels"] == BASELINE_PANELS and not quick:
+            cp = ctx["plan"].cp
+            quads = cp.vertices_2d[cp.faces]
+            out["baseline"] = bare_build123d(quads, d["thickness"], tmp / "baseline")
         if e2e:
             out["make_s"] = time_make(config, tmp / "make", skip_step)
         if compare:
@@ -1115,7 +1122,8 @@ def main(argv: list[str] | None = None) -> int:
         f"- `{k}`: {what}" for k, what in STAGES
     ]
     body = legend + [""] + tables(results)
-    ratios = ratio_lines(results)
+    ratios = ["Targets (issue 19; `benchmarks/baseline.py`):", "", *target_lines(results), ""]
+    ratios += ratio_lines(results)
     if not args.quick:  # the pre-flight, after the stages (one process at a time)
         ratios += check_lines(time_check(runs=args.runs))
     text = "\n".join(["", *body, "", "Ratios (same run, same panels and states):", "", *ratios,
