@@ -1074,6 +1074,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--fix", type=int, default=0, help="only the fabgen fix benchmark, on this many designs"
     )
+    ap.add_argument(
+        "--large",
+        action="store_true",
+        help="10,000 and 100,000 panels, one run each, no STEP ratios or tracemalloc; "
+        "written to its own section of --out",
+    )
     ap.add_argument("--child", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--child-make", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--child-runs", type=int, default=1, help=argparse.SUPPRESS)
@@ -1101,6 +1107,9 @@ def main(argv: list[str] | None = None) -> int:
 
     sizes = [100] if args.quick else [int(s) for s in args.sizes.split(",") if s.strip()]
     runs = 1 if args.quick else args.runs
+    if args.large:
+        sizes, runs = list(LARGE_SIZES), 1
+        args.no_memory, args.no_make, args.compare_max = True, True, 0
     info = machine()
     print(f"fabgen benchmark on {info['cpu']}, {info['cores']} cores, load {info['load']}")
     results = []
@@ -1118,6 +1127,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  done in {time.perf_counter() - start:.0f} s", flush=True)
     info["load_after"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
 
+    if args.large:
+        return _large_section(args, results)
     legend = ["Stages (in the order `fabgen make` runs them):", ""] + [
         f"- `{k}`: {what}" for k, what in STAGES
     ]
@@ -1136,6 +1147,23 @@ def main(argv: list[str] | None = None) -> int:
     if args.out:
         write_markdown(args.out, info, results, text)
         print(f"wrote {args.out}")
+    return 0
+
+
+#: Sizes of ``--large``, and the markers of its section in the benchmark doc.
+LARGE_SIZES = (10_000, 100_000)
+LARGE_START, LARGE_END = "<!-- large benchmark: start -->", "<!-- large benchmark: end -->"
+
+
+def _large_section(args: argparse.Namespace, results: list[dict[str, Any]]) -> int:
+    """Print, and with ``--out`` write, the ``--large`` tables (times and max RSS by stage)."""
+    lines = ["", *tables(results), "", "Designs and details:", "", *notes(results)]
+    print("\n".join(lines))
+    if args.out:
+        command = f"python benchmarks/run.py {' '.join(sys.argv[1:])}"
+        title = "10,000 and 100,000 panels, every format but STEP"
+        write_section(args.out, LARGE_START, LARGE_END, title, lines, command)
+        print(f"wrote the large section of {args.out}")
     return 0
 
 
