@@ -19,9 +19,11 @@ import pytest
 import trimesh
 from build123d import import_step
 from slicer import prusa_slice
+from step_reader import read_step
 
 from fabgen.config import load_config
 from fabgen.export.step import STEP_TIMESTAMP, step_assembly_files, write_step
+from fabgen.export.step_text import write_hexahedra_step
 from fabgen.export.stl import (
     _STL_DTYPE,
     PRINT_GAP,
@@ -52,7 +54,7 @@ from fabgen.fabrication.solids import (
 )
 from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.kinematics.assembly import fold_angles, structure_coefficients
-from fabgen.palette import PALETTE, sheet_colors
+from fabgen.palette import FLEXURE_COLOR, PALETTE, sheet_colors
 from fabgen.pipeline import build
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -256,11 +258,98 @@ def test_step_files_read_back(case: Case, tmp_path: Path) -> None:
         for name, volume in want.items():
             (solid,) = got[name].solids()
             assert solid.is_valid
-            assert solid.volume == pytest.approx(volume, rel=1e-6)
+            assert solid.volume == pytest.approx(volume, rel=1e-9)
         face = int(re.search(r"\d+", next(iter(want))).group())
         sheet = case.cp.face_sheet[face]
         colour = got[f"panel_{face}"].color
         np.testing.assert_allclose(tuple(colour)[:3], PALETTE[sheet % len(PALETTE)], atol=1e-6)
+
+
+def test_step_files_read_back_through_xde(tmp_path: Path, strip_flexure: Case) -> None:
+    """Both files through OCCT's XDE reader: one assembly named after the file, one part per
+    hexahedron in order, each a valid closed solid with the hexahedron's volume and bounds
+    (in mm), placed as is, coloured by its sheet (flexure strips grey)."""
+    case = strip_flexure
+    designed_path, flat_path = _write_steps(case, tmp_path)
+    names = panel_names(range(case.cp.n_faces))
+    sheet = PALETTE[case.cp.face_sheet % len(PALETTE)]
+    strips = case.strips.vertices
+    expected = {
+        designed_path: (case.name, case.designed, names, sheet),
+        flat_path: (
+            f"{case.name}_flat",
+            np.concatenate([case.panels.vertices, strips]),
+            names + case.strips.names,
+            np.concatenate([sheet, np.broadcast_to(FLEXURE_COLOR, (len(strips), 3))]),
+        ),
+    }
+    for path, (name, hexahedra, part_names, colours) in expected.items():
+        root, parts = read_step(path)
+        assert root == name
+        assert [p.name for p in parts] == part_names
+        assert all(p.valid and p.shells_closed == [True] and p.faces == 6 for p in parts)
+        assert all(p.identity for p in parts)
+        np.testing.assert_allclose([p.volume for p in parts], volumes(hexahedra), rtol=1e-11)
+        boxes = np.stack([hexahedra.min(axis=1), hexahedra.max(axis=1)], axis=1)
+        np.testing.assert_allclose([p.box for p in parts], boxes, rtol=0, atol=1e-9)
+        np.testing.assert_allclose([p.colour for p in parts], colours, atol=1e-6)
+        assert b"SI_UNIT(.MILLI.,.METRE.)" in path.read_bytes()
+
+
+def test_step_knife_edge_wedges_and_names(tmp_path: Path) -> None:
+    """Corners a rounding error apart are one vertex: a valid 5-face wedge; names are
+    escaped as STEP strings; every corner is written exactly (shortest round trip)."""
+    box = np.array(
+        [[0, 0, 0], [10, 0, 0], [10, 6, 0], [0, 6, 0], [0, 3, -3], [10, 3, -3], [10, 3, -3],
+         [0, 3, -3]],
+        dtype=float,
+    )  # fmt: skip
+    box[6, 1] += 1e-11
+    q, _ = np.linalg.qr(np.random.default_rng(0).normal(size=(3, 3)))
+    rotated = box @ (q * np.sign(np.linalg.det(q))).T + [80.0, -20.0, 1e-7]
+    cube = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float) * 1e-3
+    tiny = np.concatenate([cube, cube - [0, 0, 1e-3]]) + [-5e4, 1e-6, 3.0]
+    hexahedra = np.stack([box, rotated, tiny])
+    names = ["it's", "back\\slash", "plain"]
+    path = write_hexahedra_step(tmp_path / "w.step", "w", hexahedra, names)
+    root, parts = read_step(path)
+    assert [p.name for p in parts] == names
+    assert [p.faces for p in parts] == [5, 5, 6]
+    assert all(p.valid and p.shells_closed == [True] for p in parts)
+    np.testing.assert_allclose([p.volume for p in parts[:2]], [90.0, 90.0], rtol=1e-9)
+    assert parts[2].volume == pytest.approx(1e-9, rel=1e-6)  # a mm cube 50 m out: round-off
+    assert all(p.colour is None for p in parts)
+    text = path.read_text()
+    points = re.findall(r"CARTESIAN_POINT\('',\(([^)]*)\)\)", text)
+    written = {tuple(float(v) for v in p.split(",")) for p in points}
+    merged = {tuple(c) for c in hexahedra.reshape(-1, 3).tolist()} - {tuple(box[6])}
+    merged -= {tuple(rotated[6])}
+    assert merged <= written  # exactly, not to a tolerance
+    reals = [v for p in points for v in p.split(",")]
+    assert all(re.fullmatch(r"-?\d+\.\d*(E[-+]?\d+)?", r) for r in reals)
+    assert "PRODUCT('it''s'" in text and "'back\\\\slash'" in text
+    unicode = write_hexahedra_step(tmp_path / "u.step", "u", box[None], ["pan\u00e9l"])
+    assert "PRODUCT('pan\\X2\\00E9\\X0\\l'" in unicode.read_text(encoding="ascii")
+
+
+def test_write_hexahedra_step_checks_its_input(tmp_path: Path) -> None:
+    cube = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
+    hexa = np.concatenate([cube, cube - [0, 0, 1]])[None]
+    path = tmp_path / "x.step"
+    with pytest.raises(ValueError, match="names"):
+        write_hexahedra_step(path, "x", hexa, ["a", "b"])
+    with pytest.raises(ValueError, match="colors"):
+        write_hexahedra_step(path, "x", hexa, ["a"], np.zeros((1, 2)))
+    with pytest.raises(ValueError, match=r"\(n, 8, 3\)"):
+        write_hexahedra_step(path, "x", hexa[:, :6], ["a"])
+    with pytest.raises(ValueError, match="finite"):
+        write_hexahedra_step(path, "x", np.full_like(hexa, np.nan), ["a"])
+    twisted = hexa.copy()
+    twisted[0, 2, 2] = 0.01
+    with pytest.raises(ValueError, match="not planar"):
+        write_hexahedra_step(path, "x", twisted, ["a"])
+    empty = write_hexahedra_step(path, "x", np.zeros((0, 8, 3)), [], np.zeros((0, 3)))
+    assert "PRODUCT('x','x'" in empty.read_text()  # an assembly without components
 
 
 def test_step_bytes_are_reproducible(tmp_path: Path, strip_flexure: Case) -> None:

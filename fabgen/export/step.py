@@ -1,11 +1,13 @@
 """STEP files of the panels: the designed folded state and the flat state, as assemblies.
 
-Each file is an AP214 assembly with one named (``panel_<FOLD face id>``), coloured solid per
-panel, from :func:`fabgen.fabrication.solids.panel_compound`. The bytes are deterministic:
-the header's time stamp is fixed and the assembly usages are numbered per file (OCCT counts
-them process-wide), so the same input gives the same file. Planar faces need
-no parametric curves, so none are written, which halves the file and the writing time
-against build123d's ``export_step``. The CAD kernel is imported inside the functions.
+Each file of :func:`step_assembly_files` is an AP214 assembly with one named
+(``panel_<FOLD face id>``), coloured solid per panel, written as text directly by
+:func:`fabgen.export.step_text.write_hexahedra_step` (every panel is a hexahedron with planar
+faces: no CAD kernel needed, about ten times faster than going through an OCCT document).
+:func:`write_step` writes any build123d compound through OCCT's XDE writer instead (the CAD
+kernel is imported inside it). The bytes of both are deterministic: the header's time stamp
+is fixed, and :func:`write_step` numbers the assembly usages per file (OCCT counts them
+process-wide) and puts OCCT's colour styles in a fixed order.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fabgen.export.step_text import STEP_TIMESTAMP, write_hexahedra_step
 from fabgen.palette import FLEXURE_COLOR
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -30,9 +33,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from fabgen.fabrication.solids import FlexureStrips
 
 __all__ = ["STEP_TIMESTAMP", "step_assembly_files", "write_step"]
-
-#: The FILE_NAME time stamp written to every STEP file (fixed for reproducible bytes).
-STEP_TIMESTAMP = "2000-01-01T00:00:00"
 
 _NAUO = re.compile(rb"NEXT_ASSEMBLY_USAGE_OCCURRENCE\(\s*'[^']*'(.*?);", re.DOTALL)
 _MDGPR = b"MECHANICAL_DESIGN_GEOMETRIC_PRESENTATION_REPRESENTATION("
@@ -247,16 +247,18 @@ def step_assembly_files(
         colors: ``(f, 3)`` RGB in ``[0, 1]`` (e.g.
             ``fabgen.palette.sheet_colors(cp.face_sheet)``), or None.
         strips: for ``hinge: flexure``, the strips, added to the flat file as parts
-            ``flexure_<edge id>`` (they overlap the panels' front layer: one printed body).
+            ``flexure_<edge id>`` coloured ``FLEXURE_COLOR`` (they overlap the panels' front
+            layer: one printed body).
 
     Returns:
         The two paths, designed first.
-    """
-    from fabgen.fabrication.solids import panel_compound
 
+    Raises:
+        ValueError: the shapes do not fit, or a face is not planar.
+    """
     directory = Path(directory)
     out = [directory / f"{name}.step", directory / f"{name}_flat.step"]
-    write_step(out[0], panel_compound(designed, names, colors, label=name))
+    write_hexahedra_step(out[0], name, designed, names, colors)
     flat_names = list(names)
     flat_colors = None if colors is None else np.asarray(colors, dtype=float)[:, :3]
     if strips is not None and len(strips.vertices):
@@ -265,5 +267,5 @@ def step_assembly_files(
         if flat_colors is not None:
             strip_colors = np.broadcast_to(FLEXURE_COLOR, (len(strips.vertices), 3))
             flat_colors = np.concatenate([flat_colors, strip_colors])
-    write_step(out[1], panel_compound(flat, flat_names, flat_colors, label=f"{name}_flat"))
+    write_hexahedra_step(out[1], f"{name}_flat", flat, flat_names, flat_colors)
     return out

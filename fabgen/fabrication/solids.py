@@ -44,6 +44,7 @@ __all__ = [
     "PLANAR_TOLERANCE",
     "FlexureStrips",
     "flexure_strips",
+    "hex_faces",
     "hex_volumes",
     "panel_compound",
     "panel_names",
@@ -87,7 +88,7 @@ def hex_volumes(vertices: np.ndarray) -> np.ndarray:
     return det.sum(axis=-1) / 6.0
 
 
-def _faces_of(
+def hex_faces(
     vertices: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Planes and merged corners of hexahedra, vectorised.
@@ -176,7 +177,7 @@ def _solids(vertices: np.ndarray) -> list[TopoDS_Solid]:
         raise ValueError(f"expected (n, 8, 3) hexahedron corners, got {vertices.shape}")
     if not np.isfinite(vertices).all():
         raise ValueError("hexahedron corners must be finite")
-    rep, normal, centre, tol = _faces_of(vertices)
+    rep, normal, centre, tol = hex_faces(vertices)
     return [
         _make_solid(*args)
         for args in zip(

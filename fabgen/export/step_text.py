@@ -1,0 +1,462 @@
+"""STEP AP214 text of hexahedra, written directly: an assembly of named, coloured solids.
+
+Every panel (and flexure strip) is a convex hexahedron with planar faces, so its B-rep is
+the same handful of entities each time: 8 vertices, 12 straight edges, 6 plane faces, one
+closed shell (fewer where corners merge, :func:`fabgen.fabrication.solids.hex_faces`). Each
+distinct topology is laid out once as a template of literal text between fields (entity
+numbers, coordinates, names); every solid of that topology is the same template with its own
+fields, numbered by arithmetic (its first entity number plus a fixed offset), and the file is
+one ``str.join`` of all pieces. Coordinates are written as Python's shortest round-trip
+``repr``, so the file holds the corners exactly (the read-back volumes agree with
+:func:`~fabgen.fabrication.solids.hex_volumes` to round-off).
+
+The file: one assembly product (the file's name) with one component per solid, each a
+product named ``names[i]`` whose ``ADVANCED_BREP_SHAPE_REPRESENTATION`` holds a
+``MANIFOLD_SOLID_BREP``, placed without a transformation; one surface colour
+(``COLOUR_RGB``) style per distinct colour, one ``STYLED_ITEM`` per solid; units mm. Shared
+things (contexts, the identity placement, the styles) are written once, which keeps the file
+at about half the size OCCT writes for the same solids. The bytes depend only on the input:
+the header's time stamp is fixed.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+
+from fabgen.fabrication.solids import HEX_QUADS, hex_faces
+
+__all__ = ["STEP_TIMESTAMP", "write_hexahedra_step"]
+
+#: The FILE_NAME time stamp written to every STEP file (fixed for reproducible bytes).
+STEP_TIMESTAMP = "2000-01-01T00:00:00"
+
+#: Solids rendered at a time (bounds the memory of the pieces being joined).
+_CHUNK = 2000
+
+# entity numbers of the shared entities at the top of every file (see _head)
+_PRODUCT_CONTEXT, _PD_CONTEXT, _CONTEXT, _ORIGIN, _IDENTITY = 3, 4, 9, 13, 14
+_ROOT_PD, _ROOT_SR, _N_HEAD = 17, 19, 20
+_STYLE_LENGTH = 7  # entities per colour style; the last is its PRESENTATION_STYLE_ASSIGNMENT
+
+_EXPONENT = re.compile(r"(?m)^(-?\d+)e")
+
+
+class _Template:
+    """One solid's entities as literal text between fields, numbered from 0 (its base).
+
+    A field is ``(kind, arg)``: ``"i"`` the solid's own entity ``arg`` (base + arg), ``"f"``
+    column ``arg`` of its coordinates, ``"n"`` its name, ``"k"`` its usage number, ``"c"``
+    its colour style.
+    """
+
+    def __init__(self) -> None:
+        self.text = [""]
+        self.kind: list[str] = []
+        self.arg: list[int] = []
+        self.count = 0  # entities
+        self.floats = 0  # coordinate columns
+        self.product = self.solid = 0  # the PRODUCT and the MANIFOLD_SOLID_BREP
+        self.topology: tuple[list, list, list] = ([], [], [])  # as from _topology
+
+    def new(self) -> int:
+        self.count += 1
+        return self.count - 1
+
+    def put(self, *parts: str | tuple[str, int]) -> None:
+        for part in parts:
+            if isinstance(part, str):
+                self.text[-1] += part
+            else:
+                self.kind.append(part[0])
+                self.arg.append(part[1])
+                self.text.append("")
+
+    def ref(self, ident: int) -> tuple[str, tuple[str, int]]:
+        return "#", ("i", ident)
+
+    def refs(self, idents: Sequence[int]) -> list[str | tuple[str, int]]:
+        out: list[str | tuple[str, int]] = ["("]
+        for k, ident in enumerate(idents):
+            out += [("," if k else "") + "#", ("i", ident)]
+        return [*out, ")"]
+
+    def xyz(self) -> list[str | tuple[str, int]]:
+        c = self.floats
+        self.floats += 3
+        return ["(", ("f", c), ",", ("f", c + 1), ",", ("f", c + 2), ")"]
+
+    def entity(self, *body: str | tuple[str, int]) -> int:
+        ident = self.new()
+        self.put("#", ("i", ident), "=", *body, ";\n")
+        return ident
+
+
+def _topology(rep: Sequence[int], kept: Sequence[bool]) -> tuple[list, list, list]:
+    """Corners, edges and faces of a hexahedron whose corners merge as ``rep``.
+
+    Args:
+        rep: ``8`` ints: each corner's representative corner.
+        kept: ``6`` bools: which :data:`HEX_QUADS` have a plane.
+
+    Returns:
+        ``corners`` (the representatives, ascending), ``edges`` (corner pairs ``a < b`` in
+        order of first use) and ``faces`` (``(quad index, [(edge index, forward), ...])``),
+        as :func:`fabgen.fabrication.solids.panel_solid` builds them.
+    """
+    edges: list[tuple[int, int]] = []
+    index: dict[tuple[int, int], int] = {}
+    faces = []
+    for k, quad in enumerate(HEX_QUADS.tolist()):
+        ids = [rep[c] for c in quad]
+        poly = [a for j, a in enumerate(ids) if a != ids[j - 1]]
+        if len(poly) < 3 or not kept[k]:
+            continue  # the face collapsed to an edge or a point
+        loop = []
+        for j, a in enumerate(poly):
+            b = poly[(j + 1) % len(poly)]
+            key = (a, b) if a < b else (b, a)
+            if key not in index:
+                index[key] = len(edges)
+                edges.append(key)
+            loop.append((index[key], a == key[0]))
+        faces.append((k, loop))
+    return sorted(set(rep)), edges, faces
+
+
+def _template(corners: list, edges: list, faces: list, coloured: bool) -> _Template:
+    """The entities of one solid of this topology and of its product (see the module)."""
+    t = _Template()
+    t.topology = (corners, edges, faces)
+    point, vertex = {}, {}
+    for c in corners:
+        point[c] = t.entity("CARTESIAN_POINT('',", *t.xyz(), ")")
+        vertex[c] = t.entity("VERTEX_POINT('',", *t.ref(point[c]), ")")
+    curve = []
+    for a, b in edges:
+        direction = t.entity("DIRECTION('',", *t.xyz(), ")")
+        vector = t.entity("VECTOR('',", *t.ref(direction), ",1.)")
+        line = t.entity("LINE('',", *t.ref(point[a]), ",", *t.ref(vector), ")")
+        curve.append(
+            t.entity(
+                "EDGE_CURVE('',",
+                *t.ref(vertex[a]),
+                ",",
+                *t.ref(vertex[b]),
+                ",",
+                *t.ref(line),
+                ",.T.)",
+            )
+        )
+    advanced = []
+    for _, loop in faces:
+        centre = t.entity("CARTESIAN_POINT('',", *t.xyz(), ")")
+        normal = t.entity("DIRECTION('',", *t.xyz(), ")")
+        axis = t.entity("AXIS2_PLACEMENT_3D('',", *t.ref(centre), ",", *t.ref(normal), ",$)")
+        plane = t.entity("PLANE('',", *t.ref(axis), ")")
+        oriented = [
+            t.entity("ORIENTED_EDGE('',*,*,", *t.ref(curve[e]), ",.T.)" if fwd else ",.F.)")
+            for e, fwd in loop
+        ]
+        edge_loop = t.entity("EDGE_LOOP('',", *t.refs(oriented), ")")
+        bound = t.entity("FACE_OUTER_BOUND('',", *t.ref(edge_loop), ",.T.)")
+        advanced.append(t.entity("ADVANCED_FACE('',(", *t.ref(bound), "),", *t.ref(plane), ",.T.)"))
+    shell = t.entity("CLOSED_SHELL('',", *t.refs(advanced), ")")
+    solid = t.entity("MANIFOLD_SOLID_BREP('',", *t.ref(shell), ")")
+    product = t.entity("PRODUCT('", ("n", 0), "','", ("n", 0), f"','',(#{_PRODUCT_CONTEXT}))")
+    formation = t.entity("PRODUCT_DEFINITION_FORMATION('','',", *t.ref(product), ")")
+    definition = t.entity("PRODUCT_DEFINITION('design','',", *t.ref(formation), f",#{_PD_CONTEXT})")
+    shape = t.entity("PRODUCT_DEFINITION_SHAPE('','',", *t.ref(definition), ")")
+    brep = t.entity(
+        f"ADVANCED_BREP_SHAPE_REPRESENTATION('',(#{_ORIGIN},", *t.ref(solid), f"),#{_CONTEXT})"
+    )
+    t.entity("SHAPE_DEFINITION_REPRESENTATION(", *t.ref(shape), ",", *t.ref(brep), ")")
+    usage = t.entity(
+        "NEXT_ASSEMBLY_USAGE_OCCURRENCE('",
+        ("k", 0),
+        "','",
+        ("n", 0),
+        f"','',#{_ROOT_PD},",
+        *t.ref(definition),
+        ",$)",
+    )
+    placement = t.entity(
+        "PRODUCT_DEFINITION_SHAPE('Placement','Placement of an item',", *t.ref(usage), ")"
+    )
+    relation = t.entity(
+        "( REPRESENTATION_RELATIONSHIP('','',",
+        *t.ref(brep),
+        f",#{_ROOT_SR}) REPRESENTATION_RELATIONSHIP_WITH_TRANSFORMATION(#{_IDENTITY}) "
+        "SHAPE_REPRESENTATION_RELATIONSHIP() )",
+    )
+    t.entity(
+        "CONTEXT_DEPENDENT_SHAPE_REPRESENTATION(", *t.ref(relation), ",", *t.ref(placement), ")"
+    )
+    if coloured:
+        t.entity("STYLED_ITEM('color',(#", ("c", 0), "),", *t.ref(solid), ")")
+    t.product, t.solid = product, solid
+    return t
+
+
+def _string(value: str) -> str:
+    """``value`` as the inside of a STEP string (ISO 10303-21: ``''``, ``\\\\``, ``\\X2\\``)."""
+    out = []
+    for ch in value:
+        code = ord(ch)
+        if 0x20 <= code < 0x7F:
+            out.append({"'": "''", "\\": "\\\\"}.get(ch, ch))
+        elif code < 0x10000:
+            out.append(f"\\X2\\{code:04X}\\X0\\")
+        else:
+            out.append(f"\\X4\\{code:08X}\\X0\\")
+    return "".join(out)
+
+
+def _strings(values: Sequence[str]) -> np.ndarray:
+    """``(n,) object``: :func:`_string` of each value (in one pass when all are plain)."""
+    text = "\n".join(values)
+    if (
+        text.isascii()
+        and text.replace("\n", "").isprintable()
+        and text.count("\n") == max(len(values) - 1, 0)
+    ):
+        out = text.replace("\\", "\\\\").replace("'", "''").split("\n") if values else []
+    else:  # rare: names with other characters, escaped one by one
+        out = [_string(v) for v in values]
+    return _objects(out)
+
+
+def _objects(items: list) -> np.ndarray:
+    """A 1-D object array of ``items`` (never an array of arrays)."""
+    out = np.empty(len(items), dtype=object)
+    out[:] = items
+    return out
+
+
+def _reals(x: np.ndarray) -> np.ndarray:
+    """STEP REALs of ``x``: Python's shortest round-trip ``repr`` (exact), with the ``.``
+    and upper-case ``E`` that ISO 10303-21 asks for; an object array of ``x``'s shape."""
+    text = "\n".join(map(repr, np.asarray(x, dtype=float).ravel().tolist()))
+    if "e" in text:  # 1e-05 -> 1.E-05, 2.5e-07 -> 2.5E-07
+        text = _EXPONENT.sub(r"\1.e", text).replace("e", "E")
+    return _objects(text.split("\n") if x.size else []).reshape(x.shape)
+
+
+def _numbers(start: int, stop: int) -> np.ndarray:
+    """``(stop - start,) object``: the decimal text of ``start .. stop - 1``."""
+    return _objects(list(map(str, range(start, stop))))
+
+
+def _coordinates(
+    vertices: np.ndarray,
+    corners: list,
+    edges: list,
+    faces: list,
+    centre: np.ndarray,
+    normal: np.ndarray,
+) -> np.ndarray:
+    """``(m, K) float``: each solid's template coordinates (corners, edge directions, then
+    each face's centre and normal), mm."""
+    m = len(vertices)
+    a, b = np.array(edges, dtype=int).reshape(-1, 2).T
+    d = vertices[:, b] - vertices[:, a]
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    k = [quad for quad, _ in faces]
+    planes = np.stack([centre[:, k], normal[:, k]], axis=2)  # (m, F, 2, 3)
+    return np.concatenate(
+        [vertices[:, corners].reshape(m, -1), d.reshape(m, -1), planes.reshape(m, -1)], axis=1
+    )
+
+
+def _head(name: str, timestamp: str, uncertainty: str, colours: np.ndarray) -> str:
+    """The header and the shared entities: contexts, units, the identity placement, the
+    assembly's product (entities 1 .. 20) and one style per colour (7 entities each)."""
+    lines = [
+        "ISO-10303-21;",
+        "HEADER;",
+        "FILE_DESCRIPTION(('fabgen panels'),'2;1');",
+        f"FILE_NAME('{name}','{_string(timestamp)}',(''),(''),'fabgen','fabgen','');",
+        "FILE_SCHEMA(('AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }'));",
+        "ENDSEC;",
+        "DATA;",
+        "#1=APPLICATION_PROTOCOL_DEFINITION('international standard','automotive_design',2000,#2);",
+        "#2=APPLICATION_CONTEXT('core data for automotive mechanical design processes');",
+        "#3=PRODUCT_CONTEXT('',#2,'mechanical');",
+        "#4=PRODUCT_DEFINITION_CONTEXT('part definition',#2,'design');",
+        "#5=( LENGTH_UNIT() NAMED_UNIT(*) SI_UNIT(.MILLI.,.METRE.) );",
+        "#6=( NAMED_UNIT(*) PLANE_ANGLE_UNIT() SI_UNIT($,.RADIAN.) );",
+        "#7=( NAMED_UNIT(*) SI_UNIT($,.STERADIAN.) SOLID_ANGLE_UNIT() );",
+        f"#8=UNCERTAINTY_MEASURE_WITH_UNIT(LENGTH_MEASURE({uncertainty}),#5,"
+        "'distance_accuracy_value','confusion accuracy');",
+        "#9=( GEOMETRIC_REPRESENTATION_CONTEXT(3) GLOBAL_UNCERTAINTY_ASSIGNED_CONTEXT((#8)) "
+        "GLOBAL_UNIT_ASSIGNED_CONTEXT((#5,#6,#7)) REPRESENTATION_CONTEXT('Context #1',"
+        "'3D Context with UNIT and UNCERTAINTY') );",
+        "#10=CARTESIAN_POINT('',(0.,0.,0.));",
+        "#11=DIRECTION('',(0.,0.,1.));",
+        "#12=DIRECTION('',(1.,0.,0.));",
+        "#13=AXIS2_PLACEMENT_3D('',#10,#11,#12);",
+        "#14=ITEM_DEFINED_TRANSFORMATION('','',#13,#13);",
+        f"#15=PRODUCT('{name}','{name}','',(#3));",
+        "#16=PRODUCT_DEFINITION_FORMATION('','',#15);",
+        "#17=PRODUCT_DEFINITION('design','',#16,#4);",
+        "#18=PRODUCT_DEFINITION_SHAPE('','',#17);",
+        "#19=SHAPE_REPRESENTATION('',(#13),#9);",
+        "#20=SHAPE_DEFINITION_REPRESENTATION(#18,#19);",
+    ]
+    rgb = _reals(colours)
+    for k, (r, g, b) in enumerate(rgb.tolist()):
+        i = _N_HEAD + 1 + _STYLE_LENGTH * k
+        lines += [
+            f"#{i}=COLOUR_RGB('',{r},{g},{b});",
+            f"#{i + 1}=FILL_AREA_STYLE_COLOUR('',#{i});",
+            f"#{i + 2}=FILL_AREA_STYLE('',(#{i + 1}));",
+            f"#{i + 3}=SURFACE_STYLE_FILL_AREA(#{i + 2});",
+            f"#{i + 4}=SURFACE_SIDE_STYLE('',(#{i + 3}));",
+            f"#{i + 5}=SURFACE_STYLE_USAGE(.BOTH.,#{i + 4});",
+            f"#{i + 6}=PRESENTATION_STYLE_ASSIGNMENT((#{i + 5}));",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def _check(vertices: np.ndarray, names: Sequence[str], colors: np.ndarray | None) -> None:
+    """Raise ValueError unless the arguments of :func:`write_hexahedra_step` fit together."""
+    if vertices.ndim != 3 or vertices.shape[1:] != (8, 3):
+        raise ValueError(f"expected (n, 8, 3) hexahedron corners, got {vertices.shape}")
+    if not np.isfinite(vertices).all():
+        raise ValueError("hexahedron corners must be finite")
+    if len(names) != len(vertices):
+        raise ValueError(f"{len(names)} names for {len(vertices)} solids")
+    if colors is not None and (
+        colors.shape[0] != len(vertices) or colors.shape[1:] not in ((3,), (4,))
+    ):
+        raise ValueError(f"colors must be ({len(vertices)}, 3|4), got {colors.shape}")
+
+
+def write_hexahedra_step(
+    path: str | PathLike[str],
+    name: str,
+    vertices: np.ndarray,
+    names: Sequence[str],
+    colors: np.ndarray | None = None,
+    *,
+    timestamp: str = STEP_TIMESTAMP,
+) -> Path:
+    """Write hexahedra as a STEP AP214 assembly of named, coloured solids (see the module).
+
+    Args:
+        path: the ``.step`` file to write.
+        name: the assembly's product name (and the header's file name).
+        vertices: ``(n, 8, 3) float, mm``: convex hexahedra in the layout of ``HEX_TRIANGLES``
+            (front quad 0-3 counter-clockwise seen from the front, back quad 4-7 behind
+            it), every face planar; corners within ``MERGE_TOLERANCE`` become one vertex.
+        names: ``n`` product names, e.g. ``panel_names(range(n))``.
+        colors: ``(n, 3|4)`` RGB(A) in ``[0, 1]`` (alpha is not written), or None.
+        timestamp: the header's FILE_NAME time stamp (fixed by default: deterministic bytes).
+
+    Returns:
+        The path written.
+
+    Raises:
+        ValueError: the shapes do not fit, a corner is not finite or a face is not planar.
+    """
+    path = Path(path)
+    vertices = np.asarray(vertices, dtype=float)
+    rgb = None if colors is None else np.asarray(colors, dtype=float)
+    _check(vertices, names, rgb)
+    n = len(vertices)
+    if n:
+        rep, normal, centre, tol = hex_faces(vertices)
+    else:
+        rep, normal, centre, tol = (np.zeros((0, 8), int), np.zeros((0, 6, 3)), None, [0.0])
+    style = np.zeros(n, dtype=int)
+    colours = np.zeros((0, 3))
+    if rgb is not None:
+        colours, style = np.unique(rgb[:, :3], axis=0, return_inverse=True)
+    uncertainty = _reals(np.array([max(1e-7, float(np.max(tol)))]))[0]
+    with path.open("w", encoding="ascii", newline="\n") as out:
+        out.write(_head(_string(name), timestamp, uncertainty, colours))
+        first = _N_HEAD + 1 + _STYLE_LENGTH * len(colours)
+        kept = np.any(normal != 0, axis=2)
+        patterns, group = np.unique(
+            np.concatenate([rep, kept], axis=1), axis=0, return_inverse=True
+        )
+        templates = [
+            _template(*_topology(p[:8].tolist(), p[8:].tolist()), rgb is not None) for p in patterns
+        ]
+        size = np.array([t.count for t in templates], dtype=int)[group]
+        base = first + np.concatenate([[0], np.cumsum(size)[:-1]]).astype(int)
+        labels = _strings(names)
+        styles = (
+            _numbers(0, first)[_N_HEAD + _STYLE_LENGTH * (style + 1)] if len(colours) else style
+        )
+        for s in range(0, n, _CHUNK):
+            e = min(n, s + _CHUNK)
+            out.write(
+                _chunk(
+                    templates,
+                    group[s:e],
+                    base[s:e],
+                    vertices[s:e],
+                    normal[s:e],
+                    centre[s:e],
+                    labels[s:e],
+                    _numbers(s + 1, e + 1),
+                    styles[s:e],
+                )
+            )
+        products = [15] + (base + [templates[g].product for g in group]).tolist()
+        tail = [
+            "PRODUCT_RELATED_PRODUCT_CATEGORY('part',$,(#" + ",#".join(map(str, products)) + "))"
+        ]
+        if rgb is not None and n:
+            items = (base + size - 1).tolist()  # the last entity of each solid's block
+            tail.append(
+                "MECHANICAL_DESIGN_GEOMETRIC_PRESENTATION_REPRESENTATION('',(#"
+                + ",#".join(map(str, items))
+                + f"),#{_CONTEXT})"
+            )
+        last = first + int(size.sum())
+        out.write("".join(f"#{last + k}={t};\n" for k, t in enumerate(tail)))
+        out.write("ENDSEC;\nEND-ISO-10303-21;\n")
+    return path
+
+
+def _chunk(
+    templates: list[_Template],
+    group: np.ndarray,
+    base: np.ndarray,
+    vertices: np.ndarray,
+    normal: np.ndarray,
+    centre: np.ndarray,
+    labels: np.ndarray,
+    usage: np.ndarray,
+    styles: np.ndarray,
+) -> str:
+    """The text of consecutive solids (each of its group's template, in solid order)."""
+    lo = int(base[0])
+    hi = lo + int(sum(templates[g].count for g in group))
+    numbers = _numbers(lo, hi)
+    width = np.array([2 * len(templates[g].kind) + 1 for g in group], dtype=int)
+    start = np.concatenate([[0], np.cumsum(width)[:-1]])
+    pieces = np.empty(int(width.sum()), dtype=object)
+    for g in np.unique(group).tolist():
+        t = templates[g]
+        idx = np.flatnonzero(group == g)
+        corners, edges, faces = t.topology
+        reals = _reals(_coordinates(vertices[idx], corners, edges, faces, centre[idx], normal[idx]))
+        kind, arg = np.array(t.kind), np.array(t.arg, dtype=int)
+        fields = np.empty((len(idx), len(kind)), dtype=object)
+        own = kind == "i"
+        fields[:, own] = numbers[base[idx, None] - lo + arg[own]]
+        fields[:, kind == "f"] = reals[:, arg[kind == "f"]]
+        for k, column in (("n", labels), ("k", usage), ("c", styles)):
+            fields[:, kind == k] = column[idx, None]
+        block = np.empty((len(idx), 2 * len(kind) + 1), dtype=object)
+        block[:, 0::2] = _objects(t.text)
+        block[:, 1::2] = fields
+        pieces[start[idx, None] + np.arange(block.shape[1])] = block
+    return "".join(pieces.tolist())
