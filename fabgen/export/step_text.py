@@ -36,7 +36,7 @@ __all__ = ["STEP_TIMESTAMP", "write_hexahedra_step"]
 STEP_TIMESTAMP = "2000-01-01T00:00:00"
 
 #: Solids rendered at a time (bounds the memory of the pieces being joined).
-_CHUNK = 2000
+_CHUNK = 500
 
 # entity numbers of the shared entities at the top of every file (see _head)
 _PRODUCT_CONTEXT, _PD_CONTEXT, _CONTEXT, _ORIGIN, _IDENTITY = 3, 4, 9, 13, 14
@@ -154,9 +154,10 @@ def _template(corners: list, edges: list, faces: list, coloured: bool) -> _Templ
         )
     advanced = []
     for _, loop in faces:
-        centre = t.entity("CARTESIAN_POINT('',", *t.xyz(), ")")
+        e, forward = loop[0]  # the plane through the loop's first corner
+        first = point[edges[e][0] if forward else edges[e][1]]
         normal = t.entity("DIRECTION('',", *t.xyz(), ")")
-        axis = t.entity("AXIS2_PLACEMENT_3D('',", *t.ref(centre), ",", *t.ref(normal), ",$)")
+        axis = t.entity("AXIS2_PLACEMENT_3D('',", *t.ref(first), ",", *t.ref(normal), ",$)")
         plane = t.entity("PLANE('',", *t.ref(axis), ")")
         oriented = [
             t.entity("ORIENTED_EDGE('',*,*,", *t.ref(curve[e]), ",.T.)" if fwd else ",.F.)")
@@ -240,10 +241,14 @@ def _objects(items: list) -> np.ndarray:
 def _reals(x: np.ndarray) -> np.ndarray:
     """STEP REALs of ``x``: Python's shortest round-trip ``repr`` (exact), with the ``.``
     and upper-case ``E`` that ISO 10303-21 asks for; an object array of ``x``'s shape."""
-    text = "\n".join(map(repr, np.asarray(x, dtype=float).ravel().tolist()))
-    if "e" in text:  # 1e-05 -> 1.E-05, 2.5e-07 -> 2.5E-07
-        text = _EXPONENT.sub(r"\1.e", text).replace("e", "E")
-    return _objects(text.split("\n") if x.size else []).reshape(x.shape)
+    flat = np.asarray(x, dtype=float).ravel()
+    out = _objects("\n".join(map(repr, flat.tolist())).split("\n") if flat.size else [])
+    mag = np.abs(flat)
+    exponent = ((mag < 1e-4) & (mag > 0)) | (mag >= 1e16)  # where repr writes 1e-05
+    if exponent.any():  # 1e-05 -> 1.E-05, 2.5e-07 -> 2.5E-07 (only these: a regex is slow)
+        text = "\n".join(map(repr, flat[exponent].tolist()))
+        out[exponent] = _EXPONENT.sub(r"\1.e", text).replace("e", "E").split("\n")
+    return out.reshape(np.shape(x))
 
 
 def _numbers(start: int, stop: int) -> np.ndarray:
@@ -252,21 +257,15 @@ def _numbers(start: int, stop: int) -> np.ndarray:
 
 
 def _coordinates(
-    vertices: np.ndarray,
-    corners: list,
-    edges: list,
-    faces: list,
-    centre: np.ndarray,
-    normal: np.ndarray,
+    vertices: np.ndarray, corners: list, edges: list, faces: list, normal: np.ndarray
 ) -> np.ndarray:
-    """``(m, K) float``: each solid's template coordinates (corners, edge directions, then
-    each face's centre and normal), mm."""
+    """``(m, K) float``: each solid's template coordinates (corners, mm; edge directions;
+    face normals)."""
     m = len(vertices)
     a, b = np.array(edges, dtype=int).reshape(-1, 2).T
     d = vertices[:, b] - vertices[:, a]
     d /= np.linalg.norm(d, axis=-1, keepdims=True)
-    k = [quad for quad, _ in faces]
-    planes = np.stack([centre[:, k], normal[:, k]], axis=2)  # (m, F, 2, 3)
+    planes = normal[:, [quad for quad, _ in faces]]
     return np.concatenate(
         [vertices[:, corners].reshape(m, -1), d.reshape(m, -1), planes.reshape(m, -1)], axis=1
     )
@@ -369,9 +368,9 @@ def write_hexahedra_step(
     _check(vertices, names, rgb)
     n = len(vertices)
     if n:
-        rep, normal, centre, tol = hex_faces(vertices)
+        rep, normal, _, tol = hex_faces(vertices)
     else:
-        rep, normal, centre, tol = (np.zeros((0, 8), int), np.zeros((0, 6, 3)), None, [0.0])
+        rep, normal, tol = np.zeros((0, 8), int), np.zeros((0, 6, 3)), [0.0]
     style = np.zeros(n, dtype=int)
     colours = np.zeros((0, 3))
     if rgb is not None:
@@ -390,9 +389,9 @@ def write_hexahedra_step(
         size = np.array([t.count for t in templates], dtype=int)[group]
         base = first + np.concatenate([[0], np.cumsum(size)[:-1]]).astype(int)
         labels = _strings(names)
-        styles = (
-            _numbers(0, first)[_N_HEAD + _STYLE_LENGTH * (style + 1)] if len(colours) else style
-        )
+        styles = _objects([])  # (none without colours)
+        if len(colours):
+            styles = _numbers(0, first)[_N_HEAD + _STYLE_LENGTH * (style + 1)]
         for s in range(0, n, _CHUNK):
             e = min(n, s + _CHUNK)
             out.write(
@@ -402,10 +401,7 @@ def write_hexahedra_step(
                     base[s:e],
                     vertices[s:e],
                     normal[s:e],
-                    centre[s:e],
-                    labels[s:e],
-                    _numbers(s + 1, e + 1),
-                    styles[s:e],
+                    (labels[s:e], _numbers(s + 1, e + 1), styles[s:e]),
                 )
             )
         products = [15] + (base + [templates[g].product for g in group]).tolist()
@@ -431,32 +427,41 @@ def _chunk(
     base: np.ndarray,
     vertices: np.ndarray,
     normal: np.ndarray,
-    centre: np.ndarray,
-    labels: np.ndarray,
-    usage: np.ndarray,
-    styles: np.ndarray,
+    columns: tuple[np.ndarray, np.ndarray, np.ndarray],
 ) -> str:
-    """The text of consecutive solids (each of its group's template, in solid order)."""
+    """The text of consecutive solids, each its group's template filled in, in order.
+
+    Every piece of text (literals, entity numbers, coordinates, and the ``columns``: names,
+    usage numbers, colour styles) is put in one array; the pieces of each solid are indices
+    into it, by arithmetic; one gather and one join make the text.
+    """
     lo = int(base[0])
     hi = lo + int(sum(templates[g].count for g in group))
-    numbers = _numbers(lo, hi)
-    width = np.array([2 * len(templates[g].kind) + 1 for g in group], dtype=int)
+    sources = [_numbers(lo, hi)]
+    offset = {"i": -lo}  # where each kind of field starts in the sources
+    for kind, column in zip("nkc", columns, strict=True):
+        offset[kind] = sum(map(len, sources))
+        sources.append(column)
+    width = np.array([2 * len(t.kind) + 1 for t in templates])[group]
     start = np.concatenate([[0], np.cumsum(width)[:-1]])
-    pieces = np.empty(int(width.sum()), dtype=object)
+    index = np.empty(int(width.sum()), dtype=np.int64)
     for g in np.unique(group).tolist():
         t = templates[g]
         idx = np.flatnonzero(group == g)
         corners, edges, faces = t.topology
-        reals = _reals(_coordinates(vertices[idx], corners, edges, faces, centre[idx], normal[idx]))
-        kind, arg = np.array(t.kind), np.array(t.arg, dtype=int)
-        fields = np.empty((len(idx), len(kind)), dtype=object)
+        reals = _reals(_coordinates(vertices[idx], corners, edges, faces, normal[idx]))
+        literals = sum(map(len, sources))
+        sources += [_objects(t.text), reals.ravel()]
+        kind, arg = np.array(t.kind), np.array(t.arg, dtype=np.int64)
+        rows = np.empty((len(idx), 2 * len(kind) + 1), dtype=np.int64)
+        rows[:, 0::2] = literals + np.arange(len(t.text))
+        fields = rows[:, 1::2]  # a view: filled in place
         own = kind == "i"
-        fields[:, own] = numbers[base[idx, None] - lo + arg[own]]
-        fields[:, kind == "f"] = reals[:, arg[kind == "f"]]
-        for k, column in (("n", labels), ("k", usage), ("c", styles)):
-            fields[:, kind == k] = column[idx, None]
-        block = np.empty((len(idx), 2 * len(kind) + 1), dtype=object)
-        block[:, 0::2] = _objects(t.text)
-        block[:, 1::2] = fields
-        pieces[start[idx, None] + np.arange(block.shape[1])] = block
-    return "".join(pieces.tolist())
+        fields[:, own] = base[idx, None] + (offset["i"] + arg[own])
+        real = kind == "f"
+        start_f = literals + len(t.text)
+        fields[:, real] = start_f + reals.shape[1] * np.arange(len(idx))[:, None] + arg[real]
+        for k in "nkc":
+            fields[:, kind == k] = offset[k] + idx[:, None]
+        index[start[idx, None] + np.arange(rows.shape[1])] = rows
+    return "".join(np.concatenate(sources)[index].tolist())
