@@ -22,6 +22,7 @@ from slicer import prusa_slice
 from step_reader import read_step
 
 from fabgen.config import load_config
+from fabgen.export import step_text
 from fabgen.export.step import STEP_TIMESTAMP, step_assembly_files, write_step
 from fabgen.export.step_text import write_hexahedra_step
 from fabgen.export.stl import (
@@ -296,9 +297,10 @@ def test_step_files_read_back_through_xde(tmp_path: Path, strip_flexure: Case) -
         assert b"SI_UNIT(.MILLI.,.METRE.)" in path.read_bytes()
 
 
-def test_step_knife_edge_wedges_and_names(tmp_path: Path) -> None:
+def test_step_knife_edge_wedges_and_names(tmp_path: Path, monkeypatch) -> None:
     """Corners a rounding error apart are one vertex: a valid 5-face wedge; names are
-    escaped as STEP strings; every corner is written exactly (shortest round trip)."""
+    escaped as STEP strings; every corner is written exactly (shortest round trip); the
+    text does not depend on how the solids are chunked."""
     box = np.array(
         [[0, 0, 0], [10, 0, 0], [10, 6, 0], [0, 6, 0], [0, 3, -3], [10, 3, -3], [10, 3, -3],
          [0, 3, -3]],
@@ -320,6 +322,15 @@ def test_step_knife_edge_wedges_and_names(tmp_path: Path) -> None:
     assert parts[2].volume == pytest.approx(1e-9, rel=1e-6)  # a mm cube 50 m out: round-off
     assert all(p.colour is None for p in parts)
     text = path.read_text()
+    mixed = np.concatenate([hexahedra, hexahedra[::-1]])  # topologies alternate
+    colours = np.linspace(0.0, 1.0, 18).reshape(6, 3)
+    whole = write_hexahedra_step(tmp_path / "a.step", "m", mixed, list("abcdef"), colours)
+    monkeypatch.setattr(step_text, "_CHUNK", 2)
+    chunked = write_hexahedra_step(tmp_path / "b.step", "m", mixed, list("abcdef"), colours)
+    assert whole.read_bytes() == chunked.read_bytes()
+    _, parts = read_step(chunked)
+    assert [p.faces for p in parts] == [5, 5, 6, 6, 5, 5]
+    np.testing.assert_allclose([p.colour for p in parts], colours, atol=1e-6)
     points = re.findall(r"CARTESIAN_POINT\('',\(([^)]*)\)\)", text)
     written = {tuple(float(v) for v in p.split(",")) for p in points}
     merged = {tuple(c) for c in hexahedra.reshape(-1, 3).tolist()} - {tuple(box[6])}

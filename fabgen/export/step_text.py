@@ -1,22 +1,26 @@
 """STEP AP214 text of hexahedra, written directly: an assembly of named, coloured solids.
 
 Every panel (and flexure strip) is a convex hexahedron with planar faces, so its B-rep is
-the same handful of entities each time: 8 vertices, 12 straight edges, 6 plane faces, one
-closed shell (fewer where corners merge, :func:`fabgen.fabrication.solids.hex_faces`). Each
-distinct topology is laid out once as a template of literal text between fields (entity
-numbers, coordinates, names); every solid of that topology is the same template with its own
-fields, numbered by arithmetic (its first entity number plus a fixed offset), and the file is
-one ``str.join`` of all pieces. Coordinates are written as Python's shortest round-trip
-``repr``, so the file holds the corners exactly (the read-back volumes agree with
+the same handful of entities each time: 8 vertices, 12 straight edges (``LINE``), 6 faces
+(``PLANE`` through the face's first corner, with its outward Newell normal), one closed
+shell; fewer where corners merge (:func:`fabgen.fabrication.solids.hex_faces`, as
+:func:`~fabgen.fabrication.solids.panel_solid` builds them). Each distinct topology is laid
+out once as a template of literal text between fields (entity numbers, coordinates, names);
+a solid is its template with its own fields, its entities numbered by arithmetic (its first
+entity number plus a fixed offset). Every piece of a few hundred solids is an index into one
+array of text, so the file is written by a gather and a ``str.join`` per chunk: no Python
+loop per solid, no CAD kernel. Coordinates are Python's shortest round-trip ``repr``, so the
+file holds the corners exactly (the volumes read back agree with
 :func:`~fabgen.fabrication.solids.hex_volumes` to round-off).
 
 The file: one assembly product (the file's name) with one component per solid, each a
 product named ``names[i]`` whose ``ADVANCED_BREP_SHAPE_REPRESENTATION`` holds a
 ``MANIFOLD_SOLID_BREP``, placed without a transformation; one surface colour
-(``COLOUR_RGB``) style per distinct colour, one ``STYLED_ITEM`` per solid; units mm. Shared
-things (contexts, the identity placement, the styles) are written once, which keeps the file
-at about half the size OCCT writes for the same solids. The bytes depend only on the input:
-the header's time stamp is fixed.
+(``COLOUR_RGB``) style per distinct colour, one ``STYLED_ITEM`` per solid; units mm; the
+length uncertainty is the largest B-rep tolerance the solids need. Shared things (contexts,
+the identity placement, the styles) are written once, so the file is about 30 % smaller
+than OCCT's for the same solids. The bytes depend only on the input (the header's time
+stamp is fixed).
 """
 
 from __future__ import annotations

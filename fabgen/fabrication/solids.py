@@ -91,7 +91,11 @@ def hex_volumes(vertices: np.ndarray) -> np.ndarray:
 def hex_faces(
     vertices: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Planes and merged corners of hexahedra, vectorised.
+    """Planes and merged corners of hexahedra, vectorised: the faces both B-rep writers
+    build (:func:`panel_solid` here, and the STEP text of :mod:`fabgen.export.step_text`).
+
+    Args:
+        vertices: ``(n, 8, 3) float, mm``, in the layout of ``HEX_TRIANGLES``.
 
     Returns:
         ``rep`` ``(n, 8) int``: each corner's representative (lowest id within
