@@ -243,3 +243,27 @@ def test_panels_too_thick_for_the_glue_room_are_made_and_seen_to_collide(seed):
     designed = abs(float(cp.fold_angle[cp.driver_edge]))
     result = sweep(panels, cp, rot, t, np.array([designed]), designed_angle=designed)
     assert result.collides[0]
+
+
+def test_face_transforms_is_kabsch_in_closed_form():
+    """The closed form equals the SVD least-squares fit (Kabsch), on faces moved rigidly
+    and on faces moved with noise (not rigid), and is a proper rotation."""
+    rng = np.random.default_rng(7)
+    v2 = np.array([[0.0, 0.0], [3.0, 0.2], [3.4, 1.1], [-0.3, 1.0], [5.0, 0.5], [4.0, 1.6]])
+    faces = np.array([[0, 1, 2, 3], [1, 4, 5, 2]])
+    flat = np.column_stack([v2, np.zeros(len(v2))])
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.linalg.det(q))
+    states = np.stack([flat @ q.T + 50.0, flat @ q.T + rng.normal(scale=0.05, size=flat.shape)])
+    rot, t = face_transforms(v2, faces, states)
+    src = flat[faces]
+    for s in range(2):
+        for f in range(2):
+            a, b = src[f] - src[f].mean(0), states[s, faces[f]] - states[s, faces[f]].mean(0)
+            u, _, vt = np.linalg.svd(a.T @ b)
+            d = np.sign(np.linalg.det(vt.T @ u.T))
+            want = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+            assert np.allclose(rot[s, f], want, atol=1e-12)
+            assert np.allclose(t[s, f], states[s, faces[f]].mean(0) - want @ src[f].mean(0))
+    assert np.allclose(np.linalg.det(rot), 1.0)
+    assert np.allclose(rot[0] @ flat[faces][0].T + t[0, 0][:, None], states[0, faces[0]].T)

@@ -263,24 +263,36 @@ def face_transforms(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Rigid motion of every face from the crease pattern to every folded state (Kabsch).
 
+    The least-squares rotation in closed form, vectorised (no SVD per face): the crease
+    pattern is planar, so the rotation's first two columns are the polar factor
+    ``M (M^T M)^(-1/2)`` of the ``3 x 2`` correlation ``M = sum_k (y_k - y) (x_k - x)^T``,
+    with the ``2 x 2`` square root ``(S + sqrt(det S) I) / sqrt(tr S + 2 sqrt(det S))``, and
+    the third their cross product (a proper rotation, as Kabsch's with its reflection fix).
+
     Args:
         vertices_2d: ``(n, 2)`` crease pattern.
-        faces: ``(f, 4)``.
+        faces: ``(f, k)``.
         states: ``(s, n, 3)`` folded vertex positions.
 
     Returns:
         ``R`` ``(s, f, 3, 3)`` and ``t`` ``(s, f, 3)`` with ``x_3d = R @ x_cp + t``.
     """
-    src = np.concatenate([vertices_2d, np.zeros((len(vertices_2d), 1))], axis=1)[faces]
-    dst = states[:, faces]
-    cs, cd = src.mean(axis=1), dst.mean(axis=2)
-    h = np.einsum("fki,sfkj->sfij", src - cs[:, None], dst - cd[..., None, :])
-    u, _, vt = np.linalg.svd(h)
-    det = np.linalg.det(np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2))
-    fix = np.ones(det.shape + (3,))
-    fix[..., 2] = np.sign(det)
-    rot = np.swapaxes(vt, -1, -2) @ (fix[..., None] * np.swapaxes(u, -1, -2))
-    t = cd - np.einsum("sfij,fj->sfi", rot, cs)
+    xs = vertices_2d[faces]  # (f, k, 2)
+    cs = xs.mean(axis=1)
+    xs = xs - cs[:, None]
+    dst = states[:, faces]  # (s, f, k, 3)
+    cd = dst.mean(axis=2)
+    dd = dst - cd[..., None, :]  # centred: no cancellation against the coordinates
+    m1 = np.einsum("sfki,fk->sfi", dd, xs[..., 0])
+    m2 = np.einsum("sfki,fk->sfi", dd, xs[..., 1])
+    a, b, c = (m1 * m1).sum(-1), (m1 * m2).sum(-1), (m2 * m2).sum(-1)  # S = M^T M
+    sd = np.sqrt(a * c - b * b)
+    w = 1.0 / (sd * np.sqrt(a + c + 2 * sd))  # (S^(1/2))^-1 = adj(S + sd I) w
+    r1 = m1 * ((c + sd) * w)[..., None] - m2 * (b * w)[..., None]
+    r2 = m2 * ((a + sd) * w)[..., None] - m1 * (b * w)[..., None]
+    rot = np.empty(r1.shape + (3,))
+    rot[..., 0], rot[..., 1], rot[..., 2] = r1, r2, np.cross(r1, r2)
+    t = cd - r1 * cs[:, 0, None] - r2 * cs[:, 1, None]
     return rot, t
 
 
