@@ -171,7 +171,7 @@ def fabricated(plan: Plan, progress: Progress | None = None) -> Fabricated:
     """
     if plan.fabricated is not None:
         return plan.fabricated
-    from fabgen.fabrication.interference import sweep_motion, to_report
+    from fabgen.fabrication.interference import CONTACT_RULE, sweep_motion, to_report
     from fabgen.fabrication.made import build_panels
     from fabgen.fabrication.panels import face_transforms, place_panels
     from fabgen.fabrication.verdict import verdict
@@ -201,6 +201,9 @@ def fabricated(plan: Plan, progress: Progress | None = None) -> Fabricated:
         )
     figures.update(judged.to_report())
     figures.update(_interference_figures(sweep_report, result))
+    # the tolerance the pairs were judged with, beside the figures it decides
+    figures["interference"]["contact_tolerance_mm3"] = result.tol_volume_mm3
+    figures["interference"]["contact_tolerance_rule"] = CONTACT_RULE
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
     deployed = np.ptp(place_panels(made.panels, rot, tr)[0].reshape(-1, 3), axis=0)
     plan.fabricated = Fabricated(figures, result, deployed)

@@ -10,8 +10,10 @@ import pytest
 
 from fabgen.config import load_config
 from fabgen.fabrication.interference import (
+    CONTACT_RULE,
     InterferenceResult,
     box_pairs,
+    contact_tolerance,
     face_axis_overlap,
     hinge_fold_angles,
     overlap_bounds,
@@ -297,29 +299,63 @@ def test_box_pairs_on_the_grid_with_mixed_sizes():
         assert np.array_equal(box_pairs(lo, hi), np.stack([i, j], axis=1))
 
 
-def test_sweep_finds_what_all_pairs_booleans_find():
-    cp = _tight_strip(24)
-    angles = np.radians(np.linspace(2, 178, 12))
-    res, panels, motion, rot, t = _sweep(cp, 3.0, angles)
+def _all_pairs_collisions(cp, panels, rot, t, tol: float) -> tuple[set, int]:
+    """Every non-hinge pair of every state whose exact volume (manifold3d, all pairs)
+    exceeds ``tol``, and how many pairs overlap at all (each of them in a box pair)."""
     placed = place_panels(panels, rot, t)
     hinge = _edge_sharing(cp.faces, cp.n_vertices)
     i, j = np.triu_indices(cp.n_faces, 1)
     keep = ~hinge[i, j]
     found, overlapping = set(), 0
-    for s in range(len(angles)):
+    for s in range(len(placed)):
         lo, hi = placed[s].min(axis=1), placed[s].max(axis=1)
         boxed = {tuple(p) for p in box_pairs(lo, hi)}
         for a, b in zip(i[keep], j[keep], strict=True):
             v = _volume(placed[s, a], placed[s, b])
-            if v > 1e-9:
+            if v > 1e-9 * tol:
                 overlapping += 1
                 assert (a, b) in boxed
-            if v > TOL_VOLUME:
+            if v > tol:
                 found.add((s, int(a), int(b)))
-    swept = {tuple(int(x) for x in row) for row, h in
-             zip(res.colliding_pairs, res.hinge_collision, strict=True) if not h}  # fmt: skip
+    return found, overlapping
+
+
+def _swept_pairs(res: InterferenceResult) -> set:
+    return {tuple(int(x) for x in row) for row, h in
+            zip(res.colliding_pairs, res.hinge_collision, strict=True) if not h}  # fmt: skip
+
+
+def test_sweep_finds_what_all_pairs_booleans_find():
+    cp = _tight_strip(24)
+    angles = np.radians(np.linspace(2, 178, 12))
+    res, panels, motion, rot, t = _sweep(cp, 3.0, angles)
+    found, overlapping = _all_pairs_collisions(cp, panels, rot, t, TOL_VOLUME)
     assert overlapping > 0 and found
-    assert swept == found
+    assert _swept_pairs(res) == found
+
+
+@pytest.mark.parametrize("thickness", [0.6, 1.5])
+def test_contact_tolerance_pairs_equal_exact_booleans(thickness):
+    """With the default tolerance, which scales with the panels (a cube of a thirtieth of
+    the thickness), the sweep finds exactly the pairs whose exact volume exceeds it."""
+    cp = _tight_strip(20)
+    angles = np.radians(np.linspace(2, 178, 10))
+    panels = _panels(cp, thickness)
+    motion = fold_structure(cp, _sign(cp) * angles).motion
+    rot, t = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+    designed = abs(cp.fold_angle[cp.driver_edge])
+    res = sweep(panels, cp, rot, t, angles, designed_angle=designed)
+    tol = contact_tolerance(thickness)
+    assert res.tol_volume_mm3 == tol == pytest.approx((thickness / 30) ** 3)
+    found, overlapping = _all_pairs_collisions(cp, panels, rot, t, tol)
+    assert overlapping > 0 and found
+    assert _swept_pairs(res) == found
+
+
+def test_contact_tolerance_scales_with_the_board():
+    assert contact_tolerance(3.0) == pytest.approx(1e-3)
+    assert contact_tolerance(0.6) == pytest.approx(1e-3 * 0.2**3)
+    assert "thickness / 30" in CONTACT_RULE
 
 
 def _random_hexahedra(rng: np.random.Generator, k: int) -> np.ndarray:

@@ -25,6 +25,10 @@ state (``Manifold.transform`` with ``[R | t]``). Per state:
    the colliding pairs of the states that ``first_collision`` reports that may be their
    largest overlap; a pair collides when that volume exceeds ``tol_volume``.
 
+The contact tolerance ``tol_volume`` scales with the panels: the volume of a cube of a
+thirtieth of their thickness (:func:`contact_tolerance`, 1e-3 mm^3 for 3 mm boards), stated
+in ``report.json`` beside the interference figures.
+
 States are independent: :func:`sweep_state` sweeps one, :func:`combine` makes the result of
 any list of them, so a caller refining the motion (:func:`sweep_motion`) sweeps each
 state once, with the solids of :func:`prepare` built once.
@@ -79,7 +83,13 @@ from fabgen.fabrication.interference.pairs import (
     hinge_fold_angles,
     panel_pairs,
 )
-from fabgen.fabrication.interference.placed import Prepared, prepare
+from fabgen.fabrication.interference.placed import (
+    CONTACT_RULE,
+    CONTACT_SIDE,
+    Prepared,
+    contact_tolerance,
+    prepare,
+)
 from fabgen.fabrication.interference.result import (
     InterferenceResult,
     combine,
@@ -90,6 +100,8 @@ from fabgen.fabrication.interference.result import (
 from fabgen.fabrication.interference.state import PAIR_CHUNK, StateResult, sweep_state
 
 __all__ = [
+    "CONTACT_RULE",
+    "CONTACT_SIDE",
     "HEX_EDGES",
     "HINGE_TOL",
     "KD_SIZE_RATIO",
@@ -102,6 +114,7 @@ __all__ = [
     "StateResult",
     "box_pairs",
     "combine",
+    "contact_tolerance",
     "face_axis_overlap",
     "free_runs",
     "hinge_fold_angles",

@@ -19,8 +19,8 @@ def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """All pairs of overlapping axis-aligned boxes (closed boxes).
 
     Boxes of similar size (the largest side at most ``KD_SIZE_RATIO`` times the median's)
-    go through a k-d tree of their centres (Chebyshev distance up to twice the largest
-    half side, then the exact test); otherwise :func:`_grid_box_pairs`.
+    go through a k-d tree of their centres (on each axis at most twice the largest half
+    side on it apart, then the exact test axis by axis); otherwise :func:`_grid_box_pairs`.
 
     Args:
         lo, hi: ``(f, 3) float``: box corners.
@@ -37,14 +37,29 @@ def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         return _grid_box_pairs(lo, hi)
     centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     size = float(np.abs(lo).max() + np.abs(hi).max())
-    # the centres' and half sides' round-off is far below this margin; the test is exact
-    reach = 2.0 * float(half.max()) * (1 + 1e-9) + 1e-12 * size
-    near = cKDTree(centre).query_pairs(reach, p=np.inf, output_type="ndarray")
-    a, b = near[:, 0], near[:, 1]  # a < b
-    meet = _boxes_meet(lo, hi, a, b)
-    a, b = a[meet], b[meet]
-    order = np.argsort(a.astype(np.int64) * f + b)
-    return np.stack([a[order], b[order]], axis=1).astype(int)
+    # per axis: boxes that overlap on axis k have centres at most twice the largest half side
+    # on k apart; scaled by it, every axis reaches 1 (the centres' and half sides' round-off
+    # is far below the margin; the test is exact)
+    reach = 2.0 * half.max(axis=0) * (1 + 1e-9) + 1e-12 * size + 1e-300
+    near = cKDTree(centre / reach).query_pairs(1.0 + 1e-9, p=np.inf, output_type="ndarray")
+    a, b = _meeting(lo, hi, near[:, 0], near[:, 1])  # a < b
+    return _sorted_pairs(a, b, f)
+
+
+def _meeting(lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """The pairs ``(a, b)`` whose closed boxes overlap on all three axes, axis by axis (each
+    test on the pairs the previous ones kept)."""
+    for k in range(3):
+        lk, hk = lo[:, k], hi[:, k]
+        keep = (lk[a] <= hk[b]) & (lk[b] <= hk[a])
+        a, b = a[keep], b[keep]
+    return a, b
+
+
+def _sorted_pairs(a: np.ndarray, b: np.ndarray, f: int) -> np.ndarray:
+    """``(k, 2) int``: pairs ``a < b`` sorted by ``(a, b)``."""
+    keys = np.sort(a.astype(np.int64) * f + b)
+    return np.stack(np.divmod(keys, f), axis=1).astype(int)
 
 
 def _boxes_meet(lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

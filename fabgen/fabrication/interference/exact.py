@@ -107,29 +107,48 @@ def _clearance(
     return float(best)
 
 
-def _state_clearance(prep: Prepared, st: _Placed, eps: float, search_length: float) -> float:
+def _first_reach(st: _Placed, search_length: float) -> float:
+    """mm: the clearance's first reach: half the median panel's box (at most
+    ``search_length``). Panels that share no vertex are about a panel apart or nearer in a
+    folding mesh, and the pairs grow with the reach squared."""
+    first = 0.5 * float(np.median((st.hi - st.lo).max(axis=1)))
+    return min(max(search_length, 0.0), first)
+
+
+def _state_clearance(
+    prep: Prepared,
+    st: _Placed,
+    eps: float,
+    search_length: float,
+    first: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> float:
     """Exact clearance of one state (capped), broad phase grown only as far as needed.
 
-    The boxes grow by ``r / 2`` first for a reach ``r`` of half a panel (at most
-    ``search_length``); a gap found below ``r`` is the answer (a pair left out is more than
-    ``r`` apart on some axis). Otherwise once more with the reach set to the best gap found
-    (or ``search_length``), measuring only the pairs not yet measured.
+    The boxes grow by ``r / 2`` first for a reach ``r`` of :func:`_first_reach`; a gap
+    found below ``r`` is the answer (a pair left out is more than ``r`` apart on some axis).
+    Otherwise once more with the reach set to the best gap found (or ``search_length``),
+    measuring only the pairs not yet measured.
+
+    Args:
+        first: the first reach's broad phase, if the caller has it: ``r``, its pairs
+            ``(k, 2)`` (:func:`box_pairs` of the boxes grown by ``r / 2 + eps``), their keys
+            ``(k,)`` and box gaps ``(3, k)``.
     """
     lo, hi, f = st.lo, st.hi, len(st.lo)
-    # panels that share no vertex are about a panel apart or nearer in a folding mesh: half
-    # the median panel's box first (the pairs grow with the reach squared)
-    first = 0.5 * float(np.median((hi - lo).max(axis=1)))
-    reach, best = min(max(search_length, 0.0), first), search_length
-    done = np.zeros(0, dtype=np.int64)
-    while True:
+    best = search_length
+    if first is None:
+        reach = _first_reach(st, search_length)
         grow = reach / 2 + eps
         pairs = box_pairs(lo - grow, hi + grow)
-        keys = _pair_keys(pairs, f)
+        first = (reach, pairs, _pair_keys(pairs, f), _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1]))
+    reach, pairs, keys, gap = first
+    done = np.zeros(0, dtype=np.int64)
+    while True:
         new = ~_contains(prep.out_keys, keys)
         if len(done):
             new &= ~np.isin(keys, done)
         a, b = pairs[new, 0], pairs[new, 1]
-        gap = _box_gaps(lo, hi, a, b)
+        gap = gap[:, new]
         d = (st.centre[a] - st.centre[b]).T
         balls = np.sqrt(_dot(d, d)) - prep.radius[a] - prep.radius[b]
         lower = np.maximum(np.sqrt(_dot(gap, gap)), balls - 4 * eps)
@@ -138,3 +157,7 @@ def _state_clearance(prep: Prepared, st: _Placed, eps: float, search_length: flo
             return best
         # the pairs seen are settled (the best is their smallest gap): only the new ones next
         reach, done = min(best, search_length), np.concatenate([done, keys[new]])
+        grow = reach / 2 + eps
+        pairs = box_pairs(lo - grow, hi + grow)
+        keys = _pair_keys(pairs, f)
+        gap = _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1])

@@ -11,6 +11,7 @@ combined.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -33,7 +34,7 @@ def sweep(
     t: np.ndarray,
     angles: np.ndarray,
     *,
-    tol_volume: float = 1e-3,
+    tol_volume: float | None = None,
     designed_angle: float,
     search_length: float = 10.0,
     fold_angle: np.ndarray | None = None,
@@ -48,7 +49,8 @@ def sweep(
         rot, t: ``(s, f, 3, 3)`` and ``(s, f, 3)``: rigid motion of every panel into every
             state (:func:`face_transforms`), ``x = R x_cp + t``, mm.
         angles: ``(s,) float, rad``: crease fold angle (magnitude) of each state.
-        tol_volume: mm^3: a pair collides when its panels intersect by more than this.
+        tol_volume: mm^3: a pair collides when its panels intersect by more than this
+            (default: :func:`contact_tolerance` of the panels).
         designed_angle: rad: crease fold angle (magnitude) of the designed state.
         search_length: mm: how far the clearance is searched (values are capped there).
         fold_angle: ``(s, e) float, rad``: signed fold of every edge in every state, if known
@@ -69,11 +71,13 @@ def sweep(
         raise ValueError(f"{len(angles)} angles for {n_states} states")
     start = time.perf_counter()
     prep = prepare(panels, cp) if prepared is None else prepared
+    if tol_volume is not None:
+        prep = replace(prep, tol_volume=float(tol_volume))
     clock = {"build": time.perf_counter() - start}
     rho = hinge_fold_angles(cp, rot) if fold_angle is None else np.asarray(fold_angle)
     states = [
-        sweep_state(prep, rot[s], t[s], angles[s], rho[s], tol_volume=tol_volume,
-                    search_length=search_length, clock=clock)
+        sweep_state(prep, rot[s], t[s], angles[s], rho[s], search_length=search_length,
+                    clock=clock)
         for s in range(n_states)
     ]  # fmt: skip
     result = combine(prep, states, designed_angle, search_length, clock)

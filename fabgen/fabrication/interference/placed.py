@@ -27,7 +27,28 @@ from fabgen.geometry.mesh import CreasePattern
 if TYPE_CHECKING:
     import manifold3d as m3
 
-__all__ = ["Prepared", "prepare"]
+__all__ = ["CONTACT_RULE", "CONTACT_SIDE", "Prepared", "contact_tolerance", "prepare"]
+
+#: The contact tolerance is the volume of a cube of this share of the panels' thickness.
+CONTACT_SIDE = 1.0 / 30.0
+
+#: :func:`contact_tolerance` in words (``report.json``, beside the interference figures).
+CONTACT_RULE = (
+    "a pair of panels collides when they intersect by more than (thickness / 30)^3 mm^3, "
+    "a cube of a thirtieth of the board's thickness (1e-3 mm^3 for 3 mm boards)"
+)
+
+
+def contact_tolerance(thickness: float) -> float:
+    """mm^3: the contact tolerance of panels ``thickness`` mm thick: ``(CONTACT_SIDE t)^3``.
+
+    A pair collides when its panels intersect by more than this. Panels that touch by
+    construction (along a line, or nearly along a face across a glue wedge) overlap by
+    round-off, far below it. It scales with the panels (a contact grows on the scale of the
+    board), so thin panels are judged as finely as thick ones and their contacts are not
+    left to exact booleans; it is 1e-3 mm^3 for 3 mm boards.
+    """
+    return float((CONTACT_SIDE * thickness) ** 3)
 
 
 @dataclass(frozen=True)
@@ -44,6 +65,7 @@ class Prepared:
             it; padded for their round-off).
         hinge_keys, out_keys: sorted pair keys (``a f + b``) of the hinge pairs and of all
             pairs left out of the clearance (hinge and touching pairs).
+        tol_volume: mm^3: the contact tolerance (:func:`contact_tolerance`).
     """
 
     panels: PanelSolids
@@ -55,6 +77,7 @@ class Prepared:
     radius: np.ndarray
     hinge_keys: np.ndarray
     out_keys: np.ndarray
+    tol_volume: float
 
 
 def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
@@ -68,7 +91,8 @@ def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
     hinge = np.sort(_pair_keys(pairs.hinge, cp.n_faces))
     out = np.sort(np.concatenate([hinge, _pair_keys(pairs.touching, cp.n_faces)]))
     normals = _face_normals(v)
-    return Prepared(panels, cp, solids, pairs, normals, centre, radius, hinge, out)
+    tol = contact_tolerance(panels.thickness)
+    return Prepared(panels, cp, solids, pairs, normals, centre, radius, hinge, out, tol)
 
 
 @dataclass(frozen=True)

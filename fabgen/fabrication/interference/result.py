@@ -55,6 +55,7 @@ class InterferenceResult:
         n_box_pairs: ``(s,) int``: pairs left by the broad phase (hinge pairs excluded).
         n_booleans: ``(s,) int``: exact intersections computed (manifold3d).
         timings_s: wall-clock seconds per stage.
+        tol_volume_mm3: the contact tolerance the pairs were judged with (mm^3).
     """
 
     angles_deg: np.ndarray
@@ -74,6 +75,7 @@ class InterferenceResult:
     n_box_pairs: np.ndarray
     n_booleans: np.ndarray
     timings_s: dict[str, float]
+    tol_volume_mm3: float = float("nan")
 
 
 def free_runs(free: np.ndarray) -> list[tuple[int, int]]:
@@ -213,6 +215,7 @@ def combine(
         n_box_pairs=np.array([s.n_box_pairs for s in states], dtype=int),
         n_booleans=np.array([s.n_booleans for s in states], dtype=int),
         timings_s={k: round(v, 6) for k, v in clock.items()},
+        tol_volume_mm3=float(prep.tol_volume),
     )
 
 

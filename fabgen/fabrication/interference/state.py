@@ -15,7 +15,11 @@ import numpy as np
 
 from fabgen.fabrication.interference.bounds import _bounds_from_heights, _dot, _slab_bound
 from fabgen.fabrication.interference.broad import _box_gaps, box_pairs
-from fabgen.fabrication.interference.exact import _state_clearance, intersection_volumes
+from fabgen.fabrication.interference.exact import (
+    _first_reach,
+    _state_clearance,
+    intersection_volumes,
+)
 from fabgen.fabrication.interference.pairs import HINGE_TOL, _contains, _pair_keys
 from fabgen.fabrication.interference.placed import Prepared, _place, _Placed
 
@@ -118,7 +122,7 @@ def sweep_state(
     angle: float,
     rho: np.ndarray,
     *,
-    tol_volume: float = 1e-3,
+    tol_volume: float | None = None,
     search_length: float = 10.0,
     clock: dict[str, float] | None = None,
 ) -> StateResult:
@@ -128,9 +132,12 @@ def sweep_state(
         rot, t: ``(f, 3, 3)``, ``(f, 3)``: the panels' rigid motions, mm.
         angle: rad: its crease fold angle.
         rho: ``(e,) float, rad``: signed fold of every edge.
+        tol_volume: mm^3: a pair collides when its panels intersect by more than this
+            (default: ``prep.tol_volume``, :func:`contact_tolerance`).
         clock: seconds per phase, added to.
     """
     clock = {} if clock is None else clock
+    tol_volume = prep.tol_volume if tol_volume is None else float(tol_volume)
     start = time.perf_counter()
     pp, n_faces = prep.pairs, len(rot)
     rho_h = np.asarray(rho)[pp.hinge_edge]
@@ -140,10 +147,14 @@ def sweep_state(
     lo, hi = st.lo, st.hi
     size = float(st.scale.max()) + 1.0
     eps = 1e-9 * size
-    pairs = box_pairs(lo - 2 * eps, hi + 2 * eps)  # a little wider, then the exact test
-    pairs = pairs[~_contains(prep.hinge_keys, _pair_keys(pairs, n_faces))]
-    box_gap = _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1])
-    meet = pairs[(box_gap[0] <= 2 * eps) & (box_gap[1] <= 2 * eps) & (box_gap[2] <= 2 * eps)]
+    # one broad phase for the overlaps and the clearance's first reach: the boxes grown by
+    # it hold every pair whose boxes meet (a little wider, then the exact test)
+    first = _first_reach(st, search_length)
+    grown = box_pairs(lo - (first / 2 + eps), hi + (first / 2 + eps))
+    keys = _pair_keys(grown, n_faces)
+    box_gap = _box_gaps(lo, hi, grown[:, 0], grown[:, 1])
+    near_box = (box_gap[0] <= 2 * eps) & (box_gap[1] <= 2 * eps) & (box_gap[2] <= 2 * eps)
+    meet = grown[near_box & ~_contains(prep.hinge_keys, keys)]
     clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
 
     start = time.perf_counter()
@@ -162,7 +173,7 @@ def sweep_state(
     if (hit & ~_contains(prep.out_keys, _pair_keys(cand, n_faces))).any():
         clearance = 0.0
     else:
-        clearance = _state_clearance(prep, st, eps, search_length)
+        clearance = _state_clearance(prep, st, eps, search_length, (first, grown, keys, box_gap))
     clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
     return StateResult(
         angle=float(angle),
