@@ -97,7 +97,12 @@ from fabgen.fabrication.interference.result import (
     to_report,
     worst_pair,
 )
-from fabgen.fabrication.interference.state import PAIR_CHUNK, StateResult, sweep_state
+from fabgen.fabrication.interference.state import (
+    PAIR_CHUNK,
+    StateResult,
+    sweep_state,
+    with_clearance,
+)
 
 __all__ = [
     "CONTACT_RULE",
@@ -128,5 +133,6 @@ __all__ = [
     "sweep_motion",
     "sweep_state",
     "to_report",
+    "with_clearance",
     "worst_pair",
 ]

@@ -19,7 +19,7 @@ import numpy as np
 from fabgen.fabrication.interference.pairs import hinge_fold_angles
 from fabgen.fabrication.interference.placed import Prepared, prepare
 from fabgen.fabrication.interference.result import InterferenceResult, combine
-from fabgen.fabrication.interference.state import sweep_state
+from fabgen.fabrication.interference.state import sweep_state, with_clearance
 from fabgen.fabrication.panels import PanelSolids, face_transforms
 from fabgen.geometry.mesh import CreasePattern, Motion
 from fabgen.kinematics.assembly import motion_solver
@@ -120,7 +120,8 @@ def sweep_motion(
     built once, and every state is swept once: the bisection's states are kept and merged
     with the coarse ones, in angle order. The motion is solved in batches (all states one
     bisection might visit in ``REFINE_BATCH`` steps at once), the sweep only for the states
-    it visits.
+    it visits. The bisection's states decide only whether they collide: the clearance is
+    measured only for the two that end it, which the result keeps (:func:`with_clearance`).
 
     Args:
         angles: ``(s,) rad``: crease fold angles (magnitudes) of the motion states.
@@ -145,11 +146,13 @@ def sweep_motion(
             for k, a in enumerate(new):
                 placed[a] = (rot[k], tr[k], float(driver[k]), rho[k])
 
-    def state(a: float):
+    def state(a: float, clearance: bool = True):
         a = float(a)
         if a not in swept:
             rot, tr, angle, rho = placed.pop(a)
-            swept[a] = sweep_state(prep, rot, tr, angle, rho, clock=clock)
+            swept[a] = sweep_state(prep, rot, tr, angle, rho, clock=clock, clearance=clearance)
+        elif clearance:
+            swept[a] = with_clearance(prep, swept[a], clock=clock)
         return swept[a]
 
     distinct = len(set(np.asarray(angles, dtype=float).tolist())) == len(angles)
@@ -171,7 +174,7 @@ def sweep_motion(
             if step % REFINE_BATCH == 0:
                 place(_bisection_mids(good, bad, min(REFINE_BATCH, steps - step)))
             mid = 0.5 * (good + bad)
-            if state(mid).collides:
+            if state(mid, clearance=False).collides:  # only the kept ends are measured
                 bad = mid
             else:
                 good = mid

@@ -14,6 +14,7 @@ import numpy as np
 
 from fabgen.fabrication.interference.bounds import (
     _axis_overlap,
+    _dot,
     _face_normals,
     _heights,
     _own_extent,
@@ -48,7 +49,7 @@ def contact_tolerance(thickness: float) -> float:
     board), so thin panels are judged as finely as thick ones and their contacts are not
     left to exact booleans; it is 1e-3 mm^3 for 3 mm boards.
     """
-    return float((CONTACT_SIDE * thickness) ** 3)
+    return float(thickness**3 / (1.0 / CONTACT_SIDE) ** 3)  # 1e-3 exactly for 3 mm
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,8 @@ class Prepared:
         hinge_keys, out_keys: sorted pair keys (``a f + b``) of the hinge pairs and of all
             pairs left out of the clearance (hinge and touching pairs).
         tol_volume: mm^3: the contact tolerance (:func:`contact_tolerance`).
+        own_lo, own_hi: ``(6, f)``: each panel's smallest and largest projection on its own
+            normals, crease-pattern coordinates (a rigid motion adds ``n . t`` to both).
     """
 
     panels: PanelSolids
@@ -78,6 +81,8 @@ class Prepared:
     hinge_keys: np.ndarray
     out_keys: np.ndarray
     tol_volume: float
+    own_lo: np.ndarray
+    own_hi: np.ndarray
 
 
 def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
@@ -92,7 +97,10 @@ def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
     out = np.sort(np.concatenate([hinge, _pair_keys(pairs.touching, cp.n_faces)]))
     normals = _face_normals(v)
     tol = contact_tolerance(panels.thickness)
-    return Prepared(panels, cp, solids, pairs, normals, centre, radius, hinge, out, tol)
+    own_lo, own_hi = _own_extent(_pair_last(v), _pair_last(normals))
+    return Prepared(
+        panels, cp, solids, pairs, normals, centre, radius, hinge, out, tol, own_lo, own_hi
+    )
 
 
 @dataclass(frozen=True)
@@ -143,16 +151,21 @@ def _place(prep: Prepared, rot: np.ndarray, t: np.ndarray) -> _Placed:
     placed = np.einsum("fij,fkj->fki", rot, prep.panels.vertices) + t[:, None, :]
     verts = _pair_last(placed)
     normals = _pair_last(prep.normals @ np.swapaxes(rot, 1, 2))
-    own_lo, own_hi = _own_extent(verts, normals)
+    # n . (R x + t) = n_cp . x + n . t: the own extents move with the panel
+    shift = _dot(normals, t.T[None])  # (6, f)
+    lo = np.minimum(np.minimum(verts[0], verts[1]), np.minimum(verts[2], verts[3]))
+    hi = np.maximum(np.maximum(verts[0], verts[1]), np.maximum(verts[2], verts[3]))
+    for k in range(4, 8):  # numpy is slow reducing a small axis
+        lo, hi = np.minimum(lo, verts[k]), np.maximum(hi, verts[k])
     return _Placed(
         placed=placed,
         mats=np.concatenate([rot, t[..., None]], axis=-1),
         verts=verts,
         normals=normals,
-        own_lo=own_lo,
-        own_hi=own_hi,
-        lo=placed.min(axis=1),
-        hi=placed.max(axis=1),
+        own_lo=prep.own_lo + shift,
+        own_hi=prep.own_hi + shift,
+        lo=np.ascontiguousarray(lo.T),
+        hi=np.ascontiguousarray(hi.T),
         centre=(rot @ prep.centre[..., None])[..., 0] + t,
-        scale=np.abs(placed).max(axis=(1, 2)),
+        scale=np.maximum(np.abs(lo), np.abs(hi)).max(axis=0),
     )

@@ -9,7 +9,7 @@ undecided, the hinge rule for neighbours across a crease, and the exact clearanc
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -23,7 +23,7 @@ from fabgen.fabrication.interference.exact import (
 from fabgen.fabrication.interference.pairs import HINGE_TOL, _contains, _pair_keys
 from fabgen.fabrication.interference.placed import Prepared, _place, _Placed
 
-__all__ = ["PAIR_CHUNK", "StateResult", "sweep_state"]
+__all__ = ["PAIR_CHUNK", "StateResult", "sweep_state", "with_clearance"]
 
 
 @dataclass(frozen=True)
@@ -125,6 +125,7 @@ def sweep_state(
     tol_volume: float | None = None,
     search_length: float = 10.0,
     clock: dict[str, float] | None = None,
+    clearance: bool = True,
 ) -> StateResult:
     """The collisions and clearance of one state.
 
@@ -135,6 +136,8 @@ def sweep_state(
         tol_volume: mm^3: a pair collides when its panels intersect by more than this
             (default: ``prep.tol_volume``, :func:`contact_tolerance`).
         clock: seconds per phase, added to.
+        clearance: measure the clearance (else NaN, for :func:`with_clearance` later: a
+            state that only decides a bisection step needs none).
     """
     clock = {} if clock is None else clock
     tol_volume = prep.tol_volume if tol_volume is None else float(tol_volume)
@@ -171,9 +174,11 @@ def sweep_state(
     h_hit = np.flatnonzero(hinge_hit)
     start = time.perf_counter()
     if (hit & ~_contains(prep.out_keys, _pair_keys(cand, n_faces))).any():
-        clearance = 0.0
+        gap = 0.0
+    elif clearance:
+        gap = _state_clearance(prep, st, eps, search_length, (first, grown, keys, box_gap))
     else:
-        clearance = _state_clearance(prep, st, eps, search_length, (first, grown, keys, box_gap))
+        gap = float("nan")
     clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
     return StateResult(
         angle=float(angle),
@@ -182,10 +187,32 @@ def sweep_state(
         overlap_exact=np.concatenate([exact[hit], np.zeros(len(h_hit), bool)]),
         overlap_upper_mm3=np.concatenate([upper[hit], np.full(len(h_hit), np.nan)]),
         hinge=np.concatenate([np.zeros(hit.sum(), bool), np.ones(len(h_hit), bool)]),
-        clearance_mm=float(clearance),
+        clearance_mm=float(gap),
         extent_mm=hi.max(axis=0) - lo.min(axis=0),
         n_box_pairs=len(meet),
         n_booleans=int(exact.sum()),
         mats=st.mats,
         placed=st.placed,
     )
+
+
+def with_clearance(
+    prep: Prepared,
+    state: StateResult,
+    search_length: float = 10.0,
+    clock: dict[str, float] | None = None,
+) -> StateResult:
+    """The state with its clearance measured, if :func:`sweep_state` left it out (NaN).
+
+    The panels are placed again from ``state.mats``, exactly as the sweep placed them, so
+    the clearance is the one :func:`sweep_state` would have measured.
+    """
+    if not np.isnan(state.clearance_mm):
+        return state
+    start = time.perf_counter()
+    st = _place(prep, state.mats[..., :3], state.mats[..., 3])
+    eps = 1e-9 * (float(st.scale.max()) + 1.0)
+    gap = _state_clearance(prep, st, eps, search_length)
+    if clock is not None:
+        clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
+    return replace(state, clearance_mm=float(gap))
