@@ -16,14 +16,22 @@ import math
 import numpy as np
 import pytest
 
+from fabgen.config import load_config
 from fabgen.fabrication.glue import UNFOLD_FLOOR_DEG, glue_sides, side_wedges
 from fabgen.fabrication.interference import panel_manifolds, panel_pairs, sweep
 from fabgen.fabrication.made import made_panels
-from fabgen.fabrication.panels import face_transforms, panel_solids, place_panels
+from fabgen.fabrication.panels import (
+    face_transforms,
+    narrow_panels,
+    panel_solids,
+    place_panels,
+    trim_cap,
+)
 from fabgen.geometry.curves import helix_chords, helix_points
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.patterns import build_cellular
 from fabgen.kinematics.assembly import fold_angles, motion_solver, structure_coefficients
+from fabgen.pipeline import build
 
 MARGIN = math.radians(0.5)  # as the pipeline trims
 MAX_FOLD = math.radians(170.0)
@@ -267,3 +275,24 @@ def test_face_transforms_is_kabsch_in_closed_form():
             assert np.allclose(t[s, f], states[s, faces[f]].mean(0) - want @ src[f].mean(0))
     assert np.allclose(np.linalg.det(rot), 1.0)
     assert np.allclose(rot[0] @ flat[faces][0].T + t[0, 0][:, None], states[0, faces[0]].T)
+
+
+@pytest.mark.parametrize("thickness, gap", [(3.0, 0.0), (2.0, 0.4), (5.0, 0.2)])
+def test_trim_cap_equals_the_bisection_on_every_panel(thickness, gap):
+    """The cap, bisected on the panels that still fail only, is the plain bisection's on
+    every panel (setbacks grow with the fold), and its panels fit while just above do not."""
+    cp = build(load_config("configs/helix_strip.yaml")).cp
+    coeff = np.sign(cp.fold_angle[cp.driver_edge]) * structure_coefficients(cp)
+
+    def fits(angle):
+        fold = 2 * np.arctan(coeff * np.tan(angle / 2))
+        return not narrow_panels(panel_solids(cp, fold, thickness, gap)).any()
+
+    top = np.radians(178)
+    lo, hi = 0.0, top
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    cap = trim_cap(cp, coeff, thickness, gap, top)
+    assert cap == (top if fits(top) else lo)
+    assert fits(cap) and (cap == top or not fits(cap + 1e-9))

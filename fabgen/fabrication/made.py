@@ -189,7 +189,7 @@ def made_panels(
         sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
         coefficients = sign * structure_coefficients(cp)  # the folds without placing faces
     if glue is None:
-        glue = glue_sides(cp, motion_solver(cp), max_fold, low=math.radians(UNFOLD_FLOOR_DEG))
+        glue = glue_sides(cp, _lazy_solver(cp), max_fold, low=math.radians(UNFOLD_FLOOR_DEG))
     cap = trim_cap(cp, coefficients, thickness, gap, max_fold, glue)
     if cap < max_fold:
         cap = max(cap - margin, 0.5 * cap)
@@ -220,6 +220,19 @@ def made_panels(
     if lo > 0:
         good = float(below[lo - 1])
     return made(good), float(cap)
+
+
+def _lazy_solver(cp: CreasePattern):
+    """:func:`motion_solver` of ``cp``, worked out at its first call only (a pattern
+    without glue needs no motion for its glue sides)."""
+    solver = None
+
+    def solve(at: np.ndarray):
+        nonlocal solver
+        solver = motion_solver(cp) if solver is None else solver
+        return solver(at)
+
+    return solve
 
 
 #: How far below the thickness limit the panels are trimmed (degrees of crease fold), so

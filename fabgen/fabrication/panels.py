@@ -142,24 +142,7 @@ def panel_solids(
     """
     if topo is None:
         topo = topology(cp.faces, cp.n_vertices)
-    # the back closes at mountain folds (fronts turn away from each other)
-    trim = np.where(topo.interior_edge & (fold_at_max < 0), np.abs(fold_at_max), 0.0)
-    side_edges = topo.face_edges  # side j of face f is edge face_edges[f, j]
-    front_off = np.where(topo.interior_edge[side_edges], gap / 2, 0.0)
-    back_off = front_off + thickness * np.tan(trim[side_edges] / 2)
-    wedge = np.full(side_edges.shape, np.nan)
-    if glue is not None and len(glue.face):
-        alpha = glue.room(reach, low)
-        wedge[glue.face, glue.side] = alpha
-        # a shared wedge is split by its bisector, which leaves depth d at d cot(alpha / 2)
-        # from the line; a side alone in its wedge may reach the neighbour's front, d
-        # cot(alpha) from the line: the bisector of twice the wedge. Beyond pi, no room.
-        # (a wedge closed by the tilt has no room: the panel vanishes, the cap comes down)
-        span = np.clip(np.where(glue.shared, alpha, 2 * alpha), 1e-12, np.pi)
-        room = thickness / np.tan(span / 2)
-        back_off[glue.face, glue.side] = np.maximum(
-            back_off[glue.face, glue.side], front_off[glue.face, glue.side] + room
-        )
+    trim, front_off, back_off, wedge = _offsets(fold_at_max, thickness, gap, topo, glue, reach, low)
     quad = cp.vertices_2d[cp.faces]
     front = inset_polygons(quad, front_off) if gap > 0 else quad
     back = inset_polygons(quad, back_off)
@@ -179,9 +162,45 @@ def panel_solids(
     return PanelSolids(verts, back_off, trim, float(thickness), wedge, flattest)
 
 
+def _offsets(
+    fold_at_max: np.ndarray,
+    thickness: float,
+    gap: float,
+    topo: Topology,
+    glue: GlueSides | None = None,
+    reach: float | None = None,
+    low: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`panel_solids`' trim ``(e,)`` and its sides' front and back setbacks and glue
+    wedges ``(f, k)`` (the same arguments)."""
+    # the back closes at mountain folds (fronts turn away from each other)
+    trim = np.where(topo.interior_edge & (fold_at_max < 0), np.abs(fold_at_max), 0.0)
+    side_edges = topo.face_edges  # side j of face f is edge face_edges[f, j]
+    front_off = np.where(topo.interior_edge[side_edges], gap / 2, 0.0)
+    back_off = front_off + thickness * np.tan(trim[side_edges] / 2)
+    wedge = np.full(side_edges.shape, np.nan)
+    if glue is not None and len(glue.face):
+        alpha = glue.room(reach, low)
+        wedge[glue.face, glue.side] = alpha
+        # a shared wedge is split by its bisector, which leaves depth d at d cot(alpha / 2)
+        # from the line; a side alone in its wedge may reach the neighbour's front, d
+        # cot(alpha) from the line: the bisector of twice the wedge. Beyond pi, no room.
+        # (a wedge closed by the tilt has no room: the panel vanishes, the cap comes down)
+        span = np.clip(np.where(glue.shared, alpha, 2 * alpha), 1e-12, np.pi)
+        room = thickness / np.tan(span / 2)
+        back_off[glue.face, glue.side] = np.maximum(
+            back_off[glue.face, glue.side], front_off[glue.face, glue.side] + room
+        )
+    return trim, front_off, back_off, wedge
+
+
 def degenerate_panels(panels: PanelSolids) -> np.ndarray:
     """``(f,) bool``: panels whose back quad turned over or lost a corner (too thick)."""
-    back = panels.vertices[:, 4:, :2]
+    return _turned(panels.vertices[:, 4:, :2])
+
+
+def _turned(back: np.ndarray) -> np.ndarray:
+    """``(f,) bool``: back quads ``(f, k, 2)`` turned over or with a lost corner."""
     d = np.roll(back, -1, axis=1) - back
     turn = d[..., 0] * np.roll(d, -1, axis=1)[..., 1] - d[..., 1] * np.roll(d, -1, axis=1)[..., 0]
     return np.any(turn <= 0, axis=1)
@@ -210,9 +229,13 @@ def panel_widths(quads: np.ndarray) -> np.ndarray:
 def narrow_panels(panels: PanelSolids) -> np.ndarray:
     """``(f,) bool``: panels degenerate (:func:`degenerate_panels`) or whose back keeps less
     than ``MIN_BACK_SHARE`` of their width."""
-    bad = degenerate_panels(panels)
-    front, back = panels.vertices[~bad, :4, :2], panels.vertices[~bad, 4:, :2]
-    bad[~bad] = panel_widths(back) < MIN_BACK_SHARE * panel_widths(front)
+    return _narrow(panels.vertices[:, :4, :2], panels.vertices[:, 4:, :2])
+
+
+def _narrow(front: np.ndarray, back: np.ndarray) -> np.ndarray:
+    """:func:`narrow_panels` of front and back quads ``(f, k, 2)``."""
+    bad = _turned(back)
+    bad[~bad] = panel_widths(back[~bad]) < MIN_BACK_SHARE * panel_widths(front[~bad])
     return bad
 
 
@@ -243,18 +266,33 @@ def trim_cap(
     """
     # only the fold angles change from one try to the next: 2 atan(c tan(rho / 2))
     topo = topology(cp.faces, cp.n_vertices)
+    quad = cp.vertices_2d[cp.faces]
 
-    def fits(angle: float) -> bool:
+    def narrow(angle: float, only: np.ndarray | slice) -> np.ndarray:
         fold = 2 * np.arctan(coefficients * np.tan(angle / 2))
-        panels = panel_solids(cp, fold, thickness, gap, topo, glue, angle)
-        return not narrow_panels(panels).any()
+        _, front_off, back_off, _ = _offsets(fold, thickness, gap, topo, glue, angle)
+        q = quad[only]
+        front = inset_polygons(q, front_off[only]) if gap > 0 else q
+        return _narrow(front, inset_polygons(q, back_off[only]))
 
-    if fits(max_fold):
+    bad = np.flatnonzero(narrow(max_fold, slice(None)))
+    if not len(bad):
         return max_fold
     lo, hi = 0.0, max_fold
+    if glue is None or not len(glue.face):
+        # without glue a panel's setbacks only grow with the fold, so its back only shrinks:
+        # one that fits at ``hi`` fits below it, and the bisection needs only those that do
+        # not (its answer checked on every panel, else found again on every panel)
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            hit = narrow(mid, bad)
+            lo, hi, bad = (mid, hi, bad) if not hit.any() else (lo, mid, bad[hit])
+        if lo == 0.0 or not narrow(lo, slice(None)).any():
+            return lo
+        lo, hi = 0.0, max_fold
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+        lo, hi = (mid, hi) if not narrow(mid, slice(None)).any() else (lo, mid)
     return lo
 
 
