@@ -1,9 +1,10 @@
 """One state of the motion: which pairs collide, by how much, and the clearance.
 
-Per state: broad phase (:func:`box_pairs`), disjoint balls dropped, the separating-axis
-filter and volume bounds in one pass per chunk of pairs, manifold3d for the pairs they leave
-undecided, the hinge rule for neighbours across a crease, and the exact clearance
-(:class:`StateResult`).
+Per state: one broad phase (:func:`box_pairs` of the boxes grown by half the clearance's
+first reach, so that it serves the overlaps and the clearance), disjoint balls dropped,
+the separating-axis filter and volume bounds in one pass per chunk of pairs, manifold3d
+for the pairs they leave undecided, the hinge rule for neighbours across a crease, and the
+exact clearance (:class:`StateResult`).
 """
 
 from __future__ import annotations
