@@ -11,6 +11,7 @@ combined.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -18,7 +19,7 @@ import numpy as np
 from fabgen.fabrication.interference.pairs import hinge_fold_angles
 from fabgen.fabrication.interference.placed import Prepared, prepare
 from fabgen.fabrication.interference.result import InterferenceResult, combine
-from fabgen.fabrication.interference.state import sweep_state
+from fabgen.fabrication.interference.state import sweep_state, with_clearance
 from fabgen.fabrication.panels import PanelSolids, face_transforms
 from fabgen.geometry.mesh import CreasePattern, Motion
 from fabgen.kinematics.assembly import motion_solver
@@ -33,7 +34,7 @@ def sweep(
     t: np.ndarray,
     angles: np.ndarray,
     *,
-    tol_volume: float = 1e-3,
+    tol_volume: float | None = None,
     designed_angle: float,
     search_length: float = 10.0,
     fold_angle: np.ndarray | None = None,
@@ -48,7 +49,8 @@ def sweep(
         rot, t: ``(s, f, 3, 3)`` and ``(s, f, 3)``: rigid motion of every panel into every
             state (:func:`face_transforms`), ``x = R x_cp + t``, mm.
         angles: ``(s,) float, rad``: crease fold angle (magnitude) of each state.
-        tol_volume: mm^3: a pair collides when its panels intersect by more than this.
+        tol_volume: mm^3: a pair collides when its panels intersect by more than this
+            (default: :func:`contact_tolerance` of the panels).
         designed_angle: rad: crease fold angle (magnitude) of the designed state.
         search_length: mm: how far the clearance is searched (values are capped there).
         fold_angle: ``(s, e) float, rad``: signed fold of every edge in every state, if known
@@ -69,11 +71,13 @@ def sweep(
         raise ValueError(f"{len(angles)} angles for {n_states} states")
     start = time.perf_counter()
     prep = prepare(panels, cp) if prepared is None else prepared
+    if tol_volume is not None:
+        prep = replace(prep, tol_volume=float(tol_volume))
     clock = {"build": time.perf_counter() - start}
     rho = hinge_fold_angles(cp, rot) if fold_angle is None else np.asarray(fold_angle)
     states = [
-        sweep_state(prep, rot[s], t[s], angles[s], rho[s], tol_volume=tol_volume,
-                    search_length=search_length, clock=clock)
+        sweep_state(prep, rot[s], t[s], angles[s], rho[s], search_length=search_length,
+                    clock=clock)
         for s in range(n_states)
     ]  # fmt: skip
     result = combine(prep, states, designed_angle, search_length, clock)
@@ -116,7 +120,8 @@ def sweep_motion(
     built once, and every state is swept once: the bisection's states are kept and merged
     with the coarse ones, in angle order. The motion is solved in batches (all states one
     bisection might visit in ``REFINE_BATCH`` steps at once), the sweep only for the states
-    it visits.
+    it visits. The bisection's states decide only whether they collide: the clearance is
+    measured only for the two that end it, which the result keeps (:func:`with_clearance`).
 
     Args:
         angles: ``(s,) rad``: crease fold angles (magnitudes) of the motion states.
@@ -141,11 +146,13 @@ def sweep_motion(
             for k, a in enumerate(new):
                 placed[a] = (rot[k], tr[k], float(driver[k]), rho[k])
 
-    def state(a: float):
+    def state(a: float, clearance: bool = True):
         a = float(a)
         if a not in swept:
             rot, tr, angle, rho = placed.pop(a)
-            swept[a] = sweep_state(prep, rot, tr, angle, rho, clock=clock)
+            swept[a] = sweep_state(prep, rot, tr, angle, rho, clock=clock, clearance=clearance)
+        elif clearance:
+            swept[a] = with_clearance(prep, swept[a], clock=clock)
         return swept[a]
 
     distinct = len(set(np.asarray(angles, dtype=float).tolist())) == len(angles)
@@ -167,7 +174,7 @@ def sweep_motion(
             if step % REFINE_BATCH == 0:
                 place(_bisection_mids(good, bad, min(REFINE_BATCH, steps - step)))
             mid = 0.5 * (good + bad)
-            if state(mid).collides:
+            if state(mid, clearance=False).collides:  # only the kept ends are measured
                 bad = mid
             else:
                 good = mid

@@ -14,6 +14,7 @@ import numpy as np
 
 from fabgen.fabrication.interference.bounds import (
     _axis_overlap,
+    _dot,
     _face_normals,
     _heights,
     _own_extent,
@@ -27,7 +28,28 @@ from fabgen.geometry.mesh import CreasePattern
 if TYPE_CHECKING:
     import manifold3d as m3
 
-__all__ = ["Prepared", "prepare"]
+__all__ = ["CONTACT_RULE", "CONTACT_SIDE", "Prepared", "contact_tolerance", "prepare"]
+
+#: The contact tolerance is the volume of a cube of this share of the panels' thickness.
+CONTACT_SIDE = 1.0 / 30.0
+
+#: :func:`contact_tolerance` in words (``report.json``, beside the interference figures).
+CONTACT_RULE = (
+    "a pair of panels collides when they intersect by more than (thickness / 30)^3 mm^3, "
+    "a cube of a thirtieth of the board's thickness (1e-3 mm^3 for 3 mm boards)"
+)
+
+
+def contact_tolerance(thickness: float) -> float:
+    """mm^3: the contact tolerance of panels ``thickness`` mm thick: ``(CONTACT_SIDE t)^3``.
+
+    A pair collides when its panels intersect by more than this. Panels that touch by
+    construction (along a line, or nearly along a face across a glue wedge) overlap by
+    round-off, far below it. It scales with the panels (a contact grows on the scale of the
+    board), so thin panels are judged as finely as thick ones and their contacts are not
+    left to exact booleans; it is 1e-3 mm^3 for 3 mm boards.
+    """
+    return float(thickness**3 / (1.0 / CONTACT_SIDE) ** 3)  # 1e-3 exactly for 3 mm
 
 
 @dataclass(frozen=True)
@@ -44,6 +66,9 @@ class Prepared:
             it; padded for their round-off).
         hinge_keys, out_keys: sorted pair keys (``a f + b``) of the hinge pairs and of all
             pairs left out of the clearance (hinge and touching pairs).
+        tol_volume: mm^3: the contact tolerance (:func:`contact_tolerance`).
+        own_lo, own_hi: ``(6, f)``: each panel's smallest and largest projection on its own
+            normals, crease-pattern coordinates (a rigid motion adds ``n . t`` to both).
     """
 
     panels: PanelSolids
@@ -55,6 +80,9 @@ class Prepared:
     radius: np.ndarray
     hinge_keys: np.ndarray
     out_keys: np.ndarray
+    tol_volume: float
+    own_lo: np.ndarray
+    own_hi: np.ndarray
 
 
 def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
@@ -68,7 +96,11 @@ def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
     hinge = np.sort(_pair_keys(pairs.hinge, cp.n_faces))
     out = np.sort(np.concatenate([hinge, _pair_keys(pairs.touching, cp.n_faces)]))
     normals = _face_normals(v)
-    return Prepared(panels, cp, solids, pairs, normals, centre, radius, hinge, out)
+    tol = contact_tolerance(panels.thickness)
+    own_lo, own_hi = _own_extent(_pair_last(v), _pair_last(normals))
+    return Prepared(
+        panels, cp, solids, pairs, normals, centre, radius, hinge, out, tol, own_lo, own_hi
+    )
 
 
 @dataclass(frozen=True)
@@ -119,16 +151,21 @@ def _place(prep: Prepared, rot: np.ndarray, t: np.ndarray) -> _Placed:
     placed = np.einsum("fij,fkj->fki", rot, prep.panels.vertices) + t[:, None, :]
     verts = _pair_last(placed)
     normals = _pair_last(prep.normals @ np.swapaxes(rot, 1, 2))
-    own_lo, own_hi = _own_extent(verts, normals)
+    # n . (R x + t) = n_cp . x + n . t: the own extents move with the panel
+    shift = _dot(normals, t.T[None])  # (6, f)
+    lo = np.minimum(np.minimum(verts[0], verts[1]), np.minimum(verts[2], verts[3]))
+    hi = np.maximum(np.maximum(verts[0], verts[1]), np.maximum(verts[2], verts[3]))
+    for k in range(4, 8):  # numpy is slow reducing a small axis
+        lo, hi = np.minimum(lo, verts[k]), np.maximum(hi, verts[k])
     return _Placed(
         placed=placed,
         mats=np.concatenate([rot, t[..., None]], axis=-1),
         verts=verts,
         normals=normals,
-        own_lo=own_lo,
-        own_hi=own_hi,
-        lo=placed.min(axis=1),
-        hi=placed.max(axis=1),
+        own_lo=prep.own_lo + shift,
+        own_hi=prep.own_hi + shift,
+        lo=np.ascontiguousarray(lo.T),
+        hi=np.ascontiguousarray(hi.T),
         centre=(rot @ prep.centre[..., None])[..., 0] + t,
-        scale=np.abs(placed).max(axis=(1, 2)),
+        scale=np.maximum(np.abs(lo), np.abs(hi)).max(axis=0),
     )

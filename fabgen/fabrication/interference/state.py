@@ -1,25 +1,30 @@
 """One state of the motion: which pairs collide, by how much, and the clearance.
 
-Per state: broad phase (:func:`box_pairs`), disjoint balls dropped, the separating-axis
-filter and volume bounds in one pass per chunk of pairs, manifold3d for the pairs they leave
-undecided, the hinge rule for neighbours across a crease, and the exact clearance
-(:class:`StateResult`).
+Per state: one broad phase (:func:`box_pairs` of the boxes grown by half the clearance's
+first reach, so that it serves the overlaps and the clearance), disjoint balls dropped,
+the separating-axis filter and volume bounds in one pass per chunk of pairs, manifold3d
+for the pairs they leave undecided, the hinge rule for neighbours across a crease, and the
+exact clearance (:class:`StateResult`).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from fabgen.fabrication.interference.bounds import _bounds_from_heights, _dot, _slab_bound
 from fabgen.fabrication.interference.broad import _box_gaps, box_pairs
-from fabgen.fabrication.interference.exact import _state_clearance, intersection_volumes
+from fabgen.fabrication.interference.exact import (
+    _first_reach,
+    _state_clearance,
+    intersection_volumes,
+)
 from fabgen.fabrication.interference.pairs import HINGE_TOL, _contains, _pair_keys
 from fabgen.fabrication.interference.placed import Prepared, _place, _Placed
 
-__all__ = ["PAIR_CHUNK", "StateResult", "sweep_state"]
+__all__ = ["PAIR_CHUNK", "StateResult", "sweep_state", "with_clearance"]
 
 
 @dataclass(frozen=True)
@@ -118,9 +123,10 @@ def sweep_state(
     angle: float,
     rho: np.ndarray,
     *,
-    tol_volume: float = 1e-3,
+    tol_volume: float | None = None,
     search_length: float = 10.0,
     clock: dict[str, float] | None = None,
+    clearance: bool = True,
 ) -> StateResult:
     """The collisions and clearance of one state.
 
@@ -128,9 +134,14 @@ def sweep_state(
         rot, t: ``(f, 3, 3)``, ``(f, 3)``: the panels' rigid motions, mm.
         angle: rad: its crease fold angle.
         rho: ``(e,) float, rad``: signed fold of every edge.
+        tol_volume: mm^3: a pair collides when its panels intersect by more than this
+            (default: ``prep.tol_volume``, :func:`contact_tolerance`).
         clock: seconds per phase, added to.
+        clearance: measure the clearance (else NaN, for :func:`with_clearance` later: a
+            state that only decides a bisection step needs none).
     """
     clock = {} if clock is None else clock
+    tol_volume = prep.tol_volume if tol_volume is None else float(tol_volume)
     start = time.perf_counter()
     pp, n_faces = prep.pairs, len(rot)
     rho_h = np.asarray(rho)[pp.hinge_edge]
@@ -140,10 +151,14 @@ def sweep_state(
     lo, hi = st.lo, st.hi
     size = float(st.scale.max()) + 1.0
     eps = 1e-9 * size
-    pairs = box_pairs(lo - 2 * eps, hi + 2 * eps)  # a little wider, then the exact test
-    pairs = pairs[~_contains(prep.hinge_keys, _pair_keys(pairs, n_faces))]
-    box_gap = _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1])
-    meet = pairs[(box_gap[0] <= 2 * eps) & (box_gap[1] <= 2 * eps) & (box_gap[2] <= 2 * eps)]
+    # one broad phase for the overlaps and the clearance's first reach: the boxes grown by
+    # it hold every pair whose boxes meet (a little wider, then the exact test)
+    first = _first_reach(st, search_length)
+    grown = box_pairs(lo - (first / 2 + eps), hi + (first / 2 + eps))
+    keys = _pair_keys(grown, n_faces)
+    box_gap = _box_gaps(lo, hi, grown[:, 0], grown[:, 1])
+    near_box = (box_gap[0] <= 2 * eps) & (box_gap[1] <= 2 * eps) & (box_gap[2] <= 2 * eps)
+    meet = grown[near_box & ~_contains(prep.hinge_keys, keys)]
     clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
 
     start = time.perf_counter()
@@ -160,9 +175,11 @@ def sweep_state(
     h_hit = np.flatnonzero(hinge_hit)
     start = time.perf_counter()
     if (hit & ~_contains(prep.out_keys, _pair_keys(cand, n_faces))).any():
-        clearance = 0.0
+        gap = 0.0
+    elif clearance:
+        gap = _state_clearance(prep, st, eps, search_length, (first, grown, keys, box_gap))
     else:
-        clearance = _state_clearance(prep, st, eps, search_length)
+        gap = float("nan")
     clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
     return StateResult(
         angle=float(angle),
@@ -171,10 +188,32 @@ def sweep_state(
         overlap_exact=np.concatenate([exact[hit], np.zeros(len(h_hit), bool)]),
         overlap_upper_mm3=np.concatenate([upper[hit], np.full(len(h_hit), np.nan)]),
         hinge=np.concatenate([np.zeros(hit.sum(), bool), np.ones(len(h_hit), bool)]),
-        clearance_mm=float(clearance),
+        clearance_mm=float(gap),
         extent_mm=hi.max(axis=0) - lo.min(axis=0),
         n_box_pairs=len(meet),
         n_booleans=int(exact.sum()),
         mats=st.mats,
         placed=st.placed,
     )
+
+
+def with_clearance(
+    prep: Prepared,
+    state: StateResult,
+    search_length: float = 10.0,
+    clock: dict[str, float] | None = None,
+) -> StateResult:
+    """The state with its clearance measured, if :func:`sweep_state` left it out (NaN).
+
+    The panels are placed again from ``state.mats``, exactly as the sweep placed them, so
+    the clearance is the one :func:`sweep_state` would have measured.
+    """
+    if not np.isnan(state.clearance_mm):
+        return state
+    start = time.perf_counter()
+    st = _place(prep, state.mats[..., :3], state.mats[..., 3])
+    eps = 1e-9 * (float(st.scale.max()) + 1.0)
+    gap = _state_clearance(prep, st, eps, search_length)
+    if clock is not None:
+        clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
+    return replace(state, clearance_mm=float(gap))
