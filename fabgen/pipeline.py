@@ -354,11 +354,9 @@ def _write_motion_glb(plan: Plan, stage: Path, panels) -> None:
     rest = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
     topo = topology(cp.faces, cp.n_vertices)
     # topology's edges are the pattern's edges in the same order (edges_of_faces)
-    creases = [
-        (int(topo.left_face[e]), cp.vertices_2d[topo.edges[e]], str(cp.assignment[e]))
-        for e in np.flatnonzero(topo.interior_edge)
-        if str(cp.assignment[e]) in ("M", "V")
-    ]
+    kind = np.asarray(cp.assignment).astype(str)
+    marked = np.flatnonzero(topo.interior_edge & np.isin(kind, ("M", "V")))
+    creases = (topo.left_face[marked], cp.vertices_2d[topo.edges[marked]], kind[marked])
     write_motion_glb(
         stage / f"{plan.loaded.name}_motion.glb",
         panels.vertices,

@@ -17,8 +17,11 @@ normals) along the crease, each in the mesh of its left face: both faces of a cr
 it alike, since it is their hinge axis.
 
 The JSON and binary chunks are built with numpy and struct in a fixed order (no generator
-version, no dates), so the same input gives the same bytes. The tests run the Khronos
-glTF validator on it."""
+version, no dates), so the same input gives the same bytes. With a node, a mesh and four
+accessors per panel the document is large: its text is printed from numpy columns with
+``%`` templates, as ``json.dumps(..., separators=(",", ":"))`` prints it (floats by their
+``repr``), and the binary chunk is gathered in one go (:func:`motion_chunks`). The tests
+run the Khronos glTF validator on it."""
 
 from __future__ import annotations
 
@@ -37,8 +40,9 @@ __all__ = [
     "MOUNTAIN_RGB",
     "SECONDS",
     "VALLEY_RGB",
+    "Creases",
     "glb_bytes",
-    "motion_document",
+    "motion_chunks",
     "quaternions",
     "write_motion_glb",
 ]
@@ -50,55 +54,28 @@ SECONDS = 4.0
 MOUNTAIN_RGB = (1.0, 0.0, 0.0)
 VALLEY_RGB = (0.0, 0.0, 1.0)
 
-_ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
-_FLOAT, _UNSIGNED_SHORT, _UNSIGNED_INT = 5126, 5123, 5125
+#: Crease marks: ``face (c,) int`` (the mesh each is drawn in), ``ends (c, 2, 2) float mm``
+#: in the crease pattern, ``kind (c,) str`` ``"M"`` or ``"V"``.
+Creases = tuple[np.ndarray, np.ndarray, np.ndarray]
+
 #: A quarter turn about x, (x, y, z) -> (x, z, -y): the input's +z up becomes glTF's +y.
 _Z_UP_TO_Y_UP = [-float(np.sqrt(0.5)), 0.0, 0.0, float(np.sqrt(0.5))]
+#: The two animated paths of every node, in channel order.
+_PATHS = ("rotation", "translation")
 
 
 def quaternions(rot: np.ndarray) -> np.ndarray:
-    """Unit quaternions ``(s, 4)`` ``(x, y, z, w)`` (glTF's order) of rotations ``(s, 3, 3)``,
-    signs chosen so that consecutive ones are the short way apart (for interpolation)."""
+    """Unit quaternions ``(s, ..., 4)`` ``(x, y, z, w)`` (glTF's order) of rotations
+    ``(s, ..., 3, 3)``, signs chosen along the first axis so that consecutive ones are the
+    short way apart (for interpolation)."""
     from scipy.spatial.transform import Rotation
 
-    q = Rotation.from_matrix(np.asarray(rot, dtype=float)).as_quat()
-    for k in range(1, len(q)):
-        if np.dot(q[k], q[k - 1]) < 0:
-            q[k] = -q[k]
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
-
-
-class _Buffer:
-    """The binary chunk and its accessors, appended in call order."""
-
-    def __init__(self) -> None:
-        self.data = bytearray()
-        self.views: list[dict[str, Any]] = []
-        self.accessors: list[dict[str, Any]] = []
-
-    def add(self, array: np.ndarray, kind: str, target: int | None = None, bounds=False) -> int:
-        """Append ``array`` (float32 or an index type) as one view and accessor; its index."""
-        raw = np.ascontiguousarray(array)
-        view: dict[str, Any] = {"buffer": 0, "byteOffset": len(self.data)}
-        view["byteLength"] = raw.nbytes
-        if target is not None:
-            view["target"] = target
-        self.data += raw.tobytes()
-        self.data += b"\0" * (-len(self.data) % 4)
-        self.views.append(view)
-        component = {"f": _FLOAT, "H": _UNSIGNED_SHORT, "I": _UNSIGNED_INT}[raw.dtype.char]
-        acc: dict[str, Any] = {
-            "bufferView": len(self.views) - 1,
-            "componentType": component,
-            "count": int(raw.shape[0]),
-            "type": kind,
-        }
-        if bounds:  # float32 values as doubles: exact, so the validator finds them equal
-            flat = raw.reshape(len(raw), -1)
-            acc["min"] = [float(x) for x in flat.min(axis=0)]
-            acc["max"] = [float(x) for x in flat.max(axis=0)]
-        self.accessors.append(acc)
-        return len(self.accessors) - 1
+    rot = np.asarray(rot, dtype=float)
+    q = Rotation.from_matrix(rot.reshape(-1, 3, 3)).as_quat().reshape(rot.shape[:-2] + (4,))
+    # flip q[k] when it is the long way from the (flipped) q[k - 1]: a running sign
+    turn = np.where(np.einsum("s...i,s...i->s...", q[1:], q[:-1]) < 0, -1.0, 1.0)
+    q[1:] *= np.cumprod(turn, axis=0)[..., None]
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
@@ -107,50 +84,64 @@ def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
-def _panel_mesh(buf: _Buffer, hexa_m: np.ndarray) -> dict[str, int]:
-    """Position and index accessors of one panel (corners equal in float32 merged and the
-    triangles that collapse with them dropped, so that no triangle is degenerate)."""
-    v32 = np.asarray(hexa_m, dtype="<f4") + np.float32(0.0)
-    rows, first, inverse = np.unique(v32, axis=0, return_index=True, return_inverse=True)
-    order = np.argsort(first)  # vertices in corner order, not sorted order
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    tri = rank[inverse.reshape(-1)][HEX_TRIANGLES]
-    tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 2] != tri[:, 0])]
-    position = buf.add(rows[order], "VEC3", _ARRAY_BUFFER, bounds=True)
-    indices = buf.add(tri.astype("<u2").reshape(-1), "SCALAR", _ELEMENT_ARRAY_BUFFER)
-    return {"position": position, "indices": indices}
-
-
-def motion_document(
-    panels: np.ndarray,
-    rot: np.ndarray,
-    trans: np.ndarray,
-    rest: tuple[np.ndarray, np.ndarray],
-    names: Sequence[str],
-    face_sheet: np.ndarray,
-    colors: np.ndarray,
-    creases: Sequence[tuple[int, np.ndarray, str]] = (),
-) -> tuple[dict[str, Any], bytes]:
-    """The glTF JSON and binary chunk of the panels' motion.
+def _panel_meshes(panels_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every panel's float32 corners with equal ones merged (first corner kept, corner
+    order) and its triangles on them without the ones that collapse (none degenerate).
 
     Args:
-        panels: ``(f, 8, 3) float, mm``: the panels in the crease pattern (their own frame).
-        rot: ``(s, f, 3, 3)``, trans ``(s, f, 3) float, mm``: each panel's motion per state,
-            ``x = R x_cp + t``.
-        rest: ``R (f, 3, 3)``, ``t (f, 3) mm``: the nodes' still pose (the designed state).
-        names: ``f`` node and mesh names.
-        face_sheet: ``(f,) int``, each panel's sheet: its material.
-        colors: ``(k, 3) float`` sRGB per sheet, ``k > face_sheet.max()``.
-        creases: ``(face, ends (2, 2) float mm in the crease pattern, "M" | "V")`` marks.
+        panels_m: ``(f, 8, 3) float, m``.
 
     Returns:
-        The document (``buffers[0].byteLength`` set) and the binary chunk.
+        ``corner (f, 8, 3) <f4``, ``kept (f, 8) bool`` (the corners the mesh has) and
+        ``tri (f, 12, 3) int`` (indices into each panel's kept corners, ``-1`` rows dropped).
     """
-    panels = np.asarray(panels, dtype=float)
-    buf = _Buffer()
+    v32 = np.asarray(panels_m, dtype="<f4") + np.float32(0.0)
+    same = np.all(v32[:, :, None] == v32[:, None], axis=-1)  # (f, 8, 8)
+    first = np.argmax(same, axis=2)  # each corner's first equal one
+    kept = first == np.arange(8)
+    rank = np.take_along_axis(np.cumsum(kept, axis=1) - 1, first, axis=1)
+    tri = rank[:, HEX_TRIANGLES]
+    flat = (
+        (tri[..., 0] == tri[..., 1]) | (tri[..., 1] == tri[..., 2]) | (tri[..., 2] == tri[..., 0])
+    )
+    tri[flat] = -1
+    return v32, kept, tri
+
+
+def _gather(payloads: list[np.ndarray], lengths: np.ndarray, order: np.ndarray):
+    """The binary chunk: records in ``order``, each padded to 4 bytes.
+
+    Args:
+        payloads: byte arrays ``(b_k,) uint8``, each the records of one kind back to back.
+        lengths: ``(r,) int``: the byte length of every record, kinds in ``payloads`` order.
+        order: ``(r,) int``: the records (indices into ``lengths``) in file order.
+
+    Returns:
+        ``(chunk bytes, offset (r,) int, length (r,) int)`` in file order.
+    """
+    source = memoryview(np.concatenate(payloads).tobytes())
+    start = (np.cumsum(lengths) - lengths)[order].tolist()
+    length = lengths[order]
+    pad = -length % 4
+    offset = np.cumsum(length + pad) - (length + pad)
+    zeros = [b"", b"\0", b"\0\0", b"\0\0\0"]
+    # slices of one buffer joined once: cheaper than a byte-wise fancy-index gather
+    parts = [
+        piece
+        for a, n, p in zip(start, length.tolist(), pad.tolist(), strict=True)
+        for piece in (source[a : a + n], zeros[p])
+    ]
+    return b"".join(parts), offset, length
+
+
+def _floats(a: np.ndarray) -> list[str]:
+    """Rows of float32 values as glTF JSON arrays (``json.dumps`` prints them so)."""
+    return ["[" + ",".join(map(repr, row)) + "]" for row in np.asarray(a, float).tolist()]
+
+
+def _materials(face_sheet: np.ndarray, colors: np.ndarray, kinds: set[str]):
+    """The materials: one per sheet in use, then the mountain and valley lines (present)."""
     used = sorted({int(s) for s in face_sheet})  # materials of the sheets there are only
-    material_of = {s: k for k, s in enumerate(used)}
     linear = _srgb_to_linear(np.asarray(colors, dtype=float)[used])
     materials: list[dict[str, Any]] = [
         {
@@ -165,7 +156,7 @@ def motion_document(
     ]
     line_material = {}
     for kind, rgb in (("M", MOUNTAIN_RGB), ("V", VALLEY_RGB)):
-        if any(a == kind for _, _, a in creases):
+        if kind in kinds:
             line_material[kind] = len(materials)
             materials.append(
                 {
@@ -178,71 +169,177 @@ def motion_document(
                     "emissiveFactor": list(rgb),
                 }
             )
-    by_face: dict[tuple[int, str], list[np.ndarray]] = {}  # once, not per panel
-    for face, ends, kind in creases:
-        by_face.setdefault((face, kind), []).append(ends)
-    meshes, nodes = [], []
-    for i, hexa in enumerate(panels):
-        acc = _panel_mesh(buf, hexa / 1000.0)
-        primitives: list[dict[str, Any]] = [
-            {
-                "attributes": {"POSITION": acc["position"]},
-                "indices": acc["indices"],
-                "material": material_of[int(face_sheet[i])],
-            }
-        ]
-        for kind in ("M", "V"):
-            ends = by_face.get((i, kind), [])
-            if ends:
-                seg = np.concatenate([np.asarray(e, dtype=float) for e in ends]) / 1000.0
-                pts = np.concatenate([seg, np.zeros((len(seg), 1))], axis=1).astype("<f4")
-                pos = buf.add(pts, "VEC3", _ARRAY_BUFFER, bounds=True)
-                primitives.append(
-                    {"attributes": {"POSITION": pos}, "material": line_material[kind], "mode": 1}
-                )
-        meshes.append({"name": names[i], "primitives": primitives})
-        q = quaternions(np.asarray(rest[0][i])[None])[0]
-        nodes.append(
-            {
-                "name": names[i],
-                "mesh": i,
-                "rotation": [float(x) for x in q.astype("<f4")],
-                "translation": [float(x) for x in (rest[1][i] / 1000.0).astype("<f4")],
-            }
-        )
-    nodes.append(
-        {"name": "fabgen", "children": list(range(len(panels))), "rotation": _Z_UP_TO_Y_UP}
-    )
-    n_states = rot.shape[0]
-    times = np.linspace(0.0, SECONDS, n_states).astype("<f4")
-    t_acc = buf.add(times, "SCALAR", bounds=True)
-    samplers, channels = [], []
-    for i in range(len(panels)):
-        for path, values in (
-            ("rotation", quaternions(rot[:, i]).astype("<f4")),
-            ("translation", (np.asarray(trans[:, i]) / 1000.0).astype("<f4")),
-        ):
-            out = buf.add(values, "VEC4" if path == "rotation" else "VEC3")
-            channels.append({"sampler": len(samplers), "target": {"node": i, "path": path}})
-            samplers.append({"input": t_acc, "output": out, "interpolation": "LINEAR"})
-    doc = {
-        "asset": {"version": "2.0", "generator": "fabgen"},
-        "scene": 0,
-        "scenes": [{"name": "fold", "nodes": [len(panels)]}],
-        "nodes": nodes,
-        "meshes": meshes,
-        "materials": materials,
-        "animations": [{"name": "fold", "channels": channels, "samplers": samplers}],
-        "accessors": buf.accessors,
-        "bufferViews": buf.views,
-        "buffers": [{"byteLength": len(buf.data)}],
+    lookup = np.full(max(used) + 1, -1)
+    lookup[used] = np.arange(len(used))
+    return materials, lookup[np.asarray(face_sheet, dtype=int)], line_material
+
+
+def _crease_lines(creases: Creases | None, f: int):
+    """The crease marks grouped by (face, kind), mountains first, in their input order.
+
+    Returns:
+        ``group_face (g,)``, ``group_kind (g,)`` (0 M, 1 V), ``points (2c, 3) <f4`` in group
+        order, ``count (g,)`` points per group.
+    """
+    if creases is None or len(creases[0]) == 0:
+        z = np.zeros(0, dtype=int)
+        return z, z, np.zeros((0, 3), "<f4"), z
+    face, ends, kind = (np.asarray(c) for c in creases)
+    k = (np.asarray(kind) == "V").astype(int)
+    order = np.argsort(face.astype(np.int64) * 2 + k, kind="stable")
+    seg = np.asarray(ends, dtype=float)[order].reshape(-1, 2) / 1000.0
+    points = np.concatenate([seg, np.zeros((len(seg), 1))], axis=1).astype("<f4")
+    key, count = np.unique(face[order].astype(np.int64) * 2 + k[order], return_counts=True)
+    return key // 2, key % 2, points, 2 * count
+
+
+def _accessor_texts(kinds, counts, bounds) -> list[str]:
+    """Each accessor's JSON after its ``bufferView`` (record order)."""
+    head = {  # component type and type of each record kind (as in motion_chunks)
+        0: ("5126", "VEC3"),
+        1: ("5123", "SCALAR"),
+        2: ("5126", "VEC3"),
+        3: ("5126", "SCALAR"),
+        4: ("5126", "VEC4"),
+        5: ("5126", "VEC3"),
     }
-    return doc, bytes(buf.data)
+    return [
+        f'"componentType":{head[k][0]},"count":{c},"type":"{head[k][1]}"'
+        + ("}" if b is None else f',"min":{b[0]},"max":{b[1]}}}')
+        for k, c, b in zip(kinds, counts, bounds, strict=True)
+    ]
 
 
-def glb_bytes(doc: dict[str, Any], binary: bytes) -> bytes:
+def _bounds(points: np.ndarray, count: np.ndarray) -> list[tuple[str, str]]:
+    """``(min, max)`` JSON arrays of consecutive groups of ``count`` rows of ``points``."""
+    if len(count) == 0:
+        return []
+    start = np.cumsum(count) - count
+    lo = np.minimum.reduceat(points, start, axis=0)
+    hi = np.maximum.reduceat(points, start, axis=0)
+    return list(zip(_floats(lo), _floats(hi), strict=True))
+
+
+def motion_chunks(
+    panels: np.ndarray,
+    rot: np.ndarray,
+    trans: np.ndarray,
+    rest: tuple[np.ndarray, np.ndarray],
+    names: Sequence[str],
+    face_sheet: np.ndarray,
+    colors: np.ndarray,
+    creases: Creases | None = None,
+) -> tuple[bytes, bytes]:
+    """The glTF JSON text and binary chunk of the panels' motion.
+
+    Records (a buffer view and an accessor each) in file order: per panel its positions and
+    indices, its mountain then valley lines (if any); the key times; per panel its
+    rotations and translations.
+
+    Args:
+        panels: ``(f, 8, 3) float, mm``: the panels in the crease pattern (their own frame).
+        rot: ``(s, f, 3, 3)``, trans ``(s, f, 3) float, mm``: each panel's motion per state,
+            ``x = R x_cp + t``.
+        rest: ``R (f, 3, 3)``, ``t (f, 3) mm``: the nodes' still pose (the designed state).
+        names: ``f`` node and mesh names.
+        face_sheet: ``(f,) int``, each panel's sheet: its material.
+        colors: ``(k, 3) float`` sRGB per sheet, ``k > face_sheet.max()``.
+        creases: the crease marks (:data:`Creases`), or None.
+
+    Returns:
+        The JSON text (ASCII, unpadded) and the binary chunk (padded to 4 bytes).
+    """
+    panels = np.asarray(panels, dtype=float)
+    f, s = len(panels), rot.shape[0]
+    v32, kept, tri = _panel_meshes(panels / 1000.0)
+    n_vert, n_tri = kept.sum(axis=1), (tri[..., 0] >= 0).sum(axis=1)
+    g_face, g_kind, line_pts, g_count = _crease_lines(creases, f)
+    g = len(g_face)
+    materials, material, line_material = _materials(
+        face_sheet, colors, {"MV"[k] for k in g_kind.tolist()}
+    )
+    times = np.linspace(0.0, SECONDS, s).astype("<f4")
+    quat = quaternions(np.asarray(rot)).astype("<f4").transpose(1, 0, 2)  # (f, s, 4)
+    shift = (np.asarray(trans) / 1000.0).astype("<f4").transpose(1, 0, 2)  # (f, s, 3)
+    # record ids: positions f, indices f, lines g, times 1, rotations f, translations f
+    kinds = np.repeat([0, 1, 2, 3, 4, 5], [f, f, g, 1, f, f])
+    lengths = np.concatenate(
+        [12 * n_vert, 6 * n_tri, 12 * g_count, [4 * s], np.full(f, 16 * s), np.full(f, 12 * s)]
+    )
+    payloads = [
+        np.ascontiguousarray(a).view(np.uint8).reshape(-1)
+        for a in (v32[kept], tri[tri[..., 0] >= 0].astype("<u2"), line_pts, times, quat, shift)
+    ]
+    owner = np.concatenate([np.arange(f), np.arange(f), g_face])  # mesh records by panel
+    slot = np.concatenate([np.zeros(f, int), np.ones(f, int), 2 + g_kind])
+    base = 2 * f + g
+    anim = base + 1 + np.stack([np.arange(f), f + np.arange(f)], axis=1).reshape(-1)
+    order = np.concatenate([np.lexsort((slot, owner)), [base], anim])
+    at = np.empty_like(order)  # each record's place in the file: its accessor's index
+    at[order] = np.arange(len(order))
+    binary, offset, length = _gather(payloads, lengths, order)
+
+    counts = np.concatenate([n_vert, 3 * n_tri, g_count, [s], np.full(2 * f, s)]).tolist()
+    bounds: list = _bounds(v32.reshape(-1, 3), np.full(f, 8))
+    bounds += [None] * f + _bounds(line_pts, g_count) + _bounds(times[:, None], [s])
+    bounds += [None] * (2 * f)
+    rest_text = _accessor_texts(kinds.tolist(), counts, bounds)
+    accessors = [f'{{"bufferView":{r},{rest_text[o]}' for r, o in enumerate(order.tolist())]
+    target = {0: ',"target":34962}', 1: ',"target":34963}', 2: ',"target":34962}'}
+    views = [
+        f'{{"buffer":0,"byteOffset":{o},"byteLength":{n}{target.get(k, "}")}'
+        for o, n, k in zip(offset.tolist(), length.tolist(), kinds[order].tolist(), strict=True)
+    ]
+    extra = [""] * f  # the line primitives of each panel's mesh
+    line_at = at[2 * f : base].tolist()
+    for face, kind, acc in zip(g_face.tolist(), g_kind.tolist(), line_at, strict=True):
+        mat = line_material["MV"[kind]]
+        extra[face] += f',{{"attributes":{{"POSITION":{acc}}},"material":{mat},"mode":1}}'
+    name = [json.dumps(str(x)) for x in names]
+    meshes = [
+        f'{{"name":{n},"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i},'
+        f'"material":{m}}}{x}]}}'
+        for n, p, i, m, x in zip(
+            name, at[:f].tolist(), at[f : 2 * f].tolist(), material.tolist(), extra, strict=True
+        )
+    ]
+    q_rest = _floats(quaternions(np.asarray(rest[0])[None])[0].astype("<f4"))
+    t_rest = _floats((np.asarray(rest[1]) / 1000.0).astype("<f4"))
+    nodes = [
+        f'{{"name":{n},"mesh":{i},"rotation":{q},"translation":{t}}}'
+        for i, (n, q, t) in enumerate(zip(name, q_rest, t_rest, strict=True))
+    ]
+    root = {"name": "fabgen", "children": list(range(f)), "rotation": _Z_UP_TO_Y_UP}
+    nodes.append(_json(root))
+    channels = [
+        f'{{"sampler":{k},"target":{{"node":{k // 2},"path":"{_PATHS[k % 2]}"}}}}'
+        for k in range(2 * f)
+    ]
+    samplers = [
+        f'{{"input":{base},"output":{base + 1 + k},"interpolation":"LINEAR"}}' for k in range(2 * f)
+    ]
+    text = "".join(
+        [
+            '{"asset":{"version":"2.0","generator":"fabgen"},"scene":0,',
+            f'"scenes":[{{"name":"fold","nodes":[{f}]}}],',
+            f'"nodes":[{",".join(nodes)}],"meshes":[{",".join(meshes)}],',
+            f'"materials":{_json(materials)},',
+            f'"animations":[{{"name":"fold","channels":[{",".join(channels)}],',
+            f'"samplers":[{",".join(samplers)}]}}],',
+            f'"accessors":[{",".join(accessors)}],"bufferViews":[{",".join(views)}],',
+            f'"buffers":[{{"byteLength":{len(binary)}}}]}}',
+        ]
+    )
+    return text.encode("ascii"), binary
+
+
+def _json(value: Any) -> str:
+    """``value`` as the compact JSON of the whole document."""
+    return json.dumps(value, separators=(",", ":"), ensure_ascii=True)
+
+
+def glb_bytes(text: bytes, binary: bytes) -> bytes:
     """The GLB container: 12-byte header, the JSON chunk (space-padded), the BIN chunk."""
-    text = json.dumps(doc, separators=(",", ":"), ensure_ascii=True).encode("ascii")
     text += b" " * (-len(text) % 4)
     binary += b"\0" * (-len(binary) % 4)
     total = 12 + 8 + len(text) + 8 + len(binary)
@@ -266,10 +363,10 @@ def write_motion_glb(
     names: Sequence[str],
     face_sheet: np.ndarray,
     colors: np.ndarray,
-    creases: Sequence[tuple[int, np.ndarray, str]] = (),
+    creases: Creases | None = None,
 ) -> Path:
-    """Write ``<name>_motion.glb`` (arguments as :func:`motion_document`)."""
-    doc, binary = motion_document(panels, rot, trans, rest, names, face_sheet, colors, creases)
+    """Write ``<name>_motion.glb`` (arguments as :func:`motion_chunks`)."""
+    text, binary = motion_chunks(panels, rot, trans, rest, names, face_sheet, colors, creases)
     path = Path(path)
-    path.write_bytes(glb_bytes(doc, binary))
+    path.write_bytes(glb_bytes(text, binary))
     return path

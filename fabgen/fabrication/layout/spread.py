@@ -22,6 +22,12 @@ def spread_apart(footprints: np.ndarray, gap: float, steps: int = 12) -> np.ndar
     them has each centre on its own side). The layout stays recognisable: panels keep their
     places and turns, only the gaps grow.
 
+    Since a pair's distance never shrinks as the factor grows (their Minkowski difference
+    holds the difference of their centres, the direction they part along), the pairs too
+    close at one factor are the only ones that can be too close at a larger one: the tree
+    is built once, at factor 0, and each bisection step tests only the pairs still close at
+    the largest factor found too close (a few per part, not a tree query of all of them).
+
     Args:
         footprints: ``(f, k, 2) mm``: convex polygons (e.g. the straight panels' quads).
         gap: mm, the least distance wanted between any two.
@@ -36,20 +42,31 @@ def spread_apart(footprints: np.ndarray, gap: float, steps: int = 12) -> np.ndar
     footprints = np.asarray(footprints, dtype=float)
     centre = footprints.mean(axis=1)
     away = centre - centre.mean(axis=0)
-
-    def too_close(factor: float) -> bool:
-        polys = shapely.polygons(footprints + factor * away[:, None])
-        i, j = shapely.STRtree(polys).query(polys, predicate="dwithin", distance=gap)
-        return bool(np.any(i != j))
-
-    if len(footprints) < 2 or not too_close(0.0):
+    if len(footprints) < 2:
         return np.zeros_like(away)
+    polys = shapely.polygons(footprints)
+    i, j = shapely.STRtree(polys).query(polys, predicate="dwithin", distance=gap)
+    close = np.stack([i, j], axis=1)[i < j]  # each pair once
+    if len(close) == 0:
+        return np.zeros_like(away)
+
+    def still_close(pairs: np.ndarray, factor: float) -> np.ndarray:
+        """The pairs of ``pairs`` (``(p, 2) int``) within ``gap`` at ``factor``."""
+        used, local = np.unique(pairs, return_inverse=True)
+        moved = shapely.polygons(footprints[used] + factor * away[used, None])
+        local = local.reshape(pairs.shape)
+        return pairs[shapely.dwithin(moved[local[:, 0]], moved[local[:, 1]], gap)]
+
     lo, hi = 0.0, 1.0 / 16
-    while too_close(hi):
+    while len(nearer := still_close(close, hi)):
         if hi > 2.0**20:  # coincident centres (a layout on top of itself): none parts them
             return hi * away
-        lo, hi = hi, 2 * hi
+        lo, hi, close = hi, 2 * hi, nearer
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if too_close(mid) else (lo, mid)
+        nearer = still_close(close, mid)
+        if len(nearer):
+            lo, close = mid, nearer
+        else:
+            hi = mid
     return hi * away
