@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import zipfile
 from collections.abc import Sequence
+from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -50,6 +51,7 @@ __all__ = [
     "MODEL_PATH",
     "RELS",
     "Mesh3mf",
+    "Meshes3mf",
     "model_xml",
     "threemf_files",
     "weld",
@@ -83,38 +85,87 @@ _CORE = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"
 Mesh3mf = tuple[str, np.ndarray, np.ndarray, int]
 
 
-def weld(vertices: np.ndarray, triangles: np.ndarray) -> tuple[list[str], np.ndarray]:
+@dataclass(frozen=True)
+class Meshes3mf:
+    """Objects back to back: one array for all vertices and one for all triangles.
+
+    Attributes:
+        names: ``o`` object names.
+        material: ``(o,) int``: each object's base material.
+        vertices: ``(n, 3) float, mm``; ``vertex_object (n,) int`` (nondecreasing): whose.
+        triangles: ``(m, 3) int`` into ``vertices``; ``triangle_object (m,) int``: whose.
+    """
+
+    names: Sequence[str]
+    material: np.ndarray
+    vertices: np.ndarray
+    vertex_object: np.ndarray
+    triangles: np.ndarray
+    triangle_object: np.ndarray
+
+    @classmethod
+    def of(cls, objects: Sequence[Mesh3mf]) -> Meshes3mf:
+        """The objects of a list, in its order."""
+        nv = np.array([len(v) for _, v, _, _ in objects], dtype=np.int64)
+        nt = np.array([len(t) for _, _, t, _ in objects], dtype=np.int64)
+        first = np.cumsum(nv) - nv
+        return cls(
+            [name for name, _, _, _ in objects],
+            np.array([int(m) for *_, m in objects], dtype=np.int64),
+            np.concatenate([np.asarray(v, float).reshape(-1, 3) for _, v, _, _ in objects]),
+            np.repeat(np.arange(len(objects)), nv),
+            np.concatenate(
+                [
+                    np.asarray(t, np.int64).reshape(-1, 3) + a
+                    for (_, _, t, _), a in zip(objects, first, strict=True)
+                ]
+            ),
+            np.repeat(np.arange(len(objects)), nt),
+        )
+
+
+def weld(meshes: Meshes3mf) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
     """Vertices as printed in the file (6 decimals), equal ones merged, in a canonical order.
 
-    The bytes do not depend on the order a mesh library produced: the distinct vertices are
-    sorted by their text, each triangle starts at its lowest vertex (keeping its winding) and
-    the triangles are sorted; triangles whose corners merged (collapsed ones) are dropped.
-
-    Args:
-        vertices: ``(n, 3) float, mm``.
-        triangles: ``(m, 3) int``.
+    The bytes do not depend on the order a mesh library produced: in each object, the
+    distinct vertices are sorted by their text, each triangle starts at its lowest vertex
+    (keeping its winding) and the triangles are sorted; triangles whose corners merged
+    (collapsed ones) are dropped. All objects at once: one sort of every vertex's text
+    (the same order per object as each object's own), one of every triangle.
 
     Returns:
-        The distinct vertex rows (``'x="..." y="..." z="...'`` strings) and the triangles
-        ``(k, 3) int`` on them, ``k <= m``.
+        The distinct vertex rows (``'x="..." y="..." z="...'`` strings) object by object,
+        the triangles ``(k, 3) int`` on them (indices within their object's rows), and the
+        rows and triangles per object, ``(o,) int`` each.
     """
-    v = np.round(np.asarray(vertices, dtype=float), 6) + 0.0  # + 0.0: no negative zeros
-    text = np.array([f'x="{x:.6f}" y="{y:.6f}" z="{z:.6f}"' for x, y, z in v.tolist()])
-    rows, new = np.unique(text, return_inverse=True)
-    tri = new.reshape(-1)[np.asarray(triangles, dtype=np.int64)]
+    v = np.round(np.asarray(meshes.vertices, dtype=float), 6) + 0.0  # + 0.0: no negative zeros
+    text = [f'x="{x:.6f}" y="{y:.6f}" z="{z:.6f}"' for x, y, z in v.tolist()]
+    # numpy sorts the text (code points, as Python does); the rows stay Python strings
+    _, one, rank = np.unique(np.array(text), return_index=True, return_inverse=True)
+    owner = np.asarray(meshes.vertex_object, dtype=np.int64)
+    key = owner * len(one) + rank.reshape(-1)  # object first, then the text's order
+    distinct, new = np.unique(key, return_inverse=True)
+    n_obj = len(meshes.names)
+    row_object = distinct // len(one)
+    row_count = np.bincount(row_object, minlength=n_obj)
+    local = new.reshape(-1) - (np.cumsum(row_count) - row_count)[owner]
+    tri = local[np.asarray(meshes.triangles, dtype=np.int64)]
+    tri_obj = np.asarray(meshes.triangle_object, dtype=np.int64)
     keep = (tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 2] != tri[:, 0])
-    tri = tri[keep]
+    tri, tri_obj = tri[keep], tri_obj[keep]
     first = np.argmin(tri, axis=1)
     tri = np.take_along_axis(tri, (first[:, None] + np.arange(3)) % 3, axis=1)
-    tri = tri[np.lexsort(tri.T[::-1])]
-    return rows.tolist(), tri
+    order = np.lexsort((tri[:, 2], tri[:, 1], tri[:, 0], tri_obj))
+    tri_count = np.bincount(tri_obj, minlength=n_obj)
+    rows = [text[i] for i in one[distinct % len(one)].tolist()]
+    return rows, tri[order], row_count, tri_count
 
 
-def model_xml(objects: Sequence[Mesh3mf], colors: np.ndarray) -> str:
+def model_xml(meshes: Meshes3mf, colors: np.ndarray) -> str:
     """The ``3D/3dmodel.model`` XML of meshes, each an object and a build item.
 
     Args:
-        objects: the meshes with their names and material indices into ``colors``.
+        meshes: the objects with their names and material indices into ``colors``.
         colors: ``(k, 3) float`` RGB in ``[0, 1]``: the base materials (``sheet_<i>``).
     """
     rgb = np.clip(np.round(np.asarray(colors, dtype=float) * 255), 0, 255).astype(int)
@@ -128,24 +179,32 @@ def model_xml(objects: Sequence[Mesh3mf], colors: np.ndarray) -> str:
         ),
         "</basematerials>\n",
     ]
-    for k, (name, vertices, triangles, material) in enumerate(objects):
-        rows, tri = weld(vertices, triangles)
+    rows, tri, row_count, tri_count = weld(meshes)
+    vertex_lines = [f"<vertex {r}/>\n" for r in rows]
+    tri_lines = [f'<triangle v1="{a}" v2="{b}" v3="{c}"/>\n' for a, b, c in tri.tolist()]
+    row_end, tri_end = np.cumsum(row_count).tolist(), np.cumsum(tri_count).tolist()
+    row_start, tri_start = [0, *row_end[:-1]], [0, *tri_end[:-1]]
+    for k, (name, material) in enumerate(zip(meshes.names, meshes.material.tolist(), strict=True)):
         out.append(
             f'<object id="{k + 2}" type="model" name={quoteattr(name)} pid="1" '
             f'pindex="{int(material)}">\n<mesh>\n<vertices>\n'
         )
-        out += [f"<vertex {r}/>\n" for r in rows]
+        out += vertex_lines[row_start[k] : row_end[k]]
         out.append("</vertices>\n<triangles>\n")
-        out += [f'<triangle v1="{a}" v2="{b}" v3="{c}"/>\n' for a, b, c in tri.tolist()]
+        out += tri_lines[tri_start[k] : tri_end[k]]
         out.append("</triangles>\n</mesh>\n</object>\n")
     out.append("</resources>\n<build>\n")
-    out += [f'<item objectid="{k + 2}"/>\n' for k in range(len(objects))]
+    out += [f'<item objectid="{k + 2}"/>\n' for k in range(len(meshes.names))]
     out.append("</build>\n</model>\n")
     return "".join(out)
 
 
-def write_3mf(path: str | PathLike[str], objects: Sequence[Mesh3mf], colors: np.ndarray) -> Path:
+def write_3mf(
+    path: str | PathLike[str], objects: Meshes3mf | Sequence[Mesh3mf], colors: np.ndarray
+) -> Path:
     """Write a 3MF file of meshes, byte-for-byte reproducible (see :func:`model_xml`)."""
+    if not isinstance(objects, Meshes3mf):
+        objects = Meshes3mf.of(objects)
     path = Path(path)
     parts = [
         ("[Content_Types].xml", CONTENT_TYPES),
@@ -208,13 +267,11 @@ def threemf_files(
     return out
 
 
-def _panel_meshes(vertices: np.ndarray, names: Sequence[str], sheet: np.ndarray) -> list[Mesh3mf]:
+def _panel_meshes(vertices: np.ndarray, names: Sequence[str], sheet: np.ndarray) -> Meshes3mf:
     """One mesh per hexahedron ``(f, 8, 3)``, its own closed shell."""
-    meshes = []
-    for i, hexa in enumerate(vertices):
-        v, tri = hex_triangles(hexa[None])
-        meshes.append((names[i], v, tri, int(sheet[i])))
-    return meshes
+    v, tri = hex_triangles(vertices)  # triangles of each hexahedron on its own 8 corners
+    f = len(vertices)
+    return Meshes3mf(names, np.asarray(sheet), v, np.repeat(np.arange(f), 8), tri, tri[:, 0] // 8)
 
 
 def _flexure_bodies(

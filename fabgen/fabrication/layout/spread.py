@@ -12,6 +12,10 @@ import shapely
 
 __all__ = ["spread_apart"]
 
+#: The last call's footprints (bytes, shape), gap, steps and shifts: the STL and the 3MF
+#: plate spread the same panels, and each file is written on its own.
+_LAST: list[tuple[bytes, tuple[int, ...], float, int, np.ndarray]] = []
+
 
 def spread_apart(footprints: np.ndarray, gap: float, steps: int = 12) -> np.ndarray:
     """Shifts that move convex footprints apart until every two are more than ``gap`` apart.
@@ -40,6 +44,16 @@ def spread_apart(footprints: np.ndarray, gap: float, steps: int = 12) -> np.ndar
         the overlap being refused by :func:`self_overlap` where it matters, on the sheets).
     """
     footprints = np.asarray(footprints, dtype=float)
+    key = (footprints.tobytes(), footprints.shape, float(gap), int(steps))
+    if _LAST and _LAST[0][:4] == key:
+        return _LAST[0][4].copy()
+    shift = _spread(footprints, gap, steps)
+    _LAST[:] = [(*key, shift.copy())]
+    return shift
+
+
+def _spread(footprints: np.ndarray, gap: float, steps: int) -> np.ndarray:
+    """:func:`spread_apart` computed (``footprints (f, k, 2)`` float)."""
     centre = footprints.mean(axis=1)
     away = centre - centre.mean(axis=0)
     if len(footprints) < 2:
