@@ -422,16 +422,19 @@ def _write_pictures(plan: Plan, stage: Path, formats: set[str], progress: Progre
     if not formats & {"png", "gif"}:
         return
     from fabgen.export.carried_curve import curve_in_states
-    from fabgen.export.pictures import motion_gif, motion_strip_png
+    from fabgen.export.pictures import motion_framing, motion_gif, motion_strip_png
 
     name, motion = plan.loaded.name, _with_magnitudes(plan.folded)
     carried = curve_in_states(plan.cp, motion, plan.dense)  # once for both pictures
+    framing = motion_framing(plan.cp, motion, carried)  # and their camera
     if "png" in formats:
         with timed(plan.timings, "png", progress):
-            motion_strip_png(plan.cp, motion, stage / f"{name}_motion.png", carried=carried)
+            path = stage / f"{name}_motion.png"
+            motion_strip_png(plan.cp, motion, path, carried=carried, framing=framing)
     if "gif" in formats:
         with timed(plan.timings, "gif", progress):
-            motion_gif(plan.cp, motion, stage / f"{name}_motion.gif", carried=carried)
+            path = stage / f"{name}_motion.gif"
+            motion_gif(plan.cp, motion, path, carried=carried, framing=framing)
 
 
 def _with_magnitudes(folded: FoldedStates):

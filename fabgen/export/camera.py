@@ -2,7 +2,9 @@
 
 :func:`view_rotation` turns a cloud of points so that it is seen face on and from above;
 :func:`fit_view` makes one :class:`View` for a whole motion (every state in frame at one
-scale), so that every frame of a picture has the same direction, centre and scale.
+scale), so that every frame of a picture has the same direction, centre and scale. Its
+direction and extent (:func:`fit_framing`, a pass over every state's vertices) do not depend
+on the image size: two pictures of one motion share one :class:`Framing`.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import numpy as np
 
 from fabgen.geometry.mesh import face_normals
 
-__all__ = ["View", "fit_view", "view_rotation"]
+__all__ = ["Framing", "View", "fit_framing", "fit_view", "view_rotation"]
 
 
 @dataclass(frozen=True)
@@ -78,6 +80,55 @@ def view_rotation(points: np.ndarray, front: np.ndarray, tilt_deg: float) -> np.
     return np.stack([right, up, toward])
 
 
+@dataclass(frozen=True)
+class Framing:
+    """A motion's camera direction and extent, for views of any image size.
+
+    Attributes:
+        rotation: ``(3, 3) float``: as :attr:`View.rotation`.
+        lo, hi: ``(3,) float, mm``: the corners of the box (camera axes) around every point.
+    """
+
+    rotation: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def view(self, size: tuple[int, int], margin: float = 0.06) -> View:
+        """The view centred on the box, scaled to fit it in ``size`` ``(width, height)`` px
+        with ``margin`` (a share of the width and of the height) free on each side."""
+        mid = (self.lo + self.hi) / 2
+        extent = np.maximum(self.hi - self.lo, 1e-9)
+        w, h = size
+        scale = min(w * (1 - 2 * margin) / extent[0], h * (1 - 2 * margin) / extent[1])
+        return View(rotation=self.rotation, center=mid @ self.rotation, scale=float(scale))
+
+
+def fit_framing(
+    states: np.ndarray,
+    faces: np.ndarray,
+    *,
+    reference: np.ndarray | None = None,
+    extra: np.ndarray | None = None,
+    tilt_deg: float = 25.0,
+) -> Framing:
+    """The direction and extent of :func:`fit_view` (arguments as there)."""
+    states = np.asarray(states, dtype=float).reshape(-1, np.shape(states)[-2], 3)
+    ref = states[0] if reference is None else np.asarray(reference, dtype=float)
+    pts = states.reshape(-1, 3)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    normals = face_normals(ref, faces)
+    v = ref[faces]
+    area = 0.5 * np.linalg.norm(
+        np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 1]), axis=-1, keepdims=True
+    )
+    rotation = view_rotation(pts, np.nansum(normals * area, axis=0), tilt_deg)
+    if extra is not None:
+        more = np.asarray(extra, dtype=float).reshape(-1, 3)
+        pts = np.concatenate([pts, more[np.isfinite(more).all(axis=1)]])
+    cam = pts @ rotation.T
+    return Framing(rotation, cam.min(axis=0), cam.max(axis=0))
+
+
 def fit_view(
     states: np.ndarray,
     faces: np.ndarray,
@@ -110,23 +161,5 @@ def fit_view(
     Returns:
         The view.
     """
-    states = np.asarray(states, dtype=float).reshape(-1, np.shape(states)[-2], 3)
-    ref = states[0] if reference is None else np.asarray(reference, dtype=float)
-    pts = states.reshape(-1, 3)
-    pts = pts[np.isfinite(pts).all(axis=1)]
-    normals = face_normals(ref, faces)
-    v = ref[faces]
-    area = 0.5 * np.linalg.norm(
-        np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 1]), axis=-1, keepdims=True
-    )
-    rotation = view_rotation(pts, np.nansum(normals * area, axis=0), tilt_deg)
-    if extra is not None:
-        more = np.asarray(extra, dtype=float).reshape(-1, 3)
-        pts = np.concatenate([pts, more[np.isfinite(more).all(axis=1)]])
-    cam = pts @ rotation.T
-    lo, hi = cam.min(axis=0), cam.max(axis=0)
-    mid = (lo + hi) / 2
-    extent = np.maximum(hi - lo, 1e-9)
-    w, h = size
-    scale = min(w * (1 - 2 * margin) / extent[0], h * (1 - 2 * margin) / extent[1])
-    return View(rotation=rotation, center=mid @ rotation, scale=float(scale))
+    framing = fit_framing(states, faces, reference=reference, extra=extra, tilt_deg=tilt_deg)
+    return framing.view(size, margin)

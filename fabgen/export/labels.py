@@ -27,7 +27,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from fabgen.export.stroke_font import GLYPHS, text_strokes, text_width
+from fabgen.export.stroke_font import GLYPHS, text_box_corners, text_lines, text_width
 
 __all__ = [
     "EDGE_MARGIN",
@@ -211,15 +211,27 @@ class _Board:
     def empty(cls, f: int) -> _Board:
         return cls(*([[] for _ in range(f)] for _ in range(4)), [])
 
-    def add(
-        self, i: int, text: str, centre: np.ndarray, angle: float, h: float, side: int = -1
-    ) -> Polygon:
-        lines, box = text_strokes(text, centre, angle, h)
-        self.strokes[i] += lines
-        self.texts[i].append(text)
-        self.boxes[i].append(box)
-        self.sides[i].append(side)
-        return box
+    def add_round(self, idx, texts, centres, angles, heights, side: int = -1) -> np.ndarray:
+        """Add one label to each panel of ``idx`` (texts, middles ``(p, 2)`` mm, angles rad
+        and heights mm per panel) as :meth:`add` would, their boxes made in one call; the
+        round's ``(f,)`` object array of boxes (None where nothing was added)."""
+        placed = np.full(len(self.boxes), None, dtype=object)
+        if len(idx) == 0:
+            return placed
+        corners = np.stack(
+            [
+                text_box_corners(t, c, a, h)
+                for t, c, a, h in zip(texts, centres, angles, heights, strict=True)
+            ]
+        )
+        boxes = shapely.polygons(corners)
+        for i, t, c, a, h, box in zip(idx, texts, centres, angles, heights, boxes, strict=True):
+            self.strokes[i] += text_lines(t, c, a, h)
+            self.texts[i].append(t)
+            self.boxes[i].append(box)
+            self.sides[i].append(side)
+        placed[idx] = boxes
+        return placed
 
     def clear(self, i: int) -> None:
         self.strokes[i], self.texts[i], self.boxes[i], self.sides[i] = [], [], [], []
@@ -263,12 +275,18 @@ def _marks(
             for c, h in zip(centres, heights, strict=True)
         ]
         chosen = _first_fit(inner, board.rounds, tries, want)
-        placed = np.full(f, None, dtype=object)
-        for i in np.flatnonzero(chosen >= 0):
-            c = chosen[i]
-            placed[i] = board.add(i, str(letters[i, j]), centres[c][i], 0.0, heights[c], j)
-            done[i, j] = True
-        board.rounds.append(placed)
+        idx = np.flatnonzero(chosen >= 0).tolist()
+        board.rounds.append(
+            board.add_round(
+                idx,
+                [str(letters[i, j]) for i in idx],
+                [centres[chosen[i]][i] for i in idx],
+                [0.0] * len(idx),
+                [heights[chosen[i]] for i in idx],
+                j,
+            )
+        )
+        done[idx, j] = True
 
 
 #: Where an id is tried about the middle of its panel, in text heights (along its
@@ -320,11 +338,17 @@ def _primary(
     """The id (or marker) of the ``todo`` panels, clear of the boxes so far; ``(f,) bool``."""
     tries, which = _text_tries(texts, centre, angles, heights, shifts)
     chosen = _first_fit(inner, board.rounds, tries, todo)
-    placed = np.full(len(texts), None, dtype=object)
-    for i in np.flatnonzero(chosen >= 0):
-        h, q, mid = which[chosen[i]]
-        placed[i] = board.add(i, texts[i], mid[i], float(angles[q][i]), h)
-    board.rounds.append(placed)
+    idx = np.flatnonzero(chosen >= 0).tolist()
+    picked = [which[chosen[i]] for i in idx]
+    board.rounds.append(
+        board.add_round(
+            idx,
+            [texts[i] for i in idx],
+            [mid[i] for i, (_, _, mid) in zip(idx, picked, strict=True)],
+            [float(angles[q][i]) for i, (_, q, _) in zip(idx, picked, strict=True)],
+            [h for h, _, _ in picked],
+        )
+    )
     return chosen >= 0
 
 

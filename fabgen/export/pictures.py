@@ -16,13 +16,13 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from fabgen.export.camera import View, fit_view
+from fabgen.export.camera import Framing, View, fit_framing
 from fabgen.export.carried_curve import curve_in_states
 from fabgen.export.render import render_state
 from fabgen.geometry.mesh import CreasePattern, Motion
 from fabgen.palette import BACKGROUND, sheet_colors_rgb8
 
-__all__ = ["motion_gif", "motion_strip_png"]
+__all__ = ["motion_framing", "motion_gif", "motion_strip_png"]
 
 _LABEL_INK = (40, 40, 40)
 
@@ -53,12 +53,20 @@ def _setup(
     curve: np.ndarray | None,
     carried: np.ndarray | None,
     size: tuple[int, int],
+    framing: Framing | None,
 ) -> tuple[View, np.ndarray, np.ndarray | None]:
-    states = np.asarray(motion.vertices, dtype=float)
     if carried is None and curve is not None:
         carried = curve_in_states(cp, motion, curve)
-    view = fit_view(states, cp.faces, size, reference=cp.vertices_3d, extra=carried)
-    return view, sheet_colors_rgb8(cp.face_sheet), carried
+    if framing is None:
+        framing = motion_framing(cp, motion, carried)
+    return framing.view(size), sheet_colors_rgb8(cp.face_sheet), carried
+
+
+def motion_framing(cp: CreasePattern, motion: Motion, carried: np.ndarray | None) -> Framing:
+    """The camera of every picture of ``motion`` (:func:`fabgen.export.camera.fit_view`'s),
+    with the carried curve ``(s, k, 3) mm`` (or None) in frame: to compute it once for both."""
+    states = np.asarray(motion.vertices, dtype=float)
+    return fit_framing(states, cp.faces, reference=cp.vertices_3d, extra=carried)
 
 
 def _strip_states(angles: np.ndarray, frames: int, design: float | None) -> np.ndarray:
@@ -85,6 +93,7 @@ def motion_strip_png(
     carried: np.ndarray | None = None,
     frames: int = 6,
     tile: tuple[int, int] = (320, 300),
+    framing: Framing | None = None,
 ) -> None:
     """Write states of the motion side by side in one PNG, each labelled with its fold angle.
 
@@ -104,13 +113,15 @@ def motion_strip_png(
             ``curve``.
         frames: number of states shown, 5 to 8 (fewer if the motion has fewer states).
         tile: ``(width, height)`` of each state's picture, px, without its label.
+        framing: the camera's direction and extent (:func:`motion_framing` of these
+            states and the carried curve), to compute it once for several pictures.
 
     Raises:
         ValueError: ``frames`` outside 5..8.
     """
     if not 5 <= frames <= 8:
         raise ValueError(f"frames must be 5 to 8, not {frames}")
-    view, colors, carried = _setup(cp, motion, curve, carried, tile)
+    view, colors, carried = _setup(cp, motion, curve, carried, tile, framing)
     design = float(cp.fold_angle[cp.driver_edge]) if len(cp.fold_angle) else None
     picks = _strip_states(np.asarray(motion.driver_angle, dtype=float), frames, design)
     tw, th = tile
@@ -157,6 +168,7 @@ def motion_gif(
     frame_ms: int = 80,
     hold_ms: int = 600,
     supersample: int = 1,
+    framing: Framing | None = None,
 ) -> None:
     """Write the fold as a looping GIF: flat to folded and back.
 
@@ -180,11 +192,12 @@ def motion_gif(
             255-colour palette anyway, and the GIF draws ``2 s - 2`` states where the PNG
             draws 5 to 8, so it renders at its own resolution (a quarter of the pixels of
             the PNG's 2x).
+        framing: as for ``motion_strip_png``.
     """
     width, height = size
     label_h = 18
     pic = (width, height - label_h)
-    view, colors, carried = _setup(cp, motion, curve, carried, pic)
+    view, colors, carried = _setup(cp, motion, curve, carried, pic, framing)
     n = len(motion.vertices)
     order = list(range(n)) + list(range(n - 2, 0, -1))
     rendered: dict[int, np.ndarray] = {}

@@ -13,7 +13,7 @@ from functools import lru_cache
 import numpy as np
 from shapely.geometry import Polygon
 
-__all__ = ["GLYPHS", "text_strokes", "text_width"]
+__all__ = ["GLYPHS", "text_box_corners", "text_lines", "text_strokes", "text_width"]
 
 #: em between glyphs.
 _TRACKING = 0.25
@@ -118,6 +118,7 @@ def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.nd
     return tuple(out), box
 
 
+@lru_cache(maxsize=1 << 16)  # the parts list measures its lines once per column count tried
 def text_width(text: str) -> float:
     """Width of a text of height 1 (em)."""
     chars = [c for c in text if c in GLYPHS]
@@ -128,7 +129,7 @@ def _rotation(angle: float) -> np.ndarray:
     return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
 
 
-def _placed_text(text: str, centre: np.ndarray, angle: float, height: float) -> list[np.ndarray]:
+def text_lines(text: str, centre: np.ndarray, angle: float, height: float) -> list[np.ndarray]:
     """The polylines of :func:`text_strokes` without the box."""
     lines, _ = _local_text(text, height)
     if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
@@ -151,5 +152,11 @@ def text_strokes(
     Returns:
         Polylines ``(k, 2) mm`` and the text's box (shapely polygon, mm).
     """
+    box = text_box_corners(text, centre, angle, height)
+    return text_lines(text, centre, angle, height), Polygon(box)
+
+
+def text_box_corners(text: str, centre: np.ndarray, angle: float, height: float) -> np.ndarray:
+    """The corners ``(4, 2) mm`` of the box of :func:`text_strokes` (arguments as there)."""
     _, box = _local_text(text, height)
-    return _placed_text(text, centre, angle, height), Polygon(box @ _rotation(angle).T + centre)
+    return box @ _rotation(angle).T + centre
