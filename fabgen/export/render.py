@@ -168,7 +168,11 @@ def _disk_pixels(
     """Rows and columns of the pixels whose centres are within ``radius`` of the samples."""
     r = int(np.ceil(radius))
     dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
-    offsets = np.column_stack([dx.ravel(), dy.ravel()]) + 0.5
+    # only offsets that some sample in its pixel reaches (the pixel centre is dx + 0.5 - fx
+    # away, fx in [0, 1)): the far corners of the square never pass the test below
+    gx, gy = np.maximum(np.abs(dx) - 0.5, 0.0), np.maximum(np.abs(dy) - 0.5, 0.0)
+    reach = (gx**2 + gy**2 <= radius**2).ravel()
+    offsets = np.column_stack([dx.ravel(), dy.ravel()])[reach] + 0.5
     cx = np.floor(samples[:, 0])[:, None] + offsets[None, :, 0]
     cy = np.floor(samples[:, 1])[:, None] + offsets[None, :, 1]
     near = (cx - samples[:, :1]) ** 2 + (cy - samples[:, 1:2]) ** 2 <= radius**2
