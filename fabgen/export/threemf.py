@@ -161,6 +161,22 @@ def weld(meshes: Meshes3mf) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarr
     return rows, tri[order], row_count, tri_count
 
 
+def _triangle_lines(tri: np.ndarray) -> list[str]:
+    """The ``<triangle>`` element of each row of ``tri`` ``(m, 3) int``, each distinct row
+    formatted once (objects' own indices: the panels' twelve triangles repeat)."""
+    r = int(tri.max()) + 1 if len(tri) else 0
+    if len(tri) == 0 or r**3 >= 2**62:  # none, or a key would not fit int64
+        return [f'<triangle v1="{x}" v2="{y}" v3="{z}"/>\n' for x, y, z in tri.tolist()]
+    distinct, inverse = np.unique((tri[:, 0] * r + tri[:, 1]) * r + tri[:, 2], return_inverse=True)
+    a, rest = np.divmod(distinct, r * r)
+    b, c = np.divmod(rest, r)
+    text = [
+        f'<triangle v1="{x}" v2="{y}" v3="{z}"/>\n'
+        for x, y, z in zip(a.tolist(), b.tolist(), c.tolist(), strict=True)
+    ]
+    return [text[i] for i in inverse.reshape(-1).tolist()]
+
+
 def model_xml(meshes: Meshes3mf, colors: np.ndarray) -> str:
     """The ``3D/3dmodel.model`` XML of meshes, each an object and a build item.
 
@@ -181,7 +197,7 @@ def model_xml(meshes: Meshes3mf, colors: np.ndarray) -> str:
     ]
     rows, tri, row_count, tri_count = weld(meshes)
     vertex_lines = [f"<vertex {r}/>\n" for r in rows]
-    tri_lines = [f'<triangle v1="{a}" v2="{b}" v3="{c}"/>\n' for a, b, c in tri.tolist()]
+    tri_lines = _triangle_lines(tri)
     row_end, tri_end = np.cumsum(row_count).tolist(), np.cumsum(tri_count).tolist()
     row_start, tri_start = [0, *row_end[:-1]], [0, *tri_end[:-1]]
     for k, (name, material) in enumerate(zip(meshes.names, meshes.material.tolist(), strict=True)):
