@@ -59,17 +59,17 @@ def _edge_functions(screen: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, np
     ok &= np.abs(area2) > 1e-9
     area2 = np.where(ok, area2, 1.0)
     coef = np.empty((len(tri), 4, 3))
+    px, py = np.ascontiguousarray(xy[:, :, 0].T), np.ascontiguousarray(xy[:, :, 1].T)  # (3, t)
+    heights = np.empty((len(tri), 3))
     for i in range(3):
-        q, r = xy[:, (i + 1) % 3], xy[:, (i + 2) % 3]
-        d = r - q
-        length = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
+        j, k = (i + 1) % 3, (i + 2) % 3
+        dx, dy = px[k] - px[j], py[k] - py[j]
+        length = np.maximum(np.hypot(dx, dy), 1e-300)  # the side opposite corner i
         sign = np.sign(area2) / length
-        coef[:, i, 0] = -d[:, 1] * sign
-        coef[:, i, 1] = d[:, 0] * sign
-        coef[:, i, 2] = (d[:, 1] * q[:, 0] - d[:, 0] * q[:, 1]) * sign
-    heights = np.abs(area2)[:, None] / np.maximum(
-        np.hypot(*np.moveaxis(xy[:, [2, 0, 1]] - xy[:, [1, 2, 0]], -1, 0)), 1e-300
-    )
+        coef[:, i, 0] = -dy * sign
+        coef[:, i, 1] = dx * sign
+        coef[:, i, 2] = (dy * px[j] - dx * py[j]) * sign
+        heights[:, i] = np.abs(area2) / length  # corner i's height over that side
     # depth from the barycentric weights (distance to each side over the corner's height)
     coef[:, 3] = np.einsum("ti,tik->tk", z / heights, coef[:, :3])
     return coef, ok
