@@ -357,11 +357,9 @@ def _write_motion_glb(plan: Plan, stage: Path, panels) -> None:
     rest = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
     topo = topology(cp.faces, cp.n_vertices)
     # topology's edges are the pattern's edges in the same order (edges_of_faces)
-    creases = [
-        (int(topo.left_face[e]), cp.vertices_2d[topo.edges[e]], str(cp.assignment[e]))
-        for e in np.flatnonzero(topo.interior_edge)
-        if str(cp.assignment[e]) in ("M", "V")
-    ]
+    kind = np.asarray(cp.assignment).astype(str)
+    marked = np.flatnonzero(topo.interior_edge & np.isin(kind, ("M", "V")))
+    creases = (topo.left_face[marked], cp.vertices_2d[topo.edges[marked]], kind[marked])
     write_motion_glb(
         stage / f"{plan.loaded.name}_motion.glb",
         panels.vertices,
@@ -427,16 +425,19 @@ def _write_pictures(plan: Plan, stage: Path, formats: set[str], progress: Progre
     if not formats & {"png", "gif"}:
         return
     from fabgen.export.carried_curve import curve_in_states
-    from fabgen.export.pictures import motion_gif, motion_strip_png
+    from fabgen.export.pictures import motion_framing, motion_gif, motion_strip_png
 
     name, motion = plan.loaded.name, _with_magnitudes(plan.folded)
     carried = curve_in_states(plan.cp, motion, plan.dense)  # once for both pictures
+    framing = motion_framing(plan.cp, motion, carried)  # and their camera
     if "png" in formats:
         with timed(plan.timings, "png", progress):
-            motion_strip_png(plan.cp, motion, stage / f"{name}_motion.png", carried=carried)
+            path = stage / f"{name}_motion.png"
+            motion_strip_png(plan.cp, motion, path, carried=carried, framing=framing)
     if "gif" in formats:
         with timed(plan.timings, "gif", progress):
-            motion_gif(plan.cp, motion, stage / f"{name}_motion.gif", carried=carried)
+            path = stage / f"{name}_motion.gif"
+            motion_gif(plan.cp, motion, path, carried=carried, framing=framing)
 
 
 def _with_magnitudes(folded: FoldedStates):

@@ -59,17 +59,17 @@ def _edge_functions(screen: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, np
     ok &= np.abs(area2) > 1e-9
     area2 = np.where(ok, area2, 1.0)
     coef = np.empty((len(tri), 4, 3))
+    px, py = np.ascontiguousarray(xy[:, :, 0].T), np.ascontiguousarray(xy[:, :, 1].T)  # (3, t)
+    heights = np.empty((len(tri), 3))
     for i in range(3):
-        q, r = xy[:, (i + 1) % 3], xy[:, (i + 2) % 3]
-        d = r - q
-        length = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
+        j, k = (i + 1) % 3, (i + 2) % 3
+        dx, dy = px[k] - px[j], py[k] - py[j]
+        length = np.maximum(np.hypot(dx, dy), 1e-300)  # the side opposite corner i
         sign = np.sign(area2) / length
-        coef[:, i, 0] = -d[:, 1] * sign
-        coef[:, i, 1] = d[:, 0] * sign
-        coef[:, i, 2] = (d[:, 1] * q[:, 0] - d[:, 0] * q[:, 1]) * sign
-    heights = np.abs(area2)[:, None] / np.maximum(
-        np.hypot(*np.moveaxis(xy[:, [2, 0, 1]] - xy[:, [1, 2, 0]], -1, 0)), 1e-300
-    )
+        coef[:, i, 0] = -dy * sign
+        coef[:, i, 1] = dx * sign
+        coef[:, i, 2] = (dy * px[j] - dx * py[j]) * sign
+        heights[:, i] = np.abs(area2) / length  # corner i's height over that side
     # depth from the barycentric weights (distance to each side over the corner's height)
     coef[:, 3] = np.einsum("ti,tik->tk", z / heights, coef[:, :3])
     return coef, ok
@@ -168,7 +168,11 @@ def _disk_pixels(
     """Rows and columns of the pixels whose centres are within ``radius`` of the samples."""
     r = int(np.ceil(radius))
     dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
-    offsets = np.column_stack([dx.ravel(), dy.ravel()]) + 0.5
+    # only offsets that some sample in its pixel reaches (the pixel centre is dx + 0.5 - fx
+    # away, fx in [0, 1)): the far corners of the square never pass the test below
+    gx, gy = np.maximum(np.abs(dx) - 0.5, 0.0), np.maximum(np.abs(dy) - 0.5, 0.0)
+    reach = (gx**2 + gy**2 <= radius**2).ravel()
+    offsets = np.column_stack([dx.ravel(), dy.ravel()])[reach] + 0.5
     cx = np.floor(samples[:, 0])[:, None] + offsets[None, :, 0]
     cy = np.floor(samples[:, 1])[:, None] + offsets[None, :, 1]
     near = (cx - samples[:, :1]) ** 2 + (cy - samples[:, 1:2]) ** 2 <= radius**2
