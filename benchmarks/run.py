@@ -316,7 +316,7 @@ def compare_interference(ctx: dict[str, Any], states: list[int]) -> dict[str, An
         designed_angle=abs(float(cp.fold_angle[cp.driver_edge])),
         fold_angle=motion.fold_angle[idx],
     )
-    tol = 1e-3  # mm^3, the sweep's default
+    tol = res.tol_volume_mm3  # mm^3, the contact tolerance the sweep judged with
     fab_hits = {
         (k, int(a), int(b))
         for (k, a, b), hinge in zip(res.colliding_pairs, res.hinge_collision, strict=True)
@@ -360,6 +360,7 @@ def compare_interference(ctx: dict[str, Any], states: list[int]) -> dict[str, An
         "collisions_fabgen": len(fab_hits),
         "collisions_build123d": len(b3d_hits),
         "agree": fab_hits == b3d_hits,
+        "tol_mm3": tol,
     }
 
 
@@ -433,7 +434,7 @@ def compare_step(ctx: dict[str, Any], out: Path) -> dict[str, Any]:
     """step_assembly_files against build123d's export_step of the same solids."""
     from build123d import export_step
 
-    from fabgen.export.step import step_assembly_files, write_step
+    from fabgen.export.step import step_assembly_files
     from fabgen.fabrication.panels import face_transforms, place_panels
     from fabgen.fabrication.solids import panel_compound, panel_names
     from fabgen.palette import sheet_colors
@@ -455,14 +456,11 @@ def compare_step(ctx: dict[str, Any], out: Path) -> dict[str, Any]:
     t_export, _ = _timed(
         lambda: (export_step(c1, out / "b.step"), export_step(c2, out / "b_flat.step"))
     )
-    t_write, _ = _timed(lambda: (write_step(out / "w.step", c1), write_step(out / "w2.step", c2)))
     return {
         "fabgen_s": t_fab,
         "build123d_s": t_build + t_export,
         "ratio": (t_build + t_export) / t_fab,
-        "write_step_s": t_write,
         "export_step_s": t_export,
-        "ratio_write": t_export / t_write,
         "bytes_fabgen": (out / "f.step").stat().st_size + (out / "f_flat.step").stat().st_size,
         "bytes_build123d": (out / "b.step").stat().st_size + (out / "b_flat.step").stat().st_size,
     }
@@ -815,7 +813,8 @@ def ratio_lines(results: list[dict[str, Any]]) -> list[str]:
             f"- ratio interference ({n} panels, states {i['states']} = {i['angles_deg']} deg, "
             f"{i['pairs']} box pairs): build123d booleans {i['build123d_s']:.2f} s / fabgen "
             f"sweep {i['fabgen_s']:.3f} s = **{i['ratio']:.0f}x** (target >= 100x); colliding "
-            f"pairs {i['collisions_fabgen']} vs {i['collisions_build123d']}, "
+            f"pairs (over {i['tol_mm3']:.3g} mm^3) {i['collisions_fabgen']} vs "
+            f"{i['collisions_build123d']}, "
             f"{'same' if i['agree'] else 'DIFFERENT'}"
         )
         out.append(
@@ -829,9 +828,8 @@ def ratio_lines(results: list[dict[str, Any]]) -> list[str]:
         out.append(
             f"- ratio STEP ({n} panels, both files): build123d (panel_compound + export_step) "
             f"{st['build123d_s']:.2f} s / step_assembly_files {st['fabgen_s']:.2f} s = "
-            f"**{st['ratio']:.2f}x**; writing only: export_step {st['export_step_s']:.2f} s / "
-            f"write_step {st['write_step_s']:.2f} s = **{st['ratio_write']:.2f}x** (target >= "
-            f"1x); {st['bytes_fabgen'] / 1e6:.1f} MB vs {st['bytes_build123d'] / 1e6:.1f} MB"
+            f"**{st['ratio']:.2f}x** (export_step alone {st['export_step_s']:.2f} s); "
+            f"{st['bytes_fabgen'] / 1e6:.1f} MB vs {st['bytes_build123d'] / 1e6:.1f} MB"
         )
         agree = nw["max_diff_agreeing_mm"]
         out.append(

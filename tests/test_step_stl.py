@@ -23,7 +23,7 @@ from step_reader import read_step
 
 from fabgen.config import load_config
 from fabgen.export import step_text
-from fabgen.export.step import STEP_TIMESTAMP, step_assembly_files, write_step
+from fabgen.export.step import STEP_TIMESTAMP, step_assembly_files
 from fabgen.export.step_text import write_hexahedra_step
 from fabgen.export.stl import (
     _STL_DTYPE,
@@ -372,12 +372,6 @@ def test_step_bytes_are_reproducible(tmp_path: Path, strip_flexure: Case) -> Non
     for p, q in zip(first, second, strict=True):  # fresh solids each time
         assert p.read_bytes() == q.read_bytes()
         assert f"'{STEP_TIMESTAMP}'".encode() in p.read_bytes()[:1000]
-    # the same compound written twice
-    compound = panel_compound(case.designed[:5], panel_names(range(5)), label="five")
-    assert (
-        write_step(tmp_path / "x.step", compound).read_bytes()
-        == write_step(tmp_path / "y.step", compound).read_bytes()
-    )
 
 
 # --- STL ------------------------------------------------------------------------------------
