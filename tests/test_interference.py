@@ -451,3 +451,22 @@ def test_result_is_plain_data(example):
     assert res.colliding_pairs.shape[1] == 3
     assert np.all(res.colliding_pairs[:, 1] < res.colliding_pairs[:, 2])
     assert np.all(res.min_clearance_mm[res.collides] >= 0)
+
+
+def test_nearest_vertex_bounds_hold_the_exact_gap():
+    from fabgen.fabrication.interference.bounds import _pair_last
+    from fabgen.fabrication.interference.exact import _vertex_axis_gap
+
+    rng = np.random.default_rng(7)
+    pa, pb = _random_hexahedra(rng, 300), _random_hexahedra(rng, 300) + [6.0, 0, 0]
+    exact = np.array([_solid(a).min_gap(_solid(b), 100.0) for a, b in zip(pa, pb, strict=True)])
+    scale = np.maximum(np.abs(pa).max(axis=(1, 2)), np.abs(pb).max(axis=(1, 2)))
+    lower, upper = _vertex_axis_gap(_pair_last(pa), _pair_last(pb), scale)
+    assert (exact > 0.5).sum() > 50  # pairs apart, and pairs that meet (gap 0)
+    assert np.all(lower <= exact) and np.all(upper >= exact)
+    apart = exact > 0.5
+    # it proves some pairs apart, exactly where the nearest points are vertices
+    assert (lower[apart] > 0).sum() > 0.3 * apart.sum()
+    assert np.isclose(lower[apart], exact[apart], rtol=1e-6).sum() > 10
+    closest = np.linalg.norm(pa[:, :, None] - pb[:, None], axis=-1).min(axis=(1, 2))
+    assert np.allclose(upper, closest, rtol=1e-8, atol=1e-6)

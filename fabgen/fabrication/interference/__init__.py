@@ -51,7 +51,8 @@ Clearance is measured between panels that share no vertex (and are not hinge pai
 exact distance of their boundaries by manifold3d's ``Manifold.min_gap`` (triangle-to-triangle
 distances; the installed version has it), searched up to ``search_length`` mm (the reported
 value is capped there, so it is exact below the cap), pairs visited in order of a lower bound
-of their distance (box and ball distance, face-normal separation) until no nearer pair can exist;
+of their distance (box and ball distance, face-normal separation, separation along the
+line of the nearest vertices) until no nearer pair can exist;
 the broad phase for it reaches half a panel first, and further only when
 no gap that short is found.
 

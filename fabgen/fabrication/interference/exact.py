@@ -71,31 +71,40 @@ def _clearance(
     pairs: np.ndarray,
     lower: np.ndarray,
     search_length: float,
-    chunk: int = 256,
+    chunk: int = 2048,
 ) -> float:
     """Exact smallest gap among ``pairs`` (capped at ``search_length``), branch and bound.
 
     Pairs are taken in order of a cheap lower bound of their distance, in chunks; within a
-    chunk the bound is sharpened by the face-normal separation (:func:`_axis_overlap`), and
-    ``min_gap`` is called in order of that bound until no pair can be nearer than the best
-    gap found.
+    chunk the bound is sharpened by the face-normal separation (:func:`_axis_overlap`) and,
+    for the pairs it leaves below the best gap, by the separation along the line of their
+    nearest vertices (:func:`_vertex_axis_gap`, whose distance also bounds the smallest gap
+    from above); ``min_gap`` is called in order of that bound until no pair can be nearer
+    than the best gap found. The result is the smallest ``min_gap``, whatever the order.
 
     Args:
         st: the state's panels; pairs: ``(k, 2) int``.
         lower: ``(k,)`` mm: lower bounds of their distances (boxes, balls).
     """
-    best = search_length
+    best, bound = search_length, np.inf  # bound: an upper bound of the smallest gap
     solid: dict[int, m3.Manifold] = {}
     order = np.argsort(lower, kind="stable")
     for c in range(0, len(order), chunk):
         idx = order[c : c + chunk]
-        if lower[idx[0]] >= best:
+        if lower[idx[0]] >= best or lower[idx[0]] > bound:
             break
         i, j = pairs[idx, 0], pairs[idx, 1]
-        sep = -st.axis_overlap(i, j)[0]
-        sharp = np.maximum(lower[idx], sep)
+        overlap, g = st.axis_overlap(i, j)
+        sharp = np.maximum(lower[idx], -overlap)
+        live = np.flatnonzero(sharp < min(best, bound))  # the nearest vertices only for these
+        if len(live):
+            pa, pb = g["pa"][..., live], g["pb"][..., live]
+            low_v, up_v = _vertex_axis_gap(pa, pb, g["scale"][live])
+            sharp[live] = np.maximum(sharp[live], low_v)
+            bound = min(bound, float(up_v.min()))
         for k in np.argsort(sharp, kind="stable"):
-            if sharp[k] >= best:
+            # no pair nearer than its bound can beat a gap found, or the vertices' distance
+            if sharp[k] >= best or sharp[k] > bound:
                 break
             i, j = int(pairs[idx[k], 0]), int(pairs[idx[k], 1])
             for q in (i, j):
@@ -105,6 +114,33 @@ def _clearance(
             if best <= 0.0:
                 return 0.0
     return float(best)
+
+
+def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray):
+    """Bounds of the gaps of convex pairs from their nearest vertices.
+
+    The distance of the nearest two vertices bounds the gap from above; the separation of
+    the panels along the line through them (any direction separates convex panels by at
+    most their gap) bounds it from below. Both are padded for round-off.
+
+    Args:
+        pa, pb: ``(8, 3, k)``: the pairs' vertices (pair last); scale: ``(k,)`` mm: their
+            largest coordinate.
+
+    Returns:
+        ``(k,)`` twice, mm: lower and upper bounds of each pair's gap.
+    """
+    d = pb[None, :, :, :] - pa[:, None, :, :]  # (8, 8, 3, k)
+    d2 = d[:, :, 0] ** 2 + d[:, :, 1] ** 2 + d[:, :, 2] ** 2  # (8, 8, k)
+    near = d2.reshape(64, -1).argmin(axis=0)
+    k = np.arange(d2.shape[-1])
+    u = d.reshape(64, 3, -1)[near, :, k].T  # (3, k)
+    length = np.sqrt(d2.reshape(64, -1)[near, k])
+    u = u / np.where(length > 0, length, 1.0)
+    sep = _dot(pb, u[None]).min(axis=0) - _dot(pa, u[None]).max(axis=0)
+    pad = 1e-9 * (scale + 1.0)
+    lower = np.where(length > 0, sep - pad, 0.0)
+    return lower, length * (1 + 1e-9) + pad
 
 
 def _first_reach(st: _Placed, search_length: float) -> float:
