@@ -470,3 +470,24 @@ def test_nearest_vertex_bounds_hold_the_exact_gap():
     assert np.isclose(lower[apart], exact[apart], rtol=1e-6).sum() > 10
     closest = np.linalg.norm(pa[:, :, None] - pb[:, None], axis=-1).min(axis=(1, 2))
     assert np.allclose(upper, closest, rtol=1e-8, atol=1e-6)
+
+
+def test_clearance_does_not_depend_on_the_reach_hint(example):
+    from fabgen.fabrication.interference import prepare, sweep_state
+
+    _, cp, res, panels, motion, rot = example
+    prep = prepare(panels, cp)
+    _, t = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+    rho = motion.fold_angle
+    for s in (0, len(SWEEP) // 2, len(SWEEP) - 5):
+        base = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME)
+        assert base.clearance_mm == res.min_clearance_mm[s]
+        for hint in (1e-3, 0.5 * base.clearance_mm, base.clearance_mm, 50.0):
+            other = sweep_state(
+                prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME, reach_hint=hint
+            )
+            assert other.clearance_mm == base.clearance_mm
+            assert np.array_equal(other.pairs, base.pairs) and other.n_box_pairs == base.n_box_pairs
+        blind = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME,
+                            clearance=False)  # fmt: skip
+        assert np.array_equal(blind.pairs, base.pairs) and blind.n_box_pairs == base.n_box_pairs

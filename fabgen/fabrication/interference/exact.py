@@ -143,11 +143,25 @@ def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray):
     return lower, length * (1 + 1e-9) + pad
 
 
-def _first_reach(st: _Placed, search_length: float) -> float:
+#: The clearance's first reach from a hint (a neighbouring state's clearance): this much
+#: beyond it, and within these shares of the default reach (see :func:`_first_reach`).
+REACH_MARGIN, REACH_SHARES = 1.1, (0.25, 2.0)
+
+
+def _first_reach(st: _Placed, search_length: float, hint: float | None = None) -> float:
     """mm: the clearance's first reach: half the median panel's box (at most
     ``search_length``). Panels that share no vertex are about a panel apart or nearer in a
-    folding mesh, and the pairs grow with the reach squared."""
+    folding mesh, and the pairs grow with the reach squared.
+
+    With a ``hint`` (mm: the clearance of a neighbouring state, which changes little from
+    state to state) the reach is a little beyond it, within ``REACH_SHARES`` of that
+    default: a gap found within the reach ends the search in one broad phase. Any reach
+    gives the same clearance (see :func:`_state_clearance`); it only sets the work.
+    """
     first = 0.5 * float(np.median((st.hi - st.lo).max(axis=1)))
+    if hint is not None and np.isfinite(hint):
+        low, high = REACH_SHARES
+        first = float(np.clip(REACH_MARGIN * hint, low * first, high * first))
     return min(max(search_length, 0.0), first)
 
 

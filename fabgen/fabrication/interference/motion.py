@@ -121,7 +121,10 @@ def sweep_motion(
     with the coarse ones, in angle order. The motion is solved in batches (all states one
     bisection might visit in ``REFINE_BATCH`` steps at once), the sweep only for the states
     it visits. The bisection's states decide only whether they collide: the clearance is
-    measured only for the two that end it, which the result keeps (:func:`with_clearance`).
+    measured only for the two that end it, which the result keeps (:func:`with_clearance`),
+    and their broad phase reaches only the boxes; a measured state's clearance search
+    reaches first a little beyond the last clearance found (``reach_hint``), which
+    sets only the work, not the figures.
 
     Args:
         angles: ``(s,) rad``: crease fold angles (magnitudes) of the motion states.
@@ -146,11 +149,16 @@ def sweep_motion(
             for k, a in enumerate(new):
                 placed[a] = (rot[k], tr[k], float(driver[k]), rho[k])
 
+    last = [None]  # the clearance last measured: the next state's is near it
+
     def state(a: float, clearance: bool = True):
         a = float(a)
         if a not in swept:
             rot, tr, angle, rho = placed.pop(a)
-            swept[a] = sweep_state(prep, rot, tr, angle, rho, clock=clock, clearance=clearance)
+            swept[a] = sweep_state(prep, rot, tr, angle, rho, clock=clock, clearance=clearance,
+                                   reach_hint=last[0])  # fmt: skip
+            if clearance and swept[a].clearance_mm > 0:
+                last[0] = swept[a].clearance_mm
         elif clearance:
             swept[a] = with_clearance(prep, swept[a], clock=clock)
         return swept[a]

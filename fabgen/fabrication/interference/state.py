@@ -127,6 +127,7 @@ def sweep_state(
     search_length: float = 10.0,
     clock: dict[str, float] | None = None,
     clearance: bool = True,
+    reach_hint: float | None = None,
 ) -> StateResult:
     """The collisions and clearance of one state.
 
@@ -139,6 +140,10 @@ def sweep_state(
         clock: seconds per phase, added to.
         clearance: measure the clearance (else NaN, for :func:`with_clearance` later: a
             state that only decides a bisection step needs none).
+        reach_hint: mm: the clearance of a neighbouring state, if known: the clearance's
+            first broad phase reaches a little beyond it (:func:`_first_reach`). Without the
+            clearance the broad phase reaches only as far as the boxes. The results do not
+            depend on it.
     """
     clock = {} if clock is None else clock
     tol_volume = prep.tol_volume if tol_volume is None else float(tol_volume)
@@ -153,7 +158,7 @@ def sweep_state(
     eps = 1e-9 * size
     # one broad phase for the overlaps and the clearance's first reach: the boxes grown by
     # it hold every pair whose boxes meet (a little wider, then the exact test)
-    first = _first_reach(st, search_length)
+    first = _first_reach(st, search_length, reach_hint) if clearance else 0.0
     grown = box_pairs(lo - (first / 2 + eps), hi + (first / 2 + eps))
     keys = _pair_keys(grown, n_faces)
     box_gap = _box_gaps(lo, hi, grown[:, 0], grown[:, 1])
