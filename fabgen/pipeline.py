@@ -29,7 +29,7 @@ from fabgen.design import (
     preflight,
     sampled_curve,
 )
-from fabgen.export.fold import fold_document, fold_text
+from fabgen.export.fold import fold_file_text
 from fabgen.export.report import write_report_json
 from fabgen.export.staging import staged_output
 from fabgen.export.svg import crease_pattern_svg
@@ -42,7 +42,7 @@ from fabgen.fabrication_plan import (
 )
 from fabgen.kinematics.motion import FoldedStates
 from fabgen.timing import Progress, timed
-from fabgen.verify import fold_figures, read_fold_text, tolerance_warnings
+from fabgen.verify import fold_figures, read_fold_arrays, tolerance_warnings
 
 __all__ = [
     "FABRICATION_FORMATS",
@@ -151,12 +151,11 @@ def fold_checks(
             fold_file.write_text(plan.checks.text, encoding="utf-8")
         return plan.checks
     with timed(plan.timings, "fold", progress):
-        doc = fold_document(plan.cp, _with_magnitudes(plan.folded), plan.loaded.name)
-        text = fold_text(doc)
+        text = fold_file_text(plan.cp, _with_magnitudes(plan.folded), plan.loaded.name)
         if fold_file is not None:
             fold_file.write_text(text, encoding="utf-8")
     with timed(plan.timings, "checks", progress):
-        read = read_fold_text(text)  # parsed once: the checks and the page read it
+        read = read_fold_arrays(text)  # parsed once: the checks and the page read it
         figures = fold_figures(read, plan.loaded.config.pattern.fold_angle)
     plan.checks = Checks(text, read, figures)
     return plan.checks

@@ -20,6 +20,7 @@ import json
 from typing import Any
 
 import numpy as np
+from pydantic_core import from_json
 
 from fabgen.geometry.checks import (
     ASPECT_FREE,
@@ -46,6 +47,7 @@ __all__ = [
     "fold_figures",
     "model_proportions",
     "panel_height",
+    "read_fold_arrays",
     "read_fold_text",
     "tolerance_scale",
     "tolerance_warnings",
@@ -126,10 +128,68 @@ def read_fold_text(text: str) -> dict[str, Any]:
     enabled = gc.isenabled()
     gc.disable()
     try:
-        return json.loads(text)
+        return _loads(text)
     finally:
         if enabled:
             gc.enable()
+
+
+def _loads(text: str) -> Any:
+    """``json.loads`` by pydantic's Rust parser (the same values, twice as fast)."""
+    try:
+        return from_json(text)
+    except ValueError:
+        return json.loads(text)  # raises json's own error, with its position
+
+
+#: Arrays of a FOLD document :func:`read_fold_arrays` gives as numpy: key, dtype.
+_ARRAYS = {
+    "vertices_coords": float,
+    "edges_foldAngle": float,
+    "edges_vertices": np.int64,
+    "faces_vertices": np.int64,
+}
+
+_FRAMES = ',\n"file_frames":[\n'  # where fabgen's FOLD text starts its frames, one a line
+_END = "\n]}\n"
+
+
+def read_fold_arrays(text: str) -> dict[str, Any]:
+    """A FOLD text parsed as :func:`read_fold_text` does, the large arrays as numpy.
+
+    ``vertices_coords``, ``edges_foldAngle``, ``edges_vertices`` and ``faces_vertices`` (of
+    the top level and of every frame) are ``float`` or ``int64`` arrays; everything else is
+    as ``json`` gives it. A text laid out as fabgen writes it (one frame a line) is parsed a
+    frame at a time, so only one frame is ever held as Python lists.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        start = text.find(_FRAMES)
+        if start < 0 or not text.endswith(_END):
+            doc = _loads(text)
+            if "file_frames" in doc:
+                doc["file_frames"] = [_as_arrays(f) for f in doc["file_frames"]]
+            return _as_arrays(doc)
+        doc = _as_arrays(_loads(text[:start] + "}"))
+        frames, at, end = [], start + len(_FRAMES), len(text) - len(_END)
+        while at < end:
+            stop = text.find(",\n", at, end)
+            stop = end if stop < 0 else stop
+            frames.append(_as_arrays(_loads(text[at:stop])))
+            at = stop + 2
+        doc["file_frames"] = frames
+        return doc
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _as_arrays(obj: dict[str, Any]) -> dict[str, Any]:
+    for key, dtype in _ARRAYS.items():
+        if key in obj:
+            obj[key] = np.asarray(obj[key], dtype=dtype)
+    return obj
 
 
 def _max(a: np.ndarray) -> float:

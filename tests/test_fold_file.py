@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from geometry_cases import random_helix, random_spiral_bspline
 
-from fabgen.export.fold import fold_document, write_fold
+from fabgen.export.fold import fold_document, fold_file_text, fold_text, numbers_text, write_fold
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.motion import fold_motion
-from fabgen.verify import TOLERANCES, fold_figures
+from fabgen.verify import TOLERANCES, fold_figures, read_fold_arrays
 
 MOTION_DEG = np.linspace(2, 178, 9)
 
@@ -141,3 +141,64 @@ def test_the_document_restores_the_garbage_collector(written):
     assert gc.isenabled()
     fold_document(cp, motion, "x")
     assert gc.isenabled()
+
+
+def _old_fold_text(doc: dict) -> str:
+    """The FOLD text as it was written with ``json`` alone: the reference of its bytes."""
+    body = {k: v for k, v in doc.items() if k != "file_frames"}
+    head = json.dumps(body, separators=(",", ":"), allow_nan=False)[:-1]
+    frames = ",\n".join(json.dumps(f, separators=(",", ":")) for f in doc["file_frames"])
+    return f'{head},\n"file_frames":[\n{frames}\n]}}\n'
+
+
+def test_fold_text_is_json_dumps_byte_for_byte(written):
+    _, _, cp, _ = written
+    motion = fold_motion(cp, np.radians(MOTION_DEG[:3])).motion
+    motion = type(motion)(np.abs(motion.driver_angle), motion.vertices, motion.fold_angle)
+    doc = fold_document(cp, motion, "x é")
+    reference = _old_fold_text(doc)
+    assert fold_text(doc) == reference
+    assert fold_file_text(cp, motion, "x é") == reference
+
+
+@pytest.mark.parametrize("shape", [(-1,), (-1, 3), (-1, 2)])
+def test_numbers_are_written_as_repr_writes_them(shape):
+    """Every magnitude, the ones pydantic formats unlike ``repr`` (below 1e-4) among them."""
+    rng = np.random.default_rng(5)
+    a = np.concatenate(
+        [
+            rng.uniform(-300, 300, 3000),
+            np.exp(rng.uniform(-740, 700, 3000)) * rng.choice([-1.0, 1.0], 3000),
+            [0.0, -0.0, 1e-4, 1e-5, 9.999e-5, 2.5e-7, 1e-10, 5e-324, 1e16, 1e22, 0.1, 3.0],
+        ]
+    )[: 6012 // 6 * 6]
+    a = a.reshape(shape)
+    for value in (a, a.tolist(), a[:0], np.zeros_like(a), np.arange(a.size).reshape(a.shape)):
+        expected = json.dumps(np.asarray(value).tolist(), separators=(",", ":"))
+        assert numbers_text(value) == expected
+
+
+@pytest.mark.parametrize("bad", [np.array([1.0, np.nan]), [[1.0, math.inf]]])
+def test_numbers_refuse_nan_and_infinity(bad):
+    with pytest.raises(ValueError):
+        numbers_text(bad)
+
+
+def test_read_fold_arrays_holds_the_values_of_plain_json(written):
+    _, _, cp, _ = written
+    motion = fold_motion(cp, np.radians(MOTION_DEG[:3])).motion
+    text = fold_file_text(cp, motion, "x")
+    plain = json.loads(text)
+    for doc in (read_fold_arrays(text), read_fold_arrays(text.replace("\n", ""))):
+        assert len(doc["file_frames"]) == len(plain["file_frames"])
+        pairs = zip([doc, *doc["file_frames"]], [plain, *plain["file_frames"]], strict=True)
+        for got, want in pairs:
+            assert got.keys() == want.keys()
+            for key, value in want.items():
+                if key == "file_frames":
+                    continue
+                if isinstance(got[key], np.ndarray):
+                    assert np.array_equal(got[key], np.asarray(value)), key
+                else:
+                    assert got[key] == value, key
+        assert fold_figures(doc, 90.0) == fold_figures(plain, 90.0)

@@ -4,17 +4,26 @@ from __future__ import annotations
 
 import gc
 import json
+import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic_core import to_json
 
 from fabgen import __version__
 from fabgen.geometry.mesh import CreasePattern, Motion
 
-__all__ = ["fold_document", "fold_text", "read_fold", "write_fold"]
+__all__ = [
+    "fold_document",
+    "fold_file_text",
+    "fold_text",
+    "numbers_text",
+    "read_fold",
+    "write_fold",
+]
 
 
 @contextmanager
@@ -33,15 +42,15 @@ def _gc_paused() -> Iterator[None]:
             gc.enable()
 
 
-def _frame(vertices: np.ndarray, fold: np.ndarray, driver_deg: float, title: str) -> dict:
+def _frame(vertices: np.ndarray, fold: np.ndarray, driver_deg: float, title: str, conv) -> dict:
     return {
         "frame_title": title,
         "frame_classes": ["foldedForm"],
         "frame_attributes": ["3D"],
         "frame_parent": 0,
         "frame_inherit": True,
-        "vertices_coords": vertices.tolist(),
-        "edges_foldAngle": np.degrees(fold).tolist(),
+        "vertices_coords": conv(vertices),
+        "edges_foldAngle": conv(np.degrees(fold)),
         "fabgen:fold_angle": driver_deg,
     }
 
@@ -59,17 +68,26 @@ def fold_document(cp: CreasePattern, motion: Motion, name: str) -> dict[str, Any
         name: the design's name, used as title.
     """
     with _gc_paused():
-        return _document(cp, motion, name)
+        return _document(cp, motion, name, np.ndarray.tolist)
 
 
-def _document(cp: CreasePattern, motion: Motion, name: str) -> dict[str, Any]:
+def fold_file_text(cp: CreasePattern, motion: Motion, name: str) -> str:
+    """``fold_text(fold_document(cp, motion, name))``, the same text, without the document.
+
+    The arrays go to text one by one, so only one of them is ever held as Python lists.
+    """
+    return fold_text(_document(cp, motion, name, np.asarray))
+
+
+def _document(cp: CreasePattern, motion: Motion, name: str, conv) -> dict[str, Any]:
+    """The document; ``conv`` turns each large array into what it holds (list or array)."""
     driver_deg = float(np.degrees(cp.fold_angle[cp.driver_edge]))
-    frames = [_frame(cp.vertices_3d, cp.fold_angle, driver_deg, f"{name}: designed state")]
+    title = f"{name}: designed state"
+    frames = [_frame(cp.vertices_3d, cp.fold_angle, driver_deg, title, conv)]
     for k, angle in enumerate(motion.driver_angle):
         deg = float(np.degrees(angle))
-        frames.append(
-            _frame(motion.vertices[k], motion.fold_angle[k], deg, f"{name}: {deg:.1f} deg")
-        )
+        title = f"{name}: {deg:.1f} deg"
+        frames.append(_frame(motion.vertices[k], motion.fold_angle[k], deg, title, conv))
     return {
         "file_spec": 1.2,
         "file_creator": f"fabgen {__version__}",
@@ -79,14 +97,14 @@ def _document(cp: CreasePattern, motion: Motion, name: str) -> dict[str, Any]:
         "frame_classes": ["creasePattern"],
         "frame_attributes": ["2D"],
         "frame_unit": "mm",
-        "vertices_coords": cp.vertices_2d.tolist(),
-        "edges_vertices": cp.edges.tolist(),
+        "vertices_coords": conv(cp.vertices_2d),
+        "edges_vertices": conv(cp.edges),
         "edges_assignment": cp.assignment.tolist(),
         # Degrees, valley positive, 0 on boundary edges (FOLD 1.2). Origami Simulator reads this
         # key as its target angles in degrees; no FOLD 1.0 ``edges_foldAngles`` beside it, which
         # its importer would copy over this one (tests/test_origami_simulator.py cites the code).
-        "edges_foldAngle": np.degrees(cp.fold_angle).tolist(),
-        "faces_vertices": cp.faces.tolist(),
+        "edges_foldAngle": conv(np.degrees(cp.fold_angle)),
+        "faces_vertices": conv(cp.faces),
         "fabgen:curve_vertices": [c.tolist() for c in cp.curve_vertices],
         "fabgen:face_sheet": cp.face_sheet.tolist(),
         "fabgen:glue": cp.glue.tolist(),
@@ -96,14 +114,89 @@ def _document(cp: CreasePattern, motion: Motion, name: str) -> dict[str, Any]:
 
 
 def fold_text(doc: dict[str, Any]) -> str:
-    """A FOLD document as compact, deterministic JSON text (one frame per line)."""
-    body = {k: v for k, v in doc.items() if k != "file_frames"}
-    parts = [json.dumps(body, separators=(",", ":"), allow_nan=False)[:-1]]
-    frames = ",\n".join(
-        json.dumps(f, separators=(",", ":"), allow_nan=False) for f in doc.get("file_frames", [])
+    """A FOLD document as compact, deterministic JSON text (one frame per line).
+
+    The text is that of ``json.dumps(..., separators=(",", ":"), allow_nan=False)`` of the
+    body, then of each frame: every float as Python's ``repr`` writes it.
+    """
+    with _gc_paused():
+        body = {k: v for k, v in doc.items() if k != "file_frames"}
+        frames = ",\n".join(_object_text(f) for f in doc.get("file_frames", []))
+        return f'{_object_text(body)[:-1]},\n"file_frames":[\n{frames}\n]}}\n'
+
+
+#: Keys whose values are nested lists of numbers only: written by the fast encoder.
+_NUMBER_KEYS = frozenset(
+    {
+        "vertices_coords",
+        "edges_vertices",
+        "edges_foldAngle",
+        "faces_vertices",
+        "fabgen:curve_vertices",
+        "fabgen:face_sheet",
+        "fabgen:glue",
+    }
+)
+
+
+def _object_text(obj: dict[str, Any]) -> str:
+    """``json.dumps`` of a dict (compact, no NaN), its number arrays by :func:`numbers_text`."""
+    items = (
+        f"{json.dumps(k)}:" + (numbers_text(v) if k in _NUMBER_KEYS else _dumps(v))
+        for k, v in obj.items()
     )
-    parts.append(f',\n"file_frames":[\n{frames}\n]}}\n')
-    return "".join(parts)
+    return "{" + ",".join(items) + "}"
+
+
+def _dumps(value: Any) -> str:
+    return json.dumps(value, separators=(",", ":"), allow_nan=False)
+
+
+# pydantic_core writes the floats that Python writes in exponent form below 1e-4 otherwise:
+# 1e-05 as 0.00001 and 2e-07 as 2e-7 (its digits are the same shortest round trip as repr)
+_UNLIKE_REPR = re.compile(r"(?<![\d.])-?(?:0\.0000\d+|\d(?:\.\d+)?e-\d(?!\d))")
+
+
+def numbers_text(value: Any) -> str:
+    """Compact JSON of a (nested) list or array of numbers, as ``json.dumps`` writes it.
+
+    ``json.dumps`` formats each float with ``repr`` (about half a microsecond each, most of
+    the time of a large FOLD file); pydantic's Rust encoder gives the same digits ten times
+    faster, and the few floats below 1e-4 it writes differently are written with ``repr``.
+
+    Raises:
+        ValueError: a NaN or infinity (as ``json.dumps(..., allow_nan=False)``).
+    """
+    if isinstance(value, np.ndarray) and value.ndim and value.dtype.kind == "f":
+        return _float_array_text(value)
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    text = to_json(value).decode("ascii")
+    if "N" in text or "I" in text:  # NaN, Infinity
+        return _dumps(value)  # raises
+    if "0.0000" in text or "e-" in text:
+        text = _UNLIKE_REPR.sub(lambda m: repr(float(m.group())), text)
+    return text
+
+
+def _float_array_text(a: np.ndarray) -> str:
+    """:func:`numbers_text` of a float array: rows with a float below 1e-4 by ``json``."""
+    if not np.isfinite(a).all():
+        bad = float(a[~np.isfinite(a)][0])
+        raise ValueError(f"Out of range float values are not JSON compliant: {bad!r}")
+    tiny = (a != 0) & (np.abs(a) < 1e-4)
+    rows = np.flatnonzero(tiny.reshape(len(a), -1).any(axis=1)) if a.size else []
+    if not len(rows):
+        return to_json(a.tolist()).decode("ascii")
+    pieces, at = [], 0
+    for r in rows.tolist():  # rows with round-off zeros: few, and each one json call
+        if r > at:
+            pieces.append(to_json(a[at:r].tolist()).decode("ascii")[1:-1])
+        pieces.append(_dumps(a[r].tolist()))
+        at = r + 1
+    if at < len(a):
+        pieces.append(to_json(a[at:].tolist()).decode("ascii")[1:-1])
+    return "[" + ",".join(pieces) + "]"
 
 
 def write_fold(path: Path, doc: dict[str, Any]) -> None:
