@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import gc
 import json
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -188,8 +189,18 @@ def read_fold_arrays(text: str) -> dict[str, Any]:
 def _as_arrays(obj: dict[str, Any]) -> dict[str, Any]:
     for key, dtype in _ARRAYS.items():
         if key in obj:
-            obj[key] = np.asarray(obj[key], dtype=dtype)
+            obj[key] = _array(obj[key], dtype)
     return obj
+
+
+def _array(value: Any, dtype) -> np.ndarray:
+    """``np.asarray(value, dtype)``; a list of equal rows flattened by ``fromiter`` (faster)."""
+    if isinstance(value, list) and value and isinstance(value[0], list):
+        width = len(value[0])
+        if set(map(len, value)) == {width}:
+            flat = np.fromiter(chain.from_iterable(value), dtype, len(value) * width)
+            return flat.reshape(len(value), width)
+    return np.asarray(value, dtype=dtype)
 
 
 def _max(a: np.ndarray) -> float:

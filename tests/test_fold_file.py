@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from geometry_cases import random_helix, random_spiral_bspline
 
-from fabgen.export.fold import fold_document, fold_file_text, fold_text, numbers_text, write_fold
+from fabgen.export.fold import fold_document, fold_file_text, fold_text, write_fold
+from fabgen.export.numbers_json import numbers_text
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.motion import fold_motion
 from fabgen.verify import TOLERANCES, fold_figures, read_fold_arrays

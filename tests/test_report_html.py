@@ -413,3 +413,18 @@ def test_a_colliding_design_is_not_badged_as_passed(tmp_path: Path):
     rows = dict(re.findall(r'<tr data-key="([^"]+)">(.*?)</tr>', text))
     assert "fg-fail" in rows["interference"]
     assert "6 mm panels collide in the designed state" in text
+
+
+def test_the_blob_is_sorted_compact_json(built):
+    """The page's data is ``json.dumps(..., sort_keys=True)`` byte for byte, however fast,
+    and read from the lean document (numpy arrays) it is the same."""
+    from fabgen.export.html import _blob
+    from fabgen.verify import read_fold_arrays
+
+    data = viewer_data(built.doc, built.report, built.curve)
+    data["rotation_test"] = {"z": [5e-05, 1e-7], "a": "é<"}
+    assert _blob(data) == json.dumps(data, separators=(",", ":"), sort_keys=True)
+    lean = read_fold_arrays(json.dumps(built.doc))
+    assert viewer_data(lean, built.report, built.curve) == viewer_data(
+        built.doc, built.report, built.curve
+    )

@@ -23,6 +23,7 @@ from fabgen.export.camera import view_rotation
 from fabgen.export.carried_curve import carry_curve
 from fabgen.export.html_plot import clearance_svg
 from fabgen.export.html_style import CSS
+from fabgen.export.numbers_json import numbers_text
 from fabgen.palette import (
     BACK_MIX,
     BACK_SHARE,
@@ -68,7 +69,7 @@ def viewer_data(
     viewer draws with (:mod:`fabgen.palette`, 8-bit sRGB).
     """
     frames = doc["file_frames"]
-    faces = [[int(i) for i in f] for f in doc["faces_vertices"]]
+    faces = np.asarray(doc["faces_vertices"], dtype=np.int64).tolist()
     designed_deg = float(frames[0]["fabgen:fold_angle"])
     by_angle: dict[float, int] = {}
     for k, frame in enumerate(frames):  # at the designed angle, the designed state (first)
@@ -107,9 +108,13 @@ def viewer_data(
 
 def _creases(doc: dict[str, Any]) -> list[list[int]]:
     """``[a, b, +1 valley | -1 mountain]`` of every M and V edge."""
-    sign = {"V": 1, "M": -1}
-    pairs = zip(doc["edges_vertices"], doc["edges_assignment"], strict=True)
-    return [[int(a), int(b), sign[k]] for (a, b), k in pairs if k in sign]
+    edges = np.asarray(doc["edges_vertices"], dtype=np.int64).reshape(-1, 2)
+    kind = np.asarray(doc["edges_assignment"], dtype=str)
+    if len(kind) != len(edges):
+        raise ValueError("edges_vertices and edges_assignment differ in length")
+    sign = np.where(kind == "V", 1, np.where(kind == "M", -1, 0))
+    keep = sign != 0
+    return np.column_stack([edges[keep], sign[keep]]).tolist()
 
 
 def _panels(doc: dict[str, Any], panels: np.ndarray) -> dict[str, Any]:
@@ -148,7 +153,7 @@ def report_html(
     """
     data = viewer_data(doc, report, curve, panels)
     name = data["name"] or "fabgen design"
-    blob = json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False)
+    blob = _blob(data)
     blob = blob.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
     script = package_files("fabgen.export").joinpath("viewer.js").read_text(encoding="utf-8")
     if "</script" in script.lower():
@@ -193,6 +198,22 @@ def report_html(
 
 # ---------------------------------------------------------------------------------------------
 # data
+
+#: Keys of the viewer data whose values are (nested) lists of numbers only.
+_NUMBER_KEYS = frozenset({"states", "faces", "sheet", "curve", "creases", "corners", "cp"})
+
+
+def _blob(data: Any, key: str = "") -> str:
+    """``json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False)``.
+
+    The same bytes; the large number lists by :func:`numbers_text` (ten times faster).
+    """
+    if isinstance(data, dict):
+        items = (f"{json.dumps(k)}:{_blob(data[k], k)}" for k in sorted(data))
+        return "{" + ",".join(items) + "}"
+    if key in _NUMBER_KEYS and isinstance(data, list):
+        return numbers_text(data)
+    return json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False)
 
 
 def _r(x: float, decimals: int) -> float:

@@ -15,6 +15,7 @@ from fabgen.geometry.mesh import Topology, cross3
 __all__ = [
     "ASPECT_FREE",
     "angle_defects",
+    "by_state_blocks",
     "degree4_residuals",
     "isometry_errors",
     "kawasaki_errors",
@@ -89,9 +90,28 @@ def isometry_errors(vertices: np.ndarray, vertices_2d: np.ndarray, faces: np.nda
     """
     flat = np.column_stack([vertices_2d, np.zeros(len(vertices_2d))])
     i, j = faces[:, _PAIRS[:, 0]], faces[:, _PAIRS[:, 1]]
-    d3 = np.linalg.norm(vertices[..., i, :] - vertices[..., j, :], axis=-1)
     d2 = np.linalg.norm(flat[i] - flat[j], axis=-1)
-    return np.max(np.abs(d3 - d2) / d2, axis=-1)
+
+    def errors(v: np.ndarray) -> np.ndarray:
+        d3 = np.linalg.norm(v[..., i, :] - v[..., j, :], axis=-1)
+        return np.max(np.abs(d3 - d2) / d2, axis=-1)
+
+    return by_state_blocks(errors, vertices)
+
+
+def by_state_blocks(fn, vertices: np.ndarray) -> np.ndarray:
+    """``fn(vertices)`` for ``(..., n, 3)`` states, taken a few states at a time.
+
+    Each state's figures are its own, so the values are the same; the temporaries of a few
+    states stay in cache where those of all of them (hundreds of MB) would not.
+    """
+    states = vertices.reshape(-1, *vertices.shape[-2:])
+    if len(states) <= _STATE_BLOCK:
+        return fn(vertices)
+    out = np.concatenate(
+        [fn(states[k : k + _STATE_BLOCK]) for k in range(0, len(states), _STATE_BLOCK)]
+    )
+    return out.reshape(*vertices.shape[:-2], *out.shape[1:])
 
 
 def planarity_errors(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -100,6 +120,10 @@ def planarity_errors(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     Returns:
         ``(..., f) float, mm``.
     """
+    return by_state_blocks(lambda s: _planarity(s, faces), vertices)
+
+
+def _planarity(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     v = vertices[..., faces, :]
     d1 = v[..., 2, :] - v[..., 0, :]
     d2 = v[..., 3, :] - v[..., 1, :]

@@ -12,6 +12,7 @@ from fabgen.geometry.mesh import Topology, cross3, face_normals
 __all__ = ["FLAT_TOL", "assignment_from_angles", "signed_fold_angles"]
 
 FLAT_TOL = 1e-10  # rad: an interior edge folded less than this is flat (`F`)
+_STATE_BLOCK = 4  # states measured at once
 
 
 def signed_fold_angles(vertices: np.ndarray, faces: np.ndarray, topo: Topology) -> np.ndarray:
@@ -28,6 +29,15 @@ def signed_fold_angles(vertices: np.ndarray, faces: np.ndarray, topo: Topology) 
     Returns:
         ``(..., e) float, rad`` in ``(-pi, pi]``; 0 on border edges.
     """
+    states = vertices.reshape(-1, *vertices.shape[-2:])
+    if len(states) > _STATE_BLOCK:  # a few states at a time: temporaries stay in cache
+        out = np.concatenate(
+            [
+                signed_fold_angles(states[k : k + _STATE_BLOCK], faces, topo)
+                for k in range(0, len(states), _STATE_BLOCK)
+            ]
+        )
+        return out.reshape(*vertices.shape[:-2], -1)
     n = face_normals(vertices, faces)
     inner = topo.interior_edge
     n1 = n[..., topo.left_face[inner], :]

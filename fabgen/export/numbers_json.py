@@ -1,0 +1,64 @@
+"""Compact JSON of large number arrays, byte for byte as ``json.dumps`` writes them, fast."""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Any
+
+import numpy as np
+from pydantic_core import to_json
+
+__all__ = ["dumps_compact", "numbers_text"]
+
+
+def dumps_compact(value: Any) -> str:
+    """``json.dumps`` without spaces; NaN or infinity is an error."""
+    return json.dumps(value, separators=(",", ":"), allow_nan=False)
+
+
+# pydantic_core writes the floats that Python writes in exponent form below 1e-4 otherwise:
+# 1e-05 as 0.00001 and 2e-07 as 2e-7 (its digits are the same shortest round trip as repr)
+_UNLIKE_REPR = re.compile(r"(?<![\d.])-?(?:0\.0000\d+|\d(?:\.\d+)?e-\d(?!\d))")
+
+
+def numbers_text(value: Any) -> str:
+    """Compact JSON of a (nested) list or array of numbers, as ``json.dumps`` writes it.
+
+    ``json.dumps`` formats each float with ``repr`` (about half a microsecond each, most of
+    the time of a large FOLD file); pydantic's Rust encoder gives the same digits ten times
+    faster, and the few floats below 1e-4 it writes differently are written with ``repr``.
+
+    Raises:
+        ValueError: a NaN or infinity (as ``json.dumps(..., allow_nan=False)``).
+    """
+    if isinstance(value, np.ndarray) and value.ndim and value.dtype.kind == "f":
+        return _float_array_text(value)
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    text = to_json(value).decode("ascii")
+    if "N" in text or "I" in text:  # NaN, Infinity
+        return dumps_compact(value)  # raises
+    if "0.0000" in text or "e-" in text:
+        text = _UNLIKE_REPR.sub(lambda m: repr(float(m.group())), text)
+    return text
+
+
+def _float_array_text(a: np.ndarray) -> str:
+    """:func:`numbers_text` of a float array: rows with a float below 1e-4 by ``json``."""
+    if not np.isfinite(a).all():
+        bad = float(a[~np.isfinite(a)][0])
+        raise ValueError(f"Out of range float values are not JSON compliant: {bad!r}")
+    tiny = (a != 0) & (np.abs(a) < 1e-4)
+    rows = np.flatnonzero(tiny.reshape(len(a), -1).any(axis=1)) if a.size else []
+    if not len(rows):
+        return to_json(a.tolist()).decode("ascii")
+    pieces, at = [], 0
+    for r in rows.tolist():  # rows with round-off zeros: few, and each one json call
+        if r > at:
+            pieces.append(to_json(a[at:r].tolist()).decode("ascii")[1:-1])
+        pieces.append(dumps_compact(a[r].tolist()))
+        at = r + 1
+    if at < len(a):
+        pieces.append(to_json(a[at:].tolist()).decode("ascii")[1:-1])
+    return "[" + ",".join(pieces) + "]"
