@@ -120,8 +120,12 @@ def fold_text(doc: dict[str, Any]) -> str:
     """
     with _gc_paused():
         body = {k: v for k, v in doc.items() if k != "file_frames"}
-        frames = ",\n".join(_object_text(f) for f in doc.get("file_frames", []))
-        return f'{_object_text(body)[:-1]},\n"file_frames":[\n{frames}\n]}}\n'
+        parts = [_object_text(body)[:-1], ',\n"file_frames":[\n']
+        for k, frame in enumerate(doc.get("file_frames", [])):
+            parts += [",\n"] if k else []
+            parts.append(_object_text(frame))
+        parts.append("\n]}\n")
+        return "".join(parts)  # one join: the text is held twice at most, never three times
 
 
 #: Keys whose values are nested lists of numbers only: written by the fast encoder.

@@ -139,12 +139,16 @@ def assemble(sheets: list[SheetRows], glue: list[Glue] | None = None) -> CreaseP
         parts.append(develop(verts[used], local, root=_middle_face(sheets[k])))
     for k, p in enumerate(_layout(parts)):
         flat[ids[k].ravel()] = p
-    edge_key = {(int(a), int(b)): e for e, (a, b) in enumerate(topo.edges)}
+    # topology's edges are sorted (a < b, lexicographic): an edge's id by binary search
+    edge_key = topo.edges[:, 0].astype(np.int64) * len(verts) + topo.edges[:, 1]
 
     def middle_edge(row: np.ndarray) -> int:
         mid = (len(row) - 1) // 2
         a, b = sorted((int(row[mid]), int(row[mid + 1])))
-        return edge_key[(a, b)]
+        e = int(np.searchsorted(edge_key, a * len(verts) + b))
+        if e == len(edge_key) or edge_key[e] != a * len(verts) + b:
+            raise KeyError((a, b))
+        return e
 
     drivers = np.array([middle_edge(ids[k][s.driver_row]) for k, s in enumerate(sheets)])
     pairs = [np.column_stack([ids[g.sheet_a][g.row_a], ids[g.sheet_b][g.row_b]]) for g in glue]
