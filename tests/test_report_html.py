@@ -418,10 +418,13 @@ def test_a_colliding_design_is_not_badged_as_passed(tmp_path: Path):
 def test_the_blob_is_sorted_compact_json(built):
     """The page's data is ``json.dumps(..., sort_keys=True)`` byte for byte, however fast,
     and read from the lean document (numpy arrays) it is the same."""
-    from fabgen.export.html import _blob
+    from fabgen.export.html import _blob, _flat_array, _viewer_data
     from fabgen.verify import read_fold_arrays
 
     data = viewer_data(built.doc, built.report, built.curve)
+    expected = json.dumps(data, separators=(",", ":"), sort_keys=True)
+    arrays = _viewer_data(built.doc, built.report, built.curve, None, _flat_array)
+    assert _blob(arrays) == expected  # as the page writes it: coordinates as arrays
     data["rotation_test"] = {"z": [5e-05, 1e-7], "a": "é<"}
     assert _blob(data) == json.dumps(data, separators=(",", ":"), sort_keys=True)
     lean = read_fold_arrays(json.dumps(built.doc))

@@ -68,6 +68,12 @@ def viewer_data(
     them with: each panel by the rigid motion of its face. ``palette`` holds the colours the
     viewer draws with (:mod:`fabgen.palette`, 8-bit sRGB).
     """
+    return _viewer_data(doc, report, curve, panels, _flat)
+
+
+def _viewer_data(doc, report, curve, panels, flat) -> dict[str, Any]:
+    """:func:`viewer_data`, its coordinate lists made by ``flat`` (lists, or arrays of the
+    same rounded floats for the page, which writes them without a list of all of them)."""
     frames = doc["file_frames"]
     faces = np.asarray(doc["faces_vertices"], dtype=np.int64).tolist()
     designed_deg = float(frames[0]["fabgen:fold_angle"])
@@ -92,8 +98,8 @@ def viewer_data(
         "faces": faces,
         "sheet": sheet,
         "sheetCount": max(sheet) + 1 if sheet else 1,
-        "states": [_flat(s) for s in states],
-        "curve": None if carried is None else [_flat(c) for c in carried],
+        "states": [flat(s) for s in states],
+        "curve": None if carried is None else [flat(c) for c in carried],
         "view": {
             "rotation": [[_r(x, 6) for x in row] for row in rotation],
             "centers": [_flat(c) for c in centers],
@@ -101,7 +107,7 @@ def viewer_data(
         },
         "interference": _interference(report.get("interference")),
         "creases": _creases(doc),
-        "panels": None if panels is None else _panels(doc, panels),
+        "panels": None if panels is None else _panels(doc, panels, flat),
         "palette": _palette(),
     }
 
@@ -117,12 +123,12 @@ def _creases(doc: dict[str, Any]) -> list[list[int]]:
     return np.column_stack([edges[keep], sign[keep]]).tolist()
 
 
-def _panels(doc: dict[str, Any], panels: np.ndarray) -> dict[str, Any]:
+def _panels(doc: dict[str, Any], panels: np.ndarray, flat) -> dict[str, Any]:
     """The thick panels' corners and the crease pattern they are given in (mm, flat)."""
     corners = np.asarray(panels, dtype=float)
     if corners.shape != (len(doc["faces_vertices"]), 8, 3):
         raise ValueError(f"panels must be (faces, 8, 3), not {corners.shape}")
-    return {"corners": _flat(corners), "cp": _flat(np.asarray(doc["vertices_coords"]))}
+    return {"corners": flat(corners), "cp": flat(np.asarray(doc["vertices_coords"]))}
 
 
 def report_html(
@@ -151,7 +157,7 @@ def report_html(
         panels: the thick panels as made ``(f, 8, 3)``, mm, crease-pattern coordinates
             (:attr:`fabgen.fabrication.panels.PanelSolids.vertices`): the view can show them.
     """
-    data = viewer_data(doc, report, curve, panels)
+    data = _viewer_data(doc, report, curve, panels, _flat_array)
     name = data["name"] or "fabgen design"
     blob = _blob(data)
     blob = blob.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
@@ -206,12 +212,15 @@ _NUMBER_KEYS = frozenset({"states", "faces", "sheet", "curve", "creases", "corne
 def _blob(data: Any, key: str = "") -> str:
     """``json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False)``.
 
-    The same bytes; the large number lists by :func:`numbers_text` (ten times faster).
+    The same bytes; the large number lists (or arrays, or lists of arrays: one at a time)
+    by :func:`numbers_text` (ten times faster).
     """
     if isinstance(data, dict):
         items = (f"{json.dumps(k)}:{_blob(data[k], k)}" for k in sorted(data))
         return "{" + ",".join(items) + "}"
-    if key in _NUMBER_KEYS and isinstance(data, list):
+    if key in _NUMBER_KEYS and isinstance(data, list) and data and isinstance(data[0], np.ndarray):
+        return "[" + ",".join(numbers_text(x) for x in data) + "]"  # one list at a time
+    if key in _NUMBER_KEYS and isinstance(data, list | np.ndarray):
         return numbers_text(data)
     return json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False)
 
@@ -241,7 +250,11 @@ def _rounded(x: np.ndarray, decimals: int) -> np.ndarray:
 
 
 def _flat(points: np.ndarray) -> list[float]:
-    return _rounded(np.ravel(points), _MM_DECIMALS).tolist()
+    return _flat_array(points).tolist()
+
+
+def _flat_array(points: np.ndarray) -> np.ndarray:
+    return _rounded(np.ravel(points), _MM_DECIMALS)
 
 
 def _newell(p: np.ndarray) -> np.ndarray:
