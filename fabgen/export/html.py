@@ -206,7 +206,7 @@ def report_html(
 # data
 
 #: Keys of the viewer data whose values are (nested) lists of numbers only.
-_NUMBER_KEYS = frozenset({"states", "faces", "sheet", "curve", "creases", "corners", "cp"})
+_NUMBER_KEYS = frozenset({"states", "faces", "sheet", "curve", "creases", "corners", "cp", "pairs"})
 
 
 def _blob(data: Any, key: str = "") -> str:
@@ -291,9 +291,11 @@ def _interference(sweep: Any) -> dict[str, Any] | None:
         None if c is None or not math.isfinite(c) else _r(c, 6)
         for c in sweep.get("min_clearance_mm", [])
     ]
-    pairs = [[int(k), int(a), int(b)] for k, a, b in sweep.get("colliding_pairs", [])]
+    triples = np.asarray(sweep.get("colliding_pairs", []), dtype=np.int64).reshape(-1, 3)
+    pairs = triples.tolist()
     colliding = sorted(
-        {k for k, _, _ in pairs} | {k for k, c in enumerate(clearance) if c is not None and c <= 0}
+        set(np.unique(triples[:, 0]).tolist())
+        | {k for k, c in enumerate(clearance) if c is not None and c <= 0}
     )
     free = sweep.get("collision_free_range_deg")
     return {
