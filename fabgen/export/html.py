@@ -23,6 +23,7 @@ from fabgen.export.camera import view_rotation
 from fabgen.export.carried_curve import carry_curve
 from fabgen.export.html_plot import clearance_svg
 from fabgen.export.html_style import CSS
+from fabgen.export.numbers_json import numbers_text
 from fabgen.palette import (
     BACK_MIX,
     BACK_SHARE,
@@ -67,8 +68,14 @@ def viewer_data(
     them with: each panel by the rigid motion of its face. ``palette`` holds the colours the
     viewer draws with (:mod:`fabgen.palette`, 8-bit sRGB).
     """
+    return _viewer_data(doc, report, curve, panels, _flat)
+
+
+def _viewer_data(doc, report, curve, panels, flat) -> dict[str, Any]:
+    """:func:`viewer_data`, its coordinate lists made by ``flat`` (lists, or arrays of the
+    same rounded floats for the page, which writes them without a list of all of them)."""
     frames = doc["file_frames"]
-    faces = [[int(i) for i in f] for f in doc["faces_vertices"]]
+    faces = np.asarray(doc["faces_vertices"], dtype=np.int64).tolist()
     designed_deg = float(frames[0]["fabgen:fold_angle"])
     by_angle: dict[float, int] = {}
     for k, frame in enumerate(frames):  # at the designed angle, the designed state (first)
@@ -91,8 +98,8 @@ def viewer_data(
         "faces": faces,
         "sheet": sheet,
         "sheetCount": max(sheet) + 1 if sheet else 1,
-        "states": [_flat(s) for s in states],
-        "curve": None if carried is None else [_flat(c) for c in carried],
+        "states": [flat(s) for s in states],
+        "curve": None if carried is None else [flat(c) for c in carried],
         "view": {
             "rotation": [[_r(x, 6) for x in row] for row in rotation],
             "centers": [_flat(c) for c in centers],
@@ -100,24 +107,28 @@ def viewer_data(
         },
         "interference": _interference(report.get("interference")),
         "creases": _creases(doc),
-        "panels": None if panels is None else _panels(doc, panels),
+        "panels": None if panels is None else _panels(doc, panels, flat),
         "palette": _palette(),
     }
 
 
 def _creases(doc: dict[str, Any]) -> list[list[int]]:
     """``[a, b, +1 valley | -1 mountain]`` of every M and V edge."""
-    sign = {"V": 1, "M": -1}
-    pairs = zip(doc["edges_vertices"], doc["edges_assignment"], strict=True)
-    return [[int(a), int(b), sign[k]] for (a, b), k in pairs if k in sign]
+    edges = np.asarray(doc["edges_vertices"], dtype=np.int64).reshape(-1, 2)
+    kind = np.asarray(doc["edges_assignment"], dtype=str)
+    if len(kind) != len(edges):
+        raise ValueError("edges_vertices and edges_assignment differ in length")
+    sign = np.where(kind == "V", 1, np.where(kind == "M", -1, 0))
+    keep = sign != 0
+    return np.column_stack([edges[keep], sign[keep]]).tolist()
 
 
-def _panels(doc: dict[str, Any], panels: np.ndarray) -> dict[str, Any]:
+def _panels(doc: dict[str, Any], panels: np.ndarray, flat) -> dict[str, Any]:
     """The thick panels' corners and the crease pattern they are given in (mm, flat)."""
     corners = np.asarray(panels, dtype=float)
     if corners.shape != (len(doc["faces_vertices"]), 8, 3):
         raise ValueError(f"panels must be (faces, 8, 3), not {corners.shape}")
-    return {"corners": _flat(corners), "cp": _flat(np.asarray(doc["vertices_coords"]))}
+    return {"corners": flat(corners), "cp": flat(np.asarray(doc["vertices_coords"]))}
 
 
 def report_html(
@@ -146,9 +157,9 @@ def report_html(
         panels: the thick panels as made ``(f, 8, 3)``, mm, crease-pattern coordinates
             (:attr:`fabgen.fabrication.panels.PanelSolids.vertices`): the view can show them.
     """
-    data = viewer_data(doc, report, curve, panels)
+    data = _viewer_data(doc, report, curve, panels, _flat_array)
     name = data["name"] or "fabgen design"
-    blob = json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False)
+    blob = _blob(data)
     blob = blob.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
     script = package_files("fabgen.export").joinpath("viewer.js").read_text(encoding="utf-8")
     if "</script" in script.lower():
@@ -194,6 +205,25 @@ def report_html(
 # ---------------------------------------------------------------------------------------------
 # data
 
+#: Keys of the viewer data whose values are (nested) lists of numbers only.
+_NUMBER_KEYS = frozenset({"states", "faces", "sheet", "curve", "creases", "corners", "cp", "pairs"})
+
+
+def _blob(data: Any, key: str = "") -> str:
+    """``json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False)``.
+
+    The same bytes; the large number lists (or arrays, or lists of arrays: one at a time)
+    by :func:`numbers_text` (ten times faster).
+    """
+    if isinstance(data, dict):
+        items = (f"{json.dumps(k)}:{_blob(data[k], k)}" for k in sorted(data))
+        return "{" + ",".join(items) + "}"
+    if key in _NUMBER_KEYS and isinstance(data, list) and data and isinstance(data[0], np.ndarray):
+        return "[" + ",".join(numbers_text(x) for x in data) + "]"  # one list at a time
+    if key in _NUMBER_KEYS and isinstance(data, list | np.ndarray):
+        return numbers_text(data)
+    return json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False)
+
 
 def _r(x: float, decimals: int) -> float:
     """Rounded, never ``-0.0``."""
@@ -220,7 +250,11 @@ def _rounded(x: np.ndarray, decimals: int) -> np.ndarray:
 
 
 def _flat(points: np.ndarray) -> list[float]:
-    return _rounded(np.ravel(points), _MM_DECIMALS).tolist()
+    return _flat_array(points).tolist()
+
+
+def _flat_array(points: np.ndarray) -> np.ndarray:
+    return _rounded(np.ravel(points), _MM_DECIMALS)
 
 
 def _newell(p: np.ndarray) -> np.ndarray:
@@ -257,9 +291,11 @@ def _interference(sweep: Any) -> dict[str, Any] | None:
         None if c is None or not math.isfinite(c) else _r(c, 6)
         for c in sweep.get("min_clearance_mm", [])
     ]
-    pairs = [[int(k), int(a), int(b)] for k, a, b in sweep.get("colliding_pairs", [])]
+    triples = np.asarray(sweep.get("colliding_pairs", []), dtype=np.int64).reshape(-1, 3)
+    pairs = triples.tolist()
     colliding = sorted(
-        {k for k, _, _ in pairs} | {k for k, c in enumerate(clearance) if c is not None and c <= 0}
+        set(np.unique(triples[:, 0]).tolist())
+        | {k for k, c in enumerate(clearance) if c is not None and c <= 0}
     )
     free = sweep.get("collision_free_range_deg")
     return {
