@@ -53,8 +53,8 @@ STAGES = [
     ("config", "load_config of the YAML file"),
     ("geometry", "sampled_curve, build_pattern (tessellation), ruling check"),
     ("kinematics", "fold_structure, whole motion (48 states)"),
-    ("fold", "fold_document + fold_text, written"),
-    ("checks", "json.loads of the FOLD text + verify.fold_figures"),
+    ("fold", "fold_file_text, written"),
+    ("checks", "read_fold_arrays of the FOLD text + verify.fold_figures"),
     ("svg", "crease_pattern_svg, written"),
     ("pictures", "carried curve once, motion strip PNG + animation GIF (_write_pictures)"),
     ("solids", "trim_cap + panel_solids (thick hexahedra)"),
@@ -211,7 +211,7 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     from fabgen import design, pipeline
     from fabgen.config import load_config
     from fabgen.export.dxf import write_laser_files
-    from fabgen.export.fold import fold_document, fold_text
+    from fabgen.export.fold import fold_file_text
     from fabgen.export.report import write_report_json
     from fabgen.export.sheet_layout import laser_layout
     from fabgen.export.svg import crease_pattern_svg
@@ -219,7 +219,7 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     from fabgen.fabrication.made import build_panels
     from fabgen.fabrication.panels import face_transforms
     from fabgen.kinematics.assembly import fold_structure, structure_coefficients
-    from fabgen.verify import fold_figures, read_fold_text
+    from fabgen.verify import fold_figures, read_fold_arrays
 
     out.mkdir(parents=True, exist_ok=True)
     with rec("config"):
@@ -238,10 +238,10 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
         folded = fold_structure(cp, angles)
     plan = pipeline.Plan(loaded, points, cp, folded, warnings, {}, built.figures)
     with rec("fold"):
-        text = fold_text(fold_document(cp, pipeline._with_magnitudes(folded), name))
+        text = fold_file_text(cp, pipeline._with_magnitudes(folded), name)
         (out / f"{name}.fold").write_text(text, encoding="utf-8")
     with rec("checks"):
-        doc = read_fold_text(text)  # as make(): parsed once, for the checks and the page
+        doc = read_fold_arrays(text)  # as make(): parsed once, for the checks and the page
         figures = fold_figures(doc, loaded.config.pattern.fold_angle)
     with rec("svg"):
         (out / f"{name}_cp.svg").write_text(crease_pattern_svg(cp, name), encoding="utf-8")
@@ -258,7 +258,8 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     motion = folded.motion
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)  # for the ratios
     with rec("interference"):  # the pipeline's sweep: 48 states, ends of the free range bisected
-        result = sweep_motion(plan.cp, panels, np.abs(motion.driver_angle), plan.folded.motion)
+        angles = np.abs(motion.driver_angle)
+        result = sweep_motion(plan.cp, panels, angles, motion, plan.motion_transforms)
         figures.update(pipeline._interference_figures(to_report(result), result))
     if not skip_step:
         with rec("step"):

@@ -79,6 +79,15 @@ class Plan:
     fabricated: Fabricated | None = None
 
     @cached_property
+    def motion_transforms(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(s, f, 3, 3)`` rotations and ``(s, f, 3)`` translations (mm) of every face in
+        each motion state (:func:`~fabgen.fabrication.panels.face_transforms`), computed
+        once for the interference sweep and the glTF animation."""
+        from fabgen.fabrication.panels import face_transforms
+
+        return face_transforms(self.cp.vertices_2d, self.cp.faces, self.folded.motion.vertices)
+
+    @cached_property
     def dense(self) -> np.ndarray:
         """``dense_curve`` of the config, read-only, computed once for pictures and page."""
         curve = dense_curve(self.loaded)

@@ -189,7 +189,9 @@ def fabricated(plan: Plan, progress: Progress | None = None) -> Fabricated:
     figures: dict[str, Any] = {"fold_cap_deg": float(np.degrees(made.cap))}
     with timed(plan.timings, "interference", progress):
         motion = plan.folded.motion
-        result = sweep_motion(cp, made.panels, np.abs(motion.driver_angle), motion)
+        result = sweep_motion(
+            cp, made.panels, np.abs(motion.driver_angle), motion, plan.motion_transforms
+        )
         sweep_report = to_report(result)
         judged = verdict(
             cp,
@@ -352,7 +354,7 @@ def _write_motion_glb(plan: Plan, stage: Path, panels) -> None:
     from fabgen.palette import PALETTE
 
     cp = plan.cp
-    rot, tr = face_transforms(cp.vertices_2d, cp.faces, plan.folded.motion.vertices)
+    rot, tr = plan.motion_transforms
     rest = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
     topo = topology(cp.faces, cp.n_vertices)
     # topology's edges are the pattern's edges in the same order (edges_of_faces)

@@ -26,6 +26,7 @@ import pytest
 from fabgen.cli import main
 from fabgen.config import load_config
 from fabgen.export.html import CHECKS, _rounded, report_html, viewer_data
+from fabgen.export.html import _sci as _sci_of
 from fabgen.pipeline import sampled_curve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -354,6 +355,12 @@ def test_make_writes_the_page_with_its_real_sweep(browser, tmp_path):
     page = out / "report.html"
     text = page.read_text(encoding="utf-8")
     assert "no interference sweep" not in text and "helix_zigzag.fold" in text
+    # the tolerance the pairs were judged by, scaled with the boards, is stated on the page
+    sweep = report["interference"]
+    thickness = load_config(cfg).config.fabrication.thickness
+    assert sweep["contact_tolerance_mm3"] == pytest.approx((thickness / 30) ** 3, rel=1e-12)
+    assert f"contact tolerance {_sci_of(sweep['contact_tolerance_mm3'])} mm³" in text
+    assert sweep["contact_tolerance_rule"] in html.unescape(text)
     proc = subprocess.run(
         [node, str(SCRIPT), str(page), str(tmp_path / "shots"), chromium],
         capture_output=True,

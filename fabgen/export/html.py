@@ -445,7 +445,14 @@ def _interference_section(data: dict[str, Any], report: dict[str, Any]) -> str:
     )
     n = len(sweep["collidingStates"])
     text += f"; panels collide in {n} of {len(sweep['statesDeg'])} swept states"
+    tol = (report.get("interference") or {}).get("contact_tolerance_mm3")
+    if tol is not None:  # the pairs were judged with it: say so beside them
+        text += f"; contact tolerance {_sci(float(tol))} mm³: {_contact_rule(report)}"
     return head + f"<p>{escape(text)}</p>{clearance_svg(data)}</section>"
+
+
+def _contact_rule(report: dict[str, Any]) -> str:
+    return str(report["interference"].get("contact_tolerance_rule", "the sweep's tolerance"))
 
 
 def _model_size(doc: dict[str, Any]) -> float:

@@ -109,7 +109,11 @@ def _refine_steps(good: float, bad: float) -> int:
 
 
 def sweep_motion(
-    cp: CreasePattern, panels: PanelSolids, angles: np.ndarray, own: Motion | None = None
+    cp: CreasePattern,
+    panels: PanelSolids,
+    angles: np.ndarray,
+    own: Motion | None = None,
+    own_transforms: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> InterferenceResult:
     """The interference sweep over the motion states and the designed state, with the
     collision-free range's ends refined by bisection between the last free and the first
@@ -129,6 +133,7 @@ def sweep_motion(
     Args:
         angles: ``(s,) rad``: crease fold angles (magnitudes) of the motion states.
         own: the motion at ``angles``, if the caller has it (else it is solved).
+        own_transforms: :func:`face_transforms` of ``own``'s states, if the caller has them.
     """
     designed = abs(float(cp.fold_angle[cp.driver_edge]))
     prep = prepare(panels, cp)
@@ -140,11 +145,11 @@ def sweep_motion(
         np.asarray(angles, dtype=float), np.abs(own.driver_angle)
     )
 
-    def place(at, motion=None) -> None:
+    def place(at, motion=None, transforms=None) -> None:
         new = [a for a in dict.fromkeys(float(a) for a in at) if a not in placed and a not in swept]
         if new:
             motion = solve(np.array(new)) if motion is None else motion
-            rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+            rot, tr = transforms or face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
             driver, rho = np.abs(motion.driver_angle), motion.fold_angle
             for k, a in enumerate(new):
                 placed[a] = (rot[k], tr[k], float(driver[k]), rho[k])
@@ -164,7 +169,8 @@ def sweep_motion(
         return swept[a]
 
     distinct = len(set(np.asarray(angles, dtype=float).tolist())) == len(angles)
-    place(angles, own if same and distinct else None)
+    reuse = same and distinct
+    place(angles, own if reuse else None, own_transforms if reuse else None)
     if designed not in placed:
         rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
         placed[designed] = (rot[0], tr[0], designed, cp.fold_angle)
