@@ -93,6 +93,9 @@ def design(panels: int) -> dict[str, Any]:
         # thin enough to be trimmed past the 90 degree design while every board keeps a
         # quarter of its width (panels.MIN_BACK_SHARE): buildable at every size
         "thickness": round(width / 5, 4),
+        # the default 0.4 mm membrane gap until panels get too small to keep a back face
+        # under it (100,000 panels: 0.6 mm wide, where fabgen check refuses 0.4 mm)
+        "hinge_gap": min(0.4, round(2 * width / 15, 4)),
         "panels": 2 * k * samples,
     }
 
@@ -126,6 +129,7 @@ motion:
   steps: {MOTION_STATES}
 fabrication:
   thickness: {d["thickness"]:g}
+  hinge_gap: {d["hinge_gap"]:g}
   sheet: [1200, 900]
   labels: {"true" if d["panels"] <= LABELS_UP_TO else "false"}
 output:
