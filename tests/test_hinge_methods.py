@@ -523,9 +523,9 @@ def test_the_sweep_checks_the_panels_as_made(hinge: str, tmp_path: Path, monkeyp
     swept = []
     original = interference.sweep_motion
 
-    def recording(cp, panels, angles, own=None):
+    def recording(cp, panels, *args, **kwargs):
         swept.append(panels)
-        return original(cp, panels, angles, own)
+        return original(cp, panels, *args, **kwargs)
 
     # the pipeline imports the sweep when it sweeps, so it calls this one
     monkeypatch.setattr(interference, "sweep_motion", recording)

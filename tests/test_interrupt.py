@@ -192,9 +192,8 @@ def test_a_killed_build_leaves_the_old_or_the_new_result(tmp_path, refs, sig, tr
     if kind == "after":
         time.sleep(value)
     else:
+        # at once: the stage writes into the staging folder within milliseconds of saying so
         assert stages.wait_for(value), f"stage {value} never announced: {''.join(stages.text)}"
-        if value == "fold":
-            time.sleep(0.2)  # in the middle of writing it
     staged_at_kill = _staging(tmp_path)
     proc.send_signal(sig)
     status = proc.wait(timeout=60)
