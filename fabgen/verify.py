@@ -15,7 +15,6 @@ The figures and the scaling of their tolerances are docs/geometry.md §10.
 
 from __future__ import annotations
 
-import gc
 import json
 from itertools import chain
 from typing import Any
@@ -23,6 +22,7 @@ from typing import Any
 import numpy as np
 from pydantic_core import from_json
 
+from fabgen.gc_pause import gc_paused
 from fabgen.geometry.checks import (
     ASPECT_FREE,
     angle_defects,
@@ -126,13 +126,8 @@ def read_fold_text(text: str) -> dict[str, Any]:
     The millions of new lists of a large FOLD file are no cycles, but each collection the
     collector starts while they are made scans all of them: about half the time of the read.
     """
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():
         return _loads(text)
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def _loads(text: str) -> Any:
@@ -163,9 +158,7 @@ def read_fold_arrays(text: str) -> dict[str, Any]:
     as ``json`` gives it. A text laid out as fabgen writes it (one frame a line) is parsed a
     frame at a time, so only one frame is ever held as Python lists.
     """
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():
         start = text.find(_FRAMES)
         if start < 0 or not text.endswith(_END):
             doc = _loads(text)
@@ -181,9 +174,6 @@ def read_fold_arrays(text: str) -> dict[str, Any]:
             at = stop + 2
         doc["file_frames"] = frames
         return doc
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def _as_arrays(obj: dict[str, Any]) -> dict[str, Any]:

@@ -142,7 +142,16 @@ LAYER_IMPORTS = {
     "geometry": {"errors"},
     "kinematics": {"errors", "geometry"},
     "fabrication": {"errors", "geometry", "kinematics", "palette"},
-    "export": {"fabgen", "errors", "geometry", "kinematics", "fabrication", "palette", "atomic"},
+    "export": {
+        "fabgen",
+        "errors",
+        "geometry",
+        "kinematics",
+        "fabrication",
+        "palette",
+        "atomic",
+        "gc_pause",
+    },
     "config": {"fabgen", "errors", "figures", "sweep"},
 }
 

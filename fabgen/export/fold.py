@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import gc
 import json
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +11,7 @@ import numpy as np
 from fabgen import __version__
 from fabgen.export.numbers_json import dumps_compact as _dumps
 from fabgen.export.numbers_json import numbers_text
+from fabgen.gc_pause import gc_paused
 from fabgen.geometry.mesh import CreasePattern, Motion
 
 __all__ = [
@@ -23,22 +21,6 @@ __all__ = [
     "read_fold",
     "write_fold",
 ]
-
-
-@contextmanager
-def _gc_paused() -> Iterator[None]:
-    """Pause the cyclic garbage collector (restored on exit).
-
-    ``tolist`` of a large motion makes millions of new lists and floats, none in a cycle, and
-    each collection started meanwhile scans all of them: most of the time of the document.
-    """
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def _frame(vertices: np.ndarray, fold: np.ndarray, driver_deg: float, title: str, conv) -> dict:
@@ -66,7 +48,7 @@ def fold_document(cp: CreasePattern, motion: Motion, name: str) -> dict[str, Any
         motion: folded states, ``motion.driver_angle`` increasing.
         name: the design's name, used as title.
     """
-    with _gc_paused():
+    with gc_paused():
         return _document(cp, motion, name, np.ndarray.tolist)
 
 
@@ -118,7 +100,7 @@ def fold_text(doc: dict[str, Any]) -> str:
     The text is that of ``json.dumps(..., separators=(",", ":"), allow_nan=False)`` of the
     body, then of each frame: every float as Python's ``repr`` writes it.
     """
-    with _gc_paused():
+    with gc_paused():
         body = {k: v for k, v in doc.items() if k != "file_frames"}
         parts = [_object_text(body)[:-1], ',\n"file_frames":[\n']
         for k, frame in enumerate(doc.get("file_frames", [])):
