@@ -79,6 +79,14 @@ class Plan:
     fabricated: Fabricated | None = None
 
     @cached_property
+    def designed_transforms(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(1, f, 3, 3)`` rotations and ``(1, f, 3)`` translations (mm) of every face in
+        the designed state, computed once for the solids, the glTF and the deployed box."""
+        from fabgen.fabrication.panels import face_transforms
+
+        return face_transforms(self.cp.vertices_2d, self.cp.faces, self.cp.vertices_3d[None])
+
+    @cached_property
     def motion_transforms(self) -> tuple[np.ndarray, np.ndarray]:
         """``(s, f, 3, 3)`` rotations and ``(s, f, 3)`` translations (mm) of every face in
         each motion state (:func:`~fabgen.fabrication.panels.face_transforms`), computed

@@ -172,7 +172,7 @@ def fabricated(plan: Plan, progress: Progress | None = None) -> Fabricated:
         return plan.fabricated
     from fabgen.fabrication.interference import CONTACT_RULE, sweep_motion, to_report
     from fabgen.fabrication.made import build_panels
-    from fabgen.fabrication.panels import face_transforms, place_panels
+    from fabgen.fabrication.panels import place_panels
     from fabgen.fabrication.verdict import verdict
 
     if plan.fabrication is None:
@@ -205,7 +205,7 @@ def fabricated(plan: Plan, progress: Progress | None = None) -> Fabricated:
     # the tolerance the pairs were judged with, beside the figures it decides
     figures["interference"]["contact_tolerance_mm3"] = result.tol_volume_mm3
     figures["interference"]["contact_tolerance_rule"] = CONTACT_RULE
-    rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
+    rot, tr = plan.designed_transforms
     deployed = np.ptp(place_panels(made.panels, rot, tr)[0].reshape(-1, 3), axis=0)
     plan.fabricated = Fabricated(figures, result, deployed)
     return plan.fabricated
@@ -285,12 +285,12 @@ def planned_files(
 
 def _write_solids(plan: Plan, stage: Path, formats: set[str], panels, progress) -> None:
     """``<name>.step``/``_flat.step`` and ``<name>_flat.stl``/``_folded.stl``."""
-    from fabgen.fabrication.panels import face_transforms, place_panels
+    from fabgen.fabrication.panels import place_panels
     from fabgen.fabrication.solids import panel_names
     from fabgen.palette import sheet_colors
 
     cp, name, fab = plan.cp, plan.loaded.name, plan.loaded.config.fabrication
-    rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
+    rot, tr = plan.designed_transforms
     designed = place_panels(panels, rot, tr)[0]
     strips = None
     if fab.hinge == "flexure":  # checked with the panels (fabrication_plan)
@@ -348,14 +348,13 @@ def _write_solids(plan: Plan, stage: Path, formats: set[str], panels, progress) 
 def _write_motion_glb(plan: Plan, stage: Path, panels) -> None:
     """``<name>_motion.glb``: the panels as made, moved rigidly through the motion's states."""
     from fabgen.export.gltf import write_motion_glb
-    from fabgen.fabrication.panels import face_transforms
     from fabgen.fabrication.solids import panel_names
     from fabgen.geometry.mesh import topology
     from fabgen.palette import PALETTE
 
     cp = plan.cp
     rot, tr = plan.motion_transforms
-    rest = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
+    rest = plan.designed_transforms
     topo = topology(cp.faces, cp.n_vertices)
     # topology's edges are the pattern's edges in the same order (edges_of_faces)
     kind = np.asarray(cp.assignment).astype(str)
