@@ -445,14 +445,11 @@ def _interference_section(data: dict[str, Any], report: dict[str, Any]) -> str:
     )
     n = len(sweep["collidingStates"])
     text += f"; panels collide in {n} of {len(sweep['statesDeg'])} swept states"
-    tol = (report.get("interference") or {}).get("contact_tolerance_mm3")
-    if tol is not None:  # the pairs were judged with it: say so beside them
-        text += f"; contact tolerance {_sci(float(tol))} mm³: {_contact_rule(report)}"
+    judged = report.get("interference") or {}
+    if "contact_tolerance_mm3" in judged:  # the pairs were judged with it: say so beside them
+        tol, rule = judged["contact_tolerance_mm3"], judged.get("contact_tolerance_rule")
+        text += f"; contact tolerance {_sci(float(tol))} mm³" + (f": {rule}" if rule else "")
     return head + f"<p>{escape(text)}</p>{clearance_svg(data)}</section>"
-
-
-def _contact_rule(report: dict[str, Any]) -> str:
-    return str(report["interference"].get("contact_tolerance_rule", "the sweep's tolerance"))
 
 
 def _model_size(doc: dict[str, Any]) -> float:
