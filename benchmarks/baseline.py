@@ -72,8 +72,16 @@ def _verdict(ok: bool) -> str:
     return "**met**" if ok else "**not met**"
 
 
-def target_lines(results: list[dict[str, Any]]) -> list[str]:
-    """The targets of issue 19, each with its measured figure and whether it is met."""
+def target_lines(results: list[dict[str, Any]], made: list[dict[str, Any]] = ()) -> list[str]:
+    """The targets of issue 19, each with its measured figure and whether it is met.
+
+    Args:
+        results: one child result per size (the stage tables).
+        made: the fresh-process ``fabgen make`` rows (``fresh.time_make_process``); target
+            2's memory is judged on the 10,000-panel one, a user's run. The stage harness's
+            own max RSS is shown beside it: it has build123d and OCP loaded for STEP and the
+            baseline, which a run without STEP never imports.
+    """
     by_size = {r["design"]["panels"]: r for r in results}
     base_run = by_size.get(BASELINE_PANELS)
     if base_run is None or "baseline" not in base_run:
@@ -97,7 +105,9 @@ def target_lines(results: list[dict[str, Any]]) -> list[str]:
         return lines
     total = sum(t for k, t in big["times"].items() if k != "step")
     r2 = total / base
-    peak = big.get("peak_rss")
+    harness = big.get("peak_rss")
+    run = next((m for m in made if m["panels"] == big["design"]["panels"]), None)
+    peak = run["max_rss"] if run else None
     small = base_run["times"]
     exponents = {
         k: _growth(small[k], t, BASELINE_PANELS, 10 * BASELINE_PANELS)
@@ -108,8 +118,13 @@ def target_lines(results: list[dict[str, Any]]) -> list[str]:
     lines.append(
         f"- target 2, 10,000 panels, every format but STEP: stages {total:.2f} s = {r2:.2f} x "
         f"the 1,000-panel baseline (at most {TARGET_10K}) {_verdict(r2 <= TARGET_10K)}; peak "
-        f"RSS of the first run "
+        f"RSS of `fabgen make` in a fresh process "
         + (f"{peak / 2**20:.0f} MB (at most 1024) {_verdict(peak <= PEAK_LIMIT)}" if peak else "-")
+        + (
+            f" (the stage harness, build123d and OCP loaded: {harness / 2**20:.0f} MB)"
+            if harness
+            else ""
+        )
         + f"; stages faster than n^{GROWTH_LIMIT} from 1,000 to 10,000: "
         + (", ".join(fast) + " **not met**" if fast else "none **met**")
     )

@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 from baseline import BASELINE_PANELS, GROWTH_LIMIT, bare_build123d, target_lines
+from fresh import check_lines, make_lines, time_check, time_make_process
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -534,55 +535,22 @@ def time_make(config: Path, out: Path, skip_step: bool) -> float:
 CHECK_SIZES = (1000, 10000)
 
 
-def time_check(sizes: tuple[int, ...] = CHECK_SIZES, runs: int = 3) -> list[dict[str, Any]]:
-    """Wall and CPU time of the whole ``fabgen check`` command (a fresh interpreter: imports,
-    config, pattern, designed state, thick panels, laser layout and cut contours, every
-    format) on the benchmark design of each size; the medians of ``runs``, one at a time
-    (the CPU time, user + system, tells a shared machine's load apart)."""
-    out = []
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    code = "import sys; from fabgen.cli import main; sys.exit(main(sys.argv[1:]))"
-    with tempfile.TemporaryDirectory(prefix="fabgen-check-") as tmp:
-        for n in sizes:
-            config = Path(tmp) / f"bench_{design(n)['panels']}.yaml"
-            config.write_text(config_yaml(n), encoding="utf-8")
-            seconds, cpu, status = [], [], 0
-            for _ in range(runs):
-                used = resource.getrusage(resource.RUSAGE_CHILDREN)
-                start = time.perf_counter()
-                proc = subprocess.run(
-                    [sys.executable, "-c", code, "check", str(config), "-o", str(Path(tmp) / "o")],
-                    capture_output=True,
-                    text=True,
-                    env=env,
-                )
-                seconds.append(time.perf_counter() - start)
-                now = resource.getrusage(resource.RUSAGE_CHILDREN)
-                cpu.append(now.ru_utime + now.ru_stime - used.ru_utime - used.ru_stime)
-                status = status or proc.returncode
-            out.append(
-                {
-                    "panels": design(n)["panels"],
-                    "check_s": statistics.median(seconds),
-                    "all_s": seconds,
-                    "cpu_s": statistics.median(cpu),
-                    "status": status,
-                }
-            )
+def check_configs(sizes: tuple[int, ...] = CHECK_SIZES) -> dict[int, str]:
+    """Panels -> the benchmark design's YAML, for the fresh-process commands."""
+    return {design(n)["panels"]: config_yaml(n) for n in sizes}
+
+
+def make_configs(sizes: list[int]) -> dict[int, tuple[str, list[str]]]:
+    """Panels -> (YAML, formats) for one ``fabgen make`` each: every format, STEP only
+    below :data:`STEP_LIMIT` (as the stage table)."""
+    from fabgen.config.models import FORMATS
+
+    out = {}
+    for n in sizes:
+        d = design(n)
+        formats = [f for f in FORMATS if f != "step" or d["panels"] < STEP_LIMIT]
+        out[d["panels"]] = (config_yaml(n), formats)
     return out
-
-
-def check_lines(rows: list[dict[str, Any]]) -> list[str]:
-    """One line per size: the ``fabgen check`` wall time."""
-    lines = []
-    for r in rows:
-        each = ", ".join(f"{x:.2f}" for x in r["all_s"])
-        lines.append(
-            f"- `fabgen check` ({r['panels']} panels, whole command in a fresh process, median "
-            f"of {len(r['all_s'])}): {r['check_s']:.2f} s wall, {r['cpu_s']:.2f} s CPU (runs "
-            f"{each}; exit status {r['status']}; load {os.getloadavg()[0]:.1f})"
-        )
-    return lines
 
 
 def child(
@@ -1105,7 +1073,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     if args.check:
-        print("\n".join(check_lines(time_check(runs=args.runs))))
+        print("\n".join(check_lines(time_check(check_configs(), runs=args.runs))))
         return 0
 
     sizes = [100] if args.quick else [int(s) for s in args.sizes.split(",") if s.strip()]
@@ -1136,10 +1104,13 @@ def main(argv: list[str] | None = None) -> int:
         f"- `{k}`: {what}" for k, what in STAGES
     ]
     body = legend + [""] + tables(results)
-    ratios = ["Targets (issue 19; `benchmarks/baseline.py`):", "", *target_lines(results), ""]
-    ratios += ratio_lines(results)
-    if not args.quick:  # the pre-flight, after the stages (one process at a time)
-        ratios += check_lines(time_check(runs=args.runs))
+    made = []
+    if not args.quick:  # whole commands, after the stages (one process at a time)
+        made = time_make_process(make_configs([n for n in sizes if n in CHECK_SIZES]))
+    ratios = ["Targets (issue 19; `benchmarks/baseline.py`):", "", *target_lines(results, made)]
+    ratios += ["", *make_lines(made), "", *ratio_lines(results)]
+    if not args.quick:
+        ratios += check_lines(time_check(check_configs(), runs=args.runs))
     text = "\n".join(["", *body, "", "Ratios (same run, same panels and states):", "", *ratios,
                       "", "Designs and details:", "", *notes(results), ""])  # fmt: skip
     print(text)
