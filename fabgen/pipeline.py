@@ -399,7 +399,7 @@ def _write_html(plan: Plan, stage: Path, fold_doc: dict[str, Any], report: dict[
     Args:
         fold_doc: the FOLD document as read back from its text (not modified).
     """
-    from fabgen.export.html import report_html
+    from fabgen.export.html import write_report_html
 
     files = sorted({p.name for p in stage.iterdir()} | {"report.html"})
     svg_path = stage / f"{plan.loaded.name}_cp.svg"
@@ -408,16 +408,16 @@ def _write_html(plan: Plan, stage: Path, fold_doc: dict[str, Any], report: dict[
         if svg_path.exists()
         else crease_pattern_svg(plan.cp, plan.loaded.name)
     )
-    page = report_html(
+    write_report_html(
+        stage / "report.html",
         fold_doc,
         report,
         svg,
         plan.loaded.as_text(),
         files,
-        curve=plan.dense.tolist(),
+        curve=plan.dense,
         panels=None if plan.fabrication is None else plan.fabrication.panels.vertices,
     )
-    (stage / "report.html").write_text(page, encoding="utf-8")
 
 
 def _write_pictures(plan: Plan, stage: Path, formats: set[str], progress: Progress | None):

@@ -25,8 +25,9 @@ import pytest
 
 from fabgen.cli import main
 from fabgen.config import load_config
-from fabgen.export.html import CHECKS, _rounded, report_html, viewer_data
+from fabgen.export.html import CHECKS, report_html, viewer_data, write_report_html
 from fabgen.export.html import _sci as _sci_of
+from fabgen.export.viewer_data import _counts, _rounded, read_page_data
 from fabgen.pipeline import sampled_curve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -133,7 +134,7 @@ def test_page_parses_and_has_every_part(built):
     ):
         assert part in ids, part
     assert [t for t, _ in page.tags].count("canvas") == 1
-    data = json.loads(page.scripts["fabgen-data"])
+    data = read_page_data(text)
     assert data["angles"] == sorted(data["angles"])
     assert data["designedAngle"] == pytest.approx(built.report["fold_angle_deg"], abs=1e-6)
     assert len(data["states"]) == len(built.doc["file_frames"])
@@ -234,6 +235,8 @@ def test_rounding_is_pythons():
     got = _rounded(x, 4).tolist()
     expected = [round(float(v), 4) + 0.0 for v in x]
     assert [repr(v) for v in got] == [repr(v) for v in expected]
+    # the page's counts of 1e-4 mm: k / 1e4 (as the viewer divides) is the same double
+    assert [repr(v) for v in (_counts(x, 4) / 1e4 + 0.0).tolist()] == [repr(v) for v in expected]
     assert (np.round(x, 4) != np.array(expected)).any()  # the case the fallback is for
 
 
@@ -243,7 +246,7 @@ def test_interference_section(built):
     assert "no interference sweep" not in text
     assert 'id="fg-clearance"' in text and 'class="fg-free"' in text
     assert "fg-plot-cursor" in text
-    data = json.loads(Page(text).scripts["fabgen-data"])
+    data = read_page_data(text)
     colliding = data["interference"]["collidingStates"]
     assert colliding and all(sweep["min_clearance_mm"][k] <= 0 for k in colliding)
     rows = dict(re.findall(r'<tr data-key="([^"]+)">(.*?)</tr>', text))
@@ -254,7 +257,7 @@ def test_minimal_inputs(built):
     doc = {k: v for k, v in built.doc.items() if k not in ("fabgen:face_sheet", "fabgen:glue")}
     report = {"dof": 1, "checks_passed": True, "warnings": []}
     text = report_html(doc, report, "<svg viewBox='0 0 1 1'></svg>", "", [])
-    data = json.loads(Page(text).scripts["fabgen-data"])
+    data = read_page_data(text)
     assert data["sheetCount"] == 1 and data["curve"] is None
 
 
@@ -422,19 +425,53 @@ def test_a_colliding_design_is_not_badged_as_passed(tmp_path: Path):
     assert "6 mm panels collide in the designed state" in text
 
 
-def test_the_blob_is_sorted_compact_json(built):
-    """The page's data is ``json.dumps(..., sort_keys=True)`` byte for byte, however fast,
-    and read from the lean document (numpy arrays) it is the same."""
-    from fabgen.export.html import _blob, _flat_array, _viewer_data
+def _page_blob(text: str) -> str:
+    return re.search(
+        r'<script type="application/json" id="fabgen-data">(.*?)</script>', text, re.S
+    )[1]
+
+
+def test_the_page_data_reads_back_as_viewer_data(built, tmp_path):
+    """The page's data, packed blocks decoded, is :func:`viewer_data` exactly (coordinates
+    rounded as Python's ``round``), from the FOLD text as from the lean document; the rest
+    is sorted compact JSON; the streamed page is the same bytes."""
     from fabgen.verify import read_fold_arrays
 
-    data = viewer_data(built.doc, built.report, built.curve)
-    expected = json.dumps(data, separators=(",", ":"), sort_keys=True)
-    arrays = _viewer_data(built.doc, built.report, built.curve, None, _flat_array)
-    assert _blob(arrays) == expected  # as the page writes it: coordinates as arrays
-    data["rotation_test"] = {"z": [5e-05, 1e-7], "a": "é<"}
-    assert _blob(data) == json.dumps(data, separators=(",", ":"), sort_keys=True)
+    rng = np.random.default_rng(3)
+    panels = rng.normal(0, 50, (len(built.doc["faces_vertices"]), 8, 3))
+    report = built.report | {"interference": _sweep(built.doc)}
+    text = built.page(report, panels=panels)
+    data = read_page_data(text)
+    assert data == viewer_data(built.doc, report, built.curve, panels)
+    assert data["interference"]["pairs"] == report["interference"]["colliding_pairs"]
+    assert data["faces"] == built.doc["faces_vertices"]
+    blob = _page_blob(text)
+    assert "<" not in blob and '"packed":"i4","scale":10000' in blob
+    plain = blob.replace("\\u003c", "<").replace("\\u003e", ">").replace("\\u0026", "&")
+    assert json.dumps(json.loads(blob), separators=(",", ":"), sort_keys=True) == plain
     lean = read_fold_arrays(json.dumps(built.doc))
-    assert viewer_data(lean, built.report, built.curve) == viewer_data(
-        built.doc, built.report, built.curve
-    )
+    assert built.page(report, panels=panels) == text
+    assert report_html(lean, report, built.svg, built.config, built.files, curve=built.curve,
+                       panels=panels) == text  # fmt: skip
+    path = tmp_path / "report.html"
+    write_report_html(path, built.doc, report, built.svg, built.config, built.files,
+                      curve=built.curve, panels=panels)  # fmt: skip
+    assert path.read_text(encoding="utf-8") == text
+
+
+def test_far_coordinates_are_packed_as_float64_and_nan_is_refused(built, tmp_path):
+    """Counts of 1e-4 mm that would not fit an int32 (beyond 214 m) go in as float64, the
+    same rounded values; a NaN is an error, and no page is left behind."""
+    doc = copy.deepcopy(built.doc)
+    for frame in doc["file_frames"]:
+        frame["vertices_coords"] = [[x + 3e5, y, z] for x, y, z in frame["vertices_coords"]]
+    text = report_html(doc, built.report, "<svg/>", "", [])
+    assert '"packed":"f8","scale":1' in _page_blob(text)
+    data = read_page_data(text)
+    assert data == viewer_data(doc, built.report)
+    assert min(data["states"][0][0::3]) > 2e5  # x of every vertex
+    doc["file_frames"][1]["vertices_coords"][0][0] = float("nan")
+    path = tmp_path / "report.html"
+    with pytest.raises(ValueError):
+        write_report_html(path, doc, built.report, "<svg/>", "", [])
+    assert not path.exists()

@@ -23,6 +23,7 @@ from test_report_html import SCRIPT, browser  # noqa: F401  (the fixture)
 
 from fabgen.cli import main
 from fabgen.export.html import report_html
+from fabgen.export.viewer_data import read_page_data
 from fabgen.fabrication.panels import HEX_TRIANGLES, face_transforms
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,9 +33,7 @@ MIN_DIFFER = 0.002  # share of the view's pixels a toggle must change
 
 
 def _blob(page: str) -> dict:
-    m = re.search(r'<script type="application/json" id="fabgen-data">(.*?)</script>', page, re.S)
-    assert m, "no data blob in the page"
-    return json.loads(m.group(1))
+    return read_page_data(page)
 
 
 @pytest.fixture(scope="module")

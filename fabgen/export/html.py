@@ -3,39 +3,30 @@
 The page shows the crease pattern (the SVG, inlined), the folding motion in an interactive
 3D view (``viewer.js``, plain JavaScript on a 2D canvas), the interference sweep when the
 report has one, the checks table, links to the files written and the config. The geometry
-goes into the page as one JSON blob (``<script type="application/json" id="fabgen-data">``),
-rounded to 1e-4 mm. The output depends only on the inputs: same input, same bytes.
+goes into the page as one JSON object (``<script type="application/json" id="fabgen-data">``)
+whose large arrays are packed blocks (:mod:`fabgen.export.viewer_data`), coordinates rounded
+to 1e-4 mm. The output depends only on the inputs: same input, same bytes.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import re
+from collections.abc import Iterator
 from html import escape
 from importlib.resources import files as package_files
+from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
 import numpy as np
 
-from fabgen.export.camera import view_rotation
-from fabgen.export.carried_curve import carry_curve
 from fabgen.export.html_plot import clearance_svg
 from fabgen.export.html_style import CSS
-from fabgen.export.numbers_json import numbers_text
-from fabgen.palette import (
-    BACK_MIX,
-    BACK_SHARE,
-    BACKGROUND,
-    COLLISION_COLOR,
-    CURVE_COLOR,
-    PALETTE_RGB8,
-    back_tint,
-    css_hex,
-)
+from fabgen.export.viewer_data import data_json_pieces, viewer_arrays, viewer_data
+from fabgen.palette import COLLISION_COLOR, PALETTE_RGB8, back_tint, css_hex
 
-__all__ = ["CHECKS", "report_html", "viewer_data"]
+__all__ = ["CHECKS", "report_html", "viewer_data", "write_report_html"]
 
 #: Rows of the checks table: report key, label, what it means, unit ("", "deg" or "mm").
 CHECKS: tuple[tuple[str, str, str, str], ...] = (
@@ -47,88 +38,6 @@ CHECKS: tuple[tuple[str, str, str, str], ...] = (
 )
 
 _DEFAULT_TOL = 1e-9  # as fabgen.verify.TOLERANCES; mm figures are scaled by the model size
-_MM_DECIMALS = 4  # coordinates in the page: 1e-4 mm
-_TILT_DEG = 35.0  # initial view: a three-quarter view from above
-
-
-def viewer_data(
-    doc: dict[str, Any],
-    report: dict[str, Any],
-    curve: list[list[float]] | None = None,
-    panels: np.ndarray | None = None,
-) -> dict[str, Any]:
-    """The JSON blob the viewer reads: states sorted by fold angle, faces, sheets, curve, view.
-
-    The designed state (``file_frames[0]``) is merged into the motion states by its fold
-    angle. The curve, given in the designed state's coordinates, is carried along by the
-    panel it lies on (each point moves rigidly with the nearest panel around its nearest
-    vertex), so it coincides with the input curve in the designed state. ``creases`` are the
-    mountain (-1) and valley (+1) edges; ``panels`` (the thick panels as made, ``(f, 8, 3)``
-    mm in crease-pattern coordinates) go in with the crease pattern, which the viewer moves
-    them with: each panel by the rigid motion of its face. ``palette`` holds the colours the
-    viewer draws with (:mod:`fabgen.palette`, 8-bit sRGB).
-    """
-    return _viewer_data(doc, report, curve, panels, _flat)
-
-
-def _viewer_data(doc, report, curve, panels, flat) -> dict[str, Any]:
-    """:func:`viewer_data`, its coordinate lists made by ``flat`` (lists, or arrays of the
-    same rounded floats for the page, which writes them without a list of all of them)."""
-    frames = doc["file_frames"]
-    faces = np.asarray(doc["faces_vertices"], dtype=np.int64).tolist()
-    designed_deg = float(frames[0]["fabgen:fold_angle"])
-    by_angle: dict[float, int] = {}
-    for k, frame in enumerate(frames):  # at the designed angle, the designed state (first)
-        by_angle.setdefault(float(frame["fabgen:fold_angle"]), k)
-    kept = [by_angle[a] for a in sorted(by_angle)]
-    states = np.array([frames[k]["vertices_coords"] for k in kept], dtype=float)
-    n_faces = len(faces)
-    sheet = [int(s) for s in doc.get("fabgen:face_sheet", [0] * n_faces)]
-    carried = None
-    if curve is not None and len(curve) >= 2:
-        design = states[kept.index(0)]
-        carried = carry_curve(design, faces, states, np.asarray(curve, dtype=float).reshape(-1, 3))
-    rotation, centers, half = _initial_view(states, faces, kept.index(0), carried)
-    return {
-        "name": str(doc.get("file_title", report.get("name", ""))),
-        "angles": [_r(float(frames[k]["fabgen:fold_angle"]), 6) for k in kept],
-        "designedIndex": kept.index(0),
-        "designedAngle": _r(designed_deg, 6),
-        "vertexCount": int(states.shape[1]),
-        "faces": faces,
-        "sheet": sheet,
-        "sheetCount": max(sheet) + 1 if sheet else 1,
-        "states": [flat(s) for s in states],
-        "curve": None if carried is None else [flat(c) for c in carried],
-        "view": {
-            "rotation": [[_r(x, 6) for x in row] for row in rotation],
-            "centers": [_flat(c) for c in centers],
-            "half": [_r(x, _MM_DECIMALS) for x in half],
-        },
-        "interference": _interference(report.get("interference")),
-        "creases": _creases(doc),
-        "panels": None if panels is None else _panels(doc, panels, flat),
-        "palette": _palette(),
-    }
-
-
-def _creases(doc: dict[str, Any]) -> list[list[int]]:
-    """``[a, b, +1 valley | -1 mountain]`` of every M and V edge."""
-    edges = np.asarray(doc["edges_vertices"], dtype=np.int64).reshape(-1, 2)
-    kind = np.asarray(doc["edges_assignment"], dtype=str)
-    if len(kind) != len(edges):
-        raise ValueError("edges_vertices and edges_assignment differ in length")
-    sign = np.where(kind == "V", 1, np.where(kind == "M", -1, 0))
-    keep = sign != 0
-    return np.column_stack([edges[keep], sign[keep]]).tolist()
-
-
-def _panels(doc: dict[str, Any], panels: np.ndarray, flat) -> dict[str, Any]:
-    """The thick panels' corners and the crease pattern they are given in (mm, flat)."""
-    corners = np.asarray(panels, dtype=float)
-    if corners.shape != (len(doc["faces_vertices"]), 8, 3):
-        raise ValueError(f"panels must be (faces, 8, 3), not {corners.shape}")
-    return {"corners": flat(corners), "cp": flat(np.asarray(doc["vertices_coords"]))}
 
 
 def report_html(
@@ -138,13 +47,14 @@ def report_html(
     config_text: str,
     files: list[str],
     *,
-    curve: list[list[float]] | None = None,
+    curve: np.ndarray | list[list[float]] | None = None,
     panels: np.ndarray | None = None,
 ) -> str:
     """The report page of one build as a self-contained HTML document.
 
     Args:
-        doc: the FOLD document as read back with ``json``.
+        doc: the FOLD document as read back with ``json`` (or
+            :func:`fabgen.verify.read_fold_arrays`).
         report: the ``report.json`` figures; ``report["interference"]`` (optional) is the
             sweep ``{"states_deg", "min_clearance_mm", "collision_free_range_deg",
             "colliding_pairs": [[state_index, face_a, face_b], ...]}``;
@@ -157,10 +67,34 @@ def report_html(
         panels: the thick panels as made ``(f, 8, 3)``, mm, crease-pattern coordinates
             (:attr:`fabgen.fabrication.panels.PanelSolids.vertices`): the view can show them.
     """
-    data = _viewer_data(doc, report, curve, panels, _flat_array)
+    pieces = _page_pieces(doc, report, svg, config_text, files, curve=curve, panels=panels)
+    return "".join(pieces)
+
+
+def write_report_html(path: Path, *args: Any, **kwargs: Any) -> None:
+    """Write :func:`report_html`'s page (the same arguments after ``path``), streamed."""
+    path = Path(path)
+    try:
+        with path.open("w", encoding="utf-8") as f:
+            f.writelines(_page_pieces(*args, **kwargs))
+    except BaseException:
+        path.unlink(missing_ok=True)  # no half-written page
+        raise
+
+
+def _page_pieces(
+    doc: dict[str, Any],
+    report: dict[str, Any],
+    svg: str,
+    config_text: str,
+    files: list[str],
+    *,
+    curve: np.ndarray | list[list[float]] | None = None,
+    panels: np.ndarray | None = None,
+) -> Iterator[str]:
+    """The page's text in pieces, the data's packed blocks a piece at a time."""
+    data = viewer_arrays(doc, report, curve, panels)
     name = data["name"] or "fabgen design"
-    blob = _blob(data)
-    blob = blob.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
     script = package_files("fabgen.export").joinpath("viewer.js").read_text(encoding="utf-8")
     if "</script" in script.lower():
         raise ValueError("viewer.js must not contain '</script'")
@@ -194,117 +128,11 @@ def report_html(
         "</div>",
         _files_section(files, config_text),
         "</main>",
-        f'<script type="application/json" id="fabgen-data">{blob}</script>',
-        f"<script>{script}</script>",
-        "</body>",
-        "</html>",
+        '<script type="application/json" id="fabgen-data">',
     ]
-    return "\n".join(p for p in parts if p) + "\n"
-
-
-# ---------------------------------------------------------------------------------------------
-# data
-
-#: Keys of the viewer data whose values are (nested) lists of numbers only.
-_NUMBER_KEYS = frozenset({"states", "faces", "sheet", "curve", "creases", "corners", "cp", "pairs"})
-
-
-def _blob(data: Any, key: str = "") -> str:
-    """``json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False)``.
-
-    The same bytes; the large number lists (or arrays, or lists of arrays: one at a time)
-    by :func:`numbers_text` (ten times faster).
-    """
-    if isinstance(data, dict):
-        items = (f"{json.dumps(k)}:{_blob(data[k], k)}" for k in sorted(data))
-        return "{" + ",".join(items) + "}"
-    if key in _NUMBER_KEYS and isinstance(data, list) and data and isinstance(data[0], np.ndarray):
-        return "[" + ",".join(numbers_text(x) for x in data) + "]"  # one list at a time
-    if key in _NUMBER_KEYS and isinstance(data, list | np.ndarray):
-        return numbers_text(data)
-    return json.dumps(data, separators=(",", ":"), sort_keys=True, allow_nan=False)
-
-
-def _r(x: float, decimals: int) -> float:
-    """Rounded, never ``-0.0``."""
-    v = round(float(x), decimals)
-    return 0.0 if v == 0 else v
-
-
-def _rounded(x: np.ndarray, decimals: int) -> np.ndarray:
-    """``_r`` of every element of ``x``, vectorised: the same floats as Python's ``round``.
-
-    ``np.round`` scales by ``10**decimals`` before rounding, which can tip a value within
-    round-off of a half-way point the other way than Python's exact decimal rounding; those
-    few are rounded by Python.
-    """
-    x = np.asarray(x, dtype=float)
-    scaled = x * 10.0**decimals  # as np.round scales
-    out = np.round(x, decimals)
-    with np.errstate(invalid="ignore"):
-        off_half = np.abs(np.abs(scaled - np.floor(scaled)) - 0.5)
-    near_half = off_half <= 1e-12 * np.maximum(1.0, np.abs(scaled))  # ~4500 ulp
-    for i in np.flatnonzero(near_half):
-        out.flat[i] = round(float(x.flat[i]), decimals)
-    return out + 0.0  # -0.0 + 0.0 is 0.0
-
-
-def _flat(points: np.ndarray) -> list[float]:
-    return _flat_array(points).tolist()
-
-
-def _flat_array(points: np.ndarray) -> np.ndarray:
-    return _rounded(np.ravel(points), _MM_DECIMALS)
-
-
-def _newell(p: np.ndarray) -> np.ndarray:
-    """Unnormalised normals of polygons ``(..., m, 3)`` (Newell's method)."""
-    q = np.roll(p, -1, axis=-2)
-    return np.cross(p, q).sum(axis=-2)
-
-
-def _initial_view(
-    states: np.ndarray, faces: list[list[int]], ref: int, extra: np.ndarray | None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rotation (rows: right, up, towards the viewer), centre of each state, half extents.
-
-    Looks along the smallest principal axis of all states, turned so the designed state
-    shows its front, the largest axis across, then tilted for a view from above. The view
-    follows the middle of each state's bounding box; one scale fits them all.
-    """
-    every = states if extra is None else np.concatenate([states, extra], axis=1)
-    quads = np.asarray(faces, dtype=int).reshape(-1, 4)
-    normal = _newell(states[ref][quads]).sum(axis=0)  # only its side matters
-    rotation = view_rotation(every.reshape(-1, 3), normal, _TILT_DEG)
-    centers = (every.min(axis=1) + every.max(axis=1)) / 2
-    cam = (every - centers[:, None]) @ rotation.T
-    half = np.maximum(np.abs(cam).max(axis=(0, 1)), 1e-6)
-    return rotation, centers, half
-
-
-def _interference(sweep: Any) -> dict[str, Any] | None:
-    """The report's interference sweep, cleaned for the viewer, or None."""
-    if not isinstance(sweep, dict) or not sweep.get("states_deg"):
-        return None
-    states = [_r(a, 6) for a in sweep["states_deg"]]
-    clearance = [
-        None if c is None or not math.isfinite(c) else _r(c, 6)
-        for c in sweep.get("min_clearance_mm", [])
-    ]
-    triples = np.asarray(sweep.get("colliding_pairs", []), dtype=np.int64).reshape(-1, 3)
-    pairs = triples.tolist()
-    colliding = sorted(
-        set(np.unique(triples[:, 0]).tolist())
-        | {k for k, c in enumerate(clearance) if c is not None and c <= 0}
-    )
-    free = sweep.get("collision_free_range_deg")
-    return {
-        "statesDeg": states,
-        "minClearanceMm": clearance,
-        "freeRangeDeg": None if not free else [_r(free[0], 6), _r(free[1], 6)],
-        "pairs": pairs,
-        "collidingStates": colliding,
-    }
+    yield "\n".join(p for p in parts if p)
+    yield from data_json_pieces(data)
+    yield f"</script>\n<script>{script}</script>\n</body>\n</html>\n"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -578,15 +406,3 @@ def _sheet_css(sheet: int, back: bool) -> str:
     """CSS colour of a sheet's front or back (the palette cycled)."""
     c = PALETTE_RGB8[sheet % len(PALETTE_RGB8)]
     return css_hex(back_tint(c) if back else c)
-
-
-def _palette() -> dict[str, Any]:
-    """The colours the viewer draws with (8-bit sRGB), from :mod:`fabgen.palette`."""
-    return {
-        "sheets": [list(c) for c in PALETTE_RGB8],
-        "backMix": list(BACK_MIX),
-        "backShare": BACK_SHARE,
-        "curve": list(CURVE_COLOR),
-        "collision": list(COLLISION_COLOR),
-        "background": list(BACKGROUND),
-    }

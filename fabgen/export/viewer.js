@@ -1,6 +1,7 @@
 // fabgen report viewer: the folding motion on a 2D canvas, no libraries.
 //
-// Reads the JSON blob #fabgen-data written by fabgen/export/html.py. Orthographic view,
+// Reads the JSON object #fabgen-data written by fabgen/export/html.py, its large arrays packed
+// (fabgen/export/viewer_data.py: base64 of little-endian int32 or float64). Orthographic view,
 // painter's algorithm (faces sorted by depth every frame), flat Lambert shading, front and
 // back of each sheet in different colours, the input curve in red. One scale fits the whole
 // motion; the view is centred on the current state. The one DOF is the crease
@@ -22,6 +23,24 @@
     [3, 7, 4, 0]];
 
   const data = JSON.parse(document.getElementById("fabgen-data").textContent);
+  // a packed block {data, packed, scale, shape}: its values (element / scale), flat
+  function unpack(b) {
+    const bin = atob(b.data), bytes = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+    const dv = new DataView(bytes.buffer), f8 = b.packed === "f8", size = f8 ? 8 : 4;
+    const n = bytes.length / size, ints = !f8 && b.scale === 1;
+    const out = ints ? new Int32Array(n) : new Float64Array(n);
+    for (let i = 0; i < n; i++) {
+      const v = f8 ? dv.getFloat64(8 * i, true) : dv.getInt32(4 * i, true);
+      out[i] = ints ? v : v / b.scale; // k / 1e4: the double nearest the decimal, as JSON's
+    }
+    return out;
+  }
+  // a packed block of shape (r, w) as r views of w values each
+  function rows(b) {
+    const flat = unpack(b), w = b.shape[1];
+    return Array.from({ length: b.shape[0] }, (_, i) => flat.subarray(w * i, w * (i + 1)));
+  }
   // the colours: fabgen/palette.py, as html.py puts them in the data
   const PALETTE = data.palette.sheets;
   const BACK_MIX = data.palette.backMix, BACK_SHARE = data.palette.backShare;
@@ -32,15 +51,19 @@
   const canvas = $("fg-canvas"), ctx = canvas.getContext("2d");
   const slider = $("fg-slider"), readout = $("fg-readout"), playBtn = $("fg-play");
 
-  const angles = data.angles, nv = data.vertexCount, faces = data.faces;
+  const angles = data.angles, nv = data.vertexCount, faces = rows(data.faces);
+  const sheet = unpack(data.sheet);
   const lo = angles[0], hi = angles[angles.length - 1];
-  const states = data.states.map((s) => Float64Array.from(s));
-  const curves = data.curve ? data.curve.map((c) => Float64Array.from(c)) : null;
+  const states = rows(data.states);
+  const curves = data.curve ? rows(data.curve) : null;
   const pos = new Float64Array(nv * 3);
   const cpos = curves ? new Float64Array(curves[0].length) : null;
   const sweep = data.interference;
-  const creases = data.creases || [];
-  const panels = data.panels ? preparePanels(data.panels) : null;
+  const pairs = sweep ? unpack(sweep.pairs) : null; // [state, face a, face b] flat
+  const creases = rows(data.creases);
+  const panels = data.panels
+    ? preparePanels({ cp: unpack(data.panels.cp), corners: unpack(data.panels.corners) })
+    : null;
   let showCreases = false, showThick = false;
 
   let angle = data.designedAngle;
@@ -132,7 +155,9 @@
     sweep.statesDeg.forEach((a, i) => {
       if (Math.abs(a - angle) < Math.abs(sweep.statesDeg[k] - angle)) k = i;
     });
-    for (const [s, a, b] of sweep.pairs) if (s === k) { hit.add(a); hit.add(b); }
+    for (let q = 0; q < pairs.length; q += 3) {
+      if (pairs[q] === k) { hit.add(pairs[q + 1]); hit.add(pairs[q + 2]); }
+    }
     return { hit, k };
   }
 
@@ -228,7 +253,7 @@
       const n = back ? it.n.map((x) => -x) : it.n;
       const lit = AMBIENT + (1 - AMBIENT) * Math.max(0, n[0] * LIGHT[0] + n[1] * LIGHT[1] +
         n[2] * LIGHT[2]);
-      const base = hit.has(it.face) ? HIT : faceColor(data.sheet[it.face] || 0, back);
+      const base = hit.has(it.face) ? HIT : faceColor(sheet[it.face] || 0, back);
       const rgb = base.map((x) => Math.round(Math.min(255, x * lit)));
       ctx.beginPath();
       ctx.moveTo(cx + scale * q[3 * f[0]], cy - scale * q[3 * f[0] + 1]);
