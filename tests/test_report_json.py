@@ -47,3 +47,21 @@ def test_unusual_keys_and_tuples_as_json_writes_them():
 def test_nan_and_infinity_are_refused(bad, tmp_path):
     with pytest.raises(ValueError):
         write_report_json(tmp_path / "report.json", bad)
+
+
+def test_the_file_is_the_text_and_nothing_is_left_of_a_refused_one(tmp_path):
+    """Streamed in pieces (lists longer than a piece, rows after other values, keys that
+    only ``json`` writes), the file is :func:`report_text`; a NaN leaves no file behind."""
+    pairs = [[k % 7, k, 2 * k] for k in range(20000)]
+    cases = [
+        {"a": 1, "pairs": pairs, "flat": list(range(30000)), "mixed": [*pairs[:9000], "x"]},
+        {"pairs": pairs, 1: [1, 2]},  # an int key, found after the pairs were written
+    ]
+    for report in cases:
+        path = tmp_path / "report.json"
+        write_report_json(path, report)
+        assert path.read_text(encoding="utf-8") == report_text(report)
+        assert report_text(report) == json.dumps(report, indent=2) + "\n"
+    with pytest.raises(ValueError):
+        write_report_json(path, {"pairs": pairs, "x": [1.0, math.nan]})
+    assert not path.exists()
