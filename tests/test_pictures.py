@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from fabgen.config import load_config
-from fabgen.export import render
+from fabgen.export import raster, render
 from fabgen.export.camera import View, fit_view
 from fabgen.export.carried_curve import carrier_faces, carry_curve, curve_in_states
 from fabgen.export.pictures import motion_gif, motion_strip_png
@@ -142,7 +142,7 @@ def test_render_of_a_thousand_quads_covers_the_view():
 
 def brute_zbuffer(screen: np.ndarray, tri: np.ndarray, width: int, height: int):
     """Every pixel against every triangle: depth, winner (nearest, then lowest id), edge."""
-    coef, ok = render._edge_functions(screen, tri)
+    coef, ok = raster.edge_functions(screen[tri])
     py, px = np.divmod(np.arange(width * height), width)
     cx, cy = px + 0.5, py + 0.5
     val = [
@@ -159,11 +159,9 @@ def brute_zbuffer(screen: np.ndarray, tri: np.ndarray, width: int, height: int):
     return depth, winner, edge
 
 
-@pytest.mark.parametrize("chunk", [64, 1 << 18])
-def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, monkeypatch):
-    monkeypatch.setattr(render, "_CHUNK", chunk)  # small: the z-buffer across chunks
-    rng = np.random.default_rng(7)
-    width, height = 61, 47
+def random_triangles(rng: np.random.Generator, width: int, height: int):
+    """90 vertices on and around a picture and 40 triangles on them, with ties, a repeat,
+    a degenerate triangle and one on a vertex off the picture."""
     screen = np.column_stack(
         [rng.uniform(-8, width + 8, 90), rng.uniform(-8, height + 8, 90), rng.uniform(0, 5, 90)]
     )
@@ -173,12 +171,68 @@ def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, monkeypatc
     tri[5] = tri[6] = tri[7] = [10, 11, 12]  # the same triangle three times: lowest id wins
     tri[8] = [1, 1, 2]  # degenerate
     tri[9] = [20, 3, 4]
-    depth, winner, edge = render._rasterize(screen, tri, width, height)
+    return screen, tri
+
+
+def full_edge(winner: np.ndarray, hit: np.ndarray, edge: np.ndarray) -> np.ndarray:
+    out = np.full(len(winner), np.inf)
+    out[hit] = edge
+    return out
+
+
+@pytest.mark.parametrize("chunk", [64, 1 << 18])
+def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, monkeypatch):
+    monkeypatch.setattr(raster, "_CHUNK", chunk)  # small: the z-buffer across chunks
+    width, height = 61, 47
+    screen, tri = random_triangles(np.random.default_rng(7), width, height)
+    depth, winner, hit, edge = raster.rasterize(screen, tri, width, height)
     ref = brute_zbuffer(screen, tri, width, height)
     np.testing.assert_array_equal(depth, ref[0])
     np.testing.assert_array_equal(winner, ref[1])
-    np.testing.assert_array_equal(edge, ref[2])
+    np.testing.assert_array_equal(hit, np.flatnonzero(ref[1] >= 0))
+    np.testing.assert_array_equal(full_edge(winner, hit, edge), ref[2])
     assert (winner >= 0).mean() > 0.5 and 5 in winner and not np.isin(winner, [6, 7, 8, 9]).any()
+
+
+@pytest.mark.parametrize("chunk", [64, 1 << 18])
+def test_frames_rasterised_together_are_each_as_alone(chunk, monkeypatch):
+    """Frames of the same triangles in one call: frame-major buffers, triangle ids offset by
+    the frame, each frame's pixels as its own brute-force z-buffer; reused buffers too."""
+    monkeypatch.setattr(raster, "_CHUNK", chunk)
+    width, height = 37, 29
+    rng = np.random.default_rng(5)
+    screen, tri = random_triangles(rng, width, height)
+    frames = np.stack([screen, screen[::-1], screen + [3.5, -2.25, 1.0]])
+    npix = width * height
+    buffers = np.zeros(5 * npix), np.zeros(5 * npix, dtype=np.int32)
+    for given in (None, buffers, buffers):
+        depth, winner, hit, edge = raster.rasterize(frames, tri, width, height, given)
+        edge = full_edge(winner, hit, edge)
+        for f, frame in enumerate(frames):
+            ref = brute_zbuffer(frame, tri, width, height)
+            part = slice(f * npix, (f + 1) * npix)
+            np.testing.assert_array_equal(depth[part], ref[0])
+            np.testing.assert_array_equal(winner[part], np.where(ref[1] >= 0, ref[1] + f * 40, -1))
+            np.testing.assert_array_equal(edge[part], ref[2])
+
+
+@pytest.mark.parametrize("group", [1, 3 * 90 * 70 * 4, 1 << 21])
+def test_states_rendered_together_are_each_as_alone(plan, motion, group, monkeypatch):
+    monkeypatch.setattr(render, "_GROUP_PIXELS", group)  # states per group: 1, 3 or 0.75, all
+    size = (90, 70)
+    carried = curve_in_states(plan.cp, motion, plan.points)
+    view = fit_view(motion.vertices, plan.cp.faces, size, reference=plan.cp.vertices_3d)
+    kw = dict(size=size, view=view, face_colors=sheet_colors_rgb8(plan.cp.face_sheet))
+    for ss in (1, 2):
+        together = render.render_states(
+            motion.vertices, plan.cp.faces, curves=carried, supersample=ss, **kw
+        )
+        assert together.shape == (len(motion.vertices), 70, 90, 3)
+        for s in (0, 3, len(motion.vertices) - 1):
+            alone = render_state(
+                motion.vertices[s], plan.cp.faces, curve=carried[s], supersample=ss, **kw
+            )
+            np.testing.assert_array_equal(together[s], alone)
 
 
 @pytest.mark.parametrize("ss", [2, 3])

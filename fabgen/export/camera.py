@@ -67,7 +67,20 @@ def view_rotation(points: np.ndarray, front: np.ndarray, tilt_deg: float) -> np.
     ``front`` (a normal) points to, with the largest axis across and its sign fixed by the
     world axis it is closest to, then tilted by ``tilt_deg`` for a view from above.
     """
-    axes = _principal_axes(points)
+    return _axes_rotation(_principal_axes(points), front, tilt_deg)
+
+
+def _spread_axes(points: np.ndarray) -> np.ndarray:
+    """Rows: principal axes of ``(m, 3)`` points, largest spread first, from the ``3 x 3``
+    scatter matrix (as ``_principal_axes`` up to round-off and signs, which
+    ``_axes_rotation`` fixes; without the ``(m, 3)`` factor an SVD of the points makes)."""
+    centred = points - points.mean(axis=0)
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    return vectors[:, ::-1].T
+
+
+def _axes_rotation(axes: np.ndarray, front: np.ndarray, tilt_deg: float) -> np.ndarray:
+    """``view_rotation`` from the principal axes ``(3, 3)`` (rows, largest spread first)."""
     right, toward = axes[0], axes[2]
     if front @ toward < 0:
         toward = -toward
@@ -115,18 +128,23 @@ def fit_framing(
     states = np.asarray(states, dtype=float).reshape(-1, np.shape(states)[-2], 3)
     ref = states[0] if reference is None else np.asarray(reference, dtype=float)
     pts = states.reshape(-1, 3)
-    pts = pts[np.isfinite(pts).all(axis=1)]
+    finite = np.isfinite(pts).all(axis=1)
+    if not finite.all():
+        pts = pts[finite]
     normals = face_normals(ref, faces)
     v = ref[faces]
     area = 0.5 * np.linalg.norm(
         np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 1]), axis=-1, keepdims=True
     )
-    rotation = view_rotation(pts, np.nansum(normals * area, axis=0), tilt_deg)
-    if extra is not None:
-        more = np.asarray(extra, dtype=float).reshape(-1, 3)
-        pts = np.concatenate([pts, more[np.isfinite(more).all(axis=1)]])
+    rotation = _axes_rotation(_spread_axes(pts), np.nansum(normals * area, axis=0), tilt_deg)
     cam = pts @ rotation.T
-    return Framing(rotation, cam.min(axis=0), cam.max(axis=0))
+    lo, hi = cam.min(axis=0), cam.max(axis=0)
+    if extra is not None:  # boxed apart: no copy of the states' points
+        more = np.asarray(extra, dtype=float).reshape(-1, 3)
+        more = more[np.isfinite(more).all(axis=1)] @ rotation.T
+        if len(more):
+            lo, hi = np.minimum(lo, more.min(axis=0)), np.maximum(hi, more.max(axis=0))
+    return Framing(rotation, lo, hi)
 
 
 def fit_view(

@@ -18,7 +18,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from fabgen.export.camera import Framing, View, fit_framing
 from fabgen.export.carried_curve import curve_in_states
-from fabgen.export.render import render_state
+from fabgen.export.render import render_states
 from fabgen.geometry.mesh import CreasePattern, Motion
 from fabgen.palette import BACKGROUND, sheet_colors_rgb8
 
@@ -128,16 +128,19 @@ def motion_strip_png(
     label_h = 20
     sheet = Image.new("RGB", (tw * len(picks), th + label_h), BACKGROUND)
     draw = ImageDraw.Draw(sheet)
+    tiles = render_states(
+        np.asarray(motion.vertices)[picks],
+        cp.faces,
+        size=tile,
+        view=view,
+        face_colors=colors,
+        curves=None if carried is None else carried[picks],
+    )
+    # the tiles side by side: (s, h, w, 3) -> (h, s w, 3)
+    sheet.paste(
+        Image.fromarray(np.ascontiguousarray(tiles.transpose(1, 0, 2, 3)).reshape(th, -1, 3))
+    )
     for i, s in enumerate(picks):
-        img = render_state(
-            motion.vertices[s],
-            cp.faces,
-            size=tile,
-            view=view,
-            face_colors=colors,
-            curve=None if carried is None else carried[s],
-        )
-        sheet.paste(Image.fromarray(img), (i * tw, 0))
         _label(draw, _fold_label(motion.driver_angle[s]), (i * tw, th, (i + 1) * tw, th + label_h))
         if i:
             draw.line([(i * tw, 8), (i * tw, th + label_h - 8)], fill=(215, 215, 210))
@@ -155,6 +158,11 @@ def _shared_palette(frames: list[np.ndarray]) -> Image.Image:
     pad[: len(sample)] = sample
     mosaic = Image.fromarray(pad.reshape(side, side, 3))
     return mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+
+
+def _quantized(frames: np.ndarray, palette: Image.Image) -> list[Image.Image]:
+    """The frames ``(s, h, w, 3) uint8`` in the palette's colours, one image per state."""
+    return [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
 
 
 def motion_gif(
@@ -200,26 +208,25 @@ def motion_gif(
     view, colors, carried = _setup(cp, motion, curve, carried, pic, framing)
     n = len(motion.vertices)
     order = list(range(n)) + list(range(n - 2, 0, -1))
-    rendered: dict[int, np.ndarray] = {}
-    for s in range(n):
-        img = Image.new("RGB", size, BACKGROUND)
-        state = render_state(
-            motion.vertices[s],
-            cp.faces,
-            size=pic,
-            view=view,
-            face_colors=colors,
-            curve=None if carried is None else carried[s],
-            supersample=supersample,
-        )
-        img.paste(Image.fromarray(state), (0, 0))
-        _label(ImageDraw.Draw(img), _fold_label(motion.driver_angle[s]), (0, pic[1], width, height))
-        rendered[s] = np.asarray(img)
-    palette = _shared_palette([rendered[s] for s in range(n)])
-    images = [
-        Image.fromarray(rendered[s]).quantize(palette=palette, dither=Image.Dither.NONE)
-        for s in order
-    ]
+    frames = np.empty((n, height, width, 3), dtype=np.uint8)
+    frames[:] = BACKGROUND
+    frames[:, : pic[1]] = render_states(
+        motion.vertices,
+        cp.faces,
+        size=pic,
+        view=view,
+        face_colors=colors,
+        curves=carried,
+        supersample=supersample,
+    )
+    band = Image.new("RGB", (width, label_h), BACKGROUND)
+    for s in range(n):  # a label per state: text drawn by Pillow
+        label = band.copy()
+        _label(ImageDraw.Draw(label), _fold_label(motion.driver_angle[s]), (0, 0, width, label_h))
+        frames[s, pic[1] :] = np.asarray(label)
+    palette = _shared_palette(list(frames))
+    quantized = _quantized(frames, palette)
+    images = [quantized[s] for s in order]
     durations = [hold_ms if s in (0, n - 1) else frame_ms for s in order]
     images[0].save(
         Path(path),
