@@ -142,7 +142,9 @@ def test_render_of_a_thousand_quads_covers_the_view():
 
 def brute_zbuffer(screen: np.ndarray, tri: np.ndarray, width: int, height: int):
     """Every pixel against every triangle: depth, winner (nearest, then lowest id), edge."""
-    coef, ok = raster.edge_functions(screen[tri])
+    corners = screen[tri]  # (t, 3, 3)
+    coef, ok = raster.edge_functions(*(corners[:, :, k].T for k in range(3)))
+    coef = coef.transpose(2, 0, 1)  # (t, 4, 3)
     py, px = np.divmod(np.arange(width * height), width)
     cx, cy = px + 0.5, py + 0.5
     val = [
@@ -180,9 +182,10 @@ def full_edge(winner: np.ndarray, hit: np.ndarray, edge: np.ndarray) -> np.ndarr
     return out
 
 
-@pytest.mark.parametrize("chunk", [64, 1 << 18])
-def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, monkeypatch):
+@pytest.mark.parametrize(("chunk", "block"), [(64, 7), (1 << 18, 1 << 14)])
+def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, block, monkeypatch):
     monkeypatch.setattr(raster, "_CHUNK", chunk)  # small: the z-buffer across chunks
+    monkeypatch.setattr(raster, "_BLOCK", block)  # and across blocks of triangles
     width, height = 61, 47
     screen, tri = random_triangles(np.random.default_rng(7), width, height)
     depth, winner, hit, edge = raster.rasterize(screen, tri, width, height)
@@ -194,11 +197,12 @@ def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, monkeypatc
     assert (winner >= 0).mean() > 0.5 and 5 in winner and not np.isin(winner, [6, 7, 8, 9]).any()
 
 
-@pytest.mark.parametrize("chunk", [64, 1 << 18])
-def test_frames_rasterised_together_are_each_as_alone(chunk, monkeypatch):
+@pytest.mark.parametrize(("chunk", "block"), [(64, 7), (1 << 18, 1 << 14)])
+def test_frames_rasterised_together_are_each_as_alone(chunk, block, monkeypatch):
     """Frames of the same triangles in one call: frame-major buffers, triangle ids offset by
     the frame, each frame's pixels as its own brute-force z-buffer; reused buffers too."""
     monkeypatch.setattr(raster, "_CHUNK", chunk)
+    monkeypatch.setattr(raster, "_BLOCK", block)
     width, height = 37, 29
     rng = np.random.default_rng(5)
     screen, tri = random_triangles(rng, width, height)

@@ -13,48 +13,47 @@ import numpy as np
 __all__ = ["edge_functions", "rasterize"]
 
 _CHUNK = 1 << 18  # candidate pixel-triangle pairs handled at once
+_BLOCK = 1 << 14  # triangles handled at once: their temporaries stay in the cache
 _TOL = -1e-9  # a pixel centre this near outside a side still counts as on it
 
 
-def edge_functions(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def edge_functions(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each triangle's sides and depth as affine functions of the pixel centre.
 
     Args:
-        corners: ``(t, 3, 3)``: pixel x, pixel y and depth (mm) of each triangle's corners.
+        x, y, z: ``(3, t)``: pixel x, pixel y and depth (mm) of each triangle's corners.
 
     Returns:
-        ``coef`` ``(t, 4, 3)``: rows ``(a, b, c)`` with ``a x + b y + c`` the signed distance
-        (px, positive inside) to the side opposite corner 0, 1, 2, and (row 3) the depth, mm;
-        ``ok`` ``(t,) bool``: finite and not degenerate.
+        ``coef`` ``(4, 3, t)``: ``coef[i]`` the ``(a, b, c)`` with ``a x + b y + c`` the
+        signed distance (px, positive inside) to the side opposite corner ``i`` (0, 1, 2),
+        and ``coef[3]`` the depth, mm; ``ok`` ``(t,) bool``: finite and not degenerate.
     """
-    ok = np.isfinite(corners).all(axis=(1, 2))
-    p = np.where(ok[:, None, None], corners, 0.0)
-    xy, z = p[:, :, :2], p[:, :, 2]
-    e1 = xy[:, 1] - xy[:, 0]
-    e2 = xy[:, 2] - xy[:, 0]
-    area2 = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]  # twice the signed area
+    ok = np.isfinite(x).all(axis=0) & np.isfinite(y).all(axis=0) & np.isfinite(z).all(axis=0)
+    if not ok.all():
+        x, y, z = (np.where(ok, v, 0.0) for v in (x, y, z))
+    area2 = (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0])  # twice the area
     ok &= np.abs(area2) > 1e-9
     area2 = np.where(ok, area2, 1.0)
-    coef = np.empty((len(p), 4, 3))
-    px, py = np.ascontiguousarray(xy[:, :, 0].T), np.ascontiguousarray(xy[:, :, 1].T)  # (3, t)
-    heights = np.empty((len(p), 3))
-    sign = np.sign(area2)
+    coef = np.empty((4, 3, x.shape[1]))
+    heights = np.empty((3, x.shape[1]))
+    sign, size = np.sign(area2), np.abs(area2)
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3
-        dx, dy = px[k] - px[j], py[k] - py[j]
+        dx, dy = x[k] - x[j], y[k] - y[j]
         length = np.maximum(np.hypot(dx, dy), 1e-300)  # the side opposite corner i
         s = sign / length
-        coef[:, i, 0] = -dy * s
-        coef[:, i, 1] = dx * s
-        coef[:, i, 2] = (dy * px[j] - dx * py[j]) * s
-        heights[:, i] = np.abs(area2) / length  # corner i's height over that side
+        coef[i, 0] = -dy * s
+        coef[i, 1] = dx * s
+        coef[i, 2] = (dy * x[j] - dx * y[j]) * s
+        heights[i] = size / length  # corner i's height over that side
     # depth from the barycentric weights (distance to each side over the corner's height)
-    coef[:, 3] = np.einsum("ti,tik->tk", z / heights, coef[:, :3])
+    w = z / heights
+    coef[3] = w[0] * coef[0] + w[1] * coef[1] + w[2] * coef[2]
     return coef, ok
 
 
 def _runs(
-    coef: np.ndarray, xy: np.ndarray, ok: np.ndarray, width: int, height: int
+    coef: np.ndarray, x: np.ndarray, y: np.ndarray, ok: np.ndarray, width: int, height: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pixel runs to test: one per triangle and image row its box covers.
 
@@ -63,18 +62,24 @@ def _runs(
     the three side functions are (about) non-negative, widened by a pixel against round-off
     and kept in its box. The exact test is made on the pixels of the runs.
 
+    Args:
+        coef, ok: of :func:`edge_functions`.
+        x, y: ``(3, t)`` corners, px.
+        width, height: image size, px.
+
     Returns:
         ``tri`` ``(r,)`` triangle id (ascending), ``row`` ``(r,)``, ``col0`` ``(r,)`` first
         column and ``count`` ``(r,)`` pixels of each run (runs of 0 pixels dropped).
     """
-    x, y = xy[:, :, 0], xy[:, :, 1]
-    x0 = np.clip(np.ceil(x.min(axis=1) - 0.5), 0, width).astype(np.int64)
-    x1 = np.clip(np.floor(x.max(axis=1) - 0.5), -1, width - 1).astype(np.int64)
-    y0 = np.clip(np.ceil(y.min(axis=1) - 0.5), 0, height).astype(np.int64)
-    y1 = np.clip(np.floor(y.max(axis=1) - 0.5), -1, height - 1).astype(np.int64)
+    if not ok.all():  # no box of a skipped triangle (nor a cast of its NaN)
+        x, y = np.where(ok, x, 0.0), np.where(ok, y, 0.0)
+    x0 = np.clip(np.ceil(x.min(axis=0) - 0.5), 0, width).astype(np.int64)
+    x1 = np.clip(np.floor(x.max(axis=0) - 0.5), -1, width - 1).astype(np.int64)
+    y0 = np.clip(np.ceil(y.min(axis=0) - 0.5), 0, height).astype(np.int64)
+    y1 = np.clip(np.floor(y.max(axis=0) - 0.5), -1, height - 1).astype(np.int64)
     nx = np.maximum(x1 - x0 + 1, 0)
     ny = np.where(ok & (nx > 0), np.maximum(y1 - y0 + 1, 0), 0)
-    t = np.repeat(np.arange(len(coef)), ny)
+    t = np.repeat(np.arange(len(ok)), ny)
     row = np.arange(len(t)) - np.repeat(np.cumsum(ny) - ny, ny) + y0[t]
     col0 = x0[t]
     count = nx[t]
@@ -90,13 +95,13 @@ def _narrowed(
 ) -> tuple[np.ndarray, np.ndarray]:
     """First column and pixel count of the runs ``(t, row)`` narrowed to where the three
     side functions are about non-negative (one pixel more each side, within the box)."""
-    a, b, c = coef[t, :3, 0], coef[t, :3, 1], coef[t, :3, 2]  # (r, 3)
-    rest = _TOL - b * (row + 0.5)[:, None] - c  # inside: a x >= rest
+    a, b, c = coef[:3, 0][:, t], coef[:3, 1][:, t], coef[:3, 2][:, t]  # (3, r)
+    rest = _TOL - b * (row + 0.5) - c  # inside: a x >= rest
     with np.errstate(divide="ignore", invalid="ignore"):
         bound = rest / a
-    lo = np.where(a > 0, bound, -np.inf).max(axis=1)
-    hi = np.where(a < 0, bound, np.inf).min(axis=1)
-    never = ((a == 0) & (rest > 0)).any(axis=1)
+    lo = np.where(a > 0, bound, -np.inf).max(axis=0)
+    hi = np.where(a < 0, bound, np.inf).min(axis=0)
+    never = ((a == 0) & (rest > 0)).any(axis=0)
     col0 = np.maximum(np.ceil(np.maximum(lo - 0.5, -1.0)) - 1, x0[t])
     col1 = np.minimum(np.floor(np.minimum(hi - 0.5, width)) + 1, x1[t])
     count = np.where(never, 0, np.maximum(col1 - col0 + 1, 0))
@@ -137,14 +142,36 @@ def rasterize(
     depth, winner = buffers[0][: frames * npix], buffers[1][: frames * npix]
     depth.fill(np.inf)
     winner.fill(-1)
-    corners = screen[:, tri].reshape(-1, 3, 3)  # (s t, 3, 3): frame-major triangle ids
-    coef, ok = edge_functions(corners)
-    xy = np.where(ok[:, None, None], corners[:, :, :2], 0.0)
-    del corners
-    run_tri, run_row, run_col, run_len = _runs(coef, xy, ok, width, height)
+    # corners (3, s t), frame-major triangle ids: one contiguous row per corner
+    x, y, z = (
+        np.ascontiguousarray(screen[:, tri.T, k].transpose(1, 0, 2)).reshape(3, -1)
+        for k in range(3)
+    )
+    coef = np.empty((4, 3, x.shape[1]))
+    for b0 in range(0, x.shape[1], _BLOCK):  # blocks in id order: kept in cache
+        part = slice(b0, b0 + _BLOCK)
+        coef[:, :, part], ok = edge_functions(x[:, part], y[:, part], z[:, part])
+        runs = _runs(coef[:, :, part], x[:, part], y[:, part], ok, width, height)
+        _zbuffer(coef, (runs[0] + b0, *runs[1:]), max(len(tri), 1), width, height, depth, winner)
+    hit = np.flatnonzero(winner >= 0)
+    return depth, winner, hit, _edge_dist(coef, winner[hit], hit, width, height)
+
+
+def _zbuffer(
+    coef: np.ndarray,
+    runs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    per_frame: int,
+    width: int,
+    height: int,
+    depth: np.ndarray,
+    winner: np.ndarray,
+) -> None:
+    """Test the pixels of ``runs`` (of :func:`_runs`, ascending triangle ids, all above
+    those of earlier calls) and keep the nearest triangle of each pixel in ``depth`` and
+    ``winner`` (of equal depths the lowest id)."""
+    run_tri, run_row, run_col, run_len = runs
     # the pixel index of a run's first pixel, in its own frame's image
-    run_pix = (run_tri // max(len(tri), 1)) * npix + run_row * width + run_col
-    by_row = np.ascontiguousarray(coef.transpose(1, 2, 0))  # (4, 3, t): gathers stay compact
+    run_pix = (run_tri // per_frame) * (width * height) + run_row * width + run_col
     bounds = np.concatenate([[0], np.cumsum(run_len)])
     start = 0
     while start < len(run_len):
@@ -156,27 +183,25 @@ def rasterize(
         t = run_tri[run]
         cx = (run_col[run] + step) + 0.5
         cy = run_row[run] + 0.5
-        val = [by_row[i, 0][t] * cx + by_row[i, 1][t] * cy + by_row[i, 2][t] for i in range(3)]
+        val = [coef[i, 0][t] * cx + coef[i, 1][t] * cy + coef[i, 2][t] for i in range(3)]
         inside = np.flatnonzero((val[0] >= _TOL) & (val[1] >= _TOL) & (val[2] >= _TOL))
         t, cx, cy = t[inside], cx[inside], cy[inside]
         pix = run_pix[run[inside]] + step[inside]
-        zc = by_row[3, 0][t] * cx + by_row[3, 1][t] * cy + by_row[3, 2][t]
+        zc = coef[3, 0][t] * cx + coef[3, 1][t] * cy + coef[3, 2][t]
         before = depth[pix]
         np.minimum.at(depth, pix, zc)
         best = (zc == depth[pix]) & (zc < before)  # nearest, and nearer than earlier chunks
         winner[pix[best]] = np.iinfo(np.int32).max
         np.minimum.at(winner, pix[best], t[best].astype(np.int32))  # equal depths: lowest id
         start = stop
-    hit = np.flatnonzero(winner >= 0)
-    return depth, winner, hit, _edge_dist(by_row, winner[hit], hit, width, height)
 
 
 def _edge_dist(
-    by_row: np.ndarray, t: np.ndarray, pix: np.ndarray, width: int, height: int
+    coef: np.ndarray, t: np.ndarray, pix: np.ndarray, width: int, height: int
 ) -> np.ndarray:
     """Distance (px) from the centres of pixels ``pix`` to the outlined sides of their
     triangles ``t``: the same sums as the inside test, so the same values."""
     py, px = np.divmod(pix % (width * height), width)
     cx, cy = px + 0.5, py + 0.5
-    val = [by_row[i, 0][t] * cx + by_row[i, 1][t] * cy + by_row[i, 2][t] for i in range(2)]
+    val = [coef[i, 0][t] * cx + coef[i, 1][t] * cy + coef[i, 2][t] for i in range(2)]
     return np.minimum(val[0], val[1])
