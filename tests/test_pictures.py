@@ -15,7 +15,7 @@ from fabgen.export.carried_curve import carrier_faces, carry_curve, curve_in_sta
 from fabgen.export.pictures import motion_gif, motion_strip_png
 from fabgen.export.render import AMBIENT, LIGHT, render_state
 from fabgen.geometry.mesh import Motion
-from fabgen.palette import BACKGROUND, back_tint, sheet_colors_rgb8
+from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint, sheet_colors_rgb8
 from fabgen.pipeline import build
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -401,3 +401,45 @@ def test_a_curve_carried_once_draws_the_same_pictures(plan, motion, tmp_path):
         motion_gif(plan.cp, motion, tmp_path / f"{name}.gif", size=(80, 80), **kw)
     assert (tmp_path / "given.png").read_bytes() == (tmp_path / "carried.png").read_bytes()
     assert (tmp_path / "given.gif").read_bytes() == (tmp_path / "carried.gif").read_bytes()
+
+
+# --- the curve's samples -----------------------------------------------------------------
+
+
+def old_samples(screen: np.ndarray) -> np.ndarray:
+    """Every segment's ``ceil(length / 0.5) + 1`` samples, and the last point."""
+    a, b = screen[:-1], screen[1:]
+    n = np.ceil(np.linalg.norm(b[:, :2] - a[:, :2], axis=1) / 0.5).astype(np.int64) + 1
+    seg = np.repeat(np.arange(len(a)), n)
+    u = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
+    return np.concatenate([a[seg] + u[:, None] * (b[seg] - a[seg]), screen[-1:]])
+
+
+def test_a_polyline_coarser_than_half_a_pixel_keeps_every_point():
+    rng = np.random.default_rng(2)
+    steps = rng.uniform(0.6, 4.0, (2, 30, 3)) * rng.choice([-1, 1], (2, 30, 3))
+    screen = np.cumsum(steps, axis=1) + 100.0
+    screen[1, 7] = np.nan  # left out, its neighbours joined
+    samples, frame = render._curve_samples(screen)
+    first = old_samples(screen[0])
+    second = old_samples(np.delete(screen[1], 7, axis=0))
+    for got, want in ((samples[frame == 0], first), (samples[frame == 1], second)):
+        np.testing.assert_array_equal(np.unique(got, axis=0), np.unique(want, axis=0))
+
+
+def test_a_fine_polyline_is_sampled_by_its_length():
+    """5,000 points on a 60 px arc: a few samples per pixel of its length, none more than
+    half a pixel from the next, and the stroke as the same arc given by 200 points."""
+    u = np.linspace(0, 1, 5000)
+    fine = np.column_stack([20 + 60 * np.cos(u), 20 + 60 * np.sin(u), np.zeros_like(u)])
+    samples, frame = render._curve_samples(fine[None])
+    assert (frame == 0).all() and len(samples) < 500
+    order = np.argsort(np.arctan2(samples[:, 1] - 20, samples[:, 0] - 20))
+    assert np.linalg.norm(np.diff(samples[order, :2], axis=0), axis=1).max() <= 0.5 + 1e-9
+    strokes = []
+    for points in (fine, fine[::25]):
+        image = np.zeros((100 * 100, 3), dtype=np.uint8)
+        render._draw_curves(image, np.full(100 * 100, np.inf), points[None], (100, 100), 1.25, 0.0)
+        strokes.append((image == CURVE_COLOR).all(axis=1))
+    assert strokes[0].sum() > 120
+    assert (strokes[0] != strokes[1]).sum() <= 0.02 * strokes[0].sum()

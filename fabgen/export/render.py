@@ -43,9 +43,10 @@ def _triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _disk_pixels(
-    samples: np.ndarray, radius: float, width: int, height: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Rows and columns of the pixels whose centres are within ``radius`` of the samples."""
+    samples: np.ndarray, frame: np.ndarray, radius: float, width: int, height: int
+) -> np.ndarray:
+    """Indices (in the frame-major images ``(s*h*w,)``) of the pixels whose centres are
+    within ``radius`` of the samples ``(m, 2+)`` of frames ``frame`` ``(m,)``."""
     r = int(np.ceil(radius))
     dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
     # only offsets that some sample in its pixel reaches (the pixel centre is dx + 0.5 - fx
@@ -59,50 +60,80 @@ def _disk_pixels(
     qx = np.floor(cx[near]).astype(np.int64)
     qy = np.floor(cy[near]).astype(np.int64)
     keep = (qx >= 0) & (qx < width) & (qy >= 0) & (qy < height)
-    return qy[keep], qx[keep]
+    f = np.broadcast_to(frame[:, None], near.shape)[near]
+    return (f[keep] * height + qy[keep]) * width + qx[keep]
 
 
-def _draw_curve(
+def _curve_samples(screen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points along each frame's polyline at most half a pixel apart, and their frames.
+
+    Of the polyline's finite points ``screen`` ``(s, k, 3)`` (pixel x, y, depth), those
+    less than half a pixel along the line from the one before are left out (the first point
+    in each half pixel of its length is kept, and the last point): a curve given more
+    finely than the pixels is drawn from as many samples as its length needs, not from
+    every point. Each segment between kept points gets ``ceil(length / 0.5) + 1`` evenly
+    spaced samples from its start, and the last point one more.
+
+    Returns:
+        ``samples`` ``(m, 3)`` and ``frame`` ``(m,) int``.
+    """
+    frames, k = screen.shape[:2]
+    finite = np.isfinite(screen).all(axis=2).ravel()
+    pts = screen.reshape(-1, 3)[finite]
+    fid = np.repeat(np.arange(frames), k)[finite]
+    if len(pts) == 0:
+        return pts, fid
+    same = fid[1:] == fid[:-1]  # consecutive points of one frame: a segment
+    step = np.where(same, np.linalg.norm(pts[1:, :2] - pts[:-1, :2], axis=1), 0.0)
+    along = np.concatenate([[0.0], np.cumsum(step)])
+    start = np.concatenate([[True], ~same])
+    last = np.concatenate([~same, [True]])
+    along -= np.maximum.accumulate(np.where(start, along, 0.0))  # from each frame's start
+    half = np.floor(along / 0.5)
+    keep = start | last
+    keep[1:] |= half[1:] != half[:-1]
+    pts, fid, last = pts[keep], fid[keep], last[keep]
+    a, b = pts[:-1][~last[:-1]], pts[1:][~last[:-1]]
+    n = np.ceil(np.linalg.norm(b[:, :2] - a[:, :2], axis=1) / 0.5).astype(np.int64) + 1
+    seg = np.repeat(np.arange(len(a)), n)
+    u = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
+    samples = a[seg] + u[:, None] * (b[seg] - a[seg])
+    frame = fid[:-1][~last[:-1]][seg]
+    return np.concatenate([samples, pts[last]]), np.concatenate([frame, fid[last]])
+
+
+def _draw_curves(
     image: np.ndarray,
     depth: np.ndarray,
     screen: np.ndarray,
+    size: tuple[int, int],
     radius: float,
     bias: float,
 ) -> None:
-    """Draw a polyline onto ``image`` ``(h, w, 3)``: solid where it is in front of the
+    """Draw each frame's polyline onto its image: solid where it is in front of the
     surface, thinner and faint where the surface hides it.
 
     Args:
-        image: the picture, changed in place.
-        depth: ``(h*w,)`` z-buffer of the surface.
-        screen: ``(k, 3)``: pixel x, pixel y, depth of the polyline points.
+        image: ``(s*h*w, 3) uint8``: the frames' pictures, frame-major, changed in place.
+        depth: ``(s*h*w,)``: their z-buffers.
+        screen: ``(s, k, 3)``: pixel x, pixel y, depth of each frame's polyline points.
+        size: ``(width, height)`` of a frame, px.
         radius: half the line width, px.
         bias: depth allowance, mm, so that a curve lying on the surface is not hidden by it.
     """
-    height, width = image.shape[:2]
-    screen = screen[np.isfinite(screen).all(axis=1)]
-    if len(screen) == 0:
-        return
-    if len(screen) == 1:
-        samples = screen
-    else:
-        a, b = screen[:-1], screen[1:]
-        n = np.ceil(np.linalg.norm(b[:, :2] - a[:, :2], axis=1) / 0.5).astype(np.int64) + 1
-        seg = np.repeat(np.arange(len(a)), n)
-        u = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
-        samples = a[seg] + u[:, None] * (b[seg] - a[seg])
-        samples = np.concatenate([samples, screen[-1:]])
+    width, height = size
+    samples, frame = _curve_samples(screen)
     sx = np.floor(samples[:, 0]).astype(np.int64)
     sy = np.floor(samples[:, 1]).astype(np.int64)
     on = (sx >= 0) & (sx < width) & (sy >= 0) & (sy < height)
     visible = ~on
-    visible[on] = samples[on, 2] <= depth[sy[on] * width + sx[on]] + bias
+    at = (frame[on] * height + sy[on]) * width + sx[on]
+    visible[on] = samples[on, 2] <= depth[at] + bias
     red = np.array(CURVE_COLOR, dtype=float)
-    qy, qx = _disk_pixels(samples[~visible], 0.7 * radius, width, height)
-    faint = (1 - _HIDDEN_CURVE) * image[qy, qx] + _HIDDEN_CURVE * red
-    image[qy, qx] = np.round(faint).astype(np.uint8)
-    qy, qx = _disk_pixels(samples[visible], radius, width, height)
-    image[qy, qx] = CURVE_COLOR
+    hidden = ~visible
+    q = _disk_pixels(samples[hidden], frame[hidden], 0.7 * radius, width, height)
+    image[q] = np.round((1 - _HIDDEN_CURVE) * image[q] + _HIDDEN_CURVE * red).astype(np.uint8)
+    image[_disk_pixels(samples[visible], frame[visible], radius, width, height)] = CURVE_COLOR
 
 
 def render_state(
@@ -254,15 +285,10 @@ def _render_group(
     frame, local = np.divmod(winner[hit], max(len(tri), 1))
     slot = 1 + 2 * tri_face[local] + (edge_dist <= line_px * ss)
     image[hit] = lut.reshape(-1, 3)[frame * lut.shape[1] + slot]
-    image = image.reshape(len(states), big[1], big[0], 3)
     if curves is not None:
-        bias = 3.0 / view.scale
-        npix = big[0] * big[1]
-        for s, curve in enumerate(curves):
-            curve_screen = view_ss.project(np.asarray(curve, dtype=float).reshape(-1, 3), big)
-            _draw_curve(
-                image[s], depth[s * npix : (s + 1) * npix], curve_screen, curve_px * ss / 2, bias
-            )
+        curve_screen = view_ss.project(np.asarray(curves, dtype=float), big)
+        _draw_curves(image, depth, curve_screen, big, curve_px * ss / 2, 3.0 / view.scale)
+    image = image.reshape(len(states), big[1], big[0], 3)
     if ss == 1:
         return image
     return _downsample(image.reshape(-1, big[0], 3), ss).reshape(len(states), *size[::-1], 3)
