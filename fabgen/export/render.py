@@ -240,23 +240,18 @@ def _face_lut(
 ) -> np.ndarray:
     """Colour table of every state: ``(s, 1 + 2 f, 3) uint8``, 0 the background, then each
     face plain and outlined (front or back colour, flat Lambert shade)."""
-    rows = []
     front = np.asarray(face_colors, dtype=float).reshape(-1, 3)
-    for vertices in states:  # a few small (f, 3) products per state: as render_state did
-        normals = (
-            face_normals(vertices, faces) @ view.rotation.T if len(faces) else np.zeros((0, 3))
-        )
-        normals = np.nan_to_num(normals)
-        facing = normals[:, 2] >= 0
-        base = np.where(facing[:, None], front, back_tint(front))
+    lut = np.empty((len(states), 1 + 2 * len(faces), 3))
+    lut[:, 0] = BACKGROUND
+    if len(faces):
+        normals = face_normals(states, faces).reshape(-1, 3) @ view.rotation.T
+        normals = np.nan_to_num(normals).reshape(len(states), len(faces), 3)
+        base = np.where((normals[..., 2] >= 0)[..., None], front, back_tint(front))
         shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
-        face_rgb = base * shade[:, None]
-        lut = np.empty((1 + 2 * len(faces), 3))
-        lut[0] = BACKGROUND
-        lut[1::2] = face_rgb
-        lut[2::2] = face_rgb * _EDGE_SHADE
-        rows.append(lut)
-    return np.clip(np.round(np.array(rows)), 0, 255).astype(np.uint8)
+        face_rgb = base * shade[..., None]
+        lut[:, 1::2] = face_rgb
+        lut[:, 2::2] = face_rgb * _EDGE_SHADE
+    return np.clip(np.round(lut), 0, 255).astype(np.uint8)
 
 
 def _render_group(
