@@ -443,3 +443,24 @@ def test_a_fine_polyline_is_sampled_by_its_length():
         strokes.append((image == CURVE_COLOR).all(axis=1))
     assert strokes[0].sum() > 120
     assert (strokes[0] != strokes[1]).sum() <= 0.02 * strokes[0].sum()
+
+
+def test_framing_skips_points_off_the_motion_and_boxes_the_curve():
+    """A NaN vertex (a state the solver lost) leaves the box of the others; the curve's
+    points widen the box, its NaNs do not; the axes are the points' principal axes."""
+    from fabgen.export.camera import fit_framing
+
+    rng = np.random.default_rng(4)
+    design, faces = grid_mesh(5, rng)
+    states = np.stack([design * [3.0, 1.0, 0.2], design * [3.0, 1.2, 0.1] + 1.0])
+    curve = np.stack([design[:6] + 10.0, design[:6] - 10.0])
+    clean = fit_framing(states, faces, extra=curve)
+    states[1, 3] = np.nan
+    curve[0, 2] = np.nan
+    lost = fit_framing(states, faces, extra=curve)
+    kept = np.delete(states.reshape(-1, 3), len(design) + 3, axis=0)
+    cam = np.concatenate([kept, np.delete(curve.reshape(-1, 3), 2, axis=0)]) @ lost.rotation.T
+    np.testing.assert_allclose(lost.lo, cam.min(axis=0), atol=1e-12)
+    np.testing.assert_allclose(lost.hi, cam.max(axis=0), atol=1e-12)
+    np.testing.assert_allclose(np.abs(lost.rotation[0]), [1, 0, 0], atol=0.05)  # widest: x
+    assert (clean.lo < clean.hi).all() and np.isfinite(lost.rotation).all()

@@ -128,22 +128,29 @@ def fit_framing(
     states = np.asarray(states, dtype=float).reshape(-1, np.shape(states)[-2], 3)
     ref = states[0] if reference is None else np.asarray(reference, dtype=float)
     pts = states.reshape(-1, 3)
-    finite = np.isfinite(pts).all(axis=1)
-    if not finite.all():
-        pts = pts[finite]
+    whole = bool(np.isfinite(pts.sum()))  # one pass; a NaN or inf anywhere makes it NaN
+    if not whole:
+        pts = pts[np.isfinite(pts).all(axis=1)]
     normals = face_normals(ref, faces)
     v = ref[faces]
     area = 0.5 * np.linalg.norm(
         np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 1]), axis=-1, keepdims=True
     )
     rotation = _axes_rotation(_spread_axes(pts), np.nansum(normals * area, axis=0), tilt_deg)
-    cam = pts @ rotation.T
-    lo, hi = cam.min(axis=0), cam.max(axis=0)
+    # (s, n, 3) @ (3, 3): a product per state; the same numbers as one (s n, 3) product,
+    # which is many times slower (the threaded BLAS on a tall, 3-wide matrix)
+    cam = (states if whole else pts[None]) @ rotation.T
+    lo = np.array([cam[..., i].min() for i in range(3)])
+    hi = np.array([cam[..., i].max() for i in range(3)])
     if extra is not None:  # boxed apart: no copy of the states' points
-        more = np.asarray(extra, dtype=float).reshape(-1, 3)
-        more = more[np.isfinite(more).all(axis=1)] @ rotation.T
-        if len(more):
-            lo, hi = np.minimum(lo, more.min(axis=0)), np.maximum(hi, more.max(axis=0))
+        more = np.asarray(extra, dtype=float)
+        more = more.reshape(-1, *more.shape[-2:]) if more.ndim > 1 else more.reshape(1, -1, 3)
+        if not np.isfinite(more.sum()):
+            more = more.reshape(-1, 3)[np.isfinite(more.reshape(-1, 3)).all(axis=1)][None]
+        if more.size:
+            more = more @ rotation.T  # per state, as above
+            lo = np.minimum(lo, [more[..., i].min() for i in range(3)])
+            hi = np.maximum(hi, [more[..., i].max() for i in range(3)])
     return Framing(rotation, lo, hi)
 
 

@@ -244,8 +244,8 @@ def _face_lut(
     lut = np.empty((len(states), 1 + 2 * len(faces), 3))
     lut[:, 0] = BACKGROUND
     if len(faces):
-        normals = face_normals(states, faces).reshape(-1, 3) @ view.rotation.T
-        normals = np.nan_to_num(normals).reshape(len(states), len(faces), 3)
+        # (s, f, 3) @ (3, 3), a product per state: a (s f, 3) one is many times slower
+        normals = np.nan_to_num(face_normals(states, faces) @ view.rotation.T)
         base = np.where((normals[..., 2] >= 0)[..., None], front, back_tint(front))
         shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
         face_rgb = base * shade[..., None]
