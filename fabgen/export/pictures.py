@@ -209,8 +209,7 @@ def motion_gif(
     n = len(motion.vertices)
     order = list(range(n)) + list(range(n - 2, 0, -1))
     frames = np.empty((n, height, width, 3), dtype=np.uint8)
-    frames[:] = BACKGROUND
-    frames[:, : pic[1]] = render_states(
+    render_states(
         motion.vertices,
         cp.faces,
         size=pic,
@@ -218,6 +217,7 @@ def motion_gif(
         face_colors=colors,
         curves=carried,
         supersample=supersample,
+        out=frames[:, : pic[1]],
     )
     band = Image.new("RGB", (width, label_h), BACKGROUND)
     for s in range(n):  # a label per state: text drawn by Pillow

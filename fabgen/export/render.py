@@ -16,7 +16,7 @@ from fabgen.export.raster import rasterize
 from fabgen.geometry.mesh import face_normals
 from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
 
-__all__ = ["AMBIENT", "LIGHT", "render_state", "render_states"]
+__all__ = ["AMBIENT", "LIGHT", "fill_rgb", "render_state", "render_states"]
 
 #: Unit direction towards the light in camera coordinates (x right, y up, z to the viewer).
 LIGHT: np.ndarray = np.array([-0.35, 0.55, 0.76]) / np.linalg.norm([-0.35, 0.55, 0.76])
@@ -40,6 +40,20 @@ def _triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     tri[0::2] = faces[:, [2, 0, 1]]
     tri[1::2] = faces[:, [0, 2, 3]]
     return tri, np.repeat(np.arange(len(faces)), 2)
+
+
+def _rgb(colors: np.ndarray) -> np.ndarray:
+    """``(..., 3) uint8`` (C-contiguous) seen as ``(...)`` 3-byte items: a pixel is copied
+    as one item, two to three times faster than as a row of three bytes."""
+    return colors.view(np.dtype((np.void, 3))).reshape(colors.shape[:-1])
+
+
+def fill_rgb(image: np.ndarray, color: np.ndarray | tuple[int, int, int]) -> None:
+    """Set every pixel of ``image`` ``(..., 3) uint8`` (C-contiguous) to ``color``, channel
+    by channel (several times faster than broadcasting a 3-byte row)."""
+    flat = image.reshape(-1)
+    for c in range(3):
+        flat[c::3] = color[c]
 
 
 def _disk_pixels(
@@ -133,7 +147,8 @@ def _draw_curves(
     hidden = ~visible
     q = _disk_pixels(samples[hidden], frame[hidden], 0.7 * radius, width, height)
     image[q] = np.round((1 - _HIDDEN_CURVE) * image[q] + _HIDDEN_CURVE * red).astype(np.uint8)
-    image[_disk_pixels(samples[visible], frame[visible], radius, width, height)] = CURVE_COLOR
+    solid = _disk_pixels(samples[visible], frame[visible], radius, width, height)
+    _rgb(image)[solid] = _rgb(np.array(CURVE_COLOR, dtype=np.uint8))
 
 
 def render_state(
@@ -184,6 +199,7 @@ def render_states(
     supersample: int = 2,
     line_px: float = 0.5,
     curve_px: float = 2.5,
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     """Draw states of a quad mesh, one image each, all with one camera.
 
@@ -206,15 +222,17 @@ def render_states(
         supersample: render at this many times the resolution and average down (1: none).
         line_px: outline width inside each panel, px of the output image.
         curve_px: width of the curve, px of the output image.
+        out: ``(s, height, width, 3) uint8`` (a view will do) to draw into; new if None.
 
     Returns:
-        ``(s, height, width, 3) uint8`` RGB images.
+        ``(s, height, width, 3) uint8`` RGB images (``out`` if given).
     """
     width, height = int(size[0]), int(size[1])
     ss = max(int(supersample), 1)
     states = np.asarray(states, dtype=float).reshape(-1, *np.shape(states)[-2:])
     faces = np.asarray(faces, dtype=int).reshape(-1, 4)
-    out = np.empty((len(states), height, width, 3), dtype=np.uint8)
+    if out is None:
+        out = np.empty((len(states), height, width, 3), dtype=np.uint8)
     group = max(1, _GROUP_PIXELS // (width * height * ss * ss))
     room = min(group, len(states)) * width * height * ss * ss
     buffers = np.empty(room), np.empty(room, dtype=np.int32)  # one z-buffer for every group
@@ -275,11 +293,11 @@ def _render_group(
     depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], buffers)
     lut = _face_lut(states, faces, view, face_colors)
     image = np.empty((len(depth), 3), dtype=np.uint8)
-    image[:] = lut[0, 0]
+    fill_rgb(image, lut[0, 0])
     # only the hit pixels are looked up: most are empty
     frame, local = np.divmod(winner[hit], max(len(tri), 1))
     slot = 1 + 2 * tri_face[local] + (edge_dist <= line_px * ss)
-    image[hit] = lut.reshape(-1, 3)[frame * lut.shape[1] + slot]
+    _rgb(image)[hit] = _rgb(lut.reshape(-1, 3))[frame * lut.shape[1] + slot]
     if curves is not None:
         curve_screen = view_ss.project(np.asarray(curves, dtype=float), big)
         _draw_curves(image, depth, curve_screen, big, curve_px * ss / 2, 3.0 / view.scale)
