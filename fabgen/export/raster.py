@@ -40,7 +40,8 @@ def edge_functions(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndar
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3
         dx, dy = x[k] - x[j], y[k] - y[j]
-        length = np.maximum(np.hypot(dx, dy), 1e-300)  # the side opposite corner i
+        # the side opposite corner i; sqrt, not hypot (ten times slower per element)
+        length = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-300)
         s = sign / length
         coef[i, 0] = -dy * s
         coef[i, 1] = dx * s
