@@ -143,36 +143,40 @@ def rasterize(
     depth, winner = buffers[0][: frames * npix], buffers[1][: frames * npix]
     depth.fill(np.inf)
     winner.fill(-1)
-    # corners (3, s t), frame-major triangle ids: one contiguous row per corner
-    x, y, z = (
-        np.ascontiguousarray(screen[:, tri.T, k].transpose(1, 0, 2)).reshape(3, -1)
-        for k in range(3)
-    )
-    coef = np.empty((4, 3, x.shape[1]))
-    for b0 in range(0, x.shape[1], _BLOCK):  # blocks in id order: kept in cache
-        part = slice(b0, b0 + _BLOCK)
-        coef[:, :, part], ok = edge_functions(x[:, part], y[:, part], z[:, part])
-        runs = _runs(coef[:, :, part], x[:, part], y[:, part], ok, width, height)
-        _zbuffer(coef, (runs[0] + b0, *runs[1:]), max(len(tri), 1), width, height, depth, winner)
+    # per block of ids (frame-major: frame * t + triangle), its corners gathered from the
+    # frames' coordinate planes; of the coefficients only the outlined sides' are kept
+    planes = [np.ascontiguousarray(screen[..., k]).reshape(-1) for k in range(3)]
+    per_frame, total = max(len(tri), 1), frames * len(tri)
+    outline = np.empty((2, 3, total))
+    for b0 in range(0, total, _BLOCK):  # blocks in id order, each kept in the cache
+        ids = np.arange(b0, min(b0 + _BLOCK, total))
+        frame = ids // per_frame
+        at = (frame * screen.shape[1])[None] + tri[ids - frame * per_frame].T  # (3, b)
+        x, y, z = (plane[at] for plane in planes)
+        coef, ok = edge_functions(x, y, z)
+        outline[:, :, b0 : b0 + len(ids)] = coef[:2]
+        runs = _runs(coef, x, y, ok, width, height)
+        _zbuffer(coef, runs, b0, per_frame, width, height, depth, winner)
     hit = np.flatnonzero(winner >= 0)
-    return depth, winner, hit, _edge_dist(coef, winner[hit], hit, width, height)
+    return depth, winner, hit, _edge_dist(outline, winner[hit], hit, width, height)
 
 
 def _zbuffer(
     coef: np.ndarray,
     runs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    first: int,
     per_frame: int,
     width: int,
     height: int,
     depth: np.ndarray,
     winner: np.ndarray,
 ) -> None:
-    """Test the pixels of ``runs`` (of :func:`_runs`, ascending triangle ids, all above
-    those of earlier calls) and keep the nearest triangle of each pixel in ``depth`` and
-    ``winner`` (of equal depths the lowest id)."""
+    """Test the pixels of ``runs`` (of :func:`_runs` on a block of triangles whose ids start
+    at ``first``, above those of earlier calls) and keep the nearest triangle of each
+    pixel in ``depth`` and ``winner`` (of equal depths the lowest id)."""
     run_tri, run_row, run_col, run_len = runs
     # the pixel index of a run's first pixel, in its own frame's image
-    run_pix = (run_tri // per_frame) * (width * height) + run_row * width + run_col
+    run_pix = ((run_tri + first) // per_frame) * (width * height) + run_row * width + run_col
     bounds = np.concatenate([[0], np.cumsum(run_len)])
     start = 0
     while start < len(run_len):
@@ -193,16 +197,17 @@ def _zbuffer(
         np.minimum.at(depth, pix, zc)
         best = (zc == depth[pix]) & (zc < before)  # nearest, and nearer than earlier chunks
         winner[pix[best]] = np.iinfo(np.int32).max
-        np.minimum.at(winner, pix[best], t[best].astype(np.int32))  # equal depths: lowest id
+        ids = (t[best] + first).astype(np.int32)
+        np.minimum.at(winner, pix[best], ids)  # of equal depths the lowest id
         start = stop
 
 
 def _edge_dist(
-    coef: np.ndarray, t: np.ndarray, pix: np.ndarray, width: int, height: int
+    outline: np.ndarray, t: np.ndarray, pix: np.ndarray, width: int, height: int
 ) -> np.ndarray:
     """Distance (px) from the centres of pixels ``pix`` to the outlined sides of their
     triangles ``t``: the same sums as the inside test, so the same values."""
     py, px = np.divmod(pix % (width * height), width)
     cx, cy = px + 0.5, py + 0.5
-    val = [coef[i, 0][t] * cx + coef[i, 1][t] * cy + coef[i, 2][t] for i in range(2)]
+    val = [outline[i, 0][t] * cx + outline[i, 1][t] * cy + outline[i, 2][t] for i in range(2)]
     return np.minimum(val[0], val[1])

@@ -25,7 +25,7 @@ AMBIENT = 0.45
 
 _EDGE_SHADE = 0.6  # outline pixels: the panel colour times this
 _HIDDEN_CURVE = 0.6  # opacity of the parts of the curve behind the surface
-_GROUP_PIXELS = 1 << 21  # pixels (of all states) rasterised at once: the buffers' memory
+_GROUP_PIXELS = 1 << 20  # pixels (of all states) rasterised at once: the buffers' memory
 
 
 def _triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
