@@ -376,6 +376,12 @@ def test_gif(plan, motion, tmp_path):
         assert im.size == (96, 80)
         assert im.n_frames == 2 * s - 2
         assert im.info.get("loop") == 0
+        durations = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            durations.append(im.info["duration"])
+        # flat to folded and back: the first and the most folded state held
+        assert durations == [600] + [80] * (s - 2) + [600] + [80] * (s - 2)
         im.seek(0)
         first = np.asarray(im.convert("RGB"))
         im.seek(s - 1)

@@ -1,7 +1,7 @@
 """Pictures of the fold without a browser: a strip of states (PNG) and an animation (GIF).
 
-Every state is drawn by :func:`fabgen.export.render.render_state` from one camera fitted to
-the whole motion (:func:`fabgen.export.camera.fit_view`), so every frame has the same
+The states are drawn together by :func:`fabgen.export.render.render_states` from one camera
+fitted to the whole motion (:func:`fabgen.export.camera.fit_view`), so every frame has the same
 direction, centre and scale; the input curve is carried along by the fold
 (:func:`fabgen.export.carried_curve.curve_in_states`) and drawn in red. The output files are
 deterministic: the same input gives byte-identical PNG and GIF files (Pillow writes no

@@ -1,10 +1,12 @@
 """A software renderer of quad meshes: z-buffer, flat Lambert shading, outlines and a curve.
 
-A small numpy z-buffer rasterizer draws the exact quads (two triangles each) in an
+The exact quads (two triangles each) are z-buffered (:mod:`fabgen.export.raster`) in an
 orthographic :class:`~fabgen.export.camera.View` with flat Lambert shading, a darker outline
 on every panel and the input curve as a red polyline (solid in front of the surface, faint
-behind it). Everything is vectorised over pixels and deterministic: the same input gives the
-same pixels.
+behind it). All states of a picture are drawn together, in groups of about a million
+pixels: one pass of numpy operations per group, vectorised over pixels, triangles and
+states, and each image as if drawn alone. Deterministic: the same input gives the same
+pixels.
 """
 
 from __future__ import annotations
