@@ -94,13 +94,15 @@ def _curve_samples(screen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ``samples`` ``(m, 3)`` and ``frame`` ``(m,) int``.
     """
     frames, k = screen.shape[:2]
-    finite = np.isfinite(screen).all(axis=2).ravel()
-    pts = screen.reshape(-1, 3)[finite]
-    fid = np.repeat(np.arange(frames), k)[finite]
+    pts, fid = screen.reshape(-1, 3), np.repeat(np.arange(frames), k)
+    if not np.isfinite(pts.sum()):  # one pass; a NaN or inf anywhere makes it NaN
+        finite = np.isfinite(pts).all(axis=1)
+        pts, fid = pts[finite], fid[finite]
     if len(pts) == 0:
         return pts, fid
     same = fid[1:] == fid[:-1]  # consecutive points of one frame: a segment
-    step = np.where(same, np.linalg.norm(pts[1:, :2] - pts[:-1, :2], axis=1), 0.0)
+    dx, dy = pts[1:, 0] - pts[:-1, 0], pts[1:, 1] - pts[:-1, 1]
+    step = np.where(same, np.sqrt(dx * dx + dy * dy), 0.0)
     along = np.concatenate([[0.0], np.cumsum(step)])
     start = np.concatenate([[True], ~same])
     last = np.concatenate([~same, [True]])
