@@ -9,13 +9,13 @@ import pytest
 from PIL import Image
 
 from fabgen.config import load_config
-from fabgen.export import render
+from fabgen.export import raster, render
 from fabgen.export.camera import View, fit_view
 from fabgen.export.carried_curve import carrier_faces, carry_curve, curve_in_states
 from fabgen.export.pictures import motion_gif, motion_strip_png
 from fabgen.export.render import AMBIENT, LIGHT, render_state
 from fabgen.geometry.mesh import Motion
-from fabgen.palette import BACKGROUND, back_tint, sheet_colors_rgb8
+from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint, sheet_colors_rgb8
 from fabgen.pipeline import build
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -142,7 +142,9 @@ def test_render_of_a_thousand_quads_covers_the_view():
 
 def brute_zbuffer(screen: np.ndarray, tri: np.ndarray, width: int, height: int):
     """Every pixel against every triangle: depth, winner (nearest, then lowest id), edge."""
-    coef, ok = render._edge_functions(screen, tri)
+    corners = screen[tri]  # (t, 3, 3)
+    coef, ok = raster.edge_functions(*(corners[:, :, k].T for k in range(3)))
+    coef = coef.transpose(2, 0, 1)  # (t, 4, 3)
     py, px = np.divmod(np.arange(width * height), width)
     cx, cy = px + 0.5, py + 0.5
     val = [
@@ -159,11 +161,9 @@ def brute_zbuffer(screen: np.ndarray, tri: np.ndarray, width: int, height: int):
     return depth, winner, edge
 
 
-@pytest.mark.parametrize("chunk", [64, 1 << 18])
-def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, monkeypatch):
-    monkeypatch.setattr(render, "_CHUNK", chunk)  # small: the z-buffer across chunks
-    rng = np.random.default_rng(7)
-    width, height = 61, 47
+def random_triangles(rng: np.random.Generator, width: int, height: int):
+    """90 vertices on and around a picture and 40 triangles on them, with ties, a repeat,
+    a degenerate triangle and one on a vertex off the picture."""
     screen = np.column_stack(
         [rng.uniform(-8, width + 8, 90), rng.uniform(-8, height + 8, 90), rng.uniform(0, 5, 90)]
     )
@@ -173,12 +173,70 @@ def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, monkeypatc
     tri[5] = tri[6] = tri[7] = [10, 11, 12]  # the same triangle three times: lowest id wins
     tri[8] = [1, 1, 2]  # degenerate
     tri[9] = [20, 3, 4]
-    depth, winner, edge = render._rasterize(screen, tri, width, height)
+    return screen, tri
+
+
+def full_edge(winner: np.ndarray, hit: np.ndarray, edge: np.ndarray) -> np.ndarray:
+    out = np.full(len(winner), np.inf)
+    out[hit] = edge
+    return out
+
+
+@pytest.mark.parametrize(("chunk", "block"), [(64, 7), (1 << 18, 1 << 14)])
+def test_rasterizer_matches_every_pixel_against_every_triangle(chunk, block, monkeypatch):
+    monkeypatch.setattr(raster, "_CHUNK", chunk)  # small: the z-buffer across chunks
+    monkeypatch.setattr(raster, "_BLOCK", block)  # and across blocks of triangles
+    width, height = 61, 47
+    screen, tri = random_triangles(np.random.default_rng(7), width, height)
+    depth, winner, hit, edge = raster.rasterize(screen, tri, width, height)
     ref = brute_zbuffer(screen, tri, width, height)
     np.testing.assert_array_equal(depth, ref[0])
     np.testing.assert_array_equal(winner, ref[1])
-    np.testing.assert_array_equal(edge, ref[2])
+    np.testing.assert_array_equal(hit, np.flatnonzero(ref[1] >= 0))
+    np.testing.assert_array_equal(full_edge(winner, hit, edge), ref[2])
     assert (winner >= 0).mean() > 0.5 and 5 in winner and not np.isin(winner, [6, 7, 8, 9]).any()
+
+
+@pytest.mark.parametrize(("chunk", "block"), [(64, 7), (1 << 18, 1 << 14)])
+def test_frames_rasterised_together_are_each_as_alone(chunk, block, monkeypatch):
+    """Frames of the same triangles in one call: frame-major buffers, triangle ids offset by
+    the frame, each frame's pixels as its own brute-force z-buffer; reused buffers too."""
+    monkeypatch.setattr(raster, "_CHUNK", chunk)
+    monkeypatch.setattr(raster, "_BLOCK", block)
+    width, height = 37, 29
+    rng = np.random.default_rng(5)
+    screen, tri = random_triangles(rng, width, height)
+    frames = np.stack([screen, screen[::-1], screen + [3.5, -2.25, 1.0]])
+    npix = width * height
+    buffers = np.zeros(5 * npix), np.zeros(5 * npix, dtype=np.int32)
+    for given in (None, buffers, buffers):
+        depth, winner, hit, edge = raster.rasterize(frames, tri, width, height, given)
+        edge = full_edge(winner, hit, edge)
+        for f, frame in enumerate(frames):
+            ref = brute_zbuffer(frame, tri, width, height)
+            part = slice(f * npix, (f + 1) * npix)
+            np.testing.assert_array_equal(depth[part], ref[0])
+            np.testing.assert_array_equal(winner[part], np.where(ref[1] >= 0, ref[1] + f * 40, -1))
+            np.testing.assert_array_equal(edge[part], ref[2])
+
+
+@pytest.mark.parametrize("group", [1, 3 * 90 * 70 * 4, 1 << 21])
+def test_states_rendered_together_are_each_as_alone(plan, motion, group, monkeypatch):
+    monkeypatch.setattr(render, "_GROUP_PIXELS", group)  # states per group: 1, 3 or 0.75, all
+    size = (90, 70)
+    carried = curve_in_states(plan.cp, motion, plan.points)
+    view = fit_view(motion.vertices, plan.cp.faces, size, reference=plan.cp.vertices_3d)
+    kw = dict(size=size, view=view, face_colors=sheet_colors_rgb8(plan.cp.face_sheet))
+    for ss in (1, 2):
+        together = render.render_states(
+            motion.vertices, plan.cp.faces, curves=carried, supersample=ss, **kw
+        )
+        assert together.shape == (len(motion.vertices), 70, 90, 3)
+        for s in (0, 3, len(motion.vertices) - 1):
+            alone = render_state(
+                motion.vertices[s], plan.cp.faces, curve=carried[s], supersample=ss, **kw
+            )
+            np.testing.assert_array_equal(together[s], alone)
 
 
 @pytest.mark.parametrize("ss", [2, 3])
@@ -318,6 +376,12 @@ def test_gif(plan, motion, tmp_path):
         assert im.size == (96, 80)
         assert im.n_frames == 2 * s - 2
         assert im.info.get("loop") == 0
+        durations = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            durations.append(im.info["duration"])
+        # flat to folded and back: the first and the most folded state held
+        assert durations == [600] + [80] * (s - 2) + [600] + [80] * (s - 2)
         im.seek(0)
         first = np.asarray(im.convert("RGB"))
         im.seek(s - 1)
@@ -343,3 +407,66 @@ def test_a_curve_carried_once_draws_the_same_pictures(plan, motion, tmp_path):
         motion_gif(plan.cp, motion, tmp_path / f"{name}.gif", size=(80, 80), **kw)
     assert (tmp_path / "given.png").read_bytes() == (tmp_path / "carried.png").read_bytes()
     assert (tmp_path / "given.gif").read_bytes() == (tmp_path / "carried.gif").read_bytes()
+
+
+# --- the curve's samples -----------------------------------------------------------------
+
+
+def old_samples(screen: np.ndarray) -> np.ndarray:
+    """Every segment's ``ceil(length / 0.5) + 1`` samples, and the last point."""
+    a, b = screen[:-1], screen[1:]
+    n = np.ceil(np.linalg.norm(b[:, :2] - a[:, :2], axis=1) / 0.5).astype(np.int64) + 1
+    seg = np.repeat(np.arange(len(a)), n)
+    u = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
+    return np.concatenate([a[seg] + u[:, None] * (b[seg] - a[seg]), screen[-1:]])
+
+
+def test_a_polyline_coarser_than_half_a_pixel_keeps_every_point():
+    rng = np.random.default_rng(2)
+    steps = rng.uniform(0.6, 4.0, (2, 30, 3)) * rng.choice([-1, 1], (2, 30, 3))
+    screen = np.cumsum(steps, axis=1) + 100.0
+    screen[1, 7] = np.nan  # left out, its neighbours joined
+    samples, frame = render._curve_samples(screen)
+    first = old_samples(screen[0])
+    second = old_samples(np.delete(screen[1], 7, axis=0))
+    for got, want in ((samples[frame == 0], first), (samples[frame == 1], second)):
+        np.testing.assert_array_equal(np.unique(got, axis=0), np.unique(want, axis=0))
+
+
+def test_a_fine_polyline_is_sampled_by_its_length():
+    """5,000 points on a 60 px arc: a few samples per pixel of its length, none more than
+    half a pixel from the next, and the stroke as the same arc given by 200 points."""
+    u = np.linspace(0, 1, 5000)
+    fine = np.column_stack([20 + 60 * np.cos(u), 20 + 60 * np.sin(u), np.zeros_like(u)])
+    samples, frame = render._curve_samples(fine[None])
+    assert (frame == 0).all() and len(samples) < 500
+    order = np.argsort(np.arctan2(samples[:, 1] - 20, samples[:, 0] - 20))
+    assert np.linalg.norm(np.diff(samples[order, :2], axis=0), axis=1).max() <= 0.5 + 1e-9
+    strokes = []
+    for points in (fine, fine[::25]):
+        image = np.zeros((100 * 100, 3), dtype=np.uint8)
+        render._draw_curves(image, np.full(100 * 100, np.inf), points[None], (100, 100), 1.25, 0.0)
+        strokes.append((image == CURVE_COLOR).all(axis=1))
+    assert strokes[0].sum() > 120
+    assert (strokes[0] != strokes[1]).sum() <= 0.02 * strokes[0].sum()
+
+
+def test_framing_skips_points_off_the_motion_and_boxes_the_curve():
+    """A NaN vertex (a state the solver lost) leaves the box of the others; the curve's
+    points widen the box, its NaNs do not; the axes are the points' principal axes."""
+    from fabgen.export.camera import fit_framing
+
+    rng = np.random.default_rng(4)
+    design, faces = grid_mesh(5, rng)
+    states = np.stack([design * [3.0, 1.0, 0.2], design * [3.0, 1.2, 0.1] + 1.0])
+    curve = np.stack([design[:6] + 10.0, design[:6] - 10.0])
+    clean = fit_framing(states, faces, extra=curve)
+    states[1, 3] = np.nan
+    curve[0, 2] = np.nan
+    lost = fit_framing(states, faces, extra=curve)
+    kept = np.delete(states.reshape(-1, 3), len(design) + 3, axis=0)
+    cam = np.concatenate([kept, np.delete(curve.reshape(-1, 3), 2, axis=0)]) @ lost.rotation.T
+    np.testing.assert_allclose(lost.lo, cam.min(axis=0), atol=1e-12)
+    np.testing.assert_allclose(lost.hi, cam.max(axis=0), atol=1e-12)
+    np.testing.assert_allclose(np.abs(lost.rotation[0]), [1, 0, 0], atol=0.05)  # widest: x
+    assert (clean.lo < clean.hi).all() and np.isfinite(lost.rotation).all()

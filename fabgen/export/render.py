@@ -1,10 +1,12 @@
 """A software renderer of quad meshes: z-buffer, flat Lambert shading, outlines and a curve.
 
-A small numpy z-buffer rasterizer draws the exact quads (two triangles each) in an
+The exact quads (two triangles each) are z-buffered (:mod:`fabgen.export.raster`) in an
 orthographic :class:`~fabgen.export.camera.View` with flat Lambert shading, a darker outline
 on every panel and the input curve as a red polyline (solid in front of the surface, faint
-behind it). Everything is vectorised over pixels and deterministic: the same input gives the
-same pixels.
+behind it). All states of a picture are drawn together, in groups of about a million
+pixels: one pass of numpy operations per group, vectorised over pixels, triangles and
+states, and each image as if drawn alone. Deterministic: the same input gives the same
+pixels.
 """
 
 from __future__ import annotations
@@ -12,10 +14,11 @@ from __future__ import annotations
 import numpy as np
 
 from fabgen.export.camera import View
+from fabgen.export.raster import rasterize
 from fabgen.geometry.mesh import face_normals
 from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
 
-__all__ = ["AMBIENT", "LIGHT", "render_state"]
+__all__ = ["AMBIENT", "LIGHT", "fill_rgb", "render_state", "render_states"]
 
 #: Unit direction towards the light in camera coordinates (x right, y up, z to the viewer).
 LIGHT: np.ndarray = np.array([-0.35, 0.55, 0.76]) / np.linalg.norm([-0.35, 0.55, 0.76])
@@ -24,7 +27,7 @@ AMBIENT = 0.45
 
 _EDGE_SHADE = 0.6  # outline pixels: the panel colour times this
 _HIDDEN_CURVE = 0.6  # opacity of the parts of the curve behind the surface
-_CHUNK = 1 << 18  # candidate pixel-triangle pairs handled at once
+_GROUP_PIXELS = 1 << 20  # pixels (of all states) rasterised at once: the buffers' memory
 
 
 def _triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -41,131 +44,25 @@ def _triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return tri, np.repeat(np.arange(len(faces)), 2)
 
 
-def _edge_functions(screen: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each triangle's sides and depth as affine functions of the pixel centre.
-
-    Returns:
-        ``coef`` ``(t, 4, 3)``: rows ``(a, b, c)`` with ``a x + b y + c`` the signed distance
-        (px, positive inside) to the side opposite corner 0, 1, 2, and (row 3) the depth, mm;
-        ``ok`` ``(t,) bool``: finite and not degenerate.
-    """
-    p = screen[tri]  # (t, 3 corners, 3)
-    ok = np.isfinite(p).all(axis=(1, 2))
-    p = np.where(ok[:, None, None], p, 0.0)
-    xy, z = p[:, :, :2], p[:, :, 2]
-    e1 = xy[:, 1] - xy[:, 0]
-    e2 = xy[:, 2] - xy[:, 0]
-    area2 = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]  # twice the signed area
-    ok &= np.abs(area2) > 1e-9
-    area2 = np.where(ok, area2, 1.0)
-    coef = np.empty((len(tri), 4, 3))
-    px, py = np.ascontiguousarray(xy[:, :, 0].T), np.ascontiguousarray(xy[:, :, 1].T)  # (3, t)
-    heights = np.empty((len(tri), 3))
-    for i in range(3):
-        j, k = (i + 1) % 3, (i + 2) % 3
-        dx, dy = px[k] - px[j], py[k] - py[j]
-        length = np.maximum(np.hypot(dx, dy), 1e-300)  # the side opposite corner i
-        sign = np.sign(area2) / length
-        coef[:, i, 0] = -dy * sign
-        coef[:, i, 1] = dx * sign
-        coef[:, i, 2] = (dy * px[j] - dx * py[j]) * sign
-        heights[:, i] = np.abs(area2) / length  # corner i's height over that side
-    # depth from the barycentric weights (distance to each side over the corner's height)
-    coef[:, 3] = np.einsum("ti,tik->tk", z / heights, coef[:, :3])
-    return coef, ok
+def _rgb(colors: np.ndarray) -> np.ndarray:
+    """``(..., 3) uint8`` (C-contiguous) seen as ``(...)`` 3-byte items: a pixel is copied
+    as one item, two to three times faster than as a row of three bytes."""
+    return colors.view(np.dtype((np.void, 3))).reshape(colors.shape[:-1])
 
 
-def _row_spans(
-    coef: np.ndarray, xy: np.ndarray, ok: np.ndarray, width: int, height: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Pixel runs to test: one per triangle and image row its box covers.
-
-    The run is the row's stretch where the three side functions are (about) non-negative,
-    widened by a pixel against round-off and kept in the triangle's bounding box; the exact
-    test is made on its pixels.
-
-    Returns:
-        ``tri`` ``(r,)`` triangle id, ``row`` ``(r,)``, ``col0`` ``(r,)`` first column and
-        ``count`` ``(r,)`` pixels of each run (runs of 0 pixels dropped).
-    """
-    x0 = np.clip(np.ceil(xy[:, :, 0].min(axis=1) - 0.5), 0, width)
-    x1 = np.clip(np.floor(xy[:, :, 0].max(axis=1) - 0.5), -1, width - 1)
-    y0 = np.clip(np.ceil(xy[:, :, 1].min(axis=1) - 0.5), 0, height).astype(np.int64)
-    y1 = np.clip(np.floor(xy[:, :, 1].max(axis=1) - 0.5), -1, height - 1).astype(np.int64)
-    ny = np.where(ok & (x1 >= x0), np.maximum(y1 - y0 + 1, 0), 0)
-    t = np.repeat(np.arange(len(coef)), ny)
-    row = np.arange(int(ny.sum())) - np.repeat(np.cumsum(ny) - ny, ny) + y0[t]
-    a, b, c = coef[t, :3, 0], coef[t, :3, 1], coef[t, :3, 2]  # (r, 3)
-    rest = -1e-9 - b * (row + 0.5)[:, None] - c  # inside: a x >= rest
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bound = rest / a
-    lo = np.where(a > 0, bound, -np.inf).max(axis=1)
-    hi = np.where(a < 0, bound, np.inf).min(axis=1)
-    never = ((a == 0) & (rest > 0)).any(axis=1)
-    col0 = np.maximum(np.ceil(np.maximum(lo - 0.5, -1.0)) - 1, x0[t])
-    col1 = np.minimum(np.floor(np.minimum(hi - 0.5, width)) + 1, x1[t])
-    count = np.where(never, 0, np.maximum(col1 - col0 + 1, 0)).astype(np.int64)
-    keep = count > 0
-    return t[keep], row[keep], col0[keep].astype(np.int64), count[keep]
-
-
-def _rasterize(
-    screen: np.ndarray, tri: np.ndarray, width: int, height: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Z-buffer of triangles, vectorised over the pixels of all triangles at once.
-
-    A pixel belongs to a triangle when its centre is inside or on the boundary; of several,
-    the nearest wins (the lowest triangle id on equal depth).
-
-    Args:
-        screen: ``(n, 3)``: pixel x, pixel y, depth (mm) of every vertex.
-        tri: ``(t, 3) int`` vertex ids, the sides opposite corners 0 and 1 outlined
-            (``_triangles``).
-        width, height: image size, px.
-
-    Returns:
-        ``depth`` ``(h*w,) float`` (``inf`` where empty), ``winner`` ``(h*w,) int`` triangle
-        id (-1 where empty) and ``edge_dist`` ``(h*w,) float``: px from the pixel centre to
-        the nearest outlined side of the visible triangle.
-    """
-    depth = np.full(width * height, np.inf)
-    winner = np.full(width * height, -1)
-    edge_dist = np.full(width * height, np.inf)
-    coef, ok = _edge_functions(screen, tri)
-    xy = np.where(ok[:, None, None], screen[tri][:, :, :2], 0.0)
-    run_tri, run_row, run_col, run_len = _row_spans(coef, xy, ok, width, height)
-    by_row = np.ascontiguousarray(coef.transpose(1, 2, 0))  # (4, 3, t): gathers stay compact
-    bounds = np.concatenate([[0], np.cumsum(run_len)])
-    start = 0
-    while start < len(run_len):
-        stop = int(np.searchsorted(bounds, bounds[start] + _CHUNK, side="right")) - 1
-        stop = max(stop, start + 1)
-        n = run_len[start:stop]
-        run = np.repeat(np.arange(start, stop), n)
-        t = run_tri[run]
-        px = run_col[run] + np.arange(int(n.sum())) - (bounds[run] - bounds[start])
-        py = run_row[run]
-        cx, cy = px + 0.5, py + 0.5
-        val = [by_row[i, 0][t] * cx + by_row[i, 1][t] * cy + by_row[i, 2][t] for i in range(3)]
-        inside = np.flatnonzero((val[0] >= -1e-9) & (val[1] >= -1e-9) & (val[2] >= -1e-9))
-        t, cx, cy = t[inside], cx[inside], cy[inside]
-        pix = py[inside] * width + px[inside]
-        zc = by_row[3, 0][t] * cx + by_row[3, 1][t] * cy + by_row[3, 2][t]
-        before = depth[pix]
-        np.minimum.at(depth, pix, zc)
-        best = (zc == depth[pix]) & (zc < before)  # nearest, and nearer than earlier chunks
-        winner[pix[best]] = len(tri)
-        np.minimum.at(winner, pix[best], t[best])  # of equal depths, the lowest id
-        best &= t == winner[pix]
-        edge_dist[pix[best]] = np.minimum(val[0][inside[best]], val[1][inside[best]])
-        start = stop
-    return depth, winner, edge_dist
+def fill_rgb(image: np.ndarray, color: np.ndarray | tuple[int, int, int]) -> None:
+    """Set every pixel of ``image`` ``(..., 3) uint8`` (C-contiguous) to ``color``, channel
+    by channel (several times faster than broadcasting a 3-byte row)."""
+    flat = image.reshape(-1)
+    for c in range(3):
+        flat[c::3] = color[c]
 
 
 def _disk_pixels(
-    samples: np.ndarray, radius: float, width: int, height: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Rows and columns of the pixels whose centres are within ``radius`` of the samples."""
+    samples: np.ndarray, frame: np.ndarray, radius: float, width: int, height: int
+) -> np.ndarray:
+    """Indices (in the frame-major images ``(s*h*w,)``) of the pixels whose centres are
+    within ``radius`` of the samples ``(m, 2+)`` of frames ``frame`` ``(m,)``."""
     r = int(np.ceil(radius))
     dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
     # only offsets that some sample in its pixel reaches (the pixel centre is dx + 0.5 - fx
@@ -179,50 +76,83 @@ def _disk_pixels(
     qx = np.floor(cx[near]).astype(np.int64)
     qy = np.floor(cy[near]).astype(np.int64)
     keep = (qx >= 0) & (qx < width) & (qy >= 0) & (qy < height)
-    return qy[keep], qx[keep]
+    f = np.broadcast_to(frame[:, None], near.shape)[near]
+    return (f[keep] * height + qy[keep]) * width + qx[keep]
 
 
-def _draw_curve(
+def _curve_samples(screen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points along each frame's polyline at most half a pixel apart, and their frames.
+
+    Of the polyline's finite points ``screen`` ``(s, k, 3)`` (pixel x, y, depth), those
+    less than half a pixel along the line from the one before are left out (the first point
+    in each half pixel of its length is kept, and the last point): a curve given more
+    finely than the pixels is drawn from as many samples as its length needs, not from
+    every point. Each segment between kept points gets ``ceil(length / 0.5) + 1`` evenly
+    spaced samples from its start, and the last point one more.
+
+    Returns:
+        ``samples`` ``(m, 3)`` and ``frame`` ``(m,) int``.
+    """
+    frames, k = screen.shape[:2]
+    pts, fid = screen.reshape(-1, 3), np.repeat(np.arange(frames), k)
+    if not np.isfinite(pts.sum()):  # one pass; a NaN or inf anywhere makes it NaN
+        finite = np.isfinite(pts).all(axis=1)
+        pts, fid = pts[finite], fid[finite]
+    if len(pts) == 0:
+        return pts, fid
+    same = fid[1:] == fid[:-1]  # consecutive points of one frame: a segment
+    dx, dy = pts[1:, 0] - pts[:-1, 0], pts[1:, 1] - pts[:-1, 1]
+    step = np.where(same, np.sqrt(dx * dx + dy * dy), 0.0)
+    along = np.concatenate([[0.0], np.cumsum(step)])
+    start = np.concatenate([[True], ~same])
+    last = np.concatenate([~same, [True]])
+    along -= np.maximum.accumulate(np.where(start, along, 0.0))  # from each frame's start
+    half = np.floor(along / 0.5)
+    keep = start | last
+    keep[1:] |= half[1:] != half[:-1]
+    pts, fid, last = pts[keep], fid[keep], last[keep]
+    a, b = pts[:-1][~last[:-1]], pts[1:][~last[:-1]]
+    n = np.ceil(np.linalg.norm(b[:, :2] - a[:, :2], axis=1) / 0.5).astype(np.int64) + 1
+    seg = np.repeat(np.arange(len(a)), n)
+    u = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
+    samples = a[seg] + u[:, None] * (b[seg] - a[seg])
+    frame = fid[:-1][~last[:-1]][seg]
+    return np.concatenate([samples, pts[last]]), np.concatenate([frame, fid[last]])
+
+
+def _draw_curves(
     image: np.ndarray,
     depth: np.ndarray,
     screen: np.ndarray,
+    size: tuple[int, int],
     radius: float,
     bias: float,
 ) -> None:
-    """Draw a polyline onto ``image`` ``(h, w, 3)``: solid where it is in front of the
+    """Draw each frame's polyline onto its image: solid where it is in front of the
     surface, thinner and faint where the surface hides it.
 
     Args:
-        image: the picture, changed in place.
-        depth: ``(h*w,)`` z-buffer of the surface.
-        screen: ``(k, 3)``: pixel x, pixel y, depth of the polyline points.
+        image: ``(s*h*w, 3) uint8``: the frames' pictures, frame-major, changed in place.
+        depth: ``(s*h*w,)``: their z-buffers.
+        screen: ``(s, k, 3)``: pixel x, pixel y, depth of each frame's polyline points.
+        size: ``(width, height)`` of a frame, px.
         radius: half the line width, px.
         bias: depth allowance, mm, so that a curve lying on the surface is not hidden by it.
     """
-    height, width = image.shape[:2]
-    screen = screen[np.isfinite(screen).all(axis=1)]
-    if len(screen) == 0:
-        return
-    if len(screen) == 1:
-        samples = screen
-    else:
-        a, b = screen[:-1], screen[1:]
-        n = np.ceil(np.linalg.norm(b[:, :2] - a[:, :2], axis=1) / 0.5).astype(np.int64) + 1
-        seg = np.repeat(np.arange(len(a)), n)
-        u = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
-        samples = a[seg] + u[:, None] * (b[seg] - a[seg])
-        samples = np.concatenate([samples, screen[-1:]])
+    width, height = size
+    samples, frame = _curve_samples(screen)
     sx = np.floor(samples[:, 0]).astype(np.int64)
     sy = np.floor(samples[:, 1]).astype(np.int64)
     on = (sx >= 0) & (sx < width) & (sy >= 0) & (sy < height)
     visible = ~on
-    visible[on] = samples[on, 2] <= depth[sy[on] * width + sx[on]] + bias
+    at = (frame[on] * height + sy[on]) * width + sx[on]
+    visible[on] = samples[on, 2] <= depth[at] + bias
     red = np.array(CURVE_COLOR, dtype=float)
-    qy, qx = _disk_pixels(samples[~visible], 0.7 * radius, width, height)
-    faint = (1 - _HIDDEN_CURVE) * image[qy, qx] + _HIDDEN_CURVE * red
-    image[qy, qx] = np.round(faint).astype(np.uint8)
-    qy, qx = _disk_pixels(samples[visible], radius, width, height)
-    image[qy, qx] = CURVE_COLOR
+    hidden = ~visible
+    q = _disk_pixels(samples[hidden], frame[hidden], 0.7 * radius, width, height)
+    image[q] = np.round((1 - _HIDDEN_CURVE) * image[q] + _HIDDEN_CURVE * red).astype(np.uint8)
+    solid = _disk_pixels(samples[visible], frame[visible], radius, width, height)
+    _rgb(image)[solid] = _rgb(np.array(CURVE_COLOR, dtype=np.uint8))
 
 
 def render_state(
@@ -237,7 +167,45 @@ def render_state(
     line_px: float = 0.5,
     curve_px: float = 2.5,
 ) -> np.ndarray:
-    """Draw one state of a quad mesh.
+    """Draw one state of a quad mesh (:func:`render_states` of one state).
+
+    Args:
+        vertices: ``(n, 3) float, mm``: vertex positions.
+        faces, size, view, face_colors, supersample, line_px, curve_px: as for
+            :func:`render_states`.
+        curve: ``(k, 3) float, mm``: a polyline to draw in red, or ``None``.
+
+    Returns:
+        ``(height, width, 3) uint8`` RGB image.
+    """
+    curves = None if curve is None else np.asarray(curve, dtype=float)[None]
+    return render_states(
+        np.asarray(vertices, dtype=float)[None],
+        faces,
+        size=size,
+        view=view,
+        face_colors=face_colors,
+        curves=curves,
+        supersample=supersample,
+        line_px=line_px,
+        curve_px=curve_px,
+    )[0]
+
+
+def render_states(
+    states: np.ndarray,
+    faces: np.ndarray,
+    *,
+    size: tuple[int, int],
+    view: View,
+    face_colors: np.ndarray,
+    curves: np.ndarray | None = None,
+    supersample: int = 2,
+    line_px: float = 0.5,
+    curve_px: float = 2.5,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Draw states of a quad mesh, one image each, all with one camera.
 
     Each quad is split into two triangles and z-buffered in the orthographic ``view``. A
     face is shaded flat with ``AMBIENT + (1 - AMBIENT) |n . LIGHT|``, so both sides are lit;
@@ -245,57 +213,102 @@ def render_state(
     ``back_tint(face_colors)``. Pixels within ``line_px`` of a quad side (inside the quad)
     are drawn darker, so every panel is outlined. The curve, if given, is drawn on top in
     ``CURVE_COLOR`` (solid where it is in front of the surface, thin and faint behind it).
+    The states are rasterised in groups of about ``_GROUP_PIXELS`` pixels (one pass of
+    numpy operations per group, not per state); each image is as if drawn alone.
 
     Args:
-        vertices: ``(n, 3) float, mm``: vertex positions.
+        states: ``(s, n, 3) float, mm``: vertex positions of each state.
         faces: ``(f, 4) int``: vertex ids of each quad.
-        size: ``(width, height)`` of the image, px.
+        size: ``(width, height)`` of each image, px.
         view: the camera; its scale is in pixels of this image.
         face_colors: ``(f, 3)`` RGB 0..255: front colour of each face.
-        curve: ``(k, 3) float, mm``: a polyline to draw in red, or ``None``.
+        curves: ``(s, k, 3) float, mm``: a polyline per state to draw in red, or ``None``.
         supersample: render at this many times the resolution and average down (1: none).
         line_px: outline width inside each panel, px of the output image.
         curve_px: width of the curve, px of the output image.
+        out: ``(s, height, width, 3) uint8`` (a view will do) to draw into; new if None.
 
     Returns:
-        ``(height, width, 3) uint8`` RGB image.
+        ``(s, height, width, 3) uint8`` RGB images (``out`` if given).
     """
     width, height = int(size[0]), int(size[1])
     ss = max(int(supersample), 1)
-    big = (width * ss, height * ss)
-    view_ss = View(view.rotation, view.center, view.scale * ss)
-    vertices = np.asarray(vertices, dtype=float)
-    faces = np.asarray(faces, dtype=int)
-    screen = view_ss.project(vertices, big)
-    tri, tri_face = _triangles(faces)
-    depth, winner, edge_dist = _rasterize(screen, tri, big[0], big[1])
+    states = np.asarray(states, dtype=float).reshape(-1, *np.shape(states)[-2:])
+    faces = np.asarray(faces, dtype=int).reshape(-1, 4)
+    if out is None:
+        out = np.empty((len(states), height, width, 3), dtype=np.uint8)
+    group = max(1, _GROUP_PIXELS // (width * height * ss * ss))
+    room = min(group, len(states)) * width * height * ss * ss
+    buffers = np.empty(room), np.empty(room, dtype=np.int32)  # one z-buffer for every group
+    for g in range(0, len(states), group):  # a few groups: memory, not a loop per state
+        part = slice(g, g + group)
+        out[part] = _render_group(
+            states[part],
+            faces,
+            (width, height),
+            view,
+            face_colors,
+            None if curves is None else np.asarray(curves, dtype=float)[part],
+            ss,
+            line_px,
+            curve_px,
+            buffers,
+        )
+    return out
 
-    normals = face_normals(vertices, faces) @ view.rotation.T if len(faces) else np.zeros((0, 3))
-    normals = np.nan_to_num(normals)
+
+def _face_lut(
+    states: np.ndarray, faces: np.ndarray, view: View, face_colors: np.ndarray
+) -> np.ndarray:
+    """Colour table of every state: ``(s, 1 + 2 f, 3) uint8``, 0 the background, then each
+    face plain and outlined (front or back colour, flat Lambert shade)."""
     front = np.asarray(face_colors, dtype=float).reshape(-1, 3)
-    facing = normals[:, 2] >= 0
-    base = np.where(facing[:, None], front, back_tint(front))
-    shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
-    face_rgb = base * shade[:, None]
+    lut = np.empty((len(states), 1 + 2 * len(faces), 3))
+    lut[:, 0] = BACKGROUND
+    if len(faces):
+        # (s, f, 3) @ (3, 3), a product per state: a (s f, 3) one is many times slower
+        normals = np.nan_to_num(face_normals(states, faces) @ view.rotation.T)
+        base = np.where((normals[..., 2] >= 0)[..., None], front, back_tint(front))
+        shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
+        face_rgb = base * shade[..., None]
+        lut[:, 1::2] = face_rgb
+        lut[:, 2::2] = face_rgb * _EDGE_SHADE
+    return np.clip(np.round(lut), 0, 255).astype(np.uint8)
 
-    # Colour table: 0 background, then each face plain and outlined.
-    lut = np.empty((1 + 2 * len(faces), 3))
-    lut[0] = BACKGROUND
-    lut[1::2] = face_rgb
-    lut[2::2] = face_rgb * _EDGE_SHADE
-    lut = np.clip(np.round(lut), 0, 255).astype(np.uint8)
-    image = np.empty((big[0] * big[1], 3), dtype=np.uint8)
-    image[:] = lut[0]
-    hit = np.flatnonzero(winner >= 0)  # only these are looked up: most pixels are empty
-    image[hit] = lut[1 + 2 * tri_face[winner[hit]] + (edge_dist[hit] <= line_px * ss)]
-    image = image.reshape(big[1], big[0], 3)
 
-    if curve is not None:
-        curve_screen = view_ss.project(np.asarray(curve, dtype=float).reshape(-1, 3), big)
-        bias = 3.0 / view.scale
-        _draw_curve(image, depth, curve_screen, curve_px * ss / 2, bias)
-
-    return _downsample(image, ss) if ss > 1 else image
+def _render_group(
+    states: np.ndarray,
+    faces: np.ndarray,
+    size: tuple[int, int],
+    view: View,
+    face_colors: np.ndarray,
+    curves: np.ndarray | None,
+    ss: int,
+    line_px: float,
+    curve_px: float,
+    buffers: tuple[np.ndarray, np.ndarray],
+) -> np.ndarray:
+    """:func:`render_states` of a group of states, ``(s, h, w, 3) uint8``; ``buffers`` as
+    for :func:`~fabgen.export.raster.rasterize`."""
+    big = (size[0] * ss, size[1] * ss)
+    view_ss = View(view.rotation, view.center, view.scale * ss)
+    screen = view_ss.project(states, big)
+    tri, tri_face = _triangles(faces)
+    depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], buffers)
+    lut = _face_lut(states, faces, view, face_colors)
+    image = np.empty((len(depth), 3), dtype=np.uint8)
+    fill_rgb(image, lut[0, 0])
+    # only the hit pixels are looked up: most are empty
+    frame, local = np.divmod(winner[hit], max(len(tri), 1))
+    slot = 1 + 2 * tri_face[local] + (edge_dist <= line_px * ss)
+    _rgb(image)[hit] = _rgb(lut.reshape(-1, 3))[frame * lut.shape[1] + slot]
+    if curves is not None:
+        curve_screen = view_ss.project(np.asarray(curves, dtype=float), big)
+        _draw_curves(image, depth, curve_screen, big, curve_px * ss / 2, 3.0 / view.scale)
+    image = image.reshape(len(states), big[1], big[0], 3)
+    if ss == 1:
+        return image
+    return _downsample(image.reshape(-1, big[0], 3), ss).reshape(len(states), *size[::-1], 3)
 
 
 def _downsample(image: np.ndarray, ss: int) -> np.ndarray:
