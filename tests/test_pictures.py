@@ -296,6 +296,9 @@ def test_carried_curve_moves_with_its_panel():
         expected.append(np.where(on_right, curve @ hinge.T, curve) @ whole.T + move)
     carried = carry_curve(design, faces, np.array(states), curve)
     np.testing.assert_allclose(carried, np.array(expected), atol=1e-12)
+    # through the crease pattern (here the design's plane): the same motions, closed form
+    through = carry_curve(design, faces, np.array(states), curve, design[:, :2])
+    np.testing.assert_allclose(through, np.array(expected), atol=1e-12)
     # a state that is the design gives the curve exactly
     np.testing.assert_array_equal(carry_curve(design, faces, design[None], curve)[0], curve)
 

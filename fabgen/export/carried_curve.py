@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from fabgen.fabrication.panels import face_transforms
 from fabgen.geometry.mesh import CreasePattern, Motion
 
 __all__ = ["carrier_faces", "carry_curve", "curve_in_states"]
@@ -58,7 +59,11 @@ def carrier_faces(design: np.ndarray, faces: np.ndarray, points: np.ndarray) -> 
 
 
 def carry_curve(
-    design: np.ndarray, faces: np.ndarray, states: np.ndarray, curve: np.ndarray
+    design: np.ndarray,
+    faces: np.ndarray,
+    states: np.ndarray,
+    curve: np.ndarray,
+    flat: np.ndarray | None = None,
 ) -> np.ndarray:
     """A curve carried along by the fold: ``(s, k, 3) float, mm``.
 
@@ -73,6 +78,10 @@ def carry_curve(
         faces: ``(f, 4) int``.
         states: ``(s, n, 3) float, mm``: vertex positions of each state.
         curve: ``(k, 3) float, mm``.
+        flat: ``(n, 2) float, mm``: the crease pattern, if known: the motions are then
+            :func:`~fabgen.fabrication.panels.face_transforms`' closed form through it
+            (design to pattern to state; the same rigid motions up to round-off, ten times
+            faster than an SVD per face and state).
     """
     curve = np.asarray(curve, dtype=float).reshape(-1, 3)
     design = np.asarray(design, dtype=float)
@@ -82,8 +91,28 @@ def carry_curve(
         return np.broadcast_to(curve, (len(states), *curve.shape)).copy()
     carrier = carrier_faces(design, faces, curve)
     used, which = np.unique(carrier, return_inverse=True)
-    src = design[faces[used]]  # (u, 4, 3)
-    dst = states[:, faces[used]]  # (s, u, 4, 3)
+    if flat is None:
+        rot, cs, shift = _kabsch(design[faces[used]], states[:, faces[used]])
+        rel = curve - cs[which]  # about each face's centroid, to its centroid in each state
+    else:
+        flat = np.asarray(flat, dtype=float)[:, :2]
+        r0, t0 = face_transforms(flat, faces[used], design[None])
+        rot, shift = face_transforms(flat, faces[used], states)
+        rel = np.einsum("kji,kj->ki", r0[0][which], curve - t0[0][which])  # in the pattern
+    out = np.empty((len(states), len(curve), 3))
+    step = max(1, (1 << 16) // len(curve))  # states at a time: no (s, k, 3, 3) gather
+    for a in range(0, len(states), step):
+        r = rot[a : a + step][:, which]
+        out[a : a + step] = np.einsum("skij,kj->ski", r, rel) + shift[a : a + step][:, which]
+    # a state that is the design itself gives the curve as given, not a round-off copy
+    out[(states == design).all(axis=(1, 2))] = curve
+    return out
+
+
+def _kabsch(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rotations ``(s, u, 3, 3)`` and centroids ``(u, 3)``, ``(s, u, 3)`` with ``dst - cd ~
+    R @ (src - cs)``: the least-squares rigid motion of each face's corners ``src (u, 4,
+    3)`` to ``dst (s, u, 4, 3)``."""
     cs = src.mean(axis=1)
     cd = dst.mean(axis=2)
     cov = np.einsum("uki,sukj->suij", src - cs[:, None], dst - cd[:, :, None])
@@ -92,11 +121,7 @@ def carry_curve(
     fix = np.ones(u_.shape[:-1])
     fix[..., -1] = np.sign(det)
     rot = np.swapaxes(vt, -1, -2) @ (fix[..., :, None] * np.swapaxes(u_, -1, -2))
-    rel = curve - cs[which]  # (k, 3)
-    out = np.einsum("skij,kj->ski", rot[:, which], rel) + cd[:, which]
-    # a state that is the design itself gives the curve as given, not a round-off copy
-    out[(states == design).all(axis=(1, 2))] = curve
-    return out
+    return rot, cs, cd
 
 
 def curve_in_states(cp: CreasePattern, motion: Motion, curve: np.ndarray) -> np.ndarray:
@@ -105,4 +130,4 @@ def curve_in_states(cp: CreasePattern, motion: Motion, curve: np.ndarray) -> np.
     ``curve`` is given in the frame of the designed state (``cp.vertices_3d``); each point
     moves rigidly with a face next to it (``carry_curve``).
     """
-    return carry_curve(cp.vertices_3d, cp.faces, motion.vertices, curve)
+    return carry_curve(cp.vertices_3d, cp.faces, motion.vertices, curve, cp.vertices_2d)

@@ -129,7 +129,8 @@ def viewer_arrays(
     carried = None
     if curve is not None and len(curve) >= 2:
         design = states[kept.index(0)]
-        carried = carry_curve(design, faces, states, np.asarray(curve, dtype=float).reshape(-1, 3))
+        points = np.asarray(curve, dtype=float).reshape(-1, 3)
+        carried = carry_curve(design, faces, states, points, doc["vertices_coords"])
     rotation, centers, half = _initial_view(states, faces, kept.index(0), carried)
     return {
         "name": str(doc.get("file_title", report.get("name", ""))),
