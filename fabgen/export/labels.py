@@ -37,6 +37,7 @@ __all__ = [
     "MARK_HEIGHTS",
     "MIN_TEXT_HEIGHT",
     "Labels",
+    "ids_fit",
     "place_labels",
 ]
 
@@ -352,6 +353,60 @@ def _primary(
     return chosen >= 0
 
 
+@dataclass(frozen=True)
+class _Frame:
+    """What every label of a panel is placed by: its inset, middles, id angles and texts.
+
+    Attributes:
+        inner: the panels moved in by :data:`EDGE_MARGIN`.
+        has_room: ``(f,) bool``: the inset is not empty.
+        middle: ``(f, 2) mm``: the panels' centroids.
+        centre: ``(f, 2) mm``: the insets' centroids (``middle`` where empty).
+        angles: two ``(f,) rad``: along the longest side and across it.
+        texts: the ids as text.
+        fits: ``(f,) bool``: the id fits on its own at :data:`MIN_TEXT_HEIGHT`.
+    """
+
+    inner: _Inset
+    has_room: np.ndarray
+    middle: np.ndarray
+    centre: np.ndarray
+    angles: tuple[np.ndarray, np.ndarray]
+    texts: list[str]
+    fits: np.ndarray
+
+    @classmethod
+    def of(cls, quads: np.ndarray, ids: np.ndarray) -> _Frame:
+        f = len(quads)
+        polys = shapely.polygons(quads)
+        inner = _Inset.of(quads, polys, EDGE_MARGIN)
+        has_room = ~shapely.is_empty(inner.polygons)
+        middle = shapely.get_coordinates(shapely.centroid(polys))
+        centre = middle.copy()
+        centre[has_room] = shapely.get_coordinates(shapely.centroid(inner.polygons[has_room]))
+        side = np.roll(quads, -1, axis=1) - quads
+        longest = side[np.arange(f), np.argmax(np.linalg.norm(side, axis=2), axis=1)]
+        base = _readable(np.arctan2(longest[:, 1], longest[:, 0]))
+        angles = (base, _readable(base + np.pi / 2))
+        texts = [str(int(i)) for i in ids]
+        alone, _ = _text_tries(texts, centre, angles, (MIN_TEXT_HEIGHT,))
+        fits = _first_fit(inner, [], alone, has_room) >= 0
+        return cls(inner, has_room, middle, centre, angles, texts, fits)
+
+
+def ids_fit(quads: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """``(f,) bool``: the panels whose id fits on its own, i.e. the ``on_panel`` of
+    :func:`place_labels` (which does not depend on the marks), without placing anything.
+
+    Args:
+        quads: ``(f, k, 2) mm`` counter-clockwise panel corners.
+        ids: ``(f,) int``.
+    """
+    if len(quads) == 0:
+        return np.zeros(0, dtype=bool)
+    return _Frame.of(quads, ids).fits
+
+
 def place_labels(
     quads: np.ndarray, letters: np.ndarray, ids: np.ndarray, twins: np.ndarray | None = None
 ) -> Labels:
@@ -383,19 +438,15 @@ def place_labels(
     board = _Board.empty(f)
     if f == 0:
         return Labels([], [], [], [], np.zeros(0, dtype=bool), np.zeros((0, 2)))
-    polys = shapely.polygons(quads)
-    inner = _Inset.of(quads, polys, EDGE_MARGIN)
-    has_room = ~shapely.is_empty(inner.polygons)
-    middle = shapely.get_coordinates(shapely.centroid(polys))
-    centre = middle.copy()
-    centre[has_room] = shapely.get_coordinates(shapely.centroid(inner.polygons[has_room]))
-    side = np.roll(quads, -1, axis=1) - quads
-    longest = side[np.arange(f), np.argmax(np.linalg.norm(side, axis=2), axis=1)]
-    base = _readable(np.arctan2(longest[:, 1], longest[:, 0]))
-    angles = (base, _readable(base + np.pi / 2))
-    texts = [str(int(i)) for i in ids]
-    alone, _ = _text_tries(texts, centre, angles, (MIN_TEXT_HEIGHT,))
-    fits = _first_fit(inner, [], alone, has_room) >= 0
+    frame = _Frame.of(quads, ids)
+    inner, has_room, centre, angles, texts = (
+        frame.inner,
+        frame.has_room,
+        frame.centre,
+        frame.angles,
+        frame.texts,
+    )
+    fits = frame.fits
     done = np.zeros(letters.shape, dtype=bool)
     # ids that fit: marks first, then the id as large as fits between them
     _marks(board, quads, letters, inner, fits, done)
@@ -420,5 +471,5 @@ def place_labels(
         other[p[free], k[free]] = letters[i[free], j[free]]
         board.rounds = board.every_box()
         _marks(board, quads, other, inner, (other != "").any(axis=1), np.zeros_like(done))
-    point = np.where((fits | ring)[:, None], centre, middle)
+    point = np.where((fits | ring)[:, None], centre, frame.middle)
     return Labels(board.strokes, board.texts, board.boxes, board.sides, fits, point)

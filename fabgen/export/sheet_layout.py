@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from fabgen.export.labels import place_labels
+from fabgen.export.labels import ids_fit
 from fabgen.export.parts_list import (
     PartsEntry,
     free_spot,
@@ -20,17 +20,7 @@ from fabgen.export.parts_list import (
     parts_list_lines,
     parts_list_size,
 )
-from fabgen.export.sheet_panels import (
-    FromBack,
-    crease_twins,
-    cuts_panels,
-    fold_letters,
-    parts_entries,
-    placed_letters,
-    placed_quads,
-    seen_from_back,
-    side_assignment,
-)
+from fabgen.export.sheet_panels import FromBack, cuts_panels, listed_entries, placed_quads
 from fabgen.fabrication.layout import (
     LayoutError,
     Placement,
@@ -87,26 +77,19 @@ def _listed(
         ValueError: ``cut_panels`` without ``panels``.
     """
     topo = topology(cp.faces, cp.n_vertices)
-    side_assign = side_assignment(cp, topo)
     lines: dict[int, list[PartsEntry]] = {}
     if cut_panels and panels is None:
         raise ValueError("cutting panels needs the panel solids (panels=...)")
+    # which ids fit does not hang on the marks: only that is worked out here
+    back = FromBack(_IDENTITY, 0.0) if hinge == "membrane" else _IDENTITY
     for k, faces in enumerate(layout.pieces):
         if cut_panels:  # as drawn: membrane boards are seen from the back
-            back = FromBack(_IDENTITY, 0.0) if hinge == "membrane" else _IDENTITY
-            sides = seen_from_back(side_assign) if hinge == "membrane" else side_assign
             quads = placed_quads(back, panels.vertices[faces, 4:, :2])
-            letters = placed_letters(back, fold_letters(cp, faces, topo, sides, False))
         else:
             quads = cp.vertices_2d[cp.faces[faces]]
-            letters = fold_letters(cp, faces, topo, side_assign, True)
-        found = place_labels(
-            quads, letters, faces, None if cut_panels else crease_twins(topo, faces)
-        )
-        lines[k] = [
-            PartsEntry(e.id, np.array([big, big]), e.neighbours)
-            for e in parts_entries(faces, found, topo)
-        ]
+        fits = ids_fit(quads, faces)
+        at = np.full((len(faces), 2), big)
+        lines[k] = listed_entries(faces, fits, at, topo)
     return lines
 
 

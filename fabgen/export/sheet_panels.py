@@ -29,6 +29,7 @@ __all__ = [
     "cuts_panels",
     "edge_index",
     "fold_letters",
+    "listed_entries",
     "parts_entries",
     "placed_letters",
     "placed_quads",
@@ -59,6 +60,10 @@ class FromBack:
     def apply_polygon(self, poly: Polygon) -> Polygon:
         """A shapely polygon (mm) moved onto the mirrored sheet, counter-clockwise."""
         return orient(shapely.transform(poly, self.apply), 1.0)
+
+    def apply_polygons(self, polys: np.ndarray) -> np.ndarray:
+        """:meth:`apply_polygon` of every polygon of ``polys`` ``(k,) object``, in one go."""
+        return shapely.orient_polygons(shapely.transform(polys, self.apply))
 
 
 def cuts_panels(hinge: str, cut_panels: bool | None) -> bool:
@@ -139,10 +144,18 @@ def crease_twins(topo: Topology, faces: np.ndarray) -> np.ndarray:
 
 def parts_entries(faces: np.ndarray, found: Labels, topo: Topology) -> list[PartsEntry]:
     """The parts list's entries of one piece: its panels without their id."""
+    return listed_entries(faces, found.on_panel, found.point, topo)
+
+
+def listed_entries(
+    faces: np.ndarray, on_panel: np.ndarray, point: np.ndarray, topo: Topology
+) -> list[PartsEntry]:
+    """:func:`parts_entries` from the panels' ``on_panel`` ``(k,) bool`` and their
+    points ``(k, 2) mm`` (of :class:`~fabgen.export.labels.Labels`)."""
     engraved = np.zeros(int(topo.face_edges.shape[0]), dtype=bool)
-    engraved[faces[found.on_panel]] = True
+    engraved[faces[on_panel]] = True
     out = []
-    for i in found.listed:
+    for i in np.flatnonzero(~on_panel):
         f = int(faces[i])
         e = topo.face_edges[f]
         e = e[topo.interior_edge[e]]
@@ -150,5 +163,5 @@ def parts_entries(faces: np.ndarray, found: Labels, topo: Topology) -> list[Part
         across = np.unique(across)
         shown = across[engraved[across]]
         near = shown if len(shown) else across
-        out.append(PartsEntry(f, found.point[i], tuple(int(g) for g in near)))
+        out.append(PartsEntry(f, point[i], tuple(int(g) for g in near)))
     return out
