@@ -60,7 +60,13 @@ from fabgen.export.sheet_panels import (
     seen_from_back,
     side_assignment,
 )
-from fabgen.fabrication.layout import LayoutError, Placement, SheetLayout, kerf_offset
+from fabgen.fabrication.layout import (
+    LayoutError,
+    Placement,
+    SheetLayout,
+    kerf_offset,
+    kerf_offsets,
+)
 from fabgen.fabrication.panels import PanelSolids, degenerate_panels
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.locate import face_span
@@ -375,10 +381,8 @@ def cut_contours(
     out = []
     for faces, place in zip(layout.pieces, layout.placements, strict=True):
         placed = FromBack(place, layout.sheet_size[0]) if hinge == "membrane" else place
-        contours = [
-            placed.apply_polygon(kerf_offset(Polygon(panels.vertices[f, 4:, :2]), layout.kerf))
-            for f in faces
-        ]
+        backs = kerf_offsets(panels.vertices[faces, 4:, :2], layout.kerf)
+        contours = list(placed.apply_polygons(backs))
         _refuse_touching(cp, contours, faces, layout.kerf)
         out.append(contours)
     return out

@@ -23,6 +23,7 @@ from fabgen.fabrication.layout.placement import (
     Placement,
     SheetLayout,
     kerf_offset,
+    kerf_offsets,
 )
 from fabgen.fabrication.layout.sheets import layout_sheets
 from fabgen.fabrication.layout.spread import spread_apart
@@ -38,6 +39,7 @@ __all__ = [
     "SelfOverlap",
     "find_pieces",
     "kerf_offset",
+    "kerf_offsets",
     "layout_sheets",
     "piece_columns",
     "piece_outline",

@@ -26,6 +26,7 @@ __all__ = [
     "Placement",
     "SheetLayout",
     "kerf_offset",
+    "kerf_offsets",
 ]
 
 #: mm between the sheet edge and any kerf-compensated contour.
@@ -85,6 +86,10 @@ class Placement:
     def apply_polygon(self, poly: Polygon) -> Polygon:
         """A shapely polygon moved onto the sheet."""
         return shapely.transform(poly, self.apply)
+
+    def apply_polygons(self, polys: np.ndarray) -> np.ndarray:
+        """:meth:`apply_polygon` of every polygon of ``polys`` ``(k,) object``, in one go."""
+        return shapely.transform(polys, self.apply)
 
 
 @dataclass(frozen=True)
@@ -153,3 +158,21 @@ def kerf_offset(poly: Polygon, kerf: float) -> Polygon:
     if not isinstance(out, Polygon):  # pragma: no cover - a valid polygon grows into one
         raise ValueError("the kerf offset of a contour split into several parts")
     return orient(out, 1.0)
+
+
+def kerf_offsets(rings: np.ndarray, kerf: float) -> np.ndarray:
+    """:func:`kerf_offset` of many simple polygons at once (the same polygons).
+
+    Args:
+        rings: ``(k, m, 2) mm``, each polygon's corners (its ring, not closed).
+        kerf: mm.
+
+    Returns:
+        ``(k,) object``: shapely polygons, counter-clockwise.
+    """
+    polys = shapely.polygons(np.asarray(rings, dtype=float))
+    if kerf > 0:
+        polys = shapely.buffer(polys, kerf / 2, join_style="mitre", mitre_limit=MITRE_LIMIT)
+        if np.any(shapely.get_type_id(polys) != shapely.GeometryType.POLYGON):
+            raise ValueError("the kerf offset of a contour split into several parts")
+    return shapely.orient_polygons(polys)
