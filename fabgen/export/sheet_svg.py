@@ -15,6 +15,7 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
+from fabgen.export.float_text import fixed_texts
 from fabgen.export.laser_style import LAYER_WIDTHS
 from fabgen.export.sheet_drawing import SheetDrawing, Stroke
 
@@ -28,40 +29,28 @@ def _fmt(value: float) -> str:
     return "0" if s in ("-0", "") else s
 
 
-def _formatted(values: np.ndarray) -> list[str]:
-    """:func:`_fmt` of every value, each distinct value formatted once.
-
-    Args:
-        values: ``(k,) float``.
-    """
-    distinct, inverse = np.unique(values, return_inverse=True)
-    text = [_fmt(x) for x in distinct.tolist()]
-    return [text[i] for i in inverse.tolist()]
+def _element_template(k: int, closed: bool) -> str:
+    """The element of a stroke of ``k`` points, ``%s`` for each coordinate (x, y, x, ...)."""
+    if closed:
+        return '<polygon points="' + " ".join(["%s,%s"] * k) + '"/>'
+    if k == 2:
+        return '<line x1="%s" y1="%s" x2="%s" y2="%s"/>'
+    return '<polyline points="' + " ".join(["%s,%s"] * k) + '"/>'
 
 
 def _layer_elements(strokes: list[Stroke], flip: np.ndarray, shift: np.ndarray) -> list[str]:
     """The ``<polygon>``, ``<line>`` and ``<polyline>`` elements of one layer's strokes.
 
     All points of the layer are flipped and formatted in one go (same numbers, same text as
-    stroke by stroke), then cut back into strokes.
+    stroke by stroke) and put into the elements' templates by one ``%``.
     """
-    counts = [len(s.points) for s in strokes]
+    if not strokes:
+        return []
+    keys = [(len(s.points), s.closed) for s in strokes]
+    templates = {key: _element_template(*key) for key in set(keys)}
     p = np.concatenate([s.points for s in strokes]).reshape(-1, 2) * flip + shift
-    xs, ys = _formatted(p[:, 0]), _formatted(p[:, 1])
-    pairs = [f"{x},{y}" for x, y in zip(xs, ys, strict=True)]
-    out = []
-    start = 0
-    for s, n in zip(strokes, counts, strict=True):
-        end = start + n
-        if s.closed:
-            out.append(f'<polygon points="{" ".join(pairs[start:end])}"/>')
-        elif n == 2:
-            x1, x2, y1, y2 = xs[start], xs[start + 1], ys[start], ys[start + 1]
-            out.append(f'<line x1="{x1}" y1="{y1}" x2="{x2}" y2="{y2}"/>')
-        else:
-            out.append(f'<polyline points="{" ".join(pairs[start:end])}"/>')
-        start = end
-    return out
+    text = "\n".join([templates[key] for key in keys]) % tuple(fixed_texts(p, _DECIMALS))
+    return [text]
 
 
 def sheet_svg(drawing: SheetDrawing) -> str:
