@@ -177,6 +177,21 @@ def _contour_strokes(poly: Polygon, layer: str) -> list[Stroke]:
     return [Stroke(layer, np.asarray(r.coords)[:-1], closed=True) for r in rings]
 
 
+def _contours_strokes(polys: list[Polygon], layer: str) -> list[Stroke]:
+    """:func:`_contour_strokes` of every polygon, in order; their coordinates read at once
+    where none has a hole."""
+    arr = np.array(polys, dtype=object)
+    if len(arr) == 0 or shapely.get_num_interior_rings(arr).any():
+        return [s for poly in polys for s in _contour_strokes(poly, layer)]
+    counts = shapely.get_num_coordinates(arr)
+    coords = shapely.get_coordinates(arr)
+    if np.all(counts == counts[0]):  # e.g. all quads: no split needed
+        rings = list(coords.reshape(len(arr), int(counts[0]), 2)[:, :-1])
+    else:
+        rings = [r[:-1] for r in np.split(coords, np.cumsum(counts)[:-1])]
+    return [Stroke(layer, r, closed=True) for r in rings]
+
+
 def sheet_drawings(
     cp: CreasePattern,
     layout: SheetLayout,
@@ -219,11 +234,13 @@ def sheet_drawings(
     if (cut_panels or hinge == "membrane") and panels is None:
         raise ValueError("cutting panels or marking them on a membrane needs panels=...")
     kerf = layout.kerf
-    topo = topology(cp.faces, cp.n_vertices)
-    side_assign = side_assignment(cp, topo)
+    # the incidences only serve the labels (and a scored sheet's)
+    topo = topology(cp.faces, cp.n_vertices) if labels else None
+    side_assign = side_assignment(cp, topo) if topo is not None else None
+    back_sides = seen_from_back(side_assign) if side_assign is not None else None
     if cut_panels and contours is None:
         contours = cut_contours(cp, layout, hinge, panels, cut_panels)
-    xy_all, _ = layout.vertex_positions(cp)
+    xy_all = None if cut_panels else layout.vertex_positions(cp)[0]
     sheets: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]
     membranes: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]
     listed: list[list[PartsEntry]] = [[] for _ in range(layout.n_sheets)]  # parts lists
@@ -238,7 +255,7 @@ def sheet_drawings(
             assert panels is not None
             assert contours is not None
             placed = back if hinge == "membrane" else place
-            sides = seen_from_back(side_assign) if hinge == "membrane" else side_assign
+            sides = back_sides if hinge == "membrane" else side_assign
             out += _panel_strokes(
                 cp, faces, placed, panels, contours[k], sides, labels, topo, listed[place.sheet]
             )
@@ -323,19 +340,21 @@ def _panel_strokes(
     place: Placement | FromBack,
     panels: PanelSolids,
     contours: list[Polygon],
-    side_assign: np.ndarray,
+    side_assign: np.ndarray | None,
     labels: bool,
-    topo: Topology,
+    topo: Topology | None,
     listed: list[PartsEntry],
 ) -> list[Stroke]:
     """Every panel of a piece cut on its own (its ``contours``, from :func:`cut_contours`),
     with its id and a fold mark on each crease.
 
-    The panels too small for their id are added to ``listed``.
+    The panels too small for their id are added to ``listed``; ``side_assign`` and
+    ``topo`` are needed with ``labels`` only.
     """
-    cuts = [s for contour in contours for s in _contour_strokes(contour, "CUT")]
+    cuts = _contours_strokes(contours, "CUT")
     if not labels:
         return cuts
+    assert side_assign is not None and topo is not None
     quads = placed_quads(place, panels.vertices[faces, 4:, :2])
     letters = placed_letters(place, fold_letters(cp, faces, topo, side_assign, False))
     found = place_labels(quads.reshape(len(faces), 4, 2), letters, faces)
@@ -381,7 +400,8 @@ def cut_contours(
     out = []
     for faces, place in zip(layout.pieces, layout.placements, strict=True):
         placed = FromBack(place, layout.sheet_size[0]) if hinge == "membrane" else place
-        backs = kerf_offsets(panels.vertices[faces, 4:, :2], layout.kerf)
+        # FromBack orients after its mirror: the same rings as oriented before and after
+        backs = kerf_offsets(panels.vertices[faces, 4:, :2], layout.kerf, hinge != "membrane")
         contours = list(placed.apply_polygons(backs))
         _refuse_touching(cp, contours, faces, layout.kerf)
         out.append(contours)
@@ -393,8 +413,14 @@ def _refuse_touching(
 ) -> None:
     """Refuse panel contours of one piece that run into each other (hinge gap <= kerf)."""
     arr = np.array(contours, dtype=object)
-    i, j = shapely.STRtree(arr).query(arr, predicate="intersects")
-    hit = i < j
+    i, j = shapely.STRtree(arr).query(arr)  # boxes that meet; each pair once, then exactly
+    keep = i < j
+    i, j = i[keep], j[keep]
+    shapely.prepare(arr)
+    try:
+        hit = shapely.intersects(arr[i], arr[j])
+    finally:
+        shapely.destroy_prepared(arr)
     if np.any(hit):
         a, b = int(faces[i[hit][0]]), int(faces[j[hit][0]])
         raise GeometryError(

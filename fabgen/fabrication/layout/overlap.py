@@ -46,12 +46,15 @@ class SelfOverlap:
 
 def _overlap_pairs(polys: np.ndarray, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pairs ``(k, 2)`` of polygons (local ids) whose interiors overlap, and their areas."""
-    tree = shapely.STRtree(polys)
-    i, j = tree.query(polys, predicate="intersects")
+    # boxes first: most pairs whose boxes meet are neighbours, which never count, so the
+    # exact test runs on the few others only (the same pairs, in the same order)
+    i, j = shapely.STRtree(polys).query(polys)
     keep = i < j
     i, j = i[keep], j[keep]
     shared = (quads[i][:, :, None] == quads[j][:, None, :]).any(axis=(1, 2))
     i, j = i[~shared], j[~shared]
+    hit = shapely.intersects(polys[i], polys[j])
+    i, j = i[hit], j[hit]
     area = shapely.area(shapely.intersection(polys[i], polys[j]))
     big = area > OVERLAP_AREA_TOL
     return np.column_stack([i[big], j[big]]).astype(int), area[big]

@@ -36,8 +36,10 @@ def find_pieces(cp: CreasePattern) -> list[np.ndarray]:
     a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()
     graph = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), (cp.n_vertices,) * 2)
     _, comp = connected_components(graph, directed=False)
-    key = np.stack([np.asarray(cp.face_sheet, dtype=np.int64), comp[faces[:, 0]]], axis=1)
-    _, group = np.unique(key, axis=0, return_inverse=True)
+    # one integer per (sheet, component), in the same order as the pairs (a 1-D unique)
+    sheet = np.asarray(cp.face_sheet, dtype=np.int64)
+    key = sheet * (int(comp.max()) + 1) + comp[faces[:, 0]]
+    _, group = np.unique(key, return_inverse=True)
     group = group.ravel()
     order = np.argsort(group, kind="stable")  # faces of a group in increasing order
     starts = np.flatnonzero(np.r_[True, np.diff(group[order]) != 0])
@@ -54,8 +56,7 @@ def piece_outline(cp: CreasePattern, faces: np.ndarray) -> Polygon:
     (a border that touches itself), the union of the faces is used.
     """
     sub = cp.faces[faces]
-    topo = topology(sub, cp.n_vertices)
-    border = ~topo.interior_edge[topo.face_edges]
+    border = _border_sides(sub, cp.n_vertices)
     nxt: dict[int, int] = {}
     simple = True
     for a, b in zip(sub[border], np.roll(sub, -1, axis=1)[border], strict=True):
@@ -97,6 +98,25 @@ def piece_outline(cp: CreasePattern, faces: np.ndarray) -> Polygon:
             span=face_span(cp, faces),
         )
     return orient(union, 1.0)
+
+
+def _border_sides(sub: np.ndarray, n_vertices: int) -> np.ndarray:
+    """``(k, m) bool``: the sides of the faces ``sub`` ``(k, m)`` with no face across them.
+
+    As ``~topology(sub).interior_edge[face_edges]``: on a consistently oriented mesh a side
+    ``a -> b`` has a face across it where some face runs ``b -> a``; an inconsistent mesh
+    (a side run twice the same way) is left to ``topology``, which refuses it.
+    """
+    a = sub.astype(np.int64)
+    b = np.roll(a, -1, axis=1)
+    side = a * n_vertices + b
+    keys = np.sort(side.ravel())
+    if len(keys) > 1 and np.any(keys[1:] == keys[:-1]):
+        topo = topology(sub, n_vertices)  # raises
+        return ~topo.interior_edge[topo.face_edges]  # pragma: no cover
+    back = b * n_vertices + a
+    at = np.minimum(np.searchsorted(keys, back), len(keys) - 1)
+    return keys[at] != back
 
 
 def _signed_area(ring: np.ndarray) -> float:

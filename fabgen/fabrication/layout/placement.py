@@ -160,19 +160,21 @@ def kerf_offset(poly: Polygon, kerf: float) -> Polygon:
     return orient(out, 1.0)
 
 
-def kerf_offsets(rings: np.ndarray, kerf: float) -> np.ndarray:
+def kerf_offsets(rings: np.ndarray, kerf: float, oriented: bool = True) -> np.ndarray:
     """:func:`kerf_offset` of many simple polygons at once (the same polygons).
 
     Args:
         rings: ``(k, m, 2) mm``, each polygon's corners (its ring, not closed).
         kerf: mm.
+        oriented: turn them counter-clockwise (else as GEOS gives them, for a caller
+            that orients them after a mirror: orienting twice reverses twice).
 
     Returns:
-        ``(k,) object``: shapely polygons, counter-clockwise.
+        ``(k,) object``: shapely polygons.
     """
     polys = shapely.polygons(np.asarray(rings, dtype=float))
     if kerf > 0:
         polys = shapely.buffer(polys, kerf / 2, join_style="mitre", mitre_limit=MITRE_LIMIT)
         if np.any(shapely.get_type_id(polys) != shapely.GeometryType.POLYGON):
             raise ValueError("the kerf offset of a contour split into several parts")
-    return shapely.orient_polygons(polys)
+    return shapely.orient_polygons(polys) if oriented else polys
