@@ -29,6 +29,7 @@ from fabgen.export.sheet_drawing import SheetDrawing, Stroke, sheet_drawings
 from fabgen.export.sheet_svg import sheet_svg
 from fabgen.fabrication.layout import SheetLayout
 from fabgen.fabrication.panels import PanelSolids
+from fabgen.gc_pause import gc_paused
 from fabgen.geometry.mesh import CreasePattern
 
 __all__ = [
@@ -224,14 +225,17 @@ def write_laser_files(
         The files written, in order.
     """
     directory = Path(directory)
-    sheets, membranes = sheet_drawings(
-        cp, layout, name, hinge, labels, panels, cut_panels, mountain, contours
-    )
-    written = []
-    for d in [replace(d, style=style) for d in [*sheets, *membranes]]:
-        written.append(write_dxf(directory / f"{d.stem}.dxf", d))
-        if svg:
-            path = directory / f"{d.stem}.svg"
-            path.write_text(sheet_svg(d), encoding="utf-8")
-            written.append(path)
+    # some 10^5 strokes, arrays and strings, none in a cycle: a collection meanwhile would
+    # scan the whole heap (build123d and OCP's objects too), a fifth of a second each
+    with gc_paused():
+        sheets, membranes = sheet_drawings(
+            cp, layout, name, hinge, labels, panels, cut_panels, mountain, contours
+        )
+        written = []
+        for d in [replace(d, style=style) for d in [*sheets, *membranes]]:
+            written.append(write_dxf(directory / f"{d.stem}.dxf", d))
+            if svg:
+                path = directory / f"{d.stem}.svg"
+                path.write_text(sheet_svg(d), encoding="utf-8")
+                written.append(path)
     return written

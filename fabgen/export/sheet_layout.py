@@ -29,6 +29,7 @@ from fabgen.fabrication.layout import (
     layout_sheets,
 )
 from fabgen.fabrication.panels import PanelSolids
+from fabgen.gc_pause import gc_paused
 from fabgen.geometry.mesh import CreasePattern, topology
 
 __all__ = ["laser_layout", "list_spot"]
@@ -122,6 +123,20 @@ def laser_layout(
         LayoutError: as ``layout_sheets``, or no room for a list even so.
         ValueError: ``cut_panels`` without ``panels``.
     """
+    with gc_paused():  # many small objects, no cycles: no scan of the whole heap
+        return _laser_layout(cp, sheet, kerf, hinge, labels, panels, cut_panels)
+
+
+def _laser_layout(
+    cp: CreasePattern,
+    sheet: tuple[float, float] | list[float],
+    kerf: float,
+    hinge: str,
+    labels: bool,
+    panels: PanelSolids | None,
+    cut_panels: bool | None,
+) -> SheetLayout:
+    """:func:`laser_layout`, its arguments all given."""
     layout = layout_sheets(cp, sheet, kerf=kerf)
     if not labels:
         return layout

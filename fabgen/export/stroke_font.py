@@ -95,6 +95,20 @@ GLYPHS: dict[str, tuple[float, list[list[tuple[float, float]]]]] = {
 }
 
 
+@lru_cache(maxsize=1 << 14)
+def _glyph_lines(c: str, x: float, middle: float, height: float) -> tuple[np.ndarray, ...]:
+    """The polylines of glyph ``c`` at ``x`` em in a text whose box's middle is at
+    ``middle`` em, in mm about the box's middle (cached: ids of as many digits share
+    them)."""
+    origin = np.array([middle, 0.5])
+    out = []
+    for line in GLYPHS[c][1]:
+        p = (np.asarray(line, dtype=float) + [x, 0.0] - origin) * height
+        p.flags.writeable = False
+        out.append(p)
+    return tuple(out)
+
+
 @lru_cache(maxsize=4096)
 def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
     """Strokes and box of :func:`text_strokes` before the turn and the shift (cached).
@@ -106,15 +120,13 @@ def _local_text(text: str, height: float) -> tuple[tuple[np.ndarray, ...], np.nd
     chars = [c for c in text if c in GLYPHS]
     width = text_width(text)
     origin = np.array([width / 2, 0.5])
-    out, x = [], 0.0
+    out: list[np.ndarray] = []
+    x = 0.0
     for c in chars:
-        advance, strokes = GLYPHS[c]
-        for line in strokes:
-            out.append((np.asarray(line, dtype=float) + [x, 0.0] - origin) * height)
-        x += advance + _TRACKING
+        out += _glyph_lines(c, x, width / 2, height)
+        x += GLYPHS[c][0] + _TRACKING
     box = (np.array([[0, 0], [width, 0], [width, 1], [0, 1]], dtype=float) - origin) * height
-    for a in (*out, box):
-        a.flags.writeable = False
+    box.flags.writeable = False
     return tuple(out), box
 
 
@@ -159,4 +171,6 @@ def text_strokes(
 def text_box_corners(text: str, centre: np.ndarray, angle: float, height: float) -> np.ndarray:
     """The corners ``(4, 2) mm`` of the box of :func:`text_strokes` (arguments as there)."""
     _, box = _local_text(text, height)
+    if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
+        return box + centre
     return box @ _rotation(angle).T + centre
