@@ -84,6 +84,7 @@ __all__ = [
 
 #: Drawing order: engrave and score before anything is cut loose, inner contours first.
 _ORDER = ("ENGRAVE", "SCORE_VALLEY", "SCORE_MOUNTAIN", "PERFORATE", "MEMBRANE", "CUT")
+_RANK = {layer: k for k, layer in enumerate(_ORDER)}
 
 #: mm, length of a perforation dash (cut through) ...
 PERF_DASH = 2.0
@@ -269,7 +270,7 @@ def sheet_drawings(
         sheets[s] += _parts_list(entries, layout, s, from_back)
 
     def drawing(kind: str, i: int, strokes: list[Stroke]) -> SheetDrawing:
-        ordered = sorted(strokes, key=lambda s: _ORDER.index(s.layer))  # stable
+        ordered = sorted(strokes, key=lambda s: _RANK[s.layer])  # stable
         return SheetDrawing(f"{name}_{kind}_{i + 1:02d}", layout.sheet_size, ordered)
 
     main = [drawing("sheet", i, s) for i, s in enumerate(sheets)]

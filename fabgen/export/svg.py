@@ -9,6 +9,7 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
+from fabgen.export.float_text import fixed_texts
 from fabgen.geometry.mesh import CreasePattern
 
 __all__ = ["SCALE_BAR_LENGTHS", "STYLES", "crease_pattern_svg"]
@@ -98,10 +99,14 @@ def crease_pattern_svg(cp: CreasePattern, title: str) -> str:
     ]
     # No background rectangle: laser-cutter software would treat it as one more path to cut.
     out.append('<g id="crease-pattern" fill="none" stroke-linecap="butt">')
+    # every vertex's coordinates formatted once, then each group's lines by one format
+    text = np.array(fixed_texts(page, _DECIMALS), dtype=object).reshape(-1, 2)
     for key, style in STYLES.items():
         ids = np.flatnonzero(assignment == key)
         out.append(f"<g {_style_attrs(style)}>")
-        out.extend(_line(page[edges[i, 0]], page[edges[i, 1]]) for i in ids)
+        if len(ids):
+            ends = text[edges[ids]].reshape(-1).tolist()  # x1 y1 x2 y2 of each line
+            out.append("\n".join([_LINE] * len(ids)) % tuple(ends))
         out.append("</g>")
     out.append("</g>")
 
@@ -185,6 +190,9 @@ def _style_attrs(style: dict[str, str | float | None], with_id: bool = True) -> 
     else:
         attrs.append('stroke-linecap="round"')  # solid outlines: no notches where lines meet
     return " ".join(attrs)
+
+
+_LINE = '<line x1="%s" y1="%s" x2="%s" y2="%s"/>'
 
 
 def _line(a: Iterable[float], b: Iterable[float]) -> str:
