@@ -199,7 +199,8 @@ def made_panels(
     def made(low: float | None) -> PanelSolids:
         return panel_solids(cp, fold, thickness, gap, topo, glue, cap, low)
 
-    if narrow_panels(made(None)).any():
+    first = made(None)
+    if narrow_panels(first).any():
         # even the design's glue wedges want more room than the panels have: no thick
         # panels fit, so make them without it (the sweep finds where they overlap)
         cap = trim_cap(cp, coefficients, thickness, gap, max_fold)
@@ -207,19 +208,21 @@ def made_panels(
             cap = max(cap - margin, 0.5 * cap)
         fold = fold_angles(coefficients, [cap])[0]
         return panel_solids(cp, fold, thickness, gap, topo), float(cap)
+    if not len(glue.face):  # no glue sides: ``low`` changes nothing, the panels are these
+        return first, float(cap)
     # then down towards flat, as far as the room the creases leave allows: the sampled
     # folds below the design, nearest first; the glue setbacks only grow as they go down
     below = np.sort(glue.angles[glue.angles < glue.angles[0] - 1e-12])[::-1]
-    good, lo, hi = None, 0, len(below)  # below[:lo] fit, below[hi:] do not
+    lo, hi = 0, len(below)  # below[:lo] fit, below[hi:] do not
     while lo < hi:
         mid = (lo + hi) // 2
         if narrow_panels(made(float(below[mid]))).any():
             hi = mid
         else:
             lo = mid + 1
-    if lo > 0:
-        good = float(below[lo - 1])
-    return made(good), float(cap)
+    if lo == 0:
+        return first, float(cap)
+    return made(float(below[lo - 1])), float(cap)
 
 
 def _lazy_solver(cp: CreasePattern):
