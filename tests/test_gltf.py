@@ -161,3 +161,27 @@ def test_same_config_same_bytes(built, tmp_path: Path) -> None:
     cfg = ROOT / "configs" / f"{name}.yaml"
     assert main(["make", str(cfg), "-o", str(tmp_path), "-q", "--formats", "glb"]) == 0
     assert (tmp_path / glb.name).read_bytes() == glb.read_bytes()
+
+
+def test_quaternions_are_scipys_to_the_bit_and_fall_back_to_it() -> None:
+    from fabgen.export.gltf import quaternions
+
+    rng = np.random.default_rng(7)
+    rot = Rotation.random(6 * 40, random_state=rng).as_matrix().reshape(6, 40, 3, 3)
+    rot[:, :3] = np.eye(3)  # every branch of Shepperd's method: trace largest
+    rot[:, 3] = np.diag([1.0, -1.0, -1.0])  # R00 largest
+    rot[:, 4] = np.diag([-1.0, 1.0, -1.0])  # R11
+    rot[:, 5] = np.diag([-1.0, -1.0, 1.0])  # R22
+    q = Rotation.from_matrix(rot.reshape(-1, 3, 3)).as_quat().reshape(6, 40, 4)
+    turn = np.where(np.einsum("sfi,sfi->sf", q[1:], q[:-1]) < 0, -1.0, 1.0)
+    q[1:] *= np.cumprod(turn, axis=0)[..., None]
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    assert np.array_equal(quaternions(rot), q)
+    assert np.array_equal(quaternions(rot, "<f4"), q.astype("<f4"))
+    skew = rot.copy()
+    skew[0, 7] *= 1.001  # not orthogonal: scipy orthogonalises it, and so here
+    assert np.allclose(quaternions(skew)[0, 8:], q[0, 8:], atol=0)
+    expect = Rotation.from_matrix(skew[0, 7]).as_quat()
+    assert np.allclose(np.abs(quaternions(skew)[0, 7]), np.abs(expect), atol=1e-15)
+    with pytest.raises(ValueError):
+        quaternions(np.diag([1.0, 1.0, -1.0])[None, None])  # a mirror: scipy refuses it

@@ -26,14 +26,16 @@ run the Khronos glTF validator on it."""
 from __future__ import annotations
 
 import json
+import re
 import struct
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from os import PathLike
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from fabgen.export.templated import format_pieces
 from fabgen.fabrication.panels import HEX_TRIANGLES
 
 __all__ = [
@@ -41,7 +43,7 @@ __all__ = [
     "SECONDS",
     "VALLEY_RGB",
     "Creases",
-    "glb_bytes",
+    "write_glb",
     "motion_chunks",
     "quaternions",
     "write_motion_glb",
@@ -64,18 +66,82 @@ _Z_UP_TO_Y_UP = [-float(np.sqrt(0.5)), 0.0, 0.0, float(np.sqrt(0.5))]
 _PATHS = ("rotation", "translation")
 
 
-def quaternions(rot: np.ndarray) -> np.ndarray:
+def quaternions(rot: np.ndarray, dtype: Any = float, out: np.ndarray | None = None) -> np.ndarray:
     """Unit quaternions ``(s, ..., 4)`` ``(x, y, z, w)`` (glTF's order) of rotations
     ``(s, ..., 3, 3)``, signs chosen along the first axis so that consecutive ones are the
-    short way apart (for interpolation)."""
-    from scipy.spatial.transform import Rotation
+    short way apart (for interpolation); computed in float64, returned as ``dtype`` (or
+    written into ``out``, any array of that shape and layout).
 
+    The same values as scipy's ``Rotation.from_matrix(...).as_quat()`` signed and normalised
+    so, to the bit; worked out a block of the second axis at a time (all states of a few
+    panels), so that the temporaries stay small."""
     rot = np.asarray(rot, dtype=float)
-    q = Rotation.from_matrix(rot.reshape(-1, 3, 3)).as_quat().reshape(rot.shape[:-2] + (4,))
-    # flip q[k] when it is the long way from the (flipped) q[k - 1]: a running sign
-    turn = np.where(np.einsum("s...i,s...i->s...", q[1:], q[:-1]) < 0, -1.0, 1.0)
-    q[1:] *= np.cumprod(turn, axis=0)[..., None]
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    s = rot.shape[0]
+    flat = rot.reshape(s, -1, 3, 3)
+    if out is None:
+        out = np.empty(rot.shape[:-2] + (4,), dtype=dtype)
+    target = out.reshape(s, -1, 4)
+    if not np.shares_memory(target, out):  # (a layout that reshaping would copy)
+        raise ValueError("out must be reshapeable to (s, n, 4) without a copy")
+    step = max(1, _BLOCK // max(s, 1))
+    for a in range(0, flat.shape[1], step):
+        r = flat[:, a : a + step]
+        q = _matrix_quaternions(r.reshape(-1, 3, 3)).reshape(r.shape[:2] + (4,))
+        # flip q[k] when it is the long way from the (flipped) q[k - 1]: a running sign
+        turn = np.where(np.einsum("sfi,sfi->sf", q[1:], q[:-1]) < 0, -1.0, 1.0)
+        q[1:] *= np.cumprod(turn, axis=0)[..., None]
+        target[:, a : a + step] = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return out
+
+
+#: Rotations converted at a time (bounds the temporaries: some 50 bytes each).
+_BLOCK = 1 << 13
+
+#: Per branch of Shepperd's method (which of ``R00, R11, R22, trace`` is largest): the
+#: quaternion ``(x, y, z, w)`` as rows of ``[e0, e1, e2, e3, s01, s02, s12, d0, d1, d2]``
+#: (``e_i = 1 - trace + 2 R_ii``, ``e3 = 1 + trace``, ``s_ij = R_ij + R_ji``, ``d0 = R21 -
+#: R12``, ``d1 = R02 - R20``, ``d2 = R10 - R01``), as scipy's ``Rotation.from_matrix``.
+_SHEPPERD = np.array([[0, 4, 5, 7], [4, 1, 6, 8], [5, 6, 2, 9], [7, 8, 9, 3]])
+
+#: The entries of ``R R^T`` checked against the identity: rows ``i, j`` and ``I_ij``.
+_GRAM = ((0, 0, 1.0), (1, 1, 1.0), (2, 2, 1.0), (0, 1, 0.0), (0, 2, 0.0), (1, 2, 0.0))
+
+
+def _matrix_quaternions(rot: np.ndarray) -> np.ndarray:
+    """``(n, 4)`` unit quaternions of rotations ``(n, 3, 3)``: scipy's
+    ``Rotation.from_matrix(rot).as_quat()`` to the bit (Shepperd's method, the same sums in
+    the same order), vectorised; scipy itself for anything but clean rotations (matrices
+    that it would orthogonalise or refuse)."""
+    r = np.ascontiguousarray(np.asarray(rot, dtype=float).reshape(-1, 9).T)  # (9, n)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+    det = r00 * (r11 * r22 - r12 * r21) - r01 * (r10 * r22 - r12 * r20)
+    det += r02 * (r10 * r21 - r11 * r20)
+    # scipy's test: R R^T within 1e-12 (and 1e-5 relative) of I, else it orthogonalises
+    # (here half of that, so that no borderline case is decided differently)
+    clean = bool(np.all(det > 0.5))
+    for i, j, eye in _GRAM:
+        a, b = r[3 * i : 3 * i + 3], r[3 * j : 3 * j + 3]
+        dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+        clean = clean and not np.any(np.abs(dot - eye) > 0.5e-12 + 0.5e-5 * eye)
+    if not clean:
+        from scipy.spatial.transform import Rotation
+
+        return Rotation.from_matrix(rot).as_quat()
+    trace = r00 + r11 + r22
+    values = np.empty((10, r.shape[1]))
+    for k, diagonal in enumerate((r00, r11, r22)):
+        values[k] = 1 - trace + 2 * diagonal
+    values[3] = 1 + trace
+    np.add(r10, r01, out=values[4])
+    np.add(r20, r02, out=values[5])
+    np.add(r21, r12, out=values[6])
+    np.subtract(r21, r12, out=values[7])
+    np.subtract(r02, r20, out=values[8])
+    np.subtract(r10, r01, out=values[9])
+    branch = np.argmax(np.stack([r00, r11, r22, trace]), axis=0)
+    q = np.take_along_axis(values, _SHEPPERD[branch].T, axis=0)  # (4, n)
+    norm = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q / norm).T
 
 
 def _srgb_to_linear(c: np.ndarray) -> np.ndarray:
@@ -106,37 +172,6 @@ def _panel_meshes(panels_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     )
     tri[flat] = -1
     return v32, kept, tri
-
-
-def _gather(payloads: list[np.ndarray], lengths: np.ndarray, order: np.ndarray):
-    """The binary chunk: records in ``order``, each padded to 4 bytes.
-
-    Args:
-        payloads: byte arrays ``(b_k,) uint8``, each the records of one kind back to back.
-        lengths: ``(r,) int``: the byte length of every record, kinds in ``payloads`` order.
-        order: ``(r,) int``: the records (indices into ``lengths``) in file order.
-
-    Returns:
-        ``(chunk bytes, offset (r,) int, length (r,) int)`` in file order.
-    """
-    source = memoryview(np.concatenate(payloads).tobytes())
-    start = (np.cumsum(lengths) - lengths)[order].tolist()
-    length = lengths[order]
-    pad = -length % 4
-    offset = np.cumsum(length + pad) - (length + pad)
-    zeros = [b"", b"\0", b"\0\0", b"\0\0\0"]
-    # slices of one buffer joined once: cheaper than a byte-wise fancy-index gather
-    parts = [
-        piece
-        for a, n, p in zip(start, length.tolist(), pad.tolist(), strict=True)
-        for piece in (source[a : a + n], zeros[p])
-    ]
-    return b"".join(parts), offset, length
-
-
-def _floats(a: np.ndarray) -> list[str]:
-    """Rows of float32 values as glTF JSON arrays (``json.dumps`` prints them so)."""
-    return ["[" + ",".join(map(repr, row)) + "]" for row in np.asarray(a, float).tolist()]
 
 
 def _materials(face_sheet: np.ndarray, colors: np.ndarray, kinds: set[str]):
@@ -193,31 +228,81 @@ def _crease_lines(creases: Creases | None, f: int):
     return key // 2, key % 2, points, 2 * count
 
 
-def _accessor_texts(kinds, counts, bounds) -> list[str]:
-    """Each accessor's JSON after its ``bufferView`` (record order)."""
-    head = {  # component type and type of each record kind (as in motion_chunks)
-        0: ("5126", "VEC3"),
-        1: ("5123", "SCALAR"),
-        2: ("5126", "VEC3"),
-        3: ("5126", "SCALAR"),
-        4: ("5126", "VEC4"),
-        5: ("5126", "VEC3"),
-    }
-    return [
-        f'"componentType":{head[k][0]},"count":{c},"type":"{head[k][1]}"'
-        + ("}" if b is None else f',"min":{b[0]},"max":{b[1]}}}')
-        for k, c, b in zip(kinds, counts, bounds, strict=True)
-    ]
+#: The JSON of each kind of record (accessor, buffer view), a trailing comma each.
+_ACCESSOR_BOUNDED = (
+    '{"bufferView":%d,"componentType":5126,"count":%d,"type":"VEC3",'
+    '"min":[%r,%r,%r],"max":[%r,%r,%r]},'
+)
+_ACCESSOR_INDICES = '{"bufferView":%d,"componentType":5123,"count":%d,"type":"SCALAR"},'
+_ACCESSOR_TIMES = (
+    '{"bufferView":%d,"componentType":5126,"count":%d,"type":"SCALAR","min":[%r],"max":[%r]},'
+)
+_ACCESSOR_MOTION = (
+    '{"bufferView":%d,"componentType":5126,"count":%d,"type":"VEC4"},'
+    '{"bufferView":%d,"componentType":5126,"count":%d,"type":"VEC3"},'
+)
+_VIEW_VERTICES = '{"buffer":0,"byteOffset":%d,"byteLength":%d,"target":34962},'
+_VIEW_INDICES = '{"buffer":0,"byteOffset":%d,"byteLength":%d,"target":34963},'
+_VIEW = '{"buffer":0,"byteOffset":%d,"byteLength":%d},'
+_NODE = '{"name":%s,"mesh":%d,"rotation":[%r,%r,%r,%r],"translation":[%r,%r,%r]},'
+_MESH = '{"name":%s,"primitives":[{"attributes":{"POSITION":%d},"indices":%d,"material":%d}'
+_MESH_LINES = ',{"attributes":{"POSITION":%d},"material":%d,"mode":1}'
+_CHANNELS = (
+    '{"sampler":%d,"target":{"node":%d,"path":"rotation"}},'
+    '{"sampler":%d,"target":{"node":%d,"path":"translation"}},'
+)
+_SAMPLER = '{"input":%d,"output":%d,"interpolation":"LINEAR"},'
 
 
-def _bounds(points: np.ndarray, count: np.ndarray) -> list[tuple[str, str]]:
-    """``(min, max)`` JSON arrays of consecutive groups of ``count`` rows of ``points``."""
-    if len(count) == 0:
-        return []
-    start = np.cumsum(count) - count
-    lo = np.minimum.reduceat(points, start, axis=0)
-    hi = np.maximum.reduceat(points, start, axis=0)
-    return list(zip(_floats(lo), _floats(hi), strict=True))
+def _quoted(names: Sequence[str]) -> np.ndarray:
+    """``(f,) object``: the names as JSON strings (as ``json.dumps`` quotes them)."""
+    plain = re.compile(r"[A-Za-z0-9_.\- ]*")
+    if plain.fullmatch("".join(str(x) for x in names)):
+        return np.array([f'"{x}"' for x in names], dtype=object)
+    return np.array([json.dumps(str(x)) for x in names], dtype=object)
+
+
+def _each(template: str, *columns: np.ndarray) -> list[str]:
+    """``template`` printed for every row of the columns, one after the other (in parts).
+    Numbers are printed from a float64 table (``%d`` prints an integral float as an int)
+    unless a column holds strings."""
+    columns = tuple(np.asarray(c) for c in columns)
+    if any(c.dtype == object for c in columns):
+        table = np.column_stack([c.astype(object) for c in columns])
+    else:
+        table = np.column_stack([c.astype(float) for c in columns])
+    return format_pieces([template], np.zeros(len(table), dtype=np.int64), [table])
+
+
+def _mesh_records(v32, kept, tri, g_face, g_count, line_pts):
+    """The mesh records of the binary chunk, in file order: per panel its positions and
+    indices, then its line groups; each padded to 4 bytes.
+
+    Returns:
+        ``at (3,)`` tuple: the record (accessor) index of each panel's positions ``(f,)``,
+        indices ``(f,)`` and each line group's ``(g,)``; ``offset``, ``length`` ``(r,)``
+        bytes in file order; the records as one ``<u2`` array.
+    """
+    f, g = len(kept), len(g_face)
+    n_vert, n_tri = kept.sum(axis=1), (tri[..., 0] >= 0).sum(axis=1)
+    groups = np.bincount(g_face, minlength=f)
+    first = np.cumsum(2 + groups) - (2 + groups)  # each panel's first record
+    line_at = first[g_face] + 2 + np.arange(g) - (np.cumsum(groups) - groups)[g_face]
+    length = np.empty(2 * f + g, dtype=np.int64)
+    length[first], length[first + 1], length[line_at] = 12 * n_vert, 6 * n_tri, 12 * g_count
+    padded = length + (-length % 4)
+    offset = np.cumsum(padded) - padded
+    chunk = np.zeros(int(padded.sum()) // 2, dtype="<u2")
+    for at, count, rows in (
+        (first, n_vert, v32[kept].view("<u2").reshape(-1, 6)),
+        (first + 1, n_tri, tri[tri[..., 0] >= 0].astype("<u2")),
+        (line_at, g_count, line_pts.view("<u2").reshape(-1, 6)),
+    ):
+        owner = np.repeat(np.arange(len(count)), count)
+        local = np.arange(len(owner)) - (np.cumsum(count) - count)[owner]
+        width = rows.shape[1]
+        chunk[(offset[at][owner] // 2 + width * local)[:, None] + np.arange(width)] = rows
+    return (first, first + 1, line_at), offset, length, chunk
 
 
 def motion_chunks(
@@ -229,12 +314,13 @@ def motion_chunks(
     face_sheet: np.ndarray,
     colors: np.ndarray,
     creases: Creases | None = None,
-) -> tuple[bytes, bytes]:
+) -> tuple[Iterator[str], list[np.ndarray]]:
     """The glTF JSON text and binary chunk of the panels' motion.
 
     Records (a buffer view and an accessor each) in file order: per panel its positions and
     indices, its mountain then valley lines (if any); the key times; per panel its
-    rotations and translations.
+    rotations and translations. The animation records are one ``(f, 7 s) <f4`` array
+    (each panel's rotations, then its translations), filled in place.
 
     Args:
         panels: ``(f, 8, 3) float, mm``: the panels in the crease pattern (their own frame).
@@ -247,7 +333,8 @@ def motion_chunks(
         creases: the crease marks (:data:`Creases`), or None.
 
     Returns:
-        The JSON text (ASCII, unpadded) and the binary chunk (padded to 4 bytes).
+        The JSON text as parts to write one after the other (ASCII, unpadded; each printed
+        when it is asked for) and the binary chunk as arrays likewise (4-byte multiples).
     """
     panels = np.asarray(panels, dtype=float)
     f, s = len(panels), rot.shape[0]
@@ -258,79 +345,113 @@ def motion_chunks(
     materials, material, line_material = _materials(
         face_sheet, colors, {"MV"[k] for k in g_kind.tolist()}
     )
+    (pos_at, idx_at, line_at), offset, length, mesh = _mesh_records(
+        v32, kept, tri, g_face, g_count, line_pts
+    )
     times = np.linspace(0.0, SECONDS, s).astype("<f4")
-    quat = quaternions(np.asarray(rot)).astype("<f4").transpose(1, 0, 2)  # (f, s, 4)
-    shift = (np.asarray(trans) / 1000.0).astype("<f4").transpose(1, 0, 2)  # (f, s, 3)
-    # record ids: positions f, indices f, lines g, times 1, rotations f, translations f
-    kinds = np.repeat([0, 1, 2, 3, 4, 5], [f, f, g, 1, f, f])
-    lengths = np.concatenate(
-        [12 * n_vert, 6 * n_tri, 12 * g_count, [4 * s], np.full(f, 16 * s), np.full(f, 12 * s)]
+    motion = np.empty((f, 7 * s), dtype="<f4")  # per panel: s rotations, s translations
+    quaternions(np.asarray(rot), out=motion[:, : 4 * s].reshape(f, s, 4).transpose(1, 0, 2))
+    np.divide(
+        np.asarray(trans, dtype=float),
+        1000.0,
+        out=motion[:, 4 * s :].reshape(f, s, 3).transpose(1, 0, 2),
+        casting="same_kind",
     )
-    payloads = [
-        np.ascontiguousarray(a).view(np.uint8).reshape(-1)
-        for a in (v32[kept], tri[tri[..., 0] >= 0].astype("<u2"), line_pts, times, quat, shift)
-    ]
-    owner = np.concatenate([np.arange(f), np.arange(f), g_face])  # mesh records by panel
-    slot = np.concatenate([np.zeros(f, int), np.ones(f, int), 2 + g_kind])
-    base = 2 * f + g
-    anim = base + 1 + np.stack([np.arange(f), f + np.arange(f)], axis=1).reshape(-1)
-    order = np.concatenate([np.lexsort((slot, owner)), [base], anim])
-    at = np.empty_like(order)  # each record's place in the file: its accessor's index
-    at[order] = np.arange(len(order))
-    binary, offset, length = _gather(payloads, lengths, order)
+    base = 2 * f + g  # the times' record; then per panel its rotations and translations
+    binary = [mesh, times, motion]
 
-    counts = np.concatenate([n_vert, 3 * n_tri, g_count, [s], np.full(2 * f, s)]).tolist()
-    bounds: list = _bounds(v32.reshape(-1, 3), np.full(f, 8))
-    bounds += [None] * f + _bounds(line_pts, g_count) + _bounds(times[:, None], [s])
-    bounds += [None] * (2 * f)
-    rest_text = _accessor_texts(kinds.tolist(), counts, bounds)
-    accessors = [f'{{"bufferView":{r},{rest_text[o]}' for r, o in enumerate(order.tolist())]
-    target = {0: ',"target":34962}', 1: ',"target":34963}', 2: ',"target":34962}'}
-    views = [
-        f'{{"buffer":0,"byteOffset":{o},"byteLength":{n}{target.get(k, "}")}'
-        for o, n, k in zip(offset.tolist(), length.tolist(), kinds[order].tolist(), strict=True)
-    ]
-    extra = [""] * f  # the line primitives of each panel's mesh
-    line_at = at[2 * f : base].tolist()
-    for face, kind, acc in zip(g_face.tolist(), g_kind.tolist(), line_at, strict=True):
-        mat = line_material["MV"[kind]]
-        extra[face] += f',{{"attributes":{{"POSITION":{acc}}},"material":{mat},"mode":1}}'
-    name = [json.dumps(str(x)) for x in names]
-    meshes = [
-        f'{{"name":{n},"primitives":[{{"attributes":{{"POSITION":{p}}},"indices":{i},'
-        f'"material":{m}}}{x}]}}'
-        for n, p, i, m, x in zip(
-            name, at[:f].tolist(), at[f : 2 * f].tolist(), material.tolist(), extra, strict=True
-        )
-    ]
-    q_rest = _floats(quaternions(np.asarray(rest[0])[None])[0].astype("<f4"))
-    t_rest = _floats((np.asarray(rest[1]) / 1000.0).astype("<f4"))
-    nodes = [
-        f'{{"name":{n},"mesh":{i},"rotation":{q},"translation":{t}}}'
-        for i, (n, q, t) in enumerate(zip(name, q_rest, t_rest, strict=True))
-    ]
-    root = {"name": "fabgen", "children": list(range(f)), "rotation": _Z_UP_TO_Y_UP}
-    nodes.append(_json(root))
-    channels = [
-        f'{{"sampler":{k},"target":{{"node":{k // 2},"path":"{_PATHS[k % 2]}"}}}}'
-        for k in range(2 * f)
-    ]
-    samplers = [
-        f'{{"input":{base},"output":{base + 1 + k},"interpolation":"LINEAR"}}' for k in range(2 * f)
-    ]
-    text = "".join(
-        [
-            '{"asset":{"version":"2.0","generator":"fabgen"},"scene":0,',
-            f'"scenes":[{{"name":"fold","nodes":[{f}]}}],',
-            f'"nodes":[{",".join(nodes)}],"meshes":[{",".join(meshes)}],',
-            f'"materials":{_json(materials)},',
-            f'"animations":[{{"name":"fold","channels":[{",".join(channels)}],',
-            f'"samplers":[{",".join(samplers)}]}}],',
-            f'"accessors":[{",".join(accessors)}],"bufferViews":[{",".join(views)}],',
-            f'"buffers":[{{"byteLength":{len(binary)}}}]}}',
-        ]
+    # the JSON: each mesh record's kind (0 positions or lines, bounded; 1 indices), id,
+    # count and bounds (file order); printed a section at a time as it is written
+    kind = np.zeros(base, dtype=np.int64)
+    kind[idx_at] = 1
+    head = np.zeros((base, 2), dtype=np.int64)  # accessor (= buffer view) id, count
+    head[:, 0] = np.arange(base)
+    head[pos_at, 1], head[idx_at, 1], head[line_at, 1] = n_vert, 3 * n_tri, g_count
+    bounds = np.zeros((base, 6))
+    bounds[pos_at] = np.concatenate([v32.min(axis=1), v32.max(axis=1)], axis=1)
+    if g:
+        start = np.cumsum(g_count) - g_count
+        lo, hi = np.minimum.reduceat(line_pts, start), np.maximum.reduceat(line_pts, start)
+        bounds[line_at] = np.concatenate([lo, hi], axis=1)
+    name = _quoted(names)
+    line_mat = np.array([line_material.get(k, -1) for k in "MV"], dtype=np.int64)[g_kind]
+    ids = 2 * np.arange(f)  # each panel's first channel (and sampler)
+
+    def sections() -> Iterator[str]:
+        yield '{"asset":{"version":"2.0","generator":"fabgen"},"scene":0,'
+        yield f'"scenes":[{{"name":"fold","nodes":[{f}]}}],"nodes":['
+        yield from _nodes_json(name, rest)
+        root = {"name": "fabgen", "children": list(range(f)), "rotation": _Z_UP_TO_Y_UP}
+        yield _json(root) + '],"meshes":['
+        yield from _listed(_meshes_json(name, g_face, pos_at, idx_at, material, line_at, line_mat))
+        yield f'],"materials":{_json(materials)},"animations":[{{"name":"fold","channels":['
+        yield from _listed(_each(_CHANNELS, ids, ids // 2, ids + 1, ids // 2))
+        yield '],"samplers":['
+        yield from _listed(_each(_SAMPLER, np.full(2 * f, base), base + 1 + np.arange(2 * f)))
+        yield ']}],"accessors":['
+        yield from _listed(_accessors_json(kind, head, bounds, s, times, f))
+        yield '],"bufferViews":['
+        yield from _listed(_views_json(kind, offset, length, s, int(mesh.nbytes), f))
+        yield f'],"buffers":[{{"byteLength":{sum(int(b.nbytes) for b in binary)}}}]}}'
+
+    return sections(), binary
+
+
+def _listed(parts: list[str]) -> list[str]:
+    """Parts of JSON items each with a trailing comma, the last comma dropped."""
+    return parts[:-1] + [parts[-1][:-1]] if parts else parts
+
+
+def _accessors_json(
+    kind: np.ndarray, head: np.ndarray, bounds: np.ndarray, s: int, times: np.ndarray, f: int
+) -> list[str]:
+    """The accessors, each with a trailing comma: the mesh records (``kind``, ``head``
+    ``(r, 2)`` id and count, ``bounds`` ``(r, 6)``), the key times, per panel (``f``) its motion."""
+    base = len(kind)
+    rows = np.concatenate([head, bounds], axis=1)  # (%d prints the integral floats as ints)
+    text = format_pieces(
+        [_ACCESSOR_BOUNDED, _ACCESSOR_INDICES], kind, [rows[kind == 0], head[kind == 1]]
     )
-    return text.encode("ascii"), binary
+    text.append(_ACCESSOR_TIMES % (base, s, float(times[0]), float(times[-1])))
+    anim = base + 1 + 2 * np.arange(f)
+    return text + _each(_ACCESSOR_MOTION, anim, np.full(f, s), anim + 1, np.full(f, s))
+
+
+def _views_json(
+    kind: np.ndarray, offset: np.ndarray, length: np.ndarray, s: int, end: int, f: int
+) -> list[str]:
+    """The buffer views, each with a trailing comma: the mesh records (``offset``,
+    ``length`` bytes, up to ``end``), the key times, per panel its motion."""
+    spans = np.column_stack([offset, length])
+    text = format_pieces(
+        [_VIEW_VERTICES, _VIEW_INDICES], kind, [spans[kind == 0], spans[kind == 1]]
+    )
+    text.append(_VIEW % (end, 4 * s))
+    at = end + 4 * s + 28 * s * np.arange(f)  # each panel's rotations, then translations
+    return text + _each(_VIEW + _VIEW, at, np.full(f, 16 * s), at + 16 * s, np.full(f, 12 * s))
+
+
+def _meshes_json(name, g_face, pos_at, idx_at, material, line_at, line_mat) -> list[str]:
+    """The meshes, each with a trailing comma: per panel its triangles, then its line
+    groups (``g_face`` sorted) with their accessors and materials."""
+    f, g = len(name), len(g_face)
+    groups = np.bincount(g_face, minlength=f)
+    piece = np.ones(2 * f + g, dtype=np.int64)  # per panel: its mesh, its lines, the end
+    first = np.cumsum(2 + groups) - (2 + groups)
+    piece[first], piece[first + 1 + groups] = 0, 2
+    objects = [name, pos_at.astype(object), idx_at.astype(object), material.astype(object)]
+    return format_pieces(
+        [_MESH, _MESH_LINES, "]},"],
+        piece,
+        [np.column_stack(objects), np.column_stack([line_at, line_mat]), None],
+    )
+
+
+def _nodes_json(name: np.ndarray, rest: tuple[np.ndarray, np.ndarray]) -> list[str]:
+    """The panels' nodes in their still pose ``rest`` (mm), each with a trailing comma."""
+    q = quaternions(np.asarray(rest[0])[None], "<f4")[0].astype(float)
+    t = (np.asarray(rest[1]) / 1000.0).astype("<f4").astype(float)
+    return _each(_NODE, name, np.arange(len(name)), *q.T, *t.T)
 
 
 def _json(value: Any) -> str:
@@ -338,20 +459,29 @@ def _json(value: Any) -> str:
     return json.dumps(value, separators=(",", ":"), ensure_ascii=True)
 
 
-def glb_bytes(text: bytes, binary: bytes) -> bytes:
-    """The GLB container: 12-byte header, the JSON chunk (space-padded), the BIN chunk."""
-    text += b" " * (-len(text) % 4)
-    binary += b"\0" * (-len(binary) % 4)
-    total = 12 + 8 + len(text) + 8 + len(binary)
-    return b"".join(
-        [
-            struct.pack("<4sII", b"glTF", 2, total),
-            struct.pack("<I4s", len(text), b"JSON"),
-            text,
-            struct.pack("<I4s", len(binary), b"BIN\0"),
-            binary,
-        ]
-    )
+def write_glb(path: str | PathLike[str], text: Iterable[str], binary: Sequence[np.ndarray]) -> Path:
+    """Write a GLB container: 12-byte header, the JSON chunk (``text``'s ASCII parts, each
+    written as it comes, space-padded), the BIN chunk (``binary``'s contiguous arrays,
+    zero-padded). The lengths in the headers are written last."""
+    path = Path(path)
+    with path.open("wb") as f:
+        f.write(bytes(20))  # the header and the JSON chunk's header, once known
+        size = 0
+        for part in text:
+            data = part.encode("ascii")
+            f.write(data)
+            size += len(data)
+        f.write(b" " * (-size % 4))
+        size += -size % 4
+        n_bin = sum(int(b.nbytes) for b in binary)
+        f.write(struct.pack("<I4s", n_bin + (-n_bin % 4), b"BIN\0"))
+        for b in binary:
+            f.write(memoryview(np.ascontiguousarray(b)).cast("B"))
+        f.write(b"\0" * (-n_bin % 4))
+        total = 12 + 8 + size + 8 + n_bin + (-n_bin % 4)
+        f.seek(0)
+        f.write(struct.pack("<4sII", b"glTF", 2, total) + struct.pack("<I4s", size, b"JSON"))
+    return path
 
 
 def write_motion_glb(
@@ -366,7 +496,6 @@ def write_motion_glb(
     creases: Creases | None = None,
 ) -> Path:
     """Write ``<name>_motion.glb`` (arguments as :func:`motion_chunks`)."""
-    text, binary = motion_chunks(panels, rot, trans, rest, names, face_sheet, colors, creases)
-    path = Path(path)
-    path.write_bytes(glb_bytes(text, binary))
-    return path
+    return write_glb(
+        path, *motion_chunks(panels, rot, trans, rest, names, face_sheet, colors, creases)
+    )
