@@ -9,11 +9,11 @@ int, ``%s`` a string as given.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
-__all__ = ["format_pieces", "slots"]
+__all__ = ["format_pieces", "iter_pieces", "slots"]
 
 
 def slots(template: str) -> int:
@@ -29,9 +29,19 @@ def format_pieces(
     values: Sequence[np.ndarray | None],
     chunk: int = 1 << 13,
 ) -> list[str]:
+    """:func:`iter_pieces` as a list."""
+    return list(iter_pieces(templates, kind, values, chunk))
+
+
+def iter_pieces(
+    templates: Sequence[str],
+    kind: np.ndarray,
+    values: Sequence[np.ndarray | None],
+    chunk: int = 1 << 13,
+) -> Iterator[str]:
     """``templates[kind[i]] % (values of piece i)`` for every piece ``i``, in text order,
-    formatted ``chunk`` pieces at a time (the text of each chunk is one string, so that the
-    temporaries of one pass stay small).
+    formatted ``chunk`` pieces at a time as they are asked for (the text of each chunk is
+    one string, so that the temporaries of one pass stay small).
 
     Args:
         templates: ``k`` templates (:func:`slots` values each).
@@ -40,7 +50,7 @@ def format_pieces(
             the values of the pieces of that kind, in text order (``None`` for none).
         chunk: pieces per string.
 
-    Returns:
+    Yields:
         The text, as consecutive strings (none for no pieces).
     """
     kind = np.asarray(kind, dtype=np.int64)
@@ -51,7 +61,6 @@ def format_pieces(
         rank[at] = np.arange(len(at))
     table = np.asarray(templates, dtype=object)
     rows = [None if v is None else np.asarray(v) for v in values]
-    out = []
     for a in range(0, len(kind), chunk):
         part, part_rank = kind[a : a + chunk], rank[a : a + chunk]
         width = n_slots[part]
@@ -61,5 +70,4 @@ def format_pieces(
             at = np.flatnonzero(part == k)
             if vals is not None and len(at) and n_slots[k]:
                 flat[start[at, None] + np.arange(n_slots[k])] = vals[part_rank[at]]
-        out.append("".join(table[part].tolist()) % tuple(flat.tolist()))
-    return out
+        yield "".join(table[part].tolist()) % tuple(flat.tolist())

@@ -28,9 +28,11 @@ back with lib3mf and slice the plate with PrusaSlicer."""
 
 from __future__ import annotations
 
+import re
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from itertools import chain
 from os import PathLike
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -44,6 +46,7 @@ from fabgen.export.stl import (
     manifold_arrays,
     print_pose,
 )
+from fabgen.export.templated import iter_pieces
 from fabgen.fabrication.layout.spread import spread_apart
 
 __all__ = [
@@ -52,6 +55,7 @@ __all__ = [
     "RELS",
     "Mesh3mf",
     "Meshes3mf",
+    "model_parts",
     "model_xml",
     "threemf_files",
     "weld",
@@ -139,9 +143,14 @@ def weld(meshes: Meshes3mf) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarr
         rows and triangles per object, ``(o,) int`` each.
     """
     v = np.round(np.asarray(meshes.vertices, dtype=float), 6) + 0.0  # + 0.0: no negative zeros
-    text = [f'x="{x:.6f}" y="{y:.6f}" z="{z:.6f}"' for x, y, z in v.tolist()]
-    # numpy sorts the text (code points, as Python does); the rows stay Python strings
-    _, one, rank = np.unique(np.array(text), return_index=True, return_inverse=True)
+    # every vertex's text, printed in one pass
+    text = [
+        row
+        for part in iter_pieces([_ROW], np.zeros(len(v), dtype=np.int64), [v])
+        for row in part.split("\n")[:-1]
+    ]
+    # numpy sorts the text (ASCII bytes: code points, as Python does); the rows stay str
+    _, one, rank = np.unique(np.array(text, dtype="S"), return_index=True, return_inverse=True)
     owner = np.asarray(meshes.vertex_object, dtype=np.int64)
     key = owner * len(one) + rank.reshape(-1)  # object first, then the text's order
     distinct, new = np.unique(key, return_inverse=True)
@@ -161,78 +170,103 @@ def weld(meshes: Meshes3mf) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarr
     return rows, tri[order], row_count, tri_count
 
 
-def _triangle_lines(tri: np.ndarray) -> list[str]:
-    """The ``<triangle>`` element of each row of ``tri`` ``(m, 3) int``, each distinct row
-    formatted once (objects' own indices: the panels' twelve triangles repeat)."""
-    r = int(tri.max()) + 1 if len(tri) else 0
-    if len(tri) == 0 or r**3 >= 2**62:  # none, or a key would not fit int64
-        return [f'<triangle v1="{x}" v2="{y}" v3="{z}"/>\n' for x, y, z in tri.tolist()]
-    distinct, inverse = np.unique((tri[:, 0] * r + tri[:, 1]) * r + tri[:, 2], return_inverse=True)
-    a, rest = np.divmod(distinct, r * r)
-    b, c = np.divmod(rest, r)
-    text = [
-        f'<triangle v1="{x}" v2="{y}" v3="{z}"/>\n'
-        for x, y, z in zip(a.tolist(), b.tolist(), c.tolist(), strict=True)
-    ]
-    return [text[i] for i in inverse.reshape(-1).tolist()]
+#: A vertex's attributes (the sort key of :func:`weld`) and the model's records.
+_ROW = 'x="%.6f" y="%.6f" z="%.6f"\n'
+_VERTEX = "<vertex %s/>\n"
+_TRIANGLE = '<triangle v1="%d" v2="%d" v3="%d"/>\n'
+_OBJECT = '<object id="%d" type="model" name=%s pid="1" pindex="%d">\n<mesh>\n<vertices>\n'
+_MIDDLE = "</vertices>\n<triangles>\n"
+_END = "</triangles>\n</mesh>\n</object>\n"
+_ITEM = '<item objectid="%d"/>\n'
+
+#: Characters :func:`xml.sax.saxutils.quoteattr` changes or that change its quotes.
+_SPECIAL = re.compile("[&<>\"'\n\r\t]")
 
 
-def model_xml(meshes: Meshes3mf, colors: np.ndarray) -> str:
-    """The ``3D/3dmodel.model`` XML of meshes, each an object and a build item.
+def _quoted(names: Sequence[str]) -> np.ndarray:
+    """``(o,) object``: the names as XML attribute values (as ``quoteattr`` prints them)."""
+    if _SPECIAL.search("".join(names)):
+        return np.array([quoteattr(n) for n in names], dtype=object)
+    return np.array([f'"{n}"' for n in names], dtype=object)
+
+
+def model_parts(meshes: Meshes3mf, colors: np.ndarray) -> Iterator[str]:
+    """The ``3D/3dmodel.model`` XML of meshes, each an object and a build item, as
+    consecutive strings (printed a few thousand records at a time, as they are asked for).
 
     Args:
         meshes: the objects with their names and material indices into ``colors``.
         colors: ``(k, 3) float`` RGB in ``[0, 1]``: the base materials (``sheet_<i>``).
     """
     rgb = np.clip(np.round(np.asarray(colors, dtype=float) * 255), 0, 255).astype(int)
-    out = [
-        '<?xml version="1.0" encoding="UTF-8"?>\n',
-        f'<model unit="millimeter" xml:lang="en-US" xmlns="{_CORE}">\n<resources>\n',
-        '<basematerials id="1">\n',
-        *(
-            f'<base name="sheet_{i}" displaycolor="#{r:02X}{g:02X}{b:02X}FF"/>\n'
-            for i, (r, g, b) in enumerate(rgb.tolist())
-        ),
-        "</basematerials>\n",
-    ]
+    head = "".join(
+        [
+            '<?xml version="1.0" encoding="UTF-8"?>\n',
+            f'<model unit="millimeter" xml:lang="en-US" xmlns="{_CORE}">\n<resources>\n',
+            '<basematerials id="1">\n',
+            *(
+                f'<base name="sheet_{i}" displaycolor="#{r:02X}{g:02X}{b:02X}FF"/>\n'
+                for i, (r, g, b) in enumerate(rgb.tolist())
+            ),
+            "</basematerials>\n",
+        ]
+    )
     rows, tri, row_count, tri_count = weld(meshes)
-    vertex_lines = [f"<vertex {r}/>\n" for r in rows]
-    tri_lines = _triangle_lines(tri)
-    row_end, tri_end = np.cumsum(row_count).tolist(), np.cumsum(tri_count).tolist()
-    row_start, tri_start = [0, *row_end[:-1]], [0, *tri_end[:-1]]
-    for k, (name, material) in enumerate(zip(meshes.names, meshes.material.tolist(), strict=True)):
-        out.append(
-            f'<object id="{k + 2}" type="model" name={quoteattr(name)} pid="1" '
-            f'pindex="{int(material)}">\n<mesh>\n<vertices>\n'
-        )
-        out += vertex_lines[row_start[k] : row_end[k]]
-        out.append("</vertices>\n<triangles>\n")
-        out += tri_lines[tri_start[k] : tri_end[k]]
-        out.append("</triangles>\n</mesh>\n</object>\n")
-    out.append("</resources>\n<build>\n")
-    out += [f'<item objectid="{k + 2}"/>\n' for k in range(len(meshes.names))]
-    out.append("</build>\n</model>\n")
-    return "".join(out)
+    # per object: its head, its vertices, the middle, its triangles, its end
+    n_obj = len(meshes.names)
+    size = 3 + row_count + tri_count
+    start = np.cumsum(size) - size
+    kind = np.full(int(size.sum()), 3, dtype=np.int64)
+    kind[start], kind[start + 1 + row_count], kind[start + size - 1] = 0, 2, 4
+    owner = np.repeat(np.arange(n_obj), row_count)
+    kind[(start + 1)[owner] + np.arange(len(owner)) - (np.cumsum(row_count) - row_count)[owner]] = 1
+    objects = np.column_stack(
+        [
+            np.arange(2, n_obj + 2).astype(object),
+            _quoted(meshes.names),
+            np.asarray(meshes.material, dtype=np.int64).astype(object),
+        ]
+    )
+    vertices = np.array(rows, dtype=object)[:, None]
+    del rows
+    body = iter_pieces(
+        [_OBJECT, _VERTEX, _MIDDLE, _TRIANGLE, _END], kind, [objects, vertices, None, tri, None]
+    )
+    items = iter_pieces(
+        [_ITEM], np.zeros(n_obj, dtype=np.int64), [np.arange(2, n_obj + 2)[:, None]]
+    )
+    return chain([head], body, ["</resources>\n<build>\n"], items, ["</build>\n</model>\n"])
+
+
+def model_xml(meshes: Meshes3mf, colors: np.ndarray) -> str:
+    """The ``3D/3dmodel.model`` XML of meshes (:func:`model_parts` joined)."""
+    return "".join(model_parts(meshes, colors))
 
 
 def write_3mf(
     path: str | PathLike[str], objects: Meshes3mf | Sequence[Mesh3mf], colors: np.ndarray
 ) -> Path:
-    """Write a 3MF file of meshes, byte-for-byte reproducible (see :func:`model_xml`)."""
+    """Write a 3MF file of meshes, byte-for-byte reproducible (see :func:`model_parts`):
+    each part one deflate stream (level 6), the model fed to it a string at a time."""
     if not isinstance(objects, Meshes3mf):
         objects = Meshes3mf.of(objects)
     path = Path(path)
     parts = [
-        ("[Content_Types].xml", CONTENT_TYPES),
-        ("_rels/.rels", RELS),
-        (MODEL_PATH, model_xml(objects, colors)),
+        ("[Content_Types].xml", [CONTENT_TYPES]),
+        ("_rels/.rels", [RELS]),
+        (MODEL_PATH, model_parts(objects, colors)),
     ]
     with zipfile.ZipFile(path, "w") as zf:
-        for arcname, text in parts:
+        for arcname, texts in parts:
             info = zipfile.ZipInfo(arcname, date_time=(1980, 1, 1, 0, 0, 0))
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16
-            zf.writestr(info, text.encode("utf-8"), compresslevel=6)
+            # level 6, as writestr(..., compresslevel=6) sets it (compress_level from 3.13)
+            level = "compress_level" if hasattr(info, "compress_level") else "_compresslevel"
+            setattr(info, level, 6)
+            with zf.open(info, "w") as part:
+                for text in texts:
+                    part.write(text.encode("utf-8"))
     return path
 
 
