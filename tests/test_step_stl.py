@@ -507,3 +507,27 @@ def test_knife_edge_triangles_are_left_out(tmp_path: Path) -> None:
     np.testing.assert_array_equal(whole, HEX_TRIANGLES)
     with pytest.raises(ValueError, match="finite"):
         hex_triangles(np.full((1, 8, 3), np.nan))
+
+
+def test_shares_corners_is_a_corner_of_two_panels_in_single_precision() -> None:
+    from fabgen.export.stl import shares_corners
+
+    def brute(v: np.ndarray) -> bool:
+        owners: dict[bytes, set[int]] = {}
+        for i, panel in enumerate(np.asarray(v, "<f4") + np.float32(0.0)):
+            for corner in panel:
+                owners.setdefault(corner.tobytes(), set()).add(i)
+        return any(len(o) > 1 for o in owners.values())
+
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        v = rng.normal(size=(int(rng.integers(1, 12)), 8, 3))
+        v[:, 4:, :2] = v[:, :4, :2]  # straight prisms: corners alike in x, y in one panel
+        if trial % 4 == 0:
+            v[:, 5] = v[:, 4]  # a knife edge: one panel's own corners coincide
+        if trial % 3 == 0 and len(v) > 1:
+            v[-1, 2] = v[0, 6] * (1 + 1e-12)  # equal in single precision only
+        if trial % 5 == 0:
+            v[0, 0] = [0.0, 0.0, 0.0]
+            v[-1, 7] = [-0.0, 0.0, -0.0]  # a negative zero is the same corner
+        assert shares_corners(v) == brute(v), trial

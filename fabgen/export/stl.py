@@ -169,35 +169,35 @@ def write_stl(
     """
     v = np.asarray(vertices, dtype=float)
     corners = v[np.asarray(triangles, dtype=np.int64)]  # (m, 3, 3)
+    m = len(corners)
     e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
     normal = np.empty_like(e1)  # np.cross, term by term as it computes it, without its setup
     normal[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
     normal[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
     normal[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    del e1, e2
     length = np.linalg.norm(normal, axis=1, keepdims=True)
     np.divide(normal, length, out=normal, where=length > 0)
     normal[length[:, 0] == 0] = 0.0
-    record = np.empty(len(corners), dtype=_STL_DTYPE)
-    record["attribute"] = 0
+    c32 = corners.astype("<f4")
+    del corners
+    c32 += np.float32(0.0)  # no negative zeros
     if canonical:
-        c32 = corners.astype("<f4")
-        c32 += np.float32(0.0)  # no negative zeros
         first = _smallest_corner(c32)  # start each triangle there, keeping its winding
-        turn = (first[:, None] + np.arange(3)) % 3 + 3 * np.arange(len(c32))[:, None]
+        turn = (first[:, None] + np.arange(3)) % 3 + 3 * np.arange(m)[:, None]
         c32 = c32.reshape(-1, 3)[turn]  # (m, 3, 3), contiguous
-        rows = c32.reshape(len(c32), 9).view(np.dtype((np.void, 36)))
+        rows = c32.reshape(m, 9).view(np.dtype((np.void, 36)))
         order = np.argsort(rows[:, 0], kind="stable")
-        record["normal"] = normal[order]
-        record["vertices"] = c32[order]
-    else:
-        record["normal"] = normal
-        record["vertices"] = corners
-        record["vertices"] += np.float32(0.0)  # no negative zeros
+        normal, c32 = normal[order], c32[order]
+    # the 50-byte records (normal, corners, attribute 0) as one byte array, filled by column
+    record = np.zeros((m, _STL_DTYPE.itemsize), dtype=np.uint8)
+    record[:, :12] = normal.astype("<f4").view(np.uint8)
+    record[:, 12:48] = np.ascontiguousarray(c32).reshape(m, 9).view(np.uint8)
     path = Path(path)
     with path.open("wb") as f:
         f.write(STL_HEADER)
-        f.write(np.uint32(len(record)).astype("<u4").tobytes())
-        f.write(record.tobytes())
+        f.write(np.uint32(m).astype("<u4").tobytes())
+        f.write(memoryview(record).cast("B"))
     return path
 
 
@@ -272,11 +272,16 @@ def shares_corners(vertices: np.ndarray) -> bool:
     written as their union instead.
     """
     v32 = np.ascontiguousarray(np.asarray(vertices, dtype="<f4") + np.float32(0.0))
-    rows = v32.reshape(-1, 3).view(np.dtype((np.void, 12))).ravel()
-    _, corner = np.unique(rows, return_inverse=True)
-    owner = np.repeat(np.arange(len(v32)), v32.shape[1])
-    pairs = np.unique(corner.astype(np.int64) * max(len(v32), 1) + owner)  # (corner, panel)
-    return bool(np.any(np.bincount(pairs // max(len(v32), 1)) > 1))
+    if len(v32) < 2:
+        return False
+    bits = v32.reshape(-1, 3).view("<u4").astype(np.uint64)  # equal floats, equal bits
+    xy, z = (bits[:, 0] << np.uint64(32)) | bits[:, 1], bits[:, 2]
+    order = np.lexsort((z, xy))  # equal corners side by side
+    xy, z = xy[order], z[order]
+    owner = order // v32.shape[1]
+    same = (xy[1:] == xy[:-1]) & (z[1:] == z[:-1])
+    # a run of one corner with two owners has two neighbours of different owners
+    return bool(np.any(same & (owner[1:] != owner[:-1])))
 
 
 def manifold3d_union(parts: list, reach: float) -> manifold3d.Manifold:
