@@ -39,6 +39,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from fabgen.export import digits
 from fabgen.export.stl import (
     PRINT_GAP,
     flat_manifold,
@@ -46,7 +47,7 @@ from fabgen.export.stl import (
     manifold_arrays,
     print_pose,
 )
-from fabgen.export.templated import iter_pieces
+from fabgen.export.templated import format_pieces
 from fabgen.fabrication.layout.spread import spread_apart
 
 __all__ = [
@@ -128,7 +129,7 @@ class Meshes3mf:
         )
 
 
-def weld(meshes: Meshes3mf) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+def weld(meshes: Meshes3mf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Vertices as printed in the file (6 decimals), equal ones merged, in a canonical order.
 
     The bytes do not depend on the order a mesh library produced: in each object, the
@@ -138,19 +139,24 @@ def weld(meshes: Meshes3mf) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarr
     (the same order per object as each object's own), one of every triangle.
 
     Returns:
-        The distinct vertex rows (``'x="..." y="..." z="...'`` strings) object by object,
-        the triangles ``(k, 3) int`` on them (indices within their object's rows), and the
-        rows and triangles per object, ``(o,) int`` each.
+        The distinct vertex rows (``'x="..." y="..." z="..."'``, ``(k, w) uint8`` text
+        NUL-padded, :mod:`fabgen.export.digits`) object by object, the triangles ``(t, 3)
+        int`` on them (indices within their object's rows), and the rows and triangles per
+        object, ``(o,) int`` each.
     """
-    v = np.round(np.asarray(meshes.vertices, dtype=float), 6) + 0.0  # + 0.0: no negative zeros
-    # every vertex's text, printed in one pass
-    text = [
-        row
-        for part in iter_pieces([_ROW], np.zeros(len(v), dtype=np.int64), [v])
-        for row in part.split("\n")[:-1]
-    ]
-    # numpy sorts the text (ASCII bytes: code points, as Python does); the rows stay str
-    _, one, rank = np.unique(np.array(text, dtype="S"), return_index=True, return_inverse=True)
+    v = np.asarray(meshes.vertices, dtype=float).reshape(-1, 3)
+    # np.round(v, 6)'s own steps: the millionths that "%.6f" prints of the rounded value
+    micro = np.rint(v * 1e6)
+    if len(v) and np.abs(micro).max() >= 4e15:  # beyond 4e9 mm: not printed so
+        raise ValueError("3MF coordinates must be below 4e9 mm")
+    micro = micro.astype(np.int64)  # (a negative zero is 0: no "-0.000000")
+    x, y, z = (digits.left_aligned(digits.fixed6(micro[:, k])) for k in range(3))
+    # sorted by their text (ASCII bytes, as Python sorts the strings): no number's text is
+    # the start of another's (six decimals each), so the rows sort as (x, y, z) texts do
+    key = np.concatenate([x, y, z], axis=1)
+    key = key.view(f"S{key.shape[1]}").ravel()
+    _, one, rank = np.unique(key, return_index=True, return_inverse=True)
+    del key
     owner = np.asarray(meshes.vertex_object, dtype=np.int64)
     key = owner * len(one) + rank.reshape(-1)  # object first, then the text's order
     distinct, new = np.unique(key, return_inverse=True)
@@ -166,18 +172,20 @@ def weld(meshes: Meshes3mf) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarr
     tri = np.take_along_axis(tri, (first[:, None] + np.arange(3)) % 3, axis=1)
     order = np.lexsort((tri[:, 2], tri[:, 1], tri[:, 0], tri_obj))
     tri_count = np.bincount(tri_obj, minlength=n_obj)
-    rows = [text[i] for i in one[distinct % len(one)].tolist()]
-    return rows, tri[order], row_count, tri_count
+    pick = one[distinct % len(one)]
+    text = digits.rows(b'x="', x[pick], b'" y="', y[pick], b'" z="', z[pick], b'"')
+    return text, tri[order], row_count, tri_count
 
 
-#: A vertex's attributes (the sort key of :func:`weld`) and the model's records.
-_ROW = 'x="%.6f" y="%.6f" z="%.6f"\n'
-_VERTEX = "<vertex %s/>\n"
-_TRIANGLE = '<triangle v1="%d" v2="%d" v3="%d"/>\n'
+#: The model's records around their numbers.
 _OBJECT = '<object id="%d" type="model" name=%s pid="1" pindex="%d">\n<mesh>\n<vertices>\n'
-_MIDDLE = "</vertices>\n<triangles>\n"
-_END = "</triangles>\n</mesh>\n</object>\n"
+_MIDDLE = b"</vertices>\n<triangles>\n"
+_END = b"</triangles>\n</mesh>\n</object>\n"
 _ITEM = '<item objectid="%d"/>\n'
+
+#: Objects per string of :func:`model_parts`.
+_CHUNK = 2048
+
 
 #: Characters :func:`xml.sax.saxutils.quoteattr` changes or that change its quotes.
 _SPECIAL = re.compile("[&<>\"'\n\r\t]")
@@ -190,9 +198,11 @@ def _quoted(names: Sequence[str]) -> np.ndarray:
     return np.array([f'"{n}"' for n in names], dtype=object)
 
 
-def model_parts(meshes: Meshes3mf, colors: np.ndarray) -> Iterator[str]:
-    """The ``3D/3dmodel.model`` XML of meshes, each an object and a build item, as
-    consecutive strings (printed a few thousand records at a time, as they are asked for).
+def model_parts(meshes: Meshes3mf, colors: np.ndarray) -> Iterator[bytes]:
+    """The ``3D/3dmodel.model`` XML (UTF-8) of meshes, each an object and a build item, as
+    consecutive byte strings: the vertex and triangle records printed as byte arrays
+    (:mod:`fabgen.export.digits`), joined with each object's head a few thousand objects
+    at a time, as they are asked for.
 
     Args:
         meshes: the objects with their names and material indices into ``colors``.
@@ -212,35 +222,66 @@ def model_parts(meshes: Meshes3mf, colors: np.ndarray) -> Iterator[str]:
         ]
     )
     rows, tri, row_count, tri_count = weld(meshes)
-    # per object: its head, its vertices, the middle, its triangles, its end
+    vertex_text, vertex_len = digits.packed(digits.rows(b"<vertex ", rows, b"/>\n"))
+    del rows
+    tri_text, tri_len = digits.packed(
+        digits.rows(
+            b'<triangle v1="',
+            digits.integers(tri[:, 0]),
+            b'" v2="',
+            digits.integers(tri[:, 1]),
+            b'" v3="',
+            digits.integers(tri[:, 2]),
+            b'"/>\n',
+        )
+    )
     n_obj = len(meshes.names)
-    size = 3 + row_count + tri_count
-    start = np.cumsum(size) - size
-    kind = np.full(int(size.sum()), 3, dtype=np.int64)
-    kind[start], kind[start + 1 + row_count], kind[start + size - 1] = 0, 2, 4
-    owner = np.repeat(np.arange(n_obj), row_count)
-    kind[(start + 1)[owner] + np.arange(len(owner)) - (np.cumsum(row_count) - row_count)[owner]] = 1
+    ids = np.arange(2, n_obj + 2)
     objects = np.column_stack(
         [
-            np.arange(2, n_obj + 2).astype(object),
+            ids.astype(object),
             _quoted(meshes.names),
             np.asarray(meshes.material, dtype=np.int64).astype(object),
         ]
     )
-    vertices = np.array(rows, dtype=object)[:, None]
-    del rows
-    body = iter_pieces(
-        [_OBJECT, _VERTEX, _MIDDLE, _TRIANGLE, _END], kind, [objects, vertices, None, tri, None]
+    heads = (
+        "".join(format_pieces([_OBJECT + "\0"], np.zeros(n_obj, np.int64), [objects]))
+        .encode("utf-8")
+        .split(b"\0")
     )
-    items = iter_pieces(
-        [_ITEM], np.zeros(n_obj, dtype=np.int64), [np.arange(2, n_obj + 2)[:, None]]
+    items = format_pieces([_ITEM], np.zeros(n_obj, dtype=np.int64), [ids[:, None]])
+    return chain(
+        [head.encode("utf-8")],
+        _bodies(heads, vertex_text, vertex_len, row_count, tri_text, tri_len, tri_count),
+        [b"</resources>\n<build>\n", *(t.encode("utf-8") for t in items)],
+        [b"</build>\n</model>\n"],
     )
-    return chain([head], body, ["</resources>\n<build>\n"], items, ["</build>\n</model>\n"])
+
+
+def _bodies(heads, vertex_text, vertex_len, row_count, tri_text, tri_len, tri_count):
+    """The objects' XML, :data:`_CHUNK` objects per byte string: each its head, vertex
+    records, the middle, triangle records, end (records back to back in ``*_text``, their
+    lengths ``*_len``, per object ``row_count`` and ``tri_count`` of them)."""
+    spans = []  # per object: its vertex records' bytes from, to; its triangle records'
+    for length, count in ((vertex_len, row_count), (tri_len, tri_count)):
+        at = np.concatenate([[0], np.cumsum(length)])
+        first = np.cumsum(count) - count
+        spans += [at[first].tolist(), at[first + count].tolist()]
+    vertex_view, tri_view = memoryview(vertex_text), memoryview(tri_text)
+    bounds = list(zip(*spans, strict=True))
+    for a in range(0, len(bounds), _CHUNK):
+        yield b"".join(
+            [
+                piece
+                for k, (v0, v1, t0, t1) in enumerate(bounds[a : a + _CHUNK], start=a)
+                for piece in (heads[k], vertex_view[v0:v1], _MIDDLE, tri_view[t0:t1], _END)
+            ]
+        )
 
 
 def model_xml(meshes: Meshes3mf, colors: np.ndarray) -> str:
     """The ``3D/3dmodel.model`` XML of meshes (:func:`model_parts` joined)."""
-    return "".join(model_parts(meshes, colors))
+    return b"".join(model_parts(meshes, colors)).decode("utf-8")
 
 
 def write_3mf(
@@ -252,8 +293,8 @@ def write_3mf(
         objects = Meshes3mf.of(objects)
     path = Path(path)
     parts = [
-        ("[Content_Types].xml", [CONTENT_TYPES]),
-        ("_rels/.rels", [RELS]),
+        ("[Content_Types].xml", [CONTENT_TYPES.encode("utf-8")]),
+        ("_rels/.rels", [RELS.encode("utf-8")]),
         (MODEL_PATH, model_parts(objects, colors)),
     ]
     with zipfile.ZipFile(path, "w") as zf:
@@ -266,7 +307,7 @@ def write_3mf(
             setattr(info, level, 6)
             with zf.open(info, "w") as part:
                 for text in texts:
-                    part.write(text.encode("utf-8"))
+                    part.write(text)
     return path
 
 

@@ -1,0 +1,92 @@
+"""Decimal text of many numbers at once, as numpy byte arrays.
+
+A file of hundreds of thousands of records (a 3MF model's vertices and triangles) is printed
+as rows of a ``(n, width) uint8`` array, each number right-aligned in its field with NUL
+bytes (``0``) before it; :func:`packed` then drops every NUL, which leaves the text of the
+rows one after the other. No Python loop per number: a pass per digit position.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["fixed6", "integers", "left_aligned", "packed", "rows"]
+
+_ZERO, _MINUS, _POINT = ord("0"), ord("-"), ord(".")
+
+
+def _digits(a: np.ndarray, width: int) -> np.ndarray:
+    """``(n, width) uint8``: the decimal digits of ``a`` ``(n,) int >= 0``, right-aligned,
+    NUL before the first (a zero is ``0``); ``width`` must hold the largest."""
+    out = np.zeros((len(a), width), dtype=np.uint8)
+    rest = a.copy()
+    for col in range(width - 1, -1, -1):
+        digit = (rest % 10).astype(np.uint8) + _ZERO
+        out[:, col] = np.where((rest > 0) | (col == width - 1), digit, 0)
+        rest //= 10
+    return out
+
+
+def _width(a: np.ndarray) -> int:
+    """Digits of the largest of ``a`` ``(n,) int >= 0`` (1 for none or zeros)."""
+    return len(str(int(a.max()))) if len(a) else 1
+
+
+def integers(a: np.ndarray) -> np.ndarray:
+    """``(n, w) uint8``: ``"%d" % a`` right-aligned (NUL-padded) for ``a`` ``(n,) int``."""
+    a = np.asarray(a, dtype=np.int64)
+    mag = np.abs(a)
+    text = _digits(mag, _width(mag) + 1)  # one more column for a sign
+    neg = np.flatnonzero(a < 0)
+    if len(neg):
+        first = np.argmax(text[neg] != 0, axis=1)  # the leading digit's column
+        text[neg, first - 1] = _MINUS
+    return text
+
+
+def fixed6(micro: np.ndarray) -> np.ndarray:
+    """``(n, w) uint8``: ``"%.6f" % (micro / 1e6)`` right-aligned (NUL-padded), for whole
+    numbers of millionths ``micro`` ``(n,) int`` (the value ``"%.6f"`` prints for any
+    double within half a millionth of them, below 4e9 in size)."""
+    micro = np.asarray(micro, dtype=np.int64)
+    mag = np.abs(micro)
+    whole, frac = np.divmod(mag, 1_000_000)
+    head = integers(np.where(micro < 0, -whole, whole))  # the sign goes before the point
+    zero_neg = (micro < 0) & (whole == 0)  # "-0.xxx": integers() cannot sign a zero
+    if zero_neg.any():
+        head = np.concatenate([np.zeros((len(head), 1), np.uint8), head], axis=1)
+        head[zero_neg, -2] = _MINUS
+    tail = _digits(frac + 1_000_000, 7)[:, 1:]  # six digits, leading zeros kept
+    point = np.full((len(micro), 1), _POINT, dtype=np.uint8)
+    return np.concatenate([head, point, tail], axis=1)
+
+
+def rows(*fields: np.ndarray | bytes) -> np.ndarray:
+    """``(n, W) uint8``: fields side by side, ``(n, w) uint8`` arrays or constant bytes."""
+    n = next(len(f) for f in fields if isinstance(f, np.ndarray))
+    parts = [
+        np.broadcast_to(np.frombuffer(f, dtype=np.uint8), (n, len(f)))
+        if isinstance(f, bytes)
+        else f
+        for f in fields
+    ]
+    return np.concatenate(parts, axis=1)
+
+
+def packed(text: np.ndarray) -> tuple[bytes, np.ndarray]:
+    """The rows of ``text`` ``(n, W) uint8`` without their NULs, one after the other, and
+    each row's length ``(n,) int``."""
+    keep = text != 0
+    return text[keep].tobytes(), keep.sum(axis=1)
+
+
+def left_aligned(text: np.ndarray) -> np.ndarray:
+    """``(n, w) uint8``: each row's text moved to the left (NULs after it), for rows whose
+    text is one run with only NULs before it (a right-aligned number), so that rows compare
+    (``S`` dtype) as their texts do."""
+    w = text.shape[1]
+    lead = w - np.count_nonzero(text, axis=1)  # the NULs before each text
+    at = np.arange(w) + lead[:, None]
+    return np.where(at < w, np.take_along_axis(text, np.minimum(at, w - 1), axis=1), 0).astype(
+        np.uint8
+    )

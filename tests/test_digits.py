@@ -1,0 +1,35 @@
+"""Decimal text of many numbers at once (fabgen.export.digits) against Python's own."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fabgen.export import digits
+
+
+def test_fixed6_prints_the_rounded_values_as_percent_f() -> None:
+    rng = np.random.default_rng(11)
+    edge = [0.0, -0.0, 1e-7, -1e-7, 4e-7, -4e-7, 5e-7, -5e-7, -6e-7, 999.9999995, -1e6, 12345.5]
+    v = np.concatenate([rng.uniform(-900, 900, 5000), rng.uniform(-1, 1, 500), edge])
+    micro = np.rint(v * 1e6).astype(np.int64)  # np.round(v, 6)'s own steps
+    text, length = digits.packed(digits.fixed6(micro))
+    expect = ["%.6f" % x for x in (np.round(v, 6) + 0.0).tolist()]  # noqa: UP031
+    assert text.decode() == "".join(expect)
+    assert length.tolist() == [len(e) for e in expect]
+
+
+def test_integers_and_rows_print_as_python_does() -> None:
+    a = np.array([0, 7, -1, 10, -10, 123456789, -5])
+    fields = digits.rows(b"<", digits.integers(a), b"|", digits.integers(a[::-1]), b">\n")
+    text, _ = digits.packed(fields)
+    assert text.decode() == "".join(f"<{x}|{y}>\n" for x, y in zip(a, a[::-1], strict=True))
+
+
+def test_left_aligned_rows_sort_as_their_texts() -> None:
+    rng = np.random.default_rng(12)
+    micro = rng.integers(-(10**9), 10**9, 400)
+    micro[:50] //= 10**6  # short numbers among long ones
+    left = digits.left_aligned(digits.fixed6(micro))
+    order = np.argsort(left.view(f"S{left.shape[1]}").ravel(), kind="stable")
+    texts = ["%.6f" % (m / 1e6) for m in micro.tolist()]  # noqa: UP031
+    assert [texts[i] for i in order] == sorted(texts)
