@@ -86,7 +86,8 @@ def left_aligned(text: np.ndarray) -> np.ndarray:
     (``S`` dtype) as their texts do."""
     w = text.shape[1]
     lead = w - np.count_nonzero(text, axis=1)  # the NULs before each text
-    at = np.arange(w) + lead[:, None]
-    return np.where(at < w, np.take_along_axis(text, np.minimum(at, w - 1), axis=1), 0).astype(
-        np.uint8
-    )
+    out = np.zeros_like(text)
+    for k in np.unique(lead).tolist():  # a few widths: each group moved at once
+        at = np.flatnonzero(lead == k)
+        out[at, : w - k] = text[at, k:]
+    return out

@@ -164,12 +164,14 @@ def weld(meshes: Meshes3mf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     row_object = distinct // len(one)
     row_count = np.bincount(row_object, minlength=n_obj)
     local = new.reshape(-1) - (np.cumsum(row_count) - row_count)[owner]
-    tri = local[np.asarray(meshes.triangles, dtype=np.int64)]
+    del key, new, owner
+    # indices within an object: int32 (the triangle arrays are the bulk of the temporaries)
+    tri = local.astype(np.int32)[np.asarray(meshes.triangles, dtype=np.int64)]
     tri_obj = np.asarray(meshes.triangle_object, dtype=np.int64)
     keep = (tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 2] != tri[:, 0])
     tri, tri_obj = tri[keep], tri_obj[keep]
-    first = np.argmin(tri, axis=1)
-    tri = np.take_along_axis(tri, (first[:, None] + np.arange(3)) % 3, axis=1)
+    first = np.argmin(tri, axis=1).astype(np.int32)
+    tri = np.take_along_axis(tri, (first[:, None] + np.arange(3, dtype=np.int32)) % 3, axis=1)
     order = np.lexsort((tri[:, 2], tri[:, 1], tri[:, 0], tri_obj))
     tri_count = np.bincount(tri_obj, minlength=n_obj)
     pick = one[distinct % len(one)]
@@ -354,6 +356,7 @@ def threemf_files(
             flat = flat + np.concatenate([shift, np.zeros((len(flat), 1))], axis=1)[:, None]
         plate = _panel_meshes(print_pose(flat), names, sheet)
     write_3mf(out[0], plate, colors)
+    del plate  # (not held while the designed state's file is made)
     write_3mf(out[1], _panel_meshes(np.asarray(designed, float), names, sheet), colors)
     return out
 
