@@ -28,15 +28,18 @@ back with lib3mf and slice the plate with PrusaSlicer."""
 
 from __future__ import annotations
 
+import re
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from itertools import chain
 from os import PathLike
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from fabgen.export import digits
 from fabgen.export.stl import (
     PRINT_GAP,
     flat_manifold,
@@ -44,6 +47,7 @@ from fabgen.export.stl import (
     manifold_arrays,
     print_pose,
 )
+from fabgen.export.templated import format_pieces
 from fabgen.fabrication.layout.spread import spread_apart
 
 __all__ = [
@@ -52,6 +56,7 @@ __all__ = [
     "RELS",
     "Mesh3mf",
     "Meshes3mf",
+    "model_parts",
     "model_xml",
     "threemf_files",
     "weld",
@@ -124,7 +129,7 @@ class Meshes3mf:
         )
 
 
-def weld(meshes: Meshes3mf) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+def weld(meshes: Meshes3mf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Vertices as printed in the file (6 decimals), equal ones merged, in a canonical order.
 
     The bytes do not depend on the order a mesh library produced: in each object, the
@@ -134,14 +139,24 @@ def weld(meshes: Meshes3mf) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarr
     (the same order per object as each object's own), one of every triangle.
 
     Returns:
-        The distinct vertex rows (``'x="..." y="..." z="...'`` strings) object by object,
-        the triangles ``(k, 3) int`` on them (indices within their object's rows), and the
-        rows and triangles per object, ``(o,) int`` each.
+        The distinct vertex rows (``'x="..." y="..." z="..."'``, ``(k, w) uint8`` text
+        NUL-padded, :mod:`fabgen.export.digits`) object by object, the triangles ``(t, 3)
+        int`` on them (indices within their object's rows), and the rows and triangles per
+        object, ``(o,) int`` each.
     """
-    v = np.round(np.asarray(meshes.vertices, dtype=float), 6) + 0.0  # + 0.0: no negative zeros
-    text = [f'x="{x:.6f}" y="{y:.6f}" z="{z:.6f}"' for x, y, z in v.tolist()]
-    # numpy sorts the text (code points, as Python does); the rows stay Python strings
-    _, one, rank = np.unique(np.array(text), return_index=True, return_inverse=True)
+    v = np.asarray(meshes.vertices, dtype=float).reshape(-1, 3)
+    # np.round(v, 6)'s own steps: the millionths that "%.6f" prints of the rounded value
+    micro = np.rint(v * 1e6)
+    if len(v) and np.abs(micro).max() >= 4e15:  # beyond 4e9 mm: not printed so
+        raise ValueError("3MF coordinates must be below 4e9 mm")
+    micro = micro.astype(np.int64)  # (a negative zero is 0: no "-0.000000")
+    x, y, z = (digits.left_aligned(digits.fixed6(micro[:, k])) for k in range(3))
+    # sorted by their text (ASCII bytes, as Python sorts the strings): no number's text is
+    # the start of another's (six decimals each), so the rows sort as (x, y, z) texts do
+    key = np.concatenate([x, y, z], axis=1)
+    key = key.view(f"S{key.shape[1]}").ravel()
+    _, one, rank = np.unique(key, return_index=True, return_inverse=True)
+    del key
     owner = np.asarray(meshes.vertex_object, dtype=np.int64)
     key = owner * len(one) + rank.reshape(-1)  # object first, then the text's order
     distinct, new = np.unique(key, return_inverse=True)
@@ -149,90 +164,152 @@ def weld(meshes: Meshes3mf) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarr
     row_object = distinct // len(one)
     row_count = np.bincount(row_object, minlength=n_obj)
     local = new.reshape(-1) - (np.cumsum(row_count) - row_count)[owner]
-    tri = local[np.asarray(meshes.triangles, dtype=np.int64)]
+    del key, new, owner
+    # indices within an object: int32 (the triangle arrays are the bulk of the temporaries)
+    tri = local.astype(np.int32)[np.asarray(meshes.triangles, dtype=np.int64)]
     tri_obj = np.asarray(meshes.triangle_object, dtype=np.int64)
     keep = (tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 2] != tri[:, 0])
     tri, tri_obj = tri[keep], tri_obj[keep]
-    first = np.argmin(tri, axis=1)
-    tri = np.take_along_axis(tri, (first[:, None] + np.arange(3)) % 3, axis=1)
+    first = np.argmin(tri, axis=1).astype(np.int32)
+    tri = np.take_along_axis(tri, (first[:, None] + np.arange(3, dtype=np.int32)) % 3, axis=1)
     order = np.lexsort((tri[:, 2], tri[:, 1], tri[:, 0], tri_obj))
     tri_count = np.bincount(tri_obj, minlength=n_obj)
-    rows = [text[i] for i in one[distinct % len(one)].tolist()]
-    return rows, tri[order], row_count, tri_count
+    pick = one[distinct % len(one)]
+    text = digits.rows(b'x="', x[pick], b'" y="', y[pick], b'" z="', z[pick], b'"')
+    return text, tri[order], row_count, tri_count
 
 
-def _triangle_lines(tri: np.ndarray) -> list[str]:
-    """The ``<triangle>`` element of each row of ``tri`` ``(m, 3) int``, each distinct row
-    formatted once (objects' own indices: the panels' twelve triangles repeat)."""
-    r = int(tri.max()) + 1 if len(tri) else 0
-    if len(tri) == 0 or r**3 >= 2**62:  # none, or a key would not fit int64
-        return [f'<triangle v1="{x}" v2="{y}" v3="{z}"/>\n' for x, y, z in tri.tolist()]
-    distinct, inverse = np.unique((tri[:, 0] * r + tri[:, 1]) * r + tri[:, 2], return_inverse=True)
-    a, rest = np.divmod(distinct, r * r)
-    b, c = np.divmod(rest, r)
-    text = [
-        f'<triangle v1="{x}" v2="{y}" v3="{z}"/>\n'
-        for x, y, z in zip(a.tolist(), b.tolist(), c.tolist(), strict=True)
-    ]
-    return [text[i] for i in inverse.reshape(-1).tolist()]
+#: The model's records around their numbers.
+_OBJECT = '<object id="%d" type="model" name=%s pid="1" pindex="%d">\n<mesh>\n<vertices>\n'
+_MIDDLE = b"</vertices>\n<triangles>\n"
+_END = b"</triangles>\n</mesh>\n</object>\n"
+_ITEM = '<item objectid="%d"/>\n'
+
+#: Objects per string of :func:`model_parts`.
+_CHUNK = 2048
 
 
-def model_xml(meshes: Meshes3mf, colors: np.ndarray) -> str:
-    """The ``3D/3dmodel.model`` XML of meshes, each an object and a build item.
+#: Characters :func:`xml.sax.saxutils.quoteattr` changes or that change its quotes.
+_SPECIAL = re.compile("[&<>\"'\n\r\t]")
+
+
+def _quoted(names: Sequence[str]) -> np.ndarray:
+    """``(o,) object``: the names as XML attribute values (as ``quoteattr`` prints them)."""
+    if _SPECIAL.search("".join(names)):
+        return np.array([quoteattr(n) for n in names], dtype=object)
+    return np.array([f'"{n}"' for n in names], dtype=object)
+
+
+def model_parts(meshes: Meshes3mf, colors: np.ndarray) -> Iterator[bytes]:
+    """The ``3D/3dmodel.model`` XML (UTF-8) of meshes, each an object and a build item, as
+    consecutive byte strings: the vertex and triangle records printed as byte arrays
+    (:mod:`fabgen.export.digits`), joined with each object's head a few thousand objects
+    at a time, as they are asked for.
 
     Args:
         meshes: the objects with their names and material indices into ``colors``.
         colors: ``(k, 3) float`` RGB in ``[0, 1]``: the base materials (``sheet_<i>``).
     """
     rgb = np.clip(np.round(np.asarray(colors, dtype=float) * 255), 0, 255).astype(int)
-    out = [
-        '<?xml version="1.0" encoding="UTF-8"?>\n',
-        f'<model unit="millimeter" xml:lang="en-US" xmlns="{_CORE}">\n<resources>\n',
-        '<basematerials id="1">\n',
-        *(
-            f'<base name="sheet_{i}" displaycolor="#{r:02X}{g:02X}{b:02X}FF"/>\n'
-            for i, (r, g, b) in enumerate(rgb.tolist())
-        ),
-        "</basematerials>\n",
-    ]
+    head = "".join(
+        [
+            '<?xml version="1.0" encoding="UTF-8"?>\n',
+            f'<model unit="millimeter" xml:lang="en-US" xmlns="{_CORE}">\n<resources>\n',
+            '<basematerials id="1">\n',
+            *(
+                f'<base name="sheet_{i}" displaycolor="#{r:02X}{g:02X}{b:02X}FF"/>\n'
+                for i, (r, g, b) in enumerate(rgb.tolist())
+            ),
+            "</basematerials>\n",
+        ]
+    )
     rows, tri, row_count, tri_count = weld(meshes)
-    vertex_lines = [f"<vertex {r}/>\n" for r in rows]
-    tri_lines = _triangle_lines(tri)
-    row_end, tri_end = np.cumsum(row_count).tolist(), np.cumsum(tri_count).tolist()
-    row_start, tri_start = [0, *row_end[:-1]], [0, *tri_end[:-1]]
-    for k, (name, material) in enumerate(zip(meshes.names, meshes.material.tolist(), strict=True)):
-        out.append(
-            f'<object id="{k + 2}" type="model" name={quoteattr(name)} pid="1" '
-            f'pindex="{int(material)}">\n<mesh>\n<vertices>\n'
+    vertex_text, vertex_len = digits.packed(digits.rows(b"<vertex ", rows, b"/>\n"))
+    del rows
+    tri_text, tri_len = digits.packed(
+        digits.rows(
+            b'<triangle v1="',
+            digits.integers(tri[:, 0]),
+            b'" v2="',
+            digits.integers(tri[:, 1]),
+            b'" v3="',
+            digits.integers(tri[:, 2]),
+            b'"/>\n',
         )
-        out += vertex_lines[row_start[k] : row_end[k]]
-        out.append("</vertices>\n<triangles>\n")
-        out += tri_lines[tri_start[k] : tri_end[k]]
-        out.append("</triangles>\n</mesh>\n</object>\n")
-    out.append("</resources>\n<build>\n")
-    out += [f'<item objectid="{k + 2}"/>\n' for k in range(len(meshes.names))]
-    out.append("</build>\n</model>\n")
-    return "".join(out)
+    )
+    n_obj = len(meshes.names)
+    ids = np.arange(2, n_obj + 2)
+    objects = np.column_stack(
+        [
+            ids.astype(object),
+            _quoted(meshes.names),
+            np.asarray(meshes.material, dtype=np.int64).astype(object),
+        ]
+    )
+    heads = (
+        "".join(format_pieces([_OBJECT + "\0"], np.zeros(n_obj, np.int64), [objects]))
+        .encode("utf-8")
+        .split(b"\0")
+    )
+    items = format_pieces([_ITEM], np.zeros(n_obj, dtype=np.int64), [ids[:, None]])
+    return chain(
+        [head.encode("utf-8")],
+        _bodies(heads, vertex_text, vertex_len, row_count, tri_text, tri_len, tri_count),
+        [b"</resources>\n<build>\n", *(t.encode("utf-8") for t in items)],
+        [b"</build>\n</model>\n"],
+    )
+
+
+def _bodies(heads, vertex_text, vertex_len, row_count, tri_text, tri_len, tri_count):
+    """The objects' XML, :data:`_CHUNK` objects per byte string: each its head, vertex
+    records, the middle, triangle records, end (records back to back in ``*_text``, their
+    lengths ``*_len``, per object ``row_count`` and ``tri_count`` of them)."""
+    spans = []  # per object: its vertex records' bytes from, to; its triangle records'
+    for length, count in ((vertex_len, row_count), (tri_len, tri_count)):
+        at = np.concatenate([[0], np.cumsum(length)])
+        first = np.cumsum(count) - count
+        spans += [at[first].tolist(), at[first + count].tolist()]
+    vertex_view, tri_view = memoryview(vertex_text), memoryview(tri_text)
+    bounds = list(zip(*spans, strict=True))
+    for a in range(0, len(bounds), _CHUNK):
+        yield b"".join(
+            [
+                piece
+                for k, (v0, v1, t0, t1) in enumerate(bounds[a : a + _CHUNK], start=a)
+                for piece in (heads[k], vertex_view[v0:v1], _MIDDLE, tri_view[t0:t1], _END)
+            ]
+        )
+
+
+def model_xml(meshes: Meshes3mf, colors: np.ndarray) -> str:
+    """The ``3D/3dmodel.model`` XML of meshes (:func:`model_parts` joined)."""
+    return b"".join(model_parts(meshes, colors)).decode("utf-8")
 
 
 def write_3mf(
     path: str | PathLike[str], objects: Meshes3mf | Sequence[Mesh3mf], colors: np.ndarray
 ) -> Path:
-    """Write a 3MF file of meshes, byte-for-byte reproducible (see :func:`model_xml`)."""
+    """Write a 3MF file of meshes, byte-for-byte reproducible (see :func:`model_parts`):
+    each part one deflate stream (level 6), the model fed to it a string at a time."""
     if not isinstance(objects, Meshes3mf):
         objects = Meshes3mf.of(objects)
     path = Path(path)
     parts = [
-        ("[Content_Types].xml", CONTENT_TYPES),
-        ("_rels/.rels", RELS),
-        (MODEL_PATH, model_xml(objects, colors)),
+        ("[Content_Types].xml", [CONTENT_TYPES.encode("utf-8")]),
+        ("_rels/.rels", [RELS.encode("utf-8")]),
+        (MODEL_PATH, model_parts(objects, colors)),
     ]
     with zipfile.ZipFile(path, "w") as zf:
-        for arcname, text in parts:
+        for arcname, texts in parts:
             info = zipfile.ZipInfo(arcname, date_time=(1980, 1, 1, 0, 0, 0))
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16
-            zf.writestr(info, text.encode("utf-8"), compresslevel=6)
+            # level 6, as writestr(..., compresslevel=6) sets it (compress_level from 3.13)
+            level = "compress_level" if hasattr(info, "compress_level") else "_compresslevel"
+            setattr(info, level, 6)
+            with zf.open(info, "w") as part:
+                for text in texts:
+                    part.write(text)
     return path
 
 
@@ -279,6 +356,7 @@ def threemf_files(
             flat = flat + np.concatenate([shift, np.zeros((len(flat), 1))], axis=1)[:, None]
         plate = _panel_meshes(print_pose(flat), names, sheet)
     write_3mf(out[0], plate, colors)
+    del plate  # (not held while the designed state's file is made)
     write_3mf(out[1], _panel_meshes(np.asarray(designed, float), names, sheet), colors)
     return out
 
