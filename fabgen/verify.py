@@ -25,13 +25,11 @@ from pydantic_core import from_json
 from fabgen.gc_pause import gc_paused
 from fabgen.geometry.checks import (
     ASPECT_FREE,
-    angle_defects,
     degree4_residuals,
-    isometry_errors,
     kawasaki_errors,
     model_proportions,
     panel_height,
-    planarity_errors,
+    state_maxima,
     tolerance_scale,
 )
 from fabgen.geometry.folds import signed_fold_angles
@@ -165,15 +163,63 @@ def read_fold_arrays(text: str) -> dict[str, Any]:
             if "file_frames" in doc:
                 doc["file_frames"] = [_as_arrays(f) for f in doc["file_frames"]]
             return _as_arrays(doc)
-        doc = _as_arrays(_loads(text[:start] + "}"))
+        doc = _object_arrays(text[:start] + "}")
         frames, at, end = [], start + len(_FRAMES), len(text) - len(_END)
         while at < end:
             stop = text.find(",\n", at, end)
             stop = end if stop < 0 else stop
-            frames.append(_as_arrays(_loads(text[at:stop])))
+            frames.append(_object_arrays(text[at:stop]))
             at = stop + 2
         doc["file_frames"] = frames
         return doc
+
+
+def _object_arrays(text: str) -> dict[str, Any]:
+    """One JSON object with the arrays of :data:`_ARRAYS` as numpy.
+
+    Each such array (one level of numbers, or rows of them) is cut out of the text and
+    parsed as one flat list of numbers (no list per row: a third faster), the rest of the
+    object with a ``0`` in its place; an array that is not so (or rows of unequal length)
+    is parsed with the object as :func:`_as_arrays` does.
+    """
+    arrays, parts, at = {}, [], 0
+    heads = ((text.find(f'"{key}":['), key, dtype) for key, dtype in _ARRAYS.items())
+    for i, key, dtype in sorted(h for h in heads if h[0] >= 0):
+        i += len(key) + 4  # past '"key":['
+        if i <= at:
+            continue
+        value = _flat_numbers(text, i, dtype)
+        if value is None:
+            continue
+        arrays[key], stop = value
+        parts += [text[at : i - 1], "0"]
+        at = stop
+    doc = _loads("".join([*parts, text[at:]]))
+    doc.update(arrays)
+    return _as_arrays(doc)
+
+
+def _flat_numbers(text: str, i: int, dtype) -> tuple[np.ndarray, int] | None:
+    """The array whose first element starts at ``text[i]``, and where it ends; None where
+    it is not numbers or rows of numbers all of one length."""
+    nested = text.startswith("[", i)
+    stop = text.find("]]" if nested else "]", i)
+    body = text[i + nested : stop]
+    joined = body.replace("],[", ",") if nested else body
+    if stop < 0 or not body or not body.isascii() or any(c in joined for c in '[]"{'):
+        return None
+    numbers = _loads(f"[{joined}]")
+    if not nested:
+        return np.asarray(numbers, dtype=dtype), stop + 1
+    # rows of one width: the k-th "],[" is the (k width)-th comma
+    chars = np.frombuffer(body.encode("ascii"), dtype=np.uint8)
+    commas = np.flatnonzero(chars == ord(","))
+    ends = np.flatnonzero(chars[commas - 1] == ord("]"))
+    width = int(ends[0]) + 1 if len(ends) else len(numbers)
+    rows = len(ends) + 1
+    if len(numbers) != rows * width or np.any(ends != width * np.arange(1, rows) - 1):
+        return None
+    return np.asarray(numbers, dtype=dtype).reshape(rows, width), stop + 2
 
 
 def _as_arrays(obj: dict[str, Any]) -> dict[str, Any]:
@@ -238,6 +284,7 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         states, faces, glue, crease_deg.mean(axis=1), dof_noise(v2, states, faces)
     )
     size = float(np.ptp(states[0], axis=0).max())
+    defect, isometry, planarity = state_maxima(states, v2, faces, topo)
     limits = {k: float(t * size if k.endswith("_mm") else t) for k, t in tolerances(scale).items()}
     return {
         "tolerances": limits,
@@ -251,9 +298,9 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         "fold_angle_deg": float(crease_deg[0].mean()),
         "motion_range_deg": [float(min(motion_deg)), float(max(motion_deg))],
         "max_kawasaki_error_deg": float(np.degrees(_max(kawasaki_errors(stars.sectors)))),
-        "max_angle_defect_deg": float(np.degrees(_max(angle_defects(states, faces, topo)))),
-        "max_isometry_error": _max(isometry_errors(states, v2, faces)),
-        "max_planarity_error_mm": _max(planarity_errors(states, faces)),
+        "max_angle_defect_deg": float(np.degrees(defect)),
+        "max_isometry_error": isometry,
+        "max_planarity_error_mm": planarity,
         "max_degree4_error": _max(degree4_residuals(measured, stars.edges, stars.sectors)),
         "max_crease_angle_error_deg": float(max(_max(designed_off), _max(spread))),
         "max_fold_angle_mismatch_deg": float(np.degrees(_max(measured - written))),

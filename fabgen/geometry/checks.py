@@ -24,6 +24,7 @@ __all__ = [
     "panel_heights",
     "planarity_errors",
     "proportions_scale",
+    "state_maxima",
     "tolerance_scale",
 ]
 
@@ -130,6 +131,81 @@ def _planarity(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     n = cross3(d1, d2)
     gap = np.einsum("...i,...i->...", v[..., 1, :] - v[..., 0, :], n)
     return np.abs(gap) / np.linalg.norm(n, axis=-1)
+
+
+def state_maxima(
+    vertices: np.ndarray, vertices_2d: np.ndarray, faces: np.ndarray, topo: Topology
+) -> tuple[float, float, float]:
+    """Largest ``|angle_defects|``, ``isometry_errors`` and ``planarity_errors`` of states.
+
+    The same values, bit for bit, as the maxima of the three functions, from one pass over
+    the states a few at a time that gathers every face's corners once (a vertex's
+    coordinates in those states are one row): the sides
+    ``v[j + 1] - v[j]`` serve the corner angles (negated, exactly, for ``v[j - 1] - v[j]``),
+    four of the six distances of the isometry and a side of the planarity; the diagonals
+    the other two distances and the planarity's normal.
+
+    Args:
+        vertices: ``(s, n, 3) float, mm``.
+        vertices_2d: ``(n, 2) float, mm``: the crease pattern.
+        faces: ``(f, 4) int``.
+
+    Returns:
+        The angle defect (rad), the relative isometry error and the planarity error (mm).
+    """
+    states = vertices.reshape(-1, *vertices.shape[-2:])
+    n = states.shape[1]
+    flat = np.column_stack([vertices_2d, np.zeros(len(vertices_2d))])
+    i, j = faces[:, _PAIRS[:, 0]], faces[:, _PAIRS[:, 1]]
+    d_cp = np.linalg.norm(flat[i] - flat[j], axis=-1)  # in the order of `lengths` below
+    interior = topo.interior_vertex
+    defect = isometry = planarity = 0.0
+    for k in range(0, len(states), _FUSED_BLOCK):
+        # (n, 3, b): a vertex's coordinates in these states side by side, gathered as one row
+        block = np.ascontiguousarray(states[k : k + _FUSED_BLOCK].transpose(1, 2, 0))
+        b = block.shape[2]
+        corners = np.take(block, faces, axis=0).transpose(2, 0, 1, 3).copy()  # (3, f, 4, b)
+        side = list(np.roll(corners, -1, axis=2) - corners)  # 3 x (f, 4, b): v[j + 1] - v[j]
+        before = [np.roll(c, 1, axis=1) for c in side]  # v[j] - v[j - 1]
+        cos = -_dot(before, side)
+        sin = _norm(_cross(before, side))
+        corner = np.arctan2(sin, cos)
+        slot = faces.T.ravel() + n * np.arange(b)[:, None]
+        total = np.bincount(
+            slot.ravel(), weights=corner.transpose(2, 1, 0).ravel(), minlength=n * b
+        ).reshape(b, n)
+        defect = max(defect, _abs_max(2 * np.pi - total[:, interior]))
+        d1 = list(corners[:, :, 2] - corners[:, :, 0])  # 3 x (f, b)
+        d2 = list(corners[:, :, 3] - corners[:, :, 1])
+        lengths = np.concatenate([_norm(side), _norm(d1)[:, None], _norm(d2)[:, None]], 1)
+        isometry = max(isometry, _abs_max(np.abs(lengths - d_cp[..., None]) / d_cp[..., None]))
+        normal = _cross(d1, d2)
+        gap = _dot([c[:, 0] for c in side], normal)
+        planarity = max(planarity, _abs_max(np.abs(gap) / _norm(normal)))
+    return defect, isometry, planarity
+
+
+_FUSED_BLOCK = 8  # states of state_maxima at once: a gathered row is one 64-byte line
+
+
+def _dot(a: list[np.ndarray], b: list[np.ndarray]) -> np.ndarray:
+    """``np.einsum("...i,...i->...")`` of split coordinates, in the order of its two-lane
+    sum of 3-vectors (x and z, then y), so the figures keep the bits they had."""
+    return (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1]
+
+
+def _norm(a: list[np.ndarray]) -> np.ndarray:
+    """``np.linalg.norm(axis=-1)`` of split coordinates (its sequential sum)."""
+    return np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+def _cross(a: list[np.ndarray], b: list[np.ndarray]) -> list[np.ndarray]:
+    """:func:`cross3` of split coordinates (the same products and differences)."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _abs_max(a: np.ndarray) -> float:
+    return float(np.max(np.abs(a))) if a.size else 0.0
 
 
 def degree4_residuals(fold: np.ndarray, star_edges: np.ndarray, sectors: np.ndarray) -> np.ndarray:

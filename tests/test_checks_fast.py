@@ -1,0 +1,85 @@
+"""The checks' fast paths give what the plain ones give: the same figures, the same arrays."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from geometry_cases import random_helix
+
+from fabgen.geometry.checks import angle_defects, isometry_errors, planarity_errors, state_maxima
+from fabgen.geometry.mesh import topology
+from fabgen.geometry.strip import build_strip
+from fabgen.kinematics.motion import fold_motion
+from fabgen.verify import read_fold_arrays
+
+
+@pytest.fixture(params=[0, 1, 2])
+def states(request):
+    """A folded strip's states, moved off the mechanism by random noise (figures not 0)."""
+    cp, _ = build_strip(random_helix(request.param)[0], np.radians(80.0), 3.0, 1)
+    motion = fold_motion(cp, np.radians(np.linspace(5, 175, 11))).motion
+    rng = np.random.default_rng(request.param)
+    noisy = motion.vertices + rng.normal(scale=1e-6, size=motion.vertices.shape)
+    return cp, noisy
+
+
+def test_state_maxima_are_the_three_figures_bit_for_bit(states):
+    cp, vertices = states
+    topo = topology(cp.faces, cp.n_vertices)
+    want = (
+        float(np.abs(angle_defects(vertices, cp.faces, topo)).max()),
+        float(isometry_errors(vertices, cp.vertices_2d, cp.faces).max()),
+        float(planarity_errors(vertices, cp.faces).max()),
+    )
+    assert state_maxima(vertices, cp.vertices_2d, cp.faces, topo) == want
+    for k in (1, 3, 9):  # any number of states, blocks or not
+        part = vertices[:k]
+        assert state_maxima(part, cp.vertices_2d, cp.faces, topo) == (
+            float(np.abs(angle_defects(part, cp.faces, topo)).max()),
+            float(isometry_errors(part, cp.vertices_2d, cp.faces).max()),
+            float(planarity_errors(part, cp.faces).max()),
+        )
+
+
+def _frames_text(top: dict, frames: list[dict]) -> str:
+    """A FOLD text in fabgen's layout (one frame a line) of any objects."""
+    head = json.dumps(top, separators=(",", ":"))[:-1]
+    lines = ",\n".join(json.dumps(f, separators=(",", ":")) for f in frames)
+    return f'{head},\n"file_frames":[\n{lines}\n]}}\n'
+
+
+@pytest.mark.parametrize(
+    "coords",
+    [
+        [[1.0, 2.0, 3.0], [4.0, 5.0, 6.5]],
+        [[1, 2], [3, 4]],  # integers as written by another tool
+        [[1e-300, -0.0], [2.5e10, 1]],
+        [],
+        [[0.5]],
+    ],
+)
+def test_frame_arrays_are_what_json_reads(coords):
+    top = {"vertices_coords": [[0.0, 0.0], [1.0, 0.0]], "faces_vertices": [[0, 1, 1]]}
+    frame = {"frame_title": 'a "vertices_coords":[ title', "vertices_coords": coords}
+    frame["edges_foldAngle"] = [0.0, 1.5, -2]
+    text = _frames_text(top, [frame, {"edges_foldAngle": [], "x": {"y": [1]}}])
+    got, want = read_fold_arrays(text), json.loads(text)
+    for g, w in zip([got, *got["file_frames"]], [want, *want["file_frames"]], strict=True):
+        assert list(g) == list(w)
+        for key, value in w.items():
+            if key == "file_frames":
+                continue
+            if isinstance(g[key], np.ndarray):
+                assert np.array_equal(g[key], np.asarray(value, dtype=float)), key
+                assert g[key].shape == np.asarray(value).shape, key
+            else:
+                assert g[key] == value, key
+
+
+def test_ragged_rows_are_refused_as_before():
+    """Rows of 3, 1 and 5 numbers (9 = 3 rows of 3): never taken for a (3, 3) array."""
+    frame = {"vertices_coords": [[1.0, 2.0, 3.0], [4.0], [5.0, 6.0, 7.0, 8.0, 9.0]]}
+    with pytest.raises(ValueError, match="inhomogeneous"):
+        read_fold_arrays(_frames_text({"vertices_coords": [[0.0, 0.0]]}, [frame]))
