@@ -33,9 +33,10 @@ from fabgen.geometry.checks import (
     tolerance_scale,
 )
 from fabgen.geometry.folds import signed_fold_angles
-from fabgen.geometry.mesh import topology
+from fabgen.geometry.mesh import Topology, topology
 from fabgen.kinematics.degree4 import vertex_stars
-from fabgen.kinematics.dof import DofResult, glued_mesh, numerical_dof
+from fabgen.kinematics.dof import ZERO_SV, DofResult, glued_mesh, numerical_dof
+from fabgen.kinematics.dof_degree4 import degree4_dof
 
 __all__ = [
     "ASPECT_FREE",
@@ -86,7 +87,12 @@ GENERIC_FOLD_DEG = 90.0
 
 
 def dof_at_a_clear_state(
-    states: np.ndarray, faces: np.ndarray, glue: np.ndarray, fold_deg: np.ndarray, noise: float
+    states: np.ndarray,
+    faces: np.ndarray,
+    glue: np.ndarray,
+    fold_deg: np.ndarray,
+    noise: float,
+    topo: Topology | None = None,
 ) -> tuple[DofResult, float]:
     """The DOF at the designed state, or at a better-conditioned written one.
 
@@ -94,18 +100,28 @@ def dof_at_a_clear_state(
     long, thin sheet has genuine singular values all the way down into round-off, so no cut
     is right there. Then the frame folded nearest :data:`GENERIC_FOLD_DEG` is counted.
 
+    A disc of degree-4 vertices is counted first by its fold rates
+    (:func:`~fabgen.kinematics.dof_degree4.degree4_dof`, linear in the panels); where that
+    count does not apply or has no clear gap, by the rigid-panel Jacobian.
+
     Args:
         states: ``(k, n, 3)`` float, mm: the designed state, then the motion's frames.
         faces: ``(f, 4)`` int.
         glue: ``(g, 2)`` int vertex pairs glued together.
         fold_deg: ``(k,)`` float, deg: each state's crease fold angle.
         noise: the Jacobian's round-off factor (:func:`dof_noise`).
+        topo: the topology of ``faces``, if known.
 
     Returns:
         The count and the fold angle (deg) of the state it was taken at; the count is
         ``determined`` only where some state's spectrum has a gap.
     """
-    first = numerical_dof(*glued_mesh(states[0], faces, glue), noise=noise)
+    mesh = glued_mesh(states[0], faces, glue)
+    same = topo is not None and len(mesh[0]) == len(states[0]) and np.array_equal(mesh[1], faces)
+    fast = degree4_dof(mesh[0], mesh[1], ZERO_SV * max(noise, 1.0), topo if same else None)
+    if fast is not None and fast.determined:
+        return fast, float(fold_deg[0])
+    first = numerical_dof(*mesh, noise=noise)
     if first.determined or len(states) < 2:
         return first, float(fold_deg[0])
     k = 1 + int(np.argmin(np.abs(fold_deg[1:] - GENERIC_FOLD_DEG)))
@@ -180,21 +196,26 @@ def _object_arrays(text: str) -> dict[str, Any]:
     Each such array (one level of numbers, or rows of them) is cut out of the text and
     parsed as one flat list of numbers (no list per row: a third faster), the rest of the
     object with a ``0`` in its place; an array that is not so (or rows of unequal length)
-    is parsed with the object as :func:`_as_arrays` does.
+    is parsed with the object as :func:`_as_arrays` does, and so is the whole object where
+    such a key was in a nested object.
     """
     arrays, parts, at = {}, [], 0
-    heads = ((text.find(f'"{key}":['), key, dtype) for key, dtype in _ARRAYS.items())
-    for i, key, dtype in sorted(h for h in heads if h[0] >= 0):
-        i += len(key) + 4  # past '"key":['
-        if i <= at:
-            continue
-        value = _flat_numbers(text, i, dtype)
-        if value is None:
-            continue
-        arrays[key], stop = value
-        parts += [text[at : i - 1], "0"]
-        at = stop
+    # every array value starts '":[' (numbers hold no quote): one pass finds the keys,
+    # skipping each array taken
+    i = text.find('":[')
+    while i >= 0:
+        key = text[text.rfind('"', 0, i) + 1 : i]
+        value = _flat_numbers(text, i + 3, _ARRAYS[key]) if key in _ARRAYS else None
+        if value is not None:
+            if key in arrays:  # twice: one of them in a nested object
+                return _as_arrays(_loads(text))
+            arrays[key], stop = value
+            parts += [text[at : i + 2], "0"]
+            at = stop
+        i = text.find('":[', max(at, i + 3))
     doc = _loads("".join([*parts, text[at:]]))
+    if any(doc.get(key, None) != 0 for key in arrays):  # one was in a nested object
+        return _as_arrays(_loads(text))
     doc.update(arrays)
     return _as_arrays(doc)
 
@@ -281,7 +302,7 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         glued["max_glue_gap_mm"] = float(gap.max())
     scale = tolerance_scale(v2, states, faces)
     dof, dof_deg = dof_at_a_clear_state(
-        states, faces, glue, crease_deg.mean(axis=1), dof_noise(v2, states, faces)
+        states, faces, glue, crease_deg.mean(axis=1), dof_noise(v2, states, faces), topo
     )
     size = float(np.ptp(states[0], axis=0).max())
     defect, isometry, planarity = state_maxima(states, v2, faces, topo)

@@ -64,14 +64,17 @@ def test_frame_arrays_are_what_json_reads(coords):
     top = {"vertices_coords": [[0.0, 0.0], [1.0, 0.0]], "faces_vertices": [[0, 1, 1]]}
     frame = {"frame_title": 'a "vertices_coords":[ title', "vertices_coords": coords}
     frame["edges_foldAngle"] = [0.0, 1.5, -2]
-    text = _frames_text(top, [frame, {"edges_foldAngle": [], "x": {"y": [1]}}])
+    nested = {"edges_foldAngle": [], "x": {"y": [1], "vertices_coords": [[1.0]]}}
+    text = _frames_text(top, [frame, nested, {"x": {"edges_foldAngle": [2.0]}}])
     got, want = read_fold_arrays(text), json.loads(text)
     for g, w in zip([got, *got["file_frames"]], [want, *want["file_frames"]], strict=True):
         assert list(g) == list(w)
         for key, value in w.items():
             if key == "file_frames":
                 continue
-            if isinstance(g[key], np.ndarray):
+            if key == "x":
+                assert g[key] == value  # a nested object's arrays stay as json gives them
+            elif isinstance(g[key], np.ndarray):
                 assert np.array_equal(g[key], np.asarray(value, dtype=float)), key
                 assert g[key].shape == np.asarray(value).shape, key
             else:
