@@ -58,6 +58,7 @@ from hypothesis import note as _note
 from hypothesis import strategies as st
 from hypothesis.errors import InvalidArgument
 
+from fabgen import verify
 from fabgen.cli import main
 from fabgen.config import load_config, models
 from fabgen.export.fold import fold_document
@@ -1520,27 +1521,37 @@ def _thin_zigzag_nearly_flat(steps: int) -> tuple[Design, np.ndarray]:
     return Design(curve, "zigzag", 1.0, 1, rel, (1, 1), steps), curve.points()
 
 
-def test_a_thin_zigzag_designed_nearly_flat_counts_its_dof_mid_fold():
+def test_a_thin_zigzag_designed_nearly_flat_counts_its_dof_mid_fold(monkeypatch):
     """Found by the fifth long run: a 0.2 mm zig-zag strip on a 226 mm helix (402 panels),
     designed at a 1 degree fold, has no gap in its Jacobian's spectrum (genuine singular
     values from 3e-13 up in even steps: a long, thin sheet nearly flat), so no cut is right
     there: the dense SVD said DOF 5, and the sparse count, whose Lanczos vectors of J^T J
-    cannot resolve singular values below 1e-8, said -4 (after 90 s). The count is now taken
-    at the frame folded nearest 90 degrees, whose spectrum has a gap (0 to 7.5e-9); and the
-    sparse count agrees with the dense one there."""
+    cannot resolve singular values below 1e-8, said -4 (after 90 s). The Jacobian's count is
+    now taken at the frame folded nearest 90 degrees, whose spectrum has a gap (0 to 7.5e-9);
+    and the sparse count agrees with the dense one there. The fold-rate count
+    (kinematics/dof_degree4.py), one unknown per vertex, has a clear gap at the designed
+    state itself, and says the same."""
     design, points = _thin_zigzag_nearly_flat(3)
     built = build(design, points)
     with np.errstate(all="ignore"):
         assert_exact(design, points, built)
     figures = fold_and_measure(design, built)
+    assert figures["dof"] == 1
+    assert figures["dof_fold_angle_deg"] == pytest.approx(1.0, abs=1e-6)
+    assert figures["dof_smallest_singular_value"] > 1e-4
+    monkeypatch.setattr(verify, "degree4_dof", lambda *args: None)  # the Jacobian alone
+    figures = fold_and_measure(design, built)
+    assert figures["dof"] == 1
     assert figures["dof_fold_angle_deg"] == pytest.approx(90.0, abs=1e-6)
     assert 1e-9 < figures["dof_smallest_singular_value"] < 1e-8
 
 
-def test_a_dof_that_no_written_state_determines_is_reported_as_such():
+def test_a_dof_that_no_written_state_determines_is_reported_as_such(monkeypatch):
     """The same zig-zag with only its nearly flat (2 degrees) and nearly folded (178 degrees)
-    frames: no state's spectrum has a gap, so the report says the DOF is undetermined (null)
-    and warns, naming the key that adds frames, instead of printing a guess."""
+    frames, counted by the Jacobian alone (as where the fold-rate count does not apply, on
+    glued sheets): no state's spectrum has a gap, so the report says the DOF is undetermined
+    (null) and warns, naming the key that adds frames, instead of printing a guess."""
+    monkeypatch.setattr(verify, "degree4_dof", lambda *args: None)
     design, points = _thin_zigzag_nearly_flat(2)
     figures = fold_and_measure(design, build(design, points))
     assert figures["dof"] is None
