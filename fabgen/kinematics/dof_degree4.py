@@ -13,6 +13,8 @@ and its gap: docs/geometry.md §10.3.
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 from fabgen.geometry.mesh import Topology, topology
@@ -60,10 +62,8 @@ def degree4_dof(
     if links is None:
         return None
     rows, free = links
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):  # as dof._sparse_dof, for the same
-        sv = _smallest_singular_values(rows, len(ids))  # reasons: speed and reproducibility
+    with _controller().limit(limits=1, user_api="blas"):  # as dof._sparse_dof, for the
+        sv = _smallest_singular_values(rows, len(ids))  # same reasons: speed, reproducibility
     if sv is None:
         return None
     zeros = _zero_count(sv, floor)
@@ -74,6 +74,16 @@ def degree4_dof(
     # the motion), above the coordinates' round-off on long patterns: a gap decides
     determined = dropped < NONZERO_SV <= kept and kept >= MIN_GAP * dropped
     return DofResult(zeros + free, kept, dropped, determined=determined)
+
+
+@cache
+def _controller():
+    """One threadpoolctl controller: making one looks up every loaded library (milliseconds
+    per count); ARPACK's BLAS (scipy's) is loaded first, so that it is among them."""
+    import scipy.sparse.linalg  # noqa: F401
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
 def _stars(
