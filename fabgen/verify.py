@@ -182,12 +182,23 @@ def read_fold_arrays(text: str) -> dict[str, Any]:
         doc = _object_arrays(text[:start] + "}")
         frames, at, end = [], start + len(_FRAMES), len(text) - len(_END)
         while at < end:
-            stop = text.find(",\n", at, end)
-            stop = end if stop < 0 else stop
+            stop = _line_end(text, at, end)
             frames.append(_object_arrays(text[at:stop]))
             at = stop + 2
         doc["file_frames"] = frames
         return doc
+
+
+def _line_end(text: str, at: int, end: int) -> int:
+    """Where the next ``",\n"`` from ``at`` starts (``end`` if none): found by its newline
+    (a one-character search runs ten times faster, and a frame line holds no other)."""
+    while True:
+        stop = text.find("\n", at, end)
+        if stop < 0:
+            return end
+        if text[stop - 1] == ",":
+            return stop - 1
+        at = stop + 1
 
 
 def _object_arrays(text: str) -> dict[str, Any]:
@@ -224,23 +235,40 @@ def _flat_numbers(text: str, i: int, dtype) -> tuple[np.ndarray, int] | None:
     """The array whose first element starts at ``text[i]``, and where it ends; None where
     it is not numbers or rows of numbers all of one length."""
     nested = text.startswith("[", i)
-    stop = text.find("]]" if nested else "]", i)
+    # numbers hold no quote: the array ends at the last bracket before the next key
+    quote = text.find('"', i)
+    stop = text.rfind("]]" if nested else "]", i, len(text) if quote < 0 else quote)
     body = text[i + nested : stop]
-    joined = body.replace("],[", ",") if nested else body
-    if stop < 0 or not body or not body.isascii() or any(c in joined for c in '[]"{'):
+    rows = body.count("],[") + 1 if nested else 1
+    brackets = rows - 1
+    if (
+        stop < 0
+        or not body
+        or not body.isascii()
+        or "{" in body
+        or "}" in body
+        or body.count("[") != brackets
+        or body.count("]") != brackets
+    ):
         return None
-    numbers = _loads(f"[{joined}]")
+    try:
+        numbers = from_json(f"[{body.translate(_NO_BRACKETS)}]")  # each "],[" becomes ","
+    except ValueError:  # not numbers: the plain parse says what is wrong
+        return None
     if not nested:
-        return np.asarray(numbers, dtype=dtype), stop + 1
+        return np.fromiter(numbers, dtype, len(numbers)), stop + 1
     # rows of one width: the k-th "],[" is the (k width)-th comma
     chars = np.frombuffer(body.encode("ascii"), dtype=np.uint8)
     commas = np.flatnonzero(chars == ord(","))
     ends = np.flatnonzero(chars[commas - 1] == ord("]"))
     width = int(ends[0]) + 1 if len(ends) else len(numbers)
-    rows = len(ends) + 1
     if len(numbers) != rows * width or np.any(ends != width * np.arange(1, rows) - 1):
         return None
-    return np.asarray(numbers, dtype=dtype).reshape(rows, width), stop + 2
+    flat = np.fromiter(numbers, dtype, len(numbers))
+    return flat.reshape(rows, width), stop + 2
+
+
+_NO_BRACKETS = str.maketrans("", "", "[]")
 
 
 def _as_arrays(obj: dict[str, Any]) -> dict[str, Any]:

@@ -65,7 +65,8 @@ def test_frame_arrays_are_what_json_reads(coords):
     frame = {"frame_title": 'a "vertices_coords":[ title', "vertices_coords": coords}
     frame["edges_foldAngle"] = [0.0, 1.5, -2]
     nested = {"edges_foldAngle": [], "x": {"y": [1], "vertices_coords": [[1.0]]}}
-    text = _frames_text(top, [frame, nested, {"x": {"edges_foldAngle": [2.0]}}])
+    last = {"x": [{"edges_foldAngle": [2.0]}], "vertices_coords": [[1, True]]}
+    text = _frames_text(top, [frame, nested, {"x": {"edges_foldAngle": [2.0]}}, last])
     got, want = read_fold_arrays(text), json.loads(text)
     for g, w in zip([got, *got["file_frames"]], [want, *want["file_frames"]], strict=True):
         assert list(g) == list(w)
