@@ -160,9 +160,12 @@ def state_maxima(
     d_cp = np.linalg.norm(flat[i] - flat[j], axis=-1)  # in the order of `lengths` below
     interior = topo.interior_vertex
     defect = isometry = planarity = 0.0
-    for k in range(0, len(states), _FUSED_BLOCK):
+    # states at once: up to 8 (a gathered row one 64-byte line), fewer on large meshes so
+    # that a block's (f, 4, b) temporaries stay about a megabyte (in cache)
+    step = int(np.clip(_FUSED_CORNERS // max(faces.size, 1), 1, 8))
+    for k in range(0, len(states), step):
         # (n, 3, b): a vertex's coordinates in these states side by side, gathered as one row
-        block = np.ascontiguousarray(states[k : k + _FUSED_BLOCK].transpose(1, 2, 0))
+        block = np.ascontiguousarray(states[k : k + step].transpose(1, 2, 0))
         b = block.shape[2]
         corners = np.take(block, faces, axis=0).transpose(2, 0, 1, 3).copy()  # (3, f, 4, b)
         side = list(np.roll(corners, -1, axis=2) - corners)  # 3 x (f, 4, b): v[j + 1] - v[j]
@@ -185,7 +188,7 @@ def state_maxima(
     return defect, isometry, planarity
 
 
-_FUSED_BLOCK = 8  # states of state_maxima at once: a gathered row is one 64-byte line
+_FUSED_CORNERS = 160_000  # corners x states of one block of state_maxima
 
 
 def _dot(a: list[np.ndarray], b: list[np.ndarray]) -> np.ndarray:
@@ -223,6 +226,11 @@ def degree4_residuals(fold: np.ndarray, star_edges: np.ndarray, sectors: np.ndar
     Returns:
         ``(s, v) float``.
     """
+    if len(fold) > _STATE_BLOCK:  # a few states at a time: the gathers stay in cache
+        blocks = range(0, len(fold), _STATE_BLOCK)
+        return np.concatenate(
+            [degree4_residuals(fold[k : k + _STATE_BLOCK], star_edges, sectors) for k in blocks]
+        )
     out = []
     for shift in (0, 1):
         idx = (np.arange(4) + shift) % 4
