@@ -72,6 +72,11 @@ def test_not_a_disc_or_nearly_flat_is_left_to_the_jacobian():
     v = _states(cp, [90.0])[0]
     doubled = np.vstack([cp.faces, cp.faces + cp.n_vertices])  # two discs: not one disc
     assert degree4_dof(np.vstack([v, v + 100.0]), doubled, FLOOR) is None
+    # a disc beside an annulus (Euler characteristic 1 + 0): not one disc either
+    ring_v = np.array([[np.cos(t), np.sin(t), z] for z in (0.0, 1.0) for t in np.arange(4)])
+    ring_f = np.array([[k, (k + 1) % 4, 4 + (k + 1) % 4, 4 + k] for k in range(4)])
+    both = np.vstack([cp.faces, ring_f + cp.n_vertices])
+    assert degree4_dof(np.vstack([v, ring_v + 100.0]), both, FLOOR) is None
     assert len(edges_of_faces(doubled)[0]) == 2 * len(cp.edges)
     turned = cp.faces.copy()
     turned[0] = turned[0, ::-1]  # one face the other way round: not an oriented surface

@@ -52,7 +52,7 @@ def degree4_dof(
             topo = topology(faces, n)
         except ValueError:  # glued sheets: not one oriented surface
             return None
-    if faces.shape[1] != 4 or n - len(topo.edges) + len(faces) != 1:
+    if faces.shape[1] != 4 or n - len(topo.edges) + len(faces) != 1 or not _connected(topo, n):
         return None  # not a disc (or not quads): loops other than the vertices' exist
     star = _stars(vertices, faces, topo)
     if star is None:
@@ -74,6 +74,17 @@ def degree4_dof(
     # the motion), above the coordinates' round-off on long patterns: a gap decides
     determined = dropped < NONZERO_SV <= kept and kept >= MIN_GAP * dropped
     return DofResult(zeros + free, kept, dropped, determined=determined)
+
+
+def _connected(topo: Topology, n: int) -> bool:
+    """Whether the edges join all ``n`` vertices (a disc and an annulus also have Euler
+    characteristic 1)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    a, b = topo.edges[:, 0], topo.edges[:, 1]
+    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
+    return connected_components(graph, directed=False, return_labels=False) == 1
 
 
 @cache
