@@ -25,19 +25,18 @@ from pydantic_core import from_json
 from fabgen.gc_pause import gc_paused
 from fabgen.geometry.checks import (
     ASPECT_FREE,
-    angle_defects,
     degree4_residuals,
-    isometry_errors,
     kawasaki_errors,
     model_proportions,
     panel_height,
-    planarity_errors,
+    state_maxima,
     tolerance_scale,
 )
 from fabgen.geometry.folds import signed_fold_angles
-from fabgen.geometry.mesh import topology
+from fabgen.geometry.mesh import Topology, topology
 from fabgen.kinematics.degree4 import vertex_stars
-from fabgen.kinematics.dof import DofResult, glued_mesh, numerical_dof
+from fabgen.kinematics.dof import ZERO_SV, DofResult, glued_mesh, numerical_dof
+from fabgen.kinematics.dof_degree4 import degree4_dof
 
 __all__ = [
     "ASPECT_FREE",
@@ -88,7 +87,12 @@ GENERIC_FOLD_DEG = 90.0
 
 
 def dof_at_a_clear_state(
-    states: np.ndarray, faces: np.ndarray, glue: np.ndarray, fold_deg: np.ndarray, noise: float
+    states: np.ndarray,
+    faces: np.ndarray,
+    glue: np.ndarray,
+    fold_deg: np.ndarray,
+    noise: float,
+    topo: Topology | None = None,
 ) -> tuple[DofResult, float]:
     """The DOF at the designed state, or at a better-conditioned written one.
 
@@ -96,18 +100,28 @@ def dof_at_a_clear_state(
     long, thin sheet has genuine singular values all the way down into round-off, so no cut
     is right there. Then the frame folded nearest :data:`GENERIC_FOLD_DEG` is counted.
 
+    A disc of degree-4 vertices is counted first by its fold rates
+    (:func:`~fabgen.kinematics.dof_degree4.degree4_dof`, linear in the panels); where that
+    count does not apply or has no clear gap, by the rigid-panel Jacobian.
+
     Args:
         states: ``(k, n, 3)`` float, mm: the designed state, then the motion's frames.
         faces: ``(f, 4)`` int.
         glue: ``(g, 2)`` int vertex pairs glued together.
         fold_deg: ``(k,)`` float, deg: each state's crease fold angle.
         noise: the Jacobian's round-off factor (:func:`dof_noise`).
+        topo: the topology of ``faces``, if known.
 
     Returns:
         The count and the fold angle (deg) of the state it was taken at; the count is
         ``determined`` only where some state's spectrum has a gap.
     """
-    first = numerical_dof(*glued_mesh(states[0], faces, glue), noise=noise)
+    mesh = glued_mesh(states[0], faces, glue)
+    same = topo is not None and len(mesh[0]) == len(states[0]) and np.array_equal(mesh[1], faces)
+    fast = degree4_dof(mesh[0], mesh[1], ZERO_SV * max(noise, 1.0), topo if same else None)
+    if fast is not None and fast.determined:
+        return fast, float(fold_deg[0])
+    first = numerical_dof(*mesh, noise=noise)
     if first.determined or len(states) < 2:
         return first, float(fold_deg[0])
     k = 1 + int(np.argmin(np.abs(fold_deg[1:] - GENERIC_FOLD_DEG)))
@@ -165,15 +179,96 @@ def read_fold_arrays(text: str) -> dict[str, Any]:
             if "file_frames" in doc:
                 doc["file_frames"] = [_as_arrays(f) for f in doc["file_frames"]]
             return _as_arrays(doc)
-        doc = _as_arrays(_loads(text[:start] + "}"))
+        doc = _object_arrays(text[:start] + "}")
         frames, at, end = [], start + len(_FRAMES), len(text) - len(_END)
         while at < end:
-            stop = text.find(",\n", at, end)
-            stop = end if stop < 0 else stop
-            frames.append(_as_arrays(_loads(text[at:stop])))
+            stop = _line_end(text, at, end)
+            frames.append(_object_arrays(text[at:stop]))
             at = stop + 2
         doc["file_frames"] = frames
         return doc
+
+
+def _line_end(text: str, at: int, end: int) -> int:
+    """Where the next ``",\n"`` from ``at`` starts (``end`` if none): found by its newline
+    (a one-character search runs ten times faster, and a frame line holds no other)."""
+    while True:
+        stop = text.find("\n", at, end)
+        if stop < 0:
+            return end
+        if text[stop - 1] == ",":
+            return stop - 1
+        at = stop + 1
+
+
+def _object_arrays(text: str) -> dict[str, Any]:
+    """One JSON object with the arrays of :data:`_ARRAYS` as numpy.
+
+    Each such array (one level of numbers, or rows of them) is cut out of the text and
+    parsed as one flat list of numbers (no list per row: a third faster), the rest of the
+    object with a ``0`` in its place; an array that is not so (or rows of unequal length)
+    is parsed with the object as :func:`_as_arrays` does, and so is the whole object where
+    such a key was in a nested object.
+    """
+    arrays, parts, at = {}, [], 0
+    # every array value starts '":[' (numbers hold no quote): one pass finds the keys,
+    # skipping each array taken
+    i = text.find('":[')
+    while i >= 0:
+        key = text[text.rfind('"', 0, i) + 1 : i]
+        value = _flat_numbers(text, i + 3, _ARRAYS[key]) if key in _ARRAYS else None
+        if value is not None:
+            if key in arrays:  # twice: one of them in a nested object
+                return _as_arrays(_loads(text))
+            arrays[key], stop = value
+            parts += [text[at : i + 2], "0"]
+            at = stop
+        i = text.find('":[', max(at, i + 3))
+    doc = _loads("".join([*parts, text[at:]]))
+    if any(doc.get(key, None) != 0 for key in arrays):  # one was in a nested object
+        return _as_arrays(_loads(text))
+    doc.update(arrays)
+    return _as_arrays(doc)
+
+
+def _flat_numbers(text: str, i: int, dtype) -> tuple[np.ndarray, int] | None:
+    """The array whose first element starts at ``text[i]``, and where it ends; None where
+    it is not numbers or rows of numbers all of one length."""
+    nested = text.startswith("[", i)
+    # numbers hold no quote: the array ends at the last bracket before the next key
+    quote = text.find('"', i)
+    stop = text.rfind("]]" if nested else "]", i, len(text) if quote < 0 else quote)
+    body = text[i + nested : stop]
+    rows = body.count("],[") + 1 if nested else 1
+    brackets = rows - 1
+    if (
+        stop < 0
+        or not body
+        or not body.isascii()
+        or "{" in body
+        or "}" in body
+        or body.count("[") != brackets
+        or body.count("]") != brackets
+    ):
+        return None
+    try:
+        numbers = from_json(f"[{body.translate(_NO_BRACKETS)}]")  # each "],[" becomes ","
+    except ValueError:  # not numbers: the plain parse says what is wrong
+        return None
+    if not nested:
+        return np.fromiter(numbers, dtype, len(numbers)), stop + 1
+    # rows of one width: the k-th "],[" is the (k width)-th comma
+    chars = np.frombuffer(body.encode("ascii"), dtype=np.uint8)
+    commas = np.flatnonzero(chars == ord(","))
+    ends = np.flatnonzero(chars[commas - 1] == ord("]"))
+    width = int(ends[0]) + 1 if len(ends) else len(numbers)
+    if len(numbers) != rows * width or np.any(ends != width * np.arange(1, rows) - 1):
+        return None
+    flat = np.fromiter(numbers, dtype, len(numbers))
+    return flat.reshape(rows, width), stop + 2
+
+
+_NO_BRACKETS = str.maketrans("", "", "[]")
 
 
 def _as_arrays(obj: dict[str, Any]) -> dict[str, Any]:
@@ -235,9 +330,10 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         glued["max_glue_gap_mm"] = float(gap.max())
     scale = tolerance_scale(v2, states, faces)
     dof, dof_deg = dof_at_a_clear_state(
-        states, faces, glue, crease_deg.mean(axis=1), dof_noise(v2, states, faces)
+        states, faces, glue, crease_deg.mean(axis=1), dof_noise(v2, states, faces), topo
     )
     size = float(np.ptp(states[0], axis=0).max())
+    defect, isometry, planarity = state_maxima(states, v2, faces, topo)
     limits = {k: float(t * size if k.endswith("_mm") else t) for k, t in tolerances(scale).items()}
     return {
         "tolerances": limits,
@@ -251,9 +347,9 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         "fold_angle_deg": float(crease_deg[0].mean()),
         "motion_range_deg": [float(min(motion_deg)), float(max(motion_deg))],
         "max_kawasaki_error_deg": float(np.degrees(_max(kawasaki_errors(stars.sectors)))),
-        "max_angle_defect_deg": float(np.degrees(_max(angle_defects(states, faces, topo)))),
-        "max_isometry_error": _max(isometry_errors(states, v2, faces)),
-        "max_planarity_error_mm": _max(planarity_errors(states, faces)),
+        "max_angle_defect_deg": float(np.degrees(defect)),
+        "max_isometry_error": isometry,
+        "max_planarity_error_mm": planarity,
         "max_degree4_error": _max(degree4_residuals(measured, stars.edges, stars.sectors)),
         "max_crease_angle_error_deg": float(max(_max(designed_off), _max(spread))),
         "max_fold_angle_mismatch_deg": float(np.degrees(_max(measured - written))),
