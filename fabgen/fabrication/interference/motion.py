@@ -108,6 +108,52 @@ def _refine_steps(good: float, bad: float) -> int:
     return max(0, int(np.ceil(np.log2(width / REFINE_TOL_DEG)))) if width > 0 else 0
 
 
+class _States:
+    """The states of one sweep: placed in batches (the motion solved once per batch), each
+    swept once, kept by angle (rad)."""
+
+    def __init__(self, cp: CreasePattern, prep: Prepared, clock: dict[str, float]) -> None:
+        self.cp, self.prep, self.clock = cp, prep, clock
+        self.solve = motion_solver(cp)
+        self.placed: dict[float, tuple] = {}
+        self.swept: dict[float, Any] = {}
+        self.decided: dict[float, tuple] = {}  # only decided (hinge hits): swept again if kept
+        self.last: float | None = None  # the clearance last measured: the next one is near it
+
+    def place(self, at, motion=None, transforms=None) -> None:
+        """Place the states at angles ``at`` not yet placed (solving their motion)."""
+        new = [a for a in dict.fromkeys(float(a) for a in at)
+               if a not in self.placed and a not in self.swept]  # fmt: skip
+        if new:
+            motion = self.solve(np.array(new)) if motion is None else motion
+            rot, tr = transforms or face_transforms(
+                self.cp.vertices_2d, self.cp.faces, motion.vertices
+            )
+            driver, rho = np.abs(motion.driver_angle), motion.fold_angle
+            for k, a in enumerate(new):
+                self.placed[a] = (rot[k], tr[k], float(driver[k]), rho[k])
+
+    def state(self, a: float, clearance: bool = True):
+        """The state at ``a`` swept (with its clearance, or only decided)."""
+        a = float(a)
+        if a in self.decided:  # kept: swept in full
+            self.placed[a] = self.decided.pop(a)
+            del self.swept[a]
+        if a not in self.swept:
+            rot, tr, angle, rho = self.placed.pop(a)
+            res = sweep_state(self.prep, rot, tr, angle, rho, clock=self.clock,
+                              clearance=clearance, reach_hint=self.last,
+                              decide_only=not clearance)  # fmt: skip
+            if not clearance and res.hinge.any():
+                self.decided[a] = (rot, tr, angle, rho)
+            if clearance and res.clearance_mm > 0:
+                self.last = res.clearance_mm
+            self.swept[a] = res
+        elif clearance:
+            self.swept[a] = with_clearance(self.prep, self.swept[a], clock=self.clock)
+        return self.swept[a]
+
+
 def sweep_motion(
     cp: CreasePattern,
     panels: PanelSolids,
@@ -126,9 +172,10 @@ def sweep_motion(
     bisection might visit in ``REFINE_BATCH`` steps at once), the sweep only for the states
     it visits. The bisection's states decide only whether they collide: the clearance is
     measured only for the two that end it, which the result keeps (:func:`with_clearance`),
-    and their broad phase reaches only the boxes; a measured state's clearance search
-    reaches first a little beyond the last clearance found (``reach_hint``), which
-    sets only the work, not the figures.
+    their broad phase reaches only the boxes, and a hinge collision decides one before any
+    pair is tested (the colliding end is then swept again in full); a measured state's
+    clearance search reaches first a little beyond the last clearance found
+    (``reach_hint``), which sets only the work, not the figures.
 
     Args:
         angles: ``(s,) rad``: crease fold angles (magnitudes) of the motion states.
@@ -138,42 +185,18 @@ def sweep_motion(
     designed = abs(float(cp.fold_angle[cp.driver_edge]))
     prep = prepare(panels, cp)
     clock: dict[str, float] = {}
-    placed: dict[float, tuple] = {}
-    swept: dict[float, Any] = {}
-    solve = motion_solver(cp)
+    sts = _States(cp, prep, clock)
     same = own is not None and np.array_equal(
         np.asarray(angles, dtype=float), np.abs(own.driver_angle)
     )
-
-    def place(at, motion=None, transforms=None) -> None:
-        new = [a for a in dict.fromkeys(float(a) for a in at) if a not in placed and a not in swept]
-        if new:
-            motion = solve(np.array(new)) if motion is None else motion
-            rot, tr = transforms or face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
-            driver, rho = np.abs(motion.driver_angle), motion.fold_angle
-            for k, a in enumerate(new):
-                placed[a] = (rot[k], tr[k], float(driver[k]), rho[k])
-
-    last = [None]  # the clearance last measured: the next state's is near it
-
-    def state(a: float, clearance: bool = True):
-        a = float(a)
-        if a not in swept:
-            rot, tr, angle, rho = placed.pop(a)
-            swept[a] = sweep_state(prep, rot, tr, angle, rho, clock=clock, clearance=clearance,
-                                   reach_hint=last[0])  # fmt: skip
-            if clearance and swept[a].clearance_mm > 0:
-                last[0] = swept[a].clearance_mm
-        elif clearance:
-            swept[a] = with_clearance(prep, swept[a], clock=clock)
-        return swept[a]
+    place, state = sts.place, sts.state
 
     distinct = len(set(np.asarray(angles, dtype=float).tolist())) == len(angles)
     reuse = same and distinct
     place(angles, own if reuse else None, own_transforms if reuse else None)
-    if designed not in placed:
+    if designed not in sts.placed:
         rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
-        placed[designed] = (rot[0], tr[0], designed, cp.fold_angle)
+        sts.placed[designed] = (rot[0], tr[0], designed, cp.fold_angle)
     coarse_at = np.unique(np.append(np.asarray(angles, dtype=float), designed))
     coarse = combine(prep, [state(a) for a in coarse_at], designed, clock=clock)
     extra = []

@@ -8,6 +8,7 @@ what the tests of their pairs share (projections on their own normals, boxes, ba
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -69,6 +70,7 @@ class Prepared:
         tol_volume: mm^3: the contact tolerance (:func:`contact_tolerance`).
         own_lo, own_hi: ``(6, f)``: each panel's smallest and largest projection on its own
             normals, crease-pattern coordinates (a rigid motion adds ``n . t`` to both).
+        verts: ``(8, 3, f)``: the vertices, panel last (placed in that layout).
     """
 
     panels: PanelSolids
@@ -83,6 +85,7 @@ class Prepared:
     tol_volume: float
     own_lo: np.ndarray
     own_hi: np.ndarray
+    verts: np.ndarray
 
 
 def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
@@ -97,9 +100,10 @@ def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
     out = np.sort(np.concatenate([hinge, _pair_keys(pairs.touching, cp.n_faces)]))
     normals = _face_normals(v)
     tol = contact_tolerance(panels.thickness)
-    own_lo, own_hi = _own_extent(_pair_last(v), _pair_last(normals))
+    verts = _pair_last(v)
+    own_lo, own_hi = _own_extent(verts, _pair_last(normals))
     return Prepared(
-        panels, cp, solids, pairs, normals, centre, radius, hinge, out, tol, own_lo, own_hi
+        panels, cp, solids, pairs, normals, centre, radius, hinge, out, tol, own_lo, own_hi, verts
     )
 
 
@@ -108,7 +112,7 @@ class _Placed:
     """The panels of one state, with what the tests of their pairs share.
 
     Attributes:
-        placed: ``(f, 8, 3)`` vertices; mats: ``(f, 3, 4)`` their ``[R | t]``.
+        rot, t: ``(f, 3, 3)``, ``(f, 3)``: the panels' rigid motions (the caller's arrays).
         verts, normals: ``(8, 3, f)``, ``(6, 3, f)``: vertices and unit outward normals,
             panel last (pairs are gathered along it).
         own_lo, own_hi: ``(6, f)``: smallest and largest projection of each panel on its own
@@ -117,8 +121,8 @@ class _Placed:
             ``(f,)`` largest coordinate.
     """
 
-    placed: np.ndarray
-    mats: np.ndarray
+    rot: np.ndarray
+    t: np.ndarray
     verts: np.ndarray
     normals: np.ndarray
     own_lo: np.ndarray
@@ -127,6 +131,11 @@ class _Placed:
     hi: np.ndarray
     centre: np.ndarray
     scale: np.ndarray
+
+    @cached_property
+    def mats(self) -> np.ndarray:
+        """``(f, 3, 4)``: the panels' ``[R | t]`` (built when a manifold3d call needs it)."""
+        return np.concatenate([self.rot, self.t[..., None]], axis=-1)
 
     def gather(self, i: np.ndarray, j: np.ndarray) -> dict[str, np.ndarray]:
         """The pairs' vertices, normals, cross heights (:func:`_heights`), own extents."""
@@ -146,10 +155,22 @@ class _Placed:
         return _axis_overlap(g["h_ab"], g["h_ba"], g["own_a"], g["own_b"], g["scale"]), g
 
 
+def _rotated(x: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """``(m, 3, f)``: points ``x`` ``(m, 3, f)`` (panel last) rotated by ``rot`` ``(3, 3, f)``.
+
+    Summed in the order of ``np.einsum("fij,fkj->fki", rot, x)`` on this layout (terms 0 and
+    2, then 1), so the placed panels are the same floats as the einsum's.
+    """
+    return np.stack(
+        [(x[:, 0] * rot[i, 0] + x[:, 2] * rot[i, 2]) + x[:, 1] * rot[i, 1] for i in range(3)],
+        axis=1,
+    )
+
+
 def _place(prep: Prepared, rot: np.ndarray, t: np.ndarray) -> _Placed:
     """The panels moved by ``x = R x_cp + t`` (``(f, 3, 3)``, ``(f, 3)``)."""
-    placed = np.einsum("fij,fkj->fki", rot, prep.panels.vertices) + t[:, None, :]
-    verts = _pair_last(placed)
+    rot_l = np.ascontiguousarray(np.moveaxis(rot, 0, -1))  # (3, 3, f): panel last
+    verts = _rotated(prep.verts, rot_l) + t.T[None]  # (8, 3, f), no (f, 8, 3) copy
     normals = _pair_last(prep.normals @ np.swapaxes(rot, 1, 2))
     # n . (R x + t) = n_cp . x + n . t: the own extents move with the panel
     shift = _dot(normals, t.T[None])  # (6, f)
@@ -158,8 +179,8 @@ def _place(prep: Prepared, rot: np.ndarray, t: np.ndarray) -> _Placed:
     for k in range(4, 8):  # numpy is slow reducing a small axis
         lo, hi = np.minimum(lo, verts[k]), np.maximum(hi, verts[k])
     return _Placed(
-        placed=placed,
-        mats=np.concatenate([rot, t[..., None]], axis=-1),
+        rot=rot,
+        t=t,
         verts=verts,
         normals=normals,
         own_lo=prep.own_lo + shift,

@@ -15,7 +15,7 @@ import numpy as np
 
 from fabgen.fabrication.interference.bounds import overlap_bounds
 from fabgen.fabrication.interference.exact import intersection_volumes
-from fabgen.fabrication.interference.placed import Prepared
+from fabgen.fabrication.interference.placed import Prepared, _place
 from fabgen.fabrication.interference.state import StateResult
 
 __all__ = ["InterferenceResult", "combine", "free_runs", "to_report", "worst_pair"]
@@ -132,7 +132,9 @@ def _exact_overlaps(prep: Prepared, state: StateResult) -> StateResult:
     unknown = np.flatnonzero(~np.isfinite(upper))  # decided by the lower bound alone
     if len(unknown):
         i, j = state.pairs[unknown, 0], state.pairs[unknown, 1]
-        upper[unknown] = overlap_bounds(state.placed[i], state.placed[j])[1]
+        verts = _place(prep, state.rot, state.t).verts  # (8, 3, f): as the sweep placed them
+        pa, pb = np.moveaxis(verts[..., i], -1, 0), np.moveaxis(verts[..., j], -1, 0)
+        upper[unknown] = overlap_bounds(pa, pb)[1]
     # the margin covers the bounds' round-off
     todo = ~state.overlap_exact & (upper >= state.overlap_mm3.max() * (1 - 1e-6))
     if not todo.any():

@@ -40,8 +40,8 @@ class StateResult:
         clearance_mm: smallest distance of panels sharing no vertex (capped).
         extent_mm: ``(3,) float``: size of the panels' box.
         n_box_pairs, n_booleans: broad-phase pairs, exact intersections.
-        mats: ``(f, 3, 4)``: the panels' ``[R | t]`` (for exact volumes later).
-        placed: ``(f, 8, 3)``: the panels' vertices.
+        rot, t: ``(f, 3, 3)``, ``(f, 3)``: the panels' rigid motions (the caller's arrays,
+            not copied: a sweep keeps many states).
     """
 
     angle: float
@@ -54,12 +54,17 @@ class StateResult:
     extent_mm: np.ndarray
     n_box_pairs: int
     n_booleans: int
-    mats: np.ndarray
-    placed: np.ndarray
+    rot: np.ndarray
+    t: np.ndarray
 
     @property
     def collides(self) -> bool:
         return len(self.pairs) > 0
+
+    @property
+    def mats(self) -> np.ndarray:
+        """``(f, 3, 4)``: the panels' ``[R | t]`` (for exact volumes later)."""
+        return np.concatenate([self.rot, self.t[..., None]], axis=-1)
 
 
 #: Pairs tested together: the arrays of a chunk (``(12, 6, k)`` floats) stay in cache.
@@ -128,6 +133,7 @@ def sweep_state(
     clock: dict[str, float] | None = None,
     clearance: bool = True,
     reach_hint: float | None = None,
+    decide_only: bool = False,
 ) -> StateResult:
     """The collisions and clearance of one state.
 
@@ -144,6 +150,8 @@ def sweep_state(
             first broad phase reaches a little beyond it (:func:`_first_reach`). Without the
             clearance the broad phase reaches only as far as the boxes. The results do not
             depend on it.
+        decide_only: only whether the state collides: with a hinge collision no pair is
+            tested by volume (the result lists the hinge pairs alone, no clearance).
     """
     clock = {} if clock is None else clock
     tol_volume = prep.tol_volume if tol_volume is None else float(tol_volume)
@@ -153,6 +161,9 @@ def sweep_state(
     trim_h = prep.panels.trim_angle[pp.hinge_edge]
     hinge_hit = (rho_h < -(trim_h + HINGE_TOL)) | (rho_h >= np.pi - HINGE_TOL)
     st = _place(prep, rot, t)
+    if decide_only and hinge_hit.any():  # it collides: nothing else to decide
+        clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
+        return _hinge_only(st, float(angle), pp.hinge[hinge_hit])
     lo, hi = st.lo, st.hi
     size = float(st.scale.max()) + 1.0
     eps = 1e-9 * size
@@ -197,8 +208,27 @@ def sweep_state(
         extent_mm=hi.max(axis=0) - lo.min(axis=0),
         n_box_pairs=len(meet),
         n_booleans=int(exact.sum()),
-        mats=st.mats,
-        placed=st.placed,
+        rot=st.rot,
+        t=st.t,
+    )
+
+
+def _hinge_only(st: _Placed, angle: float, hinge: np.ndarray) -> StateResult:
+    """A state decided by its hinge collisions ``(h, 2)`` alone (no pair tested by volume)."""
+    h = len(hinge)
+    return StateResult(
+        angle=angle,
+        pairs=hinge.astype(int),
+        overlap_mm3=np.full(h, np.nan),
+        overlap_exact=np.zeros(h, bool),
+        overlap_upper_mm3=np.full(h, np.nan),
+        hinge=np.ones(h, bool),
+        clearance_mm=float("nan"),
+        extent_mm=st.hi.max(axis=0) - st.lo.min(axis=0),
+        n_box_pairs=0,
+        n_booleans=0,
+        rot=st.rot,
+        t=st.t,
     )
 
 
@@ -210,13 +240,13 @@ def with_clearance(
 ) -> StateResult:
     """The state with its clearance measured, if :func:`sweep_state` left it out (NaN).
 
-    The panels are placed again from ``state.mats``, exactly as the sweep placed them, so
+    The panels are placed again from ``state.rot, state.t``, exactly as the sweep placed them, so
     the clearance is the one :func:`sweep_state` would have measured.
     """
     if not np.isnan(state.clearance_mm):
         return state
     start = time.perf_counter()
-    st = _place(prep, state.mats[..., :3], state.mats[..., 3])
+    st = _place(prep, state.rot, state.t)
     eps = 1e-9 * (float(st.scale.max()) + 1.0)
     gap = _state_clearance(prep, st, eps, search_length)
     if clock is not None:
