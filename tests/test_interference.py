@@ -491,3 +491,49 @@ def test_clearance_does_not_depend_on_the_reach_hint(example):
         blind = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME,
                             clearance=False)  # fmt: skip
         assert np.array_equal(blind.pairs, base.pairs) and blind.n_box_pairs == base.n_box_pairs
+
+
+def test_facing_gap_is_a_lower_bound_below_the_face_axes(example):
+    from fabgen.fabrication.interference import prepare
+    from fabgen.fabrication.interference.placed import _place
+
+    _, cp, _, panels, motion, rot = example
+    prep = prepare(panels, cp)
+    _, t = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+    s = len(SWEEP) // 2
+    st = _place(prep, rot[s], t[s])
+    pairs = box_pairs(st.lo - 2.0, st.hi + 2.0)
+    i, j = pairs[:, 0], pairs[:, 1]
+    facing = st.facing_gap(i, j)
+    assert np.all(facing <= -st.axis_overlap(i, j)[0])  # never above the full test
+    apart = np.flatnonzero(facing > 0)
+    assert len(apart) > 20
+    mats = np.concatenate([rot[s], t[s][..., None]], axis=-1)
+    solids = [_solid(v).transform(m) for v, m in zip(panels.vertices, mats, strict=True)]
+    exact = np.array([solids[a].min_gap(solids[b], 100.0) for a, b in pairs[apart]])
+    assert np.all(facing[apart] <= exact)
+
+
+def test_near_pair_and_decide_only_leave_the_verdicts(example):
+    from fabgen.fabrication.interference import prepare, sweep_state
+
+    _, cp, res, panels, motion, rot = example
+    prep = prepare(panels, cp)
+    _, t = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+    rho = motion.fold_angle
+    free = np.flatnonzero(~res.collides)
+    for s in (free[0], free[len(free) // 2], len(SWEEP) - 1):
+        base = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME)
+        assert base.clearance_mm == res.min_clearance_mm[s]
+        for near in ((0, len(rot[s]) - 1), base.clearance_pair):
+            if near is None or base.clearance_mm == 0:
+                continue
+            other = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME,
+                                near_pair=near)  # fmt: skip
+            assert other.clearance_mm == base.clearance_mm
+            assert np.array_equal(other.pairs, base.pairs)
+        decided = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME,
+                              clearance=False, decide_only=True)  # fmt: skip
+        assert decided.collides == base.collides
+        if not base.hinge.any():  # not decided by a hinge: swept in full
+            assert np.array_equal(decided.pairs, base.pairs)

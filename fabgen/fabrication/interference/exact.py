@@ -70,10 +70,12 @@ def _clearance(
     st: _Placed,
     pairs: np.ndarray,
     lower: np.ndarray,
-    search_length: float,
+    best: float,
+    near: tuple[int, int] | None = None,
+    solid: dict[int, m3.Manifold] | None = None,
     chunk: int = 2048,
-) -> float:
-    """Exact smallest gap among ``pairs`` (capped at ``search_length``), branch and bound.
+) -> tuple[float, tuple[int, int] | None]:
+    """Exact smallest gap among ``pairs`` below ``best``, branch and bound.
 
     Pairs are taken in order of a cheap lower bound of their distance, in chunks; within a
     chunk the bound is sharpened by the face-normal separation (:func:`_axis_overlap`) and,
@@ -85,14 +87,24 @@ def _clearance(
     Args:
         st: the state's panels; pairs: ``(k, 2) int``.
         lower: ``(k,)`` mm: lower bounds of their distances (boxes, balls).
+        best: mm: the gap to beat (the cap, or a pair's ``min_gap`` already measured).
+        near: the pair of ``best``, if it is one; solid: placed manifolds, reused.
+
+    Returns:
+        The smallest gap (``best`` if no pair is nearer) and its pair.
     """
-    best, bound = search_length, np.inf  # bound: an upper bound of the smallest gap
-    solid: dict[int, m3.Manifold] = {}
+    bound = np.inf  # an upper bound of the smallest gap
+    solid = {} if solid is None else solid
     order = np.argsort(lower, kind="stable")
     for c in range(0, len(order), chunk):
         idx = order[c : c + chunk]
         if lower[idx[0]] >= best or lower[idx[0]] > bound:
             break
+        idx = idx[lower[idx] < min(best, bound)]  # the rest cannot beat the best
+        # a face of either panel facing the other proves most of the rest apart at once
+        idx = idx[st.facing_gap(pairs[idx, 0], pairs[idx, 1]) < min(best, bound)]
+        if not len(idx):
+            continue
         i, j = pairs[idx, 0], pairs[idx, 1]
         overlap, g = st.axis_overlap(i, j)
         sharp = np.maximum(lower[idx], -overlap)
@@ -107,13 +119,27 @@ def _clearance(
             if sharp[k] >= best or sharp[k] > bound:
                 break
             i, j = int(pairs[idx[k], 0]), int(pairs[idx[k], 1])
-            for q in (i, j):
-                if q not in solid:
-                    solid[q] = solids[q].transform(st.mats[q])
-            best = min(best, solid[i].min_gap(solid[j], best))
+            gap = _min_gap(solids, st, solid, i, j, best)
+            if gap < best:
+                best, near = gap, (i, j)
             if best <= 0.0:
-                return 0.0
-    return float(best)
+                return 0.0, near
+    return float(best), near
+
+
+def _min_gap(
+    solids: list[m3.Manifold],
+    st: _Placed,
+    solid: dict[int, m3.Manifold],
+    i: int,
+    j: int,
+    cap: float,
+) -> float:
+    """mm: manifold3d's ``min_gap`` of panels ``i`` and ``j`` placed (capped at ``cap``)."""
+    for q in (i, j):
+        if q not in solid:
+            solid[q] = solids[q].transform(st.mats[q])
+    return min(cap, solid[i].min_gap(solid[j], cap))
 
 
 def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray):
@@ -148,19 +174,25 @@ def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray):
 REACH_MARGIN, REACH_SHARES = 1.1, (0.25, 2.0)
 
 
-def _first_reach(st: _Placed, search_length: float, hint: float | None = None) -> float:
+def _first_reach(
+    st: _Placed, search_length: float, hint: float | None = None, bound: float | None = None
+) -> float:
     """mm: the clearance's first reach: half the median panel's box (at most
     ``search_length``). Panels that share no vertex are about a panel apart or nearer in a
     folding mesh, and the pairs grow with the reach squared.
 
     With a ``hint`` (mm: the clearance of a neighbouring state, which changes little from
     state to state) the reach is a little beyond it, within ``REACH_SHARES`` of that
-    default: a gap found within the reach ends the search in one broad phase. Any reach
+    default: a gap found within the reach ends the search in one broad phase. With a
+    ``bound`` (mm: a gap measured in this state, so at least its clearance) the reach is
+    that bound, at most the largest share: it ends the search in one broad phase. Any reach
     gives the same clearance (see :func:`_state_clearance`); it only sets the work.
     """
     first = 0.5 * float(np.median((st.hi - st.lo).max(axis=1)))
-    if hint is not None and np.isfinite(hint):
-        low, high = REACH_SHARES
+    low, high = REACH_SHARES
+    if bound is not None and np.isfinite(bound):
+        first = float(min(bound, high * first))
+    elif hint is not None and np.isfinite(hint):
         first = float(np.clip(REACH_MARGIN * hint, low * first, high * first))
     return min(max(search_length, 0.0), first)
 
@@ -171,7 +203,8 @@ def _state_clearance(
     eps: float,
     search_length: float,
     first: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None,
-) -> float:
+    seed: tuple[float, tuple[int, int] | None, dict] | None = None,
+) -> tuple[float, tuple[int, int] | None]:
     """Exact clearance of one state (capped), broad phase grown only as far as needed.
 
     The boxes grow by ``r / 2`` first for a reach ``r`` of :func:`_first_reach`; a gap
@@ -183,11 +216,16 @@ def _state_clearance(
         first: the first reach's broad phase, if the caller has it: ``r``, its pairs
             ``(k, 2)`` (:func:`box_pairs` of the boxes grown by ``r / 2 + eps``), their keys
             ``(k,)`` and box gaps ``(3, k)``.
+        seed: a gap already measured in this state (mm, at most ``search_length``), its pair
+            (a pair sharing no vertex) and the placed manifolds.
+
+    Returns:
+        The clearance (mm) and a pair at that gap (None if none is below the cap).
     """
     lo, hi, f = st.lo, st.hi, len(st.lo)
-    best = search_length
+    best, near, solid = (search_length, None, {}) if seed is None else seed
     if first is None:
-        reach = _first_reach(st, search_length)
+        reach = _first_reach(st, search_length, bound=None if near is None else best)
         grow = reach / 2 + eps
         pairs = box_pairs(lo - grow, hi + grow)
         first = (reach, pairs, _pair_keys(pairs, f), _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1]))
@@ -202,9 +240,9 @@ def _state_clearance(
         d = (st.centre[a] - st.centre[b]).T
         balls = np.sqrt(_dot(d, d)) - prep.radius[a] - prep.radius[b]
         lower = np.maximum(np.sqrt(_dot(gap, gap)), balls - 4 * eps)
-        best = _clearance(prep.solids, st, pairs[new], lower, best)
+        best, near = _clearance(prep.solids, st, pairs[new], lower, best, near, solid)
         if best <= reach or reach >= search_length:
-            return best
+            return best, near
         # the pairs seen are settled (the best is their smallest gap): only the new ones next
         reach, done = min(best, search_length), np.concatenate([done, keys[new]])
         grow = reach / 2 + eps

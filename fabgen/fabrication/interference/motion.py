@@ -119,6 +119,7 @@ class _States:
         self.swept: dict[float, Any] = {}
         self.decided: dict[float, tuple] = {}  # only decided (hinge hits): swept again if kept
         self.last: float | None = None  # the clearance last measured: the next one is near it
+        self.last_pair: tuple[int, int] | None = None  # and its pair
 
     def place(self, at, motion=None, transforms=None) -> None:
         """Place the states at angles ``at`` not yet placed (solving their motion)."""
@@ -143,11 +144,11 @@ class _States:
             rot, tr, angle, rho = self.placed.pop(a)
             res = sweep_state(self.prep, rot, tr, angle, rho, clock=self.clock,
                               clearance=clearance, reach_hint=self.last,
-                              decide_only=not clearance)  # fmt: skip
+                              decide_only=not clearance, near_pair=self.last_pair)  # fmt: skip
             if not clearance and res.hinge.any():
                 self.decided[a] = (rot, tr, angle, rho)
             if clearance and res.clearance_mm > 0:
-                self.last = res.clearance_mm
+                self.last, self.last_pair = res.clearance_mm, res.clearance_pair
             self.swept[a] = res
         elif clearance:
             self.swept[a] = with_clearance(self.prep, self.swept[a], clock=self.clock)

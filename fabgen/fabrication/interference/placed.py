@@ -149,6 +149,27 @@ class _Placed:
             "scale": np.maximum(self.scale[i], self.scale[j]),
         }  # fmt: skip
 
+    def facing_gap(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """``(k,)`` mm: a lower bound of the pairs' distances from one face normal each way.
+
+        Of ``a``'s faces the one its partner's centre lies farthest beyond, and ``b``'s
+        likewise: the partner's vertices' separation from that face plane, padded like
+        :func:`_axis_overlap`. It is computed as the full test computes that axis, so it is
+        at most the negated :meth:`axis_overlap` (a pair it proves apart, that proves apart
+        too), at about a sixth of the work.
+        """
+        pad = 16 * np.finfo(float).eps * np.maximum(self.scale[i], self.scale[j])
+        return np.maximum(self._face_gap(i, j), self._face_gap(j, i)) - pad
+
+    def _face_gap(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """``(k,)``: separation of ``j``'s vertices beyond the face of ``i`` that faces them."""
+        n = np.take(self.normals, i, axis=2)  # (6, 3, k)
+        plane = np.take(self.own_hi, i, axis=1)  # (6, k)
+        k = np.argmax(_dot(n, self.centre[j].T[None]) - plane, axis=0)
+        n = np.take_along_axis(n, k[None, None], axis=0)[0]  # (3, k)
+        plane = np.take_along_axis(plane, k[None], axis=0)[0]
+        return _dot(np.take(self.verts, j, axis=2), n[None]).min(axis=0) - plane
+
     def axis_overlap(self, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, dict]:
         """:func:`face_axis_overlap` of pairs ``(i, j)``, with what :meth:`gather` gives."""
         g = self.gather(i, j)

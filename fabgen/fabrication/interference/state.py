@@ -18,6 +18,7 @@ from fabgen.fabrication.interference.bounds import _bounds_from_heights, _dot, _
 from fabgen.fabrication.interference.broad import _box_gaps, box_pairs
 from fabgen.fabrication.interference.exact import (
     _first_reach,
+    _min_gap,
     _state_clearance,
     intersection_volumes,
 )
@@ -40,6 +41,8 @@ class StateResult:
         clearance_mm: smallest distance of panels sharing no vertex (capped).
         extent_mm: ``(3,) float``: size of the panels' box.
         n_box_pairs, n_booleans: broad-phase pairs, exact intersections.
+        clearance_pair: a pair at ``clearance_mm`` (None if not measured, or none is nearer
+            than the cap).
         rot, t: ``(f, 3, 3)``, ``(f, 3)``: the panels' rigid motions (the caller's arrays,
             not copied: a sweep keeps many states).
     """
@@ -56,6 +59,7 @@ class StateResult:
     n_booleans: int
     rot: np.ndarray
     t: np.ndarray
+    clearance_pair: tuple[int, int] | None = None
 
     @property
     def collides(self) -> bool:
@@ -134,6 +138,7 @@ def sweep_state(
     clearance: bool = True,
     reach_hint: float | None = None,
     decide_only: bool = False,
+    near_pair: tuple[int, int] | None = None,
 ) -> StateResult:
     """The collisions and clearance of one state.
 
@@ -152,6 +157,9 @@ def sweep_state(
             depend on it.
         decide_only: only whether the state collides: with a hinge collision no pair is
             tested by volume (the result lists the hinge pairs alone, no clearance).
+        near_pair: a pair sharing no vertex that is near in this state (e.g. a neighbouring
+            state's ``clearance_pair``): its gap, measured first, bounds the clearance and
+            its broad phase. The results do not depend on it.
     """
     clock = {} if clock is None else clock
     tol_volume = prep.tol_volume if tol_volume is None else float(tol_volume)
@@ -167,9 +175,15 @@ def sweep_state(
     lo, hi = st.lo, st.hi
     size = float(st.scale.max()) + 1.0
     eps = 1e-9 * size
+    seed = None
+    if clearance and near_pair is not None:  # a gap measured first bounds the clearance
+        solid: dict = {}
+        gap = _min_gap(prep.solids, st, solid, *near_pair, max(search_length, 0.0))
+        seed = (gap, near_pair, solid)
     # one broad phase for the overlaps and the clearance's first reach: the boxes grown by
     # it hold every pair whose boxes meet (a little wider, then the exact test)
-    first = _first_reach(st, search_length, reach_hint) if clearance else 0.0
+    bound = None if seed is None else seed[0]
+    first = _first_reach(st, search_length, reach_hint, bound) if clearance else 0.0
     grown = box_pairs(lo - (first / 2 + eps), hi + (first / 2 + eps))
     keys = _pair_keys(grown, n_faces)
     box_gap = _box_gaps(lo, hi, grown[:, 0], grown[:, 1])
@@ -190,10 +204,13 @@ def sweep_state(
 
     h_hit = np.flatnonzero(hinge_hit)
     start = time.perf_counter()
+    pair = None
     if (hit & ~_contains(prep.out_keys, _pair_keys(cand, n_faces))).any():
         gap = 0.0
     elif clearance:
-        gap = _state_clearance(prep, st, eps, search_length, (first, grown, keys, box_gap))
+        gap, pair = _state_clearance(
+            prep, st, eps, search_length, (first, grown, keys, box_gap), seed
+        )
     else:
         gap = float("nan")
     clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
@@ -210,6 +227,7 @@ def sweep_state(
         n_booleans=int(exact.sum()),
         rot=st.rot,
         t=st.t,
+        clearance_pair=pair,
     )
 
 
@@ -248,7 +266,7 @@ def with_clearance(
     start = time.perf_counter()
     st = _place(prep, state.rot, state.t)
     eps = 1e-9 * (float(st.scale.max()) + 1.0)
-    gap = _state_clearance(prep, st, eps, search_length)
+    gap, pair = _state_clearance(prep, st, eps, search_length)
     if clock is not None:
         clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
-    return replace(state, clearance_mm=float(gap))
+    return replace(state, clearance_mm=float(gap), clearance_pair=pair)
