@@ -537,3 +537,33 @@ def test_near_pair_and_decide_only_leave_the_verdicts(example):
         assert decided.collides == base.collides
         if not base.hinge.any():  # not decided by a hinge: swept in full
             assert np.array_equal(decided.pairs, base.pairs)
+
+
+def test_corner_bound_holds_the_exact_volume():
+    from fabgen.fabrication.interference.bounds import (
+        _corner_lower,
+        _corners,
+        _face_normals,
+        _heights,
+        _own_extent,
+        _pair_last,
+    )
+
+    rng = np.random.default_rng(11)
+    pa, pb = _random_hexahedra(rng, 400), _random_hexahedra(rng, 400)
+    a, b = _pair_last(pa), _pair_last(pb)
+    na, nb = _pair_last(_face_normals(pa)), _pair_last(_face_normals(pb))
+    plane_a, plane_b = _own_extent(a, na)[1], _own_extent(b, nb)[1]
+    scale = np.maximum(np.abs(pa).max(axis=(1, 2)), np.abs(pb).max(axis=(1, 2)))
+    lower = _corner_lower(
+        _heights(a, nb), _heights(b, na), plane_a, plane_b, _corners(a, na, plane_a),
+        _corners(b, nb, plane_b), 16 * np.finfo(float).eps * scale,
+    )  # fmt: skip
+    exact = np.array([_volume(x, y) for x, y in zip(pa, pb, strict=True)])
+    assert np.all(lower >= 0) and np.all(lower <= exact * (1 + 1e-9) + 1e-12)
+    assert (lower > 0.01).sum() > 50  # it proves many clear overlaps
+    # a panel with itself: each corner is its own, to the ball inside the panel
+    omega, reach = _corners(a, na, plane_a)
+    assert np.all((omega > 0) & (omega < 2 * np.pi)) and np.all(reach > 0)
+    own = np.array([_solid(x).volume() for x in pa])
+    assert np.all(omega * reach**3 / 3 <= own[None])

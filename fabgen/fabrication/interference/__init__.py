@@ -15,12 +15,14 @@ state (``Manifold.transform`` with ``[R | t]``). Per state:
    overlap (width ``delta``) and in the smaller panel's ball (radius ``r``), so its volume
    is at most ``max(delta, 0) * pi r^2``. A panel's projections on its own normals are
    taken once per state; a pair needs only each one's vertices on the other's normals;
-3. bounds (numpy, rigorous) from the corners of the intersection, on the same projections
-   in the same pass: every edge of either panel clipped to the other (Cyrus-Beck) ends in
-   corners; two tetrahedra on them lie inside it, their boxes (in four frames) hold it;
-   where the tetrahedra exceed ``tol_volume`` the pair collides, where a box is below it
-   the pair does not, without a boolean (arrays are laid out pair last, in chunks, so that
-   numpy reduces the small axes fast and the chunk stays in cache);
+3. bounds (numpy, rigorous) on the same projections in the same pass: a vertex of one panel
+   at depth ``d`` inside the other proves the volume of its own corner within ``d`` (solid
+   angle times ``d^3 / 3``, the corners' angles and radii taken once); for the rest, from
+   the corners of the intersection: every edge of either panel clipped to the other
+   (Cyrus-Beck) ends in corners; two tetrahedra on them lie inside it, their boxes (in four
+   frames) hold it; where the tetrahedra exceed ``tol_volume`` the pair collides, where a
+   box is below it the pair does not, without a boolean (arrays are laid out pair last, in
+   chunks, so that numpy reduces the small axes fast and the chunk stays in cache);
 4. exact phase: ``(a ^ b).volume()`` with manifold3d for the pairs left undecided, and for
    the colliding pairs of the states that ``first_collision`` reports that may be their
    largest overlap; a pair collides when that volume exceeds ``tol_volume``.
@@ -51,10 +53,11 @@ Clearance is measured between panels that share no vertex (and are not hinge pai
 exact distance of their boundaries by manifold3d's ``Manifold.min_gap`` (triangle-to-triangle
 distances; the installed version has it), searched up to ``search_length`` mm (the reported
 value is capped there, so it is exact below the cap), pairs visited in order of a lower bound
-of their distance (box and ball distance, face-normal separation, separation along the
-line of the nearest vertices) until no nearer pair can exist;
-the broad phase for it reaches half a panel first, and further only when
-no gap that short is found.
+of their distance (box and ball distance, the face of either panel facing the other, then
+all face normals, separation along the line of the nearest vertices) until no nearer pair
+can exist; the gap of the previous state's nearest pair, measured first, bounds the search
+and its broad phase (else that reaches half a panel first, and further only when no gap
+that short is found). Neither changes the value.
 
 Modules, one per step: :mod:`.pairs` (neighbours, hinge rule), :mod:`.broad` (boxes),
 :mod:`.bounds` (separating axes, volume bounds), :mod:`.exact` (manifold3d volumes and

@@ -16,6 +16,13 @@ from fabgen.fabrication.panels import HEX_TRIANGLES
 
 __all__ = ["HEX_EDGES", "face_axis_overlap", "overlap_bounds", "separated"]
 
+#: The three vertices adjacent to each vertex of a panel (along its edges).
+_ADJACENT = np.array([[1, 3, 4], [2, 0, 5], [3, 1, 6], [0, 2, 7],
+                      [7, 5, 0], [4, 6, 1], [5, 7, 2], [6, 4, 3]])  # fmt: skip
+#: The three faces not incident to each vertex (faces: front, back, four sides).
+_OPPOSITE = np.array([[1, 3, 4], [1, 4, 5], [1, 2, 5], [1, 2, 3],
+                      [0, 3, 4], [0, 4, 5], [0, 2, 5], [0, 2, 3]])  # fmt: skip
+
 
 def _face_normals(p: np.ndarray) -> np.ndarray:
     """Unit outward normals ``(k, 6, 3)`` of placed panels ``(k, 8, 3)`` (faces are planar)."""
@@ -123,6 +130,58 @@ def separated(
     ra = np.linalg.norm(pa - pa.mean(1, keepdims=True), axis=-1).max(-1)
     rb = np.linalg.norm(pb - pb.mean(1, keepdims=True), axis=-1).max(-1)
     return _slab_bound(delta, np.minimum(ra, rb)) <= tol_volume
+
+
+def _corners(p: np.ndarray, n: np.ndarray, plane: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each vertex's corner: its solid angle and how far a ball about it stays in the panel.
+
+    A convex panel near a (trihedral) vertex is the cone of its three edges; a ball about
+    the vertex of radius at most the distance to the three other face planes meets the panel
+    in that cone alone, of volume ``omega r^3 / 3``. Both are rigid invariants.
+
+    Args:
+        p: ``(8, 3, f)`` vertices; n: ``(6, 3, f)`` unit outward normals; plane: ``(6, f)``
+            face offsets (all panel last).
+
+    Returns:
+        ``(8, f)`` twice: solid angles (sr) and radii (mm), both rounded down a little.
+    """
+    e = p[_ADJACENT] - p[:, None]  # (8, 3 edges, 3, f)
+    e = e / np.sqrt(np.sum(e * e, axis=2, keepdims=True))
+    e1, e2, e3 = e[:, 0], e[:, 1], e[:, 2]  # (8, 3, f)
+    triple = np.abs(_dot(e1, np.cross(e2, e3, axis=1)))
+    omega = 2.0 * np.arctan2(triple, 1.0 + _dot(e1, e2) + _dot(e2, e3) + _dot(e3, e1))
+    omega = np.where(np.isfinite(omega), omega, 0.0)  # a degenerate corner proves nothing
+    inner = plane[_OPPOSITE] - _dot(n[_OPPOSITE], p[:, None])  # (8, 3, f): into the panel
+    return omega * (1 - 1e-9), np.maximum(inner.min(axis=1) * (1 - 1e-9), 0.0)
+
+
+def _corner_lower(
+    h_ab: np.ndarray,
+    h_ba: np.ndarray,
+    plane_a: np.ndarray,
+    plane_b: np.ndarray,
+    corner_a: tuple[np.ndarray, np.ndarray],
+    corner_b: tuple[np.ndarray, np.ndarray],
+    pad: np.ndarray,
+) -> np.ndarray:
+    """``(k,) mm^3``: a lower bound of the intersection volume from the deepest corners.
+
+    A vertex of one panel at depth ``d`` inside the other (from every face plane) has the
+    ball of radius ``d`` about it inside that other panel, so the intersection holds that
+    ball's part of the vertex's corner (:func:`_corners`, radius at most the corner's).
+
+    Args:
+        h_ab, h_ba: ``(8, 6, k)`` (:func:`_heights`); plane_a, plane_b: ``(6, k)`` face
+            offsets; corner_a, corner_b: ``(8, k)`` twice, :func:`_corners` of each pair's
+            panels; pad: ``(k,)`` mm: the projections' round-off.
+    """
+    out = np.zeros(h_ab.shape[-1])
+    for h, plane, (omega, reach) in ((h_ab, plane_b, corner_a), (h_ba, plane_a, corner_b)):
+        depth = -(h - plane[None]).max(axis=1) - pad  # (8, k)
+        r = np.minimum(np.maximum(depth, 0.0), reach)
+        out = np.maximum(out, (omega * r**3).max(axis=0) / 3.0)
+    return out
 
 
 #: The 12 edges of a panel (front quad, back quad, sides), as vertex pairs.

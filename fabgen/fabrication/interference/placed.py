@@ -15,6 +15,7 @@ import numpy as np
 
 from fabgen.fabrication.interference.bounds import (
     _axis_overlap,
+    _corners,
     _dot,
     _face_normals,
     _heights,
@@ -71,6 +72,8 @@ class Prepared:
         own_lo, own_hi: ``(6, f)``: each panel's smallest and largest projection on its own
             normals, crease-pattern coordinates (a rigid motion adds ``n . t`` to both).
         verts: ``(8, 3, f)``: the vertices, panel last (placed in that layout).
+        corners: ``(8, f)`` twice: each vertex's solid angle and ball radius (rigid
+            invariants, :func:`fabgen.fabrication.interference.bounds._corners`).
     """
 
     panels: PanelSolids
@@ -86,6 +89,7 @@ class Prepared:
     own_lo: np.ndarray
     own_hi: np.ndarray
     verts: np.ndarray
+    corners: tuple[np.ndarray, np.ndarray]
 
 
 def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
@@ -102,9 +106,11 @@ def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
     tol = contact_tolerance(panels.thickness)
     verts = _pair_last(v)
     own_lo, own_hi = _own_extent(verts, _pair_last(normals))
+    corners = _corners(verts, _pair_last(normals), own_hi)
     return Prepared(
-        panels, cp, solids, pairs, normals, centre, radius, hinge, out, tol, own_lo, own_hi, verts
-    )
+        panels, cp, solids, pairs, normals, centre, radius, hinge, out, tol, own_lo, own_hi,
+        verts, corners,
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -32,8 +32,9 @@ class InterferenceResult:
             sorted.
         overlap_mm3: ``(k,) float``: intersection volume of each colliding pair (NaN for
             hinge pairs, judged by the hinge rule): exact where ``overlap_exact``, else a
-            lower bound above ``tol_volume`` (:func:`overlap_bounds`) that proved the
-            collision; exact in the states of ``first_collision`` where they choose its pair.
+            lower bound above ``tol_volume`` (a deep corner's, or :func:`overlap_bounds`)
+            that proved the collision; exact in the states of ``first_collision`` where
+            they choose its pair.
         overlap_exact: ``(k,) bool``: the volume is manifold3d's exact one.
         hinge_collision: ``(k,) bool``: the pair was judged by the hinge rule.
         collides: ``(s,) bool``: some pair collides in the state.

@@ -14,7 +14,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from fabgen.fabrication.interference.bounds import _bounds_from_heights, _dot, _slab_bound
+from fabgen.fabrication.interference.bounds import (
+    _bounds_from_heights,
+    _corner_lower,
+    _dot,
+    _slab_bound,
+)
 from fabgen.fabrication.interference.broad import _box_gaps, box_pairs
 from fabgen.fabrication.interference.exact import (
     _first_reach,
@@ -106,13 +111,25 @@ def _decide_overlaps(
         clock["sat"] = clock.get("sat", 0.0) + time.perf_counter() - start
         start = time.perf_counter()
         if keep.any():
+            kept = part[keep]
             k = {n: tuple(x[..., keep] for x in v) if isinstance(v, tuple) else v[..., keep]
                  for n, v in g.items()}  # fmt: skip
-            lo, up = _bounds_from_heights(
-                k["pa"], k["pb"], k["na"], k["nb"], k["h_ab"], k["h_ba"], k["own_a"][1],
-                k["own_b"][1], hit_above,
+            # a corner deep inside the other panel proves most collisions at once
+            lo = _corner_lower(
+                k["h_ab"], k["h_ba"], k["own_a"][1], k["own_b"][1],
+                *[tuple(x[:, kept[:, c]] for x in prep.corners) for c in (0, 1)],
+                16 * np.finfo(float).eps * k["scale"],
             )  # fmt: skip
-            cand.append(part[keep])
+            up = np.full(len(lo), np.inf)
+            rest = lo <= hit_above
+            if rest.any():
+                k = {n: tuple(x[..., rest] for x in v) if isinstance(v, tuple) else v[..., rest]
+                     for n, v in k.items()}  # fmt: skip
+                lo[rest], up[rest] = _bounds_from_heights(
+                    k["pa"], k["pb"], k["na"], k["nb"], k["h_ab"], k["h_ba"], k["own_a"][1],
+                    k["own_b"][1], hit_above,
+                )  # fmt: skip
+            cand.append(kept)
             lower.append(lo)
             upper.append(up)
         clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
@@ -156,7 +173,8 @@ def sweep_state(
             clearance the broad phase reaches only as far as the boxes. The results do not
             depend on it.
         decide_only: only whether the state collides: with a hinge collision no pair is
-            tested by volume (the result lists the hinge pairs alone, no clearance).
+            tested by volume (the result lists the hinge pairs alone; no clearance, no
+            extent).
         near_pair: a pair sharing no vertex that is near in this state (e.g. a neighbouring
             state's ``clearance_pair``): its gap, measured first, bounds the clearance and
             its broad phase. The results do not depend on it.
@@ -168,10 +186,9 @@ def sweep_state(
     rho_h = np.asarray(rho)[pp.hinge_edge]
     trim_h = prep.panels.trim_angle[pp.hinge_edge]
     hinge_hit = (rho_h < -(trim_h + HINGE_TOL)) | (rho_h >= np.pi - HINGE_TOL)
-    st = _place(prep, rot, t)
     if decide_only and hinge_hit.any():  # it collides: nothing else to decide
-        clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
-        return _hinge_only(st, float(angle), pp.hinge[hinge_hit])
+        return _hinge_only(rot, t, float(angle), pp.hinge[hinge_hit])
+    st = _place(prep, rot, t)
     lo, hi = st.lo, st.hi
     size = float(st.scale.max()) + 1.0
     eps = 1e-9 * size
@@ -231,8 +248,9 @@ def sweep_state(
     )
 
 
-def _hinge_only(st: _Placed, angle: float, hinge: np.ndarray) -> StateResult:
-    """A state decided by its hinge collisions ``(h, 2)`` alone (no pair tested by volume)."""
+def _hinge_only(rot: np.ndarray, t: np.ndarray, angle: float, hinge: np.ndarray) -> StateResult:
+    """A state decided by its hinge collisions ``(h, 2)`` alone: no pair tested by volume,
+    the panels not even placed (its extent is NaN)."""
     h = len(hinge)
     return StateResult(
         angle=angle,
@@ -242,11 +260,11 @@ def _hinge_only(st: _Placed, angle: float, hinge: np.ndarray) -> StateResult:
         overlap_upper_mm3=np.full(h, np.nan),
         hinge=np.ones(h, bool),
         clearance_mm=float("nan"),
-        extent_mm=st.hi.max(axis=0) - st.lo.min(axis=0),
+        extent_mm=np.full(3, np.nan),
         n_box_pairs=0,
         n_booleans=0,
-        rot=st.rot,
-        t=st.t,
+        rot=rot,
+        t=t,
     )
 
 
