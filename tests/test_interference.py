@@ -482,7 +482,7 @@ def test_clearance_does_not_depend_on_the_reach_hint(example):
     for s in (0, len(SWEEP) // 2, len(SWEEP) - 5):
         base = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME)
         assert base.clearance_mm == res.min_clearance_mm[s]
-        for hint in (1e-3, 0.5 * base.clearance_mm, base.clearance_mm, 50.0):
+        for hint in (0.0, 1e-3, 0.5 * base.clearance_mm, base.clearance_mm, 50.0):
             other = sweep_state(
                 prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME, reach_hint=hint
             )

@@ -185,9 +185,13 @@ def _first_reach(
     state to state) the reach is a little beyond it, within ``REACH_SHARES`` of that
     default: a gap found within the reach ends the search in one broad phase. With a
     ``bound`` (mm: a gap measured in this state, so at least its clearance) the reach is
-    that bound, at most the largest share: it ends the search in one broad phase. Any reach
-    gives the same clearance (see :func:`_state_clearance`); it only sets the work.
+    that bound, at most the largest share: it ends the search in one broad phase. A hint of
+    0 (a neighbouring state whose panels collide, as this one likely does: it needs no
+    clearance) gives 0. Any reach gives the same clearance (see :func:`_state_clearance`);
+    it only sets the work.
     """
+    if hint == 0.0:
+        return 0.0
     first = 0.5 * float(np.median((st.hi - st.lo).max(axis=1)))
     low, high = REACH_SHARES
     if bound is not None and np.isfinite(bound):

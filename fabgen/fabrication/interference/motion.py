@@ -147,8 +147,9 @@ class _States:
                               decide_only=not clearance, near_pair=self.last_pair)  # fmt: skip
             if not clearance and res.hinge.any():
                 self.decided[a] = (rot, tr, angle, rho)
-            if clearance and res.clearance_mm > 0:
-                self.last, self.last_pair = res.clearance_mm, res.clearance_pair
+            if clearance:
+                self.last = res.clearance_mm
+                self.last_pair = res.clearance_pair or self.last_pair
             self.swept[a] = res
         elif clearance:
             self.swept[a] = with_clearance(self.prep, self.swept[a], clock=self.clock)
