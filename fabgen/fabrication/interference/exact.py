@@ -102,7 +102,8 @@ def _clearance(
             break
         idx = idx[lower[idx] < min(best, bound)]  # the rest cannot beat the best
         # a face of either panel facing the other proves most of the rest apart at once
-        idx = idx[st.facing_gap(pairs[idx, 0], pairs[idx, 1]) < min(best, bound)]
+        beat = min(best, bound)
+        idx = idx[st.facing_gap(pairs[idx, 0], pairs[idx, 1], beat) < beat]
         if not len(idx):
             continue
         i, j = pairs[idx, 0], pairs[idx, 1]

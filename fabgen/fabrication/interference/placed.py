@@ -155,17 +155,22 @@ class _Placed:
             "scale": np.maximum(self.scale[i], self.scale[j]),
         }  # fmt: skip
 
-    def facing_gap(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    def facing_gap(self, i: np.ndarray, j: np.ndarray, below: float = np.inf) -> np.ndarray:
         """``(k,)`` mm: a lower bound of the pairs' distances from one face normal each way.
 
         Of ``a``'s faces the one its partner's centre lies farthest beyond, and ``b``'s
         likewise: the partner's vertices' separation from that face plane, padded like
         :func:`_axis_overlap`. It is computed as the full test computes that axis, so it is
         at most the negated :meth:`axis_overlap` (a pair it proves apart, that proves apart
-        too), at about a sixth of the work.
+        too), at a fraction of the work. ``b``'s face is tried only where ``a``'s gives
+        less than ``below`` mm.
         """
         pad = 16 * np.finfo(float).eps * np.maximum(self.scale[i], self.scale[j])
-        return np.maximum(self._face_gap(i, j), self._face_gap(j, i)) - pad
+        gap = self._face_gap(i, j) - pad
+        rest = np.flatnonzero(gap < below)
+        if len(rest):
+            gap[rest] = np.maximum(gap[rest], self._face_gap(j[rest], i[rest]) - pad[rest])
+        return gap
 
     def _face_gap(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
         """``(k,)``: separation of ``j``'s vertices beyond the face of ``i`` that faces them."""
