@@ -567,3 +567,22 @@ def test_corner_bound_holds_the_exact_volume():
     assert np.all((omega > 0) & (omega < 2 * np.pi)) and np.all(reach > 0)
     own = np.array([_solid(x).volume() for x in pa])
     assert np.all(omega * reach**3 / 3 <= own[None])
+
+
+def test_support_steps_tighten_the_gap_bounds():
+    from fabgen.fabrication.interference.bounds import _pair_last
+    from fabgen.fabrication.interference.exact import SUPPORT_STEPS, _vertex_axis_gap
+
+    rng = np.random.default_rng(5)
+    pa, pb = _random_hexahedra(rng, 300), _random_hexahedra(rng, 300) + [9.0, 0, 0]
+    exact = np.array([_solid(a).min_gap(_solid(b), 100.0) for a, b in zip(pa, pb, strict=True)])
+    scale = np.maximum(np.abs(pa).max(axis=(1, 2)), np.abs(pb).max(axis=(1, 2)))
+    a, b = _pair_last(pa), _pair_last(pb)
+    low0, up0 = _vertex_axis_gap(a, b, scale)
+    low, up = _vertex_axis_gap(a, b, scale, SUPPORT_STEPS)
+    assert np.all(low <= exact) and np.all(up >= exact)
+    assert np.all(low >= low0 - 1e-12) and np.all(up <= up0 + 1e-12)
+    apart = exact > 0.5
+    assert apart.sum() > 50
+    # the steps settle most pairs far better than the nearest vertices alone
+    assert np.median((exact - low)[apart]) < 0.1 * np.median((exact - low0)[apart])

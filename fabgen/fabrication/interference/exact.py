@@ -112,7 +112,7 @@ def _clearance(
         live = np.flatnonzero(sharp < min(best, bound))  # the nearest vertices only for these
         if len(live):
             pa, pb = g["pa"][..., live], g["pb"][..., live]
-            low_v, up_v = _vertex_axis_gap(pa, pb, g["scale"][live])
+            low_v, up_v = _vertex_axis_gap(pa, pb, g["scale"][live], SUPPORT_STEPS)
             sharp[live] = np.maximum(sharp[live], low_v)
             bound = min(bound, float(up_v.min()))
         for k in np.argsort(sharp, kind="stable"):
@@ -143,12 +143,20 @@ def _min_gap(
     return min(cap, solid[i].min_gap(solid[j], cap))
 
 
-def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray):
-    """Bounds of the gaps of convex pairs from their nearest vertices.
+#: Frank-Wolfe steps after the nearest vertices in :func:`_vertex_axis_gap` (the clearance):
+#: a few settle the direction of the nearest points of most pairs to round-off.
+SUPPORT_STEPS = 4
+
+
+def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray, steps: int = 0):
+    """Bounds of the gaps of convex pairs from their nearest vertices, then nearer points.
 
     The distance of the nearest two vertices bounds the gap from above; the separation of
     the panels along the line through them (any direction separates convex panels by at
-    most their gap) bounds it from below. Both are padded for round-off.
+    most their gap) bounds it from below. Then ``steps`` Frank-Wolfe steps towards the
+    point of the vertex differences' hull nearest the origin (its norm is the gap): every
+    point of that hull bounds the gap from above, the separation along it from below, so
+    the bounds only tighten. Both are padded for round-off.
 
     Args:
         pa, pb: ``(8, 3, k)``: the pairs' vertices (pair last); scale: ``(k,)`` mm: their
@@ -157,17 +165,22 @@ def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray):
     Returns:
         ``(k,)`` twice, mm: lower and upper bounds of each pair's gap.
     """
-    d = pb[None, :, :, :] - pa[:, None, :, :]  # (8, 8, 3, k)
-    d2 = d[:, :, 0] ** 2 + d[:, :, 1] ** 2 + d[:, :, 2] ** 2  # (8, 8, k)
-    near = d2.reshape(64, -1).argmin(axis=0)
-    k = np.arange(d2.shape[-1])
-    u = d.reshape(64, 3, -1)[near, :, k].T  # (3, k)
-    length = np.sqrt(d2.reshape(64, -1)[near, k])
-    u = u / np.where(length > 0, length, 1.0)
-    sep = _dot(pb, u[None]).min(axis=0) - _dot(pa, u[None]).max(axis=0)
+    d = (pb[None, :, :, :] - pa[:, None, :, :]).reshape(64, 3, -1)  # (64, 3, k)
+    d2 = _dot(d, d)  # (64, k)
+    k = np.arange(d.shape[-1])
+    x = d[d2.argmin(axis=0), :, k].T  # (3, k): the nearest vertices' difference
     pad = 1e-9 * (scale + 1.0)
-    lower = np.where(length > 0, sep - pad, 0.0)
-    return lower, length * (1 + 1e-9) + pad
+    lower, upper = np.full(len(k), -np.inf), np.full(len(k), np.inf)
+    for step in range(steps + 1):
+        length = np.sqrt(_dot(x, x))
+        upper = np.minimum(upper, length)
+        h = _dot(d, (x / np.where(length > 0, length, 1.0))[None])  # (64, k)
+        low = h.argmin(axis=0)
+        lower = np.maximum(lower, np.where(length > 0, h[low, k], 0.0))
+        if step < steps:  # towards the support point, the best step on the segment
+            dx = x - d[low, :, k].T
+            x = x - np.clip(_dot(x, dx) / np.maximum(_dot(dx, dx), 1e-300), 0.0, 1.0) * dx
+    return np.where(upper > 0, lower - pad, 0.0), upper * (1 + 1e-9) + pad
 
 
 #: The clearance's first reach from a hint (a neighbouring state's clearance): this much
