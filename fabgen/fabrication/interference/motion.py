@@ -91,7 +91,7 @@ REFINE_TOL_DEG = 0.01
 
 
 #: Bisection steps whose candidate states are placed in one batch (``2^n - 1`` states).
-REFINE_BATCH = 3
+REFINE_BATCH = 2
 
 
 def _bisection_mids(good: float, bad: float, depth: int) -> list[float]:
@@ -131,8 +131,15 @@ class _States:
                 self.cp.vertices_2d, self.cp.faces, motion.vertices
             )
             driver, rho = np.abs(motion.driver_angle), motion.fold_angle
+            # the caller's arrays are kept as they are; a batch solved here is copied state
+            # by state, so that the states the bisection skips are freed with it
+            own = (lambda x: x) if transforms else np.array
             for k, a in enumerate(new):
-                self.placed[a] = (rot[k], tr[k], float(driver[k]), rho[k])
+                self.placed[a] = (own(rot[k]), own(tr[k]), float(driver[k]), own(rho[k]))
+
+    def forget(self) -> None:
+        """Drop the states placed but not swept (the bisection's others)."""
+        self.placed.clear()
 
     def state(self, a: float, clearance: bool = True):
         """The state at ``a`` swept (with its clearance, or only decided)."""
@@ -218,6 +225,7 @@ def sweep_motion(
             else:
                 good = mid
         extra += [good, bad]
+        sts.forget()
     if not extra:
         return coarse
     at = np.unique(np.concatenate([coarse_at, extra]))
