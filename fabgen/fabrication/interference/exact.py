@@ -112,7 +112,7 @@ def _clearance(
         live = np.flatnonzero(sharp < min(best, bound))  # the nearest vertices only for these
         if len(live):
             pa, pb = g["pa"][..., live], g["pb"][..., live]
-            low_v, up_v = _vertex_axis_gap(pa, pb, g["scale"][live], SUPPORT_STEPS)
+            low_v, up_v = _vertex_axis_gap(pa, pb, g["scale"][live], SUPPORT_STEPS, beat)
             sharp[live] = np.maximum(sharp[live], low_v)
             bound = min(bound, float(up_v.min()))
         for k in np.argsort(sharp, kind="stable"):
@@ -148,15 +148,18 @@ def _min_gap(
 SUPPORT_STEPS = 4
 
 
-def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray, steps: int = 0):
+def _vertex_axis_gap(
+    pa: np.ndarray, pb: np.ndarray, scale: np.ndarray, steps: int = 0, below: float = np.inf
+):
     """Bounds of the gaps of convex pairs from their nearest vertices, then nearer points.
 
     The distance of the nearest two vertices bounds the gap from above; the separation of
     the panels along the line through them (any direction separates convex panels by at
-    most their gap) bounds it from below. Then ``steps`` Frank-Wolfe steps towards the
-    point of the vertex differences' hull nearest the origin (its norm is the gap): every
-    point of that hull bounds the gap from above, the separation along it from below, so
-    the bounds only tighten. Both are padded for round-off.
+    most their gap) bounds it from below. Then, for the pairs whose lower bound is still
+    below ``below`` mm, ``steps`` Frank-Wolfe steps towards the point of the vertex
+    differences' hull nearest the origin (its norm is the gap): every point of that hull
+    bounds the gap from above, the separation along it from below, so the bounds only
+    tighten. Both are padded for round-off.
 
     Args:
         pa, pb: ``(8, 3, k)``: the pairs' vertices (pair last); scale: ``(k,)`` mm: their
@@ -170,17 +173,28 @@ def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray, steps: i
     k = np.arange(d.shape[-1])
     x = d[d2.argmin(axis=0), :, k].T  # (3, k): the nearest vertices' difference
     pad = 1e-9 * (scale + 1.0)
-    lower, upper = np.full(len(k), -np.inf), np.full(len(k), np.inf)
-    for step in range(steps + 1):
-        length = np.sqrt(_dot(x, x))
-        upper = np.minimum(upper, length)
-        h = _dot(d, (x / np.where(length > 0, length, 1.0))[None])  # (64, k)
-        low = h.argmin(axis=0)
-        lower = np.maximum(lower, np.where(length > 0, h[low, k], 0.0))
-        if step < steps:  # towards the support point, the best step on the segment
-            dx = x - d[low, :, k].T
+    lower, upper, low = _support_step(d, x, np.full(len(k), -np.inf), np.full(len(k), np.inf))
+    todo = np.flatnonzero(lower - pad < below) if steps else k[:0]
+    if len(todo):
+        d, x, low, kk = d[..., todo], x[:, todo], low[todo], np.arange(len(todo))
+        lo_t, up_t = lower[todo], upper[todo]
+        for _ in range(steps):  # towards the support point, the best step on the segment
+            dx = x - d[low, :, kk].T
             x = x - np.clip(_dot(x, dx) / np.maximum(_dot(dx, dx), 1e-300), 0.0, 1.0) * dx
+            lo_t, up_t, low = _support_step(d, x, lo_t, up_t)
+        lower[todo], upper[todo] = lo_t, up_t
     return np.where(upper > 0, lower - pad, 0.0), upper * (1 + 1e-9) + pad
+
+
+def _support_step(d: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: np.ndarray):
+    """One point ``x`` ``(3, k)`` of the hull of ``d`` ``(64, 3, k)``: the bounds it gives
+    (its norm above, the separation along it below, kept if better) and the support
+    point's index ``(k,)``."""
+    length = np.sqrt(_dot(x, x))
+    h = _dot(d, (x / np.where(length > 0, length, 1.0))[None])  # (64, k)
+    low = h.argmin(axis=0)
+    sep = np.where(length > 0, h[low, np.arange(len(low))], 0.0)
+    return np.maximum(lower, sep), np.minimum(upper, length), low
 
 
 #: The clearance's first reach from a hint (a neighbouring state's clearance): this much
