@@ -482,7 +482,7 @@ def test_clearance_does_not_depend_on_the_reach_hint(example):
     for s in (0, len(SWEEP) // 2, len(SWEEP) - 5):
         base = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME)
         assert base.clearance_mm == res.min_clearance_mm[s]
-        for hint in (1e-3, 0.5 * base.clearance_mm, base.clearance_mm, 50.0):
+        for hint in (0.0, 1e-3, 0.5 * base.clearance_mm, base.clearance_mm, 50.0):
             other = sweep_state(
                 prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME, reach_hint=hint
             )
@@ -491,3 +491,98 @@ def test_clearance_does_not_depend_on_the_reach_hint(example):
         blind = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME,
                             clearance=False)  # fmt: skip
         assert np.array_equal(blind.pairs, base.pairs) and blind.n_box_pairs == base.n_box_pairs
+
+
+def test_facing_gap_is_a_lower_bound_below_the_face_axes(example):
+    from fabgen.fabrication.interference import prepare
+    from fabgen.fabrication.interference.placed import _place
+
+    _, cp, _, panels, motion, rot = example
+    prep = prepare(panels, cp)
+    _, t = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+    s = len(SWEEP) // 2
+    st = _place(prep, rot[s], t[s])
+    pairs = box_pairs(st.lo - 2.0, st.hi + 2.0)
+    i, j = pairs[:, 0], pairs[:, 1]
+    facing = st.facing_gap(i, j)
+    assert np.all(facing <= -st.axis_overlap(i, j)[0])  # never above the full test
+    apart = np.flatnonzero(facing > 0)
+    assert len(apart) > 20
+    mats = np.concatenate([rot[s], t[s][..., None]], axis=-1)
+    solids = [_solid(v).transform(m) for v, m in zip(panels.vertices, mats, strict=True)]
+    exact = np.array([solids[a].min_gap(solids[b], 100.0) for a, b in pairs[apart]])
+    assert np.all(facing[apart] <= exact)
+
+
+def test_near_pair_and_decide_only_leave_the_verdicts(example):
+    from fabgen.fabrication.interference import prepare, sweep_state
+
+    _, cp, res, panels, motion, rot = example
+    prep = prepare(panels, cp)
+    _, t = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+    rho = motion.fold_angle
+    free = np.flatnonzero(~res.collides)
+    for s in (free[0], free[len(free) // 2], len(SWEEP) - 1):
+        base = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME)
+        assert base.clearance_mm == res.min_clearance_mm[s]
+        for near in ((0, len(rot[s]) - 1), base.clearance_pair):
+            if near is None or base.clearance_mm == 0:
+                continue
+            other = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME,
+                                near_pair=near)  # fmt: skip
+            assert other.clearance_mm == base.clearance_mm
+            assert np.array_equal(other.pairs, base.pairs)
+        decided = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME,
+                              clearance=False, decide_only=True)  # fmt: skip
+        assert decided.collides == base.collides
+        if not base.hinge.any():  # not decided by a hinge: swept in full
+            assert np.array_equal(decided.pairs, base.pairs)
+
+
+def test_corner_bound_holds_the_exact_volume():
+    from fabgen.fabrication.interference.bounds import (
+        _corner_lower,
+        _corners,
+        _face_normals,
+        _heights,
+        _own_extent,
+        _pair_last,
+    )
+
+    rng = np.random.default_rng(11)
+    pa, pb = _random_hexahedra(rng, 400), _random_hexahedra(rng, 400)
+    a, b = _pair_last(pa), _pair_last(pb)
+    na, nb = _pair_last(_face_normals(pa)), _pair_last(_face_normals(pb))
+    plane_a, plane_b = _own_extent(a, na)[1], _own_extent(b, nb)[1]
+    scale = np.maximum(np.abs(pa).max(axis=(1, 2)), np.abs(pb).max(axis=(1, 2)))
+    lower = _corner_lower(
+        _heights(a, nb), _heights(b, na), plane_a, plane_b, _corners(a, na, plane_a),
+        _corners(b, nb, plane_b), 16 * np.finfo(float).eps * scale,
+    )  # fmt: skip
+    exact = np.array([_volume(x, y) for x, y in zip(pa, pb, strict=True)])
+    assert np.all(lower >= 0) and np.all(lower <= exact * (1 + 1e-9) + 1e-12)
+    assert (lower > 0.01).sum() > 50  # it proves many clear overlaps
+    # a panel with itself: each corner is its own, to the ball inside the panel
+    omega, reach = _corners(a, na, plane_a)
+    assert np.all((omega > 0) & (omega < 2 * np.pi)) and np.all(reach > 0)
+    own = np.array([_solid(x).volume() for x in pa])
+    assert np.all(omega * reach**3 / 3 <= own[None])
+
+
+def test_support_steps_tighten_the_gap_bounds():
+    from fabgen.fabrication.interference.bounds import _pair_last
+    from fabgen.fabrication.interference.exact import SUPPORT_STEPS, _vertex_axis_gap
+
+    rng = np.random.default_rng(5)
+    pa, pb = _random_hexahedra(rng, 300), _random_hexahedra(rng, 300) + [9.0, 0, 0]
+    exact = np.array([_solid(a).min_gap(_solid(b), 100.0) for a, b in zip(pa, pb, strict=True)])
+    scale = np.maximum(np.abs(pa).max(axis=(1, 2)), np.abs(pb).max(axis=(1, 2)))
+    a, b = _pair_last(pa), _pair_last(pb)
+    low0, up0 = _vertex_axis_gap(a, b, scale)
+    low, up = _vertex_axis_gap(a, b, scale, SUPPORT_STEPS)
+    assert np.all(low <= exact) and np.all(up >= exact)
+    assert np.all(low >= low0 - 1e-12) and np.all(up <= up0 + 1e-12)
+    apart = exact > 0.5
+    assert apart.sum() > 50
+    # the steps settle most pairs far better than the nearest vertices alone
+    assert np.median((exact - low)[apart]) < 0.1 * np.median((exact - low0)[apart])

@@ -70,10 +70,12 @@ def _clearance(
     st: _Placed,
     pairs: np.ndarray,
     lower: np.ndarray,
-    search_length: float,
+    best: float,
+    near: tuple[int, int] | None = None,
+    solid: dict[int, m3.Manifold] | None = None,
     chunk: int = 2048,
-) -> float:
-    """Exact smallest gap among ``pairs`` (capped at ``search_length``), branch and bound.
+) -> tuple[float, tuple[int, int] | None]:
+    """Exact smallest gap among ``pairs`` below ``best``, branch and bound.
 
     Pairs are taken in order of a cheap lower bound of their distance, in chunks; within a
     chunk the bound is sharpened by the face-normal separation (:func:`_axis_overlap`) and,
@@ -85,21 +87,32 @@ def _clearance(
     Args:
         st: the state's panels; pairs: ``(k, 2) int``.
         lower: ``(k,)`` mm: lower bounds of their distances (boxes, balls).
+        best: mm: the gap to beat (the cap, or a pair's ``min_gap`` already measured).
+        near: the pair of ``best``, if it is one; solid: placed manifolds, reused.
+
+    Returns:
+        The smallest gap (``best`` if no pair is nearer) and its pair.
     """
-    best, bound = search_length, np.inf  # bound: an upper bound of the smallest gap
-    solid: dict[int, m3.Manifold] = {}
+    bound = np.inf  # an upper bound of the smallest gap
+    solid = {} if solid is None else solid
     order = np.argsort(lower, kind="stable")
     for c in range(0, len(order), chunk):
         idx = order[c : c + chunk]
         if lower[idx[0]] >= best or lower[idx[0]] > bound:
             break
+        idx = idx[lower[idx] < min(best, bound)]  # the rest cannot beat the best
+        # a face of either panel facing the other proves most of the rest apart at once
+        beat = min(best, bound)
+        idx = idx[st.facing_gap(pairs[idx, 0], pairs[idx, 1], beat) < beat]
+        if not len(idx):
+            continue
         i, j = pairs[idx, 0], pairs[idx, 1]
         overlap, g = st.axis_overlap(i, j)
         sharp = np.maximum(lower[idx], -overlap)
         live = np.flatnonzero(sharp < min(best, bound))  # the nearest vertices only for these
         if len(live):
             pa, pb = g["pa"][..., live], g["pb"][..., live]
-            low_v, up_v = _vertex_axis_gap(pa, pb, g["scale"][live])
+            low_v, up_v = _vertex_axis_gap(pa, pb, g["scale"][live], SUPPORT_STEPS, beat)
             sharp[live] = np.maximum(sharp[live], low_v)
             bound = min(bound, float(up_v.min()))
         for k in np.argsort(sharp, kind="stable"):
@@ -107,21 +120,46 @@ def _clearance(
             if sharp[k] >= best or sharp[k] > bound:
                 break
             i, j = int(pairs[idx[k], 0]), int(pairs[idx[k], 1])
-            for q in (i, j):
-                if q not in solid:
-                    solid[q] = solids[q].transform(st.mats[q])
-            best = min(best, solid[i].min_gap(solid[j], best))
+            gap = _min_gap(solids, st, solid, i, j, best)
+            if gap < best:
+                best, near = gap, (i, j)
             if best <= 0.0:
-                return 0.0
-    return float(best)
+                return 0.0, near
+    return float(best), near
 
 
-def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray):
-    """Bounds of the gaps of convex pairs from their nearest vertices.
+def _min_gap(
+    solids: list[m3.Manifold],
+    st: _Placed,
+    solid: dict[int, m3.Manifold],
+    i: int,
+    j: int,
+    cap: float,
+) -> float:
+    """mm: manifold3d's ``min_gap`` of panels ``i`` and ``j`` placed (capped at ``cap``)."""
+    for q in (i, j):
+        if q not in solid:
+            solid[q] = solids[q].transform(st.mats[q])
+    return min(cap, solid[i].min_gap(solid[j], cap))
+
+
+#: Frank-Wolfe steps after the nearest vertices in :func:`_vertex_axis_gap` (the clearance):
+#: a few settle the direction of the nearest points of most pairs to round-off.
+SUPPORT_STEPS = 4
+
+
+def _vertex_axis_gap(
+    pa: np.ndarray, pb: np.ndarray, scale: np.ndarray, steps: int = 0, below: float = np.inf
+):
+    """Bounds of the gaps of convex pairs from their nearest vertices, then nearer points.
 
     The distance of the nearest two vertices bounds the gap from above; the separation of
     the panels along the line through them (any direction separates convex panels by at
-    most their gap) bounds it from below. Both are padded for round-off.
+    most their gap) bounds it from below. Then, for the pairs whose lower bound is still
+    below ``below`` mm, ``steps`` Frank-Wolfe steps towards the point of the vertex
+    differences' hull nearest the origin (its norm is the gap): every point of that hull
+    bounds the gap from above, the separation along it from below, so the bounds only
+    tighten. Both are padded for round-off.
 
     Args:
         pa, pb: ``(8, 3, k)``: the pairs' vertices (pair last); scale: ``(k,)`` mm: their
@@ -130,17 +168,33 @@ def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray):
     Returns:
         ``(k,)`` twice, mm: lower and upper bounds of each pair's gap.
     """
-    d = pb[None, :, :, :] - pa[:, None, :, :]  # (8, 8, 3, k)
-    d2 = d[:, :, 0] ** 2 + d[:, :, 1] ** 2 + d[:, :, 2] ** 2  # (8, 8, k)
-    near = d2.reshape(64, -1).argmin(axis=0)
-    k = np.arange(d2.shape[-1])
-    u = d.reshape(64, 3, -1)[near, :, k].T  # (3, k)
-    length = np.sqrt(d2.reshape(64, -1)[near, k])
-    u = u / np.where(length > 0, length, 1.0)
-    sep = _dot(pb, u[None]).min(axis=0) - _dot(pa, u[None]).max(axis=0)
+    d = (pb[None, :, :, :] - pa[:, None, :, :]).reshape(64, 3, -1)  # (64, 3, k)
+    d2 = _dot(d, d)  # (64, k)
+    k = np.arange(d.shape[-1])
+    x = d[d2.argmin(axis=0), :, k].T  # (3, k): the nearest vertices' difference
     pad = 1e-9 * (scale + 1.0)
-    lower = np.where(length > 0, sep - pad, 0.0)
-    return lower, length * (1 + 1e-9) + pad
+    lower, upper, low = _support_step(d, x, np.full(len(k), -np.inf), np.full(len(k), np.inf))
+    todo = np.flatnonzero(lower - pad < below) if steps else k[:0]
+    if len(todo):
+        d, x, low, kk = d[..., todo], x[:, todo], low[todo], np.arange(len(todo))
+        lo_t, up_t = lower[todo], upper[todo]
+        for _ in range(steps):  # towards the support point, the best step on the segment
+            dx = x - d[low, :, kk].T
+            x = x - np.clip(_dot(x, dx) / np.maximum(_dot(dx, dx), 1e-300), 0.0, 1.0) * dx
+            lo_t, up_t, low = _support_step(d, x, lo_t, up_t)
+        lower[todo], upper[todo] = lo_t, up_t
+    return np.where(upper > 0, lower - pad, 0.0), upper * (1 + 1e-9) + pad
+
+
+def _support_step(d: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: np.ndarray):
+    """One point ``x`` ``(3, k)`` of the hull of ``d`` ``(64, 3, k)``: the bounds it gives
+    (its norm above, the separation along it below, kept if better) and the support
+    point's index ``(k,)``."""
+    length = np.sqrt(_dot(x, x))
+    h = _dot(d, (x / np.where(length > 0, length, 1.0))[None])  # (64, k)
+    low = h.argmin(axis=0)
+    sep = np.where(length > 0, h[low, np.arange(len(low))], 0.0)
+    return np.maximum(lower, sep), np.minimum(upper, length), low
 
 
 #: The clearance's first reach from a hint (a neighbouring state's clearance): this much
@@ -148,19 +202,29 @@ def _vertex_axis_gap(pa: np.ndarray, pb: np.ndarray, scale: np.ndarray):
 REACH_MARGIN, REACH_SHARES = 1.1, (0.25, 2.0)
 
 
-def _first_reach(st: _Placed, search_length: float, hint: float | None = None) -> float:
+def _first_reach(
+    st: _Placed, search_length: float, hint: float | None = None, bound: float | None = None
+) -> float:
     """mm: the clearance's first reach: half the median panel's box (at most
     ``search_length``). Panels that share no vertex are about a panel apart or nearer in a
     folding mesh, and the pairs grow with the reach squared.
 
     With a ``hint`` (mm: the clearance of a neighbouring state, which changes little from
     state to state) the reach is a little beyond it, within ``REACH_SHARES`` of that
-    default: a gap found within the reach ends the search in one broad phase. Any reach
-    gives the same clearance (see :func:`_state_clearance`); it only sets the work.
+    default: a gap found within the reach ends the search in one broad phase. With a
+    ``bound`` (mm: a gap measured in this state, so at least its clearance) the reach is
+    that bound, at most the largest share: it ends the search in one broad phase. A hint of
+    0 (a neighbouring state whose panels collide, as this one likely does: it needs no
+    clearance) gives 0. Any reach gives the same clearance (see :func:`_state_clearance`);
+    it only sets the work.
     """
+    if hint == 0.0:
+        return 0.0
     first = 0.5 * float(np.median((st.hi - st.lo).max(axis=1)))
-    if hint is not None and np.isfinite(hint):
-        low, high = REACH_SHARES
+    low, high = REACH_SHARES
+    if bound is not None and np.isfinite(bound):
+        first = float(min(bound, high * first))
+    elif hint is not None and np.isfinite(hint):
         first = float(np.clip(REACH_MARGIN * hint, low * first, high * first))
     return min(max(search_length, 0.0), first)
 
@@ -171,7 +235,8 @@ def _state_clearance(
     eps: float,
     search_length: float,
     first: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None,
-) -> float:
+    seed: tuple[float, tuple[int, int] | None, dict] | None = None,
+) -> tuple[float, tuple[int, int] | None]:
     """Exact clearance of one state (capped), broad phase grown only as far as needed.
 
     The boxes grow by ``r / 2`` first for a reach ``r`` of :func:`_first_reach`; a gap
@@ -183,11 +248,16 @@ def _state_clearance(
         first: the first reach's broad phase, if the caller has it: ``r``, its pairs
             ``(k, 2)`` (:func:`box_pairs` of the boxes grown by ``r / 2 + eps``), their keys
             ``(k,)`` and box gaps ``(3, k)``.
+        seed: a gap already measured in this state (mm, at most ``search_length``), its pair
+            (a pair sharing no vertex) and the placed manifolds.
+
+    Returns:
+        The clearance (mm) and a pair at that gap (None if none is below the cap).
     """
     lo, hi, f = st.lo, st.hi, len(st.lo)
-    best = search_length
+    best, near, solid = (search_length, None, {}) if seed is None else seed
     if first is None:
-        reach = _first_reach(st, search_length)
+        reach = _first_reach(st, search_length, bound=None if near is None else best)
         grow = reach / 2 + eps
         pairs = box_pairs(lo - grow, hi + grow)
         first = (reach, pairs, _pair_keys(pairs, f), _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1]))
@@ -202,9 +272,9 @@ def _state_clearance(
         d = (st.centre[a] - st.centre[b]).T
         balls = np.sqrt(_dot(d, d)) - prep.radius[a] - prep.radius[b]
         lower = np.maximum(np.sqrt(_dot(gap, gap)), balls - 4 * eps)
-        best = _clearance(prep.solids, st, pairs[new], lower, best)
+        best, near = _clearance(prep.solids, st, pairs[new], lower, best, near, solid)
         if best <= reach or reach >= search_length:
-            return best
+            return best, near
         # the pairs seen are settled (the best is their smallest gap): only the new ones next
         reach, done = min(best, search_length), np.concatenate([done, keys[new]])
         grow = reach / 2 + eps

@@ -14,10 +14,16 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from fabgen.fabrication.interference.bounds import _bounds_from_heights, _dot, _slab_bound
+from fabgen.fabrication.interference.bounds import (
+    _bounds_from_heights,
+    _corner_lower,
+    _dot,
+    _slab_bound,
+)
 from fabgen.fabrication.interference.broad import _box_gaps, box_pairs
 from fabgen.fabrication.interference.exact import (
     _first_reach,
+    _min_gap,
     _state_clearance,
     intersection_volumes,
 )
@@ -40,8 +46,10 @@ class StateResult:
         clearance_mm: smallest distance of panels sharing no vertex (capped).
         extent_mm: ``(3,) float``: size of the panels' box.
         n_box_pairs, n_booleans: broad-phase pairs, exact intersections.
-        mats: ``(f, 3, 4)``: the panels' ``[R | t]`` (for exact volumes later).
-        placed: ``(f, 8, 3)``: the panels' vertices.
+        clearance_pair: a pair at ``clearance_mm`` (None if not measured, or none is nearer
+            than the cap).
+        rot, t: ``(f, 3, 3)``, ``(f, 3)``: the panels' rigid motions (the caller's arrays,
+            not copied: a sweep keeps many states).
     """
 
     angle: float
@@ -54,12 +62,18 @@ class StateResult:
     extent_mm: np.ndarray
     n_box_pairs: int
     n_booleans: int
-    mats: np.ndarray
-    placed: np.ndarray
+    rot: np.ndarray
+    t: np.ndarray
+    clearance_pair: tuple[int, int] | None = None
 
     @property
     def collides(self) -> bool:
         return len(self.pairs) > 0
+
+    @property
+    def mats(self) -> np.ndarray:
+        """``(f, 3, 4)``: the panels' ``[R | t]`` (for exact volumes later)."""
+        return np.concatenate([self.rot, self.t[..., None]], axis=-1)
 
 
 #: Pairs tested together: the arrays of a chunk (``(12, 6, k)`` floats) stay in cache.
@@ -97,13 +111,25 @@ def _decide_overlaps(
         clock["sat"] = clock.get("sat", 0.0) + time.perf_counter() - start
         start = time.perf_counter()
         if keep.any():
+            kept = part[keep]
             k = {n: tuple(x[..., keep] for x in v) if isinstance(v, tuple) else v[..., keep]
                  for n, v in g.items()}  # fmt: skip
-            lo, up = _bounds_from_heights(
-                k["pa"], k["pb"], k["na"], k["nb"], k["h_ab"], k["h_ba"], k["own_a"][1],
-                k["own_b"][1], hit_above,
+            # a corner deep inside the other panel proves most collisions at once
+            lo = _corner_lower(
+                k["h_ab"], k["h_ba"], k["own_a"][1], k["own_b"][1],
+                *[tuple(x[:, kept[:, c]] for x in prep.corners) for c in (0, 1)],
+                16 * np.finfo(float).eps * k["scale"],
             )  # fmt: skip
-            cand.append(part[keep])
+            up = np.full(len(lo), np.inf)
+            rest = lo <= hit_above
+            if rest.any():
+                k = {n: tuple(x[..., rest] for x in v) if isinstance(v, tuple) else v[..., rest]
+                     for n, v in k.items()}  # fmt: skip
+                lo[rest], up[rest] = _bounds_from_heights(
+                    k["pa"], k["pb"], k["na"], k["nb"], k["h_ab"], k["h_ba"], k["own_a"][1],
+                    k["own_b"][1], hit_above,
+                )  # fmt: skip
+            cand.append(kept)
             lower.append(lo)
             upper.append(up)
         clock["boolean"] = clock.get("boolean", 0.0) + time.perf_counter() - start
@@ -128,6 +154,8 @@ def sweep_state(
     clock: dict[str, float] | None = None,
     clearance: bool = True,
     reach_hint: float | None = None,
+    decide_only: bool = False,
+    near_pair: tuple[int, int] | None = None,
 ) -> StateResult:
     """The collisions and clearance of one state.
 
@@ -144,6 +172,12 @@ def sweep_state(
             first broad phase reaches a little beyond it (:func:`_first_reach`). Without the
             clearance the broad phase reaches only as far as the boxes. The results do not
             depend on it.
+        decide_only: only whether the state collides: with a hinge collision no pair is
+            tested by volume (the result lists the hinge pairs alone; no clearance, no
+            extent).
+        near_pair: a pair sharing no vertex that is near in this state (e.g. a neighbouring
+            state's ``clearance_pair``): its gap, measured first, bounds the clearance and
+            its broad phase. The results do not depend on it.
     """
     clock = {} if clock is None else clock
     tol_volume = prep.tol_volume if tol_volume is None else float(tol_volume)
@@ -152,13 +186,21 @@ def sweep_state(
     rho_h = np.asarray(rho)[pp.hinge_edge]
     trim_h = prep.panels.trim_angle[pp.hinge_edge]
     hinge_hit = (rho_h < -(trim_h + HINGE_TOL)) | (rho_h >= np.pi - HINGE_TOL)
+    if decide_only and hinge_hit.any():  # it collides: nothing else to decide
+        return _hinge_only(rot, t, float(angle), pp.hinge[hinge_hit])
     st = _place(prep, rot, t)
     lo, hi = st.lo, st.hi
     size = float(st.scale.max()) + 1.0
     eps = 1e-9 * size
+    seed = None
+    if clearance and near_pair is not None:  # a gap measured first bounds the clearance
+        solid: dict = {}
+        gap = _min_gap(prep.solids, st, solid, *near_pair, max(search_length, 0.0))
+        seed = (gap, near_pair, solid)
     # one broad phase for the overlaps and the clearance's first reach: the boxes grown by
     # it hold every pair whose boxes meet (a little wider, then the exact test)
-    first = _first_reach(st, search_length, reach_hint) if clearance else 0.0
+    bound = None if seed is None else seed[0]
+    first = _first_reach(st, search_length, reach_hint, bound) if clearance else 0.0
     grown = box_pairs(lo - (first / 2 + eps), hi + (first / 2 + eps))
     keys = _pair_keys(grown, n_faces)
     box_gap = _box_gaps(lo, hi, grown[:, 0], grown[:, 1])
@@ -179,10 +221,13 @@ def sweep_state(
 
     h_hit = np.flatnonzero(hinge_hit)
     start = time.perf_counter()
+    pair = None
     if (hit & ~_contains(prep.out_keys, _pair_keys(cand, n_faces))).any():
         gap = 0.0
     elif clearance:
-        gap = _state_clearance(prep, st, eps, search_length, (first, grown, keys, box_gap))
+        gap, pair = _state_clearance(
+            prep, st, eps, search_length, (first, grown, keys, box_gap), seed
+        )
     else:
         gap = float("nan")
     clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
@@ -197,8 +242,29 @@ def sweep_state(
         extent_mm=hi.max(axis=0) - lo.min(axis=0),
         n_box_pairs=len(meet),
         n_booleans=int(exact.sum()),
-        mats=st.mats,
-        placed=st.placed,
+        rot=st.rot,
+        t=st.t,
+        clearance_pair=pair,
+    )
+
+
+def _hinge_only(rot: np.ndarray, t: np.ndarray, angle: float, hinge: np.ndarray) -> StateResult:
+    """A state decided by its hinge collisions ``(h, 2)`` alone: no pair tested by volume,
+    the panels not even placed (its extent is NaN)."""
+    h = len(hinge)
+    return StateResult(
+        angle=angle,
+        pairs=hinge.astype(int),
+        overlap_mm3=np.full(h, np.nan),
+        overlap_exact=np.zeros(h, bool),
+        overlap_upper_mm3=np.full(h, np.nan),
+        hinge=np.ones(h, bool),
+        clearance_mm=float("nan"),
+        extent_mm=np.full(3, np.nan),
+        n_box_pairs=0,
+        n_booleans=0,
+        rot=rot,
+        t=t,
     )
 
 
@@ -210,15 +276,15 @@ def with_clearance(
 ) -> StateResult:
     """The state with its clearance measured, if :func:`sweep_state` left it out (NaN).
 
-    The panels are placed again from ``state.mats``, exactly as the sweep placed them, so
+    The panels are placed again from ``state.rot, state.t``, exactly as the sweep placed them, so
     the clearance is the one :func:`sweep_state` would have measured.
     """
     if not np.isnan(state.clearance_mm):
         return state
     start = time.perf_counter()
-    st = _place(prep, state.mats[..., :3], state.mats[..., 3])
+    st = _place(prep, state.rot, state.t)
     eps = 1e-9 * (float(st.scale.max()) + 1.0)
-    gap = _state_clearance(prep, st, eps, search_length)
+    gap, pair = _state_clearance(prep, st, eps, search_length)
     if clock is not None:
         clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
-    return replace(state, clearance_mm=float(gap))
+    return replace(state, clearance_mm=float(gap), clearance_pair=pair)
