@@ -11,6 +11,7 @@ import numpy as np
 
 from fabgen.geometry.mesh import CreasePattern, Motion, Topology, topology
 from fabgen.kinematics.degree4 import fold_coefficients, vertex_stars
+from fabgen.kinematics.placement import face_tree, place_faces, placements, rigid_fit
 
 __all__ = [
     "FoldedStates",
@@ -43,125 +44,115 @@ class FoldedStates:
             object.__setattr__(self, "glue_gap", np.zeros(len(self.closure_error)))
 
 
-def rigid_fit(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rotation ``R`` and translation ``t`` with ``R @ src + t ~ dst`` (Kabsch), no reflection.
-
-    Args:
-        src, dst: ``(k, 3) float`` corresponding points.
-    """
-    cs, cd = src.mean(axis=0), dst.mean(axis=0)
-    u, _, vt = np.linalg.svd((src - cs).T @ (dst - cd))
-    fix = np.diag([1.0, 1.0, np.sign(np.linalg.det(vt.T @ u.T))])
-    rot = vt.T @ fix @ u.T
-    return rot, cd - rot @ cs
-
-
-def _axis_rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotations ``(m, s, 3, 3)`` about ``m`` unit axes ``(m, 3)`` by angles ``(m, s)``
-    (Rodrigues)."""
-    x, y, z = axis[:, 0], axis[:, 1], axis[:, 2]
-    zero = np.zeros_like(x)
-    k = np.stack([zero, -z, y, z, zero, -x, -y, x, zero], axis=-1).reshape(-1, 1, 3, 3)
-    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
-    return np.eye(3) + s * k + (1 - c) * (k @ k)
-
-
-def _face_tree(topo: Topology, n_faces: int, root: int) -> list[tuple[np.ndarray, ...]]:
-    """Breadth-first spanning tree of the faces, one level (tree depth) at a time.
-
-    Returns:
-        Per level ``(parent, child, shared edge)``, each ``(m,) int``; within a level the
-        faces come in the order a first-in first-out search meets them.
-    """
-    side = topo.face_edges
-    other = np.where(
-        topo.right_face[side] == np.arange(n_faces)[:, None],
-        topo.left_face[side],
-        topo.right_face[side],
-    )  # (f, k): the face across each side, or -1
-    seen = np.zeros(n_faces, dtype=bool)
-    seen[root] = True
-    levels, front = [], np.array([root])
-    while len(front):
-        nbr, edge = other[front].ravel(), side[front].ravel()
-        par = np.repeat(front, side.shape[1])
-        ok = nbr >= 0
-        ok[ok] = ~seen[nbr[ok]]
-        nbr, edge, par = nbr[ok], edge[ok], par[ok]
-        _, first = np.unique(nbr, return_index=True)
-        first.sort()  # the order of discovery
-        nbr, edge, par = nbr[first], edge[first], par[first]
-        seen[nbr] = True
-        if len(nbr):
-            levels.append((par, nbr, edge))
-        front = nbr
-    if not seen.all():
-        raise ValueError("the faces are not connected; one motion needs one connected sheet")
-    return levels
-
-
-def place_faces(
-    cp: CreasePattern, topo: Topology, fold: np.ndarray, root: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Rigid placement of every face for given fold angles, root face at its designed place.
-
-    Each child face is its parent's placement composed with the rotation about their shared
-    crease (in crease-pattern coordinates) by minus the signed fold angle, taken about the
-    direction in which the parent runs along that edge: that is what makes valleys positive.
-    All faces of one depth of the spanning tree are placed at once.
-
-    Args:
-        cp: the crease pattern.
-        topo: its topology.
-        fold: ``(s, e) float, rad``: signed fold angle of every edge in each state.
-        root: face kept at its designed position.
-
-    Returns:
-        ``R`` ``(f, s, 3, 3)`` and ``t`` ``(f, s, 3)``: ``x = R @ x_cp + t`` for each face.
-    """
-    s = len(fold)
-    flat = np.column_stack([cp.vertices_2d, np.zeros(cp.n_vertices)])
-    rot = np.empty((cp.n_faces, s, 3, 3))
-    tr = np.empty((cp.n_faces, s, 3))
-    r0, t0 = rigid_fit(flat[cp.faces[root]], cp.vertices_3d[cp.faces[root]])
-    rot[root], tr[root] = r0, t0
-    for parent, child, e in _face_tree(topo, cp.n_faces, root):
-        a, b = topo.edges[e, 0], topo.edges[e, 1]
-        swap = topo.right_face[e] == parent
-        a, b = np.where(swap, b, a), np.where(swap, a, b)
-        axis = flat[b] - flat[a]
-        axis /= np.linalg.norm(axis, axis=1)[:, None]
-        r_e = _axis_rotations(axis, -fold[:, e].T)  # (m, s, 3, 3)
-        rot[child] = rot[parent] @ r_e
-        pivot = flat[a][:, None] - (r_e @ flat[a][:, None, :, None])[..., 0]
-        tr[child] = (rot[parent] @ pivot[..., None])[..., 0] + tr[parent]
-    return rot, tr
-
-
 def motion_coefficients(cp: CreasePattern, topo: Topology) -> np.ndarray:
     """``c_e`` with ``tan(rho_e / 2) = c_e tan(rho_driver / 2)``, from the crease pattern."""
     stars = vertex_stars(cp.vertices_2d, topo)
     return fold_coefficients(stars, cp.fold_angle, cp.driver_edge, len(topo.edges))
 
 
-def _corner_mean(faces: np.ndarray, n_vertices: int, corners: np.ndarray) -> np.ndarray:
-    """Each vertex at the mean of the positions its faces give it: ``(s, n, 3)`` from
-    ``corners`` ``(s, f, k, 3)``."""
-    from scipy.sparse import csr_matrix
+def _vertex_slots(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each vertex's corner slots (``f * k + i`` for corner ``i`` of face ``f``) in
+    increasing order, and their weights in its mean.
 
-    slots = faces.size
+    Returns:
+        ``slot`` ``(d, n) int`` (``d`` the largest number of faces at a vertex; a vertex
+        with fewer repeats its first slot) and ``weight`` ``(d, n) float`` (``1 / count``,
+        0 on the repeats).
+    """
+    order = np.argsort(faces.ravel(), kind="stable")  # by vertex, then slot
     count = np.bincount(faces.ravel(), minlength=n_vertices)
-    share = csr_matrix(
-        (1.0 / count[faces.ravel()], (faces.ravel(), np.arange(slots))),
-        shape=(n_vertices, slots),
-    )
-    s = len(corners)
-    stacked = corners.transpose(1, 2, 0, 3).reshape(slots, 3 * s)
-    return np.ascontiguousarray((share @ stacked).reshape(n_vertices, s, 3).transpose(1, 0, 2))
+    start = np.minimum(np.concatenate([[0], np.cumsum(count)[:-1]]), max(faces.size - 1, 0))
+    depth = np.arange(max(int(count.max(initial=0)), 1))[:, None]
+    has = depth < count
+    slot = order[np.where(has, start + depth, start)] if order.size else has.astype(int)
+    return slot, np.where(has, 1.0 / np.maximum(count, 1), 0.0)
+
+
+#: Faces whose placed corners are held at once (a ring, 4.6 kB per quad and 48 states):
+#: the corners of a face are needed only until each of its vertices has all its faces.
+RING_FACES = 1024
+
+
+@dataclass(frozen=True)
+class _Schedule:
+    """When the vertices are averaged while the tree places the faces.
+
+    Attributes:
+        ring: faces in the ring; face ``p`` of the tree order sits at ``p % ring``.
+        place: ``(f,) int``: each face's ring place.
+        flush: ``(levels,) bool``: the levels after which vertices are averaged.
+        batches: per flush, the vertices averaged, ``(m,) int``.
+    """
+
+    ring: int
+    place: np.ndarray
+    flush: np.ndarray
+    batches: list[np.ndarray]
+
+
+def _schedule(faces: np.ndarray, levels: list, root: int, slot: np.ndarray) -> _Schedule:
+    """The ring and the flushes: a vertex is averaged at the first flush after the level
+    that places its last face, and no face leaves the ring before its vertices are averaged.
+    """
+    n_faces, k = faces.shape
+    order = np.concatenate([[root]] + [c for _, c, _ in levels])  # faces in tree order
+    size = np.array([1] + [len(c) for _, c, _ in levels])
+    first = np.concatenate([[0], np.cumsum(size)])  # (levels + 1,) first tree place of each
+    tree_at = np.empty(n_faces, dtype=int)
+    tree_at[order] = np.arange(n_faces)
+    level = np.repeat(np.arange(len(size)), size)[tree_at]  # (f,)
+    done = level[slot // k].max(axis=0)  # (n,) the level that places a vertex's last face
+    need = done[faces].max(axis=1)  # (f,) the last level that needs a face's corners
+    oldest = np.full(len(size), n_faces)  # per level, the oldest face it still needs
+    np.minimum.at(oldest, need, tree_at)
+    # a level's faces and all since the oldest it needs must fit, or the ring cannot work
+    ring = min(n_faces, max(RING_FACES, int((first[1:] - oldest).max())))
+    flush = np.zeros(len(size), dtype=bool)
+    low = n_faces
+    for lv in range(len(size)):  # one step per tree level: a few hundred at most
+        low = min(low, oldest[lv])
+        last = lv + 1 == len(size)
+        if last or first[lv + 2] - min(low, oldest[lv + 1]) > ring:
+            flush[lv], low = True, n_faces
+    batch_of = np.cumsum(flush[::-1])[::-1][done]  # flushes left from a vertex's level
+    by_batch = np.argsort(-batch_of, kind="stable")
+    cut = np.searchsorted(-batch_of[by_batch], -np.arange(flush.sum(), 0, -1), side="right")
+    return _Schedule(ring, tree_at % ring, flush, np.split(by_batch, cut[:-1]))
+
+
+def _average(
+    ring: np.ndarray, where: np.ndarray, weight: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The mean of a batch of vertices and the largest disagreement of their faces.
+
+    Args:
+        ring: ``(r * k, s, 3)`` placed corners.
+        where: ``(d, m) int``: ring slots of the vertices' corners, in the order of their
+            slots in the mesh.
+        weight: ``(d, m)`` their weights.
+
+    Returns:
+        ``(m, s, 3)`` positions and ``(s,)`` mm, the largest distance from a vertex's first
+        corner to another.
+    """
+    first = ring[where[0]]
+    # a sparse product sums the mean as 0 + w c_1 + w c_2 ...: so here, bit for bit
+    mean = np.zeros_like(first)
+    gap = np.zeros(ring.shape[1])
+    for j in range(len(where)):
+        here = first if j == 0 else ring[where[j]]
+        mean += weight[j, :, None, None] * here
+        if j and len(here):
+            gap = np.maximum(gap, np.linalg.norm(here - first, axis=-1).max(axis=0))
+    return mean, gap
 
 
 def assemble(cp: CreasePattern, topo: Topology, fold: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Vertex positions for given fold angles, and how far the faces disagree on them.
+
+    The faces are placed one tree level at a time; their corners wait in a ring of
+    :data:`RING_FACES` faces until their vertices are averaged, so no array of every face
+    in every state is ever held.
 
     Args:
         fold: ``(s, e) float, rad``: signed fold angle of every edge in each state.
@@ -174,17 +165,28 @@ def assemble(cp: CreasePattern, topo: Topology, fold: np.ndarray) -> tuple[np.nd
         (0 exactly when the fold angles close every loop).
     """
     root = int(topo.left_face[cp.driver_edge])
-    rot, tr = place_faces(cp, topo, fold, root)
+    levels = face_tree(topo, cp.n_faces, root)
+    slot, weight = _vertex_slots(cp.faces, cp.n_vertices)
+    plan = _schedule(cp.faces, levels, root, slot)
+    n_faces, k = cp.faces.shape
+    s = len(fold)
+    where = plan.place[slot // k] * k + slot % k  # (d, n): each corner's ring slot
+    ring = np.empty((plan.ring, k, s, 3))
     flat = np.column_stack([cp.vertices_2d, np.zeros(cp.n_vertices)])
-    # (f, s, 3, 3) @ (f, 1, 3, k) -> (s, f, k, 3)
-    corners = (rot @ flat[cp.faces].transpose(0, 2, 1)[:, None]).transpose(1, 0, 3, 2)
-    corners = corners + tr.transpose(1, 0, 2)[:, :, None]
-    ids, first = np.unique(cp.faces.ravel(), return_index=True)  # each vertex's first corner
-    first_face = np.zeros(cp.n_vertices, dtype=int)
-    first_slot = np.zeros(cp.n_vertices, dtype=int)
-    first_face[ids], first_slot[ids] = np.divmod(first, cp.faces.shape[1])
-    gap = np.linalg.norm(corners - corners[:, first_face, first_slot][:, cp.faces], axis=-1)
-    return _corner_mean(cp.faces, cp.n_vertices, corners), gap.max(axis=(1, 2))
+    verts = np.empty((s, cp.n_vertices, 3))
+    gap = np.zeros(s)
+    batches = iter(plan.batches)
+    for lv, (faces, rot, tr) in enumerate(placements(cp, topo, fold, root, levels)):
+        # one (3 s, 3) @ (3, k) product per face: the sums (BLAS) of one per face and state
+        m = len(faces)
+        placed = rot.reshape(m, 3 * s, 3) @ flat[cp.faces[faces]].transpose(0, 2, 1)
+        ring[plan.place[faces]] = placed.reshape(m, s, 3, k).transpose(0, 3, 1, 2) + tr[:, None]
+        if plan.flush[lv]:
+            ids = next(batches)
+            mean, off = _average(ring.reshape(-1, s, 3), where[:, ids], weight[:, ids])
+            verts[:, ids] = mean.transpose(1, 0, 2)
+            gap = np.maximum(gap, off)
+    return verts, gap
 
 
 def fold_motion(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates:
