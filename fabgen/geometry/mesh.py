@@ -13,6 +13,7 @@ __all__ = [
     "cross3",
     "edges_of_faces",
     "face_normals",
+    "face_tree",
     "topology",
 ]
 
@@ -98,8 +99,11 @@ def edges_of_faces(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     a = faces
     b = np.roll(faces, -1, axis=1)
-    pairs = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=-1).reshape(-1, 2)
-    edges, inverse = np.unique(pairs, axis=0, return_inverse=True)
+    lo, hi = np.minimum(a, b).astype(np.int64), np.maximum(a, b).astype(np.int64)
+    # one integer per pair, in the pairs' lexicographic order: sorted as unique(axis=0) would
+    span = int(hi.max(initial=0)) + 1
+    keys, inverse = np.unique((lo * span + hi).ravel(), return_inverse=True)
+    edges = np.stack(np.divmod(keys, span), axis=-1).astype(faces.dtype, copy=False)
     return edges, inverse.reshape(faces.shape)
 
 
@@ -147,6 +151,40 @@ def topology(faces: np.ndarray, n_vertices: int) -> Topology:
     used = np.zeros(n_vertices, dtype=bool)
     used[faces.ravel()] = True
     return Topology(edges, face_edges, left, right, interior_edge, used & ~on_boundary)
+
+
+def face_tree(topo: Topology, n_faces: int, root: int) -> list[tuple[np.ndarray, ...]]:
+    """Breadth-first spanning tree of the faces, one level (tree depth) at a time.
+
+    Returns:
+        Per level ``(parent, child, shared edge)``, each ``(m,) int``; within a level the
+        faces come in the order a first-in first-out search meets them.
+    """
+    side = topo.face_edges
+    other = np.where(
+        topo.right_face[side] == np.arange(n_faces)[:, None],
+        topo.left_face[side],
+        topo.right_face[side],
+    )  # (f, k): the face across each side, or -1
+    seen = np.zeros(n_faces, dtype=bool)
+    seen[root] = True
+    levels, front = [], np.array([root])
+    while len(front):
+        nbr, edge = other[front].ravel(), side[front].ravel()
+        par = np.repeat(front, side.shape[1])
+        ok = nbr >= 0
+        ok[ok] = ~seen[nbr[ok]]
+        nbr, edge, par = nbr[ok], edge[ok], par[ok]
+        _, first = np.unique(nbr, return_index=True)
+        first.sort()  # the order of discovery
+        nbr, edge, par = nbr[first], edge[first], par[first]
+        seen[nbr] = True
+        if len(nbr):
+            levels.append((par, nbr, edge))
+        front = nbr
+    if not seen.all():
+        raise ValueError("the faces are not connected; one motion needs one connected sheet")
+    return levels
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:

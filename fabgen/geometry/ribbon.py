@@ -52,7 +52,8 @@ def edge_tangents(points: np.ndarray) -> np.ndarray:
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+    # np.linalg.norm's own sum and root (the same bits), without its checks: called per step
+    return v / np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True))
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -107,9 +108,16 @@ def _propagate(T: np.ndarray, seed: int, n_seed: np.ndarray) -> np.ndarray:
     if m < 2:
         return N
     forward, backward = _vertex_maps(T)
-    for i in range(seed, m - 1):
+    # both ways at once, step by step (the same products and roundings as one way at a time)
+    both = min(m - 1 - seed, seed)
+    maps = np.stack([forward[seed : seed + both], backward[seed - both : seed][::-1]], axis=1)
+    cur = np.stack([N[:, seed], N[:, seed]])  # (2, k, 3)
+    for j in range(both):
+        cur = _unit(cur @ maps[j])
+        N[:, seed + j + 1], N[:, seed - j - 1] = cur[0], cur[1]
+    for i in range(seed + both, m - 1):
         N[:, i + 1] = _unit(N[:, i] @ forward[i])
-    for i in range(seed, 0, -1):
+    for i in range(seed - both, 0, -1):
         N[:, i - 1] = _unit(N[:, i] @ backward[i - 1])
     return N
 

@@ -136,7 +136,8 @@ def assemble(sheets: list[SheetRows], glue: list[Glue] | None = None) -> CreaseP
     for k, f in enumerate(faces):
         used = ids[k].ravel()
         local = np.searchsorted(used, f)
-        parts.append(develop(verts[used], local, root=_middle_face(sheets[k])))
+        whole = len(sheets) == 1 and len(used) == len(verts)  # one sheet: the mesh's topology
+        parts.append(develop(verts[used], local, _middle_face(sheets[k]), topo if whole else None))
     for k, p in enumerate(_layout(parts)):
         flat[ids[k].ravel()] = p
     # topology's edges are sorted (a < b, lexicographic): an edge's id by binary search

@@ -9,9 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fabgen.geometry.mesh import CreasePattern, Motion, Topology, topology
+from fabgen.geometry.mesh import CreasePattern, Motion, Topology, face_tree, topology
 from fabgen.kinematics.degree4 import fold_coefficients, vertex_stars
-from fabgen.kinematics.placement import face_tree, place_faces, placements, rigid_fit
+from fabgen.kinematics.placement import place_faces, placements, rigid_fit
 
 __all__ = [
     "FoldedStates",

@@ -13,9 +13,9 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from fabgen.geometry.mesh import CreasePattern, Topology
+from fabgen.geometry.mesh import CreasePattern, Topology, face_tree
 
-__all__ = ["face_tree", "place_faces", "placements", "rigid_fit"]
+__all__ = ["place_faces", "placements", "rigid_fit"]
 
 
 def rigid_fit(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -42,40 +42,6 @@ def _cross_matrices(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _rodrigues(k: np.ndarray, kk: np.ndarray, sin: np.ndarray, versin: np.ndarray) -> np.ndarray:
     """``I + sin K + (1 - cos) K^2``: ``(m, s, 3, 3)`` from ``(m, 1, 3, 3)`` and ``(m, s)``."""
     return np.eye(3) + sin[..., None, None] * k + versin[..., None, None] * kk
-
-
-def face_tree(topo: Topology, n_faces: int, root: int) -> list[tuple[np.ndarray, ...]]:
-    """Breadth-first spanning tree of the faces, one level (tree depth) at a time.
-
-    Returns:
-        Per level ``(parent, child, shared edge)``, each ``(m,) int``; within a level the
-        faces come in the order a first-in first-out search meets them.
-    """
-    side = topo.face_edges
-    other = np.where(
-        topo.right_face[side] == np.arange(n_faces)[:, None],
-        topo.left_face[side],
-        topo.right_face[side],
-    )  # (f, k): the face across each side, or -1
-    seen = np.zeros(n_faces, dtype=bool)
-    seen[root] = True
-    levels, front = [], np.array([root])
-    while len(front):
-        nbr, edge = other[front].ravel(), side[front].ravel()
-        par = np.repeat(front, side.shape[1])
-        ok = nbr >= 0
-        ok[ok] = ~seen[nbr[ok]]
-        nbr, edge, par = nbr[ok], edge[ok], par[ok]
-        _, first = np.unique(nbr, return_index=True)
-        first.sort()  # the order of discovery
-        nbr, edge, par = nbr[first], edge[first], par[first]
-        seen[nbr] = True
-        if len(nbr):
-            levels.append((par, nbr, edge))
-        front = nbr
-    if not seen.all():
-        raise ValueError("the faces are not connected; one motion needs one connected sheet")
-    return levels
 
 
 def placements(
