@@ -102,12 +102,14 @@ def fold_text(doc: dict[str, Any]) -> str:
     """
     with gc_paused():
         body = {k: v for k, v in doc.items() if k != "file_frames"}
-        parts = [_object_text(body)[:-1], ',\n"file_frames":[\n']
+        parts = _object_pieces(body)
+        parts[-1] = ',\n"file_frames":[\n'  # the body's closing brace
         for k, frame in enumerate(doc.get("file_frames", [])):
             parts += [",\n"] if k else []
-            parts.append(_object_text(frame))
+            parts += _object_pieces(frame)
         parts.append("\n]}\n")
-        return "".join(parts)  # one join: the text is held twice at most, never three times
+        # one join of every piece: each array's text is copied once, into the file's text
+        return "".join(parts)
 
 
 #: Keys whose values are nested lists of numbers only: written by the fast encoder.
@@ -124,13 +126,15 @@ _NUMBER_KEYS = frozenset(
 )
 
 
-def _object_text(obj: dict[str, Any]) -> str:
-    """``json.dumps`` of a dict (compact, no NaN), its number arrays by :func:`numbers_text`."""
-    items = (
-        f"{json.dumps(k)}:" + (numbers_text(v) if k in _NUMBER_KEYS else _dumps(v))
-        for k, v in obj.items()
-    )
-    return "{" + ",".join(items) + "}"
+def _object_pieces(obj: dict[str, Any]) -> list[str]:
+    """``json.dumps`` of a dict (compact, no NaN) as pieces to join, its number arrays by
+    :func:`numbers_text`; the last piece is the closing brace."""
+    pieces = ["{"]
+    for k, v in obj.items():
+        pieces += [",", json.dumps(k), ":"] if len(pieces) > 1 else [json.dumps(k), ":"]
+        pieces.append(numbers_text(v) if k in _NUMBER_KEYS else _dumps(v))
+    pieces.append("}")
+    return pieces
 
 
 def write_fold(path: Path, doc: dict[str, Any]) -> None:

@@ -7,7 +7,8 @@ import re
 from typing import Any
 
 import numpy as np
-from pydantic_core import to_json
+from pydantic_core import SchemaSerializer, to_json
+from pydantic_core import core_schema as cs
 
 __all__ = ["dumps_compact", "numbers_text"]
 
@@ -44,6 +45,20 @@ def numbers_text(value: Any) -> str:
     return text
 
 
+#: Serializers told the type of every item (lists of floats, one or two deep): they skip
+#: ``to_json``'s look at each value's type, a fifth of its time; the same text.
+_FLOAT_LISTS = {
+    1: SchemaSerializer(cs.list_schema(cs.float_schema())),
+    2: SchemaSerializer(cs.list_schema(cs.list_schema(cs.float_schema()))),
+}
+
+
+def _floats_json(a: np.ndarray) -> str:
+    """``to_json`` of a finite float array, as text."""
+    serializer = _FLOAT_LISTS.get(a.ndim)
+    return (serializer.to_json if serializer else to_json)(a.tolist()).decode("ascii")
+
+
 def _float_array_text(a: np.ndarray) -> str:
     """:func:`numbers_text` of a float array: rows with a float below 1e-4 by ``json``."""
     if not np.isfinite(a).all():
@@ -52,13 +67,13 @@ def _float_array_text(a: np.ndarray) -> str:
     tiny = (a != 0) & (np.abs(a) < 1e-4)
     rows = np.flatnonzero(tiny.reshape(len(a), -1).any(axis=1)) if a.size else []
     if not len(rows):
-        return to_json(a.tolist()).decode("ascii")
+        return _floats_json(a)
     pieces, at = [], 0
     for r in rows.tolist():  # rows with round-off zeros: few, and each one json call
         if r > at:
-            pieces.append(to_json(a[at:r].tolist()).decode("ascii")[1:-1])
+            pieces.append(_floats_json(a[at:r])[1:-1])
         pieces.append(dumps_compact(a[r].tolist()))
         at = r + 1
     if at < len(a):
-        pieces.append(to_json(a[at:].tolist()).decode("ascii")[1:-1])
+        pieces.append(_floats_json(a[at:])[1:-1])
     return "[" + ",".join(pieces) + "]"
