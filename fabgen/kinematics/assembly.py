@@ -92,7 +92,10 @@ def structure_coefficients(cp: CreasePattern) -> np.ndarray:
 def fold_angles(coefficients: np.ndarray, driver_angles: np.ndarray) -> np.ndarray:
     """Signed fold angles ``(s, e)``, rad, of every edge at main-crease folds ``(s,)``, rad."""
     driver_angles = np.asarray(driver_angles, dtype=float)
-    return 2 * np.arctan(np.tan(driver_angles / 2)[:, None] * coefficients[None, :])
+    fold = np.tan(driver_angles / 2)[:, None] * coefficients[None, :]
+    np.arctan(fold, out=fold)  # in place: one (s, e) array, the same values
+    fold *= 2
+    return fold
 
 
 def fold_structure(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates:

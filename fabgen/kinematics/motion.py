@@ -132,8 +132,8 @@ def _average(
         weight: ``(d, m)`` their weights.
 
     Returns:
-        ``(m, s, 3)`` positions and ``(s,)`` mm, the largest distance from a vertex's first
-        corner to another.
+        ``(m, s, 3)`` positions and ``(s,)`` mm^2, the largest squared distance from a
+        vertex's first corner to another (the sum ``np.linalg.norm`` takes the root of).
     """
     first = ring[where[0]]
     # a sparse product sums the mean as 0 + w c_1 + w c_2 ...: so here, bit for bit
@@ -143,7 +143,9 @@ def _average(
         here = first if j == 0 else ring[where[j]]
         mean += weight[j, :, None, None] * here
         if j and len(here):
-            gap = np.maximum(gap, np.linalg.norm(here - first, axis=-1).max(axis=0))
+            off = here - first
+            off *= off
+            gap = np.maximum(gap, np.add.reduce(off, axis=-1).max(axis=0))
     return mean, gap
 
 
@@ -186,7 +188,7 @@ def assemble(cp: CreasePattern, topo: Topology, fold: np.ndarray) -> tuple[np.nd
             mean, off = _average(ring.reshape(-1, s, 3), where[:, ids], weight[:, ids])
             verts[:, ids] = mean.transpose(1, 0, 2)
             gap = np.maximum(gap, off)
-    return verts, gap
+    return verts, np.sqrt(gap)  # the root of the largest: the largest root, exactly
 
 
 def fold_motion(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates:
@@ -205,7 +207,9 @@ def fold_motion(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates:
     topo = topology(cp.faces, cp.n_vertices)
     coeff = motion_coefficients(cp, topo)
     driver_angles = np.asarray(driver_angles, dtype=float)
-    fold = 2 * np.arctan(np.tan(driver_angles / 2)[:, None] * coeff[None, :])
+    fold = np.tan(driver_angles / 2)[:, None] * coeff[None, :]
+    np.arctan(fold, out=fold)  # in place: one (s, e) array, the same values
+    fold *= 2
     verts, closure = assemble(cp, topo, fold)
     motion = Motion(driver_angle=driver_angles, vertices=verts, fold_angle=fold)
     return FoldedStates(motion=motion, closure_error=closure)

@@ -83,12 +83,11 @@ def placements(
     axis = flat[b] - flat[a]
     axis /= np.linalg.norm(axis, axis=1)[:, None]
     k, kk = _cross_matrices(axis)
-    angle = -fold[:, e].T  # (f - 1, s)
-    sin, versin = np.sin(angle), 1 - np.cos(angle)
     pin = flat[a][:, :, None]  # (f - 1, 3, 1): a point of each crease
     at = np.zeros(cp.n_faces, dtype=int)  # each face's place in its level
     for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
-        r_e = _rodrigues(k[lo:hi], kk[lo:hi], sin[lo:hi], versin[lo:hi])  # (m, s, 3, 3)
+        angle = -fold[:, e[lo:hi]].T  # (m, s): level by level, no (f, s) arrays
+        r_e = _rodrigues(k[lo:hi], kk[lo:hi], np.sin(angle), 1 - np.cos(angle))
         up = at[parent[lo:hi]]
         up_rot, up_tr = rot[up], tr[up]
         rot = up_rot @ r_e
