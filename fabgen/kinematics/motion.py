@@ -145,7 +145,10 @@ def _average(
         if j and len(here):
             off = here - first
             off *= off
-            gap = np.maximum(gap, np.add.reduce(off, axis=-1).max(axis=0))
+            # (x^2 + y^2) + z^2, the order of np.linalg.norm's sum, a fifth of its time
+            square = off[..., 0] + off[..., 1]
+            square += off[..., 2]
+            gap = np.maximum(gap, square.max(axis=0))
     return mean, gap
 
 
@@ -182,7 +185,12 @@ def assemble(cp: CreasePattern, topo: Topology, fold: np.ndarray) -> tuple[np.nd
         # one (3 s, 3) @ (3, k) product per face: the sums (BLAS) of one per face and state
         m = len(faces)
         placed = rot.reshape(m, 3 * s, 3) @ flat[cp.faces[faces]].transpose(0, 2, 1)
-        ring[plan.place[faces]] = placed.reshape(m, s, 3, k).transpose(0, 3, 1, 2) + tr[:, None]
+        placed = placed.reshape(m, s, 3, k).transpose(0, 3, 1, 2)
+        at = plan.place[faces[0]]  # a level sits in consecutive places, unless it wraps
+        if at + m <= plan.ring:
+            np.add(placed, tr[:, None], out=ring[at : at + m])
+        else:
+            ring[plan.place[faces]] = placed + tr[:, None]
         if plan.flush[lv]:
             ids = next(batches)
             mean, off = _average(ring.reshape(-1, s, 3), where[:, ids], weight[:, ids])
