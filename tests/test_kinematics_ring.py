@@ -89,3 +89,18 @@ def test_the_ring_holds_each_face_until_its_vertices_are_averaged(monkeypatch):
         if plan.flush[lv]:
             ids = next(flushes)
             assert np.array_equal(held[plan.place[slot[:, ids] // k]], slot[:, ids] // k)
+
+
+def test_plan_motion_transforms_fitted_a_few_states_at_a_time_are_all_at_once(monkeypatch):
+    from examples import EXAMPLE_CONFIGS
+
+    from fabgen import design
+    from fabgen.config import load_config
+    from fabgen.fabrication.panels import face_transforms
+
+    plan = design.build(load_config(EXAMPLE_CONFIGS[0]))
+    want = face_transforms(plan.cp.vertices_2d, plan.cp.faces, plan.folded.motion.vertices)
+    monkeypatch.setattr(design, "_FIT_FACE_STATES", 3 * plan.cp.n_faces)  # 3 states a step
+    rot, tr = plan.motion_transforms
+    assert len(rot) == len(plan.folded.motion.vertices) > 3
+    assert rot.tobytes() == want[0].tobytes() and tr.tobytes() == want[1].tobytes()
