@@ -73,15 +73,21 @@ def develop(
         levels = face_tree(topo, len(faces), root)
     except ValueError:
         raise ValueError("mesh is not connected; develop each sheet on its own") from None
-    for parent, child, e in levels:
+    order = np.concatenate([[root]] + [c for _, c, _ in levels])
+    if levels:
+        # the maps across the shared edges need no placement: all at once, then level by
+        # level only their composition (the same operations on each face)
+        parent, child, e = (np.concatenate(x) for x in zip(*levels, strict=True))
         a, b = topo.edges[e, 0], topo.edges[e, 1]
         ia, ib = _corner(faces[parent], a), _corner(faces[parent], b)
         ja, jb = _corner(faces[child], a), _corner(faces[child], b)
         r, t = _edge_maps(local[child, ja], local[child, jb], local[parent, ia], local[parent, ib])
-        up = rot[parent]
-        rot[child] = up @ r
-        shift[child] = (up @ t[:, :, None])[..., 0] + shift[parent]
-    order = np.concatenate([[root]] + [c for _, c, _ in levels])
+        t = t[:, :, None]
+        bounds = np.cumsum([0] + [len(c) for _, c, _ in levels])
+        for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+            up = rot[parent[lo:hi]]
+            rot[child[lo:hi]] = up @ r[lo:hi]
+            shift[child[lo:hi]] = (up @ t[lo:hi])[..., 0] + shift[parent[lo:hi]]
     # each vertex from the first face in tree order that has it
     rank = np.empty(len(faces), dtype=int)
     rank[order] = np.arange(len(faces))
