@@ -27,7 +27,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from fabgen.export.stroke_font import GLYPHS, text_box_corners, text_lines, text_width
+from fabgen.export.stroke_font import GLYPHS, placed_texts, text_width
 
 __all__ = [
     "EDGE_MARGIN",
@@ -38,6 +38,7 @@ __all__ = [
     "MIN_TEXT_HEIGHT",
     "Labels",
     "ids_fit",
+    "label_frame",
     "place_labels",
 ]
 
@@ -105,7 +106,9 @@ class _Inset:
         Convex panels by their half-planes; a corner within :data:`_UNSURE` of a side, and
         other panels, by shapely's ``contains`` (the box on the boundary is inside).
         """
-        margin = np.einsum("pci,pki->pck", corners, self.normal[idx]) - self.level[idx][:, None]
+        n = self.normal[idx][:, None]  # (p, 1, k, 2) against corners (p, 4, 1, 2)
+        c = corners[:, :, None]
+        margin = c[..., 0] * n[..., 0] + c[..., 1] * n[..., 1] - self.level[idx][:, None]
         worst = margin.min(axis=(1, 2))
         ok = worst > _UNSURE
         unsure = (np.abs(worst) <= _UNSURE) | ~self.convex[idx]
@@ -114,6 +117,24 @@ class _Inset:
                 self.polygons[idx[unsure]], shapely.polygons(corners[unsure])
             )
         return ok
+
+
+def _near_boxes(lo: np.ndarray, hi: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """``(p,) bool``: the boxes with corners from ``lo`` to ``hi`` ``(p, 2) mm`` that may lie
+    closer than :data:`LABEL_GAP` to those of ``bounds`` ``(p, 4) mm`` (NaN: no box).
+
+    Their distance is at least the gap between their bounding boxes along x or y: farther
+    than the gap (and round-off) there, shapely's distance needs not be asked.
+    """
+    far = LABEL_GAP + _UNSURE
+    with np.errstate(invalid="ignore"):
+        apart = (
+            (bounds[:, 0] - hi[:, 0] > far)
+            | (lo[:, 0] - bounds[:, 2] > far)
+            | (bounds[:, 1] - hi[:, 1] > far)
+            | (lo[:, 1] - bounds[:, 3] > far)
+        )
+    return ~apart & ~np.isnan(bounds[:, 0])
 
 
 def _first_fit(
@@ -135,10 +156,13 @@ def _first_fit(
         ok = inner.contains(pending, corners[pending])
         inside = np.flatnonzero(ok)  # only those can still clash with the earlier boxes
         if avoid and len(inside):
-            box = shapely.polygons(corners[pending[inside]])
+            at = pending[inside]
+            box = shapely.polygons(corners[at])
+            lo, hi = corners[at].min(axis=1), corners[at].max(axis=1)
             for other in avoid:
+                near = _near_boxes(lo, hi, shapely.bounds(other[at]))
                 # NaN (no box there) compares False: nothing to avoid
-                ok[inside] &= ~(shapely.distance(box, other[pending[inside]]) < LABEL_GAP)
+                ok[inside[near]] &= ~(shapely.distance(box[near], other[at[near]]) < LABEL_GAP)
         chosen[pending[ok]] = k
         pending = pending[~ok]
     return chosen
@@ -219,15 +243,10 @@ class _Board:
         placed = np.full(len(self.boxes), None, dtype=object)
         if len(idx) == 0:
             return placed
-        corners = np.stack(
-            [
-                text_box_corners(t, c, a, h)
-                for t, c, a, h in zip(texts, centres, angles, heights, strict=True)
-            ]
-        )
+        lines, corners = placed_texts(texts, np.asarray(centres), np.asarray(angles), heights)
         boxes = shapely.polygons(corners)
-        for i, t, c, a, h, box in zip(idx, texts, centres, angles, heights, boxes, strict=True):
-            self.strokes[i] += text_lines(t, c, a, h)
+        for i, t, ln, box in zip(idx, texts, lines, boxes, strict=True):
+            self.strokes[i] += ln
             self.texts[i].append(t)
             self.boxes[i].append(box)
             self.sides[i].append(side)
@@ -394,6 +413,13 @@ class _Frame:
         return cls(inner, has_room, middle, centre, angles, texts, fits)
 
 
+def label_frame(quads: np.ndarray, ids: np.ndarray) -> _Frame:
+    """What :func:`place_labels` places the labels of these panels by (arguments as
+    there), to place two sets of labels on the same panels (a membrane board and its
+    place on the membrane) from one."""
+    return _Frame.of(quads, ids)
+
+
 def ids_fit(quads: np.ndarray, ids: np.ndarray) -> np.ndarray:
     """``(f,) bool``: the panels whose id fits on its own, i.e. the ``on_panel`` of
     :func:`place_labels` (which does not depend on the marks), without placing anything.
@@ -408,7 +434,11 @@ def ids_fit(quads: np.ndarray, ids: np.ndarray) -> np.ndarray:
 
 
 def place_labels(
-    quads: np.ndarray, letters: np.ndarray, ids: np.ndarray, twins: np.ndarray | None = None
+    quads: np.ndarray,
+    letters: np.ndarray,
+    ids: np.ndarray,
+    twins: np.ndarray | None = None,
+    frame: _Frame | None = None,
 ) -> Labels:
     """Fold marks and ids inside counter-clockwise panels, every panel at once.
 
@@ -430,6 +460,7 @@ def place_labels(
         ids: ``(f,) int``, the engraved ids.
         twins: ``(f, k, 2) int``: the panel and side across side ``j`` (-1: none), for
             marks wanted once per crease; None: no second try.
+        frame: :func:`label_frame` of ``quads`` and ``ids``, if made already.
 
     Returns:
         The labels of every panel.
@@ -438,7 +469,8 @@ def place_labels(
     board = _Board.empty(f)
     if f == 0:
         return Labels([], [], [], [], np.zeros(0, dtype=bool), np.zeros((0, 2)))
-    frame = _Frame.of(quads, ids)
+    if frame is None:
+        frame = _Frame.of(quads, ids)
     inner, has_room, centre, angles, texts = (
         frame.inner,
         frame.has_room,

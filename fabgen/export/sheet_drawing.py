@@ -45,7 +45,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from fabgen.export.labels import place_labels
+from fabgen.export.labels import label_frame, place_labels
 from fabgen.export.laser_style import DEFAULT_STYLE, LAYERS, LaserStyle
 from fabgen.export.parts_list import PartsEntry, parts_list_lines, parts_list_strokes
 from fabgen.export.sheet_layout import list_spot
@@ -248,17 +248,29 @@ def sheet_drawings(
     for k, (faces, place) in enumerate(zip(layout.pieces, layout.placements, strict=True)):
         out = sheets[place.sheet]
         outline = kerf_offset(layout.outlines[k], kerf)
+        frame = None  # the boards and their places on the membrane: the same panels
         if hinge == "membrane":  # the membrane and its panels seen from the panels' side
             back = FromBack(place, layout.sheet_size[0])
             assert panels is not None
-            membranes[place.sheet] += _membrane_strokes(faces, back, outline, panels, labels)
+            if labels and cut_panels:
+                frame = label_frame(placed_quads(back, panels.vertices[faces, 4:, :2]), faces)
+            membranes[place.sheet] += _membrane_strokes(faces, back, outline, panels, labels, frame)
         if cut_panels:
             assert panels is not None
             assert contours is not None
             placed = back if hinge == "membrane" else place
             sides = back_sides if hinge == "membrane" else side_assign
             out += _panel_strokes(
-                cp, faces, placed, panels, contours[k], sides, labels, topo, listed[place.sheet]
+                cp,
+                faces,
+                placed,
+                panels,
+                contours[k],
+                sides,
+                labels,
+                topo,
+                listed[place.sheet],
+                frame,
             )
             continue
         out += _crease_strokes(cp, faces, xy_all, mountain)
@@ -286,16 +298,18 @@ def _membrane_strokes(
     outline: Polygon,
     panels: PanelSolids,
     labels: bool,
+    frame=None,
 ) -> list[Stroke]:
     """A membrane piece: where each panel goes (``ENGRAVE``: its outline, one closed
     contour per panel, exactly the panel as cut, and its id), then the outline to cut
-    (``MEMBRANE``, kerf-compensated)."""
+    (``MEMBRANE``, kerf-compensated); ``frame``: the panels' :func:`label_frame`, if
+    made already."""
     quads = placed_quads(place, panels.vertices[faces, 4:, :2])
     out = [Stroke("ENGRAVE", q, closed=True) for q in quads]
     if labels:
         # a panel too small for its id gets the ring, as on its board: the board's parts
         # list gives the id at the same sheet coordinates
-        found = place_labels(quads, np.full(quads.shape[:2], "", dtype=str), faces)
+        found = place_labels(quads, np.full(quads.shape[:2], "", dtype=str), faces, None, frame)
         out += [Stroke("ENGRAVE", p) for panel in found.strokes for p in panel]
     return out + _contour_strokes(place.apply_polygon(outline), "MEMBRANE")
 
@@ -345,12 +359,14 @@ def _panel_strokes(
     labels: bool,
     topo: Topology | None,
     listed: list[PartsEntry],
+    frame=None,
 ) -> list[Stroke]:
     """Every panel of a piece cut on its own (its ``contours``, from :func:`cut_contours`),
     with its id and a fold mark on each crease.
 
     The panels too small for their id are added to ``listed``; ``side_assign`` and
-    ``topo`` are needed with ``labels`` only.
+    ``topo`` are needed with ``labels`` only; ``frame``: the panels' :func:`label_frame`,
+    if made already.
     """
     cuts = _contours_strokes(contours, "CUT")
     if not labels:
@@ -358,7 +374,7 @@ def _panel_strokes(
     assert side_assign is not None and topo is not None
     quads = placed_quads(place, panels.vertices[faces, 4:, :2])
     letters = placed_letters(place, fold_letters(cp, faces, topo, side_assign, False))
-    found = place_labels(quads.reshape(len(faces), 4, 2), letters, faces)
+    found = place_labels(quads.reshape(len(faces), 4, 2), letters, faces, None, frame)
     listed += parts_entries(faces, found, topo)
     return [Stroke("ENGRAVE", p) for panel in found.strokes for p in panel] + cuts
 

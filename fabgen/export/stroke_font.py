@@ -13,7 +13,14 @@ from functools import lru_cache
 import numpy as np
 from shapely.geometry import Polygon
 
-__all__ = ["GLYPHS", "text_box_corners", "text_lines", "text_strokes", "text_width"]
+__all__ = [
+    "GLYPHS",
+    "placed_texts",
+    "text_box_corners",
+    "text_lines",
+    "text_strokes",
+    "text_width",
+]
 
 #: em between glyphs.
 _TRACKING = 0.25
@@ -174,3 +181,50 @@ def text_box_corners(text: str, centre: np.ndarray, angle: float, height: float)
     if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
         return box + centre
     return box @ _rotation(angle).T + centre
+
+
+def placed_texts(
+    texts: list[str], centres: np.ndarray, angles: np.ndarray, heights: list[float]
+) -> tuple[list[list[np.ndarray]], np.ndarray]:
+    """:func:`text_lines` and :func:`text_box_corners` of many texts, the same numbers.
+
+    The texts of one text and height are turned in one stacked product, each by the same
+    matrix (and memory layout) as :func:`text_lines` (each row of a product is
+    computed on its own, whatever the other rows); upright ones are only shifted.
+
+    Args:
+        texts: ``p`` texts.
+        centres: ``(p, 2) mm``; angles: ``(p,) rad``; heights: ``p`` mm.
+
+    Returns:
+        Per text its polylines ``(k, 2) mm`` (read-only views into one array), and the
+        boxes' corners ``(p, 4, 2) mm``.
+    """
+    n = len(texts)
+    centres = np.asarray(centres, dtype=float).reshape(n, 2)
+    angles = np.asarray(angles, dtype=float).reshape(n)
+    boxes = np.empty((n, 4, 2))
+    lines: list[list[np.ndarray]] = [[] for _ in range(n)]
+    groups: dict[tuple[str, float], list[int]] = {}
+    for i, key in enumerate(zip(texts, heights, strict=True)):
+        groups.setdefault(key, []).append(i)
+    for (text, height), members in groups.items():
+        local_lines, box = _local_text(text, height)
+        local = np.concatenate([*local_lines, box])  # (q + 4, 2): the lines, then the box
+        idx = np.array(members)
+        a = angles[idx]
+        turned = a != 0.0  # upright: the turn is the identity (exactly, so skip it)
+        pts = np.empty((len(idx), len(local), 2))
+        pts[~turned] = local
+        if turned.any():
+            c, s = np.cos(a[turned]), np.sin(a[turned])
+            rot = np.stack([np.stack([c, -s], axis=1), np.stack([s, c], axis=1)], axis=1)
+            pts[turned] = np.matmul(local[None], np.swapaxes(rot, 1, 2))  # as rot.T
+        pts += centres[idx][:, None]
+        pts.flags.writeable = False
+        boxes[idx] = pts[:, -4:]
+        ends = np.cumsum([len(p) for p in local_lines]).tolist()
+        spans = list(zip([0, *ends][:-1], ends, strict=True))
+        for i, p in zip(members, pts, strict=True):
+            lines[i] = [p[a:b] for a, b in spans]
+    return lines, boxes

@@ -1,0 +1,31 @@
+"""The batched placement of single-stroke texts: the same numbers as one text at a time."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fabgen.export.stroke_font import placed_texts, text_box_corners, text_lines
+
+
+def test_placed_texts_match_one_by_one():
+    rng = np.random.default_rng(7)
+    n = 300
+    texts = [str(t) for t in rng.choice(["M", "V", "o", "17", "408", "9", "1234", "", "M"], n)]
+    centres = rng.uniform(-500.0, 500.0, (n, 2))
+    angles = np.where(rng.random(n) < 0.3, 0.0, rng.uniform(-np.pi, np.pi, n))
+    heights = [float(h) for h in rng.choice([1.2, 1.5, 2.0, 3.0], n)]
+    lines, boxes = placed_texts(texts, centres, angles, heights)
+    assert boxes.shape == (n, 4, 2)
+    for i in range(n):
+        args = (texts[i], centres[i], float(angles[i]), heights[i])
+        want = text_lines(*args)
+        assert len(lines[i]) == len(want)
+        for got, ref in zip(lines[i], want, strict=True):
+            assert got.tobytes() == ref.tobytes()  # bit for bit: the files stay the same
+            assert not got.flags.writeable
+        assert boxes[i].tobytes() == text_box_corners(*args).tobytes()
+
+
+def test_placed_texts_empty():
+    lines, boxes = placed_texts([], np.zeros((0, 2)), np.zeros(0), [])
+    assert lines == [] and boxes.shape == (0, 4, 2)
