@@ -4,7 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from fabgen.export.stroke_font import placed_texts, text_box_corners, text_lines
+from fabgen.export.stroke_font import (
+    _local_text,
+    _rotation,
+    placed_texts,
+    text_box_corners,
+    text_lines,
+)
+
+
+def _one_line_at_a_time(text, centre, angle, height):
+    """The lines as turned one by one (how the files' numbers were first made)."""
+    lines, _ = _local_text(text, height)
+    if angle == 0.0:
+        return [p + centre for p in lines]
+    return [p @ _rotation(angle).T + centre for p in lines]
 
 
 def test_placed_texts_match_one_by_one():
@@ -18,10 +32,11 @@ def test_placed_texts_match_one_by_one():
     assert boxes.shape == (n, 4, 2)
     for i in range(n):
         args = (texts[i], centres[i], float(angles[i]), heights[i])
-        want = text_lines(*args)
+        want = _one_line_at_a_time(*args)
         assert len(lines[i]) == len(want)
-        for got, ref in zip(lines[i], want, strict=True):
+        for got, one, ref in zip(lines[i], text_lines(*args), want, strict=True):
             assert got.tobytes() == ref.tobytes()  # bit for bit: the files stay the same
+            assert one.tobytes() == ref.tobytes()
             assert not got.flags.writeable
         assert boxes[i].tobytes() == text_box_corners(*args).tobytes()
 

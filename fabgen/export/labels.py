@@ -157,12 +157,15 @@ def _first_fit(
         inside = np.flatnonzero(ok)  # only those can still clash with the earlier boxes
         if avoid and len(inside):
             at = pending[inside]
-            box = shapely.polygons(corners[at])
             lo, hi = corners[at].min(axis=1), corners[at].max(axis=1)
-            for other in avoid:
-                near = _near_boxes(lo, hi, shapely.bounds(other[at]))
+            near = [_near_boxes(lo, hi, shapely.bounds(other[at])) for other in avoid]
+            close = np.flatnonzero(np.any(near, axis=0))  # the only boxes shapely is asked of
+            box = shapely.polygons(corners[at[close]])
+            for other, mine in zip(avoid, near, strict=True):
+                q = np.flatnonzero(mine[close])
                 # NaN (no box there) compares False: nothing to avoid
-                ok[inside[near]] &= ~(shapely.distance(box[near], other[at[near]]) < LABEL_GAP)
+                clash = shapely.distance(box[q], other[at[close[q]]]) < LABEL_GAP
+                ok[inside[close[q]]] &= ~clash
         chosen[pending[ok]] = k
         pending = pending[~ok]
     return chosen
@@ -175,21 +178,24 @@ _MARK_OFFSET = EDGE_MARGIN + 0.1
 _MARK_PLACES = (0.5, 0.3, 0.7, 0.15, 0.85)
 
 
-def _mark_centres(
-    a: np.ndarray, b: np.ndarray, width: np.ndarray, h: float, t: float
-) -> np.ndarray:
-    """Middles ``(f, 2) mm`` of upright marks of height ``h`` beside sides ``a -> b``.
+def _mark_centres(a: np.ndarray, b: np.ndarray, width: np.ndarray) -> list[np.ndarray]:
+    """Middles ``(f, 2) mm`` of upright marks beside sides ``a -> b``, at each of
+    :data:`MARK_HEIGHTS` and then each of :data:`_MARK_PLACES` along the side.
 
     Args:
         a, b: ``(f, 2) mm`` the sides' ends (counter-clockwise panels: inwards is left).
         width: ``(f,)`` em, the marks' widths.
-        h: mm, the marks' height.
-        t: where along the side (0 at ``a``, 1 at ``b``).
     """
-    d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
+    ab = b - a
+    d = ab / np.linalg.norm(ab, axis=1, keepdims=True)
     n = np.stack([-d[:, 1], d[:, 0]], axis=1)
-    reach = 0.5 * h * (np.abs(n[:, 0]) * width + np.abs(n[:, 1]))  # half-extent along n
-    return a + t * (b - a) + n * (_MARK_OFFSET + reach)[:, None]
+    across = np.abs(n[:, 0]) * width + np.abs(n[:, 1])
+    out = []
+    for h in MARK_HEIGHTS:
+        reach = 0.5 * h * across  # half-extent along n
+        off = n * (_MARK_OFFSET + reach)[:, None]
+        out += [a + t * ab + off for t in _MARK_PLACES]
+    return out
 
 
 @dataclass(frozen=True)
@@ -287,13 +293,13 @@ def _marks(
         if not want.any():
             continue
         a, b = quads[:, j], quads[:, (j + 1) % k]
-        width = np.array([GLYPHS[c][0] if c else 1.0 for c in letters[:, j]])
+        kinds, kind = np.unique(letters[:, j], return_inverse=True)
+        width = np.array([GLYPHS[c][0] if c else 1.0 for c in kinds.tolist()])[kind]
         heights = [h for h in MARK_HEIGHTS for _ in _MARK_PLACES]
-        centres = [_mark_centres(a, b, width, h, t) for h in MARK_HEIGHTS for t in _MARK_PLACES]
-        tries = [
-            c[:, None] + _UNIT_BOX * (0.5 * h * np.stack([width, np.ones(f)], axis=1))[:, None]
-            for c, h in zip(centres, heights, strict=True)
-        ]
+        centres = _mark_centres(a, b, width)
+        size = np.stack([width, np.ones(f)], axis=1)
+        half = {h: _UNIT_BOX * (0.5 * h * size)[:, None] for h in MARK_HEIGHTS}
+        tries = [c[:, None] + half[h] for c, h in zip(centres, heights, strict=True)]
         chosen = _first_fit(inner, board.rounds, tries, want)
         idx = np.flatnonzero(chosen >= 0).tolist()
         board.rounds.append(

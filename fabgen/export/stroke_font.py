@@ -150,11 +150,12 @@ def _rotation(angle: float) -> np.ndarray:
 
 def text_lines(text: str, centre: np.ndarray, angle: float, height: float) -> list[np.ndarray]:
     """The polylines of :func:`text_strokes` without the box."""
-    lines, _ = _local_text(text, height)
+    block, spans = _local_block(text, height)
     if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
-        return [p + centre for p in lines]
-    rot = _rotation(angle)
-    return [p @ rot.T + centre for p in lines]
+        pts = block + centre
+    else:  # all lines in one product: each row is computed on its own, the same numbers
+        pts = block @ _rotation(angle).T + centre
+    return [pts[a:b] for a, b in spans]
 
 
 def text_strokes(
@@ -183,14 +184,25 @@ def text_box_corners(text: str, centre: np.ndarray, angle: float, height: float)
     return box @ _rotation(angle).T + centre
 
 
+@lru_cache(maxsize=4096)
+def _local_block(text: str, height: float) -> tuple[np.ndarray, tuple[tuple[int, int], ...]]:
+    """:func:`_local_text` as one array ``(q + 4, 2) mm``, the lines and then the box, and
+    the rows of each line (cached)."""
+    lines, box = _local_text(text, height)
+    block = np.concatenate([*lines, box])
+    block.flags.writeable = False
+    ends = np.cumsum([len(p) for p in lines]).tolist()
+    return block, tuple(zip([0, *ends][:-1], ends, strict=True))
+
+
 def placed_texts(
     texts: list[str], centres: np.ndarray, angles: np.ndarray, heights: list[float]
 ) -> tuple[list[list[np.ndarray]], np.ndarray]:
     """:func:`text_lines` and :func:`text_box_corners` of many texts, the same numbers.
 
-    The texts of one text and height are turned in one stacked product, each by the same
-    matrix (and memory layout) as :func:`text_lines` (each row of a product is
-    computed on its own, whatever the other rows); upright ones are only shifted.
+    The texts of as many points are turned in one stacked product, each by the same matrix
+    (and memory layout) as :func:`text_lines` (each row of a product is computed on its
+    own, whatever the other rows); upright ones are only shifted.
 
     Args:
         texts: ``p`` texts.
@@ -203,28 +215,26 @@ def placed_texts(
     n = len(texts)
     centres = np.asarray(centres, dtype=float).reshape(n, 2)
     angles = np.asarray(angles, dtype=float).reshape(n)
+    c, s = np.cos(angles), np.sin(angles)  # as np.cos of each (tested)
+    rot_t = np.swapaxes(  # each a transposed view, as _rotation(angle).T
+        np.stack([np.stack([c, -s], axis=1), np.stack([s, c], axis=1)], axis=1), 1, 2
+    )
+    blocks = [_local_block(t, h) for t, h in zip(texts, heights, strict=True)]
     boxes = np.empty((n, 4, 2))
     lines: list[list[np.ndarray]] = [[] for _ in range(n)]
-    groups: dict[tuple[str, float], list[int]] = {}
-    for i, key in enumerate(zip(texts, heights, strict=True)):
-        groups.setdefault(key, []).append(i)
-    for (text, height), members in groups.items():
-        local_lines, box = _local_text(text, height)
-        local = np.concatenate([*local_lines, box])  # (q + 4, 2): the lines, then the box
+    groups: dict[int, list[int]] = {}
+    for i, (block, _) in enumerate(blocks):
+        groups.setdefault(len(block), []).append(i)
+    for members in groups.values():
         idx = np.array(members)
-        a = angles[idx]
-        turned = a != 0.0  # upright: the turn is the identity (exactly, so skip it)
-        pts = np.empty((len(idx), len(local), 2))
-        pts[~turned] = local
+        local = np.stack([blocks[i][0] for i in members])  # (m, q + 4, 2)
+        turned = angles[idx] != 0.0  # upright: the turn is the identity (exactly: skipped)
+        pts = local.copy()
         if turned.any():
-            c, s = np.cos(a[turned]), np.sin(a[turned])
-            rot = np.stack([np.stack([c, -s], axis=1), np.stack([s, c], axis=1)], axis=1)
-            pts[turned] = np.matmul(local[None], np.swapaxes(rot, 1, 2))  # as rot.T
+            pts[turned] = np.matmul(local[turned], rot_t[idx[turned]])
         pts += centres[idx][:, None]
         pts.flags.writeable = False
         boxes[idx] = pts[:, -4:]
-        ends = np.cumsum([len(p) for p in local_lines]).tolist()
-        spans = list(zip([0, *ends][:-1], ends, strict=True))
         for i, p in zip(members, pts, strict=True):
-            lines[i] = [p[a:b] for a, b in spans]
+            lines[i] = [p[a:b] for a, b in blocks[i][1]]
     return lines, boxes
