@@ -21,6 +21,7 @@ tries and the tie-breaks are fixed, so the same panels get the same labels.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -138,29 +139,36 @@ def _near_boxes(lo: np.ndarray, hi: np.ndarray, bounds: np.ndarray) -> np.ndarra
 
 
 def _first_fit(
-    inner: _Inset, avoid: list[np.ndarray], tries: list[np.ndarray], todo: np.ndarray
+    inner: _Inset,
+    avoid: list[np.ndarray],
+    tries: Callable[[int, np.ndarray], np.ndarray],
+    n_tries: int,
+    todo: np.ndarray,
 ) -> np.ndarray:
     """Index of the first box of each panel that fits, -1 where none does.
 
     Args:
         inner: where boxes must lie.
         avoid: ``(f,)`` shapely polygons (or None) each box must keep :data:`LABEL_GAP` from.
-        tries: boxes ``(f, 4, 2) mm`` to try in turn.
+        tries: ``tries(k, rows)``, the ``k``-th boxes ``(p, 4, 2) mm`` of panels ``rows``
+            ``(p,)``, made only for the panels still without a box.
+        n_tries: how many there are, tried in turn.
         todo: ``(f,) bool``: panels that want a box.
     """
     chosen = np.full(len(todo), -1)
     pending = np.flatnonzero(todo)
-    for k, corners in enumerate(tries):
+    for k in range(n_tries):
         if len(pending) == 0:
             break
-        ok = inner.contains(pending, corners[pending])
+        corners = tries(k, pending)
+        ok = inner.contains(pending, corners)
         inside = np.flatnonzero(ok)  # only those can still clash with the earlier boxes
         if avoid and len(inside):
-            at = pending[inside]
-            lo, hi = corners[at].min(axis=1), corners[at].max(axis=1)
+            at, mine = pending[inside], corners[inside]
+            lo, hi = mine.min(axis=1), mine.max(axis=1)
             near = [_near_boxes(lo, hi, shapely.bounds(other[at])) for other in avoid]
             close = np.flatnonzero(np.any(near, axis=0))  # the only boxes shapely is asked of
-            box = shapely.polygons(corners[at[close]])
+            box = shapely.polygons(mine[close])
             for other, mine in zip(avoid, near, strict=True):
                 q = np.flatnonzero(mine[close])
                 # NaN (no box there) compares False: nothing to avoid
@@ -176,6 +184,8 @@ def _first_fit(
 _MARK_OFFSET = EDGE_MARGIN + 0.1
 #: Where along its side a mark is tried, in turn at each height: the middle first.
 _MARK_PLACES = (0.5, 0.3, 0.7, 0.15, 0.85)
+#: The height of each try of :func:`_mark_centres`.
+_MARK_TRY_HEIGHTS = tuple(h for h in MARK_HEIGHTS for _ in _MARK_PLACES)
 
 
 def _mark_centres(a: np.ndarray, b: np.ndarray, width: np.ndarray) -> list[np.ndarray]:
@@ -295,12 +305,14 @@ def _marks(
         a, b = quads[:, j], quads[:, (j + 1) % k]
         kinds, kind = np.unique(letters[:, j], return_inverse=True)
         width = np.array([GLYPHS[c][0] if c else 1.0 for c in kinds.tolist()])[kind]
-        heights = [h for h in MARK_HEIGHTS for _ in _MARK_PLACES]
         centres = _mark_centres(a, b, width)
         size = np.stack([width, np.ones(f)], axis=1)
         half = {h: _UNIT_BOX * (0.5 * h * size)[:, None] for h in MARK_HEIGHTS}
-        tries = [c[:, None] + half[h] for c, h in zip(centres, heights, strict=True)]
-        chosen = _first_fit(inner, board.rounds, tries, want)
+
+        def tries(k: int, rows: np.ndarray, centres=centres, half=half) -> np.ndarray:
+            return centres[k][rows][:, None] + half[_MARK_TRY_HEIGHTS[k]][rows]
+
+        chosen = _first_fit(inner, board.rounds, tries, len(centres), want)
         idx = np.flatnonzero(chosen >= 0).tolist()
         board.rounds.append(
             board.add_round(
@@ -308,7 +320,7 @@ def _marks(
                 [str(letters[i, j]) for i in idx],
                 [centres[chosen[i]][i] for i in idx],
                 [0.0] * len(idx),
-                [heights[chosen[i]] for i in idx],
+                [_MARK_TRY_HEIGHTS[chosen[i]] for i in idx],
                 j,
             )
         )
@@ -320,35 +332,39 @@ def _marks(
 _ID_SHIFTS = ((0.0, 0.0), (0.0, 0.7), (0.0, -0.7), (0.7, 0.0), (-0.7, 0.0))
 
 
-def _text_tries(
-    texts: list[str],
-    centre: np.ndarray,
-    angles: tuple[np.ndarray, ...],
-    heights,
-    shifts=((0.0, 0.0),),
-) -> tuple[list[np.ndarray], list[tuple[float, int, np.ndarray]]]:
-    """Boxes ``(f, 4, 2)`` of a text per panel at each height, angle and shift, in turn.
+class _TextTries:
+    """Boxes of a text per panel at each height, angle and shift, in turn (as
+    :func:`_first_fit` asks for them: the ``k``-th of some panels).
 
-    Returns:
-        The boxes, and ``(height, angle index, middles (f, 2) mm)`` of each try.
+    Args:
+        texts: ``f`` texts; centre: ``(f, 2) mm``; angles: ``(f,) rad`` each;
+        heights: mm; shifts: in text heights (along the baseline, across it).
     """
-    half = 0.5 * np.stack([[text_width(t) for t in texts], np.ones(len(texts))], axis=1)
-    unit = _UNIT_BOX * half[:, None]  # (f, 4, 2): the box of height 1 about its middle
-    tries, which = [], []
-    for h in heights:
-        for q, ang in enumerate(angles):
-            c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
-            local = unit * h
-            x = local[..., 0] * c - local[..., 1] * s
-            y = local[..., 0] * s + local[..., 1] * c
-            box = np.stack([x, y], axis=-1)
-            for du, dv in shifts:
-                mid = centre
-                if du or dv:
-                    mid = centre + h * np.concatenate([du * c - dv * s, du * s + dv * c], axis=1)
-                tries.append(box + mid[:, None])
-                which.append((h, q, mid))
-    return tries, which
+
+    def __init__(self, texts, centre, angles, heights, shifts=((0.0, 0.0),)) -> None:
+        half = 0.5 * np.stack([[text_width(t) for t in texts], np.ones(len(texts))], axis=1)
+        self.unit = _UNIT_BOX * half[:, None]  # (f, 4, 2): the box of height 1, its middle 0
+        self.centre = centre
+        self.turns = [(np.cos(a)[:, None], np.sin(a)[:, None]) for a in angles]
+        self.specs = [
+            (h, q, du, dv) for h in heights for q in range(len(angles)) for du, dv in shifts
+        ]
+
+    def mid(self, k: int, rows: np.ndarray) -> np.ndarray:
+        """``(p, 2) mm``: the middles of the ``k``-th boxes of panels ``rows``."""
+        h, q, du, dv = self.specs[k]
+        if not (du or dv):
+            return self.centre[rows]
+        c, s = self.turns[q][0][rows], self.turns[q][1][rows]
+        return self.centre[rows] + h * np.concatenate([du * c - dv * s, du * s + dv * c], axis=1)
+
+    def __call__(self, k: int, rows: np.ndarray) -> np.ndarray:
+        h, q, _, _ = self.specs[k]
+        c, s = self.turns[q][0][rows], self.turns[q][1][rows]
+        local = self.unit[rows] * h
+        x = local[..., 0] * c - local[..., 1] * s
+        y = local[..., 0] * s + local[..., 1] * c
+        return np.stack([x, y], axis=-1) + self.mid(k, rows)[:, None]
 
 
 def _primary(
@@ -362,17 +378,21 @@ def _primary(
     shifts=((0.0, 0.0),),
 ) -> np.ndarray:
     """The id (or marker) of the ``todo`` panels, clear of the boxes so far; ``(f,) bool``."""
-    tries, which = _text_tries(texts, centre, angles, heights, shifts)
-    chosen = _first_fit(inner, board.rounds, tries, todo)
-    idx = np.flatnonzero(chosen >= 0).tolist()
-    picked = [which[chosen[i]] for i in idx]
+    tries = _TextTries(texts, centre, angles, heights, shifts)
+    chosen = _first_fit(inner, board.rounds, tries, len(tries.specs), todo)
+    idx = np.flatnonzero(chosen >= 0)
+    mids = np.empty((len(idx), 2))
+    for k in np.unique(chosen[idx]).tolist():
+        at = chosen[idx] == k
+        mids[at] = tries.mid(k, idx[at])
+    spec = [tries.specs[k] for k in chosen[idx].tolist()]
     board.rounds.append(
         board.add_round(
-            idx,
-            [texts[i] for i in idx],
-            [mid[i] for i, (_, _, mid) in zip(idx, picked, strict=True)],
-            [float(angles[q][i]) for i, (_, q, _) in zip(idx, picked, strict=True)],
-            [h for h, _, _ in picked],
+            idx.tolist(),
+            [texts[i] for i in idx.tolist()],
+            mids,
+            [float(angles[q][i]) for i, (_, q, _, _) in zip(idx.tolist(), spec, strict=True)],
+            [h for h, _, _, _ in spec],
         )
     )
     return chosen >= 0
@@ -414,8 +434,8 @@ class _Frame:
         base = _readable(np.arctan2(longest[:, 1], longest[:, 0]))
         angles = (base, _readable(base + np.pi / 2))
         texts = [str(int(i)) for i in ids]
-        alone, _ = _text_tries(texts, centre, angles, (MIN_TEXT_HEIGHT,))
-        fits = _first_fit(inner, [], alone, has_room) >= 0
+        alone = _TextTries(texts, centre, angles, (MIN_TEXT_HEIGHT,))
+        fits = _first_fit(inner, [], alone, len(alone.specs), has_room) >= 0
         return cls(inner, has_room, middle, centre, angles, texts, fits)
 
 
