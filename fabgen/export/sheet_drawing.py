@@ -39,6 +39,7 @@ pieces (:func:`~fabgen.export.sheet_layout.laser_layout` lays the sheets out wit
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -126,15 +127,22 @@ class SheetDrawing:
     strokes: list[Stroke]
     style: LaserStyle = DEFAULT_STYLE
 
+    @cached_property
+    def _by_layer(self) -> dict[str, list[Stroke]]:
+        """The strokes of each layer, in order (one pass over some 10^4 strokes)."""
+        out: dict[str, list[Stroke]] = {}
+        for s in self.strokes:
+            out.setdefault(s.layer, []).append(s)
+        return out
+
     def layer(self, name: str) -> list[Stroke]:
         """The strokes on one layer."""
-        return [s for s in self.strokes if s.layer == name]
+        return list(self._by_layer.get(name, ()))
 
     @property
     def layers(self) -> list[str]:
         """Layers that carry strokes, in :data:`~fabgen.export.laser_style.LAYERS` order."""
-        used = {s.layer for s in self.strokes}
-        return [name for name in LAYERS if name in used]
+        return [name for name in LAYERS if name in self._by_layer]
 
 
 def perforation(a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
