@@ -21,13 +21,14 @@ tries and the tie-breaks are fixed, so the same panels get the same labels.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from fabgen.export.stroke_font import GLYPHS, text_box_corners, text_lines, text_width
+from fabgen.export.stroke_font import GLYPHS, placed_texts, text_width
 
 __all__ = [
     "EDGE_MARGIN",
@@ -38,6 +39,7 @@ __all__ = [
     "MIN_TEXT_HEIGHT",
     "Labels",
     "ids_fit",
+    "label_frame",
     "place_labels",
 ]
 
@@ -105,7 +107,9 @@ class _Inset:
         Convex panels by their half-planes; a corner within :data:`_UNSURE` of a side, and
         other panels, by shapely's ``contains`` (the box on the boundary is inside).
         """
-        margin = np.einsum("pci,pki->pck", corners, self.normal[idx]) - self.level[idx][:, None]
+        n = self.normal[idx][:, None]  # (p, 1, k, 2) against corners (p, 4, 1, 2)
+        c = corners[:, :, None]
+        margin = c[..., 0] * n[..., 0] + c[..., 1] * n[..., 1] - self.level[idx][:, None]
         worst = margin.min(axis=(1, 2))
         ok = worst > _UNSURE
         unsure = (np.abs(worst) <= _UNSURE) | ~self.convex[idx]
@@ -116,29 +120,60 @@ class _Inset:
         return ok
 
 
+def _near_boxes(lo: np.ndarray, hi: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """``(p,) bool``: the boxes with corners from ``lo`` to ``hi`` ``(p, 2) mm`` that may lie
+    closer than :data:`LABEL_GAP` to those of ``bounds`` ``(p, 4) mm`` (NaN: no box).
+
+    Their distance is at least the gap between their bounding boxes along x or y: farther
+    than the gap (and round-off) there, shapely's distance needs not be asked.
+    """
+    far = LABEL_GAP + _UNSURE
+    with np.errstate(invalid="ignore"):
+        apart = (
+            (bounds[:, 0] - hi[:, 0] > far)
+            | (lo[:, 0] - bounds[:, 2] > far)
+            | (bounds[:, 1] - hi[:, 1] > far)
+            | (lo[:, 1] - bounds[:, 3] > far)
+        )
+    return ~apart & ~np.isnan(bounds[:, 0])
+
+
 def _first_fit(
-    inner: _Inset, avoid: list[np.ndarray], tries: list[np.ndarray], todo: np.ndarray
+    inner: _Inset,
+    avoid: list[np.ndarray],
+    tries: Callable[[int, np.ndarray], np.ndarray],
+    n_tries: int,
+    todo: np.ndarray,
 ) -> np.ndarray:
     """Index of the first box of each panel that fits, -1 where none does.
 
     Args:
         inner: where boxes must lie.
         avoid: ``(f,)`` shapely polygons (or None) each box must keep :data:`LABEL_GAP` from.
-        tries: boxes ``(f, 4, 2) mm`` to try in turn.
+        tries: ``tries(k, rows)``, the ``k``-th boxes ``(p, 4, 2) mm`` of panels ``rows``
+            ``(p,)``, made only for the panels still without a box.
+        n_tries: how many there are, tried in turn.
         todo: ``(f,) bool``: panels that want a box.
     """
     chosen = np.full(len(todo), -1)
     pending = np.flatnonzero(todo)
-    for k, corners in enumerate(tries):
+    for k in range(n_tries):
         if len(pending) == 0:
             break
-        ok = inner.contains(pending, corners[pending])
+        corners = tries(k, pending)
+        ok = inner.contains(pending, corners)
         inside = np.flatnonzero(ok)  # only those can still clash with the earlier boxes
         if avoid and len(inside):
-            box = shapely.polygons(corners[pending[inside]])
-            for other in avoid:
+            at, mine = pending[inside], corners[inside]
+            lo, hi = mine.min(axis=1), mine.max(axis=1)
+            near = [_near_boxes(lo, hi, shapely.bounds(other[at])) for other in avoid]
+            close = np.flatnonzero(np.any(near, axis=0))  # the only boxes shapely is asked of
+            box = shapely.polygons(mine[close])
+            for other, mine in zip(avoid, near, strict=True):
+                q = np.flatnonzero(mine[close])
                 # NaN (no box there) compares False: nothing to avoid
-                ok[inside] &= ~(shapely.distance(box, other[pending[inside]]) < LABEL_GAP)
+                clash = shapely.distance(box[q], other[at[close[q]]]) < LABEL_GAP
+                ok[inside[close[q]]] &= ~clash
         chosen[pending[ok]] = k
         pending = pending[~ok]
     return chosen
@@ -149,23 +184,28 @@ def _first_fit(
 _MARK_OFFSET = EDGE_MARGIN + 0.1
 #: Where along its side a mark is tried, in turn at each height: the middle first.
 _MARK_PLACES = (0.5, 0.3, 0.7, 0.15, 0.85)
+#: The height of each try of :func:`_mark_centres`.
+_MARK_TRY_HEIGHTS = tuple(h for h in MARK_HEIGHTS for _ in _MARK_PLACES)
 
 
-def _mark_centres(
-    a: np.ndarray, b: np.ndarray, width: np.ndarray, h: float, t: float
-) -> np.ndarray:
-    """Middles ``(f, 2) mm`` of upright marks of height ``h`` beside sides ``a -> b``.
+def _mark_centres(a: np.ndarray, b: np.ndarray, width: np.ndarray) -> list[np.ndarray]:
+    """Middles ``(f, 2) mm`` of upright marks beside sides ``a -> b``, at each of
+    :data:`MARK_HEIGHTS` and then each of :data:`_MARK_PLACES` along the side.
 
     Args:
         a, b: ``(f, 2) mm`` the sides' ends (counter-clockwise panels: inwards is left).
         width: ``(f,)`` em, the marks' widths.
-        h: mm, the marks' height.
-        t: where along the side (0 at ``a``, 1 at ``b``).
     """
-    d = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
+    ab = b - a
+    d = ab / np.linalg.norm(ab, axis=1, keepdims=True)
     n = np.stack([-d[:, 1], d[:, 0]], axis=1)
-    reach = 0.5 * h * (np.abs(n[:, 0]) * width + np.abs(n[:, 1]))  # half-extent along n
-    return a + t * (b - a) + n * (_MARK_OFFSET + reach)[:, None]
+    across = np.abs(n[:, 0]) * width + np.abs(n[:, 1])
+    out = []
+    for h in MARK_HEIGHTS:
+        reach = 0.5 * h * across  # half-extent along n
+        off = n * (_MARK_OFFSET + reach)[:, None]
+        out += [a + t * ab + off for t in _MARK_PLACES]
+    return out
 
 
 @dataclass(frozen=True)
@@ -219,15 +259,10 @@ class _Board:
         placed = np.full(len(self.boxes), None, dtype=object)
         if len(idx) == 0:
             return placed
-        corners = np.stack(
-            [
-                text_box_corners(t, c, a, h)
-                for t, c, a, h in zip(texts, centres, angles, heights, strict=True)
-            ]
-        )
+        lines, corners = placed_texts(texts, np.asarray(centres), np.asarray(angles), heights)
         boxes = shapely.polygons(corners)
-        for i, t, c, a, h, box in zip(idx, texts, centres, angles, heights, boxes, strict=True):
-            self.strokes[i] += text_lines(t, c, a, h)
+        for i, t, ln, box in zip(idx, texts, lines, boxes, strict=True):
+            self.strokes[i] += ln
             self.texts[i].append(t)
             self.boxes[i].append(box)
             self.sides[i].append(side)
@@ -268,14 +303,16 @@ def _marks(
         if not want.any():
             continue
         a, b = quads[:, j], quads[:, (j + 1) % k]
-        width = np.array([GLYPHS[c][0] if c else 1.0 for c in letters[:, j]])
-        heights = [h for h in MARK_HEIGHTS for _ in _MARK_PLACES]
-        centres = [_mark_centres(a, b, width, h, t) for h in MARK_HEIGHTS for t in _MARK_PLACES]
-        tries = [
-            c[:, None] + _UNIT_BOX * (0.5 * h * np.stack([width, np.ones(f)], axis=1))[:, None]
-            for c, h in zip(centres, heights, strict=True)
-        ]
-        chosen = _first_fit(inner, board.rounds, tries, want)
+        kinds, kind = np.unique(letters[:, j], return_inverse=True)
+        width = np.array([GLYPHS[c][0] if c else 1.0 for c in kinds.tolist()])[kind]
+        centres = _mark_centres(a, b, width)
+        size = np.stack([width, np.ones(f)], axis=1)
+        half = {h: _UNIT_BOX * (0.5 * h * size)[:, None] for h in MARK_HEIGHTS}
+
+        def tries(k: int, rows: np.ndarray, centres=centres, half=half) -> np.ndarray:
+            return centres[k][rows][:, None] + half[_MARK_TRY_HEIGHTS[k]][rows]
+
+        chosen = _first_fit(inner, board.rounds, tries, len(centres), want)
         idx = np.flatnonzero(chosen >= 0).tolist()
         board.rounds.append(
             board.add_round(
@@ -283,7 +320,7 @@ def _marks(
                 [str(letters[i, j]) for i in idx],
                 [centres[chosen[i]][i] for i in idx],
                 [0.0] * len(idx),
-                [heights[chosen[i]] for i in idx],
+                [_MARK_TRY_HEIGHTS[chosen[i]] for i in idx],
                 j,
             )
         )
@@ -295,35 +332,39 @@ def _marks(
 _ID_SHIFTS = ((0.0, 0.0), (0.0, 0.7), (0.0, -0.7), (0.7, 0.0), (-0.7, 0.0))
 
 
-def _text_tries(
-    texts: list[str],
-    centre: np.ndarray,
-    angles: tuple[np.ndarray, ...],
-    heights,
-    shifts=((0.0, 0.0),),
-) -> tuple[list[np.ndarray], list[tuple[float, int, np.ndarray]]]:
-    """Boxes ``(f, 4, 2)`` of a text per panel at each height, angle and shift, in turn.
+class _TextTries:
+    """Boxes of a text per panel at each height, angle and shift, in turn (as
+    :func:`_first_fit` asks for them: the ``k``-th of some panels).
 
-    Returns:
-        The boxes, and ``(height, angle index, middles (f, 2) mm)`` of each try.
+    Args:
+        texts: ``f`` texts; centre: ``(f, 2) mm``; angles: ``(f,) rad`` each;
+        heights: mm; shifts: in text heights (along the baseline, across it).
     """
-    half = 0.5 * np.stack([[text_width(t) for t in texts], np.ones(len(texts))], axis=1)
-    unit = _UNIT_BOX * half[:, None]  # (f, 4, 2): the box of height 1 about its middle
-    tries, which = [], []
-    for h in heights:
-        for q, ang in enumerate(angles):
-            c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
-            local = unit * h
-            x = local[..., 0] * c - local[..., 1] * s
-            y = local[..., 0] * s + local[..., 1] * c
-            box = np.stack([x, y], axis=-1)
-            for du, dv in shifts:
-                mid = centre
-                if du or dv:
-                    mid = centre + h * np.concatenate([du * c - dv * s, du * s + dv * c], axis=1)
-                tries.append(box + mid[:, None])
-                which.append((h, q, mid))
-    return tries, which
+
+    def __init__(self, texts, centre, angles, heights, shifts=((0.0, 0.0),)) -> None:
+        half = 0.5 * np.stack([[text_width(t) for t in texts], np.ones(len(texts))], axis=1)
+        self.unit = _UNIT_BOX * half[:, None]  # (f, 4, 2): the box of height 1, its middle 0
+        self.centre = centre
+        self.turns = [(np.cos(a)[:, None], np.sin(a)[:, None]) for a in angles]
+        self.specs = [
+            (h, q, du, dv) for h in heights for q in range(len(angles)) for du, dv in shifts
+        ]
+
+    def mid(self, k: int, rows: np.ndarray) -> np.ndarray:
+        """``(p, 2) mm``: the middles of the ``k``-th boxes of panels ``rows``."""
+        h, q, du, dv = self.specs[k]
+        if not (du or dv):
+            return self.centre[rows]
+        c, s = self.turns[q][0][rows], self.turns[q][1][rows]
+        return self.centre[rows] + h * np.concatenate([du * c - dv * s, du * s + dv * c], axis=1)
+
+    def __call__(self, k: int, rows: np.ndarray) -> np.ndarray:
+        h, q, _, _ = self.specs[k]
+        c, s = self.turns[q][0][rows], self.turns[q][1][rows]
+        local = self.unit[rows] * h
+        x = local[..., 0] * c - local[..., 1] * s
+        y = local[..., 0] * s + local[..., 1] * c
+        return np.stack([x, y], axis=-1) + self.mid(k, rows)[:, None]
 
 
 def _primary(
@@ -337,17 +378,21 @@ def _primary(
     shifts=((0.0, 0.0),),
 ) -> np.ndarray:
     """The id (or marker) of the ``todo`` panels, clear of the boxes so far; ``(f,) bool``."""
-    tries, which = _text_tries(texts, centre, angles, heights, shifts)
-    chosen = _first_fit(inner, board.rounds, tries, todo)
-    idx = np.flatnonzero(chosen >= 0).tolist()
-    picked = [which[chosen[i]] for i in idx]
+    tries = _TextTries(texts, centre, angles, heights, shifts)
+    chosen = _first_fit(inner, board.rounds, tries, len(tries.specs), todo)
+    idx = np.flatnonzero(chosen >= 0)
+    mids = np.empty((len(idx), 2))
+    for k in np.unique(chosen[idx]).tolist():
+        at = chosen[idx] == k
+        mids[at] = tries.mid(k, idx[at])
+    spec = [tries.specs[k] for k in chosen[idx].tolist()]
     board.rounds.append(
         board.add_round(
-            idx,
-            [texts[i] for i in idx],
-            [mid[i] for i, (_, _, mid) in zip(idx, picked, strict=True)],
-            [float(angles[q][i]) for i, (_, q, _) in zip(idx, picked, strict=True)],
-            [h for h, _, _ in picked],
+            idx.tolist(),
+            [texts[i] for i in idx.tolist()],
+            mids,
+            [float(angles[q][i]) for i, (_, q, _, _) in zip(idx.tolist(), spec, strict=True)],
+            [h for h, _, _, _ in spec],
         )
     )
     return chosen >= 0
@@ -389,9 +434,16 @@ class _Frame:
         base = _readable(np.arctan2(longest[:, 1], longest[:, 0]))
         angles = (base, _readable(base + np.pi / 2))
         texts = [str(int(i)) for i in ids]
-        alone, _ = _text_tries(texts, centre, angles, (MIN_TEXT_HEIGHT,))
-        fits = _first_fit(inner, [], alone, has_room) >= 0
+        alone = _TextTries(texts, centre, angles, (MIN_TEXT_HEIGHT,))
+        fits = _first_fit(inner, [], alone, len(alone.specs), has_room) >= 0
         return cls(inner, has_room, middle, centre, angles, texts, fits)
+
+
+def label_frame(quads: np.ndarray, ids: np.ndarray) -> _Frame:
+    """What :func:`place_labels` places the labels of these panels by (arguments as
+    there), to place two sets of labels on the same panels (a membrane board and its
+    place on the membrane) from one."""
+    return _Frame.of(quads, ids)
 
 
 def ids_fit(quads: np.ndarray, ids: np.ndarray) -> np.ndarray:
@@ -408,7 +460,11 @@ def ids_fit(quads: np.ndarray, ids: np.ndarray) -> np.ndarray:
 
 
 def place_labels(
-    quads: np.ndarray, letters: np.ndarray, ids: np.ndarray, twins: np.ndarray | None = None
+    quads: np.ndarray,
+    letters: np.ndarray,
+    ids: np.ndarray,
+    twins: np.ndarray | None = None,
+    frame: _Frame | None = None,
 ) -> Labels:
     """Fold marks and ids inside counter-clockwise panels, every panel at once.
 
@@ -430,6 +486,7 @@ def place_labels(
         ids: ``(f,) int``, the engraved ids.
         twins: ``(f, k, 2) int``: the panel and side across side ``j`` (-1: none), for
             marks wanted once per crease; None: no second try.
+        frame: :func:`label_frame` of ``quads`` and ``ids``, if made already.
 
     Returns:
         The labels of every panel.
@@ -438,7 +495,8 @@ def place_labels(
     board = _Board.empty(f)
     if f == 0:
         return Labels([], [], [], [], np.zeros(0, dtype=bool), np.zeros((0, 2)))
-    frame = _Frame.of(quads, ids)
+    if frame is None:
+        frame = _Frame.of(quads, ids)
     inner, has_room, centre, angles, texts = (
         frame.inner,
         frame.has_room,

@@ -13,7 +13,14 @@ from functools import lru_cache
 import numpy as np
 from shapely.geometry import Polygon
 
-__all__ = ["GLYPHS", "text_box_corners", "text_lines", "text_strokes", "text_width"]
+__all__ = [
+    "GLYPHS",
+    "placed_texts",
+    "text_box_corners",
+    "text_lines",
+    "text_strokes",
+    "text_width",
+]
 
 #: em between glyphs.
 _TRACKING = 0.25
@@ -143,11 +150,12 @@ def _rotation(angle: float) -> np.ndarray:
 
 def text_lines(text: str, centre: np.ndarray, angle: float, height: float) -> list[np.ndarray]:
     """The polylines of :func:`text_strokes` without the box."""
-    lines, _ = _local_text(text, height)
+    block, spans = _local_block(text, height)
     if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
-        return [p + centre for p in lines]
-    rot = _rotation(angle)
-    return [p @ rot.T + centre for p in lines]
+        pts = block + centre
+    else:  # all lines in one product: each row is computed on its own, the same numbers
+        pts = block @ _rotation(angle).T + centre
+    return [pts[a:b] for a, b in spans]
 
 
 def text_strokes(
@@ -174,3 +182,59 @@ def text_box_corners(text: str, centre: np.ndarray, angle: float, height: float)
     if angle == 0.0:  # upright: the turn is the identity (exactly, so skip it)
         return box + centre
     return box @ _rotation(angle).T + centre
+
+
+@lru_cache(maxsize=4096)
+def _local_block(text: str, height: float) -> tuple[np.ndarray, tuple[tuple[int, int], ...]]:
+    """:func:`_local_text` as one array ``(q + 4, 2) mm``, the lines and then the box, and
+    the rows of each line (cached)."""
+    lines, box = _local_text(text, height)
+    block = np.concatenate([*lines, box])
+    block.flags.writeable = False
+    ends = np.cumsum([len(p) for p in lines]).tolist()
+    return block, tuple(zip([0, *ends][:-1], ends, strict=True))
+
+
+def placed_texts(
+    texts: list[str], centres: np.ndarray, angles: np.ndarray, heights: list[float]
+) -> tuple[list[list[np.ndarray]], np.ndarray]:
+    """:func:`text_lines` and :func:`text_box_corners` of many texts, the same numbers.
+
+    The texts of as many points are turned in one stacked product, each by the same matrix
+    (and memory layout) as :func:`text_lines` (each row of a product is computed on its
+    own, whatever the other rows); upright ones are only shifted.
+
+    Args:
+        texts: ``p`` texts.
+        centres: ``(p, 2) mm``; angles: ``(p,) rad``; heights: ``p`` mm.
+
+    Returns:
+        Per text its polylines ``(k, 2) mm`` (read-only views into one array), and the
+        boxes' corners ``(p, 4, 2) mm``.
+    """
+    n = len(texts)
+    centres = np.asarray(centres, dtype=float).reshape(n, 2)
+    angles = np.asarray(angles, dtype=float).reshape(n)
+    c, s = np.cos(angles), np.sin(angles)  # as np.cos of each (tested)
+    rot_t = np.swapaxes(  # each a transposed view, as _rotation(angle).T
+        np.stack([np.stack([c, -s], axis=1), np.stack([s, c], axis=1)], axis=1), 1, 2
+    )
+    blocks = [_local_block(t, h) for t, h in zip(texts, heights, strict=True)]
+    boxes = np.empty((n, 4, 2))
+    lines: list[list[np.ndarray]] = [[] for _ in range(n)]
+    groups: dict[int, list[int]] = {}
+    for i, (block, _) in enumerate(blocks):
+        groups.setdefault(len(block), []).append(i)
+    for members in groups.values():
+        idx = np.array(members)
+        local = np.stack([blocks[i][0] for i in members])  # (m, q + 4, 2)
+        turned = angles[idx] != 0.0  # upright: the turn is the identity (exactly: skipped)
+        pts = local.copy()
+        if turned.any():
+            pts[turned] = np.matmul(local[turned], rot_t[idx[turned]])
+        pts += centres[idx][:, None]
+        pts.flags.writeable = False
+        boxes[idx] = pts[:, -4:]
+        for i, p in zip(members, pts, strict=True):
+            lines[i] = [p[a:b] for a, b in blocks[i][1]]
+    return lines, boxes
