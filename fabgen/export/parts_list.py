@@ -17,7 +17,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from fabgen.export.stroke_font import text_strokes, text_width
+from fabgen.export.stroke_font import text_lines, text_width
 
 __all__ = [
     "LIST_HEIGHT",
@@ -148,7 +148,7 @@ def parts_list_strokes(lines: list[str], corner: np.ndarray, n_cols: int) -> lis
 
     def put(text: str, x: float, y: float) -> None:
         w = text_width(text) * LIST_HEIGHT
-        out.extend(text_strokes(text, np.array([x + w / 2, y]), 0.0, LIST_HEIGHT)[0])
+        out.extend(text_lines(text, np.array([x + w / 2, y]), 0.0, LIST_HEIGHT))
 
     for r, text in enumerate(head):
         put(text, corner[0], top - r * pitch)
