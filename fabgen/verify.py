@@ -233,42 +233,46 @@ def _object_arrays(text: str) -> dict[str, Any]:
 
 def _flat_numbers(text: str, i: int, dtype) -> tuple[np.ndarray, int] | None:
     """The array whose first element starts at ``text[i]``, and where it ends; None where
-    it is not numbers or rows of numbers all of one length."""
+    it is not numbers or rows of numbers all of one length, written without spaces.
+
+    What is left of the array's bytes once the characters of numbers are deleted (one C
+    pass) must be exactly the commas and brackets of ``rows`` rows of ``width`` numbers;
+    the numbers, with the brackets between rows turned to spaces (a table look-up, faster
+    than a replace), are parsed as one flat JSON list (no list per row), which checks each
+    of them.
+    """
     nested = text.startswith("[", i)
     # numbers hold no quote: the array ends at the last bracket before the next key
     quote = text.find('"', i)
     stop = text.rfind("]]" if nested else "]", i, len(text) if quote < 0 else quote)
-    body = text[i + nested : stop]
-    rows = body.count("],[") + 1 if nested else 1
-    brackets = rows - 1
-    if (
-        stop < 0
-        or not body
-        or not body.isascii()
-        or "{" in body
-        or "}" in body
-        or body.count("[") != brackets
-        or body.count("]") != brackets
-    ):
+    if stop < 0 or stop == i + nested:
         return None
     try:
-        numbers = from_json(f"[{body.translate(_NO_BRACKETS)}]")  # each "],[" becomes ","
-    except ValueError:  # not numbers: the plain parse says what is wrong
+        body = text[i + nested : stop].encode("ascii")
+    except UnicodeEncodeError:
         return None
-    if not nested:
-        return np.fromiter(numbers, dtype, len(numbers)), stop + 1
-    # rows of one width: the k-th "],[" is the (k width)-th comma
-    chars = np.frombuffer(body.encode("ascii"), dtype=np.uint8)
-    commas = np.flatnonzero(chars == ord(","))
-    ends = np.flatnonzero(chars[commas - 1] == ord("]"))
-    width = int(ends[0]) + 1 if len(ends) else len(numbers)
-    if len(numbers) != rows * width or np.any(ends != width * np.arange(1, rows) - 1):
+    skeleton = body.translate(None, _NUMBER_CHARS)
+    row_end = skeleton.find(b"]")
+    width = (row_end if row_end >= 0 else len(skeleton)) + 1
+    if not nested and row_end >= 0:
+        return None
+    unit = b"," * (width - 1)
+    rows = (len(skeleton) + 3) // (width + 2)  # each row's commas, and "],[" between rows
+    if skeleton != (unit + b"],[") * (rows - 1) + unit:
+        return None
+    try:  # the plain parse says what is wrong with a number
+        numbers = from_json(b"[" + (body.translate(_SPACED) if nested else body) + b"]")
+    except ValueError:
+        return None
+    if len(numbers) != rows * width:
         return None
     flat = np.fromiter(numbers, dtype, len(numbers))
-    return flat.reshape(rows, width), stop + 2
+    return (flat.reshape(rows, width), stop + 2) if nested else (flat, stop + 1)
 
 
-_NO_BRACKETS = str.maketrans("", "", "[]")
+#: What a JSON number is written with: the rest of an array of them is commas and brackets.
+_NUMBER_CHARS = b"0123456789.eE+-"
+_SPACED = bytes.maketrans(b"[]", b"  ")
 
 
 def _as_arrays(obj: dict[str, Any]) -> dict[str, Any]:

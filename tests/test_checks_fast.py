@@ -87,3 +87,41 @@ def test_ragged_rows_are_refused_as_before():
     frame = {"vertices_coords": [[1.0, 2.0, 3.0], [4.0], [5.0, 6.0, 7.0, 8.0, 9.0]]}
     with pytest.raises(ValueError, match="inhomogeneous"):
         read_fold_arrays(_frames_text({"vertices_coords": [[0.0, 0.0]]}, [frame]))
+
+
+@pytest.mark.parametrize(
+    "coords",
+    [
+        "[[1.0,2.0],[3.0,+4.0]]",
+        "[[1.0,2.0],[3.0,.5]]",
+        "[[1.0,2.0],[3.,4.0]]",
+        "[[1,2],[3,01]]",
+        "[[1.0,2.0],[3.0,1e]]",
+        "[[1.0,2.0],[3.0,--1]]",
+        "[[1.0,2.0],[3.0,,4.0]]",
+        "[[1.0,2.0],[3.0,4.0],]",
+        "[[1.0,2.0][3.0,4.0]]",
+        "[[1.0,2.0],[3.0,4.0-1]]",
+        "[[1.0,2.0],[3.0,1.2.3]]",
+    ],
+)
+def test_malformed_numbers_are_refused_as_json_refuses_them(coords):
+    """Each text json refuses is refused; the fast path never reads it as numbers."""
+    frame = '{"vertices_coords":' + coords + ',"edges_foldAngle":[0.5,-1]}'
+    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
+    with pytest.raises(ValueError):
+        json.loads(text)
+    with pytest.raises(ValueError):
+        read_fold_arrays(text)
+
+
+@pytest.mark.parametrize(
+    "coords", ["[[1.0, 2.0],[3.0,4.0]]", "[ [1.0,2.0],[3.0,4.0] ]", "[[1E+2,-0.0],[3e-1,4]]"]
+)
+def test_arrays_json_reads_but_the_fast_path_does_not_are_read_as_json(coords):
+    frame = '{"vertices_coords":' + coords + "}"
+    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
+    got = read_fold_arrays(text)["file_frames"][0]["vertices_coords"]
+    want = np.asarray(json.loads(text)["file_frames"][0]["vertices_coords"], dtype=float)
+    assert got.dtype == want.dtype and got.shape == want.shape
+    assert got.tobytes() == want.tobytes()
