@@ -29,10 +29,10 @@ from fabgen.geometry.checks import (
     kawasaki_errors,
     model_proportions,
     panel_height,
-    state_maxima,
+    proportions_scale,
+    state_figures,
     tolerance_scale,
 )
-from fabgen.geometry.folds import signed_fold_angles
 from fabgen.geometry.mesh import Topology, topology
 from fabgen.kinematics.degree4 import vertex_stars
 from fabgen.kinematics.dof import ZERO_SV, DofResult, glued_mesh, numerical_dof
@@ -76,7 +76,11 @@ def dof_noise(vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarray) ->
     """Factor (>= 1) by which round-off of the constraint Jacobian exceeds a well-shaped
     model's: its rows are unit directions, so the coordinates' round-off divided once by the
     panel's height (:func:`tolerance_scale` without the square)."""
-    far, thin = model_proportions(vertices_2d, states, faces)
+    return _noise(*model_proportions(vertices_2d, states, faces))
+
+
+def _noise(far: float, thin: float) -> float:
+    """:func:`dof_noise` of a model with these :func:`model_proportions`."""
     return max(1.0, far) * max(1.0, thin / ASPECT_FREE)
 
 
@@ -316,7 +320,7 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
     frames = doc["file_frames"]
     states = np.array([f["vertices_coords"] for f in frames], dtype=float)
     written = np.radians(np.array([f["edges_foldAngle"] for f in frames], dtype=float))
-    measured = signed_fold_angles(states, faces, topo)
+    defect, isometry, planarity, measured = state_figures(states, v2, faces, topo)
     stars = vertex_stars(v2, topo)
     crease_edges = np.concatenate(
         [_path_edges(topo.edges, np.asarray(c)) for c in doc["fabgen:curve_vertices"]]
@@ -332,12 +336,12 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
     if len(glue):
         gap = np.linalg.norm(states[:, glue[:, 0]] - states[:, glue[:, 1]], axis=-1)
         glued["max_glue_gap_mm"] = float(gap.max())
-    scale = tolerance_scale(v2, states, faces)
+    far, thin = model_proportions(v2, states, faces)  # once for both (a pass over states)
+    scale = proportions_scale(far, thin)
     dof, dof_deg = dof_at_a_clear_state(
-        states, faces, glue, crease_deg.mean(axis=1), dof_noise(v2, states, faces), topo
+        states, faces, glue, crease_deg.mean(axis=1), _noise(far, thin), topo
     )
     size = float(np.ptp(states[0], axis=0).max())
-    defect, isometry, planarity = state_maxima(states, v2, faces, topo)
     limits = {k: float(t * size if k.endswith("_mm") else t) for k, t in tolerances(scale).items()}
     return {
         "tolerances": limits,

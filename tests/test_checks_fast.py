@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 from geometry_cases import random_helix
 
-from fabgen.geometry.checks import angle_defects, isometry_errors, planarity_errors, state_maxima
+from fabgen.geometry.checks import (
+    angle_defects,
+    isometry_errors,
+    planarity_errors,
+    state_figures,
+    state_maxima,
+)
+from fabgen.geometry.folds import signed_fold_angles
 from fabgen.geometry.mesh import topology
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.motion import fold_motion
@@ -125,3 +132,14 @@ def test_arrays_json_reads_but_the_fast_path_does_not_are_read_as_json(coords):
     want = np.asarray(json.loads(text)["file_frames"][0]["vertices_coords"], dtype=float)
     assert got.dtype == want.dtype and got.shape == want.shape
     assert got.tobytes() == want.tobytes()
+
+
+def test_state_figures_fold_angles_are_signed_fold_angles_bit_for_bit(states):
+    cp, vertices = states
+    topo = topology(cp.faces, cp.n_vertices)
+    for k in (1, 3, 11):  # any number of states, blocks or not
+        got = state_figures(vertices[:k], cp.vertices_2d, cp.faces, topo)
+        want = signed_fold_angles(vertices[:k], cp.faces, topo)
+        assert got[3].shape == want.shape
+        assert got[3].tobytes() == want.tobytes()
+        assert got[:3] == state_maxima(vertices[:k], cp.vertices_2d, cp.faces, topo)

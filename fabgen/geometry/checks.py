@@ -24,6 +24,7 @@ __all__ = [
     "panel_heights",
     "planarity_errors",
     "proportions_scale",
+    "state_figures",
     "state_maxima",
     "tolerance_scale",
 ]
@@ -136,14 +137,25 @@ def _planarity(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 def state_maxima(
     vertices: np.ndarray, vertices_2d: np.ndarray, faces: np.ndarray, topo: Topology
 ) -> tuple[float, float, float]:
-    """Largest ``|angle_defects|``, ``isometry_errors`` and ``planarity_errors`` of states.
+    """Largest ``|angle_defects|``, ``isometry_errors`` and ``planarity_errors`` of states:
+    the first three of :func:`state_figures`."""
+    return state_figures(vertices, vertices_2d, faces, topo)[:3]
 
-    The same values, bit for bit, as the maxima of the three functions, from one pass over
-    the states a few at a time that gathers every face's corners once (a vertex's
-    coordinates in those states are one row): the sides
-    ``v[j + 1] - v[j]`` serve the corner angles (negated, exactly, for ``v[j - 1] - v[j]``),
-    four of the six distances of the isometry and a side of the planarity; the diagonals
-    the other two distances and the planarity's normal.
+
+def state_figures(
+    vertices: np.ndarray, vertices_2d: np.ndarray, faces: np.ndarray, topo: Topology
+) -> tuple[float, float, float, np.ndarray]:
+    """Largest ``|angle_defects|``, ``isometry_errors``, ``planarity_errors`` of states, and
+    their ``signed_fold_angles``.
+
+    The same values, bit for bit, as the maxima of the three functions and
+    :func:`~fabgen.geometry.folds.signed_fold_angles`, from one pass over the states a few at
+    a time that gathers every face's corners once (a vertex's coordinates in those states
+    are one row): the sides ``v[j + 1] - v[j]`` serve the corner angles (negated, exactly,
+    for ``v[j - 1] - v[j]``), four of the six distances of the isometry, a side of the
+    planarity and, as the side of an edge's left face (which runs along it), the edge's
+    direction; the diagonals the other two distances and the normal of the planarity and of
+    the fold angles.
 
     Args:
         vertices: ``(s, n, 3) float, mm``.
@@ -151,7 +163,8 @@ def state_maxima(
         faces: ``(f, 4) int``.
 
     Returns:
-        The angle defect (rad), the relative isometry error and the planarity error (mm).
+        The angle defect (rad), the relative isometry error, the planarity error (mm) and
+        the fold angles ``(s, e) float, rad``.
     """
     states = vertices.reshape(-1, *vertices.shape[-2:])
     n = states.shape[1]
@@ -159,6 +172,11 @@ def state_maxima(
     i, j = faces[:, _PAIRS[:, 0]], faces[:, _PAIRS[:, 1]]
     d_cp = np.linalg.norm(flat[i] - flat[j], axis=-1)  # in the order of `lengths` below
     interior = topo.interior_vertex
+    inner = np.flatnonzero(topo.interior_edge)
+    left, right = topo.left_face[inner], topo.right_face[inner]
+    # the side of the left face that runs along the edge, as an index of (f * 4) sides
+    along = 4 * left + np.argmax(topo.face_edges[left] == inner[:, None], axis=1)
+    angles = np.zeros((len(states), len(topo.edges)))
     defect = isometry = planarity = 0.0
     # states at once: up to 8 (a gathered row one 64-byte line), fewer on large meshes so
     # that a block's (f, 4, b) temporaries stay about a megabyte (in cache)
@@ -180,12 +198,29 @@ def state_maxima(
         defect = max(defect, _abs_max(2 * np.pi - total[:, interior]))
         d1 = list(corners[:, :, 2] - corners[:, :, 0])  # 3 x (f, b)
         d2 = list(corners[:, :, 3] - corners[:, :, 1])
-        lengths = np.concatenate([_norm(side), _norm(d1)[:, None], _norm(d2)[:, None]], 1)
+        side_length = _norm(side)
+        lengths = np.concatenate([side_length, _norm(d1)[:, None], _norm(d2)[:, None]], 1)
         isometry = max(isometry, _abs_max(np.abs(lengths - d_cp[..., None]) / d_cp[..., None]))
         normal = _cross(d1, d2)
+        normal_length = _norm(normal)
         gap = _dot([c[:, 0] for c in side], normal)
-        planarity = max(planarity, _abs_max(np.abs(gap) / _norm(normal)))
-    return defect, isometry, planarity
+        planarity = max(planarity, _abs_max(np.abs(gap) / normal_length))
+        angles[k : k + b, inner] = _fold_angles(
+            [c / normal_length for c in normal], side, side_length, left, right, along
+        ).T
+    return defect, isometry, planarity, angles.reshape(*vertices.shape[:-2], -1)
+
+
+def _fold_angles(unit, side, side_length, left, right, along) -> np.ndarray:
+    """``(m, b) rad``: the signed fold angles of the interior edges (as ``signed_fold_angles``
+    computes them) from the faces' unit normals ``3 x (f, b)``, their sides ``3 x (f, 4, b)``
+    and the sides' lengths ``(f, 4, b)``."""
+    b = side_length.shape[-1]
+    n1 = [c[left] for c in unit]
+    n2 = [c[right] for c in unit]
+    length = side_length.reshape(-1, b)[along]
+    e = [c.reshape(-1, b)[along] / length for c in side]
+    return np.arctan2(-_dot(_cross(n1, n2), e), _dot(n1, n2))
 
 
 _FUSED_CORNERS = 160_000  # corners x states of one block of state_maxima
