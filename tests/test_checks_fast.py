@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 from geometry_cases import random_helix
 
+from fabgen.geometry import checks
 from fabgen.geometry.checks import (
     angle_defects,
+    degree4_residuals,
     isometry_errors,
     planarity_errors,
     state_figures,
@@ -18,6 +20,7 @@ from fabgen.geometry.checks import (
 from fabgen.geometry.folds import signed_fold_angles
 from fabgen.geometry.mesh import topology
 from fabgen.geometry.strip import build_strip
+from fabgen.kinematics.degree4 import vertex_stars
 from fabgen.kinematics.motion import fold_motion
 from fabgen.verify import read_fold_arrays
 
@@ -134,8 +137,11 @@ def test_arrays_json_reads_but_the_fast_path_does_not_are_read_as_json(coords):
     assert got.tobytes() == want.tobytes()
 
 
-def test_state_figures_fold_angles_are_signed_fold_angles_bit_for_bit(states):
+@pytest.mark.parametrize("block", [None, 1, 3])
+def test_state_figures_fold_angles_are_signed_fold_angles_bit_for_bit(states, block, monkeypatch):
     cp, vertices = states
+    if block:  # a block of this many states, as on a large mesh
+        monkeypatch.setattr(checks, "_FUSED_CORNERS", block * 4 * len(cp.faces))
     topo = topology(cp.faces, cp.n_vertices)
     for k in (1, 3, 11):  # any number of states, blocks or not
         got = state_figures(vertices[:k], cp.vertices_2d, cp.faces, topo)
@@ -143,3 +149,36 @@ def test_state_figures_fold_angles_are_signed_fold_angles_bit_for_bit(states):
         assert got[3].shape == want.shape
         assert got[3].tobytes() == want.tobytes()
         assert got[:3] == state_maxima(vertices[:k], cp.vertices_2d, cp.faces, topo)
+
+
+def _degree4_plain(fold, star_edges, sectors):
+    """The residuals as first written: both choices of c1 gathered and measured in full."""
+    out = []
+    for shift in (0, 1):
+        idx = (np.arange(4) + shift) % 4
+        rho = fold[:, star_edges[:, idx]]
+        s1, s2 = sectors[:, idx[0]], sectors[:, idx[1]]
+        k = np.abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
+        t1, t2 = np.abs(np.tan(rho[..., 0] / 2)), np.abs(np.tan(rho[..., 1] / 2))
+        tan_rel = np.abs(t2 - k * t1) / (1 + t1)
+        out.append(
+            np.maximum.reduce(
+                [np.abs(rho[..., 0] - rho[..., 2]), np.abs(rho[..., 1] + rho[..., 3]), tan_rel]
+            )
+        )
+    return np.minimum(out[0], out[1])
+
+
+@pytest.mark.parametrize("block", [None, 1, 3])
+def test_degree4_residuals_are_the_plain_ones_bit_for_bit(states, block, monkeypatch):
+    cp, vertices = states
+    if block:  # a block of this many states, as on a large mesh
+        monkeypatch.setattr(checks, "_FUSED_CORNERS", block * 4 * len(cp.faces))
+    topo = topology(cp.faces, cp.n_vertices)
+    stars = vertex_stars(cp.vertices_2d, topo)
+    fold = signed_fold_angles(vertices, cp.faces, topo)
+    for k in (0, 1, 11):
+        got = degree4_residuals(fold[:k], stars.edges, stars.sectors)
+        want = _degree4_plain(fold[:k], stars.edges, stars.sectors)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()
+    assert degree4_residuals(fold, stars.edges, stars.sectors).max() > 0  # noise: not all 0

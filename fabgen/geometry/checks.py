@@ -186,8 +186,12 @@ def state_figures(
         block = np.ascontiguousarray(states[k : k + step].transpose(1, 2, 0))
         b = block.shape[2]
         corners = np.take(block, faces, axis=0).transpose(2, 0, 1, 3).copy()  # (3, f, 4, b)
-        side = list(np.roll(corners, -1, axis=2) - corners)  # 3 x (f, 4, b): v[j + 1] - v[j]
-        before = [np.roll(c, 1, axis=1) for c in side]  # v[j] - v[j - 1]
+        # 3 x (f, 4, b): v[j + 1] - v[j] (the values of np.roll's, without its copies)
+        sides = np.empty_like(corners)
+        np.subtract(corners[:, :, 1:], corners[:, :, :3], out=sides[:, :, :3])
+        np.subtract(corners[:, :, :1], corners[:, :, 3:], out=sides[:, :, 3:])
+        side = list(sides)
+        before = list(np.concatenate([sides[:, :, 3:], sides[:, :, :3]], axis=2))  # v[j] - v[j-1]
         cos = -_dot(before, side)
         sin = _norm(_cross(before, side))
         corner = np.arctan2(sin, cos)
@@ -261,25 +265,29 @@ def degree4_residuals(fold: np.ndarray, star_edges: np.ndarray, sectors: np.ndar
     Returns:
         ``(s, v) float``.
     """
-    if len(fold) > _STATE_BLOCK:  # a few states at a time: the gathers stay in cache
-        blocks = range(0, len(fold), _STATE_BLOCK)
-        return np.concatenate(
-            [degree4_residuals(fold[k : k + _STATE_BLOCK], star_edges, sectors) for k in blocks]
-        )
-    out = []
-    for shift in (0, 1):
-        idx = (np.arange(4) + shift) % 4
-        rho = fold[:, star_edges[:, idx]]
-        s1, s2 = sectors[:, idx[0]], sectors[:, idx[1]]
-        k = np.abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
-        t1, t2 = np.abs(np.tan(rho[..., 0] / 2)), np.abs(np.tan(rho[..., 1] / 2))
-        tan_rel = np.abs(t2 - k * t1) / (1 + t1)
-        out.append(
-            np.maximum.reduce(
-                [np.abs(rho[..., 0] - rho[..., 2]), np.abs(rho[..., 1] + rho[..., 3]), tan_rel]
-            )
-        )
-    return np.minimum(out[0], out[1])
+    # k of each choice of c1 (a vertex's edge 0 or 1): the sectors' alone
+    k = [_tan_ratio(sectors[:, shift], sectors[:, shift + 1]) for shift in (0, 1)]
+    out = np.empty((len(fold), len(star_edges)))
+    # states at once: as many as keep a block's (b, v) gathers about a megabyte (in cache)
+    step = max(1, _FUSED_CORNERS // max(star_edges.size, 1))
+    for at in range(0, len(fold), step):
+        block = fold[at : at + step]
+        rho = [block[:, star_edges[:, c]] for c in range(4)]
+        # |tan(rho / 2)| once an edge (the same values as of the gathered angles)
+        half = np.abs(np.tan(block / 2))
+        t = [half[:, star_edges[:, c]] for c in range(3)]
+        both = []
+        for shift in (0, 1):
+            r = rho[shift:] + rho[:shift]  # the edges from c1 on
+            tan_rel = np.abs(t[shift + 1] - k[shift] * t[shift]) / (1 + t[shift])
+            both.append(np.maximum(np.maximum(np.abs(r[0] - r[2]), np.abs(r[1] + r[3])), tan_rel))
+        out[at : at + step] = np.minimum(both[0], both[1])
+    return out
+
+
+def _tan_ratio(s1: np.ndarray, s2: np.ndarray) -> np.ndarray:
+    """``k`` of the degree-4 relation of sectors ``s1, s2`` (rad) from c1."""
+    return np.abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
 
 
 def panel_heights(vertices_2d: np.ndarray, faces: np.ndarray) -> np.ndarray:
