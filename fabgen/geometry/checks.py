@@ -179,7 +179,7 @@ def state_figures(
     angles = np.zeros((len(states), len(topo.edges)))
     defect = isometry = planarity = 0.0
     # states at once: up to 8 (a gathered row one 64-byte line), fewer on large meshes so
-    # that a block's (f, 4, b) temporaries stay about a megabyte (in cache)
+    # that a block's (f, 4, b) temporaries stay about 300 kB each (a dozen live: ~L2 size)
     step = int(np.clip(_FUSED_CORNERS // max(faces.size, 1), 1, 8))
     for k in range(0, len(states), step):
         # (n, 3, b): a vertex's coordinates in these states side by side, gathered as one row
@@ -227,7 +227,9 @@ def _fold_angles(unit, side, side_length, left, right, along) -> np.ndarray:
     return np.arctan2(-_dot(_cross(n1, n2), e), _dot(n1, n2))
 
 
-_FUSED_CORNERS = 160_000  # corners x states of one block of state_maxima
+#: Corners x states of one block of state_figures (and star slots x states of one of
+#: degree4_residuals): at 160,000 the 10,000-panel checks ran 1.6 times slower (cache misses)
+_FUSED_CORNERS = 40_000
 
 
 def _dot(a: list[np.ndarray], b: list[np.ndarray]) -> np.ndarray:
@@ -268,7 +270,7 @@ def degree4_residuals(fold: np.ndarray, star_edges: np.ndarray, sectors: np.ndar
     # k of each choice of c1 (a vertex's edge 0 or 1): the sectors' alone
     k = [_tan_ratio(sectors[:, shift], sectors[:, shift + 1]) for shift in (0, 1)]
     out = np.empty((len(fold), len(star_edges)))
-    # states at once: as many as keep a block's (b, v) gathers about a megabyte (in cache)
+    # states at once: as many as keep a block's (b, v) gathers about 300 kB (in cache)
     step = max(1, _FUSED_CORNERS // max(star_edges.size, 1))
     for at in range(0, len(fold), step):
         block = fold[at : at + step]
