@@ -239,11 +239,11 @@ def _flat_numbers(text: str, i: int, dtype) -> tuple[np.ndarray, int] | None:
     """The array whose first element starts at ``text[i]``, and where it ends; None where
     it is not numbers or rows of numbers all of one length, written without spaces.
 
-    What is left of the array's bytes once the characters of numbers are deleted (one C
-    pass) must be exactly the commas and brackets of ``rows`` rows of ``width`` numbers;
-    the numbers, with the brackets between rows turned to spaces (a table look-up, faster
-    than a replace), are parsed as one flat JSON list (no list per row), which checks each
-    of them.
+    One level of numbers is parsed as it stands. Of rows, what is left of the array's bytes
+    once the characters of numbers are deleted (one C pass) must be exactly the commas and
+    brackets of ``rows`` rows of ``width`` numbers; the numbers, with the brackets between
+    rows turned to spaces (a table look-up, faster than a replace), are parsed as one flat
+    JSON list (no list per row), which checks each of them.
     """
     nested = text.startswith("[", i)
     # numbers hold no quote: the array ends at the last bracket before the next key
@@ -251,27 +251,30 @@ def _flat_numbers(text: str, i: int, dtype) -> tuple[np.ndarray, int] | None:
     stop = text.rfind("]]" if nested else "]", i, len(text) if quote < 0 else quote)
     if stop < 0 or stop == i + nested:
         return None
+    if not nested:  # a bracket, brace or other value inside makes its parse or fromiter fail
+        try:
+            numbers = from_json(text[i - 1 : stop + 1])
+            return np.fromiter(numbers, dtype, len(numbers)), stop + 1
+        except (TypeError, ValueError):
+            return None
     try:
-        body = text[i + nested : stop].encode("ascii")
+        body = text[i + 1 : stop].encode("ascii")
     except UnicodeEncodeError:
         return None
     skeleton = body.translate(None, _NUMBER_CHARS)
     row_end = skeleton.find(b"]")
     width = (row_end if row_end >= 0 else len(skeleton)) + 1
-    if not nested and row_end >= 0:
-        return None
     unit = b"," * (width - 1)
     rows = (len(skeleton) + 3) // (width + 2)  # each row's commas, and "],[" between rows
     if skeleton != (unit + b"],[") * (rows - 1) + unit:
         return None
     try:  # the plain parse says what is wrong with a number
-        numbers = from_json(b"[" + (body.translate(_SPACED) if nested else body) + b"]")
+        numbers = from_json(b"[" + body.translate(_SPACED) + b"]")
     except ValueError:
         return None
     if len(numbers) != rows * width:
         return None
-    flat = np.fromiter(numbers, dtype, len(numbers))
-    return (flat.reshape(rows, width), stop + 2) if nested else (flat, stop + 1)
+    return np.fromiter(numbers, dtype, len(numbers)).reshape(rows, width), stop + 2
 
 
 #: What a JSON number is written with: the rest of an array of them is commas and brackets.

@@ -182,3 +182,30 @@ def test_degree4_residuals_are_the_plain_ones_bit_for_bit(states, block, monkeyp
         want = _degree4_plain(fold[:k], stars.edges, stars.sectors)
         assert got.shape == want.shape and got.tobytes() == want.tobytes()
     assert degree4_residuals(fold, stars.edges, stars.sectors).max() > 0  # noise: not all 0
+
+
+@pytest.mark.parametrize(
+    "angles", ["[0.5,+1]", "[0.5,,1]", "[0.5,1,]", "[0.5,1.2.3]", "[0.5,1]]", "[0.5 1]"]
+)
+def test_malformed_flat_arrays_are_refused_as_json_refuses_them(angles):
+    frame = '{"vertices_coords":[[1.0,2.0]],"edges_foldAngle":' + angles + "}"
+    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
+    with pytest.raises(ValueError):
+        json.loads(text)
+    with pytest.raises(ValueError):
+        read_fold_arrays(text)
+
+
+@pytest.mark.parametrize("angles", ["[0.5,[1]]", "[0.5,{}]", "[0.5, 1 ]", "[null]"])
+def test_flat_arrays_json_reads_are_refused_or_read_as_the_plain_path_reads_them(angles):
+    frame = '{"vertices_coords":[[1.0,2.0]],"edges_foldAngle":' + angles + "}"
+    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
+    value = json.loads(text)["file_frames"][0]["edges_foldAngle"]
+    try:
+        want = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        with pytest.raises(type(error)):
+            read_fold_arrays(text)
+    else:
+        got = read_fold_arrays(text)["file_frames"][0]["edges_foldAngle"]
+        assert got.tobytes() == want.tobytes() and got.shape == want.shape
