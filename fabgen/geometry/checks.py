@@ -182,10 +182,10 @@ def state_figures(
     # that a block's (f, 4, b) temporaries stay about 300 kB each (a dozen live: ~L2 size)
     step = int(np.clip(_FUSED_CORNERS // max(faces.size, 1), 1, 8))
     for k in range(0, len(states), step):
-        # (n, 3, b): a vertex's coordinates in these states side by side, gathered as one row
-        block = np.ascontiguousarray(states[k : k + step].transpose(1, 2, 0))
+        # (3, n, b): a vertex's coordinate in these states side by side, gathered as one row
+        block = np.ascontiguousarray(states[k : k + step].transpose(2, 1, 0))
         b = block.shape[2]
-        corners = np.take(block, faces, axis=0).transpose(2, 0, 1, 3).copy()  # (3, f, 4, b)
+        corners = np.take(block, faces, axis=1)  # (3, f, 4, b)
         # 3 x (f, 4, b): v[j + 1] - v[j] (the values of np.roll's, without its copies)
         sides = np.empty_like(corners)
         np.subtract(corners[:, :, 1:], corners[:, :, :3], out=sides[:, :, :3])
@@ -220,10 +220,11 @@ def _fold_angles(unit, side, side_length, left, right, along) -> np.ndarray:
     computes them) from the faces' unit normals ``3 x (f, b)``, their sides ``3 x (f, 4, b)``
     and the sides' lengths ``(f, 4, b)``."""
     b = side_length.shape[-1]
-    n1 = [c[left] for c in unit]
-    n2 = [c[right] for c in unit]
-    length = side_length.reshape(-1, b)[along]
-    e = [c.reshape(-1, b)[along] / length for c in side]
+    # np.take: two to four times faster than indexing for rows of a few numbers
+    n1 = [np.take(c, left, axis=0) for c in unit]
+    n2 = [np.take(c, right, axis=0) for c in unit]
+    length = np.take(side_length.reshape(-1, b), along, axis=0)
+    e = [np.take(c.reshape(-1, b), along, axis=0) / length for c in side]
     return np.arctan2(-_dot(_cross(n1, n2), e), _dot(n1, n2))
 
 
@@ -274,10 +275,10 @@ def degree4_residuals(fold: np.ndarray, star_edges: np.ndarray, sectors: np.ndar
     step = max(1, _FUSED_CORNERS // max(star_edges.size, 1))
     for at in range(0, len(fold), step):
         block = fold[at : at + step]
-        rho = [block[:, star_edges[:, c]] for c in range(4)]
+        rho = [np.take(block, star_edges[:, c], axis=1) for c in range(4)]
         # |tan(rho / 2)| once an edge (the same values as of the gathered angles)
         half = np.abs(np.tan(block / 2))
-        t = [half[:, star_edges[:, c]] for c in range(3)]
+        t = [np.take(half, star_edges[:, c], axis=1) for c in range(3)]
         both = []
         for shift in (0, 1):
             r = rho[shift:] + rho[:shift]  # the edges from c1 on
