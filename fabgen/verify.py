@@ -29,10 +29,10 @@ from fabgen.geometry.checks import (
     kawasaki_errors,
     model_proportions,
     panel_height,
-    state_maxima,
+    proportions_scale,
+    state_figures,
     tolerance_scale,
 )
-from fabgen.geometry.folds import signed_fold_angles
 from fabgen.geometry.mesh import Topology, topology
 from fabgen.kinematics.degree4 import vertex_stars
 from fabgen.kinematics.dof import ZERO_SV, DofResult, glued_mesh, numerical_dof
@@ -76,7 +76,11 @@ def dof_noise(vertices_2d: np.ndarray, states: np.ndarray, faces: np.ndarray) ->
     """Factor (>= 1) by which round-off of the constraint Jacobian exceeds a well-shaped
     model's: its rows are unit directions, so the coordinates' round-off divided once by the
     panel's height (:func:`tolerance_scale` without the square)."""
-    far, thin = model_proportions(vertices_2d, states, faces)
+    return _noise(*model_proportions(vertices_2d, states, faces))
+
+
+def _noise(far: float, thin: float) -> float:
+    """:func:`dof_noise` of a model with these :func:`model_proportions`."""
     return max(1.0, far) * max(1.0, thin / ASPECT_FREE)
 
 
@@ -233,42 +237,49 @@ def _object_arrays(text: str) -> dict[str, Any]:
 
 def _flat_numbers(text: str, i: int, dtype) -> tuple[np.ndarray, int] | None:
     """The array whose first element starts at ``text[i]``, and where it ends; None where
-    it is not numbers or rows of numbers all of one length."""
+    it is not numbers or rows of numbers all of one length, written without spaces.
+
+    One level of numbers is parsed as it stands. Of rows, what is left of the array's bytes
+    once the characters of numbers are deleted (one C pass) must be exactly the commas and
+    brackets of ``rows`` rows of ``width`` numbers; the numbers, with the brackets between
+    rows turned to spaces (a table look-up, faster than a replace), are parsed as one flat
+    JSON list (no list per row), which checks each of them.
+    """
     nested = text.startswith("[", i)
     # numbers hold no quote: the array ends at the last bracket before the next key
     quote = text.find('"', i)
     stop = text.rfind("]]" if nested else "]", i, len(text) if quote < 0 else quote)
-    body = text[i + nested : stop]
-    rows = body.count("],[") + 1 if nested else 1
-    brackets = rows - 1
-    if (
-        stop < 0
-        or not body
-        or not body.isascii()
-        or "{" in body
-        or "}" in body
-        or body.count("[") != brackets
-        or body.count("]") != brackets
-    ):
+    if stop < 0 or stop == i + nested:
         return None
+    if not nested:  # a bracket, brace or other value inside makes its parse or fromiter fail
+        try:
+            numbers = from_json(text[i - 1 : stop + 1])
+            return np.fromiter(numbers, dtype, len(numbers)), stop + 1
+        except (TypeError, ValueError):
+            return None
     try:
-        numbers = from_json(f"[{body.translate(_NO_BRACKETS)}]")  # each "],[" becomes ","
-    except ValueError:  # not numbers: the plain parse says what is wrong
+        body = text[i + 1 : stop].encode("ascii")
+    except UnicodeEncodeError:
         return None
-    if not nested:
-        return np.fromiter(numbers, dtype, len(numbers)), stop + 1
-    # rows of one width: the k-th "],[" is the (k width)-th comma
-    chars = np.frombuffer(body.encode("ascii"), dtype=np.uint8)
-    commas = np.flatnonzero(chars == ord(","))
-    ends = np.flatnonzero(chars[commas - 1] == ord("]"))
-    width = int(ends[0]) + 1 if len(ends) else len(numbers)
-    if len(numbers) != rows * width or np.any(ends != width * np.arange(1, rows) - 1):
+    skeleton = body.translate(None, _NUMBER_CHARS)
+    row_end = skeleton.find(b"]")
+    width = (row_end if row_end >= 0 else len(skeleton)) + 1
+    unit = b"," * (width - 1)
+    rows = (len(skeleton) + 3) // (width + 2)  # each row's commas, and "],[" between rows
+    if skeleton != (unit + b"],[") * (rows - 1) + unit:
         return None
-    flat = np.fromiter(numbers, dtype, len(numbers))
-    return flat.reshape(rows, width), stop + 2
+    try:  # the plain parse says what is wrong with a number
+        numbers = from_json(b"[" + body.translate(_SPACED) + b"]")
+    except ValueError:
+        return None
+    if len(numbers) != rows * width:
+        return None
+    return np.fromiter(numbers, dtype, len(numbers)).reshape(rows, width), stop + 2
 
 
-_NO_BRACKETS = str.maketrans("", "", "[]")
+#: What a JSON number is written with: the rest of an array of them is commas and brackets.
+_NUMBER_CHARS = b"0123456789.eE+-"
+_SPACED = bytes.maketrans(b"[]", b"  ")
 
 
 def _as_arrays(obj: dict[str, Any]) -> dict[str, Any]:
@@ -312,7 +323,7 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
     frames = doc["file_frames"]
     states = np.array([f["vertices_coords"] for f in frames], dtype=float)
     written = np.radians(np.array([f["edges_foldAngle"] for f in frames], dtype=float))
-    measured = signed_fold_angles(states, faces, topo)
+    defect, isometry, planarity, measured = state_figures(states, v2, faces, topo)
     stars = vertex_stars(v2, topo)
     crease_edges = np.concatenate(
         [_path_edges(topo.edges, np.asarray(c)) for c in doc["fabgen:curve_vertices"]]
@@ -328,12 +339,12 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
     if len(glue):
         gap = np.linalg.norm(states[:, glue[:, 0]] - states[:, glue[:, 1]], axis=-1)
         glued["max_glue_gap_mm"] = float(gap.max())
-    scale = tolerance_scale(v2, states, faces)
+    far, thin = model_proportions(v2, states, faces)  # once for both (a pass over states)
+    scale = proportions_scale(far, thin)
     dof, dof_deg = dof_at_a_clear_state(
-        states, faces, glue, crease_deg.mean(axis=1), dof_noise(v2, states, faces), topo
+        states, faces, glue, crease_deg.mean(axis=1), _noise(far, thin), topo
     )
     size = float(np.ptp(states[0], axis=0).max())
-    defect, isometry, planarity = state_maxima(states, v2, faces, topo)
     limits = {k: float(t * size if k.endswith("_mm") else t) for k, t in tolerances(scale).items()}
     return {
         "tolerances": limits,

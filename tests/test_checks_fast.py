@@ -8,9 +8,19 @@ import numpy as np
 import pytest
 from geometry_cases import random_helix
 
-from fabgen.geometry.checks import angle_defects, isometry_errors, planarity_errors, state_maxima
+from fabgen.geometry import checks
+from fabgen.geometry.checks import (
+    angle_defects,
+    degree4_residuals,
+    isometry_errors,
+    planarity_errors,
+    state_figures,
+    state_maxima,
+)
+from fabgen.geometry.folds import signed_fold_angles
 from fabgen.geometry.mesh import topology
 from fabgen.geometry.strip import build_strip
+from fabgen.kinematics.degree4 import vertex_stars
 from fabgen.kinematics.motion import fold_motion
 from fabgen.verify import read_fold_arrays
 
@@ -87,3 +97,115 @@ def test_ragged_rows_are_refused_as_before():
     frame = {"vertices_coords": [[1.0, 2.0, 3.0], [4.0], [5.0, 6.0, 7.0, 8.0, 9.0]]}
     with pytest.raises(ValueError, match="inhomogeneous"):
         read_fold_arrays(_frames_text({"vertices_coords": [[0.0, 0.0]]}, [frame]))
+
+
+@pytest.mark.parametrize(
+    "coords",
+    [
+        "[[1.0,2.0],[3.0,+4.0]]",
+        "[[1.0,2.0],[3.0,.5]]",
+        "[[1.0,2.0],[3.,4.0]]",
+        "[[1,2],[3,01]]",
+        "[[1.0,2.0],[3.0,1e]]",
+        "[[1.0,2.0],[3.0,--1]]",
+        "[[1.0,2.0],[3.0,,4.0]]",
+        "[[1.0,2.0],[3.0,4.0],]",
+        "[[1.0,2.0][3.0,4.0]]",
+        "[[1.0,2.0],[3.0,4.0-1]]",
+        "[[1.0,2.0],[3.0,1.2.3]]",
+    ],
+)
+def test_malformed_numbers_are_refused_as_json_refuses_them(coords):
+    """Each text json refuses is refused; the fast path never reads it as numbers."""
+    frame = '{"vertices_coords":' + coords + ',"edges_foldAngle":[0.5,-1]}'
+    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
+    with pytest.raises(ValueError):
+        json.loads(text)
+    with pytest.raises(ValueError):
+        read_fold_arrays(text)
+
+
+@pytest.mark.parametrize(
+    "coords", ["[[1.0, 2.0],[3.0,4.0]]", "[ [1.0,2.0],[3.0,4.0] ]", "[[1E+2,-0.0],[3e-1,4]]"]
+)
+def test_arrays_json_reads_but_the_fast_path_does_not_are_read_as_json(coords):
+    frame = '{"vertices_coords":' + coords + "}"
+    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
+    got = read_fold_arrays(text)["file_frames"][0]["vertices_coords"]
+    want = np.asarray(json.loads(text)["file_frames"][0]["vertices_coords"], dtype=float)
+    assert got.dtype == want.dtype and got.shape == want.shape
+    assert got.tobytes() == want.tobytes()
+
+
+@pytest.mark.parametrize("block", [None, 1, 3])
+def test_state_figures_fold_angles_are_signed_fold_angles_bit_for_bit(states, block, monkeypatch):
+    cp, vertices = states
+    if block:  # a block of this many states, as on a large mesh
+        monkeypatch.setattr(checks, "_FUSED_CORNERS", block * 4 * len(cp.faces))
+    topo = topology(cp.faces, cp.n_vertices)
+    for k in (1, 3, 11):  # any number of states, blocks or not
+        got = state_figures(vertices[:k], cp.vertices_2d, cp.faces, topo)
+        want = signed_fold_angles(vertices[:k], cp.faces, topo)
+        assert got[3].shape == want.shape
+        assert got[3].tobytes() == want.tobytes()
+        assert got[:3] == state_maxima(vertices[:k], cp.vertices_2d, cp.faces, topo)
+
+
+def _degree4_plain(fold, star_edges, sectors):
+    """The residuals as first written: both choices of c1 gathered and measured in full."""
+    out = []
+    for shift in (0, 1):
+        idx = (np.arange(4) + shift) % 4
+        rho = fold[:, star_edges[:, idx]]
+        s1, s2 = sectors[:, idx[0]], sectors[:, idx[1]]
+        k = np.abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
+        t1, t2 = np.abs(np.tan(rho[..., 0] / 2)), np.abs(np.tan(rho[..., 1] / 2))
+        tan_rel = np.abs(t2 - k * t1) / (1 + t1)
+        out.append(
+            np.maximum.reduce(
+                [np.abs(rho[..., 0] - rho[..., 2]), np.abs(rho[..., 1] + rho[..., 3]), tan_rel]
+            )
+        )
+    return np.minimum(out[0], out[1])
+
+
+@pytest.mark.parametrize("block", [None, 1, 3])
+def test_degree4_residuals_are_the_plain_ones_bit_for_bit(states, block, monkeypatch):
+    cp, vertices = states
+    if block:  # a block of this many states, as on a large mesh
+        monkeypatch.setattr(checks, "_FUSED_CORNERS", block * 4 * len(cp.faces))
+    topo = topology(cp.faces, cp.n_vertices)
+    stars = vertex_stars(cp.vertices_2d, topo)
+    fold = signed_fold_angles(vertices, cp.faces, topo)
+    for k in (0, 1, 11):
+        got = degree4_residuals(fold[:k], stars.edges, stars.sectors)
+        want = _degree4_plain(fold[:k], stars.edges, stars.sectors)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()
+    assert degree4_residuals(fold, stars.edges, stars.sectors).max() > 0  # noise: not all 0
+
+
+@pytest.mark.parametrize(
+    "angles", ["[0.5,+1]", "[0.5,,1]", "[0.5,1,]", "[0.5,1.2.3]", "[0.5,1]]", "[0.5 1]"]
+)
+def test_malformed_flat_arrays_are_refused_as_json_refuses_them(angles):
+    frame = '{"vertices_coords":[[1.0,2.0]],"edges_foldAngle":' + angles + "}"
+    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
+    with pytest.raises(ValueError):
+        json.loads(text)
+    with pytest.raises(ValueError):
+        read_fold_arrays(text)
+
+
+@pytest.mark.parametrize("angles", ["[0.5,[1]]", "[0.5,{}]", "[0.5, 1 ]", "[null]"])
+def test_flat_arrays_json_reads_are_refused_or_read_as_the_plain_path_reads_them(angles):
+    frame = '{"vertices_coords":[[1.0,2.0]],"edges_foldAngle":' + angles + "}"
+    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
+    value = json.loads(text)["file_frames"][0]["edges_foldAngle"]
+    try:
+        want = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        with pytest.raises(type(error)):
+            read_fold_arrays(text)
+    else:
+        got = read_fold_arrays(text)["file_frames"][0]["edges_foldAngle"]
+        assert got.tobytes() == want.tobytes() and got.shape == want.shape

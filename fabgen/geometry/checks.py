@@ -24,6 +24,7 @@ __all__ = [
     "panel_heights",
     "planarity_errors",
     "proportions_scale",
+    "state_figures",
     "state_maxima",
     "tolerance_scale",
 ]
@@ -136,14 +137,25 @@ def _planarity(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 def state_maxima(
     vertices: np.ndarray, vertices_2d: np.ndarray, faces: np.ndarray, topo: Topology
 ) -> tuple[float, float, float]:
-    """Largest ``|angle_defects|``, ``isometry_errors`` and ``planarity_errors`` of states.
+    """Largest ``|angle_defects|``, ``isometry_errors`` and ``planarity_errors`` of states:
+    the first three of :func:`state_figures`."""
+    return state_figures(vertices, vertices_2d, faces, topo)[:3]
 
-    The same values, bit for bit, as the maxima of the three functions, from one pass over
-    the states a few at a time that gathers every face's corners once (a vertex's
-    coordinates in those states are one row): the sides
-    ``v[j + 1] - v[j]`` serve the corner angles (negated, exactly, for ``v[j - 1] - v[j]``),
-    four of the six distances of the isometry and a side of the planarity; the diagonals
-    the other two distances and the planarity's normal.
+
+def state_figures(
+    vertices: np.ndarray, vertices_2d: np.ndarray, faces: np.ndarray, topo: Topology
+) -> tuple[float, float, float, np.ndarray]:
+    """Largest ``|angle_defects|``, ``isometry_errors``, ``planarity_errors`` of states, and
+    their ``signed_fold_angles``.
+
+    The same values, bit for bit, as the maxima of the three functions and
+    :func:`~fabgen.geometry.folds.signed_fold_angles`, from one pass over the states a few at
+    a time that gathers every face's corners once (a vertex's coordinates in those states
+    are one row): the sides ``v[j + 1] - v[j]`` serve the corner angles (negated, exactly,
+    for ``v[j - 1] - v[j]``), four of the six distances of the isometry, a side of the
+    planarity and, as the side of an edge's left face (which runs along it), the edge's
+    direction; the diagonals the other two distances and the normal of the planarity and of
+    the fold angles.
 
     Args:
         vertices: ``(s, n, 3) float, mm``.
@@ -151,7 +163,8 @@ def state_maxima(
         faces: ``(f, 4) int``.
 
     Returns:
-        The angle defect (rad), the relative isometry error and the planarity error (mm).
+        The angle defect (rad), the relative isometry error, the planarity error (mm) and
+        the fold angles ``(s, e) float, rad``.
     """
     states = vertices.reshape(-1, *vertices.shape[-2:])
     n = states.shape[1]
@@ -159,17 +172,26 @@ def state_maxima(
     i, j = faces[:, _PAIRS[:, 0]], faces[:, _PAIRS[:, 1]]
     d_cp = np.linalg.norm(flat[i] - flat[j], axis=-1)  # in the order of `lengths` below
     interior = topo.interior_vertex
+    inner = np.flatnonzero(topo.interior_edge)
+    left, right = topo.left_face[inner], topo.right_face[inner]
+    # the side of the left face that runs along the edge, as an index of (f * 4) sides
+    along = 4 * left + np.argmax(topo.face_edges[left] == inner[:, None], axis=1)
+    angles = np.zeros((len(states), len(topo.edges)))
     defect = isometry = planarity = 0.0
     # states at once: up to 8 (a gathered row one 64-byte line), fewer on large meshes so
-    # that a block's (f, 4, b) temporaries stay about a megabyte (in cache)
+    # that a block's (f, 4, b) temporaries stay about 300 kB each (a dozen live: ~L2 size)
     step = int(np.clip(_FUSED_CORNERS // max(faces.size, 1), 1, 8))
     for k in range(0, len(states), step):
-        # (n, 3, b): a vertex's coordinates in these states side by side, gathered as one row
-        block = np.ascontiguousarray(states[k : k + step].transpose(1, 2, 0))
+        # (3, n, b): a vertex's coordinate in these states side by side, gathered as one row
+        block = np.ascontiguousarray(states[k : k + step].transpose(2, 1, 0))
         b = block.shape[2]
-        corners = np.take(block, faces, axis=0).transpose(2, 0, 1, 3).copy()  # (3, f, 4, b)
-        side = list(np.roll(corners, -1, axis=2) - corners)  # 3 x (f, 4, b): v[j + 1] - v[j]
-        before = [np.roll(c, 1, axis=1) for c in side]  # v[j] - v[j - 1]
+        corners = np.take(block, faces, axis=1)  # (3, f, 4, b)
+        # 3 x (f, 4, b): v[j + 1] - v[j] (the values of np.roll's, without its copies)
+        sides = np.empty_like(corners)
+        np.subtract(corners[:, :, 1:], corners[:, :, :3], out=sides[:, :, :3])
+        np.subtract(corners[:, :, :1], corners[:, :, 3:], out=sides[:, :, 3:])
+        side = list(sides)
+        before = list(np.concatenate([sides[:, :, 3:], sides[:, :, :3]], axis=2))  # v[j] - v[j-1]
         cos = -_dot(before, side)
         sin = _norm(_cross(before, side))
         corner = np.arctan2(sin, cos)
@@ -180,15 +202,35 @@ def state_maxima(
         defect = max(defect, _abs_max(2 * np.pi - total[:, interior]))
         d1 = list(corners[:, :, 2] - corners[:, :, 0])  # 3 x (f, b)
         d2 = list(corners[:, :, 3] - corners[:, :, 1])
-        lengths = np.concatenate([_norm(side), _norm(d1)[:, None], _norm(d2)[:, None]], 1)
+        side_length = _norm(side)
+        lengths = np.concatenate([side_length, _norm(d1)[:, None], _norm(d2)[:, None]], 1)
         isometry = max(isometry, _abs_max(np.abs(lengths - d_cp[..., None]) / d_cp[..., None]))
         normal = _cross(d1, d2)
+        normal_length = _norm(normal)
         gap = _dot([c[:, 0] for c in side], normal)
-        planarity = max(planarity, _abs_max(np.abs(gap) / _norm(normal)))
-    return defect, isometry, planarity
+        planarity = max(planarity, _abs_max(np.abs(gap) / normal_length))
+        angles[k : k + b, inner] = _fold_angles(
+            [c / normal_length for c in normal], side, side_length, left, right, along
+        ).T
+    return defect, isometry, planarity, angles.reshape(*vertices.shape[:-2], -1)
 
 
-_FUSED_CORNERS = 160_000  # corners x states of one block of state_maxima
+def _fold_angles(unit, side, side_length, left, right, along) -> np.ndarray:
+    """``(m, b) rad``: the signed fold angles of the interior edges (as ``signed_fold_angles``
+    computes them) from the faces' unit normals ``3 x (f, b)``, their sides ``3 x (f, 4, b)``
+    and the sides' lengths ``(f, 4, b)``."""
+    b = side_length.shape[-1]
+    # np.take: two to four times faster than indexing for rows of a few numbers
+    n1 = [np.take(c, left, axis=0) for c in unit]
+    n2 = [np.take(c, right, axis=0) for c in unit]
+    length = np.take(side_length.reshape(-1, b), along, axis=0)
+    e = [np.take(c.reshape(-1, b), along, axis=0) / length for c in side]
+    return np.arctan2(-_dot(_cross(n1, n2), e), _dot(n1, n2))
+
+
+#: Corners x states of one block of state_figures (and star slots x states of one of
+#: degree4_residuals): at 160,000 the 10,000-panel checks ran 1.6 times slower (cache misses)
+_FUSED_CORNERS = 40_000
 
 
 def _dot(a: list[np.ndarray], b: list[np.ndarray]) -> np.ndarray:
@@ -226,25 +268,29 @@ def degree4_residuals(fold: np.ndarray, star_edges: np.ndarray, sectors: np.ndar
     Returns:
         ``(s, v) float``.
     """
-    if len(fold) > _STATE_BLOCK:  # a few states at a time: the gathers stay in cache
-        blocks = range(0, len(fold), _STATE_BLOCK)
-        return np.concatenate(
-            [degree4_residuals(fold[k : k + _STATE_BLOCK], star_edges, sectors) for k in blocks]
-        )
-    out = []
-    for shift in (0, 1):
-        idx = (np.arange(4) + shift) % 4
-        rho = fold[:, star_edges[:, idx]]
-        s1, s2 = sectors[:, idx[0]], sectors[:, idx[1]]
-        k = np.abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
-        t1, t2 = np.abs(np.tan(rho[..., 0] / 2)), np.abs(np.tan(rho[..., 1] / 2))
-        tan_rel = np.abs(t2 - k * t1) / (1 + t1)
-        out.append(
-            np.maximum.reduce(
-                [np.abs(rho[..., 0] - rho[..., 2]), np.abs(rho[..., 1] + rho[..., 3]), tan_rel]
-            )
-        )
-    return np.minimum(out[0], out[1])
+    # k of each choice of c1 (a vertex's edge 0 or 1): the sectors' alone
+    k = [_tan_ratio(sectors[:, shift], sectors[:, shift + 1]) for shift in (0, 1)]
+    out = np.empty((len(fold), len(star_edges)))
+    # states at once: as many as keep a block's (b, v) gathers about 300 kB (in cache)
+    step = max(1, _FUSED_CORNERS // max(star_edges.size, 1))
+    for at in range(0, len(fold), step):
+        block = fold[at : at + step]
+        rho = [np.take(block, star_edges[:, c], axis=1) for c in range(4)]
+        # |tan(rho / 2)| once an edge (the same values as of the gathered angles)
+        half = np.abs(np.tan(block / 2))
+        t = [np.take(half, star_edges[:, c], axis=1) for c in range(3)]
+        both = []
+        for shift in (0, 1):
+            r = rho[shift:] + rho[:shift]  # the edges from c1 on
+            tan_rel = np.abs(t[shift + 1] - k[shift] * t[shift]) / (1 + t[shift])
+            both.append(np.maximum(np.maximum(np.abs(r[0] - r[2]), np.abs(r[1] + r[3])), tan_rel))
+        out[at : at + step] = np.minimum(both[0], both[1])
+    return out
+
+
+def _tan_ratio(s1: np.ndarray, s2: np.ndarray) -> np.ndarray:
+    """``k`` of the degree-4 relation of sectors ``s1, s2`` (rad) from c1."""
+    return np.abs(np.cos((s1 + s2) / 2) / np.cos((s1 - s2) / 2))
 
 
 def panel_heights(vertices_2d: np.ndarray, faces: np.ndarray) -> np.ndarray:
