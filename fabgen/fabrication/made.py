@@ -190,11 +190,11 @@ def made_panels(
         coefficients = sign * structure_coefficients(cp)  # the folds without placing faces
     if glue is None:
         glue = glue_sides(cp, _lazy_solver(cp), max_fold, low=math.radians(UNFOLD_FLOOR_DEG))
-    cap = trim_cap(cp, coefficients, thickness, gap, max_fold, glue)
+    topo = topology(cp.faces, cp.n_vertices)
+    cap = trim_cap(cp, coefficients, thickness, gap, max_fold, glue, topo)
     if cap < max_fold:
         cap = max(cap - margin, 0.5 * cap)
     fold = fold_angles(coefficients, [cap])[0]
-    topo = topology(cp.faces, cp.n_vertices)
 
     def made(low: float | None) -> PanelSolids:
         return panel_solids(cp, fold, thickness, gap, topo, glue, cap, low)
@@ -203,7 +203,7 @@ def made_panels(
     if narrow_panels(first).any():
         # even the design's glue wedges want more room than the panels have: no thick
         # panels fit, so make them without it (the sweep finds where they overlap)
-        cap = trim_cap(cp, coefficients, thickness, gap, max_fold)
+        cap = trim_cap(cp, coefficients, thickness, gap, max_fold, topo=topo)
         if cap < max_fold:
             cap = max(cap - margin, 0.5 * cap)
         fold = fold_angles(coefficients, [cap])[0]

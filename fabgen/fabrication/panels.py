@@ -16,6 +16,7 @@ take these polyhedra as they are.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -95,16 +96,30 @@ def inset_polygons(poly: np.ndarray, offset: np.ndarray) -> np.ndarray:
     Returns:
         ``(f, k, 2)``: corner ``j`` is where the moved sides ``j - 1`` and ``j`` meet.
     """
-    d = np.roll(poly, -1, axis=1) - poly
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
-    inward = np.stack([-d[..., 1], d[..., 0]], axis=-1)
-    base = poly + offset[..., None] * inward  # a point on each moved side
-    d_prev, base_prev = np.roll(d, 1, axis=1), np.roll(base, 1, axis=1)
+    # coordinate by coordinate, corners first ((k, f) rows: no short axes to reduce over)
+    x, y = np.asarray(poly[..., 0], dtype=float).T, np.asarray(poly[..., 1], dtype=float).T
+    off = np.asarray(offset, dtype=float).T
+    dx, dy = _next(x) - x, _next(y) - y
+    length = np.sqrt(dx * dx + dy * dy)
+    dx, dy = dx / length, dy / length
+    bx, by = x - off * dy, y + off * dx  # a point on each moved side (inward: (-dy, dx))
     # base_prev + s d_prev = base + u d  ->  solve for u
-    cross = d_prev[..., 0] * d[..., 1] - d_prev[..., 1] * d[..., 0]
-    diff = base - base_prev
-    u = (diff[..., 0] * d_prev[..., 1] - diff[..., 1] * d_prev[..., 0]) / cross
-    return base + u[..., None] * d
+    px, py, qx, qy = _prev(dx), _prev(dy), _prev(bx), _prev(by)
+    cross = px * dy - py * dx
+    u = ((bx - qx) * py - (by - qy) * px) / cross
+    out = np.empty(np.shape(poly), dtype=float)
+    out[..., 0], out[..., 1] = (bx + u * dx).T, (by + u * dy).T
+    return out
+
+
+def _next(a: np.ndarray) -> np.ndarray:
+    """Rows ``(k, ...)`` rolled so that row ``j`` holds corner ``j + 1``."""
+    return np.concatenate([a[1:], a[:1]])
+
+
+def _prev(a: np.ndarray) -> np.ndarray:
+    """Rows ``(k, ...)`` rolled so that row ``j`` holds corner ``j - 1``."""
+    return np.concatenate([a[-1:], a[:-1]])
 
 
 def panel_solids(
@@ -215,15 +230,15 @@ MIN_BACK_SHARE = 0.25
 def panel_widths(quads: np.ndarray) -> np.ndarray:
     """``(f,) mm``: the width of convex polygons ``(f, k, 2)``, the least distance between
     two parallel lines that hold one (for a convex polygon it is across one of its sides)."""
-    d = np.roll(quads, -1, axis=1) - quads
-    normal = np.stack([-d[..., 1], d[..., 0]], axis=-1)
-    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
-    # distance of every corner i from the line of every side j
-    along = (
-        np.einsum("fjk,fik->fji", normal, quads)
-        - np.einsum("fjk,fjk->fj", normal, quads)[..., None]
-    )
-    return np.abs(along).max(axis=-1).min(axis=-1)
+    x, y = np.asarray(quads[..., 0], dtype=float).T, np.asarray(quads[..., 1], dtype=float).T
+    nx, ny = y - _next(y), _next(x) - x  # each side's normal (-dy, dx), then unit
+    length = np.sqrt(nx * nx + ny * ny)
+    nx, ny = nx / length, ny / length
+    width = np.full(x.shape[1:], np.inf)
+    for j in range(len(x)):  # distance of every corner from the line of side j
+        along = (nx[j] * x + ny[j] * y) - (nx[j] * x[j] + ny[j] * y[j])
+        width = np.minimum(width, np.abs(along).max(axis=0))
+    return width
 
 
 def narrow_panels(panels: PanelSolids) -> np.ndarray:
@@ -246,6 +261,7 @@ def trim_cap(
     gap: float,
     max_fold: float,
     glue: GlueSides | None = None,
+    topo: Topology | None = None,
 ) -> float:
     """The largest crease fold, up to ``max_fold``, that every panel can be trimmed for.
 
@@ -260,22 +276,15 @@ def trim_cap(
         max_fold: the requested fold, rad.
         glue: the glue sides (:func:`~fabgen.fabrication.glue.glue_sides`), trimmed for the
             wedges up to each fold.
+        topo: the pattern's topology, when the caller has it already.
 
     Returns:
         The fold in rad (``max_fold`` itself when every panel allows it; 0 if none).
     """
-    # only the fold angles change from one try to the next: 2 atan(c tan(rho / 2))
-    topo = topology(cp.faces, cp.n_vertices)
-    quad = cp.vertices_2d[cp.faces]
-
-    def narrow(angle: float, only: np.ndarray | slice) -> np.ndarray:
-        fold = 2 * np.arctan(coefficients * np.tan(angle / 2))
-        _, front_off, back_off, _ = _offsets(fold, thickness, gap, topo, glue, angle)
-        q = quad[only]
-        front = inset_polygons(q, front_off[only]) if gap > 0 else q
-        return _narrow(front, inset_polygons(q, back_off[only]))
-
-    bad = np.flatnonzero(narrow(max_fold, slice(None)))
+    if topo is None:
+        topo = topology(cp.faces, cp.n_vertices)
+    narrow = _narrow_at(cp, coefficients, thickness, gap, topo, glue)
+    bad = np.flatnonzero(narrow(max_fold, None))
     if not len(bad):
         return max_fold
     lo, hi = 0.0, max_fold
@@ -287,13 +296,53 @@ def trim_cap(
             mid = 0.5 * (lo + hi)
             hit = narrow(mid, bad)
             lo, hi, bad = (mid, hi, bad) if not hit.any() else (lo, mid, bad[hit])
-        if lo == 0.0 or not narrow(lo, slice(None)).any():
+        if lo == 0.0 or not narrow(lo, None).any():
             return lo
         lo, hi = 0.0, max_fold
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if not narrow(mid, slice(None)).any() else (lo, mid)
+        lo, hi = (mid, hi) if not narrow(mid, None).any() else (lo, mid)
     return lo
+
+
+def _narrow_at(
+    cp: CreasePattern,
+    coefficients: np.ndarray,
+    thickness: float,
+    gap: float,
+    topo: Topology,
+    glue: GlueSides | None,
+) -> Callable[[float, np.ndarray | None], np.ndarray]:
+    """``narrow(angle, only)``: :func:`narrow_panels` of the panels trimmed for the main
+    fold ``angle`` (rad), ``(len(only),) bool`` for the faces ``only`` (all if None).
+
+    Only the backs change with the fold: the fronts and their widths are worked out once,
+    and without glue sides each call trims the sides of ``only`` alone (the same numbers
+    as :func:`_offsets` on every edge, taken there).
+    """
+    quad = cp.vertices_2d[cp.faces]
+    side_edges = topo.face_edges
+    front_off = np.where(topo.interior_edge[side_edges], gap / 2, 0.0)
+    front = inset_polygons(quad, front_off) if gap > 0 else quad
+    front_width = panel_widths(front)
+    glued = glue is not None and len(glue.face) > 0
+
+    def narrow(angle: float, only: np.ndarray | None) -> np.ndarray:
+        pick = slice(None) if only is None else only
+        if glued:  # (the glue setbacks need every edge)
+            fold = 2 * np.arctan(coefficients * np.tan(angle / 2))
+            back_off = _offsets(fold, thickness, gap, topo, glue, angle)[2][pick]
+        else:  # only the folds of these faces' sides, as _offsets trims them
+            sides = side_edges[pick]
+            fold = 2 * np.arctan(coefficients[sides] * np.tan(angle / 2))
+            trim = np.where(topo.interior_edge[sides] & (fold < 0), np.abs(fold), 0.0)
+            back_off = front_off[pick] + thickness * np.tan(trim / 2)
+        back = inset_polygons(quad[pick], back_off)
+        bad = _turned(back)
+        bad[~bad] = panel_widths(back[~bad]) < MIN_BACK_SHARE * front_width[pick][~bad]
+        return bad
+
+    return narrow
 
 
 def face_transforms(
