@@ -167,32 +167,37 @@ def write_stl(
     Returns:
         The path written.
     """
-    v = np.asarray(vertices, dtype=float)
-    corners = v[np.asarray(triangles, dtype=np.int64)]  # (m, 3, 3)
-    m = len(corners)
+    # coordinate by coordinate, triangles last ((3, 3, m) rows: no short axes to reduce over)
+    v = np.ascontiguousarray(np.asarray(vertices, dtype=float).T)
+    tris = np.ascontiguousarray(np.asarray(triangles, dtype=np.int64).T)
+    corners = np.take(v, tris, axis=1)  # (coordinate, corner, m)
+    m = corners.shape[2]
     e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
     normal = np.empty_like(e1)  # np.cross, term by term as it computes it, without its setup
-    normal[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
-    normal[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
-    normal[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    normal[0] = e1[1] * e2[2] - e1[2] * e2[1]
+    normal[1] = e1[2] * e2[0] - e1[0] * e2[2]
+    normal[2] = e1[0] * e2[1] - e1[1] * e2[0]
     del e1, e2
-    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    length = np.sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2])
     np.divide(normal, length, out=normal, where=length > 0)
-    normal[length[:, 0] == 0] = 0.0
+    normal[:, length == 0] = 0.0
+    # the 50-byte records (normal, corners, attribute 0) as one byte array, filled by column
+    block = np.empty((m, 12), dtype="<f4")
+    block[:, :3] = normal.T
     c32 = corners.astype("<f4")
-    del corners
+    del corners, normal
     c32 += np.float32(0.0)  # no negative zeros
+    block[:, 3:].reshape(m, 3, 3)[...] = c32.transpose(2, 1, 0)
     if canonical:
+        c32 = block[:, 3:].reshape(m, 3, 3)
         first = _smallest_corner(c32)  # start each triangle there, keeping its winding
         turn = (first[:, None] + np.arange(3)) % 3 + 3 * np.arange(m)[:, None]
         c32 = c32.reshape(-1, 3)[turn]  # (m, 3, 3), contiguous
         rows = c32.reshape(m, 9).view(np.dtype((np.void, 36)))
         order = np.argsort(rows[:, 0], kind="stable")
-        normal, c32 = normal[order], c32[order]
-    # the 50-byte records (normal, corners, attribute 0) as one byte array, filled by column
+        block[:, :3], block[:, 3:] = block[order, :3], c32[order].reshape(m, 9)
     record = np.zeros((m, _STL_DTYPE.itemsize), dtype=np.uint8)
-    record[:, :12] = normal.astype("<f4").view(np.uint8)
-    record[:, 12:48] = np.ascontiguousarray(c32).reshape(m, 9).view(np.uint8)
+    record[:, :48] = block.view(np.uint8)
     path = Path(path)
     with path.open("wb") as f:
         f.write(STL_HEADER)
