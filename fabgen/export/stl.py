@@ -322,7 +322,13 @@ def hex_triangles(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     tris = (HEX_TRIANGLES[None] + 8 * np.arange(len(vertices))[:, None, None]).reshape(-1, 3)
     v32 = vertices.astype("<f4")
     i, j = _HEX_EDGES.T
-    if not np.all(v32[:, i] == v32[:, j], axis=2).any():
+    # an edge whose two corners are one point in single precision (coordinate by coordinate:
+    # no reduction over an axis of 3)
+    same = np.ones((len(vertices), len(i)), dtype=bool)
+    for c in range(3):
+        coord = np.ascontiguousarray(v32[..., c])
+        same &= coord[:, i] == coord[:, j]
+    if not same.any():
         return flat, tris
     c32 = flat.astype("<f4")[tris]  # (m, 3, 3)
     same = np.all(c32 == np.roll(c32, 1, axis=1), axis=2).any(axis=1)
