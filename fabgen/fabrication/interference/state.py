@@ -102,6 +102,12 @@ def _decide_overlaps(
     """
     # margins over the bounds' round-off, so that only clear cases skip manifold3d
     hit_above, free_below = tol_volume * (1 + 1e-6) + 1e-9, tol_volume * (1 - 1e-6)
+    # one face normal each way first (a fraction of the work): a pair it proves apart
+    # (gap >= 0) has a non-positive SAT overlap, so the full test would drop it too
+    start = time.perf_counter()
+    ahead = st.facing_gap(near[:, 0], near[:, 1], 0.0) < 0.0
+    near, radius = near[ahead], radius[ahead]
+    clock["sat"] = clock.get("sat", 0.0) + time.perf_counter() - start
     cand, lower, upper = [np.zeros((0, 2), dtype=int)], [np.zeros(0)], [np.zeros(0)]
     for c in range(0, len(near), PAIR_CHUNK):
         start = time.perf_counter()
