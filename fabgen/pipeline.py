@@ -190,7 +190,12 @@ def fabricated(plan: Plan, progress: Progress | None = None) -> Fabricated:
     with timed(plan.timings, "interference", progress):
         motion = plan.folded.motion
         result = sweep_motion(
-            cp, made.panels, np.abs(motion.driver_angle), motion, plan.motion_transforms
+            cp,
+            made.panels,
+            np.abs(motion.driver_angle),
+            motion,
+            plan.motion_transforms,
+            made.coefficients,  # worked out for the panels: not again for the bisection
         )
         sweep_report = to_report(result)
         judged = verdict(

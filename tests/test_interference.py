@@ -429,6 +429,20 @@ def test_pipeline_sweep_merges_its_states_like_one_sweep():
     assert np.array_equal(merged.n_box_pairs, whole.n_box_pairs)
 
 
+def test_sweep_motion_with_the_callers_coefficients_is_the_same():
+    plan = build(load_config("configs/helix_strip.yaml"))
+    cp = plan.cp
+    panels = _panels(cp, 3.0)
+    angles = np.radians(np.linspace(2, 178, 12))
+    own = sweep_motion(cp, panels, angles, plan.folded.motion)
+    given = sweep_motion(cp, panels, angles, plan.folded.motion,
+                         coefficients=_sign(cp) * structure_coefficients(cp))  # fmt: skip
+    assert len(own.angles_deg) > len(angles)  # the bisection solved states of its own
+    for name in ("angles_deg", "colliding_pairs", "min_clearance_mm", "n_box_pairs"):
+        assert np.array_equal(getattr(own, name), getattr(given, name))
+    assert to_report(own) == to_report(given)
+
+
 # --- (d) the seed's claim ---
 
 
@@ -505,7 +519,10 @@ def test_facing_gap_is_a_lower_bound_below_the_face_axes(example):
     pairs = box_pairs(st.lo - 2.0, st.hi + 2.0)
     i, j = pairs[:, 0], pairs[:, 1]
     facing = st.facing_gap(i, j)
-    assert np.all(facing <= -st.axis_overlap(i, j)[0])  # never above the full test
+    overlap = st.axis_overlap(i, j)[0]
+    assert np.all(facing <= -overlap)  # never above the full test
+    # what lets the overlaps' SAT skip them: a pair it proves apart has no overlap
+    assert np.all(overlap[st.facing_gap(i, j, 0.0) >= 0] <= 0)
     apart = np.flatnonzero(facing > 0)
     assert len(apart) > 20
     mats = np.concatenate([rot[s], t[s][..., None]], axis=-1)

@@ -152,18 +152,24 @@ def fold_structure(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates
     return FoldedStates(Motion(driver_angles, verts, fold), closure, gap)
 
 
-def motion_solver(cp: CreasePattern) -> Callable[[np.ndarray], Motion]:
+def motion_solver(
+    cp: CreasePattern, coefficients: np.ndarray | None = None
+) -> Callable[[np.ndarray], Motion]:
     """``angles (s,) rad -> Motion``: the motion at driver folds given as magnitudes.
 
     For one sheet the fold coefficients and the topology are worked out once, so that many
     small calls (a bisection) cost only the placement; the numbers are those of
     :func:`fold_structure`, which glued sheets go through.
+
+    Args:
+        coefficients: ``(e,)``: :func:`structure_coefficients` of ``cp``, if the caller has
+            them (one sheet only; not worked out again).
     """
     sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
     if cp.n_sheets != 1:
         return lambda at: fold_structure(cp, sign * np.asarray(at)).motion
     topo = topology(cp.faces, cp.n_vertices)
-    coeff = structure_coefficients(cp)
+    coeff = structure_coefficients(cp) if coefficients is None else np.asarray(coefficients)
 
     def solve(at: np.ndarray) -> Motion:
         driver = sign * np.asarray(at, dtype=float)

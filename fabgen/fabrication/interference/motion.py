@@ -112,9 +112,15 @@ class _States:
     """The states of one sweep: placed in batches (the motion solved once per batch), each
     swept once, kept by angle (rad)."""
 
-    def __init__(self, cp: CreasePattern, prep: Prepared, clock: dict[str, float]) -> None:
+    def __init__(
+        self,
+        cp: CreasePattern,
+        prep: Prepared,
+        clock: dict[str, float],
+        coefficients: np.ndarray | None = None,
+    ) -> None:
         self.cp, self.prep, self.clock = cp, prep, clock
-        self.solve = motion_solver(cp)
+        self.solve = motion_solver(cp, coefficients)
         self.placed: dict[float, tuple] = {}
         self.swept: dict[float, Any] = {}
         self.decided: dict[float, tuple] = {}  # only decided (hinge hits): swept again if kept
@@ -169,6 +175,7 @@ def sweep_motion(
     angles: np.ndarray,
     own: Motion | None = None,
     own_transforms: tuple[np.ndarray, np.ndarray] | None = None,
+    coefficients: np.ndarray | None = None,
 ) -> InterferenceResult:
     """The interference sweep over the motion states and the designed state, with the
     collision-free range's ends refined by bisection between the last free and the first
@@ -190,11 +197,18 @@ def sweep_motion(
         angles: ``(s,) rad``: crease fold angles (magnitudes) of the motion states.
         own: the motion at ``angles``, if the caller has it (else it is solved).
         own_transforms: :func:`face_transforms` of ``own``'s states, if the caller has them.
+        coefficients: ``(e,)``: the fold coefficients signed as the panels' builder takes
+            them (``sign(driver fold) * structure_coefficients(cp)``, e.g.
+            ``Fabrication.coefficients``), if the caller has them: the bisection's motion
+            is then solved without working them out again (the same numbers).
     """
     designed = abs(float(cp.fold_angle[cp.driver_edge]))
     prep = prepare(panels, cp)
     clock: dict[str, float] = {}
-    sts = _States(cp, prep, clock)
+    sign = float(np.sign(cp.fold_angle[cp.driver_edge]))
+    # sign * (sign * c) is c exactly: the solver's own coefficients, bit for bit
+    unsigned = None if coefficients is None else sign * np.asarray(coefficients, dtype=float)
+    sts = _States(cp, prep, clock, unsigned)
     same = own is not None and np.array_equal(
         np.asarray(angles, dtype=float), np.abs(own.driver_angle)
     )
