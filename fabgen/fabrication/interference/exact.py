@@ -95,15 +95,20 @@ def _clearance(
     """
     bound = np.inf  # an upper bound of the smallest gap
     solid = {} if solid is None else solid
-    order = np.argsort(lower, kind="stable")
+    # a face of either panel facing the other proves most pairs apart at once: taken for
+    # every pair that may beat the best in one call (against a smaller gap to beat, it
+    # drops exactly the pairs it would drop taken then: its other face is tried below it)
+    idx = np.flatnonzero(lower < best)
+    facing = np.full(len(lower), np.inf)
+    facing[idx] = st.facing_gap(pairs[idx, 0], pairs[idx, 1], best)
+    idx = idx[facing[idx] < best]
+    order = idx[np.argsort(lower[idx], kind="stable")]
     for c in range(0, len(order), chunk):
         idx = order[c : c + chunk]
         if lower[idx[0]] >= best or lower[idx[0]] > bound:
             break
-        idx = idx[lower[idx] < min(best, bound)]  # the rest cannot beat the best
-        # a face of either panel facing the other proves most of the rest apart at once
         beat = min(best, bound)
-        idx = idx[st.facing_gap(pairs[idx, 0], pairs[idx, 1], beat) < beat]
+        idx = idx[(lower[idx] < beat) & (facing[idx] < beat)]  # the rest cannot beat it
         if not len(idx):
             continue
         i, j = pairs[idx, 0], pairs[idx, 1]
