@@ -603,3 +603,20 @@ def test_support_steps_tighten_the_gap_bounds():
     assert apart.sum() > 50
     # the steps settle most pairs far better than the nearest vertices alone
     assert np.median((exact - low)[apart]) < 0.1 * np.median((exact - low0)[apart])
+
+
+def test_lazy_solids_build_what_panel_manifolds_build():
+    from fabgen.fabrication.interference.exact import LazySolids, panel_manifolds
+
+    panels = _panels(_tight_strip(8), 2.0)
+    lazy = LazySolids(panels.vertices)
+    assert len(lazy) == len(panels.vertices) and not lazy._built  # nothing built yet
+    whole = panel_manifolds(panels.vertices)
+    assert lazy[3].volume() == whole[3].volume() and list(lazy._built) == [3]
+    assert lazy[3] is lazy[3]  # built once
+    bad = panels.vertices.copy()
+    bad[1] = bad[1][0]  # flattened to a point: no solid
+    broken = LazySolids(bad)
+    broken[0]  # the others are fine
+    with pytest.raises(ValueError, match="panel 1"):
+        broken[1]

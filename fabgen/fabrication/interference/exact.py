@@ -7,6 +7,7 @@ bound of their distance, the broad phase grown only as far as a gap may lie.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import manifold3d as m3
@@ -20,7 +21,7 @@ from fabgen.fabrication.panels import HEX_TRIANGLES
 if TYPE_CHECKING:
     from fabgen.fabrication.interference.placed import Prepared, _Placed
 
-__all__ = ["intersection_volumes", "panel_manifolds"]
+__all__ = ["LazySolids", "intersection_volumes", "panel_manifolds"]
 
 
 def panel_manifolds(vertices: np.ndarray) -> list[m3.Manifold]:
@@ -32,18 +33,43 @@ def panel_manifolds(vertices: np.ndarray) -> list[m3.Manifold]:
     Raises:
         ValueError: a panel is not a valid solid (e.g. its back quad turned over).
     """
-    tri = np.ascontiguousarray(HEX_TRIANGLES, dtype=np.uint64)
-    out = []
-    for i, v in enumerate(np.asarray(vertices, dtype=np.float64)):
-        solid = m3.Manifold(m3.Mesh64(np.ascontiguousarray(v), tri))
-        if solid.status() != m3.Error.NoError or solid.is_empty() or solid.volume() <= 0:
-            raise ValueError(f"panel {i} is not a valid solid ({solid.status()})")
-        out.append(solid)
-    return out
+    solids = LazySolids(vertices)
+    return [solids[i] for i in range(len(solids))]
+
+
+class LazySolids(Sequence):
+    """The panels' manifold3d solids (as :func:`panel_manifolds`), each built and checked
+    the first time it is asked for: a sweep measures few pairs exactly, so it needs few.
+
+    Args:
+        vertices: ``(f, 8, 3) float, mm``.
+
+    Raises:
+        ValueError: on access, the panel is not a valid solid.
+    """
+
+    def __init__(self, vertices: np.ndarray) -> None:
+        self._vertices = np.asarray(vertices, dtype=np.float64)
+        self._built: dict[int, m3.Manifold] = {}
+
+    def __len__(self) -> int:
+        return len(self._vertices)
+
+    def __getitem__(self, i):  # an int (a slice: a list)
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        i = int(i)
+        if i not in self._built:
+            tri = np.ascontiguousarray(HEX_TRIANGLES, dtype=np.uint64)
+            solid = m3.Manifold(m3.Mesh64(np.ascontiguousarray(self._vertices[i]), tri))
+            if solid.status() != m3.Error.NoError or solid.is_empty() or solid.volume() <= 0:
+                raise ValueError(f"panel {i} is not a valid solid ({solid.status()})")
+            self._built[i] = solid
+        return self._built[i]
 
 
 def intersection_volumes(
-    solids: list[m3.Manifold], mats: np.ndarray, pairs: np.ndarray
+    solids: Sequence[m3.Manifold], mats: np.ndarray, pairs: np.ndarray
 ) -> np.ndarray:
     """Exact intersection volumes of placed panel pairs (manifold3d booleans).
 
@@ -66,7 +92,7 @@ def intersection_volumes(
 
 
 def _clearance(
-    solids: list[m3.Manifold],
+    solids: Sequence[m3.Manifold],
     st: _Placed,
     pairs: np.ndarray,
     lower: np.ndarray,
@@ -134,7 +160,7 @@ def _clearance(
 
 
 def _min_gap(
-    solids: list[m3.Manifold],
+    solids: Sequence[m3.Manifold],
     st: _Placed,
     solid: dict[int, m3.Manifold],
     i: int,

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,13 +21,10 @@ from fabgen.fabrication.interference.bounds import (
     _own_extent,
     _pair_last,
 )
-from fabgen.fabrication.interference.exact import panel_manifolds
+from fabgen.fabrication.interference.exact import LazySolids
 from fabgen.fabrication.interference.pairs import PanelPairs, _pair_keys, panel_pairs
 from fabgen.fabrication.panels import PanelSolids
 from fabgen.geometry.mesh import CreasePattern
-
-if TYPE_CHECKING:
-    import manifold3d as m3
 
 __all__ = ["CONTACT_RULE", "CONTACT_SIDE", "Prepared", "contact_tolerance", "prepare"]
 
@@ -60,7 +56,7 @@ class Prepared:
 
     Attributes:
         panels, cp: the panels and their crease pattern.
-        solids: their manifold3d solids in crease-pattern coordinates.
+        solids: their manifold3d solids in crease-pattern coordinates (built on first use).
         pairs: their neighbours (:func:`panel_pairs`).
         normals: ``(f, 6, 3)``: unit outward face normals in crease-pattern coordinates.
         centre: ``(f, 3)``: each panel's vertex mean, crease-pattern coordinates, mm.
@@ -78,7 +74,7 @@ class Prepared:
 
     panels: PanelSolids
     cp: CreasePattern
-    solids: list[m3.Manifold]
+    solids: LazySolids
     pairs: PanelPairs
     normals: np.ndarray
     centre: np.ndarray
@@ -94,7 +90,7 @@ class Prepared:
 
 def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
     """The panels' manifolds and neighbour pairs (:class:`Prepared`)."""
-    solids = panel_manifolds(panels.vertices)
+    solids = LazySolids(panels.vertices)  # built as the pairs measured exactly need them
     pairs = panel_pairs(cp)
     v = panels.vertices
     centre = v.mean(axis=1)
