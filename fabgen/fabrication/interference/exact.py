@@ -277,8 +277,9 @@ def _state_clearance(
 
     Args:
         first: the first reach's broad phase, if the caller has it: ``r``, its pairs
-            ``(k, 2)`` (:func:`box_pairs` of the boxes grown by ``r / 2 + eps``), their keys
-            ``(k,)`` and box gaps ``(3, k)``.
+            ``(k, 2)`` (:func:`box_pairs` of the boxes grown by ``r / 2 + eps``, or any of
+            them that holds every pair not in ``prep.out_keys``), their keys ``(k,)`` and
+            box gaps ``(3, k)``.
         seed: a gap already measured in this state (mm, at most ``search_length``), its pair
             (a pair sharing no vertex) and the placed manifolds.
 

@@ -209,9 +209,12 @@ def sweep_state(
     first = _first_reach(st, search_length, reach_hint, bound) if clearance else 0.0
     grown = box_pairs(lo - (first / 2 + eps), hi + (first / 2 + eps))
     keys = _pair_keys(grown, n_faces)
+    # hinge pairs are tested by neither the volumes nor the clearance: dropped first
+    free = ~_contains(prep.hinge_keys, keys)
+    grown, keys = grown[free], keys[free]
     box_gap = _box_gaps(lo, hi, grown[:, 0], grown[:, 1])
     near_box = (box_gap[0] <= 2 * eps) & (box_gap[1] <= 2 * eps) & (box_gap[2] <= 2 * eps)
-    meet = grown[near_box & ~_contains(prep.hinge_keys, keys)]
+    meet = grown[near_box]
     clock["broad"] = clock.get("broad", 0.0) + time.perf_counter() - start
 
     start = time.perf_counter()
