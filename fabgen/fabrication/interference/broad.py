@@ -71,7 +71,11 @@ def _boxes_meet(lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray) ->
 def _box_gaps(lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``(3, k)`` mm: how far apart the boxes ``a`` and ``b`` are on each axis (0 if they
     overlap on it)."""
-    return np.maximum(np.maximum(lo[b] - hi[a], lo[a] - hi[b]), 0.0).T
+    lt, ht = lo.T, hi.T  # a coordinate at a time: 1-d gathers, a contiguous (3, k)
+    gap = np.empty((3, len(a)))
+    for k in range(3):
+        np.maximum(np.maximum(lt[k][b] - ht[k][a], lt[k][a] - ht[k][b]), 0.0, out=gap[k])
+    return gap
 
 
 def _grid_box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
