@@ -7,6 +7,7 @@ bound of their distance, the broad phase grown only as far as a gap may lie.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import manifold3d as m3
@@ -20,7 +21,7 @@ from fabgen.fabrication.panels import HEX_TRIANGLES
 if TYPE_CHECKING:
     from fabgen.fabrication.interference.placed import Prepared, _Placed
 
-__all__ = ["intersection_volumes", "panel_manifolds"]
+__all__ = ["LazySolids", "intersection_volumes", "panel_manifolds"]
 
 
 def panel_manifolds(vertices: np.ndarray) -> list[m3.Manifold]:
@@ -32,18 +33,43 @@ def panel_manifolds(vertices: np.ndarray) -> list[m3.Manifold]:
     Raises:
         ValueError: a panel is not a valid solid (e.g. its back quad turned over).
     """
-    tri = np.ascontiguousarray(HEX_TRIANGLES, dtype=np.uint64)
-    out = []
-    for i, v in enumerate(np.asarray(vertices, dtype=np.float64)):
-        solid = m3.Manifold(m3.Mesh64(np.ascontiguousarray(v), tri))
-        if solid.status() != m3.Error.NoError or solid.is_empty() or solid.volume() <= 0:
-            raise ValueError(f"panel {i} is not a valid solid ({solid.status()})")
-        out.append(solid)
-    return out
+    solids = LazySolids(vertices)
+    return [solids[i] for i in range(len(solids))]
+
+
+class LazySolids(Sequence):
+    """The panels' manifold3d solids (as :func:`panel_manifolds`), each built and checked
+    the first time it is asked for: a sweep measures few pairs exactly, so it needs few.
+
+    Args:
+        vertices: ``(f, 8, 3) float, mm``.
+
+    Raises:
+        ValueError: on access, the panel is not a valid solid.
+    """
+
+    def __init__(self, vertices: np.ndarray) -> None:
+        self._vertices = np.asarray(vertices, dtype=np.float64)
+        self._built: dict[int, m3.Manifold] = {}
+
+    def __len__(self) -> int:
+        return len(self._vertices)
+
+    def __getitem__(self, i):  # an int (a slice: a list)
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        i = int(i)
+        if i not in self._built:
+            tri = np.ascontiguousarray(HEX_TRIANGLES, dtype=np.uint64)
+            solid = m3.Manifold(m3.Mesh64(np.ascontiguousarray(self._vertices[i]), tri))
+            if solid.status() != m3.Error.NoError or solid.is_empty() or solid.volume() <= 0:
+                raise ValueError(f"panel {i} is not a valid solid ({solid.status()})")
+            self._built[i] = solid
+        return self._built[i]
 
 
 def intersection_volumes(
-    solids: list[m3.Manifold], mats: np.ndarray, pairs: np.ndarray
+    solids: Sequence[m3.Manifold], mats: np.ndarray, pairs: np.ndarray
 ) -> np.ndarray:
     """Exact intersection volumes of placed panel pairs (manifold3d booleans).
 
@@ -66,7 +92,7 @@ def intersection_volumes(
 
 
 def _clearance(
-    solids: list[m3.Manifold],
+    solids: Sequence[m3.Manifold],
     st: _Placed,
     pairs: np.ndarray,
     lower: np.ndarray,
@@ -95,15 +121,20 @@ def _clearance(
     """
     bound = np.inf  # an upper bound of the smallest gap
     solid = {} if solid is None else solid
-    order = np.argsort(lower, kind="stable")
+    # a face of either panel facing the other proves most pairs apart at once: taken for
+    # every pair that may beat the best in one call (against a smaller gap to beat, it
+    # drops exactly the pairs it would drop taken then: its other face is tried below it)
+    idx = np.flatnonzero(lower < best)
+    facing = np.full(len(lower), np.inf)
+    facing[idx] = st.facing_gap(pairs[idx, 0], pairs[idx, 1], best)
+    idx = idx[facing[idx] < best]
+    order = idx[np.argsort(lower[idx], kind="stable")]
     for c in range(0, len(order), chunk):
         idx = order[c : c + chunk]
         if lower[idx[0]] >= best or lower[idx[0]] > bound:
             break
-        idx = idx[lower[idx] < min(best, bound)]  # the rest cannot beat the best
-        # a face of either panel facing the other proves most of the rest apart at once
         beat = min(best, bound)
-        idx = idx[st.facing_gap(pairs[idx, 0], pairs[idx, 1], beat) < beat]
+        idx = idx[(lower[idx] < beat) & (facing[idx] < beat)]  # the rest cannot beat it
         if not len(idx):
             continue
         i, j = pairs[idx, 0], pairs[idx, 1]
@@ -129,7 +160,7 @@ def _clearance(
 
 
 def _min_gap(
-    solids: list[m3.Manifold],
+    solids: Sequence[m3.Manifold],
     st: _Placed,
     solid: dict[int, m3.Manifold],
     i: int,
@@ -246,8 +277,9 @@ def _state_clearance(
 
     Args:
         first: the first reach's broad phase, if the caller has it: ``r``, its pairs
-            ``(k, 2)`` (:func:`box_pairs` of the boxes grown by ``r / 2 + eps``), their keys
-            ``(k,)`` and box gaps ``(3, k)``.
+            ``(k, 2)`` (:func:`box_pairs` of the boxes grown by ``r / 2 + eps``, or any of
+            them that holds every pair not in ``prep.out_keys``), their keys ``(k,)`` and
+            box gaps ``(3, k)``.
         seed: a gap already measured in this state (mm, at most ``search_length``), its pair
             (a pair sharing no vertex) and the placed manifolds.
 
