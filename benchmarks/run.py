@@ -264,7 +264,8 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     rot, tr = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)  # for the ratios
     with rec("interference"):  # the pipeline's sweep: 48 states, ends of the free range bisected
         angles = np.abs(motion.driver_angle)
-        result = sweep_motion(plan.cp, panels, angles, motion, plan.motion_transforms)
+        # as make(): the coefficients worked out for the panels serve the bisection too
+        result = sweep_motion(plan.cp, panels, angles, motion, plan.motion_transforms, coeff)
         figures.update(pipeline._interference_figures(to_report(result), result))
     if not skip_step:
         with rec("step"):
