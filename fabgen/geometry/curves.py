@@ -90,6 +90,43 @@ def bspline_basis(u: np.ndarray, knots: np.ndarray, degree: int) -> np.ndarray:
 
 
 _BLOCK = 4096  # parameters evaluated at once in bspline_points' arc-length table
+_GROUP = 4  # blocks whose basis is computed at once
+
+
+def _sorted_basis(u: np.ndarray, knots: np.ndarray, degree: int) -> np.ndarray:
+    """:func:`bspline_basis` of sorted parameters ``(k,)`` in ``[0, 1]`` on a clamped knot
+    vector: the same bits in its nonzero entries (its zeros are all ``+0``).
+
+    Cox-de Boor on each knot span's ``degree + 1`` nonzero columns only, one column at a
+    time with the span's knots as scalars: the same products and sums (less the products
+    with a zero, whose ``+0`` leaves a sum unchanged, every term being ``>= 0``), a tenth of
+    the work of every column over a ``(k, columns)`` array.
+    """
+    basis = np.zeros((len(u), len(knots) - degree - 1))
+    last_span = int(np.nonzero(knots[:-1] < knots[1:])[0][-1])
+    span = np.minimum(np.searchsorted(knots, u, side="right") - 1, last_span)
+    edges = np.flatnonzero(np.diff(span)) + 1
+    for a, b in zip(np.r_[0, edges], np.r_[edges, len(u)], strict=True):
+        j, uu = int(span[a]), u[a:b]
+        # the numerators u - knots[i] and knots[i] - u, each shared by several degrees
+        above = {i: uu - knots[i] for i in range(j - degree + 1, j + 1)}
+        below = {i: knots[i] - uu for i in range(j + 1, j + degree + 1)}
+        win = [np.ones(b - a)]  # degree 0: column j
+        for d in range(1, degree + 1):
+            new = []
+            for k, i in enumerate(range(j - d, j + 1)):  # column i from columns i, i + 1
+                terms = []
+                if k > 0:
+                    den = knots[i + d] - knots[i]
+                    terms.append((above[i] / den if den > 0 else 0.0) * win[k - 1])
+                if k < d:
+                    den = knots[i + d + 1] - knots[i + 1]
+                    terms.append((below[i + d + 1] / den if den > 0 else 0.0) * win[k])
+                new.append(terms[0] + terms[1] if len(terms) == 2 else terms[0])
+            win = new
+        for k, column in enumerate(win):
+            basis[a:b, j - degree + k] = column
+    return basis
 
 
 def bspline_parameters(control_points: np.ndarray, degree: int, samples: int) -> np.ndarray:
@@ -98,14 +135,14 @@ def bspline_parameters(control_points: np.ndarray, degree: int, samples: int) ->
     ctrl = np.asarray(control_points, dtype=float)
     knots = clamped_uniform_knots(len(ctrl), degree)
     dense_u = np.linspace(0.0, 1.0, max(64 * samples, 4096) + 1)
-    # in blocks of parameters: the same values row by row, without basis temporaries of
-    # (64 x samples, control points) floats (1 GB each at 160,000 samples), 2-3x faster
-    dense = np.concatenate(
-        [
-            bspline_basis(dense_u[i : i + _BLOCK], knots, degree) @ ctrl
-            for i in range(0, len(dense_u), _BLOCK)
-        ]
-    )
+    # the basis (bspline_basis' values) of a group of blocks at once, then each block of
+    # parameters times the points as before: the same product, so the same bits, without
+    # (64 x samples, control points) temporaries (1 GB each at 160,000 samples)
+    dense = np.empty((len(dense_u), 3))
+    for g in range(0, len(dense_u), _GROUP * _BLOCK):
+        basis = _sorted_basis(dense_u[g : g + _GROUP * _BLOCK], knots, degree)
+        for i in range(0, len(basis), _BLOCK):
+            dense[g + i : g + i + _BLOCK] = basis[i : i + _BLOCK] @ ctrl
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
     if s[-1] <= 0.0:
         raise GeometryError("curve.control_points", "the B-spline has zero length")
