@@ -473,3 +473,19 @@ def test_framing_skips_points_off_the_motion_and_boxes_the_curve():
     np.testing.assert_allclose(lost.hi, cam.max(axis=0), atol=1e-12)
     np.testing.assert_allclose(np.abs(lost.rotation[0]), [1, 0, 0], atol=0.05)  # widest: x
     assert (clean.lo < clean.hi).all() and np.isfinite(lost.rotation).all()
+
+
+@pytest.mark.parametrize("radius", [0.875, 1.25, 2.5, 3.3])
+def test_disk_pixels_are_the_pixel_centres_within_the_radius(radius):
+    """Of samples inside and across the border of 3 frames, every pixel whose centre is
+    within ``radius`` (brute force over the whole picture), and no other."""
+    width, height = 23, 17
+    rng = np.random.default_rng(11)
+    samples = np.column_stack([rng.uniform(-4, width + 4, 300), rng.uniform(-4, height + 4, 300)])
+    frame = rng.integers(0, 3, 300)
+    got = render._disk_pixels(samples, frame, radius, width, height)
+    cy, cx = np.mgrid[0:height, 0:width] + 0.5
+    d2 = (cx.ravel() - samples[:, :1]) ** 2 + (cy.ravel() - samples[:, 1:]) ** 2
+    near = d2 <= radius**2  # (samples, pixels)
+    want = (frame[:, None] * (width * height) + np.arange(width * height))[near]
+    np.testing.assert_array_equal(np.sort(got), np.sort(want))

@@ -151,7 +151,7 @@ def motion_strip_png(
 def _shared_palette(frames: list[np.ndarray]) -> Image.Image:
     """One 255-colour palette for all frames (median cut over a sample of their pixels)."""
     sample = np.concatenate(
-        [f[::2, ::2].reshape(-1, 3) for f in frames[:: max(len(frames) // 12, 1)]]
+        [f[::4, ::4].reshape(-1, 3) for f in frames[:: max(len(frames) // 12, 1)]]
     )
     side = int(np.ceil(np.sqrt(len(sample))))
     pad = np.empty((side * side, 3), dtype=np.uint8)

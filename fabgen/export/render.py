@@ -69,15 +69,23 @@ def _disk_pixels(
     # away, fx in [0, 1)): the far corners of the square never pass the test below
     gx, gy = np.maximum(np.abs(dx) - 0.5, 0.0), np.maximum(np.abs(dy) - 0.5, 0.0)
     reach = (gx**2 + gy**2 <= radius**2).ravel()
-    offsets = np.column_stack([dx.ravel(), dy.ravel()])[reach] + 0.5
-    cx = np.floor(samples[:, 0])[:, None] + offsets[None, :, 0]
-    cy = np.floor(samples[:, 1])[:, None] + offsets[None, :, 1]
-    near = (cx - samples[:, :1]) ** 2 + (cy - samples[:, 1:2]) ** 2 <= radius**2
-    qx = np.floor(cx[near]).astype(np.int64)
-    qy = np.floor(cy[near]).astype(np.int64)
-    keep = (qx >= 0) & (qx < width) & (qy >= 0) & (qy < height)
-    f = np.broadcast_to(frame[:, None], near.shape)[near]
-    return (f[keep] * height + qy[keep]) * width + qx[keep]
+    dx, dy = dx.ravel()[reach], dy.ravel()[reach]
+    # each sample's pixel and its place in it: the test and the indices per (sample,
+    # offset) pair are then one subtraction, two squares and one sum each
+    px, py = np.floor(samples[:, 0]), np.floor(samples[:, 1])
+    fx, fy = samples[:, 0] - px, samples[:, 1] - py
+    near = (dx + 0.5 - fx[:, None]) ** 2 + (dy + 0.5 - fy[:, None]) ** 2 <= radius**2
+    px, py = px.astype(np.int64), py.astype(np.int64)
+    base = (frame * height + py) * width + px
+    # samples whose disk may leave the image: their pixels are kept within it
+    edge = (px < r) | (px >= width - r) | (py < r) | (py >= height - r)
+    if not edge.any():
+        return (base[:, None] + (dy * width + dx))[near]
+    inner = (base[~edge, None] + (dy * width + dx))[near[~edge]]
+    qx, qy = px[edge, None] + dx, py[edge, None] + dy
+    keep = near[edge] & (qx >= 0) & (qx < width) & (qy >= 0) & (qy < height)
+    outer = (frame[edge, None] * height + qy) * width + qx
+    return np.concatenate([inner, outer[keep]])
 
 
 def _curve_samples(screen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
