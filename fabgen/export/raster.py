@@ -95,17 +95,32 @@ def _narrowed(
     coef: np.ndarray, t: np.ndarray, row: np.ndarray, x0: np.ndarray, x1: np.ndarray, width: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """First column and pixel count of the runs ``(t, row)`` narrowed to where the three
-    side functions are about non-negative (one pixel more each side, within the box)."""
-    a, b, c = coef[:3, 0][:, t], coef[:3, 1][:, t], coef[:3, 2][:, t]  # (3, r)
-    rest = _TOL - b * (row + 0.5) - c  # inside: a x >= rest
+    side functions are about non-negative (within the box).
+
+    Each side with ``a > 0`` (``< 0``) bounds the row from the left (right) at
+    ``x = p y + q``: ``p`` and ``q`` are made once per triangle, so a run costs two products
+    and sums a side. The bounds are widened by far more than their round-off (``1e-9`` of
+    their terms' size, and ``1e-6`` px), so no pixel the exact test passes is left out; a
+    side with ``|a| <= 1e-9`` (near horizontal: the box's rows end at it) bounds nothing.
+    """
+    a, b, c = coef[:3, 0], coef[:3, 1], coef[:3, 2]  # (3, t) each
+    steep = np.abs(a) > 1e-9
     with np.errstate(divide="ignore", invalid="ignore"):
-        bound = rest / a
-    lo = np.where(a > 0, bound, -np.inf).max(axis=0)
-    hi = np.where(a < 0, bound, np.inf).min(axis=0)
-    never = ((a == 0) & (rest > 0)).any(axis=0)
-    col0 = np.maximum(np.ceil(np.maximum(lo - 0.5, -1.0)) - 1, x0[t])
-    col1 = np.minimum(np.floor(np.minimum(hi - 0.5, width)) + 1, x1[t])
-    count = np.where(never, 0, np.maximum(col1 - col0 + 1, 0))
+        p = np.where(steep, -b / a, 0.0)
+        q = np.where(steep, (_TOL - c) / a, 0.0)
+    # round-off allowance per triangle, for any row of the image (|y| <= its height + 1)
+    ymax = float(np.abs(row).max()) + 1.0 if len(row) else 1.0
+    slack = 1e-9 * (np.abs(q).max(axis=0) + np.abs(p).max(axis=0) * ymax) + 1e-6
+    left, right = steep & (a > 0), steep & (a < 0)
+    q_lo, q_hi = np.where(left, q, -np.inf), np.where(right, q, np.inf)
+    cy = row + 0.5
+    p_t, lo_t, hi_t = p[:, t], q_lo[:, t], q_hi[:, t]
+    lo = (p_t * cy + lo_t).max(axis=0) - slack[t]
+    hi = (p_t * cy + hi_t).min(axis=0) + slack[t]
+    # pixel c's centre c + 0.5 in [lo, hi]; the clips keep infinite bounds castable
+    col0 = np.maximum(np.ceil(np.maximum(lo - 0.5, -1.0)), x0[t])
+    col1 = np.minimum(np.floor(np.minimum(hi - 0.5, width)), x1[t])
+    count = np.maximum(col1 - col0 + 1, 0)
     return col0.astype(np.int64), count.astype(np.int64)
 
 
