@@ -113,10 +113,10 @@ def _narrowed(
     slack = 1e-9 * (np.abs(q).max(axis=0) + np.abs(p).max(axis=0) * ymax) + 1e-6
     left, right = steep & (a > 0), steep & (a < 0)
     q_lo, q_hi = np.where(left, q, -np.inf), np.where(right, q, np.inf)
-    cy = row + 0.5
-    p_t, lo_t, hi_t = p[:, t], q_lo[:, t], q_hi[:, t]
-    lo = (p_t * cy + lo_t).max(axis=0) - slack[t]
-    hi = (p_t * cy + hi_t).min(axis=0) + slack[t]
+    # np.take along axis 1: several times faster than indexing [:, t]
+    line = np.take(p, t, axis=1) * (row + 0.5)
+    lo = (line + np.take(q_lo, t, axis=1)).max(axis=0) - slack[t]
+    hi = (line + np.take(q_hi, t, axis=1)).min(axis=0) + slack[t]
     # pixel c's centre c + 0.5 in [lo, hi]; the clips keep infinite bounds castable
     col0 = np.maximum(np.ceil(np.maximum(lo - 0.5, -1.0)), x0[t])
     col1 = np.minimum(np.floor(np.minimum(hi - 0.5, width)), x1[t])
