@@ -60,8 +60,9 @@ def _runs(
 
     A triangle whose box of pixel centres has at most 4 pixels (most of them, where panels
     are a pixel or two) is tested on its whole box; a larger one on each row's stretch where
-    the three side functions are (about) non-negative, widened by a pixel against round-off
-    and kept in its box. The exact test is made on the pixels of the runs.
+    the three side functions are (about) non-negative, widened against round-off and kept
+    in its box (:func:`_narrowed`), whose pixels are all inside unless an end pixel is
+    within round-off of a side. The exact test is made on the pixels of the other runs.
 
     Args:
         coef, ok: of :func:`edge_functions`.
@@ -70,7 +71,8 @@ def _runs(
 
     Returns:
         ``tri`` ``(r,)`` triangle id (ascending), ``row`` ``(r,)``, ``col0`` ``(r,)`` first
-        column and ``count`` ``(r,)`` pixels of each run (runs of 0 pixels dropped).
+        column and ``count`` ``(r,)`` pixels of each run (runs of 0 pixels dropped), and
+        ``sure`` ``(r,) bool``: every pixel of the run passes the exact test.
     """
     if not ok.all():  # no box of a skipped triangle (nor a cast of its NaN)
         x, y = np.where(ok, x, 0.0), np.where(ok, y, 0.0)
@@ -84,24 +86,28 @@ def _runs(
     row = np.arange(len(t)) - np.repeat(np.cumsum(ny) - ny, ny) + y0[t]
     col0 = x0[t]
     count = nx[t]
+    sure = np.zeros(len(t), dtype=bool)
     wide = np.flatnonzero((nx * ny > 4)[t])
     if len(wide):
-        col0[wide], count[wide] = _narrowed(coef, t[wide], row[wide], x0, x1, width)
+        col0[wide], count[wide], sure[wide] = _narrowed(coef, t[wide], row[wide], x0, x1, width)
     keep = count > 0
-    return t[keep], row[keep], col0[keep], count[keep]
+    return t[keep], row[keep], col0[keep], count[keep], sure[keep]
 
 
 def _narrowed(
     coef: np.ndarray, t: np.ndarray, row: np.ndarray, x0: np.ndarray, x1: np.ndarray, width: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """First column and pixel count of the runs ``(t, row)`` narrowed to where the three
-    side functions are about non-negative (within the box).
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """First column, pixel count and sureness of the runs ``(t, row)`` narrowed to where
+    the three side functions are about non-negative (within the box).
 
     Each side with ``a > 0`` (``< 0``) bounds the row from the left (right) at
     ``x = p y + q``: ``p`` and ``q`` are made once per triangle, so a run costs two products
-    and sums a side. The bounds are widened by far more than their round-off (``1e-9`` of
-    their terms' size, and ``1e-6`` px), so no pixel the exact test passes is left out; a
-    side with ``|a| <= 1e-9`` (near horizontal: the box's rows end at it) bounds nothing.
+    and sums a side. Their round-off, and the exact test's, are below a ten-millionth of
+    ``slack`` (``1e-9`` of the terms' size, and ``1e-6`` px): pixel centres within
+    ``slack`` outside the bounds are kept for the exact test, and a run whose end pixels
+    are ``slack`` inside them is ``sure``: all its pixels pass it. A side with
+    ``|a| <= 1e-9`` (near horizontal: the box's rows end at it) bounds nothing, and its
+    triangle's runs are never sure.
     """
     a, b, c = coef[:3, 0], coef[:3, 1], coef[:3, 2]  # (3, t) each
     steep = np.abs(a) > 1e-9
@@ -110,18 +116,19 @@ def _narrowed(
         q = np.where(steep, (_TOL - c) / a, 0.0)
     # round-off allowance per triangle, for any row of the image (|y| <= its height + 1)
     ymax = float(np.abs(row).max()) + 1.0 if len(row) else 1.0
-    slack = 1e-9 * (np.abs(q).max(axis=0) + np.abs(p).max(axis=0) * ymax) + 1e-6
+    slack = (1e-9 * (np.abs(q).max(axis=0) + np.abs(p).max(axis=0) * ymax) + 1e-6)[t]
     left, right = steep & (a > 0), steep & (a < 0)
     q_lo, q_hi = np.where(left, q, -np.inf), np.where(right, q, np.inf)
     # np.take along axis 1: several times faster than indexing [:, t]
     line = np.take(p, t, axis=1) * (row + 0.5)
-    lo = (line + np.take(q_lo, t, axis=1)).max(axis=0) - slack[t]
-    hi = (line + np.take(q_hi, t, axis=1)).min(axis=0) + slack[t]
-    # pixel c's centre c + 0.5 in [lo, hi]; the clips keep infinite bounds castable
-    col0 = np.maximum(np.ceil(np.maximum(lo - 0.5, -1.0)), x0[t])
-    col1 = np.minimum(np.floor(np.minimum(hi - 0.5, width)), x1[t])
+    lo = (line + np.take(q_lo, t, axis=1)).max(axis=0)
+    hi = (line + np.take(q_hi, t, axis=1)).min(axis=0)
+    # pixel c's centre c + 0.5 in [lo - slack, hi + slack]; clips keep infinities castable
+    col0 = np.maximum(np.ceil(np.maximum(lo - slack - 0.5, -1.0)), x0[t])
+    col1 = np.minimum(np.floor(np.minimum(hi + slack - 0.5, width)), x1[t])
     count = np.maximum(col1 - col0 + 1, 0)
-    return col0.astype(np.int64), count.astype(np.int64)
+    sure = steep.all(axis=0)[t] & (col0 + 0.5 >= lo + slack) & (col1 + 0.5 <= hi - slack)
+    return col0.astype(np.int64), count.astype(np.int64), sure
 
 
 def rasterize(
@@ -178,7 +185,7 @@ def rasterize(
 
 def _zbuffer(
     coef: np.ndarray,
-    runs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    runs: tuple[np.ndarray, ...],
     first: int,
     per_frame: int,
     width: int,
@@ -187,11 +194,29 @@ def _zbuffer(
     winner: np.ndarray,
 ) -> None:
     """Test the pixels of ``runs`` (of :func:`_runs` on a block of triangles whose ids start
-    at ``first``, above those of earlier calls) and keep the nearest triangle of each
-    pixel in ``depth`` and ``winner`` (of equal depths the lowest id)."""
-    run_tri, run_row, run_col, run_len = runs
+    at ``first``) and keep the nearest triangle of each pixel in ``depth`` and ``winner``
+    (of equal depths the lowest id, whatever the order of the calls and chunks)."""
+    run_tri, run_row, run_col, run_len, sure = runs
     # the pixel index of a run's first pixel, in its own frame's image
     run_pix = ((run_tri + first) // per_frame) * (width * height) + run_row * width + run_col
+    for test in (True, False):  # the runs to test, then the sure ones
+        part = np.flatnonzero(sure != test)
+        pieces = (run_tri[part], run_row[part] + 0.5, run_col[part] + 0.5, run_len[part])
+        _zbuffer_runs(coef, pieces, run_pix[part], test, first, depth, winner)
+
+
+def _zbuffer_runs(
+    coef: np.ndarray,
+    runs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    run_pix: np.ndarray,
+    test: bool,
+    first: int,
+    depth: np.ndarray,
+    winner: np.ndarray,
+) -> None:
+    """:func:`_zbuffer` of runs ``(tri, row centre, first column centre, count)``, their
+    first pixels ``run_pix``; their pixels tested if ``test`` (else all inside)."""
+    run_tri, run_cy, run_cx, run_len = runs
     bounds = np.concatenate([[0], np.cumsum(run_len)])
     start = 0
     while start < len(run_len):
@@ -201,17 +226,18 @@ def _zbuffer(
         run = np.repeat(np.arange(start, stop), n)
         step = np.arange(int(n.sum())) - (bounds[run] - bounds[start])
         t = run_tri[run]
-        cx = (run_col[run] + step) + 0.5
-        cy = run_row[run] + 0.5
-        val = [coef[i, 0][t] * cx + coef[i, 1][t] * cy + coef[i, 2][t] for i in range(3)]
-        inside = np.flatnonzero((val[0] >= _TOL) & (val[1] >= _TOL) & (val[2] >= _TOL))
-        t, cx, cy = t[inside], cx[inside], cy[inside]
-        pix = run_pix[run[inside]] + step[inside]
+        cx = run_cx[run] + step  # the same sums as (column + step) + 0.5: small integers
+        cy = run_cy[run]
+        pix = run_pix[run] + step
+        if test:
+            val = [coef[i, 0][t] * cx + coef[i, 1][t] * cy + coef[i, 2][t] for i in range(3)]
+            inside = np.flatnonzero((val[0] >= _TOL) & (val[1] >= _TOL) & (val[2] >= _TOL))
+            t, cx, cy, pix = t[inside], cx[inside], cy[inside], pix[inside]
         zc = coef[3, 0][t] * cx + coef[3, 1][t] * cy + coef[3, 2][t]
         before = depth[pix]
         np.minimum.at(depth, pix, zc)
-        best = (zc == depth[pix]) & (zc < before)  # nearest, and nearer than earlier chunks
-        winner[pix[best]] = np.iinfo(np.int32).max
+        best = zc == depth[pix]  # the nearest, or as near as an earlier winner
+        winner[pix[zc < before]] = np.iinfo(np.int32).max  # a nearer one: the old one out
         ids = (t[best] + first).astype(np.int32)
         np.minimum.at(winner, pix[best], ids)  # of equal depths the lowest id
         start = stop
