@@ -220,6 +220,23 @@ def test_frames_rasterised_together_are_each_as_alone(chunk, block, monkeypatch)
             np.testing.assert_array_equal(edge[part], ref[2])
 
 
+def test_clean_buffers_cleared_after_each_call_give_fresh_results():
+    """Buffers filled once and cleared at each call's hits, reused for other frames (and
+    fewer of them): every call as with new buffers."""
+    width, height = 37, 29
+    rng = np.random.default_rng(9)
+    screen, tri = random_triangles(rng, width, height)
+    npix = width * height
+    buffers = np.full(3 * npix, np.inf), np.full(3 * npix, -1, dtype=np.int32)
+    for frames in (np.stack([screen, screen[::-1]]), screen[None] + [2.5, 1.0, 0.0], screen):
+        got = raster.rasterize(frames, tri, width, height, buffers, clean=True)
+        want = raster.rasterize(frames, tri, width, height)
+        for a, b in zip(got, want, strict=True):
+            np.testing.assert_array_equal(a, b)
+        raster.clear(buffers, got[2])
+        assert np.isinf(buffers[0]).all() and (buffers[1] == -1).all()
+
+
 @pytest.mark.parametrize("group", [1, 3 * 90 * 70 * 4, 1 << 21])
 def test_states_rendered_together_are_each_as_alone(plan, motion, group, monkeypatch):
     monkeypatch.setattr(render, "_GROUP_PIXELS", group)  # states per group: 1, 3 or 0.75, all

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["edge_functions", "rasterize"]
+__all__ = ["clear", "edge_functions", "rasterize"]
 
 _CHUNK = 1 << 18  # candidate pixel-triangle pairs handled at once
 _BLOCK = 1 << 14  # triangles handled at once: their temporaries stay in the cache
@@ -137,6 +137,7 @@ def rasterize(
     width: int,
     height: int,
     buffers: tuple[np.ndarray, np.ndarray] | None = None,
+    clean: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Z-buffers of the same triangles in several frames.
 
@@ -148,6 +149,8 @@ def rasterize(
         buffers: float and int32 arrays of at least ``s*h*w`` to hold ``depth`` and
             ``winner`` (reused from call to call: filling memory already mapped is several
             times faster than new memory); new ones if not given.
+        clean: the ``buffers`` hold ``inf`` and ``-1`` already (new, or :func:`clear`-ed
+            after the last call): not filled again, a pass over every pixel saved.
 
     Returns:
         Per pixel of the frames one after the other (``(s*h*w,)``, frame-major, row-major):
@@ -163,8 +166,9 @@ def rasterize(
     if buffers is None:
         buffers = np.empty(frames * npix), np.empty(frames * npix, dtype=np.int32)
     depth, winner = buffers[0][: frames * npix], buffers[1][: frames * npix]
-    depth.fill(np.inf)
-    winner.fill(-1)
+    if not clean:
+        depth.fill(np.inf)
+        winner.fill(-1)
     # per block of ids (frame-major: frame * t + triangle), its corners gathered from the
     # frames' coordinate planes; of the coefficients only the outlined sides' are kept
     planes = [np.ascontiguousarray(screen[..., k]).reshape(-1) for k in range(3)]
@@ -181,6 +185,13 @@ def rasterize(
         _zbuffer(coef, runs, b0, per_frame, width, height, depth, winner)
     hit = np.flatnonzero(winner >= 0)
     return depth, winner, hit, _edge_dist(outline, winner[hit], hit, width, height)
+
+
+def clear(buffers: tuple[np.ndarray, np.ndarray], hit: np.ndarray) -> None:
+    """Set the ``buffers`` of a :func:`rasterize` call back to empty (``inf``, ``-1``) at
+    its ``hit`` pixels, the only ones it wrote: clean for the next call."""
+    buffers[0][hit] = np.inf
+    buffers[1][hit] = -1
 
 
 def _zbuffer(

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from fabgen.export.camera import View
-from fabgen.export.raster import rasterize
+from fabgen.export.raster import clear, rasterize
 from fabgen.geometry.mesh import face_normals
 from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
 
@@ -247,7 +247,8 @@ def render_states(
         out = np.empty((len(states), height, width, 3), dtype=np.uint8)
     group = max(1, _GROUP_PIXELS // (width * height * ss * ss))
     room = min(group, len(states)) * width * height * ss * ss
-    buffers = np.empty(room), np.empty(room, dtype=np.int32)  # one z-buffer for every group
+    # one z-buffer for every group, filled once: each group clears only the pixels it hit
+    buffers = np.full(room, np.inf), np.full(room, -1, dtype=np.int32)
     for g in range(0, len(states), group):  # a few groups: memory, not a loop per state
         part = slice(g, g + group)
         out[part] = _render_group(
@@ -297,12 +298,12 @@ def _render_group(
     buffers: tuple[np.ndarray, np.ndarray],
 ) -> np.ndarray:
     """:func:`render_states` of a group of states, ``(s, h, w, 3) uint8``; ``buffers`` as
-    for :func:`~fabgen.export.raster.rasterize`."""
+    for :func:`~fabgen.export.raster.rasterize`, clean, and left clean."""
     big = (size[0] * ss, size[1] * ss)
     view_ss = View(view.rotation, view.center, view.scale * ss)
     screen = view_ss.project(states, big)
     tri, tri_face = _triangles(faces)
-    depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], buffers)
+    depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], buffers, clean=True)
     lut = _face_lut(states, faces, view, face_colors)
     image = np.empty((len(depth), 3), dtype=np.uint8)
     fill_rgb(image, lut[0, 0])
@@ -313,6 +314,7 @@ def _render_group(
     if curves is not None:
         curve_screen = view_ss.project(np.asarray(curves, dtype=float), big)
         _draw_curves(image, depth, curve_screen, big, curve_px * ss / 2, 3.0 / view.scale)
+    clear(buffers, hit)
     image = image.reshape(len(states), big[1], big[0], 3)
     if ss == 1:
         return image
