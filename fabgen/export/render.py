@@ -135,9 +135,10 @@ def _draw_curves(
     size: tuple[int, int],
     radius: float,
     bias: float,
-) -> None:
+) -> tuple[np.ndarray, np.ndarray]:
     """Draw each frame's polyline onto its image: solid where it is in front of the
-    surface, thinner and faint where the surface hides it.
+    surface, thinner and faint where the surface hides it; the indices of the pixels
+    drawn faint and solid are returned.
 
     Args:
         image: ``(s*h*w, 3) uint8``: the frames' pictures, frame-major, changed in place.
@@ -161,6 +162,7 @@ def _draw_curves(
     image[q] = np.round((1 - _HIDDEN_CURVE) * image[q] + _HIDDEN_CURVE * red).astype(np.uint8)
     solid = _disk_pixels(samples[visible], frame[visible], radius, width, height)
     _rgb(image)[solid] = _rgb(np.array(CURVE_COLOR, dtype=np.uint8))
+    return q, solid
 
 
 def render_state(
@@ -247,11 +249,15 @@ def render_states(
         out = np.empty((len(states), height, width, 3), dtype=np.uint8)
     group = max(1, _GROUP_PIXELS // (width * height * ss * ss))
     room = min(group, len(states)) * width * height * ss * ss
-    # one z-buffer for every group, filled once: each group clears only the pixels it hit
+    # one z-buffer and canvas for every group, filled once: each group clears only the
+    # pixels it drew
     buffers = np.full(room, np.inf), np.full(room, -1, dtype=np.int32)
+    canvas = np.empty((room, 3), dtype=np.uint8)
+    fill_rgb(canvas, BACKGROUND)
     for g in range(0, len(states), group):  # a few groups: memory, not a loop per state
         part = slice(g, g + group)
-        out[part] = _render_group(
+        _render_group(
+            out[part],
             states[part],
             faces,
             (width, height),
@@ -261,7 +267,7 @@ def render_states(
             ss,
             line_px,
             curve_px,
-            buffers,
+            (*buffers, canvas),
         )
     return out
 
@@ -286,6 +292,7 @@ def _face_lut(
 
 
 def _render_group(
+    target: np.ndarray,
     states: np.ndarray,
     faces: np.ndarray,
     size: tuple[int, int],
@@ -295,30 +302,37 @@ def _render_group(
     ss: int,
     line_px: float,
     curve_px: float,
-    buffers: tuple[np.ndarray, np.ndarray],
-) -> np.ndarray:
-    """:func:`render_states` of a group of states, ``(s, h, w, 3) uint8``; ``buffers`` as
-    for :func:`~fabgen.export.raster.rasterize`, clean, and left clean."""
+    buffers: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> None:
+    """:func:`render_states` of a group of states into ``target`` ``(s, h, w, 3) uint8``;
+    ``buffers``: the depth and winner of :func:`~fabgen.export.raster.rasterize`, clean,
+    and a ``(>= s h w ss^2, 3) uint8`` canvas of the background, all left so."""
     big = (size[0] * ss, size[1] * ss)
     view_ss = View(view.rotation, view.center, view.scale * ss)
     screen = view_ss.project(states, big)
     tri, tri_face = _triangles(faces)
-    depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], buffers, clean=True)
+    zbuf = buffers[:2]
+    depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], zbuf, clean=True)
     lut = _face_lut(states, faces, view, face_colors)
-    image = np.empty((len(depth), 3), dtype=np.uint8)
-    fill_rgb(image, lut[0, 0])
+    image = buffers[2][: len(depth)]
     # only the hit pixels are looked up: most are empty
     frame, local = np.divmod(winner[hit], max(len(tri), 1))
     slot = 1 + 2 * tri_face[local] + (edge_dist <= line_px * ss)
     _rgb(image)[hit] = _rgb(lut.reshape(-1, 3))[frame * lut.shape[1] + slot]
+    drawn = [hit]
     if curves is not None:
         curve_screen = view_ss.project(np.asarray(curves, dtype=float), big)
-        _draw_curves(image, depth, curve_screen, big, curve_px * ss / 2, 3.0 / view.scale)
-    clear(buffers, hit)
-    image = image.reshape(len(states), big[1], big[0], 3)
+        radius, bias = curve_px * ss / 2, 3.0 / view.scale
+        drawn += _draw_curves(image, depth, curve_screen, big, radius, bias)
+    clear(zbuf, hit)
     if ss == 1:
-        return image
-    return _downsample(image.reshape(-1, big[0], 3), ss).reshape(len(states), *size[::-1], 3)
+        target[...] = image.reshape(len(states), big[1], big[0], 3)
+    else:
+        small = _downsample(image.reshape(-1, big[0], 3), ss)
+        target[...] = small.reshape(len(states), *size[::-1], 3)
+    background = _rgb(np.array(BACKGROUND, dtype=np.uint8))
+    for pixels in drawn:  # the canvas back to the background
+        _rgb(image)[pixels] = background
 
 
 def _downsample(image: np.ndarray, ss: int) -> np.ndarray:
