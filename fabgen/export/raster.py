@@ -177,7 +177,9 @@ def rasterize(
     for b0 in range(0, total, _BLOCK):  # blocks in id order, each kept in the cache
         ids = np.arange(b0, min(b0 + _BLOCK, total))
         frame = ids // per_frame
-        at = (frame * screen.shape[1])[None] + tri[ids - frame * per_frame].T  # (3, b)
+        # (3, b) in C order: the corners' rows contiguous (a transposed gather made every
+        # row operation strided, and reductions over its 3 rows a hundred times slower)
+        at = (frame * screen.shape[1])[None] + np.ascontiguousarray(tri[ids - frame * per_frame].T)
         x, y, z = (plane[at] for plane in planes)
         coef, ok = edge_functions(x, y, z)
         outline[:, :, b0 : b0 + len(ids)] = coef[:2]
