@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from fabgen.export.camera import View
-from fabgen.export.raster import rasterize
+from fabgen.export.raster import clear, rasterize
 from fabgen.geometry.mesh import face_normals
 from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
 
@@ -69,15 +69,23 @@ def _disk_pixels(
     # away, fx in [0, 1)): the far corners of the square never pass the test below
     gx, gy = np.maximum(np.abs(dx) - 0.5, 0.0), np.maximum(np.abs(dy) - 0.5, 0.0)
     reach = (gx**2 + gy**2 <= radius**2).ravel()
-    offsets = np.column_stack([dx.ravel(), dy.ravel()])[reach] + 0.5
-    cx = np.floor(samples[:, 0])[:, None] + offsets[None, :, 0]
-    cy = np.floor(samples[:, 1])[:, None] + offsets[None, :, 1]
-    near = (cx - samples[:, :1]) ** 2 + (cy - samples[:, 1:2]) ** 2 <= radius**2
-    qx = np.floor(cx[near]).astype(np.int64)
-    qy = np.floor(cy[near]).astype(np.int64)
-    keep = (qx >= 0) & (qx < width) & (qy >= 0) & (qy < height)
-    f = np.broadcast_to(frame[:, None], near.shape)[near]
-    return (f[keep] * height + qy[keep]) * width + qx[keep]
+    dx, dy = dx.ravel()[reach], dy.ravel()[reach]
+    # each sample's pixel and its place in it: the test and the indices per (sample,
+    # offset) pair are then one subtraction, two squares and one sum each
+    px, py = np.floor(samples[:, 0]), np.floor(samples[:, 1])
+    fx, fy = samples[:, 0] - px, samples[:, 1] - py
+    near = (dx + 0.5 - fx[:, None]) ** 2 + (dy + 0.5 - fy[:, None]) ** 2 <= radius**2
+    px, py = px.astype(np.int64), py.astype(np.int64)
+    base = (frame * height + py) * width + px
+    # samples whose disk may leave the image: their pixels are kept within it
+    edge = (px < r) | (px >= width - r) | (py < r) | (py >= height - r)
+    if not edge.any():
+        return (base[:, None] + (dy * width + dx))[near]
+    inner = (base[~edge, None] + (dy * width + dx))[near[~edge]]
+    qx, qy = px[edge, None] + dx, py[edge, None] + dy
+    keep = near[edge] & (qx >= 0) & (qx < width) & (qy >= 0) & (qy < height)
+    outer = (frame[edge, None] * height + qy) * width + qx
+    return np.concatenate([inner, outer[keep]])
 
 
 def _curve_samples(screen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -127,9 +135,10 @@ def _draw_curves(
     size: tuple[int, int],
     radius: float,
     bias: float,
-) -> None:
+) -> tuple[np.ndarray, np.ndarray]:
     """Draw each frame's polyline onto its image: solid where it is in front of the
-    surface, thinner and faint where the surface hides it.
+    surface, thinner and faint where the surface hides it; the indices of the pixels
+    drawn faint and solid are returned.
 
     Args:
         image: ``(s*h*w, 3) uint8``: the frames' pictures, frame-major, changed in place.
@@ -153,6 +162,7 @@ def _draw_curves(
     image[q] = np.round((1 - _HIDDEN_CURVE) * image[q] + _HIDDEN_CURVE * red).astype(np.uint8)
     solid = _disk_pixels(samples[visible], frame[visible], radius, width, height)
     _rgb(image)[solid] = _rgb(np.array(CURVE_COLOR, dtype=np.uint8))
+    return q, solid
 
 
 def render_state(
@@ -239,10 +249,15 @@ def render_states(
         out = np.empty((len(states), height, width, 3), dtype=np.uint8)
     group = max(1, _GROUP_PIXELS // (width * height * ss * ss))
     room = min(group, len(states)) * width * height * ss * ss
-    buffers = np.empty(room), np.empty(room, dtype=np.int32)  # one z-buffer for every group
+    # one z-buffer and canvas for every group, filled once: each group clears only the
+    # pixels it drew
+    buffers = np.full(room, np.inf), np.full(room, -1, dtype=np.int32)
+    canvas = np.empty((room, 3), dtype=np.uint8)
+    fill_rgb(canvas, BACKGROUND)
     for g in range(0, len(states), group):  # a few groups: memory, not a loop per state
         part = slice(g, g + group)
-        out[part] = _render_group(
+        _render_group(
+            out[part],
             states[part],
             faces,
             (width, height),
@@ -252,7 +267,7 @@ def render_states(
             ss,
             line_px,
             curve_px,
-            buffers,
+            (*buffers, canvas),
         )
     return out
 
@@ -277,6 +292,7 @@ def _face_lut(
 
 
 def _render_group(
+    target: np.ndarray,
     states: np.ndarray,
     faces: np.ndarray,
     size: tuple[int, int],
@@ -286,29 +302,37 @@ def _render_group(
     ss: int,
     line_px: float,
     curve_px: float,
-    buffers: tuple[np.ndarray, np.ndarray],
-) -> np.ndarray:
-    """:func:`render_states` of a group of states, ``(s, h, w, 3) uint8``; ``buffers`` as
-    for :func:`~fabgen.export.raster.rasterize`."""
+    buffers: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> None:
+    """:func:`render_states` of a group of states into ``target`` ``(s, h, w, 3) uint8``;
+    ``buffers``: the depth and winner of :func:`~fabgen.export.raster.rasterize`, clean,
+    and a ``(>= s h w ss^2, 3) uint8`` canvas of the background, all left so."""
     big = (size[0] * ss, size[1] * ss)
     view_ss = View(view.rotation, view.center, view.scale * ss)
     screen = view_ss.project(states, big)
     tri, tri_face = _triangles(faces)
-    depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], buffers)
+    zbuf = buffers[:2]
+    depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], zbuf, clean=True)
     lut = _face_lut(states, faces, view, face_colors)
-    image = np.empty((len(depth), 3), dtype=np.uint8)
-    fill_rgb(image, lut[0, 0])
+    image = buffers[2][: len(depth)]
     # only the hit pixels are looked up: most are empty
     frame, local = np.divmod(winner[hit], max(len(tri), 1))
     slot = 1 + 2 * tri_face[local] + (edge_dist <= line_px * ss)
     _rgb(image)[hit] = _rgb(lut.reshape(-1, 3))[frame * lut.shape[1] + slot]
+    drawn = [hit]
     if curves is not None:
         curve_screen = view_ss.project(np.asarray(curves, dtype=float), big)
-        _draw_curves(image, depth, curve_screen, big, curve_px * ss / 2, 3.0 / view.scale)
-    image = image.reshape(len(states), big[1], big[0], 3)
+        radius, bias = curve_px * ss / 2, 3.0 / view.scale
+        drawn += _draw_curves(image, depth, curve_screen, big, radius, bias)
+    clear(zbuf, hit)
     if ss == 1:
-        return image
-    return _downsample(image.reshape(-1, big[0], 3), ss).reshape(len(states), *size[::-1], 3)
+        target[...] = image.reshape(len(states), big[1], big[0], 3)
+    else:
+        small = _downsample(image.reshape(-1, big[0], 3), ss)
+        target[...] = small.reshape(len(states), *size[::-1], 3)
+    background = _rgb(np.array(BACKGROUND, dtype=np.uint8))
+    for pixels in drawn:  # the canvas back to the background
+        _rgb(image)[pixels] = background
 
 
 def _downsample(image: np.ndarray, ss: int) -> np.ndarray:
