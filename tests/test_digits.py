@@ -33,3 +33,13 @@ def test_left_aligned_rows_sort_as_their_texts() -> None:
     order = np.argsort(left.view(f"S{left.shape[1]}").ravel(), kind="stable")
     texts = ["%.6f" % (m / 1e6) for m in micro.tolist()]  # noqa: UP031
     assert [texts[i] for i in order] == sorted(texts)
+
+
+def test_naturals_are_a_table_of_the_decimal_text_of_whole_numbers() -> None:
+    for stop in (0, 1, 10, 11, 1000, 12345):
+        table = digits.naturals(stop)
+        assert table.shape == (stop, len(str(max(stop - 1, 0))))
+        text, length = digits.packed(digits.rows(table, b","))
+        assert text.decode() == "".join(f"{i}," for i in range(stop))
+    picked, _ = digits.packed(digits.rows(digits.naturals(500)[[7, 499, 0, 70]], b" "))
+    assert picked == b"7 499 0 70 "

@@ -343,6 +343,35 @@ def test_step_knife_edge_wedges_and_names(tmp_path: Path, monkeypatch) -> None:
     assert "PRODUCT('pan\\X2\\00E9\\X0\\l'" in unicode.read_text(encoding="ascii")
 
 
+def test_step_text_is_the_same_however_the_solids_are_cut(tmp_path: Path, monkeypatch) -> None:
+    """Entity numbers gain digits (from #28 to five digits) and topologies change along the
+    file: the bytes are the same in chunks cut where they do (fields as wide as their text)
+    and in small chunks of mixed widths; entities are numbered in order and every reference
+    is to one of them; every corner is written exactly."""
+    rng = np.random.default_rng(5)
+    cube = np.array([[0, 0, 0], [4, 0, 0], [4, 3, 0], [0, 3, 0]], dtype=float)
+    box = np.concatenate([cube, cube - [0, 0, 2]])
+    hexahedra = box + rng.uniform(-300, 300, (150, 1, 3))
+    wedge = [*range(40, 50), 149]  # knife edges: corners 6 and 7 onto 5 and 4
+    hexahedra[wedge, 6] = hexahedra[wedge, 5]
+    hexahedra[wedge, 7] = hexahedra[wedge, 4]
+    names = panel_names(range(150))
+    colours = PALETTE[rng.integers(0, 3, 150)]
+    whole = write_hexahedra_step(tmp_path / "a.step", "cut", hexahedra, names, colours)
+    monkeypatch.setattr(step_text, "_RUN", 10**9)  # one template per chunk never asked for
+    monkeypatch.setattr(step_text, "_CHUNK", 7)
+    mixed = write_hexahedra_step(tmp_path / "b.step", "cut", hexahedra, names, colours)
+    text = whole.read_text(encoding="ascii")
+    assert text == mixed.read_text(encoding="ascii")
+    defined = [int(i) for i in re.findall(r"(?m)^#(\d+)=", text)]
+    assert defined == list(range(1, len(defined) + 1)) and defined[-1] > 10_000
+    used = {int(i) for i in re.findall(r"#(\d+)\b(?!=)", text)}
+    assert used <= set(defined)
+    points = re.findall(r"CARTESIAN_POINT\('',\(([^)]*)\)\)", text)
+    written = {tuple(float(v) for v in p.split(",")) for p in points}
+    assert {tuple(c) for c in hexahedra.reshape(-1, 3).tolist()} <= written
+
+
 def test_write_hexahedra_step_checks_its_input(tmp_path: Path) -> None:
     cube = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
     hexa = np.concatenate([cube, cube - [0, 0, 1]])[None]

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from fabgen.export.templated import format_pieces, slots
+from fabgen.export.templated import ByteRecord, format_pieces, slots, text_of
 
 
 def test_pieces_print_as_each_would_on_its_own_in_text_order() -> None:
@@ -37,3 +37,21 @@ def test_no_pieces_no_text_and_no_literal_percent() -> None:
     assert format_pieces(["%d,"], np.zeros(0, dtype=int), [np.zeros((0, 1))]) == []
     with pytest.raises(ValueError):
         slots("100%% %d")
+
+
+def test_byte_records_print_their_fields_between_the_literals() -> None:
+    record = ByteRecord([b"#", b"=P(", b",", b",'", b"');\n"], [3, 2, 2, 5])
+    rows = record.rows(3)
+    numbers = b"  7 12 42100999  1".replace(b" ", b"\0")  # right-aligned, NUL-padded
+    # fields 0 (3 wide) and 1, 2 (2 wide: the last two bytes) from one source, read twice
+    source = np.frombuffer(numbers, dtype=np.uint8).reshape(3, 6)
+    record.put(rows, [0], source, [0])
+    record.put(rows, [1, 2], source, [4, 4])
+    names = np.array([b"ab", b"", b"cdefg"], dtype="S5").view(np.uint8).reshape(3, 5)
+    record.put(rows, [3], names, [0])
+    assert bytes(text_of(rows)) == b"#7=P(12,12,'ab');\n#42=P(00,00,'');\n#999=P(1,1,'cdefg');\n"
+    assert bytes(text_of(rows[::-1])) == b"#999=P(1,1,'cdefg');\n#42=P(00,00,'');\n" + (
+        b"#7=P(12,12,'ab');\n"
+    )  # (a view: copied first)
+    with pytest.raises(ValueError, match="literals"):
+        ByteRecord([b"a"], [1])

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["fixed6", "integers", "left_aligned", "packed", "rows"]
+__all__ = ["fixed6", "integers", "left_aligned", "naturals", "packed", "rows"]
 
 _ZERO, _MINUS, _POINT = ord("0"), ord("-"), ord(".")
 
@@ -42,6 +42,22 @@ def integers(a: np.ndarray) -> np.ndarray:
         first = np.argmax(text[neg] != 0, axis=1)  # the leading digit's column
         text[neg, first - 1] = _MINUS
     return text
+
+
+def naturals(stop: int) -> np.ndarray:
+    """``(stop, w) uint8``: the decimal text of ``0 .. stop - 1`` right-aligned (NUL-padded),
+    a table to gather the text of many whole numbers from (``naturals(n)[a]``)."""
+    stop = max(int(stop), 0)
+    width = len(str(max(stop - 1, 0)))
+    out = np.empty((stop, width), dtype=np.uint8)
+    digit = np.arange(_ZERO, _ZERO + 10, dtype=np.uint8)
+    for k in range(width):  # column width - 1 - k: the digit of 10**k, a repeating pattern
+        step = 10**k
+        cycle = np.repeat(digit, step)
+        column = np.tile(cycle, -(-stop // len(cycle)))[:stop]
+        column[: min(step, stop)] = 0 if k else _ZERO  # no leading zeros (but "0")
+        out[:, width - 1 - k] = column
+    return out
 
 
 def fixed6(micro: np.ndarray) -> np.ndarray:

@@ -7,10 +7,13 @@ shell; fewer where corners merge (:func:`fabgen.fabrication.solids.hex_faces`, a
 :func:`~fabgen.fabrication.solids.panel_solid` builds them). Each distinct topology is laid
 out once as a template of literal text between fields (entity numbers, coordinates, names);
 a solid is its template with its own fields, its entities numbered by arithmetic (its first
-entity number plus a fixed offset). Every piece of a few hundred solids is an index into one
-array of text, so the file is written by a gather and a ``str.join`` per chunk: no Python
-loop per solid, no CAD kernel. Coordinates are Python's shortest round-trip ``repr``, so the
-file holds the corners exactly (the volumes read back agree with
+entity number plus a fixed offset). A chunk of solids of one template is one ``uint8`` array,
+a row per solid (:class:`~fabgen.export.templated.ByteRecord`): each kind of field is copied
+in at once (the numbers gathered from a table of their digits, the coordinates printed by
+one call), every field as wide as its longest text in the chunk, and the NULs that pad the
+shorter ones are dropped: no Python loop per solid, no CAD kernel. Chunks are cut where the
+entity numbers gain a digit, so that they pad nothing. Coordinates are Python's shortest
+round-trip ``repr``, so the file holds the corners exactly (the volumes read back agree with
 :func:`~fabgen.fabrication.solids.hex_volumes` to round-off).
 
 The file: one assembly product (the file's name) with one component per solid, each a
@@ -31,7 +34,10 @@ from os import PathLike
 from pathlib import Path
 
 import numpy as np
+from pydantic_core import to_json
 
+from fabgen.export import digits
+from fabgen.export.templated import ByteRecord, text_of
 from fabgen.fabrication.solids import HEX_QUADS, hex_faces
 
 __all__ = ["STEP_TIMESTAMP", "write_hexahedra_step"]
@@ -39,8 +45,8 @@ __all__ = ["STEP_TIMESTAMP", "write_hexahedra_step"]
 #: The FILE_NAME time stamp written to every STEP file (fixed for reproducible bytes).
 STEP_TIMESTAMP = "2000-01-01T00:00:00"
 
-#: Solids rendered at a time (bounds the memory of the pieces being joined).
-_CHUNK = 500
+#: Solids rendered at a time at most (bounds the memory of a chunk's rows).
+_CHUNK = 1024
 
 # entity numbers of the shared entities at the top of every file (see _head)
 _PRODUCT_CONTEXT, _PD_CONTEXT, _CONTEXT, _ORIGIN, _IDENTITY = 3, 4, 9, 13, 14
@@ -54,8 +60,8 @@ class _Template:
     """One solid's entities as literal text between fields, numbered from 0 (its base).
 
     A field is ``(kind, arg)``: ``"i"`` the solid's own entity ``arg`` (base + arg), ``"f"``
-    column ``arg`` of its coordinates, ``"n"`` its name, ``"k"`` its usage number, ``"c"``
-    its colour style.
+    its ``arg``-th triple of coordinates (``x,y,z``), ``"n"`` its name, ``"k"`` its usage
+    number, ``"c"`` its colour style.
     """
 
     def __init__(self) -> None:
@@ -63,7 +69,7 @@ class _Template:
         self.kind: list[str] = []
         self.arg: list[int] = []
         self.count = 0  # entities
-        self.floats = 0  # coordinate columns
+        self.floats = 0  # coordinate triples
         self.product = self.solid = 0  # the PRODUCT and the MANIFOLD_SOLID_BREP
         self.topology: tuple[list, list, list] = ([], [], [])  # as from _topology
 
@@ -90,9 +96,8 @@ class _Template:
         return [*out, ")"]
 
     def xyz(self) -> list[str | tuple[str, int]]:
-        c = self.floats
-        self.floats += 3
-        return ["(", ("f", c), ",", ("f", c + 1), ",", ("f", c + 2), ")"]
+        self.floats += 1
+        return ["(", ("f", self.floats - 1), ")"]
 
     def entity(self, *body: str | tuple[str, int]) -> int:
         ident = self.new()
@@ -222,7 +227,8 @@ def _string(value: str) -> str:
 
 
 def _strings(values: Sequence[str]) -> np.ndarray:
-    """``(n,) object``: :func:`_string` of each value (in one pass when all are plain)."""
+    """``(n, w) uint8``: :func:`_string` of each value (ASCII), NUL-padded (in one pass
+    when all are plain)."""
     text = "\n".join(values)
     if (
         text.isascii()
@@ -232,7 +238,8 @@ def _strings(values: Sequence[str]) -> np.ndarray:
         out = text.replace("\\", "\\\\").replace("'", "''").split("\n") if values else []
     else:  # rare: names with other characters, escaped one by one
         out = [_string(v) for v in values]
-    return _objects(out)
+    text = np.array(out, dtype="S").reshape(len(out))  # (S1 for none or all empty)
+    return text.view(np.uint8).reshape(len(out), text.dtype.itemsize)
 
 
 def _objects(items: list) -> np.ndarray:
@@ -255,9 +262,29 @@ def _reals(x: np.ndarray) -> np.ndarray:
     return out.reshape(np.shape(x))
 
 
-def _numbers(start: int, stop: int) -> np.ndarray:
-    """``(stop - start,) object``: the decimal text of ``start .. stop - 1``."""
-    return _objects(list(map(str, range(start, stop))))
+def _triples(x: np.ndarray) -> np.ndarray:
+    """``(m, T, _TRIPLE) uint8``: the STEP REALs of :func:`_reals` of ``x`` ``(m, T, 3)``,
+    each triple written ``x,y,z`` (NUL-padded).
+
+    pydantic-core's Rust encoder prints the triples as JSON lists (``[x,y,z]``), with the
+    digits of ``repr`` but for the values that ``repr`` writes with an exponent (which STEP
+    writes ``1.E-05``): triples holding one of those are :func:`_reals`' own.
+    """
+    m, count = x.shape[:2]
+    flat = np.asarray(x, dtype=float).reshape(-1, 3)
+    if not len(flat):
+        return np.zeros((m, count, _TRIPLE), dtype=np.uint8)
+    mag = np.abs(flat)
+    odd = np.any(((mag < 1e-4) & (mag > 0)) | (mag >= 1e16), axis=1)  # as _reals
+    clean = np.where(odd[:, None], 0.0, flat) if odd.any() else flat
+    text = np.array(to_json(clean.tolist())[2:-2].split(b"],["), dtype=f"S{_TRIPLE}")
+    if odd.any():
+        text[odd] = [",".join(r).encode("ascii") for r in _reals(flat[odd]).tolist()]
+    return text.view(np.uint8).reshape(m, count, _TRIPLE)
+
+
+#: The longest text of three REALs (``-2.2250738585072014E-308``: 24) and two commas.
+_TRIPLE = 3 * 24 + 2
 
 
 def _coordinates(
@@ -378,35 +405,27 @@ def write_hexahedra_step(
     style = np.zeros(n, dtype=int)
     colours = np.zeros((0, 3))
     if rgb is not None:
-        colours, style = np.unique(rgb[:, :3], axis=0, return_inverse=True)
+        colours, style = _unique_rows(rgb[:, :3])
     uncertainty = _reals(np.array([max(1e-7, float(np.max(tol)))]))[0]
-    with path.open("w", encoding="ascii", newline="\n") as out:
-        out.write(_head(_string(name), timestamp, uncertainty, colours))
+    with path.open("wb") as out:
+        out.write(_head(_string(name), timestamp, uncertainty, colours).encode("ascii"))
         first = _N_HEAD + 1 + _STYLE_LENGTH * len(colours)
         kept = np.any(normal != 0, axis=2)
-        patterns, group = np.unique(
-            np.concatenate([rep, kept], axis=1), axis=0, return_inverse=True
-        )
+        patterns, group = _unique_rows(np.concatenate([rep, kept], axis=1))
         templates = [
             _template(*_topology(p[:8].tolist(), p[8:].tolist()), rgb is not None) for p in patterns
         ]
         size = np.array([t.count for t in templates], dtype=int)[group]
         base = first + np.concatenate([[0], np.cumsum(size)[:-1]]).astype(int)
+        last = first + int(size.sum())  # the first entity after the solids
         labels = _strings(names)
-        styles = _objects([])  # (none without colours)
-        if len(colours):
-            styles = _numbers(0, first)[_N_HEAD + _STYLE_LENGTH * (style + 1)]
-        for s in range(0, n, _CHUNK):
-            e = min(n, s + _CHUNK)
+        table = digits.naturals(last)  # every entity, usage and style number is below last
+        usage = np.arange(1, n + 1)
+        styles = _N_HEAD + _STYLE_LENGTH * (style.reshape(-1) + 1)  # (unused without colours)
+        for s, e in _spans(group, base, base + size - 1):
+            columns = (labels[s:e], usage[s:e], styles[s:e])
             out.write(
-                _chunk(
-                    templates,
-                    group[s:e],
-                    base[s:e],
-                    vertices[s:e],
-                    normal[s:e],
-                    (labels[s:e], _numbers(s + 1, e + 1), styles[s:e]),
-                )
+                _chunk(templates, group[s:e], base[s:e], vertices[s:e], normal[s:e], columns, table)
             )
         products = [15] + (base + [templates[g].product for g in group]).tolist()
         tail = [
@@ -419,10 +438,57 @@ def write_hexahedra_step(
                 + ",#".join(map(str, items))
                 + f"),#{_CONTEXT})"
             )
-        last = first + int(size.sum())
-        out.write("".join(f"#{last + k}={t};\n" for k, t in enumerate(tail)))
-        out.write("ENDSEC;\nEND-ISO-10303-21;\n")
+        out.write("".join(f"#{last + k}={t};\n" for k, t in enumerate(tail)).encode("ascii"))
+        out.write(b"ENDSEC;\nEND-ISO-10303-21;\n")
     return path
+
+
+def _unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(a, axis=0, return_inverse=True)`` of ``a`` ``(n, k)`` (numbers, no NaN):
+    the distinct rows in lexicographic order and each row's index among them, by one
+    ``lexsort`` (``np.unique`` along an axis sorts the rows as records, slower)."""
+    if not len(a):
+        return a[:0], np.zeros(0, dtype=np.int64)
+    order = np.lexsort(a.T[::-1])
+    ranked = a[order]
+    new = np.concatenate([[True], np.any(ranked[1:] != ranked[:-1], axis=1)])
+    inverse = np.empty(len(a), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return ranked[new], inverse
+
+
+def _spans(group: np.ndarray, first: np.ndarray, last: np.ndarray) -> list[tuple[int, int]]:
+    """The solids in chunks ``[s, e)`` of at most :data:`_CHUNK`: runs of one template whose
+    own entity numbers (``first .. last``, ``(n,) int`` each) have one count of digits, so
+    that a chunk's fields are as wide as their text, with no NUL to drop; runs shorter than
+    :data:`_RUN` join the next (a few NULs: cheaper than a chunk), and mixed templates
+    (runs of fewer than :data:`_RUN` solids on average) are chunks of mixed widths."""
+    n = len(group)
+    key = group.astype(np.int64) * 32 + np.searchsorted(_POWERS, first, side="right")
+    key = key * 32 + np.searchsorted(_POWERS, last, side="right")
+    cut = (np.flatnonzero(key[1:] != key[:-1]) + 1).tolist()
+    if len(cut) > 8 + n // _RUN:
+        cut = []
+    ends, at = [0], 0
+    for e in [*cut, n]:
+        if e - at >= _RUN or e == n:
+            ends.append(e)
+            at = e
+    runs = zip(ends[:-1], ends[1:], strict=True)
+    return [(s, min(e, s + _CHUNK)) for a, e in runs for s in range(a, e, _CHUNK)]
+
+
+#: Solids in a chunk at least, where a run of solids of one layout is cut off (see _spans).
+_RUN = 64
+
+
+#: ``10 ** k``: digit counts by ``searchsorted``.
+_POWERS = 10 ** np.arange(1, 19, dtype=np.int64)
+
+
+def _digit_count(a: np.ndarray) -> int:
+    """Digits of the largest of ``a`` (``int >= 0``; 1 for none)."""
+    return 1 + int(np.searchsorted(_POWERS, int(a.max()), side="right")) if a.size else 1
 
 
 def _chunk(
@@ -432,40 +498,50 @@ def _chunk(
     vertices: np.ndarray,
     normal: np.ndarray,
     columns: tuple[np.ndarray, np.ndarray, np.ndarray],
-) -> str:
+    table: np.ndarray,
+) -> bytes:
     """The text of consecutive solids, each its group's template filled in, in order.
 
-    Every piece of text (literals, entity numbers, coordinates, and the ``columns``: names,
-    usage numbers, colour styles) is put in one array; the pieces of each solid are indices
-    into it, by arithmetic; one gather and one join make the text.
+    Each group's solids are rows of bytes (:class:`~fabgen.export.templated.ByteRecord`,
+    every field as wide as its longest text): the numbers gathered from ``table``
+    (:func:`~fabgen.export.digits.naturals`), the coordinates printed at once, the
+    ``columns`` (names ``(m, w) uint8``, usage numbers, colour styles ``(m,) int``) copied,
+    each kind of field in one structured copy.
     """
-    lo = int(base[0])
-    hi = lo + int(sum(templates[g].count for g in group))
-    sources = [_numbers(lo, hi)]
-    offset = {"i": -lo}  # where each kind of field starts in the sources
-    for kind, column in zip("nkc", columns, strict=True):
-        offset[kind] = sum(map(len, sources))
-        sources.append(column)
-    width = np.array([2 * len(t.kind) + 1 for t in templates])[group]
-    start = np.concatenate([[0], np.cumsum(width)[:-1]])
-    index = np.empty(int(width.sum()), dtype=np.int64)
-    for g in np.unique(group).tolist():
+    labels, usage, styles = columns
+    m = len(group)
+    kinds = np.unique(group).tolist()
+    parts = []
+    for g in kinds:
         t = templates[g]
-        idx = np.flatnonzero(group == g)
-        corners, edges, faces = t.topology
-        reals = _reals(_coordinates(vertices[idx], corners, edges, faces, normal[idx]))
-        literals = sum(map(len, sources))
-        sources += [_objects(t.text), reals.ravel()]
+        at = np.arange(m) if len(kinds) == 1 else np.flatnonzero(group == g)
         kind, arg = np.array(t.kind), np.array(t.arg, dtype=np.int64)
-        rows = np.empty((len(idx), 2 * len(kind) + 1), dtype=np.int64)
-        rows[:, 0::2] = literals + np.arange(len(t.text))
-        fields = rows[:, 1::2]  # a view: filled in place
-        own = kind == "i"
-        fields[:, own] = base[idx, None] + (offset["i"] + arg[own])
-        real = kind == "f"
-        start_f = literals + len(t.text)
-        fields[:, real] = start_f + reals.shape[1] * np.arange(len(idx))[:, None] + arg[real]
-        for k in "nkc":
-            fields[:, kind == k] = offset[k] + idx[:, None]
-        index[start[idx, None] + np.arange(rows.shape[1])] = rows
-    return "".join(np.concatenate(sources)[index].tolist())
+        whole = np.flatnonzero(np.isin(kind, ("i", "k", "c")))
+        number = np.empty((len(at), len(whole)), dtype=np.int64)
+        width = np.zeros(len(kind), dtype=np.int64)
+        for k, first in (("i", base), ("k", usage), ("c", styles)):
+            of = kind[whole] == k  # own entities: base + arg; usage and style: the column
+            number[:, of] = first[at, None] + (arg[whole[of]] if k == "i" else 0)
+            width[whole[of]] = _digit_count(number[:, of])
+        corners, edges, faces = t.topology
+        xyz = _coordinates(vertices[at], corners, edges, faces, normal[at])
+        text = _triples(xyz.reshape(len(at), -1, 3))
+        real = np.flatnonzero(kind == "f")
+        width[real] = np.count_nonzero(text, axis=2).max(axis=0, initial=1)[arg[real]]
+        named = np.flatnonzero(kind == "n")
+        width[named] = labels.shape[1]
+        record = ByteRecord([x.encode("ascii") for x in t.text], width)
+        rows = record.rows(len(at))
+        wide = table.shape[1]  # numbers: the last digits of their table rows
+        offsets = wide * np.arange(len(whole)) + wide - width[whole]
+        numbers = table.view(f"S{wide}").reshape(-1)[number]  # (a gather of whole rows)
+        record.put(rows, whole, numbers.view(np.uint8), offsets)
+        record.put(rows, real, text, _TRIPLE * arg[real])
+        record.put(rows, named, labels[at], np.zeros(len(named), dtype=np.int64))
+        parts.append((at, rows))
+    if len(parts) == 1:
+        return text_of(parts[0][1])
+    out = np.zeros((m, max(rows.shape[1] for _, rows in parts)), dtype=np.uint8)
+    for at, rows in parts:  # rows of different widths: NUL-padded to the widest
+        out[at, : rows.shape[1]] = rows
+    return text_of(out)

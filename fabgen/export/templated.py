@@ -5,6 +5,10 @@ more in Python's per-record overhead than in printing: :func:`format_pieces` joi
 records' templates into one and formats it once with all values, so that the loop over
 records runs in C. ``%r`` prints a float as ``repr`` (and so as ``json.dumps``), ``%d`` an
 int, ``%s`` a string as given.
+
+:class:`ByteRecord` is the same idea in numpy bytes: a record is literal bytes between
+fixed-width fields, many records are rows of one ``uint8`` array filled a field kind at a
+time, and the NUL bytes that pad the fields are dropped at the end (:func:`text_of`).
 """
 
 from __future__ import annotations
@@ -13,7 +17,7 @@ from collections.abc import Iterator, Sequence
 
 import numpy as np
 
-__all__ = ["format_pieces", "iter_pieces", "slots"]
+__all__ = ["ByteRecord", "format_pieces", "iter_pieces", "slots", "text_of"]
 
 
 def slots(template: str) -> int:
@@ -71,3 +75,78 @@ def iter_pieces(
             if vals is not None and len(at) and n_slots[k]:
                 flat[start[at, None] + np.arange(n_slots[k])] = vals[part_rank[at]]
         yield "".join(table[part].tolist()) % tuple(flat.tolist())
+
+
+class ByteRecord:
+    """One kind of record as a row of bytes: literals between fixed-width fields.
+
+    Args:
+        literals: ``k + 1`` byte strings (no NUL), around ``k`` fields.
+        widths: ``(k,) int``: each field's width (bytes).
+    """
+
+    def __init__(self, literals: Sequence[bytes], widths: Sequence[int]) -> None:
+        if len(literals) != len(widths) + 1:
+            raise ValueError(f"{len(literals)} literals around {len(widths)} fields")
+        pieces = [literals[0]]
+        for width, text in zip(widths, literals[1:], strict=True):
+            pieces += [bytes(int(width)), text]
+        #: ``(W,) uint8``: the record with its fields all NUL.
+        self.row = np.frombuffer(b"".join(pieces), dtype=np.uint8)
+        self.widths = np.asarray(widths, dtype=np.int64)
+        lengths = np.array([len(t) for t in literals], dtype=np.int64)
+        #: ``(k,) int``: each field's first column.
+        self.start = np.cumsum(lengths[:-1]) + np.cumsum(self.widths) - self.widths
+
+    def rows(self, m: int) -> np.ndarray:
+        """``(m, W) uint8``: ``m`` records, their fields still NUL (held in a bytearray,
+        so that :func:`text_of` need not copy them first)."""
+        out = np.frombuffer(bytearray(m * len(self.row)), dtype=np.uint8).reshape(m, -1)
+        out[:] = self.row
+        return out
+
+    def put(
+        self, rows: np.ndarray, fields: np.ndarray, source: np.ndarray, offsets: np.ndarray
+    ) -> None:
+        """Copy each of ``fields`` (field indices) of every row of ``rows`` ``(m, W)`` from
+        ``source`` ``(m, S) uint8``: field ``fields[j]`` is its width of bytes from column
+        ``offsets[j]`` (fields may read the same bytes).
+
+        One structured assignment (numpy copies field by field, matched by position):
+        faster than a fancy-index assignment of every byte.
+        """
+        fields = np.asarray(fields, dtype=np.int64)
+        if not len(fields) or not len(rows):
+            return
+        source = np.ascontiguousarray(source, dtype=np.uint8).reshape(len(rows), -1)
+        formats = [f"S{w}" for w in self.widths[fields].tolist()]
+        names = [f"f{j}" for j in range(len(fields))]
+        into = np.dtype(
+            {
+                "names": names,
+                "formats": formats,
+                "offsets": self.start[fields].tolist(),
+                "itemsize": len(self.row),
+            }
+        )
+        taken = np.dtype(
+            {
+                "names": names,
+                "formats": formats,
+                "offsets": np.asarray(offsets, dtype=np.int64).tolist(),
+                "itemsize": source.shape[1],
+            }
+        )
+        rows.view(into)[:, 0] = source.view(taken)[:, 0]
+
+
+def text_of(rows: np.ndarray) -> bytes | bytearray:
+    """The records of ``rows`` ``(m, W) uint8`` one after the other, every NUL dropped."""
+    owner = rows
+    while isinstance(owner, np.ndarray):
+        owner = owner.base
+    if isinstance(owner, memoryview):
+        owner = owner.obj
+    if isinstance(owner, bytearray) and len(owner) == rows.nbytes and rows.flags.c_contiguous:
+        return owner.replace(b"\0", b"")  # (the rows of ByteRecord.rows, as they are)
+    return np.ascontiguousarray(rows).tobytes().replace(b"\0", b"")
