@@ -43,3 +43,13 @@ def test_naturals_are_a_table_of_the_decimal_text_of_whole_numbers() -> None:
         assert text.decode() == "".join(f"{i}," for i in range(stop))
     picked, _ = digits.packed(digits.rows(digits.naturals(500)[[7, 499, 0, 70]], b" "))
     assert picked == b"7 499 0 70 "
+
+
+def test_float_rows_print_each_row_as_repr_joined_by_commas() -> None:
+    rng = np.random.default_rng(13)
+    odd = [0.0, -0.0, 1e-4, 9.999e-5, -1e-5, 5e-324, 1e16, -9999999999999998.0, 1.5e300]
+    x = np.concatenate([rng.normal(size=300) * 10.0 ** rng.integers(-8, 8, 300), odd])
+    x = np.concatenate([x, rng.normal(size=3).astype("<f4")]).reshape(-1, 3)
+    text, _ = digits.packed(digits.rows(digits.float_rows(x), b"\n"))
+    assert text.decode().split("\n")[:-1] == [",".join(map(repr, r)) for r in x.tolist()]
+    assert digits.float_rows(np.zeros((0, 3))).shape[0] == 0

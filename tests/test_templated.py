@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from fabgen.export.templated import ByteRecord, format_pieces, slots, text_of
+from fabgen.export import digits
+from fabgen.export.templated import ByteRecord, format_pieces, iter_records, slots, text_of
 
 
 def test_pieces_print_as_each_would_on_its_own_in_text_order() -> None:
@@ -55,3 +56,31 @@ def test_byte_records_print_their_fields_between_the_literals() -> None:
     )  # (a view: copied first)
     with pytest.raises(ValueError, match="literals"):
         ByteRecord([b"a"], [1])
+
+
+def test_records_print_as_percent_formatting_in_text_order() -> None:
+    rng = np.random.default_rng(4)
+    kind = rng.integers(0, 3, 40)
+    templates = ['{"id":%d,"at":[%s]},', '{"name":%s,"n":%d},', "]"]
+    n0, n1 = np.count_nonzero(kind == 0), np.count_nonzero(kind == 1)
+    ids, counts = rng.integers(-5, 10**6, n0), rng.integers(0, 99, n1)
+    xyz = rng.normal(size=(n0, 3))
+    names = [json.dumps(f"p{i}") for i in range(n1)]
+    name_rows = np.array(names, dtype="S").view(np.uint8).reshape(n1, -1)
+    values = [[ids, digits.float_rows(xyz)], [name_rows, counts], []]
+    parts = list(iter_records(templates, kind, values, chunk=9))
+    expected, seen = [], [0, 0]
+    for k in kind.tolist():
+        if k == 2:
+            expected.append("]")
+            continue
+        i = seen[k]
+        seen[k] += 1
+        if k == 0:
+            expected.append(templates[0] % (ids[i], ",".join(map(repr, xyz[i].tolist()))))
+        else:
+            expected.append(templates[1] % (names[i], counts[i]))
+    assert b"".join(parts).decode() == "".join(expected)
+    assert len(parts) == -(-40 // 9)
+    with pytest.raises(ValueError, match="columns"):
+        list(iter_records(["%d,%d"], np.zeros(2, dtype=int), [[np.arange(2)]]))

@@ -4,13 +4,15 @@ A file of hundreds of thousands of records (a 3MF model's vertices and triangles
 as rows of a ``(n, width) uint8`` array, each number right-aligned in its field with NUL
 bytes (``0``) before it; :func:`packed` then drops every NUL, which leaves the text of the
 rows one after the other. No Python loop per number: a pass per digit position.
+:func:`float_rows` prints floats by their ``repr`` into such rows.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydantic_core import to_json
 
-__all__ = ["fixed6", "integers", "left_aligned", "naturals", "packed", "rows"]
+__all__ = ["fixed6", "float_rows", "integers", "left_aligned", "naturals", "packed", "rows"]
 
 _ZERO, _MINUS, _POINT = ord("0"), ord("-"), ord(".")
 
@@ -58,6 +60,31 @@ def naturals(stop: int) -> np.ndarray:
         column[: min(step, stop)] = 0 if k else _ZERO  # no leading zeros (but "0")
         out[:, width - 1 - k] = column
     return out
+
+
+def float_rows(x: np.ndarray) -> np.ndarray:
+    """``(n, w) uint8``: each row of ``x`` ``(n, k) float`` as ``",".join(map(repr, row))``
+    (as ``json.dumps`` prints a list's items), left-aligned (NULs after it).
+
+    pydantic-core's Rust encoder prints the rows as JSON lists, with ``repr``'s shortest
+    round-trip digits but for the values ``repr`` writes in another form (below ``1e-4``,
+    which pydantic-core writes ``0.00001``; from ``1e16``; NaN and infinities): rows holding
+    one of those are printed by ``repr``.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 2:
+        raise ValueError(f"expected (n, k) values, got {x.shape}")
+    if not x.size:
+        return np.zeros((len(x), 1), dtype=np.uint8)
+    mag = np.abs(x)
+    odd = np.any(~np.isfinite(x) | ((mag < 1e-4) & (mag > 0)) | (mag >= 1e16), axis=1)
+    clean = np.where(odd[:, None], 0.0, x) if odd.any() else x
+    text = to_json(clean.tolist())[2:-2].split(b"],[")
+    if odd.any():
+        for i in np.flatnonzero(odd).tolist():
+            text[i] = ",".join(map(repr, x[i].tolist())).encode("ascii")
+    out = np.array(text, dtype="S")
+    return out.view(np.uint8).reshape(len(x), out.dtype.itemsize)
 
 
 def fixed6(micro: np.ndarray) -> np.ndarray:

@@ -19,8 +19,10 @@ it alike, since it is their hinge axis.
 The JSON and binary chunks are built with numpy and struct in a fixed order (no generator
 version, no dates), so the same input gives the same bytes. With a node, a mesh and four
 accessors per panel the document is large: its text is printed from numpy columns with
-``%`` templates, as ``json.dumps(..., separators=(",", ":"))`` prints it (floats by their
-``repr``), and the binary chunk is gathered in one go (:func:`motion_chunks`). The tests
+``%d``/``%s`` templates as byte rows (:func:`fabgen.export.templated.iter_records`), as
+``json.dumps(..., separators=(",", ":"))`` prints it (floats by their ``repr``, from
+:func:`fabgen.export.digits.float_rows`), and the binary chunk is gathered in one go
+(:func:`motion_chunks`). The tests
 run the Khronos glTF validator on it."""
 
 from __future__ import annotations
@@ -35,7 +37,8 @@ from typing import Any
 
 import numpy as np
 
-from fabgen.export.templated import format_pieces
+from fabgen.export.digits import float_rows
+from fabgen.export.templated import iter_records
 from fabgen.fabrication.panels import HEX_TRIANGLES
 
 __all__ = [
@@ -94,7 +97,7 @@ def quaternions(rot: np.ndarray, dtype: Any = float, out: np.ndarray | None = No
     return out
 
 
-#: Rotations converted at a time (bounds the temporaries: some 50 bytes each).
+#: Rotations converted at a time (bounds the temporaries: some 300 bytes each).
 _BLOCK = 1 << 13
 
 #: Per branch of Shepperd's method (which of ``R00, R11, R22, trace`` is largest): the
@@ -138,8 +141,15 @@ def _matrix_quaternions(rot: np.ndarray) -> np.ndarray:
     np.subtract(r21, r12, out=values[7])
     np.subtract(r02, r20, out=values[8])
     np.subtract(r10, r01, out=values[9])
-    branch = np.argmax(np.stack([r00, r11, r22, trace]), axis=0)
-    q = np.take_along_axis(values, _SHEPPERD[branch].T, axis=0)  # (4, n)
+    # the first largest of R00, R11, R22, trace (np.argmax along a short first axis is slow)
+    branch = np.zeros(r.shape[1], dtype=np.intp)
+    top = r00
+    for k, candidate in enumerate((r11, r22, trace), start=1):
+        above = candidate > top
+        branch[above] = k
+        top = np.where(above, candidate, top)
+    n = r.shape[1]  # values[_SHEPPERD[branch].T, i] for every i, as one gather
+    q = values.ravel()[_SHEPPERD[branch].T * n + np.arange(n)]  # (4, n)
     norm = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     return (q / norm).T
 
@@ -230,8 +240,7 @@ def _crease_lines(creases: Creases | None, f: int):
 
 #: The JSON of each kind of record (accessor, buffer view), a trailing comma each.
 _ACCESSOR_BOUNDED = (
-    '{"bufferView":%d,"componentType":5126,"count":%d,"type":"VEC3",'
-    '"min":[%r,%r,%r],"max":[%r,%r,%r]},'
+    '{"bufferView":%d,"componentType":5126,"count":%d,"type":"VEC3","min":[%s],"max":[%s]},'
 )
 _ACCESSOR_INDICES = '{"bufferView":%d,"componentType":5123,"count":%d,"type":"SCALAR"},'
 _ACCESSOR_TIMES = (
@@ -244,7 +253,7 @@ _ACCESSOR_MOTION = (
 _VIEW_VERTICES = '{"buffer":0,"byteOffset":%d,"byteLength":%d,"target":34962},'
 _VIEW_INDICES = '{"buffer":0,"byteOffset":%d,"byteLength":%d,"target":34963},'
 _VIEW = '{"buffer":0,"byteOffset":%d,"byteLength":%d},'
-_NODE = '{"name":%s,"mesh":%d,"rotation":[%r,%r,%r,%r],"translation":[%r,%r,%r]},'
+_NODE = '{"name":%s,"mesh":%d,"rotation":[%s],"translation":[%s]},'
 _MESH = '{"name":%s,"primitives":[{"attributes":{"POSITION":%d},"indices":%d,"material":%d}'
 _MESH_LINES = ',{"attributes":{"POSITION":%d},"material":%d,"mode":1}'
 _CHANNELS = (
@@ -255,23 +264,22 @@ _SAMPLER = '{"input":%d,"output":%d,"interpolation":"LINEAR"},'
 
 
 def _quoted(names: Sequence[str]) -> np.ndarray:
-    """``(f,) object``: the names as JSON strings (as ``json.dumps`` quotes them)."""
+    """``(f, w) uint8``: the names as JSON strings (as ``json.dumps`` quotes them), text
+    rows for :func:`~fabgen.export.templated.iter_records`."""
     plain = re.compile(r"[A-Za-z0-9_.\- ]*")
-    if plain.fullmatch("".join(str(x) for x in names)):
-        return np.array([f'"{x}"' for x in names], dtype=object)
-    return np.array([json.dumps(str(x)) for x in names], dtype=object)
-
-
-def _each(template: str, *columns: np.ndarray) -> list[str]:
-    """``template`` printed for every row of the columns, one after the other (in parts).
-    Numbers are printed from a float64 table (``%d`` prints an integral float as an int)
-    unless a column holds strings."""
-    columns = tuple(np.asarray(c) for c in columns)
-    if any(c.dtype == object for c in columns):
-        table = np.column_stack([c.astype(object) for c in columns])
+    if plain.fullmatch("".join(map(str, names))):
+        text = [f'"{x}"' for x in names]
     else:
-        table = np.column_stack([c.astype(float) for c in columns])
-    return format_pieces([template], np.zeros(len(table), dtype=np.int64), [table])
+        text = [json.dumps(str(x)) for x in names]
+    out = np.array(text, dtype="S").reshape(len(text))
+    return out.view(np.uint8).reshape(len(text), out.dtype.itemsize)
+
+
+def _each(template: str, *columns: np.ndarray) -> list[bytes | bytearray]:
+    """``template`` printed for every row of the columns, one after the other (in parts):
+    ``(n,) int`` columns for ``%d``, ``(n, w) uint8`` text for ``%s``."""
+    n = len(columns[0])
+    return list(iter_records([template], np.zeros(n, dtype=np.int64), [list(columns)]))
 
 
 def _mesh_records(v32, kept, tri, g_face, g_count, line_pts):
@@ -397,20 +405,26 @@ def motion_chunks(
     return sections(), binary
 
 
-def _listed(parts: list[str]) -> list[str]:
+def _listed(parts: list) -> list:
     """Parts of JSON items each with a trailing comma, the last comma dropped."""
     return parts[:-1] + [parts[-1][:-1]] if parts else parts
 
 
 def _accessors_json(
     kind: np.ndarray, head: np.ndarray, bounds: np.ndarray, s: int, times: np.ndarray, f: int
-) -> list[str]:
+) -> list:
     """The accessors, each with a trailing comma: the mesh records (``kind``, ``head``
     ``(r, 2)`` id and count, ``bounds`` ``(r, 6)``), the key times, per panel (``f``) its motion."""
     base = len(kind)
-    rows = np.concatenate([head, bounds], axis=1)  # (%d prints the integral floats as ints)
-    text = format_pieces(
-        [_ACCESSOR_BOUNDED, _ACCESSOR_INDICES], kind, [rows[kind == 0], head[kind == 1]]
+    box = bounds[kind == 0]
+    lo_hi = float_rows(box.reshape(-1, 3))  # each record's min and max, one after the other
+    bounded = [head[kind == 0, 0], head[kind == 0, 1], lo_hi[0::2], lo_hi[1::2]]
+    text = list(
+        iter_records(
+            [_ACCESSOR_BOUNDED, _ACCESSOR_INDICES],
+            kind,
+            [bounded, [head[kind == 1, 0], head[kind == 1, 1]]],
+        )
     )
     text.append(_ACCESSOR_TIMES % (base, s, float(times[0]), float(times[-1])))
     anim = base + 1 + 2 * np.arange(f)
@@ -419,19 +433,23 @@ def _accessors_json(
 
 def _views_json(
     kind: np.ndarray, offset: np.ndarray, length: np.ndarray, s: int, end: int, f: int
-) -> list[str]:
+) -> list:
     """The buffer views, each with a trailing comma: the mesh records (``offset``,
     ``length`` bytes, up to ``end``), the key times, per panel its motion."""
-    spans = np.column_stack([offset, length])
-    text = format_pieces(
-        [_VIEW_VERTICES, _VIEW_INDICES], kind, [spans[kind == 0], spans[kind == 1]]
+    mesh, index = kind == 0, kind == 1
+    text = list(
+        iter_records(
+            [_VIEW_VERTICES, _VIEW_INDICES],
+            kind,
+            [[offset[mesh], length[mesh]], [offset[index], length[index]]],
+        )
     )
     text.append(_VIEW % (end, 4 * s))
     at = end + 4 * s + 28 * s * np.arange(f)  # each panel's rotations, then translations
     return text + _each(_VIEW + _VIEW, at, np.full(f, 16 * s), at + 16 * s, np.full(f, 12 * s))
 
 
-def _meshes_json(name, g_face, pos_at, idx_at, material, line_at, line_mat) -> list[str]:
+def _meshes_json(name, g_face, pos_at, idx_at, material, line_at, line_mat) -> list:
     """The meshes, each with a trailing comma: per panel its triangles, then its line
     groups (``g_face`` sorted) with their accessors and materials."""
     f, g = len(name), len(g_face)
@@ -439,19 +457,20 @@ def _meshes_json(name, g_face, pos_at, idx_at, material, line_at, line_mat) -> l
     piece = np.ones(2 * f + g, dtype=np.int64)  # per panel: its mesh, its lines, the end
     first = np.cumsum(2 + groups) - (2 + groups)
     piece[first], piece[first + 1 + groups] = 0, 2
-    objects = [name, pos_at.astype(object), idx_at.astype(object), material.astype(object)]
-    return format_pieces(
-        [_MESH, _MESH_LINES, "]},"],
-        piece,
-        [np.column_stack(objects), np.column_stack([line_at, line_mat]), None],
+    return list(
+        iter_records(
+            [_MESH, _MESH_LINES, "]},"],
+            piece,
+            [[name, pos_at, idx_at, material], [line_at, line_mat], []],
+        )
     )
 
 
-def _nodes_json(name: np.ndarray, rest: tuple[np.ndarray, np.ndarray]) -> list[str]:
+def _nodes_json(name: np.ndarray, rest: tuple[np.ndarray, np.ndarray]) -> list:
     """The panels' nodes in their still pose ``rest`` (mm), each with a trailing comma."""
     q = quaternions(np.asarray(rest[0])[None], "<f4")[0].astype(float)
     t = (np.asarray(rest[1]) / 1000.0).astype("<f4").astype(float)
-    return _each(_NODE, name, np.arange(len(name)), *q.T, *t.T)
+    return _each(_NODE, name, np.arange(len(name)), float_rows(q), float_rows(t))
 
 
 def _json(value: Any) -> str:
@@ -468,7 +487,7 @@ def write_glb(path: str | PathLike[str], text: Iterable[str], binary: Sequence[n
         f.write(bytes(20))  # the header and the JSON chunk's header, once known
         size = 0
         for part in text:
-            data = part.encode("ascii")
+            data = part.encode("ascii") if isinstance(part, str) else part
             f.write(data)
             size += len(data)
         f.write(b" " * (-size % 4))

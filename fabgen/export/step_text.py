@@ -34,7 +34,6 @@ from os import PathLike
 from pathlib import Path
 
 import numpy as np
-from pydantic_core import to_json
 
 from fabgen.export import digits
 from fabgen.export.templated import ByteRecord, text_of
@@ -263,28 +262,21 @@ def _reals(x: np.ndarray) -> np.ndarray:
 
 
 def _triples(x: np.ndarray) -> np.ndarray:
-    """``(m, T, _TRIPLE) uint8``: the STEP REALs of :func:`_reals` of ``x`` ``(m, T, 3)``,
-    each triple written ``x,y,z`` (NUL-padded).
-
-    pydantic-core's Rust encoder prints the triples as JSON lists (``[x,y,z]``), with the
-    digits of ``repr`` but for the values that ``repr`` writes with an exponent (which STEP
-    writes ``1.E-05``): triples holding one of those are :func:`_reals`' own.
-    """
+    """``(m, T, w) uint8``: the STEP REALs of :func:`_reals` of ``x`` ``(m, T, 3)``, each
+    triple written ``x,y,z`` (NUL-padded): :func:`fabgen.export.digits.float_rows`, with
+    the triples holding a value ``repr`` writes with an exponent (STEP: ``1.E-05``) redone
+    by :func:`_reals`."""
     m, count = x.shape[:2]
     flat = np.asarray(x, dtype=float).reshape(-1, 3)
-    if not len(flat):
-        return np.zeros((m, count, _TRIPLE), dtype=np.uint8)
+    text = digits.float_rows(flat)
     mag = np.abs(flat)
     odd = np.any(((mag < 1e-4) & (mag > 0)) | (mag >= 1e16), axis=1)  # as _reals
-    clean = np.where(odd[:, None], 0.0, flat) if odd.any() else flat
-    text = np.array(to_json(clean.tolist())[2:-2].split(b"],["), dtype=f"S{_TRIPLE}")
     if odd.any():
-        text[odd] = [",".join(r).encode("ascii") for r in _reals(flat[odd]).tolist()]
-    return text.view(np.uint8).reshape(m, count, _TRIPLE)
-
-
-#: The longest text of three REALs (``-2.2250738585072014E-308``: 24) and two commas.
-_TRIPLE = 3 * 24 + 2
+        fixed = [",".join(r).encode("ascii") for r in _reals(flat[odd]).tolist()]
+        wide = max(text.shape[1], *map(len, fixed))
+        text = np.pad(text, ((0, 0), (0, wide - text.shape[1])))
+        text[odd] = np.array(fixed, dtype=f"S{wide}").view(np.uint8).reshape(-1, wide)
+    return text.reshape(m, count, -1)
 
 
 def _coordinates(
@@ -536,7 +528,7 @@ def _chunk(
         offsets = wide * np.arange(len(whole)) + wide - width[whole]
         numbers = table.view(f"S{wide}").reshape(-1)[number]  # (a gather of whole rows)
         record.put(rows, whole, numbers.view(np.uint8), offsets)
-        record.put(rows, real, text, _TRIPLE * arg[real])
+        record.put(rows, real, text, text.shape[2] * arg[real])
         record.put(rows, named, labels[at], np.zeros(len(named), dtype=np.int64))
         parts.append((at, rows))
     if len(parts) == 1:

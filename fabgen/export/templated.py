@@ -8,16 +8,20 @@ int, ``%s`` a string as given.
 
 :class:`ByteRecord` is the same idea in numpy bytes: a record is literal bytes between
 fixed-width fields, many records are rows of one ``uint8`` array filled a field kind at a
-time, and the NUL bytes that pad the fields are dropped at the end (:func:`text_of`).
+time, and the NUL bytes that pad the fields are dropped at the end (:func:`text_of`);
+:func:`iter_records` prints ``%d``/``%s`` templates so, a chunk of records at a time.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator, Sequence
 
 import numpy as np
 
-__all__ = ["ByteRecord", "format_pieces", "iter_pieces", "slots", "text_of"]
+from fabgen.export import digits
+
+__all__ = ["ByteRecord", "format_pieces", "iter_pieces", "iter_records", "slots", "text_of"]
 
 
 def slots(template: str) -> int:
@@ -141,7 +145,14 @@ class ByteRecord:
 
 
 def text_of(rows: np.ndarray) -> bytes | bytearray:
-    """The records of ``rows`` ``(m, W) uint8`` one after the other, every NUL dropped."""
+    """The records of ``rows`` ``(m, W) uint8`` one after the other, every NUL dropped.
+
+    ``bytes.replace`` costs a call per NUL and numpy's boolean selection a branch per byte:
+    rows with many NULs (records of different widths padded to the widest: long runs of
+    them) are selected, the rest replaced.
+    """
+    if 8 * (rows.size - np.count_nonzero(rows)) > rows.size:
+        return rows[rows != 0].tobytes()
     owner = rows
     while isinstance(owner, np.ndarray):
         owner = owner.base
@@ -150,3 +161,60 @@ def text_of(rows: np.ndarray) -> bytes | bytearray:
     if isinstance(owner, bytearray) and len(owner) == rows.nbytes and rows.flags.c_contiguous:
         return owner.replace(b"\0", b"")  # (the rows of ByteRecord.rows, as they are)
     return np.ascontiguousarray(rows).tobytes().replace(b"\0", b"")
+
+
+def iter_records(
+    templates: Sequence[str],
+    kind: np.ndarray,
+    values: Sequence[Sequence[np.ndarray]],
+    chunk: int = 1 << 13,
+) -> Iterator[bytes | bytearray]:
+    """``templates[kind[i]] % (values of record i)`` for every record ``i``, in text order,
+    as bytes, ``chunk`` records at a time (as :func:`iter_pieces`, but printed as byte rows).
+
+    Args:
+        templates: ``k`` ASCII templates whose fields are ``%d`` and ``%s`` only.
+        kind: ``(p,) int``: each record's template, in text order.
+        values: per template, a column per field: ``(n_k,) int`` for ``%d``, ``(n_k, w)
+            uint8`` text (NUL-padded, e.g. :func:`fabgen.export.digits.float_rows`) for
+            ``%s``; the rows of the records of that kind in text order.
+    """
+    kind = np.asarray(kind, dtype=np.int64)
+    literals = [[x.encode("ascii") for x in re.split("%[ds]", t)] for t in templates]
+    texts = []
+    for t, columns in zip(templates, values, strict=True):
+        wanted = re.findall("%[ds]", t)
+        if len(wanted) != len(columns):
+            raise ValueError(f"{len(columns)} columns for {len(wanted)} fields of {t!r}")
+        texts.append(
+            [digits.integers(c) if f == "%d" else c for f, c in zip(wanted, columns, strict=True)]
+        )
+    rank = np.empty(len(kind), dtype=np.int64)  # each record's row among its kind's
+    for k in range(len(templates)):
+        at = np.flatnonzero(kind == k)
+        rank[at] = np.arange(len(at))
+    records = [
+        ByteRecord(lit, [c.shape[1] for c in cols])
+        for lit, cols in zip(literals, texts, strict=True)
+    ]
+    for a in range(0, len(kind), chunk):
+        part = kind[a : a + chunk]
+        kinds = np.unique(part).tolist()
+        parts = []
+        for k in kinds:
+            at = np.flatnonzero(part == k)
+            picked = rank[a + at]
+            record, cols = records[k], texts[k]
+            rows = record.rows(len(at))
+            if cols:
+                source = np.concatenate([c[picked] for c in cols], axis=1)
+                offsets = np.cumsum([0] + [c.shape[1] for c in cols[:-1]])
+                record.put(rows, np.arange(len(cols)), source, offsets)
+            parts.append((at, rows))
+        if len(parts) == 1:
+            yield text_of(parts[0][1])
+            continue
+        out = np.zeros((len(part), max(rows.shape[1] for _, rows in parts)), dtype=np.uint8)
+        for at, rows in parts:  # records of different widths: NUL-padded to the widest
+            out[at, : rows.shape[1]] = rows
+        yield text_of(out)
