@@ -25,14 +25,21 @@ def test_integers_and_rows_print_as_python_does() -> None:
     assert text.decode() == "".join(f"<{x}|{y}>\n" for x, y in zip(a, a[::-1], strict=True))
 
 
-def test_left_aligned_rows_sort_as_their_texts() -> None:
+def test_fixed6_keys_sort_as_the_texts() -> None:
     rng = np.random.default_rng(12)
     micro = rng.integers(-(10**9), 10**9, 400)
     micro[:50] //= 10**6  # short numbers among long ones
-    left = digits.left_aligned(digits.fixed6(micro))
-    order = np.argsort(left.view(f"S{left.shape[1]}").ravel(), kind="stable")
-    texts = ["%.6f" % (m / 1e6) for m in micro.tolist()]  # noqa: UP031
-    assert [texts[i] for i in order] == sorted(texts)
+    micro[50:60] = [0, -1, 1, 10**6, -(10**6), 999_999, -999_999, 10**7, 12, -12]
+    for m in (micro, micro * 10**5):  # wholes up to 1000, and past the table (strings)
+        texts = ["%.6f" % (x / 1e6) for x in m.tolist()]  # noqa: UP031
+        keys = digits.fixed6_keys(m)
+        order = np.argsort(keys, kind="stable")
+        assert [texts[i] for i in order] == sorted(texts)
+        assert len(np.unique(keys)) == len(set(texts))
+    left = digits.left_aligned(digits.naturals(1234))
+    assert sorted(map(str, range(1234))) == [
+        bytes(r).rstrip(b"\0").decode() for r in left[np.argsort(left.view("S4").ravel())]
+    ]
 
 
 def test_naturals_are_a_table_of_the_decimal_text_of_whole_numbers() -> None:

@@ -12,7 +12,16 @@ from __future__ import annotations
 import numpy as np
 from pydantic_core import to_json
 
-__all__ = ["fixed6", "float_rows", "integers", "left_aligned", "naturals", "packed", "rows"]
+__all__ = [
+    "fixed6",
+    "fixed6_keys",
+    "float_rows",
+    "integers",
+    "left_aligned",
+    "naturals",
+    "packed",
+    "rows",
+]
 
 _ZERO, _MINUS, _POINT = ord("0"), ord("-"), ord(".")
 
@@ -88,20 +97,41 @@ def float_rows(x: np.ndarray) -> np.ndarray:
 
 
 def fixed6(micro: np.ndarray) -> np.ndarray:
-    """``(n, w) uint8``: ``"%.6f" % (micro / 1e6)`` right-aligned (NUL-padded), for whole
-    numbers of millionths ``micro`` ``(n,) int`` (the value ``"%.6f"`` prints for any
-    double within half a millionth of them, below 4e9 in size)."""
+    """``(n, w) uint8``: ``"%.6f" % (micro / 1e6)`` NUL-padded (a sign in the first column,
+    NULs between it and the digits), for whole numbers of millionths ``micro`` ``(n,) int``
+    (the value ``"%.6f"`` prints for any double within half a millionth of them, below 4e9
+    in size). The digits are gathered from tables (:func:`naturals`, three at a time)."""
     micro = np.asarray(micro, dtype=np.int64)
-    mag = np.abs(micro)
-    whole, frac = np.divmod(mag, 1_000_000)
-    head = integers(np.where(micro < 0, -whole, whole))  # the sign goes before the point
-    zero_neg = (micro < 0) & (whole == 0)  # "-0.xxx": integers() cannot sign a zero
-    if zero_neg.any():
-        head = np.concatenate([np.zeros((len(head), 1), np.uint8), head], axis=1)
-        head[zero_neg, -2] = _MINUS
-    tail = _digits(frac + 1_000_000, 7)[:, 1:]  # six digits, leading zeros kept
+    whole, frac = np.divmod(np.abs(micro), 1_000_000)
+    top = int(whole.max()) if len(whole) else 0
+    head = naturals(top + 1)[whole] if top < _TABLE else _digits(whole, _width(whole))
+    sign = np.where(micro < 0, _MINUS, 0).astype(np.uint8)[:, None]  # ("-0.000001" too)
     point = np.full((len(micro), 1), _POINT, dtype=np.uint8)
-    return np.concatenate([head, point, tail], axis=1)
+    three = _THREE[frac // 1000], _THREE[frac % 1000]  # six digits, leading zeros kept
+    return np.concatenate([sign, head, point, *three], axis=1)
+
+
+def fixed6_keys(micro: np.ndarray) -> np.ndarray:
+    """``(n,)`` keys that sort as the texts of :func:`fixed6` do (ASCII, as Python sorts
+    the strings): int64 (``"-"`` first, then the whole part's digits in string order, the
+    fraction), or for wholes from ``10**7`` on the texts themselves (``S`` strings)."""
+    micro = np.asarray(micro, dtype=np.int64)
+    whole, frac = np.divmod(np.abs(micro), 1_000_000)
+    top = int(whole.max()) if len(whole) else 0
+    if top >= _TABLE:
+        return np.array(["%.6f" % (m / 1e6) for m in micro.tolist()], dtype="S")  # noqa: UP031
+    names = left_aligned(naturals(top + 1))
+    order = np.argsort(names.view(f"S{names.shape[1]}").ravel(), kind="stable")
+    rank = np.empty(top + 1, dtype=np.int64)
+    rank[order] = np.arange(top + 1)  # each whole's place among the wholes' texts
+    return (micro >= 0) * ((top + 1) * 1_000_000) + rank[whole] * 1_000_000 + frac
+
+
+#: Wholes up to which :func:`fixed6` gathers digits from a table (and keys are numbers).
+_TABLE = 10**7
+
+#: ``(1000, 3) uint8``: ``"%03d"`` of ``0 .. 999``.
+_THREE = (np.arange(1000)[:, None] // [100, 10, 1] % 10 + _ZERO).astype(np.uint8)
 
 
 def rows(*fields: np.ndarray | bytes) -> np.ndarray:

@@ -135,8 +135,9 @@ def weld(meshes: Meshes3mf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     The bytes do not depend on the order a mesh library produced: in each object, the
     distinct vertices are sorted by their text, each triangle starts at its lowest vertex
     (keeping its winding) and the triangles are sorted; triangles whose corners merged
-    (collapsed ones) are dropped. All objects at once: one sort of every vertex's text
-    (the same order per object as each object's own), one of every triangle.
+    (collapsed ones) are dropped. All objects at once: one sort of every vertex by keys
+    that order as its text does (:func:`fabgen.export.digits.fixed6_keys`; the same order
+    per object as each object's own), one of every triangle.
 
     Returns:
         The distinct vertex rows (``'x="..." y="..." z="..."'``, ``(k, w) uint8`` text
@@ -150,13 +151,20 @@ def weld(meshes: Meshes3mf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     if len(v) and np.abs(micro).max() >= 4e15:  # beyond 4e9 mm: not printed so
         raise ValueError("3MF coordinates must be below 4e9 mm")
     micro = micro.astype(np.int64)  # (a negative zero is 0: no "-0.000000")
-    x, y, z = (digits.left_aligned(digits.fixed6(micro[:, k])) for k in range(3))
-    # sorted by their text (ASCII bytes, as Python sorts the strings): no number's text is
-    # the start of another's (six decimals each), so the rows sort as (x, y, z) texts do
-    key = np.concatenate([x, y, z], axis=1)
-    key = key.view(f"S{key.shape[1]}").ravel()
-    _, one, rank = np.unique(key, return_index=True, return_inverse=True)
-    del key
+    x, y, z = (digits.fixed6(micro[:, k]) for k in range(3))
+    # sorted by their text (ASCII, as Python sorts the strings): no number's text is the
+    # start of another's (six decimals each), so the rows sort as their (x, y, z) texts do
+    keys = [digits.fixed6_keys(micro[:, k]) for k in range(3)]
+    order = np.lexsort(keys[::-1])  # (stable: the first of equal rows first)
+    new = np.ones(len(v), dtype=bool)
+    for key in keys:
+        ranked = key[order]
+        new[1:] &= ranked[1:] == ranked[:-1]
+    new[1:] = ~new[1:]  # a row unlike the one before it in text order
+    rank = np.empty(len(v), dtype=np.int64)
+    rank[order] = np.cumsum(new) - 1
+    one = order[new]  # the first row of each distinct text
+    del keys, order, new
     owner = np.asarray(meshes.vertex_object, dtype=np.int64)
     key = owner * len(one) + rank.reshape(-1)  # object first, then the text's order
     distinct, new = np.unique(key, return_inverse=True)
@@ -226,14 +234,15 @@ def model_parts(meshes: Meshes3mf, colors: np.ndarray) -> Iterator[bytes]:
     rows, tri, row_count, tri_count = weld(meshes)
     vertex_text, vertex_len = digits.packed(digits.rows(b"<vertex ", rows, b"/>\n"))
     del rows
+    table = digits.naturals(int(tri.max(initial=0)) + 1)  # the indices' text, gathered
     tri_text, tri_len = digits.packed(
         digits.rows(
             b'<triangle v1="',
-            digits.integers(tri[:, 0]),
+            table[tri[:, 0]],
             b'" v2="',
-            digits.integers(tri[:, 1]),
+            table[tri[:, 1]],
             b'" v3="',
-            digits.integers(tri[:, 2]),
+            table[tri[:, 2]],
             b'"/>\n',
         )
     )
