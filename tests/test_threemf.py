@@ -246,3 +246,40 @@ def test_check_lists_what_make_writes(hinge: str, tmp_path: Path, capsys) -> Non
     assert said.group(1).split(", ") == wrote
     printed = ["helix_strip.3mf", "helix_strip_folded.3mf"]
     assert wrote == sorted(["helix_strip_motion.glb"] + ([] if hinge == "scored" else printed))
+
+
+def test_weld_order_is_canonical(monkeypatch) -> None:
+    """Vertices sorted by their text per object (numbers in string order: "10" before
+    "9"), triangles from their lowest corner in sorted order, collapsed ones dropped; the
+    same whatever the input order and whichever sort the triangles take."""
+    from fabgen.export import threemf
+
+    rng = np.random.default_rng(2)
+    v = rng.choice([-10.0, -9.5, -0.0000004, 0.0, 9.0, 10.0, 100.25], (40, 3))
+    tri = rng.integers(0, 20, (30, 3))
+    tri[20:] += 20  # the second object's triangles on its own vertices
+    meshes = threemf.Meshes3mf(
+        ["a", "b"], np.array([0, 1]), v, np.repeat([0, 1], 20), tri, np.repeat([0, 1], [20, 10])
+    )
+    rows, tris, row_count, tri_count = threemf.weld(meshes)
+    texts = [bytes(r).replace(b"\0", b"").decode() for r in rows]
+    for o, (a, b) in enumerate([(0, row_count[0]), (row_count[0], row_count.sum())]):
+        own = {
+            'x="{:.6f}" y="{:.6f}" z="{:.6f}"'.format(*(np.round(p, 6) + 0.0))
+            for p in v[20 * o : 20 * o + 20]
+        }
+        assert texts[a:b] == sorted(own)
+    assert np.all(tris.min(axis=1) == tris[:, 0])
+    split = np.cumsum(tri_count)[0]
+    for part in (tris[:split], tris[split:]):
+        assert [tuple(t) for t in part.tolist()] == sorted(tuple(t) for t in part.tolist())
+    shuffled = rng.permutation(20)
+    back = np.argsort(shuffled)
+    again = threemf.Meshes3mf(
+        ["a", "b"], np.array([0, 1]), np.concatenate([v[:20][shuffled], v[20:]]),
+        np.repeat([0, 1], 20), np.where(tri < 20, back[np.minimum(tri, 19)], tri),
+        np.repeat([0, 1], [20, 10]),
+    )  # fmt: skip
+    monkeypatch.setattr(threemf, "_KEY_LIMIT", 0)  # lexsort
+    for got, want in zip(threemf.weld(again), (rows, tris, row_count, tri_count), strict=True):
+        np.testing.assert_array_equal(got, want)

@@ -178,14 +178,25 @@ def weld(meshes: Meshes3mf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     tri_obj = np.asarray(meshes.triangle_object, dtype=np.int64)
     keep = (tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 2] != tri[:, 0])
     tri, tri_obj = tri[keep], tri_obj[keep]
-    first = np.argmin(tri, axis=1).astype(np.int32)
-    tri = np.take_along_axis(tri, (first[:, None] + np.arange(3, dtype=np.int32)) % 3, axis=1)
-    order = np.lexsort((tri[:, 2], tri[:, 1], tri[:, 0], tri_obj))
+    a, b, c = tri.T  # (distinct corners) each triangle from its lowest, winding kept
+    first_b, first_c = (b < a) & (b < c), (c < a) & (c < b)
+    tri = np.where(
+        first_b[:, None], tri[:, [1, 2, 0]], np.where(first_c[:, None], tri[:, [2, 0, 1]], tri)
+    )
+    span = int(tri.max(initial=0)) + 1
+    if len(meshes.names) * span**3 < _KEY_LIMIT:  # the sort of (object, v1, v2, v3) as one key
+        key = ((tri_obj * span + tri[:, 0]) * span + tri[:, 1]) * span + tri[:, 2]
+        order = np.argsort(key, kind="stable")
+    else:
+        order = np.lexsort((tri[:, 2], tri[:, 1], tri[:, 0], tri_obj))
     tri_count = np.bincount(tri_obj, minlength=n_obj)
     pick = one[distinct % len(one)]
     text = digits.rows(b'x="', x[pick], b'" y="', y[pick], b'" z="', z[pick], b'"')
     return text, tri[order], row_count, tri_count
 
+
+#: Above this many (object, v1, v2, v3) combinations the triangles are sorted by lexsort.
+_KEY_LIMIT = 2**62
 
 #: The model's records around their numbers.
 _OBJECT = '<object id="%d" type="model" name=%s pid="1" pindex="%d">\n<mesh>\n<vertices>\n'
