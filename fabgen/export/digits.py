@@ -4,13 +4,24 @@ A file of hundreds of thousands of records (a 3MF model's vertices and triangles
 as rows of a ``(n, width) uint8`` array, each number right-aligned in its field with NUL
 bytes (``0``) before it; :func:`packed` then drops every NUL, which leaves the text of the
 rows one after the other. No Python loop per number: a pass per digit position.
+:func:`float_rows` prints floats by their ``repr`` into such rows.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydantic_core import to_json
 
-__all__ = ["fixed6", "integers", "left_aligned", "packed", "rows"]
+__all__ = [
+    "fixed6",
+    "fixed6_keys",
+    "float_rows",
+    "integers",
+    "left_aligned",
+    "naturals",
+    "packed",
+    "rows",
+]
 
 _ZERO, _MINUS, _POINT = ord("0"), ord("-"), ord(".")
 
@@ -44,21 +55,83 @@ def integers(a: np.ndarray) -> np.ndarray:
     return text
 
 
+def naturals(stop: int) -> np.ndarray:
+    """``(stop, w) uint8``: the decimal text of ``0 .. stop - 1`` right-aligned (NUL-padded),
+    a table to gather the text of many whole numbers from (``naturals(n)[a]``)."""
+    stop = max(int(stop), 0)
+    width = len(str(max(stop - 1, 0)))
+    out = np.empty((stop, width), dtype=np.uint8)
+    digit = np.arange(_ZERO, _ZERO + 10, dtype=np.uint8)
+    for k in range(width):  # column width - 1 - k: the digit of 10**k, a repeating pattern
+        step = 10**k
+        cycle = np.repeat(digit, step)
+        column = np.tile(cycle, -(-stop // len(cycle)))[:stop]
+        column[: min(step, stop)] = 0 if k else _ZERO  # no leading zeros (but "0")
+        out[:, width - 1 - k] = column
+    return out
+
+
+def float_rows(x: np.ndarray) -> np.ndarray:
+    """``(n, w) uint8``: each row of ``x`` ``(n, k) float`` as ``",".join(map(repr, row))``
+    (as ``json.dumps`` prints a list's items), left-aligned (NULs after it).
+
+    pydantic-core's Rust encoder prints the rows as JSON lists, with ``repr``'s shortest
+    round-trip digits but for the values ``repr`` writes in another form (below ``1e-4``,
+    which pydantic-core writes ``0.00001``; from ``1e16``; NaN and infinities): rows holding
+    one of those are printed by ``repr``.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 2:
+        raise ValueError(f"expected (n, k) values, got {x.shape}")
+    if not x.size:
+        return np.zeros((len(x), 1), dtype=np.uint8)
+    mag = np.abs(x)
+    odd = np.any(~np.isfinite(x) | ((mag < 1e-4) & (mag > 0)) | (mag >= 1e16), axis=1)
+    clean = np.where(odd[:, None], 0.0, x) if odd.any() else x
+    text = to_json(clean.tolist())[2:-2].split(b"],[")
+    if odd.any():
+        for i in np.flatnonzero(odd).tolist():
+            text[i] = ",".join(map(repr, x[i].tolist())).encode("ascii")
+    out = np.array(text, dtype="S")
+    return out.view(np.uint8).reshape(len(x), out.dtype.itemsize)
+
+
 def fixed6(micro: np.ndarray) -> np.ndarray:
-    """``(n, w) uint8``: ``"%.6f" % (micro / 1e6)`` right-aligned (NUL-padded), for whole
-    numbers of millionths ``micro`` ``(n,) int`` (the value ``"%.6f"`` prints for any
-    double within half a millionth of them, below 4e9 in size)."""
+    """``(n, w) uint8``: ``"%.6f" % (micro / 1e6)`` NUL-padded (a sign in the first column,
+    NULs between it and the digits), for whole numbers of millionths ``micro`` ``(n,) int``
+    (the value ``"%.6f"`` prints for any double within half a millionth of them, below 4e9
+    in size). The digits are gathered from tables (:func:`naturals`, three at a time)."""
     micro = np.asarray(micro, dtype=np.int64)
-    mag = np.abs(micro)
-    whole, frac = np.divmod(mag, 1_000_000)
-    head = integers(np.where(micro < 0, -whole, whole))  # the sign goes before the point
-    zero_neg = (micro < 0) & (whole == 0)  # "-0.xxx": integers() cannot sign a zero
-    if zero_neg.any():
-        head = np.concatenate([np.zeros((len(head), 1), np.uint8), head], axis=1)
-        head[zero_neg, -2] = _MINUS
-    tail = _digits(frac + 1_000_000, 7)[:, 1:]  # six digits, leading zeros kept
+    whole, frac = np.divmod(np.abs(micro), 1_000_000)
+    top = int(whole.max()) if len(whole) else 0
+    head = naturals(top + 1)[whole] if top < _TABLE else _digits(whole, _width(whole))
+    sign = np.where(micro < 0, _MINUS, 0).astype(np.uint8)[:, None]  # ("-0.000001" too)
     point = np.full((len(micro), 1), _POINT, dtype=np.uint8)
-    return np.concatenate([head, point, tail], axis=1)
+    three = _THREE[frac // 1000], _THREE[frac % 1000]  # six digits, leading zeros kept
+    return np.concatenate([sign, head, point, *three], axis=1)
+
+
+def fixed6_keys(micro: np.ndarray) -> np.ndarray:
+    """``(n,)`` keys that sort as the texts of :func:`fixed6` do (ASCII, as Python sorts
+    the strings): int64 (``"-"`` first, then the whole part's digits in string order, the
+    fraction), or for wholes from ``10**7`` on the texts themselves (``S`` strings)."""
+    micro = np.asarray(micro, dtype=np.int64)
+    whole, frac = np.divmod(np.abs(micro), 1_000_000)
+    top = int(whole.max()) if len(whole) else 0
+    if top >= _TABLE:
+        return np.array(["%.6f" % (m / 1e6) for m in micro.tolist()], dtype="S")  # noqa: UP031
+    names = left_aligned(naturals(top + 1))
+    order = np.argsort(names.view(f"S{names.shape[1]}").ravel(), kind="stable")
+    rank = np.empty(top + 1, dtype=np.int64)
+    rank[order] = np.arange(top + 1)  # each whole's place among the wholes' texts
+    return (micro >= 0) * ((top + 1) * 1_000_000) + rank[whole] * 1_000_000 + frac
+
+
+#: Wholes up to which :func:`fixed6` gathers digits from a table (and keys are numbers).
+_TABLE = 10**7
+
+#: ``(1000, 3) uint8``: ``"%03d"`` of ``0 .. 999``.
+_THREE = (np.arange(1000)[:, None] // [100, 10, 1] % 10 + _ZERO).astype(np.uint8)
 
 
 def rows(*fields: np.ndarray | bytes) -> np.ndarray:
