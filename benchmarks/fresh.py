@@ -4,8 +4,10 @@ The stage table of ``benchmarks/run.py`` times each stage inside one process tha
 imported everything first (build123d and OCP included, for STEP and the baseline), so its
 max RSS is the harness's, not a user's. Here ``fabgen check`` and ``fabgen make`` run as a
 user runs them: a new Python process per run, imports included, and the process reports its
-own max RSS as it exits (``resource.getrusage(RUSAGE_SELF)``, so one run's figure is never
-another's, as ``RUSAGE_CHILDREN`` would be).
+own peak RSS as it exits: ``VmHWM`` of ``/proc/self/status``, the high-water mark of its own
+memory map. Not ``ru_maxrss``: Linux keeps that across ``execve``, so a child forked from
+this (large) process would report the parent's size, and ``RUSAGE_CHILDREN`` is the
+largest child so far, not this run's.
 """
 
 from __future__ import annotations
@@ -23,13 +25,15 @@ from typing import Any
 __all__ = ["check_lines", "make_lines", "time_check", "time_make_process"]
 
 ROOT = Path(__file__).resolve().parent.parent
-#: Runs the CLI, then prints this process's max RSS (kB) on stderr's last line.
+#: Runs the CLI, then prints this process's peak RSS (kB) on stderr's last line.
 _CODE = (
-    "import resource, sys\n"
+    "import re, sys\n"
     "from fabgen.cli import main\n"
     "status = main(sys.argv[1:])\n"
-    "print('FABGEN-MAXRSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, "
-    "file=sys.stderr)\n"
+    "with open('/proc/self/status') as f:\n"
+    "    peak = re.search(r'VmHWM:\\s*(\\d+) kB', f.read())\n"
+    "if peak:\n"
+    "    print('FABGEN-MAXRSS', peak.group(1), file=sys.stderr)\n"
     "sys.exit(status)\n"
 )
 
