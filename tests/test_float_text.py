@@ -43,3 +43,18 @@ def test_fixed_texts_are_fixed_and_trimmed(decimals):
     v = v[np.isfinite(v) | (decimals == 4)]  # inf and nan too, once
     assert fixed_texts(v, decimals) == [_trimmed(x, decimals) for x in v.tolist()]
     assert fixed_texts(np.array([]), decimals) == []
+
+
+def test_values_outside_unlike_repr_are_written_as_repr_by_the_encoder():
+    """The premise of every fast repr-exact writer: where the mask is false, pydantic-core
+    writes exactly ``repr``; the mask catches what it writes otherwise (1e-05, NaN)."""
+    from pydantic_core import to_json
+
+    from fabgen.export.float_text import unlike_repr
+
+    values = _awkward()
+    plain = values[~unlike_repr(values)]
+    assert plain.size > 7000  # most of the 8,000 values
+    assert to_json(plain.tolist()).decode()[1:-1].split(",") == [repr(x) for x in plain.tolist()]
+    assert unlike_repr(np.array([1e-5, -5e-5, np.nan, np.inf, 2e-300])).all()
+    assert not unlike_repr(np.array([0.0, -0.0, 1e-4, 123.5, -9.99e15])).any()

@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic_core import to_json
 
+from fabgen.export.float_text import unlike_repr
+
 __all__ = [
     "fixed6",
     "fixed6_keys",
@@ -76,17 +78,15 @@ def float_rows(x: np.ndarray) -> np.ndarray:
     (as ``json.dumps`` prints a list's items), left-aligned (NULs after it).
 
     pydantic-core's Rust encoder prints the rows as JSON lists, with ``repr``'s shortest
-    round-trip digits but for the values ``repr`` writes in another form (below ``1e-4``,
-    which pydantic-core writes ``0.00001``; from ``1e16``; NaN and infinities): rows holding
-    one of those are printed by ``repr``.
+    round-trip digits; rows holding a value it may write otherwise
+    (:func:`~fabgen.export.float_text.unlike_repr`) are printed by ``repr``.
     """
     x = np.asarray(x, dtype=float)
     if x.ndim != 2:
         raise ValueError(f"expected (n, k) values, got {x.shape}")
     if not x.size:
         return np.zeros((len(x), 1), dtype=np.uint8)
-    mag = np.abs(x)
-    odd = np.any(~np.isfinite(x) | ((mag < 1e-4) & (mag > 0)) | (mag >= 1e16), axis=1)
+    odd = np.any(unlike_repr(x), axis=1)
     clean = np.where(odd[:, None], 0.0, x) if odd.any() else x
     text = to_json(clean.tolist())[2:-2].split(b"],[")
     if odd.any():

@@ -12,7 +12,20 @@ from __future__ import annotations
 import numpy as np
 from pydantic_core import to_json
 
-__all__ = ["fixed_texts", "repr_texts"]
+__all__ = ["fixed_texts", "repr_texts", "unlike_repr"]
+
+
+def unlike_repr(values: np.ndarray) -> np.ndarray:
+    """Where pydantic-core's encoder may not write ``repr``'s text: ``bool``, ``values``' shape.
+
+    Its digits are ``repr``'s shortest round trip, but it writes ``1e-05`` as ``0.00001``
+    (Python turns to exponents below 1e-4), NaN as ``NaN``; from ``1e16`` on (Python's
+    exponent form) it is not relied on either. Every fast writer of ``repr``-exact text
+    prints these few values by ``repr``.
+    """
+    mag = np.abs(values)
+    with np.errstate(invalid="ignore"):
+        return ~np.isfinite(values) | ((mag != 0) & (mag < 1e-4)) | (mag >= 1e16)
 
 
 def repr_texts(values: np.ndarray) -> list[str]:
@@ -25,9 +38,7 @@ def repr_texts(values: np.ndarray) -> list[str]:
     if values.size == 0:
         return []
     listed = values.tolist()
-    # pydantic-core writes 1e-05 as 0.00001 (Python: exponent below 1e-4) and NaN as NaN
-    odd = ~np.isfinite(values) | ((values != 0) & (np.abs(values) < 1e-4))
-    odd |= np.abs(values) >= 1e16  # Python's exponent form from 1e16 on
+    odd = unlike_repr(values)
     if odd.all():
         return [repr(x) for x in listed]
     clean = np.where(odd, 0.0, values).tolist() if odd.any() else listed

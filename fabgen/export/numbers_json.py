@@ -10,6 +10,8 @@ import numpy as np
 from pydantic_core import SchemaSerializer, to_json
 from pydantic_core import core_schema as cs
 
+from fabgen.export.float_text import unlike_repr
+
 __all__ = ["dumps_compact", "numbers_text"]
 
 
@@ -60,12 +62,13 @@ def _floats_json(a: np.ndarray) -> str:
 
 
 def _float_array_text(a: np.ndarray) -> str:
-    """:func:`numbers_text` of a float array: rows with a float below 1e-4 by ``json``."""
+    """:func:`numbers_text` of a float array: rows with a value the encoder may write unlike
+    ``repr`` (:func:`~fabgen.export.float_text.unlike_repr`) by ``json``."""
     if not np.isfinite(a).all():
         bad = float(a[~np.isfinite(a)][0])
         raise ValueError(f"Out of range float values are not JSON compliant: {bad!r}")
-    tiny = (a != 0) & (np.abs(a) < 1e-4)
-    rows = np.flatnonzero(tiny.reshape(len(a), -1).any(axis=1)) if a.size else []
+    odd = unlike_repr(a)
+    rows = np.flatnonzero(odd.reshape(len(a), -1).any(axis=1)) if a.size else []
     if not len(rows):
         return _floats_json(a)
     pieces, at = [], 0
