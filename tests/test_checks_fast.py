@@ -15,7 +15,6 @@ from fabgen.geometry.checks import (
     isometry_errors,
     planarity_errors,
     state_figures,
-    state_maxima,
 )
 from fabgen.geometry.folds import signed_fold_angles
 from fabgen.geometry.mesh import topology
@@ -35,22 +34,24 @@ def states(request):
     return cp, noisy
 
 
-def test_state_maxima_are_the_three_figures_bit_for_bit(states):
-    cp, vertices = states
-    topo = topology(cp.faces, cp.n_vertices)
-    want = (
+def _plain_maxima(vertices, cp, topo) -> tuple[float, float, float]:
+    """The three maxima from the separate functions, one figure at a time."""
+    return (
         float(np.abs(angle_defects(vertices, cp.faces, topo)).max()),
         float(isometry_errors(vertices, cp.vertices_2d, cp.faces).max()),
         float(planarity_errors(vertices, cp.faces).max()),
     )
-    assert state_maxima(vertices, cp.vertices_2d, cp.faces, topo) == want
+
+
+def test_state_maxima_are_the_three_figures_bit_for_bit(states):
+    cp, vertices = states
+    topo = topology(cp.faces, cp.n_vertices)
+    got = state_figures(vertices, cp.vertices_2d, cp.faces, topo)[:3]
+    assert got == _plain_maxima(vertices, cp, topo)
     for k in (1, 3, 9):  # any number of states, blocks or not
         part = vertices[:k]
-        assert state_maxima(part, cp.vertices_2d, cp.faces, topo) == (
-            float(np.abs(angle_defects(part, cp.faces, topo)).max()),
-            float(isometry_errors(part, cp.vertices_2d, cp.faces).max()),
-            float(planarity_errors(part, cp.faces).max()),
-        )
+        got = state_figures(part, cp.vertices_2d, cp.faces, topo)[:3]
+        assert got == _plain_maxima(part, cp, topo)
 
 
 def _frames_text(top: dict, frames: list[dict]) -> str:
@@ -148,7 +149,7 @@ def test_state_figures_fold_angles_are_signed_fold_angles_bit_for_bit(states, bl
         want = signed_fold_angles(vertices[:k], cp.faces, topo)
         assert got[3].shape == want.shape
         assert got[3].tobytes() == want.tobytes()
-        assert got[:3] == state_maxima(vertices[:k], cp.vertices_2d, cp.faces, topo)
+        assert got[:3] == _plain_maxima(vertices[:k], cp, topo)
 
 
 def _degree4_plain(fold, star_edges, sectors):

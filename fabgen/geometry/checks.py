@@ -25,7 +25,6 @@ __all__ = [
     "planarity_errors",
     "proportions_scale",
     "state_figures",
-    "state_maxima",
     "tolerance_scale",
 ]
 
@@ -132,14 +131,6 @@ def _planarity(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     n = cross3(d1, d2)
     gap = np.einsum("...i,...i->...", v[..., 1, :] - v[..., 0, :], n)
     return np.abs(gap) / np.linalg.norm(n, axis=-1)
-
-
-def state_maxima(
-    vertices: np.ndarray, vertices_2d: np.ndarray, faces: np.ndarray, topo: Topology
-) -> tuple[float, float, float]:
-    """Largest ``|angle_defects|``, ``isometry_errors`` and ``planarity_errors`` of states:
-    the first three of :func:`state_figures`."""
-    return state_figures(vertices, vertices_2d, faces, topo)[:3]
 
 
 def state_figures(
