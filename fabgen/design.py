@@ -58,10 +58,6 @@ __all__ = [
 MOTION_RANGE_DEG = (2.0, 178.0)
 
 
-#: Faces times states whose rigid motions are fitted at once (about 4 MB of temporaries).
-_FIT_FACE_STATES = 40_000
-
-
 @dataclass
 class Plan:
     """A design built in memory, not yet written."""
@@ -94,20 +90,10 @@ class Plan:
     def motion_transforms(self) -> tuple[np.ndarray, np.ndarray]:
         """``(s, f, 3, 3)`` rotations and ``(s, f, 3)`` translations (mm) of every face in
         each motion state (:func:`~fabgen.fabrication.panels.face_transforms`), computed
-        once for the interference sweep and the glTF animation.
-
-        A few states at a time (each state on its own, so the same numbers): the fit's
-        temporaries, five times the result for all states at once, stay in the caches."""
+        once for the interference sweep and the glTF animation."""
         from fabgen.fabrication.panels import face_transforms
 
-        states = self.folded.motion.vertices
-        n_states, n_faces = len(states), self.cp.n_faces
-        rot, tr = np.empty((n_states, n_faces, 3, 3)), np.empty((n_states, n_faces, 3))
-        step = max(1, _FIT_FACE_STATES // max(n_faces, 1))
-        for lo in range(0, n_states, step):
-            part = face_transforms(self.cp.vertices_2d, self.cp.faces, states[lo : lo + step])
-            rot[lo : lo + step], tr[lo : lo + step] = part
-        return rot, tr
+        return face_transforms(self.cp.vertices_2d, self.cp.faces, self.folded.motion.vertices)
 
     @cached_property
     def dense(self) -> np.ndarray:

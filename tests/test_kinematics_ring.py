@@ -96,11 +96,13 @@ def test_plan_motion_transforms_fitted_a_few_states_at_a_time_are_all_at_once(mo
 
     from fabgen import design
     from fabgen.config import load_config
+    from fabgen.fabrication import panels
     from fabgen.fabrication.panels import face_transforms
 
     plan = design.build(load_config(EXAMPLE_CONFIGS[0]))
+    monkeypatch.setattr(panels, "_FIT_FACE_STATES", 10**9)  # every state in one block
     want = face_transforms(plan.cp.vertices_2d, plan.cp.faces, plan.folded.motion.vertices)
-    monkeypatch.setattr(design, "_FIT_FACE_STATES", 3 * plan.cp.n_faces)  # 3 states a step
+    monkeypatch.setattr(panels, "_FIT_FACE_STATES", 3 * plan.cp.n_faces)  # 3 states a step
     rot, tr = plan.motion_transforms
     assert len(rot) == len(plan.folded.motion.vertices) > 3
     assert rot.tobytes() == want[0].tobytes() and tr.tobytes() == want[1].tobytes()

@@ -363,7 +363,25 @@ def face_transforms(
 
     Returns:
         ``R`` ``(s, f, 3, 3)`` and ``t`` ``(s, f, 3)`` with ``x_3d = R @ x_cp + t``.
+
+    A few states at a time (each state on its own, so the same numbers): the fit's
+    temporaries, five times the result for all states at once, stay in the caches.
     """
+    states = np.asarray(states)
+    rot = np.empty((len(states), len(faces), 3, 3))
+    t = np.empty((len(states), len(faces), 3))
+    step = max(1, _FIT_FACE_STATES // max(len(faces), 1))
+    for lo in range(0, len(states), step):
+        rot[lo : lo + step], t[lo : lo + step] = _fitted(vertices_2d, faces, states[lo : lo + step])
+    return rot, t
+
+
+#: Faces times states whose rigid motions are fitted at once (about 4 MB of temporaries).
+_FIT_FACE_STATES = 40_000
+
+
+def _fitted(vertices_2d: np.ndarray, faces: np.ndarray, states: np.ndarray):
+    """:func:`face_transforms` of a block of states at once."""
     xs = vertices_2d[faces]  # (f, k, 2)
     cs = xs.mean(axis=1)
     xs = xs - cs[:, None]
