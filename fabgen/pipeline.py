@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from fabgen.atomic import write_file
 from fabgen.config import LoadedConfig
 from fabgen.design import (
     FABRICATION_FORMATS,
@@ -126,7 +127,7 @@ def write(
         if "svg" in formats:
             with timed(timings, "svg", progress):
                 svg = crease_pattern_svg(plan.cp, name)
-                (stage / f"{name}_cp.svg").write_text(svg, encoding="utf-8")
+                write_file(stage / f"{name}_cp.svg", svg)
         _write_pictures(plan, stage, formats, progress)
         if formats & FABRICATION_FORMATS:
             figures.update(fabricated(plan, progress).figures)
@@ -148,12 +149,12 @@ def fold_checks(
     plan: computed once); written to ``fold_file``, if given, before the checks run."""
     if plan.checks is not None:
         if fold_file is not None:
-            fold_file.write_text(plan.checks.text, encoding="utf-8")
+            write_file(fold_file, plan.checks.text)
         return plan.checks
     with timed(plan.timings, "fold", progress):
         text = fold_file_text(plan.cp, _with_magnitudes(plan.folded), plan.loaded.name)
         if fold_file is not None:
-            fold_file.write_text(text, encoding="utf-8")
+            write_file(fold_file, text)
     with timed(plan.timings, "checks", progress):
         read = read_fold_arrays(text)  # parsed once: the checks and the page read it
         figures = fold_figures(read, plan.loaded.config.pattern.fold_angle)

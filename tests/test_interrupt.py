@@ -347,42 +347,37 @@ def test_a_full_disk_keeps_the_old_result(tiny_disk, refs):
     _assert_disk_full_survived(out, status, stderr, refs)
 
 
-class _FillsUp(io.TextIOBase):
-    """A file that takes the first few kB, then runs out of space."""
+def _filling_up(failed: list[str]) -> type:
+    """fabgen's output file class, but a staged file takes the first 4 kB its system
+    writes hand it, then the disk is full."""
+    from fabgen import atomic
 
-    def __init__(self, real):
-        self.real, self.room = real, 4096
+    class Disk(io.FileIO):
+        room = 4096
 
-    def write(self, text):
-        if len(text) > self.room:
-            self.real.write(text[: self.room])
-            self.room = 0
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        self.room -= len(text)
-        return self.real.write(text)
+        def write(self, b):
+            if STAGING not in str(self.name):
+                return super().write(b)
+            size = len(memoryview(b).cast("B"))
+            if size > self.room:
+                failed.append(self.name)
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            self.room -= size
+            return super().write(b)
 
-    def close(self):
-        self.real.close()
-        super().close()
+    class FillsUp(atomic._SlicedFile, Disk):  # the slicing's super() is the disk
+        pass
+
+    return FillsUp
 
 
 def test_a_write_failing_with_enospc_keeps_the_old_result(tmp_path, refs, monkeypatch):
     out = _prepare(tmp_path, refs)
-    real_open = io.open
-    failed = []
-
-    def open_(file, mode="r", *args, **kwargs):
-        handle = real_open(file, mode, *args, **kwargs)
-        if STAGING in str(file) and "w" in mode and "b" not in mode:
-            failed.append(file)
-            return _FillsUp(handle)
-        return handle
-
-    monkeypatch.setattr(io, "open", open_)
-    monkeypatch.setattr("builtins.open", open_)
+    failed: list[str] = []
+    monkeypatch.setattr("fabgen.atomic._SlicedFile", _filling_up(failed))
     status, stderr = _quiet_main(["make", str(refs["medium"]), "-o", str(out), *FORMATS, "-q"])
     monkeypatch.undo()
-    assert failed, "no staged file was written through open()"
+    assert failed, "no staged file was written through fabgen.atomic"
     _assert_disk_full_survived(out, status, stderr, refs)
 
 

@@ -23,6 +23,7 @@ from typing import Literal
 import numpy as np
 from shapely.geometry import Polygon
 
+from fabgen.atomic import write_file
 from fabgen.export.float_text import repr_texts
 from fabgen.export.laser_style import DEFAULT_STYLE, LaserStyle
 from fabgen.export.sheet_drawing import SheetDrawing, Stroke, sheet_drawings
@@ -197,7 +198,7 @@ def _register_classes(doc) -> None:
 def write_dxf(path: Path, drawing: SheetDrawing) -> Path:
     """Write one sheet as DXF; returns the path."""
     path = Path(path)
-    path.write_text(dxf_text(drawing), encoding="utf-8")
+    write_file(path, dxf_text(drawing))
     return path
 
 
@@ -236,6 +237,6 @@ def write_laser_files(
             written.append(write_dxf(directory / f"{d.stem}.dxf", d))
             if svg:
                 path = directory / f"{d.stem}.svg"
-                path.write_text(sheet_svg(d), encoding="utf-8")
+                write_file(path, sheet_svg(d))
                 written.append(path)
     return written

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from fabgen import __version__
+from fabgen.atomic import write_file
 from fabgen.export.numbers_json import dumps_compact as _dumps
 from fabgen.export.numbers_json import numbers_text
 from fabgen.gc_pause import gc_paused
@@ -139,7 +140,7 @@ def _object_pieces(obj: dict[str, Any]) -> list[str]:
 
 def write_fold(path: Path, doc: dict[str, Any]) -> None:
     """Write a FOLD document (see :func:`fold_text`)."""
-    Path(path).write_text(fold_text(doc), encoding="utf-8")
+    write_file(path, fold_text(doc))
 
 
 def read_fold(path: Path) -> dict[str, Any]:

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from fabgen.atomic import open_output
 from fabgen.export.digits import float_rows
 from fabgen.export.templated import iter_records
 from fabgen.fabrication.panels import HEX_TRIANGLES
@@ -483,7 +484,7 @@ def write_glb(path: str | PathLike[str], text: Iterable[str], binary: Sequence[n
     written as it comes, space-padded), the BIN chunk (``binary``'s contiguous arrays,
     zero-padded). The lengths in the headers are written last."""
     path = Path(path)
-    with path.open("wb") as f:
+    with open_output(path) as f:
         f.write(bytes(20))  # the header and the JSON chunk's header, once known
         size = 0
         for part in text:

@@ -21,6 +21,7 @@ from urllib.parse import quote
 
 import numpy as np
 
+from fabgen.atomic import open_output
 from fabgen.export.html_plot import clearance_svg
 from fabgen.export.html_style import CSS
 from fabgen.export.viewer_data import data_json_pieces, viewer_arrays, viewer_data
@@ -75,7 +76,7 @@ def write_report_html(path: Path, *args: Any, **kwargs: Any) -> None:
     """Write :func:`report_html`'s page (the same arguments after ``path``), streamed."""
     path = Path(path)
     try:
-        with path.open("w", encoding="utf-8") as f:
+        with open_output(path, "w") as f:
             f.writelines(_page_pieces(*args, **kwargs))
     except BaseException:
         path.unlink(missing_ok=True)  # no half-written page

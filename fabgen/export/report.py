@@ -9,6 +9,7 @@ from typing import Any
 
 from pydantic_core import PydanticSerializationError
 
+from fabgen.atomic import open_output
 from fabgen.export.numbers_json import numbers_text
 
 __all__ = ["report_text", "write_report_json"]
@@ -25,7 +26,7 @@ def write_report_json(path: Path, report: dict[str, Any]) -> None:
     """
     path = Path(path)
     try:
-        with path.open("w", encoding="utf-8") as f:
+        with open_output(path, "w") as f:
             try:
                 f.writelines(_pieces(report, 0))
             except _Unusual:  # keys that are no strings, tuples, ...: as json writes them

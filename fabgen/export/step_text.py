@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fabgen.atomic import open_output
 from fabgen.export import digits
 from fabgen.export.templated import ByteRecord, text_of
 from fabgen.fabrication.solids import HEX_QUADS, hex_faces
@@ -399,7 +400,7 @@ def write_hexahedra_step(
     if rgb is not None:
         colours, style = _unique_rows(rgb[:, :3])
     uncertainty = _reals(np.array([max(1e-7, float(np.max(tol)))]))[0]
-    with path.open("wb") as out:
+    with open_output(path) as out:
         out.write(_head(_string(name), timestamp, uncertainty, colours).encode("ascii"))
         first = _N_HEAD + 1 + _STYLE_LENGTH * len(colours)
         kept = np.any(normal != 0, axis=2)

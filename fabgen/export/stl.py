@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fabgen.atomic import open_output
 from fabgen.fabrication.layout.spread import spread_apart
 from fabgen.fabrication.panels import HEX_TRIANGLES
 
@@ -199,7 +200,7 @@ def write_stl(
     record = np.zeros((m, _STL_DTYPE.itemsize), dtype=np.uint8)
     record[:, :48] = block.view(np.uint8)
     path = Path(path)
-    with path.open("wb") as f:
+    with open_output(path) as f:
         f.write(STL_HEADER)
         f.write(np.uint32(m).astype("<u4").tobytes())
         f.write(memoryview(record).cast("B"))

@@ -39,6 +39,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from fabgen.atomic import open_output
 from fabgen.export import digits
 from fabgen.export.stl import (
     PRINT_GAP,
@@ -319,7 +320,7 @@ def write_3mf(
         ("_rels/.rels", [RELS.encode("utf-8")]),
         (MODEL_PATH, model_parts(objects, colors)),
     ]
-    with zipfile.ZipFile(path, "w") as zf:
+    with open_output(path) as raw, zipfile.ZipFile(raw, "w") as zf:
         for arcname, texts in parts:
             info = zipfile.ZipInfo(arcname, date_time=(1980, 1, 1, 0, 0, 0))
             info.compress_type = zipfile.ZIP_DEFLATED
