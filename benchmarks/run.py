@@ -214,6 +214,7 @@ def warm_imports() -> float:
 def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[str, Any]:
     """Every stage of ``fabgen make`` (all formats), each called and timed on its own."""
     from fabgen import design, pipeline
+    from fabgen.atomic import write_file
     from fabgen.config import load_config
     from fabgen.export.dxf import write_laser_files
     from fabgen.export.fold import fold_file_text
@@ -244,12 +245,12 @@ def run_stages(config: Path, out: Path, rec: Recorder, skip_step: bool) -> dict[
     plan = pipeline.Plan(loaded, points, cp, folded, warnings, {}, built.figures)
     with rec("fold"):
         text = fold_file_text(cp, pipeline._with_magnitudes(folded), name)
-        (out / f"{name}.fold").write_text(text, encoding="utf-8")
+        write_file(out / f"{name}.fold", text)
     with rec("checks"):
         doc = read_fold_arrays(text)  # as make(): parsed once, for the checks and the page
         figures = fold_figures(doc, loaded.config.pattern.fold_angle)
     with rec("svg"):
-        (out / f"{name}_cp.svg").write_text(crease_pattern_svg(cp, name), encoding="utf-8")
+        write_file(out / f"{name}_cp.svg", crease_pattern_svg(cp, name))
     with rec("pictures"):  # as make(): the carried curve once for both pictures
         pipeline._write_pictures(plan, out, {"png", "gif"}, None)
 
@@ -377,7 +378,9 @@ def _bare_stl(path: Path, corners: np.ndarray) -> None:
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     rec = np.zeros(len(corners), dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
     rec["n"], rec["v"] = n, corners
-    with path.open("wb") as f:
+    from fabgen.atomic import open_output
+
+    with open_output(path) as f:  # the system writes make's files get
         f.write(b"\0" * 80)
         f.write(np.uint32(len(rec)).tobytes())
         f.write(rec.tobytes())
