@@ -121,8 +121,8 @@ class _Inset:
 
 
 def _near_boxes(lo: np.ndarray, hi: np.ndarray, bounds: np.ndarray) -> np.ndarray:
-    """``(p,) bool``: the boxes with corners from ``lo`` to ``hi`` ``(p, 2) mm`` that may lie
-    closer than :data:`LABEL_GAP` to those of ``bounds`` ``(p, 4) mm`` (NaN: no box).
+    """``(..., p) bool``: the boxes with corners from ``lo`` to ``hi`` ``(p, 2) mm`` that may
+    lie closer than :data:`LABEL_GAP` to those of ``bounds`` ``(..., p, 4) mm`` (NaN: no box).
 
     Their distance is at least the gap between their bounding boxes along x or y: farther
     than the gap (and round-off) there, shapely's distance needs not be asked.
@@ -130,12 +130,12 @@ def _near_boxes(lo: np.ndarray, hi: np.ndarray, bounds: np.ndarray) -> np.ndarra
     far = LABEL_GAP + _UNSURE
     with np.errstate(invalid="ignore"):
         apart = (
-            (bounds[:, 0] - hi[:, 0] > far)
-            | (lo[:, 0] - bounds[:, 2] > far)
-            | (bounds[:, 1] - hi[:, 1] > far)
-            | (lo[:, 1] - bounds[:, 3] > far)
+            (bounds[..., 0] - hi[:, 0] > far)
+            | (lo[:, 0] - bounds[..., 2] > far)
+            | (bounds[..., 1] - hi[:, 1] > far)
+            | (lo[:, 1] - bounds[..., 3] > far)
         )
-    return ~apart & ~np.isnan(bounds[:, 0])
+    return ~apart & ~np.isnan(bounds[..., 0])
 
 
 def _first_fit(
@@ -149,7 +149,8 @@ def _first_fit(
 
     Args:
         inner: where boxes must lie.
-        avoid: ``(f,)`` shapely polygons (or None) each box must keep :data:`LABEL_GAP` from.
+        avoid: ``(f,)`` object arrays of shapely polygons (None: no box), the rounds of
+            boxes each box must keep :data:`LABEL_GAP` from.
         tries: ``tries(k, rows)``, the ``k``-th boxes ``(p, 4, 2) mm`` of panels ``rows``
             ``(p,)``, made only for the panels still without a box.
         n_tries: how many there are, tried in turn.
@@ -157,6 +158,9 @@ def _first_fit(
     """
     chosen = np.full(len(todo), -1)
     pending = np.flatnonzero(todo)
+    if avoid:  # every round's boxes and bounds once, all rounds asked at once per try
+        others = np.stack(avoid)  # (r, f) object
+        bounds = shapely.bounds(others)  # (r, f, 4), NaN where no box
     for k in range(n_tries):
         if len(pending) == 0:
             break
@@ -165,15 +169,13 @@ def _first_fit(
         inside = np.flatnonzero(ok)  # only those can still clash with the earlier boxes
         if avoid and len(inside):
             at, mine = pending[inside], corners[inside]
-            lo, hi = mine.min(axis=1), mine.max(axis=1)
-            near = [_near_boxes(lo, hi, shapely.bounds(other[at])) for other in avoid]
-            close = np.flatnonzero(np.any(near, axis=0))  # the only boxes shapely is asked of
-            box = shapely.polygons(mine[close])
-            for other, mine in zip(avoid, near, strict=True):
-                q = np.flatnonzero(mine[close])
-                # NaN (no box there) compares False: nothing to avoid
-                clash = shapely.distance(box[q], other[at[close[q]]]) < LABEL_GAP
-                ok[inside[close[q]]] &= ~clash
+            near = _near_boxes(mine.min(axis=1), mine.max(axis=1), bounds[:, at])  # (r, q)
+            r, q = np.nonzero(near)
+            if len(q):
+                close = np.flatnonzero(near.any(axis=0))  # the only boxes shapely is asked of
+                box = shapely.polygons(mine[close])[np.searchsorted(close, q)]
+                clash = shapely.distance(box, others[r, at[q]]) < LABEL_GAP
+                ok[inside[q[clash]]] = False
         chosen[pending[ok]] = k
         pending = pending[~ok]
     return chosen
