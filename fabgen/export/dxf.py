@@ -16,7 +16,6 @@ from __future__ import annotations
 import io
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import replace
 from pathlib import Path
 from typing import Literal
 
@@ -233,7 +232,7 @@ def write_laser_files(
             cp, layout, name, hinge, labels, panels, cut_panels, mountain, contours
         )
         written = []
-        for d in [replace(d, style=style) for d in [*sheets, *membranes]]:
+        for d in [d.with_style(style) for d in [*sheets, *membranes]]:
             written.append(write_dxf(directory / f"{d.stem}.dxf", d))
             if svg:
                 path = directory / f"{d.stem}.svg"

@@ -38,8 +38,9 @@ pieces (:func:`~fabgen.export.sheet_layout.laser_layout` lays the sheets out wit
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
+from itertools import chain, repeat
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -85,7 +86,6 @@ __all__ = [
 
 #: Drawing order: engrave and score before anything is cut loose, inner contours first.
 _ORDER = ("ENGRAVE", "SCORE_VALLEY", "SCORE_MOUNTAIN", "PERFORATE", "MEMBRANE", "CUT")
-_RANK = {layer: k for k, layer in enumerate(_ORDER)}
 
 #: mm, length of a perforation dash (cut through) ...
 PERF_DASH = 2.0
@@ -111,6 +111,11 @@ class Stroke(NamedTuple):
     closed: bool = False
 
 
+def _strokes(layer: str, points, closed: bool = False) -> list[Stroke]:
+    """``[Stroke(layer, p, closed) for p in points]``, made without a Python call each."""
+    return list(map(tuple.__new__, repeat(Stroke), zip(repeat(layer), points, repeat(closed))))
+
+
 @dataclass(frozen=True)
 class SheetDrawing:
     """Everything on one laser sheet, in drawing order.
@@ -133,6 +138,26 @@ class SheetDrawing:
         out: dict[str, list[Stroke]] = {}
         for s in self.strokes:
             out.setdefault(s.layer, []).append(s)
+        return out
+
+    def with_style(self, style: LaserStyle) -> SheetDrawing:
+        """The same drawing in another style (its strokes by layer kept, not redone)."""
+        out = replace(self, style=style)
+        if "_by_layer" in self.__dict__:
+            out.__dict__["_by_layer"] = self.__dict__["_by_layer"]
+        return out
+
+    @classmethod
+    def of_runs(cls, stem: str, size, runs: list[list[Stroke]]) -> SheetDrawing:
+        """The drawing of ``runs`` of strokes, each on one layer, put in drawing order
+        (:data:`_ORDER`; in run order on each layer) a run at a time."""
+        by_layer: dict[str, list[Stroke]] = {}
+        for run in runs:
+            if run:
+                by_layer.setdefault(run[0].layer, []).extend(run)
+        order = [layer for layer in _ORDER if layer in by_layer]
+        out = cls(stem, size, list(chain.from_iterable(by_layer[x] for x in order)))
+        out.__dict__["_by_layer"] = {x: by_layer[x] for x in order}
         return out
 
     def layer(self, name: str) -> list[Stroke]:
@@ -185,7 +210,7 @@ def _perforations(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _contour_strokes(poly: Polygon, layer: str) -> list[Stroke]:
     """Holes first, then the exterior: one closed stroke per ring."""
     rings = [*poly.interiors, poly.exterior]
-    return [Stroke(layer, np.asarray(r.coords)[:-1], closed=True) for r in rings]
+    return _strokes(layer, [np.asarray(r.coords)[:-1] for r in rings], True)
 
 
 def _contours_strokes(polys: list[Polygon], layer: str) -> list[Stroke]:
@@ -200,7 +225,7 @@ def _contours_strokes(polys: list[Polygon], layer: str) -> list[Stroke]:
         rings = list(coords.reshape(len(arr), int(counts[0]), 2)[:, :-1])
     else:
         rings = [r[:-1] for r in np.split(coords, np.cumsum(counts)[:-1])]
-    return [Stroke(layer, r, closed=True) for r in rings]
+    return _strokes(layer, rings, True)
 
 
 def sheet_drawings(
@@ -252,8 +277,9 @@ def sheet_drawings(
     if cut_panels and contours is None:
         contours = cut_contours(cp, layout, hinge, panels, cut_panels)
     xy_all = None if cut_panels else layout.vertex_positions(cp)[0]
-    sheets: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]
-    membranes: list[list[Stroke]] = [[] for _ in range(layout.n_sheets)]
+    # per sheet its runs of strokes, each run on one layer
+    sheets: list[list[list[Stroke]]] = [[] for _ in range(layout.n_sheets)]
+    membranes: list[list[list[Stroke]]] = [[] for _ in range(layout.n_sheets)]
     listed: list[list[PartsEntry]] = [[] for _ in range(layout.n_sheets)]  # parts lists
     for k, (faces, place) in enumerate(zip(layout.pieces, layout.placements, strict=True)):
         out = sheets[place.sheet]
@@ -285,15 +311,14 @@ def sheet_drawings(
             continue
         out += _crease_strokes(cp, faces, xy_all, mountain)
         if labels:
-            out += _scored_labels(cp, faces, xy_all, topo, side_assign, listed[place.sheet])
-        out += _contour_strokes(place.apply_polygon(outline), "CUT")
+            out.append(_scored_labels(cp, faces, xy_all, topo, side_assign, listed[place.sheet]))
+        out.append(_contour_strokes(place.apply_polygon(outline), "CUT"))
     for s, entries in enumerate(listed):
         from_back = hinge == "membrane" and cut_panels
-        sheets[s] += _parts_list(entries, layout, s, from_back)
+        sheets[s].append(_parts_list(entries, layout, s, from_back))
 
-    def drawing(kind: str, i: int, strokes: list[Stroke]) -> SheetDrawing:
-        ordered = sorted(strokes, key=lambda s: _RANK[s.layer])  # stable
-        return SheetDrawing(f"{name}_{kind}_{i + 1:02d}", layout.sheet_size, ordered)
+    def drawing(kind: str, i: int, runs: list[list[Stroke]]) -> SheetDrawing:
+        return SheetDrawing.of_runs(f"{name}_{kind}_{i + 1:02d}", layout.sheet_size, runs)
 
     main = [drawing("sheet", i, s) for i, s in enumerate(sheets)]
     extra = [drawing("membrane", i, s) for i, s in enumerate(membranes)]
@@ -309,35 +334,35 @@ def _membrane_strokes(
     panels: PanelSolids,
     labels: bool,
     frame=None,
-) -> list[Stroke]:
+) -> list[list[Stroke]]:
     """A membrane piece: where each panel goes (``ENGRAVE``: its outline, one closed
     contour per panel, exactly the panel as cut, and its id), then the outline to cut
     (``MEMBRANE``, kerf-compensated); ``frame``: the panels' :func:`label_frame`, if
     made already."""
     quads = placed_quads(place, panels.vertices[faces, 4:, :2])
-    out = [Stroke("ENGRAVE", q, closed=True) for q in quads]
+    out = [_strokes("ENGRAVE", quads, True)]
     if labels:
         # a panel too small for its id gets the ring, as on its board: the board's parts
         # list gives the id at the same sheet coordinates
         found = place_labels(quads, np.full(quads.shape[:2], "", dtype=str), faces, None, frame)
-        out += [Stroke("ENGRAVE", p) for panel in found.strokes for p in panel]
-    return out + _contour_strokes(place.apply_polygon(outline), "MEMBRANE")
+        out.append(_strokes("ENGRAVE", chain.from_iterable(found.strokes)))
+    return [*out, _contour_strokes(place.apply_polygon(outline), "MEMBRANE")]
 
 
 def _crease_strokes(
     cp: CreasePattern, faces: np.ndarray, xy: np.ndarray, mountain: str
-) -> list[Stroke]:
+) -> list[list[Stroke]]:
     """Every mountain and valley crease of a piece once."""
     verts = np.zeros(cp.n_vertices, dtype=bool)
     verts[cp.faces[faces].ravel()] = True
     mine = verts[cp.edges[:, 0]] & verts[cp.edges[:, 1]]
     valley = cp.edges[mine & (cp.assignment == "V")]
     mount = cp.edges[mine & (cp.assignment == "M")]
-    out = [Stroke("SCORE_VALLEY", p) for p in xy[valley]]
+    out = _strokes("SCORE_VALLEY", xy[valley])
     if mountain == "score":
-        return out + [Stroke("SCORE_MOUNTAIN", p) for p in xy[mount]]
+        return [out, _strokes("SCORE_MOUNTAIN", xy[mount])]
     dashes = _perforations(xy[mount[:, 0]], xy[mount[:, 1]])
-    return out + [Stroke("PERFORATE", d) for d in dashes]
+    return [out, _strokes("PERFORATE", dashes)]
 
 
 def _scored_labels(
@@ -356,7 +381,7 @@ def _scored_labels(
     letters = fold_letters(cp, faces, topo, side_assign, True)
     found = place_labels(quads, letters, faces, crease_twins(topo, faces))
     listed += parts_entries(faces, found, topo)
-    return [Stroke("ENGRAVE", p) for panel in found.strokes for p in panel]
+    return _strokes("ENGRAVE", chain.from_iterable(found.strokes))
 
 
 def _panel_strokes(
@@ -370,7 +395,7 @@ def _panel_strokes(
     topo: Topology | None,
     listed: list[PartsEntry],
     frame=None,
-) -> list[Stroke]:
+) -> list[list[Stroke]]:
     """Every panel of a piece cut on its own (its ``contours``, from :func:`cut_contours`),
     with its id and a fold mark on each crease.
 
@@ -380,13 +405,13 @@ def _panel_strokes(
     """
     cuts = _contours_strokes(contours, "CUT")
     if not labels:
-        return cuts
+        return [cuts]
     assert side_assign is not None and topo is not None
     quads = placed_quads(place, panels.vertices[faces, 4:, :2])
     letters = placed_letters(place, fold_letters(cp, faces, topo, side_assign, False))
     found = place_labels(quads.reshape(len(faces), 4, 2), letters, faces, None, frame)
     listed += parts_entries(faces, found, topo)
-    return [Stroke("ENGRAVE", p) for panel in found.strokes for p in panel] + cuts
+    return [_strokes("ENGRAVE", chain.from_iterable(found.strokes)), cuts]
 
 
 def cut_contours(
@@ -480,4 +505,4 @@ def _parts_list(
             "too small for their ids; use a larger sheet (or lay the sheets out with "
             "fabgen.export.sheet_layout.laser_layout, which keeps room for it)",
         )
-    return [Stroke("ENGRAVE", p) for p in parts_list_strokes(lines, corner, n_cols)]
+    return _strokes("ENGRAVE", parts_list_strokes(lines, corner, n_cols))
