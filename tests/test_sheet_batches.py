@@ -127,3 +127,32 @@ def test_cached_glyphs_draw_the_same_lines_and_boxes(text):
             for a in (0.0, angle):  # upright skips the turn: the same numbers
                 want = local @ _rotation(a).T + centre
                 assert np.array_equal(text_box_corners(text, centre, a, height), want)
+
+
+def test_drawing_of_runs_is_the_stable_layer_sort():
+    """Runs put in drawing order are the strokes sorted by layer rank (stable), and the
+    drawing's layers and a restyled copy hold the same strokes."""
+    from fabgen.export.laser_style import DEFAULT_STYLE
+    from fabgen.export.sheet_drawing import _ORDER, SheetDrawing, Stroke, _strokes
+
+    rng = np.random.default_rng(3)
+    layers = ["CUT", "ENGRAVE", "PERFORATE", "ENGRAVE", "SCORE_VALLEY", "CUT", "MEMBRANE"]
+    runs, flat = [], []
+    for k, layer in enumerate(layers):
+        pts = list(rng.uniform(0, 100, (k % 3 + 1, 2 + k % 2, 2)))
+        closed = layer == "CUT"
+        run = _strokes(layer, pts, closed)
+        assert run == [Stroke(layer, p, closed) for p in pts]
+        assert all(type(s) is Stroke for s in run)
+        runs.append(run)
+        flat += run
+    runs.insert(2, [])  # an empty run is nothing
+    d = SheetDrawing.of_runs("t", (100.0, 50.0), runs)
+    want = sorted(flat, key=lambda s: _ORDER.index(s.layer))
+    assert [id(s) for s in d.strokes] == [id(s) for s in want]
+    plain = SheetDrawing("t", (100.0, 50.0), want)
+    restyled = d.with_style(DEFAULT_STYLE)
+    for other in (plain, restyled):
+        assert other.layers == d.layers
+        for layer in d.layers:
+            assert [id(s) for s in other.layer(layer)] == [id(s) for s in d.layer(layer)]
