@@ -587,3 +587,27 @@ def test_sheet_svg_formats_every_stroke_as_one_by_one():
     # layers in LAYERS order, strokes in drawing order within a layer
     assert lines.index(expected[0]) < lines.index(expected[2]) < lines.index(expected[1])
     assert lines.index(expected[1]) < lines.index(expected[3])
+
+
+def test_fast_writer_keeps_percent_signs_in_layer_names(tmp_path: Path):
+    """Layer names are literal text in the writer's two ``%`` passes: a name with ``%``
+    (and ``%s``, ``%X``) is written as ezdxf writes it."""
+    from fabgen.export.dxf import _fixed_metadata, dxf_document, write_dxf
+    from fabgen.export.laser_style import laser_style
+    from fabgen.export.sheet_drawing import SheetDrawing, Stroke
+
+    style, _ = laser_style(
+        "default", {"CUT": ("CUT 100%", None), "ENGRAVE": ("E %s %X %%", "#123456")}
+    )
+    strokes = [
+        Stroke("ENGRAVE", np.array([[2.0, 2.0], [3.0, 3.5]])),
+        Stroke("ENGRAVE", np.array([[2.0, 2.0], [3.0, 3.5], [4.25, 1.0]])),
+        Stroke("CUT", np.array([[1.0, 1.0], [9.0, 1.0], [9.0, 9.0]]), closed=True),
+    ]
+    drawing = SheetDrawing("p", (100.0, 50.0), strokes, style)
+    with _fixed_metadata():
+        dxf_document(drawing).saveas(tmp_path / "ezdxf.dxf")
+    write_dxf(tmp_path / "fast.dxf", drawing)
+    fast = (tmp_path / "fast.dxf").read_bytes()
+    assert b"CUT 100%" in fast and b"E %s %X %%" in fast
+    assert fast == (tmp_path / "ezdxf.dxf").read_bytes()

@@ -137,25 +137,26 @@ def dxf_text(drawing: SheetDrawing) -> str:
 
 
 def _entity_template(colour: str, owner: str, k: int, closed: bool) -> str:
-    """The tags of one entity with ``%X`` for its handle and ``%s`` for each coordinate:
-    a LINE (two points, open) or an LWPOLYLINE of ``k`` points."""
-    colour, owner = colour.replace("%", "%%"), owner.replace("%", "%%")  # literal text
+    """The tags of one entity with ``%X`` for its handle and ``%%s`` for each coordinate
+    (``%s`` once the handles are in): a LINE (two points, open) or an LWPOLYLINE of ``k``
+    points."""
+    colour, owner = colour.replace("%", "%%%%"), owner.replace("%", "%%%%")  # literal text
     common = f"  5\n%X\n330\n{owner}\n100\nAcDbEntity\n{colour}"
     if not closed and k == 2:
         return (
             f"  0\nLINE\n{common}100\nAcDbLine\n"
-            " 10\n%s\n 20\n%s\n 30\n0.0\n 11\n%s\n 21\n%s\n 31\n0.0\n"
+            " 10\n%%s\n 20\n%%s\n 30\n0.0\n 11\n%%s\n 21\n%%s\n 31\n0.0\n"
         )
-    xy = " 10\n%s\n 20\n%s\n" * k
+    xy = " 10\n%%s\n 20\n%%s\n" * k
     return f"  0\nLWPOLYLINE\n{common}100\nAcDbPolyline\n 90\n{k}\n 70\n{int(closed)}\n{xy}"
 
 
 def _entity_tags(strokes: list[Stroke], style: LaserStyle, first: int, owner: str) -> str:
     """DXF tags of the strokes: handles from ``first`` on, owned by the model space.
 
-    One ``%`` format of the whole section: each stroke's template (by layer, point count
-    and kind), and its handle and coordinates (``repr``, as ezdxf writes them:
-    :func:`~fabgen.export.float_text.repr_texts`) in one flat tuple.
+    Two ``%`` formats of the whole section: each stroke's template (by layer, point count
+    and kind) gets its handle, then every coordinate (``repr``, as ezdxf writes them:
+    :func:`~fabgen.export.float_text.repr_texts`) in order.
     """
     if not strokes:
         return ""
@@ -163,19 +164,10 @@ def _entity_tags(strokes: list[Stroke], style: LaserStyle, first: int, owner: st
     for op, s in style.layers.items():
         rgb = s.dxf_true_color
         colour[op] = f"  8\n{s.name}\n 62\n{s.aci}\n" + (f"420\n{rgb}\n" if rgb is not None else "")
-    counts = [len(s.points) for s in strokes]
-    keys = [(s.layer, k, s.closed) for s, k in zip(strokes, counts, strict=True)]
+    keys = [(s.layer, len(s.points), s.closed) for s in strokes]
     templates = {key: _entity_template(colour[key[0]], owner, *key[1:]) for key in set(keys)}
-    text = "".join([templates[key] for key in keys])
-    # the flat arguments: per stroke its handle, then x0, y0, x1, y1, ...
-    sizes = 1 + 2 * np.asarray(counts)
-    starts = np.cumsum(sizes) - sizes
-    args = np.empty(int(sizes.sum()), dtype=object)
-    coords = np.ones(len(args), dtype=bool)
-    coords[starts] = False
-    args[starts] = range(first, first + len(strokes))
-    args[coords] = repr_texts(np.concatenate([s.points for s in strokes]))
-    return text % tuple(args.tolist())
+    text = "".join([templates[key] for key in keys]) % tuple(range(first, first + len(strokes)))
+    return text % tuple(repr_texts(np.concatenate([s.points for s in strokes])))
 
 
 def _register_classes(doc) -> None:
