@@ -1,10 +1,8 @@
-"""The vectorised geometry is the face-by-face one, bit for bit: the development of a sheet
-(one tree level at a time), the mesh edges (integer keys), the ribbon frames (both ways at
-once)."""
+"""The vectorised geometry is the plainly written one: the development of a sheet (its
+least-squares fit, dense), bit for bit the mesh edges (integer keys) and the ribbon frames
+(both ways at once)."""
 
 from __future__ import annotations
-
-from collections import deque
 
 import numpy as np
 import pytest
@@ -16,37 +14,50 @@ from fabgen.geometry.mesh import edges_of_faces, topology
 from fabgen.geometry.patterns import build_cellular, build_tessellation
 
 
-def _develop_face_by_face(vertices, faces, root):
-    """The development as a first-in first-out walk, one face at a time."""
+def _develop_dense(vertices, faces, root):
+    """The development's fit written out: per interior edge one row for the angles and one
+    for the shifts, solved by dense least squares; each vertex the mean of its faces."""
     local = face_local_coords(vertices, faces)
     topo = topology(faces, len(vertices))
-    rot, shift = np.zeros((len(faces), 2, 2)), np.zeros((len(faces), 2))
-    placed = np.zeros(len(faces), dtype=bool)
-    rot[root], placed[root] = np.eye(2), True
-    order, queue = [root], deque([root])
-    while queue:
-        f = queue.popleft()
-        for e in topo.face_edges[f]:
-            g = topo.left_face[e] if topo.right_face[e] == f else topo.right_face[e]
-            if g < 0 or placed[g]:
-                continue
-            a, b = topo.edges[e]
-            ia, ib = (int(np.nonzero(faces[f] == v)[0][0]) for v in (a, b))
-            ja, jb = (int(np.nonzero(faces[g] == v)[0][0]) for v in (a, b))
-            u = local[g, jb] - local[g, ja]
-            w = local[f, ib] - local[f, ia]
-            ang = np.arctan2(w[1], w[0]) - np.arctan2(u[1], u[0])
-            c, s = np.cos(ang), np.sin(ang)
-            r = np.array([[c, -s], [s, c]])
-            t = local[f, ia] - r @ local[g, ja]
-            rot[g], shift[g] = rot[f] @ r, rot[f] @ t + shift[f]
-            placed[g] = True
-            order.append(g)
-            queue.append(g)
-    out = np.full((len(vertices), 2), np.nan)
-    for f in reversed(order):
-        out[faces[f]] = local[f] @ rot[f].T + shift[f]
-    return out
+    n = len(faces)
+    rows, turns, corners = [], [], []
+    for e in np.flatnonzero(topo.interior_edge):
+        f, g = topo.left_face[e], topo.right_face[e]
+        a, b = topo.edges[e]
+        ia, ib = (int(np.nonzero(faces[f] == v)[0][0]) for v in (a, b))
+        ja, jb = (int(np.nonzero(faces[g] == v)[0][0]) for v in (a, b))
+        w, u = local[f, ib] - local[f, ia], local[g, jb] - local[g, ja]
+        row = np.zeros(n)
+        row[g], row[f] = 1.0, -1.0
+        rows.append(row)
+        turns.append(np.arctan2(w[1], w[0]) - np.arctan2(u[1], u[0]))
+        corners.append((f, g, ia, ib, ja, jb))
+    keep = np.arange(n) != root
+    fit = np.array(rows)[:, keep]
+    # the turns are known up to whole turns: unwrapped against a first, rough fit
+    turns = np.array(turns)
+    theta = np.zeros(n)
+    for _ in range(2):
+        off = np.remainder(turns - fit @ theta[keep] + np.pi, 2 * np.pi) - np.pi
+        theta[keep] += np.linalg.lstsq(fit, off, rcond=None)[0]
+    placed = np.empty_like(local)
+    for f in range(n):
+        c, s = np.cos(theta[f]), np.sin(theta[f])
+        placed[f] = local[f] @ np.array([[c, s], [-s, c]])
+    gaps = np.array(
+        [
+            (placed[f, ia] + placed[f, ib] - placed[g, ja] - placed[g, jb]) / 2
+            for f, g, ia, ib, ja, jb in corners
+        ]
+    )
+    shift = np.zeros((n, 2))
+    shift[keep] = np.linalg.lstsq(fit, gaps, rcond=None)[0]
+    out = np.zeros((len(vertices), 2))
+    count = np.zeros(len(vertices))
+    for f in range(n):
+        out[faces[f]] += placed[f] + shift[f]
+        count[faces[f]] += 1
+    return out / count[:, None]
 
 
 def _sheets():
@@ -56,17 +67,37 @@ def _sheets():
     yield build_cellular(points, np.radians(80), -1, (2, 3), 3.0, 2.5).cp
 
 
-@pytest.mark.parametrize("which", [0, 1], ids=["tessellation", "cellular"])
-def test_development_is_the_face_by_face_walk_bit_for_bit(which):
-    cp = list(_sheets())[which]
+def _sheet_meshes(cp):
     for sheet in range(cp.n_sheets):
         faces = cp.faces[cp.face_sheet == sheet]
         used = np.unique(faces)
-        local = np.searchsorted(used, faces)
-        verts = cp.vertices_3d[used]
+        yield cp.vertices_3d[used], np.searchsorted(used, faces)
+
+
+@pytest.mark.parametrize("which", [0, 1], ids=["tessellation", "cellular"])
+def test_development_is_the_dense_least_squares_fit(which):
+    """The banded solve with its refinement is the fit's plain least-squares solution."""
+    for verts, local in _sheet_meshes(list(_sheets())[which]):
         for root in (0, len(local) // 2, len(local) - 1):
-            want = _develop_face_by_face(verts, local, root)
-            assert develop(verts, local, root).tobytes() == want.tobytes()
+            want = _develop_dense(verts, local, root)
+            got = develop(verts, local, root)
+            assert np.abs(got - want).max() < 1e-9 * np.abs(want).max()
+
+
+def test_development_does_not_depend_on_where_each_face_starts():
+    """Faces listed from another corner turn their own axes by up to a half turn, so the
+    turns between neighbours wrap (the tree's sums unwrap them): the same crease pattern."""
+    verts, faces = next(_sheet_meshes(list(_sheets())[0]))
+
+    def distances(flat):  # all vertex pairs: the root face's own axes turn with its start
+        return np.linalg.norm(flat[:, None] - flat[None], axis=-1)
+
+    want = distances(develop(verts, faces, 5))
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        start = rng.integers(0, 4, len(faces))
+        rolled = faces[np.arange(len(faces))[:, None], (np.arange(4) + start[:, None]) % 4]
+        assert np.abs(distances(develop(verts, rolled, 5)) - want).max() < 1e-12 * want.max()
 
 
 def test_development_refuses_a_mesh_in_two_pieces():

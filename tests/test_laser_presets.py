@@ -415,17 +415,18 @@ def test_an_override_colour_in_r12_is_the_nearest_aci_and_warned(tmp_path: Path)
 #: sha256 (first 16 hex digits) of the laser files of ``_config(hinge, None)``, made by main
 #: at 3989db9, before fabrication.laser existed. A change of the geometry (not of the
 #: colours) changes them too: then make them again with the code of that change, after
-#: checking the default layers and colours are still those of EXPECTED["default"].
+#: checking the default layers and colours are still those of EXPECTED["default"]. The DXF
+#: files' made again after the development's least-squares fit (coordinates within 1.7e-13 mm).
 BEFORE = {
-    "l-membrane_membrane_01.dxf": "4e99dcaa296b9fdf",
+    "l-membrane_membrane_01.dxf": "41045d448c717383",
     "l-membrane_membrane_01.svg": "0e98be073921fad4",
-    "l-membrane_sheet_01.dxf": "fa0554c1cf9ce43a",
+    "l-membrane_sheet_01.dxf": "c791a1424a3b724b",
     "l-membrane_sheet_01.svg": "0999b0b042a2b50b",
-    "l-scored_sheet_01.dxf": "1532ccc99266833e",
+    "l-scored_sheet_01.dxf": "ba03e376594e44f2",
     "l-scored_sheet_01.svg": "a04779e378f9fcd2",
-    "l-flexure_sheet_01.dxf": "1532ccc99266833e",
+    "l-flexure_sheet_01.dxf": "ba03e376594e44f2",
     "l-flexure_sheet_01.svg": "6e2842020f2bd89a",
-    "l-none_sheet_01.dxf": "4cdcc49098ed2dd9",
+    "l-none_sheet_01.dxf": "08e7facb7fd2464f",
     "l-none_sheet_01.svg": "9d1598c1fa0ad2b0",
 }
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from fabgen.geometry.checks import angle_defects, kawasaki_errors, tolerance_scale
+from fabgen.geometry.development import develop
 from fabgen.geometry.folds import assignment_from_angles, signed_fold_angles
 from fabgen.geometry.mesh import CreasePattern, topology
 from fabgen.kinematics.degree4 import vertex_stars
@@ -27,6 +28,14 @@ def _schenk_guest(theta: float, cells: tuple[int, int], a=2.0, b=1.0, gamma=1.2)
     return np.stack([i * s, (i % 2) * v + j * length, (j % 2) * h], axis=-1).reshape(-1, 3)
 
 
+def _miura_faces(cells: tuple[int, int]) -> np.ndarray:
+    """The quads of :func:`_schenk_guest`'s grid, counter-clockwise in the crease pattern."""
+    n, m = cells[0] + 1, cells[1] + 1
+    ids = np.arange(n * m).reshape(n, m)
+    faces = np.stack([ids[:-1, :-1], ids[1:, :-1], ids[1:, 1:], ids[:-1, 1:]], -1).reshape(-1, 4)
+    return faces[:, ::-1]
+
+
 def _miura(cells: tuple[int, int], drift: float = 0.0) -> CreasePattern:
     """A Miura-ori sheet, its crease pattern moved by ``drift`` (mm) per panel as a random
     walk along the chain, as a face-by-face development accumulates round-off."""
@@ -34,9 +43,7 @@ def _miura(cells: tuple[int, int], drift: float = 0.0) -> CreasePattern:
     n, m = cells[0] + 1, cells[1] + 1
     walk = np.cumsum(np.random.default_rng(0).normal(scale=drift, size=(n, 2)), axis=0)
     flat = flat + np.repeat(walk, m, axis=0) * np.tile(np.linspace(0, 1, m), n)[:, None]
-    ids = np.arange(n * m).reshape(n, m)
-    faces = np.stack([ids[:-1, :-1], ids[1:, :-1], ids[1:, 1:], ids[:-1, 1:]], -1).reshape(-1, 4)
-    faces = faces[:, ::-1]  # counter-clockwise in the crease pattern
+    faces = _miura_faces(cells)
     topo = topology(faces, len(flat))
     folded = _schenk_guest(0.9, cells)
     fold = signed_fold_angles(folded, faces, topo)
@@ -76,3 +83,35 @@ def test_the_defect_follows_the_crease_patterns_own_inconsistency(drift):
     # in proportion to it (within a factor 5: the walk is random)
     assert 0.2 < (walked / exact) / (kawasaki / kawasaki_exact) < 5
     assert exact < 1e-3 * limit
+
+
+def _sector_kawasaki(vertices: np.ndarray, topo, flat: np.ndarray) -> np.ndarray:
+    """Kawasaki errors ``(v,) rad`` of the sectors measured in ``vertices`` (3D or plane),
+    the stars ordered as in the crease pattern ``flat``."""
+    stars = vertex_stars(flat, topo)
+    ends = topo.edges[stars.edges]
+    other = np.where(ends[..., 0] == stars.vertex[:, None], ends[..., 1], ends[..., 0])
+    pad = np.zeros((len(vertices), 3 - vertices.shape[1]))
+    d = np.hstack([vertices, pad])[other] - np.hstack([vertices, pad])[stars.vertex][:, None]
+    nxt = np.roll(d, -1, axis=1)
+    cos = np.einsum("...i,...i->...", d, nxt)
+    sectors = np.arctan2(np.linalg.norm(np.cross(d, nxt), axis=-1), cos)
+    return kawasaki_errors(sectors)
+
+
+def test_the_development_keeps_its_round_off_local():
+    """A folded Miura-ori sheet 800 panels deep, each coordinate given its own round-off
+    (2e-16 of the reach): developed, its sectors keep the folded state's Kawasaki errors.
+    Composed along the tree of faces instead, the loops between distant branches had piled
+    their vertices' defects up (11 times as much here, 600 times on the 100,000-panel
+    benchmark)."""
+    folded = _schenk_guest(0.9, (CHAIN, 3))
+    rng = np.random.default_rng(1)
+    folded = folded + rng.normal(scale=2e-16 * np.abs(folded).max(), size=folded.shape)
+    faces = _miura_faces((CHAIN, 3))
+    topo = topology(faces, len(folded))
+    for root in (0, len(faces) // 2):
+        flat = develop(folded, faces, root, topo)
+        designed = np.abs(_sector_kawasaki(folded, topo, flat)).max()
+        developed = np.abs(_sector_kawasaki(flat, topo, flat)).max()
+        assert developed < 2 * designed
