@@ -158,47 +158,50 @@ def state_figures(
         the fold angles ``(s, e) float, rad``.
     """
     states = vertices.reshape(-1, *vertices.shape[-2:])
-    n = states.shape[1]
+    n, f = states.shape[1], len(faces)
     flat = np.column_stack([vertices_2d, np.zeros(len(vertices_2d))])
     i, j = faces[:, _PAIRS[:, 0]], faces[:, _PAIRS[:, 1]]
-    d_cp = np.linalg.norm(flat[i] - flat[j], axis=-1)  # in the order of `lengths` below
+    # (6, f, 1): in the order of `lengths` below
+    d_cp = np.linalg.norm(flat[i] - flat[j], axis=-1).T[..., None]
     interior = topo.interior_vertex
     inner = np.flatnonzero(topo.interior_edge)
     left, right = topo.left_face[inner], topo.right_face[inner]
-    # the side of the left face that runs along the edge, as an index of (f * 4) sides
-    along = 4 * left + np.argmax(topo.face_edges[left] == inner[:, None], axis=1)
+    # the side of the left face that runs along the edge, as an index of (4 * f) sides
+    along = left + f * np.argmax(topo.face_edges[left] == inner[:, None], axis=1)
     angles = np.zeros((len(states), len(topo.edges)))
     defect = isometry = planarity = 0.0
     # states at once: up to 8 (a gathered row one 64-byte line), fewer on large meshes so
-    # that a block's (f, 4, b) temporaries stay about 300 kB each (a dozen live: ~L2 size)
+    # that a block's (4, f, b) temporaries stay about 300 kB each (a dozen live: ~L2 size)
     step = int(np.clip(_FUSED_CORNERS // max(faces.size, 1), 1, 8))
+    slot = faces.T.ravel() + n * np.arange(step)[:, None]  # (state, corner k, face)
     for k in range(0, len(states), step):
         # (3, n, b): a vertex's coordinate in these states side by side, gathered as one row
         block = np.ascontiguousarray(states[k : k + step].transpose(2, 1, 0))
         b = block.shape[2]
-        corners = np.take(block, faces, axis=1)  # (3, f, 4, b)
-        # 3 x (f, 4, b): v[j + 1] - v[j] (the values of np.roll's, without its copies)
+        # (3, 4, f, b), corner before face: every slice of corners below is one run of
+        # f * b numbers (corners last, one state a block, made runs of 3 or 4 numbers)
+        corners = np.take(block, faces.T, axis=1)
+        # 3 x (4, f, b): v[j + 1] - v[j] (the values of np.roll's, without its copies)
         sides = np.empty_like(corners)
-        np.subtract(corners[:, :, 1:], corners[:, :, :3], out=sides[:, :, :3])
-        np.subtract(corners[:, :, :1], corners[:, :, 3:], out=sides[:, :, 3:])
+        np.subtract(corners[:, 1:], corners[:, :3], out=sides[:, :3])
+        np.subtract(corners[:, :1], corners[:, 3:], out=sides[:, 3:])
         side = list(sides)
-        before = list(np.concatenate([sides[:, :, 3:], sides[:, :, :3]], axis=2))  # v[j] - v[j-1]
+        before = list(np.concatenate([sides[:, 3:], sides[:, :3]], axis=1))  # v[j] - v[j-1]
         cos = -_dot(before, side)
         sin = _norm(_cross(before, side))
         corner = np.arctan2(sin, cos)
-        slot = faces.T.ravel() + n * np.arange(b)[:, None]
         total = np.bincount(
-            slot.ravel(), weights=corner.transpose(2, 1, 0).ravel(), minlength=n * b
+            slot[:b].ravel(), weights=corner.transpose(2, 0, 1).ravel(), minlength=n * b
         ).reshape(b, n)
         defect = max(defect, _abs_max(2 * np.pi - total[:, interior]))
-        d1 = list(corners[:, :, 2] - corners[:, :, 0])  # 3 x (f, b)
-        d2 = list(corners[:, :, 3] - corners[:, :, 1])
+        d1 = list(corners[:, 2] - corners[:, 0])  # 3 x (f, b)
+        d2 = list(corners[:, 3] - corners[:, 1])
         side_length = _norm(side)
-        lengths = np.concatenate([side_length, _norm(d1)[:, None], _norm(d2)[:, None]], 1)
-        isometry = max(isometry, _abs_max(np.abs(lengths - d_cp[..., None]) / d_cp[..., None]))
+        lengths = np.concatenate([side_length, _norm(d1)[None], _norm(d2)[None]])
+        isometry = max(isometry, _abs_max(np.abs(lengths - d_cp) / d_cp))
         normal = _cross(d1, d2)
         normal_length = _norm(normal)
-        gap = _dot([c[:, 0] for c in side], normal)
+        gap = _dot([c[0] for c in side], normal)
         planarity = max(planarity, _abs_max(np.abs(gap) / normal_length))
         angles[k : k + b, inner] = _fold_angles(
             [c / normal_length for c in normal], side, side_length, left, right, along
@@ -208,8 +211,8 @@ def state_figures(
 
 def _fold_angles(unit, side, side_length, left, right, along) -> np.ndarray:
     """``(m, b) rad``: the signed fold angles of the interior edges (as ``signed_fold_angles``
-    computes them) from the faces' unit normals ``3 x (f, b)``, their sides ``3 x (f, 4, b)``
-    and the sides' lengths ``(f, 4, b)``."""
+    computes them) from the faces' unit normals ``3 x (f, b)``, their sides ``3 x (4, f, b)``
+    and the sides' lengths ``(4, f, b)``."""
     b = side_length.shape[-1]
     # np.take: two to four times faster than indexing for rows of a few numbers
     n1 = [np.take(c, left, axis=0) for c in unit]
