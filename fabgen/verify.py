@@ -164,18 +164,24 @@ _ARRAYS = {
     "faces_vertices": np.int64,
 }
 
-_FRAMES = ',\n"file_frames":[\n'  # where fabgen's FOLD text starts its frames, one a line
-_END = "\n]}\n"
+_FRAMES = b',\n"file_frames":[\n'  # where fabgen's FOLD text starts its frames, one a line
+_END = b"\n]}\n"
 
 
-def read_fold_arrays(text: str) -> dict[str, Any]:
+def read_fold_arrays(text: str | bytes) -> dict[str, Any]:
     """A FOLD text parsed as :func:`read_fold_text` does, the large arrays as numpy.
 
     ``vertices_coords``, ``edges_foldAngle``, ``edges_vertices`` and ``faces_vertices`` (of
     the top level and of every frame) are ``float`` or ``int64`` arrays; everything else is
     as ``json`` gives it. A text laid out as fabgen writes it (one frame a line) is parsed a
     frame at a time, so only one frame is ever held as Python lists.
+
+    Args:
+        text: the FOLD text, or its UTF-8 bytes (as :func:`~fabgen.export.fold.fold_file_text`
+            gives them: parsed as they are, with no copy).
     """
+    if isinstance(text, str):
+        text = text.encode("utf-8")
     with gc_paused():
         start = text.find(_FRAMES)
         if start < 0 or not text.endswith(_END):
@@ -183,7 +189,7 @@ def read_fold_arrays(text: str) -> dict[str, Any]:
             if "file_frames" in doc:
                 doc["file_frames"] = [_as_arrays(f) for f in doc["file_frames"]]
             return _as_arrays(doc)
-        doc = _object_arrays(text[:start] + "}")
+        doc = _object_arrays(text[:start] + b"}")
         frames, at, end = [], start + len(_FRAMES), len(text) - len(_END)
         while at < end:
             stop = _line_end(text, at, end)
@@ -193,19 +199,22 @@ def read_fold_arrays(text: str) -> dict[str, Any]:
         return doc
 
 
-def _line_end(text: str, at: int, end: int) -> int:
+def _line_end(text: bytes, at: int, end: int) -> int:
     """Where the next ``",\n"`` from ``at`` starts (``end`` if none): found by its newline
     (a one-character search runs ten times faster, and a frame line holds no other)."""
     while True:
-        stop = text.find("\n", at, end)
+        stop = text.find(b"\n", at, end)
         if stop < 0:
             return end
-        if text[stop - 1] == ",":
+        if text[stop - 1] == _COMMA:
             return stop - 1
         at = stop + 1
 
 
-def _object_arrays(text: str) -> dict[str, Any]:
+_COMMA = ord(",")
+
+
+def _object_arrays(text: bytes) -> dict[str, Any]:
     """One JSON object with the arrays of :data:`_ARRAYS` as numpy.
 
     Each such array (one level of numbers, or rows of them) is cut out of the text and
@@ -217,25 +226,25 @@ def _object_arrays(text: str) -> dict[str, Any]:
     arrays, parts, at = {}, [], 0
     # every array value starts '":[' (numbers hold no quote): one pass finds the keys,
     # skipping each array taken
-    i = text.find('":[')
+    i = text.find(b'":[')
     while i >= 0:
-        key = text[text.rfind('"', 0, i) + 1 : i]
+        key = text[text.rfind(b'"', 0, i) + 1 : i].decode("utf-8", "replace")
         value = _flat_numbers(text, i + 3, _ARRAYS[key]) if key in _ARRAYS else None
         if value is not None:
             if key in arrays:  # twice: one of them in a nested object
                 return _as_arrays(_loads(text))
             arrays[key], stop = value
-            parts += [text[at : i + 2], "0"]
+            parts += [text[at : i + 2], b"0"]
             at = stop
-        i = text.find('":[', max(at, i + 3))
-    doc = _loads("".join([*parts, text[at:]]))
+        i = text.find(b'":[', max(at, i + 3))
+    doc = _loads(b"".join([*parts, text[at:]]))
     if any(doc.get(key, None) != 0 for key in arrays):  # one was in a nested object
         return _as_arrays(_loads(text))
     doc.update(arrays)
     return _as_arrays(doc)
 
 
-def _flat_numbers(text: str, i: int, dtype) -> tuple[np.ndarray, int] | None:
+def _flat_numbers(text: bytes, i: int, dtype) -> tuple[np.ndarray, int] | None:
     """The array whose first element starts at ``text[i]``, and where it ends; None where
     it is not numbers or rows of numbers all of one length, written without spaces.
 
@@ -245,10 +254,10 @@ def _flat_numbers(text: str, i: int, dtype) -> tuple[np.ndarray, int] | None:
     rows turned to spaces (a table look-up, faster than a replace), are parsed as one flat
     JSON list (no list per row), which checks each of them.
     """
-    nested = text.startswith("[", i)
+    nested = text.startswith(b"[", i)
     # numbers hold no quote: the array ends at the last bracket before the next key
-    quote = text.find('"', i)
-    stop = text.rfind("]]" if nested else "]", i, len(text) if quote < 0 else quote)
+    quote = text.find(b'"', i)
+    stop = text.rfind(b"]]" if nested else b"]", i, len(text) if quote < 0 else quote)
     if stop < 0 or stop == i + nested:
         return None
     if not nested:  # a bracket, brace or other value inside makes its parse or fromiter fail
@@ -257,10 +266,7 @@ def _flat_numbers(text: str, i: int, dtype) -> tuple[np.ndarray, int] | None:
             return np.fromiter(numbers, dtype, len(numbers)), stop + 1
         except (TypeError, ValueError):
             return None
-    try:
-        body = text[i + 1 : stop].encode("ascii")
-    except UnicodeEncodeError:
-        return None
+    body = text[i + 1 : stop]  # any other byte stays in the skeleton, which then differs
     skeleton = body.translate(None, _NUMBER_CHARS)
     row_end = skeleton.find(b"]")
     width = (row_end if row_end >= 0 else len(skeleton)) + 1

@@ -10,7 +10,7 @@ import pytest
 from geometry_cases import random_helix, random_spiral_bspline
 
 from fabgen.export.fold import fold_document, fold_file_text, fold_text, write_fold
-from fabgen.export.numbers_json import numbers_text
+from fabgen.export.numbers_json import numbers_bytes, numbers_text
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.motion import fold_motion
 from fabgen.verify import TOLERANCES, fold_figures, read_fold_arrays
@@ -159,7 +159,8 @@ def test_fold_text_is_json_dumps_byte_for_byte(written):
     doc = fold_document(cp, motion, "x é")
     reference = _old_fold_text(doc)
     assert fold_text(doc) == reference
-    assert fold_file_text(cp, motion, "x é") == reference
+    # the file's bytes: ASCII (json.dumps escapes every other character)
+    assert fold_file_text(cp, motion, "x é") == reference.encode("ascii")
 
 
 @pytest.mark.parametrize("shape", [(-1,), (-1, 3), (-1, 2)])
@@ -177,12 +178,15 @@ def test_numbers_are_written_as_repr_writes_them(shape):
     for value in (a, a.tolist(), a[:0], np.zeros_like(a), np.arange(a.size).reshape(a.shape)):
         expected = json.dumps(np.asarray(value).tolist(), separators=(",", ":"))
         assert numbers_text(value) == expected
+        assert numbers_bytes(value) == expected.encode("ascii")
 
 
 @pytest.mark.parametrize("bad", [np.array([1.0, np.nan]), [[1.0, math.inf]]])
 def test_numbers_refuse_nan_and_infinity(bad):
     with pytest.raises(ValueError):
         numbers_text(bad)
+    with pytest.raises(ValueError):
+        numbers_bytes(bad)
 
 
 def test_read_fold_arrays_holds_the_values_of_plain_json(written):
@@ -190,7 +194,9 @@ def test_read_fold_arrays_holds_the_values_of_plain_json(written):
     motion = fold_motion(cp, np.radians(MOTION_DEG[:3])).motion
     text = fold_file_text(cp, motion, "x")
     plain = json.loads(text)
-    for doc in (read_fold_arrays(text), read_fold_arrays(text.replace("\n", ""))):
+    # the bytes as written, the same as text, and a text not laid out a frame a line
+    variants = (text, text.decode("ascii"), text.replace(b"\n", b""))
+    for doc in map(read_fold_arrays, variants):
         assert len(doc["file_frames"]) == len(plain["file_frames"])
         pairs = zip([doc, *doc["file_frames"]], [plain, *plain["file_frames"]], strict=True)
         for got, want in pairs:

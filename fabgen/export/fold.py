@@ -11,7 +11,7 @@ import numpy as np
 from fabgen import __version__
 from fabgen.atomic import write_file
 from fabgen.export.numbers_json import dumps_compact as _dumps
-from fabgen.export.numbers_json import numbers_text
+from fabgen.export.numbers_json import numbers_bytes
 from fabgen.gc_pause import gc_paused
 from fabgen.geometry.mesh import CreasePattern, Motion
 
@@ -53,12 +53,14 @@ def fold_document(cp: CreasePattern, motion: Motion, name: str) -> dict[str, Any
         return _document(cp, motion, name, np.ndarray.tolist)
 
 
-def fold_file_text(cp: CreasePattern, motion: Motion, name: str) -> str:
-    """``fold_text(fold_document(cp, motion, name))``, the same text, without the document.
+def fold_file_text(cp: CreasePattern, motion: Motion, name: str) -> bytes:
+    """``fold_text(fold_document(cp, motion, name))`` as its bytes (ASCII: the file's bytes),
+    without the document.
 
-    The arrays go to text one by one, so only one of them is ever held as Python lists.
+    The arrays go to text one by one, so only one of them is ever held as Python lists; the
+    encoder's bytes are joined as they are (no copy to ``str`` and back for the file).
     """
-    return fold_text(_document(cp, motion, name, np.asarray))
+    return _fold_bytes(_document(cp, motion, name, np.asarray))
 
 
 def _document(cp: CreasePattern, motion: Motion, name: str, conv) -> dict[str, Any]:
@@ -101,16 +103,21 @@ def fold_text(doc: dict[str, Any]) -> str:
     The text is that of ``json.dumps(..., separators=(",", ":"), allow_nan=False)`` of the
     body, then of each frame: every float as Python's ``repr`` writes it.
     """
+    return _fold_bytes(doc).decode("ascii")
+
+
+def _fold_bytes(doc: dict[str, Any]) -> bytes:
+    """:func:`fold_text` as its bytes (JSON as ``json.dumps`` writes it is ASCII)."""
     with gc_paused():
         body = {k: v for k, v in doc.items() if k != "file_frames"}
         parts = _object_pieces(body)
-        parts[-1] = ',\n"file_frames":[\n'  # the body's closing brace
+        parts[-1] = b',\n"file_frames":[\n'  # the body's closing brace
         for k, frame in enumerate(doc.get("file_frames", [])):
-            parts += [",\n"] if k else []
+            parts += [b",\n"] if k else []
             parts += _object_pieces(frame)
-        parts.append("\n]}\n")
-        # one join of every piece: each array's text is copied once, into the file's text
-        return "".join(parts)
+        parts.append(b"\n]}\n")
+        # one join of every piece: each array's text is copied once, into the file's bytes
+        return b"".join(parts)
 
 
 #: Keys whose values are nested lists of numbers only: written by the fast encoder.
@@ -127,20 +134,21 @@ _NUMBER_KEYS = frozenset(
 )
 
 
-def _object_pieces(obj: dict[str, Any]) -> list[str]:
+def _object_pieces(obj: dict[str, Any]) -> list[bytes]:
     """``json.dumps`` of a dict (compact, no NaN) as pieces to join, its number arrays by
-    :func:`numbers_text`; the last piece is the closing brace."""
-    pieces = ["{"]
+    :func:`numbers_bytes`; the last piece is the closing brace."""
+    pieces = [b"{"]
     for k, v in obj.items():
-        pieces += [",", json.dumps(k), ":"] if len(pieces) > 1 else [json.dumps(k), ":"]
-        pieces.append(numbers_text(v) if k in _NUMBER_KEYS else _dumps(v))
-    pieces.append("}")
+        key = json.dumps(k).encode("ascii")
+        pieces += [b",", key, b":"] if len(pieces) > 1 else [key, b":"]
+        pieces.append(numbers_bytes(v) if k in _NUMBER_KEYS else _dumps(v).encode("ascii"))
+    pieces.append(b"}")
     return pieces
 
 
 def write_fold(path: Path, doc: dict[str, Any]) -> None:
     """Write a FOLD document (see :func:`fold_text`)."""
-    write_file(path, fold_text(doc))
+    write_file(path, _fold_bytes(doc))
 
 
 def read_fold(path: Path) -> dict[str, Any]:

@@ -12,7 +12,7 @@ from pydantic_core import core_schema as cs
 
 from fabgen.export.float_text import unlike_repr
 
-__all__ = ["dumps_compact", "numbers_text"]
+__all__ = ["dumps_compact", "numbers_bytes", "numbers_text"]
 
 
 def dumps_compact(value: Any) -> str:
@@ -22,7 +22,7 @@ def dumps_compact(value: Any) -> str:
 
 # pydantic_core writes the floats that Python writes in exponent form below 1e-4 otherwise:
 # 1e-05 as 0.00001 and 2e-07 as 2e-7 (its digits are the same shortest round trip as repr)
-_UNLIKE_REPR = re.compile(r"(?<![\d.])-?(?:0\.0000\d+|\d(?:\.\d+)?e-\d(?!\d))")
+_UNLIKE_REPR = re.compile(rb"(?<![\d.])-?(?:0\.0000\d+|\d(?:\.\d+)?e-\d(?!\d))")
 
 
 def numbers_text(value: Any) -> str:
@@ -35,15 +35,24 @@ def numbers_text(value: Any) -> str:
     Raises:
         ValueError: a NaN or infinity (as ``json.dumps(..., allow_nan=False)``).
     """
+    return numbers_bytes(value).decode("ascii")
+
+
+def numbers_bytes(value: Any) -> bytes:
+    """:func:`numbers_text` as its ASCII bytes: the encoder's own output, no copy to ``str``.
+
+    Raises:
+        ValueError: a NaN or infinity (as ``json.dumps(..., allow_nan=False)``).
+    """
     if isinstance(value, np.ndarray) and value.ndim and value.dtype.kind == "f":
-        return _float_array_text(value)
+        return _float_array_json(value)
     if isinstance(value, np.ndarray):
         value = value.tolist()
-    text = to_json(value).decode("ascii")
-    if "N" in text or "I" in text:  # NaN, Infinity
-        return dumps_compact(value)  # raises
-    if "0.0000" in text or "e-" in text:
-        text = _UNLIKE_REPR.sub(lambda m: repr(float(m.group())), text)
+    text = to_json(value)
+    if b"N" in text or b"I" in text:  # NaN, Infinity
+        return dumps_compact(value).encode("ascii")  # raises
+    if b"0.0000" in text or b"e-" in text:
+        text = _UNLIKE_REPR.sub(lambda m: repr(float(m.group())).encode("ascii"), text)
     return text
 
 
@@ -55,14 +64,14 @@ _FLOAT_LISTS = {
 }
 
 
-def _floats_json(a: np.ndarray) -> str:
-    """``to_json`` of a finite float array, as text."""
+def _floats_json(a: np.ndarray) -> bytes:
+    """``to_json`` of a finite float array."""
     serializer = _FLOAT_LISTS.get(a.ndim)
-    return (serializer.to_json if serializer else to_json)(a.tolist()).decode("ascii")
+    return (serializer.to_json if serializer else to_json)(a.tolist())
 
 
-def _float_array_text(a: np.ndarray) -> str:
-    """:func:`numbers_text` of a float array: rows with a value the encoder may write unlike
+def _float_array_json(a: np.ndarray) -> bytes:
+    """:func:`numbers_bytes` of a float array: rows with a value the encoder may write unlike
     ``repr`` (:func:`~fabgen.export.float_text.unlike_repr`) by ``json``."""
     if not np.isfinite(a).all():
         bad = float(a[~np.isfinite(a)][0])
@@ -75,8 +84,8 @@ def _float_array_text(a: np.ndarray) -> str:
     for r in rows.tolist():  # rows with round-off zeros: few, and each one json call
         if r > at:
             pieces.append(_floats_json(a[at:r])[1:-1])
-        pieces.append(dumps_compact(a[r].tolist()))
+        pieces.append(dumps_compact(a[r].tolist()).encode("ascii"))
         at = r + 1
     if at < len(a):
         pieces.append(_floats_json(a[at:])[1:-1])
-    return "[" + ",".join(pieces) + "]"
+    return b"[" + b",".join(pieces) + b"]"
