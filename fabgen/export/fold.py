@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 from typing import Any
@@ -108,16 +109,21 @@ def fold_text(doc: dict[str, Any]) -> str:
 
 def _fold_bytes(doc: dict[str, Any]) -> bytes:
     """:func:`fold_text` as its bytes (JSON as ``json.dumps`` writes it is ASCII)."""
+    # each object's pieces go into one growing buffer as they are made, and are freed: the
+    # memory of one frame's pieces serves the next (fresh pages cost a fault each here), and
+    # getvalue() hands the buffer over without a copy
+    out = io.BytesIO()
     with gc_paused():
         body = {k: v for k, v in doc.items() if k != "file_frames"}
         parts = _object_pieces(body)
         parts[-1] = b',\n"file_frames":[\n'  # the body's closing brace
+        out.writelines(parts)
         for k, frame in enumerate(doc.get("file_frames", [])):
-            parts += [b",\n"] if k else []
-            parts += _object_pieces(frame)
-        parts.append(b"\n]}\n")
-        # one join of every piece: each array's text is copied once, into the file's bytes
-        return b"".join(parts)
+            if k:
+                out.write(b",\n")
+            out.writelines(_object_pieces(frame))
+        out.write(b"\n]}\n")
+        return out.getvalue()
 
 
 #: Keys whose values are nested lists of numbers only: written by the fast encoder.
