@@ -306,7 +306,9 @@ def _array(value: Any, dtype) -> np.ndarray:
 
 
 def _max(a: np.ndarray) -> float:
-    return float(np.max(np.abs(a))) if a.size else 0.0
+    """``max |a|`` (0 if empty) as the larger of ``max`` and ``-min``, exactly: no array of
+    ``|a|`` is made (fresh pages cost a fault each here); ``+ 0.0`` makes a -0.0 one 0.0."""
+    return float(np.maximum(a.max(), -a.min())) + 0.0 if a.size else 0.0
 
 
 def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
@@ -328,7 +330,8 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         raise ValueError("edges_vertices do not match the faces")
     frames = doc["file_frames"]
     states = np.array([f["vertices_coords"] for f in frames], dtype=float)
-    written = np.radians(np.array([f["edges_foldAngle"] for f in frames], dtype=float))
+    written = np.array([f["edges_foldAngle"] for f in frames], dtype=float)
+    np.radians(written, out=written)  # in place: fresh pages cost a fault each here
     defect, isometry, planarity, measured = state_figures(states, v2, faces, topo)
     stars = vertex_stars(v2, topo)
     crease_edges = np.concatenate(
@@ -369,7 +372,10 @@ def fold_figures(doc: dict[str, Any], fold_angle_deg: float) -> dict[str, Any]:
         "max_planarity_error_mm": planarity,
         "max_degree4_error": _max(degree4_residuals(measured, stars.edges, stars.sectors)),
         "max_crease_angle_error_deg": float(max(_max(designed_off), _max(spread))),
-        "max_fold_angle_mismatch_deg": float(np.degrees(_max(measured - written))),
+        # written's last use: the difference in its place
+        "max_fold_angle_mismatch_deg": float(
+            np.degrees(_max(np.subtract(measured, written, out=written)))
+        ),
     }
 
 

@@ -327,7 +327,9 @@ def model_proportions(
     """
     size = float(np.ptp(states[0], axis=0).max())
     extent = max(size, float(np.ptp(vertices_2d, axis=0).max()))
-    reach = max(float(np.abs(states).max()), float(np.abs(vertices_2d).max()))
+    # the largest |x| as the larger of max and -min: no (s, n, 3) array of |x| made
+    far = float(np.maximum(states.max(), -states.min())) + 0.0  # + 0.0: no -0.0
+    reach = max(far, float(np.abs(vertices_2d).max()))
     height = panel_height(vertices_2d, faces)
     if not (size > 0 and height > 0):
         return 1.0, 1.0
