@@ -21,7 +21,7 @@ from fabgen.geometry.mesh import topology
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.degree4 import vertex_stars
 from fabgen.kinematics.motion import fold_motion
-from fabgen.verify import read_fold_arrays
+from fabgen.verify import _max, read_fold_arrays
 
 
 @pytest.fixture(params=[0, 1, 2])
@@ -210,3 +210,23 @@ def test_flat_arrays_json_reads_are_refused_or_read_as_the_plain_path_reads_them
     else:
         got = read_fold_arrays(text)["file_frames"][0]["edges_foldAngle"]
         assert got.tobytes() == want.tobytes() and got.shape == want.shape
+
+
+@pytest.mark.parametrize(
+    "values",
+    [[-0.0], [0.0, -0.0], [-0.0, 0.0], [-3.0, 2.0], [2.0, -3.0], [1.0, np.nan], [], [[-1e-300]]],
+)
+def test_largest_magnitude_is_that_of_abs_bit_for_bit(values):
+    """verify's max |a| without an |a| array: the same float, a zero's sign and NaN alike."""
+    a = np.asarray(values, dtype=float)
+    want = float(np.max(np.abs(a))) if a.size else 0.0
+    assert np.float64(_max(a)).tobytes() == np.float64(want).tobytes()
+
+
+def test_model_reach_is_the_largest_abs_coordinate(states):
+    cp, vertices = states
+    for moved in (vertices, vertices - 1e3, -vertices):
+        far, _ = checks.model_proportions(cp.vertices_2d, moved, cp.faces)
+        size = float(np.ptp(moved[0], axis=0).max())
+        reach = max(float(np.abs(moved).max()), float(np.abs(cp.vertices_2d).max()))
+        assert far == reach / size
