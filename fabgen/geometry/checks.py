@@ -198,11 +198,11 @@ def state_figures(
         d2 = list(corners[:, 3] - corners[:, 1])
         side_length = _norm(side)
         lengths = np.concatenate([side_length, _norm(d1)[None], _norm(d2)[None]])
-        isometry = max(isometry, _abs_max(np.abs(lengths - d_cp) / d_cp))
+        isometry = max(isometry, _max(np.abs(lengths - d_cp) / d_cp))  # |.| >= 0 already
         normal = _cross(d1, d2)
         normal_length = _norm(normal)
         gap = _dot([c[0] for c in side], normal)
-        planarity = max(planarity, _abs_max(np.abs(gap) / normal_length))
+        planarity = max(planarity, _max(np.abs(gap) / normal_length))
         angles[k : k + b, inner] = _fold_angles(
             [c / normal_length for c in normal], side, side_length, left, right, along
         ).T
@@ -245,6 +245,11 @@ def _cross(a: list[np.ndarray], b: list[np.ndarray]) -> list[np.ndarray]:
 
 def _abs_max(a: np.ndarray) -> float:
     return float(np.max(np.abs(a))) if a.size else 0.0
+
+
+def _max(a: np.ndarray) -> float:
+    """:func:`_abs_max` of values that are ``>= 0`` (or NaN): the same float, one pass."""
+    return float(np.max(a)) if a.size else 0.0
 
 
 def degree4_residuals(fold: np.ndarray, star_edges: np.ndarray, sectors: np.ndarray) -> np.ndarray:
