@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from geometry_cases import random_helix, random_spiral_bspline
 
+from fabgen.export.float_text import unlike_repr
 from fabgen.export.fold import fold_document, fold_file_text, fold_text, write_fold
-from fabgen.export.numbers_json import numbers_bytes, numbers_text
+from fabgen.export.numbers_json import _all_alike_repr, numbers_bytes, numbers_text
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.motion import fold_motion
 from fabgen.verify import TOLERANCES, fold_figures, read_fold_arrays
@@ -175,7 +176,15 @@ def test_numbers_are_written_as_repr_writes_them(shape):
         ]
     )[: 6012 // 6 * 6]
     a = a.reshape(shape)
-    for value in (a, a.tolist(), a[:0], np.zeros_like(a), np.arange(a.size).reshape(a.shape)):
+    plain = a[: len(a) // 4]  # of the uniform values only: the path with no row by json
+    for value in (
+        a,
+        a.tolist(),
+        a[:0],
+        plain,
+        np.zeros_like(a),
+        np.arange(a.size).reshape(a.shape),
+    ):
         expected = json.dumps(np.asarray(value).tolist(), separators=(",", ":"))
         assert numbers_text(value) == expected
         assert numbers_bytes(value) == expected.encode("ascii")
@@ -209,3 +218,11 @@ def test_read_fold_arrays_holds_the_values_of_plain_json(written):
                 else:
                     assert got[key] == value, key
         assert fold_figures(doc, 90.0) == fold_figures(plain, 90.0)
+
+
+@pytest.mark.parametrize(
+    "extra", [[], [0.0, -0.0], [1e-4], [9.999e-5], [-2e-7], [1e16], [-9.9e15], [np.nan], [-np.inf]]
+)
+def test_the_quick_look_at_a_float_array_agrees_with_unlike_repr(extra):
+    values = np.concatenate([np.linspace(-300.0, 300.0, 7), extra])
+    assert _all_alike_repr(values) == (not unlike_repr(values).any())

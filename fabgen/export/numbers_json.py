@@ -73,6 +73,8 @@ def _floats_json(a: np.ndarray) -> bytes:
 def _float_array_json(a: np.ndarray) -> bytes:
     """:func:`numbers_bytes` of a float array: rows with a value the encoder may write unlike
     ``repr`` (:func:`~fabgen.export.float_text.unlike_repr`) by ``json``."""
+    if a.size and _all_alike_repr(a):  # the common case, told by two reductions
+        return _floats_json(a)
     if not np.isfinite(a).all():
         bad = float(a[~np.isfinite(a)][0])
         raise ValueError(f"Out of range float values are not JSON compliant: {bad!r}")
@@ -89,3 +91,12 @@ def _float_array_json(a: np.ndarray) -> bytes:
     if at < len(a):
         pieces.append(_floats_json(a[at:])[1:-1])
     return b"[" + b",".join(pieces) + b"]"
+
+
+def _all_alike_repr(a: np.ndarray) -> bool:
+    """Whether no value of a non-empty ``a`` is one of
+    :func:`~fabgen.export.float_text.unlike_repr`'s: every magnitude is 0 or in
+    ``[1e-4, 1e16)`` (a NaN fails both comparisons: False)."""
+    mag = np.abs(a)
+    smallest = np.min(mag, where=mag != 0, initial=np.inf)
+    return bool(smallest >= 1e-4 and mag.max() < 1e16)
