@@ -198,6 +198,10 @@ def test_report_keys_and_json(example):
     json.dumps(report)
     assert len(report["min_clearance_mm"]) == len(SWEEP)
     assert report["folded_volume_cm3"] == pytest.approx(np.prod(report["folded_extent_mm"]) / 1e3)
+    # the colliding pairs as plain ints, row for row (state, a, b)
+    pairs = report["colliding_pairs"]
+    assert pairs == [[int(x) for x in row] for row in res.colliding_pairs]
+    assert all(type(x) is int for row in pairs for x in row)
 
 
 # --- (b) cases that must collide ---

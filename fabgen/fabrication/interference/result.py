@@ -17,6 +17,7 @@ from fabgen.fabrication.interference.bounds import overlap_bounds
 from fabgen.fabrication.interference.exact import intersection_volumes
 from fabgen.fabrication.interference.placed import Prepared, _place
 from fabgen.fabrication.interference.state import StateResult
+from fabgen.gc_pause import gc_paused
 
 __all__ = ["InterferenceResult", "combine", "free_runs", "to_report", "worst_pair"]
 
@@ -225,6 +226,10 @@ def combine(
 def to_report(result: InterferenceResult) -> dict[str, Any]:
     """The interference entries of ``report.json`` (JSON-ready: lists, floats, None)."""
     rng = result.collision_free_range_deg
+    # one list per colliding pair (a quarter million at 10,000 panels), none in a cycle: made
+    # by numpy, with no collection scanning the heap meanwhile (a Python loop: 10x slower)
+    with gc_paused():
+        pairs = np.asarray(result.colliding_pairs, dtype=np.int64).tolist()
     return {
         "collision_free_range_deg": None if rng is None else [rng[0], rng[1]],
         "first_collision": {
@@ -232,7 +237,7 @@ def to_report(result: InterferenceResult) -> dict[str, Any]:
         },  # fmt: skip
         "min_clearance_mm": [float(c) for c in result.min_clearance_mm],
         "interference_states_deg": [float(a) for a in result.angles_deg[result.collides]],
-        "colliding_pairs": [[int(s), int(a), int(b)] for s, a, b in result.colliding_pairs],
+        "colliding_pairs": pairs,
         "folded_extent_mm": None
         if result.folded_extent_mm is None
         else [float(x) for x in result.folded_extent_mm],
