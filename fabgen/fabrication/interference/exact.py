@@ -128,13 +128,16 @@ def _clearance(
     facing = np.full(len(lower), np.inf)
     facing[idx] = st.facing_gap(pairs[idx, 0], pairs[idx, 1], best)
     idx = idx[facing[idx] < best]
+    # the facing face's bound, known now, orders the pairs: the nearest come first, and the
+    # search ends at the first chunk that none of its pairs can beat
+    lower = np.maximum(lower, facing)
     order = idx[np.argsort(lower[idx], kind="stable")]
     for c in range(0, len(order), chunk):
         idx = order[c : c + chunk]
         if lower[idx[0]] >= best or lower[idx[0]] > bound:
             break
         beat = min(best, bound)
-        idx = idx[(lower[idx] < beat) & (facing[idx] < beat)]  # the rest cannot beat it
+        idx = idx[lower[idx] < beat]  # the rest cannot beat it
         if not len(idx):
             continue
         i, j = pairs[idx, 0], pairs[idx, 1]
