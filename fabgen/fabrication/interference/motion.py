@@ -90,8 +90,9 @@ def sweep(
 REFINE_TOL_DEG = 0.01
 
 
-#: Bisection steps whose candidate states are placed in one batch (``2^n - 1`` states).
-REFINE_BATCH = 2
+#: Bisection steps whose candidate states are solved in one batch (``2^n - 1`` states; the
+#: solver's cost is mostly per call, the panels' motions are fitted only for states visited).
+REFINE_BATCH = 3
 
 
 def _bisection_mids(good: float, bad: float, depth: int) -> list[float]:
@@ -110,7 +111,9 @@ def _refine_steps(good: float, bad: float) -> int:
 
 class _States:
     """The states of one sweep: placed in batches (the motion solved once per batch), each
-    swept once, kept by angle (rad)."""
+    swept once, kept by angle (rad). A state solved here holds its vertices until it is
+    swept: its panels' motions are fitted then (:func:`face_transforms` fits each state on
+    its own, so the same numbers), and not at all for the states the bisection skips."""
 
     def __init__(
         self,
@@ -131,17 +134,27 @@ class _States:
         """Place the states at angles ``at`` not yet placed (solving their motion)."""
         new = [a for a in dict.fromkeys(float(a) for a in at)
                if a not in self.placed and a not in self.swept]  # fmt: skip
-        if new:
-            motion = self.solve(np.array(new)) if motion is None else motion
-            rot, tr = transforms or face_transforms(
-                self.cp.vertices_2d, self.cp.faces, motion.vertices
-            )
+        if not new:
+            return
+        if motion is None:  # solved here: fitted when swept (rot None, tr the vertices)
+            motion = self.solve(np.array(new))
             driver, rho = np.abs(motion.driver_angle), motion.fold_angle
-            # the caller's arrays are kept as they are; a batch solved here is copied state
-            # by state, so that the states the bisection skips are freed with it
-            own = (lambda x: x) if transforms else np.array
-            for k, a in enumerate(new):
-                self.placed[a] = (own(rot[k]), own(tr[k]), float(driver[k]), own(rho[k]))
+            for k, a in enumerate(new):  # copies: the states skipped are freed with them
+                self.placed[a] = (None, np.array(motion.vertices[k]), float(driver[k]),
+                                  np.array(rho[k]))  # fmt: skip
+            return
+        rot, tr = transforms or face_transforms(self.cp.vertices_2d, self.cp.faces, motion.vertices)
+        driver, rho = np.abs(motion.driver_angle), motion.fold_angle
+        for k, a in enumerate(new):  # the caller's arrays, as they are
+            self.placed[a] = (rot[k], tr[k], float(driver[k]), rho[k])
+
+    def _fitted(self, entry: tuple) -> tuple:
+        """A placed state with its panels' motions (fitted now if only solved)."""
+        rot, tr, angle, rho = entry
+        if rot is None:
+            rot, tr = face_transforms(self.cp.vertices_2d, self.cp.faces, tr[None])
+            rot, tr = rot[0], tr[0]
+        return rot, tr, angle, rho
 
     def forget(self) -> None:
         """Drop the states placed but not swept (the bisection's others)."""
@@ -154,7 +167,7 @@ class _States:
             self.placed[a] = self.decided.pop(a)
             del self.swept[a]
         if a not in self.swept:
-            rot, tr, angle, rho = self.placed.pop(a)
+            rot, tr, angle, rho = self._fitted(self.placed.pop(a))
             res = sweep_state(self.prep, rot, tr, angle, rho, clock=self.clock,
                               clearance=clearance, reach_hint=self.last,
                               decide_only=not clearance, near_pair=self.last_pair)  # fmt: skip
