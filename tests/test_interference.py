@@ -624,3 +624,36 @@ def test_lazy_solids_build_what_panel_manifolds_build():
     broken[0]  # the others are fine
     with pytest.raises(ValueError, match="panel 1"):
         broken[1]
+
+
+def test_prepared_out_keys_tell_hinge_from_touching(example):
+    from fabgen.fabrication.interference import prepare
+    from fabgen.fabrication.interference.pairs import _find, _pair_keys
+
+    _, cp, _, panels, _, _ = example
+    prep = prepare(panels, cp)
+    n = cp.n_faces
+    assert np.all(np.diff(prep.out_keys) > 0)
+    assert np.array_equal(prep.out_keys[prep.out_hinge], prep.hinge_keys)
+    touching = np.sort(_pair_keys(prep.pairs.touching, n))
+    assert np.array_equal(prep.out_keys[~prep.out_hinge], touching)
+    absent = np.setdiff1d(np.arange(3 * n), prep.out_keys)[:2]  # e.g. (0, 2), none near
+    keys = np.concatenate([prep.hinge_keys, touching, absent, [n * n - 1]])
+    found, at = _find(prep.out_keys, keys)
+    assert found[:-3].all() and not found[-3:].any()
+    assert np.array_equal(prep.out_hinge[at[found]], np.isin(keys[found], prep.hinge_keys))
+
+
+def test_states_solved_for_the_bisection_are_fitted_as_a_batch(example):
+    from fabgen.fabrication.interference import prepare
+    from fabgen.fabrication.interference.motion import _States
+
+    _, cp, _, panels, _, _ = example
+    sts = _States(cp, prepare(panels, cp), {})
+    at = np.radians([30.0, 60.0, 90.0])
+    sts.place(at)
+    batch = face_transforms(cp.vertices_2d, cp.faces, sts.solve(at).vertices)
+    for k, a in enumerate(at):
+        rot, t, angle, _ = sts._fitted(sts.placed[float(a)])
+        assert np.array_equal(rot, batch[0][k]) and np.array_equal(t, batch[1][k])
+        assert angle == pytest.approx(a)

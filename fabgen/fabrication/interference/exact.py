@@ -268,7 +268,7 @@ def _state_clearance(
     st: _Placed,
     eps: float,
     search_length: float,
-    first: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None,
+    first: tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
     seed: tuple[float, tuple[int, int] | None, dict] | None = None,
 ) -> tuple[float, tuple[int, int] | None]:
     """Exact clearance of one state (capped), broad phase grown only as far as needed.
@@ -281,8 +281,8 @@ def _state_clearance(
     Args:
         first: the first reach's broad phase, if the caller has it: ``r``, its pairs
             ``(k, 2)`` (:func:`box_pairs` of the boxes grown by ``r / 2 + eps``, or any of
-            them that holds every pair not in ``prep.out_keys``), their keys ``(k,)`` and
-            box gaps ``(3, k)``.
+            them that holds every pair not in ``prep.out_keys``), their keys ``(k,)``, box
+            gaps ``(3, k)`` and ``(k,) bool`` which are in ``prep.out_keys``.
         seed: a gap already measured in this state (mm, at most ``search_length``), its pair
             (a pair sharing no vertex) and the placed manifolds.
 
@@ -295,11 +295,13 @@ def _state_clearance(
         reach = _first_reach(st, search_length, bound=None if near is None else best)
         grow = reach / 2 + eps
         pairs = box_pairs(lo - grow, hi + grow)
-        first = (reach, pairs, _pair_keys(pairs, f), _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1]))
-    reach, pairs, keys, gap = first
+        keys = _pair_keys(pairs, f)
+        gap = _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1])
+        first = (reach, pairs, keys, gap, _contains(prep.out_keys, keys))
+    reach, pairs, keys, gap, out = first
     done = np.zeros(0, dtype=np.int64)
     while True:
-        new = ~_contains(prep.out_keys, keys)
+        new = ~out
         if len(done):
             new &= ~np.isin(keys, done)
         a, b = pairs[new, 0], pairs[new, 1]
@@ -316,3 +318,4 @@ def _state_clearance(
         pairs = box_pairs(lo - grow, hi + grow)
         keys = _pair_keys(pairs, f)
         gap = _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1])
+        out = _contains(prep.out_keys, keys)

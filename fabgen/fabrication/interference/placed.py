@@ -64,6 +64,8 @@ class Prepared:
             it; padded for their round-off).
         hinge_keys, out_keys: sorted pair keys (``a f + b``) of the hinge pairs and of all
             pairs left out of the clearance (hinge and touching pairs).
+        out_hinge: ``(len(out_keys),) bool``: which of ``out_keys`` are hinge pairs (one
+            binary search tells a pair's kind).
         tol_volume: mm^3: the contact tolerance (:func:`contact_tolerance`).
         own_lo, own_hi: ``(6, f)``: each panel's smallest and largest projection on its own
             normals, crease-pattern coordinates (a rigid motion adds ``n . t`` to both).
@@ -81,6 +83,7 @@ class Prepared:
     radius: np.ndarray
     hinge_keys: np.ndarray
     out_keys: np.ndarray
+    out_hinge: np.ndarray
     tol_volume: float
     own_lo: np.ndarray
     own_hi: np.ndarray
@@ -97,15 +100,17 @@ def prepare(panels: PanelSolids, cp: CreasePattern) -> Prepared:
     size = float(np.abs(v).max()) + 1.0
     radius = np.linalg.norm(v - centre[:, None], axis=-1).max(axis=1) * (1 + 1e-12) + 1e-12 * size
     hinge = np.sort(_pair_keys(pairs.hinge, cp.n_faces))
-    out = np.sort(np.concatenate([hinge, _pair_keys(pairs.touching, cp.n_faces)]))
+    out = np.concatenate([hinge, _pair_keys(pairs.touching, cp.n_faces)])
+    order = np.argsort(out, kind="stable")  # hinge and touching pairs are disjoint
+    out, out_hinge = out[order], order < len(hinge)
     normals = _face_normals(v)
     tol = contact_tolerance(panels.thickness)
     verts = _pair_last(v)
     own_lo, own_hi = _own_extent(verts, _pair_last(normals))
     corners = _corners(verts, _pair_last(normals), own_hi)
     return Prepared(
-        panels, cp, solids, pairs, normals, centre, radius, hinge, out, tol, own_lo, own_hi,
-        verts, corners,
+        panels, cp, solids, pairs, normals, centre, radius, hinge, out, out_hinge, tol, own_lo,
+        own_hi, verts, corners,
     )  # fmt: skip
 
 

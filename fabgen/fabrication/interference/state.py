@@ -27,7 +27,7 @@ from fabgen.fabrication.interference.exact import (
     _state_clearance,
     intersection_volumes,
 )
-from fabgen.fabrication.interference.pairs import HINGE_TOL, _contains, _pair_keys
+from fabgen.fabrication.interference.pairs import HINGE_TOL, _contains, _find, _pair_keys
 from fabgen.fabrication.interference.placed import Prepared, _place, _Placed
 
 __all__ = ["PAIR_CHUNK", "StateResult", "sweep_state", "with_clearance"]
@@ -209,9 +209,11 @@ def sweep_state(
     first = _first_reach(st, search_length, reach_hint, bound) if clearance else 0.0
     grown = box_pairs(lo - (first / 2 + eps), hi + (first / 2 + eps))
     keys = _pair_keys(grown, n_faces)
-    # hinge pairs are tested by neither the volumes nor the clearance: dropped first
-    free = ~_contains(prep.hinge_keys, keys)
-    grown, keys = grown[free], keys[free]
+    # hinge pairs are tested by neither the volumes nor the clearance: dropped first; the
+    # touching pairs, left out of the clearance, are found by the same search
+    out, at = _find(prep.out_keys, keys)
+    free = ~(out & prep.out_hinge[at]) if len(prep.out_keys) else ~out
+    grown, keys, touching = grown[free], keys[free], out[free]
     box_gap = _box_gaps(lo, hi, grown[:, 0], grown[:, 1])
     near_box = (box_gap[0] <= 2 * eps) & (box_gap[1] <= 2 * eps) & (box_gap[2] <= 2 * eps)
     meet = grown[near_box]
@@ -235,7 +237,7 @@ def sweep_state(
         gap = 0.0
     elif clearance:
         gap, pair = _state_clearance(
-            prep, st, eps, search_length, (first, grown, keys, box_gap), seed
+            prep, st, eps, search_length, (first, grown, keys, box_gap, touching), seed
         )
     else:
         gap = float("nan")
