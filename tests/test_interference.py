@@ -657,3 +657,20 @@ def test_states_solved_for_the_bisection_are_fitted_as_a_batch(example):
         rot, t, angle, _ = sts._fitted(sts.placed[float(a)])
         assert np.array_equal(rot, batch[0][k]) and np.array_equal(t, batch[1][k])
         assert angle == pytest.approx(a)
+
+
+def test_with_clearance_does_not_depend_on_the_near_pair(example):
+    from dataclasses import replace
+
+    from fabgen.fabrication.interference import prepare, sweep_state, with_clearance
+
+    _, cp, res, panels, motion, rot = example
+    prep = prepare(panels, cp)
+    _, t = face_transforms(cp.vertices_2d, cp.faces, motion.vertices)
+    rho = motion.fold_angle
+    for s in np.flatnonzero(~res.collides)[::4]:
+        base = sweep_state(prep, rot[s], t[s], SWEEP[s], rho[s], tol_volume=TOL_VOLUME)
+        blind = replace(base, clearance_mm=float("nan"), clearance_pair=None)
+        for near in (None, (0, len(rot[s]) - 1), base.clearance_pair):
+            got = with_clearance(prep, blind, near_pair=near)
+            assert got.clearance_mm == base.clearance_mm == res.min_clearance_mm[s]

@@ -177,9 +177,15 @@ class _States:
                 self.last = res.clearance_mm
                 self.last_pair = res.clearance_pair or self.last_pair
             self.swept[a] = res
-        elif clearance:
-            self.swept[a] = with_clearance(self.prep, self.swept[a], clock=self.clock)
+        elif clearance:  # seeded by the nearest state's pair: a search of a few pairs
+            self.swept[a] = with_clearance(self.prep, self.swept[a], clock=self.clock,
+                                           near_pair=self._near_pair(a))  # fmt: skip
         return self.swept[a]
+
+    def _near_pair(self, a: float) -> tuple[int, int] | None:
+        """The clearance pair of the swept state nearest ``a`` (rad) that has one."""
+        near = [(abs(b - a), b) for b, r in self.swept.items() if r.clearance_pair is not None]
+        return self.swept[min(near)[1]].clearance_pair if near else None
 
 
 def sweep_motion(

@@ -284,18 +284,28 @@ def with_clearance(
     state: StateResult,
     search_length: float = 10.0,
     clock: dict[str, float] | None = None,
+    near_pair: tuple[int, int] | None = None,
 ) -> StateResult:
     """The state with its clearance measured, if :func:`sweep_state` left it out (NaN).
 
     The panels are placed again from ``state.rot, state.t``, exactly as the sweep placed them, so
     the clearance is the one :func:`sweep_state` would have measured.
+
+    Args:
+        near_pair: as in :func:`sweep_state` (a pair sharing no vertex, near in this state):
+            its gap, measured first, bounds the search. The clearance does not depend on it.
     """
     if not np.isnan(state.clearance_mm):
         return state
     start = time.perf_counter()
     st = _place(prep, state.rot, state.t)
     eps = 1e-9 * (float(st.scale.max()) + 1.0)
-    gap, pair = _state_clearance(prep, st, eps, search_length)
+    seed = None
+    if near_pair is not None:  # as sweep_state: a gap measured first bounds the clearance
+        solid: dict = {}
+        gap = _min_gap(prep.solids, st, solid, *near_pair, max(search_length, 0.0))
+        seed = (gap, near_pair, solid)
+    gap, pair = _state_clearance(prep, st, eps, search_length, seed=seed)
     if clock is not None:
         clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
     return replace(state, clearance_mm=float(gap), clearance_pair=pair)
