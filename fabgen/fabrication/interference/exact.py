@@ -309,6 +309,11 @@ def _state_clearance(
         d = (st.centre[a] - st.centre[b]).T
         balls = np.sqrt(_dot(d, d)) - prep.radius[a] - prep.radius[b]
         lower = np.maximum(np.sqrt(_dot(gap, gap)), balls - 4 * eps)
+        if near is None and len(lower):  # no gap known: the pair of the least bound first,
+            k = int(np.argmin(lower))  # so that the facing faces are tried against its gap
+            i, j = int(a[k]), int(b[k])
+            if (g := _min_gap(prep.solids, st, solid, i, j, best)) < best:
+                best, near = g, (i, j)
         best, near = _clearance(prep.solids, st, pairs[new], lower, best, near, solid)
         if best <= reach or reach >= search_length:
             return best, near
