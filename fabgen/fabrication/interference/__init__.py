@@ -55,9 +55,10 @@ distances; the installed version has it), searched up to ``search_length`` mm (t
 value is capped there, so it is exact below the cap), pairs visited in order of a lower bound
 of their distance (box and ball distance, the face of either panel facing the other, then
 all face normals, separation along the line of the nearest vertices) until no nearer pair
-can exist; the gap of the previous state's nearest pair, measured first, bounds the search
-and its broad phase (else that reaches half a panel first, and further only when no gap
-that short is found). Neither changes the value.
+can exist; the gap of the previous state's nearest pair (for a bisection end measured
+later, of the nearest state's; with none, of the pair of the least bound), measured first,
+bounds the search and its broad phase (else that reaches half a panel first, and further
+only when no gap that short is found). None of these changes the value.
 
 Modules, one per step: :mod:`.pairs` (neighbours, hinge rule), :mod:`.broad` (boxes),
 :mod:`.bounds` (separating axes, volume bounds), :mod:`.exact` (manifold3d volumes and
