@@ -128,13 +128,16 @@ def _clearance(
     facing = np.full(len(lower), np.inf)
     facing[idx] = st.facing_gap(pairs[idx, 0], pairs[idx, 1], best)
     idx = idx[facing[idx] < best]
+    # the facing face's bound, known now, orders the pairs: the nearest come first, and the
+    # search ends at the first chunk that none of its pairs can beat
+    lower = np.maximum(lower, facing)
     order = idx[np.argsort(lower[idx], kind="stable")]
     for c in range(0, len(order), chunk):
         idx = order[c : c + chunk]
         if lower[idx[0]] >= best or lower[idx[0]] > bound:
             break
         beat = min(best, bound)
-        idx = idx[(lower[idx] < beat) & (facing[idx] < beat)]  # the rest cannot beat it
+        idx = idx[lower[idx] < beat]  # the rest cannot beat it
         if not len(idx):
             continue
         i, j = pairs[idx, 0], pairs[idx, 1]
@@ -265,7 +268,7 @@ def _state_clearance(
     st: _Placed,
     eps: float,
     search_length: float,
-    first: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None,
+    first: tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
     seed: tuple[float, tuple[int, int] | None, dict] | None = None,
 ) -> tuple[float, tuple[int, int] | None]:
     """Exact clearance of one state (capped), broad phase grown only as far as needed.
@@ -278,8 +281,8 @@ def _state_clearance(
     Args:
         first: the first reach's broad phase, if the caller has it: ``r``, its pairs
             ``(k, 2)`` (:func:`box_pairs` of the boxes grown by ``r / 2 + eps``, or any of
-            them that holds every pair not in ``prep.out_keys``), their keys ``(k,)`` and
-            box gaps ``(3, k)``.
+            them that holds every pair not in ``prep.out_keys``), their keys ``(k,)``, box
+            gaps ``(3, k)`` and ``(k,) bool`` which are in ``prep.out_keys``.
         seed: a gap already measured in this state (mm, at most ``search_length``), its pair
             (a pair sharing no vertex) and the placed manifolds.
 
@@ -292,11 +295,13 @@ def _state_clearance(
         reach = _first_reach(st, search_length, bound=None if near is None else best)
         grow = reach / 2 + eps
         pairs = box_pairs(lo - grow, hi + grow)
-        first = (reach, pairs, _pair_keys(pairs, f), _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1]))
-    reach, pairs, keys, gap = first
+        keys = _pair_keys(pairs, f)
+        gap = _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1])
+        first = (reach, pairs, keys, gap, _contains(prep.out_keys, keys))
+    reach, pairs, keys, gap, out = first
     done = np.zeros(0, dtype=np.int64)
     while True:
-        new = ~_contains(prep.out_keys, keys)
+        new = ~out
         if len(done):
             new &= ~np.isin(keys, done)
         a, b = pairs[new, 0], pairs[new, 1]
@@ -304,6 +309,11 @@ def _state_clearance(
         d = (st.centre[a] - st.centre[b]).T
         balls = np.sqrt(_dot(d, d)) - prep.radius[a] - prep.radius[b]
         lower = np.maximum(np.sqrt(_dot(gap, gap)), balls - 4 * eps)
+        if near is None and len(lower):  # no gap known: the pair of the least bound first,
+            k = int(np.argmin(lower))  # so that the facing faces are tried against its gap
+            i, j = int(a[k]), int(b[k])
+            if (g := _min_gap(prep.solids, st, solid, i, j, best)) < best:
+                best, near = g, (i, j)
         best, near = _clearance(prep.solids, st, pairs[new], lower, best, near, solid)
         if best <= reach or reach >= search_length:
             return best, near
@@ -313,3 +323,4 @@ def _state_clearance(
         pairs = box_pairs(lo - grow, hi + grow)
         keys = _pair_keys(pairs, f)
         gap = _box_gaps(lo, hi, pairs[:, 0], pairs[:, 1])
+        out = _contains(prep.out_keys, keys)

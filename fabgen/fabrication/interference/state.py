@@ -27,7 +27,7 @@ from fabgen.fabrication.interference.exact import (
     _state_clearance,
     intersection_volumes,
 )
-from fabgen.fabrication.interference.pairs import HINGE_TOL, _contains, _pair_keys
+from fabgen.fabrication.interference.pairs import HINGE_TOL, _contains, _find, _pair_keys
 from fabgen.fabrication.interference.placed import Prepared, _place, _Placed
 
 __all__ = ["PAIR_CHUNK", "StateResult", "sweep_state", "with_clearance"]
@@ -209,9 +209,11 @@ def sweep_state(
     first = _first_reach(st, search_length, reach_hint, bound) if clearance else 0.0
     grown = box_pairs(lo - (first / 2 + eps), hi + (first / 2 + eps))
     keys = _pair_keys(grown, n_faces)
-    # hinge pairs are tested by neither the volumes nor the clearance: dropped first
-    free = ~_contains(prep.hinge_keys, keys)
-    grown, keys = grown[free], keys[free]
+    # hinge pairs are tested by neither the volumes nor the clearance: dropped first; the
+    # touching pairs, left out of the clearance, are found by the same search
+    out, at = _find(prep.out_keys, keys)
+    free = ~(out & prep.out_hinge[at]) if len(prep.out_keys) else ~out
+    grown, keys, touching = grown[free], keys[free], out[free]
     box_gap = _box_gaps(lo, hi, grown[:, 0], grown[:, 1])
     near_box = (box_gap[0] <= 2 * eps) & (box_gap[1] <= 2 * eps) & (box_gap[2] <= 2 * eps)
     meet = grown[near_box]
@@ -235,7 +237,7 @@ def sweep_state(
         gap = 0.0
     elif clearance:
         gap, pair = _state_clearance(
-            prep, st, eps, search_length, (first, grown, keys, box_gap), seed
+            prep, st, eps, search_length, (first, grown, keys, box_gap, touching), seed
         )
     else:
         gap = float("nan")
@@ -282,18 +284,28 @@ def with_clearance(
     state: StateResult,
     search_length: float = 10.0,
     clock: dict[str, float] | None = None,
+    near_pair: tuple[int, int] | None = None,
 ) -> StateResult:
     """The state with its clearance measured, if :func:`sweep_state` left it out (NaN).
 
     The panels are placed again from ``state.rot, state.t``, exactly as the sweep placed them, so
     the clearance is the one :func:`sweep_state` would have measured.
+
+    Args:
+        near_pair: as in :func:`sweep_state` (a pair sharing no vertex, near in this state):
+            its gap, measured first, bounds the search. The clearance does not depend on it.
     """
     if not np.isnan(state.clearance_mm):
         return state
     start = time.perf_counter()
     st = _place(prep, state.rot, state.t)
     eps = 1e-9 * (float(st.scale.max()) + 1.0)
-    gap, pair = _state_clearance(prep, st, eps, search_length)
+    seed = None
+    if near_pair is not None:  # as sweep_state: a gap measured first bounds the clearance
+        solid: dict = {}
+        gap = _min_gap(prep.solids, st, solid, *near_pair, max(search_length, 0.0))
+        seed = (gap, near_pair, solid)
+    gap, pair = _state_clearance(prep, st, eps, search_length, seed=seed)
     if clock is not None:
         clock["clearance"] = clock.get("clearance", 0.0) + time.perf_counter() - start
     return replace(state, clearance_mm=float(gap), clearance_pair=pair)
