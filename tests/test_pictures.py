@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from fabgen.config import load_config
-from fabgen.export import raster, render
+from fabgen.export import pictures, raster, render
 from fabgen.export.camera import View, fit_view
 from fabgen.export.carried_curve import carrier_faces, carry_curve, curve_in_states
 from fabgen.export.pictures import motion_gif, motion_strip_png
@@ -258,10 +258,39 @@ def test_states_rendered_together_are_each_as_alone(plan, motion, group, monkeyp
 
 @pytest.mark.parametrize("ss", [2, 3])
 def test_downsample_is_the_rounded_block_mean(ss):
-    image = np.random.default_rng(3).integers(0, 256, (4 * ss, 5 * ss, 3), dtype=np.uint8)
-    blocks = image.reshape(4, ss, 5, ss, 3).astype(int)
-    mean = np.floor(blocks.mean(axis=(1, 3)) + 0.5)
-    np.testing.assert_array_equal(render._downsample(image, ss), mean.astype(np.uint8))
+    rng = np.random.default_rng(3)
+    image = rng.integers(0, 256, (2, 4 * ss, 5 * ss, 3), dtype=np.uint8)
+    blocks = image.reshape(2, 4, ss, 5, ss, 3).astype(int)
+    mean = np.floor(blocks.mean(axis=(2, 4)) + 0.5).astype(np.uint8).reshape(-1, 3)
+    # a pixel of some blocks, some of them more than once: each of those blocks once
+    pix = rng.integers(0, image.size // 3, 25)
+    stamp = np.empty(image.size // 3, dtype=np.int32)
+    block, rgb = render._downsample_at(image.reshape(-1, 3), pix, (5 * ss, 4 * ss), ss, stamp)
+    frame, rest = np.divmod(pix, 20 * ss * ss)
+    row, col = np.divmod(rest, 5 * ss)
+    expected = np.unique((frame * 4 + row // ss) * 5 + col // ss)
+    np.testing.assert_array_equal(np.sort(block), expected)
+    np.testing.assert_array_equal(rgb, mean[block])
+
+
+def test_drawn_pixels_are_the_picture_less_its_background(plan, motion):
+    size = (90, 70)
+    carried = curve_in_states(plan.cp, motion, plan.points)
+    view = fit_view(motion.vertices, plan.cp.faces, size, reference=plan.cp.vertices_3d)
+    kw = dict(size=size, view=view, face_colors=sheet_colors_rgb8(plan.cp.face_sheet))
+    for ss in (1, 2):
+        dense = render.render_states(
+            motion.vertices, plan.cp.faces, curves=carried, supersample=ss, **kw
+        )
+        pix, rgb = render.drawn_pixels(
+            motion.vertices, plan.cp.faces, curves=carried, supersample=ss, **kw
+        )
+        assert len(np.unique(pix)) == len(pix)
+        flat = dense.reshape(-1, 3)
+        np.testing.assert_array_equal(flat[pix], rgb)
+        rest = np.ones(len(flat), dtype=bool)
+        rest[pix] = False
+        assert (flat[rest] == BACKGROUND).all() and rest.any() and len(pix)
 
 
 # --- the carried curve -------------------------------------------------------------------
@@ -408,6 +437,42 @@ def test_gif(plan, motion, tmp_path):
         last = np.asarray(im.convert("RGB"))
     assert red_mask(first).any()
     assert np.abs(first.astype(int) - last.astype(int)).sum(axis=-1).astype(bool).mean() > 0.03
+
+
+def test_palette_index_is_quantize_pixel_by_pixel():
+    rng = np.random.default_rng(5)
+    image = rng.integers(0, 256, (70, 90, 3), dtype=np.uint8)
+    image[::3] = BACKGROUND
+    palette = pictures._shared_palette(image[::2, ::2].reshape(-1, 3))
+    expected = np.asarray(Image.fromarray(image).quantize(palette=palette, dither=0))
+    index = pictures._palette_index(image.reshape(-1, 3), palette)
+    np.testing.assert_array_equal(index.reshape(70, 90), expected)
+
+
+def test_gif_frames_are_the_rendered_frames_quantized(plan, motion, tmp_path):
+    path = tmp_path / "fold.gif"
+    carried = curve_in_states(plan.cp, motion, plan.points)
+    framing = pictures.motion_framing(plan.cp, motion, carried)
+    motion_gif(plan.cp, motion, path, carried=carried, framing=framing, size=(96, 80))
+    view = framing.view((96, 62))
+    colors = sheet_colors_rgb8(plan.cp.face_sheet)
+    rgb = render.render_states(
+        motion.vertices,
+        plan.cp.faces,
+        size=(96, 62),
+        view=view,
+        face_colors=colors,
+        curves=carried,
+        supersample=1,
+    )
+    with Image.open(path) as im:
+        palette = Image.new("P", (1, 1))
+        palette.putpalette(im.getpalette())
+        for s in (0, 1):  # the first frame whole; the second's changed box
+            im.seek(s)
+            frame = np.asarray(im.convert("RGB"))[:62]
+            want = Image.fromarray(rgb[s]).quantize(palette=palette, dither=0).convert("RGB")
+            np.testing.assert_array_equal(frame, np.asarray(want))
 
 
 def test_files_are_byte_identical(plan, motion, tmp_path):

@@ -16,9 +16,10 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from fabgen.atomic import open_output
 from fabgen.export.camera import Framing, View, fit_framing
 from fabgen.export.carried_curve import curve_in_states
-from fabgen.export.render import render_states
+from fabgen.export.render import drawn_pixels, render_states
 from fabgen.geometry.mesh import CreasePattern, Motion
 from fabgen.palette import BACKGROUND, sheet_colors_rgb8
 
@@ -145,14 +146,13 @@ def motion_strip_png(
         if i:
             draw.line([(i * tw, 8), (i * tw, th + label_h - 8)], fill=(215, 215, 210))
     # zlib level 7: the same pixels in a file 1.5% larger than level 9, 3.5 times faster
-    sheet.save(Path(path), format="PNG", optimize=False, compress_level=7)
+    with open_output(Path(path)) as out:
+        sheet.save(out, format="PNG", optimize=False, compress_level=7)
 
 
-def _shared_palette(frames: list[np.ndarray]) -> Image.Image:
-    """One 255-colour palette for all frames (median cut over a sample of their pixels)."""
-    sample = np.concatenate(
-        [f[::4, ::4].reshape(-1, 3) for f in frames[:: max(len(frames) // 12, 1)]]
-    )
+def _shared_palette(sample: np.ndarray) -> Image.Image:
+    """One 255-colour palette for all frames (median cut over ``sample`` ``(m, 3) uint8``,
+    pixels of theirs)."""
     side = int(np.ceil(np.sqrt(len(sample))))
     pad = np.empty((side * side, 3), dtype=np.uint8)
     pad[:] = BACKGROUND
@@ -161,9 +161,41 @@ def _shared_palette(frames: list[np.ndarray]) -> Image.Image:
     return mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
 
 
-def _quantized(frames: np.ndarray, palette: Image.Image) -> list[Image.Image]:
-    """The frames ``(s, h, w, 3) uint8`` in the palette's colours, one image per state."""
-    return [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+def _palette_sample(
+    pix: np.ndarray, rgb: np.ndarray, labels: np.ndarray, pic_h: int, step: int
+) -> np.ndarray:
+    """The palette's sample: the pixels ``[::4, ::4]`` of every ``step``-th frame (the
+    picture of :func:`~fabgen.export.render.drawn_pixels` ``pix, rgb`` of ``pic_h`` rows
+    over its ``labels`` ``(s, label_h, w, 3)``), frame after frame, row-major: ``(m, 3)``."""
+    n, label_h, width = labels.shape[:3]
+    rows = np.arange(0, pic_h + label_h, 4)
+    sample = np.empty((len(range(0, n, step)), len(rows), len(range(0, width, 4)), 3), np.uint8)
+    sample[:] = BACKGROUND
+    sample[:, rows >= pic_h] = labels[::step, rows[rows >= pic_h] - pic_h, ::4]
+    frame, rest = np.divmod(pix, pic_h * width)
+    row, col = np.divmod(rest, width)
+    on = (frame % step == 0) & (row % 4 == 0) & (col % 4 == 0)
+    sample[frame[on] // step, row[on] // 4, col[on] // 4] = rgb[on]
+    return sample.reshape(-1, 3)
+
+
+def _palette_index(colors: np.ndarray, palette: Image.Image) -> np.ndarray:
+    """Palette index ``(k,) uint8`` of colours ``(k, 3) uint8``, as ``Image.quantize``
+    maps every pixel of that colour (a function of the colour alone, without dither)."""
+    line = 1 << 12  # pixels per image row: a row of a million pixels is slow to decode
+    pad = np.zeros((-(-max(len(colors), 1) // line) * line, 3), dtype=np.uint8)
+    pad[: len(colors)] = colors
+    image = Image.fromarray(pad.reshape(-1, line, 3))
+    index = image.quantize(palette=palette, dither=Image.Dither.NONE)
+    return np.asarray(index).reshape(-1)[: len(colors)]
+
+
+def _indexed(index: np.ndarray, palette: Image.Image) -> Image.Image:
+    """A ``P`` image of palette indices ``(h, w) uint8`` in ``palette``'s colours, as
+    ``Image.quantize(palette=palette)`` makes it."""
+    image = Image.frombuffer("P", index.shape[::-1], np.ascontiguousarray(index), "raw", "P", 0, 1)
+    image.putpalette(palette.palette.palette, palette.palette.mode)
+    return image
 
 
 def motion_gif(
@@ -209,8 +241,7 @@ def motion_gif(
     view, colors, carried = _setup(cp, motion, curve, carried, pic, framing)
     n = len(motion.vertices)
     order = list(range(n)) + list(range(n - 2, 0, -1))
-    frames = np.empty((n, height, width, 3), dtype=np.uint8)
-    render_states(
+    pix, rgb = drawn_pixels(
         motion.vertices,
         cp.faces,
         size=pic,
@@ -218,24 +249,32 @@ def motion_gif(
         face_colors=colors,
         curves=carried,
         supersample=supersample,
-        out=frames[:, : pic[1]],
     )
     band = Image.new("RGB", (width, label_h), BACKGROUND)
+    labels = np.empty((n, label_h, width, 3), dtype=np.uint8)
     for s in range(n):  # a label per state: text drawn by Pillow
         label = band.copy()
         _label(ImageDraw.Draw(label), _fold_label(motion.driver_angle[s]), (0, 0, width, label_h))
-        frames[s, pic[1] :] = np.asarray(label)
-    palette = _shared_palette(list(frames))
-    quantized = _quantized(frames, palette)
+        labels[s] = np.asarray(label)
+    palette = _shared_palette(_palette_sample(pix, rgb, labels, pic[1], max(n // 12, 1)))
+    # the frames as palette indices, mapped colour by colour as quantize maps every pixel:
+    # only the drawn pixels and the labels, the rest is the background's index
+    frames = np.empty((n, height, width), dtype=np.uint8)
+    frames[:, : pic[1]] = _palette_index(np.array([BACKGROUND], dtype=np.uint8), palette)[0]
+    frame, rest = np.divmod(pix, pic[1] * width)
+    frames.reshape(-1)[frame * (height * width) + rest] = _palette_index(rgb, palette)
+    frames[:, pic[1] :] = _palette_index(labels.reshape(-1, 3), palette).reshape(labels.shape[:3])
+    quantized = [_indexed(f, palette) for f in frames]
     images = [quantized[s] for s in order]
     durations = [hold_ms if s in (0, n - 1) else frame_ms for s in order]
-    images[0].save(
-        Path(path),
-        format="GIF",
-        save_all=True,
-        append_images=images[1:],
-        duration=durations,
-        loop=0,
-        optimize=False,
-        disposal=1,
-    )
+    with open_output(Path(path)) as out:
+        images[0].save(
+            out,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=durations,
+            loop=0,
+            optimize=False,
+            disposal=1,
+        )

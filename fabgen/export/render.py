@@ -18,7 +18,7 @@ from fabgen.export.raster import clear, rasterize
 from fabgen.geometry.mesh import face_normals
 from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
 
-__all__ = ["AMBIENT", "LIGHT", "fill_rgb", "render_state", "render_states"]
+__all__ = ["AMBIENT", "LIGHT", "drawn_pixels", "fill_rgb", "render_state", "render_states"]
 
 #: Unit direction towards the light in camera coordinates (x right, y up, z to the viewer).
 LIGHT: np.ndarray = np.array([-0.35, 0.55, 0.76]) / np.linalg.norm([-0.35, 0.55, 0.76])
@@ -224,7 +224,8 @@ def render_states(
     are drawn darker, so every panel is outlined. The curve, if given, is drawn on top in
     ``CURVE_COLOR`` (solid where it is in front of the surface, thin and faint behind it).
     The states are rasterised in groups of about ``_GROUP_PIXELS`` pixels (one pass of
-    numpy operations per group, not per state); each image is as if drawn alone.
+    numpy operations per group, not per state); each image is as if drawn alone: the
+    background with the pixels of :func:`drawn_pixels`.
 
     Args:
         states: ``(s, n, 3) float, mm``: vertex positions of each state.
@@ -242,11 +243,59 @@ def render_states(
         ``(s, height, width, 3) uint8`` RGB images (``out`` if given).
     """
     width, height = int(size[0]), int(size[1])
+    pix, rgb = drawn_pixels(
+        states,
+        faces,
+        size=size,
+        view=view,
+        face_colors=face_colors,
+        curves=curves,
+        supersample=supersample,
+        line_px=line_px,
+        curve_px=curve_px,
+    )
+    frames = len(np.reshape(states, (-1, *np.shape(states)[-2:])))
+    if out is None:
+        out = np.empty((frames, height, width, 3), dtype=np.uint8)
+    if out.flags.c_contiguous:
+        fill_rgb(out, BACKGROUND)
+        _rgb(out).reshape(-1)[pix] = _rgb(rgb)
+    else:
+        out[...] = np.array(BACKGROUND, dtype=np.uint8)
+        frame, rest = np.divmod(pix, width * height)
+        out[frame, rest // width, rest % width] = rgb
+    return out
+
+
+def drawn_pixels(
+    states: np.ndarray,
+    faces: np.ndarray,
+    *,
+    size: tuple[int, int],
+    view: View,
+    face_colors: np.ndarray,
+    curves: np.ndarray | None = None,
+    supersample: int = 2,
+    line_px: float = 0.5,
+    curve_px: float = 2.5,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The pixels of :func:`render_states` that are not left as background, and their
+    colours: most of a picture is background, and a writer that needs only the others
+    (the GIF maps them to its palette) is spared a pass over every pixel.
+
+    Args:
+        states, faces, size, view, face_colors, curves, supersample, line_px, curve_px: as
+            for :func:`render_states`.
+
+    Returns:
+        ``pix`` ``(k,) int64``, each once: indices into the images ``(s*h*w,)`` one after
+        the other (frame-major, row-major), in no set order; ``rgb`` ``(k, 3) uint8``:
+        their colours. Every other pixel is ``BACKGROUND``.
+    """
+    width, height = int(size[0]), int(size[1])
     ss = max(int(supersample), 1)
     states = np.asarray(states, dtype=float).reshape(-1, *np.shape(states)[-2:])
     faces = np.asarray(faces, dtype=int).reshape(-1, 4)
-    if out is None:
-        out = np.empty((len(states), height, width, 3), dtype=np.uint8)
     group = max(1, _GROUP_PIXELS // (width * height * ss * ss))
     room = min(group, len(states)) * width * height * ss * ss
     # one z-buffer and canvas for every group, filled once: each group clears only the
@@ -254,10 +303,11 @@ def render_states(
     buffers = np.full(room, np.inf), np.full(room, -1, dtype=np.int32)
     canvas = np.empty((room, 3), dtype=np.uint8)
     fill_rgb(canvas, BACKGROUND)
+    stamp = np.empty(room, dtype=np.int32)  # for _once; never cleared
+    pix, rgb = [np.empty(0, dtype=np.int64)], [np.empty((0, 3), dtype=np.uint8)]
     for g in range(0, len(states), group):  # a few groups: memory, not a loop per state
         part = slice(g, g + group)
-        _render_group(
-            out[part],
+        p, c = _render_group(
             states[part],
             faces,
             (width, height),
@@ -267,9 +317,11 @@ def render_states(
             ss,
             line_px,
             curve_px,
-            (*buffers, canvas),
+            (*buffers, canvas, stamp),
         )
-    return out
+        pix.append(p + g * width * height)
+        rgb.append(c)
+    return np.concatenate(pix), np.concatenate(rgb)
 
 
 def _face_lut(
@@ -292,7 +344,6 @@ def _face_lut(
 
 
 def _render_group(
-    target: np.ndarray,
     states: np.ndarray,
     faces: np.ndarray,
     size: tuple[int, int],
@@ -302,16 +353,16 @@ def _render_group(
     ss: int,
     line_px: float,
     curve_px: float,
-    buffers: tuple[np.ndarray, np.ndarray, np.ndarray],
-) -> None:
-    """:func:`render_states` of a group of states into ``target`` ``(s, h, w, 3) uint8``;
-    ``buffers``: the depth and winner of :func:`~fabgen.export.raster.rasterize`, clean,
-    and a ``(>= s h w ss^2, 3) uint8`` canvas of the background, all left so."""
+    buffers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`drawn_pixels` of a group of states; ``buffers``: the depth and winner of
+    :func:`~fabgen.export.raster.rasterize`, clean, a ``(>= s h w ss^2, 3) uint8`` canvas
+    of the background, all left so, and an int32 scratch array as large."""
     big = (size[0] * ss, size[1] * ss)
     view_ss = View(view.rotation, view.center, view.scale * ss)
     screen = view_ss.project(states, big)
     tri, tri_face = _triangles(faces)
-    zbuf = buffers[:2]
+    zbuf, stamp = buffers[:2], buffers[3]
     depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], zbuf, clean=True)
     lut = _face_lut(states, faces, view, face_colors)
     image = buffers[2][: len(depth)]
@@ -325,27 +376,41 @@ def _render_group(
         radius, bias = curve_px * ss / 2, 3.0 / view.scale
         drawn += _draw_curves(image, depth, curve_screen, big, radius, bias)
     clear(zbuf, hit)
+    drawn = _once(np.concatenate(drawn), stamp)  # the curve's disks overlap many times
     if ss == 1:
-        target[...] = image.reshape(len(states), big[1], big[0], 3)
+        pix, rgb = drawn, image[drawn]
     else:
-        small = _downsample(image.reshape(-1, big[0], 3), ss)
-        target[...] = small.reshape(len(states), *size[::-1], 3)
-    background = _rgb(np.array(BACKGROUND, dtype=np.uint8))
-    for pixels in drawn:  # the canvas back to the background
-        _rgb(image)[pixels] = background
+        pix, rgb = _downsample_at(image, drawn, big, ss, stamp)
+    _rgb(image)[drawn] = _rgb(np.array(BACKGROUND, dtype=np.uint8))  # the canvas back
+    return pix, rgb
 
 
-def _downsample(image: np.ndarray, ss: int) -> np.ndarray:
-    """Mean of each ``ss x ss`` block of ``(h ss, w ss, 3) uint8``, rounded half up.
+def _once(idx: np.ndarray, stamp: np.ndarray) -> np.ndarray:
+    """The distinct values of ``idx`` ``(k,) int``, each once (the occurrence whose stamp
+    stayed), without a sort; ``stamp``: int32 scratch longer than the largest value."""
+    order = np.arange(len(idx), dtype=np.int32)
+    stamp[idx] = order
+    return idx[stamp[idx] == order]
 
-    Sums the ``ss**2`` strided sub-images (a reduction over the two block axes at once is
-    about ten times slower).
-    """
-    blocks = image.reshape(image.shape[0] // ss, ss, image.shape[1] // ss, ss, 3)
-    acc = np.zeros(blocks[:, 0, :, 0].shape, dtype=np.uint16 if ss <= 16 else np.uint32)
+
+def _downsample_at(
+    image: np.ndarray, pix: np.ndarray, big: tuple[int, int], ss: int, stamp: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ``ss x ss`` blocks of the frame-major images ``image`` ``(s*H*W, 3) uint8``
+    (``big`` = ``(W, H)``) holding pixels ``pix``, and their means rounded half up: the
+    blocks' indices ``(k,)`` into the small images ``(s*(H/ss)*(W/ss),)`` and ``(k, 3)
+    uint8``. Every other block is all background, and so is its mean."""
+    width, height = big
+    w, h = width // ss, height // ss
+    frame, rest = np.divmod(pix, width * height)
+    row, col = np.divmod(rest, width)
+    block = _once((frame * h + row // ss) * w + col // ss, stamp)
+    frame, rest = np.divmod(block, w * h)
+    corner = frame * (width * height) + (rest // w) * (ss * width) + (rest % w) * ss
+    acc = np.zeros((len(block), 3), dtype=np.uint16 if ss <= 16 else np.uint32)
     for i in range(ss):
         for j in range(ss):
-            acc += blocks[:, i, :, j]
+            acc += image[corner + (i * width + j)]
     acc += ss * ss // 2
     acc //= ss * ss
-    return acc.astype(np.uint8)
+    return block, acc.astype(np.uint8)
