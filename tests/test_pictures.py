@@ -14,7 +14,7 @@ from fabgen.export.camera import View, fit_view
 from fabgen.export.carried_curve import carrier_faces, carry_curve, curve_in_states
 from fabgen.export.pictures import motion_gif, motion_strip_png
 from fabgen.export.render import AMBIENT, LIGHT, render_state
-from fabgen.geometry.mesh import Motion
+from fabgen.geometry.mesh import Motion, face_normals
 from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint, sheet_colors_rgb8
 from fabgen.pipeline import build
 
@@ -571,3 +571,11 @@ def test_disk_pixels_are_the_pixel_centres_within_the_radius(radius):
     near = d2 <= radius**2  # (samples, pixels)
     want = (frame[:, None] * (width * height) + np.arange(width * height))[near]
     np.testing.assert_array_equal(np.sort(got), np.sort(want))
+
+
+def test_face_normals_are_the_mesh_normals_bit_for_bit(plan, motion):
+    states = np.asarray(motion.vertices, dtype=float)
+    states[1, 0] = np.nan  # a face of a vertex off the motion: NaN normals, as the mesh's
+    np.testing.assert_array_equal(
+        render._face_normals(states, plan.cp.faces), face_normals(states, plan.cp.faces)
+    )

@@ -15,7 +15,6 @@ import numpy as np
 
 from fabgen.export.camera import View
 from fabgen.export.raster import clear, rasterize
-from fabgen.geometry.mesh import face_normals
 from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
 
 __all__ = ["AMBIENT", "LIGHT", "drawn_pixels", "fill_rgb", "render_state", "render_states"]
@@ -324,23 +323,42 @@ def drawn_pixels(
     return np.concatenate(pix), np.concatenate(rgb)
 
 
+def _face_normals(states: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``face_normals(states, faces)`` ``(s, f, 3)``, bit for bit (the same differences,
+    cross product, norm and quotients), from the corners gathered per coordinate plane:
+    ``(s, f)`` rows, not the ``(s, f, 4, 3)`` corner array, half the time."""
+    planes = [np.ascontiguousarray(states[..., k]) for k in range(3)]
+    corner = [[plane[:, faces[:, j]] for plane in planes] for j in range(4)]
+    a = [corner[2][k] - corner[0][k] for k in range(3)]
+    b = [corner[3][k] - corner[1][k] for k in range(3)]
+    n = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    # np.linalg.norm's sum of squares over the last axis of three: ((x + y) + z)
+    length = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+    normals = np.empty((*length.shape, 3))
+    for k in range(3):
+        np.divide(n[k], length, out=normals[..., k])
+    return normals
+
+
 def _face_lut(
     states: np.ndarray, faces: np.ndarray, view: View, face_colors: np.ndarray
 ) -> np.ndarray:
     """Colour table of every state: ``(s, 1 + 2 f, 3) uint8``, 0 the background, then each
     face plain and outlined (front or back colour, flat Lambert shade)."""
     front = np.asarray(face_colors, dtype=float).reshape(-1, 3)
-    lut = np.empty((len(states), 1 + 2 * len(faces), 3))
+    lut = np.empty((len(states), 1 + 2 * len(faces), 3), dtype=np.uint8)
     lut[:, 0] = BACKGROUND
     if len(faces):
         # (s, f, 3) @ (3, 3), a product per state: a (s f, 3) one is many times slower
-        normals = np.nan_to_num(face_normals(states, faces) @ view.rotation.T)
+        normals = np.nan_to_num(_face_normals(states, faces) @ view.rotation.T)
         base = np.where((normals[..., 2] >= 0)[..., None], front, back_tint(front))
         shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
         face_rgb = base * shade[..., None]
-        lut[:, 1::2] = face_rgb
-        lut[:, 2::2] = face_rgb * _EDGE_SHADE
-    return np.clip(np.round(lut), 0, 255).astype(np.uint8)
+        # rounded into the table: no float table of every entry
+        lut[:, 1::2] = np.clip(np.round(face_rgb), 0, 255)
+        face_rgb *= _EDGE_SHADE
+        lut[:, 2::2] = np.clip(np.round(face_rgb), 0, 255)
+    return lut
 
 
 def _render_group(
