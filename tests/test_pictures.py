@@ -265,7 +265,9 @@ def test_downsample_is_the_rounded_block_mean(ss):
     # a pixel of some blocks, some of them more than once: each of those blocks once
     pix = rng.integers(0, image.size // 3, 25)
     stamp = np.empty(image.size // 3, dtype=np.int32)
-    block, rgb = render._downsample_at(image.reshape(-1, 3), pix, (5 * ss, 4 * ss), ss, stamp)
+    packed = render._pack(image.reshape(-1, 3))
+    np.testing.assert_array_equal(render._unpack(packed), image.reshape(-1, 3))
+    block, rgb = render._downsample_at(packed, pix, (5 * ss, 4 * ss), ss, stamp)
     frame, rest = np.divmod(pix, 20 * ss * ss)
     row, col = np.divmod(rest, 5 * ss)
     expected = np.unique((frame * 4 + row // ss) * 5 + col // ss)
@@ -529,9 +531,9 @@ def test_a_fine_polyline_is_sampled_by_its_length():
     assert np.linalg.norm(np.diff(samples[order, :2], axis=0), axis=1).max() <= 0.5 + 1e-9
     strokes = []
     for points in (fine, fine[::25]):
-        image = np.zeros((100 * 100, 3), dtype=np.uint8)
+        image = np.zeros(100 * 100, dtype=render._PIXEL)
         render._draw_curves(image, np.full(100 * 100, np.inf), points[None], (100, 100), 1.25, 0.0)
-        strokes.append((image == CURVE_COLOR).all(axis=1))
+        strokes.append((render._unpack(image) == CURVE_COLOR).all(axis=1))
     assert strokes[0].sum() > 120
     assert (strokes[0] != strokes[1]).sum() <= 0.02 * strokes[0].sum()
 

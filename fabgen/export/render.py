@@ -49,6 +49,23 @@ def _rgb(colors: np.ndarray) -> np.ndarray:
     return colors.view(np.dtype((np.void, 3))).reshape(colors.shape[:-1])
 
 
+_PIXEL = np.dtype("<u4")  # a pixel of the canvas: r, g, b, 0 in its four bytes
+
+
+def _pack(colors: np.ndarray) -> np.ndarray:
+    """``(..., 3) uint8`` colours as canvas pixels ``(...)`` (:data:`_PIXEL`): a gather or
+    scatter of 4-byte items is several times faster than of 3-byte ones."""
+    colors = np.asarray(colors, dtype=np.uint8)
+    wide = np.zeros((*colors.shape[:-1], 4), dtype=np.uint8)
+    wide[..., :3] = colors
+    return wide.view(_PIXEL)[..., 0]
+
+
+def _unpack(pixels: np.ndarray) -> np.ndarray:
+    """Canvas pixels ``(k,)`` as ``(k, 3) uint8`` colours (a view of a copy's bytes)."""
+    return np.ascontiguousarray(pixels, dtype=_PIXEL).view(np.uint8).reshape(-1, 4)[:, :3]
+
+
 def fill_rgb(image: np.ndarray, color: np.ndarray | tuple[int, int, int]) -> None:
     """Set every pixel of ``image`` ``(..., 3) uint8`` (C-contiguous) to ``color``, channel
     by channel (several times faster than broadcasting a 3-byte row)."""
@@ -140,7 +157,8 @@ def _draw_curves(
     drawn faint and solid are returned.
 
     Args:
-        image: ``(s*h*w, 3) uint8``: the frames' pictures, frame-major, changed in place.
+        image: ``(s*h*w,)`` pixels (:func:`_pack`): the frames' pictures, frame-major,
+            changed in place.
         depth: ``(s*h*w,)``: their z-buffers.
         screen: ``(s, k, 3)``: pixel x, pixel y, depth of each frame's polyline points.
         size: ``(width, height)`` of a frame, px.
@@ -158,9 +176,10 @@ def _draw_curves(
     red = np.array(CURVE_COLOR, dtype=float)
     hidden = ~visible
     q = _disk_pixels(samples[hidden], frame[hidden], 0.7 * radius, width, height)
-    image[q] = np.round((1 - _HIDDEN_CURVE) * image[q] + _HIDDEN_CURVE * red).astype(np.uint8)
+    under = _unpack(image[q])
+    image[q] = _pack(np.round((1 - _HIDDEN_CURVE) * under + _HIDDEN_CURVE * red).astype(np.uint8))
     solid = _disk_pixels(samples[visible], frame[visible], radius, width, height)
-    _rgb(image)[solid] = _rgb(np.array(CURVE_COLOR, dtype=np.uint8))
+    image[solid] = _pack(CURVE_COLOR)
     return q, solid
 
 
@@ -300,8 +319,7 @@ def drawn_pixels(
     # one z-buffer and canvas for every group, filled once: each group clears only the
     # pixels it drew
     buffers = np.full(room, np.inf), np.full(room, -1, dtype=np.int32)
-    canvas = np.empty((room, 3), dtype=np.uint8)
-    fill_rgb(canvas, BACKGROUND)
+    canvas = np.full(room, _pack(BACKGROUND), dtype=_PIXEL)
     stamp = np.empty(room, dtype=np.int32)  # for _once; never cleared
     pix, rgb = [np.empty(0, dtype=np.int64)], [np.empty((0, 3), dtype=np.uint8)]
     for g in range(0, len(states), group):  # a few groups: memory, not a loop per state
@@ -374,8 +392,8 @@ def _render_group(
     buffers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`drawn_pixels` of a group of states; ``buffers``: the depth and winner of
-    :func:`~fabgen.export.raster.rasterize`, clean, a ``(>= s h w ss^2, 3) uint8`` canvas
-    of the background, all left so, and an int32 scratch array as large."""
+    :func:`~fabgen.export.raster.rasterize`, clean, a ``(>= s h w ss^2,)`` canvas of the
+    background (pixels of :func:`_pack`), all left so, and an int32 scratch array as large."""
     big = (size[0] * ss, size[1] * ss)
     view_ss = View(view.rotation, view.center, view.scale * ss)
     screen = view_ss.project(states, big)
@@ -387,7 +405,7 @@ def _render_group(
     # only the hit pixels are looked up: most are empty
     frame, local = np.divmod(winner[hit], max(len(tri), 1))
     slot = 1 + 2 * tri_face[local] + (edge_dist <= line_px * ss)
-    _rgb(image)[hit] = _rgb(lut.reshape(-1, 3))[frame * lut.shape[1] + slot]
+    image[hit] = _pack(lut).reshape(-1)[frame * lut.shape[1] + slot]
     drawn = [hit]
     if curves is not None:
         curve_screen = view_ss.project(np.asarray(curves, dtype=float), big)
@@ -396,10 +414,10 @@ def _render_group(
     clear(zbuf, hit)
     drawn = _once(np.concatenate(drawn), stamp)  # the curve's disks overlap many times
     if ss == 1:
-        pix, rgb = drawn, image[drawn]
+        pix, rgb = drawn, _unpack(image[drawn])
     else:
         pix, rgb = _downsample_at(image, drawn, big, ss, stamp)
-    _rgb(image)[drawn] = _rgb(np.array(BACKGROUND, dtype=np.uint8))  # the canvas back
+    image[drawn] = _pack(BACKGROUND)  # the canvas back
     return pix, rgb
 
 
@@ -414,10 +432,10 @@ def _once(idx: np.ndarray, stamp: np.ndarray) -> np.ndarray:
 def _downsample_at(
     image: np.ndarray, pix: np.ndarray, big: tuple[int, int], ss: int, stamp: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The ``ss x ss`` blocks of the frame-major images ``image`` ``(s*H*W, 3) uint8``
-    (``big`` = ``(W, H)``) holding pixels ``pix``, and their means rounded half up: the
-    blocks' indices ``(k,)`` into the small images ``(s*(H/ss)*(W/ss),)`` and ``(k, 3)
-    uint8``. Every other block is all background, and so is its mean."""
+    """The ``ss x ss`` blocks of the frame-major images ``image`` ``(s*H*W,)`` (pixels of
+    :func:`_pack`; ``big`` = ``(W, H)``) holding pixels ``pix``, and their means rounded
+    half up: the blocks' indices ``(k,)`` into the small images ``(s*(H/ss)*(W/ss),)`` and
+    ``(k, 3) uint8``. Every other block is all background, and so is its mean."""
     width, height = big
     w, h = width // ss, height // ss
     frame, rest = np.divmod(pix, width * height)
@@ -425,10 +443,11 @@ def _downsample_at(
     block = _once((frame * h + row // ss) * w + col // ss, stamp)
     frame, rest = np.divmod(block, w * h)
     corner = frame * (width * height) + (rest // w) * (ss * width) + (rest % w) * ss
-    acc = np.zeros((len(block), 3), dtype=np.uint16 if ss <= 16 else np.uint32)
+    acc = np.zeros((len(block), 4), dtype=np.uint16 if ss <= 16 else np.uint32)
     for i in range(ss):
         for j in range(ss):
-            acc += image[corner + (i * width + j)]
+            acc += image[corner + (i * width + j)].view(np.uint8).reshape(-1, 4)
+    acc = acc[:, :3]
     acc += ss * ss // 2
     acc //= ss * ss
     return block, acc.astype(np.uint8)
