@@ -364,18 +364,21 @@ def _face_lut(
     """Colour table of every state: ``(s, 1 + 2 f, 3) uint8``, 0 the background, then each
     face plain and outlined (front or back colour, flat Lambert shade)."""
     front = np.asarray(face_colors, dtype=float).reshape(-1, 3)
+    back = back_tint(front)
     lut = np.empty((len(states), 1 + 2 * len(faces), 3), dtype=np.uint8)
     lut[:, 0] = BACKGROUND
     if len(faces):
         # (s, f, 3) @ (3, 3), a product per state: a (s f, 3) one is many times slower
         normals = np.nan_to_num(_face_normals(states, faces) @ view.rotation.T)
-        base = np.where((normals[..., 2] >= 0)[..., None], front, back_tint(front))
+        facing = normals[..., 2] >= 0
         shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
-        face_rgb = base * shade[..., None]
-        # rounded into the table: no float table of every entry
-        lut[:, 1::2] = np.clip(np.round(face_rgb), 0, 255)
-        face_rgb *= _EDGE_SHADE
-        lut[:, 2::2] = np.clip(np.round(face_rgb), 0, 255)
+        for c in range(3):  # a channel at a time: loops along the faces, not 3 wide
+            rgb = np.where(facing, np.ascontiguousarray(front[:, c]), back[:, c].copy())
+            rgb *= shade
+            # rounded into the table: no float table of every entry
+            lut[:, 1::2, c] = np.clip(np.round(rgb), 0, 255)
+            rgb *= _EDGE_SHADE
+            lut[:, 2::2, c] = np.clip(np.round(rgb), 0, 255)
     return lut
 
 
