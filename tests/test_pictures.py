@@ -293,6 +293,12 @@ def test_drawn_pixels_are_the_picture_less_its_background(plan, motion):
         rest = np.ones(len(flat), dtype=bool)
         rest[pix] = False
         assert (flat[rest] == BACKGROUND).all() and rest.any() and len(pix)
+        # drawn into a view (rows of a taller image): the same pictures, the rest untouched
+        taller = np.zeros((len(motion.vertices), 75, 90, 3), dtype=np.uint8)
+        kw_ss = dict(kw, curves=carried, supersample=ss)
+        render.render_states(motion.vertices, plan.cp.faces, out=taller[:, :70], **kw_ss)
+        np.testing.assert_array_equal(taller[:, :70], dense)
+        assert not taller[:, 70:].any()
 
 
 # --- the carried curve -------------------------------------------------------------------
