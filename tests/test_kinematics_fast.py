@@ -157,3 +157,39 @@ def test_read_fold_text_parses_as_json_and_restores_the_collector(enabled):
         assert gc.isenabled() == enabled
     finally:
         (gc.enable if was else gc.disable)()
+
+
+def test_normal_matrix_is_the_sparse_product_of_the_relations():
+    """``_normal_matrix`` builds ``J^T J`` from the pairs: the very arrays of the product."""
+    from scipy.sparse import coo_matrix
+
+    from fabgen.kinematics.degree4 import _normal_matrix
+
+    rng = np.random.default_rng(7)
+    n, m = 40, 300
+    ca, cb = rng.integers(-1, n, m), rng.integers(-1, n, m)
+    same = ca == cb
+    cb[same] = (cb[same] + 2) % n  # relations join two different unknowns
+    rows = np.arange(m)
+    kb, ka = cb >= 0, ca >= 0
+    jac = coo_matrix(
+        (
+            np.concatenate([np.ones(kb.sum()), -np.ones(ka.sum())]),
+            (np.concatenate([rows[kb], rows[ka]]), np.concatenate([cb[kb], ca[ka]])),
+        ),
+        shape=(m, n),
+    ).tocsc()
+    want = (jac.T @ jac).tocsc()
+    got = _normal_matrix(ca, cb, n)
+    assert got.has_canonical_format and want.has_canonical_format
+    for attr in ("indptr", "indices", "data"):
+        assert np.array_equal(getattr(got, attr), getattr(want, attr)), attr
+
+
+def test_sorted_unique_is_numpy_unique():
+    from fabgen.kinematics.degree4 import _sorted_unique
+
+    rng = np.random.default_rng(3)
+    for size in (0, 1, 2, 50, 1000):
+        x = rng.integers(0, 30, size)
+        assert np.array_equal(_sorted_unique(x), np.unique(x))

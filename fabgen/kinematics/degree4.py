@@ -141,6 +141,15 @@ def _ranges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return base + np.arange(n.sum())
 
 
+def _sorted_unique(x: np.ndarray) -> np.ndarray:
+    """``np.unique`` of a small integer array by a sort: its hashing costs ~10x more here."""
+    x = np.sort(x)
+    keep = np.empty(len(x), dtype=bool)
+    keep[:1] = True
+    np.not_equal(x[1:], x[:-1], out=keep[1:])
+    return x[keep]
+
+
 def _propagate(edges: np.ndarray, unit: np.ndarray, driver: int, n_edges: int):
     """Coefficients from the driver outwards, one ring of vertices at a time.
 
@@ -156,7 +165,7 @@ def _propagate(edges: np.ndarray, unit: np.ndarray, driver: int, n_edges: int):
     start = np.searchsorted(edges.ravel()[by_edge], np.arange(n_edges + 1))
     fresh = np.array([driver])
     while len(fresh):
-        ring = np.unique(by_edge[_ranges(start[fresh], start[fresh + 1])] // 4)
+        ring = _sorted_unique(by_edge[_ranges(start[fresh], start[fresh + 1])] // 4)
         ring = ring[~done[ring]]
         known = ~np.isnan(c[edges[ring]]) & usable[ring]
         ring, known = ring[known.any(axis=1)], known[known.any(axis=1)]
@@ -213,13 +222,30 @@ def _refine_magnitudes(
     ).tocsc()
     if jac.shape[1] and len(v):
         # solve for the correction only: it is tiny, so its own round-off does not matter
-        step = spsolve((jac.T @ jac).tocsc(), -(jac.T @ r0), permc_spec="COLAMD")
+        normal = _normal_matrix(col[a_ids], col[b_ids], jac.shape[1])
+        step = spsolve(normal, -(jac.T @ r0), permc_spec="COLAMD")
         x[live[live != driver]] += np.atleast_1d(step)
     out = np.where(c == 0, 0.0, np.sign(c) * np.exp(x))
     out[driver] = 1.0
     residual = np.zeros(unit[:, 1:].shape)
     residual[v, j] = np.expm1(np.abs(resid(x)))
     return out, residual
+
+
+def _normal_matrix(ca: np.ndarray, cb: np.ndarray, n: int):
+    """``J^T J`` (CSC, canonical) of relations ``x_b - x_a``, columns ``ca``, ``cb`` (``-1``:
+    held fixed): from the pairs directly, the same matrix as the sparse product, a fifth of
+    its time.
+    """
+    from scipy.sparse import coo_matrix
+
+    both = (ca >= 0) & (cb >= 0)
+    diag = np.concatenate([ca[ca >= 0], cb[cb >= 0]])
+    a, b = ca[both], cb[both]
+    data = np.concatenate([np.ones(len(diag)), -np.ones(2 * len(a))])
+    row = np.concatenate([diag, a, b])
+    col = np.concatenate([diag, b, a])
+    return coo_matrix((data, (row, col)), shape=(n, n)).tocsc()
 
 
 def fold_coefficients(
