@@ -76,10 +76,12 @@ class Packed:
         for at in range(0, len(v), _CHUNK):
             part = v[at : at + _CHUNK]
             if self.mm and packed == "i4":
-                part = _counts(part, MM_DECIMALS)
+                part = _counts(part, MM_DECIMALS, "<i4")
             elif self.mm:
                 part = _rounded(part, MM_DECIMALS)
-            yield base64.b64encode(part.astype("<" + packed).tobytes()).decode("ascii")
+            # the array's own buffer, cast once: no copy by tobytes
+            part = np.ascontiguousarray(part, dtype="<" + packed)
+            yield base64.b64encode(part).decode("ascii")
         shape = json.dumps(list(self.values.shape), separators=(",", ":"))
         yield f'","packed":"{packed}","scale":{scale},"shape":{shape}}}'
 
@@ -242,9 +244,10 @@ def _interference(sweep: Any) -> dict[str, Any] | None:
         for c in sweep.get("min_clearance_mm", [])
     ]
     triples = _triples(sweep.get("colliding_pairs", []))
+    # the states with a pair, by counting (ascending, as np.unique): a tenth of its time
+    with_pairs = np.flatnonzero(np.bincount(triples[:, 0])).tolist()
     colliding = sorted(
-        set(np.unique(triples[:, 0]).tolist())
-        | {k for k, c in enumerate(clearance) if c is not None and c <= 0}
+        set(with_pairs) | {k for k, c in enumerate(clearance) if c is not None and c <= 0}
     )
     free = sweep.get("collision_free_range_deg")
     return {
@@ -373,8 +376,9 @@ def _rounded(x: np.ndarray, decimals: int) -> np.ndarray:
     return out + 0.0  # -0.0 + 0.0 is 0.0
 
 
-def _counts(x: np.ndarray, decimals: int) -> np.ndarray:
-    """``_rounded(x, decimals) * 10**decimals`` as exact integers ``int64``, ``x`` 1-D.
+def _counts(x: np.ndarray, decimals: int, dtype: Any = np.int64) -> np.ndarray:
+    """``_rounded(x, decimals) * 10**decimals`` as exact integers (``dtype``, ``int64``
+    unless told; one that holds them), ``x`` 1-D.
 
     Candidates for Python's rounding are those within a bound on the round-off of the
     largest value of ``x`` of a half-way point: a superset of :func:`_rounded`'s, in five
@@ -382,8 +386,9 @@ def _counts(x: np.ndarray, decimals: int) -> np.ndarray:
     """
     scaled = x * 10.0**decimals
     k = np.rint(scaled)  # np.round(x, decimals) is this over 10**decimals
-    big = float(np.abs(scaled).max()) if scaled.size else 0.0
-    off = np.abs(scaled - k)
+    big = max(float(scaled.max()), -float(scaled.min())) if scaled.size else 0.0
+    off = np.subtract(scaled, k, out=scaled)  # in place: fewer passes, the same values
+    np.abs(off, out=off)
     for i in np.flatnonzero(off >= 0.5 - 1e-12 * max(1.0, big)):
         k[i] = np.rint(round(float(x[i]), decimals) * 10.0**decimals)
-    return k.astype(np.int64)
+    return k.astype(dtype)
