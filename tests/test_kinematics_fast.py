@@ -193,3 +193,14 @@ def test_sorted_unique_is_numpy_unique():
     for size in (0, 1, 2, 50, 1000):
         x = rng.integers(0, 30, size)
         assert np.array_equal(_sorted_unique(x), np.unique(x))
+
+
+def test_creases_of_a_star_the_driver_never_reaches_are_named_lowest_first():
+    """Two stars sharing no crease: the second one's creases are not driven; edge 5 first."""
+    from fabgen.kinematics.degree4 import Degree4Stars, fold_coefficients
+
+    sectors = np.tile([1.0, 2.0, np.pi - 1.0, np.pi - 2.0], (2, 1))
+    stars = Degree4Stars(np.array([0, 1]), np.array([[0, 1, 2, 3], [7, 5, 6, 8]]), sectors)
+    designed = np.array([0.5, -0.3, 0.5, 0.3, 0.0, -0.3, 0.5, 0.5, 0.3])
+    with pytest.raises(KinematicsError, match="edge 5 is not driven by the motion of edge 0"):
+        fold_coefficients(stars, designed, 0, 9)

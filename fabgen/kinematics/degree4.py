@@ -275,8 +275,12 @@ def fold_coefficients(
     # tan(rho/2) of the four creases per unit of the first alike crease
     unit = np.column_stack([np.ones_like(k), sigma * k, np.ones_like(k), -sigma * k])
     c, done = _propagate(edges, unit, driver, n_edges)
-    reached = np.unique(edges[done])
-    missing = np.setdiff1d(np.unique(edges), reached)
+    # creases of some star that no reached star has, ascending (np.setdiff1d's order) by a
+    # mask: the hashing np.unique of every star's edges cost ten times more
+    unreached = np.zeros(n_edges, dtype=bool)
+    unreached[edges] = True
+    unreached[edges[done]] = False
+    missing = np.flatnonzero(unreached)
     if len(missing):
         raise KinematicsError(f"edge {missing[0]} is not driven by the motion of edge {driver}")
     c = np.nan_to_num(c, nan=0.0)
