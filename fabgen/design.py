@@ -105,15 +105,15 @@ class Plan:
 
 @dataclass(frozen=True)
 class Checks:
-    """A design's checks, read back from its FOLD text.
+    """A design's checks, read back from its FOLD file.
 
     Attributes:
-        text: the FOLD file's text, as written.
+        text: the FOLD file's bytes (ASCII JSON), as written.
         document: the FOLD document parsed back from ``text``.
         figures: the figures and checks of ``report.json`` measured on it.
     """
 
-    text: str
+    text: bytes
     document: dict[str, Any]
     figures: dict[str, Any]
 
