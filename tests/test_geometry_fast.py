@@ -140,3 +140,16 @@ def test_frames_propagated_both_ways_at_once_are_one_way_at_a_time():
             step = want[:, i] @ backward[i - 1]
             want[:, i - 1] = step / np.linalg.norm(step, axis=-1, keepdims=True)
         assert ribbon._propagate(T, seed, n_seed).tobytes() == want.tobytes()
+
+
+@pytest.mark.parametrize("dtype", [np.int32, np.int64, np.intp])
+def test_sorted_unique_is_numpy_unique(dtype):
+    from fabgen.geometry.unique import sorted_unique
+
+    rng = np.random.default_rng(3)
+    for size in (0, 1, 2, 50, 1000, 40_000):
+        for high in (3, 30, 2**30):
+            x = rng.integers(-high, high, size).astype(dtype)
+            shaped = x.reshape(-1, 2) if size % 2 == 0 else x
+            got, want = sorted_unique(shaped), np.unique(shaped)
+            assert got.dtype == want.dtype and np.array_equal(got, want)

@@ -532,7 +532,9 @@ def test_facing_gap_is_a_lower_bound_below_the_face_axes(example):
     mats = np.concatenate([rot[s], t[s][..., None]], axis=-1)
     solids = [_solid(v).transform(m) for v, m in zip(panels.vertices, mats, strict=True)]
     exact = np.array([solids[a].min_gap(solids[b], 100.0) for a, b in pairs[apart]])
-    assert np.all(facing[apart] <= exact)
+    # both carry the placed coordinates' round-off: a touching pair may measure 1e-14 apart
+    slack = 64 * np.finfo(float).eps * np.abs(st.hi).max()
+    assert np.all(facing[apart] <= exact + slack)
 
 
 def test_near_pair_and_decide_only_leave_the_verdicts(example):

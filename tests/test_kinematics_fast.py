@@ -196,15 +196,6 @@ def test_normal_matrix_is_the_sparse_product_of_the_relations():
         assert np.array_equal(getattr(got, attr), getattr(want, attr)), attr
 
 
-def test_sorted_unique_is_numpy_unique():
-    from fabgen.kinematics.degree4 import _sorted_unique
-
-    rng = np.random.default_rng(3)
-    for size in (0, 1, 2, 50, 1000):
-        x = rng.integers(0, 30, size)
-        assert np.array_equal(_sorted_unique(x), np.unique(x))
-
-
 def test_creases_of_a_star_the_driver_never_reaches_are_named_lowest_first():
     """Two stars sharing no crease: the second one's creases are not driven; edge 5 first."""
     from fabgen.kinematics.degree4 import Degree4Stars, fold_coefficients

@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fabgen.geometry.unique import sorted_unique
+
 __all__ = [
     "CreasePattern",
     "Motion",
@@ -142,7 +144,7 @@ def topology(faces: np.ndarray, n_vertices: int) -> Topology:
     right = np.full(len(edges), -1)
     for side, mask in ((left, forward), (right, ~forward)):
         ids = face_edges[mask]
-        if len(np.unique(ids)) != len(ids):
+        if len(sorted_unique(ids)) != len(ids):
             raise ValueError("mesh faces are not consistently oriented")
         side[ids] = f_idx[mask]
     interior_edge = (left >= 0) & (right >= 0)

@@ -11,6 +11,7 @@ from collections.abc import Callable
 import numpy as np
 
 from fabgen.geometry.mesh import CreasePattern, Motion, topology
+from fabgen.geometry.unique import sorted_unique
 from fabgen.kinematics.degree4 import CONSISTENCY_TOL, KinematicsError
 from fabgen.kinematics.motion import (
     FoldedStates,
@@ -40,7 +41,7 @@ SHEET_RATIO_TOL = CONSISTENCY_TOL
 def sheet_pattern(cp: CreasePattern, sheet: int) -> tuple[CreasePattern, np.ndarray]:
     """One sheet as a crease pattern of its own, and its vertices' ids in ``cp``."""
     faces = cp.faces[cp.face_sheet == sheet]
-    ids = np.unique(faces)
+    ids = sorted_unique(faces)
     local = np.searchsorted(ids, faces)
     topo = topology(local, len(ids))
     key = {(int(a), int(b)): e for e, (a, b) in enumerate(cp.edges)}
@@ -125,7 +126,7 @@ def fold_structure(cp: CreasePattern, driver_angles: np.ndarray) -> FoldedStates
     placed = np.zeros(cp.n_vertices, dtype=bool)
     sheet_of = np.full(cp.n_vertices, -1)
     for k in range(cp.n_sheets):
-        sheet_of[np.unique(cp.faces[cp.face_sheet == k])] = k
+        sheet_of[sorted_unique(cp.faces[cp.face_sheet == k])] = k
     order = _glue_order(cp, sheet_of)
     for k in order:
         sub, ids = sheet_pattern(cp, k)

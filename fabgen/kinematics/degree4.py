@@ -22,6 +22,7 @@ import numpy as np
 
 from fabgen.errors import FabgenError
 from fabgen.geometry.mesh import Topology
+from fabgen.geometry.unique import sorted_unique
 
 __all__ = [
     "CONSISTENCY_TOL",
@@ -141,15 +142,6 @@ def _ranges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return base + np.arange(n.sum())
 
 
-def _sorted_unique(x: np.ndarray) -> np.ndarray:
-    """``np.unique`` of a small integer array by a sort: its hashing costs ~10x more here."""
-    x = np.sort(x)
-    keep = np.empty(len(x), dtype=bool)
-    keep[:1] = True
-    np.not_equal(x[1:], x[:-1], out=keep[1:])
-    return x[keep]
-
-
 def _propagate(edges: np.ndarray, unit: np.ndarray, driver: int, n_edges: int):
     """Coefficients from the driver outwards, one ring of vertices at a time.
 
@@ -165,7 +157,7 @@ def _propagate(edges: np.ndarray, unit: np.ndarray, driver: int, n_edges: int):
     start = np.searchsorted(edges.ravel()[by_edge], np.arange(n_edges + 1))
     fresh = np.array([driver])
     while len(fresh):
-        ring = _sorted_unique(by_edge[_ranges(start[fresh], start[fresh + 1])] // 4)
+        ring = sorted_unique(by_edge[_ranges(start[fresh], start[fresh + 1])] // 4)
         ring = ring[~done[ring]]
         known = ~np.isnan(c[edges[ring]]) & usable[ring]
         ring, known = ring[known.any(axis=1)], known[known.any(axis=1)]

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fabgen.geometry.mesh import CreasePattern, topology
+from fabgen.geometry.unique import sorted_unique
 from fabgen.geometry.weld import glued_vertices
 
 __all__ = ["HINGE_TOL", "PanelPairs", "hinge_fold_angles", "panel_pairs"]
@@ -57,7 +58,7 @@ def panel_pairs(cp: CreasePattern) -> PanelPairs:
     i = np.repeat(np.arange(len(v_sorted)), n)
     j = i + 1 + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
     a, b = f_sorted[i], f_sorted[j]
-    keys = np.unique(a[a < b].astype(np.int64) * len(cp.faces) + b[a < b])
+    keys = sorted_unique(a[a < b].astype(np.int64) * len(cp.faces) + b[a < b])
     touching = np.stack(np.divmod(keys, len(cp.faces)), axis=1).astype(int)
     if len(touching) and len(hinge):
         key_t = touching[:, 0] * len(cp.faces) + touching[:, 1]

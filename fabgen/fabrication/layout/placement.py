@@ -17,6 +17,7 @@ from shapely.geometry.polygon import orient
 
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.mesh import CreasePattern
+from fabgen.geometry.unique import sorted_unique
 
 __all__ = [
     "DEFAULT_MARGIN",
@@ -133,7 +134,7 @@ class SheetLayout:
         xy = np.full((cp.n_vertices, 2), np.nan)
         sheet = np.full(cp.n_vertices, -1)
         for faces, place in zip(self.pieces, self.placements, strict=True):
-            ids = np.unique(cp.faces[faces])
+            ids = sorted_unique(cp.faces[faces])
             xy[ids] = place.apply(cp.vertices_2d[ids])
             sheet[ids] = place.sheet
         return xy, sheet

@@ -35,6 +35,7 @@ from fabgen.fabrication.layout.placement import (
 )
 from fabgen.geometry.locate import face_span
 from fabgen.geometry.mesh import CreasePattern
+from fabgen.geometry.unique import sorted_unique
 
 __all__ = ["layout_sheets"]
 
@@ -74,7 +75,7 @@ def _split_for_size(
     """Pieces a greedy split along rulings needs for every run to fit ``usable`` (0: never)."""
     cols = piece_columns(cp, faces)
     pts_by_col = [
-        cp.vertices_2d[np.unique(cp.faces[faces[cols == c]])] for c in range(cols.max() + 1)
+        cp.vertices_2d[sorted_unique(cp.faces[faces[cols == c]])] for c in range(cols.max() + 1)
     ]
 
     def fits(pts: np.ndarray) -> bool:
