@@ -61,3 +61,23 @@ def test_a_layout_on_itself_spreads_as_far_as_the_bisection():
     want = spread._bisected(quads, centre - centre.mean(axis=0), 0.5, 12)
     np.testing.assert_array_equal(spread._spread(quads, 0.5, 12), want)
     assert np.abs(want).max() > 1e5
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_last_parting_is_the_largest_of_every_pair(seed: int):
+    """Looking only at the pairs still close at the seed's factor finds the same largest
+    parting factor, bit for bit, as working out every pair close at 0, and as every pair
+    when some are close (random order: the seed's neighbours in order are no better)."""
+    rng = np.random.default_rng(500 + seed)
+    n, k = int(rng.integers(2, 150)), int(rng.integers(3, 7))
+    quads = _polygons(rng, n, k, float(rng.uniform(5, 120)))
+    gap = float(rng.uniform(0.05, 3.0))
+    centre = quads.mean(axis=1)
+    away = centre - centre.mean(axis=0)
+    i, j = np.triu_indices(n, 1)
+    every = float(spread._parting(quads[i], quads[j], away[j] - away[i], gap).max())
+    boxed = spread._largest(quads, away, gap, *spread._box_pairs(quads, gap))  # all close
+    last = spread._last_parting(quads, away, gap)
+    assert last == boxed
+    if every > 0:  # (a pair apart at 0 can have any negative factor: it never matters)
+        assert last == every

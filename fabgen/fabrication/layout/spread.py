@@ -92,11 +92,55 @@ def _box_pairs(footprints: np.ndarray, gap: float) -> tuple[np.ndarray, np.ndarr
 def _last_parting(footprints: np.ndarray, away: np.ndarray, gap: float) -> float:
     """The largest parting factor (:func:`_parting`) of all pairs, NaN if one is undefined.
 
-    Only the largest is wanted, so a pair is worked out only if a bound lets it beat the
-    largest found (:func:`_parting_bound`): the pairs with the highest bounds go first, then
-    any others whose bound reaches their best.
+    Only the largest is wanted, so only the pairs that can reach it are looked at: a few
+    pairs give a factor the largest is no less than (:func:`_seed`), and a pair that parts
+    at that factor or later is still within ``gap`` at it (a pair's distance never shrinks
+    from factor -1 on, where their centres meet), so its boxes there, grown by ``gap``,
+    meet: those pairs alone are worked out (:func:`_largest`). Each pair's factor is
+    computed as for all of them, so the largest is the same.
     """
-    i, j = _box_pairs(footprints, gap)
+    ends = np.roll(footprints, -1, axis=1) - footprints
+    if not (np.hypot(ends[..., 0], ends[..., 1]) > 0).all():  # a side of length 0: NaN
+        return _largest(footprints, away, gap, *_box_pairs(footprints, gap))
+    low = _seed(footprints, away, gap)
+    if np.isnan(low):
+        return low
+    at = max(low, 0.0) * (1.0 - _BAND) - _BAND  # beyond round-off, and never before 0
+    if at <= 0:
+        return _largest(footprints, away, gap, *_box_pairs(footprints, gap))
+    i, j = _box_pairs(footprints + at * away[:, None], gap * (1.0 + _BAND))
+    best = _largest(footprints, away, gap, i, j)
+    return best if np.isnan(best) else max(best, low)
+
+
+def _seed(footprints: np.ndarray, away: np.ndarray, gap: float) -> float:
+    """A parting factor some pair has (so the largest is no less): the largest of the pairs
+    of panels next in order (neighbours in a pattern's rows) whose discs part last."""
+    i = np.arange(len(footprints) - 1)
+    j = i + 1
+    w = away[j] - away[i]
+    radius = np.sqrt(((footprints - footprints.mean(axis=1)[:, None]) ** 2).sum(axis=2).max(1))
+    length = np.hypot(w[:, 0], w[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = np.where(length > 0, (radius[i] + radius[j] + gap) / length, np.inf)
+    first = _highest(bound, 4 * _FIRST)
+    i, j = i[first], j[first]
+    return float(_parting(footprints[i], footprints[j], w[first], gap).max())
+
+
+def _highest(values: np.ndarray, count: int) -> np.ndarray:
+    """Indices of the ``count`` highest ``values`` (all if fewer)."""
+    if len(values) <= count:
+        return np.arange(len(values))
+    return np.argpartition(-values, count)[:count]
+
+
+def _largest(
+    footprints: np.ndarray, away: np.ndarray, gap: float, i: np.ndarray, j: np.ndarray
+) -> float:
+    """The largest parting factor of the pairs ``(i, j)`` (NaN if one is undefined): those
+    with the highest separating-axis bounds (:func:`_parting_bound`) first, then any
+    others whose bound reaches their best."""
     if not len(i):
         return -np.inf
     w = away[j] - away[i]
@@ -105,9 +149,7 @@ def _last_parting(footprints: np.ndarray, away: np.ndarray, gap: float) -> float
     bound = _parting_bound(*take, w, gap)
     if np.isnan(bound).any():
         return np.nan
-    first = (
-        np.argpartition(-bound, _FIRST)[:_FIRST] if len(bound) > _FIRST else np.arange(len(bound))
-    )
+    first = _highest(bound, _FIRST)
     best = float(_parting(footprints[i[first]], footprints[j[first]], w[first], gap).max())
     if np.isnan(best):
         return best
