@@ -171,40 +171,57 @@ def write_stl(
     # coordinate by coordinate, triangles last ((3, 3, m) rows: no short axes to reduce over)
     v = np.ascontiguousarray(np.asarray(vertices, dtype=float).T)
     tris = np.ascontiguousarray(np.asarray(triangles, dtype=np.int64).T)
-    corners = np.take(v, tris, axis=1)  # (coordinate, corner, m)
-    m = corners.shape[2]
-    e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
-    normal = np.empty_like(e1)  # np.cross, term by term as it computes it, without its setup
-    normal[0] = e1[1] * e2[2] - e1[2] * e2[1]
-    normal[1] = e1[2] * e2[0] - e1[0] * e2[2]
-    normal[2] = e1[0] * e2[1] - e1[1] * e2[0]
-    del e1, e2
-    length = np.sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2])
-    np.divide(normal, length, out=normal, where=length > 0)
-    normal[:, length == 0] = 0.0
-    # the 50-byte records (normal, corners, attribute 0) as one byte array, filled by column
-    block = np.empty((m, 12), dtype="<f4")
-    block[:, :3] = normal.T
-    c32 = corners.astype("<f4")
-    del corners, normal
-    c32 += np.float32(0.0)  # no negative zeros
-    block[:, 3:].reshape(m, 3, 3)[...] = c32.transpose(2, 1, 0)
+    normal = _unit_normals(np.take(v, tris, axis=1))
+    m = normal.shape[1]
+    # the whole file as one byte array; the records' 12 floats seen through 50-byte strides
+    data = np.zeros(84 + m * _STL_DTYPE.itemsize, dtype=np.uint8)
+    data[:80] = np.frombuffer(STL_HEADER, dtype=np.uint8)
+    data[80:84] = np.frombuffer(np.uint32(m).astype("<u4").tobytes(), dtype=np.uint8)
+    record = np.ndarray((m, 12), "<f4", data, 84, (_STL_DTYPE.itemsize, 4))
+    # the corners in single precision, gathered from the vertices cast once (the same
+    # values as the corners cast), without negative zeros
+    v32 = np.asarray(vertices, dtype=float).astype("<f4")
+    v32 += np.float32(0.0)
+    corners = np.take(v32, np.asarray(triangles, dtype=np.int64), axis=0).reshape(m, 9)
     if canonical:
+        block = np.empty((m, 12), dtype="<f4")
+        block[:, :3] = normal.T
+        block[:, 3:] = corners
+        del corners, normal
         c32 = block[:, 3:].reshape(m, 3, 3)
         first = _smallest_corner(c32)  # start each triangle there, keeping its winding
         turn = (first[:, None] + np.arange(3)) % 3 + 3 * np.arange(m)[:, None]
         c32 = c32.reshape(-1, 3)[turn]  # (m, 3, 3), contiguous
         rows = c32.reshape(m, 9).view(np.dtype((np.void, 36)))
         order = np.argsort(rows[:, 0], kind="stable")
-        block[:, :3], block[:, 3:] = block[order, :3], c32[order].reshape(m, 9)
-    record = np.zeros((m, _STL_DTYPE.itemsize), dtype=np.uint8)
-    record[:, :48] = block.view(np.uint8)
+        record[:, :3], record[:, 3:] = block[order, :3], c32[order].reshape(m, 9)
+    else:
+        record[:, :3] = normal.T
+        record[:, 3:] = corners
     path = Path(path)
     with open_output(path) as f:
-        f.write(STL_HEADER)
-        f.write(np.uint32(m).astype("<u4").tobytes())
-        f.write(memoryview(record).cast("B"))
+        f.write(memoryview(data))
     return path
+
+
+def _unit_normals(corners: np.ndarray) -> np.ndarray:
+    """``(3, m)``: unit normals of triangles ``(3 coordinates, 3 corners, m)`` (zero where
+    one collapses), term by term as ``np.cross`` computes them, without its setup."""
+    e1 = np.subtract(corners[:, 1], corners[:, 0])
+    e2 = np.subtract(corners[:, 2], corners[:, 0])
+    normal, scratch = np.empty_like(e1), np.empty_like(e1[0])
+    for c, (a, b) in enumerate(((1, 2), (2, 0), (0, 1))):  # e1[a] e2[b] - e1[b] e2[a]
+        np.multiply(e1[a], e2[b], out=normal[c])
+        np.multiply(e1[b], e2[a], out=scratch)
+        np.subtract(normal[c], scratch, out=normal[c])
+    del e1, e2
+    length = np.multiply(normal[0], normal[0])  # (x x + y y) + z z, then the root
+    length += np.multiply(normal[1], normal[1], out=scratch)
+    length += np.multiply(normal[2], normal[2], out=scratch)
+    np.sqrt(length, out=length)
+    np.divide(normal, length, out=normal, where=length > 0)
+    normal[:, length == 0] = 0.0
+    return normal
 
 
 def _smallest_corner(corners: np.ndarray) -> np.ndarray:
@@ -281,10 +298,26 @@ def shares_corners(vertices: np.ndarray) -> bool:
     if len(v32) < 2:
         return False
     bits = v32.reshape(-1, 3).view("<u4").astype(np.uint64)  # equal floats, equal bits
+    # one 64-bit key per corner (equal corners, equal keys): only corners whose key comes
+    # twice can be shared, usually none, so the exact sort below sees only those
+    key = (bits[:, 0] << np.uint64(32)) | bits[:, 1]
+    key ^= bits[:, 2] * np.uint64(0x9E3779B97F4A7C15)
+    ordered = np.sort(key)
+    twice = ordered[1:][ordered[1:] == ordered[:-1]]
+    if not len(twice):
+        return False
+    owner = np.arange(len(bits)) // v32.shape[1]
+    pick = np.isin(key, twice)
+    return _shared(bits[pick], owner[pick])
+
+
+def _shared(bits: np.ndarray, owner: np.ndarray) -> bool:
+    """Whether two corners ``(c, 3) uint64`` (their float32 bits) of different ``owner``
+    ``(c,) int`` are equal."""
     xy, z = (bits[:, 0] << np.uint64(32)) | bits[:, 1], bits[:, 2]
     order = np.lexsort((z, xy))  # equal corners side by side
     xy, z = xy[order], z[order]
-    owner = order // v32.shape[1]
+    owner = owner[order]
     same = (xy[1:] == xy[:-1]) & (z[1:] == z[:-1])
     # a run of one corner with two owners has two neighbours of different owners
     return bool(np.any(same & (owner[1:] != owner[:-1])))
