@@ -60,3 +60,18 @@ def test_float_rows_print_each_row_as_repr_joined_by_commas() -> None:
     text, _ = digits.packed(digits.rows(digits.float_rows(x), b"\n"))
     assert text.decode().split("\n")[:-1] == [",".join(map(repr, r)) for r in x.tolist()]
     assert digits.float_rows(np.zeros((0, 3))).shape[0] == 0
+
+
+def test_fixed6_rows_are_the_fields_side_by_side() -> None:
+    """The same array as :func:`digits.rows` of the :func:`digits.fixed6` fields, within and
+    past the table of wholes, and with no rows."""
+    rng = np.random.default_rng(14)
+    micro = rng.integers(-(10**9), 10**9, (300, 3))
+    micro[:40] //= 10**6
+    micro[40:45] = [[0, -1, 1], [10**6, -(10**6), 999_999], [-5, 0, 0], [0, 0, 0], [7, -7, 7]]
+    between = [b'<v x="', b'" y="', b'" z="', b'"/>\n']
+    for m in (micro, micro * 10**5, micro[:0]):
+        fields = [f for c in range(3) for f in (between[c], digits.fixed6(m[:, c]))]
+        np.testing.assert_array_equal(
+            digits.fixed6_rows(m, between), digits.rows(*fields, between[3])
+        )

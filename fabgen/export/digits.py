@@ -9,6 +9,8 @@ rows one after the other. No Python loop per number: a pass per digit position.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from pydantic_core import to_json
 
@@ -17,6 +19,7 @@ from fabgen.export.float_text import unlike_repr
 __all__ = [
     "fixed6",
     "fixed6_keys",
+    "fixed6_rows",
     "float_rows",
     "integers",
     "left_aligned",
@@ -127,11 +130,64 @@ def fixed6_keys(micro: np.ndarray) -> np.ndarray:
     return (micro >= 0) * ((top + 1) * 1_000_000) + rank[whole] * 1_000_000 + frac
 
 
+def fixed6_rows(micro: np.ndarray, between: Sequence[bytes]) -> np.ndarray:
+    """``(n, W) uint8``: :func:`rows` of ``between[0]``, :func:`fixed6` of ``micro[:, 0]``,
+    ``between[1]``, ... ``between[k]`` for ``micro`` ``(n, k) int``, the same array, printed
+    into it column by column (no array per field, no copy of them side by side)."""
+    micro = np.asarray(micro, dtype=np.int64)
+    n, k = micro.shape
+    whole, frac = np.divmod(np.abs(micro), 1_000_000)
+    tops = [int(whole[:, c].max()) if n else 0 for c in range(k)]
+    if max(tops, default=0) >= _TABLE:
+        fields = [f for c in range(k) for f in (between[c], fixed6(micro[:, c]))]
+        return rows(*fields, between[k])
+    tables = [_as_items(naturals(top + 1)) for top in tops]
+    widths = [len(b) for b in between] + [t.dtype.itemsize for t in tables]
+    out = np.empty((n, sum(widths) + 8 * k), dtype=np.uint8)
+    if not n:
+        return out
+
+    def field(at: int, width: int) -> np.ndarray:
+        """``(n,) S<width>``: the bytes ``at .. at + width`` of every row of ``out``."""
+        return np.ndarray((n,), f"S{width}", out, at, (out.shape[1],))
+
+    # the constant bytes (the text between, the points) once per row, then the numbers
+    row = np.zeros(out.shape[1], dtype=np.uint8)
+    at = 0
+    for c, table in enumerate(tables):
+        row[at : at + len(between[c])] = np.frombuffer(between[c], dtype=np.uint8)
+        at += len(between[c]) + 1 + table.dtype.itemsize
+        row[at] = _POINT
+        at += 7
+    row[at:] = np.frombuffer(between[k], dtype=np.uint8)
+    out[...] = row
+    at = 0
+    for c, table in enumerate(tables):
+        at += len(between[c])
+        out[:, at] = (micro[:, c] < 0).view(np.uint8) * np.uint8(_MINUS)
+        w = table.dtype.itemsize
+        field(at + 1, w)[...] = np.take(table, whole[:, c])  # whole rows of bytes at once
+        high, low = np.divmod(frac[:, c], 1000)
+        field(at + 2 + w, 3)[...] = np.take(_THREE_ITEMS, high)
+        field(at + 5 + w, 3)[...] = np.take(_THREE_ITEMS, low)
+        at += w + 8
+    return out
+
+
 #: Wholes up to which :func:`fixed6` gathers digits from a table (and keys are numbers).
 _TABLE = 10**7
 
 #: ``(1000, 3) uint8``: ``"%03d"`` of ``0 .. 999``.
 _THREE = (np.arange(1000)[:, None] // [100, 10, 1] % 10 + _ZERO).astype(np.uint8)
+
+
+#: :data:`_THREE` as ``(1000,) S3`` items.
+_THREE_ITEMS = _THREE.view("S3").ravel()
+
+
+def _as_items(text: np.ndarray) -> np.ndarray:
+    """``(n,) S<w>``: the rows of ``text`` ``(n, w) uint8`` as byte-string items (a view)."""
+    return np.ascontiguousarray(text).view(f"S{text.shape[1]}").ravel()
 
 
 def rows(*fields: np.ndarray | bytes) -> np.ndarray:
@@ -149,8 +205,8 @@ def rows(*fields: np.ndarray | bytes) -> np.ndarray:
 def packed(text: np.ndarray) -> tuple[bytes, np.ndarray]:
     """The rows of ``text`` ``(n, W) uint8`` without their NULs, one after the other, and
     each row's length ``(n,) int``."""
-    keep = text != 0
-    return text[keep].tobytes(), keep.sum(axis=1)
+    # (bytes.replace drops the NULs some times faster than a boolean mask gathers the rest)
+    return np.ascontiguousarray(text).tobytes().replace(b"\0", b""), np.count_nonzero(text, axis=1)
 
 
 def left_aligned(text: np.ndarray) -> np.ndarray:

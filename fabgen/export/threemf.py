@@ -130,7 +130,9 @@ class Meshes3mf:
         )
 
 
-def weld(meshes: Meshes3mf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def weld(
+    meshes: Meshes3mf, before: bytes = b"", after: bytes = b""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Vertices as printed in the file (6 decimals), equal ones merged, in a canonical order.
 
     The bytes do not depend on the order a mesh library produced: in each object, the
@@ -140,8 +142,13 @@ def weld(meshes: Meshes3mf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     that order as its text does (:func:`fabgen.export.digits.fixed6_keys`; the same order
     per object as each object's own), one of every triangle.
 
+    Args:
+        meshes: the objects.
+        before, after: bytes around each vertex row's text.
+
     Returns:
-        The distinct vertex rows (``'x="..." y="..." z="..."'``, ``(k, w) uint8`` text
+        The distinct vertex rows (``'x="..." y="..." z="..."'`` between ``before`` and
+        ``after``, ``(k, w) uint8`` text
         NUL-padded, :mod:`fabgen.export.digits`) object by object, the triangles ``(t, 3)
         int`` on them (indices within their object's rows), and the rows and triangles per
         object, ``(o,) int`` each.
@@ -152,11 +159,10 @@ def weld(meshes: Meshes3mf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     if len(v) and np.abs(micro).max() >= 4e15:  # beyond 4e9 mm: not printed so
         raise ValueError("3MF coordinates must be below 4e9 mm")
     micro = micro.astype(np.int64)  # (a negative zero is 0: no "-0.000000")
-    x, y, z = (digits.fixed6(micro[:, k]) for k in range(3))
     # sorted by their text (ASCII, as Python sorts the strings): no number's text is the
     # start of another's (six decimals each), so the rows sort as their (x, y, z) texts do
     keys = [digits.fixed6_keys(micro[:, k]) for k in range(3)]
-    order = np.lexsort(keys[::-1])  # (stable: the first of equal rows first)
+    order = np.lexsort(_paired(keys)[::-1])  # (stable: the first of equal rows first)
     new = np.ones(len(v), dtype=bool)
     for key in keys:
         ranked = key[order]
@@ -192,8 +198,21 @@ def weld(meshes: Meshes3mf) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
         order = np.lexsort((tri[:, 2], tri[:, 1], tri[:, 0], tri_obj))
     tri_count = np.bincount(tri_obj, minlength=n_obj)
     pick = one[distinct % len(one)]
-    text = digits.rows(b'x="', x[pick], b'" y="', y[pick], b'" z="', z[pick], b'"')
+    # (the picked rows hold every distinct value: the fields as wide as for all rows)
+    text = digits.fixed6_rows(micro[pick], [before + b'x="', b'" y="', b'" z="', b'"' + after])
     return text, tri[order], row_count, tri_count
+
+
+def _paired(keys: list[np.ndarray]) -> list[np.ndarray]:
+    """Sort keys (most significant first) with the first two made one where their int64
+    values fit (one pass of the sort fewer), else as they are."""
+    a, b = keys[0], keys[1]
+    if a.dtype.kind != "i" or b.dtype.kind != "i" or not len(a):
+        return keys
+    lo, span = int(b.min()), int(b.max()) - int(b.min()) + 1
+    if (int(a.max()) + 1) * span >= 2**62 or int(a.min()) < 0:
+        return keys
+    return [a * span + (b - lo), *keys[2:]]
 
 
 #: Above this many (object, v1, v2, v3) combinations the triangles are sorted by lexsort.
@@ -243,8 +262,8 @@ def model_parts(meshes: Meshes3mf, colors: np.ndarray) -> Iterator[bytes]:
             "</basematerials>\n",
         ]
     )
-    rows, tri, row_count, tri_count = weld(meshes)
-    vertex_text, vertex_len = digits.packed(digits.rows(b"<vertex ", rows, b"/>\n"))
+    rows, tri, row_count, tri_count = weld(meshes, b"<vertex ", b"/>\n")
+    vertex_text, vertex_len = digits.packed(rows)
     del rows
     table = digits.naturals(int(tri.max(initial=0)) + 1)  # the indices' text, gathered
     tri_text, tri_len = digits.packed(
@@ -291,15 +310,15 @@ def _bodies(heads, vertex_text, vertex_len, row_count, tri_text, tri_len, tri_co
         first = np.cumsum(count) - count
         spans += [at[first].tolist(), at[first + count].tolist()]
     vertex_view, tri_view = memoryview(vertex_text), memoryview(tri_text)
-    bounds = list(zip(*spans, strict=True))
-    for a in range(0, len(bounds), _CHUNK):
-        yield b"".join(
-            [
-                piece
-                for k, (v0, v1, t0, t1) in enumerate(bounds[a : a + _CHUNK], start=a)
-                for piece in (heads[k], vertex_view[v0:v1], _MIDDLE, tri_view[t0:t1], _END)
-            ]
-        )
+    n = len(spans[0])
+    for a in range(0, n, _CHUNK):
+        b = min(a + _CHUNK, n)
+        pieces: list = [_MIDDLE] * (5 * (b - a))  # per object its five pieces, in place
+        pieces[0::5] = heads[a:b]
+        for k, view in ((1, vertex_view), (3, tri_view)):  # slices made in C (map)
+            pieces[k::5] = map(view.__getitem__, map(slice, spans[k - 1][a:b], spans[k][a:b]))
+        pieces[4::5] = [_END] * (b - a)
+        yield b"".join(pieces)
 
 
 def model_xml(meshes: Meshes3mf, colors: np.ndarray) -> str:
