@@ -168,26 +168,27 @@ def write_stl(
     Returns:
         The path written.
     """
-    # coordinate by coordinate, triangles last ((3, 3, m) rows: no short axes to reduce over)
-    v = np.ascontiguousarray(np.asarray(vertices, dtype=float).T)
-    tris = np.ascontiguousarray(np.asarray(triangles, dtype=np.int64).T)
-    normal = _unit_normals(np.take(v, tris, axis=1))
-    m = normal.shape[1]
+    vertices = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    triangles = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    m = len(triangles)
     # the whole file as one byte array; the records' 12 floats seen through 50-byte strides
     data = np.zeros(84 + m * _STL_DTYPE.itemsize, dtype=np.uint8)
     data[:80] = np.frombuffer(STL_HEADER, dtype=np.uint8)
     data[80:84] = np.frombuffer(np.uint32(m).astype("<u4").tobytes(), dtype=np.uint8)
     record = np.ndarray((m, 12), "<f4", data, 84, (_STL_DTYPE.itemsize, 4))
+    block = np.empty((m, 12), dtype="<f4") if canonical else record
+    # coordinate by coordinate, triangles last ((3, 3, t) rows: no short axes to reduce
+    # over), a block of triangles at a time (the float64 temporaries stay in the caches);
     # the corners in single precision, gathered from the vertices cast once (the same
     # values as the corners cast), without negative zeros
-    v32 = np.asarray(vertices, dtype=float).astype("<f4")
+    v = np.ascontiguousarray(vertices.T)
+    v32 = vertices.astype("<f4")
     v32 += np.float32(0.0)
-    corners = np.take(v32, np.asarray(triangles, dtype=np.int64), axis=0).reshape(m, 9)
+    for a in range(0, m, _STL_BLOCK):
+        tri = triangles[a : a + _STL_BLOCK]
+        block[a : a + len(tri), :3] = _unit_normals(np.take(v, tri.T, axis=1)).T
+        block[a : a + len(tri), 3:] = np.take(v32, tri, axis=0).reshape(len(tri), 9)
     if canonical:
-        block = np.empty((m, 12), dtype="<f4")
-        block[:, :3] = normal.T
-        block[:, 3:] = corners
-        del corners, normal
         c32 = block[:, 3:].reshape(m, 3, 3)
         first = _smallest_corner(c32)  # start each triangle there, keeping its winding
         turn = (first[:, None] + np.arange(3)) % 3 + 3 * np.arange(m)[:, None]
@@ -195,13 +196,14 @@ def write_stl(
         rows = c32.reshape(m, 9).view(np.dtype((np.void, 36)))
         order = np.argsort(rows[:, 0], kind="stable")
         record[:, :3], record[:, 3:] = block[order, :3], c32[order].reshape(m, 9)
-    else:
-        record[:, :3] = normal.T
-        record[:, 3:] = corners
     path = Path(path)
     with open_output(path) as f:
         f.write(memoryview(data))
     return path
+
+
+#: Triangles whose normals :func:`write_stl` works out at a time.
+_STL_BLOCK = 1 << 14
 
 
 def _unit_normals(corners: np.ndarray) -> np.ndarray:
