@@ -64,10 +64,11 @@ def test_a_layout_on_itself_spreads_as_far_as_the_bisection():
 
 
 @pytest.mark.parametrize("seed", range(30))
-def test_last_parting_is_the_largest_of_every_pair(seed: int):
+def test_last_parting_is_the_largest_of_every_pair(seed: int, monkeypatch):
     """Looking only at the pairs still close at the seed's factor finds the same largest
     parting factor, bit for bit, as working out every pair close at 0, and as every pair
     when some are close (random order: the seed's neighbours in order are no better)."""
+    monkeypatch.setattr(spread, "_SEEDED_FROM", 0)  # the seeded search at every size
     rng = np.random.default_rng(500 + seed)
     n, k = int(rng.integers(2, 150)), int(rng.integers(3, 7))
     quads = _polygons(rng, n, k, float(rng.uniform(5, 120)))

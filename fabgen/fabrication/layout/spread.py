@@ -100,7 +100,8 @@ def _last_parting(footprints: np.ndarray, away: np.ndarray, gap: float) -> float
     computed as for all of them, so the largest is the same.
     """
     ends = np.roll(footprints, -1, axis=1) - footprints
-    if not (np.hypot(ends[..., 0], ends[..., 1]) > 0).all():  # a side of length 0: NaN
+    few = len(footprints) < _SEEDED_FROM  # (the seed costs more than it saves)
+    if few or not (np.hypot(ends[..., 0], ends[..., 1]) > 0).all():  # a side of length 0
         return _largest(footprints, away, gap, *_box_pairs(footprints, gap))
     low = _seed(footprints, away, gap)
     if np.isnan(low):
@@ -123,7 +124,7 @@ def _seed(footprints: np.ndarray, away: np.ndarray, gap: float) -> float:
     length = np.hypot(w[:, 0], w[:, 1])
     with np.errstate(divide="ignore", invalid="ignore"):
         bound = np.where(length > 0, (radius[i] + radius[j] + gap) / length, np.inf)
-    first = _highest(bound, 4 * _FIRST)
+    first = _highest(bound, _FIRST)
     i, j = i[first], j[first]
     return float(_parting(footprints[i], footprints[j], w[first], gap).max())
 
@@ -160,6 +161,9 @@ def _largest(
         best = more if np.isnan(more) else max(best, more)
     return best
 
+
+#: Footprints from which on :func:`_last_parting` looks only at the pairs close at a seed.
+_SEEDED_FROM = 2000
 
 #: Pairs with the highest bounds worked out first (:func:`_last_parting`).
 _FIRST = 64
