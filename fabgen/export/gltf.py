@@ -94,7 +94,11 @@ def quaternions(rot: np.ndarray, dtype: Any = float, out: np.ndarray | None = No
         # flip q[k] when it is the long way from the (flipped) q[k - 1]: a running sign
         turn = np.where(np.einsum("sfi,sfi->sf", q[1:], q[:-1]) < 0, -1.0, 1.0)
         q[1:] *= np.cumprod(turn, axis=0)[..., None]
-        target[:, a : a + step] = q / np.linalg.norm(q, axis=-1, keepdims=True)
+        # the norm as np.linalg.norm sums it (x x + y y + z z + w w, in order), term by term
+        norm = q[..., 0] * q[..., 0]
+        for k in (1, 2, 3):
+            norm += q[..., k] * q[..., k]
+        target[:, a : a + step] = q / np.sqrt(norm)[..., None]
     return out
 
 
@@ -173,7 +177,10 @@ def _panel_meshes(panels_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
         ``tri (f, 12, 3) int`` (indices into each panel's kept corners, ``-1`` rows dropped).
     """
     v32 = np.asarray(panels_m, dtype="<f4") + np.float32(0.0)
-    same = np.all(v32[:, :, None] == v32[:, None], axis=-1)  # (f, 8, 8)
+    x, y, z = (np.ascontiguousarray(v32[..., c]) for c in range(3))  # (coordinate by
+    # coordinate: no reduction over a short axis)
+    same = (x[:, :, None] == x[:, None]) & (y[:, :, None] == y[:, None])
+    same &= z[:, :, None] == z[:, None]  # (f, 8, 8)
     first = np.argmax(same, axis=2)  # each corner's first equal one
     kept = first == np.arange(8)
     rank = np.take_along_axis(np.cumsum(kept, axis=1) - 1, first, axis=1)
