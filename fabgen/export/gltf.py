@@ -90,7 +90,9 @@ def quaternions(rot: np.ndarray, dtype: Any = float, out: np.ndarray | None = No
     step = max(1, _BLOCK // max(s, 1))
     for a in range(0, flat.shape[1], step):
         r = flat[:, a : a + step]
-        q = _matrix_quaternions(r.reshape(-1, 3, 3)).reshape(r.shape[:2] + (4,))
+        # the block's matrices as 9 rows of entries, in one copy
+        rows = np.ascontiguousarray(r.reshape(r.shape[:2] + (9,)).transpose(2, 0, 1))
+        q = _matrix_quaternions(rows.reshape(9, -1)).reshape(r.shape[:2] + (4,))
         # flip q[k] when it is the long way from the (flipped) q[k - 1]: a running sign
         turn = np.where(np.einsum("sfi,sfi->sf", q[1:], q[:-1]) < 0, -1.0, 1.0)
         q[1:] *= np.cumprod(turn, axis=0)[..., None]
@@ -115,12 +117,11 @@ _SHEPPERD = np.array([[0, 4, 5, 7], [4, 1, 6, 8], [5, 6, 2, 9], [7, 8, 9, 3]])
 _GRAM = ((0, 0, 1.0), (1, 1, 1.0), (2, 2, 1.0), (0, 1, 0.0), (0, 2, 0.0), (1, 2, 0.0))
 
 
-def _matrix_quaternions(rot: np.ndarray) -> np.ndarray:
-    """``(n, 4)`` unit quaternions of rotations ``(n, 3, 3)``: scipy's
-    ``Rotation.from_matrix(rot).as_quat()`` to the bit (Shepperd's method, the same sums in
-    the same order), vectorised; scipy itself for anything but clean rotations (matrices
-    that it would orthogonalise or refuse)."""
-    r = np.ascontiguousarray(np.asarray(rot, dtype=float).reshape(-1, 9).T)  # (9, n)
+def _matrix_quaternions(r: np.ndarray) -> np.ndarray:
+    """``(n, 4)`` unit quaternions of rotations given as their entries ``(9, n)`` (row by
+    row, contiguous): scipy's ``Rotation.from_matrix(rot).as_quat()`` to the bit
+    (Shepperd's method, the same sums in the same order), vectorised; scipy itself for
+    anything but clean rotations (matrices that it would orthogonalise or refuse)."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
     det = r00 * (r11 * r22 - r12 * r21) - r01 * (r10 * r22 - r12 * r20)
     det += r02 * (r10 * r21 - r11 * r20)
@@ -134,7 +135,7 @@ def _matrix_quaternions(rot: np.ndarray) -> np.ndarray:
     if not clean:
         from scipy.spatial.transform import Rotation
 
-        return Rotation.from_matrix(rot).as_quat()
+        return Rotation.from_matrix(r.T.reshape(-1, 3, 3)).as_quat()
     trace = r00 + r11 + r22
     values = np.empty((10, r.shape[1]))
     for k, diagonal in enumerate((r00, r11, r22)):
