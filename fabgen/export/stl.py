@@ -81,7 +81,11 @@ def print_pose(vertices: np.ndarray) -> np.ndarray:
     """
     p = np.asarray(vertices, dtype=float) * np.array([1.0, -1.0, -1.0])
     flat = p.reshape(-1, 3)
-    return p - (flat.min(axis=0) if len(flat) else 0.0)
+    if not len(flat):
+        return p
+    # each coordinate's least along its column (a reduction over the long axis per column
+    # is some times faster than one over axis 0 of (n, 3))
+    return p - np.array([flat[:, c].min() for c in range(3)])
 
 
 def hex_manifold(vertices: np.ndarray) -> manifold3d.Manifold:
