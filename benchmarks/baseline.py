@@ -79,8 +79,8 @@ def target_lines(results: list[dict[str, Any]], made: list[dict[str, Any]] = ())
         results: one child result per size (the stage tables).
         made: the fresh-process ``fabgen make`` rows (``fresh.time_make_process``); target
             2's memory is judged on the 10,000-panel one, a user's run. The stage harness's
-            own max RSS is shown beside it: it has build123d and OCP loaded for STEP and the
-            baseline, which a run without STEP never imports.
+            own max RSS is shown beside it: it holds every run's results and loads build123d
+            and OCP for the comparisons, which ``fabgen make`` never imports.
     """
     by_size = {r["design"]["panels"]: r for r in results}
     base_run = by_size.get(BASELINE_PANELS)
@@ -121,7 +121,7 @@ def target_lines(results: list[dict[str, Any]], made: list[dict[str, Any]] = ())
         f"RSS of `fabgen make` in a fresh process "
         + (f"{peak / 2**20:.0f} MB (at most 1024) {_verdict(peak <= PEAK_LIMIT)}" if peak else "-")
         + (
-            f" (the stage harness, build123d and OCP loaded: {harness / 2**20:.0f} MB)"
+            f" (the stage harness, comparisons included: {harness / 2**20:.0f} MB)"
             if harness
             else ""
         )

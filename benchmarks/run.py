@@ -190,14 +190,20 @@ def max_rss() -> int:
 
 
 def warm_imports() -> float:
-    """Import everything the stages use once, so no stage pays for an import; seconds."""
+    """Import everything the stages use once, so no stage pays for an import; seconds.
+
+    Not build123d or OCP: ``fabgen make`` never loads them (STEP is written as text), and
+    their 270,000 objects would lie under every full collection of the stages' garbage
+    collector (0.15 s each, landing in whichever stage starts one). The baseline and the
+    comparisons, which need them, run after the stages.
+    """
     start = time.perf_counter()
-    import build123d  # noqa: F401
     import ezdxf  # noqa: F401
     import manifold3d  # noqa: F401
     import PIL.Image  # noqa: F401
+    import scipy.linalg  # noqa: F401
+    import scipy.sparse.csgraph  # noqa: F401
     import shapely  # noqa: F401
-    from OCP.STEPCAFControl import STEPCAFControl_Writer  # noqa: F401
 
     import fabgen.export.dxf  # noqa: F401
     import fabgen.export.html  # noqa: F401
@@ -620,12 +626,12 @@ def child(
             # ru_maxrss after the first run's last stage: that run's peak, imports included
             "peak_rss": max(rss.values()) if rss else None,
         }
+        if e2e:  # before the baseline loads build123d, which make never does
+            out["make_s"] = time_make(config, tmp / "make", skip_step)
         if d["panels"] == BASELINE_PANELS and not quick:
             cp = ctx["plan"].cp
             quads = cp.vertices_2d[cp.faces]
             out["baseline"] = bare_build123d(quads, d["thickness"], tmp / "baseline")
-        if e2e:
-            out["make_s"] = time_make(config, tmp / "make", skip_step)
         if compare:
             s = len(ctx["plan"].folded.motion.driver_angle)
             if quick:
