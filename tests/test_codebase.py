@@ -141,7 +141,7 @@ def test_no_import_cycles():
 LAYER_IMPORTS = {
     "geometry": {"errors"},
     "kinematics": {"errors", "geometry"},
-    "fabrication": {"errors", "geometry", "kinematics", "palette"},
+    "fabrication": {"errors", "geometry", "kinematics", "palette", "gc_pause"},
     "export": {
         "fabgen",
         "errors",

@@ -7,7 +7,6 @@ worst pair), and gathers the colliding pairs; :func:`to_report` makes them JSON-
 
 from __future__ import annotations
 
-import gc
 import time
 from dataclasses import dataclass, replace
 from typing import Any
@@ -18,6 +17,7 @@ from fabgen.fabrication.interference.bounds import overlap_bounds
 from fabgen.fabrication.interference.exact import intersection_volumes
 from fabgen.fabrication.interference.placed import Prepared, _place
 from fabgen.fabrication.interference.state import StateResult
+from fabgen.gc_pause import gc_paused
 
 __all__ = ["InterferenceResult", "combine", "free_runs", "to_report", "worst_pair"]
 
@@ -227,15 +227,9 @@ def to_report(result: InterferenceResult) -> dict[str, Any]:
     """The interference entries of ``report.json`` (JSON-ready: lists, floats, None)."""
     rng = result.collision_free_range_deg
     # one list per colliding pair (a quarter million at 10,000 panels), none in a cycle: made
-    # by numpy, with no collection scanning the heap meanwhile (a Python loop: 10x slower;
-    # fabgen.gc_pause lies above this layer)
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    # by numpy, with no collection scanning the heap meanwhile (a Python loop: 10x slower)
+    with gc_paused():
         pairs = np.asarray(result.colliding_pairs, dtype=np.int64).tolist()
-    finally:
-        if enabled:
-            gc.enable()
     return {
         "collision_free_range_deg": None if rng is None else [rng[0], rng[1]],
         "first_collision": {
