@@ -14,7 +14,7 @@ two at once), so its max RSS is its own.
 Per size and stage (:data:`STAGES`, called directly, as ``fabgen.pipeline.make`` calls and
 groups them: the FOLD text parsed once for the checks and the page, PNG and GIF one
 ``pictures`` stage sharing the carried curve; each timed alone): the median wall time of
-``--runs`` runs (1 for the largest size), and in one more run under ``tracemalloc`` the peak
+``--runs`` runs, and in one more run under ``tracemalloc`` the peak
 of Python/numpy allocations above what was held when the stage began; the process max RSS
 after each stage. STEP is skipped at 10,000 panels or more. Then the growth factor from each
 size to the next, and side-by-side ratios (sizes up to ``--compare-max`` panels):
@@ -1033,7 +1033,7 @@ def _child_command(args: argparse.Namespace, n: int, runs: int) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="100,1000,10000", help="panel counts, comma separated")
-    ap.add_argument("--runs", type=int, default=3, help="runs per size (1 for the largest)")
+    ap.add_argument("--runs", type=int, default=3, help="runs per size")
     ap.add_argument("--out", type=Path, default=None, help="write the tables (markdown) here")
     ap.add_argument("--quick", action="store_true", help="~100 panels, 1 run, 2-state ratios")
     ap.add_argument("--compare-max", type=int, default=1000, help="ratios up to this size")
@@ -1094,8 +1094,8 @@ def main(argv: list[str] | None = None) -> int:
     info = machine()
     print(f"fabgen benchmark on {info['cpu']}, {info['cores']} cores, load {info['load']}")
     results = []
-    for k, n in enumerate(sizes):
-        r_runs = 1 if (k == len(sizes) - 1 and len(sizes) > 1) else runs
+    for n in sizes:
+        r_runs = runs  # the median: a single run at 10,000 panels varies by a fifth here
         cmd = _child_command(args, n, r_runs)
         print(f"size {n}: {design(n)['panels']} panels, {r_runs} run(s) ...", flush=True)
         start = time.perf_counter()
