@@ -41,10 +41,16 @@ def open_output(path: str | os.PathLike[str], mode: str = "wb") -> IO:
     :data:`SLICE` bytes."""
     if mode not in ("wb", "w"):
         raise ValueError(f"mode must be 'wb' or 'w', not {mode!r}")
-    buffered = io.BufferedWriter(_SlicedFile(os.fspath(path), "w"))
+    buffered = _sliced(os.fspath(path))
     if mode == "wb":
         return buffered
     return io.TextIOWrapper(buffered, encoding="utf-8", newline="\n")
+
+
+def _sliced(file: str | int) -> io.BufferedWriter:
+    """A buffered writer of ``file`` (a path, emptied or made; or an open descriptor, which
+    it closes) over :class:`_SlicedFile`."""
+    return io.BufferedWriter(_SlicedFile(file, "w"))
 
 
 def write_file(path: str | os.PathLike[str], data: bytes | str) -> Path:
@@ -63,8 +69,8 @@ def write_atomic(target: Path, data: bytes | str) -> Path:
     raw = data.encode("utf-8") if isinstance(data, str) else data
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
-        os.close(fd)
-        write_file(tmp, raw)
+        with _sliced(fd) as out:  # the descriptor mkstemp opened, closed with it
+            out.write(raw)
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, target)
     except BaseException:
