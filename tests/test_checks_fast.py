@@ -61,6 +61,18 @@ def _frames_text(top: dict, frames: list[dict]) -> str:
     return f'{head},\n"file_frames":[\n{lines}\n]}}\n'
 
 
+def _one_frame_text(frame: str) -> str:
+    """A FOLD text in fabgen's layout whose one frame is ``frame``, written as it is."""
+    return _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
+
+
+def _assert_refused_as_json_refuses(text: str) -> None:
+    with pytest.raises(ValueError):
+        json.loads(text)
+    with pytest.raises(ValueError):
+        read_fold_arrays(text)
+
+
 @pytest.mark.parametrize(
     "coords",
     [
@@ -119,11 +131,7 @@ def test_ragged_rows_are_refused_as_before():
 def test_malformed_numbers_are_refused_as_json_refuses_them(coords):
     """Each text json refuses is refused; the fast path never reads it as numbers."""
     frame = '{"vertices_coords":' + coords + ',"edges_foldAngle":[0.5,-1]}'
-    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
-    with pytest.raises(ValueError):
-        json.loads(text)
-    with pytest.raises(ValueError):
-        read_fold_arrays(text)
+    _assert_refused_as_json_refuses(_one_frame_text(frame))
 
 
 @pytest.mark.parametrize(
@@ -131,7 +139,7 @@ def test_malformed_numbers_are_refused_as_json_refuses_them(coords):
 )
 def test_arrays_json_reads_but_the_fast_path_does_not_are_read_as_json(coords):
     frame = '{"vertices_coords":' + coords + "}"
-    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
+    text = _one_frame_text(frame)
     got = read_fold_arrays(text)["file_frames"][0]["vertices_coords"]
     want = np.asarray(json.loads(text)["file_frames"][0]["vertices_coords"], dtype=float)
     assert got.dtype == want.dtype and got.shape == want.shape
@@ -190,17 +198,13 @@ def test_degree4_residuals_are_the_plain_ones_bit_for_bit(states, block, monkeyp
 )
 def test_malformed_flat_arrays_are_refused_as_json_refuses_them(angles):
     frame = '{"vertices_coords":[[1.0,2.0]],"edges_foldAngle":' + angles + "}"
-    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
-    with pytest.raises(ValueError):
-        json.loads(text)
-    with pytest.raises(ValueError):
-        read_fold_arrays(text)
+    _assert_refused_as_json_refuses(_one_frame_text(frame))
 
 
 @pytest.mark.parametrize("angles", ["[0.5,[1]]", "[0.5,{}]", "[0.5, 1 ]", "[null]"])
 def test_flat_arrays_json_reads_are_refused_or_read_as_the_plain_path_reads_them(angles):
     frame = '{"vertices_coords":[[1.0,2.0]],"edges_foldAngle":' + angles + "}"
-    text = _frames_text({"vertices_coords": [[0.0, 0.0]]}, [{}]).replace("{}", frame)
+    text = _one_frame_text(frame)
     value = json.loads(text)["file_frames"][0]["edges_foldAngle"]
     try:
         want = np.asarray(value, dtype=float)
