@@ -573,6 +573,9 @@ def child(
     e2e: bool,
 ) -> dict[str, Any]:
     """Measure one size in this process; returns plain data."""
+    from fabgen.huge_pages import prefer_small_pages
+
+    prefer_small_pages()  # as the command line does
     d = design(panels)
     skip_step = d["panels"] >= STEP_LIMIT
     import_s = warm_imports()

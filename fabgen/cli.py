@@ -12,6 +12,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from fabgen import __version__
+from fabgen.huge_pages import prefer_small_pages
 
 __all__ = ["entry", "main"]
 
@@ -339,6 +340,7 @@ def _write_failure(err: OSError, target: Path) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status (2 for bad input, 130 interrupted)."""
+    prefer_small_pages()  # before numpy is imported; the sweep's workers inherit it
     try:
         with _sigterm_raises():
             return _run(_parser().parse_args(argv))
