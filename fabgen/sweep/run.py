@@ -174,9 +174,11 @@ def evaluate_design(
         "message"}`` for a :class:`FabgenError`; ``{"status": "failed", "message"}`` for
         any other exception or a design past ``time_limit_s`` (``time_s`` in each).
     """
+    from fabgen.fabrication.interference.threads import using_threads
+
     start = time.perf_counter()
-    try:
-        with _Watchdog(time_limit_s):
+    try:  # one thread: the cluster has a worker process per core
+        with _Watchdog(time_limit_s), using_threads(1):
             figures = evaluate(loaded)
         record = {"status": "built", **figures}
     except _PastTimeLimit:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from threading import Event
 from typing import Any
 
 import numpy as np
@@ -20,6 +21,7 @@ from fabgen.fabrication.interference.pairs import hinge_fold_angles
 from fabgen.fabrication.interference.placed import Prepared, prepare
 from fabgen.fabrication.interference.result import InterferenceResult, combine
 from fabgen.fabrication.interference.state import sweep_state, with_clearance
+from fabgen.fabrication.interference.threads import run_parts, sweep_threads
 from fabgen.fabrication.panels import PanelSolids, face_transforms
 from fabgen.geometry.mesh import CreasePattern, Motion
 from fabgen.kinematics.assembly import motion_solver
@@ -182,6 +184,37 @@ class _States:
                                            near_pair=self._near_pair(a))  # fmt: skip
         return self.swept[a]
 
+    def sweep_runs(self, at: np.ndarray, threads: int) -> list:
+        """The states at ``at`` (rad, ascending) swept with their clearance, as :meth:`state`
+        sweeps them, in up to ``threads`` contiguous runs side by side (:func:`run_parts`);
+        each run seeds its clearance searches along itself, which sets only the work."""
+        todo = [a for a in dict.fromkeys(float(a) for a in at) if a not in self.swept]
+        runs = [todo[r[0] : r[-1] + 1] for r in np.array_split(np.arange(len(todo)), threads)
+                if len(r)]  # fmt: skip
+        entries = {a: self.placed.pop(a) for a in todo}
+        seeds = [(self.last, self.last_pair)] + [(None, None)] * (len(runs) - 1)
+
+        def run(part: tuple, stop: Event) -> tuple:
+            angles, (last, pair) = part
+            clock: dict[str, float] = {}
+            done = {}
+            for a in angles:
+                if stop.is_set():
+                    break
+                rot, tr, angle, rho = self._fitted(entries[a])
+                res = sweep_state(self.prep, rot, tr, angle, rho, clock=clock,
+                                  reach_hint=last, near_pair=pair)  # fmt: skip
+                last, pair = res.clearance_mm, res.clearance_pair or pair
+                done[a] = res
+            return done, clock, last, pair
+
+        for done, clock, last, pair in run_parts(run, list(zip(runs, seeds, strict=True))):
+            self.swept.update(done)
+            for k, v in clock.items():
+                self.clock[k] = self.clock.get(k, 0.0) + v
+            self.last, self.last_pair = last, pair or self.last_pair
+        return [self.swept[float(a)] for a in at]
+
     def _near_pair(self, a: float) -> tuple[int, int] | None:
         """The clearance pair of the swept state nearest ``a`` (rad) that has one."""
         near = [(abs(b - a), b) for b, r in self.swept.items() if r.clearance_pair is not None]
@@ -240,7 +273,7 @@ def sweep_motion(
         rot, tr = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
         sts.placed[designed] = (rot[0], tr[0], designed, cp.fold_angle)
     coarse_at = np.unique(np.append(np.asarray(angles, dtype=float), designed))
-    coarse = combine(prep, [state(a) for a in coarse_at], designed, clock=clock)
+    coarse = combine(prep, sts.sweep_runs(coarse_at, sweep_threads()), designed, clock=clock)
     extra = []
     free = coarse.collision_free_range_deg
     for side, end in (("below", 0), ("above", 1)):

@@ -56,7 +56,7 @@ class InterferenceResult:
         folded_volume_cm3: volume of that box (None without a range).
         n_box_pairs: ``(s,) int``: pairs left by the broad phase (hinge pairs excluded).
         n_booleans: ``(s,) int``: exact intersections computed (manifold3d).
-        timings_s: wall-clock seconds per stage.
+        timings_s: seconds per phase (summed over the threads that swept states side by side).
         tol_volume_mm3: the contact tolerance the pairs were judged with (mm^3).
     """
 
