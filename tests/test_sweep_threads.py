@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from fabgen.fabrication.interference import sweep_motion, to_report
-from fabgen.fabrication.interference.threads import run_parts, sweep_threads, using_threads
 from fabgen.fabrication.panels import panel_solids, trim_cap
+from fabgen.fabrication.threads import run_parts, sweep_threads, using_threads
 from fabgen.geometry.curves import helix_points
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.assembly import fold_angles, fold_structure, structure_coefficients
@@ -101,3 +101,19 @@ def test_the_sweeps_dask_task_uses_one_thread():
 
     record = evaluate_design(None, lambda loaded: {"threads": sweep_threads()}, 60.0)
     assert record["status"] == "built" and record["threads"] == 1
+
+
+@pytest.mark.parametrize("seed", [5, 23])
+def test_face_transforms_in_threads_are_the_same_floats(seed, monkeypatch):
+    from fabgen.fabrication import panels
+
+    cp, _, angles, _ = _made_up_strip(seed)
+    states = fold_structure(cp, np.linspace(0.1, 2.5, 37)).motion.vertices
+    monkeypatch.setattr(panels, "_FIT_FACE_STATES", 2 * len(cp.faces))  # 19 blocks of 2
+    fitted = {}
+    for n in (1, 2, 3):
+        with using_threads(n):
+            fitted[n] = panels.face_transforms(cp.vertices_2d, cp.faces, states)
+    for n in (2, 3):
+        assert np.array_equal(fitted[n][0], fitted[1][0])
+        assert np.array_equal(fitted[n][1], fitted[1][1])

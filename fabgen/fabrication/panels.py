@@ -18,10 +18,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from threading import Event
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fabgen.fabrication.threads import run_parts, sweep_threads
 from fabgen.geometry.mesh import CreasePattern, Topology, topology
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -365,14 +367,25 @@ def face_transforms(
         ``R`` ``(s, f, 3, 3)`` and ``t`` ``(s, f, 3)`` with ``x_3d = R @ x_cp + t``.
 
     A few states at a time (each state on its own, so the same numbers): the fit's
-    temporaries, five times the result for all states at once, stay in the caches.
+    temporaries, five times the result for all states at once, stay in the caches. The
+    blocks are split between the sweep's threads (:func:`sweep_threads`), as numpy's loops
+    run without the interpreter lock.
     """
     states = np.asarray(states)
     rot = np.empty((len(states), len(faces), 3, 3))
     t = np.empty((len(states), len(faces), 3))
     step = max(1, _FIT_FACE_STATES // max(len(faces), 1))
-    for lo in range(0, len(states), step):
-        rot[lo : lo + step], t[lo : lo + step] = _fitted(vertices_2d, faces, states[lo : lo + step])
+    blocks = np.arange(0, len(states), step)
+
+    def fit(part: np.ndarray, stop: Event) -> None:
+        for lo in part:
+            if stop.is_set():
+                return
+            block = slice(lo, lo + step)
+            rot[block], t[block] = _fitted(vertices_2d, faces, states[block])
+
+    threads = min(sweep_threads(), len(blocks))
+    run_parts(fit, [p for p in np.array_split(blocks, max(threads, 1)) if len(p)])
     return rot, t
 
 

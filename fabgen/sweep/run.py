@@ -174,7 +174,7 @@ def evaluate_design(
         "message"}`` for a :class:`FabgenError`; ``{"status": "failed", "message"}`` for
         any other exception or a design past ``time_limit_s`` (``time_s`` in each).
     """
-    from fabgen.fabrication.interference.threads import using_threads
+    from fabgen.fabrication.threads import using_threads
 
     start = time.perf_counter()
     try:  # one thread: the cluster has a worker process per core

@@ -21,8 +21,8 @@ from fabgen.fabrication.interference.pairs import hinge_fold_angles
 from fabgen.fabrication.interference.placed import Prepared, prepare
 from fabgen.fabrication.interference.result import InterferenceResult, combine
 from fabgen.fabrication.interference.state import sweep_state, with_clearance
-from fabgen.fabrication.interference.threads import run_parts, sweep_threads
 from fabgen.fabrication.panels import PanelSolids, face_transforms
+from fabgen.fabrication.threads import run_parts, sweep_threads
 from fabgen.geometry.mesh import CreasePattern, Motion
 from fabgen.kinematics.assembly import motion_solver
 

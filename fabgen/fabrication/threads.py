@@ -1,9 +1,11 @@
-"""The sweep's states in threads: contiguous runs of states swept side by side.
+"""Work in threads: the interference sweep's runs of states, the panels' motions by blocks.
 
 Most of a state's sweep is numpy on arrays of thousands of pairs, which runs without the
 interpreter lock, so two runs of states on two cores take about two thirds of the time of
 one (docs/benchmarks.md, "Threads"); manifold3d keeps the lock, so its booleans never run
-at once. A state's figures do not depend on the run it is in.
+at once. A state's figures do not depend on the run it is in. The panels' motions
+(:func:`~fabgen.fabrication.panels.face_transforms`) are fitted a block of states per thread
+the same way, each block on its own, so the same floats.
 
 A caller that already gives every core work (the sweep's Dask workers, one process per core)
 sweeps in one thread: ``with using_threads(1): ...``.
