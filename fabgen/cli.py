@@ -42,6 +42,11 @@ def _parser() -> argparse.ArgumentParser:
         help="exit 1 if a check fails or the thick panels collide in the designed state",
     )
     make.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    make.add_argument(
+        "--threads",
+        type=_threads,
+        help="threads for the interference sweep (default: the usable cores, at most 4)",
+    )
     make.add_argument("--debug", action="store_true", help="show tracebacks")
     check = sub.add_parser(
         "check",
@@ -84,6 +89,16 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("--retry-failed", action="store_true", help="run failed designs again")
     sweep.add_argument("-q", "--quiet", action="store_true", help="no progress, only the summary")
     return p
+
+
+def _threads(text: str) -> int:
+    """A thread count for ``--threads`` (1 or more)."""
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a thread count (a whole number, 1 or more; leave --threads out "
+            "for the usable cores, at most 4)"
+        )
+    return int(text)
 
 
 def _port(text: str) -> int:
@@ -416,6 +431,18 @@ def _run(args: argparse.Namespace) -> int:
     return _check_or_make(loaded, args)
 
 
+@contextmanager
+def _threads_used(threads: int | None) -> Iterator[None]:
+    """``--threads`` for the block (nothing set without it)."""
+    if threads is None:
+        yield
+        return
+    from fabgen.fabrication.threads import using_threads
+
+    with using_threads(threads):
+        yield
+
+
 def _check_or_make(loaded, args: argparse.Namespace) -> int:
     """``fabgen check`` or ``fabgen make`` of a loaded config; returns the exit status."""
     from fabgen.errors import FabgenError
@@ -432,7 +459,8 @@ def _check_or_make(loaded, args: argparse.Namespace) -> int:
             print(_plan_text(plan, files, args.output or loaded.output_dir))
             return EXIT_OK
         progress = None if args.quiet else _Progress(sys.stderr)
-        result = make(loaded, args.output, progress, formats=formats)
+        with _threads_used(args.threads):
+            result = make(loaded, args.output, progress, formats=formats)
         if progress:
             progress.done()
     except FabgenError as err:

@@ -117,3 +117,27 @@ def test_face_transforms_in_threads_are_the_same_floats(seed, monkeypatch):
     for n in (2, 3):
         assert np.array_equal(fitted[n][0], fitted[1][0])
         assert np.array_equal(fitted[n][1], fitted[1][1])
+
+
+def test_make_with_one_or_three_threads_writes_the_same_files(tmp_path, capsys):
+    from fabgen.cli import main
+
+    config = "configs/helix_strip.yaml"
+    written = {}
+    for n in ("1", "3"):
+        out = tmp_path / n
+        assert main(["make", config, "-o", str(out), "-q", "--threads", n]) == 0
+        written[n] = {p.name: p.read_bytes() for p in out.iterdir() if p.name != "report.json"}
+    assert written["1"] == written["3"] and len(written["1"]) > 5
+
+
+@pytest.mark.parametrize("bad", ["0", "-2", "two", "1.5"])
+def test_a_bad_thread_count_is_refused_with_what_works(bad, tmp_path, capsys):
+    from fabgen.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["make", "configs/helix_strip.yaml", "-o", str(tmp_path), "--threads", bad])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "is not a thread count" in err and "1 or more" in err
+    assert not any(tmp_path.iterdir())
