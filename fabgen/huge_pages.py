@@ -37,7 +37,8 @@ def prefer_small_pages() -> bool:
     wanted = _switched_on(os.environ.setdefault(HUGE_PAGE_VARIABLE, "0"))
     numpy = sys.modules.get("numpy")
     if numpy is not None:  # imported before: numpy has read the variable already
-        switch = getattr(numpy._core.multiarray, "_set_madvise_hugepage", None)
+        core = getattr(numpy, "_core", None) or numpy.core  # numpy 2, numpy 1.26
+        switch = getattr(core.multiarray, "_set_madvise_hugepage", None)
         if switch is not None:
             switch(wanted)
     return wanted
