@@ -70,6 +70,7 @@ from fabgen.fabrication.layout import (
     kerf_offsets,
 )
 from fabgen.fabrication.panels import PanelSolids, degenerate_panels
+from fabgen.fabrication.threads import run_parts, sweep_threads
 from fabgen.geometry.errors import GeometryError
 from fabgen.geometry.locate import face_span
 from fabgen.geometry.mesh import CreasePattern, Topology, topology
@@ -453,11 +454,32 @@ def cut_contours(
     for faces, place in zip(layout.pieces, layout.placements, strict=True):
         placed = FromBack(place, layout.sheet_size[0]) if hinge == "membrane" else place
         # FromBack orients after its mirror: the same rings as oriented before and after
-        backs = kerf_offsets(panels.vertices[faces, 4:, :2], layout.kerf, hinge != "membrane")
+        backs = _kerf_backs(panels.vertices[faces, 4:, :2], layout.kerf, hinge != "membrane")
         contours = list(placed.apply_polygons(backs))
         _refuse_touching(cp, contours, faces, layout.kerf)
         out.append(contours)
     return out
+
+
+#: Panels a thread offsets at least (GEOS's buffer runs without the interpreter lock; below
+#: some thousands a thread's start and the split cost more than they save).
+_OFFSET_BLOCK = 2000
+
+
+def _kerf_backs(rings: np.ndarray, kerf: float, oriented: bool) -> np.ndarray:
+    """:func:`~fabgen.fabrication.layout.kerf_offsets` of ``rings`` ``(k, m, 2)``, blocks of
+    panels in the sweep's threads: each polygon is offset on its own, so the same polygons
+    (and the same error, of the first block in order that has one)."""
+    threads = min(sweep_threads(), len(rings) // _OFFSET_BLOCK)
+    if threads <= 1:
+        return kerf_offsets(rings, kerf, oriented)
+    bounds = np.linspace(0, len(rings), threads + 1).astype(int)
+    # no part stops early on another's failure: the error raised is the first block's
+    done = run_parts(
+        lambda lo_hi, stop: kerf_offsets(rings[lo_hi[0] : lo_hi[1]], kerf, oriented),
+        list(zip(bounds[:-1], bounds[1:], strict=True)),
+    )
+    return np.concatenate(done)
 
 
 def _refuse_touching(
