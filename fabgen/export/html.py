@@ -94,7 +94,7 @@ def _page_pieces(
     panels: np.ndarray | None = None,
 ) -> Iterator[str]:
     """The page's text in pieces, the data's packed blocks a piece at a time."""
-    data = viewer_arrays(doc, report, curve, panels)
+    data = viewer_arrays(doc, report, curve, panels, pack_ahead=True)
     name = data["name"] or "fabgen design"
     script = package_files("fabgen.export").joinpath("viewer.js").read_text(encoding="utf-8")
     if "</script" in script.lower():

@@ -25,6 +25,7 @@ import numpy as np
 
 from fabgen.export.camera import view_rotation
 from fabgen.export.carried_curve import carry_curve
+from fabgen.fabrication.threads import run_parts, sweep_threads
 from fabgen.palette import (
     BACK_MIX,
     BACK_SHARE,
@@ -40,6 +41,9 @@ MM_DECIMALS = 4  # coordinates in the page: 1e-4 mm
 _TILT_DEG = 35.0  # initial view: a three-quarter view from above
 _CHUNK = 3 << 16  # elements packed at a time (a multiple of 3: whole base64 groups)
 _INT32_MAX = 2**31 - 1
+#: Coordinates of all states from which the states' block is packed in a thread of its own
+#: (below, a thread's start costs about what it saves; 1,000 panels have some 160,000).
+_PACK_AHEAD_VALUES = 1 << 19
 
 
 class Packed:
@@ -53,6 +57,12 @@ class Packed:
     def __init__(self, values: Any, mm: bool) -> None:
         self.values = np.asarray(values, dtype=float if mm else np.int64)
         self.mm = mm
+        self._text: list[str] | None = None  # the pieces, once packed ahead
+
+    def pack(self) -> Packed:
+        """The block packed now (its pieces kept for :meth:`pieces`); returns itself."""
+        self._text = list(self._packed())
+        return self
 
     def tolist(self) -> list:
         """The values as the decoded page gives them (coordinates rounded)."""
@@ -62,6 +72,9 @@ class Packed:
 
     def pieces(self) -> Iterator[str]:
         """The block's JSON text (sorted keys, no spaces), its data in pieces."""
+        yield from self._packed() if self._text is None else self._text
+
+    def _packed(self) -> Iterator[str]:
         v = self.values.ravel()
         if self.mm:
             big = max(float(v.max()), -float(v.min())) if v.size else 0.0
@@ -104,6 +117,7 @@ def viewer_arrays(
     report: dict[str, Any],
     curve: np.ndarray | list[list[float]] | None = None,
     panels: np.ndarray | None = None,
+    pack_ahead: bool = False,
 ) -> dict[str, Any]:
     """The viewer's data: states sorted by fold angle, faces, sheets, curve, view, sweep.
 
@@ -116,7 +130,9 @@ def viewer_arrays(
     made, ``(f, 8, 3)`` mm in crease-pattern coordinates) go in flat with the crease pattern
     (``cp``, ``(2n,)``), which the viewer moves them with: each panel by the rigid motion of
     its face. ``palette`` holds the colours the viewer draws with (:mod:`fabgen.palette`,
-    8-bit sRGB). The large arrays are :class:`Packed`.
+    8-bit sRGB). The large arrays are :class:`Packed`; with ``pack_ahead`` (for a page to
+    be written) the states' block is packed here, beside the carrying of the curve in the
+    sweep's threads where there are many states (the same text: each on its own).
     """
     frames = doc["file_frames"]
     faces = np.asarray(doc["faces_vertices"], dtype=np.int64)
@@ -128,11 +144,19 @@ def viewer_arrays(
     states = np.array([frames[k]["vertices_coords"] for k in kept], dtype=float)
     n_faces = len(faces)
     sheet = np.asarray(doc.get("fabgen:face_sheet", np.zeros(n_faces)), dtype=np.int64)
-    carried = None
-    if curve is not None and len(curve) >= 2:
-        design = states[kept.index(0)]
+    block = Packed(states.reshape(len(states), -1), mm=True)
+
+    def carried_curve() -> np.ndarray | None:
+        if curve is None or len(curve) < 2:
+            return None
         points = np.asarray(curve, dtype=float).reshape(-1, 3)
-        carried = carry_curve(design, faces, states, points, doc["vertices_coords"])
+        return carry_curve(states[kept.index(0)], faces, states, points, doc["vertices_coords"])
+
+    if pack_ahead and sweep_threads() > 1 and states.size >= _PACK_AHEAD_VALUES:
+        # numpy's rounding and the curve's fits run without the interpreter lock
+        carried, _ = run_parts(lambda job, stop: job(), [carried_curve, block.pack])
+    else:
+        carried = carried_curve()
     rotation, centers, half = _initial_view(states, faces, kept.index(0), carried)
     return {
         "name": str(doc.get("file_title", report.get("name", ""))),
@@ -143,7 +167,7 @@ def viewer_arrays(
         "faces": Packed(faces, mm=False),
         "sheet": Packed(sheet, mm=False),
         "sheetCount": int(sheet.max()) + 1 if sheet.size else 1,
-        "states": Packed(states.reshape(len(states), -1), mm=True),
+        "states": block,
         "curve": None if carried is None else Packed(carried.reshape(len(states), -1), mm=True),
         "view": {
             "rotation": [[_r(x, 6) for x in row] for row in rotation],
