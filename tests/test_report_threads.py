@@ -29,7 +29,7 @@ def test_threads_write_the_page_of_one(tmp_path, monkeypatch):
                 main(["make", str(cfg), "-o", str(out), "-q", "--formats", "fold,json,html"]) == 0
             )
         pages[n] = (out / "report.html").read_bytes()
-    assert len(calls) == 2  # in two and three threads, not in one
+    assert len(calls) == 4  # twice in two and in three threads, never in one
     assert b'"curve":{"data":"' in pages[1]  # the carried curve is in the page
     assert pages[2] == pages[1] and pages[3] == pages[1]
 

@@ -17,7 +17,7 @@ import base64
 import json
 import math
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from itertools import chain
 from typing import Any
 
@@ -152,12 +152,19 @@ def viewer_arrays(
         points = np.asarray(curve, dtype=float).reshape(-1, 3)
         return carry_curve(states[kept.index(0)], faces, states, points, doc["vertices_coords"])
 
+    def view() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return _initial_view(states, faces, kept.index(0), carried)
+
     if pack_ahead and sweep_threads() > 1 and states.size >= _PACK_AHEAD_VALUES:
-        # numpy's rounding and the curve's fits run without the interpreter lock
-        carried, _ = run_parts(lambda job, stop: job(), [carried_curve, block.pack])
+        # numpy's rounding and the curve's fits run without the interpreter lock: the
+        # states packed while the curve is carried, the curve while the view is framed
+        carried, _ = run_parts(_call, [carried_curve, block.pack])
+        path = None if carried is None else Packed(carried.reshape(len(states), -1), mm=True)
+        rotation, centers, half = run_parts(_call, [view] + ([path.pack] if path else []))[0]
     else:
         carried = carried_curve()
-    rotation, centers, half = _initial_view(states, faces, kept.index(0), carried)
+        path = None if carried is None else Packed(carried.reshape(len(states), -1), mm=True)
+        rotation, centers, half = view()
     return {
         "name": str(doc.get("file_title", report.get("name", ""))),
         "angles": [_r(float(frames[k]["fabgen:fold_angle"]), 6) for k in kept],
@@ -168,7 +175,7 @@ def viewer_arrays(
         "sheet": Packed(sheet, mm=False),
         "sheetCount": int(sheet.max()) + 1 if sheet.size else 1,
         "states": block,
-        "curve": None if carried is None else Packed(carried.reshape(len(states), -1), mm=True),
+        "curve": path,
         "view": {
             "rotation": [[_r(x, 6) for x in row] for row in rotation],
             "centers": _rounded(centers, MM_DECIMALS).tolist(),
@@ -179,6 +186,11 @@ def viewer_arrays(
         "panels": None if panels is None else _panels(doc, panels),
         "palette": _palette(),
     }
+
+
+def _call(job: Callable[[], Any], stop: Any) -> Any:
+    """``job()``: one part of :func:`~fabgen.fabrication.threads.run_parts` (all short)."""
+    return job()
 
 
 def data_json_pieces(data: Any) -> Iterator[str]:
