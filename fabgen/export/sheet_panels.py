@@ -152,16 +152,24 @@ def listed_entries(
 ) -> list[PartsEntry]:
     """:func:`parts_entries` from the panels' ``on_panel`` ``(k,) bool`` and their
     points ``(k, 2) mm`` (of :class:`~fabgen.export.labels.Labels`)."""
-    engraved = np.zeros(int(topo.face_edges.shape[0]), dtype=bool)
+    n_faces = int(topo.face_edges.shape[0])
+    engraved = np.zeros(n_faces, dtype=bool)
     engraved[faces[on_panel]] = True
-    out = []
-    for i in np.flatnonzero(~on_panel):
-        f = int(faces[i])
-        e = topo.face_edges[f]
-        e = e[topo.interior_edge[e]]
-        across = np.where(topo.left_face[e] == f, topo.right_face[e], topo.left_face[e])
-        across = np.unique(across)
-        shown = across[engraved[across]]
-        near = shown if len(shown) else across
-        out.append(PartsEntry(f, point[i], tuple(int(g) for g in near)))
-    return out
+    listed = np.flatnonzero(~on_panel)
+    if not len(listed):
+        return []
+    # every listed panel's neighbours at once: across its interior creases, each once
+    f = np.asarray(faces)[listed]
+    e = topo.face_edges[f]  # (m, k)
+    across = np.where(topo.left_face[e] == f[:, None], topo.right_face[e], topo.left_face[e])
+    across = np.where(topo.interior_edge[e], across, n_faces)  # n_faces: no crease there
+    across.sort(axis=1)  # ascending, as np.unique gives them; the gaps last
+    valid = across < n_faces
+    valid[:, 1:] &= across[:, 1:] != across[:, :-1]
+    shown = valid & engraved[np.minimum(across, n_faces - 1)]
+    near = np.where(shown.any(axis=1)[:, None], shown, valid)
+    rows = np.where(near, across, -1).tolist()
+    return [
+        PartsEntry(face, point[i], tuple(g for g in row if g >= 0))
+        for face, i, row in zip(f.tolist(), listed.tolist(), rows, strict=True)
+    ]
