@@ -12,12 +12,17 @@ least the layout's spacing from every piece.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
 from fabgen.export.stroke_font import text_lines, text_width
+
+#: :func:`text_width` of a line, kept: :func:`most_columns` and the placing of a list ask
+#: every line's width once per number of columns tried (some fifty times).
+_line_width = lru_cache(maxsize=1 << 14)(text_width)
 
 __all__ = [
     "LIST_HEIGHT",
@@ -73,9 +78,10 @@ def _columns(lines: list[str], n_cols: int) -> tuple[list[list[str]], np.ndarray
     head, body = lines[: len(_HEADING)], lines[len(_HEADING) :]
     rows = -(-len(body) // n_cols)
     cols = [body[c * rows : (c + 1) * rows] for c in range(n_cols)]
-    widths = [max((text_width(t) for t in c), default=0.0) for c in cols]
+    each = list(map(_line_width, body))
+    widths = [max(each[c * rows : (c + 1) * rows], default=0.0) for c in range(n_cols)]
     body_w = sum(widths) + _COLUMN_GAP * (n_cols - 1)
-    w = max(body_w, max(text_width(t) for t in head)) * LIST_HEIGHT
+    w = max(body_w, max(_line_width(t) for t in head)) * LIST_HEIGHT
     h = ((len(head) + rows - 1) * _LEADING + 1) * LIST_HEIGHT
     return [head, *cols], np.array([w, h])
 
