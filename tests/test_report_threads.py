@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from fabgen.cli import main
 from fabgen.export import viewer_data
@@ -39,3 +40,11 @@ def test_a_block_packed_ahead_is_the_block_packed_on_writing():
     later = "".join(viewer_data.Packed(values, mm=True).pieces())
     ahead = viewer_data.Packed(values, mm=True).pack()
     assert "".join(ahead.pieces()) == later and "".join(ahead.pieces()) == later  # twice
+
+
+def test_a_block_refused_ahead_is_refused_when_written():
+    values = np.array([1.0, np.inf])
+    block = viewer_data.Packed(values, mm=True)
+    block.try_pack()  # no error here: where the page is written, as without threads
+    with pytest.raises(ValueError, match="not JSON compliant"):
+        "".join(block.pieces())

@@ -64,6 +64,14 @@ class Packed:
         self._text = list(self._packed())
         return self
 
+    def try_pack(self) -> None:
+        """:meth:`pack`, where it can: a block it refuses (a value JSON or int32 cannot
+        hold) is left to refuse when written, as a block not packed ahead does."""
+        try:
+            self.pack()
+        except ValueError:
+            pass
+
     def tolist(self) -> list:
         """The values as the decoded page gives them (coordinates rounded)."""
         if self.mm:
@@ -158,9 +166,9 @@ def viewer_arrays(
     if pack_ahead and sweep_threads() > 1 and states.size >= _PACK_AHEAD_VALUES:
         # numpy's rounding and the curve's fits run without the interpreter lock: the
         # states packed while the curve is carried, the curve while the view is framed
-        carried, _ = run_parts(_call, [carried_curve, block.pack])
+        carried, _ = run_parts(_call, [carried_curve, block.try_pack])
         path = None if carried is None else Packed(carried.reshape(len(states), -1), mm=True)
-        rotation, centers, half = run_parts(_call, [view] + ([path.pack] if path else []))[0]
+        rotation, centers, half = run_parts(_call, [view] + ([path.try_pack] if path else []))[0]
     else:
         carried = carried_curve()
         path = None if carried is None else Packed(carried.reshape(len(states), -1), mm=True)
