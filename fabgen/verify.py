@@ -20,6 +20,7 @@ from itertools import chain
 from typing import Any
 
 import numpy as np
+import orjson
 from pydantic_core import from_json
 
 from fabgen.gc_pause import gc_paused
@@ -262,7 +263,7 @@ def _flat_numbers(text: bytes, i: int, dtype) -> tuple[np.ndarray, int] | None:
         return None
     if not nested:  # a bracket, brace or other value inside makes its parse or fromiter fail
         try:
-            numbers = from_json(text[i - 1 : stop + 1])
+            numbers = _numbers(memoryview(text)[i - 1 : stop + 1], dtype)
             return np.fromiter(numbers, dtype, len(numbers)), stop + 1
         except (TypeError, ValueError):
             return None
@@ -275,12 +276,24 @@ def _flat_numbers(text: bytes, i: int, dtype) -> tuple[np.ndarray, int] | None:
     if skeleton != (unit + b"],[") * (rows - 1) + unit:
         return None
     try:  # the plain parse says what is wrong with a number
-        numbers = from_json(b"[" + body.translate(_SPACED) + b"]")
+        numbers = _numbers(b"[" + body.translate(_SPACED) + b"]", dtype)
     except ValueError:
         return None
     if len(numbers) != rows * width:
         return None
     return np.fromiter(numbers, dtype, len(numbers)).reshape(rows, width), stop + 2
+
+
+def _numbers(text: bytes | memoryview, dtype) -> list:
+    """The JSON list ``text`` as ``json.loads`` reads it, for an array of ``dtype``.
+
+    Floats by orjson (a third faster than pydantic's parser, and it reads a slice of the
+    text where it lies): it reads every number as ``json`` does but an integer beyond 64 bits,
+    which it makes the nearest float, the value ``json``'s int becomes in a float array; it
+    refuses NaN and numbers beyond the floats' range (``ValueError``: the caller's plain
+    parse then reads them). Whole numbers by pydantic's, which keeps such an integer exact.
+    """
+    return orjson.loads(text) if dtype is float else from_json(bytes(text))
 
 
 #: What a JSON number is written with: the rest of an array of them is commas and brackets.

@@ -234,3 +234,56 @@ def test_model_reach_is_the_largest_abs_coordinate(states):
         size = float(np.ptp(moved[0], axis=0).max())
         reach = max(float(np.abs(moved).max()), float(np.abs(cp.vertices_2d).max()))
         assert far == reach / size
+
+
+def _random_floats(rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` floats of random bits (every exponent, subnormals among them), finite."""
+    bits = rng.integers(0, 2**64, n, dtype=np.uint64, endpoint=False).view(float)
+    return bits[np.isfinite(bits)]
+
+
+def test_parsed_floats_are_json_loads_bit_for_bit():
+    """Floats of random bits printed by ``repr``, and decimals of up to 40 digits (which
+    round), big integers and exponents in a float array: the floats ``json.loads`` gives."""
+    rng = np.random.default_rng(11)
+    floats = _random_floats(rng, 60_000)[: 19_998 * 3].reshape(-1, 3)
+    digits = rng.integers(1, 41, 3000)
+    decimals = [
+        f"{'-' if k % 2 else ''}{rng.integers(0, 10**9)}."
+        f"{''.join(map(str, rng.integers(0, 10, d)))}e{rng.integers(-330, 310)}"
+        for k, d in enumerate(digits.tolist())
+    ]
+    big = ["123456789012345678901234567890", "-18446744073709551617", "9007199254740993"]
+    flat = ",".join([*decimals, *big, "-0", "0", "-0.0", "1E5", "2e-400"])
+    frame = (
+        '{"vertices_coords":'
+        + json.dumps(floats.tolist(), separators=(",", ":"))
+        + ',"edges_foldAngle":['
+        + flat
+        + "]}"
+    )
+    text = _one_frame_text(frame)
+    got, want = read_fold_arrays(text)["file_frames"][0], json.loads(text)["file_frames"][0]
+    for key in ("vertices_coords", "edges_foldAngle"):
+        plain = np.asarray(want[key], dtype=float)
+        assert got[key].shape == plain.shape and got[key].tobytes() == plain.tobytes(), key
+    assert got["vertices_coords"].tobytes() == floats.tobytes()
+
+
+@pytest.mark.parametrize("value", ["1e400", "-1e999", "NaN", "Infinity"])
+def test_floats_the_fast_parser_refuses_are_read_as_json_reads_them(value):
+    """Out of the floats' range (json: infinity) and NaN: read by the plain parse."""
+    text = _one_frame_text('{"edges_foldAngle":[0.5,' + value + "]}")
+    got = read_fold_arrays(text)["file_frames"][0]["edges_foldAngle"]
+    want = np.asarray(json.loads(text)["file_frames"][0]["edges_foldAngle"], dtype=float)
+    assert got.tobytes() == want.tobytes()
+
+
+def test_big_integers_of_an_index_array_stay_exact():
+    """Indices beyond 64 bits are refused (an int64 array cannot hold them), never rounded."""
+    text = _frames_text({"faces_vertices": [[0, 1, 2], [0, 2, 3]]}, [{}]).replace(
+        "[0,2,3]", "[0,2,36893488147419103232]"
+    )
+    assert json.loads(text)["faces_vertices"][1][2] == 2**65
+    with pytest.raises((OverflowError, ValueError)):
+        read_fold_arrays(text)

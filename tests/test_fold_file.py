@@ -226,3 +226,37 @@ def test_read_fold_arrays_holds_the_values_of_plain_json(written):
 def test_the_quick_look_at_a_float_array_agrees_with_unlike_repr(extra):
     values = np.concatenate([np.linspace(-300.0, 300.0, 7), extra])
     assert _all_alike_repr(values) == (not unlike_repr(values).any())
+
+
+@pytest.mark.parametrize("shape", [(-1,), (-1, 3), (-1, 2, 2)])
+def test_float_arrays_of_random_bits_are_written_as_repr_writes_them(shape):
+    """orjson's text of an array (its fast path) is ``json.dumps``': random bits in the
+    magnitudes it is used for (0, and 1e-4 to below 1e16), and with every magnitude."""
+    rng = np.random.default_rng(8)
+    n = 120_000
+    sign = rng.integers(0, 2, n, dtype=np.uint64) << np.uint64(63)
+    exponent = rng.integers(1023 - 14, 1023 + 54, n, dtype=np.uint64) << np.uint64(52)
+    alike = (sign | exponent | rng.integers(0, 2**52, n, dtype=np.uint64)).view(float)
+    alike = alike[unlike_repr(alike) == 0]
+    every = rng.integers(0, 2**64, n, dtype=np.uint64).view(float)
+    every = every[np.isfinite(every)]
+    for a in (alike, every, np.concatenate([alike, [0.0, -0.0, 1e-4, np.nextafter(1e16, 0)]])):
+        a = a[: len(a) // 12 * 12].reshape(shape)
+        assert numbers_bytes(a) == json.dumps(a.tolist(), separators=(",", ":")).encode()
+
+
+@pytest.mark.parametrize(
+    "value",
+    [
+        np.arange(12, dtype=np.int32).reshape(4, 3) - 5,
+        np.arange(4, dtype=np.uint64) + np.uint64(2**63),
+        np.arange(5, dtype=">i8"),
+        np.array([1.5, 0.1, 1e-5], dtype=np.float32),
+        np.arange(12.0).reshape(3, 4)[:, ::2] / 7,  # not contiguous
+        np.array([[0.1, 0.2]], dtype=">f8"),
+        np.zeros((3, 0)),
+        np.array([True, False]),
+    ],
+)
+def test_arrays_of_other_types_and_layouts_are_written_as_json_dumps(value):
+    assert numbers_bytes(value) == json.dumps(value.tolist(), separators=(",", ":")).encode()

@@ -12,9 +12,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from pydantic_core import to_json
 
 from fabgen.export.float_text import unlike_repr
+from fabgen.export.numbers_json import numbers_bytes
 
 __all__ = [
     "fixed6",
@@ -80,9 +80,9 @@ def float_rows(x: np.ndarray) -> np.ndarray:
     """``(n, w) uint8``: each row of ``x`` ``(n, k) float`` as ``",".join(map(repr, row))``
     (as ``json.dumps`` prints a list's items), left-aligned (NULs after it).
 
-    pydantic-core's Rust encoder prints the rows as JSON lists, with ``repr``'s shortest
-    round-trip digits; rows holding a value it may write otherwise
-    (:func:`~fabgen.export.float_text.unlike_repr`) are printed by ``repr``.
+    :func:`~fabgen.export.numbers_json.numbers_bytes` prints the rows as JSON lists, with
+    ``repr``'s shortest round-trip digits; rows holding a value its fast path may write
+    otherwise (:func:`~fabgen.export.float_text.unlike_repr`) are printed by ``repr``.
     """
     x = np.asarray(x, dtype=float)
     if x.ndim != 2:
@@ -91,7 +91,7 @@ def float_rows(x: np.ndarray) -> np.ndarray:
         return np.zeros((len(x), 1), dtype=np.uint8)
     odd = np.any(unlike_repr(x), axis=1)
     clean = np.where(odd[:, None], 0.0, x) if odd.any() else x
-    text = to_json(clean.tolist())[2:-2].split(b"],[")
+    text = numbers_bytes(clean)[2:-2].split(b"],[")
     if odd.any():
         for i in np.flatnonzero(odd).tolist():
             text[i] = ",".join(map(repr, x[i].tolist())).encode("ascii")

@@ -7,8 +7,8 @@ import re
 from typing import Any
 
 import numpy as np
-from pydantic_core import SchemaSerializer, to_json
-from pydantic_core import core_schema as cs
+import orjson
+from pydantic_core import to_json
 
 from fabgen.export.float_text import unlike_repr
 
@@ -29,8 +29,10 @@ def numbers_text(value: Any) -> str:
     """Compact JSON of a (nested) list or array of numbers, as ``json.dumps`` writes it.
 
     ``json.dumps`` formats each float with ``repr`` (about half a microsecond each, most of
-    the time of a large FOLD file); pydantic's Rust encoder gives the same digits ten times
-    faster, and the few floats below 1e-4 it writes differently are written with ``repr``.
+    the time of a large FOLD file); a float array is printed by orjson straight from its
+    buffer (no list), other values by pydantic's Rust encoder: the same digits ten to thirty
+    times faster, and the few floats below 1e-4 or from 1e16 on that they write
+    differently are written with ``repr``.
 
     Raises:
         ValueError: a NaN or infinity (as ``json.dumps(..., allow_nan=False)``).
@@ -46,6 +48,8 @@ def numbers_bytes(value: Any) -> bytes:
     """
     if isinstance(value, np.ndarray) and value.ndim and value.dtype.kind == "f":
         return _float_array_json(value)
+    if isinstance(value, np.ndarray) and value.ndim and value.dtype.kind in "iu":
+        return _numpy_json(value)  # whole numbers: the digits of int's str
     if isinstance(value, np.ndarray):
         value = value.tolist()
     text = to_json(value)
@@ -56,40 +60,43 @@ def numbers_bytes(value: Any) -> bytes:
     return text
 
 
-#: Serializers told the type of every item (lists of floats, one or two deep): they skip
-#: ``to_json``'s look at each value's type, a fifth of its time; the same text.
-_FLOAT_LISTS = {
-    1: SchemaSerializer(cs.list_schema(cs.float_schema())),
-    2: SchemaSerializer(cs.list_schema(cs.list_schema(cs.float_schema()))),
-}
+def _numpy_json(a: np.ndarray) -> bytes:
+    """orjson's text of an int array, or of a float one with no value that
+    :func:`~fabgen.export.float_text.unlike_repr` marks: ``json.dumps`` of its ``tolist()``.
 
-
-def _floats_json(a: np.ndarray) -> bytes:
-    """``to_json`` of a finite float array."""
-    serializer = _FLOAT_LISTS.get(a.ndim)
-    return (serializer.to_json if serializer else to_json)(a.tolist())
+    orjson prints a float64 with the same shortest round-trip digits as ``repr`` and, for
+    magnitudes from 1e-4 to below 1e16 and zeros, in the same form (tested on millions of
+    random floats: tests/test_fold_file.py); it reads the array's buffer, a third of the
+    time of ``tolist()`` and an encoder.
+    """
+    if a.dtype.kind == "f":
+        a = a.astype(np.float64, copy=False)  # a float32 as its float64 value, as tolist()
+    try:
+        return orjson.dumps(np.ascontiguousarray(a), option=orjson.OPT_SERIALIZE_NUMPY)
+    except orjson.JSONEncodeError:  # a dtype it does not take (another byte order)
+        return to_json(a.tolist())
 
 
 def _float_array_json(a: np.ndarray) -> bytes:
     """:func:`numbers_bytes` of a float array: rows with a value the encoder may write unlike
     ``repr`` (:func:`~fabgen.export.float_text.unlike_repr`) by ``json``."""
     if a.size and _all_alike_repr(a):  # the common case, told by two reductions
-        return _floats_json(a)
+        return _numpy_json(a)
     if not np.isfinite(a).all():
         bad = float(a[~np.isfinite(a)][0])
         raise ValueError(f"Out of range float values are not JSON compliant: {bad!r}")
     odd = unlike_repr(a)
     rows = np.flatnonzero(odd.reshape(len(a), -1).any(axis=1)) if a.size else []
     if not len(rows):
-        return _floats_json(a)
+        return _numpy_json(a)
     pieces, at = [], 0
     for r in rows.tolist():  # rows with round-off zeros: few, and each one json call
         if r > at:
-            pieces.append(_floats_json(a[at:r])[1:-1])
+            pieces.append(_numpy_json(a[at:r])[1:-1])
         pieces.append(dumps_compact(a[r].tolist()).encode("ascii"))
         at = r + 1
     if at < len(a):
-        pieces.append(_floats_json(a[at:])[1:-1])
+        pieces.append(_numpy_json(a[at:])[1:-1])
     return b"[" + b",".join(pieces) + b"]"
 
 
