@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import orjson
+import simdjson
 from pydantic_core import from_json
 
 from fabgen.gc_pause import gc_paused
@@ -251,9 +252,10 @@ def _flat_numbers(text: bytes, i: int, dtype) -> tuple[np.ndarray, int] | None:
 
     One level of numbers is parsed as it stands. Of rows, what is left of the array's bytes
     once the characters of numbers are deleted (one C pass) must be exactly the commas and
-    brackets of ``rows`` rows of ``width`` numbers; the numbers, with the brackets between
-    rows turned to spaces (a table look-up, faster than a replace), are parsed as one flat
-    JSON list (no list per row), which checks each of them.
+    brackets of ``rows`` rows of ``width`` numbers. Floats are then read by simdjson
+    straight into an array (:func:`_doubles`); else, or where it refuses them, the numbers,
+    with the brackets between rows turned to spaces (a table look-up, faster than a
+    replace), are parsed as one flat JSON list (no list per row), which checks each of them.
     """
     nested = text.startswith(b"[", i)
     # numbers hold no quote: the array ends at the last bracket before the next key
@@ -262,8 +264,13 @@ def _flat_numbers(text: bytes, i: int, dtype) -> tuple[np.ndarray, int] | None:
     if stop < 0 or stop == i + nested:
         return None
     if not nested:  # a bracket, brace or other value inside makes its parse or fromiter fail
+        view = memoryview(text)[i - 1 : stop + 1]
+        # no row inside: simdjson would flatten it
+        doubles = _doubles(view) if dtype is float and text.find(b"[", i, stop) < 0 else None
+        if doubles is not None:
+            return doubles, stop + 1
         try:
-            numbers = _numbers(memoryview(text)[i - 1 : stop + 1], dtype)
+            numbers = _numbers(view, dtype)
             return np.fromiter(numbers, dtype, len(numbers)), stop + 1
         except (TypeError, ValueError):
             return None
@@ -275,6 +282,9 @@ def _flat_numbers(text: bytes, i: int, dtype) -> tuple[np.ndarray, int] | None:
     rows = (len(skeleton) + 3) // (width + 2)  # each row's commas, and "],[" between rows
     if skeleton != (unit + b"],[") * (rows - 1) + unit:
         return None
+    doubles = _doubles(memoryview(text)[i - 1 : stop + 2]) if dtype is float else None
+    if doubles is not None and len(doubles) == rows * width:
+        return doubles.reshape(rows, width), stop + 2
     try:  # the plain parse says what is wrong with a number
         numbers = _numbers(b"[" + body.translate(_SPACED) + b"]", dtype)
     except ValueError:
@@ -282,6 +292,23 @@ def _flat_numbers(text: bytes, i: int, dtype) -> tuple[np.ndarray, int] | None:
     if len(numbers) != rows * width:
         return None
     return np.fromiter(numbers, dtype, len(numbers)).reshape(rows, width), stop + 2
+
+
+def _doubles(text: memoryview) -> np.ndarray | None:
+    """The numbers of the JSON array ``text`` (its rows' one after the other) as floats,
+    by simdjson: no Python float is made (a fifth of the time of a list and ``fromiter``).
+
+    It reads a number as ``json`` does, to the nearest float (tested on random bits and on
+    decimals of up to 40 digits), and refuses what is no JSON array of numbers; None for
+    that, NaN, numbers beyond the floats' range and integers beyond 64 bits (the caller's
+    other parses read them). Rows are flattened whatever their lengths: the caller has
+    checked them.
+    """
+    try:  # a parser of its own: one may not parse again while its document is held
+        parsed = simdjson.Parser().parse(text)
+        return np.frombuffer(parsed.as_buffer(of_type="d"), dtype=float)
+    except (TypeError, ValueError, RuntimeError):
+        return None
 
 
 def _numbers(text: bytes | memoryview, dtype) -> list:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from geometry_cases import random_helix
 
+from fabgen import verify
 from fabgen.geometry import checks
 from fabgen.geometry.checks import (
     angle_defects,
@@ -21,7 +22,7 @@ from fabgen.geometry.mesh import topology
 from fabgen.geometry.strip import build_strip
 from fabgen.kinematics.degree4 import vertex_stars
 from fabgen.kinematics.motion import fold_motion
-from fabgen.verify import _max, read_fold_arrays
+from fabgen.verify import _doubles, _max, read_fold_arrays
 
 
 @pytest.fixture(params=[0, 1, 2])
@@ -242,32 +243,36 @@ def _random_floats(rng: np.random.Generator, n: int) -> np.ndarray:
     return bits[np.isfinite(bits)]
 
 
-def test_parsed_floats_are_json_loads_bit_for_bit():
+def test_parsed_floats_are_json_loads_bit_for_bit(monkeypatch):
     """Floats of random bits printed by ``repr``, and decimals of up to 40 digits (which
-    round), big integers and exponents in a float array: the floats ``json.loads`` gives."""
+    round), read by simdjson; big integers and exponents in a float array, by the other
+    parses: the floats ``json.loads`` gives."""
     rng = np.random.default_rng(11)
     floats = _random_floats(rng, 60_000)[: 19_998 * 3].reshape(-1, 3)
     digits = rng.integers(1, 41, 3000)
     decimals = [
         f"{'-' if k % 2 else ''}{rng.integers(0, 10**9)}."
-        f"{''.join(map(str, rng.integers(0, 10, d)))}e{rng.integers(-330, 310)}"
+        f"{''.join(map(str, rng.integers(0, 10, d)))}e{rng.integers(-340, 299)}"  # no overflow
         for k, d in enumerate(digits.tolist())
     ]
-    big = ["123456789012345678901234567890", "-18446744073709551617", "9007199254740993"]
-    flat = ",".join([*decimals, *big, "-0", "0", "-0.0", "1E5", "2e-400"])
-    frame = (
-        '{"vertices_coords":'
-        + json.dumps(floats.tolist(), separators=(",", ":"))
-        + ',"edges_foldAngle":['
-        + flat
-        + "]}"
-    )
-    text = _one_frame_text(frame)
-    got, want = read_fold_arrays(text)["file_frames"][0], json.loads(text)["file_frames"][0]
-    for key in ("vertices_coords", "edges_foldAngle"):
-        plain = np.asarray(want[key], dtype=float)
-        assert got[key].shape == plain.shape and got[key].tobytes() == plain.tobytes(), key
-    assert got["vertices_coords"].tobytes() == floats.tobytes()
+    exact = ["-0", "0", "-0.0", "1E5", "2e-400", "9007199254740993", "-9223372036854775808"]
+    big = ["123456789012345678901234567890", "-18446744073709551617", "1"]
+    rows = json.dumps(floats.tolist(), separators=(",", ":"))
+    frames = [
+        '{"vertices_coords":' + rows + ',"edges_foldAngle":[' + ",".join(decimals + exact) + "]}",
+        '{"edges_foldAngle":[' + ",".join(big) + "]}",
+    ]
+    text = _one_frame_text("{}").replace("{}", ",\n".join(frames))
+    read = []
+    monkeypatch.setattr(verify, "_doubles", lambda t: read.append(_doubles(t)) or read[-1])
+    got, want = read_fold_arrays(text)["file_frames"], json.loads(text)["file_frames"]
+    # the top level's, the rows and the decimals; the big integers refused
+    assert [r is not None for r in read] == [True, True, True, False]
+    for g, w in zip(got, want, strict=True):
+        for key, value in w.items():
+            plain = np.asarray(value, dtype=float)
+            assert g[key].shape == plain.shape and g[key].tobytes() == plain.tobytes(), key
+    assert got[0]["vertices_coords"].tobytes() == floats.tobytes()
 
 
 @pytest.mark.parametrize("value", ["1e400", "-1e999", "NaN", "Infinity"])
