@@ -5,16 +5,20 @@ orthographic :class:`~fabgen.export.camera.View` with flat Lambert shading, a da
 on every panel and the input curve as a red polyline (solid in front of the surface, faint
 behind it). All states of a picture are drawn together, in groups of about a million
 pixels: one pass of numpy operations per group, vectorised over pixels, triangles and
-states, and each image as if drawn alone. Deterministic: the same input gives the same
-pixels.
+states, and each image as if drawn alone; the groups are shared out among
+:func:`~fabgen.fabrication.threads.sweep_threads` threads (numpy releases the interpreter
+lock). Deterministic: the same input gives the same pixels in any number of threads.
 """
 
 from __future__ import annotations
+
+from threading import Event
 
 import numpy as np
 
 from fabgen.export.camera import View
 from fabgen.export.raster import clear, rasterize
+from fabgen.fabrication.threads import run_parts, sweep_threads
 from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
 
 __all__ = ["AMBIENT", "LIGHT", "drawn_pixels", "fill_rgb", "render_state", "render_states"]
@@ -314,30 +318,46 @@ def drawn_pixels(
     ss = max(int(supersample), 1)
     states = np.asarray(states, dtype=float).reshape(-1, *np.shape(states)[-2:])
     faces = np.asarray(faces, dtype=int).reshape(-1, 4)
+    curves = None if curves is None else np.asarray(curves, dtype=float)
+    # the groups are fixed by the image size alone (a frame's curve samples depend on the
+    # frames drawn with it), then shared out among the threads: the same pixels in any
+    # number of threads
     group = max(1, _GROUP_PIXELS // (width * height * ss * ss))
+    starts = list(range(0, len(states), group))
     room = min(group, len(states)) * width * height * ss * ss
-    # one z-buffer and canvas for every group, filled once: each group clears only the
-    # pixels it drew
-    buffers = np.full(room, np.inf), np.full(room, -1, dtype=np.int32)
-    canvas = np.full(room, _pack(BACKGROUND), dtype=_PIXEL)
-    stamp = np.empty(room, dtype=np.int32)  # for _once; never cleared
-    pix, rgb = [np.empty(0, dtype=np.int64)], [np.empty((0, 3), dtype=np.uint8)]
-    for g in range(0, len(states), group):  # a few groups: memory, not a loop per state
-        part = slice(g, g + group)
-        p, c = _render_group(
-            states[part],
-            faces,
-            (width, height),
-            view,
-            face_colors,
-            None if curves is None else np.asarray(curves, dtype=float)[part],
-            ss,
-            line_px,
-            curve_px,
-            (*buffers, canvas, stamp),
-        )
-        pix.append(p + g * width * height)
-        rgb.append(c)
+
+    def work(mine: list[int], stop: Event) -> list[tuple[np.ndarray, np.ndarray]]:
+        # one z-buffer and canvas for all of this thread's groups, filled once: each group
+        # clears only the pixels it drew
+        buffers = np.full(room, np.inf), np.full(room, -1, dtype=np.int32)
+        canvas = np.full(room, _pack(BACKGROUND), dtype=_PIXEL)
+        stamp = np.empty(room, dtype=np.int32)  # for _once; never cleared
+        done = []
+        for g in mine:
+            if stop.is_set():
+                break
+            part = slice(g, g + group)
+            p, c = _render_group(
+                states[part],
+                faces,
+                (width, height),
+                view,
+                face_colors,
+                None if curves is None else curves[part],
+                ss,
+                line_px,
+                curve_px,
+                (*buffers, canvas, stamp),
+            )
+            done.append((p + g * width * height, c))
+        return done
+
+    threads = min(sweep_threads(), len(starts))
+    # every threads-th group to each thread: near-even shares of groups of even size
+    shares = run_parts(work, [starts[i::threads] for i in range(threads)])
+    drawn = [shares[k % threads][k // threads] for k in range(len(starts))]
+    pix = [np.empty(0, dtype=np.int64), *(p for p, _ in drawn)]
+    rgb = [np.empty((0, 3), dtype=np.uint8), *(c for _, c in drawn)]
     return np.concatenate(pix), np.concatenate(rgb)
 
 
