@@ -427,23 +427,23 @@ def _write_html(plan: Plan, stage: Path, fold_doc: dict[str, Any], report: dict[
 
 
 def _write_pictures(plan: Plan, stage: Path, formats: set[str], progress: Progress | None):
-    """``<name>_motion.png`` (a strip of states) and ``<name>_motion.gif`` (the fold)."""
-    if not formats & {"png", "gif"}:
+    """``<name>_motion.png`` (a strip of states) and ``<name>_motion.gif`` (the fold), from
+    one carried curve and camera, side by side in threads (the same bytes as in one)."""
+    keys = [k for k in ("png", "gif") if k in formats]
+    if not keys:
         return
-    from fabgen.export.carried_curve import curve_in_states
-    from fabgen.export.pictures import motion_framing, motion_gif, motion_strip_png
+    from fabgen.export.pictures import motion_pictures
 
-    name, motion = plan.loaded.name, _with_magnitudes(plan.folded)
-    carried = curve_in_states(plan.cp, motion, plan.dense)  # once for both pictures
-    framing = motion_framing(plan.cp, motion, carried)  # and their camera
-    if "png" in formats:
-        with timed(plan.timings, "png", progress):
-            path = stage / f"{name}_motion.png"
-            motion_strip_png(plan.cp, motion, path, carried=carried, framing=framing)
-    if "gif" in formats:
-        with timed(plan.timings, "gif", progress):
-            path = stage / f"{name}_motion.gif"
-            motion_gif(plan.cp, motion, path, carried=carried, framing=framing)
+    times: dict[str, dict[str, float]] = {k: {} for k in keys}  # each written by its thread
+    motion_pictures(
+        plan.cp,
+        _with_magnitudes(plan.folded),
+        {k: stage / f"{plan.loaded.name}_motion.{k}" for k in keys},
+        curve=lambda: plan.dense,
+        timer=lambda key: timed(times[key], key, progress),
+    )
+    for key in keys:  # in the order they were made in one after the other
+        plan.timings.update(times[key])
 
 
 def _with_magnitudes(folded: FoldedStates):

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fabgen.config import load_config
-from fabgen.export import render
-from fabgen.export.camera import fit_view
+from fabgen.export import pictures, render
+from fabgen.export.camera import fit_framing, fit_view
 from fabgen.export.carried_curve import curve_in_states
-from fabgen.export.pictures import motion_gif, motion_strip_png
+from fabgen.export.pictures import motion_gif, motion_pictures, motion_strip_png
 from fabgen.fabrication.threads import using_threads
 from fabgen.geometry.mesh import Motion
 from fabgen.palette import sheet_colors_rgb8
@@ -36,6 +38,7 @@ def motion(plan) -> Motion:
 def test_drawn_pixels_are_the_same_in_any_number_of_threads(plan, motion, ss, monkeypatch):
     # groups of 3, 3 and 2 states: shared out unevenly among 2 threads, one each among 3
     monkeypatch.setattr(render, "_GROUP_PIXELS", 3 * 90 * 70 * ss * ss)
+    monkeypatch.setattr(render, "_THREADED_TRIANGLES", 0)  # threads on a small mesh too
     size = (90, 70)
     carried = curve_in_states(plan.cp, motion, plan.points)
     view = fit_view(motion.vertices, plan.cp.faces, size, reference=plan.cp.vertices_3d)
@@ -52,6 +55,7 @@ def test_drawn_pixels_are_the_same_in_any_number_of_threads(plan, motion, ss, mo
 
 def test_pictures_are_the_same_bytes_in_any_number_of_threads(plan, motion, tmp_path, monkeypatch):
     monkeypatch.setattr(render, "_GROUP_PIXELS", 1 << 16)  # several groups for each picture
+    monkeypatch.setattr(render, "_THREADED_TRIANGLES", 0)
     carried = curve_in_states(plan.cp, motion, plan.points)
     files = {}
     for n in (1, 2, 3):
@@ -60,3 +64,51 @@ def test_pictures_are_the_same_bytes_in_any_number_of_threads(plan, motion, tmp_
             motion_gif(plan.cp, motion, tmp_path / f"{n}.gif", carried=carried, size=(200, 200))
         files[n] = [(tmp_path / f"{n}.{e}").read_bytes() for e in ("png", "gif")]
     assert files[2] == files[1] and files[3] == files[1]
+
+
+def test_motion_pictures_are_the_pictures_one_after_the_other(plan, motion, tmp_path):
+    carried = curve_in_states(plan.cp, motion, plan.points)
+    with using_threads(1):
+        motion_strip_png(plan.cp, motion, tmp_path / "alone.png", carried=carried)
+        motion_gif(plan.cp, motion, tmp_path / "alone.gif", carried=carried)
+    expected = [(tmp_path / f"alone.{e}").read_bytes() for e in ("png", "gif")]
+    for n in (1, 2, 3):
+        timed = []
+
+        @contextmanager
+        def timer(key: str, timed: list = timed):
+            timed.append((key, threading.current_thread() is threading.main_thread()))
+            yield
+
+        paths = {e: tmp_path / f"{n}.{e}" for e in ("png", "gif")}
+        with using_threads(n):
+            motion_pictures(plan.cp, motion, paths, curve=lambda: plan.points, timer=timer)
+        assert [paths[e].read_bytes() for e in ("png", "gif")] == expected
+        assert sorted(timed) == [("gif", True), ("png", n == 1)]  # the PNG beside the GIF
+    for e in ("png", "gif"):  # either alone
+        with using_threads(2):
+            motion_pictures(plan.cp, motion, {e: tmp_path / f"one.{e}"}, curve=lambda: plan.points)
+        assert (tmp_path / f"one.{e}").read_bytes() == expected[e == "gif"]
+
+
+def test_a_framing_including_a_curve_is_the_framing_fitted_with_it(plan, motion):
+    carried = curve_in_states(plan.cp, motion, plan.points)
+    carried[1, 3] = np.nan  # a point off the picture: left out of the box
+    kw = dict(reference=plan.cp.vertices_3d)
+    whole = fit_framing(motion.vertices, plan.cp.faces, extra=carried, **kw)
+    part = fit_framing(motion.vertices, plan.cp.faces, **kw).including(carried)
+    for a, b in ((whole.rotation, part.rotation), (whole.lo, part.lo), (whole.hi, part.hi)):
+        np.testing.assert_array_equal(a, b)
+    far = fit_framing(motion.vertices, plan.cp.faces, **kw).including(carried + 1e3)
+    assert (far.lo <= whole.lo).all() and (far.hi >= whole.hi).all()
+    assert (far.hi - far.lo).max() > (whole.hi - whole.lo).max() + 100
+
+
+def test_a_failing_picture_stops_the_others(plan, motion, tmp_path, monkeypatch):
+    def broken(*args, **kwargs):
+        raise RuntimeError("no strip")
+
+    monkeypatch.setattr(pictures, "motion_strip_png", broken)
+    paths = {e: tmp_path / f"x.{e}" for e in ("png", "gif")}
+    with using_threads(2), pytest.raises(RuntimeError, match="no strip"):
+        motion_pictures(plan.cp, motion, paths, curve=lambda: plan.points)

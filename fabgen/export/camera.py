@@ -106,6 +106,22 @@ class Framing:
     lo: np.ndarray
     hi: np.ndarray
 
+    def including(self, extra: np.ndarray) -> Framing:
+        """The same direction, its box grown around the finite ``extra`` points ``(..., 3)
+        float, mm`` (``(s, k, 3)``: a curve in each state), boxed apart from the states:
+        ``fit_framing(..., extra=extra)`` of the states, bit for bit, once the states'
+        framing is known."""
+        more = np.asarray(extra, dtype=float)
+        more = more.reshape(-1, *more.shape[-2:]) if more.ndim > 1 else more.reshape(1, -1, 3)
+        if not np.isfinite(more.sum()):
+            more = more.reshape(-1, 3)[np.isfinite(more.reshape(-1, 3)).all(axis=1)][None]
+        if not more.size:
+            return self
+        more = more @ self.rotation.T  # (s, k, 3) @ (3, 3): a product per state
+        lo = np.minimum(self.lo, [more[..., i].min() for i in range(3)])
+        hi = np.maximum(self.hi, [more[..., i].max() for i in range(3)])
+        return Framing(self.rotation, lo, hi)
+
     def view(self, size: tuple[int, int], margin: float = 0.06) -> View:
         """The view centred on the box, scaled to fit it in ``size`` ``(width, height)`` px
         with ``margin`` (a share of the width and of the height) free on each side."""
@@ -142,16 +158,8 @@ def fit_framing(
     cam = (states if whole else pts[None]) @ rotation.T
     lo = np.array([cam[..., i].min() for i in range(3)])
     hi = np.array([cam[..., i].max() for i in range(3)])
-    if extra is not None:  # boxed apart: no copy of the states' points
-        more = np.asarray(extra, dtype=float)
-        more = more.reshape(-1, *more.shape[-2:]) if more.ndim > 1 else more.reshape(1, -1, 3)
-        if not np.isfinite(more.sum()):
-            more = more.reshape(-1, 3)[np.isfinite(more.reshape(-1, 3)).all(axis=1)][None]
-        if more.size:
-            more = more @ rotation.T  # per state, as above
-            lo = np.minimum(lo, [more[..., i].min() for i in range(3)])
-            hi = np.maximum(hi, [more[..., i].max() for i in range(3)])
-    return Framing(rotation, lo, hi)
+    framing = Framing(rotation, lo, hi)
+    return framing if extra is None else framing.including(extra)
 
 
 def fit_view(

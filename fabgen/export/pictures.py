@@ -10,8 +10,11 @@ timestamps; the GIF uses one palette).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from contextlib import AbstractContextManager, ExitStack, nullcontext
 from functools import cache
 from pathlib import Path
+from threading import Event
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -20,12 +23,24 @@ from fabgen.atomic import open_output
 from fabgen.export.camera import Framing, View, fit_framing
 from fabgen.export.carried_curve import curve_in_states
 from fabgen.export.render import drawn_pixels, render_states
+from fabgen.fabrication.threads import run_parts, sweep_threads, using_threads
 from fabgen.geometry.mesh import CreasePattern, Motion
 from fabgen.palette import BACKGROUND, sheet_colors_rgb8
 
-__all__ = ["motion_framing", "motion_gif", "motion_strip_png"]
+__all__ = [
+    "GIF_FRAME_MS",
+    "GIF_HOLD_MS",
+    "GIF_SIZE",
+    "motion_framing",
+    "motion_gif",
+    "motion_pictures",
+    "motion_strip_png",
+]
 
 _LABEL_INK = (40, 40, 40)
+#: The GIF's ``(width, height)``, px, and the durations of its frames and of its first and
+#: last state, ms (:func:`motion_gif`'s defaults).
+GIF_SIZE, GIF_FRAME_MS, GIF_HOLD_MS = (400, 400), 80, 600
 
 
 @cache
@@ -205,9 +220,9 @@ def motion_gif(
     *,
     curve: np.ndarray | None = None,
     carried: np.ndarray | None = None,
-    size: tuple[int, int] = (400, 400),
-    frame_ms: int = 80,
-    hold_ms: int = 600,
+    size: tuple[int, int] = GIF_SIZE,
+    frame_ms: int = GIF_FRAME_MS,
+    hold_ms: int = GIF_HOLD_MS,
     supersample: int = 1,
     framing: Framing | None = None,
 ) -> None:
@@ -235,12 +250,27 @@ def motion_gif(
             the PNG's 2x).
         framing: as for ``motion_strip_png``.
     """
+    drawn = _gif_drawn(cp, motion, curve, carried, size, supersample, framing)
+    _gif_file(drawn, motion, path, frame_ms, hold_ms)
+
+
+_GIF_LABEL_H = 18  # px under each frame of the GIF, for its fold angle
+
+
+def _gif_drawn(
+    cp: CreasePattern,
+    motion: Motion,
+    curve: np.ndarray | None,
+    carried: np.ndarray | None,
+    size: tuple[int, int],
+    supersample: int,
+    framing: Framing | None,
+) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """:func:`motion_gif`'s states drawn (:func:`~fabgen.export.render.drawn_pixels`, in
+    every thread): the pixels, their colours and the animation's ``(width, height)``."""
     width, height = size
-    label_h = 18
-    pic = (width, height - label_h)
+    pic = (width, height - _GIF_LABEL_H)
     view, colors, carried = _setup(cp, motion, curve, carried, pic, framing)
-    n = len(motion.vertices)
-    order = list(range(n)) + list(range(n - 2, 0, -1))
     pix, rgb = drawn_pixels(
         motion.vertices,
         cp.faces,
@@ -250,6 +280,22 @@ def motion_gif(
         curves=carried,
         supersample=supersample,
     )
+    return pix, rgb, size
+
+
+def _gif_file(
+    drawn: tuple[np.ndarray, np.ndarray, tuple[int, int]],
+    motion: Motion,
+    path: Path,
+    frame_ms: int,
+    hold_ms: int,
+) -> None:
+    """:func:`motion_gif`'s labels, palette, frames and file from its :func:`_gif_drawn`."""
+    pix, rgb, (width, height) = drawn
+    label_h = _GIF_LABEL_H
+    pic = (width, height - label_h)
+    n = len(motion.vertices)
+    order = list(range(n)) + list(range(n - 2, 0, -1))
     band = Image.new("RGB", (width, label_h), BACKGROUND)
     labels = np.empty((n, label_h, width, 3), dtype=np.uint8)
     for s in range(n):  # a label per state: text drawn by Pillow
@@ -278,3 +324,69 @@ def motion_gif(
             optimize=False,
             disposal=1,
         )
+
+
+def _in_threads(work: Callable[[str, Event], object], parts: list[str]) -> list[object]:
+    """``work(part, stop)`` of each part, in order: side by side (:func:`run_parts`)
+    unless this thread is to use one thread only (``using_threads(1)``)."""
+    if sweep_threads() > 1:
+        return run_parts(work, parts)
+    return [work(part, Event()) for part in parts]
+
+
+def motion_pictures(
+    cp: CreasePattern,
+    motion: Motion,
+    paths: Mapping[str, Path],
+    *,
+    curve: Callable[[], np.ndarray],
+    timer: Callable[[str], AbstractContextManager[object]] | None = None,
+) -> None:
+    """:func:`motion_strip_png` and :func:`motion_gif` with their defaults, both from one
+    carried curve and camera, in :func:`~fabgen.fabrication.threads.sweep_threads` threads;
+    the same files as one after the other.
+
+    The curve is carried while the states' camera is fitted beside it; the GIF's states
+    are drawn in every thread, then its palette and file are made beside the PNG (drawn
+    in one thread): the work that keeps the interpreter lock overlaps the work that does
+    not.
+
+    Args:
+        cp, motion: as for :func:`motion_gif`.
+        paths: the files to write: ``"png"``, ``"gif"`` or both.
+        curve: gives the input curve ``(k, 3) float, mm`` (as ``curve`` of
+            :func:`motion_gif`); called once, in this thread.
+        timer: ``timer("png")`` and ``timer("gif")`` are entered while each picture is
+            made (in the thread that makes it), to time them.
+    """
+    timer = timer or (lambda key: nullcontext())
+    threads = sweep_threads()
+
+    def first(part: str, stop: Event) -> object:
+        if part == "carried":
+            return curve_in_states(cp, motion, curve())
+        return motion_framing(cp, motion, None)  # the states' box; the curve's added below
+
+    carried, states = _in_threads(first, ["carried", "states"])
+    framing = states.including(carried)
+    png, gif = paths.get("png"), paths.get("gif")
+
+    def strip(n: int) -> None:
+        with timer("png"), using_threads(n):  # a context variable is per thread
+            motion_strip_png(cp, motion, png, carried=carried, framing=framing)
+
+    if gif is None:
+        strip(threads)
+        return
+    with ExitStack() as gif_time:
+        gif_time.enter_context(timer("gif"))
+        drawn = _gif_drawn(cp, motion, None, carried, GIF_SIZE, 1, framing)
+
+        def rest(part: str, stop: Event) -> None:
+            if part == "png":
+                strip(1)
+            else:
+                with gif_time:  # its time ends with its file, not with the PNG
+                    _gif_file(drawn, motion, gif, GIF_FRAME_MS, GIF_HOLD_MS)
+
+        _in_threads(rest, ["gif", "png"] if png is not None else ["gif"])

@@ -31,6 +31,7 @@ AMBIENT = 0.45
 _EDGE_SHADE = 0.6  # outline pixels: the panel colour times this
 _HIDDEN_CURVE = 0.6  # opacity of the parts of the curve behind the surface
 _GROUP_PIXELS = 1 << 20  # pixels (of all states) rasterised at once: the buffers' memory
+_THREADED_TRIANGLES = 1 << 16  # triangles (of all states) in a group worth a thread of its own
 
 
 def _triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -352,7 +353,10 @@ def drawn_pixels(
             done.append((p + g * width * height, c))
         return done
 
-    threads = min(sweep_threads(), len(starts))
+    # threads for groups of many triangles only: on small ones the interpreter's share of
+    # the work, which one thread at a time does, outweighs the numpy operations
+    many = len(faces) * 2 * min(group, len(states)) >= _THREADED_TRIANGLES
+    threads = min(sweep_threads(), len(starts)) if many else 1
     # every threads-th group to each thread: near-even shares of groups of even size
     shares = run_parts(work, [starts[i::threads] for i in range(threads)])
     drawn = [shares[k % threads][k // threads] for k in range(len(starts))]
