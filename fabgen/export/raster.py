@@ -53,6 +53,17 @@ def edge_functions(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndar
     return coef, ok
 
 
+def _boxed(x: np.ndarray, y: np.ndarray, width: int, height: int) -> np.ndarray:
+    """``(t,) bool``: the triangles (corners ``x, y`` ``(3, t)``, px) whose box holds the
+    centre of a pixel of the image, those :func:`_runs` gives runs to (a triangle with a
+    NaN corner holds none)."""
+    x0 = np.maximum(np.ceil(x.min(axis=0) - 0.5), 0)
+    x1 = np.minimum(np.floor(x.max(axis=0) - 0.5), width - 1)
+    y0 = np.maximum(np.ceil(y.min(axis=0) - 0.5), 0)
+    y1 = np.minimum(np.floor(y.max(axis=0) - 0.5), height - 1)
+    return (x0 <= x1) & (y0 <= y1)
+
+
 def _runs(
     coef: np.ndarray, x: np.ndarray, y: np.ndarray, ok: np.ndarray, width: int, height: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -181,10 +192,17 @@ def rasterize(
         # row operation strided, and reductions over its 3 rows a hundred times slower)
         at = (frame * screen.shape[1])[None] + np.ascontiguousarray(tri[ids - frame * per_frame].T)
         x, y, z = (plane[at] for plane in planes)
-        coef, ok = edge_functions(x, y, z)
-        outline[:, :, b0 : b0 + len(ids)] = coef[:2]
+        # triangles between pixel centres draw nothing (a quarter of the GIF's at 10,000
+        # panels): no coefficients for them, whose outline is never read
+        boxed, at = _boxed(x, y, width, height), slice(b0, b0 + len(ids))
+        if not boxed.all():
+            ids = at = ids[boxed]
+            # compress, not [:, boxed]: that gives the rows strided (Fortran order)
+            x, y, z = (np.compress(boxed, v, axis=1) for v in (x, y, z))
+        coef, ok = edge_functions(x, y, z)  # each triangle's own: the same in any subset
+        outline[:, :, at] = coef[:2]
         runs = _runs(coef, x, y, ok, width, height)
-        _zbuffer(coef, runs, b0, per_frame, width, height, depth, winner)
+        _zbuffer(coef, runs, ids, per_frame, width, height, depth, winner)
     hit = np.flatnonzero(winner >= 0)
     return depth, winner, hit, _edge_dist(outline, winner[hit], hit, width, height)
 
@@ -199,23 +217,24 @@ def clear(buffers: tuple[np.ndarray, np.ndarray], hit: np.ndarray) -> None:
 def _zbuffer(
     coef: np.ndarray,
     runs: tuple[np.ndarray, ...],
-    first: int,
+    ids: np.ndarray,
     per_frame: int,
     width: int,
     height: int,
     depth: np.ndarray,
     winner: np.ndarray,
 ) -> None:
-    """Test the pixels of ``runs`` (of :func:`_runs` on a block of triangles whose ids start
-    at ``first``) and keep the nearest triangle of each pixel in ``depth`` and ``winner``
-    (of equal depths the lowest id, whatever the order of the calls and chunks)."""
+    """Test the pixels of ``runs`` (of :func:`_runs` on a block of triangles ``ids``
+    ``(b,)``, ascending) and keep the nearest triangle of each pixel in ``depth`` and
+    ``winner`` (of equal depths the lowest id, whatever the order of the calls and
+    chunks)."""
     run_tri, run_row, run_col, run_len, sure = runs
     # the pixel index of a run's first pixel, in its own frame's image
-    run_pix = ((run_tri + first) // per_frame) * (width * height) + run_row * width + run_col
+    run_pix = (ids[run_tri] // per_frame) * (width * height) + run_row * width + run_col
     for test in (True, False):  # the runs to test, then the sure ones
         part = np.flatnonzero(sure != test)
         pieces = (run_tri[part], run_row[part] + 0.5, run_col[part] + 0.5, run_len[part])
-        _zbuffer_runs(coef, pieces, run_pix[part], test, first, depth, winner)
+        _zbuffer_runs(coef, pieces, run_pix[part], test, ids, depth, winner)
 
 
 def _zbuffer_runs(
@@ -223,7 +242,7 @@ def _zbuffer_runs(
     runs: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     run_pix: np.ndarray,
     test: bool,
-    first: int,
+    ids: np.ndarray,
     depth: np.ndarray,
     winner: np.ndarray,
 ) -> None:
@@ -251,8 +270,7 @@ def _zbuffer_runs(
         np.minimum.at(depth, pix, zc)
         best = zc == depth[pix]  # the nearest, or as near as an earlier winner
         winner[pix[zc < before]] = np.iinfo(np.int32).max  # a nearer one: the old one out
-        ids = (t[best] + first).astype(np.int32)
-        np.minimum.at(winner, pix[best], ids)  # of equal depths the lowest id
+        np.minimum.at(winner, pix[best], ids[t[best]].astype(np.int32))  # equal: lowest id
         start = stop
 
 
