@@ -66,7 +66,8 @@ def test_pictures_are_the_same_bytes_in_any_number_of_threads(plan, motion, tmp_
     assert files[2] == files[1] and files[3] == files[1]
 
 
-def test_motion_pictures_are_the_pictures_one_after_the_other(plan, motion, tmp_path):
+def test_motion_pictures_are_the_pictures_one_after_the_other(plan, motion, tmp_path, monkeypatch):
+    monkeypatch.setattr(pictures, "_THREADED_WORK", 0)  # threads on a small motion too
     carried = curve_in_states(plan.cp, motion, plan.points)
     with using_threads(1):
         motion_strip_png(plan.cp, motion, tmp_path / "alone.png", carried=carried)
@@ -109,6 +110,21 @@ def test_a_failing_picture_stops_the_others(plan, motion, tmp_path, monkeypatch)
         raise RuntimeError("no strip")
 
     monkeypatch.setattr(pictures, "motion_strip_png", broken)
+    monkeypatch.setattr(pictures, "_THREADED_WORK", 0)
     paths = {e: tmp_path / f"x.{e}" for e in ("png", "gif")}
     with using_threads(2), pytest.raises(RuntimeError, match="no strip"):
         motion_pictures(plan.cp, motion, paths, curve=lambda: plan.points)
+
+
+def test_a_small_motion_is_drawn_in_one_thread(plan, motion, tmp_path):
+    where = []
+
+    @contextmanager
+    def timer(key: str):
+        where.append(threading.current_thread() is threading.main_thread())
+        yield
+
+    paths = {e: tmp_path / f"x.{e}" for e in ("png", "gif")}
+    with using_threads(2):
+        motion_pictures(plan.cp, motion, paths, curve=lambda: plan.points, timer=timer)
+    assert where == [True, True]

@@ -255,6 +255,10 @@ def motion_gif(
 
 
 _GIF_LABEL_H = 18  # px under each frame of the GIF, for its fold angle
+#: Faces times states from which :func:`motion_pictures` works in threads (10,000 panels'
+#: 48 states, not 1,000's): each hand-over of the interpreter lock waits for a core, and on
+#: a small motion those waits outweigh the work done beside (docs/benchmarks.md, "Threads")
+_THREADED_WORK = 1 << 17
 
 
 def _gif_drawn(
@@ -360,6 +364,10 @@ def motion_pictures(
             made (in the thread that makes it), to time them.
     """
     timer = timer or (lambda key: nullcontext())
+    small = len(cp.faces) * len(motion.vertices) < _THREADED_WORK
+    if small and sweep_threads() > 1:
+        with using_threads(1):  # all in this thread
+            return motion_pictures(cp, motion, paths, curve=curve, timer=timer)
     threads = sweep_threads()
 
     def first(part: str, stop: Event) -> object:
