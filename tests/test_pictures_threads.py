@@ -128,3 +128,20 @@ def test_a_small_motion_is_drawn_in_one_thread(plan, motion, tmp_path):
     with using_threads(2):
         motion_pictures(plan.cp, motion, paths, curve=lambda: plan.points, timer=timer)
     assert where == [True, True]
+
+
+def test_a_colour_table_made_once_draws_the_same_pixels(plan, motion, monkeypatch):
+    monkeypatch.setattr(render, "_GROUP_PIXELS", 3 * 90 * 70)  # groups of 3 states
+    size = (90, 70)
+    view = fit_view(motion.vertices, plan.cp.faces, size, reference=plan.cp.vertices_3d)
+    colors = sheet_colors_rgb8(plan.cp.face_sheet)
+    kw = dict(size=size, view=view, face_colors=colors, supersample=1)
+    lut = render.face_lut(motion.vertices, plan.cp.faces, view.rotation, colors)
+    assert lut.shape == (len(motion.vertices), 1 + 2 * len(plan.cp.faces), 3)
+    one = render.face_lut(motion.vertices[2:3], plan.cp.faces, view.rotation, colors)
+    np.testing.assert_array_equal(one, lut[2:3])  # each state's rows its own
+    made = render.render_states(motion.vertices, plan.cp.faces, **kw)
+    given = render.render_states(motion.vertices, plan.cp.faces, lut=lut, **kw)
+    np.testing.assert_array_equal(made, given)
+    dark = render.render_states(motion.vertices, plan.cp.faces, lut=lut // 2, **kw)
+    assert not np.array_equal(dark, made)  # the table given is the one used

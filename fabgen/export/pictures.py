@@ -22,7 +22,7 @@ from PIL import Image, ImageDraw, ImageFont
 from fabgen.atomic import open_output
 from fabgen.export.camera import Framing, View, fit_framing
 from fabgen.export.carried_curve import curve_in_states
-from fabgen.export.render import drawn_pixels, render_states
+from fabgen.export.render import drawn_pixels, face_lut, render_states
 from fabgen.fabrication.threads import run_parts, sweep_threads, using_threads
 from fabgen.geometry.mesh import CreasePattern, Motion
 from fabgen.palette import BACKGROUND, sheet_colors_rgb8
@@ -110,6 +110,7 @@ def motion_strip_png(
     frames: int = 6,
     tile: tuple[int, int] = (320, 300),
     framing: Framing | None = None,
+    lut: np.ndarray | None = None,
 ) -> None:
     """Write states of the motion side by side in one PNG, each labelled with its fold angle.
 
@@ -131,6 +132,9 @@ def motion_strip_png(
         tile: ``(width, height)`` of each state's picture, px, without its label.
         framing: the camera's direction and extent (:func:`motion_framing` of these
             states and the carried curve), to compute it once for several pictures.
+        lut: the colour table of every state of ``motion`` seen in ``framing``'s
+            direction (:func:`~fabgen.export.render.face_lut` with ``framing.rotation``
+            and the sheets' colours), to compute it once for several pictures.
 
     Raises:
         ValueError: ``frames`` outside 5..8.
@@ -151,6 +155,7 @@ def motion_strip_png(
         view=view,
         face_colors=colors,
         curves=None if carried is None else carried[picks],
+        lut=None if lut is None else lut[picks],
     )
     # the tiles side by side: (s, h, w, 3) -> (h, s w, 3)
     sheet.paste(
@@ -269,9 +274,11 @@ def _gif_drawn(
     size: tuple[int, int],
     supersample: int,
     framing: Framing | None,
+    lut: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
     """:func:`motion_gif`'s states drawn (:func:`~fabgen.export.render.drawn_pixels`, in
-    every thread): the pixels, their colours and the animation's ``(width, height)``."""
+    every thread; ``lut`` as for :func:`motion_strip_png`): the pixels, their colours and
+    the animation's ``(width, height)``."""
     width, height = size
     pic = (width, height - _GIF_LABEL_H)
     view, colors, carried = _setup(cp, motion, curve, carried, pic, framing)
@@ -283,6 +290,7 @@ def _gif_drawn(
         face_colors=colors,
         curves=carried,
         supersample=supersample,
+        lut=lut,
     )
     return pix, rgb, size
 
@@ -350,7 +358,8 @@ def motion_pictures(
     carried curve and camera, in :func:`~fabgen.fabrication.threads.sweep_threads` threads;
     the same files as one after the other.
 
-    The curve is carried while the states' camera is fitted beside it; the GIF's states
+    The curve is carried while the states' camera and colours are made beside it (they
+    do not depend on it, only the camera's extent does); the GIF's states
     are drawn in every thread, then its palette and file are made beside the PNG (drawn
     in one thread): the work that keeps the interpreter lock overlaps the work that does
     not.
@@ -373,22 +382,25 @@ def motion_pictures(
     def first(part: str, stop: Event) -> object:
         if part == "carried":
             return curve_in_states(cp, motion, curve())
-        return motion_framing(cp, motion, None)  # the states' box; the curve's added below
+        states = motion_framing(cp, motion, None)  # their box; the curve's added below
+        # the colours need the camera's direction only, not the curve's box
+        colors = sheet_colors_rgb8(cp.face_sheet)
+        return states, face_lut(motion.vertices, cp.faces, states.rotation, colors)
 
-    carried, states = _in_threads(first, ["carried", "states"])
+    carried, (states, lut) = _in_threads(first, ["carried", "states"])
     framing = states.including(carried)
     png, gif = paths.get("png"), paths.get("gif")
 
     def strip(n: int) -> None:
         with timer("png"), using_threads(n):  # a context variable is per thread
-            motion_strip_png(cp, motion, png, carried=carried, framing=framing)
+            motion_strip_png(cp, motion, png, carried=carried, framing=framing, lut=lut)
 
     if gif is None:
         strip(threads)
         return
     with ExitStack() as gif_time:
         gif_time.enter_context(timer("gif"))
-        drawn = _gif_drawn(cp, motion, None, carried, GIF_SIZE, 1, framing)
+        drawn = _gif_drawn(cp, motion, None, carried, GIF_SIZE, 1, framing, lut)
 
         def rest(part: str, stop: Event) -> None:
             if part == "png":

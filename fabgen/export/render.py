@@ -21,7 +21,15 @@ from fabgen.export.raster import clear, rasterize
 from fabgen.fabrication.threads import run_parts, sweep_threads
 from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
 
-__all__ = ["AMBIENT", "LIGHT", "drawn_pixels", "fill_rgb", "render_state", "render_states"]
+__all__ = [
+    "AMBIENT",
+    "LIGHT",
+    "drawn_pixels",
+    "face_lut",
+    "fill_rgb",
+    "render_state",
+    "render_states",
+]
 
 #: Unit direction towards the light in camera coordinates (x right, y up, z to the viewer).
 LIGHT: np.ndarray = np.array([-0.35, 0.55, 0.76]) / np.linalg.norm([-0.35, 0.55, 0.76])
@@ -237,6 +245,7 @@ def render_states(
     line_px: float = 0.5,
     curve_px: float = 2.5,
     out: np.ndarray | None = None,
+    lut: np.ndarray | None = None,
 ) -> np.ndarray:
     """Draw states of a quad mesh, one image each, all with one camera.
 
@@ -261,6 +270,8 @@ def render_states(
         line_px: outline width inside each panel, px of the output image.
         curve_px: width of the curve, px of the output image.
         out: ``(s, height, width, 3) uint8`` (a view will do) to draw into; new if None.
+        lut: the states' :func:`face_lut` with ``view.rotation`` and ``face_colors``, if
+            already made (for several pictures of one motion); made here if None.
 
     Returns:
         ``(s, height, width, 3) uint8`` RGB images (``out`` if given).
@@ -276,6 +287,7 @@ def render_states(
         supersample=supersample,
         line_px=line_px,
         curve_px=curve_px,
+        lut=lut,
     )
     frames = len(np.reshape(states, (-1, *np.shape(states)[-2:])))
     if out is None:
@@ -301,14 +313,15 @@ def drawn_pixels(
     supersample: int = 2,
     line_px: float = 0.5,
     curve_px: float = 2.5,
+    lut: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The pixels of :func:`render_states` that are not left as background, and their
     colours: most of a picture is background, and a writer that needs only the others
     (the GIF maps them to its palette) is spared a pass over every pixel.
 
     Args:
-        states, faces, size, view, face_colors, curves, supersample, line_px, curve_px: as
-            for :func:`render_states`.
+        states, faces, size, view, face_colors, curves, supersample, line_px, curve_px,
+            lut: as for :func:`render_states`.
 
     Returns:
         ``pix`` ``(k,) int64``, each once: indices into the images ``(s*h*w,)`` one after
@@ -349,6 +362,7 @@ def drawn_pixels(
                 line_px,
                 curve_px,
                 (*buffers, canvas, stamp),
+                None if lut is None else lut[part],
             )
             done.append((p + g * width * height, c))
         return done
@@ -382,18 +396,22 @@ def _face_normals(states: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return normals
 
 
-def _face_lut(
-    states: np.ndarray, faces: np.ndarray, view: View, face_colors: np.ndarray
+def face_lut(
+    states: np.ndarray, faces: np.ndarray, rotation: np.ndarray, face_colors: np.ndarray
 ) -> np.ndarray:
-    """Colour table of every state: ``(s, 1 + 2 f, 3) uint8``, 0 the background, then each
-    face plain and outlined (front or back colour, flat Lambert shade)."""
+    """Colour table of every state ``(s, n, 3)`` seen with the camera axes ``rotation``
+    ``(3, 3)`` (:attr:`View.rotation`): ``(s, 1 + 2 f, 3) uint8``, 0 the background, then
+    each face plain and outlined (front or back colour, flat Lambert shade). Each state's
+    rows are its own: a table of all states holds those of any group of them."""
+    states = np.asarray(states, dtype=float).reshape(-1, *np.shape(states)[-2:])
+    faces = np.asarray(faces, dtype=int).reshape(-1, 4)
     front = np.asarray(face_colors, dtype=float).reshape(-1, 3)
     back = back_tint(front)
     lut = np.empty((len(states), 1 + 2 * len(faces), 3), dtype=np.uint8)
     lut[:, 0] = BACKGROUND
     if len(faces):
         # (s, f, 3) @ (3, 3), a product per state: a (s f, 3) one is many times slower
-        normals = np.nan_to_num(_face_normals(states, faces) @ view.rotation.T)
+        normals = np.nan_to_num(_face_normals(states, faces) @ rotation.T)
         facing = normals[..., 2] >= 0
         shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
         for c in range(3):  # a channel at a time: loops along the faces, not 3 wide
@@ -417,8 +435,10 @@ def _render_group(
     line_px: float,
     curve_px: float,
     buffers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    lut: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`drawn_pixels` of a group of states; ``buffers``: the depth and winner of
+    """:func:`drawn_pixels` of a group of states (their :func:`face_lut`, or None to make
+    it); ``buffers``: the depth and winner of
     :func:`~fabgen.export.raster.rasterize`, clean, a ``(>= s h w ss^2,)`` canvas of the
     background (pixels of :func:`_pack`), all left so, and an int32 scratch array as large."""
     big = (size[0] * ss, size[1] * ss)
@@ -427,7 +447,8 @@ def _render_group(
     tri, tri_face = _triangles(faces)
     zbuf, stamp = buffers[:2], buffers[3]
     depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], zbuf, clean=True)
-    lut = _face_lut(states, faces, view, face_colors)
+    if lut is None:
+        lut = face_lut(states, faces, view.rotation, face_colors)
     image = buffers[2][: len(depth)]
     # only the hit pixels are looked up: most are empty
     frame, local = np.divmod(winner[hit], max(len(tri), 1))
