@@ -10,8 +10,11 @@ timestamps; the GIF uses one palette).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from contextlib import AbstractContextManager, ExitStack, nullcontext
 from functools import cache
 from pathlib import Path
+from threading import Event
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -19,13 +22,25 @@ from PIL import Image, ImageDraw, ImageFont
 from fabgen.atomic import open_output
 from fabgen.export.camera import Framing, View, fit_framing
 from fabgen.export.carried_curve import curve_in_states
-from fabgen.export.render import drawn_pixels, render_states
+from fabgen.export.render import drawn_pixels, face_lut, render_states
+from fabgen.fabrication.threads import run_parts, sweep_threads, using_threads
 from fabgen.geometry.mesh import CreasePattern, Motion
 from fabgen.palette import BACKGROUND, sheet_colors_rgb8
 
-__all__ = ["motion_framing", "motion_gif", "motion_strip_png"]
+__all__ = [
+    "GIF_FRAME_MS",
+    "GIF_HOLD_MS",
+    "GIF_SIZE",
+    "motion_framing",
+    "motion_gif",
+    "motion_pictures",
+    "motion_strip_png",
+]
 
 _LABEL_INK = (40, 40, 40)
+#: The GIF's ``(width, height)``, px, and the durations of its frames and of its first and
+#: last state, ms (:func:`motion_gif`'s defaults).
+GIF_SIZE, GIF_FRAME_MS, GIF_HOLD_MS = (400, 400), 80, 600
 
 
 @cache
@@ -95,6 +110,7 @@ def motion_strip_png(
     frames: int = 6,
     tile: tuple[int, int] = (320, 300),
     framing: Framing | None = None,
+    lut: np.ndarray | None = None,
 ) -> None:
     """Write states of the motion side by side in one PNG, each labelled with its fold angle.
 
@@ -116,6 +132,9 @@ def motion_strip_png(
         tile: ``(width, height)`` of each state's picture, px, without its label.
         framing: the camera's direction and extent (:func:`motion_framing` of these
             states and the carried curve), to compute it once for several pictures.
+        lut: the colour table of every state of ``motion`` seen in ``framing``'s
+            direction (:func:`~fabgen.export.render.face_lut` with ``framing.rotation``
+            and the sheets' colours), to compute it once for several pictures.
 
     Raises:
         ValueError: ``frames`` outside 5..8.
@@ -136,6 +155,7 @@ def motion_strip_png(
         view=view,
         face_colors=colors,
         curves=None if carried is None else carried[picks],
+        lut=None if lut is None else lut[picks],
     )
     # the tiles side by side: (s, h, w, 3) -> (h, s w, 3)
     sheet.paste(
@@ -205,9 +225,9 @@ def motion_gif(
     *,
     curve: np.ndarray | None = None,
     carried: np.ndarray | None = None,
-    size: tuple[int, int] = (400, 400),
-    frame_ms: int = 80,
-    hold_ms: int = 600,
+    size: tuple[int, int] = GIF_SIZE,
+    frame_ms: int = GIF_FRAME_MS,
+    hold_ms: int = GIF_HOLD_MS,
     supersample: int = 1,
     framing: Framing | None = None,
 ) -> None:
@@ -235,12 +255,33 @@ def motion_gif(
             the PNG's 2x).
         framing: as for ``motion_strip_png``.
     """
+    drawn = _gif_drawn(cp, motion, curve, carried, size, supersample, framing)
+    _gif_file(drawn, motion, path, frame_ms, hold_ms)
+
+
+_GIF_LABEL_H = 18  # px under each frame of the GIF, for its fold angle
+#: Faces times states from which :func:`motion_pictures` works in threads (10,000 panels'
+#: 48 states, not 1,000's): each hand-over of the interpreter lock waits for a core, and on
+#: a small motion those waits outweigh the work done beside (docs/benchmarks.md, "Threads")
+_THREADED_WORK = 1 << 17
+
+
+def _gif_drawn(
+    cp: CreasePattern,
+    motion: Motion,
+    curve: np.ndarray | None,
+    carried: np.ndarray | None,
+    size: tuple[int, int],
+    supersample: int,
+    framing: Framing | None,
+    lut: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """:func:`motion_gif`'s states drawn (:func:`~fabgen.export.render.drawn_pixels`, in
+    every thread; ``lut`` as for :func:`motion_strip_png`): the pixels, their colours and
+    the animation's ``(width, height)``."""
     width, height = size
-    label_h = 18
-    pic = (width, height - label_h)
+    pic = (width, height - _GIF_LABEL_H)
     view, colors, carried = _setup(cp, motion, curve, carried, pic, framing)
-    n = len(motion.vertices)
-    order = list(range(n)) + list(range(n - 2, 0, -1))
     pix, rgb = drawn_pixels(
         motion.vertices,
         cp.faces,
@@ -249,7 +290,24 @@ def motion_gif(
         face_colors=colors,
         curves=carried,
         supersample=supersample,
+        lut=lut,
     )
+    return pix, rgb, size
+
+
+def _gif_file(
+    drawn: tuple[np.ndarray, np.ndarray, tuple[int, int]],
+    motion: Motion,
+    path: Path,
+    frame_ms: int,
+    hold_ms: int,
+) -> None:
+    """:func:`motion_gif`'s labels, palette, frames and file from its :func:`_gif_drawn`."""
+    pix, rgb, (width, height) = drawn
+    label_h = _GIF_LABEL_H
+    pic = (width, height - label_h)
+    n = len(motion.vertices)
+    order = list(range(n)) + list(range(n - 2, 0, -1))
     band = Image.new("RGB", (width, label_h), BACKGROUND)
     labels = np.empty((n, label_h, width, 3), dtype=np.uint8)
     for s in range(n):  # a label per state: text drawn by Pillow
@@ -278,3 +336,77 @@ def motion_gif(
             optimize=False,
             disposal=1,
         )
+
+
+def _in_threads(work: Callable[[str, Event], object], parts: list[str]) -> list[object]:
+    """``work(part, stop)`` of each part, in order: side by side (:func:`run_parts`)
+    unless this thread is to use one thread only (``using_threads(1)``)."""
+    if sweep_threads() > 1:
+        return run_parts(work, parts)
+    return [work(part, Event()) for part in parts]
+
+
+def motion_pictures(
+    cp: CreasePattern,
+    motion: Motion,
+    paths: Mapping[str, Path],
+    *,
+    curve: Callable[[], np.ndarray],
+    timer: Callable[[str], AbstractContextManager[object]] | None = None,
+) -> None:
+    """:func:`motion_strip_png` and :func:`motion_gif` with their defaults, both from one
+    carried curve and camera, in :func:`~fabgen.fabrication.threads.sweep_threads` threads;
+    the same files as one after the other.
+
+    The curve is carried while the states' camera and colours are made beside it (they
+    do not depend on it, only the camera's extent does); the GIF's states
+    are drawn in every thread, then its palette and file are made beside the PNG (drawn
+    in one thread): the work that keeps the interpreter lock overlaps the work that does
+    not.
+
+    Args:
+        cp, motion: as for :func:`motion_gif`.
+        paths: the files to write: ``"png"``, ``"gif"`` or both.
+        curve: gives the input curve ``(k, 3) float, mm`` (as ``curve`` of
+            :func:`motion_gif`); called once, in this thread.
+        timer: ``timer("png")`` and ``timer("gif")`` are entered while each picture is
+            made (in the thread that makes it), to time them.
+    """
+    timer = timer or (lambda key: nullcontext())
+    small = len(cp.faces) * len(motion.vertices) < _THREADED_WORK
+    if small and sweep_threads() > 1:
+        with using_threads(1):  # all in this thread
+            return motion_pictures(cp, motion, paths, curve=curve, timer=timer)
+    threads = sweep_threads()
+
+    def first(part: str, stop: Event) -> object:
+        if part == "carried":
+            return curve_in_states(cp, motion, curve())
+        states = motion_framing(cp, motion, None)  # their box; the curve's added below
+        # the colours need the camera's direction only, not the curve's box
+        colors = sheet_colors_rgb8(cp.face_sheet)
+        return states, face_lut(motion.vertices, cp.faces, states.rotation, colors)
+
+    carried, (states, lut) = _in_threads(first, ["carried", "states"])
+    framing = states.including(carried)
+    png, gif = paths.get("png"), paths.get("gif")
+
+    def strip(n: int) -> None:
+        with timer("png"), using_threads(n):  # a context variable is per thread
+            motion_strip_png(cp, motion, png, carried=carried, framing=framing, lut=lut)
+
+    if gif is None:
+        strip(threads)
+        return
+    with ExitStack() as gif_time:
+        gif_time.enter_context(timer("gif"))
+        drawn = _gif_drawn(cp, motion, None, carried, GIF_SIZE, 1, framing, lut)
+
+        def rest(part: str, stop: Event) -> None:
+            if part == "png":
+                strip(1)
+            else:
+                with gif_time:  # its time ends with its file, not with the PNG
+                    _gif_file(drawn, motion, gif, GIF_FRAME_MS, GIF_HOLD_MS)
+
+        _in_threads(rest, ["gif", "png"] if png is not None else ["gif"])

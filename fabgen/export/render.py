@@ -5,19 +5,31 @@ orthographic :class:`~fabgen.export.camera.View` with flat Lambert shading, a da
 on every panel and the input curve as a red polyline (solid in front of the surface, faint
 behind it). All states of a picture are drawn together, in groups of about a million
 pixels: one pass of numpy operations per group, vectorised over pixels, triangles and
-states, and each image as if drawn alone. Deterministic: the same input gives the same
-pixels.
+states, and each image as if drawn alone; the groups are shared out among
+:func:`~fabgen.fabrication.threads.sweep_threads` threads (numpy releases the interpreter
+lock). Deterministic: the same input gives the same pixels in any number of threads.
 """
 
 from __future__ import annotations
+
+from threading import Event
 
 import numpy as np
 
 from fabgen.export.camera import View
 from fabgen.export.raster import clear, rasterize
+from fabgen.fabrication.threads import run_parts, sweep_threads
 from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
 
-__all__ = ["AMBIENT", "LIGHT", "drawn_pixels", "fill_rgb", "render_state", "render_states"]
+__all__ = [
+    "AMBIENT",
+    "LIGHT",
+    "drawn_pixels",
+    "face_lut",
+    "fill_rgb",
+    "render_state",
+    "render_states",
+]
 
 #: Unit direction towards the light in camera coordinates (x right, y up, z to the viewer).
 LIGHT: np.ndarray = np.array([-0.35, 0.55, 0.76]) / np.linalg.norm([-0.35, 0.55, 0.76])
@@ -27,6 +39,7 @@ AMBIENT = 0.45
 _EDGE_SHADE = 0.6  # outline pixels: the panel colour times this
 _HIDDEN_CURVE = 0.6  # opacity of the parts of the curve behind the surface
 _GROUP_PIXELS = 1 << 20  # pixels (of all states) rasterised at once: the buffers' memory
+_THREADED_TRIANGLES = 1 << 16  # triangles (of all states) in a group worth a thread of its own
 
 
 def _triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -232,6 +245,7 @@ def render_states(
     line_px: float = 0.5,
     curve_px: float = 2.5,
     out: np.ndarray | None = None,
+    lut: np.ndarray | None = None,
 ) -> np.ndarray:
     """Draw states of a quad mesh, one image each, all with one camera.
 
@@ -256,6 +270,8 @@ def render_states(
         line_px: outline width inside each panel, px of the output image.
         curve_px: width of the curve, px of the output image.
         out: ``(s, height, width, 3) uint8`` (a view will do) to draw into; new if None.
+        lut: the states' :func:`face_lut` with ``view.rotation`` and ``face_colors``, if
+            already made (for several pictures of one motion); made here if None.
 
     Returns:
         ``(s, height, width, 3) uint8`` RGB images (``out`` if given).
@@ -271,6 +287,7 @@ def render_states(
         supersample=supersample,
         line_px=line_px,
         curve_px=curve_px,
+        lut=lut,
     )
     frames = len(np.reshape(states, (-1, *np.shape(states)[-2:])))
     if out is None:
@@ -296,14 +313,15 @@ def drawn_pixels(
     supersample: int = 2,
     line_px: float = 0.5,
     curve_px: float = 2.5,
+    lut: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The pixels of :func:`render_states` that are not left as background, and their
     colours: most of a picture is background, and a writer that needs only the others
     (the GIF maps them to its palette) is spared a pass over every pixel.
 
     Args:
-        states, faces, size, view, face_colors, curves, supersample, line_px, curve_px: as
-            for :func:`render_states`.
+        states, faces, size, view, face_colors, curves, supersample, line_px, curve_px,
+            lut: as for :func:`render_states`.
 
     Returns:
         ``pix`` ``(k,) int64``, each once: indices into the images ``(s*h*w,)`` one after
@@ -314,30 +332,50 @@ def drawn_pixels(
     ss = max(int(supersample), 1)
     states = np.asarray(states, dtype=float).reshape(-1, *np.shape(states)[-2:])
     faces = np.asarray(faces, dtype=int).reshape(-1, 4)
+    curves = None if curves is None else np.asarray(curves, dtype=float)
+    # the groups are fixed by the image size alone (a frame's curve samples depend on the
+    # frames drawn with it), then shared out among the threads: the same pixels in any
+    # number of threads
     group = max(1, _GROUP_PIXELS // (width * height * ss * ss))
+    starts = list(range(0, len(states), group))
     room = min(group, len(states)) * width * height * ss * ss
-    # one z-buffer and canvas for every group, filled once: each group clears only the
-    # pixels it drew
-    buffers = np.full(room, np.inf), np.full(room, -1, dtype=np.int32)
-    canvas = np.full(room, _pack(BACKGROUND), dtype=_PIXEL)
-    stamp = np.empty(room, dtype=np.int32)  # for _once; never cleared
-    pix, rgb = [np.empty(0, dtype=np.int64)], [np.empty((0, 3), dtype=np.uint8)]
-    for g in range(0, len(states), group):  # a few groups: memory, not a loop per state
-        part = slice(g, g + group)
-        p, c = _render_group(
-            states[part],
-            faces,
-            (width, height),
-            view,
-            face_colors,
-            None if curves is None else np.asarray(curves, dtype=float)[part],
-            ss,
-            line_px,
-            curve_px,
-            (*buffers, canvas, stamp),
-        )
-        pix.append(p + g * width * height)
-        rgb.append(c)
+
+    def work(mine: list[int], stop: Event) -> list[tuple[np.ndarray, np.ndarray]]:
+        # one z-buffer and canvas for all of this thread's groups, filled once: each group
+        # clears only the pixels it drew
+        buffers = np.full(room, np.inf), np.full(room, -1, dtype=np.int32)
+        canvas = np.full(room, _pack(BACKGROUND), dtype=_PIXEL)
+        stamp = np.empty(room, dtype=np.int32)  # for _once; never cleared
+        done = []
+        for g in mine:
+            if stop.is_set():
+                break
+            part = slice(g, g + group)
+            p, c = _render_group(
+                states[part],
+                faces,
+                (width, height),
+                view,
+                face_colors,
+                None if curves is None else curves[part],
+                ss,
+                line_px,
+                curve_px,
+                (*buffers, canvas, stamp),
+                None if lut is None else lut[part],
+            )
+            done.append((p + g * width * height, c))
+        return done
+
+    # threads for groups of many triangles only: on small ones the interpreter's share of
+    # the work, which one thread at a time does, outweighs the numpy operations
+    many = len(faces) * 2 * min(group, len(states)) >= _THREADED_TRIANGLES
+    threads = min(sweep_threads(), len(starts)) if many else 1
+    # every threads-th group to each thread: near-even shares of groups of even size
+    shares = run_parts(work, [starts[i::threads] for i in range(threads)])
+    drawn = [shares[k % threads][k // threads] for k in range(len(starts))]
+    pix = [np.empty(0, dtype=np.int64), *(p for p, _ in drawn)]
+    rgb = [np.empty((0, 3), dtype=np.uint8), *(c for _, c in drawn)]
     return np.concatenate(pix), np.concatenate(rgb)
 
 
@@ -358,18 +396,22 @@ def _face_normals(states: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return normals
 
 
-def _face_lut(
-    states: np.ndarray, faces: np.ndarray, view: View, face_colors: np.ndarray
+def face_lut(
+    states: np.ndarray, faces: np.ndarray, rotation: np.ndarray, face_colors: np.ndarray
 ) -> np.ndarray:
-    """Colour table of every state: ``(s, 1 + 2 f, 3) uint8``, 0 the background, then each
-    face plain and outlined (front or back colour, flat Lambert shade)."""
+    """Colour table of every state ``(s, n, 3)`` seen with the camera axes ``rotation``
+    ``(3, 3)`` (:attr:`View.rotation`): ``(s, 1 + 2 f, 3) uint8``, 0 the background, then
+    each face plain and outlined (front or back colour, flat Lambert shade). Each state's
+    rows are its own: a table of all states holds those of any group of them."""
+    states = np.asarray(states, dtype=float).reshape(-1, *np.shape(states)[-2:])
+    faces = np.asarray(faces, dtype=int).reshape(-1, 4)
     front = np.asarray(face_colors, dtype=float).reshape(-1, 3)
     back = back_tint(front)
     lut = np.empty((len(states), 1 + 2 * len(faces), 3), dtype=np.uint8)
     lut[:, 0] = BACKGROUND
     if len(faces):
         # (s, f, 3) @ (3, 3), a product per state: a (s f, 3) one is many times slower
-        normals = np.nan_to_num(_face_normals(states, faces) @ view.rotation.T)
+        normals = np.nan_to_num(_face_normals(states, faces) @ rotation.T)
         facing = normals[..., 2] >= 0
         shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
         for c in range(3):  # a channel at a time: loops along the faces, not 3 wide
@@ -393,8 +435,10 @@ def _render_group(
     line_px: float,
     curve_px: float,
     buffers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    lut: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`drawn_pixels` of a group of states; ``buffers``: the depth and winner of
+    """:func:`drawn_pixels` of a group of states (their :func:`face_lut`, or None to make
+    it); ``buffers``: the depth and winner of
     :func:`~fabgen.export.raster.rasterize`, clean, a ``(>= s h w ss^2,)`` canvas of the
     background (pixels of :func:`_pack`), all left so, and an int32 scratch array as large."""
     big = (size[0] * ss, size[1] * ss)
@@ -403,7 +447,8 @@ def _render_group(
     tri, tri_face = _triangles(faces)
     zbuf, stamp = buffers[:2], buffers[3]
     depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], zbuf, clean=True)
-    lut = _face_lut(states, faces, view, face_colors)
+    if lut is None:
+        lut = face_lut(states, faces, view.rotation, face_colors)
     image = buffers[2][: len(depth)]
     # only the hit pixels are looked up: most are empty
     frame, local = np.divmod(winner[hit], max(len(tri), 1))
