@@ -283,3 +283,33 @@ def test_weld_order_is_canonical(monkeypatch) -> None:
     monkeypatch.setattr(threemf, "_KEY_LIMIT", 0)  # lexsort
     for got, want in zip(threemf.weld(again), (rows, tris, row_count, tri_count), strict=True):
         np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("threads", [2, 3])
+def test_files_in_threads_are_the_bytes_of_one(built: Built, threads: int, tmp_path) -> None:
+    """The two files written side by side (one thread each) are byte for byte those that
+    one thread writes one after the other."""
+    from fabgen.export.threemf import threemf_files
+    from fabgen.fabrication.solids import panel_names
+    from fabgen.fabrication.threads import using_threads
+
+    args = (built.flat, built.designed, panel_names(range(len(built.flat))), built.face_sheet)
+    got = {}
+    for n in (1, threads):
+        (tmp_path / str(n)).mkdir()
+        with using_threads(n):
+            paths = threemf_files(tmp_path / str(n), "t", *args, PALETTE[:4])
+        got[n] = [p.read_bytes() for p in paths]
+    assert [p.name for p in paths] == ["t.3mf", "t_folded.3mf"]
+    assert got[threads] == got[1]
+
+
+def test_a_file_failing_in_its_thread_raises(built: Built, tmp_path) -> None:
+    from fabgen.export.threemf import threemf_files
+    from fabgen.fabrication.solids import panel_names
+    from fabgen.fabrication.threads import using_threads
+
+    far = built.designed + 1e10  # beyond what 3MF's text prints: weld refuses it
+    with using_threads(2), pytest.raises(ValueError, match="below 4e9 mm"):
+        names = panel_names(range(len(built.flat)))
+        threemf_files(tmp_path, "t", built.flat, far, names, built.face_sheet, PALETTE[:4])

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from itertools import chain
 from os import PathLike
 from pathlib import Path
+from threading import Event
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -50,6 +51,7 @@ from fabgen.export.stl import (
 )
 from fabgen.export.templated import format_pieces
 from fabgen.fabrication.layout.spread import spread_apart
+from fabgen.fabrication.threads import run_parts, sweep_threads
 
 __all__ = [
     "CONTENT_TYPES",
@@ -327,10 +329,16 @@ def model_xml(meshes: Meshes3mf, colors: np.ndarray) -> str:
 
 
 def write_3mf(
-    path: str | PathLike[str], objects: Meshes3mf | Sequence[Mesh3mf], colors: np.ndarray
+    path: str | PathLike[str],
+    objects: Meshes3mf | Sequence[Mesh3mf],
+    colors: np.ndarray,
+    stop: Event | None = None,
 ) -> Path:
     """Write a 3MF file of meshes, byte-for-byte reproducible (see :func:`model_parts`):
-    each part one deflate stream (level 6), the model fed to it a string at a time."""
+    each part one deflate stream (level 6), the model fed to it a string at a time.
+
+    ``stop`` (optional): once it is set, the file is left unfinished (the caller is
+    failing: another file's thread raised or it was interrupted)."""
     if not isinstance(objects, Meshes3mf):
         objects = Meshes3mf.of(objects)
     path = Path(path)
@@ -349,6 +357,8 @@ def write_3mf(
             setattr(info, level, 6)
             with zf.open(info, "w") as part:
                 for text in texts:
+                    if stop is not None and stop.is_set():
+                        return path
                     part.write(text)
     return path
 
@@ -387,18 +397,28 @@ def threemf_files(
     sheet = np.asarray(face_sheet, dtype=int)
     flat = np.asarray(flat, dtype=float)
     has_strips = strips is not None and len(strips) > 0
-    if has_strips:
-        assert strips is not None and strip_faces is not None
-        plate = _flexure_bodies(flat, np.asarray(strips, float), np.asarray(strip_faces), sheet)
-    else:
+
+    def plate() -> Meshes3mf | list[Mesh3mf]:
+        if has_strips:
+            assert strips is not None and strip_faces is not None
+            return _flexure_bodies(flat, np.asarray(strips, float), np.asarray(strip_faces), sheet)
+        shifted = flat
         if print_gap > 0:  # the layout of <name>_flat.stl (stl_files)
             shift = spread_apart(flat[:, :4, :2], print_gap * (1 + 1e-3))
-            flat = flat + np.concatenate([shift, np.zeros((len(flat), 1))], axis=1)[:, None]
-        plate = _panel_meshes(print_pose(flat), names, sheet)
-    write_3mf(out[0], plate, colors)
-    del plate  # (not held while the designed state's file is made)
-    write_3mf(out[1], _panel_meshes(np.asarray(designed, float), names, sheet), colors)
-    return out
+            shifted = flat + np.concatenate([shift, np.zeros((len(flat), 1))], axis=1)[:, None]
+        return _panel_meshes(print_pose(shifted), names, sheet)
+
+    def designed_state() -> Meshes3mf:
+        return _panel_meshes(np.asarray(designed, float), names, sheet)
+
+    def work(k: int, stop: Event) -> Path:
+        # meshes made in the file's own thread (not held while the other file is made)
+        return write_3mf(out[k], (plate, designed_state)[k](), colors, stop)
+
+    if sweep_threads() < 2:
+        return [work(k, Event()) for k in range(2)]
+    # the two files side by side: deflate (most of the time) runs without the GIL
+    return run_parts(work, [0, 1])
 
 
 def _panel_meshes(vertices: np.ndarray, names: Sequence[str], sheet: np.ndarray) -> Meshes3mf:
