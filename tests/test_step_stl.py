@@ -485,6 +485,26 @@ def test_stl_bytes_are_reproducible(tmp_path: Path, strip_flexure: Case) -> None
     assert (tmp_path / "p.stl").read_bytes() == (tmp_path / "q.stl").read_bytes()
 
 
+@pytest.mark.parametrize("threads", [2, 3])
+@pytest.mark.parametrize("flexure", [False, True])
+def test_stl_files_in_threads_are_the_bytes_of_one(
+    tmp_path: Path, strip_flexure: Case, threads: int, flexure: bool
+) -> None:
+    """The flat and folded files written side by side are those one thread writes."""
+    from fabgen.fabrication.threads import using_threads
+
+    case = strip_flexure
+    strips = case.strips.vertices if flexure else None
+    got = {}
+    for n in (1, threads):
+        (tmp_path / str(n)).mkdir()
+        with using_threads(n):
+            paths = stl_files(tmp_path / str(n), "x", case.panels.vertices, case.designed, strips)
+        got[n] = [p.read_bytes() for p in paths]
+    assert [p.name for p in paths] == ["x_flat.stl", "x_folded.stl"]
+    assert got[threads] == got[1]
+
+
 # --- slicing --------------------------------------------------------------------------------
 
 

@@ -25,6 +25,7 @@ import numpy as np
 from fabgen.atomic import open_output
 from fabgen.fabrication.layout.spread import spread_apart
 from fabgen.fabrication.panels import HEX_TRIANGLES
+from fabgen.fabrication.threads import run_parts, sweep_threads
 
 if TYPE_CHECKING:  # pragma: no cover
     import manifold3d
@@ -271,7 +272,18 @@ def stl_files(
     """
     directory = Path(directory)
     out = [directory / f"{name}_flat.stl", directory / f"{name}_folded.stl"]
-    flat = np.asarray(flat, dtype=float)
+    work = [
+        lambda: _write_flat(out[0], np.asarray(flat, dtype=float), strips, print_gap),
+        lambda: _write_folded(out[1], np.asarray(designed, dtype=float)),
+    ]
+    if sweep_threads() < 2:
+        return [w() for w in work]
+    # the two files side by side: their numpy work on whole arrays runs without the GIL
+    return run_parts(lambda w, stop: w(), work)
+
+
+def _write_flat(path: Path, flat: np.ndarray, strips: np.ndarray | None, print_gap: float) -> Path:
+    """``<name>_flat.stl`` (:func:`stl_files`)."""
     has_strips = strips is not None and len(strips) > 0
     if not has_strips and print_gap > 0:
         # the footprint is the widest section of a panel: its front (the back is inset);
@@ -280,17 +292,19 @@ def stl_files(
         flat = flat + np.concatenate([shift, np.zeros((len(flat), 1))], axis=1)[:, None]
     placed = print_pose(np.concatenate([flat, strips]) if has_strips else flat)
     if has_strips:  # the union: manifold3d's triangles, put in canonical order
-        write_stl(out[0], *manifold_arrays(flat_manifold(placed[: len(flat)], placed[len(flat) :])))
-    else:
-        write_stl(out[0], *hex_triangles(placed), canonical=False)
-    designed = np.asarray(designed, dtype=float)
+        return write_stl(
+            path, *manifold_arrays(flat_manifold(placed[: len(flat)], placed[len(flat) :]))
+        )
+    return write_stl(path, *hex_triangles(placed), canonical=False)
+
+
+def _write_folded(path: Path, designed: np.ndarray) -> Path:
+    """``<name>_folded.stl`` (:func:`stl_files`)."""
     if shares_corners(designed):  # panels that touch (glued): one body, as they are built
         parts = [hex_manifold(p[None]) for p in designed]
         union = manifold3d_union(parts, float(np.abs(designed).max()))
-        write_stl(out[1], *manifold_arrays(union))
-    else:
-        write_stl(out[1], *hex_triangles(designed), canonical=False)
-    return out
+        return write_stl(path, *manifold_arrays(union))
+    return write_stl(path, *hex_triangles(designed), canonical=False)
 
 
 def shares_corners(vertices: np.ndarray) -> bool:
