@@ -185,3 +185,52 @@ def test_quaternions_are_scipys_to_the_bit_and_fall_back_to_it() -> None:
     assert np.allclose(np.abs(quaternions(skew)[0, 7]), np.abs(expect), atol=1e-15)
     with pytest.raises(ValueError):
         quaternions(np.diag([1.0, 1.0, -1.0])[None, None])  # a mirror: scipy refuses it
+
+
+def _motion_args(f: int = 30, s: int = 5) -> list:
+    """A small motion of ``f`` boxes over ``s`` states (random rotations)."""
+    rng = np.random.default_rng(3)
+    box = np.array(
+        [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, -1], [1, 0, -1], [1, 1, -1], [0, 1, -1]]
+    )
+    panels = box[None] * 10.0 + 20.0 * np.arange(f)[:, None, None]
+    rot = Rotation.random(s * f, random_state=rng).as_matrix().reshape(s, f, 3, 3)
+    trans = rng.normal(size=(s, f, 3)) * 50.0
+    creases = (np.arange(f), rng.normal(size=(f, 2, 2)), np.array(["M", "V"] * (f // 2)))
+    names = [f"panel_{i}" for i in range(f)]
+    return [panels, rot, trans, (rot[0], trans[0]), names, np.arange(f) % 2, PALETTE, creases]
+
+
+@pytest.mark.parametrize("threads", [2, 3])
+def test_motion_file_in_threads_is_the_bytes_of_one(
+    tmp_path: Path, threads: int, monkeypatch
+) -> None:
+    """The animation records worked out beside the JSON give the bytes one thread writes
+    (and those of :func:`motion_chunks` written by :func:`write_glb` on its own)."""
+    from fabgen.export import gltf
+    from fabgen.export.gltf import motion_chunks, write_glb, write_motion_glb
+    from fabgen.fabrication.threads import using_threads
+
+    monkeypatch.setattr(gltf, "_FILL_BESIDE_FROM", 0)  # beside the JSON however few
+
+    args = _motion_args()
+    got = {}
+    for n in (1, threads):
+        with using_threads(n):
+            got[n] = write_motion_glb(tmp_path / f"{n}.glb", *args).read_bytes()
+    assert got[threads] == got[1]
+    assert write_glb(tmp_path / "c.glb", *motion_chunks(*args)).read_bytes() == got[1]
+
+
+def test_motion_records_failing_in_their_thread_raise(tmp_path: Path, monkeypatch) -> None:
+    from fabgen.export import gltf
+    from fabgen.export.gltf import write_motion_glb
+    from fabgen.fabrication.threads import using_threads
+
+    monkeypatch.setattr(gltf, "_FILL_BESIDE_FROM", 0)
+
+    args = _motion_args()
+    args[1] = args[1].copy()
+    args[1][2, 4] = np.diag([1.0, 1.0, -1.0])  # a mirror: scipy refuses it
+    with using_threads(2), pytest.raises(ValueError):
+        write_motion_glb(tmp_path / "m.glb", *args)

@@ -30,9 +30,10 @@ from __future__ import annotations
 import json
 import re
 import struct
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from os import PathLike
 from pathlib import Path
+from threading import Event
 from typing import Any
 
 import numpy as np
@@ -41,6 +42,7 @@ from fabgen.atomic import open_output
 from fabgen.export.digits import float_rows
 from fabgen.export.templated import iter_records
 from fabgen.fabrication.panels import HEX_TRIANGLES
+from fabgen.fabrication.threads import run_parts, sweep_threads
 
 __all__ = [
     "MOUNTAIN_RGB",
@@ -353,6 +355,25 @@ def motion_chunks(
         The JSON text as parts to write one after the other (ASCII, unpadded; each printed
         when it is asked for) and the binary chunk as arrays likewise (4-byte multiples).
     """
+    text, binary, fill = _motion_document(
+        panels, rot, trans, rest, names, face_sheet, colors, creases
+    )
+    fill(Event())
+    return text, binary
+
+
+def _motion_document(
+    panels: np.ndarray,
+    rot: np.ndarray,
+    trans: np.ndarray,
+    rest: tuple[np.ndarray, np.ndarray],
+    names: Sequence[str],
+    face_sheet: np.ndarray,
+    colors: np.ndarray,
+    creases: Creases | None = None,
+) -> tuple[Iterator[str], list[np.ndarray], Callable[[Event], None]]:
+    """:func:`motion_chunks` with the animation records (``binary[-1]``) not yet filled:
+    ``fill(stop)`` works them out (the JSON does not need them)."""
     panels = np.asarray(panels, dtype=float)
     f, s = len(panels), rot.shape[0]
     v32, kept, tri = _panel_meshes(panels / 1000.0)
@@ -367,13 +388,18 @@ def motion_chunks(
     )
     times = np.linspace(0.0, SECONDS, s).astype("<f4")
     motion = np.empty((f, 7 * s), dtype="<f4")  # per panel: s rotations, s translations
-    quaternions(np.asarray(rot), out=motion[:, : 4 * s].reshape(f, s, 4).transpose(1, 0, 2))
-    np.divide(
-        np.asarray(trans, dtype=float),
-        1000.0,
-        out=motion[:, 4 * s :].reshape(f, s, 3).transpose(1, 0, 2),
-        casting="same_kind",
-    )
+
+    def fill(stop: Event) -> None:
+        quaternions(np.asarray(rot), out=motion[:, : 4 * s].reshape(f, s, 4).transpose(1, 0, 2))
+        if stop.is_set():
+            return
+        np.divide(
+            np.asarray(trans, dtype=float),
+            1000.0,
+            out=motion[:, 4 * s :].reshape(f, s, 3).transpose(1, 0, 2),
+            casting="same_kind",
+        )
+
     base = 2 * f + g  # the times' record; then per panel its rotations and translations
     binary = [mesh, times, motion]
 
@@ -411,7 +437,7 @@ def motion_chunks(
         yield from _listed(_views_json(kind, offset, length, s, int(mesh.nbytes), f))
         yield f'],"buffers":[{{"byteLength":{sum(int(b.nbytes) for b in binary)}}}]}}'
 
-    return sections(), binary
+    return sections(), binary, fill
 
 
 def _listed(parts: list) -> list:
@@ -487,18 +513,39 @@ def _json(value: Any) -> str:
     return json.dumps(value, separators=(",", ":"), ensure_ascii=True)
 
 
-def write_glb(path: str | PathLike[str], text: Iterable[str], binary: Sequence[np.ndarray]) -> Path:
+def write_glb(
+    path: str | PathLike[str],
+    text: Iterable[str],
+    binary: Sequence[np.ndarray],
+    fill: Callable[[Event], None] | None = None,
+) -> Path:
     """Write a GLB container: 12-byte header, the JSON chunk (``text``'s ASCII parts, each
     written as it comes, space-padded), the BIN chunk (``binary``'s contiguous arrays,
-    zero-padded). The lengths in the headers are written last."""
+    zero-padded). The lengths in the headers are written last.
+
+    ``fill(stop)`` (optional) fills ``binary``'s arrays first: in a second thread while the
+    JSON is written, when :func:`~fabgen.fabrication.threads.sweep_threads` allows."""
     path = Path(path)
     with open_output(path) as f:
         f.write(bytes(20))  # the header and the JSON chunk's header, once known
-        size = 0
-        for part in text:
-            data = part.encode("ascii") if isinstance(part, str) else part
-            f.write(data)
-            size += len(data)
+
+        def json_chunk(stop: Event) -> int:
+            size = 0
+            for part in text:
+                if stop.is_set():  # (the fill failed: the file is not finished)
+                    break
+                data = part.encode("ascii") if isinstance(part, str) else part
+                f.write(data)
+                size += len(data)
+            return size
+
+        if fill is None:
+            size = json_chunk(Event())
+        elif sweep_threads() < 2:
+            fill(Event())
+            size = json_chunk(Event())
+        else:  # the records' numpy work runs without the GIL, the JSON's text mostly not
+            size = run_parts(lambda k, stop: (json_chunk, fill)[k](stop), [0, 1])[0]
         f.write(b" " * (-size % 4))
         size += -size % 4
         n_bin = sum(int(b.nbytes) for b in binary)
@@ -523,7 +570,18 @@ def write_motion_glb(
     colors: np.ndarray,
     creases: Creases | None = None,
 ) -> Path:
-    """Write ``<name>_motion.glb`` (arguments as :func:`motion_chunks`)."""
-    return write_glb(
-        path, *motion_chunks(panels, rot, trans, rest, names, face_sheet, colors, creases)
+    """Write ``<name>_motion.glb`` (arguments as :func:`motion_chunks`): with many
+    rotations the animation records are worked out while the JSON is written
+    (:func:`write_glb`'s ``fill``)."""
+    text, binary, fill = _motion_document(
+        panels, rot, trans, rest, names, face_sheet, colors, creases
     )
+    if int(np.prod(np.shape(rot)[:2])) < _FILL_BESIDE_FROM:
+        fill(Event())
+        return write_glb(path, text, binary)
+    return write_glb(path, text, binary, fill)
+
+
+#: Rotations from which the records are filled beside the JSON: 10,000 panels' 48 states
+#: take 0.246 -> 0.223 s; 1,000 panels' (48,000) gain nothing (a thread's start, the GIL).
+_FILL_BESIDE_FROM = 200_000
