@@ -304,6 +304,27 @@ def test_files_in_threads_are_the_bytes_of_one(built: Built, threads: int, tmp_p
     assert got[threads] == got[1]
 
 
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_objects_a_few_at_a_time_are_the_bytes_of_all_at_once(
+    built: Built, threads: int, tmp_path, monkeypatch
+) -> None:
+    """Objects welded and printed a few at a time (in 2 or 3 threads, the text made ahead
+    of its deflate) give the bytes of all objects at once in one thread."""
+    from fabgen.export import threemf
+    from fabgen.fabrication.solids import panel_names
+    from fabgen.fabrication.threads import using_threads
+
+    args = (built.flat, built.designed, panel_names(range(len(built.flat))), built.face_sheet)
+    got = {}
+    for chunk in (1 << 30, 3):
+        monkeypatch.setattr(threemf, "_CHUNK", chunk)
+        (tmp_path / str(chunk)).mkdir()
+        with using_threads(1 if chunk > 3 else threads):
+            paths = threemf.threemf_files(tmp_path / str(chunk), "t", *args, PALETTE[:4])
+        got[chunk] = [p.read_bytes() for p in paths]
+    assert got[3] == got[1 << 30]
+
+
 def test_a_file_failing_in_its_thread_raises(built: Built, tmp_path) -> None:
     from fabgen.export.threemf import threemf_files
     from fabgen.fabrication.solids import panel_names
@@ -313,3 +334,16 @@ def test_a_file_failing_in_its_thread_raises(built: Built, tmp_path) -> None:
     with using_threads(2), pytest.raises(ValueError, match="below 4e9 mm"):
         names = panel_names(range(len(built.flat)))
         threemf_files(tmp_path, "t", built.flat, far, names, built.face_sheet, PALETTE[:4])
+
+
+def test_a_text_failing_ahead_of_its_deflate_raises(built: Built, tmp_path, monkeypatch) -> None:
+    from fabgen.export import threemf
+    from fabgen.fabrication.solids import panel_names
+    from fabgen.fabrication.threads import using_threads
+
+    monkeypatch.setattr(threemf, "_CHUNK", 2)
+    far = built.designed.copy()
+    far[-1] += 1e10  # the last object only: the first texts are written
+    names = panel_names(range(len(built.flat)))
+    with using_threads(2), pytest.raises(ValueError, match="below 4e9 mm"):
+        threemf.threemf_files(tmp_path, "t", built.flat, far, names, built.face_sheet, PALETTE[:4])

@@ -28,9 +28,10 @@ back with lib3mf and slice the plate with PrusaSlicer."""
 
 from __future__ import annotations
 
+import queue
 import re
 import zipfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from itertools import chain
 from os import PathLike
@@ -244,8 +245,8 @@ def _quoted(names: Sequence[str]) -> np.ndarray:
 def model_parts(meshes: Meshes3mf, colors: np.ndarray) -> Iterator[bytes]:
     """The ``3D/3dmodel.model`` XML (UTF-8) of meshes, each an object and a build item, as
     consecutive byte strings: the vertex and triangle records printed as byte arrays
-    (:mod:`fabgen.export.digits`), joined with each object's head a few thousand objects
-    at a time, as they are asked for.
+    (:mod:`fabgen.export.digits`), joined with each object's head; welded, printed and
+    joined a few thousand objects (:data:`_CHUNK`) at a time, as they are asked for.
 
     Args:
         meshes: the objects with their names and material indices into ``colors``.
@@ -264,21 +265,6 @@ def model_parts(meshes: Meshes3mf, colors: np.ndarray) -> Iterator[bytes]:
             "</basematerials>\n",
         ]
     )
-    rows, tri, row_count, tri_count = weld(meshes, b"<vertex ", b"/>\n")
-    vertex_text, vertex_len = digits.packed(rows)
-    del rows
-    table = digits.naturals(int(tri.max(initial=0)) + 1)  # the indices' text, gathered
-    tri_text, tri_len = digits.packed(
-        digits.rows(
-            b'<triangle v1="',
-            table[tri[:, 0]],
-            b'" v2="',
-            table[tri[:, 1]],
-            b'" v3="',
-            table[tri[:, 2]],
-            b'"/>\n',
-        )
-    )
     n_obj = len(meshes.names)
     ids = np.arange(2, n_obj + 2)
     objects = np.column_stack(
@@ -296,10 +282,59 @@ def model_parts(meshes: Meshes3mf, colors: np.ndarray) -> Iterator[bytes]:
     items = format_pieces([_ITEM], np.zeros(n_obj, dtype=np.int64), [ids[:, None]])
     return chain(
         [head.encode("utf-8")],
-        _bodies(heads, vertex_text, vertex_len, row_count, tri_text, tri_len, tri_count),
+        (
+            text
+            for a in range(0, n_obj, _CHUNK)
+            for text in _objects_text(_some(meshes, a, a + _CHUNK), heads[a : a + _CHUNK])
+        ),
         [b"</resources>\n<build>\n", *(t.encode("utf-8") for t in items)],
         [b"</build>\n</model>\n"],
     )
+
+
+def _some(meshes: Meshes3mf, a: int, b: int) -> Meshes3mf:
+    """Objects ``a`` to ``b`` (exclusive) of meshes, numbered from 0."""
+    n = len(meshes.names)
+    if a == 0 and b >= n:
+        return meshes
+    owner = np.asarray(meshes.vertex_object)
+    v0, v1 = np.searchsorted(owner, [a, b]).tolist()  # (owners nondecreasing)
+    tri_owner = np.asarray(meshes.triangle_object)
+    if np.all(tri_owner[1:] >= tri_owner[:-1]):
+        t0, t1 = np.searchsorted(tri_owner, [a, b]).tolist()
+        pick: slice | np.ndarray = slice(t0, t1)
+    else:  # (weld's triangle order does not depend on the order they come in)
+        pick = np.flatnonzero((tri_owner >= a) & (tri_owner < b))
+    return Meshes3mf(
+        meshes.names[a:b],
+        np.asarray(meshes.material)[a:b],
+        np.asarray(meshes.vertices)[v0:v1],
+        owner[v0:v1] - a,
+        np.asarray(meshes.triangles)[pick] - v0,
+        tri_owner[pick] - a,
+    )
+
+
+def _objects_text(meshes: Meshes3mf, heads: Sequence[bytes]) -> Iterator[bytes]:
+    """The objects' XML (:func:`_bodies`), the objects welded on their own: each object's
+    records are its own (the fields' NUL padding, which depends on all of them, is
+    dropped), so a few thousand at a time give the bytes of all at once."""
+    rows, tri, row_count, tri_count = weld(meshes, b"<vertex ", b"/>\n")
+    vertex_text, vertex_len = digits.packed(rows)
+    del rows
+    table = digits.naturals(int(tri.max(initial=0)) + 1)  # the indices' text, gathered
+    tri_text, tri_len = digits.packed(
+        digits.rows(
+            b'<triangle v1="',
+            table[tri[:, 0]],
+            b'" v2="',
+            table[tri[:, 1]],
+            b'" v3="',
+            table[tri[:, 2]],
+            b'"/>\n',
+        )
+    )
+    return _bodies(heads, vertex_text, vertex_len, row_count, tri_text, tri_len, tri_count)
 
 
 def _bodies(heads, vertex_text, vertex_len, row_count, tri_text, tri_len, tri_count):
@@ -356,11 +391,58 @@ def write_3mf(
             level = "compress_level" if hasattr(info, "compress_level") else "_compresslevel"
             setattr(info, level, 6)
             with zf.open(info, "w") as part:
+                if arcname == MODEL_PATH and _ahead(objects):
+                    _written_beside(texts, part.write, stop)
+                    continue
                 for text in texts:
                     if stop is not None and stop.is_set():
                         return path
                     part.write(text)
     return path
+
+
+def _ahead(meshes: Meshes3mf) -> bool:
+    """Whether the model's text is printed ahead of its deflate, in a thread of its own."""
+    return len(meshes.names) > _CHUNK and sweep_threads() >= 2
+
+
+def _written_beside(texts: Iterable[bytes], write: Callable[[bytes], object], outer) -> None:
+    """``write(text)`` for each of ``texts``, in this thread, while another thread makes the
+    next ones (a few at most: :data:`_AHEAD`); both stop once ``outer`` is set (if given)."""
+    done = object()  # (after the last text)
+    ready: queue.Queue = queue.Queue(_AHEAD)
+
+    def stopped(stop: Event) -> bool:
+        return stop.is_set() or (outer is not None and outer.is_set())
+
+    def make(stop: Event) -> None:
+        for text in chain(texts, [done]):
+            while True:
+                if stopped(stop):
+                    return
+                try:
+                    ready.put(text, timeout=_POLL)
+                    break
+                except queue.Full:
+                    pass
+
+    def take(stop: Event) -> None:
+        while True:
+            try:
+                text = ready.get(timeout=_POLL)
+            except queue.Empty:
+                if stopped(stop):
+                    return
+                continue
+            if text is done or stopped(stop):
+                return
+            write(text)
+
+    run_parts(lambda work, stop: work(stop), [take, make])
+
+
+#: Texts made ahead of their deflate at most; seconds between looks at the stop events.
+_AHEAD, _POLL = 2, 0.05
 
 
 def threemf_files(
