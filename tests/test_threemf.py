@@ -334,16 +334,3 @@ def test_a_file_failing_in_its_thread_raises(built: Built, tmp_path) -> None:
     with using_threads(2), pytest.raises(ValueError, match="below 4e9 mm"):
         names = panel_names(range(len(built.flat)))
         threemf_files(tmp_path, "t", built.flat, far, names, built.face_sheet, PALETTE[:4])
-
-
-def test_a_text_failing_ahead_of_its_deflate_raises(built: Built, tmp_path, monkeypatch) -> None:
-    from fabgen.export import threemf
-    from fabgen.fabrication.solids import panel_names
-    from fabgen.fabrication.threads import using_threads
-
-    monkeypatch.setattr(threemf, "_CHUNK", 2)
-    far = built.designed.copy()
-    far[-1] += 1e10  # the last object only: the first texts are written
-    names = panel_names(range(len(built.flat)))
-    with using_threads(2), pytest.raises(ValueError, match="below 4e9 mm"):
-        threemf.threemf_files(tmp_path, "t", built.flat, far, names, built.face_sheet, PALETTE[:4])

@@ -28,10 +28,9 @@ back with lib3mf and slice the plate with PrusaSlicer."""
 
 from __future__ import annotations
 
-import queue
 import re
 import zipfile
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from itertools import chain
 from os import PathLike
@@ -391,58 +390,11 @@ def write_3mf(
             level = "compress_level" if hasattr(info, "compress_level") else "_compresslevel"
             setattr(info, level, 6)
             with zf.open(info, "w") as part:
-                if arcname == MODEL_PATH and _ahead(objects):
-                    _written_beside(texts, part.write, stop)
-                    continue
                 for text in texts:
                     if stop is not None and stop.is_set():
                         return path
                     part.write(text)
     return path
-
-
-def _ahead(meshes: Meshes3mf) -> bool:
-    """Whether the model's text is printed ahead of its deflate, in a thread of its own."""
-    return len(meshes.names) > _CHUNK and sweep_threads() >= 2
-
-
-def _written_beside(texts: Iterable[bytes], write: Callable[[bytes], object], outer) -> None:
-    """``write(text)`` for each of ``texts``, in this thread, while another thread makes the
-    next ones (a few at most: :data:`_AHEAD`); both stop once ``outer`` is set (if given)."""
-    done = object()  # (after the last text)
-    ready: queue.Queue = queue.Queue(_AHEAD)
-
-    def stopped(stop: Event) -> bool:
-        return stop.is_set() or (outer is not None and outer.is_set())
-
-    def make(stop: Event) -> None:
-        for text in chain(texts, [done]):
-            while True:
-                if stopped(stop):
-                    return
-                try:
-                    ready.put(text, timeout=_POLL)
-                    break
-                except queue.Full:
-                    pass
-
-    def take(stop: Event) -> None:
-        while True:
-            try:
-                text = ready.get(timeout=_POLL)
-            except queue.Empty:
-                if stopped(stop):
-                    return
-                continue
-            if text is done or stopped(stop):
-                return
-            write(text)
-
-    run_parts(lambda work, stop: work(stop), [take, make])
-
-
-#: Texts made ahead of their deflate at most; seconds between looks at the stop events.
-_AHEAD, _POLL = 2, 0.05
 
 
 def threemf_files(
