@@ -15,7 +15,30 @@ import numpy as np
 
 from fabgen.geometry.mesh import face_normals
 
-__all__ = ["Framing", "View", "fit_framing", "fit_view", "view_rotation"]
+__all__ = ["Framing", "View", "fit_framing", "fit_view", "row_product", "view_rotation"]
+
+#: Rows of a ``(m, 3) @ (3, 3)`` product handed to BLAS at once: OpenBLAS runs a product of
+#: more than about 29,000 such rows in threads, which on this busy machine was 20 times
+#: slower (48 states of 100,000 faces: 2.6 s CPU, 0.11 s in blocks)
+_PRODUCT_ROWS = 1 << 14
+
+
+def row_product(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """``points @ matrix`` (``(..., m, 3) @ (3, k)``, a product per stacked ``(m, 3)``),
+    bit for bit, with every BLAS call on at most about :data:`_PRODUCT_ROWS` rows.
+
+    Each row's numbers are the same kernel's in any block of rows; the blocks are near
+    equal, none of one row (numpy makes a one-row product another way, with other
+    round-off)."""
+    points = np.asarray(points, dtype=float)
+    m = points.shape[-2] if points.ndim >= 2 else 0
+    if m <= _PRODUCT_ROWS:
+        return points @ matrix
+    out = np.empty((*points.shape[:-1], matrix.shape[-1]))
+    bounds = np.linspace(0, m, -(-m // _PRODUCT_ROWS) + 1).astype(int)
+    for r0, r1 in zip(bounds[:-1], bounds[1:], strict=True):
+        np.matmul(points[..., r0:r1, :], matrix, out=out[..., r0:r1, :])
+    return out
 
 
 @dataclass(frozen=True)
@@ -45,7 +68,7 @@ class View:
             pixel ``(i, j)`` covering ``[j, j+1) x [i, i+1)``, and depth in mm (smaller is
             nearer the viewer).
         """
-        cam = (np.asarray(points, dtype=float) - self.center) @ self.rotation.T
+        cam = row_product(np.asarray(points, dtype=float) - self.center, self.rotation.T)
         w, h = size
         return np.stack(
             [w / 2 + self.scale * cam[..., 0], h / 2 - self.scale * cam[..., 1], -cam[..., 2]],
@@ -117,7 +140,7 @@ class Framing:
             more = more.reshape(-1, 3)[np.isfinite(more.reshape(-1, 3)).all(axis=1)][None]
         if not more.size:
             return self
-        more = more @ self.rotation.T  # (s, k, 3) @ (3, 3): a product per state
+        more = row_product(more, self.rotation.T)  # (s, k, 3) @ (3, 3): one per state
         lo = np.minimum(self.lo, [more[..., i].min() for i in range(3)])
         hi = np.maximum(self.hi, [more[..., i].max() for i in range(3)])
         return Framing(self.rotation, lo, hi)
@@ -155,9 +178,15 @@ def fit_framing(
     rotation = _axes_rotation(_spread_axes(pts), np.nansum(normals * area, axis=0), tilt_deg)
     # (s, n, 3) @ (3, 3): a product per state; the same numbers as one (s n, 3) product,
     # which is many times slower (the threaded BLAS on a tall, 3-wide matrix)
-    cam = (states if whole else pts[None]) @ rotation.T
-    lo = np.array([cam[..., i].min() for i in range(3)])
-    hi = np.array([cam[..., i].max() for i in range(3)])
+    # the box a few states at a time: no (s, n, 3) array of fresh pages (at 100,000 panels
+    # 120 MB, each page's first touch a fault, 1.5-8 us on this VM); min and max are exact
+    cams = states if whole else pts[None]
+    step = max(1, _PRODUCT_ROWS * 16 // max(cams.shape[1], 1))
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for a in range(0, len(cams), step):
+        cam = row_product(cams[a : a + step], rotation.T)
+        lo = np.minimum(lo, [cam[..., i].min() for i in range(3)])
+        hi = np.maximum(hi, [cam[..., i].max() for i in range(3)])
     framing = Framing(rotation, lo, hi)
     return framing if extra is None else framing.including(extra)
 

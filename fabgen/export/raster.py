@@ -149,6 +149,7 @@ def rasterize(
     height: int,
     buffers: tuple[np.ndarray, np.ndarray] | None = None,
     clean: bool = False,
+    scratch: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Z-buffers of the same triangles in several frames.
 
@@ -162,6 +163,9 @@ def rasterize(
             times faster than new memory); new ones if not given.
         clean: the ``buffers`` hold ``inf`` and ``-1`` already (new, or :func:`clear`-ed
             after the last call): not filled again, a pass over every pixel saved.
+        scratch: float array of at least ``6 s t`` for the outlined sides' coefficients
+            (reused from call to call, as ``buffers``: at 100,000 panels they are 57 MB a
+            group of the GIF's states, new pages each time); a new one if not given.
 
     Returns:
         Per pixel of the frames one after the other (``(s*h*w,)``, frame-major, row-major):
@@ -184,7 +188,9 @@ def rasterize(
     # frames' coordinate planes; of the coefficients only the outlined sides' are kept
     planes = [np.ascontiguousarray(screen[..., k]).reshape(-1) for k in range(3)]
     per_frame, total = max(len(tri), 1), frames * len(tri)
-    outline = np.empty((2, 3, total))
+    if scratch is None:
+        scratch = np.empty(6 * total)
+    outline = scratch[: 6 * total].reshape(2, 3, total)  # only the boxed ones' are read
     for b0 in range(0, total, _BLOCK):  # blocks in id order, each kept in the cache
         ids = np.arange(b0, min(b0 + _BLOCK, total))
         frame = ids // per_frame

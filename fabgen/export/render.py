@@ -16,7 +16,7 @@ from threading import Event
 
 import numpy as np
 
-from fabgen.export.camera import View
+from fabgen.export.camera import View, row_product
 from fabgen.export.raster import clear, rasterize
 from fabgen.fabrication.threads import run_parts, sweep_threads
 from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
@@ -40,6 +40,7 @@ _EDGE_SHADE = 0.6  # outline pixels: the panel colour times this
 _HIDDEN_CURVE = 0.6  # opacity of the parts of the curve behind the surface
 _GROUP_PIXELS = 1 << 20  # pixels (of all states) rasterised at once: the buffers' memory
 _THREADED_TRIANGLES = 1 << 16  # triangles (of all states) in a group worth a thread of its own
+_LUT_CHUNK = 1 << 18  # faces times states of a colour table made at once (:func:`face_lut`)
 
 
 def _triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -346,6 +347,7 @@ def drawn_pixels(
         buffers = np.full(room, np.inf), np.full(room, -1, dtype=np.int32)
         canvas = np.full(room, _pack(BACKGROUND), dtype=_PIXEL)
         stamp = np.empty(room, dtype=np.int32)  # for _once; never cleared
+        outline = np.empty(6 * 2 * len(faces) * min(group, len(states)))  # rasterize's
         done = []
         for g in mine:
             if stop.is_set():
@@ -361,7 +363,7 @@ def drawn_pixels(
                 ss,
                 line_px,
                 curve_px,
-                (*buffers, canvas, stamp),
+                (*buffers, canvas, stamp, outline),
                 None if lut is None else lut[part],
             )
             done.append((p + g * width * height, c))
@@ -410,18 +412,36 @@ def face_lut(
     lut = np.empty((len(states), 1 + 2 * len(faces), 3), dtype=np.uint8)
     lut[:, 0] = BACKGROUND
     if len(faces):
-        # (s, f, 3) @ (3, 3), a product per state: a (s f, 3) one is many times slower
-        normals = np.nan_to_num(_face_normals(states, faces) @ rotation.T)
-        facing = normals[..., 2] >= 0
-        shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
-        for c in range(3):  # a channel at a time: loops along the faces, not 3 wide
-            rgb = np.where(facing, np.ascontiguousarray(front[:, c]), back[:, c].copy())
-            rgb *= shade
-            # rounded into the table: no float table of every entry
-            lut[:, 1::2, c] = np.clip(np.round(rgb), 0, 255)
-            rgb *= _EDGE_SHADE
-            lut[:, 2::2, c] = np.clip(np.round(rgb), 0, 255)
+        # a few states at a time: their float temporaries (dozens of (s, f) arrays) stay a
+        # few MB, memory reused from state to state; all states at once at 100,000 panels
+        # were 2 GB of fresh pages, each first touch a page fault (1.5-8 us on this VM)
+        step = max(1, _LUT_CHUNK // len(faces))
+        for a in range(0, len(states), step):
+            _lut_rows(states[a : a + step], faces, rotation, front, back, lut[a : a + step])
     return lut
+
+
+def _lut_rows(
+    states: np.ndarray,
+    faces: np.ndarray,
+    rotation: np.ndarray,
+    front: np.ndarray,
+    back: np.ndarray,
+    lut: np.ndarray,
+) -> None:
+    """:func:`face_lut`'s face rows of ``states`` ``(s, n, 3)`` into ``lut`` ``(s, 1 + 2 f,
+    3)``, from the front and back colours ``(f, 3) float``."""
+    # (s, f, 3) @ (3, 3), a product per state: a (s f, 3) one is many times slower
+    normals = np.nan_to_num(row_product(_face_normals(states, faces), rotation.T))
+    facing = normals[..., 2] >= 0
+    shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
+    for c in range(3):  # a channel at a time: loops along the faces, not 3 wide
+        rgb = np.where(facing, np.ascontiguousarray(front[:, c]), back[:, c].copy())
+        rgb *= shade
+        # rounded into the table: no float table of every entry
+        lut[:, 1::2, c] = np.clip(np.round(rgb), 0, 255)
+        rgb *= _EDGE_SHADE
+        lut[:, 2::2, c] = np.clip(np.round(rgb), 0, 255)
 
 
 def _render_group(
@@ -434,19 +454,22 @@ def _render_group(
     ss: int,
     line_px: float,
     curve_px: float,
-    buffers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    buffers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     lut: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`drawn_pixels` of a group of states (their :func:`face_lut`, or None to make
     it); ``buffers``: the depth and winner of
     :func:`~fabgen.export.raster.rasterize`, clean, a ``(>= s h w ss^2,)`` canvas of the
-    background (pixels of :func:`_pack`), all left so, and an int32 scratch array as large."""
+    background (pixels of :func:`_pack`), all left so, an int32 scratch array as large and
+    the float scratch of :func:`~fabgen.export.raster.rasterize` (``>= 12 s f``)."""
     big = (size[0] * ss, size[1] * ss)
     view_ss = View(view.rotation, view.center, view.scale * ss)
     screen = view_ss.project(states, big)
     tri, tri_face = _triangles(faces)
     zbuf, stamp = buffers[:2], buffers[3]
-    depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], zbuf, clean=True)
+    depth, winner, hit, edge_dist = rasterize(
+        screen, tri, big[0], big[1], zbuf, clean=True, scratch=buffers[4]
+    )
     if lut is None:
         lut = face_lut(states, faces, view.rotation, face_colors)
     image = buffers[2][: len(depth)]
