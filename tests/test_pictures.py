@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from fabgen.config import load_config
-from fabgen.export import pictures, raster, render
+from fabgen.export import pictures, raster, render, shading
 from fabgen.export.camera import View, fit_view
 from fabgen.export.carried_curve import carrier_faces, carry_curve, curve_in_states
 from fabgen.export.pictures import motion_gif, motion_strip_png
@@ -585,5 +585,5 @@ def test_face_normals_are_the_mesh_normals_bit_for_bit(plan, motion):
     states = np.asarray(motion.vertices, dtype=float)
     states[1, 0] = np.nan  # a face of a vertex off the motion: NaN normals, as the mesh's
     np.testing.assert_array_equal(
-        render._face_normals(states, plan.cp.faces), face_normals(states, plan.cp.faces)
+        shading._face_normals(states, plan.cp.faces), face_normals(states, plan.cp.faces)
     )

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fabgen.export import camera, raster, render
+from fabgen.export import camera, raster, render, shading
 
 
 @pytest.mark.parametrize("rows", [16385, 40000, 3 * (1 << 14) + 1])
@@ -42,7 +42,7 @@ def test_face_lut_in_pieces_is_the_whole_table(monkeypatch):
     colors = rng.integers(0, 256, (300, 3))
     with np.errstate(invalid="ignore"):
         whole = render.face_lut(states, faces, rotation, colors)  # one piece of 7 states
-        monkeypatch.setattr(render, "_LUT_CHUNK", 2 * 300)  # pieces of 2 states, then 1
+        monkeypatch.setattr(shading, "_LUT_CHUNK", 2 * 300)  # pieces of 2 states, then 1
         pieces = render.face_lut(states, faces, rotation, colors)
         one = [render.face_lut(states[s], faces, rotation, colors)[0] for s in range(7)]
     assert np.array_equal(whole, pieces)

@@ -23,9 +23,12 @@ __all__ = ["Framing", "View", "fit_framing", "fit_view", "row_product", "view_ro
 _PRODUCT_ROWS = 1 << 14
 
 
-def row_product(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+def row_product(
+    points: np.ndarray, matrix: np.ndarray, out: np.ndarray | None = None
+) -> np.ndarray:
     """``points @ matrix`` (``(..., m, 3) @ (3, k)``, a product per stacked ``(m, 3)``),
-    bit for bit, with every BLAS call on at most about :data:`_PRODUCT_ROWS` rows.
+    bit for bit, with every BLAS call on at most about :data:`_PRODUCT_ROWS` rows; into
+    ``out`` (C-contiguous, of the product's shape) if given.
 
     Each row's numbers are the same kernel's in any block of rows; the blocks are near
     equal, none of one row (numpy makes a one-row product another way, with other
@@ -33,8 +36,9 @@ def row_product(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     points = np.asarray(points, dtype=float)
     m = points.shape[-2] if points.ndim >= 2 else 0
     if m <= _PRODUCT_ROWS:
-        return points @ matrix
-    out = np.empty((*points.shape[:-1], matrix.shape[-1]))
+        return np.matmul(points, matrix, out=out)
+    if out is None:
+        out = np.empty((*points.shape[:-1], matrix.shape[-1]))
     bounds = np.linspace(0, m, -(-m // _PRODUCT_ROWS) + 1).astype(int)
     for r0, r1 in zip(bounds[:-1], bounds[1:], strict=True):
         np.matmul(points[..., r0:r1, :], matrix, out=out[..., r0:r1, :])

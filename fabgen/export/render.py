@@ -16,10 +16,11 @@ from threading import Event
 
 import numpy as np
 
-from fabgen.export.camera import View, row_product
+from fabgen.export.camera import View
 from fabgen.export.raster import clear, rasterize
+from fabgen.export.shading import AMBIENT, LIGHT, face_lut
 from fabgen.fabrication.threads import run_parts, sweep_threads
-from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
+from fabgen.palette import BACKGROUND, CURVE_COLOR
 
 __all__ = [
     "AMBIENT",
@@ -31,16 +32,9 @@ __all__ = [
     "render_states",
 ]
 
-#: Unit direction towards the light in camera coordinates (x right, y up, z to the viewer).
-LIGHT: np.ndarray = np.array([-0.35, 0.55, 0.76]) / np.linalg.norm([-0.35, 0.55, 0.76])
-#: Share of a colour that is lit regardless of the light direction.
-AMBIENT = 0.45
-
-_EDGE_SHADE = 0.6  # outline pixels: the panel colour times this
 _HIDDEN_CURVE = 0.6  # opacity of the parts of the curve behind the surface
 _GROUP_PIXELS = 1 << 20  # pixels (of all states) rasterised at once: the buffers' memory
 _THREADED_TRIANGLES = 1 << 16  # triangles (of all states) in a group worth a thread of its own
-_LUT_CHUNK = 1 << 18  # faces times states of a colour table made at once (:func:`face_lut`)
 
 
 def _triangles(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -379,69 +373,6 @@ def drawn_pixels(
     pix = [np.empty(0, dtype=np.int64), *(p for p, _ in drawn)]
     rgb = [np.empty((0, 3), dtype=np.uint8), *(c for _, c in drawn)]
     return np.concatenate(pix), np.concatenate(rgb)
-
-
-def _face_normals(states: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """``face_normals(states, faces)`` ``(s, f, 3)``, bit for bit (the same differences,
-    cross product, norm and quotients), from the corners gathered per coordinate plane:
-    ``(s, f)`` rows, not the ``(s, f, 4, 3)`` corner array, half the time."""
-    planes = [np.ascontiguousarray(states[..., k]) for k in range(3)]
-    corner = [[plane[:, faces[:, j]] for plane in planes] for j in range(4)]
-    a = [corner[2][k] - corner[0][k] for k in range(3)]
-    b = [corner[3][k] - corner[1][k] for k in range(3)]
-    n = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    # np.linalg.norm's sum of squares over the last axis of three: ((x + y) + z)
-    length = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
-    normals = np.empty((*length.shape, 3))
-    for k in range(3):
-        np.divide(n[k], length, out=normals[..., k])
-    return normals
-
-
-def face_lut(
-    states: np.ndarray, faces: np.ndarray, rotation: np.ndarray, face_colors: np.ndarray
-) -> np.ndarray:
-    """Colour table of every state ``(s, n, 3)`` seen with the camera axes ``rotation``
-    ``(3, 3)`` (:attr:`View.rotation`): ``(s, 1 + 2 f, 3) uint8``, 0 the background, then
-    each face plain and outlined (front or back colour, flat Lambert shade). Each state's
-    rows are its own: a table of all states holds those of any group of them."""
-    states = np.asarray(states, dtype=float).reshape(-1, *np.shape(states)[-2:])
-    faces = np.asarray(faces, dtype=int).reshape(-1, 4)
-    front = np.asarray(face_colors, dtype=float).reshape(-1, 3)
-    back = back_tint(front)
-    lut = np.empty((len(states), 1 + 2 * len(faces), 3), dtype=np.uint8)
-    lut[:, 0] = BACKGROUND
-    if len(faces):
-        # a few states at a time: their float temporaries (dozens of (s, f) arrays) stay a
-        # few MB, memory reused from state to state; all states at once at 100,000 panels
-        # were 2 GB of fresh pages, each first touch a page fault (1.5-8 us on this VM)
-        step = max(1, _LUT_CHUNK // len(faces))
-        for a in range(0, len(states), step):
-            _lut_rows(states[a : a + step], faces, rotation, front, back, lut[a : a + step])
-    return lut
-
-
-def _lut_rows(
-    states: np.ndarray,
-    faces: np.ndarray,
-    rotation: np.ndarray,
-    front: np.ndarray,
-    back: np.ndarray,
-    lut: np.ndarray,
-) -> None:
-    """:func:`face_lut`'s face rows of ``states`` ``(s, n, 3)`` into ``lut`` ``(s, 1 + 2 f,
-    3)``, from the front and back colours ``(f, 3) float``."""
-    # (s, f, 3) @ (3, 3), a product per state: a (s f, 3) one is many times slower
-    normals = np.nan_to_num(row_product(_face_normals(states, faces), rotation.T))
-    facing = normals[..., 2] >= 0
-    shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
-    for c in range(3):  # a channel at a time: loops along the faces, not 3 wide
-        rgb = np.where(facing, np.ascontiguousarray(front[:, c]), back[:, c].copy())
-        rgb *= shade
-        # rounded into the table: no float table of every entry
-        lut[:, 1::2, c] = np.clip(np.round(rgb), 0, 255)
-        rgb *= _EDGE_SHADE
-        lut[:, 2::2, c] = np.clip(np.round(rgb), 0, 255)
 
 
 def _render_group(
