@@ -18,8 +18,9 @@ import numpy as np
 
 from fabgen.export.camera import View
 from fabgen.export.raster import clear, rasterize
+from fabgen.export.shading import AMBIENT, LIGHT, face_lut
 from fabgen.fabrication.threads import run_parts, sweep_threads
-from fabgen.palette import BACKGROUND, CURVE_COLOR, back_tint
+from fabgen.palette import BACKGROUND, CURVE_COLOR
 
 __all__ = [
     "AMBIENT",
@@ -31,12 +32,6 @@ __all__ = [
     "render_states",
 ]
 
-#: Unit direction towards the light in camera coordinates (x right, y up, z to the viewer).
-LIGHT: np.ndarray = np.array([-0.35, 0.55, 0.76]) / np.linalg.norm([-0.35, 0.55, 0.76])
-#: Share of a colour that is lit regardless of the light direction.
-AMBIENT = 0.45
-
-_EDGE_SHADE = 0.6  # outline pixels: the panel colour times this
 _HIDDEN_CURVE = 0.6  # opacity of the parts of the curve behind the surface
 _GROUP_PIXELS = 1 << 20  # pixels (of all states) rasterised at once: the buffers' memory
 _THREADED_TRIANGLES = 1 << 16  # triangles (of all states) in a group worth a thread of its own
@@ -346,6 +341,7 @@ def drawn_pixels(
         buffers = np.full(room, np.inf), np.full(room, -1, dtype=np.int32)
         canvas = np.full(room, _pack(BACKGROUND), dtype=_PIXEL)
         stamp = np.empty(room, dtype=np.int32)  # for _once; never cleared
+        outline = np.empty(6 * 2 * len(faces) * min(group, len(states)))  # rasterize's
         done = []
         for g in mine:
             if stop.is_set():
@@ -361,7 +357,7 @@ def drawn_pixels(
                 ss,
                 line_px,
                 curve_px,
-                (*buffers, canvas, stamp),
+                (*buffers, canvas, stamp, outline),
                 None if lut is None else lut[part],
             )
             done.append((p + g * width * height, c))
@@ -379,51 +375,6 @@ def drawn_pixels(
     return np.concatenate(pix), np.concatenate(rgb)
 
 
-def _face_normals(states: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """``face_normals(states, faces)`` ``(s, f, 3)``, bit for bit (the same differences,
-    cross product, norm and quotients), from the corners gathered per coordinate plane:
-    ``(s, f)`` rows, not the ``(s, f, 4, 3)`` corner array, half the time."""
-    planes = [np.ascontiguousarray(states[..., k]) for k in range(3)]
-    corner = [[plane[:, faces[:, j]] for plane in planes] for j in range(4)]
-    a = [corner[2][k] - corner[0][k] for k in range(3)]
-    b = [corner[3][k] - corner[1][k] for k in range(3)]
-    n = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    # np.linalg.norm's sum of squares over the last axis of three: ((x + y) + z)
-    length = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
-    normals = np.empty((*length.shape, 3))
-    for k in range(3):
-        np.divide(n[k], length, out=normals[..., k])
-    return normals
-
-
-def face_lut(
-    states: np.ndarray, faces: np.ndarray, rotation: np.ndarray, face_colors: np.ndarray
-) -> np.ndarray:
-    """Colour table of every state ``(s, n, 3)`` seen with the camera axes ``rotation``
-    ``(3, 3)`` (:attr:`View.rotation`): ``(s, 1 + 2 f, 3) uint8``, 0 the background, then
-    each face plain and outlined (front or back colour, flat Lambert shade). Each state's
-    rows are its own: a table of all states holds those of any group of them."""
-    states = np.asarray(states, dtype=float).reshape(-1, *np.shape(states)[-2:])
-    faces = np.asarray(faces, dtype=int).reshape(-1, 4)
-    front = np.asarray(face_colors, dtype=float).reshape(-1, 3)
-    back = back_tint(front)
-    lut = np.empty((len(states), 1 + 2 * len(faces), 3), dtype=np.uint8)
-    lut[:, 0] = BACKGROUND
-    if len(faces):
-        # (s, f, 3) @ (3, 3), a product per state: a (s f, 3) one is many times slower
-        normals = np.nan_to_num(_face_normals(states, faces) @ rotation.T)
-        facing = normals[..., 2] >= 0
-        shade = AMBIENT + (1 - AMBIENT) * np.abs(normals @ LIGHT)
-        for c in range(3):  # a channel at a time: loops along the faces, not 3 wide
-            rgb = np.where(facing, np.ascontiguousarray(front[:, c]), back[:, c].copy())
-            rgb *= shade
-            # rounded into the table: no float table of every entry
-            lut[:, 1::2, c] = np.clip(np.round(rgb), 0, 255)
-            rgb *= _EDGE_SHADE
-            lut[:, 2::2, c] = np.clip(np.round(rgb), 0, 255)
-    return lut
-
-
 def _render_group(
     states: np.ndarray,
     faces: np.ndarray,
@@ -434,19 +385,22 @@ def _render_group(
     ss: int,
     line_px: float,
     curve_px: float,
-    buffers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    buffers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     lut: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`drawn_pixels` of a group of states (their :func:`face_lut`, or None to make
     it); ``buffers``: the depth and winner of
     :func:`~fabgen.export.raster.rasterize`, clean, a ``(>= s h w ss^2,)`` canvas of the
-    background (pixels of :func:`_pack`), all left so, and an int32 scratch array as large."""
+    background (pixels of :func:`_pack`), all left so, an int32 scratch array as large and
+    the float scratch of :func:`~fabgen.export.raster.rasterize` (``>= 12 s f``)."""
     big = (size[0] * ss, size[1] * ss)
     view_ss = View(view.rotation, view.center, view.scale * ss)
     screen = view_ss.project(states, big)
     tri, tri_face = _triangles(faces)
     zbuf, stamp = buffers[:2], buffers[3]
-    depth, winner, hit, edge_dist = rasterize(screen, tri, big[0], big[1], zbuf, clean=True)
+    depth, winner, hit, edge_dist = rasterize(
+        screen, tri, big[0], big[1], zbuf, clean=True, scratch=buffers[4]
+    )
     if lut is None:
         lut = face_lut(states, faces, view.rotation, face_colors)
     image = buffers[2][: len(depth)]
