@@ -26,7 +26,15 @@ from fabgen.fabrication.interference.pairs import PanelPairs, _pair_keys, panel_
 from fabgen.fabrication.panels import PanelSolids
 from fabgen.geometry.mesh import CreasePattern
 
-__all__ = ["CONTACT_RULE", "CONTACT_SIDE", "Prepared", "contact_tolerance", "prepare"]
+__all__ = [
+    "CONTACT_RULE", "CONTACT_SIDE", "GATHER_CHUNK", "Prepared", "contact_tolerance", "prepare",
+]  # fmt: skip
+
+#: Pairs gathered together where a state tests many (the clearance's facing faces): a
+#: chunk's ``(8, 3, k)`` floats (1.5 MB) stay under the allocator's mmap threshold, so its
+#: buffers are reused from chunk to chunk instead of faulted in afresh (1.5-8 us a page on
+#: a VM whose host reclaims idle memory).
+GATHER_CHUNK = 8192
 
 #: The contact tolerance is the volume of a cube of this share of the panels' thickness.
 CONTACT_SIDE = 1.0 / 30.0
@@ -164,8 +172,20 @@ class _Placed:
         :func:`_axis_overlap`. It is computed as the full test computes that axis, so it is
         at most the negated :meth:`axis_overlap` (a pair it proves apart, that proves apart
         too), at a fraction of the work. ``b``'s face is tried only where ``a``'s gives
-        less than ``below`` mm.
+        less than ``below`` mm. Taken ``GATHER_CHUNK`` pairs at a time (the same numbers:
+        each pair's on its own), so that its gathers (``(8, 3, k)`` floats) are small
+        buffers the allocator reuses, not fresh pages faulted in for every state.
         """
+        if len(i) <= GATHER_CHUNK:
+            return self._facing_gap(i, j, below)
+        gap = np.empty(len(i))
+        for c in range(0, len(i), GATHER_CHUNK):
+            part = slice(c, c + GATHER_CHUNK)
+            gap[part] = self._facing_gap(i[part], j[part], below)
+        return gap
+
+    def _facing_gap(self, i: np.ndarray, j: np.ndarray, below: float) -> np.ndarray:
+        """:meth:`facing_gap` of a chunk of pairs."""
         pad = 16 * np.finfo(float).eps * np.maximum(self.scale[i], self.scale[j])
         gap = self._face_gap(i, j) - pad
         rest = np.flatnonzero(gap < below)
