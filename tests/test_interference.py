@@ -676,3 +676,34 @@ def test_with_clearance_does_not_depend_on_the_near_pair(example):
         for near in (None, (0, len(rot[s]) - 1), base.clearance_pair):
             got = with_clearance(prep, blind, near_pair=near)
             assert got.clearance_mm == base.clearance_mm == res.min_clearance_mm[s]
+
+
+def test_box_pairs_over_many_chunks_equal_brute_force(monkeypatch):
+    # more candidates than broad.MEET_CHUNK: the chunks' pairs are merged in order
+    from fabgen.fabrication.interference import broad
+
+    monkeypatch.setattr(broad, "MEET_CHUNK", 64)
+    rng = np.random.default_rng(5)
+    lo = rng.uniform(0, 30, (700, 3))
+    hi = lo + rng.uniform(2, 5, (700, 3))
+    meet = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
+    i, j = np.nonzero(np.triu(meet, 1))
+    assert len(i) > 10 * broad.MEET_CHUNK
+    assert np.array_equal(box_pairs(lo, hi), np.stack([i, j], axis=1))
+
+
+def test_facing_gap_in_chunks_equals_one_pass(monkeypatch):
+    from fabgen.fabrication.interference import placed as placed_mod
+    from fabgen.fabrication.interference.placed import _place, prepare
+
+    cp = build(load_config("configs/helix_strip.yaml")).cp
+    panels = _panels(cp, 3.0)
+    prep = prepare(panels, cp)
+    rot, t = face_transforms(cp.vertices_2d, cp.faces, cp.vertices_3d[None])
+    st = _place(prep, rot[0], t[0])
+    i, j = np.triu_indices(cp.n_faces, 1)
+    whole = st._facing_gap(i, j, 1.0)
+    assert len(i) > 100
+    monkeypatch.setattr(placed_mod, "GATHER_CHUNK", 7)
+    assert np.array_equal(st.facing_gap(i, j, 1.0), whole)
+    assert (whole < 1.0).any() and (whole >= 1.0).any()  # both faces tried in places

@@ -41,19 +41,35 @@ def box_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     # on k apart; scaled by it, every axis reaches 1 (the centres' and half sides' round-off
     # is far below the margin; the test is exact)
     reach = 2.0 * half.max(axis=0) * (1 + 1e-9) + 1e-12 * size + 1e-300
-    near = cKDTree(centre / reach).query_pairs(1.0 + 1e-9, p=np.inf, output_type="ndarray")
-    a, b = _meeting(lo, hi, near[:, 0], near[:, 1])  # a < b
+    # the sliding-midpoint tree builds faster and answers as fast: the same pairs within
+    # reach (the boxes then decide, exactly), in any order (sorted below)
+    tree = cKDTree(centre / reach, balanced_tree=False)
+    near = tree.query_pairs(1.0 + 1e-9, p=np.inf, output_type="ndarray")
+    a, b = _meeting(lo, hi, near)  # a < b
     return _sorted_pairs(a, b, f)
 
 
-def _meeting(lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray):
-    """The pairs ``(a, b)`` whose closed boxes overlap on all three axes, axis by axis (each
-    test on the pairs the previous ones kept)."""
-    for k in range(3):
-        lk, hk = lo[:, k], hi[:, k]
-        keep = (lk[a] <= hk[b]) & (lk[b] <= hk[a])
-        a, b = a[keep], b[keep]
-    return a, b
+#: Candidate pairs tested together by :func:`_meeting`: a chunk's gathers and masks stay in
+#: cache and are buffers the allocator reuses (a k-d tree query gives ~2 M at 100,000
+#: panels: whole-size temporaries would be fresh pages every state).
+MEET_CHUNK = 16384
+
+
+def _meeting(lo: np.ndarray, hi: np.ndarray, near: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs of ``near`` ``(k, 2)`` whose closed boxes overlap on all three axes, axis by
+    axis (each test on the pairs the previous ones kept), ``MEET_CHUNK`` pairs at a time."""
+    lt, ht = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)  # 1-d per axis
+    out_a, out_b = [near[:0, 0]], [near[:0, 1]]
+    for c in range(0, len(near), MEET_CHUNK):
+        part = near[c : c + MEET_CHUNK]
+        a, b = part[:, 0], part[:, 1]
+        for k in range(3):
+            lk, hk = lt[k], ht[k]
+            keep = (lk[a] <= hk[b]) & (lk[b] <= hk[a])
+            a, b = a[keep], b[keep]
+        out_a.append(a)
+        out_b.append(b)
+    return np.concatenate(out_a), np.concatenate(out_b)
 
 
 def _sorted_pairs(a: np.ndarray, b: np.ndarray, f: int) -> np.ndarray:
