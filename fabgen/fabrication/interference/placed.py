@@ -208,22 +208,29 @@ class _Placed:
         return _axis_overlap(g["h_ab"], g["h_ba"], g["own_a"], g["own_b"], g["scale"]), g
 
 
-def _rotated(x: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    """``(m, 3, f)``: points ``x`` ``(m, 3, f)`` (panel last) rotated by ``rot`` ``(3, 3, f)``.
+def _moved(x: np.ndarray, rot: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``(m, 3, f)``: points ``x`` ``(m, 3, f)`` (panel last) rotated by ``rot`` ``(3, 3, f)``
+    and moved by ``t`` ``(3, f)``.
 
     Summed in the order of ``np.einsum("fij,fkj->fki", rot, x)`` on this layout (terms 0 and
-    2, then 1), so the placed panels are the same floats as the einsum's.
+    2, then 1), then ``t``, so the placed panels are the same floats as the einsum's plus
+    ``t``; summed into the result in place (no stacked copy, no copy for ``t``).
     """
-    return np.stack(
-        [(x[:, 0] * rot[i, 0] + x[:, 2] * rot[i, 2]) + x[:, 1] * rot[i, 1] for i in range(3)],
-        axis=1,
-    )
+    out = np.empty_like(x)
+    term = np.empty_like(x[:, 0])
+    for i in range(3):
+        row = out[:, i]
+        np.multiply(x[:, 0], rot[i, 0], out=row)
+        row += np.multiply(x[:, 2], rot[i, 2], out=term)
+        row += np.multiply(x[:, 1], rot[i, 1], out=term)
+        row += t[i]
+    return out
 
 
 def _place(prep: Prepared, rot: np.ndarray, t: np.ndarray) -> _Placed:
     """The panels moved by ``x = R x_cp + t`` (``(f, 3, 3)``, ``(f, 3)``)."""
     rot_l = np.ascontiguousarray(np.moveaxis(rot, 0, -1))  # (3, 3, f): panel last
-    verts = _rotated(prep.verts, rot_l) + t.T[None]  # (8, 3, f), no (f, 8, 3) copy
+    verts = _moved(prep.verts, rot_l, t.T)  # (8, 3, f), no (f, 8, 3) copy
     normals = _pair_last(prep.normals @ np.swapaxes(rot, 1, 2))
     # n . (R x + t) = n_cp . x + n . t: the own extents move with the panel
     shift = _dot(normals, t.T[None])  # (6, f)
