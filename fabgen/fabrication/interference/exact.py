@@ -304,17 +304,14 @@ def _state_clearance(
         new = ~out
         if len(done):
             new &= ~np.isin(keys, done)
-        a, b = pairs[new, 0], pairs[new, 1]
-        gap = gap[:, new]
-        d = (st.centre[a] - st.centre[b]).T
-        balls = np.sqrt(_dot(d, d)) - prep.radius[a] - prep.radius[b]
-        lower = np.maximum(np.sqrt(_dot(gap, gap)), balls - 4 * eps)
+        live = pairs[new]
+        lower = st.lower_gaps(live, gap[:, new], prep.radius, 4 * eps)
         if near is None and len(lower):  # no gap known: the pair of the least bound first,
             k = int(np.argmin(lower))  # so that the facing faces are tried against its gap
-            i, j = int(a[k]), int(b[k])
+            i, j = int(live[k, 0]), int(live[k, 1])
             if (g := _min_gap(prep.solids, st, solid, i, j, best)) < best:
                 best, near = g, (i, j)
-        best, near = _clearance(prep.solids, st, pairs[new], lower, best, near, solid)
+        best, near = _clearance(prep.solids, st, live, lower, best, near, solid)
         if best <= reach or reach >= search_length:
             return best, near
         # the pairs seen are settled (the best is their smallest gap): only the new ones next

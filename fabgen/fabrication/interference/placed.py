@@ -164,6 +164,23 @@ class _Placed:
             "scale": np.maximum(self.scale[i], self.scale[j]),
         }  # fmt: skip
 
+    def lower_gaps(
+        self, pairs: np.ndarray, box_gap: np.ndarray, radius: np.ndarray, pad: float
+    ) -> np.ndarray:
+        """``(k,)`` mm: lower bounds of the distances of ``pairs`` ``(k, 2)``: the larger of
+        their boxes' gap (``box_gap`` ``(3, k)``, per axis) and their balls' (``radius``
+        ``(f,)`` about ``centre``) less ``pad``; ``GATHER_CHUNK`` pairs at a time."""
+        out = np.empty(len(pairs))
+        centre = np.ascontiguousarray(self.centre.T)  # (3, f): 1-d gathers
+        for c in range(0, len(pairs), GATHER_CHUNK):
+            part = slice(c, c + GATHER_CHUNK)
+            a, b = pairs[part, 0], pairs[part, 1]
+            d = centre[:, a] - centre[:, b]
+            balls = np.sqrt(_dot(d, d)) - radius[a] - radius[b]
+            g = box_gap[:, part]
+            np.maximum(np.sqrt(_dot(g, g)), balls - pad, out=out[part])
+        return out
+
     def facing_gap(self, i: np.ndarray, j: np.ndarray, below: float = np.inf) -> np.ndarray:
         """``(k,)`` mm: a lower bound of the pairs' distances from one face normal each way.
 
