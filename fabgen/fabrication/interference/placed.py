@@ -26,7 +26,15 @@ from fabgen.fabrication.interference.pairs import PanelPairs, _pair_keys, panel_
 from fabgen.fabrication.panels import PanelSolids
 from fabgen.geometry.mesh import CreasePattern
 
-__all__ = ["CONTACT_RULE", "CONTACT_SIDE", "Prepared", "contact_tolerance", "prepare"]
+__all__ = [
+    "CONTACT_RULE", "CONTACT_SIDE", "GATHER_CHUNK", "Prepared", "contact_tolerance", "prepare",
+]  # fmt: skip
+
+#: Pairs gathered together where a state tests many (the clearance's facing faces): a
+#: chunk's ``(8, 3, k)`` floats (1.5 MB) stay under the allocator's mmap threshold, so its
+#: buffers are reused from chunk to chunk instead of faulted in afresh (1.5-8 us a page on
+#: a VM whose host reclaims idle memory).
+GATHER_CHUNK = 8192
 
 #: The contact tolerance is the volume of a cube of this share of the panels' thickness.
 CONTACT_SIDE = 1.0 / 30.0
@@ -156,6 +164,23 @@ class _Placed:
             "scale": np.maximum(self.scale[i], self.scale[j]),
         }  # fmt: skip
 
+    def lower_gaps(
+        self, pairs: np.ndarray, box_gap: np.ndarray, radius: np.ndarray, pad: float
+    ) -> np.ndarray:
+        """``(k,)`` mm: lower bounds of the distances of ``pairs`` ``(k, 2)``: the larger of
+        their boxes' gap (``box_gap`` ``(3, k)``, per axis) and their balls' (``radius``
+        ``(f,)`` about ``centre``) less ``pad``; ``GATHER_CHUNK`` pairs at a time."""
+        out = np.empty(len(pairs))
+        centre = np.ascontiguousarray(self.centre.T)  # (3, f): 1-d gathers
+        for c in range(0, len(pairs), GATHER_CHUNK):
+            part = slice(c, c + GATHER_CHUNK)
+            a, b = pairs[part, 0], pairs[part, 1]
+            d = centre[:, a] - centre[:, b]
+            balls = np.sqrt(_dot(d, d)) - radius[a] - radius[b]
+            g = box_gap[:, part]
+            np.maximum(np.sqrt(_dot(g, g)), balls - pad, out=out[part])
+        return out
+
     def facing_gap(self, i: np.ndarray, j: np.ndarray, below: float = np.inf) -> np.ndarray:
         """``(k,)`` mm: a lower bound of the pairs' distances from one face normal each way.
 
@@ -164,8 +189,20 @@ class _Placed:
         :func:`_axis_overlap`. It is computed as the full test computes that axis, so it is
         at most the negated :meth:`axis_overlap` (a pair it proves apart, that proves apart
         too), at a fraction of the work. ``b``'s face is tried only where ``a``'s gives
-        less than ``below`` mm.
+        less than ``below`` mm. Taken ``GATHER_CHUNK`` pairs at a time (the same numbers:
+        each pair's on its own), so that its gathers (``(8, 3, k)`` floats) are small
+        buffers the allocator reuses, not fresh pages faulted in for every state.
         """
+        if len(i) <= GATHER_CHUNK:
+            return self._facing_gap(i, j, below)
+        gap = np.empty(len(i))
+        for c in range(0, len(i), GATHER_CHUNK):
+            part = slice(c, c + GATHER_CHUNK)
+            gap[part] = self._facing_gap(i[part], j[part], below)
+        return gap
+
+    def _facing_gap(self, i: np.ndarray, j: np.ndarray, below: float) -> np.ndarray:
+        """:meth:`facing_gap` of a chunk of pairs."""
         pad = 16 * np.finfo(float).eps * np.maximum(self.scale[i], self.scale[j])
         gap = self._face_gap(i, j) - pad
         rest = np.flatnonzero(gap < below)
@@ -188,22 +225,29 @@ class _Placed:
         return _axis_overlap(g["h_ab"], g["h_ba"], g["own_a"], g["own_b"], g["scale"]), g
 
 
-def _rotated(x: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    """``(m, 3, f)``: points ``x`` ``(m, 3, f)`` (panel last) rotated by ``rot`` ``(3, 3, f)``.
+def _moved(x: np.ndarray, rot: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``(m, 3, f)``: points ``x`` ``(m, 3, f)`` (panel last) rotated by ``rot`` ``(3, 3, f)``
+    and moved by ``t`` ``(3, f)``.
 
     Summed in the order of ``np.einsum("fij,fkj->fki", rot, x)`` on this layout (terms 0 and
-    2, then 1), so the placed panels are the same floats as the einsum's.
+    2, then 1), then ``t``, so the placed panels are the same floats as the einsum's plus
+    ``t``; summed into the result in place (no stacked copy, no copy for ``t``).
     """
-    return np.stack(
-        [(x[:, 0] * rot[i, 0] + x[:, 2] * rot[i, 2]) + x[:, 1] * rot[i, 1] for i in range(3)],
-        axis=1,
-    )
+    out = np.empty_like(x)
+    term = np.empty_like(x[:, 0])
+    for i in range(3):
+        row = out[:, i]
+        np.multiply(x[:, 0], rot[i, 0], out=row)
+        row += np.multiply(x[:, 2], rot[i, 2], out=term)
+        row += np.multiply(x[:, 1], rot[i, 1], out=term)
+        row += t[i]
+    return out
 
 
 def _place(prep: Prepared, rot: np.ndarray, t: np.ndarray) -> _Placed:
     """The panels moved by ``x = R x_cp + t`` (``(f, 3, 3)``, ``(f, 3)``)."""
     rot_l = np.ascontiguousarray(np.moveaxis(rot, 0, -1))  # (3, 3, f): panel last
-    verts = _rotated(prep.verts, rot_l) + t.T[None]  # (8, 3, f), no (f, 8, 3) copy
+    verts = _moved(prep.verts, rot_l, t.T)  # (8, 3, f), no (f, 8, 3) copy
     normals = _pair_last(prep.normals @ np.swapaxes(rot, 1, 2))
     # n . (R x + t) = n_cp . x + n . t: the own extents move with the panel
     shift = _dot(normals, t.T[None])  # (6, f)
