@@ -56,6 +56,15 @@ def test_parts_come_back_in_order():
     assert run_parts(lambda p, stop: p, []) == []
 
 
+def test_parts_run_in_the_callers_thread_when_it_is_to_use_one():
+    caller = threading.get_ident()
+    for n, elsewhere in ((1, False), (3, True)):
+        with using_threads(n):
+            where = run_parts(lambda p, stop: threading.get_ident(), [0, 1, 2])
+        assert (set(where) != {caller}) is elsewhere, n
+        assert where[0] == caller
+
+
 def _alive() -> set[str]:
     return {t.name for t in threading.enumerate() if t.name.startswith("fabgen-sweep")}
 
@@ -73,7 +82,7 @@ def test_a_failing_part_stops_the_others_and_is_raised():
         return part
 
     start = time.perf_counter()
-    with pytest.raises(ValueError, match="bad part"):
+    with using_threads(3), pytest.raises(ValueError, match="bad part"):
         run_parts(work, ["main", "bad", "other"])
     assert time.perf_counter() - start < 2.0
     assert sorted(stopped) == ["main", "other"]
@@ -90,7 +99,7 @@ def test_an_interrupt_of_the_caller_stops_the_workers():
         stopped.append(stop.is_set())
         return part
 
-    with pytest.raises(KeyboardInterrupt):
+    with using_threads(2), pytest.raises(KeyboardInterrupt):
         run_parts(work, ["main", "worker"])
     assert stopped == [True]
     assert not _alive()

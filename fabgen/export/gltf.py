@@ -42,7 +42,7 @@ from fabgen.atomic import open_output
 from fabgen.export.digits import float_rows
 from fabgen.export.templated import iter_records
 from fabgen.fabrication.panels import HEX_TRIANGLES
-from fabgen.fabrication.threads import run_parts, sweep_threads
+from fabgen.fabrication.threads import run_parts
 
 __all__ = [
     "MOUNTAIN_RGB",
@@ -540,9 +540,6 @@ def write_glb(
             return size
 
         if fill is None:
-            size = json_chunk(Event())
-        elif sweep_threads() < 2:
-            fill(Event())
             size = json_chunk(Event())
         else:  # the records' numpy work runs without the GIL, the JSON's text mostly not
             size = run_parts(lambda k, stop: (json_chunk, fill)[k](stop), [0, 1])[0]

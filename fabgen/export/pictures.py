@@ -338,14 +338,6 @@ def _gif_file(
         )
 
 
-def _in_threads(work: Callable[[str, Event], object], parts: list[str]) -> list[object]:
-    """``work(part, stop)`` of each part, in order: side by side (:func:`run_parts`)
-    unless this thread is to use one thread only (``using_threads(1)``)."""
-    if sweep_threads() > 1:
-        return run_parts(work, parts)
-    return [work(part, Event()) for part in parts]
-
-
 def motion_pictures(
     cp: CreasePattern,
     motion: Motion,
@@ -387,7 +379,7 @@ def motion_pictures(
         colors = sheet_colors_rgb8(cp.face_sheet)
         return states, face_lut(motion.vertices, cp.faces, states.rotation, colors)
 
-    carried, (states, lut) = _in_threads(first, ["carried", "states"])
+    carried, (states, lut) = run_parts(first, ["carried", "states"])
     framing = states.including(carried)
     png, gif = paths.get("png"), paths.get("gif")
 
@@ -409,4 +401,4 @@ def motion_pictures(
                 with gif_time:  # its time ends with its file, not with the PNG
                     _gif_file(drawn, motion, gif, GIF_FRAME_MS, GIF_HOLD_MS)
 
-        _in_threads(rest, ["gif", "png"] if png is not None else ["gif"])
+        run_parts(rest, ["gif", "png"] if png is not None else ["gif"])

@@ -25,7 +25,7 @@ import numpy as np
 from fabgen.atomic import open_output
 from fabgen.fabrication.layout.spread import spread_apart
 from fabgen.fabrication.panels import HEX_TRIANGLES
-from fabgen.fabrication.threads import run_parts, sweep_threads
+from fabgen.fabrication.threads import run_parts
 
 if TYPE_CHECKING:  # pragma: no cover
     import manifold3d
@@ -276,8 +276,6 @@ def stl_files(
         lambda: _write_flat(out[0], np.asarray(flat, dtype=float), strips, print_gap),
         lambda: _write_folded(out[1], np.asarray(designed, dtype=float)),
     ]
-    if sweep_threads() < 2:
-        return [w() for w in work]
     # the two files side by side: their numpy work on whole arrays runs without the GIL
     return run_parts(lambda w, stop: w(), work)
 

@@ -51,7 +51,7 @@ from fabgen.export.stl import (
 )
 from fabgen.export.templated import format_pieces
 from fabgen.fabrication.layout.spread import spread_apart
-from fabgen.fabrication.threads import run_parts, sweep_threads
+from fabgen.fabrication.threads import run_parts
 
 __all__ = [
     "CONTENT_TYPES",
@@ -449,8 +449,6 @@ def threemf_files(
         # meshes made in the file's own thread (not held while the other file is made)
         return write_3mf(out[k], (plate, designed_state)[k](), colors, stop)
 
-    if sweep_threads() < 2:
-        return [work(k, Event()) for k in range(2)]
     # the two files side by side: deflate (most of the time) runs without the GIL
     return run_parts(work, [0, 1])
 

@@ -54,13 +54,14 @@ def using_threads(n: int) -> Iterator[None]:
 
 def run_parts(work: Callable[[Part, Event], Done], parts: Sequence[Part]) -> list[Done]:
     """``work(part, stop)`` of every part, in order: the first in this thread, the others
-    in one thread each.
+    in one thread each; all in this thread, one after the other, where it is to use one
+    (:func:`sweep_threads` is 1, e.g. inside ``using_threads(1)``).
 
     ``work`` should return soon once ``stop`` is set: it is set when any part raises or this
     thread is interrupted (Ctrl-C, a time limit), and the exception is raised once the other
     parts have returned, so no thread outlives the call.
     """
-    if len(parts) <= 1:
+    if len(parts) <= 1 or sweep_threads() < 2:
         return [work(p, Event()) for p in parts]
     stop = Event()
     with ThreadPoolExecutor(len(parts) - 1, thread_name_prefix="fabgen-sweep") as pool:
